@@ -1,0 +1,1 @@
+//! File formats: readers and writers for BVH, glTF / GLB / VRM and VRM Animation.

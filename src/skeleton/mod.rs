@@ -1,0 +1,10 @@
+//! The skeleton model: the humanoid bone table, [`Skeleton`], [`Pose`],
+//! forward kinematics, mapping onto the humanoid, rest-pose normalisation.
+
+pub mod humanoid;
+pub mod mapping;
+pub mod rig;
+
+pub use humanoid::{Digit, HumanBone, Side, HUMAN_BONE_COUNT, REQUIRED_BONES};
+pub use mapping::HumanoidMap;
+pub use rig::{Pose, Skeleton, Transform};
