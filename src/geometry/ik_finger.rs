@@ -1,0 +1,394 @@
+//! Finger-chain IK with joint limits (paper §3.3.3: "an inverse kinematic
+//! with the flexion determined by the effector–base joint distance and a
+//! realignment based on the yaw–pitch of the target points").
+//!
+//! Model (all in the *base frame*, the MCP joint's frame when the finger is
+//! straight, i.e. its rest frame): three straight segments of lengths
+//! `l0, l1, l2` pointing along `r` (the rest direction) at zero angles;
+//! `a` is the flexion axis, `n = a × r` the palmar direction (positive
+//! flexion curls the tip towards `n`). The joints are
+//! - MCP: `R_n(ψ) · R_a(φ)` — flexion `φ` about `a`, then abduction (yaw)
+//!   `ψ` about the palm normal `n` (positive `ψ` moves the tip towards `−a`);
+//! - PIP: `R_a(θ)` (flexion only);
+//! - DIP: `R_a(θ_d)` with `θ_d = clamp(k·θ, dip limits)`, coupled to the PIP.
+//!   `k = 2/3` by default: in the intact finger the DIP flexes about two
+//!   thirds of the PIP through the oblique retinacular ligament (the
+//!   classic θ_DIP ≈ ⅔ θ_PIP rule used in hand animation and robotics).
+//!
+//! Solution: the MCP–tip distance depends on `θ` only,
+//! `D(θ)² = |l0 + l1 e^{iθ} + l2 e^{i(θ+θ_d)}|²`, strictly decreasing for
+//! `θ ∈ [0, π/(1+k)]`; `θ` is found by bisection on that interval
+//! intersected with the PIP limits (so the distance fixes the flexion).
+//! Then the MCP pitch `φ` and yaw `ψ` realign the tip direction with the
+//! target (two branches, the one inside the limits with the smaller
+//! residual wins). Limits are always respected; a target reachable by the
+//! coupled model within the limits is met exactly; otherwise the result is
+//! a clamped, nearby pose (not a global least-squares optimum).
+
+use glam::{Affine3A, Quat, Vec3};
+
+use super::rotation::try_unit;
+
+/// Default DIP-per-PIP coupling ratio (see the module docs).
+pub const DIP_PER_PIP: f32 = 2.0 / 3.0;
+
+/// Joint limits of one finger, radians, as `(min, max)` with `min ≤ max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerLimits {
+    /// MCP flexion (negative = hyperextension).
+    pub mcp_flex: (f32, f32),
+    /// MCP abduction (yaw about the palm normal).
+    pub mcp_abd: (f32, f32),
+    /// PIP flexion (for the thumb: its MCP).
+    pub pip_flex: (f32, f32),
+    /// DIP flexion (for the thumb: its IP joint).
+    pub dip_flex: (f32, f32),
+}
+
+impl Default for FingerLimits {
+    /// Long fingers (index–little), from typical active ranges of motion:
+    /// MCP −20°…90° flexion, ±20° abduction, PIP 0…100°, DIP 0…80°.
+    fn default() -> Self {
+        let d = f32::to_radians;
+        Self { mcp_flex: (d(-20.0), d(90.0)), mcp_abd: (d(-20.0), d(20.0)), pip_flex: (d(0.0), d(100.0)), dip_flex: (d(0.0), d(80.0)) }
+    }
+}
+
+impl FingerLimits {
+    /// The thumb (chain CMC/metacarpal → MCP → IP): CMC −20°…50° flexion and
+    /// ±40° abduction, MCP 0…60°, IP −10°…80°.
+    pub fn thumb() -> Self {
+        let d = f32::to_radians;
+        Self { mcp_flex: (d(-20.0), d(50.0)), mcp_abd: (d(-40.0), d(40.0)), pip_flex: (d(0.0), d(60.0)), dip_flex: (d(-10.0), d(80.0)) }
+    }
+}
+
+/// Geometry of one finger in its base frame (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerChain {
+    /// Segment lengths MCP→PIP, PIP→DIP, DIP→tip, metres (≥ 0).
+    pub segment_lengths_m: [f32; 3],
+    /// Flexion axis `a` in the base frame (unit, ⟂ `rest_direction_bs`).
+    pub flexion_axis_bs: Vec3,
+    /// Direction of the straight finger in the base frame (unit).
+    pub rest_direction_bs: Vec3,
+    /// DIP flexion per PIP flexion (default [`DIP_PER_PIP`]).
+    pub dip_per_pip: f32,
+}
+
+/// Joint angles of a finger, radians.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FingerAngles {
+    /// MCP flexion `φ`.
+    pub mcp_flex: f32,
+    /// MCP abduction `ψ`.
+    pub mcp_abd: f32,
+    /// PIP flexion `θ`.
+    pub pip_flex: f32,
+    /// DIP flexion `θ_d`.
+    pub dip_flex: f32,
+}
+
+/// Result of [`solve_finger`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerSolution {
+    /// The joint angles (within the limits).
+    pub angles: FingerAngles,
+    /// Rotation of each joint relative to its parent segment, expressed in
+    /// the base frame (MCP, PIP, DIP). For a skeleton whose joint frames are
+    /// not the base frame use [`FingerSolution::pose_local_rotations`].
+    pub local_rotations_bs: [Quat; 3],
+    /// Fingertip position reached, world, metres.
+    pub tip_ws: Vec3,
+    /// Distance from `tip_ws` to the target, metres.
+    pub residual_m: f32,
+    /// Whether `residual_m ≤ 1e-5 m` (plus 1e-4 of the finger length).
+    pub reached: bool,
+}
+
+impl FingerSolution {
+    /// Local rotations to store in a [`crate::Pose`] for the MCP, PIP and DIP
+    /// joints, given their rest local rotations `rest_local` (parent_from_joint)
+    /// — assuming the base frame is the MCP's rest frame
+    /// (`world_from_base = world_from_parent(mcp) · rest_local(mcp)`) and that
+    /// the rest pose is the straight finger.
+    ///
+    /// Identity: the world rotation of joint j becomes
+    /// `B · d0 ⋯ dj · B⁻¹ · world_rest(j)` with `B` the base rotation and
+    /// `d` the base-frame rotations, i.e. `[r0·d0, d1·r1, r1⁻¹·d2·r1·r2]`.
+    pub fn pose_local_rotations(&self, rest_local: [Quat; 3]) -> [Quat; 3] {
+        let [r0, r1, r2] = rest_local;
+        let [d0, d1, d2] = self.local_rotations_bs;
+        [(r0 * d0).normalize(), (d1 * r1).normalize(), (r1.inverse() * d2 * r1 * r2).normalize()]
+    }
+}
+
+/// Tip position in the base frame for `angles` (forward kinematics of the
+/// model in the module docs).
+pub fn finger_tip_bs(chain: &FingerChain, angles: &FingerAngles) -> Vec3 {
+    let [d0, d1, d2] = rotations(chain, angles);
+    let [l0, l1, l2] = chain.segment_lengths_m;
+    let r = chain.rest_direction_bs;
+    d0 * (r * l0 + d1 * (r * l1 + d2 * (r * l2)))
+}
+
+fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
+    let a = chain.flexion_axis_bs;
+    let n = a.cross(chain.rest_direction_bs);
+    let mcp = Quat::from_axis_angle(n, g.mcp_abd) * Quat::from_axis_angle(a, g.mcp_flex);
+    [mcp, Quat::from_axis_angle(a, g.pip_flex), Quat::from_axis_angle(a, g.dip_flex)]
+}
+
+/// Solves the finger IK for `target_ws` (see the module docs).
+///
+/// `world_from_base` is the base frame (rigid: rotation + translation, the
+/// translation being the MCP position). Preconditions (`debug_assert!`):
+/// `flexion_axis_bs` and `rest_direction_bs` unit and orthogonal; limits
+/// ordered. Never returns NaN for finite inputs; a target at the MCP gives
+/// the most flexed pose with zero MCP angles (clamped into the limits).
+/// Targets within f32 rounding (4 ε of the coordinates' magnitude) of the
+/// straight finger's reach give exactly zero PIP/DIP flexion.
+pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &FingerLimits, target_ws: Vec3) -> FingerSolution {
+    debug_assert!(chain.flexion_axis_bs.dot(chain.rest_direction_bs).abs() < 1e-3, "axis ⟂ rest direction");
+    let clamp = |x: f32, (lo, hi): (f32, f32)| x.clamp(lo, hi.max(lo));
+    let k = chain.dip_per_pip;
+    let [l0, l1, l2] = chain.segment_lengths_m;
+    let dip_of = |pip: f32| clamp(k * pip, limits.dip_flex);
+    // Planar tip (x along r, y along n) for PIP angle θ.
+    let planar = |pip: f32| {
+        let d = dip_of(pip);
+        let (s1, c1) = pip.sin_cos();
+        let (s2, c2) = (pip + d).sin_cos();
+        (l0 + l1 * c1 + l2 * c2, l1 * s1 + l2 * s2)
+    };
+    let dist = |pip: f32| {
+        let (x, y) = planar(pip);
+        (x * x + y * y).sqrt()
+    };
+
+    let base_from_world = world_from_base.inverse();
+    let t = base_from_world.transform_point3(target_ws);
+    let d_target = t.length();
+
+    // 1. Flexion from distance: bisection on the monotone interval.
+    let lo = clamp(0.0, limits.pip_flex);
+    let hi = clamp(std::f32::consts::PI / (1.0 + k.max(0.0)), limits.pip_flex).max(lo);
+    // Near full reach D'(0) = 0, so a rounding error δ in the distance would
+    // show as a spurious flexion √(2δ/c); targets within the rounding of the
+    // base-frame transform of full reach count as at full reach.
+    let tol = 4.0 * f32::EPSILON * (target_ws.length() + Vec3::from(world_from_base.translation).length() + l0 + l1 + l2);
+    let pip = if d_target >= dist(lo) - tol {
+        lo
+    } else if d_target <= dist(hi) {
+        hi
+    } else {
+        let (mut a, mut b) = (lo, hi);
+        for _ in 0..40 {
+            let m = 0.5 * (a + b);
+            if dist(m) > d_target {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let dip = dip_of(pip);
+    let (px, py) = planar(pip);
+    let beta0 = py.atan2(px);
+
+    // 2. Yaw–pitch realignment of the tip direction with the target.
+    let r = chain.rest_direction_bs;
+    let a = chain.flexion_axis_bs;
+    let n = a.cross(r);
+    let (tr, ta, tn) = (t.dot(r), t.dot(a), t.dot(n));
+    let horiz = (tr * tr + ta * ta).sqrt();
+    let mut best: Option<(FingerAngles, f32)> = None;
+    let has_dir = try_unit(t).is_some();
+    let yaw_defined = horiz > 1e-9 * d_target.max(1e-30);
+    let branches: [(f32, f32); 2] = if has_dir {
+        let beta1 = tn.atan2(horiz);
+        let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
+        let beta2 = tn.atan2(-horiz);
+        let psi2 = if yaw_defined { wrap(psi1 + std::f32::consts::PI) } else { 0.0 };
+        [(beta1 - beta0, psi1), (beta2 - beta0, psi2)]
+    } else {
+        [(0.0, 0.0); 2]
+    };
+    for (phi, psi) in branches {
+        let angles = FingerAngles { mcp_flex: clamp(wrap(phi), limits.mcp_flex), mcp_abd: clamp(psi, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
+        let err = finger_tip_bs(chain, &angles).distance_squared(t);
+        if best.is_none_or(|(_, e)| err < e) {
+            best = Some((angles, err));
+        }
+    }
+    let (angles, _) = best.unwrap_or_default();
+    let tip_ws = world_from_base.transform_point3(finger_tip_bs(chain, &angles));
+    let residual_m = tip_ws.distance(target_ws);
+    FingerSolution {
+        angles,
+        local_rotations_bs: rotations(chain, &angles),
+        tip_ws,
+        residual_m,
+        reached: residual_m <= 1e-5 + 1e-4 * (l0 + l1 + l2),
+    }
+}
+
+/// Wraps an angle into (−π, π].
+fn wrap(x: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    let y = (x + PI).rem_euclid(TAU) - PI;
+    if y <= -PI {
+        y + TAU
+    } else {
+        y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::test_rng::Rng;
+
+    fn index_chain() -> FingerChain {
+        // An index finger pointing +X, flexing about −Z, so that
+        // n = a × r = (−Z) × X = −Y: the palm faces down (−Y).
+        FingerChain { segment_lengths_m: [0.045, 0.025, 0.02], flexion_axis_bs: -Vec3::Z, rest_direction_bs: Vec3::X, dip_per_pip: DIP_PER_PIP }
+    }
+
+    fn base(r: &mut Rng) -> Affine3A {
+        Affine3A::from_rotation_translation(r.quat(), r.vec3(1.0))
+    }
+
+    fn within(x: f32, (lo, hi): (f32, f32)) -> bool {
+        x >= lo - 1e-6 && x <= hi + 1e-6
+    }
+
+    fn sample_angles(r: &mut Rng, c: &FingerChain, l: &FingerLimits) -> FingerAngles {
+        let pip = r.range(l.pip_flex.0, l.pip_flex.1);
+        FingerAngles {
+            mcp_flex: r.range(l.mcp_flex.0, l.mcp_flex.1),
+            mcp_abd: r.range(l.mcp_abd.0, l.mcp_abd.1),
+            pip_flex: pip,
+            dip_flex: (c.dip_per_pip * pip).clamp(l.dip_flex.0, l.dip_flex.1),
+        }
+    }
+
+    #[test]
+    fn straight_ahead_at_full_length_is_zero_flexion() {
+        // The straight finger's tip is at base + (l0 + l1 + l2)·r; only
+        // all-zero angles put it there (D(θ) < L for θ > 0).
+        let mut r = Rng(31);
+        let c = index_chain();
+        for _ in 0..20 {
+            let w = base(&mut r);
+            let t = w.transform_point3(Vec3::X * 0.09);
+            let s = solve_finger(&w, &c, &FingerLimits::default(), t);
+            assert!(s.reached, "{}", s.residual_m);
+            let g = s.angles;
+            assert!(g.mcp_flex.abs() < 1e-4 && g.mcp_abd.abs() < 1e-4 && g.pip_flex.abs() < 1e-6 && g.dip_flex.abs() < 1e-6, "{g:?}");
+        }
+    }
+
+    #[test]
+    fn limits_never_exceeded() {
+        let mut r = Rng(32);
+        let c = index_chain();
+        for limits in [FingerLimits::default(), FingerLimits::thumb()] {
+            for _ in 0..3000 {
+                let w = base(&mut r);
+                let t = w.transform_point3(r.vec3(0.15));
+                let s = solve_finger(&w, &c, &limits, t);
+                let g = s.angles;
+                assert!(within(g.mcp_flex, limits.mcp_flex) && within(g.mcp_abd, limits.mcp_abd), "{g:?}");
+                assert!(within(g.pip_flex, limits.pip_flex) && within(g.dip_flex, limits.dip_flex), "{g:?}");
+                // Coupling holds exactly (clamped ⅔ rule).
+                assert!((g.dip_flex - (c.dip_per_pip * g.pip_flex).clamp(limits.dip_flex.0, limits.dip_flex.1)).abs() < 1e-6);
+                assert!(s.tip_ws.is_finite() && s.residual_m.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn reachable_targets_are_reached() {
+        // Targets made by FK of random in-limit angles are reachable by
+        // construction, so the solver must meet them (possibly with other
+        // angles: the yaw–pitch branch may differ).
+        let mut r = Rng(33);
+        let c = index_chain();
+        for limits in [FingerLimits::default(), FingerLimits::thumb()] {
+            for _ in 0..3000 {
+                let w = base(&mut r);
+                let g = sample_angles(&mut r, &c, &limits);
+                let t = w.transform_point3(finger_tip_bs(&c, &g));
+                let s = solve_finger(&w, &c, &limits, t);
+                assert!(s.residual_m < 1e-4, "{} {g:?} → {:?}", s.residual_m, s.angles);
+                assert!(s.reached);
+            }
+        }
+    }
+
+    #[test]
+    fn rotations_reproduce_the_tip() {
+        // Composing the returned base-frame rotations by hand must land on tip_ws.
+        let mut r = Rng(34);
+        let c = index_chain();
+        let [l0, l1, l2] = c.segment_lengths_m;
+        for _ in 0..200 {
+            let w = base(&mut r);
+            let s = solve_finger(&w, &c, &FingerLimits::default(), w.transform_point3(r.vec3(0.1)));
+            let [d0, d1, d2] = s.local_rotations_bs;
+            let x = c.rest_direction_bs;
+            let tip = d0 * (x * l0) + (d0 * d1) * (x * l1) + (d0 * d1 * d2) * (x * l2);
+            assert!(w.transform_point3(tip).distance(s.tip_ws) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn flexion_curls_towards_palm() {
+        // n = a × r = −Y is the palmar side: a target at L·n (L the full
+        // length) is met only by the straight finger flexed 90° at the MCP.
+        let c = index_chain();
+        let w = Affine3A::IDENTITY;
+        let s = solve_finger(&w, &c, &FingerLimits::default(), Vec3::new(0.0, -0.09, 0.0));
+        assert!(s.reached);
+        assert!((s.angles.mcp_flex - std::f32::consts::FRAC_PI_2).abs() < 1e-4 && s.angles.pip_flex.abs() < 1e-6);
+    }
+
+    #[test]
+    fn degenerate_targets_are_finite() {
+        let c = index_chain();
+        let w = Affine3A::from_translation(Vec3::new(0.2, 1.0, 0.0));
+        for t in [Vec3::new(0.2, 1.0, 0.0), Vec3::new(0.2, 0.95, 0.0), Vec3::new(50.0, 1.0, 0.0)] {
+            let s = solve_finger(&w, &c, &FingerLimits::default(), t);
+            assert!(s.tip_ws.is_finite() && s.local_rotations_bs.iter().all(|q| q.is_finite()));
+        }
+        // Zero-length segments.
+        let z = FingerChain { segment_lengths_m: [0.0; 3], ..c };
+        let s = solve_finger(&w, &z, &FingerLimits::default(), Vec3::ONE);
+        assert!(s.tip_ws.is_finite());
+    }
+
+    #[test]
+    fn pose_local_rotations_match_world_identity() {
+        // Check the documented identity on a 4-joint chain parent→MCP→PIP→DIP
+        // with arbitrary (straight-finger-consistent) rest rotations.
+        let mut r = Rng(35);
+        let c = index_chain();
+        for _ in 0..50 {
+            let parent = r.quat();
+            let rest = [r.quat(), r.quat(), r.quat()];
+            let s = solve_finger(&Affine3A::IDENTITY, &c, &FingerLimits::default(), r.vec3(0.08));
+            let local = s.pose_local_rotations(rest);
+            let b = parent * rest[0];
+            let world_rest = [b, b * rest[1], b * rest[1] * rest[2]];
+            let world_new = [parent * local[0], parent * local[0] * local[1], parent * local[0] * local[1] * local[2]];
+            let [d0, d1, d2] = s.local_rotations_bs;
+            let cum = [d0, d0 * d1, d0 * d1 * d2];
+            for j in 0..3 {
+                let want = b * cum[j] * b.inverse() * world_rest[j];
+                assert!(want.dot(world_new[j]).abs() > 1.0 - 1e-5, "joint {j}");
+            }
+        }
+    }
+}

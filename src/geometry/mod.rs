@@ -1,0 +1,31 @@
+//! Pure geometric primitives shared by the solver, the avatar generator and
+//! the evaluation: rotations between vectors and swing–twist
+//! ([`rotation`]), weighted quaternion averaging ([`quat_average`]),
+//! analytic two-bone IK ([`ik_two_bone`]), limited finger IK
+//! ([`ik_finger`]), linear blend skinning ([`skinning`]), point–triangle and
+//! point–mesh distance with a BVH ([`point_mesh`]) and generalised winding
+//! numbers ([`winding`]).
+//!
+//! Everything here is allocation-free in its per-frame entry points (set-up
+//! functions that allocate say so), never panics on degenerate geometry
+//! (zero-length vectors, coincident points) and returns finite values for
+//! finite inputs. Conventions: metres, radians, right-handed, +Y up.
+
+pub mod ik_finger;
+pub mod ik_two_bone;
+pub mod point_mesh;
+pub mod quat_average;
+pub mod rotation;
+pub mod skinning;
+pub mod winding;
+
+#[cfg(test)]
+pub(crate) mod test_rng;
+
+pub use ik_finger::{solve_finger, FingerAngles, FingerChain, FingerLimits, FingerSolution};
+pub use ik_two_bone::{apply_two_bone, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions, TwoBoneSolution};
+pub use point_mesh::{closest_point_on_triangle, closest_point_brute_force, MeshHit, TriangleBvh};
+pub use quat_average::{average_two, weighted_average, QuatAccumulator};
+pub use rotation::{rotation_between, swing_twist};
+pub use skinning::{inverse_rest_world, skin_matrices, skin_mesh, skin_positions};
+pub use winding::{triangle_solid_angle, winding_number};

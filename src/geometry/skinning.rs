@@ -1,0 +1,245 @@
+//! Linear blend skinning of [`Avatar`] meshes, with the convention of
+//! [`crate::avatar`]: a bind-pose vertex `v` (model space) moves to
+//! `Σ_k w_k · world_from_joint_k · rest_world_k⁻¹ · v`.
+//!
+//! Per frame: [`skin_matrices`] once per pose (`skin_from_bind_k =
+//! world_from_joint_k · rest_world_k⁻¹`), then [`skin_positions`] per mesh;
+//! both are allocation-free. [`skin_mesh`] is the allocating convenience.
+
+use glam::{Affine3A, Vec3};
+
+use crate::avatar::{Avatar, Mesh, MeshBinding};
+use crate::error::{Error, Result};
+use crate::skeleton::Skeleton;
+
+/// `rest_world⁻¹` for every joint (set-up: allocates; compute once per
+/// skeleton). Joints with a singular rest transform (zero scale, rejected
+/// by most readers) get the identity.
+pub fn inverse_rest_world(skeleton: &Skeleton) -> Vec<Affine3A> {
+    skeleton
+        .rest_world_vec()
+        .iter()
+        .map(|m| if m.matrix3.determinant().abs() > 1e-30 { m.inverse() } else { Affine3A::IDENTITY })
+        .collect()
+}
+
+/// `skin_from_bind[k] = world_from_joint[k] · inverse_rest_world[k]`.
+///
+/// Identity: in the rest pose (`world_from_joint = rest_world`) every matrix
+/// is the identity (to rounding).
+///
+/// # Panics
+/// If the three slices differ in length.
+pub fn skin_matrices(world_from_joint: &[Affine3A], inverse_rest_world: &[Affine3A], skin_from_bind: &mut [Affine3A]) {
+    assert!(
+        world_from_joint.len() == inverse_rest_world.len() && skin_from_bind.len() == world_from_joint.len(),
+        "one matrix per joint"
+    );
+    for ((out, w), inv) in skin_from_bind.iter_mut().zip(world_from_joint).zip(inverse_rest_world) {
+        *out = *w * *inv;
+    }
+}
+
+/// Skins `mesh`'s bind positions with `skin_from_bind` (from
+/// [`skin_matrices`]) into `out_positions` (world, metres). Allocation-free.
+///
+/// `Skinned`: weighted sum of the four transformed positions (weights are
+/// used as stored; the avatar invariant is that they sum to 1). `Rigid`:
+/// `skin_from_bind[joint] · v`. `Static`: copies the bind positions.
+///
+/// Errors (nothing is panicked on, since meshes come from files): a joint
+/// index out of range of `skin_from_bind`, or `out_positions` / the binding
+/// not having one entry per vertex; the context names the mesh.
+pub fn skin_positions(mesh: &Mesh, skin_from_bind: &[Affine3A], out_positions: &mut [Vec3]) -> Result<()> {
+    let ctx = || format!("mesh '{}'", mesh.name);
+    if out_positions.len() != mesh.positions.len() {
+        return Err(Error::invalid(ctx(), format!("output has {} positions, mesh has {}", out_positions.len(), mesh.positions.len())));
+    }
+    match &mesh.binding {
+        MeshBinding::Static => out_positions.copy_from_slice(&mesh.positions),
+        MeshBinding::Rigid { joint } => {
+            let m = skin_from_bind
+                .get(*joint)
+                .ok_or_else(|| Error::invalid(ctx(), format!("rigid joint {joint} out of range ({} joints)", skin_from_bind.len())))?;
+            for (o, v) in out_positions.iter_mut().zip(&mesh.positions) {
+                *o = m.transform_point3(*v);
+            }
+        }
+        MeshBinding::Skinned { joints, weights } => {
+            if joints.len() != mesh.positions.len() || weights.len() != mesh.positions.len() {
+                return Err(Error::invalid(ctx(), "skin joints/weights do not have one entry per vertex"));
+            }
+            for (i, (o, v)) in out_positions.iter_mut().zip(&mesh.positions).enumerate() {
+                let mut acc = Vec3::ZERO;
+                for s in 0..4 {
+                    let w = weights[i][s];
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let j = joints[i][s] as usize;
+                    let m = skin_from_bind.get(j).ok_or_else(|| {
+                        Error::invalid(ctx(), format!("vertex {i} uses joint {j}, out of range ({} joints)", skin_from_bind.len()))
+                    })?;
+                    acc += m.transform_point3(*v) * w;
+                }
+                *o = acc;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Skins mesh `mesh_index` of `avatar` for the pose whose FK is
+/// `world_from_joint` (one per skeleton joint) into `out_positions`.
+///
+/// Convenience for set-up and tests: it allocates the inverse rest
+/// matrices and skin matrices on every call; per frame use
+/// [`skin_matrices`] + [`skin_positions`]. Errors as [`skin_positions`],
+/// plus an out-of-range mesh index or a wrong number of joint transforms.
+pub fn skin_mesh(avatar: &Avatar, mesh_index: usize, world_from_joint: &[Affine3A], out_positions: &mut [Vec3]) -> Result<()> {
+    let mesh = avatar
+        .meshes
+        .get(mesh_index)
+        .ok_or_else(|| Error::invalid(format!("avatar '{}'", avatar.name), format!("mesh {mesh_index} out of range ({} meshes)", avatar.meshes.len())))?;
+    if world_from_joint.len() != avatar.skeleton.len() {
+        return Err(Error::invalid(
+            format!("avatar '{}'", avatar.name),
+            format!("{} joint transforms for {} joints", world_from_joint.len(), avatar.skeleton.len()),
+        ));
+    }
+    let inv = inverse_rest_world(&avatar.skeleton);
+    let mut skin = vec![Affine3A::IDENTITY; inv.len()];
+    skin_matrices(world_from_joint, &inv, &mut skin);
+    skin_positions(mesh, &skin, out_positions)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Pose, Transform};
+    use crate::take::SourceFormat;
+    use glam::Quat;
+    use std::f32::consts::FRAC_PI_2;
+
+    /// Root at the origin, child joint 1 m up with a rotated rest frame.
+    fn avatar(binding: MeshBinding, positions: Vec<Vec3>) -> Avatar {
+        let skeleton = Skeleton::new(
+            vec!["root".into(), "child".into()],
+            vec![None, Some(0)],
+            vec![Transform::IDENTITY, Transform::from_rotation_translation(Quat::from_rotation_x(0.3), Vec3::Y)],
+        )
+        .unwrap();
+        let n = positions.len();
+        let mesh = Mesh {
+            name: "m".into(),
+            positions,
+            normals: vec![Vec3::Y; n],
+            uvs: vec![],
+            indices: vec![],
+            binding,
+            material: None,
+            regions: vec![],
+        };
+        Avatar {
+            name: "a".into(),
+            format: SourceFormat::Gltf,
+            skeleton,
+            node_of_joint: vec![0, 1],
+            meshes: vec![mesh],
+            materials: vec![],
+            images: vec![],
+            humanoid_hints: vec![],
+            animations: vec![],
+            warnings: vec![],
+        }
+    }
+
+    fn fk(a: &Avatar, pose: &Pose) -> Vec<Affine3A> {
+        let mut w = vec![Affine3A::IDENTITY; a.skeleton.len()];
+        a.skeleton.world_transforms(pose, &mut w);
+        w
+    }
+
+    fn rotated_child(a: &Avatar) -> Pose {
+        let mut pose = Pose::rest(&a.skeleton);
+        pose.local_rotations[1] = pose.local_rotations[1] * Quat::from_rotation_z(FRAC_PI_2);
+        pose
+    }
+
+    const PTS: [Vec3; 3] = [Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.5, 1.0, 0.3)];
+
+    #[test]
+    fn rest_pose_returns_bind_positions() {
+        // world_from_joint = rest_world makes every skin matrix the identity.
+        let binding = MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.3, 0.7, 0.0, 0.0]; 3] };
+        let a = avatar(binding, PTS.to_vec());
+        let mut out = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &fk(&a, &Pose::rest(&a.skeleton)), &mut out).unwrap();
+        for (o, p) in out.iter().zip(PTS) {
+            assert!(o.abs_diff_eq(p, 1e-6));
+        }
+    }
+
+    #[test]
+    fn fully_weighted_vertices_rotate_exactly() {
+        // Rotating the child by 90° about its own Z, composed after its rest
+        // rotation Rx(0.3), is the world rotation W = Rx(0.3)·Rz(90°)·Rx(0.3)⁻¹
+        // about the child's position (0, 1, 0): v' = (0,1,0) + W (v − (0,1,0)).
+        let a = avatar(MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let mut out = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &fk(&a, &rotated_child(&a)), &mut out).unwrap();
+        let rest = Quat::from_rotation_x(0.3);
+        let w = rest * Quat::from_rotation_z(FRAC_PI_2) * rest.inverse();
+        for (o, p) in out.iter().zip(PTS) {
+            assert!(o.abs_diff_eq(Vec3::Y + w * (p - Vec3::Y), 1e-5), "{o} {p}");
+        }
+    }
+
+    #[test]
+    fn half_weights_blend_linearly() {
+        // LBS is linear in the weights: 0.5/0.5 gives the midpoint of the
+        // two single-joint results (root static here, so of v and the rotated v).
+        let mut a = avatar(MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let w = fk(&a, &rotated_child(&a));
+        let mut half = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &w, &mut half).unwrap();
+        a.meshes[0].binding = MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] };
+        let mut full = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &w, &mut full).unwrap();
+        for i in 0..3 {
+            assert!(half[i].abs_diff_eq((PTS[i] + full[i]) * 0.5, 1e-5));
+        }
+    }
+
+    #[test]
+    fn rigid_and_static_bindings() {
+        // Rigid on the child moves exactly like a fully weighted vertex;
+        // static ignores the pose.
+        let mut a = avatar(MeshBinding::Rigid { joint: 1 }, PTS.to_vec());
+        let w = fk(&a, &rotated_child(&a));
+        let mut rigid = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &w, &mut rigid).unwrap();
+        a.meshes[0].binding = MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] };
+        let mut skinned = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &w, &mut skinned).unwrap();
+        assert!(rigid.iter().zip(&skinned).all(|(x, y)| x.abs_diff_eq(*y, 1e-6)));
+        a.meshes[0].binding = MeshBinding::Static;
+        let mut st = vec![Vec3::ZERO; 3];
+        skin_mesh(&a, 0, &w, &mut st).unwrap();
+        assert_eq!(st, PTS.to_vec());
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let a = avatar(MeshBinding::Rigid { joint: 9 }, PTS.to_vec());
+        let w = fk(&a, &Pose::rest(&a.skeleton));
+        let mut out = vec![Vec3::ZERO; 3];
+        let e = skin_mesh(&a, 0, &w, &mut out).unwrap_err();
+        assert!(e.to_string().contains("mesh 'm'") && e.to_string().contains("9"), "{e}");
+        assert!(skin_mesh(&a, 3, &w, &mut out).is_err());
+        assert!(skin_mesh(&a, 0, &w[..1], &mut out).is_err());
+        assert!(skin_mesh(&a, 0, &w, &mut out[..2]).is_err());
+        let b = avatar(MeshBinding::Skinned { joints: vec![[0, 7, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] }, PTS.to_vec());
+        assert!(skin_mesh(&b, 0, &w, &mut out).is_err());
+    }
+}
