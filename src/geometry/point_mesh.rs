@@ -113,14 +113,29 @@ const STACK: usize = 64;
 /// One BVH node: an axis-aligned box and either two children or a range of
 /// triangles.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Node {
-    min: Vec3,
-    max: Vec3,
+pub(super) struct Node {
+    pub(super) min: Vec3,
+    pub(super) max: Vec3,
     /// Leaf: first entry in `order`; inner: index of the left child (the
     /// right child is `left + 1`).
-    start: u32,
+    pub(super) start: u32,
     /// Leaf: number of triangles (> 0); inner: 0.
-    count: u32,
+    pub(super) count: u32,
+}
+
+/// First-order (dipole) summary of a node's triangles for the fast
+/// winding number ([`TriangleBvh::winding_number_fast`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Dipole {
+    /// Σ of the triangles' area vectors ½ (b − a) × (c − a), m².
+    pub(super) area_vec: Vec3,
+    /// Area-weighted centroid (the box centre if the area is zero).
+    pub(super) centre: Vec3,
+    /// Distance from `centre` to the farthest box corner, metres: every
+    /// triangle of the node lies within it.
+    pub(super) radius: f32,
+    /// Σ of the triangle areas, m².
+    pub(super) area: f32,
 }
 
 /// A bounding-volume hierarchy over the triangles of one mesh pose, for
@@ -134,9 +149,11 @@ struct Node {
 /// [`closest_point_brute_force`] (the same triangle unless two are tied).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleBvh {
-    nodes: Vec<Node>,
+    pub(super) nodes: Vec<Node>,
+    /// One per node.
+    pub(super) dipoles: Vec<Dipole>,
     /// Triangle vertices in leaf order.
-    triangles: Vec<[Vec3; 3]>,
+    pub(super) triangles: Vec<[Vec3; 3]>,
     /// Original triangle index of each entry of `triangles`.
     order: Vec<u32>,
     /// Build scratch: centroid of each original triangle.
@@ -164,6 +181,7 @@ impl TriangleBvh {
     pub fn rebuild(&mut self, positions: &[Vec3], indices: &[u32]) {
         let n = indices.len() / 3;
         self.nodes.clear();
+        self.dipoles.clear();
         self.triangles.clear();
         self.order.clear();
         self.centroids.clear();
@@ -218,6 +236,35 @@ impl TriangleBvh {
         }
         let order = &self.order;
         self.triangles.extend(order.iter().map(|&t| tri(positions, indices, t as usize)));
+        self.build_dipoles();
+    }
+
+    /// Fills `dipoles` bottom-up (children come after their parent).
+    fn build_dipoles(&mut self) {
+        self.dipoles.resize(self.nodes.len(), Dipole::default());
+        for ni in (0..self.nodes.len()).rev() {
+            let n = self.nodes[ni];
+            let (mut area_vec, mut weighted, mut area) = (Vec3::ZERO, Vec3::ZERO, 0.0f32);
+            if n.count > 0 {
+                for [a, b, c] in &self.triangles[n.start as usize..(n.start + n.count) as usize] {
+                    let v = (*b - *a).cross(*c - *a) * 0.5;
+                    let ar = v.length();
+                    area_vec += v;
+                    weighted += (*a + *b + *c) / 3.0 * ar;
+                    area += ar;
+                }
+            } else {
+                for child in [n.start as usize, n.start as usize + 1] {
+                    let d = self.dipoles[child];
+                    area_vec += d.area_vec;
+                    weighted += d.centre * d.area;
+                    area += d.area;
+                }
+            }
+            let centre = if area > 0.0 { weighted / area } else { (n.min + n.max) * 0.5 };
+            let far = (centre - n.min).abs().max((n.max - centre).abs());
+            self.dipoles[ni] = Dipole { area_vec, centre, radius: far.length(), area };
+        }
     }
 
     /// Number of triangles indexed.
