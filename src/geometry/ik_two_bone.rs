@@ -379,4 +379,23 @@ mod tests {
             assert!(pos(&w2, 3).distance(s.mid_ws) < 1e-4);
         }
     }
+
+    #[test]
+    fn invariant_under_rigid_motion_and_scale() {
+        // Moving, rotating and uniformly scaling the whole problem moves the
+        // solution the same way: positions map by x → k·R x + o, world deltas
+        // conjugate by R (q → R q R⁻¹).
+        let mut r = Rng(23);
+        for _ in 0..300 {
+            let i = input(r.vec3(1.0), r.vec3(1.0), r.vec3(1.0), r.vec3(1.5), r.vec3(1.5));
+            let (rot, o, k) = (r.quat(), r.vec3(3.0), r.range(0.2, 3.0));
+            let m = |x: Vec3| rot * x * k + o;
+            let j = input(m(i.root_ws), m(i.mid_ws), m(i.end_ws), m(i.target_ws), m(i.pole_ws));
+            let (s, t) = (solve_two_bone(&i, &TwoBoneOptions::default()), solve_two_bone(&j, &TwoBoneOptions::default()));
+            let tol = 1e-3 * (1.0 + k + o.length());
+            assert!(m(s.end_ws).distance(t.end_ws) < tol && m(s.mid_ws).distance(t.mid_ws) < tol);
+            assert!((rot * s.root_delta_ws * rot.inverse()).dot(t.root_delta_ws).abs() > 1.0 - 1e-4);
+            assert_eq!(s.reached, t.reached);
+        }
+    }
 }

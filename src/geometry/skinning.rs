@@ -6,7 +6,7 @@
 //! world_from_joint_k · rest_world_k⁻¹`), then [`skin_positions`] per mesh;
 //! both are allocation-free. [`skin_mesh`] is the allocating convenience.
 
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Mat3A, Vec3};
 
 use crate::avatar::{Avatar, Mesh, MeshBinding};
 use crate::error::{Error, Result};
@@ -89,6 +89,59 @@ pub fn skin_positions(mesh: &Mesh, skin_from_bind: &[Affine3A], out_positions: &
     Ok(())
 }
 
+/// Skins `mesh`'s bind normals with `skin_from_bind` into `out_normals`
+/// (unit, world). Allocation-free.
+///
+/// Each normal is transformed by the inverse transpose of the blended
+/// linear part `L = Σ w_k L_k` (computed as the cofactor matrix times
+/// sign(det L), which avoids a division and is exact for rotations and
+/// uniform scales), then normalised; a normal that degenerates (L singular)
+/// keeps its bind value. Errors as [`skin_positions`].
+pub fn skin_normals(mesh: &Mesh, skin_from_bind: &[Affine3A], out_normals: &mut [Vec3]) -> Result<()> {
+    let ctx = || format!("mesh '{}'", mesh.name);
+    if out_normals.len() != mesh.normals.len() {
+        return Err(Error::invalid(ctx(), format!("output has {} normals, mesh has {}", out_normals.len(), mesh.normals.len())));
+    }
+    let transform = |l: Mat3A, n: Vec3| {
+        let cof = Mat3A::from_cols(l.y_axis.cross(l.z_axis), l.z_axis.cross(l.x_axis), l.x_axis.cross(l.y_axis));
+        let v = cof * n * l.determinant().signum();
+        let len = v.length();
+        if len > 1e-20 && len.is_finite() { v / len } else { n }
+    };
+    match &mesh.binding {
+        MeshBinding::Static => out_normals.copy_from_slice(&mesh.normals),
+        MeshBinding::Rigid { joint } => {
+            let m = skin_from_bind
+                .get(*joint)
+                .ok_or_else(|| Error::invalid(ctx(), format!("rigid joint {joint} out of range ({} joints)", skin_from_bind.len())))?;
+            for (o, n) in out_normals.iter_mut().zip(&mesh.normals) {
+                *o = transform(m.matrix3, *n);
+            }
+        }
+        MeshBinding::Skinned { joints, weights } => {
+            if joints.len() != mesh.normals.len() || weights.len() != mesh.normals.len() {
+                return Err(Error::invalid(ctx(), "skin joints/weights do not have one entry per vertex"));
+            }
+            for (i, (o, n)) in out_normals.iter_mut().zip(&mesh.normals).enumerate() {
+                let mut l = Mat3A::ZERO;
+                for s in 0..4 {
+                    let w = weights[i][s];
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let j = joints[i][s] as usize;
+                    let m = skin_from_bind.get(j).ok_or_else(|| {
+                        Error::invalid(ctx(), format!("vertex {i} uses joint {j}, out of range ({} joints)", skin_from_bind.len()))
+                    })?;
+                    l += m.matrix3 * w;
+                }
+                *o = transform(l, *n);
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Skins mesh `mesh_index` of `avatar` for the pose whose FK is
 /// `world_from_joint` (one per skeleton joint) into `out_positions`.
 ///
@@ -162,7 +215,7 @@ mod tests {
 
     fn rotated_child(a: &Avatar) -> Pose {
         let mut pose = Pose::rest(&a.skeleton);
-        pose.local_rotations[1] = pose.local_rotations[1] * Quat::from_rotation_z(FRAC_PI_2);
+        pose.local_rotations[1] *= Quat::from_rotation_z(FRAC_PI_2);
         pose
     }
 
@@ -241,5 +294,30 @@ mod tests {
         assert!(skin_mesh(&a, 0, &w, &mut out[..2]).is_err());
         let b = avatar(MeshBinding::Skinned { joints: vec![[0, 7, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] }, PTS.to_vec());
         assert!(skin_mesh(&b, 0, &w, &mut out).is_err());
+    }
+
+    #[test]
+    fn normals_follow_rotation_and_stay_perpendicular_under_scale() {
+        // A fully weighted normal rotates with the joint (W from the
+        // rotation test). Under a non-uniform scale S the inverse transpose
+        // keeps normals perpendicular to transformed tangents:
+        // (S⁻ᵀ n)·(S t) = n·t = 0.
+        let a = avatar(MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let w = fk(&a, &rotated_child(&a));
+        let inv = inverse_rest_world(&a.skeleton);
+        let mut skin = vec![Affine3A::IDENTITY; 2];
+        skin_matrices(&w, &inv, &mut skin);
+        let mut out = vec![Vec3::ZERO; 3];
+        skin_normals(&a.meshes[0], &skin, &mut out).unwrap();
+        let rest = Quat::from_rotation_x(0.3);
+        let rot = rest * Quat::from_rotation_z(FRAC_PI_2) * rest.inverse();
+        assert!(out.iter().all(|n| n.abs_diff_eq(rot * Vec3::Y, 1e-5)));
+        let scaled = [Affine3A::from_scale(Vec3::new(2.0, 0.5, 1.0)); 2];
+        let mut m = a.meshes[0].clone();
+        m.normals = vec![Vec3::new(1.0, 1.0, 0.0).normalize(); 3];
+        skin_normals(&m, &scaled, &mut out).unwrap();
+        let tangent = Vec3::new(1.0, -1.0, 0.0);
+        assert!(out[0].dot(scaled[0].transform_vector3(tangent)).abs() < 1e-6 && (out[0].length() - 1.0).abs() < 1e-6);
+        assert!(skin_normals(&m, &scaled, &mut out[..1]).is_err());
     }
 }

@@ -21,7 +21,7 @@
 
 use glam::{DVec3, Vec3};
 
-use super::point_mesh::TriangleBvh;
+use super::point_mesh::{MeshHit, TriangleBvh};
 
 /// Signed solid angle (steradians, in (−2π, 2π)) of triangle `(a, b, c)`
 /// seen from `p`, by van Oosterom & Strackee (1983):
@@ -101,6 +101,30 @@ impl TriangleBvh {
             }
         }
         (sum / (4.0 * std::f64::consts::PI)) as f32
+    }
+
+    /// Exact generalised winding number over the BVH's triangles (as
+    /// [`winding_number`] on the mesh it was built from). O(T).
+    pub fn winding_number_exact(&self, p: Vec3) -> f32 {
+        let pd = p.as_dvec3();
+        let sum: f64 = self.triangles.iter().map(|[a, b, c]| solid_angle_f64(a.as_dvec3() - pd, b.as_dvec3() - pd, c.as_dvec3() - pd)).sum();
+        (sum / (4.0 * std::f64::consts::PI)) as f32
+    }
+
+    /// Signed distance from `p` to the mesh, metres: negative inside
+    /// (winding number > ½), with the closest point. The winding number is
+    /// the fast one (β = 3), recomputed exactly when it lies within 0.1 of ½,
+    /// so the sign is that of the exact test wherever the fast error (< 0.02,
+    /// see [`TriangleBvh::winding_number_fast`]) could matter. `None` for an
+    /// empty mesh.
+    pub fn signed_distance(&self, p: Vec3) -> Option<(f32, MeshHit)> {
+        let hit = self.closest_point(p)?;
+        let mut w = self.winding_number_fast(p, 3.0);
+        if (w - 0.5).abs() < 0.1 {
+            w = self.winding_number_exact(p);
+        }
+        let d = hit.distance();
+        Some((if w > 0.5 { -d } else { d }, hit))
     }
 }
 
@@ -222,5 +246,24 @@ mod tests {
             }
         }
         assert_eq!(TriangleBvh::new(&[], &[]).winding_number_fast(Vec3::ZERO, 2.0), 0.0);
+    }
+
+    #[test]
+    fn signed_distance_of_a_box_is_analytic() {
+        // A box is exact as 12 triangles: signed distance = the box SDF,
+        // max-norm inside (negative), Euclidean outside.
+        let h = Vec3::new(0.4, 0.7, 0.3);
+        let (v, idx) = cuboid(h);
+        let bvh = TriangleBvh::new(&v, &idx);
+        let mut r = Rng(53);
+        for _ in 0..500 {
+            let p = r.vec3(1.2);
+            let q = p.abs() - h;
+            let sdf = q.max(Vec3::ZERO).length() + q.max_element().min(0.0);
+            let (d, _) = bvh.signed_distance(p).unwrap();
+            assert!((d - sdf).abs() < 1e-5, "{p}: {d} vs {sdf}");
+            assert!((bvh.winding_number_exact(p) - winding_number(&v, &idx, p)).abs() < 1e-6);
+        }
+        assert!(TriangleBvh::new(&[], &[]).signed_distance(Vec3::ZERO).is_none());
     }
 }
