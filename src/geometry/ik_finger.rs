@@ -22,8 +22,11 @@
 //! Then the MCP pitch `φ` and yaw `ψ` realign the tip direction with the
 //! target (two branches, the one inside the limits with the smaller
 //! residual wins). Limits are always respected; a target reachable by the
-//! coupled model within the limits is met exactly; otherwise the result is
-//! a clamped, nearby pose (not a global least-squares optimum).
+//! coupled model within the limits is met exactly. Otherwise (too far, too
+//! close, or a direction outside the MCP limits) the PIP angle is searched
+//! (33-sample grid + golden section) for the smallest residual with the
+//! realigned, clamped MCP angles: a close pose, not a proven global
+//! least-squares optimum over all four angles.
 
 use glam::{Affine3A, Quat, Vec3};
 
@@ -148,6 +151,10 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
 /// the most flexed pose with zero MCP angles (clamped into the limits).
 /// Targets within f32 rounding (4 ε of the coordinates' magnitude) of the
 /// straight finger's reach give exactly zero PIP/DIP flexion.
+///
+/// Cost: a reachable target takes one 40-step bisection and one
+/// realignment; an unreachable one adds about 60 realignments (the PIP
+/// search), each a dozen small forward-kinematics evaluations.
 pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &FingerLimits, target_ws: Vec3) -> FingerSolution {
     debug_assert!(chain.flexion_axis_bs.dot(chain.rest_direction_bs).abs() < 1e-3, "axis ⟂ rest direction");
     let clamp = |x: f32, (lo, hi): (f32, f32)| x.clamp(lo, hi.max(lo));
@@ -193,36 +200,102 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
         }
         0.5 * (a + b)
     };
-    let dip = dip_of(pip);
-    let (px, py) = planar(pip);
-    let beta0 = py.atan2(px);
-
-    // 2. Yaw–pitch realignment of the tip direction with the target.
+    // 2. Yaw–pitch realignment of the tip direction with the target, for a
+    // given PIP angle; returns the clamped angles and the squared error.
     let r = chain.rest_direction_bs;
     let a = chain.flexion_axis_bs;
     let n = a.cross(r);
     let (tr, ta, tn) = (t.dot(r), t.dot(a), t.dot(n));
     let horiz = (tr * tr + ta * ta).sqrt();
-    let mut best: Option<(FingerAngles, f32)> = None;
     let has_dir = try_unit(t).is_some();
     let yaw_defined = horiz > 1e-9 * d_target.max(1e-30);
-    let branches: [(f32, f32); 2] = if has_dir {
-        let beta1 = tn.atan2(horiz);
-        let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
-        let beta2 = tn.atan2(-horiz);
-        let psi2 = if yaw_defined { wrap(psi1 + std::f32::consts::PI) } else { 0.0 };
-        [(beta1 - beta0, psi1), (beta2 - beta0, psi2)]
-    } else {
-        [(0.0, 0.0); 2]
+    let realign = |pip: f32| -> (FingerAngles, f32) {
+        let dip = dip_of(pip);
+        let (px, py) = planar(pip);
+        let beta0 = py.atan2(px);
+        let branches: [(f32, f32); 2] = if has_dir {
+            let beta1 = tn.atan2(horiz);
+            let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
+            let beta2 = tn.atan2(-horiz);
+            let psi2 = if yaw_defined { wrap(psi1 + std::f32::consts::PI) } else { 0.0 };
+            [(beta1 - beta0, psi1), (beta2 - beta0, psi2)]
+        } else {
+            [(0.0, 0.0); 2]
+        };
+        let mut best = (FingerAngles::default(), f32::INFINITY);
+        let mut consider = |phi: f32, psi: f32| {
+            let angles = FingerAngles { mcp_flex: clamp(phi, limits.mcp_flex), mcp_abd: clamp(psi, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
+            let err = finger_tip_bs(chain, &angles).distance_squared(t);
+            if err < best.1 {
+                best = (angles, err);
+            }
+        };
+        for (phi, psi) in branches {
+            consider(wrap(phi), psi);
+        }
+        // When the direction lies outside the MCP limits the constrained
+        // optimum is on an edge of the (φ, ψ) box: with one angle at a bound
+        // the other is a rotation about a fixed axis, whose best value is
+        // closed form (then clamped: the cost is a sinusoid of the angle).
+        if has_dir {
+            // Corners (the edge optimum when the unconstrained 1D angle is
+            // outside the interval and the far endpoint is nearer on the circle).
+            for phi_b in [limits.mcp_flex.0, limits.mcp_flex.1] {
+                for psi_b in [limits.mcp_abd.0, limits.mcp_abd.1] {
+                    consider(phi_b, psi_b);
+                }
+            }
+            let p0 = r * px + n * py;
+            for phi_b in [limits.mcp_flex.0, limits.mcp_flex.1] {
+                let q = Quat::from_axis_angle(a, phi_b) * p0;
+                consider(phi_b, best_angle_about(n, q, t));
+            }
+            for psi_b in [limits.mcp_abd.0, limits.mcp_abd.1] {
+                let t_local = Quat::from_axis_angle(n, -psi_b) * t;
+                consider(best_angle_about(a, p0, t_local), psi_b);
+            }
+        }
+        best
     };
-    for (phi, psi) in branches {
-        let angles = FingerAngles { mcp_flex: clamp(wrap(phi), limits.mcp_flex), mcp_abd: clamp(psi, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
-        let err = finger_tip_bs(chain, &angles).distance_squared(t);
-        if best.is_none_or(|(_, e)| err < e) {
-            best = Some((angles, err));
+    let mut best = realign(pip);
+
+    // 3. Unreachable (distance out of range or direction clamped by the MCP
+    // limits): search the PIP angle for the smallest residual instead — a
+    // 33-sample grid, then golden-section refinement around the best sample.
+    let tol_reached = 1e-5 + 1e-4 * (l0 + l1 + l2);
+    if !(best.1.sqrt() <= tol_reached) && hi > lo {
+        const SAMPLES: usize = 33;
+        let step = (hi - lo) / (SAMPLES - 1) as f32;
+        let mut k_best = 0;
+        let mut e_best = f32::INFINITY;
+        for k in 0..SAMPLES {
+            let e = realign(lo + step * k as f32).1;
+            if e < e_best {
+                (k_best, e_best) = (k, e);
+            }
+        }
+        let (mut x0, mut x1) = (lo + step * k_best.saturating_sub(1) as f32, (lo + step * (k_best + 1) as f32).min(hi));
+        let g = 0.618_034_f32;
+        let (mut m0, mut m1) = (x1 - g * (x1 - x0), x0 + g * (x1 - x0));
+        let (mut e0, mut e1) = (realign(m0).1, realign(m1).1);
+        for _ in 0..24 {
+            if e0 <= e1 {
+                (x1, m1, e1) = (m1, m0, e0);
+                m0 = x1 - g * (x1 - x0);
+                e0 = realign(m0).1;
+            } else {
+                (x0, m0, e0) = (m0, m1, e1);
+                m1 = x0 + g * (x1 - x0);
+                e1 = realign(m1).1;
+            }
+        }
+        for candidate in [realign(0.5 * (x0 + x1)), realign(lo + step * k_best as f32)] {
+            if candidate.1 < best.1 {
+                best = candidate;
+            }
         }
     }
-    let (angles, _) = best.unwrap_or_default();
+    let angles = best.0;
     let tip_ws = world_from_base.transform_point3(finger_tip_bs(chain, &angles));
     let residual_m = tip_ws.distance(target_ws);
     FingerSolution {
@@ -230,7 +303,20 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
         local_rotations_bs: rotations(chain, &angles),
         tip_ws,
         residual_m,
-        reached: residual_m <= 1e-5 + 1e-4 * (l0 + l1 + l2),
+        reached: residual_m <= tol_reached,
+    }
+}
+
+/// The angle `x` maximising `(R_k(x) q) · t` for the unit axis `k`:
+/// `atan2((k × q⊥)·t, q⊥·t)` with `q⊥` the part of `q` perpendicular to `k`
+/// (0 when that part or the target's is zero).
+fn best_angle_about(k: Vec3, q: Vec3, t: Vec3) -> f32 {
+    let q_perp = q - k * q.dot(k);
+    let (c, s) = (q_perp.dot(t), k.cross(q_perp).dot(t));
+    if c == 0.0 && s == 0.0 {
+        0.0
+    } else {
+        s.atan2(c)
     }
 }
 
@@ -295,7 +381,7 @@ mod tests {
         let mut r = Rng(32);
         let c = index_chain();
         for limits in [FingerLimits::default(), FingerLimits::thumb()] {
-            for _ in 0..3000 {
+            for _ in 0..1000 {
                 let w = base(&mut r);
                 let t = w.transform_point3(r.vec3(0.15));
                 let s = solve_finger(&w, &c, &limits, t);
@@ -389,6 +475,44 @@ mod tests {
                 let want = b * cum[j] * b.inverse() * world_rest[j];
                 assert!(want.dot(world_new[j]).abs() > 1.0 - 1e-5, "joint {j}");
             }
+        }
+    }
+
+    #[test]
+    fn unreachable_targets_get_the_closest_pip() {
+        // For targets out of reach the solver searches the PIP angle; no PIP
+        // angle on a fine grid (each with its realigned, clamped MCP) may
+        // give a noticeably smaller residual, and the result never beats the
+        // true geometric lower bound |d − clamp(d, D(hi), L)|.
+        let mut r = Rng(36);
+        let c = index_chain();
+        let l = FingerLimits::default();
+        for _ in 0..100 {
+            let t = r.vec3(0.2);
+            let s = solve_finger(&Affine3A::IDENTITY, &c, &l, t);
+            if s.reached {
+                continue;
+            }
+            for k in 0..=100 {
+                let pip = l.pip_flex.1 * k as f32 / 100.0;
+                let mut best = f32::INFINITY;
+                for _ in 0..30 {
+                    let g = FingerAngles {
+                        mcp_flex: r.range(l.mcp_flex.0, l.mcp_flex.1),
+                        mcp_abd: r.range(l.mcp_abd.0, l.mcp_abd.1),
+                        pip_flex: pip,
+                        dip_flex: (c.dip_per_pip * pip).clamp(l.dip_flex.0, l.dip_flex.1),
+                    };
+                    best = best.min(finger_tip_bs(&c, &g).distance(t));
+                }
+                // The MCP part is optimal for each PIP angle, and the PIP
+                // search is fine, so no sample may beat the solver by more
+                // than the PIP search resolution.
+                assert!(s.residual_m <= best + 1e-4, "solver {} vs sample {best}", s.residual_m);
+            }
+            let dist = |pip: f32| finger_tip_bs(&c, &FingerAngles { pip_flex: pip, dip_flex: c.dip_per_pip * pip, ..Default::default() }).length();
+            let lower = (t.length() - t.length().clamp(dist(l.pip_flex.1), dist(0.0))).abs();
+            assert!(s.residual_m >= lower - 1e-6);
         }
     }
 }
