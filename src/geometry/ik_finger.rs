@@ -222,7 +222,10 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
         } else {
             [(0.0, 0.0); 2]
         };
-        let mut best = (FingerAngles::default(), f32::INFINITY);
+        // Starts in the limits, so a NaN cost (non-finite input) still
+        // yields limit-respecting angles.
+        let start = FingerAngles { mcp_flex: clamp(0.0, limits.mcp_flex), mcp_abd: clamp(0.0, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
+        let mut best = (start, f32::INFINITY);
         let mut consider = |phi: f32, psi: f32| {
             let angles = FingerAngles { mcp_flex: clamp(phi, limits.mcp_flex), mcp_abd: clamp(psi, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
             let err = finger_tip_bs(chain, &angles).distance_squared(t);
@@ -263,7 +266,7 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
     // limits): search the PIP angle for the smallest residual instead — a
     // 33-sample grid, then golden-section refinement around the best sample.
     let tol_reached = 1e-5 + 1e-4 * (l0 + l1 + l2);
-    if !(best.1.sqrt() <= tol_reached) && hi > lo {
+    if best.1.sqrt() > tol_reached && hi > lo {
         const SAMPLES: usize = 33;
         let step = (hi - lo) / (SAMPLES - 1) as f32;
         let mut k_best = 0;
