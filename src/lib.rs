@@ -12,6 +12,7 @@ pub mod avatar;
 pub mod error;
 pub mod io;
 pub mod skeleton;
+pub mod surface;
 pub mod take;
 
 pub use avatar::Avatar;
