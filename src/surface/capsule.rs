@@ -28,6 +28,7 @@
 //! and pose it with [`Capsule::transformed`].
 
 use glam::{Affine3A, Vec3};
+use serde::{Deserialize, Serialize};
 
 use super::{perpendicular_unit, uniform_scale, Projection, SurfacePrimitive, TINY_LENGTH_SQUARED};
 
@@ -35,7 +36,11 @@ use super::{perpendicular_unit, uniform_scale, Projection, SurfacePrimitive, TIN
 ///
 /// Invariants (kept by the constructors): `axis` and `ref_dir` are unit and
 /// orthogonal, `b = a + axis · length` with `length ≥ 0`, `radius ≥ 0`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Serialised as `{ a, b, radius, axis, ref_dir }`; deserialising repairs
+/// the invariants as [`Capsule::new`] does (the axis from `b − a` when it is
+/// non-zero, else the stored one).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "CapsuleRepr", into = "CapsuleRepr")]
 pub struct Capsule {
     a: Vec3,
     b: Vec3,
@@ -46,7 +51,7 @@ pub struct Capsule {
 
 /// Normalised coordinates on a [`Capsule`] (see the module docs for the
 /// parametrisation and canonical form).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CapsuleCoords {
     /// Axial fraction along `ab`, in `[0, 1]`; 0 on the cap at `a`, 1 on the cap at `b`.
     pub t: f32,
@@ -54,6 +59,40 @@ pub struct CapsuleCoords {
     pub theta: f32,
     /// On a cap, the angle from the rim towards the pole, radians, in `[0, π/2]`; 0 on the cylinder.
     pub elevation: f32,
+}
+
+/// The serialised form of a [`Capsule`] (fields as stored, unchecked).
+#[derive(Serialize, Deserialize)]
+struct CapsuleRepr {
+    a: Vec3,
+    b: Vec3,
+    radius: f32,
+    axis: Vec3,
+    ref_dir: Vec3,
+}
+
+impl From<CapsuleRepr> for Capsule {
+    fn from(r: CapsuleRepr) -> Self {
+        let d = r.b - r.a;
+        let valid = r.radius >= 0.0
+            && super::is_unit(r.axis)
+            && super::is_unit(r.ref_dir)
+            && r.axis.dot(r.ref_dir).abs() <= 1e-6
+            && d.dot(r.axis) >= 0.0
+            && (d - r.axis * d.dot(r.axis)).length_squared() <= 1e-12;
+        if valid {
+            // Already consistent (e.g. written by this crate): keep it bit for bit.
+            return Capsule { a: r.a, b: r.b, radius: r.radius, axis: r.axis, ref_dir: r.ref_dir };
+        }
+        let axis = if d.length_squared() > TINY_LENGTH_SQUARED { d } else { r.axis };
+        Capsule::from_axis(r.a, axis, d.length(), r.radius, r.ref_dir)
+    }
+}
+
+impl From<Capsule> for CapsuleRepr {
+    fn from(c: Capsule) -> Self {
+        Self { a: c.a, b: c.b, radius: c.radius, axis: c.axis, ref_dir: c.ref_dir }
+    }
 }
 
 /// Which piece of the capsule surface a projection lands on.
@@ -522,6 +561,23 @@ mod tests {
         let c2 = y_capsule().transformed(&s);
         assert_near(c2.radius(), 1.0, 1e-6);
         assert_near(c2.signed_distance(Vec3::new(4.0, 2.0, 0.0)), 3.0, 1e-6);
+    }
+
+    /// JSON round trip is exact; a hand-edited file with a non-unit,
+    /// non-perpendicular reference direction is repaired on load.
+    #[test]
+    fn serde_round_trip_and_repair() {
+        let mut rng = Rng::new(27);
+        for _ in 0..100 {
+            let c = random_capsule(&mut rng).transformed(&rng.rigid());
+            let json = serde_json::to_string(&c).unwrap();
+            assert_eq!(serde_json::from_str::<Capsule>(&json).unwrap(), c);
+        }
+        let edited = r#"{"a":[0,0,0],"b":[0,2,0],"radius":0.5,"axis":[1,0,0],"ref_dir":[2,1,0]}"#;
+        let e: Capsule = serde_json::from_str(edited).unwrap();
+        assert_close(e.axis(), Vec3::Y, 1e-7);
+        assert_close(e.ref_dir(), Vec3::X, 1e-7);
+        assert_near(e.length(), 2.0, 1e-7);
     }
 
     /// Degenerate inputs stay finite: a zero-length capsule is a sphere (its

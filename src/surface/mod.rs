@@ -38,6 +38,7 @@ pub mod triangle;
 pub(crate) mod testutil;
 
 use glam::{Affine3A, Vec3};
+use serde::{Deserialize, Serialize};
 
 pub use capsule::{Capsule, CapsuleCoords};
 pub use floor::{Floor, FloorCoords};
@@ -123,7 +124,7 @@ pub trait SurfacePrimitive {
 }
 
 /// Which kind of primitive an [`Element`] is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ElementKind {
     /// A [`Triangle`].
     Triangle,
@@ -137,7 +138,7 @@ pub enum ElementKind {
 ///
 /// Convenient for heterogeneous lists; hot loops should prefer per-kind
 /// arrays of the concrete primitives.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Element {
     /// A triangle (trunk, face, palm, sole).
     Triangle(Triangle),
@@ -148,7 +149,7 @@ pub enum Element {
 }
 
 /// Normalised coordinates of a point on any [`Element`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum NormalisedCoords {
     /// Barycentrics on a [`Triangle`].
     Triangle(TriangleCoords),
@@ -269,6 +270,12 @@ pub(crate) fn uniform_scale(world_from_bone: &Affine3A) -> f32 {
     }
 }
 
+/// Whether `v` is finite and unit length to within 10⁻⁶.
+#[inline]
+pub(crate) fn is_unit(v: Vec3) -> bool {
+    v.is_finite() && (v.length_squared() - 1.0).abs() <= 2e-6
+}
+
 /// Unit `v` made perpendicular to unit `axis` (Gram–Schmidt); when `v` is
 /// (nearly) parallel to `axis` or not finite, a fixed perpendicular of
 /// `axis` instead.
@@ -280,6 +287,11 @@ pub(crate) fn perpendicular_unit(v: Vec3, axis: Vec3) -> Vec3 {
         _ => axis.any_orthonormal_vector(),
     }
 }
+
+// The encoder keeps these in contiguous per-kind arrays: keep them small.
+const _: () = assert!(std::mem::size_of::<Triangle>() == 36);
+const _: () = assert!(std::mem::size_of::<Capsule>() == 52);
+const _: () = assert!(std::mem::size_of::<Sphere>() == 40);
 
 #[cfg(test)]
 mod tests {

@@ -12,14 +12,18 @@
 //! [`Sphere::new`] (`pole = +Y`, `ref_dir = +Z`), `side = +X`.
 
 use glam::{Affine3A, Vec3};
+use serde::{Deserialize, Serialize};
 
 use super::{perpendicular_unit, uniform_scale, Projection, SurfacePrimitive, TINY_LENGTH_SQUARED};
 
 /// A sphere surface element with its frame (see the module docs).
 ///
 /// Invariants (kept by the constructors): `pole` and `ref_dir` are unit and
-/// orthogonal, `radius ≥ 0`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// orthogonal, `radius ≥ 0`. Serialised as `{ center, radius, pole,
+/// ref_dir }`; deserialising repairs the invariants as
+/// [`Sphere::with_frame`] does.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "SphereRepr", into = "SphereRepr")]
 pub struct Sphere {
     center: Vec3,
     radius: f32,
@@ -27,8 +31,37 @@ pub struct Sphere {
     ref_dir: Vec3,
 }
 
+/// The serialised form of a [`Sphere`] (fields as stored, unchecked).
+#[derive(Serialize, Deserialize)]
+struct SphereRepr {
+    center: Vec3,
+    radius: f32,
+    pole: Vec3,
+    ref_dir: Vec3,
+}
+
+impl From<SphereRepr> for Sphere {
+    fn from(r: SphereRepr) -> Self {
+        let valid = r.radius >= 0.0
+            && super::is_unit(r.pole)
+            && super::is_unit(r.ref_dir)
+            && r.pole.dot(r.ref_dir).abs() <= 1e-6;
+        if valid {
+            // Already consistent (e.g. written by this crate): keep it bit for bit.
+            return Sphere { center: r.center, radius: r.radius, pole: r.pole, ref_dir: r.ref_dir };
+        }
+        Sphere::with_frame(r.center, r.radius, r.pole, r.ref_dir)
+    }
+}
+
+impl From<Sphere> for SphereRepr {
+    fn from(s: Sphere) -> Self {
+        Self { center: s.center, radius: s.radius, pole: s.pole, ref_dir: s.ref_dir }
+    }
+}
+
 /// Normalised coordinates on a [`Sphere`]: two angles in its frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SphereCoords {
     /// Angle around `pole` from `ref_dir` towards `side`, radians, in `(−π, π]`.
     pub azimuth: f32,
@@ -305,6 +338,20 @@ mod tests {
                 assert_coords_close(qw.coords, q.coords, 1e-3);
             }
         }
+    }
+
+    /// JSON round trip is exact; a degenerate stored frame is repaired.
+    #[test]
+    fn serde_round_trip_and_repair() {
+        let mut rng = Rng::new(37);
+        for _ in 0..100 {
+            let s = random_sphere(&mut rng).transformed(&rng.rigid());
+            let json = serde_json::to_string(&s).unwrap();
+            assert_eq!(serde_json::from_str::<Sphere>(&json).unwrap(), s);
+        }
+        let e: Sphere = serde_json::from_str(r#"{"center":[0,0,0],"radius":0.1,"pole":[0,3,0],"ref_dir":[0,1,1]}"#).unwrap();
+        assert_close(e.pole(), Vec3::Y, 1e-7);
+        assert_close(e.ref_dir(), Vec3::Z, 1e-7);
     }
 
     /// The centre, a zero radius and a degenerate frame give finite output.

@@ -7,6 +7,7 @@
 //! `(i + 1) % 3`: edge 0 is `ab`, edge 1 is `bc`, edge 2 is `ca`.
 
 use glam::{Affine3A, Vec3};
+use serde::{Deserialize, Serialize};
 
 use super::{Projection, SurfacePrimitive, TINY_LENGTH_SQUARED};
 
@@ -16,7 +17,7 @@ use super::{Projection, SurfacePrimitive, TINY_LENGTH_SQUARED};
 /// local frame and posed with [`Triangle::transformed`] by the bone's world
 /// transform. Vertices are counter-clockwise seen from the outside (see the
 /// module docs).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Triangle {
     /// First vertex, metres.
     pub a: Vec3,
@@ -31,7 +32,7 @@ pub struct Triangle {
 /// For a point of the triangle `u + v + w = 1` and all three are in `[0, 1]`.
 /// They do not depend on the triangle's size or shape, so the same
 /// coordinates on another triangle name the corresponding place.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TriangleCoords {
     /// Weight of vertex `a`.
     pub u: f32,
