@@ -498,6 +498,8 @@ mod tests {
             let p = rng.vec3(-2.0, 2.0);
             let q = cap.project(p);
             assert_near(q.normal.length(), 1.0, 1e-5);
+            // The cheap path agrees with the projection's distance.
+            assert_near(cap.signed_distance(p), q.signed_distance, 1e-6);
             if q.signed_distance > 0.0 {
                 assert!(q.normal.dot(p - q.point) >= 0.0);
                 assert_close(q.direction_to(p), q.normal, 1e-4);

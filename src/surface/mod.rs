@@ -318,6 +318,22 @@ mod tests {
         assert!((e_tri.signed_distance(p) - 0.5).abs() < 1e-6);
     }
 
+    /// Posing an element poses the concrete primitive, and the coordinates
+    /// of a posed point are unchanged (sphere: angles ride with the frame).
+    #[test]
+    fn element_transformed_matches_primitive() {
+        let mut rng = Rng::new(2);
+        let m = rng.rigid();
+        let s = Sphere::new(Vec3::new(0.0, 1.6, 0.0), 0.1);
+        let e = Element::from(s).transformed(&m);
+        assert_eq!(e, Element::Sphere(s.transformed(&m)));
+        let p = Vec3::new(0.3, 1.7, 0.2);
+        let (c0, c1) = (Element::from(s).project(p).coords, e.project(m.transform_point3(p)).coords);
+        let (NormalisedCoords::Sphere(c0), NormalisedCoords::Sphere(c1)) = (c0, c1) else { panic!("kind") };
+        assert_near(c0.elevation, c1.elevation, 1e-5);
+        assert_near(angle_diff(c0.azimuth, c1.azimuth), 0.0, 1e-5);
+    }
+
     /// `direction_to` is the unit egocentric vector, and the normal on the surface.
     #[test]
     fn projection_direction_falls_back_to_normal() {

@@ -316,6 +316,7 @@ mod tests {
             assert_near(q.normal.length(), 1.0, 1e-5);
             let r = (p - s.center()).length();
             assert_eq!(q.signed_distance > 0.0, r > s.radius());
+            assert_near(s.signed_distance(p), q.signed_distance, 1e-6);
             if q.signed_distance > 0.0 {
                 assert!(q.normal.dot(p - q.point) >= 0.0);
             }
@@ -352,6 +353,18 @@ mod tests {
         let e: Sphere = serde_json::from_str(r#"{"center":[0,0,0],"radius":0.1,"pole":[0,3,0],"ref_dir":[0,1,1]}"#).unwrap();
         assert_close(e.pole(), Vec3::Y, 1e-7);
         assert_close(e.ref_dir(), Vec3::Z, 1e-7);
+    }
+
+    /// A uniform scale by 3 about the origin triples centre and radius
+    /// and keeps the angles of corresponding points.
+    #[test]
+    fn uniform_scale_scales_radius() {
+        let s = Sphere::new(Vec3::new(0.0, 1.0, 0.0), 0.1);
+        let s3 = s.transformed(&Affine3A::from_scale(Vec3::splat(3.0)));
+        assert_close(s3.center(), Vec3::new(0.0, 3.0, 0.0), 1e-6);
+        assert_near(s3.radius(), 0.3, 1e-6);
+        let p = Vec3::new(0.2, 1.1, -0.3);
+        assert_coords_close(s3.project(p * 3.0).coords, s.project(p).coords, 1e-5);
     }
 
     /// The centre, a zero radius and a degenerate frame give finite output.
