@@ -13,6 +13,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod skeleton;
+pub mod surface;
 pub mod take;
 
 pub use avatar::Avatar;
