@@ -1,0 +1,182 @@
+//! [`write_vrma`]: a [`Take`] as VRM Animation 1.0 (`VRMC_vrm_animation`).
+//! Conventions and the spec's rules are in the [module docs](super).
+
+use glam::{Affine3A, Quat, Vec3};
+use serde_json::{json, Value};
+
+use super::anim::{check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation};
+use super::bin::{pack_glb, BinBuilder};
+use super::asset;
+use crate::error::{Error, Result};
+use crate::skeleton::{HumanBone, HumanoidMap, REQUIRED_BONES};
+use crate::take::Take;
+
+/// Writes `take` as a VRM Animation 1.0 GLB, with `map` (on `take.skeleton`)
+/// naming the humanoid bones.
+///
+/// Nodes are the mapped joints and their ancestors, in skeleton order, named
+/// after the joints, with the take's rest as node TRS (which VRMA readers
+/// take as a VRM T-pose: see the [module docs](super)). One animation
+/// (named after the take, keys at `f · frame_time_s`): a LINEAR rotation
+/// channel for every mapped bone, a translation channel for `hips`, rotation
+/// channels for moving unmapped joints between mapped ones. `leftEye` and
+/// `rightEye` are left out (VRMA forbids them in `humanBones`).
+///
+/// Identity: for a frame, the world transform of every node at or below
+/// `hips` computed from the written file equals the take's FK (within f32
+/// rounding); when `hips` is joint 0 every key equals the take's value.
+///
+/// Errors (never panics) when the take has no frames, a bad frame time, a
+/// pose of the wrong size or a NaN (naming the joint and frame); when the map
+/// lacks a required bone, names a joint out of range or twice, or maps a bone
+/// that is not below `hips`.
+pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
+    let sk = &take.skeleton;
+    let n = sk.len();
+    if n == 0 {
+        return Err(Error::invalid(format!("take '{}'", take.name), "skeleton has no joints"));
+    }
+    for (j, t) in sk.rest_local.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(Error::invalid(format!("skeleton joint {j} '{}'", sk.names[j]), "rest transform is not finite"));
+        }
+    }
+    check_frames(&format!("take '{}'", take.name), sk, take.frame_time_s, &take.frames)?;
+
+    // Humanoid bones, checked.
+    let mut bones: Vec<(HumanBone, usize)> = Vec::new();
+    let mut bone_of_joint: Vec<Option<HumanBone>> = vec![None; n];
+    for &bone in HumanBone::ALL.iter() {
+        if matches!(bone, HumanBone::LeftEye | HumanBone::RightEye) {
+            continue;
+        }
+        let Some(j) = map.joint(bone) else { continue };
+        let ctx = || format!("VRMA humanoid bone '{}'", bone.name());
+        if j >= n {
+            return Err(Error::invalid(ctx(), format!("joint {j} out of range ({n} joints)")));
+        }
+        if let Some(other) = bone_of_joint[j].replace(bone) {
+            return Err(Error::invalid(ctx(), format!("joint {j} '{}' is already '{}'", sk.names[j], other.name())));
+        }
+        bones.push((bone, j));
+    }
+    let missing: Vec<&str> = REQUIRED_BONES.iter().filter(|&&b| map.joint(b).is_none()).map(|b| b.name()).collect();
+    if !missing.is_empty() {
+        return Err(Error::invalid("VRMA humanoid", format!("required bones missing: {}", missing.join(", "))));
+    }
+    let hips = map.joint(HumanBone::Hips).unwrap_or(0); // present: checked above
+    for &(bone, j) in &bones {
+        if !sk.is_ancestor(hips, j) {
+            return Err(Error::invalid(
+                format!("VRMA humanoid bone '{}'", bone.name()),
+                format!("joint {j} '{}' is not below hips '{}'", sk.names[j], sk.names[hips]),
+            ));
+        }
+    }
+
+    // Kept joints: mapped ones and all their ancestors; new node indices in
+    // skeleton order (still parents-first).
+    let mut keep = vec![false; n];
+    for &(_, j) in &bones {
+        let mut k = Some(j);
+        while let Some(i) = k {
+            if keep[i] {
+                break;
+            }
+            keep[i] = true;
+            k = sk.parents[i];
+        }
+    }
+    let mut node_of = vec![usize::MAX; n];
+    let mut joint_of_node = Vec::new();
+    for j in (0..n).filter(|&j| keep[j]) {
+        node_of[j] = joint_of_node.len();
+        joint_of_node.push(j);
+    }
+    let mut nodes: Vec<Value> = Vec::with_capacity(joint_of_node.len());
+    let mut scene_nodes = Vec::new();
+    for &j in &joint_of_node {
+        let mut v = node_trs(&sk.rest_local[j]);
+        v["name"] = json!(sk.names[j]);
+        let kids: Vec<usize> = (j + 1..n).filter(|&c| keep[c] && sk.parents[c] == Some(j)).map(|c| node_of[c]).collect();
+        if !kids.is_empty() {
+            v["children"] = json!(kids);
+        }
+        if sk.parents[j].is_none() {
+            scene_nodes.push(node_of[j]);
+        }
+        nodes.push(v);
+    }
+
+    // Animation.
+    let mut b = BinBuilder::default();
+    let input = b.scalars_with_bounds(&frame_times(take.frames.len(), take.frame_time_s));
+    let (mut samplers, mut channels) = (Vec::new(), Vec::new());
+    let (hips_rot, hips_pos) = hips_track(take, hips);
+    let out = b.quats(&continuous_unit(hips_rot));
+    push_channel(&mut samplers, &mut channels, input, out, node_of[hips], "rotation");
+    let out = b.vec3(&hips_pos, None, false);
+    push_channel(&mut samplers, &mut channels, input, out, node_of[hips], "translation");
+    for &j in &joint_of_node {
+        if j == hips || !sk.is_ancestor(hips, j) {
+            continue; // hips done; joints above hips are folded into it
+        }
+        let rest = sk.rest_local[j].rotation;
+        let mapped = bone_of_joint[j].is_some();
+        if !mapped && take.frames.iter().all(|f| same_rotation(f.local_rotations[j], rest)) {
+            continue;
+        }
+        let out = b.quats(&continuous_unit(take.frames.iter().map(|f| f.local_rotations[j])));
+        push_channel(&mut samplers, &mut channels, input, out, node_of[j], "rotation");
+    }
+
+    let mut human_bones = serde_json::Map::new();
+    for &(bone, j) in &bones {
+        human_bones.insert(bone.name().to_string(), json!({ "node": node_of[j] }));
+    }
+    let mut doc = json!({
+        "asset": asset(),
+        "scene": 0,
+        "scenes": [{ "nodes": scene_nodes }],
+        "nodes": nodes,
+        "animations": [{ "name": take.name, "samplers": samplers, "channels": channels }],
+        "extensionsUsed": ["VRMC_vrm_animation"],
+        "extensions": { "VRMC_vrm_animation": { "specVersion": "1.0", "humanoid": { "humanBones": human_bones } } },
+    });
+    let bin = b.finish(&mut doc);
+    Ok(pack_glb(&doc, &bin))
+}
+
+/// Local rotation and translation keys of `hips` in its parent's *rest*
+/// frame: `rest_world(parent)⁻¹ · world(hips)` per frame, which carries the
+/// motion of every joint above hips. When hips has no parent these are the
+/// pose's values (its rotation, and the root translation for joint 0).
+fn hips_track(take: &Take, hips: usize) -> (Vec<Quat>, Vec<Vec3>) {
+    let sk = &take.skeleton;
+    let Some(parent) = sk.parents[hips] else {
+        let rot = take.frames.iter().map(|f| f.local_rotations[hips]).collect();
+        let pos = take
+            .frames
+            .iter()
+            .map(|f| if hips == 0 { f.root_translation } else { sk.rest_local[hips].translation })
+            .collect();
+        return (rot, pos);
+    };
+    let parent_from_world = sk.rest_world_vec()[parent].inverse();
+    let mut world = vec![Affine3A::IDENTITY; sk.len()];
+    let (mut rot, mut pos) = (Vec::with_capacity(take.frames.len()), Vec::with_capacity(take.frames.len()));
+    let mut unit = crate::skeleton::Pose::rest(sk);
+    for f in &take.frames {
+        // FK of unit quaternions: a non-unit key would scale the matrices.
+        for (u, q) in unit.local_rotations.iter_mut().zip(&f.local_rotations) {
+            *u = q.normalize();
+        }
+        unit.root_translation = f.root_translation;
+        sk.world_transforms(&unit, &mut world);
+        let local = parent_from_world * world[hips];
+        let (_, r, t) = local.to_scale_rotation_translation();
+        rot.push(r);
+        pos.push(t);
+    }
+    (rot, pos)
+}
