@@ -14,6 +14,10 @@ use crate::skeleton::{HumanBone, REQUIRED_BONES};
 /// (from `opts.vrm1_humanoid`, else `avatar.humanoid_hints`) it is a VRM 1.0
 /// file. See the [module docs](super) for the exact layout.
 ///
+/// A zero-length normal is written as +Y (glTF requires unit normals); other
+/// normals are renormalised. Takes in `avatar.animations` are not written:
+/// pass the one to embed as `animation`.
+///
 /// Errors (never panics) on: a mesh breaking the [`Mesh`] invariants (counts,
 /// index range, joint range, non-finite values), a material or image index out
 /// of range, an image that is neither PNG nor JPEG, a humanoid lacking a
@@ -277,6 +281,9 @@ fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
         None if !avatar.humanoid_hints.is_empty() => avatar.humanoid_hints.clone(),
         None => return Ok(None),
     };
+    if opts.authors.is_empty() {
+        return Err(Error::invalid("VRM meta", "authors is empty (VRM 1.0 requires at least one)"));
+    }
     let n = avatar.skeleton.len();
     let mut human_bones = serde_json::Map::new();
     let mut used = vec![None; n];
@@ -295,9 +302,6 @@ fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
     let missing: Vec<&str> = REQUIRED_BONES.iter().filter(|b| !human_bones.contains_key(b.name())).map(|b| b.name()).collect();
     if !missing.is_empty() {
         return Err(Error::invalid("VRM humanoid", format!("required bones missing: {}", missing.join(", "))));
-    }
-    if opts.authors.is_empty() {
-        return Err(Error::invalid("VRM meta", "authors is empty (VRM 1.0 requires at least one)"));
     }
     let name = if avatar.name.is_empty() { "avatar" } else { avatar.name.as_str() };
     Ok(Some(json!({
@@ -318,4 +322,131 @@ fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
         },
         "humanoid": { "humanBones": human_bones },
     })))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Skeleton, Transform};
+    use crate::take::SourceFormat;
+
+    /// Two joints, one skinned triangle, no materials.
+    fn tiny() -> Avatar {
+        let skeleton = Skeleton::new(
+            vec!["a".into(), "b".into()],
+            vec![None, Some(0)],
+            vec![Transform::from_translation(Vec3::Y), Transform::from_translation(Vec3::Y)],
+        )
+        .unwrap();
+        Avatar {
+            name: "tiny".into(),
+            format: SourceFormat::Generated,
+            skeleton,
+            node_of_joint: vec![0, 1],
+            meshes: vec![Mesh {
+                name: "tri".into(),
+                positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+                normals: vec![Vec3::Z; 3],
+                uvs: vec![],
+                indices: vec![0, 1, 2],
+                binding: MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] },
+                material: None,
+                regions: vec![],
+            }],
+            materials: vec![],
+            images: vec![],
+            humanoid_hints: vec![],
+            animations: vec![],
+            warnings: vec![],
+        }
+    }
+
+    /// Writes `a` and returns the error text (the test fails if writing succeeds).
+    fn err_of(a: &Avatar) -> String {
+        write_glb(a, None, &GlbOptions::default()).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn tiny_avatar_writes() {
+        let glb = write_glb(&tiny(), None, &GlbOptions::default()).unwrap();
+        assert_eq!(&glb[..4], b"glTF");
+    }
+
+    #[test]
+    fn each_broken_mesh_invariant_is_an_error_naming_the_mesh() {
+        type Breaker = fn(&mut Mesh);
+        let cases: [(Breaker, &str); 8] = [
+            (|m| m.normals.truncate(2), "normals"),
+            (|m| m.uvs = vec![glam::Vec2::ZERO], "texture coordinates"),
+            (|m| m.positions[1].x = f32::NAN, "vertex 1: position"),
+            (|m| m.normals[2].y = f32::INFINITY, "vertex 2: normal"),
+            (|m| m.indices.push(0), "multiple of 3"),
+            (|m| m.material = Some(0), "material 0 out of range"),
+            (|m| m.binding = MeshBinding::Rigid { joint: 2 }, "rigid joint 2"),
+            (
+                |m| {
+                    if let MeshBinding::Skinned { weights, .. } = &mut m.binding {
+                        weights[1][0] = f32::NAN;
+                    }
+                },
+                "vertex 1: skin weight",
+            ),
+        ];
+        for (brk, want) in cases {
+            let mut a = tiny();
+            brk(&mut a.meshes[0]);
+            let e = err_of(&a);
+            assert!(e.contains("mesh 0 'tri'") && e.contains(want), "wanted '{want}' in: {e}");
+        }
+    }
+
+    #[test]
+    fn humanoid_joint_twice_out_of_range_missing_or_no_author_is_an_error() {
+        let mut a = tiny();
+        let mut hints: Vec<(HumanBone, usize)> = REQUIRED_BONES.iter().map(|&b| (b, 1)).collect();
+        a.humanoid_hints = hints.clone();
+        assert!(err_of(&a).contains("already"), "{}", err_of(&a));
+        hints[0].1 = 5;
+        a.humanoid_hints = hints;
+        assert!(err_of(&a).contains("out of range"));
+        a.humanoid_hints = vec![(HumanBone::Hips, 0)];
+        let e = err_of(&a);
+        assert!(e.contains("required bones missing: spine"), "{e}");
+        let opts = GlbOptions { authors: vec![], ..GlbOptions::default() };
+        let e = write_glb(&a, None, &opts).unwrap_err().to_string();
+        assert!(e.contains("authors"), "{e}");
+    }
+
+    #[test]
+    fn degenerate_normal_is_replaced_by_plus_y() {
+        // A zero normal cannot be normalised; the writer substitutes +Y so
+        // the file stays valid (glTF requires unit normals).
+        let mut a = tiny();
+        a.meshes[0].normals[0] = Vec3::ZERO;
+        let glb = write_glb(&a, None, &GlbOptions::default()).unwrap();
+        let g = gltf::Gltf::from_slice(&glb).unwrap();
+        let blob = g.blob.clone().unwrap();
+        let prim = g.document.meshes().next().unwrap().primitives().next().unwrap();
+        let n: Vec<[f32; 3]> = prim.reader(|_| Some(&blob[..])).read_normals().unwrap().collect();
+        assert_eq!(n[0], [0.0, 1.0, 0.0]);
+        assert_eq!(n[1], [0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn rigid_normals_follow_the_inverse_transpose() {
+        // Joint b scaled (2, 1, 1) at rest, so world_from_joint's linear part
+        // is M = diag(2, 1, 1). A model-space normal n = (1, 1, 0)/√2 becomes
+        // Mᵀ·n ∝ (2, 1, 0) in the joint frame; check: the model tangent
+        // t = (1, −1, 0) maps to M⁻¹·t = (0.5, −1, 0), and (2, 1, 0)·(0.5, −1, 0) = 0.
+        let mut a = tiny();
+        a.skeleton.rest_local[1].scale = Vec3::new(2.0, 1.0, 1.0);
+        a.meshes[0].binding = MeshBinding::Rigid { joint: 1 };
+        a.meshes[0].normals = vec![Vec3::new(1.0, 1.0, 0.0).normalize(); 3];
+        let glb = write_glb(&a, None, &GlbOptions::default()).unwrap();
+        let g = gltf::Gltf::from_slice(&glb).unwrap();
+        let blob = g.blob.clone().unwrap();
+        let prim = g.document.meshes().next().unwrap().primitives().next().unwrap();
+        let n = Vec3::from(prim.reader(|_| Some(&blob[..])).read_normals().unwrap().next().unwrap());
+        assert!(n.abs_diff_eq(Vec3::new(2.0, 1.0, 0.0).normalize(), 1e-6), "{n}");
+    }
 }

@@ -180,3 +180,88 @@ fn hips_track(take: &Take, hips: usize) -> (Vec<Quat>, Vec<Vec3>) {
     }
     (rot, pos)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Pose, Skeleton, Transform, HUMAN_BONE_COUNT};
+    use crate::take::SourceFormat;
+
+    /// Root → hips (1 m up), with every required bone as a 0.1 m chain link
+    /// under hips (topology is irrelevant to these tests).
+    fn rig() -> (Take, HumanoidMap) {
+        let mut names = vec!["Root".to_string(), "hips".to_string()];
+        let mut parents = vec![None, Some(0)];
+        let mut rest = vec![Transform::IDENTITY, Transform::from_translation(Vec3::Y)];
+        let mut joint_of = vec![None; HUMAN_BONE_COUNT];
+        joint_of[HumanBone::Hips.index()] = Some(1);
+        for b in REQUIRED_BONES.iter().skip(1) {
+            joint_of[b.index()] = Some(names.len());
+            names.push(b.name().to_string());
+            parents.push(Some(1));
+            rest.push(Transform::from_translation(Vec3::X * 0.1));
+        }
+        let skeleton = Skeleton::new(names, parents, rest).unwrap();
+        let take = Take {
+            name: "t".into(),
+            format: SourceFormat::Generated,
+            frames: vec![Pose::rest(&skeleton)],
+            skeleton,
+            frame_time_s: 0.1,
+            humanoid_hints: vec![],
+            warnings: vec![],
+        };
+        (take, HumanoidMap { joint_of, confidence: 1.0, unmapped: vec![], missing: vec![], notes: vec![] })
+    }
+
+    #[test]
+    fn hips_track_folds_the_root_closed_form() {
+        // Root turned 90° about Y and moved to (1, 0, 0); hips 1 m above Root,
+        // turned 0.3 rad about X. Root's rest frame is the world, so the hips
+        // key is its world transform: translation (1, 0, 0) + Ry(90°)·(0, 1, 0)
+        // = (1, 1, 0), rotation Ry(90°)·Rx(0.3).
+        let (mut take, _) = rig();
+        let ry = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        take.frames[0].local_rotations[0] = ry;
+        take.frames[0].local_rotations[1] = Quat::from_rotation_x(0.3);
+        take.frames[0].root_translation = Vec3::X;
+        let (r, t) = hips_track(&take, 1);
+        assert!(t[0].abs_diff_eq(Vec3::new(1.0, 1.0, 0.0), 1e-6), "{}", t[0]);
+        let want = ry * Quat::from_rotation_x(0.3);
+        assert!(r[0].abs_diff_eq(want, 1e-6) || r[0].abs_diff_eq(-want, 1e-6), "{}", r[0]);
+    }
+
+    #[test]
+    fn minimal_rig_writes() {
+        let (take, map) = rig();
+        assert_eq!(&write_vrma(&take, &map).unwrap()[..4], b"glTF");
+    }
+
+    #[test]
+    fn bone_not_below_hips_is_an_error() {
+        // Mapping the neck onto Root (hips' parent) breaks the humanoid tree.
+        let (take, mut map) = rig();
+        map.joint_of[HumanBone::Neck.index()] = Some(0);
+        let e = write_vrma(&take, &map).unwrap_err().to_string();
+        assert!(e.contains("'neck'") && e.contains("not below hips"), "{e}");
+    }
+
+    #[test]
+    fn joint_used_twice_is_an_error() {
+        let (take, mut map) = rig();
+        map.joint_of[HumanBone::Neck.index()] = map.joint(HumanBone::Head);
+        let e = write_vrma(&take, &map).unwrap_err().to_string();
+        assert!(e.contains("already"), "{e}");
+    }
+
+    #[test]
+    fn bad_frame_time_and_wrong_pose_size_are_errors() {
+        let (mut take, map) = rig();
+        take.frame_time_s = 0.0;
+        assert!(write_vrma(&take, &map).unwrap_err().to_string().contains("frame time"));
+        let (mut take, map) = rig();
+        take.frames[0].local_rotations.pop();
+        let e = write_vrma(&take, &map).unwrap_err().to_string();
+        assert!(e.contains("frame 0") && e.contains("rotations"), "{e}");
+    }
+}
