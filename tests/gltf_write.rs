@@ -94,6 +94,14 @@ fn check_gltf_rules(doc: &Value) {
     }
 }
 
+/// Writes `bytes` to `$SELFTOUCH_DUMP_DIR/name` when that variable is set, so
+/// external tools (the Khronos validator, three-vrm) can check the outputs.
+fn dump(name: &str, bytes: &[u8]) {
+    if let Some(dir) = std::env::var_os("SELFTOUCH_DUMP_DIR") {
+        std::fs::write(std::path::Path::new(&dir).join(name), bytes).unwrap();
+    }
+}
+
 /// Parses with the `gltf` crate, validation on.
 fn parse(glb: &[u8]) -> (gltf::Document, Vec<u8>) {
     let g = gltf::Gltf::from_slice(glb).expect("valid glTF");
@@ -212,6 +220,7 @@ fn animation3(s: &Skeleton) -> AvatarAnimation {
 #[test]
 fn glb_container_and_gltf_rules() {
     let glb = write_glb(&avatar3(), Some(&animation3(&skeleton3())), &GlbOptions::default()).unwrap();
+    dump("box.glb", &glb);
     let (doc, bin) = split_glb(&glb);
     check_gltf_rules(&doc);
     assert_eq!(doc["buffers"][0]["byteLength"].as_u64().unwrap() as usize, bin.len());
@@ -270,7 +279,11 @@ fn glb_vertex_data_reads_back_equal() {
     let uv: Vec<Vec2> = r.read_tex_coords(0).unwrap().into_f32().map(Vec2::from).collect();
     assert_eq!(uv, body_src.uvs);
     let MeshBinding::Skinned { joints, weights } = &body_src.binding else { unreachable!() };
-    assert_eq!(r.read_joints(0).unwrap().into_u16().collect::<Vec<_>>(), *joints);
+    // glTF: zero-weight slots carry joint 0 (the fixture has joint 1 there on odd vertices).
+    let joints_gltf: Vec<[u16; 4]> =
+        joints.iter().zip(weights).map(|(j, w)| std::array::from_fn(|k| if w[k] == 0.0 { 0 } else { j[k] })).collect();
+    assert_ne!(joints_gltf, *joints);
+    assert_eq!(r.read_joints(0).unwrap().into_u16().collect::<Vec<_>>(), joints_gltf);
     assert_eq!(r.read_weights(0).unwrap().into_f32().collect::<Vec<_>>(), *weights);
     assert_eq!(r.read_indices().unwrap().into_u32().collect::<Vec<_>>(), body_src.indices);
     let region_acc = prim.get(&Semantic::Extras("REGION".into())).expect("_REGION attribute");
@@ -492,6 +505,7 @@ fn vrm1_extension_has_the_bones_passed() {
     }
     let opts = GlbOptions { vrm1_humanoid: Some(&map), ..GlbOptions::default() };
     let glb = write_glb(&avatar, None, &opts).unwrap();
+    dump("humanoid.vrm", &glb);
     let (json, _) = split_glb(&glb);
     check_gltf_rules(&json);
     let (doc, _) = parse(&glb);
@@ -567,6 +581,7 @@ fn vrma_bones_nodes_and_keys() {
     let (skeleton, map) = humanoid_rig(false);
     let take = humanoid_take(skeleton);
     let glb = write_vrma(&take, &map).unwrap();
+    dump("wave.vrma", &glb);
     let (json, _) = split_glb(&glb);
     check_gltf_rules(&json);
     let (doc, blob) = parse(&glb);
@@ -635,7 +650,9 @@ fn vrma_folds_joints_above_hips_into_hips() {
     // everything below must still equal the take's FK.
     let (skeleton, map) = humanoid_rig(true);
     let take = humanoid_take(skeleton);
-    let (doc, blob) = parse(&write_vrma(&take, &map).unwrap());
+    let glb = write_vrma(&take, &map).unwrap();
+    dump("wave_root.vrma", &glb);
+    let (doc, blob) = parse(&glb);
     let anim = doc.animations().next().unwrap();
     assert!(anim.channels().all(|c| c.target().node().name() != Some("Root")), "no channel above hips");
     let sk = &take.skeleton;

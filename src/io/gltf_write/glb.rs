@@ -14,8 +14,10 @@ use crate::skeleton::{HumanBone, REQUIRED_BONES};
 /// (from `opts.vrm1_humanoid`, else `avatar.humanoid_hints`) it is a VRM 1.0
 /// file. See the [module docs](super) for the exact layout.
 ///
-/// A zero-length normal is written as +Y (glTF requires unit normals); other
-/// normals are renormalised. Takes in `avatar.animations` are not written:
+/// Repairs that keep the file valid glTF: a zero-length normal is written as
+/// +Y and other normals are renormalised (glTF requires unit normals); skin
+/// weights are renormalised to sum 1 and zero-weight joint slots written as
+/// joint 0 (glTF requires both). Takes in `avatar.animations` are not written:
 /// pass the one to embed as `animation`.
 ///
 /// Errors (never panics) on: a mesh breaking the [`Mesh`] invariants (counts,
@@ -88,8 +90,9 @@ pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &Gl
             attributes["TEXCOORD_0"] = json!(b.vec2(&mesh.uvs, Some(ARRAY_BUFFER)));
         }
         if let MeshBinding::Skinned { joints, weights } = &mesh.binding {
-            attributes["JOINTS_0"] = json!(b.u16x4(joints, Some(ARRAY_BUFFER)));
-            attributes["WEIGHTS_0"] = json!(b.vec4(weights, Some(ARRAY_BUFFER)));
+            let (joints, weights) = clean_skin(joints, weights);
+            attributes["JOINTS_0"] = json!(b.u16x4(&joints, Some(ARRAY_BUFFER)));
+            attributes["WEIGHTS_0"] = json!(b.vec4(&weights, Some(ARRAY_BUFFER)));
         }
         if !mesh.regions.is_empty() {
             attributes["_REGION"] = json!(b.u16_attribute(&mesh.regions));
@@ -187,6 +190,9 @@ fn check_mesh(ctx: &str, mesh: &Mesh, joints: usize, materials: usize) -> Result
                 if wv.iter().any(|w| !w.is_finite()) {
                     return bad(format!("vertex {i}: skin weight is not finite"));
                 }
+                if wv.iter().any(|&w| w < 0.0) || wv.iter().sum::<f32>() <= 0.0 {
+                    return bad(format!("vertex {i}: skin weights {wv:?} are negative or sum to 0"));
+                }
             }
         }
         MeshBinding::Rigid { joint } if *joint >= joints => {
@@ -195,6 +201,29 @@ fn check_mesh(ctx: &str, mesh: &Mesh, joints: usize, materials: usize) -> Result
         _ => {}
     }
     Ok(())
+}
+
+/// Skin data as glTF requires it: weights summing to 1 (renormalised when
+/// off by more than 1e-6) and the joint of every zero-weight slot set to 0
+/// ("unused components of JOINTS_n MUST be set to 0").
+///
+/// Precondition (checked by `check_mesh`): weights finite, non-negative,
+/// with a positive sum.
+fn clean_skin(joints: &[[u16; 4]], weights: &[[f32; 4]]) -> (Vec<[u16; 4]>, Vec<[f32; 4]>) {
+    let mut js = joints.to_vec();
+    let mut ws = weights.to_vec();
+    for (j, w) in js.iter_mut().zip(ws.iter_mut()) {
+        let sum: f32 = w.iter().sum();
+        if (sum - 1.0).abs() > 1e-6 {
+            w.iter_mut().for_each(|x| *x /= sum);
+        }
+        for k in 0..4 {
+            if w[k] == 0.0 {
+                j[k] = 0;
+            }
+        }
+    }
+    (js, ws)
 }
 
 /// Writes `images`, `textures`, `samplers` and `materials`.
@@ -415,6 +444,20 @@ mod tests {
         let opts = GlbOptions { authors: vec![], ..GlbOptions::default() };
         let e = write_glb(&a, None, &opts).unwrap_err().to_string();
         assert!(e.contains("authors"), "{e}");
+    }
+
+    #[test]
+    fn clean_skin_zeroes_unused_joints_and_renormalises() {
+        // Weights (2, 2, 0, 0) sum to 4: they become (0.5, 0.5, 0, 0), and the
+        // zero-weight slots' joints 7 and 9 become 0.
+        let (j, w) = clean_skin(&[[3, 4, 7, 9]], &[[2.0, 2.0, 0.0, 0.0]]);
+        assert_eq!(j, vec![[3, 4, 0, 0]]);
+        assert_eq!(w, vec![[0.5, 0.5, 0.0, 0.0]]);
+        let mut a = tiny();
+        if let MeshBinding::Skinned { weights, .. } = &mut a.meshes[0].binding {
+            weights[2] = [0.0; 4];
+        }
+        assert!(err_of(&a).contains("vertex 2: skin weights"), "{}", err_of(&a));
     }
 
     #[test]
