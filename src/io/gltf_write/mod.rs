@@ -61,7 +61,16 @@
 //!   (`hips_local = rest_world(parent)⁻¹ · world(hips)`), which keeps every
 //!   world transform below `hips` exact. Unmapped joints between mapped bones
 //!   (twist bones…) get a rotation channel only when they move; three-vrm
-//!   ignores those channels, so their motion is lost there.
+//!   ignores those channels, so their motion is lost there. three-vrm also
+//!   takes a bone's parent frame from its *humanoid* parent bone's rest world
+//!   rotation, so such joints should have identity rest rotations.
+//!
+//! # Checked outside `cargo test`
+//! `tests/external/check_gltf_write.mjs` (how to run it is in its header)
+//! runs the Khronos glTF validator on the files the integration tests write
+//! (no errors, no warnings: only "unsupported extension" and "empty node"
+//! infos) and loads them with three-vrm 3.5: the VRM opens as VRM 1.0, and a
+//! VRMA bone's normalised rotation equals the spec's `W · L⁻¹ · local · W⁻¹`.
 
 mod anim;
 mod bin;
