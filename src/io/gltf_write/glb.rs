@@ -5,10 +5,11 @@ use serde_json::{json, Value};
 
 use super::anim::{check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation};
 use super::bin::{pack_glb, BinBuilder, ARRAY_BUFFER};
+use super::humanoid::check_humanoid;
 use super::{asset, AvatarAnimation, GlbOptions};
 use crate::avatar::{AlphaMode, Avatar, Mesh, MeshBinding};
 use crate::error::{Error, Result};
-use crate::skeleton::{HumanBone, REQUIRED_BONES};
+use crate::skeleton::HumanBone;
 
 /// Writes `avatar` (and `animation`, if any) as a GLB file; with a humanoid
 /// (from `opts.vrm1_humanoid`, else `avatar.humanoid_hints`) it is a VRM 1.0
@@ -313,24 +314,10 @@ fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
     if opts.authors.is_empty() {
         return Err(Error::invalid("VRM meta", "authors is empty (VRM 1.0 requires at least one)"));
     }
-    let n = avatar.skeleton.len();
+    check_humanoid("VRM humanoid", &bones, &avatar.skeleton)?;
     let mut human_bones = serde_json::Map::new();
-    let mut used = vec![None; n];
     for &(bone, j) in &bones {
-        let ctx = format!("VRM humanoid bone '{}'", bone.name());
-        if j >= n {
-            return Err(Error::invalid(ctx, format!("joint {j} out of range ({n} joints)")));
-        }
-        if let Some(other) = used[j].replace(bone) {
-            if other != bone {
-                return Err(Error::invalid(ctx, format!("joint {j} '{}' is already '{}'", avatar.skeleton.names[j], HumanBone::name(other))));
-            }
-        }
         human_bones.insert(bone.name().to_string(), json!({ "node": j }));
-    }
-    let missing: Vec<&str> = REQUIRED_BONES.iter().filter(|b| !human_bones.contains_key(b.name())).map(|b| b.name()).collect();
-    if !missing.is_empty() {
-        return Err(Error::invalid("VRM humanoid", format!("required bones missing: {}", missing.join(", "))));
     }
     let name = if avatar.name.is_empty() { "avatar" } else { avatar.name.as_str() };
     Ok(Some(json!({
@@ -356,7 +343,7 @@ fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::{Skeleton, Transform};
+    use crate::skeleton::{Skeleton, Transform, REQUIRED_BONES};
     use crate::take::SourceFormat;
 
     /// Two joints, one skinned triangle, no materials.

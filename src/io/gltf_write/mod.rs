@@ -25,8 +25,10 @@
 //! - With [`GlbOptions::vrm1_humanoid`] or non-empty `humanoid_hints`, the
 //!   `VRMC_vrm` extension: `specVersion` `"1.0"`, `meta` (name, authors,
 //!   licenseUrl, and the licence fields at the spec's most restrictive
-//!   defaults, written out), `humanoid.humanBones.{bone}.node`. All 15
-//!   required bones must be mapped. The writer does not rotate the model:
+//!   defaults, written out), `humanoid.humanBones.{bone}.node`. The
+//!   humanoid must follow VRM 1.0's rules (all 15 required bones, each bone
+//!   below its humanoid parent, `upperChest` only with `chest`, outer finger
+//!   segments only with inner ones), or writing fails. The writer does not rotate the model:
 //!   VRM 1.0 expects it to face +Z and its rest pose to be the VRM T-pose.
 //! - An optional [`AvatarAnimation`]: one animation, one shared time input
 //!   (with min/max), LINEAR rotation channels for the joints whose rotation
@@ -75,6 +77,7 @@
 mod anim;
 mod bin;
 mod glb;
+mod humanoid;
 mod vrma;
 
 pub use glb::write_glb;

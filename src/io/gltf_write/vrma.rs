@@ -8,7 +8,8 @@ use super::anim::{check_frames, continuous_unit, frame_times, node_trs, push_cha
 use super::bin::{pack_glb, BinBuilder};
 use super::asset;
 use crate::error::{Error, Result};
-use crate::skeleton::{HumanBone, HumanoidMap, REQUIRED_BONES};
+use super::humanoid::check_humanoid;
+use crate::skeleton::{HumanBone, HumanoidMap};
 use crate::take::Take;
 
 /// Writes `take` as a VRM Animation 1.0 GLB, with `map` (on `take.skeleton`)
@@ -28,8 +29,8 @@ use crate::take::Take;
 ///
 /// Errors (never panics) when the take has no frames, a bad frame time, a
 /// pose of the wrong size or a NaN (naming the joint and frame); when the map
-/// lacks a required bone, names a joint out of range or twice, or maps a bone
-/// that is not below `hips`.
+/// breaks VRM 1.0's humanoid rules (a required bone missing, a joint out of
+/// range or used twice, a bone not below its humanoid parent…).
 pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
     let sk = &take.skeleton;
     let n = sk.len();
@@ -43,35 +44,17 @@ pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
     }
     check_frames(&format!("take '{}'", take.name), sk, take.frame_time_s, &take.frames)?;
 
-    // Humanoid bones, checked.
-    let mut bones: Vec<(HumanBone, usize)> = Vec::new();
+    // Humanoid bones (without the eyes, which VRMA forbids), checked.
+    let bones: Vec<(HumanBone, usize)> = HumanBone::ALL
+        .iter()
+        .filter(|b| !matches!(b, HumanBone::LeftEye | HumanBone::RightEye))
+        .filter_map(|&b| map.joint(b).map(|j| (b, j)))
+        .collect();
+    let joint_of = check_humanoid("VRMA humanoid", &bones, sk)?;
+    let hips = joint_of[HumanBone::Hips.index()].unwrap_or(0); // present: checked
     let mut bone_of_joint: Vec<Option<HumanBone>> = vec![None; n];
-    for &bone in HumanBone::ALL.iter() {
-        if matches!(bone, HumanBone::LeftEye | HumanBone::RightEye) {
-            continue;
-        }
-        let Some(j) = map.joint(bone) else { continue };
-        let ctx = || format!("VRMA humanoid bone '{}'", bone.name());
-        if j >= n {
-            return Err(Error::invalid(ctx(), format!("joint {j} out of range ({n} joints)")));
-        }
-        if let Some(other) = bone_of_joint[j].replace(bone) {
-            return Err(Error::invalid(ctx(), format!("joint {j} '{}' is already '{}'", sk.names[j], other.name())));
-        }
-        bones.push((bone, j));
-    }
-    let missing: Vec<&str> = REQUIRED_BONES.iter().filter(|&&b| map.joint(b).is_none()).map(|b| b.name()).collect();
-    if !missing.is_empty() {
-        return Err(Error::invalid("VRMA humanoid", format!("required bones missing: {}", missing.join(", "))));
-    }
-    let hips = map.joint(HumanBone::Hips).unwrap_or(0); // present: checked above
     for &(bone, j) in &bones {
-        if !sk.is_ancestor(hips, j) {
-            return Err(Error::invalid(
-                format!("VRMA humanoid bone '{}'", bone.name()),
-                format!("joint {j} '{}' is not below hips '{}'", sk.names[j], sk.names[hips]),
-            ));
-        }
+        bone_of_joint[j] = Some(bone);
     }
 
     // Kept joints: mapped ones and all their ancestors; new node indices in
@@ -184,11 +167,11 @@ fn hips_track(take: &Take, hips: usize) -> (Vec<Quat>, Vec<Vec3>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::{Pose, Skeleton, Transform, HUMAN_BONE_COUNT};
+    use crate::skeleton::{Pose, Skeleton, Transform, HUMAN_BONE_COUNT, REQUIRED_BONES};
     use crate::take::SourceFormat;
 
-    /// Root → hips (1 m up), with every required bone as a 0.1 m chain link
-    /// under hips (topology is irrelevant to these tests).
+    /// Root → hips (1 m up), then every required bone 0.1 m along +X from its
+    /// humanoid parent (the geometry is irrelevant to these tests).
     fn rig() -> (Take, HumanoidMap) {
         let mut names = vec!["Root".to_string(), "hips".to_string()];
         let mut parents = vec![None, Some(0)];
@@ -196,9 +179,11 @@ mod tests {
         let mut joint_of = vec![None; HUMAN_BONE_COUNT];
         joint_of[HumanBone::Hips.index()] = Some(1);
         for b in REQUIRED_BONES.iter().skip(1) {
+            // REQUIRED_BONES lists parents first, so the parent is mapped already.
+            let parent = b.parent_in(|p| joint_of[p.index()].is_some()).and_then(|p| joint_of[p.index()]);
             joint_of[b.index()] = Some(names.len());
             names.push(b.name().to_string());
-            parents.push(Some(1));
+            parents.push(parent);
             rest.push(Transform::from_translation(Vec3::X * 0.1));
         }
         let skeleton = Skeleton::new(names, parents, rest).unwrap();
@@ -243,7 +228,7 @@ mod tests {
         let (take, mut map) = rig();
         map.joint_of[HumanBone::Neck.index()] = Some(0);
         let e = write_vrma(&take, &map).unwrap_err().to_string();
-        assert!(e.contains("'neck'") && e.contains("not below hips"), "{e}");
+        assert!(e.contains("'neck'") && e.contains("not below its parent bone 'spine'"), "{e}");
     }
 
     #[test]
