@@ -19,6 +19,10 @@
 //! - **Units**: [`BvhUnits::Auto`] detects them from the rest height (see
 //!   [`detect_units`]); the decision is always recorded as the take's first
 //!   warning (context `"BVH units"`) and returned by [`parse_with_units`].
+//! - **Layout**: `ROOT` / `JOINT` names are the rest of their line (words
+//!   joined by one space); a `CHANNELS` count and its names share one line;
+//!   several `ROOT`s are accepted, but only joint 0 is translated by the
+//!   frames (the others keep their OFFSET, as any non-root joint).
 //! - **Text**: `\n`, `\r\n` or `\r` line ends, tabs and extra spaces, a UTF-8
 //!   BOM; keywords and channel names case-insensitive; `Frames:` /
 //!   `Frame Time:` with or without the colon or spaces.

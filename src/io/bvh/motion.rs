@@ -38,8 +38,8 @@ fn header(line: &str, line_no: usize) -> Result<Option<Header>> {
     if let Some(rest) = squeezed.strip_prefix("frametime") {
         let v = value(rest);
         let t = number(&v, line_no, "Frame Time")?;
-        if t <= 0.0 || t as f32 <= 0.0 {
-            return Err(Error::invalid(at(line_no), format!("Frame Time must be positive, found {v}")));
+        if t <= 0.0 || t as f32 <= 0.0 || !(t as f32).is_finite() {
+            return Err(Error::invalid(at(line_no), format!("Frame Time must be positive and below 1e38 s, found {v}")));
         }
         return Ok(Some(Header::FrameTime(t)));
     }

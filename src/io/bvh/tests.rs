@@ -229,6 +229,7 @@ fn malformed_motion_errors_name_the_line() {
         (ok.replace("Frame Time: 0.1", "Frame Time: -0.1"), "BVH line 18: Frame Time must be positive"),
         (ok.replace("Frame Time: 0.1", "Frame Time: nan"), "BVH line 18: Frame Time 'nan' is not a finite"),
         (ok.replace("Frame Time: 0.1", "Frame Time: 1e-50"), "BVH line 18: Frame Time must be positive"),
+        (ok.replace("Frame Time: 0.1", "Frame Time: 1e300"), "BVH line 18: Frame Time must be positive"),
         (ok.replace("Frame Time: 0.1\n", ""), "BVH line 18: expected 'Frames:' or 'Frame Time:', found '0 0 0 1 2 3'"),
         (ok.replace("Frame Time: 0.1\n0 0 0 1 2 3\n", ""), "BVH line 17: file ends before the 'Frame Time:' line"),
         (ok.replace("Frame Time: 0.1", "Speed: 0.1"), "BVH line 18: expected 'Frames:' or 'Frame Time:'"),

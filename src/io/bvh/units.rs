@@ -18,7 +18,8 @@ pub struct UnitDecision {
     /// extent of all joint positions, End Sites included, with zero rotations.
     pub rest_height_file_units: f32,
     /// True when the caller gave the units, or the height fell inside the
-    /// plausible human range of one unit; false for a nearest-range guess.
+    /// plausible human range of a standard unit; false for a nearest-range
+    /// guess or the CMU scale.
     pub confident: bool,
     /// Whether the units were detected (`BvhUnits::Auto`) rather than given.
     pub detected: bool,
@@ -35,6 +36,7 @@ impl UnitDecision {
         let how = match (self.detected, self.confident) {
             (false, _) => "given",
             (true, true) => "detected",
+            (true, false) if self.units == BvhUnits::Scale(CMU_METRES_PER_UNIT) => "guessed from the height (CMU-derived scale)",
             (true, false) => "guessed (height outside every plausible human range; nearest chosen)",
         };
         format!(
@@ -91,7 +93,9 @@ pub const PLAUSIBLE_HEIGHT_M: (f32, f32) = (1.2, 2.2);
 /// Picks the unit for a rest height in file units.
 ///
 /// A height inside one unit's plausible range (1.2–2.2 m: 120–220 cm,
-/// 47–87 in, 1200–2200 mm, 21–39 CMU units) picks that unit, `confident`.
+/// 47–87 in, 1200–2200 mm) picks that unit, `confident`. A height of
+/// 21–39 units picks the CMU scale ([`CMU_METRES_PER_UNIT`]), not confident
+/// (it is a convention of CMU-derived files, nothing in the file declares it).
 /// Otherwise the unit whose range is nearest on a log scale is picked,
 /// not confident. A height ≤ 0 or not finite gives metres, not confident.
 pub fn detect(rest_height_file_units: f32) -> UnitDecision {
@@ -106,7 +110,9 @@ pub fn detect(rest_height_file_units: f32) -> UnitDecision {
             }
         }
     }
-    UnitDecision { units: best.0, metres_per_unit: best.1, rest_height_file_units: h, confident: best.2 == 0.0, detected: true }
+    // The CMU scale is a convention, not a declared unit: always a guess.
+    let confident = best.2 == 0.0 && best.0 != BvhUnits::Scale(CMU_METRES_PER_UNIT);
+    UnitDecision { units: best.0, metres_per_unit: best.1, rest_height_file_units: h, confident, detected: true }
 }
 
 #[cfg(test)]
@@ -122,6 +128,7 @@ mod tests {
         assert_eq!(detect(1750.0).units, BvhUnits::Millimetres);
         assert_eq!(detect(1.75 / CMU_METRES_PER_UNIT).units, BvhUnits::Scale(CMU_METRES_PER_UNIT));
         assert!(detect(70.0).confident);
+        assert!(!detect(30.0).confident, "the CMU scale is always a guess");
     }
 
     #[test]
