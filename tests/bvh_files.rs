@@ -109,6 +109,27 @@ fn opencollar_quirks_junk_lines_tpose_frame0_and_mixed_rotation_orders() {
 }
 
 #[test]
+fn truncated_real_file_is_an_error_naming_a_line() {
+    // kneel.bvh has no junk after its frames, so every proper prefix cut at a
+    // line end is truncated: in the hierarchy, the MOTION header or the frames.
+    let Some(dir) = takes_dir() else { return };
+    let text = String::from_utf8(read(&dir, "opencollar_kneel.bvh")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let motion = lines.iter().position(|l| l.trim() == "MOTION").unwrap();
+    let cuts = (0..motion + 4).chain((motion + 4..lines.len()).step_by(7));
+    for cut in cuts {
+        let prefix = lines[..cut].join("\n");
+        let e = bvh::parse(&prefix, &BvhOptions::default()).expect_err(&format!("cut at line {cut}"));
+        assert!(e.context.starts_with("BVH line "), "cut {cut}: {e}");
+    }
+    // A frame line cut in the middle of its values names that line.
+    let cut = lines[..motion + 10].join("\n") + "\n" + &lines[motion + 10][..20];
+    let e = bvh::parse(&cut, &BvhOptions::default()).unwrap_err();
+    assert_eq!(e.context, format!("BVH line {}", motion + 11), "{e}");
+    assert!(e.message.contains("too few"), "{e}");
+}
+
+#[test]
 fn every_real_take_round_trips_through_write() {
     let Some(dir) = takes_dir() else { return };
     for &(file, ..) in FILES {

@@ -37,7 +37,7 @@
 //!   the file's size, never from its declared counts.
 //!
 //! # Writing
-//! [`write`] emits metres, XYZ position channels on roots and ZXY rotation
+//! [`write()`] emits metres, XYZ position channels on roots and ZXY rotation
 //! channels on every joint; `parse(write(t))` gives `t`'s poses within 1e-5.
 
 mod hierarchy;
@@ -128,7 +128,7 @@ pub fn parse_with_units(text: &str, opts: &BvhOptions) -> Result<(Take, UnitDeci
     }
 
     let decision = decide_units(&joints, opts.units)?;
-    let k = decision.metres_per_unit as f64;
+    let k = units::metres_per_unit_f64(decision.units).unwrap_or(decision.metres_per_unit as f64);
     let mut warnings = vec![Warning::new("BVH units", decision.describe())];
 
     let m = motion::parse_motion(&lines[motion_idx + 1..], motion_line, &joints, k)?;

@@ -126,7 +126,7 @@ pub(super) fn parse_motion(lines: &[&str], motion_line: usize, joints: &[RawJoin
         for (&(j, c), &v) in columns.iter().zip(&values) {
             match c {
                 // Intrinsic composition in listed order: R = R_first * R_second * …
-                Channel::Rotation(axis) => rot[j] = rot[j] * axis_rotation(axis, v),
+                Channel::Rotation(axis) => rot[j] *= axis_rotation(axis, v),
                 Channel::Position(axis) if j == 0 => root_pos[axis] = v,
                 Channel::Position(axis) => drift[j] = drift[j].max((v - joints[j].offset[axis]).abs()),
             }

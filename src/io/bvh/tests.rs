@@ -245,7 +245,7 @@ fn malformed_motion_errors_name_the_line() {
 
 #[test]
 fn every_line_truncation_is_an_error_naming_a_line() {
-    let ok = format!("{}", two_joint("Zrotation Xrotation Yrotation", "1 2 3", Vec3::Y)).replace("Frames: 1", "Frames: 2") + "0 0 0 4 5 6\n";
+    let ok = two_joint("Zrotation Xrotation Yrotation", "1 2 3", Vec3::Y).replace("Frames: 1", "Frames: 2") + "0 0 0 4 5 6\n";
     assert!(parse(&ok, &metres()).is_ok());
     let lines: Vec<&str> = ok.lines().collect();
     for cut in 0..lines.len() {

@@ -65,13 +65,20 @@ pub fn unit_label(u: BvhUnits) -> String {
 /// Metres per unit of a given (non-`Auto`) unit; `None` for `Auto` or an
 /// invalid scale (not finite, or ≤ 0).
 pub fn metres_per_unit(u: BvhUnits) -> Option<f32> {
+    metres_per_unit_f64(u).map(|m| m as f32)
+}
+
+/// As [`metres_per_unit`], exact in f64 for the named units (so that
+/// 0.5 m written in centimetres is `50`, not `50.000001`).
+pub(super) fn metres_per_unit_f64(u: BvhUnits) -> Option<f64> {
     match u {
         BvhUnits::Auto => None,
         BvhUnits::Metres => Some(1.0),
         BvhUnits::Centimetres => Some(0.01),
         BvhUnits::Inches => Some(0.0254),
         BvhUnits::Millimetres => Some(0.001),
-        BvhUnits::Scale(s) => (s.is_finite() && s > 0.0).then_some(s),
+        BvhUnits::Scale(s) if s == CMU_METRES_PER_UNIT => Some(0.0254 / 0.45),
+        BvhUnits::Scale(s) => (s.is_finite() && s > 0.0).then_some(s as f64),
     }
 }
 

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use glam::{DMat3, DQuat, Quat};
 
-use super::units::metres_per_unit;
+use super::units::metres_per_unit_f64;
 use super::BvhUnits;
 use crate::error::{Error, Result};
 use crate::take::Take;
@@ -54,9 +54,9 @@ pub fn write(take: &Take) -> String {
 pub fn write_with_units(take: &Take, units: BvhUnits) -> Result<String> {
     let m = match units {
         BvhUnits::Auto => 1.0,
-        u => metres_per_unit(u).ok_or_else(|| Error::invalid("BVH options", format!("invalid unit {u:?}")))?,
+        u => metres_per_unit_f64(u).ok_or_else(|| Error::invalid("BVH options", format!("invalid unit {u:?}")))?,
     };
-    Ok(write_scaled(take, 1.0 / m as f64))
+    Ok(write_scaled(take, 1.0 / m))
 }
 
 /// Formats a number with 6 decimals, trailing zeros removed, no `-0`.
@@ -185,6 +185,40 @@ mod tests {
             let q2 = (DQuat::from_rotation_z(z2) * DQuat::from_rotation_x(x2) * DQuat::from_rotation_y(y2)).as_quat();
             assert!(q.dot(q2).abs() > 1.0 - 1e-6, "{:?}: {q} vs {q2}", (z, x, y));
         }
+    }
+
+    #[test]
+    fn writes_zxy_degrees_and_root_positions_by_hand() {
+        use crate::skeleton::{Pose, Skeleton, Transform};
+        use crate::take::SourceFormat;
+        use glam::Vec3;
+        // Root rotated Rz(30°)·Rx(-45°): the ZXY channels must read "30 -45 0";
+        // the child Ry(90°): "0 0 90". Positions in cm: 1 m → 100.
+        let skeleton = Skeleton::new(
+            vec!["r".into(), "c".into()],
+            vec![None, Some(0)],
+            vec![Transform::from_translation(Vec3::ZERO), Transform::from_translation(Vec3::new(0.0, 0.5, 0.0))],
+        )
+        .unwrap();
+        let rot = Quat::from_rotation_z(30f32.to_radians()) * Quat::from_rotation_x(-45f32.to_radians());
+        let pose = Pose { local_rotations: vec![rot, Quat::from_rotation_y(90f32.to_radians())], root_translation: Vec3::new(0.0, 1.0, 0.25) };
+        let take = Take {
+            name: "t".into(),
+            format: SourceFormat::Generated,
+            skeleton,
+            frame_time_s: 0.5,
+            frames: vec![pose],
+            humanoid_hints: vec![],
+            warnings: vec![],
+        };
+        let text = write_with_units(&take, BvhUnits::Centimetres).unwrap();
+        let last = text.lines().last().unwrap();
+        let v: Vec<f64> = last.split_whitespace().map(|s| s.parse().unwrap()).collect();
+        let want = [0.0, 100.0, 25.0, 30.0, -45.0, 0.0, 0.0, 0.0, 90.0];
+        assert!(v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-3), "{last}");
+        assert!(text.contains("\t\tOFFSET 0 50 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t}\n}\nMOTION\n"), "{text}");
+        assert!(text.contains("Frame Time: 0.5\n"));
+        assert!(write_with_units(&take, BvhUnits::Scale(0.0)).is_err());
     }
 
     #[test]
