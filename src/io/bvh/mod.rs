@@ -49,8 +49,8 @@ mod write;
 use glam::DVec3;
 
 pub use hierarchy::MAX_JOINTS;
-pub use units::{detect as detect_units, UnitDecision, CMU_METRES_PER_UNIT, PLAUSIBLE_HEIGHT_M};
-pub use write::{write, write_with_units};
+pub use units::{detect as detect_units, metres_per_unit, unit_label, UnitDecision, CMU_METRES_PER_UNIT, PLAUSIBLE_HEIGHT_M};
+pub use write::{write, write_with_units, zxy_from_quat};
 
 use crate::error::{Error, Result, Warning};
 use crate::skeleton::{Skeleton, Transform};
@@ -82,7 +82,7 @@ pub struct BvhOptions {
     pub units: BvhUnits,
     /// Drop frame 0 (Second Life files start with a T-pose reference frame).
     pub drop_tpose_frame0: bool,
-    /// Name of the take (usually the file stem).
+    /// Name of the take (usually the file stem; default `"bvh"`).
     pub name: String,
 }
 

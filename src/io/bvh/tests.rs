@@ -303,3 +303,33 @@ fn zero_channels_and_deep_nesting_do_not_panic() {
     let out = write(&t);
     assert_eq!(parse(&out, &BvhOptions { units: BvhUnits::Metres, ..Default::default() }).unwrap().skeleton.len(), 9001);
 }
+
+#[test]
+fn detected_units_matches_parse_and_needs_only_the_hierarchy() {
+    // 70 units tall (hips at 40 above the feet, head tip 30 above the hips): inches.
+    let text = "HIERARCHY\nROOT hip\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\nJOINT head\n{\nOFFSET 0 30 0\nCHANNELS 1 Xrotation\nEnd Site\n{\nOFFSET 0 0 0\n}\n}\nJOINT leg\n{\nOFFSET 0 -40 0\nCHANNELS 1 Xrotation\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 40 0 0 0\n";
+    let hierarchy_only = text.split("MOTION").next().unwrap();
+    let d = detected_units(hierarchy_only, BvhUnits::Auto).unwrap();
+    assert_eq!(d.units, BvhUnits::Inches);
+    assert_eq!(d.rest_height_file_units, 70.0);
+    assert!(d.confident && d.detected);
+    let (t, d2) = parse_with_units(text, &BvhOptions::default()).unwrap();
+    assert_eq!(d, d2);
+    assert!((t.frames[0].root_translation.y - 40.0 * 0.0254).abs() < 1e-6);
+    assert!(t.warnings[0].message.starts_with("units detected: inches"), "{}", t.warnings[0]);
+    let given = detected_units(hierarchy_only, BvhUnits::Centimetres).unwrap();
+    assert!(!given.detected && given.metres_per_unit == 0.01);
+}
+
+#[test]
+fn a_second_root_keeps_its_offset_and_frames_zero_is_an_empty_take() {
+    let text = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\nROOT b\n{\nOFFSET 1 2 3\nCHANNELS 4 Xposition Yposition Zposition Yrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n5 6 7 1 2 3 90\n";
+    let t = parse(text, &metres()).unwrap();
+    assert_eq!(t.skeleton.parents, vec![None, None]);
+    assert_eq!(t.frames[0].root_translation, Vec3::new(5.0, 6.0, 7.0));
+    assert_eq!(t.skeleton.rest_local[1].translation, Vec3::new(1.0, 2.0, 3.0));
+    assert!(!t.warnings.iter().any(|w| w.message.contains("non-root")), "values equal the OFFSET");
+    let t = parse(&text.replace("Frames: 1", "Frames: 0"), &metres()).unwrap();
+    assert!(t.frames.is_empty());
+    assert!(t.warnings.iter().any(|w| w.context == "BVH line 15"));
+}
