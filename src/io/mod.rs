@@ -1,3 +1,4 @@
 //! File formats: readers and writers for BVH, glTF / GLB / VRM and VRM Animation.
 
+pub mod bvh;
 pub mod gltf_write;
