@@ -10,6 +10,7 @@
 
 pub mod avatar;
 pub mod error;
+pub mod generate;
 pub mod io;
 pub mod skeleton;
 pub mod take;
