@@ -295,3 +295,40 @@ fn invalid_morphology_is_an_error_not_a_panic() {
     let e = try_build_avatar(&m, "bad").unwrap_err();
     assert!(e.to_string().contains("height_m"), "{e}");
 }
+
+#[test]
+fn skinning_a_bent_elbow_moves_the_forearm_rigidly() {
+    // Rotating leftLowerArm by 90° about +Y must carry every vertex fully
+    // weighted to it or to a bone below it (hand, fingers) rigidly about the
+    // elbow, v' = elbow + R·(v − elbow), and leave every vertex fully
+    // weighted to other bones in place: this checks the joint indices and the
+    // hierarchy the weights refer to.
+    let b = body("performer");
+    let s = &b.avatar.skeleton;
+    let mut pose = crate::Pose::rest(s);
+    let elbow_j = HumanBone::LeftLowerArm.index();
+    let r = glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+    pose.local_rotations[elbow_j] = r;
+    let mut world = vec![glam::Affine3A::IDENTITY; s.len()];
+    s.world_transforms(&pose, &mut world);
+    let rest = s.rest_world_vec();
+    let elbow = b.layout.joint(HumanBone::LeftLowerArm);
+    let (joints, weights) = weights(&b);
+    let (mut moved, mut kept) = (0, 0);
+    for (i, v) in b.mesh().positions.iter().enumerate() {
+        let skinned: Vec3 = (0..4)
+            .filter(|&k| weights[i][k] > 0.0)
+            .map(|k| {
+                let j = joints[i][k] as usize;
+                weights[i][k] * (world[j] * rest[j].inverse()).transform_point3(*v)
+            })
+            .sum();
+        if weights[i][0] == 1.0 {
+            let j = joints[i][0] as usize;
+            let expected = if s.is_ancestor(elbow_j, j) { moved += 1; elbow + r * (*v - elbow) } else { kept += 1; *v };
+            assert!(skinned.abs_diff_eq(expected, 1e-4), "vertex {i} ({}): {skinned} vs {expected}", b.region(i));
+        }
+    }
+    assert!(moved > 300 && kept > 1000, "moved {moved} kept {kept}");
+}
+
