@@ -519,7 +519,7 @@ fn add_neck_and_head(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
             Region::Chin
         } else if f < 0.30 && a < 28.0 {
             Region::Lips
-        } else if f >= 0.30 && f < 0.50 && a < 18.0 {
+        } else if (0.30..0.50).contains(&f) && a < 18.0 {
             Region::Nose
         } else {
             Region::sided(Region::CheekL, side)

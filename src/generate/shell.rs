@@ -127,6 +127,7 @@ pub fn cap_stations(r: f32, count: usize) -> Vec<(f32, f32)> {
 /// `spacing_m`, `n_cap` rings per cap.
 ///
 /// Identity: the poles are at `s = −r0` and `s = length + r1` on the axis.
+#[allow(clippy::too_many_arguments)] // plain numbers read better than a one-use struct here
 pub fn tapered_capsule(
     frame: &ShellFrame,
     length: f32,
