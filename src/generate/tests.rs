@@ -5,7 +5,8 @@ use glam::Vec3;
 
 use super::shell::{check_closed_manifold, signed_volume};
 use super::*;
-use crate::skeleton::HUMAN_BONE_COUNT;
+use crate::avatar::MeshBinding;
+use crate::skeleton::{Digit, Side, HUMAN_BONE_COUNT};
 
 fn body(name: &str) -> GeneratedBody {
     generate(&Morphology::preset(name).unwrap(), name).unwrap()
