@@ -188,7 +188,7 @@ impl Morphology {
                 waist_width_m: 0.19,
                 waist_depth_m: 0.15,
                 hip_width_m: 0.21,
-                hip_joint_spacing_m: 0.11,
+                hip_joint_spacing_m: 0.115,
                 belly_size_m: 0.01,
                 belly_height_frac: 0.3,
                 belly_spread_frac: 0.2,
@@ -404,6 +404,8 @@ mod tests {
         for name in PRESETS {
             let m = Morphology::preset(name).unwrap();
             m.validate().unwrap();
+            // The thigh tubes' proximal radii r·(1 + 0.12) leave a gap between the legs.
+            assert!(m.hip_joint_spacing_m > 2.0 * 1.12 * m.thigh_radius_m, "{name}: thighs overlap");
         }
         assert!(Morphology::preset("troll").is_none());
     }
