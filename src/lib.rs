@@ -11,6 +11,7 @@
 pub mod avatar;
 pub mod error;
 pub mod geometry;
+pub mod generate;
 pub mod io;
 pub mod skeleton;
 pub mod surface;
