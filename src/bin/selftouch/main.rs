@@ -1,0 +1,43 @@
+//! The `selftouch` command line: one module per subcommand over the library.
+
+#[allow(dead_code)] // used by the subcommands as they land
+mod args;
+
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+selftouch: self-contact retargeting of avatars (Delahaye, Herbelin & Boulic)
+
+usage: selftouch <command> [options]
+
+commands:
+  --version                 print the version
+  help                      this text
+";
+
+fn main() -> ExitCode {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let (cmd, rest) = match raw.split_first() {
+        Some((c, r)) => (c.as_str(), r),
+        None => ("help", &[][..]),
+    };
+    let result: Result<(), String> = match cmd {
+        "--version" | "-V" | "version" => {
+            println!("selftouch {}", env!("CARGO_PKG_VERSION"));
+            Ok(())
+        }
+        "help" | "--help" | "-h" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
+    };
+    let _ = rest;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            eprintln!("selftouch: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}
