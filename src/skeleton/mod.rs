@@ -3,8 +3,10 @@
 
 pub mod humanoid;
 pub mod mapping;
+pub mod names;
+pub mod rest;
 pub mod rig;
 
 pub use humanoid::{Digit, HumanBone, Side, HUMAN_BONE_COUNT, REQUIRED_BONES};
-pub use mapping::HumanoidMap;
+pub use mapping::{map_humanoid, HumanoidMap, MapOverrides};
 pub use rig::{Pose, Skeleton, Transform};
