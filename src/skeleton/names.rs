@@ -180,6 +180,10 @@ fn digit_word(w: &str) -> Option<Digit> {
 
 fn part_of(words: &[&str], sided: bool) -> Option<Part> {
     let has = |w: &str| words.contains(&w);
+    // Quaternius' "MiddleHand" is the metacarpus, not a middle finger.
+    if words.windows(2).any(|w| w == ["middle", "hand"]) {
+        return None;
+    }
     // Digits first: "LeftHandIndex1" names a finger, not the hand.
     if let Some(d) = words.iter().find_map(|w| digit_word(w)) {
         return Some(Part::Digit(d));
@@ -268,6 +272,8 @@ mod tests {
         // CMU's LHipJoint is a pelvis offset, not the thigh: no part.
         assert_eq!(hint("LHipJoint").part, None);
         assert!(hint("mixamorig:HeadTop_End").nub);
+        assert_eq!(hint("MiddleHand.L").part, None);
+        assert_eq!(hint("LeftHandMiddle1").part, Some(Part::Digit(Digit::Middle)));
         assert!(hint("upperarm_twist_01_l").helper);
         assert_eq!(hint("Index1.L").side, Some(Side::Left));
         assert_eq!(hint("j17"), NameHint { number: Some(17), ..NameHint::default() });

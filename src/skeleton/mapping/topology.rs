@@ -189,7 +189,25 @@ pub(crate) fn search(geo: &Geo) -> Found {
         // Up the middle: the child rising most above `j` less its sideways
         // reach (T-pose hands can be as high as a leaf head joint).
         let upness = |j: usize, c: usize| geo.max_y(c) - geo.pos[j].y - geo.horizontal_reach(geo.pos[j], c).0;
-        while let Some(next) = geo.kids(j).into_iter().max_by(|&a, &b| upness(j, a).total_cmp(&upness(j, b))) {
+        // Only mostly-vertical children continue the chain (not the eyes).
+        // The offset tested is the child's own, or for a child coincident with
+        // `j` (CMU's zero-length `Neck`), that of its first offset descendant.
+        let vertical = |j: usize, c: usize| {
+            let from = geo.pos[j];
+            let d = geo
+                .subtree(c)
+                .into_iter()
+                .map(|k| geo.pos[k] - from)
+                .find(|d| d.length() > 1e-3 * h)
+                .unwrap_or(Vec3::ZERO);
+            Vec3::new(d.x, 0.0, d.z).length() < 0.5 * d.y
+        };
+        while let Some(next) = geo
+            .kids(j)
+            .into_iter()
+            .filter(|&c| vertical(j, c))
+            .max_by(|&a, &b| upness(j, a).total_cmp(&upness(j, b)))
+        {
             chain.push(next);
             j = next;
         }
@@ -325,7 +343,7 @@ pub(crate) fn search(geo: &Geo) -> Found {
     for &(_, c, d) in &arms {
         let side = if d.dot(left_axis) >= 0.0 { Side::Left } else { Side::Right };
         let a = geo.path_by_reach(c);
-        let branches = |j: usize| geo.kids(j).iter().filter(|&&k| geo.subtree(k).len() >= 2).count() >= 2;
+        let branches = |j: usize| geo.kids(j).len() >= 2;
         let bonus = |i: usize| {
             let mut b = if branches(a[i + 2]) { 1.25 } else { 1.0 };
             if matches!(geo.part(a[i]), Some(Part::UpperArm)) {
