@@ -303,3 +303,47 @@ fn rest_pose_kind_facing_and_height_on_fixtures() {
     let h = standing_height(&r.s, &r.m);
     assert!((1.4..2.0).contains(&h), "{h}");
 }
+
+/// The robot with an in-chain twist joint halfway along each upper arm and a
+/// leaf twist helper on each forearm (UE style), via `from_unordered`.
+fn with_twist_bones(s: &Skeleton) -> Skeleton {
+    let mut names = s.names.clone();
+    let mut parents = s.parents.clone();
+    let mut rest = s.rest_local.clone();
+    for side in ["L", "R"] {
+        let ua = s.find(&format!("upper_arm.{side}")).unwrap();
+        let la = s.find(&format!("lower_arm.{side}")).unwrap();
+        let half = rest[la].translation * 0.5;
+        names.push(format!("upper_arm_twist.{side}"));
+        parents.push(Some(ua));
+        // A twisted rest frame: the lower arm's local transform compensates.
+        let twist = Quat::from_rotation_x(0.7);
+        rest.push(selftouch::Transform::from_rotation_translation(twist, half));
+        let t = names.len() - 1;
+        parents[la] = Some(t);
+        rest[la].translation = twist.inverse() * half;
+        rest[la].rotation = twist.inverse() * rest[la].rotation;
+        names.push(format!("lowerarm_twist_01_{side}"));
+        parents.push(Some(la));
+        rest.push(selftouch::Transform::from_translation(Vec3::new(0.05, 0.0, 0.0)));
+    }
+    Skeleton::from_unordered(names, parents, rest).unwrap().0
+}
+
+#[test]
+fn twist_bones_are_skipped_by_mapping_and_carried_by_transfer() {
+    let base = rig(fixture("vrm1_debug_robot").skeleton);
+    let tw = rig(with_twist_bones(&base.s));
+    for (x, y) in [("upper_arm.L", "lower_arm.L"), ("upper_arm.R", "lower_arm.R")] {
+        let (jx, jy) = (tw.s.find(x).unwrap(), tw.s.find(y).unwrap());
+        assert_eq!(tw.m.bone_of_joint(jx).map(|b| b.name().ends_with("UpperArm")), Some(true), "{x}");
+        assert_eq!(tw.m.bone_of_joint(jy).map(|b| b.name().ends_with("LowerArm")), Some(true), "{y}");
+    }
+    for n in ["upper_arm_twist.L", "lowerarm_twist_01_R"] {
+        assert!(tw.m.unmapped.contains(&tw.s.find(n).unwrap()), "{n}");
+    }
+    let pose = arm_forward(&base);
+    assert!(same_directions(&base, &tw, &pose, 1e-4) > 40);
+    let pose = arm_forward(&tw);
+    assert!(same_directions(&tw, &base, &pose, 1e-4) > 40);
+}

@@ -34,6 +34,8 @@
 //!   horizontal perpendicular to the arm span nearest +Z (noted, confidence
 //!   ×0.7). Convention: the character's left is `+Y × facing` (its +X when it
 //!   faces +Z with +Y up, as VRM 1.0).
+//! - **helpers**: joints named twist/roll/share/IK/pole are looked through
+//!   (an in-chain twist bone's children continue the chain) and stay unmapped.
 //! - **digits**: chains from the hand's children (and from the lower arm's
 //!   other children lying nearer the hand than the elbow: Quaternius knight's
 //!   thumb). Joints coincident with the hand are skipped; chains of one
@@ -83,8 +85,22 @@ impl Geo {
         }
         out
     }
+    /// Active children of `j`, looking through helper-named joints (an
+    /// in-chain twist bone's children count as `j`'s; a leaf helper vanishes).
     fn kids(&self, j: usize) -> Vec<usize> {
-        self.children[j].iter().copied().filter(|&c| self.active[c] && !self.hints[c].helper).collect()
+        let mut out = Vec::new();
+        let mut stack: Vec<usize> = self.children[j].iter().rev().copied().collect();
+        while let Some(c) = stack.pop() {
+            if !self.active[c] {
+                continue;
+            }
+            if self.hints[c].helper {
+                stack.extend(self.children[c].iter().rev().copied());
+            } else {
+                out.push(c);
+            }
+        }
+        out
     }
     fn min_y(&self, j: usize) -> f32 {
         self.subtree(j).iter().map(|&k| self.pos[k].y).fold(f32::INFINITY, f32::min)
