@@ -254,3 +254,34 @@ fn mapping_is_invariant_to_facing_scale_and_names() {
         }
     }
 }
+
+#[test]
+fn second_life_bento_folded_spine_maps_like_the_classic_rig() {
+    // mSpine1..4 fold back onto hip/abdomen/chest (zero net offset): skipped.
+    let (s, m) = map("sl_bento_tower");
+    expect(&s, &m, &[
+        (B::Hips, "hip"), (B::Spine, "abdomen"), (B::Chest, "chest"), (B::Neck, "neck"), (B::Head, "head"),
+        (B::LeftEye, "mEyeLeft"), (B::RightEye, "mEyeRight"), (B::LeftShoulder, "lCollar"), (B::LeftUpperArm, "lShldr"),
+        (B::RightHand, "rHand"), (B::LeftFoot, "lFoot"),
+    ]);
+    assert!(!m.has(B::UpperChest));
+    for n in ["mSpine1", "mSpine2", "mSpine3", "mSpine4"] {
+        assert!(m.unmapped.contains(&j(&s, n)), "{n}");
+    }
+}
+
+#[test]
+fn quaternius_four_joint_fingers_skip_the_metacarpal() {
+    let fx = fixture("quaternius_adventurer");
+    let s = &fx.skeleton;
+    let o = MapOverrides::from_json(r#"{"leftFoot": "Foot.L", "rightFoot": "Foot.R"}"#).unwrap();
+    let m = map_humanoid(s, &[], Some(&o)).unwrap();
+    // Index1.L sits at the wrist (a metacarpal): proximal..distal = Index2..4.
+    expect(s, &m, &[
+        (B::LeftHand, "Wrist.L"), (B::LeftIndexProximal, "Index2.L"), (B::LeftIndexDistal, "Index4.L"),
+        (B::RightLittleProximal, "Pinky2.R"), (B::LeftThumbMetacarpal, "Thumb1.L"), (B::LeftThumbDistal, "Thumb3.L"),
+        (B::LeftUpperArm, "UpperArm.L"), (B::Head, "Head"),
+    ]);
+    assert_eq!(finger_count(&m), 30);
+    assert!(m.unmapped.contains(&j(s, "Index1.L")));
+}

@@ -19,8 +19,10 @@
 //!   (clavicle): so a BVH `LeftShoulder` followed by `LeftArm` is a clavicle,
 //!   and Second Life's `lCollar → lShldr` gives shoulder → upper arm.
 //! - **spine bones**: chain joints up to the highest arm branch, except those
-//!   below the hips (pelvis offsets such as Quaternius' `Hips` under `Body`)
-//!   and helper-named ones. With `m` of them: 1 → spine; 2 → spine, chest;
+//!   below the hips (pelvis offsets such as Quaternius' `Hips` under `Body`),
+//!   those whose next or previous chain bone points down (Second Life's
+//!   folded `mSpine1 → mSpine2` pairs), and those coincident with a kept
+//!   joint (the earlier is kept). With `m` of them: 1 → spine; 2 → spine, chest;
 //!   ≥ 3 → spine = lowest, upperChest = the arm branch, chest = the one below
 //!   it; the others stay unmapped.
 //! - **head**: among chain joints above the arm branch, a joint named head
@@ -206,16 +208,13 @@ pub(crate) fn search(geo: &Geo) -> Found {
         // reach (T-pose hands can be as high as a leaf head joint).
         let upness = |j: usize, c: usize| geo.max_y(c) - geo.pos[j].y - geo.horizontal_reach(geo.pos[j], c).0;
         // Only mostly-vertical children continue the chain (not the eyes).
-        // The offset tested is the child's own, or for a child coincident with
-        // `j` (CMU's zero-length `Neck`), that of its first offset descendant.
+        // The offset tested is that of the child subtree's highest joint, so
+        // zero-length joints (CMU `Neck`) and Second Life's folded `mSpine`
+        // pairs continue the chain while eyes and arms do not.
         let vertical = |j: usize, c: usize| {
             let from = geo.pos[j];
-            let d = geo
-                .subtree(c)
-                .into_iter()
-                .map(|k| geo.pos[k] - from)
-                .find(|d| d.length() > 1e-3 * h)
-                .unwrap_or(Vec3::ZERO);
+            let top = geo.subtree(c).into_iter().max_by(|&a, &b| geo.pos[a].y.total_cmp(&geo.pos[b].y)).unwrap_or(c);
+            let d = geo.pos[top] - from;
             Vec3::new(d.x, 0.0, d.z).length() < 0.5 * d.y
         };
         while let Some(next) = geo
@@ -406,13 +405,26 @@ pub(crate) fn search(geo: &Geo) -> Found {
 
     // --- spine bones, neck, head
     if let Some(bk) = branch_k {
-        let spine: Vec<usize> = chain[..=bk]
-            .iter()
-            .copied()
-            .filter(|&j| geo.pos[j].y >= hips_p.y - 0.02 * h)
-            .collect();
-        if spine.len() < bk + 1 {
-            f.notes.push("spine joints below the hips left unmapped (pelvis offsets)".into());
+        let mut spine: Vec<usize> = Vec::new();
+        let mut dropped = 0;
+        for (k, &j) in chain[..=bk].iter().enumerate() {
+            let p = geo.pos[j];
+            let below_hips = p.y < hips_p.y - 0.02 * h;
+            // A fold: the chain's next bone points down (Second Life mSpine1 → mSpine2).
+            // and its return (mSpine2, lower than mSpine1).
+            let prev_y = if k == 0 { hips_p.y } else { geo.pos[chain[k - 1]].y };
+            let fold = k < bk && (geo.pos[chain[k + 1]].y < p.y - 0.01 * h || p.y < prev_y - 0.01 * h);
+            let coincident = spine.iter().any(|&q| geo.pos[q].distance(p) < 1e-3 * h);
+            if below_hips || (fold || coincident) && k < bk {
+                dropped += 1;
+            } else {
+                spine.push(j);
+            }
+        }
+        if dropped > 0 {
+            f.notes.push(format!(
+                "{dropped} spine joints left unmapped (below the hips, folding back, or coincident with another)"
+            ));
         }
         match spine.len() {
             0 => {}
