@@ -255,3 +255,94 @@ fn part_fits(p: Part, b: HumanBone) -> bool {
         Part::Digit(d) => b.finger().is_some_and(|(_, bd, _)| bd == d),
     }
 }
+
+/// A minimal T-pose humanoid facing +Z, metres, for closed-form tests: hips
+/// at 1.0, spine/chest/neck/head straight up, clavicles 0.15 out then arms
+/// along ±X (rotated `arm_down_deg` down about the shoulder), legs straight
+/// down 0.1 either side, feet with toes 0.15 forward (+Z). Rest rotations
+/// are identity. Joint names are neutral (`j*`) so only topology counts.
+#[cfg(test)]
+pub(crate) fn stick_figure(arm_down_deg: f32) -> Skeleton {
+    use super::rig::Transform;
+    let mut names: Vec<String> = Vec::new();
+    let mut parents = Vec::new();
+    let mut rest = Vec::new();
+    let mut add = |parent: Option<usize>, t: Vec3| {
+        names.push(format!("j{}", names.len()));
+        parents.push(parent);
+        rest.push(Transform::from_translation(t));
+        names.len() - 1
+    };
+    let hips = add(None, Vec3::new(0.0, 1.0, 0.0));
+    let spine = add(Some(hips), Vec3::new(0.0, 0.1, 0.0));
+    let chest = add(Some(spine), Vec3::new(0.0, 0.2, 0.0));
+    let neck = add(Some(chest), Vec3::new(0.0, 0.2, 0.0));
+    let _head = add(Some(neck), Vec3::new(0.0, 0.1, 0.0));
+    let a = arm_down_deg.to_radians();
+    for sx in [1.0f32, -1.0] {
+        let sh = add(Some(chest), Vec3::new(sx * 0.02, 0.15, 0.0));
+        let ua = add(Some(sh), Vec3::new(sx * 0.13, 0.0, 0.0));
+        let dir = Vec3::new(sx * a.cos(), -a.sin(), 0.0);
+        let la = add(Some(ua), dir * 0.28);
+        let hand = add(Some(la), dir * 0.25);
+        for (k, dz) in [(0, 0.04f32), (1, 0.02), (2, 0.0), (3, -0.02), (4, -0.04)] {
+            // Thumb (k = 0) forward and short, fingers along the arm.
+            let base = if k == 0 { Vec3::new(sx * 0.02, -0.01, 0.04) } else { dir * 0.08 + Vec3::new(0.0, 0.0, dz) };
+            let seg = if k == 0 { (dir + Vec3::Z).normalize() * 0.03 } else { dir * 0.03 };
+            let d0 = add(Some(hand), base);
+            let d1 = add(Some(d0), seg);
+            add(Some(d1), seg);
+        }
+    }
+    for sx in [1.0f32, -1.0] {
+        let ul = add(Some(hips), Vec3::new(sx * 0.1, -0.05, 0.0));
+        let ll = add(Some(ul), Vec3::new(0.0, -0.45, 0.0));
+        let ft = add(Some(ll), Vec3::new(0.0, -0.42, 0.0));
+        add(Some(ft), Vec3::new(0.0, -0.06, 0.15));
+    }
+    Skeleton::new(names, parents, rest).expect("valid stick figure")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::humanoid::Digit;
+
+    #[test]
+    fn stick_figure_maps_by_topology_alone() {
+        let s = stick_figure(0.0);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        // Joint order of `stick_figure`: hips 0, spine 1, chest 2, neck 3,
+        // head 4, then the left arm (+X) starting at 5: clavicle 5, upper
+        // arm 6, lower arm 7, hand 8, thumb 9..11, index 12..14 …
+        assert_eq!(m.joint(HumanBone::Hips), Some(0));
+        assert_eq!(m.joint(HumanBone::Chest), Some(2));
+        assert_eq!(m.joint(HumanBone::Head), Some(4));
+        assert_eq!(m.joint(HumanBone::LeftShoulder), Some(5));
+        assert_eq!(m.joint(HumanBone::LeftUpperArm), Some(6));
+        assert_eq!(m.joint(HumanBone::LeftHand), Some(8));
+        assert_eq!(m.joint(HumanBone::LeftThumbMetacarpal), Some(9));
+        // Fingers ordered front (+Z) to back: index is the dz = +0.02 chain.
+        assert_eq!(m.joint(HumanBone::LeftIndexProximal), Some(12));
+        assert_eq!(m.joint(HumanBone::LeftLittleDistal), Some(23));
+        assert_eq!(m.digits(Side::Right), Digit::ALL.to_vec());
+        assert!(m.joint(HumanBone::RightUpperArm).is_some_and(|j| s.rest_positions()[j].x < 0.0));
+        assert!(m.joint(HumanBone::LeftToes).is_some_and(|j| s.rest_positions()[j].x > 0.0));
+        assert_eq!(m.confidence, 1.0, "{:?}", m.notes);
+        assert!(m.unmapped.is_empty());
+    }
+
+    #[test]
+    fn missing_legs_is_an_error_naming_the_bones() {
+        let mut s = stick_figure(0.0);
+        // Fold both legs up to the hips' height: no downward chains remain.
+        for t in s.rest_local.iter_mut() {
+            if t.translation.y < -0.3 {
+                t.translation.y = 0.0;
+            }
+        }
+        let e = map_humanoid(&s, &[], None).unwrap_err();
+        assert_eq!(e.kind, crate::error::ErrorKind::Invalid);
+        assert!(e.message.contains("hips") && e.message.contains("leftUpperLeg"), "{e}");
+    }
+}

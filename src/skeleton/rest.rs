@@ -398,3 +398,88 @@ impl RestFrames {
         self.joint_of.iter().position(|&x| x == Some(j))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::mapping::{map_humanoid, stick_figure};
+
+    #[test]
+    fn canonical_directions_follow_the_t_pose() {
+        // Left is +X, thumbs 45° forward, legs down, feet forward.
+        assert_eq!(canonical_dir(HumanBone::LeftLowerArm), Some(Vec3::X));
+        assert_eq!(canonical_dir(HumanBone::RightHand), Some(Vec3::NEG_X));
+        assert_eq!(canonical_dir(HumanBone::RightLittleDistal), Some(Vec3::NEG_X));
+        assert!(canonical_dir(HumanBone::LeftThumbProximal).unwrap().abs_diff_eq(Vec3::new(1.0, 0.0, 1.0).normalize(), 1e-6));
+        assert_eq!(canonical_dir(HumanBone::LeftLowerLeg), Some(Vec3::NEG_Y));
+        assert_eq!(canonical_dir(HumanBone::RightFoot), Some(Vec3::Z));
+        assert_eq!(canonical_dir(HumanBone::Neck), Some(Vec3::Y));
+        assert_eq!(canonical_dir(HumanBone::Jaw), None);
+    }
+
+    #[test]
+    fn stick_figure_rest_is_the_canonical_t_pose() {
+        // The stick figure's limbs lie exactly along the canonical directions
+        // with identity rest rotations, so every T_b is the identity and its
+        // rest pose normalises to identity locals.
+        let s = stick_figure(0.0);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        let rf = RestFrames::new(&s, &m).unwrap();
+        for b in [HumanBone::Hips, HumanBone::LeftUpperArm, HumanBone::RightLowerLeg, HumanBone::LeftIndexDistal] {
+            assert!(rf.canonical_rest(b).abs_diff_eq(Quat::IDENTITY, 1e-6), "{b}");
+        }
+        let mut c = CanonicalPose::t_pose(1.0);
+        let mut sc = RestScratch::new(s.len());
+        rf.to_canonical(&s, &Pose::rest(&s), &mut sc, &mut c);
+        let foot_dir = Vec3::new(0.0, -0.06, 0.15).normalize();
+        for b in HumanBone::ALL {
+            let q = c.local[b.index()];
+            if b == HumanBone::LeftFoot || b == HumanBone::RightFoot {
+                // Canonical feet point along +Z; this rig's foot bone also
+                // points down, so its normalised rotation takes +Z to that
+                // rest direction (N_b · c_b = rest direction).
+                assert!((q * Vec3::Z).abs_diff_eq(foot_dir, 1e-5), "{b}: {}", q * Vec3::Z);
+            } else {
+                assert!(q.abs_diff_eq(Quat::IDENTITY, 1e-5), "{b}: {q}");
+            }
+        }
+        // Hips 1.0 m above the origin; ground = toe joint at 1.0-0.05-0.45-0.42-0.06 = 0.02.
+        assert!(c.hips_position.abs_diff_eq(Vec3::new(0.0, 0.98, 0.0), 1e-5), "{}", c.hips_position);
+        assert!((rf.rest_hips_height() - 0.98).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_pose_rest_normalises_to_the_a_to_t_rotation() {
+        // Arms 30° down: the left upper arm's normalised rotation is the
+        // rotation taking +X to 30° below it, i.e. -30° about +Z.
+        let s = stick_figure(30.0);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        match rest_pose_kind(&s, &m) {
+            RestPoseKind::APose { arm_angle_deg } => assert!((arm_angle_deg - 30.0).abs() < 1e-3, "{arm_angle_deg}"),
+            k => panic!("{k:?}"),
+        }
+        let rf = RestFrames::new(&s, &m).unwrap();
+        let mut c = CanonicalPose::t_pose(1.0);
+        let mut sc = RestScratch::new(s.len());
+        rf.to_canonical(&s, &Pose::rest(&s), &mut sc, &mut c);
+        let q = c.local[HumanBone::LeftUpperArm.index()];
+        let expect = Quat::from_rotation_z(-30f32.to_radians());
+        assert!(q.abs_diff_eq(expect, 1e-5) || q.abs_diff_eq(-expect, 1e-5), "{q}");
+        // The lower arm continues the upper arm: identity relative to it.
+        assert!(c.local[HumanBone::LeftLowerArm.index()].abs_diff_eq(Quat::IDENTITY, 1e-5));
+    }
+
+    #[test]
+    fn facing_and_height_closed_form() {
+        let s = stick_figure(0.0);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        assert!(facing(&s, &m).abs_diff_eq(Vec3::Z, 1e-6));
+        // Turning the rig +90° about +Y turns its facing to Ry(90°)·Z = +X.
+        let mut turned = s.clone();
+        turned.rest_local[0].rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        assert!(facing(&turned, &m).abs_diff_eq(Vec3::X, 1e-6));
+        // Head joint at 1.6 m, ground (toe joints) at 0.02 m, head is a leaf:
+        // (1.6 - 0.02) / 0.9.
+        assert!((standing_height(&s, &m) - 1.58 / 0.9).abs() < 1e-5);
+    }
+}
