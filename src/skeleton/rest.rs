@@ -117,6 +117,8 @@ impl RestScratch {
 pub struct RestFrames {
     /// Per human bone: the mapped joint.
     joint_of: Vec<Option<usize>>,
+    /// Per joint: the index of the human bone it plays, if any.
+    bone_of_joint: Vec<Option<usize>>,
     /// Per human bone: `T_b⁻¹` (identity for absent bones).
     inv_t: Vec<Quat>,
     /// Per human bone: `T_b`.
@@ -294,8 +296,14 @@ impl RestFrames {
             t[b.index()] = (swing * facing_fix * rot[j]).normalize();
         }
         let inv_t = t.iter().map(|q| q.inverse()).collect();
+        let mut bone_of_joint = vec![None; n];
+        for (k, j) in map.joint_of.iter().enumerate() {
+            if let Some(j) = *j {
+                bone_of_joint[j] = Some(k);
+            }
+        }
         let rest_hips_height = (pos[hips].y - ground).max(1e-6);
-        Ok(Self { joint_of: map.joint_of.clone(), inv_t, t, facing_fix, ground_y: ground, rest_hips_height, hips })
+        Ok(Self { joint_of: map.joint_of.clone(), bone_of_joint, inv_t, t, facing_fix, ground_y: ground, rest_hips_height, hips })
     }
 
     /// The rest hips height above the ground (lowest rest joint), metres.
@@ -322,6 +330,7 @@ impl RestFrames {
         let n = skeleton.len();
         assert_eq!(pose.local_rotations.len(), n, "pose has one rotation per joint");
         assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
+        assert_eq!(self.bone_of_joint.len(), n, "rest frames built for this skeleton");
         assert_eq!(out.local.len(), HUMAN_BONE_COUNT, "canonical pose has one entry per human bone");
         for i in 0..n {
             let q = pose.local_rotations[i];
@@ -357,7 +366,8 @@ impl RestFrames {
     /// built for) the local rotations and root translation realising
     /// `canonical`. Unmapped joints keep their rest local rotation. The hips
     /// position is scaled by `rest hips height (target) / canonical.rest_hips_height`
-    /// and reached by moving joint 0 (the root). Allocation-free.
+    /// and reached by moving joint 0 (the root; the hips must descend from
+    /// joint 0, as in every single-root rig). Allocation-free.
     ///
     /// # Panics
     /// If `out`, `scratch` or `canonical` are not sized for `skeleton`.
@@ -365,6 +375,7 @@ impl RestFrames {
         let n = skeleton.len();
         assert_eq!(out.local_rotations.len(), n, "pose has one rotation per joint");
         assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
+        assert_eq!(self.bone_of_joint.len(), n, "rest frames built for this skeleton");
         assert_eq!(canonical.local.len(), HUMAN_BONE_COUNT, "canonical pose has one entry per human bone");
         for b in HumanBone::ALL {
             let k = b.index();
@@ -376,7 +387,7 @@ impl RestFrames {
         let unfix = self.facing_fix.inverse();
         for i in 0..n {
             let parent_w = skeleton.parents[i].map_or(Quat::IDENTITY, |p| scratch.world_rot[p]);
-            let bone = self.bone_at(i);
+            let bone = self.bone_of_joint[i];
             let w = match bone {
                 Some(k) => (unfix * scratch.n_ws[k] * self.t[k]).normalize(),
                 None => parent_w * skeleton.rest_local[i].rotation,
@@ -391,11 +402,6 @@ impl RestFrames {
         skeleton.world_transforms(out, &mut scratch.world);
         let q = Vec3::from(scratch.world[self.hips].translation);
         out.root_translation = target - q;
-    }
-
-    /// The human bone index mapped to joint `j`, if any (linear scan of 55).
-    fn bone_at(&self, j: usize) -> Option<usize> {
-        self.joint_of.iter().position(|&x| x == Some(j))
     }
 }
 
