@@ -285,3 +285,49 @@ fn quaternius_four_joint_fingers_skip_the_metacarpal() {
     assert_eq!(finger_count(&m), 30);
     assert!(m.unmapped.contains(&j(s, "Index1.L")));
 }
+
+#[test]
+fn random_skeletons_never_panic() {
+    // Fuzz-style: random trees with random offsets (including zero-length
+    // and coincident joints) either map or fail with an Invalid error; when
+    // they map, rest frames and a transfer stay finite.
+    use selftouch::skeleton::rest::{CanonicalPose, RestFrames, RestScratch};
+    let mut seed = 12345u32;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        (seed % 10_000) as f32 / 10_000.0
+    };
+    let (mut ok, mut err) = (0, 0);
+    for case in 0..300 {
+        let n = 1 + (next() * 60.0) as usize;
+        let mut names = Vec::new();
+        let mut parents = Vec::new();
+        let mut rest = Vec::new();
+        for i in 0..n {
+            names.push(format!("j{i}"));
+            parents.push(if i == 0 { None } else { Some((next() * i as f32) as usize) });
+            let t = if next() < 0.1 { glam::Vec3::ZERO } else { glam::Vec3::new(next() - 0.5, next() - 0.5, next() - 0.5) };
+            rest.push(selftouch::Transform::from_translation(t));
+        }
+        let s = Skeleton::new(names, parents, rest).unwrap();
+        match map_humanoid(&s, &[], None) {
+            Ok(m) => {
+                ok += 1;
+                let rf = RestFrames::new(&s, &m).unwrap();
+                let mut c = CanonicalPose::t_pose(1.0);
+                let mut sc = RestScratch::new(s.len());
+                let mut pose = selftouch::Pose::rest(&s);
+                rf.to_canonical(&s, &pose, &mut sc, &mut c);
+                rf.apply_canonical(&s, &c, &mut sc, &mut pose);
+                assert!(pose.is_finite(), "case {case}");
+            }
+            Err(e) => {
+                err += 1;
+                assert_eq!(e.kind, selftouch::ErrorKind::Invalid, "case {case}: {e}");
+            }
+        }
+    }
+    assert!(err > 0, "random trees are rarely humanoids ({ok} mapped)");
+}
