@@ -1,11 +1,21 @@
 //! Mapping any source skeleton onto the VRM 1.0 humanoid bone set.
 //!
-//! The result type lives here; the mapping itself is built on topology first
-//! and names as hints (see the module's functions).
+//! The result type lives here; [`map_humanoid`] builds it from topology
+//! first, names as hints (rules in [`topology`]'s documentation), then file
+//! hints (VRM declarations) and user [`MapOverrides`].
 
+mod overrides;
+pub mod topology;
+
+pub use overrides::MapOverrides;
+
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use super::humanoid::{HumanBone, Side};
+use super::names::{self, Part};
+use super::rig::Skeleton;
+use crate::error::{Error, Result};
 
 /// Which skeleton joint plays each humanoid bone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,5 +58,291 @@ impl HumanoidMap {
             .copied()
             .filter(|&d| (0..2).all(|s| self.has(HumanBone::finger_bone(side, d, s))))
             .collect()
+    }
+}
+
+/// Maps `skeleton` onto the VRM 1.0 humanoid.
+///
+/// Order of authority: `overrides` (user) > `hints` (bone → joint index
+/// declared by the file, e.g. a VRM `humanoid`; trusted, confidence 1, but
+/// checked: out-of-range or doubly used joints are errors, hints that break
+/// the humanoid ancestry or sides are noted and lower the confidence) >
+/// topology (see [`topology`]) with names as tie-breakers.
+///
+/// Invariant to rotating the rig about +Y, to uniform scale and to renaming
+/// joints, except where names break ties (facing of a toeless rig, which
+/// digits a three-finger hand has).
+///
+/// Errors (kind `Invalid`) when a required bone ([`super::REQUIRED_BONES`])
+/// cannot be found, naming every missing one, or when a hint or override is
+/// inconsistent with the skeleton (naming the bone or joint).
+pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides: Option<&MapOverrides>) -> Result<HumanoidMap> {
+    let n = skeleton.len();
+    let pos = skeleton.rest_positions();
+    let mut children = vec![Vec::new(); n];
+    for (i, p) in skeleton.parents.iter().enumerate() {
+        if let Some(p) = *p {
+            children[p].push(i);
+        }
+    }
+    let mut active = vec![true; n];
+    let mut notes = Vec::new();
+    if let Some(o) = overrides {
+        for name in &o.ignore {
+            let j = skeleton.find(name).ok_or_else(|| {
+                Error::invalid("mapping overrides key 'ignore'", format!("no joint named '{name}' in the skeleton"))
+            })?;
+            for k in 0..n {
+                if skeleton.is_ancestor(j, k) {
+                    active[k] = false;
+                }
+            }
+            notes.push(format!("joint '{name}' and its subtree ignored (override)"));
+        }
+    }
+    let (lo, hi) = (0..n)
+        .filter(|&i| active[i])
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| (lo.min(pos[i].y), hi.max(pos[i].y)));
+    let h = if hi > lo { hi - lo } else { 1.0 };
+    let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
+    let geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
+    let found = topology::search(&geo);
+    let mut joint_of = found.joint_of;
+    let mut confidence = found.confidence;
+    notes.extend(found.notes);
+
+    // Names agreeing or not with the topology.
+    let mut disagree = Vec::new();
+    for b in HumanBone::ALL {
+        let Some(j) = joint_of[b.index()] else { continue };
+        let hn = &hints_n[j];
+        if let (Some(s), Some(bs)) = (hn.side, b.side()) {
+            if s != bs {
+                disagree.push(format!("'{}' ({b}: side)", skeleton.names[j]));
+                continue;
+            }
+        }
+        if let Some(p) = hn.part {
+            if !part_fits(p, b) {
+                disagree.push(format!("'{}' ({b})", skeleton.names[j]));
+            }
+        }
+    }
+    if !disagree.is_empty() {
+        confidence *= 0.97f32.powi(disagree.len() as i32).max(0.5);
+        notes.push(format!("names that disagree with the topology (topology kept): {}", disagree.join(", ")));
+    }
+
+    // File hints.
+    if !hints.is_empty() {
+        let mut used: Vec<Option<HumanBone>> = vec![None; n];
+        for &(b, j) in hints {
+            if j >= n {
+                return Err(Error::invalid(
+                    format!("humanoid hint '{b}'"),
+                    format!("joint index {j} out of range (skeleton has {n} joints)"),
+                ));
+            }
+            if let Some(other) = used[j] {
+                if other != b {
+                    return Err(Error::invalid(
+                        format!("humanoid hint '{b}'"),
+                        format!("joint {j} '{}' is already declared as '{other}'", skeleton.names[j]),
+                    ));
+                }
+            }
+            used[j] = Some(b);
+        }
+        let mut differ = 0;
+        for &(b, j) in hints {
+            if joint_of[b.index()].is_some_and(|t| t != j) {
+                differ += 1;
+            }
+            for slot in joint_of.iter_mut() {
+                if *slot == Some(j) {
+                    *slot = None;
+                }
+            }
+            joint_of[b.index()] = Some(j);
+        }
+        let hinted = |b: HumanBone| hints.iter().any(|&(h, _)| h == b);
+        let mut broken = Vec::new();
+        for &(b, j) in hints {
+            if let Some(p) = b.parent_in(|x| hinted(x)) {
+                let pj = joint_of[p.index()].unwrap_or(j);
+                if !skeleton.is_ancestor(pj, j) || pj == j {
+                    broken.push(format!("{b} is not below {p}"));
+                }
+            }
+        }
+        if let (Some(l), Some(r)) = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]) {
+            let left_axis = Vec3::Y.cross(found.facing);
+            if (pos[l] - pos[r]).dot(left_axis) < 0.0 {
+                broken.push("declared left and right arms are mirrored relative to the rig's facing".into());
+            }
+        }
+        let all_required = super::REQUIRED_BONES.iter().all(|b| hinted(*b));
+        confidence = if all_required { 1.0 } else { confidence };
+        if differ > 0 {
+            notes.push(format!("{differ} declared bones differ from the topology's choice (declaration kept)"));
+        }
+        if !broken.is_empty() {
+            confidence *= 0.8;
+            notes.push(format!("declared bones inconsistent: {}", broken.join("; ")));
+        }
+    }
+
+    // User overrides.
+    if let Some(o) = overrides {
+        for (&b, joint) in &o.bones {
+            let j = match joint {
+                None => None,
+                Some(name) => Some(skeleton.find(name).ok_or_else(|| {
+                    Error::invalid(format!("mapping overrides key '{b}'"), format!("no joint named '{name}' in the skeleton"))
+                })?),
+            };
+            if let Some(j) = j {
+                for slot in joint_of.iter_mut() {
+                    if *slot == Some(j) {
+                        *slot = None;
+                    }
+                }
+            }
+            joint_of[b.index()] = j;
+            notes.push(format!("{b} set by override"));
+        }
+    }
+
+    let missing: Vec<HumanBone> = HumanBone::ALL.iter().copied().filter(|b| joint_of[b.index()].is_none()).collect();
+    let required_missing: Vec<&str> = missing.iter().filter(|b| b.is_required()).map(|b| b.name()).collect();
+    if !required_missing.is_empty() {
+        let mut msg = format!("required humanoid bones not found: {}", required_missing.join(", "));
+        if !notes.is_empty() {
+            msg.push_str(&format!(" ({})", notes.join("; ")));
+        }
+        msg.push_str("; map them with overrides, e.g. {\"leftFoot\": \"<joint name>\"}");
+        return Err(Error::invalid("humanoid mapping", msg));
+    }
+    let mut is_mapped = vec![false; n];
+    for j in joint_of.iter().flatten() {
+        is_mapped[*j] = true;
+    }
+    let unmapped = (0..n).filter(|&j| !is_mapped[j]).collect();
+    Ok(HumanoidMap { joint_of, confidence: confidence.clamp(0.0, 1.0), unmapped, missing, notes })
+}
+
+/// Whether a name's part is compatible with the bone it was mapped to.
+fn part_fits(p: Part, b: HumanBone) -> bool {
+    use HumanBone as H;
+    let n = b.name();
+    match p {
+        Part::Hips => b == H::Hips || b == H::Spine,
+        Part::Spine => matches!(b, H::Spine | H::Chest | H::UpperChest | H::Hips),
+        Part::Chest | Part::UpperChest => matches!(b, H::Spine | H::Chest | H::UpperChest),
+        Part::Neck => b == H::Neck || b == H::UpperChest,
+        Part::Head => b == H::Head,
+        Part::Eye => n.ends_with("Eye"),
+        Part::Jaw => b == H::Jaw,
+        Part::Clavicle => n.ends_with("Shoulder"),
+        Part::ShoulderOrUpperArm => n.ends_with("Shoulder") || n.ends_with("UpperArm"),
+        Part::UpperArm => n.ends_with("UpperArm"),
+        Part::LowerArm => n.ends_with("LowerArm"),
+        Part::Hand => n.ends_with("Hand"),
+        Part::UpperLeg => n.ends_with("UpperLeg"),
+        Part::LowerLeg => n.ends_with("LowerLeg"),
+        Part::Foot => n.ends_with("Foot"),
+        Part::Toes => n.ends_with("Toes"),
+        Part::Digit(d) => b.finger().is_some_and(|(_, bd, _)| bd == d),
+    }
+}
+
+/// A minimal T-pose humanoid facing +Z, metres, for closed-form tests: hips
+/// at 1.0, spine/chest/neck/head straight up, clavicles 0.15 out then arms
+/// along ±X (rotated `arm_down_deg` down about the shoulder), legs straight
+/// down 0.1 either side, feet with toes 0.15 forward (+Z). Rest rotations
+/// are identity. Joint names are neutral (`j*`) so only topology counts.
+#[cfg(test)]
+pub(crate) fn stick_figure(arm_down_deg: f32) -> Skeleton {
+    use super::rig::Transform;
+    let mut names: Vec<String> = Vec::new();
+    let mut parents = Vec::new();
+    let mut rest = Vec::new();
+    let mut add = |parent: Option<usize>, t: Vec3| {
+        names.push(format!("j{}", names.len()));
+        parents.push(parent);
+        rest.push(Transform::from_translation(t));
+        names.len() - 1
+    };
+    let hips = add(None, Vec3::new(0.0, 1.0, 0.0));
+    let spine = add(Some(hips), Vec3::new(0.0, 0.1, 0.0));
+    let chest = add(Some(spine), Vec3::new(0.0, 0.2, 0.0));
+    let neck = add(Some(chest), Vec3::new(0.0, 0.2, 0.0));
+    let _head = add(Some(neck), Vec3::new(0.0, 0.1, 0.0));
+    let a = arm_down_deg.to_radians();
+    for sx in [1.0f32, -1.0] {
+        let sh = add(Some(chest), Vec3::new(sx * 0.02, 0.15, 0.0));
+        let ua = add(Some(sh), Vec3::new(sx * 0.13, 0.0, 0.0));
+        let dir = Vec3::new(sx * a.cos(), -a.sin(), 0.0);
+        let la = add(Some(ua), dir * 0.28);
+        let hand = add(Some(la), dir * 0.25);
+        for (k, dz) in [(0, 0.04f32), (1, 0.02), (2, 0.0), (3, -0.02), (4, -0.04)] {
+            // Thumb (k = 0) forward and short, fingers along the arm.
+            let base = if k == 0 { Vec3::new(sx * 0.02, -0.01, 0.04) } else { dir * 0.08 + Vec3::new(0.0, 0.0, dz) };
+            let seg = if k == 0 { (dir + Vec3::Z).normalize() * 0.03 } else { dir * 0.03 };
+            let d0 = add(Some(hand), base);
+            let d1 = add(Some(d0), seg);
+            add(Some(d1), seg);
+        }
+    }
+    for sx in [1.0f32, -1.0] {
+        let ul = add(Some(hips), Vec3::new(sx * 0.1, -0.05, 0.0));
+        let ll = add(Some(ul), Vec3::new(0.0, -0.45, 0.0));
+        let ft = add(Some(ll), Vec3::new(0.0, -0.42, 0.0));
+        add(Some(ft), Vec3::new(0.0, -0.06, 0.15));
+    }
+    Skeleton::new(names, parents, rest).expect("valid stick figure")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::humanoid::Digit;
+
+    #[test]
+    fn stick_figure_maps_by_topology_alone() {
+        let s = stick_figure(0.0);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        // Joint order of `stick_figure`: hips 0, spine 1, chest 2, neck 3,
+        // head 4, then the left arm (+X) starting at 5: clavicle 5, upper
+        // arm 6, lower arm 7, hand 8, thumb 9..11, index 12..14 …
+        assert_eq!(m.joint(HumanBone::Hips), Some(0));
+        assert_eq!(m.joint(HumanBone::Chest), Some(2));
+        assert_eq!(m.joint(HumanBone::Head), Some(4));
+        assert_eq!(m.joint(HumanBone::LeftShoulder), Some(5));
+        assert_eq!(m.joint(HumanBone::LeftUpperArm), Some(6));
+        assert_eq!(m.joint(HumanBone::LeftHand), Some(8));
+        assert_eq!(m.joint(HumanBone::LeftThumbMetacarpal), Some(9));
+        // Fingers ordered front (+Z) to back: index is the dz = +0.02 chain.
+        assert_eq!(m.joint(HumanBone::LeftIndexProximal), Some(12));
+        assert_eq!(m.joint(HumanBone::LeftLittleDistal), Some(23));
+        assert_eq!(m.digits(Side::Right), Digit::ALL.to_vec());
+        assert!(m.joint(HumanBone::RightUpperArm).is_some_and(|j| s.rest_positions()[j].x < 0.0));
+        assert!(m.joint(HumanBone::LeftToes).is_some_and(|j| s.rest_positions()[j].x > 0.0));
+        assert_eq!(m.confidence, 1.0, "{:?}", m.notes);
+        assert!(m.unmapped.is_empty());
+    }
+
+    #[test]
+    fn missing_legs_is_an_error_naming_the_bones() {
+        let mut s = stick_figure(0.0);
+        // Fold both legs up to the hips' height: no downward chains remain.
+        for t in s.rest_local.iter_mut() {
+            if t.translation.y < -0.3 {
+                t.translation.y = 0.0;
+            }
+        }
+        let e = map_humanoid(&s, &[], None).unwrap_err();
+        assert_eq!(e.kind, crate::error::ErrorKind::Invalid);
+        assert!(e.message.contains("hips") && e.message.contains("leftUpperLeg"), "{e}");
     }
 }
