@@ -1,0 +1,188 @@
+//! glTF 2.0 / GLB / VRM 0.x / VRM 1.0 / VRM Animation reader.
+//!
+//! [`read_avatar`] turns a file into an [`Avatar`] in its bind pose (skeleton
+//! from the skins' inverse bind matrices, meshes in model space, materials,
+//! encoded images, VRM humanoid hints, animations as takes); [`read_take`]
+//! returns a file's animations; [`detect_format`] tells the flavours apart.
+//!
+//! The `gltf` crate (without its `import` feature) parses and validates the
+//! JSON; this module resolves buffers itself (GLB binary chunk, `data:`
+//! base64 URIs, files relative to an optional base directory) and decodes
+//! accessors with checked arithmetic, so malformed input gives an [`Error`]
+//! naming the node, mesh or accessor and never a panic.
+//!
+//! Facing: VRM 0.x models face −Z and VRM 1.0 models +Z; the data is kept as
+//! in the file and `Avatar::format` records the version, which the mapping
+//! code uses.
+
+mod anim;
+mod mesh;
+mod read;
+mod skin;
+mod vrm;
+
+use std::path::Path;
+
+use ::gltf::json;
+use serde_json::Value;
+
+pub use anim::Sampler;
+pub use vrm::vrm0_bone;
+
+use crate::avatar::Avatar;
+use crate::error::{Error, Result, Warning};
+use crate::take::{SourceFormat, Take};
+
+/// Required extensions this reader can honour: they change only material
+/// appearance, which selftouch approximates anyway, or are VRM's own.
+const TOLERATED_REQUIRED: &[&str] = &[
+    "KHR_materials_unlit",
+    "KHR_texture_transform",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+    "KHR_materials_clearcoat",
+    "KHR_materials_sheen",
+    "VRMC_materials_mtoon",
+    "VRMC_vrm",
+    "VRMC_springBone",
+    "VRMC_node_constraint",
+    "VRMC_vrm_animation",
+    "VRM",
+];
+
+/// The format of `bytes`, from the GLB magic and the root extensions
+/// (`VRMC_vrm_animation` → VRMA, `VRMC_vrm` → VRM 1.0, `VRM` → VRM 0.x, else
+/// GLB or glTF). `None` if the bytes are neither GLB nor a JSON object.
+pub fn detect_format(bytes: &[u8]) -> Option<SourceFormat> {
+    let c = read::split_container(bytes).ok()?;
+    let raw: Value = serde_json::from_slice(c.json).ok()?;
+    if !raw.is_object() {
+        return None;
+    }
+    Some(vrm::vrm_format(&raw).unwrap_or(if c.is_glb { SourceFormat::Glb } else { SourceFormat::Gltf }))
+}
+
+/// A parsed, validated document with its resolved buffers.
+struct Doc {
+    raw: Value,
+    root: json::Root,
+    buffers: Vec<Vec<u8>>,
+    format: SourceFormat,
+}
+
+fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> Result<Doc> {
+    let c = read::split_container(bytes)?;
+    let raw: Value = serde_json::from_slice(c.json).map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
+    if !raw.is_object() {
+        return Err(Error::parse("glTF JSON", "the document is not a JSON object"));
+    }
+    let mut root: json::Root = serde_json::from_value(raw.clone()).map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
+    for (i, ext) in root.extensions_required.iter().enumerate() {
+        if !TOLERATED_REQUIRED.contains(&ext.as_str()) {
+            return Err(Error::unsupported(
+                format!("glTF extensionsRequired[{i}]"),
+                format!("the file requires the extension '{ext}', which selftouch cannot decode"),
+            ));
+        }
+    }
+    let used_unknown: Vec<&str> = root
+        .extensions_used
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !TOLERATED_REQUIRED.contains(e))
+        .collect();
+    if !used_unknown.is_empty() {
+        warnings.push(Warning::new("glTF extensionsUsed", format!("extensions ignored: {}", used_unknown.join(", "))));
+    }
+    // The extensions were checked above; the crate itself knows none of them.
+    root.extensions_required.clear();
+    let doc = ::gltf::Document::from_json(root).map_err(|e| match e {
+        ::gltf::Error::Validation(errs) => {
+            let (path, err) = &errs[0];
+            Error::invalid(format!("glTF {}", path), format!("{err}{}", if errs.len() > 1 { format!(" (and {} more problems)", errs.len() - 1) } else { String::new() }))
+        }
+        other => Error::parse("glTF JSON", other.to_string()),
+    })?;
+    let root = doc.into_json();
+    let buffers = read::resolve_buffers(&root, c.bin, base_dir)?;
+    let format = vrm::vrm_format(&raw).unwrap_or(if c.is_glb { SourceFormat::Glb } else { SourceFormat::Gltf });
+    Ok(Doc { raw, root, buffers, format })
+}
+
+/// Reads an avatar from glTF / GLB / VRM / VRMA bytes.
+///
+/// `base_dir` is where relative buffer and image URIs are looked up (`None`:
+/// only embedded data is allowed; unresolvable images become warnings,
+/// unresolvable buffers errors). `name` is used when the file has no VRM meta
+/// name (typically the file stem).
+///
+/// Every field of [`Avatar`] is filled: the skeleton in the bind pose (see
+/// `skin.rs`: joints are all skins' joints, the VRM humanoid nodes and their
+/// ancestors), meshes in model space in the bind pose with normalised,
+/// repaired weights, materials, encoded images (same indices as the file's
+/// images), humanoid hints, and one take per animation.
+///
+/// Errors: [`crate::ErrorKind::Unsupported`] for a required extension it
+/// cannot decode (named); `Parse`/`Invalid` for malformed data, naming the
+/// node, mesh, skin or accessor.
+pub fn read_avatar(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Avatar> {
+    let mut warnings = Vec::new();
+    let d = parse(bytes, base_dir, &mut warnings)?;
+    let hier = skin::hierarchy(&d.root)?;
+    let humanoid_nodes = vrm::humanoid_nodes(&d.raw, d.root.nodes.len(), &mut warnings)?;
+    let info = skin::build_skeleton(&d.root, &d.buffers, &hier, &humanoid_nodes, &mut warnings)?;
+    let humanoid_hints: Vec<_> = humanoid_nodes
+        .iter()
+        .filter_map(|&(b, node)| info.joint_of_node[node].map(|j| (b, j)))
+        .collect();
+    let mctx = mesh::MeshCtx { root: &d.root, buffers: &d.buffers, h: &hier, info: &info };
+    let meshes = mesh::read_meshes(&mctx, &mut warnings)?;
+    let materials = mesh::read_materials(&d.root, &d.raw, &mut warnings);
+    let images = read::read_images(&d.root, &d.buffers, base_dir, &mut warnings);
+    let actx = anim::AnimCtx {
+        root: &d.root,
+        buffers: &d.buffers,
+        info: &info,
+        hints: &humanoid_hints,
+        format: d.format,
+        file_name: name,
+    };
+    let animations = anim::read_takes(&actx)?;
+    Ok(Avatar {
+        name: vrm::meta_name(&d.raw).unwrap_or_else(|| name.to_string()),
+        format: d.format,
+        skeleton: info.skeleton,
+        node_of_joint: info.node_of_joint,
+        meshes,
+        materials,
+        images,
+        humanoid_hints,
+        animations,
+        warnings,
+    })
+}
+
+/// Reads the animations of a file as takes: a VRMA's one animation (with the
+/// humanoid hints of `VRMC_vrm_animation`, format [`SourceFormat::Vrma`]),
+/// or one take per animation of a glTF / GLB / VRM file, all on the skeleton
+/// [`read_avatar`] builds. Warnings from reading the file are added to each
+/// take's own.
+///
+/// Errors as [`read_avatar`], and [`crate::ErrorKind::Invalid`] when the file
+/// has no animation.
+pub fn read_take(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Vec<Take>> {
+    let avatar = read_avatar(bytes, base_dir, name)?;
+    if avatar.animations.is_empty() {
+        return Err(Error::invalid(format!("glTF file '{name}'"), "has no animations"));
+    }
+    let mut takes = avatar.animations;
+    for t in &mut takes {
+        let mut w = avatar.warnings.clone();
+        w.append(&mut t.warnings);
+        t.warnings = w;
+    }
+    Ok(takes)
+}

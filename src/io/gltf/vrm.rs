@@ -1,0 +1,204 @@
+//! VRM extensions: humanoid bone hints (VRM 0.x `VRM`, VRM 1.0 `VRMC_vrm`,
+//! VRM Animation `VRMC_vrm_animation`), the meta name, and VRM 0.x MToon
+//! material properties.
+
+use serde_json::Value;
+
+use crate::error::{Error, Result, Warning};
+use crate::skeleton::HumanBone;
+use crate::take::SourceFormat;
+
+/// The VRM flavour of a document from its root `extensions` object (VRMA
+/// first, then VRM 1.0, then VRM 0.x); `None` for plain glTF.
+pub(crate) fn vrm_format(raw: &Value) -> Option<SourceFormat> {
+    let ext = raw.get("extensions")?;
+    if ext.get("VRMC_vrm_animation").is_some() {
+        Some(SourceFormat::Vrma)
+    } else if ext.get("VRMC_vrm").is_some() {
+        Some(SourceFormat::Vrm1)
+    } else if ext.get("VRM").is_some() {
+        Some(SourceFormat::Vrm0)
+    } else {
+        None
+    }
+}
+
+/// Maps a VRM 0.x humanoid bone name to the VRM 1.0 bone.
+///
+/// VRM 0.x thumbs have `Proximal/Intermediate/Distal` segments where VRM 1.0
+/// has `Metacarpal/Proximal/Distal` (the same three bones renamed, VRM 1.0
+/// migration guide), so `leftThumbProximal` (0.x) is `leftThumbMetacarpal`
+/// (1.0) and `leftThumbIntermediate` is `leftThumbProximal`. Every other
+/// 0.x name equals its 1.0 name.
+pub fn vrm0_bone(name: &str) -> Option<HumanBone> {
+    for side in ["left", "right"] {
+        if let Some(seg) = name.strip_prefix(side).and_then(|r| r.strip_prefix("Thumb")) {
+            let new = match seg {
+                "Proximal" => "Metacarpal",
+                "Intermediate" => "Proximal",
+                "Distal" => "Distal",
+                _ => return None,
+            };
+            return HumanBone::from_vrm1_name(&format!("{side}Thumb{new}"));
+        }
+    }
+    HumanBone::from_vrm1_name(name)
+}
+
+fn node_index(v: &Value, node_count: usize, ctx: &str) -> Result<usize> {
+    let n = v
+        .as_u64()
+        .ok_or_else(|| Error::parse(ctx, "'node' is not a non-negative integer"))?;
+    if n as usize >= node_count || n > u32::MAX as u64 {
+        return Err(Error::invalid(ctx, format!("node {n} is out of range ({node_count} nodes)")));
+    }
+    Ok(n as usize)
+}
+
+/// The humanoid bones the file declares, as (bone, glTF node) pairs in file
+/// order. Unknown bone names and repeated bones become warnings (the first
+/// occurrence is kept); out-of-range nodes are errors.
+pub(crate) fn humanoid_nodes(raw: &Value, node_count: usize, warnings: &mut Vec<Warning>) -> Result<Vec<(HumanBone, usize)>> {
+    let mut out: Vec<(HumanBone, usize)> = Vec::new();
+    let mut push = |bone: HumanBone, node: usize, ctx: &str, warnings: &mut Vec<Warning>| {
+        if out.iter().any(|&(b, _)| b == bone) {
+            warnings.push(Warning::new(ctx, format!("humanoid bone '{}' declared twice; the first is kept", bone.name())));
+        } else if let Some(&(b, _)) = out.iter().find(|&&(_, n)| n == node) {
+            warnings.push(Warning::new(ctx, format!("node {node} is already humanoid bone '{}'; '{}' ignored", b.name(), bone.name())));
+        } else {
+            out.push((bone, node));
+        }
+    };
+    let Some(ext) = raw.get("extensions") else { return Ok(out) };
+    // VRM 1.0 and VRMA share the `humanoid.humanBones.{name}.node` layout.
+    for key in ["VRMC_vrm_animation", "VRMC_vrm"] {
+        let Some(bones) = ext.get(key).and_then(|e| e.get("humanoid")).and_then(|h| h.get("humanBones")) else { continue };
+        let Some(map) = bones.as_object() else {
+            return Err(Error::parse(format!("{key}.humanoid.humanBones"), "is not an object"));
+        };
+        for (name, b) in map {
+            let ctx = format!("{key}.humanoid.humanBones.{name}");
+            let Some(bone) = HumanBone::from_vrm1_name(name) else {
+                warnings.push(Warning::new(&ctx, "unknown humanoid bone name; ignored"));
+                continue;
+            };
+            let node = node_index(b.get("node").unwrap_or(&Value::Null), node_count, &ctx)?;
+            push(bone, node, &ctx, warnings);
+        }
+        return Ok(sorted(out));
+    }
+    if let Some(bones) = ext.get("VRM").and_then(|e| e.get("humanoid")).and_then(|h| h.get("humanBones")) {
+        let Some(list) = bones.as_array() else {
+            return Err(Error::parse("VRM.humanoid.humanBones", "is not an array"));
+        };
+        for (i, b) in list.iter().enumerate() {
+            let ctx = format!("VRM.humanoid.humanBones[{i}]");
+            let name = b.get("bone").and_then(Value::as_str).unwrap_or("");
+            let Some(bone) = vrm0_bone(name) else {
+                warnings.push(Warning::new(&ctx, format!("unknown VRM 0.x humanoid bone '{name}'; ignored")));
+                continue;
+            };
+            let node = node_index(b.get("node").unwrap_or(&Value::Null), node_count, &ctx)?;
+            push(bone, node, &ctx, warnings);
+        }
+    }
+    Ok(sorted(out))
+}
+
+fn sorted(mut v: Vec<(HumanBone, usize)>) -> Vec<(HumanBone, usize)> {
+    v.sort_by_key(|&(b, _)| b.index());
+    v
+}
+
+/// The avatar name from VRM meta (0.x `meta.title`, 1.0 `meta.name`), if non-empty.
+pub(crate) fn meta_name(raw: &Value) -> Option<String> {
+    let ext = raw.get("extensions")?;
+    let name = ext
+        .get("VRMC_vrm")
+        .and_then(|v| v.get("meta"))
+        .and_then(|m| m.get("name"))
+        .or_else(|| ext.get("VRM").and_then(|v| v.get("meta")).and_then(|m| m.get("title")))?
+        .as_str()?
+        .trim();
+    (!name.is_empty()).then(|| name.to_string())
+}
+
+/// VRM 0.x MToon properties of a material: `_Color` (as stored, sRGB-encoded
+/// RGB, linear alpha) and the glTF texture index of `_MainTex`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Vrm0Material {
+    /// `vectorProperties._Color`, RGBA as stored.
+    pub color: Option<[f32; 4]>,
+    /// `textureProperties._MainTex`, a glTF texture index.
+    pub main_tex: Option<usize>,
+}
+
+/// The `VRM.materialProperties` entry for glTF material `index` named `name`:
+/// matched by name, else by position.
+pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm0Material> {
+    let props = raw.get("extensions")?.get("VRM")?.get("materialProperties")?.as_array()?;
+    let entry = props
+        .iter()
+        .find(|p| !name.is_empty() && p.get("name").and_then(Value::as_str) == Some(name))
+        .or_else(|| props.get(index))?;
+    let color = entry.get("vectorProperties").and_then(|v| v.get("_Color")).and_then(Value::as_array).and_then(|a| {
+        let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
+        (c.len() == 4 && c.iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2], c[3]])
+    });
+    let main_tex = entry
+        .get("textureProperties")
+        .and_then(|t| t.get("_MainTex"))
+        .and_then(Value::as_u64)
+        .map(|t| t as usize);
+    Some(Vrm0Material { color, main_tex })
+}
+
+/// sRGB transfer function inverse: an sRGB-encoded channel in [0, 1] to linear.
+pub(crate) fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vrm0_thumb_names_shift_one_segment() {
+        // VRM 1.0 migration: 0.x thumb Proximal/Intermediate/Distal → 1.0 Metacarpal/Proximal/Distal.
+        assert_eq!(vrm0_bone("leftThumbProximal"), Some(HumanBone::LeftThumbMetacarpal));
+        assert_eq!(vrm0_bone("leftThumbIntermediate"), Some(HumanBone::LeftThumbProximal));
+        assert_eq!(vrm0_bone("rightThumbDistal"), Some(HumanBone::RightThumbDistal));
+        assert_eq!(vrm0_bone("leftIndexIntermediate"), Some(HumanBone::LeftIndexIntermediate));
+        assert_eq!(vrm0_bone("hips"), Some(HumanBone::Hips));
+        assert_eq!(vrm0_bone("leftThumbMetacarpal"), None);
+    }
+
+    #[test]
+    fn humanoid_nodes_reads_both_layouts_and_checks_ranges() {
+        let v1: Value = serde_json::json!({"extensions": {"VRMC_vrm": {"humanoid": {"humanBones": {
+            "hips": {"node": 1}, "spine": {"node": 2}, "tail": {"node": 0}}}}}});
+        let mut w = Vec::new();
+        let h = humanoid_nodes(&v1, 3, &mut w).unwrap();
+        assert_eq!(h, vec![(HumanBone::Hips, 1), (HumanBone::Spine, 2)]);
+        assert_eq!(w.len(), 1, "unknown bone 'tail' warned");
+        assert!(humanoid_nodes(&v1, 2, &mut w).unwrap_err().to_string().contains("spine"));
+        let v0: Value = serde_json::json!({"extensions": {"VRM": {"humanoid": {"humanBones": [
+            {"bone": "leftThumbProximal", "node": 0}, {"bone": "hips", "node": 1}]}}}});
+        let h = humanoid_nodes(&v0, 2, &mut Vec::new()).unwrap();
+        assert_eq!(h, vec![(HumanBone::Hips, 1), (HumanBone::LeftThumbMetacarpal, 0)]);
+        assert_eq!(vrm_format(&v0), Some(SourceFormat::Vrm0));
+        assert_eq!(vrm_format(&v1), Some(SourceFormat::Vrm1));
+    }
+
+    #[test]
+    fn srgb_endpoints() {
+        // The transfer function maps 0 → 0, 1 → 1 and 0.5 → 0.214 (standard table value).
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6);
+        assert!((srgb_to_linear(0.5) - 0.21404).abs() < 1e-4);
+    }
+}
