@@ -468,3 +468,78 @@ fn mutated_files_never_panic() {
     }
     assert!(total >= 200, "{total} mutations");
 }
+
+/// Paths (as JSON pointers) of every integer in `v`.
+fn integer_paths(v: &serde_json::Value, at: String, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Number(n) if n.is_u64() => out.push(at),
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                integer_paths(x, format!("{at}/{i}"), out);
+            }
+        }
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                integer_paths(x, format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn structurally_mutated_json_never_panics() {
+    // Integers in glTF JSON are indices, counts, offsets, strides and
+    // component types: replacing them with edge values reaches the reader's
+    // range checks (a byte flip mostly breaks the JSON syntax instead).
+    let Some(d) = data() else { return };
+    let files = [
+        "avatars/conformance/khronos_SimpleSkin.gltf",
+        "avatars/conformance/vrm-addon_minimal.vrm",
+        "avatars/conformance/vrm-addon_sphere.vrm",
+        "avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm",
+        "avatars/vrm-addon_debug_robot.vrm",
+        "avatars/orangejuice_male_base_mesh.glb",
+        "takes/three-vrm_test.vrma",
+        "avatars/godot-vrm_Godette_vrm_v4.vrm",
+    ];
+    let mut rng = Rng(0x1234_5678_9ABC_DEF1);
+    let mut errors = 0;
+    let mut total = 0;
+    for rel in files {
+        let orig = std::fs::read(d.join(rel)).unwrap();
+        let glb = orig.starts_with(b"glTF");
+        let (json, bin) = if glb { split_glb(&orig) } else { (serde_json::from_slice(&orig).unwrap(), Vec::new()) };
+        let mut paths = Vec::new();
+        integer_paths(&json, String::new(), &mut paths);
+        for k in 0..40 {
+            let mut j = json.clone();
+            for _ in 0..1 + rng.below(3) {
+                let p = &paths[rng.below(paths.len())];
+                let old = j.pointer(p).and_then(|v| v.as_u64()).unwrap_or(0);
+                let new = [0, 1, 3, 7, 255, 65_535, 1 << 22, 4_294_967_295, 1 << 40, old + 1, old * 2, old.saturating_sub(1)][rng.below(12)];
+                if let Some(v) = j.pointer_mut(p) {
+                    *v = serde_json::json!(new);
+                }
+            }
+            let bytes = if glb { make_glb(&j, &bin) } else { serde_json::to_vec(&j).unwrap() };
+            let r = std::panic::catch_unwind(|| match read_avatar(&bytes, None, "m") {
+                Ok(a) => {
+                    check_invariants("mutant", &a);
+                    false
+                }
+                Err(e) => {
+                    assert!(!e.context.is_empty() || !e.message.is_empty());
+                    true
+                }
+            });
+            match r {
+                Ok(failed) => errors += failed as usize,
+                Err(_) => panic!("{rel} structural mutation {k} panicked"),
+            }
+            total += 1;
+        }
+    }
+    // Most mutations must be caught as errors, not silently accepted.
+    assert!(errors * 3 > total, "{errors} errors out of {total}");
+}

@@ -9,11 +9,13 @@
 //! first key and after the last one a channel holds its end value.
 //!
 //! Channels: rotations on joints become local rotations; a translation on
-//! joint 0 becomes the root translation; a translation on the hips joint
-//! when it is not joint 0 (VRMA files put it there) is folded into the root
-//! translation (the hips' displacement from its rest offset, rotated into
-//! the world by the frame's pose of the hips' parent, moves the whole body).
-//! Other translations, scales and morph weights are ignored with a warning.
+//! joint 0 becomes the root translation; a translation on a *trunk* joint
+//! (the unbranched chain from joint 0 to the first branching joint, and the
+//! hips with its ancestors when the file names a hips — VRMA puts the root
+//! motion on the hips) is folded into the root translation: its displacement
+//! from its rest offset, rotated into the world by the frame's pose of its
+//! parent, moves the whole body. Other translations (limb joints; a [`Pose`]
+//! keeps rest offsets), scales and morph weights are ignored with a warning.
 
 use glam::{Affine3A, Quat, Vec3, Vec4};
 
@@ -27,8 +29,9 @@ use crate::error::{Error, Result, Warning};
 use crate::skeleton::{HumanBone, Pose};
 use crate::take::{SourceFormat, Take};
 
-/// Largest number of frames one take may have (about 9 hours at 30 Hz).
-const MAX_FRAMES: usize = 1_000_000;
+/// Largest number of joint rotations (frames × joints) one take may hold
+/// (8 Mi: 77 minutes of a 60-joint skeleton at 30 Hz, 128 MB).
+const MAX_ROTATIONS: usize = 1 << 23;
 
 /// A keyframe sampler with `N`-component values (3 for translation, 4 for
 /// rotation quaternions `[x, y, z, w]`).
@@ -196,11 +199,18 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
     let anim = &c.root.animations[a];
     let skeleton = &c.info.skeleton;
     let hips = c.hints.iter().find(|(b, _)| *b == HumanBone::Hips).map(|&(_, j)| j);
+    let trunk = trunk_joints(skeleton, hips);
     let mut warnings = Vec::new();
     let mut channels: Vec<(Target, Sampler)> = Vec::new();
     let (mut off_joint, mut scales, mut morphs, mut other_t) = (0usize, 0usize, 0usize, 0usize);
     for (ci, ch) in anim.channels.iter().enumerate() {
         let node = ch.target.node.value();
+        if node >= c.root.nodes.len() {
+            return Err(Error::invalid(
+                format!("glTF animation {a} channel {ci}"),
+                format!("target node {node} is out of range ({} nodes)", c.root.nodes.len()),
+            ));
+        }
         let Some(joint) = c.info.joint_of_node.get(node).copied().flatten() else {
             off_joint += 1;
             continue;
@@ -211,7 +221,7 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         };
         let target = match path {
             Property::Rotation => Target::Rotation(joint),
-            Property::Translation if joint == 0 || Some(joint) == hips => Target::Translation(joint),
+            Property::Translation if joint == 0 || trunk.contains(&joint) => Target::Translation(joint),
             Property::Translation => {
                 other_t += 1;
                 continue;
@@ -235,7 +245,7 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         (off_joint, "channels target nodes that are not skeleton joints; skipped"),
         (scales, "scale channels ignored (poses keep rest scales)"),
         (morphs, "morph-weight channels ignored"),
-        (other_t, "translation channels on joints other than the root and hips ignored (poses keep rest offsets)"),
+        (other_t, "translation channels on non-trunk joints ignored (poses keep rest offsets)"),
     ] {
         if n > 0 {
             warnings.push(Warning::new(&ctx, format!("{n} {what}")));
@@ -245,30 +255,39 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
     let frame_time_s = uniform_spacing(&samplers).unwrap_or(1.0 / 30.0);
     let end = samplers.iter().map(|s| *s.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
     let frames_f = (end / frame_time_s).round() + 1.0;
-    if !(frames_f <= MAX_FRAMES as f32) {
-        return Err(Error::invalid(&ctx, format!("lasts {end} s: more than {MAX_FRAMES} frames")));
+    let max_frames = MAX_ROTATIONS / skeleton.len().max(1);
+    if !(frames_f <= max_frames as f32) {
+        return Err(Error::invalid(&ctx, format!("lasts {end} s: more than {max_frames} frames of {} joints", skeleton.len())));
     }
     let n_frames = frames_f as usize;
     let rest = Pose::rest(skeleton);
-    let rest_hips_t = hips.map(|h| skeleton.rest_local[h].translation);
     let mut scratch = vec![Affine3A::IDENTITY; skeleton.len()];
     let mut frames = Vec::with_capacity(n_frames);
     for k in 0..n_frames {
         let t = k as f32 * frame_time_s;
         let mut pose = rest.clone();
-        let mut hips_t = None;
+        let mut folded = false;
         for (target, s) in &channels {
             match *target {
                 Target::Rotation(j) => pose.local_rotations[j] = s.sample_quat(t),
                 Target::Translation(0) => pose.root_translation = s.sample_vec3(t),
-                Target::Translation(_) => hips_t = Some(s.sample_vec3(t)),
+                Target::Translation(_) => folded = true,
             }
         }
-        if let (Some(ht), Some(h), Some(rest_t)) = (hips_t, hips, rest_hips_t) {
-            if let Some(p) = skeleton.parents[h] {
-                skeleton.world_transforms(&pose, &mut scratch);
-                pose.root_translation += scratch[p].matrix3 * (ht - rest_t);
+        if folded {
+            // Trunk translations: each one's displacement from its rest
+            // offset, taken to the world by its parent's linear part in this
+            // frame, moves everything below it, i.e. the whole body.
+            skeleton.world_transforms(&pose, &mut scratch);
+            let mut shift = Vec3::ZERO;
+            for (target, s) in &channels {
+                if let Target::Translation(j) = *target {
+                    if let (Some(p), true) = (skeleton.parents[j], j != 0) {
+                        shift += scratch[p].matrix3 * (s.sample_vec3(t) - skeleton.rest_local[j].translation);
+                    }
+                }
             }
+            pose.root_translation += shift;
         }
         frames.push(pose);
     }
@@ -286,6 +305,31 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         humanoid_hints: c.hints.to_vec(),
         warnings,
     })
+}
+
+/// Joints whose translation can be expressed as a root translation: the
+/// unbranched chain from joint 0 down to (and including) the first joint
+/// with several children, plus the hips and its ancestors when the file
+/// names a hips joint. Moving any of them moves the whole body rigidly.
+pub(crate) fn trunk_joints(skeleton: &crate::skeleton::Skeleton, hips: Option<usize>) -> Vec<usize> {
+    let mut out = vec![0];
+    let mut j = 0;
+    loop {
+        let kids = skeleton.children(j);
+        if kids.len() != 1 {
+            break;
+        }
+        j = kids[0];
+        out.push(j);
+    }
+    let mut h = hips;
+    while let Some(k) = h {
+        if !out.contains(&k) {
+            out.push(k);
+        }
+        h = skeleton.parents[k];
+    }
+    out
 }
 
 #[cfg(test)]

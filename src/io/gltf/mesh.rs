@@ -47,7 +47,11 @@ pub(crate) fn compute_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> 
         n[b] += f;
         n[c] += f;
     }
-    n.iter().map(|v| v.try_normalize().unwrap_or(Vec3::Y)).collect()
+    // Huge coordinates can overflow a face normal to infinity: fall back to
+    // the normal of the scaled-down sum, then to +Y.
+    n.iter()
+        .map(|v| v.try_normalize().or_else(|| (*v * 1e-30).try_normalize()).unwrap_or(Vec3::Y))
+        .collect()
 }
 
 /// Normalises one vertex's skin weights in place. Returns `false` (and leaves
@@ -61,12 +65,14 @@ pub(crate) fn normalize_weights(w: &mut [f32; 4]) -> (bool, bool) {
             repaired = true;
         }
     }
-    let sum: f32 = w.iter().sum();
-    if sum <= 1e-12 {
+    // Divide by the largest weight first so that huge values cannot overflow the sum.
+    let max = w.iter().fold(0.0f32, |a, &b| a.max(b));
+    if max <= 1e-30 {
         return (false, true);
     }
+    let sum: f32 = w.iter().map(|x| x / max).sum();
     for x in w.iter_mut() {
-        *x /= sum;
+        *x = *x / max / sum;
     }
     (true, repaired)
 }
@@ -212,10 +218,16 @@ fn read_primitive(
         return Err(Error::invalid(ctx, "transformed positions are not finite"));
     }
     let normals = match normals {
-        Some(n) if n.iter().all(|v| v.is_finite() && v.length_squared() > 1e-12) => n.iter().map(|v| v.normalize()).collect(),
-        Some(_) => {
-            warnings.push(Warning::new(ctx, "zero or non-finite normals; normals recomputed"));
-            compute_normals(&positions, &indices)
+        Some(n) => {
+            let unit: Vec<Option<Vec3>> = n.iter().map(|v| v.try_normalize()).collect();
+            let bad = unit.iter().filter(|u| u.is_none()).count();
+            if bad == 0 {
+                unit.into_iter().flatten().collect()
+            } else {
+                warnings.push(Warning::new(ctx, format!("{bad} zero or non-finite normals replaced by computed ones")));
+                let computed = compute_normals(&positions, &indices);
+                unit.iter().zip(computed).map(|(u, c)| u.unwrap_or(c)).collect()
+            }
         }
         None => compute_normals(&positions, &indices),
     };
@@ -374,6 +386,10 @@ mod tests {
         assert_eq!(w, [0.0, 0.25, 0.0, 0.75]);
         let mut w = [f32::NAN; 4];
         assert_eq!(normalize_weights(&mut w), (false, true));
+        // Weights near f32::MAX would overflow a plain sum to infinity.
+        let mut w = [3e38, 3e38, 0.0, 0.0];
+        assert_eq!(normalize_weights(&mut w), (true, false));
+        assert_eq!(w, [0.5, 0.5, 0.0, 0.0]);
     }
 
     #[test]

@@ -99,6 +99,20 @@ fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> 
     }
     // The extensions were checked above; the crate itself knows none of them.
     root.extensions_required.clear();
+    // gltf-json 1.4's validation indexes the POSITION accessor without a
+    // bounds check (it would panic): check it first.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (sem, acc) in &prim.attributes {
+                if acc.value() >= root.accessors.len() {
+                    return Err(Error::invalid(
+                        format!("glTF mesh {m} primitive {p} attribute {sem:?}"),
+                        format!("accessor {} is out of range ({} accessors)", acc.value(), root.accessors.len()),
+                    ));
+                }
+            }
+        }
+    }
     let doc = ::gltf::Document::from_json(root).map_err(|e| match e {
         ::gltf::Error::Validation(errs) => {
             let (path, err) = &errs[0];
@@ -185,4 +199,109 @@ pub fn read_take(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Ve
         t.warnings = w;
     }
     Ok(takes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::avatar::MeshBinding;
+    use base64::Engine as _;
+    use glam::{Quat, Vec3};
+
+    /// A two-node glTF: `root` (at y = 1, carrying a triangle whose third
+    /// vertex comes from a sparse accessor) and `child` (animated by a STEP
+    /// rotation sampler keyed at 0 s and 1 s).
+    fn tiny_gltf() -> serde_json::Value {
+        let mut b: Vec<u8> = Vec::new();
+        for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+            b.extend(v.to_le_bytes()); // 0..36 base positions
+        }
+        b.extend(2u16.to_le_bytes()); // 36..38 sparse index
+        b.extend([0, 0]);
+        for v in [0.0f32, 0.0, 5.0] {
+            b.extend(v.to_le_bytes()); // 40..52 sparse value
+        }
+        for v in [0.0f32, 1.0] {
+            b.extend(v.to_le_bytes()); // 52..60 key times
+        }
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, h, h] {
+            b.extend(v.to_le_bytes()); // 60..92 key rotations
+        }
+        let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&b));
+        serde_json::json!({
+            "asset": {"version": "2.0"},
+            "scene": 0, "scenes": [{"nodes": [0]}],
+            "nodes": [
+                {"name": "root", "mesh": 0, "translation": [0.0, 1.0, 0.0], "children": [1]},
+                {"name": "child", "translation": [1.0, 0.0, 0.0]}
+            ],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "buffers": [{"byteLength": b.len(), "uri": uri}],
+            "bufferViews": [
+                {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+                {"buffer": 0, "byteOffset": 36, "byteLength": 2},
+                {"buffer": 0, "byteOffset": 40, "byteLength": 12},
+                {"buffer": 0, "byteOffset": 52, "byteLength": 8},
+                {"buffer": 0, "byteOffset": 60, "byteLength": 32}
+            ],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 5.0],
+                 "sparse": {"count": 1, "indices": {"bufferView": 1, "componentType": 5123}, "values": {"bufferView": 2}}},
+                {"bufferView": 3, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]},
+                {"bufferView": 4, "componentType": 5126, "count": 2, "type": "VEC4"}
+            ],
+            "animations": [{"name": "turn", "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}],
+                            "samplers": [{"input": 1, "output": 2, "interpolation": "STEP"}]}]
+        })
+    }
+
+    #[test]
+    fn tiny_file_end_to_end() {
+        let bytes = serde_json::to_vec(&tiny_gltf()).unwrap();
+        assert_eq!(detect_format(&bytes), Some(SourceFormat::Gltf));
+        let a = read_avatar(&bytes, None, "tiny").unwrap();
+        assert_eq!(a.name, "tiny");
+        assert_eq!(a.skeleton.names, vec!["root", "child"]);
+        assert_eq!(a.node_of_joint, vec![0, 1]);
+        let m = &a.meshes[0];
+        assert_eq!(m.binding, MeshBinding::Rigid { joint: 0 });
+        // Node transform (+1 in y) applied; vertex 2 replaced by the sparse value (0, 0, 5).
+        assert_eq!(m.positions, vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 5.0)]);
+        assert_eq!(m.indices, vec![0, 1, 2], "indices generated");
+        // (1,0,0) × (0,0,5) = (0,−5,0): the computed normal is −Y.
+        assert!(m.normals.iter().all(|n| n.abs_diff_eq(-Vec3::Y, 1e-6)));
+        let t = &a.animations[0];
+        assert_eq!(t.name, "turn");
+        // Keys 1 s apart → 30 Hz, 31 frames; STEP holds key 0 until 1 s.
+        assert_eq!(t.frames.len(), 31);
+        assert_eq!(t.frames[29].local_rotations[1], Quat::IDENTITY);
+        assert!(t.frames[30].local_rotations[1].abs_diff_eq(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2), 1e-6));
+    }
+
+    #[test]
+    fn tiny_file_errors_name_where() {
+        let mut j = tiny_gltf();
+        j["buffers"][0]["uri"] = serde_json::json!("tiny.bin");
+        let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();
+        assert!(e.to_string().contains("buffer 0") && e.to_string().contains("tiny.bin"), "{e}");
+        let mut j = tiny_gltf();
+        j["accessors"][0]["sparse"]["indices"]["byteOffset"] = serde_json::json!(0);
+        j["accessors"][0]["sparse"]["count"] = serde_json::json!(5);
+        let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();
+        assert!(e.to_string().contains("accessor 0"), "{e}");
+        let mut j = tiny_gltf();
+        j["nodes"][1]["children"] = serde_json::json!([0]);
+        assert!(read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").is_err(), "cycle");
+        let mut j = tiny_gltf();
+        j["nodes"][0]["matrix"] = serde_json::json!([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+        j["nodes"][0]["translation"] = serde_json::Value::Null;
+        j["animations"][0]["channels"][0]["target"]["node"] = serde_json::json!(7);
+        let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();
+        assert!(e.to_string().contains("animation 0 channel 0"), "{e}");
+        let mut j = tiny_gltf();
+        j["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+        let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();
+        assert_eq!(e.kind, crate::ErrorKind::Unsupported);
+    }
 }

@@ -14,9 +14,10 @@ use base64::Engine as _;
 
 use crate::error::{Error, Result, Warning};
 
-/// Largest element count accepted for one accessor (64 Mi elements): far above
-/// any avatar, small enough that a corrupt count cannot exhaust memory.
-pub(crate) const MAX_ACCESSOR_COUNT: u64 = 1 << 26;
+/// Largest number of values (elements × components) accepted for one
+/// accessor (16 Mi, e.g. 5.5 M vec3 positions): far above any avatar, small
+/// enough that a corrupt count cannot exhaust memory.
+pub(crate) const MAX_ACCESSOR_VALUES: u64 = 1 << 24;
 
 /// The JSON and binary chunk of a file: GLB is split, anything else is JSON.
 pub(crate) struct Container<'a> {
@@ -282,8 +283,8 @@ pub(crate) fn read_accessor(root: &json::Root, buffers: &[Vec<u8>], index: usize
         return Err(Error::invalid(&what, format!("has {components} components per element; expected {want:?}")));
     }
     let count = a.count.0;
-    if count > MAX_ACCESSOR_COUNT {
-        return Err(Error::invalid(&what, format!("count {count} exceeds the limit of {MAX_ACCESSOR_COUNT}")));
+    if count.saturating_mul(components as u64) > MAX_ACCESSOR_VALUES {
+        return Err(Error::invalid(&what, format!("count {count} exceeds the limit of {MAX_ACCESSOR_VALUES} values")));
     }
     let cs = component_size(ct);
     if matches!(ty, json::accessor::Type::Mat2 | json::accessor::Type::Mat3) && cs < 4 {

@@ -156,11 +156,15 @@ pub(crate) fn build_skeleton(
         return Err(Error::invalid("glTF nodes", "the file has no nodes"));
     }
     let mut is_joint = vec![false; n];
-    for skin in &root.skins {
-        for j in &skin.joints {
-            if let Some(f) = is_joint.get_mut(j.value()) {
-                *f = true;
-            }
+    for (s, skin) in root.skins.iter().enumerate() {
+        if skin.joints.is_empty() {
+            return Err(Error::invalid(format!("glTF skin {s}"), "has no joints"));
+        }
+        for (k, j) in skin.joints.iter().enumerate() {
+            let f = is_joint.get_mut(j.value()).ok_or_else(|| {
+                Error::invalid(format!("glTF skin {s} joint {k}"), format!("node {} is out of range ({n} nodes)", j.value()))
+            })?;
+            *f = true;
         }
     }
     for &(_, node) in humanoid {
