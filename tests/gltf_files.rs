@@ -164,6 +164,12 @@ fn adventurer_rest_is_the_bind_pose_not_the_node_pose() {
     let p = a.skeleton.rest_positions();
     let d = p[la] - p[ua];
     assert!(d.y.abs() < 0.2 * d.length(), "upper arm direction {d:?}");
+    // No VRM hints: the hips is guessed (the fork's big child) and its
+    // translation becomes root motion: the walk's hips bob is a few centimetres.
+    let walk = a.animations.iter().find(|t| t.name == "Walk").expect("Walk take");
+    let ys: Vec<f32> = walk.frames.iter().map(|f| f.root_translation.y).collect();
+    let bob = ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
+    assert!((0.005..0.2).contains(&bob), "hips bob {bob}");
 }
 
 #[test]

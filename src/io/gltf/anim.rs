@@ -11,8 +11,8 @@
 //! Channels: rotations on joints become local rotations; a translation on
 //! joint 0 becomes the root translation; a translation on a *trunk* joint
 //! (the unbranched chain from joint 0 to the first branching joint, and the
-//! hips with its ancestors when the file names a hips — VRMA puts the root
-//! motion on the hips) is folded into the root translation: its displacement
+//! hips with its ancestors — the hinted hips, VRMA puts the root motion
+//! there, else the fork's child holding at least half of the joints) is folded into the root translation: its displacement
 //! from its rest offset, rotated into the world by the frame's pose of its
 //! parent, moves the whole body. Other translations (limb joints; a [`Pose`]
 //! keeps rest offsets), scales and morph weights are ignored with a warning.
@@ -309,8 +309,9 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
 
 /// Joints whose translation can be expressed as a root translation: the
 /// unbranched chain from joint 0 down to (and including) the first joint
-/// with several children, plus the hips and its ancestors when the file
-/// names a hips joint. Moving any of them moves the whole body rigidly.
+/// with several children, plus the hips and its ancestors. The hips is the
+/// file's hint, else the fork's child holding at least half of the joints.
+/// Moving any of them moves the whole body rigidly.
 pub(crate) fn trunk_joints(skeleton: &crate::skeleton::Skeleton, hips: Option<usize>) -> Vec<usize> {
     let mut out = vec![0];
     let mut j = 0;
@@ -321,6 +322,20 @@ pub(crate) fn trunk_joints(skeleton: &crate::skeleton::Skeleton, hips: Option<us
         }
         j = kids[0];
         out.push(j);
+    }
+    // Without a named hips, the fork's child holding most of the skeleton
+    // (at least half the joints) is taken for the hips: moving it moves the
+    // body, and only small siblings (IK targets, props) are moved with it.
+    let mut hips = hips;
+    if hips.is_none() {
+        let n = skeleton.len();
+        let mut size = vec![1usize; n];
+        for i in (1..n).rev() {
+            if let Some(p) = skeleton.parents[i] {
+                size[p] += size[i];
+            }
+        }
+        hips = skeleton.children(j).into_iter().max_by_key(|&c| size[c]).filter(|&c| 2 * size[c] >= n);
     }
     let mut h = hips;
     while let Some(k) = h {
@@ -401,5 +416,32 @@ mod tests {
         assert!((uniform_spacing(&[&a, &b]).unwrap() - 0.1).abs() < 1e-6);
         let c = Sampler::new(vec![0.0, 0.05], vec![v(0.0); 2], Interpolation::Linear, "c").unwrap();
         assert_eq!(uniform_spacing(&[&a, &c]), None);
+    }
+}
+
+#[cfg(test)]
+mod fold_tests {
+    use super::*;
+    use crate::skeleton::{Skeleton, Transform};
+
+    #[test]
+    fn trunk_is_the_unbranched_chain_to_the_first_fork() {
+        // 0 → 1 → 2 (fork: 3, 4): joints 0, 1, 2 move the whole body.
+        let s = Skeleton::new(
+            (0..5).map(|i| format!("j{i}")).collect(),
+            vec![None, Some(0), Some(1), Some(2), Some(2)],
+            vec![Transform::IDENTITY; 5],
+        )
+        .unwrap();
+        assert_eq!(trunk_joints(&s, None), vec![0, 1, 2]);
+        assert_eq!(trunk_joints(&s, Some(3)), vec![0, 1, 2, 3]);
+        // 0 → 1 (fork: 2 with children 3, 4, 5; and 6): 2 holds 4 of 7 joints, the guessed hips.
+        let s = Skeleton::new(
+            (0..7).map(|i| format!("j{i}")).collect(),
+            vec![None, Some(0), Some(1), Some(2), Some(2), Some(2), Some(1)],
+            vec![Transform::IDENTITY; 7],
+        )
+        .unwrap();
+        assert_eq!(trunk_joints(&s, None), vec![0, 1, 2]);
     }
 }

@@ -280,6 +280,26 @@ mod tests {
     }
 
     #[test]
+    fn trunk_translation_folds_into_the_root() {
+        // Root rotated 90° about Y; the child (the unbranched trunk) gets a STEP
+        // translation channel: (0,0,0) from 0 s, (1,0,0) (its rest offset) from 1 s.
+        // Frame 0: the displacement −X, rotated by Ry(90°) to +Z, moves the root
+        // from (0,1,0) to (0,1,1), so the child lands at root_rest · (0,0,0) = (0,1,0).
+        let mut j = tiny_gltf();
+        j["nodes"][0]["rotation"] = serde_json::json!([0.0, std::f32::consts::FRAC_1_SQRT_2, 0.0, std::f32::consts::FRAC_1_SQRT_2]);
+        j["accessors"][2]["type"] = serde_json::json!("VEC3");
+        j["animations"][0]["channels"][0]["target"]["path"] = serde_json::json!("translation");
+        let a = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap();
+        let t = &a.animations[0];
+        assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+        assert!(t.frames[0].root_translation.abs_diff_eq(Vec3::new(0.0, 1.0, 1.0), 1e-6), "{:?}", t.frames[0].root_translation);
+        let mut w = vec![glam::Affine3A::IDENTITY; 2];
+        a.skeleton.world_transforms(&t.frames[0], &mut w);
+        assert!(Vec3::from(w[1].translation).abs_diff_eq(Vec3::new(0.0, 1.0, 0.0), 1e-6));
+        assert!(t.frames[30].root_translation.abs_diff_eq(Vec3::Y, 1e-6), "back at rest from 1 s");
+    }
+
+    #[test]
     fn tiny_file_errors_name_where() {
         let mut j = tiny_gltf();
         j["buffers"][0]["uri"] = serde_json::json!("tiny.bin");
