@@ -237,7 +237,7 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         };
         let comps = if matches!(target, Target::Rotation(_)) { 4 } else { 3 };
         let sampler = read_sampler(c.root, c.buffers, a, ch.sampler.value(), comps)
-            .map_err(|e| Error::new(e.kind, format!("{} ({}): {}", node_ctx(c.root, node), format!("channel {ci}"), e.context), e.message))?;
+            .map_err(|e| Error::new(e.kind, format!("{} (channel {ci}): {}", node_ctx(c.root, node), e.context), e.message))?;
         channels.push((target, sampler));
     }
     let ctx = format!("glTF animation {a}");
@@ -256,7 +256,8 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
     let end = samplers.iter().map(|s| *s.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
     let frames_f = (end / frame_time_s).round() + 1.0;
     let max_frames = MAX_ROTATIONS / skeleton.len().max(1);
-    if !(frames_f <= max_frames as f32) {
+    // Also rejects NaN (a NaN duration compares false).
+    if frames_f.is_nan() || frames_f > max_frames as f32 {
         return Err(Error::invalid(&ctx, format!("lasts {end} s: more than {max_frames} frames of {} joints", skeleton.len())));
     }
     let n_frames = frames_f as usize;

@@ -11,6 +11,16 @@
 //! accessors with checked arithmetic, so malformed input gives an [`Error`]
 //! naming the node, mesh or accessor and never a panic.
 //!
+//! What the `gltf` crate 1.4 does on malformed input, and why it is kept at
+//! arm's length: `Glb::from_slice` subtracts 12 from the declared length
+//! unchecked (a length below 12 panics in debug builds), so GLB is split
+//! here; the validation hook for primitives indexes the POSITION accessor
+//! without a bounds check (an out-of-range index panics), so that is checked
+//! before validation; validation does not check animation channel target
+//! nodes, so those (and, defensively, skin joints) are checked here; and its accessor reader subtracts 1
+//! from the count and slices unchecked, so accessors are decoded in
+//! `read.rs`. Required extensions are checked before the crate sees them.
+//!
 //! Facing: VRM 0.x models face −Z and VRM 1.0 models +Z; the data is kept as
 //! in the file and `Avatar::format` records the version, which the mapping
 //! code uses.
