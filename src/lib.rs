@@ -12,6 +12,7 @@ pub mod avatar;
 pub mod error;
 pub mod geometry;
 pub mod generate;
+pub mod inspect;
 pub mod io;
 pub mod skeleton;
 pub mod surface;

@@ -1,7 +1,7 @@
 //! The `selftouch` command line: one module per subcommand over the library.
 
-#[allow(dead_code)] // used by the subcommands as they land
 mod args;
+mod cmd_inspect;
 
 use std::process::ExitCode;
 
@@ -28,11 +28,12 @@ fn main() -> ExitCode {
         }
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
+            print!("{}", cmd_inspect::USAGE);
             Ok(())
         }
+        "inspect" => cmd_inspect::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
-    let _ = rest;
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(msg) => {
