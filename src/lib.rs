@@ -10,6 +10,7 @@
 
 pub mod avatar;
 pub mod error;
+pub mod filter;
 pub mod geometry;
 pub mod io;
 pub mod skeleton;
