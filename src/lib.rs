@@ -13,6 +13,7 @@ pub mod error;
 pub mod filter;
 pub mod geometry;
 pub mod io;
+pub mod metrics;
 pub mod skeleton;
 pub mod take;
 
