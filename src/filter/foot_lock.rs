@@ -29,7 +29,11 @@
 //! per-frame jump is at most `|Δinput| + 1.5 · |input − anchor| · Δt /
 //! blend_s`. A lock also releases when the input drifts more than
 //! `max_offset_m` horizontally from the anchor (a missed lift), so the
-//! locked foot cannot stay arbitrarily far from the performer's.
+//! locked foot cannot stay arbitrarily far from the performer's. A release
+//! always runs its whole blend before the foot can lock again (then at the
+//! input position, where the blended output has arrived), so a slow slide
+//! longer than `max_offset_m` becomes a few short locked steps, never a
+//! re-lock at the old anchor.
 //!
 //! Live use: [`FootLock::update`] (causal, allocation-free, one per foot).
 //! Offline use: [`plan_offline`] (non-causal: median-filtered speeds and
@@ -482,6 +486,47 @@ mod tests {
         let q = FootLockParams { h_off_m: p.h_on_m, ..p };
         let out = run(&mut FootLock::new(q), &xs);
         assert!(out.windows(2).filter(|w| w[0].planted != w[1].planted).count() > 10);
+    }
+
+    #[test]
+    fn speed_hysteresis_does_not_chatter() {
+        // Horizontal speed around v_on: the foot moves 0.15 m/s ± 0.1 m/s
+        // (v_on = 0.15, v_off = 0.30) at floor height. After the speed
+        // low-pass the speed stays well below v_off, so once planted it stays
+        // planted (within max_offset over 0.5 s: 7.5 cm).
+        let p = FootLockParams::REFERENCE;
+        let mut r = Rng(12);
+        let mut x = Vec3::new(0.0, p.contact_y_m, 0.0);
+        let mut xs = Vec::new();
+        for _ in 0..45 {
+            x.x += (0.15 + r.range(-0.1, 0.1)) * DT;
+            xs.push(x);
+        }
+        let out = run(&mut FootLock::new(p), &xs);
+        let toggles = out.windows(2).filter(|w| w[0].planted != w[1].planted).count();
+        assert!(toggles <= 1, "{toggles} toggles");
+        assert!(out.last().unwrap().planted);
+        // Control: without speed hysteresis (v_off = v_on) it chatters.
+        let q = FootLockParams { v_off_mps: p.v_on_mps, ..p };
+        let out = run(&mut FootLock::new(q), &xs);
+        assert!(out.windows(2).filter(|w| w[0].planted != w[1].planted).count() > 3);
+    }
+
+    #[test]
+    fn drift_beyond_max_offset_releases_then_relocks() {
+        // 12 cm/s slide (planted: < v_on) for 2 s = 24 cm: the lock releases
+        // each time the input is 10 cm from the anchor, blends, and locks
+        // again at the input; the output never jumps and never lags the
+        // input by more than max_offset.
+        let p = FootLockParams::REFERENCE;
+        let xs: Vec<Vec3> = (0..180).map(|i| Vec3::new(0.12 * i as f32 * DT, p.contact_y_m, 0.0)).collect();
+        let out = run(&mut FootLock::new(p), &xs);
+        let anchors: std::collections::BTreeSet<u32> = out.iter().filter(|o| o.lock_weight == 1.0).map(|o| o.position_ws.x.to_bits()).collect();
+        assert!(anchors.len() >= 2, "{anchors:?}");
+        for i in 1..out.len() {
+            assert!(out[i].position_ws.distance(out[i - 1].position_ws) < 0.02);
+            assert!(horizontal(xs[i] - out[i].position_ws) <= p.max_offset_m + 0.12 * DT + 1e-6);
+        }
     }
 
     #[test]

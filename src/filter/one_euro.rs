@@ -375,8 +375,10 @@ mod tests {
     fn noise_on_still_signal_is_reduced() {
         // 90 Hz, uniform noise of half-width 2 mm per axis (std 1.15 mm) on
         // a still joint. A plain low-pass at 1 Hz would reduce the std by
-        // sqrt(α/(2 − α)) ≈ 0.18; the speed term opens the cutoff a little
-        // on noise, so the stated bound is a ratio ≤ 0.3 (≥ 3.3× less).
+        // sqrt(α/(2 − α)) ≈ 0.18 (α = 0.065); the speed term could open the
+        // cutoff on noise, but the derivative low-pass keeps |ẋ̂| ≈ 0.01 m/s
+        // here (cutoff +3 %). Measured 0.180; stated bound: ratio ≤ 0.22
+        // (≥ 4.5× less).
         let mut r = Rng(42);
         let c = Vec3::new(0.1, 0.9, 0.2);
         let mut f = OneEuroVec3::new(OneEuroParams::default());
@@ -390,7 +392,7 @@ mod tests {
             }
         }
         let ratio = std_dev(&out) / std_dev(&raw);
-        assert!(ratio < 0.3, "std ratio {ratio}");
+        assert!(ratio < 0.22, "std ratio {ratio}");
     }
 
     #[test]
@@ -437,6 +439,23 @@ mod tests {
         assert!(a.filter(1.0, 0.05).value > b.filter(1.0, 0.01).value);
         f.reset();
         assert_eq!(f.filter(7.0, 9.0).value, 7.0);
+    }
+
+    #[test]
+    fn quaternion_step_follows_the_time_constant() {
+        // beta = 0: slerp(x̂, x, α) shortens the remaining angle by exactly
+        // (1 − α) each sample, so after n samples of a 1 rad step about X
+        // the angle left is (1 − α)^n rad.
+        let p = OneEuroParams { beta: 0.0, ..OneEuroParams::ROTATION_90HZ };
+        let a = smoothing_alpha(p.min_cutoff_hz, DT as f32);
+        let mut f = OneEuroQuat::new(p);
+        f.filter(Quat::IDENTITY, 0.0);
+        let target = Quat::from_rotation_x(1.0);
+        for n in 1..200 {
+            let y = f.filter(target, n as f64 * DT).value;
+            let left = y.angle_between(target);
+            assert!((left - (1.0 - a).powi(n)).abs() < 2e-3, "n={n}: {left}");
+        }
     }
 
     #[test]
