@@ -312,6 +312,55 @@ impl<T: OneEuroSignal> OneEuro<T> {
     }
 }
 
+/// One [`OneEuro`] filter per channel (e.g. per joint) sharing one
+/// parameter set, for filtering a whole pose per frame. Allocates once in
+/// [`OneEuroBank::new`]; [`OneEuroBank::filter_in_place`] does not allocate.
+#[derive(Clone, Debug)]
+pub struct OneEuroBank<T: OneEuroSignal> {
+    filters: Vec<OneEuro<T>>,
+}
+
+impl<T: OneEuroSignal> OneEuroBank<T> {
+    /// `channels` filters with `params`.
+    pub fn new(channels: usize, params: OneEuroParams) -> Self {
+        Self { filters: vec![OneEuro::new(params); channels] }
+    }
+
+    /// Number of channels.
+    pub fn len(&self) -> usize {
+        self.filters.len()
+    }
+
+    /// Whether the bank has no channel.
+    pub fn is_empty(&self) -> bool {
+        self.filters.is_empty()
+    }
+
+    /// Sets the parameters of every channel.
+    pub fn set_params(&mut self, params: OneEuroParams) {
+        self.filters.iter_mut().for_each(|f| f.params = params);
+    }
+
+    /// Resets every channel.
+    pub fn reset(&mut self) {
+        self.filters.iter_mut().for_each(OneEuro::reset);
+    }
+
+    /// Replaces each `values[i]` by the output of channel `i` at time `t_s`
+    /// and returns how many samples were held (bad value or time, see
+    /// [`FilterStep`]). Extra values beyond [`OneEuroBank::len`] are left
+    /// untouched and counted as held.
+    pub fn filter_in_place(&mut self, values: &mut [T], t_s: f64) -> usize {
+        let mut held = values.len().saturating_sub(self.filters.len());
+        for (v, f) in values.iter_mut().zip(&mut self.filters) {
+            let r = f.filter(*v, t_s);
+            held += r.step.is_held() as usize;
+            *v = r.value;
+        }
+        held
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -412,6 +461,22 @@ mod tests {
                 let lag = (x - y).length();
                 assert!(lag < bound && lag > 0.8 * bound / 1.05, "lag {lag} bound {bound}");
             }
+        }
+    }
+
+    #[test]
+    fn bank_matches_single_filters() {
+        // Channel i of the bank is exactly a lone filter fed channel i.
+        let mut bank = OneEuroBank::<Vec3>::new(2, OneEuroParams::default());
+        let mut lone = OneEuroVec3::new(OneEuroParams::default());
+        for i in 0..20 {
+            let t = i as f64 * DT;
+            let x = Vec3::new(t as f32, 0.0, 0.0);
+            let mut v = [x, if i == 5 { Vec3::NAN } else { Vec3::Y }, Vec3::ZERO];
+            let held = bank.filter_in_place(&mut v, t);
+            assert_eq!(held, if i == 5 { 2 } else { 1 });
+            assert_eq!(v[0], lone.filter(x, t).value);
+            assert_eq!(v[1], Vec3::Y);
         }
     }
 
