@@ -10,10 +10,12 @@
 
 pub mod avatar;
 pub mod error;
+pub mod filter;
 pub mod geometry;
 pub mod generate;
 pub mod inspect;
 pub mod io;
+pub mod metrics;
 pub mod skeleton;
 pub mod surface;
 pub mod take;
