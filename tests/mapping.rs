@@ -159,12 +159,21 @@ fn declared_hints_are_trusted_and_checked() {
 }
 
 #[test]
-fn knight_needs_feet_overrides_then_maps_thumb_and_one_merged_finger() {
+fn knight_finds_its_ik_feet_then_maps_thumb_and_one_merged_finger() {
     let fx = fixture("quaternius_knight");
     let s = &fx.skeleton;
-    let e = map_humanoid(s, &[], None).unwrap_err();
-    assert_eq!(e.kind, selftouch::ErrorKind::Invalid);
-    assert!(e.message.contains("leftFoot") && e.message.contains("rightFoot"), "{e}");
+    // The knight's feet hang off the floor root `Bone` (IK style), not off
+    // the lower legs: found by position (below the knee along the thigh,
+    // on the leg's side), the pole targets are not feet.
+    let m = map_humanoid(s, &[], None).unwrap();
+    expect(s, &m, &[(B::LeftFoot, "Foot.L"), (B::RightFoot, "Foot.R"), (B::LeftLowerLeg, "LowerLeg.L")]);
+    // Detached: the feet, and the thumbs (children of the lower arm, not the hand).
+    let det = m.detached_bones(s);
+    assert!(det.contains(&B::LeftFoot) && det.contains(&B::RightFoot), "{det:?}");
+    assert!(det.iter().all(|b| b.name().ends_with("Foot") || b.name().contains("Thumb")), "{det:?}");
+    assert!(m.notes.iter().any(|n| n.contains("left foot") && n.contains("IK-style")), "{:?}", m.notes);
+    assert!(m.confidence < 0.9);
+    // Overrides still take precedence and give the same feet.
     let o = MapOverrides::from_json(r#"{"leftFoot": "Foot.L", "rightFoot": "Foot.R", "ignore": ["PoleTarget.L", "PoleTarget.R"]}"#).unwrap();
     let m = map_humanoid(s, &[], Some(&o)).unwrap();
     expect(s, &m, &[

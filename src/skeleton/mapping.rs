@@ -50,6 +50,26 @@ impl HumanoidMap {
         HumanBone::ALL.iter().copied().find(|b| self.joint(*b) == Some(joint))
     }
 
+    /// Mapped bones whose joint is not below the joint of their nearest
+    /// mapped humanoid parent: the VRM hierarchy rule fails there. Real rigs
+    /// do this (Quaternius IK-style feet parented to the floor root, legs
+    /// hanging off a floor-level root beside the hips). Rest normalisation
+    /// and the solver work on joint indices and world transforms, so such a
+    /// map is usable, but on a *target* rig posing the parent does not move
+    /// the detached joint (e.g. a detached foot stays where its own parent
+    /// puts it). Empty for well-formed rigs.
+    pub fn detached_bones(&self, skeleton: &Skeleton) -> Vec<HumanBone> {
+        HumanBone::ALL
+            .iter()
+            .copied()
+            .filter(|&b| {
+                let Some(j) = self.joint(b) else { return false };
+                let Some(p) = b.parent_in(|x| self.has(x)) else { return false };
+                self.joint(p).is_some_and(|pj| pj == j || !skeleton.is_ancestor(pj, j))
+            })
+            .collect()
+    }
+
     /// Digits present on `side` (a digit counts when at least its first two
     /// segments are mapped; a merged-finger rig maps one digit).
     pub fn digits(&self, side: Side) -> Vec<super::humanoid::Digit> {
@@ -72,6 +92,16 @@ impl HumanoidMap {
 /// Invariant to rotating the rig about +Y, to uniform scale and to renaming
 /// joints, except where names break ties (facing of a toeless rig, which
 /// digits a three-finger hand has).
+///
+/// Up axis: rigs are expected +Y up. As a safety net, when no humanoid is
+/// found with +Y up the search is retried with +Z, −Z, +X, −X and −Y as up;
+/// the first that finds every required bone is kept, the confidence halved
+/// and a note says which axis was used (facing, heights and
+/// [`super::rest`] still assume +Y up: re-orient such a skeleton).
+///
+/// Hierarchy: a rig whose legs or feet are not below the hips / lower legs
+/// (see [`topology`]'s fallbacks) is still mapped, with a note and a lower
+/// confidence; [`HumanoidMap::detached_bones`] lists such bones.
 ///
 /// Errors (kind `Invalid`) when a required bone ([`super::REQUIRED_BONES`])
 /// cannot be found, naming every missing one, or when a hint or override is
@@ -105,8 +135,35 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| (lo.min(pos[i].y), hi.max(pos[i].y)));
     let h = if hi > lo { hi - lo } else { 1.0 };
     let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
-    let geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
-    let found = topology::search(&geo);
+    let mut geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
+    let mut found = topology::search(&geo);
+    // Up-axis safety net: a rig left Z-up (or lying on another axis) has no
+    // downward leg chains with +Y up. Retry with each other axis as up; the
+    // first that finds every required bone is kept, with a note.
+    let mut up = Vec3::Y;
+    if !required_found(&found.joint_of) {
+        for (axis, label) in [(Vec3::Z, "+Z"), (Vec3::NEG_Z, "-Z"), (Vec3::X, "+X"), (Vec3::NEG_X, "-X"), (Vec3::NEG_Y, "-Y")] {
+            let up_from = glam::Quat::from_rotation_arc(axis, Vec3::Y);
+            geo.pos = pos.iter().map(|&p| up_from * p).collect();
+            let (lo, hi) = geo.pos.iter().zip(&active).filter(|(_, &a)| a).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
+            geo.h = if hi > lo { hi - lo } else { 1.0 };
+            let alt = topology::search(&geo);
+            if required_found(&alt.joint_of) {
+                found = alt;
+                found.facing = up_from.inverse() * found.facing;
+                found.confidence *= 0.5;
+                found.notes.insert(
+                    0,
+                    format!(
+                        "the rig's up axis is {label}, not +Y (no humanoid found with +Y up): mapped with {label} as up; \
+                         facing, heights and rest normalisation assume +Y up, so re-orient the skeleton"
+                    ),
+                );
+                up = axis;
+                break;
+            }
+        }
+    }
     let mut joint_of = found.joint_of;
     let mut confidence = found.confidence;
     notes.extend(found.notes);
@@ -175,8 +232,11 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
                 }
             }
         }
-        if let (Some(l), Some(r)) = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]) {
-            let left_axis = Vec3::Y.cross(found.facing);
+        // Only against a facing the topology had evidence for (toes, side
+        // names): an assumed facing would flag correct VRM 0.x rigs (−Z).
+        let arms = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]);
+        if let (Some(l), Some(r), true) = (arms.0, arms.1, found.facing_known) {
+            let left_axis = up.cross(found.facing);
             if (pos[l] - pos[r]).dot(left_axis) < 0.0 {
                 broken.push("declared left and right arms are mirrored relative to the rig's facing".into());
             }
@@ -229,6 +289,11 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let unmapped = (0..n).filter(|&j| !is_mapped[j]).collect();
     Ok(HumanoidMap { joint_of, confidence: confidence.clamp(0.0, 1.0), unmapped, missing, notes })
+}
+
+/// Whether every required bone ([`super::REQUIRED_BONES`]) has a joint.
+fn required_found(joint_of: &[Option<usize>]) -> bool {
+    super::REQUIRED_BONES.iter().all(|b| joint_of[b.index()].is_some())
 }
 
 /// Whether a name's part is compatible with the bone it was mapped to.

@@ -7,6 +7,11 @@
 //! - **hips**: of the joints with two children whose subtrees (≥ 2 joints)
 //!   reach at least `0.2 H` below it (the legs), the one whose second-lowest
 //!   such chain reaches lowest (so A-pose arms hanging off the chest lose).
+//!   Fallback when no joint qualifies: a joint whose two leg chains start
+//!   `0.2 H` *above* it (legs hanging off a floor-level root, as in VRM
+//!   Add-on's `minimal.vrm` and FBX-converted Quaternius rigs); the hips is
+//!   then its other child lying at the legs' top height (noted, confidence
+//!   ×0.9: the legs are not below the hips in the hierarchy).
 //! - **spine chain**: from the hips, the non-leg child reaching highest, then
 //!   repeatedly the child reaching highest (it runs through the head into any
 //!   hair or head-top nub).
@@ -31,7 +36,12 @@
 //!   **neck** = the chain joint just before the head, when above the branch.
 //! - **legs**: the chain follows the child reaching farthest; upper leg,
 //!   lower leg and foot are `c[i..i+3]` maximising the two bone lengths;
-//!   toes = `c[i+3]`. With only two joints, foot (and toes) are missing.
+//!   toes = `c[i+3]`. With only two joints (IK-style rigs: Quaternius'
+//!   `Foot.L` hangs off the floor root, beside the pole targets), the foot
+//!   is the joint outside the leg, on its side, 0.5–1.6 thigh lengths below
+//!   the knee within 40° of the thigh direction, preferring a `foot` name,
+//!   else nearest to knee + thigh vector (noted, confidence ×0.9); none →
+//!   foot and toes missing.
 //! - **facing**: from foot → toes (horizontal), else side names, else the
 //!   horizontal perpendicular to the arm span nearest +Z (noted, confidence
 //!   ×0.7). Convention: the character's left is `+Y × facing` (its +X when it
@@ -74,6 +84,9 @@ pub(crate) struct Found {
     pub confidence: f32,
     /// Unit horizontal facing used for sides (the character's front).
     pub facing: Vec3,
+    /// Whether `facing` rests on evidence (toes or side names) rather than
+    /// an assumption (no lateral span, or "nearest +Z").
+    pub facing_known: bool,
 }
 
 impl Geo {
@@ -158,12 +171,88 @@ fn best_triple(geo: &Geo, chain: &[usize], bonus: impl Fn(usize) -> f32) -> Opti
     })
 }
 
+/// Fallback hips search for rigs whose legs hang off a joint lying *below*
+/// them (VRM Add-on's `minimal.vrm` puts `hips` at the floor with the legs
+/// starting 1 m up; FBX-converted Quaternius rigs hang the legs off a
+/// floor-level `Root`). Finds a joint `r` with two child chains that start at
+/// least `0.2 H` above `r` and drop at least `0.3 H` from their start (legs);
+/// the pelvis is `r`'s other child reaching highest whose position lies
+/// within `0.15 H` of the leg tops' mean height (`r` itself when there is
+/// none). Returns `(r, pelvis, [leg_a, leg_b])`, legs by lowest reach.
+fn floor_root_hips(geo: &Geo) -> Option<(usize, usize, Vec<usize>)> {
+    let h = geo.h;
+    let rising_legs = |j: usize| -> Vec<usize> {
+        let y = geo.pos[j].y;
+        let mut v: Vec<usize> = geo
+            .kids(j)
+            .into_iter()
+            .filter(|&c| {
+                let yc = geo.pos[c].y;
+                geo.subtree(c).len() >= 2 && yc > y + 0.2 * h && geo.min_y(c) < yc - 0.3 * h
+            })
+            .collect();
+        v.sort_by(|&a, &b| geo.min_y(a).total_cmp(&geo.min_y(b)));
+        v
+    };
+    let second_low = |j: usize| rising_legs(j).get(1).map_or(f32::INFINITY, |&c| geo.min_y(c));
+    let root = (0..geo.pos.len())
+        .filter(|&j| geo.active[j] && rising_legs(j).len() >= 2)
+        .min_by(|&a, &b| second_low(a).total_cmp(&second_low(b)))?;
+    let legs: Vec<usize> = rising_legs(root).into_iter().take(2).collect();
+    let top_y = legs.iter().map(|&c| geo.pos[c].y).sum::<f32>() / legs.len() as f32;
+    let pelvis = geo
+        .kids(root)
+        .into_iter()
+        .filter(|c| !legs.contains(c) && (geo.pos[*c].y - top_y).abs() < 0.15 * h)
+        .max_by(|&a, &b| geo.max_y(a).total_cmp(&geo.max_y(b)))
+        .unwrap_or(root);
+    Some((root, pelvis, legs))
+}
+
+/// A foot joint for a leg whose chain stops at the knee (`upper → lower`,
+/// nothing below): IK-style rigs (Quaternius) parent `Foot.L` to the floor
+/// root instead of the lower leg. Candidates are active, non-helper joints
+/// outside the leg, the `exclude`d joints (hips and its ancestors) and their
+/// subtrees' mapped parts, on the leg's `side`, lying below the knee by 0.5–1.6
+/// thigh lengths within 40° of the thigh's direction; a name saying `foot` on
+/// that side wins, else the one nearest the predicted ankle (knee + the thigh
+/// vector).
+fn detached_foot(geo: &Geo, upper: usize, lower: usize, side: Side, side_of: impl Fn(Vec3) -> Side, exclude: &[usize]) -> Option<usize> {
+    let (hip, knee) = (geo.pos[upper], geo.pos[lower]);
+    let thigh = knee - hip;
+    let len = thigh.length();
+    if len <= 1e-6 {
+        return None;
+    }
+    let leg = geo.subtree(upper);
+    let ankle = knee + thigh;
+    let ok = |j: usize| {
+        let d = geo.pos[j] - knee;
+        let drop = -d.y;
+        geo.active[j]
+            && !geo.hints[j].helper
+            && !geo.hints[j].nub
+            && !leg.contains(&j)
+            && !exclude.contains(&j)
+            && side_of(geo.pos[j]) == side
+            && (0.5 * len..1.6 * len).contains(&drop)
+            && d.normalize_or_zero().dot(thigh / len) > 40f32.to_radians().cos()
+    };
+    let named = |j: usize| geo.part(j) == Some(Part::Foot) && geo.hints[j].side.is_none_or(|s| s == side);
+    (0..geo.pos.len()).filter(|&j| ok(j)).min_by(|&a, &b| {
+        let key = |j: usize| (u8::from(!named(j)), geo.pos[j].distance(ankle));
+        let (ka, kb) = (key(a), key(b));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+    })
+}
+
 pub(crate) fn search(geo: &Geo) -> Found {
     let mut f = Found {
         joint_of: vec![None; HumanBone::ALL.len()],
         notes: Vec::new(),
         confidence: 1.0,
         facing: Vec3::Z,
+        facing_known: false,
     };
     let n = geo.pos.len();
     let h = geo.h;
@@ -186,13 +275,25 @@ pub(crate) fn search(geo: &Geo) -> Found {
     let hips = (0..n)
         .filter(|&j| geo.active[j] && leg_children(j).len() >= 2)
         .min_by(|&a, &b| second_low(a).total_cmp(&second_low(b)));
-    let Some(hips) = hips else {
-        f.notes.push("no joint with two downward leg chains: hips and legs not found".into());
-        f.confidence = 0.0;
-        return f;
+    let (hips, legs) = match hips {
+        Some(hips) => (hips, leg_children(hips).into_iter().take(2).collect::<Vec<usize>>()),
+        None => match floor_root_hips(geo) {
+            Some((root, pelvis, legs)) => {
+                f.notes.push(format!(
+                    "legs hang off joint {root} below them, not off the hips (joint {pelvis}): the humanoid rule \
+                     'legs below the hips' does not hold in this hierarchy"
+                ));
+                f.confidence *= 0.9;
+                (pelvis, legs)
+            }
+            None => {
+                f.notes.push("no joint with two downward leg chains: hips and legs not found".into());
+                f.confidence = 0.0;
+                return f;
+            }
+        },
     };
     set(&mut f, HumanBone::Hips, hips);
-    let legs: Vec<usize> = leg_children(hips).into_iter().take(2).collect();
     let hips_p = geo.pos[hips];
 
     // --- spine chain
@@ -315,10 +416,18 @@ pub(crate) fn search(geo: &Geo) -> Found {
         f.confidence *= 0.7;
     }
     f.facing = facing;
+    f.facing_known = perp != Vec3::ZERO && (toe_dir.length() > 0.02 * h || names_facing.length() > 1e-3);
     let left_axis = Vec3::Y.cross(facing);
     let side_of = |p: Vec3| if (p - hips_p).dot(left_axis) >= 0.0 { Side::Left } else { Side::Right };
 
     // --- legs
+    // Detached feet must not be the hips, its ancestors or anything above the hips.
+    let mut exclude: Vec<usize> = geo.subtree(hips).into_iter().filter(|j| !legs.iter().any(|&l| geo.subtree(l).contains(j))).collect();
+    for j in 0..n {
+        if geo.subtree(j).contains(&hips) {
+            exclude.push(j);
+        }
+    }
     for (c, i) in leg_chains.iter().zip(&leg_pick) {
         let mean = c.iter().map(|&k| geo.pos[k]).sum::<Vec3>() / c.len() as f32;
         let side = side_of(mean);
@@ -344,10 +453,26 @@ pub(crate) fn search(geo: &Geo) -> Found {
             }
             None => {
                 set(&mut f, ul, c[0]);
-                if c.len() > 1 {
+                let foot = if c.len() > 1 {
                     set(&mut f, ll, c[1]);
+                    detached_foot(geo, c[0], c[1], side, side_of, &exclude)
+                } else {
+                    None
+                };
+                match foot {
+                    Some(ftj) => {
+                        set(&mut f, ft, ftj);
+                        if let Some(t) = geo.kids(ftj).into_iter().find(|&t| !geo.hints[t].nub) {
+                            set(&mut f, to, t);
+                        }
+                        f.notes.push(format!(
+                            "{} foot (joint {ftj}) is not below the lower leg (IK-style rig): found by position",
+                            side.name()
+                        ));
+                        f.confidence *= 0.9;
+                    }
+                    None => f.notes.push(format!("{} leg chain has no foot joint below the knee", side.name())),
                 }
-                f.notes.push(format!("{} leg chain has no foot joint below the knee", side.name()));
             }
         }
     }
