@@ -397,6 +397,75 @@ mod tests {
         assert!(m.unmapped.is_empty());
     }
 
+    /// The stick figure with a floor-level root (index 0) inserted: the
+    /// hips (now 1) sits 1 m above it; with `legs_off_root` the legs hang off
+    /// the root instead of the hips, with `detach_feet` the feet do (IK
+    /// style, legs kept under the hips). Positions are unchanged, since
+    /// every rest rotation is identity.
+    fn floor_rooted(legs_off_root: bool, detach_feet: bool) -> Skeleton {
+        use super::super::rig::Transform;
+        let s = stick_figure(0.0);
+        let pos = s.rest_positions();
+        let mut names = vec!["root".to_string()];
+        let mut parents = vec![None];
+        let mut rest = vec![Transform::IDENTITY];
+        for i in 0..s.len() {
+            let old = s.parents[i];
+            let is_leg = legs_off_root && old == Some(0) && pos[i].y < 1.0;
+            let is_foot = detach_feet && old.is_some_and(|p| s.parents[p].is_some_and(|q| s.parents[q] == Some(0) && pos[q].y < 1.0));
+            names.push(s.names[i].clone());
+            if old.is_none() || is_leg || is_foot {
+                parents.push(Some(0));
+                rest.push(Transform::from_translation(pos[i]));
+            } else {
+                parents.push(old.map(|p| p + 1));
+                rest.push(s.rest_local[i]);
+            }
+        }
+        Skeleton::new(names, parents, rest).unwrap()
+    }
+
+    #[test]
+    fn legs_off_a_floor_root_map_with_the_pelvis_as_hips() {
+        let s = floor_rooted(true, false);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        // Indices are the stick figure's + 1: hips 1, left upper leg 45 + 1 …
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        for b in HumanBone::ALL {
+            assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b}");
+        }
+        assert!((m.confidence - 0.9).abs() < 1e-6, "{:?}", m.notes);
+        assert_eq!(m.detached_bones(&s), vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]);
+        assert!(base.detached_bones(&stick_figure(0.0)).is_empty());
+    }
+
+    #[test]
+    fn ik_style_feet_off_the_root_are_found_by_position() {
+        let s = floor_rooted(false, true);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        // Feet sit at the knee + 0.42 m down the thigh's line, toes keep
+        // their parent: the same joints as the intact figure.
+        for b in [HumanBone::LeftFoot, HumanBone::RightFoot, HumanBone::LeftToes, HumanBone::RightToes] {
+            assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b} {:?}", m.notes);
+        }
+        let d = m.detached_bones(&s);
+        assert!(d.contains(&HumanBone::LeftFoot) && d.contains(&HumanBone::RightFoot), "{d:?}");
+        assert!(m.notes.iter().filter(|n| n.contains("IK-style")).count() == 2, "{:?}", m.notes);
+    }
+
+    #[test]
+    fn z_up_rig_is_mapped_by_the_up_axis_safety_net() {
+        let mut s = stick_figure(0.0);
+        // +90° about X takes +Y (the spine) to +Z: the rig lies Z-up.
+        s.rest_local[0].rotation = glam::Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        assert_eq!(m.joint_of, base.joint_of);
+        assert!(m.notes[0].contains("up axis is +Z"), "{:?}", m.notes);
+        assert!((m.confidence - 0.5).abs() < 1e-6);
+    }
+
     #[test]
     fn missing_legs_is_an_error_naming_the_bones() {
         let mut s = stick_figure(0.0);

@@ -379,14 +379,16 @@ pub(crate) fn search(geo: &Geo) -> Found {
             .sum()
     };
     // Which way is "left" according to names, as a horizontal vector.
+    // (`f32::signum` maps 0 to 1: a chain without side names must count 0.)
+    let sign = |x: f32| if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { 0.0 };
     let mut name_left = Vec3::ZERO;
     for &(k, c, d) in &arms {
         let _ = k;
-        name_left += d.normalize_or_zero() * name_side_of(c).signum();
+        name_left += d.normalize_or_zero() * sign(name_side_of(c));
     }
     for &c in &legs {
         let d = geo.pos[c] - hips_p;
-        name_left += Vec3::new(d.x, 0.0, d.z).normalize_or_zero() * name_side_of(c).signum();
+        name_left += Vec3::new(d.x, 0.0, d.z).normalize_or_zero() * sign(name_side_of(c));
     }
     let names_facing = name_left.cross(Vec3::Y); // left × up = front
     let mut facing = perp;
