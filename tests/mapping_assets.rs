@@ -332,3 +332,48 @@ fn bvh_take_round_trips_through_bvh() {
         assert_eq!(na, nb, "{b}");
     }
 }
+
+/// Rest normalisation works on every mapped avatar, detached bones
+/// included (it works on joint indices and world rotations): a pose taken
+/// to the canonical humanoid and applied back on the same rig gives the same
+/// joint positions, and a freebvh frame transferred onto it is finite.
+#[test]
+fn rest_normalisation_round_trips_on_every_avatar() {
+    use selftouch::skeleton::rest::{CanonicalPose, RestFrames, RestScratch};
+    use selftouch::Pose;
+    let Some(d) = data() else { return };
+    let src = freebvh(&d);
+    let src_map = map_humanoid(&src.skeleton, &[], None).unwrap();
+    let src_rf = RestFrames::new(&src.skeleton, &src_map).unwrap();
+    let mut src_c = CanonicalPose::t_pose(1.0);
+    src_rf.to_canonical(&src.skeleton, &src.frames[40], &mut RestScratch::new(src.skeleton.len()), &mut src_c);
+    for e in AVATARS {
+        let a = read_avatar_path(&d.join(e.file)).unwrap();
+        let s = &a.skeleton;
+        let m = map_humanoid(s, &a.humanoid_hints, None).unwrap();
+        let rf = RestFrames::new(s, &m).unwrap_or_else(|err| panic!("{}: {err}", e.file));
+        let mut pose = Pose::rest(s);
+        for b in HumanBone::ALL {
+            if let Some(j) = m.joint(b) {
+                // A different 0.5 rad turn per joint about a tilted axis.
+                let axis = Vec3::new(1.0, (j % 3) as f32, (j % 5) as f32 - 2.0).normalize();
+                pose.local_rotations[j] = Quat::from_axis_angle(axis, 0.5) * pose.local_rotations[j];
+            }
+        }
+        let mut sc = RestScratch::new(s.len());
+        let mut c = CanonicalPose::t_pose(1.0);
+        rf.to_canonical(s, &pose, &mut sc, &mut c);
+        let mut back = Pose::rest(s);
+        rf.apply_canonical(s, &c, &mut sc, &mut back);
+        let mut w = vec![glam::Affine3A::IDENTITY; s.len()];
+        let (mut pa, mut pb) = (vec![Vec3::ZERO; s.len()], vec![Vec3::ZERO; s.len()]);
+        s.joint_positions(&pose, &mut w, &mut pa);
+        s.joint_positions(&back, &mut w, &mut pb);
+        let tol = 1e-5 * standing_height(s, &m).max(1.0);
+        for j in 0..s.len() {
+            assert!(pa[j].distance(pb[j]) <= 2.0 * tol, "{} joint {j} '{}': {} vs {}", e.file, s.names[j], pa[j], pb[j]);
+        }
+        rf.apply_canonical(s, &src_c, &mut sc, &mut back);
+        assert!(back.is_finite(), "{}: transferred freebvh frame", e.file);
+    }
+}

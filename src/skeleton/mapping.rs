@@ -86,7 +86,9 @@ impl HumanoidMap {
 /// Order of authority: `overrides` (user) > `hints` (bone → joint index
 /// declared by the file, e.g. a VRM `humanoid`; trusted, confidence 1, but
 /// checked: out-of-range or doubly used joints are errors, hints that break
-/// the humanoid ancestry or sides are noted and lower the confidence) >
+/// the humanoid ancestry or sides are noted and lower the confidence; sides
+/// are checked against the facing the search found from toes or side names,
+/// never against an assumed one, since VRM 0.x rigs face −Z) >
 /// topology (see [`topology`]) with names as tie-breakers.
 ///
 /// Invariant to rotating the rig about +Y, to uniform scale and to renaming
@@ -166,7 +168,12 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let mut joint_of = found.joint_of;
     let mut confidence = found.confidence;
-    notes.extend(found.notes);
+    if hints.is_empty() {
+        notes.extend(found.notes);
+    } else {
+        // With declared bones the search only checks them: say its notes are its own.
+        notes.extend(found.notes.into_iter().map(|n| format!("automatic search: {n}")));
+    }
 
     // Names agreeing or not with the topology.
     let mut disagree = Vec::new();
