@@ -168,11 +168,12 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let mut joint_of = found.joint_of;
     let mut confidence = found.confidence;
+    let found_notes: Vec<String> = found.notes.iter().map(|n| name_joints(n, skeleton)).collect();
     if hints.is_empty() {
-        notes.extend(found.notes);
+        notes.extend(found_notes);
     } else {
         // With declared bones the search only checks them: say its notes are its own.
-        notes.extend(found.notes.into_iter().map(|n| format!("automatic search: {n}")));
+        notes.extend(found_notes.into_iter().map(|n| format!("automatic search: {n}")));
     }
 
     // Names agreeing or not with the topology.
@@ -296,6 +297,25 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let unmapped = (0..n).filter(|&j| !is_mapped[j]).collect();
     Ok(HumanoidMap { joint_of, confidence: confidence.clamp(0.0, 1.0), unmapped, missing, notes })
+}
+
+/// `note` with each `joint N` followed by the joint's name (`joint 3 'Foot.L'`).
+fn name_joints(note: &str, skeleton: &Skeleton) -> String {
+    let mut out = String::with_capacity(note.len() + 16);
+    let mut rest = note;
+    while let Some(at) = rest.find("joint ") {
+        let (head, tail) = rest.split_at(at + "joint ".len());
+        out.push_str(head);
+        let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
+        let (num, after) = tail.split_at(digits);
+        out.push_str(num);
+        if let Some(name) = num.parse::<usize>().ok().and_then(|j| skeleton.names.get(j)) {
+            out.push_str(&format!(" '{name}'"));
+        }
+        rest = after;
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Whether every required bone ([`super::REQUIRED_BONES`]) has a joint.
