@@ -28,6 +28,9 @@ pub struct MappingReport {
     pub missing_required: Vec<String>,
     /// Number of joints no human bone uses.
     pub unmapped_joints: usize,
+    /// Human bones whose joint is not below their humanoid parent's joint
+    /// ([`HumanoidMap::detached_bones`]: IK-style feet, legs off a floor root).
+    pub detached: Vec<String>,
     /// Digits present on the left hand (`thumb` … `little`).
     pub digits_left: Vec<String>,
     /// Digits present on the right hand.
@@ -127,6 +130,7 @@ fn mapping_report(skeleton: &Skeleton, map: &HumanoidMap, declared: bool) -> Map
         missing: map.missing.iter().map(|b| b.name().to_string()).collect(),
         missing_required: Vec::new(),
         unmapped_joints: map.unmapped.len(),
+        detached: map.detached_bones(skeleton).iter().map(|b| b.name().to_string()).collect(),
         digits_left: digits(Side::Left),
         digits_right: digits(Side::Right),
         notes: map.notes.clone(),
@@ -249,6 +253,9 @@ impl Report {
                     let _ = writeln!(s, "missing bones:   {}", m.missing.join(", "));
                 }
                 let _ = writeln!(s, "unmapped joints: {}", m.unmapped_joints);
+                if !m.detached.is_empty() {
+                    let _ = writeln!(s, "detached bones:  {} (not below their humanoid parent)", m.detached.join(", "));
+                }
             }
             (None, Some(e)) => {
                 let _ = writeln!(s, "humanoid:        not mapped: {e}");
