@@ -98,8 +98,8 @@ const TAKES: &[Expect] = &[
     Expect { file: "takes/opencollar_kneel.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.94 },
     Expect { file: "takes/opencollar_oc_stand_boy03.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.94 },
     Expect { file: "takes/opencollar_tower.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.82 },
-    Expect { file: "takes/three-vrm_idle_loop.vrma", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 0.0 },
-    Expect { file: "takes/three-vrm_test.vrma", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 0.0 },
+    Expect { file: "takes/three-vrm_idle_loop.vrma", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.71 },
+    Expect { file: "takes/three-vrm_test.vrma", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.73 },
 ];
 
 fn mesh_height(a: &Avatar) -> f32 {
@@ -375,5 +375,45 @@ fn rest_normalisation_round_trips_on_every_avatar() {
         }
         rf.apply_canonical(s, &src_c, &mut sc, &mut back);
         assert!(back.is_finite(), "{}: transferred freebvh frame", e.file);
+    }
+}
+
+/// `selftouch inspect` on every shared file: avatars and takes give a report
+/// (mapped, except the non-humanoids SimpleSkin and the XR hand GLBs, whose
+/// report carries the mapping error); the XR JSON files (hand poses, an
+/// input profile) are refused as unsupported, naming the file.
+#[test]
+fn inspect_reports_on_every_shared_file() {
+    use selftouch::inspect::inspect_path;
+    let Some(d) = data() else { return };
+    let mut files = Vec::new();
+    for sub in ["avatars", "avatars/conformance", "takes", "xr"] {
+        for e in std::fs::read_dir(d.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() && p.extension().is_some_and(|x| x != "md") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 30, "{} files", files.len());
+    for p in files {
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        match inspect_path(&p, None) {
+            Ok(r) => {
+                let humanoid = !(name.contains("SimpleSkin") || name.contains("generic-hand"));
+                assert_eq!(r.mapping.is_some(), humanoid, "{name}: {:?}", r.mapping_error);
+                if humanoid {
+                    assert!(r.facing.is_some() && r.rest_pose.is_some() && r.standing_height_m.unwrap() > 0.5, "{name}");
+                } else {
+                    assert!(r.mapping_error.as_deref().unwrap().contains("hips"), "{name}");
+                }
+                assert!(r.to_text().contains("kind:"));
+            }
+            Err(e) => {
+                assert!(name.ends_with(".json"), "{name}: {e}");
+                assert_eq!(e.kind, selftouch::ErrorKind::Unsupported, "{name}: {e}");
+                assert!(e.to_string().contains(&name), "{e}");
+            }
+        }
     }
 }

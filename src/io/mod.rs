@@ -25,6 +25,16 @@ pub enum FileKind {
 /// file in the error.
 pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
     if let Some(f) = gltf::detect_format(bytes) {
+        // Other JSON (hand-pose data, input profiles) is not glTF: glTF JSON
+        // always has an `asset` object.
+        let is_json_without_asset = f == SourceFormat::Gltf
+            && serde_json::from_slice::<serde_json::Value>(bytes).is_ok_and(|v| v.get("asset").is_none());
+        if is_json_without_asset {
+            return Err(Error::unsupported(
+                context,
+                "a JSON file that is not glTF (it has no 'asset' object); selftouch reads BVH, glTF, GLB, VRM and VRMA files",
+            ));
+        }
         return Ok(FileKind::Gltf(f));
     }
     let head = String::from_utf8_lossy(&bytes[..bytes.len().min(256)]).to_string();
