@@ -20,6 +20,13 @@
 //! scale is not 1), the skin's bind space and vertices are mapped into the
 //! scene by it; otherwise (well-formed files, or a root merely posed
 //! differently in the node pose) the IBM space is model space as is.
+//! Example: FBX2glTF's Quaternius files hang the skeleton under an armature
+//! node rotated −90° about X and scaled ×100 over a Z-up bind space whose
+//! unit is 100 scene units (bind joint heights ~0.01), and `Root` undoes the
+//! rotation: `world(top) · IBM(top)` is 100 × (−90° about X), so the bind
+//! pose comes out Y-up in metres (Adventurer: head joint 1.59 m, feet 0.02 m),
+//! the same placement three.js renders (`joint_world · IBM · v`). Joint
+//! world transforms keep that ×100 scale, as in the scene.
 
 use glam::{Affine3A, Mat4, Quat, Vec3};
 
