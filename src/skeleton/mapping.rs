@@ -50,6 +50,26 @@ impl HumanoidMap {
         HumanBone::ALL.iter().copied().find(|b| self.joint(*b) == Some(joint))
     }
 
+    /// Mapped bones whose joint is not below the joint of their nearest
+    /// mapped humanoid parent: the VRM hierarchy rule fails there. Real rigs
+    /// do this (Quaternius IK-style feet parented to the floor root, legs
+    /// hanging off a floor-level root beside the hips). Rest normalisation
+    /// and the solver work on joint indices and world transforms, so such a
+    /// map is usable, but on a *target* rig posing the parent does not move
+    /// the detached joint (e.g. a detached foot stays where its own parent
+    /// puts it). Empty for well-formed rigs.
+    pub fn detached_bones(&self, skeleton: &Skeleton) -> Vec<HumanBone> {
+        HumanBone::ALL
+            .iter()
+            .copied()
+            .filter(|&b| {
+                let Some(j) = self.joint(b) else { return false };
+                let Some(p) = b.parent_in(|x| self.has(x)) else { return false };
+                self.joint(p).is_some_and(|pj| pj == j || !skeleton.is_ancestor(pj, j))
+            })
+            .collect()
+    }
+
     /// Digits present on `side` (a digit counts when at least its first two
     /// segments are mapped; a merged-finger rig maps one digit).
     pub fn digits(&self, side: Side) -> Vec<super::humanoid::Digit> {
@@ -66,12 +86,24 @@ impl HumanoidMap {
 /// Order of authority: `overrides` (user) > `hints` (bone → joint index
 /// declared by the file, e.g. a VRM `humanoid`; trusted, confidence 1, but
 /// checked: out-of-range or doubly used joints are errors, hints that break
-/// the humanoid ancestry or sides are noted and lower the confidence) >
+/// the humanoid ancestry or sides are noted and lower the confidence; sides
+/// are checked against the facing the search found from toes or side names,
+/// never against an assumed one, since VRM 0.x rigs face −Z) >
 /// topology (see [`topology`]) with names as tie-breakers.
 ///
 /// Invariant to rotating the rig about +Y, to uniform scale and to renaming
 /// joints, except where names break ties (facing of a toeless rig, which
 /// digits a three-finger hand has).
+///
+/// Up axis: rigs are expected +Y up. As a safety net, when no humanoid is
+/// found with +Y up the search is retried with +Z, −Z, +X, −X and −Y as up;
+/// the first that finds every required bone is kept, the confidence halved
+/// and a note says which axis was used (facing, heights and
+/// [`super::rest`] still assume +Y up: re-orient such a skeleton).
+///
+/// Hierarchy: a rig whose legs or feet are not below the hips / lower legs
+/// (see [`topology`]'s fallbacks) is still mapped, with a note and a lower
+/// confidence; [`HumanoidMap::detached_bones`] lists such bones.
 ///
 /// Errors (kind `Invalid`) when a required bone ([`super::REQUIRED_BONES`])
 /// cannot be found, naming every missing one, or when a hint or override is
@@ -105,11 +137,44 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| (lo.min(pos[i].y), hi.max(pos[i].y)));
     let h = if hi > lo { hi - lo } else { 1.0 };
     let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
-    let geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
-    let found = topology::search(&geo);
+    let mut geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
+    let mut found = topology::search(&geo);
+    // Up-axis safety net: a rig left Z-up (or lying on another axis) has no
+    // downward leg chains with +Y up. Retry with each other axis as up; the
+    // first that finds every required bone is kept, with a note.
+    let mut up = Vec3::Y;
+    if !required_found(&found.joint_of) {
+        for (axis, label) in [(Vec3::Z, "+Z"), (Vec3::NEG_Z, "-Z"), (Vec3::X, "+X"), (Vec3::NEG_X, "-X"), (Vec3::NEG_Y, "-Y")] {
+            let up_from = glam::Quat::from_rotation_arc(axis, Vec3::Y);
+            geo.pos = pos.iter().map(|&p| up_from * p).collect();
+            let (lo, hi) = geo.pos.iter().zip(&active).filter(|(_, &a)| a).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
+            geo.h = if hi > lo { hi - lo } else { 1.0 };
+            let alt = topology::search(&geo);
+            if required_found(&alt.joint_of) {
+                found = alt;
+                found.facing = up_from.inverse() * found.facing;
+                found.confidence *= 0.5;
+                found.notes.insert(
+                    0,
+                    format!(
+                        "the rig's up axis is {label}, not +Y (no humanoid found with +Y up): mapped with {label} as up; \
+                         facing, heights and rest normalisation assume +Y up, so re-orient the skeleton"
+                    ),
+                );
+                up = axis;
+                break;
+            }
+        }
+    }
     let mut joint_of = found.joint_of;
     let mut confidence = found.confidence;
-    notes.extend(found.notes);
+    let found_notes: Vec<String> = found.notes.iter().map(|n| name_joints(n, skeleton)).collect();
+    if hints.is_empty() {
+        notes.extend(found_notes);
+    } else {
+        // With declared bones the search only checks them: say its notes are its own.
+        notes.extend(found_notes.into_iter().map(|n| format!("automatic search: {n}")));
+    }
 
     // Names agreeing or not with the topology.
     let mut disagree = Vec::new();
@@ -175,8 +240,11 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
                 }
             }
         }
-        if let (Some(l), Some(r)) = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]) {
-            let left_axis = Vec3::Y.cross(found.facing);
+        // Only against a facing the topology had evidence for (toes, side
+        // names): an assumed facing would flag correct VRM 0.x rigs (−Z).
+        let arms = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]);
+        if let (Some(l), Some(r), true) = (arms.0, arms.1, found.facing_known) {
+            let left_axis = up.cross(found.facing);
             if (pos[l] - pos[r]).dot(left_axis) < 0.0 {
                 broken.push("declared left and right arms are mirrored relative to the rig's facing".into());
             }
@@ -229,6 +297,30 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let unmapped = (0..n).filter(|&j| !is_mapped[j]).collect();
     Ok(HumanoidMap { joint_of, confidence: confidence.clamp(0.0, 1.0), unmapped, missing, notes })
+}
+
+/// `note` with each `joint N` followed by the joint's name (`joint 3 'Foot.L'`).
+fn name_joints(note: &str, skeleton: &Skeleton) -> String {
+    let mut out = String::with_capacity(note.len() + 16);
+    let mut rest = note;
+    while let Some(at) = rest.find("joint ") {
+        let (head, tail) = rest.split_at(at + "joint ".len());
+        out.push_str(head);
+        let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
+        let (num, after) = tail.split_at(digits);
+        out.push_str(num);
+        if let Some(name) = num.parse::<usize>().ok().and_then(|j| skeleton.names.get(j)) {
+            out.push_str(&format!(" '{name}'"));
+        }
+        rest = after;
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Whether every required bone ([`super::REQUIRED_BONES`]) has a joint.
+fn required_found(joint_of: &[Option<usize>]) -> bool {
+    super::REQUIRED_BONES.iter().all(|b| joint_of[b.index()].is_some())
 }
 
 /// Whether a name's part is compatible with the bone it was mapped to.
@@ -330,6 +422,75 @@ mod tests {
         assert!(m.joint(HumanBone::LeftToes).is_some_and(|j| s.rest_positions()[j].x > 0.0));
         assert_eq!(m.confidence, 1.0, "{:?}", m.notes);
         assert!(m.unmapped.is_empty());
+    }
+
+    /// The stick figure with a floor-level root (index 0) inserted: the
+    /// hips (now 1) sits 1 m above it; with `legs_off_root` the legs hang off
+    /// the root instead of the hips, with `detach_feet` the feet do (IK
+    /// style, legs kept under the hips). Positions are unchanged, since
+    /// every rest rotation is identity.
+    fn floor_rooted(legs_off_root: bool, detach_feet: bool) -> Skeleton {
+        use super::super::rig::Transform;
+        let s = stick_figure(0.0);
+        let pos = s.rest_positions();
+        let mut names = vec!["root".to_string()];
+        let mut parents = vec![None];
+        let mut rest = vec![Transform::IDENTITY];
+        for i in 0..s.len() {
+            let old = s.parents[i];
+            let is_leg = legs_off_root && old == Some(0) && pos[i].y < 1.0;
+            let is_foot = detach_feet && old.is_some_and(|p| s.parents[p].is_some_and(|q| s.parents[q] == Some(0) && pos[q].y < 1.0));
+            names.push(s.names[i].clone());
+            if old.is_none() || is_leg || is_foot {
+                parents.push(Some(0));
+                rest.push(Transform::from_translation(pos[i]));
+            } else {
+                parents.push(old.map(|p| p + 1));
+                rest.push(s.rest_local[i]);
+            }
+        }
+        Skeleton::new(names, parents, rest).unwrap()
+    }
+
+    #[test]
+    fn legs_off_a_floor_root_map_with_the_pelvis_as_hips() {
+        let s = floor_rooted(true, false);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        // Indices are the stick figure's + 1: hips 1, left upper leg 45 + 1 …
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        for b in HumanBone::ALL {
+            assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b}");
+        }
+        assert!((m.confidence - 0.9).abs() < 1e-6, "{:?}", m.notes);
+        assert_eq!(m.detached_bones(&s), vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]);
+        assert!(base.detached_bones(&stick_figure(0.0)).is_empty());
+    }
+
+    #[test]
+    fn ik_style_feet_off_the_root_are_found_by_position() {
+        let s = floor_rooted(false, true);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        // Feet sit at the knee + 0.42 m down the thigh's line, toes keep
+        // their parent: the same joints as the intact figure.
+        for b in [HumanBone::LeftFoot, HumanBone::RightFoot, HumanBone::LeftToes, HumanBone::RightToes] {
+            assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b} {:?}", m.notes);
+        }
+        let d = m.detached_bones(&s);
+        assert!(d.contains(&HumanBone::LeftFoot) && d.contains(&HumanBone::RightFoot), "{d:?}");
+        assert!(m.notes.iter().filter(|n| n.contains("IK-style")).count() == 2, "{:?}", m.notes);
+    }
+
+    #[test]
+    fn z_up_rig_is_mapped_by_the_up_axis_safety_net() {
+        let mut s = stick_figure(0.0);
+        // +90° about X takes +Y (the spine) to +Z: the rig lies Z-up.
+        s.rest_local[0].rotation = glam::Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        let m = map_humanoid(&s, &[], None).unwrap();
+        let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
+        assert_eq!(m.joint_of, base.joint_of);
+        assert!(m.notes[0].contains("up axis is +Z"), "{:?}", m.notes);
+        assert!((m.confidence - 0.5).abs() < 1e-6);
     }
 
     #[test]

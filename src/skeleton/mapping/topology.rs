@@ -7,6 +7,11 @@
 //! - **hips**: of the joints with two children whose subtrees (≥ 2 joints)
 //!   reach at least `0.2 H` below it (the legs), the one whose second-lowest
 //!   such chain reaches lowest (so A-pose arms hanging off the chest lose).
+//!   Fallback when no joint qualifies: a joint whose two leg chains start
+//!   `0.2 H` *above* it (legs hanging off a floor-level root, as in VRM
+//!   Add-on's `minimal.vrm` and FBX-converted Quaternius rigs); the hips is
+//!   then its other child lying at the legs' top height (noted, confidence
+//!   ×0.9: the legs are not below the hips in the hierarchy).
 //! - **spine chain**: from the hips, the non-leg child reaching highest, then
 //!   repeatedly the child reaching highest (it runs through the head into any
 //!   hair or head-top nub).
@@ -31,7 +36,12 @@
 //!   **neck** = the chain joint just before the head, when above the branch.
 //! - **legs**: the chain follows the child reaching farthest; upper leg,
 //!   lower leg and foot are `c[i..i+3]` maximising the two bone lengths;
-//!   toes = `c[i+3]`. With only two joints, foot (and toes) are missing.
+//!   toes = `c[i+3]`. With only two joints (IK-style rigs: Quaternius'
+//!   `Foot.L` hangs off the floor root, beside the pole targets), the foot
+//!   is the joint outside the leg, on its side, 0.5–1.6 thigh lengths below
+//!   the knee within 40° of the thigh direction, preferring a `foot` name,
+//!   else nearest to knee + thigh vector (noted, confidence ×0.9); none →
+//!   foot and toes missing.
 //! - **facing**: from foot → toes (horizontal), else side names, else the
 //!   horizontal perpendicular to the arm span nearest +Z (noted, confidence
 //!   ×0.7). Convention: the character's left is `+Y × facing` (its +X when it
@@ -57,6 +67,9 @@ use glam::Vec3;
 use crate::skeleton::humanoid::{Digit, HumanBone, Side};
 use crate::skeleton::names::{NameHint, Part};
 
+mod fallback;
+use fallback::{detached_foot, floor_root_hips};
+
 /// The geometric view of a skeleton used by the search.
 pub(crate) struct Geo {
     pub pos: Vec<Vec3>,
@@ -74,6 +87,9 @@ pub(crate) struct Found {
     pub confidence: f32,
     /// Unit horizontal facing used for sides (the character's front).
     pub facing: Vec3,
+    /// Whether `facing` rests on evidence (toes or side names) rather than
+    /// an assumption (no lateral span, or "nearest +Z").
+    pub facing_known: bool,
 }
 
 impl Geo {
@@ -164,6 +180,7 @@ pub(crate) fn search(geo: &Geo) -> Found {
         notes: Vec::new(),
         confidence: 1.0,
         facing: Vec3::Z,
+        facing_known: false,
     };
     let n = geo.pos.len();
     let h = geo.h;
@@ -186,13 +203,25 @@ pub(crate) fn search(geo: &Geo) -> Found {
     let hips = (0..n)
         .filter(|&j| geo.active[j] && leg_children(j).len() >= 2)
         .min_by(|&a, &b| second_low(a).total_cmp(&second_low(b)));
-    let Some(hips) = hips else {
-        f.notes.push("no joint with two downward leg chains: hips and legs not found".into());
-        f.confidence = 0.0;
-        return f;
+    let (hips, legs) = match hips {
+        Some(hips) => (hips, leg_children(hips).into_iter().take(2).collect::<Vec<usize>>()),
+        None => match floor_root_hips(geo) {
+            Some((root, pelvis, legs)) => {
+                f.notes.push(format!(
+                    "legs hang off joint {root} below them, not off the hips (joint {pelvis}): the humanoid rule \
+                     'legs below the hips' does not hold in this hierarchy"
+                ));
+                f.confidence *= 0.9;
+                (pelvis, legs)
+            }
+            None => {
+                f.notes.push("no joint with two downward leg chains: hips and legs not found".into());
+                f.confidence = 0.0;
+                return f;
+            }
+        },
     };
     set(&mut f, HumanBone::Hips, hips);
-    let legs: Vec<usize> = leg_children(hips).into_iter().take(2).collect();
     let hips_p = geo.pos[hips];
 
     // --- spine chain
@@ -278,14 +307,16 @@ pub(crate) fn search(geo: &Geo) -> Found {
             .sum()
     };
     // Which way is "left" according to names, as a horizontal vector.
+    // (`f32::signum` maps 0 to 1: a chain without side names must count 0.)
+    let sign = |x: f32| if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { 0.0 };
     let mut name_left = Vec3::ZERO;
     for &(k, c, d) in &arms {
         let _ = k;
-        name_left += d.normalize_or_zero() * name_side_of(c).signum();
+        name_left += d.normalize_or_zero() * sign(name_side_of(c));
     }
     for &c in &legs {
         let d = geo.pos[c] - hips_p;
-        name_left += Vec3::new(d.x, 0.0, d.z).normalize_or_zero() * name_side_of(c).signum();
+        name_left += Vec3::new(d.x, 0.0, d.z).normalize_or_zero() * sign(name_side_of(c));
     }
     let names_facing = name_left.cross(Vec3::Y); // left × up = front
     let mut facing = perp;
@@ -315,10 +346,18 @@ pub(crate) fn search(geo: &Geo) -> Found {
         f.confidence *= 0.7;
     }
     f.facing = facing;
+    f.facing_known = perp != Vec3::ZERO && (toe_dir.length() > 0.02 * h || names_facing.length() > 1e-3);
     let left_axis = Vec3::Y.cross(facing);
     let side_of = |p: Vec3| if (p - hips_p).dot(left_axis) >= 0.0 { Side::Left } else { Side::Right };
 
     // --- legs
+    // Detached feet must not be the hips, its ancestors or anything above the hips.
+    let mut exclude: Vec<usize> = geo.subtree(hips).into_iter().filter(|j| !legs.iter().any(|&l| geo.subtree(l).contains(j))).collect();
+    for j in 0..n {
+        if geo.subtree(j).contains(&hips) {
+            exclude.push(j);
+        }
+    }
     for (c, i) in leg_chains.iter().zip(&leg_pick) {
         let mean = c.iter().map(|&k| geo.pos[k]).sum::<Vec3>() / c.len() as f32;
         let side = side_of(mean);
@@ -344,10 +383,26 @@ pub(crate) fn search(geo: &Geo) -> Found {
             }
             None => {
                 set(&mut f, ul, c[0]);
-                if c.len() > 1 {
+                let foot = if c.len() > 1 {
                     set(&mut f, ll, c[1]);
+                    detached_foot(geo, c[0], c[1], side, side_of, &exclude)
+                } else {
+                    None
+                };
+                match foot {
+                    Some(ftj) => {
+                        set(&mut f, ft, ftj);
+                        if let Some(t) = geo.kids(ftj).into_iter().find(|&t| !geo.hints[t].nub) {
+                            set(&mut f, to, t);
+                        }
+                        f.notes.push(format!(
+                            "{} foot (joint {ftj}) is not below the lower leg (IK-style rig): found by position",
+                            side.name()
+                        ));
+                        f.confidence *= 0.9;
+                    }
+                    None => f.notes.push(format!("{} leg chain has no foot joint below the knee", side.name())),
                 }
-                f.notes.push(format!("{} leg chain has no foot joint below the knee", side.name()));
             }
         }
     }
