@@ -1,0 +1,129 @@
+#!/usr/bin/env bash
+# Every test (`npm test`, and CI through .ci/run): set-up, cargo test for each
+# feature set in .ci/config.sh, the wasm build of the core library, and the
+# browser tests once tests/browser/ exists. Every step runs even when an
+# earlier one failed; the summary at the end lists each step, and the script
+# exits non-zero if any required step failed.
+#
+# Environment knobs: SELFTOUCH_CLIPPY=0 skips the (informational) clippy run.
+set -uo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+source .ci/lib.sh
+
+LOG_DIR="$(mktemp -d "${TMPDIR:-/tmp}/selftouch-test.XXXXXX")"
+trap 'rm -rf "$LOG_DIR"' EXIT
+RESULTS=()   # one "status|seconds|name" per step
+FAILED=0
+N_PASSED=0 N_FAILED=0 N_SKIPPED=0
+
+# step required|info NAME COMMAND...: runs COMMAND with its output shown and
+# kept for counting; records status and time. An "info" step never fails the run.
+step() {
+    local kind=$1 name=$2 start rc status log
+    shift 2
+    log="$LOG_DIR/step-${#RESULTS[@]}.log"
+    printf '\n==== %s\n' "$name"
+    start=$(date +%s)
+    # Runs in this shell (not a pipe's subshell) so set-up steps can export PATH.
+    "$@" > >(tee "$log") 2>&1
+    rc=$?
+    wait $! 2>/dev/null || true   # let tee finish writing
+    if [ "$rc" -eq 0 ]; then status=ok
+    elif [ "$kind" = info ]; then status=warn
+    else status=FAIL; FAILED=1
+    fi
+    RESULTS+=("$status|$(($(date +%s) - start))|$name")
+    count_tests "$log"
+    return 0
+}
+
+skip_step() { RESULTS+=("skip|0|$1 ($2)"); printf '\n==== %s: skipped (%s)\n' "$1" "$2"; }
+
+# Adds the test counts that cargo test and node --test print to the totals.
+count_tests() {
+    local p f s
+    read -r p f s < <(awk '
+        /^test result: / {
+            for (i = 1; i <= NF; i++) {
+                if ($(i+1) ~ /^passed;?$/) p += $i
+                if ($(i+1) ~ /^failed;?$/) f += $i
+                if ($(i+1) ~ /^ignored;?$/) s += $i
+            }
+        }
+        /^# pass [0-9]+$/ { p += $3 }
+        /^# fail [0-9]+$/ { f += $3 }
+        /^# (skipped|todo) [0-9]+$/ { s += $3 }
+        END { print p + 0, f + 0, s + 0 }
+    ' "$1")
+    N_PASSED=$((N_PASSED + p)); N_FAILED=$((N_FAILED + f)); N_SKIPPED=$((N_SKIPPED + s))
+}
+
+feature_flags() {
+    case "$1" in
+        default) ;;
+        none) echo "--no-default-features" ;;
+        all) echo "--all-features" ;;
+        *) echo "--features $1" ;;
+    esac
+}
+
+report_shared_data
+
+# ---- set-up (idempotent: each is skipped quickly when already done)
+step required "setup: rust target $WASM_TARGET" ensure_wasm_target
+step required "setup: wasm-bindgen-cli" ensure_wasm_bindgen
+step required "setup: npm ci" ensure_node_modules
+step required "setup: chromium" ensure_chromium
+
+# ---- Rust tests, once per feature set
+for set in "${TEST_FEATURE_SETS[@]}"; do
+    # shellcheck disable=SC2046
+    step required "cargo test (features: $set)" cargo test $(feature_flags "$set")
+done
+if [ -d benches ]; then
+    step required "benches compile (cargo test --benches --no-run)" cargo test --benches --no-run
+fi
+
+# ---- the core library still builds for the browser
+# shellcheck disable=SC2086
+step required "cargo build --lib --target $WASM_TARGET $WASM_BUILD_FLAGS" \
+    cargo build --lib --target "$WASM_TARGET" $WASM_BUILD_FLAGS
+
+# ---- BROWSER TESTS: run when tests/browser/ exists (see BROWSER_TEST_DIR).
+# Tests there use playwright-core (node_modules) with executablePath
+# '/usr/bin/chromium'; the wasm-bindgen runner is in $WASM_BINDGEN_BIN_DIR.
+if [ -d "$BROWSER_TEST_DIR" ]; then
+    step required "browser tests (node --test $BROWSER_TEST_DIR/)" node --test "$BROWSER_TEST_DIR/"
+else
+    skip_step "browser tests" "no $BROWSER_TEST_DIR/ yet"
+fi
+
+# ---- style, reported but not fatal unless STRICT_* in .ci/config.sh
+if cargo fmt --version >/dev/null 2>&1; then
+    kind=info; [ "$STRICT_FMT" = 1 ] && kind=required
+    step "$kind" "cargo fmt --check" cargo fmt --all -- --check
+else
+    skip_step "cargo fmt --check" "rustfmt not installed"
+fi
+if [ "${SELFTOUCH_CLIPPY:-1}" = 0 ]; then
+    skip_step "cargo clippy" "SELFTOUCH_CLIPPY=0"
+elif cargo clippy --version >/dev/null 2>&1; then
+    kind=info; [ "$STRICT_CLIPPY" = 1 ] && kind=required
+    step "$kind" "cargo clippy --all-targets" cargo clippy --all-targets -- -D warnings
+else
+    skip_step "cargo clippy" "clippy not installed"
+fi
+
+# ---- summary
+printf '\n==== summary\n'
+for r in "${RESULTS[@]}"; do
+    IFS='|' read -r status secs name <<<"$r"
+    printf '  %-5s %5ss  %s\n' "$status" "$secs" "$name"
+done
+if [ "$FAILED" -ne 0 ]; then
+    printf 'RESULT: FAILED (a required step above is marked FAIL)\n'
+else
+    printf 'RESULT: all required steps passed\n'
+fi
+printf 'tests: %d passed, %d failed, %d skipped\n' "$N_PASSED" "$N_FAILED" "$N_SKIPPED"
+exit "$FAILED"
