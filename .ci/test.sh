@@ -78,7 +78,8 @@ step required "setup: chromium" ensure_chromium
 # ---- Rust tests, once per feature set
 for set in "${TEST_FEATURE_SETS[@]}"; do
     # shellcheck disable=SC2046
-    step required "cargo test (features: $set)" cargo test $(feature_flags "$set")
+    # --show-output: the reason a data test printed when it skipped stays visible.
+    step required "cargo test (features: $set)" cargo test $(feature_flags "$set") -- --show-output
 done
 if [ -d benches ]; then
     step required "benches compile (cargo test --benches --no-run)" cargo test --benches --no-run
@@ -120,6 +121,12 @@ for r in "${RESULTS[@]}"; do
     IFS='|' read -r status secs name <<<"$r"
     printf '  %-5s %5ss  %s\n' "$status" "$secs" "$name"
 done
+case " ${RESULTS[*]} " in
+    *" warn|"*) printf '  (warn: an informational check found something; it does not fail the run)\n' ;;
+esac
+# Tests that skipped print a line starting "skipped: <reason>" (see README).
+skips="$(grep -h '^skipped: ' "$LOG_DIR"/*.log 2>/dev/null | sort | uniq -c)"
+[ -z "$skips" ] || printf 'tests that skipped (count, reason):\n%s\n' "$skips"
 if [ "$FAILED" -ne 0 ]; then
     printf 'RESULT: FAILED (a required step above is marked FAIL)\n'
 else
