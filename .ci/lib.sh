@@ -101,10 +101,10 @@ ensure_chromium() {
     say "chromium: installing Debian's chromium and chromium-driver"
     export DEBIAN_FRONTEND=noninteractive
     # Try with the package lists the machine has; refresh them once if that fails.
-    if ! as_root apt-get install -y chromium chromium-driver; then
+    if ! as_root apt-get -o DPkg::Lock::Timeout=600 install -y chromium chromium-driver; then
         say "chromium: refreshing package lists (apt-get update) and retrying"
-        as_root apt-get update
-        as_root apt-get install -y chromium chromium-driver
+        as_root apt-get -o DPkg::Lock::Timeout=600 update
+        as_root apt-get -o DPkg::Lock::Timeout=600 install -y chromium chromium-driver
     fi
 }
 
