@@ -83,7 +83,7 @@ ensure_node_modules() {
     fi
     say "npm ci: installing node_modules from package-lock.json"
     # playwright-core downloads no browser, but make sure nothing tries.
-    PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund
+    PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund || return 1
     printf '%s\n' "$want" >"$stamp"
 }
 
