@@ -86,9 +86,8 @@ if [ -d benches ]; then
 fi
 
 # ---- the core library still builds for the browser
-# shellcheck disable=SC2086
-step required "cargo build --lib --target $WASM_TARGET $WASM_BUILD_FLAGS" \
-    cargo build --lib --target "$WASM_TARGET" $WASM_BUILD_FLAGS
+step required "cargo build --lib --target $WASM_TARGET ${WASM_BUILD_FLAGS[*]}" \
+    cargo build --lib --target "$WASM_TARGET" "${WASM_BUILD_FLAGS[@]}"
 
 # ---- BROWSER TESTS: run when tests/browser/ exists (see BROWSER_TEST_DIR).
 # Tests there use playwright-core (node_modules) with executablePath
