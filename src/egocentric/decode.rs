@@ -1,0 +1,117 @@
+//! Retro-projection (paper Equation 1, §3.3.2.1) of an [`EgoFrame`] onto
+//! another posed body:
+//!
+//! `p'_j = Σ_i (x'_ij + R'_i v_ij · τ'_ij/τ_ij) λ_ij` for `x`, `z`, and for `y`
+//! `y'_j = (1 − λ_floor) Σ_i λ_ij y(x'_ij + R'_i v_ij τ'/τ) + λ_floor · h_j · leg'/leg`,
+//!
+//! with `x'_ij` the point of the avatar's element `s'_i` at the encoded
+//! normalised coordinates `x̂_ij`, `R'_i` the element's local frame there
+//! (see [`super::encode`]), τ' the avatar's skeletal path lengths and
+//! `leg'/leg` the leg-length ratio. `(1 − λ_floor) λ_ij` is λ_ij normalised
+//! over elements + floor, as the design asks.
+//!
+//! Only the frame's active entries are summed (λ ≥ 10⁻⁴, elements present on
+//! the avatar); the sum is divided by the summed λ of those entries, so
+//! skipping negligible weights or elements the avatar lacks (a missing
+//! digit) keeps the weights normalised. Where τ_ij is 0 (element bone = target
+//! joint, which the layout's exclusions avoid) `τ'/τ` falls back to `leg'/leg`.
+
+use glam::{Mat3, Vec3};
+
+use super::body::{BodyModel, PosedBody};
+use super::encode::{element_point_frame, fill_triangle_frames, EgoFrame};
+use super::layout::{TARGET_COUNT, TRIANGLE_COUNT};
+
+/// Marks "no element" in [`Retargeted::dominant`].
+pub const NO_ELEMENT: u8 = u8::MAX;
+
+/// The retro-projected targets of one frame on the avatar, layout order.
+#[derive(Clone, Debug)]
+pub struct Retargeted {
+    /// `p'_j`, world, metres (unchanged where not valid).
+    pub position_ws: [Vec3; TARGET_COUNT],
+    /// Bit `j` set when target `j` was retro-projected (encoded, present on
+    /// the avatar, at least one contributing element present on the avatar).
+    pub valid: u32,
+    /// Largest λ_ij over elements (the orientation-blend ratio of §3.3.2.2).
+    pub max_weight: [f32; TARGET_COUNT],
+    /// Distance from the target to its nearest contributing element *on the
+    /// avatar*: `min_i |v_ij| · τ'_ij/τ_ij`, metres.
+    pub nearest_distance: [f32; TARGET_COUNT],
+    /// Layout id of the element with the largest λ_ij ([`NO_ELEMENT`] if none).
+    pub dominant: [u8; TARGET_COUNT],
+    triangle_frames: [Mat3; TRIANGLE_COUNT],
+}
+
+impl Default for Retargeted {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Retargeted {
+    /// Empty output (nothing valid).
+    pub fn new() -> Self {
+        Self {
+            position_ws: [Vec3::ZERO; TARGET_COUNT],
+            valid: 0,
+            max_weight: [0.0; TARGET_COUNT],
+            nearest_distance: [f32::INFINITY; TARGET_COUNT],
+            dominant: [NO_ELEMENT; TARGET_COUNT],
+            triangle_frames: [Mat3::IDENTITY; TRIANGLE_COUNT],
+        }
+    }
+
+    /// Whether target `j` was retro-projected.
+    #[inline]
+    pub fn is_valid(&self, j: usize) -> bool {
+        j < TARGET_COUNT && self.valid >> j & 1 == 1
+    }
+}
+
+/// Retro-projects `frame` onto `posed` (a pose of `avatar`) into `out`.
+/// Allocation-free.
+///
+/// Identities: decoding onto the encoding body's own posed surface returns
+/// every target (to rounding); onto a copy scaled by `k` about the origin it
+/// returns the targets scaled by `k`.
+pub fn decode(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut Retargeted) {
+    fill_triangle_frames(posed, &mut out.triangle_frames);
+    let leg_ratio = avatar.leg_length / frame.leg_length;
+    out.valid = 0;
+    for j in 0..TARGET_COUNT {
+        out.max_weight[j] = 0.0;
+        out.nearest_distance[j] = f32::INFINITY;
+        out.dominant[j] = NO_ELEMENT;
+        if !frame.has_target(j) || !posed.has_target(j) {
+            continue;
+        }
+        let mut bits = frame.active[j] & posed.element_present;
+        let mut acc = Vec3::ZERO;
+        let mut wsum = 0.0f32;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let k = EgoFrame::at(j, i);
+            let w = frame.weight[k];
+            let (x, r) = element_point_frame(posed, &out.triangle_frames, i, frame.coords[k]);
+            let tau = frame.tau[k];
+            let ratio = if tau > 1e-6 { avatar.tau[k] / tau } else { leg_ratio };
+            acc += (x + r * frame.vector_ls[k] * ratio) * w;
+            wsum += w;
+            if w > out.max_weight[j] {
+                out.max_weight[j] = w;
+                out.dominant[j] = i as u8;
+            }
+            out.nearest_distance[j] = out.nearest_distance[j].min(frame.distance[k] * ratio);
+        }
+        if wsum <= 0.0 {
+            continue;
+        }
+        let p = acc / wsum;
+        let lf = frame.floor_weight[j];
+        let y = (1.0 - lf) * p.y + lf * frame.floor_height[j] * leg_ratio;
+        out.position_ws[j] = Vec3::new(p.x, y, p.z);
+        out.valid |= 1 << j;
+    }
+}

@@ -1,0 +1,22 @@
+//! Egocentric coordinates (paper §3.2, §3.3.2.1; the lead's design in
+//! `notes/egocentric-design.md`): the calibrated coarse body surface
+//! ([`BodyModel`], [`layout`] for its fixed element/target tables), the
+//! coordinates of one frame's target points relative to it ([`encode()`] →
+//! [`EgoFrame`]) and their retro-projection onto another body (Equation 1,
+//! [`decode()`] → [`Retargeted`]).
+//!
+//! Per frame: `model.pose(world_from_joint, &mut posed)`, `encode(&model,
+//! &posed, &mut frame)` on the performer; `avatar.pose(...)`, `decode(&frame,
+//! &avatar, &avatar_posed, &mut out)` on the avatar. All three are
+//! allocation-free once their outputs exist.
+
+pub mod anthropometric;
+pub mod body;
+pub mod decode;
+pub mod encode;
+pub mod layout;
+
+pub use anthropometric::Measurements;
+pub use body::{tau_table, BodyModel, PosedBody};
+pub use decode::{decode, Retargeted, NO_ELEMENT};
+pub use encode::{encode, EgoFrame};
