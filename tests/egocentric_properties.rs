@@ -181,6 +181,7 @@ fn contact_dominance() {
         assert_eq!(out.dominant[j] as usize, i);
         let want = point_on(&pa, i, c);
         let e = out.position_ws[j].distance(want);
+        eprintln!("{}: λ = {w}, decoded {e} m from the contact point", layout::ELEMENTS[i].name);
         assert!(e <= 3e-3, "{}: decoded {e} m from the avatar's contact point", layout::ELEMENTS[i].name);
         assert!(out.nearest_distance[j] < 1e-4);
     }
@@ -198,32 +199,26 @@ fn continuity_across_elements() {
     let pp0 = posed(&b, 0, 1.0);
     let pa = posed(&a, 0, 1.25);
     let j = layout::palm_targets(Side::Right)[0];
-    let top = pp0.anchors_ws[layout::anchor_front(0, Side::Left)];
-    let bottom = pp0.anchors_ws[layout::anchor_front(4, Side::Left)];
+    // A column of the front grid, 60 % of the way from the right to the left
+    // flank: piecewise linear through the five levels.
+    let column: Vec<Vec3> = (0..5)
+        .map(|k| pp0.anchors_ws[layout::anchor_front(k, Side::Left)].lerp(pp0.anchors_ws[layout::anchor_front(k, Side::Right)], 0.4))
+        .collect();
     let n = 400;
     for offset in [0.02f32, 0.0] {
         let mut prev: Option<Vec3> = None;
+        let mut prev_target: Option<Vec3> = None;
         let mut max_jump = 0.0f32;
         let mut step_len = 0.0f32;
         for s in 0..=n {
-            let t = s as f32 / n as f32;
-            // Along the left flank-front line, 40 % of the way to the midline.
-            let mut q = top.lerp(bottom, t);
-            q.x *= 0.6;
+            let t = 4.0 * s as f32 / n as f32;
+            let k = (t as usize).min(3);
+            let q = column[k].lerp(column[k + 1], t - k as f32) + Vec3::Z * offset;
+            if let Some(pv) = prev_target.replace(q) {
+                step_len = step_len.max(q.distance(pv));
+            }
             let mut pp = pp0.clone();
-            // Put q on the front surface (projection onto the nearest front triangle) plus the offset.
-            let (mut best, mut bd) = (q, f32::INFINITY);
-            for i in 0..8 {
-                let pr = pp.triangles[i].project(q + Vec3::Z * 0.5);
-                if pr.signed_distance < bd {
-                    bd = pr.signed_distance;
-                    best = pr.point + pr.normal * offset;
-                }
-            }
-            if let Some(pv) = prev {
-                step_len = step_len.max(best.distance(pv));
-            }
-            pp.targets_ws[j] = best;
+            pp.targets_ws[j] = q;
             let (_, out) = roundtrip(&b, &pp, &a, &pa);
             let p = out.position_ws[j];
             if let Some(pv) = prev.replace(p) {
@@ -231,6 +226,7 @@ fn continuity_across_elements() {
             }
         }
         let bound = 5.0 * step_len.max(0.5 / n as f32) * 1.25;
+        eprintln!("offset {offset}: step {step_len} m, max jump {max_jump} m, bound {bound} m");
         assert!(max_jump <= bound, "offset {offset}: max jump {max_jump} m > {bound} m");
         assert!(max_jump > 0.0);
     }
@@ -286,6 +282,7 @@ fn pinch_uses_other_finger_of_same_hand() {
     let c = pad.coords;
     let want = pa.capsules[index_distal - layout::CAPSULE_BASE].point_at(&c);
     let e = out.position_ws[thumb].distance(want);
+    eprintln!("pinch: λ = {}, error {e} m", out.max_weight[thumb]);
     assert!(e <= 2e-3, "thumb tip decoded {e} m from the avatar's index pad");
 }
 
