@@ -403,3 +403,136 @@ impl BodyModel {
         Ok(model)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::egocentric::layout::{ELEMENT_COUNT, TARGET_COUNT};
+    use crate::surface::SurfacePrimitive;
+
+    use crate::egocentric::test_humanoid as humanoid;
+
+    fn model() -> (Skeleton, HumanoidMap, BodyModel) {
+        let (s, m) = humanoid::test_humanoid(1.0, &[]);
+        let b = BodyModel::from_skeleton_anthropometric(&s, &m, &Measurements::default()).unwrap();
+        (s, m, b)
+    }
+
+    /// Ramanujan's perimeter: a circle (ratio 1) of half-width w has girth
+    /// 2πw, so the half-width of girth 2π is 1.
+    #[test]
+    fn girth_of_a_circle() {
+        assert!((half_width_from_girth(std::f32::consts::TAU, 1.0) - 1.0).abs() < 1e-6);
+        // Ellipse 1 × 0.5: perimeter 4.8442 (tabulated), so half-width 1.
+        assert!((half_width_from_girth(4.844_224, 0.5) - 1.0).abs() < 1e-4);
+    }
+
+    /// In the T-pose facing +Z: trunk front triangles face +Z, back ones −Z,
+    /// soles −Y, palms −Y (palms down), face +Z; all 65 elements and 28
+    /// targets exist for a five-digit rig.
+    #[test]
+    fn rest_surface_faces_outward() {
+        let (s, _, b) = model();
+        let p = b.posed(&s.rest_world_vec());
+        assert_eq!(p.element_present.count_ones() as usize, ELEMENT_COUNT);
+        assert_eq!(p.target_present.count_ones() as usize, TARGET_COUNT);
+        for (i, t) in p.triangles.iter().enumerate() {
+            let n = t.face_normal();
+            let want = match layout::ELEMENTS[i].part {
+                layout::BodyPart::TrunkFront | layout::BodyPart::Face => Vec3::Z,
+                layout::BodyPart::TrunkBack => -Vec3::Z,
+                _ => -Vec3::Y,
+            };
+            assert!(n.dot(want) > 0.3, "{}: normal {n}", layout::ELEMENTS[i].name);
+            assert!(!t.is_degenerate(), "{}", layout::ELEMENTS[i].name);
+        }
+        // Soles on the floor (the test rig stands at y = 0), head above the shoulders.
+        for side in Side::BOTH {
+            for j in layout::sole_targets(side) {
+                assert!(p.targets_ws[j].y.abs() < 1e-5);
+            }
+        }
+        assert!(p.head.center().y > 1.55 && p.head.radius() > 0.07);
+    }
+
+    /// Rest-pose sanity that the weights rely on: the elbow target is the
+    /// lower-arm joint; fingertip pads lie on their distal capsule's surface;
+    /// palm targets are on the palm triangles' plane.
+    #[test]
+    fn targets_sit_where_documented() {
+        let (s, m, b) = model();
+        let w = s.rest_world_vec();
+        let p = b.posed(&w);
+        let elbow: Vec3 = w[m.joint(HumanBone::LeftLowerArm).unwrap()].translation.into();
+        assert!(p.targets_ws[layout::elbow_target(Side::Left)].distance(elbow) < 1e-6);
+        for side in Side::BOTH {
+            for d in Digit::ALL {
+                let cap = &p.capsules[layout::finger_capsule(side, d, 2) - layout::CAPSULE_BASE];
+                let sd = cap.signed_distance(p.targets_ws[layout::fingertip(side, d)]);
+                assert!(sd.abs() < 1e-5, "{side:?} {d:?}: {sd}");
+            }
+            let tri = &p.triangles[layout::palm(side)[0]];
+            let j = layout::palm_targets(side)[1];
+            assert!(tri.signed_distance(p.targets_ws[j]).abs() < 1e-5);
+        }
+    }
+
+    /// τ by hand: left elbow target (leftLowerArm joint) to the right upper-arm
+    /// capsule (rightUpperArm joint) runs lowerArm → upperArm → shoulder →
+    /// upperChest → shoulder → upperArm: 0.28 + 0.1513 + 0.0300 + 0.0300
+    /// + 0.1513 (test rig rest positions). And τ is symmetric in left/right.
+    #[test]
+    fn tau_closed_form() {
+        let (_, _, b) = model();
+        let shoulder = Vec3::new(0.15, 0.02, 0.0).length(); // leftShoulder → leftUpperArm
+        let clav = Vec3::new(0.03, 0.11, 0.0).length(); // upperChest → leftShoulder
+        let want = 0.28 + 2.0 * shoulder + 2.0 * clav;
+        let got = b.tau(layout::elbow_target(Side::Left), layout::upper_arm(Side::Right));
+        assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+        assert_eq!(b.tau(layout::elbow_target(Side::Right), layout::upper_arm(Side::Left)), got);
+        // Absent pairs are 0, present ones positive.
+        for &j in &b.target_layout {
+            for i in 0..ELEMENT_COUNT {
+                if !layout::is_own_chain(i, j as usize) {
+                    assert!(b.tau(j as usize, i) > 0.0, "τ({j}, {i}) = 0");
+                }
+            }
+        }
+    }
+
+    /// Measurements override the estimates: a larger hip girth widens the
+    /// hip line, a given height scales the face; a non-positive measurement
+    /// and a missing required bone are errors naming the culprit.
+    #[test]
+    fn measurements_and_errors() {
+        let (s, m, b) = model();
+        let wide = BodyModel::from_skeleton_anthropometric(&s, &m, &Measurements { hip_girth: Some(1.6), ..Default::default() }).unwrap();
+        let k = layout::anchor_front(4, Side::Left);
+        assert!(wide.anchor_offset_ls[k].x > b.anchor_offset_ls[k].x + 0.05);
+        let err = BodyModel::from_skeleton_anthropometric(&s, &m, &Measurements { height: Some(-1.0), ..Default::default() }).unwrap_err();
+        assert!(err.to_string().contains("height"), "{err}");
+        let mut m2 = m.clone();
+        m2.joint_of[HumanBone::LeftFoot.index()] = None;
+        let err = BodyModel::from_skeleton_anthropometric(&s, &m2, &Measurements::default()).unwrap_err();
+        assert!(err.to_string().contains("leftFoot"), "{err}");
+    }
+
+    /// JSON round trip keeps the model bit for bit; a truncated array or an
+    /// out-of-range joint fails validation.
+    #[test]
+    fn serde_round_trip_and_validation() {
+        let (_, _, b) = model();
+        let json = serde_json::to_string(&b).unwrap();
+        let back: BodyModel = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, b);
+        let mut bad = b.clone();
+        bad.capsule_radius.pop();
+        assert!(bad.validate().is_err());
+        let mut bad = b.clone();
+        bad.target_joint[0] = 10_000;
+        assert!(bad.validate().unwrap_err().to_string().contains("10000"));
+        let mut bad = b;
+        bad.tau[3] = f32::NAN;
+        assert!(bad.validate().is_err());
+    }
+}

@@ -16,6 +16,15 @@ pub mod decode;
 pub mod encode;
 pub mod layout;
 
+#[cfg(test)]
+mod prelude {
+    pub use crate::{HumanBone, HumanoidMap, Skeleton, Transform};
+}
+/// The test humanoid shared with the integration tests.
+#[cfg(test)]
+#[path = "../../tests/common/humanoid.rs"]
+pub(crate) mod test_humanoid;
+
 pub use anthropometric::Measurements;
 pub use body::{tau_table, BodyModel, PosedBody};
 pub use decode::{decode, Retargeted, NO_ELEMENT};
