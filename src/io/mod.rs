@@ -1,1 +1,131 @@
-//! File formats: readers and writers for BVH, glTF / GLB / VRM and VRM Animation.
+//! File formats: readers and writers for BVH, glTF / GLB / VRM and VRM
+//! Animation, and [`read_avatar_path`] / [`read_takes_path`] /
+//! [`read_avatar_bytes`] / [`read_takes_bytes`], which pick the reader from
+//! the file's content (magic bytes, JSON keys), not from its extension.
+
+pub mod bvh;
+pub mod gltf;
+pub mod gltf_write;
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::{Avatar, SourceFormat, Take};
+
+/// What a file holds, decided from its bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// A BVH take.
+    Bvh,
+    /// A glTF-family file (glTF, GLB, VRM 0.x / 1.0, VRMA) of the given format.
+    Gltf(SourceFormat),
+}
+
+/// Decides the kind of `bytes`; `context` (usually the file name) names the
+/// file in the error.
+pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
+    if let Some(f) = gltf::detect_format(bytes) {
+        // Other JSON (hand-pose data, input profiles) is not glTF: glTF JSON
+        // always has an `asset` object.
+        let is_json_without_asset = f == SourceFormat::Gltf
+            && serde_json::from_slice::<serde_json::Value>(bytes).is_ok_and(|v| v.get("asset").is_none());
+        if is_json_without_asset {
+            return Err(Error::unsupported(
+                context,
+                "a JSON file that is not glTF (it has no 'asset' object); selftouch reads BVH, glTF, GLB, VRM and VRMA files",
+            ));
+        }
+        return Ok(FileKind::Gltf(f));
+    }
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(256)]).to_string();
+    let head = head.trim_start_matches('\u{feff}').trim_start();
+    if head.len() >= 9 && head[..9].eq_ignore_ascii_case("HIERARCHY") {
+        return Ok(FileKind::Bvh);
+    }
+    if bytes.is_empty() {
+        return Err(Error::parse(context, "the file is empty"));
+    }
+    Err(Error::unsupported(
+        context,
+        "not a BVH, glTF, GLB, VRM or VRMA file (expected 'HIERARCHY', the GLB magic 'glTF', or glTF JSON with an 'asset' object)",
+    ))
+}
+
+/// Reads an avatar (glTF, GLB, VRM) from bytes. `name` is used when the file
+/// has none; `base_dir` resolves external buffers of a `.gltf`.
+pub fn read_avatar_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Avatar> {
+    match detect(bytes, name)? {
+        FileKind::Gltf(SourceFormat::Vrma) => Err(Error::invalid(name, "this is a VRM Animation (.vrma), a take, not an avatar")),
+        FileKind::Gltf(_) => gltf::read_avatar(bytes, base_dir, name),
+        FileKind::Bvh => Err(Error::invalid(name, "this is a BVH take, not an avatar (avatars are glTF, GLB or VRM)")),
+    }
+}
+
+/// Reads the takes of a file: a BVH gives one, a VRMA one, a glTF / GLB / VRM
+/// one per animation (an error if it has none).
+pub fn read_takes_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str, bvh_options: &bvh::BvhOptions) -> Result<Vec<Take>> {
+    match detect(bytes, name)? {
+        FileKind::Bvh => {
+            let mut opts = bvh_options.clone();
+            if opts.name.is_empty() || opts.name == bvh::BvhOptions::default().name {
+                opts.name = name.to_string();
+            }
+            Ok(vec![bvh::parse_bytes(bytes, &opts)?])
+        }
+        FileKind::Gltf(_) => {
+            let takes = gltf::read_take(bytes, base_dir, name)?;
+            if takes.is_empty() {
+                return Err(Error::invalid(name, "the file has no animation to use as a take"));
+            }
+            Ok(takes)
+        }
+    }
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::io(path.display().to_string(), &e))
+}
+
+fn file_stem(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "file".into())
+}
+
+/// Reads an avatar file; errors name the path.
+pub fn read_avatar_path(path: &Path) -> Result<Avatar> {
+    let bytes = read_file(path)?;
+    read_avatar_bytes(&bytes, path.parent(), &file_stem(path)).map_err(|e| with_path(e, path))
+}
+
+/// Reads the takes of a file; errors name the path.
+pub fn read_takes_path(path: &Path, bvh_options: &bvh::BvhOptions) -> Result<Vec<Take>> {
+    let bytes = read_file(path)?;
+    read_takes_bytes(&bytes, path.parent(), &file_stem(path), bvh_options).map_err(|e| with_path(e, path))
+}
+
+fn with_path(mut e: Error, path: &Path) -> Error {
+    let p = path.display().to_string();
+    if !e.context.contains(&p) {
+        e.context = if e.context.is_empty() { p } else { format!("{p}: {}", e.context) };
+    }
+    e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detect_names_what_it_expected() {
+        assert_eq!(detect(b"HIERARCHY\nROOT Hips", "x").unwrap(), FileKind::Bvh);
+        assert_eq!(detect(b"\xef\xbb\xbf  hierarchy", "x").unwrap(), FileKind::Bvh);
+        let e = detect(b"PK\x03\x04 zip", "avatar.zip").unwrap_err();
+        assert!(e.to_string().starts_with("avatar.zip: not a BVH"), "{e}");
+        assert!(detect(b"", "empty.glb").unwrap_err().to_string().contains("empty"));
+    }
+
+    #[test]
+    fn wrong_kind_is_named() {
+        let e = read_avatar_bytes(b"HIERARCHY\n", None, "walk").unwrap_err();
+        assert!(e.to_string().contains("BVH take, not an avatar"), "{e}");
+    }
+}
