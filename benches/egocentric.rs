@@ -1,7 +1,6 @@
 //! Egocentric hot paths: "coordinates of one frame" (encode, 28 targets ×
-//! 65 elements) and "one retro-projection" (decode), performer → a larger,
-//! fatter avatar (the test humanoid scaled by 1.25 with wide waist and hips;
-//! the generator's ogre once it lands).
+//! 65 elements) and "one retro-projection" (decode), the generator's
+//! performer preset → its ogre preset (anthropometric body models).
 
 mod prelude {
     pub use selftouch::{HumanBone, HumanoidMap, Skeleton, Transform};
@@ -12,15 +11,20 @@ mod humanoid;
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::{Affine3A, Quat};
 use selftouch::egocentric::{decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted};
-use selftouch::Pose;
+use selftouch::generate::{build_avatar, Morphology};
+use selftouch::{Pose, Skeleton};
+
+fn preset(name: &str) -> (Skeleton, BodyModel) {
+    let skeleton = build_avatar(&Morphology::preset(name).unwrap(), name).skeleton;
+    let map = humanoid::map_by_name(&skeleton);
+    let model = BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default()).unwrap();
+    (skeleton, model)
+}
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    let (ps, pm) = humanoid::test_humanoid(1.0, &[]);
-    let (as_, am) = humanoid::test_humanoid(1.25, &[]);
-    let perf = BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default()).unwrap();
-    let fat = Measurements { waist_girth: Some(1.35), hip_girth: Some(1.45), ..Default::default() };
-    let avatar = BodyModel::from_skeleton_anthropometric(&as_, &am, &fat).unwrap();
+    let (ps, perf) = preset("performer");
+    let (as_, avatar) = preset("ogre");
     // Right hand towards the belly, left hand up.
     let mut pose = Pose::rest(&ps);
     pose.local_rotations[ps.find("rightUpperArm").unwrap()] = Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);

@@ -27,9 +27,6 @@ use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::surface::{Capsule, Sphere, Triangle};
 
-/// Sentinel for "absent" in layout → slot tables.
-pub const ABSENT: u16 = u16::MAX;
-
 /// The calibrated coarse body surface of one body (see the module docs).
 ///
 /// Invariants (checked by [`BodyModel::validate`]): per-kind arrays have
