@@ -17,11 +17,13 @@
 //! - Determinism: pure `f32` arithmetic in a fixed order; no hashing, time or
 //!   randomness: the same morphology gives bit-identical output.
 
+mod assets;
 mod body;
 pub mod morphology;
 pub mod regions;
 pub mod shell;
 pub mod skeleton;
+pub mod takes;
 
 #[cfg(test)]
 mod tests;
@@ -30,6 +32,7 @@ use std::ops::Range;
 
 use glam::Vec3;
 
+pub use assets::write_assets;
 pub use morphology::{Morphology, PRESETS};
 pub use regions::{locate, segment_truth, true_segment_radius, Region, RegionLocation, SegmentTruth};
 pub use skeleton::{BodyLayout, BoneFrame};

@@ -2,6 +2,7 @@
 
 #[allow(dead_code)] // used by the subcommands as they land
 mod args;
+mod cmd_generate;
 
 use std::process::ExitCode;
 
@@ -12,6 +13,7 @@ usage: selftouch <command> [options]
 
 commands:
   --version                 print the version
+  generate [--out assets/]  write the generated avatars, takes and ground truth
   help                      this text
 ";
 
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
             print!("{USAGE}");
             Ok(())
         }
+        "generate" => cmd_generate::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     let _ = rest;

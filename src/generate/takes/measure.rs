@@ -1,0 +1,192 @@
+//! Skinning the generated body for a pose and measuring the gap between two
+//! of its regions (or a region and the floor `y = 0`): the ground truth of the
+//! takes is decided from these measurements, and the tests re-run them on the
+//! re-read BVH files.
+
+use glam::{Affine3A, Vec3};
+
+use crate::error::Result;
+use crate::generate::{GeneratedBody, Region};
+use crate::geometry::{inverse_rest_world, skin_matrices, skin_positions, TriangleBvh};
+use crate::skeleton::Pose;
+
+/// Per-region index lists of the generated mesh (built once per body).
+#[derive(Clone, Debug)]
+pub struct RegionIndex {
+    /// Vertex indices of each region (`Region::code()` order).
+    pub vertices: Vec<Vec<u32>>,
+    /// Triangle index lists (3 per triangle) of each region: triangles with
+    /// at least one vertex in the region.
+    pub triangles: Vec<Vec<u32>>,
+    /// Index lists of the closed shells containing any vertex of each region
+    /// (their union is the region's "inside").
+    pub shell_triangles: Vec<Vec<u32>>,
+}
+
+impl RegionIndex {
+    /// Indexes `body`'s mesh by region (allocates).
+    pub fn new(body: &GeneratedBody) -> Self {
+        let mesh = body.mesh();
+        let n = Region::ALL.len();
+        let mut vertices = vec![Vec::new(); n];
+        for (i, r) in mesh.regions.iter().enumerate() {
+            vertices[*r as usize].push(i as u32);
+        }
+        let mut triangles = vec![Vec::new(); n];
+        let mut shell_sets: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for t in mesh.indices.chunks_exact(3) {
+            let mut seen: [u16; 3] = [u16::MAX; 3];
+            for (k, v) in t.iter().enumerate() {
+                let r = mesh.regions[*v as usize];
+                if !seen[..k].contains(&r) {
+                    triangles[r as usize].extend_from_slice(t);
+                }
+                seen[k] = r;
+            }
+        }
+        for (s, shell) in body.shells.iter().enumerate() {
+            for v in shell.vertices.clone() {
+                let r = mesh.regions[v] as usize;
+                if !shell_sets[r].contains(&s) {
+                    shell_sets[r].push(s);
+                }
+            }
+        }
+        let shell_triangles = shell_sets
+            .iter()
+            .map(|set| {
+                let mut out = Vec::new();
+                for &s in set {
+                    let tr = body.shells[s].triangles.clone();
+                    out.extend_from_slice(&mesh.indices[3 * tr.start..3 * tr.end]);
+                }
+                out
+            })
+            .collect();
+        Self { vertices, triangles, shell_triangles }
+    }
+}
+
+/// The body posed: world transforms and skinned vertex positions (metres).
+#[derive(Clone, Debug)]
+pub struct Posed {
+    /// World transform of each joint.
+    pub world_from_joint: Vec<Affine3A>,
+    /// Skinned vertex positions, world.
+    pub positions_ws: Vec<Vec3>,
+}
+
+/// Skins `body` for poses (holds the inverse bind matrices and scratch).
+#[derive(Clone, Debug)]
+pub struct Skinner {
+    inverse_rest: Vec<Affine3A>,
+    skin_from_bind: Vec<Affine3A>,
+}
+
+impl Skinner {
+    /// A skinner for `body` (allocates).
+    pub fn new(body: &GeneratedBody) -> Self {
+        let inverse_rest = inverse_rest_world(&body.avatar.skeleton);
+        let skin_from_bind = vec![Affine3A::IDENTITY; inverse_rest.len()];
+        Self { inverse_rest, skin_from_bind }
+    }
+
+    /// FK and skinning of `pose` (one rotation per joint of the body's skeleton).
+    pub fn pose(&mut self, body: &GeneratedBody, pose: &Pose) -> Result<Posed> {
+        let sk = &body.avatar.skeleton;
+        let mut world_from_joint = vec![Affine3A::IDENTITY; sk.len()];
+        sk.world_transforms(pose, &mut world_from_joint);
+        skin_matrices(&world_from_joint, &self.inverse_rest, &mut self.skin_from_bind);
+        let mut positions_ws = vec![Vec3::ZERO; body.mesh().positions.len()];
+        skin_positions(body.mesh(), &self.skin_from_bind, &mut positions_ws)?;
+        Ok(Posed { world_from_joint, positions_ws })
+    }
+}
+
+/// The gap between two regions in one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gap {
+    /// Smallest distance between a vertex of one region and the triangles
+    /// of the other (both ways), metres.
+    pub distance_m: f32,
+    /// Deepest vertex of one region inside the other's shells (generalised
+    /// winding number > ½), as its distance to those shells' surface, metres;
+    /// 0 when none is inside.
+    pub penetration_m: f32,
+    /// The closest vertex (index in the mesh) of the region measured from.
+    pub vertex: u32,
+    /// `true` when `vertex` belongs to region `a` (then `point_ws` is on `b`).
+    pub vertex_in_a: bool,
+    /// The closest point on the other region's triangles, world.
+    pub point_ws: Vec3,
+    /// The three mesh vertices of the triangle holding `point_ws`.
+    pub triangle_vertices: [u32; 3],
+    /// Barycentric coordinates of `point_ws` in `triangle`.
+    pub barycentric: Vec3,
+}
+
+impl Gap {
+    /// Signed gap: `distance_m`, or `−penetration_m` when penetrating.
+    pub fn signed_m(&self) -> f32 {
+        if self.penetration_m > 0.0 {
+            -self.penetration_m
+        } else {
+            self.distance_m
+        }
+    }
+}
+
+fn nearest(index: &RegionIndex, from: Region, to: Region, p: &[Vec3]) -> Option<(f32, u32, Vec3, [u32; 3], Vec3)> {
+    let tris = &index.triangles[to.code() as usize];
+    let bvh = TriangleBvh::new(p, tris);
+    let mut best: Option<(f32, u32, Vec3, [u32; 3], Vec3)> = None;
+    for &v in &index.vertices[from.code() as usize] {
+        let lim = best.map_or(f32::INFINITY, |b| b.0);
+        if let Some(h) = bvh.closest_point_within(p[v as usize], lim) {
+            let d = h.distance();
+            if best.is_none_or(|b| d < b.0) {
+                // `h.triangle` indexes the region's list; map back to the mesh.
+                let t = &tris[3 * h.triangle..3 * h.triangle + 3];
+                best = Some((d, v, h.point, [t[0], t[1], t[2]], h.barycentric));
+            }
+        }
+    }
+    best
+}
+
+fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3], near_m: f32) -> f32 {
+    let shell = &index.shell_triangles[into.code() as usize];
+    let bvh = TriangleBvh::new(p, shell);
+    let region_bvh = TriangleBvh::new(p, &index.triangles[into.code() as usize]);
+    let mut deepest = 0.0f32;
+    for &v in &index.vertices[from.code() as usize] {
+        let q = p[v as usize];
+        // Only vertices near the other region can be inside it.
+        if region_bvh.closest_point_within(q, near_m).is_none() {
+            continue;
+        }
+        if let Some((sd, _)) = bvh.signed_distance(q) {
+            deepest = deepest.max(-sd);
+        }
+    }
+    deepest
+}
+
+/// Measures the gap between regions `a` and `b` at skinned positions `p`.
+/// Penetration is looked for among vertices within `near_m` of the other region.
+/// `None` when a region has no vertex.
+pub fn region_gap(index: &RegionIndex, a: Region, b: Region, p: &[Vec3], near_m: f32) -> Option<Gap> {
+    let ab = nearest(index, a, b, p)?;
+    let ba = nearest(index, b, a, p)?;
+    let (best, in_a) = if ab.0 <= ba.0 { (ab, true) } else { (ba, false) };
+    let mut penetration_m = 0.0f32;
+    if best.0 < near_m {
+        penetration_m = depth(index, a, b, p, near_m).max(depth(index, b, a, p, near_m));
+    }
+    Some(Gap { distance_m: best.0, penetration_m, vertex: best.1, vertex_in_a: in_a, point_ws: best.2, triangle_vertices: best.3, barycentric: best.4 })
+}
+
+/// Lowest vertex of region `r` (index and height `y`, metres) at positions `p`.
+pub fn lowest_vertex(index: &RegionIndex, r: Region, p: &[Vec3]) -> Option<(u32, f32)> {
+    index.vertices[r.code() as usize].iter().map(|&v| (v, p[v as usize].y)).min_by(|x, y| x.1.total_cmp(&y.1))
+}

@@ -1,0 +1,215 @@
+//! The take generator: short motions on the `performer` preset at 90 Hz
+//! (rest → reach → hold ≥ 1 s → release → rest), posed by two-bone IK with
+//! hand shapes, with the contact corrected on the *skinned mesh* (the signed
+//! gap between the two regions is driven to +0.5 mm, within ±0.4 mm), plus
+//! small deterministic secondary motion (hip sway and weight shift,
+//! breathing on the spine, head drift) so no take is static.
+//!
+//! Each take comes with its ground truth, a [`Contacts`] document, decided
+//! from *measured* mesh distances (see [`measure`]): a scripted region pair
+//! is in contact in a frame when the smallest vertex–triangle distance
+//! between the two regions is ≤ [`CONTACT_THRESHOLD_M`] (3 mm); for the
+//! floor, when the region's lowest vertex is within 3 mm of `y = 0`. Only
+//! the scripted pairs are measured: incidental touches elsewhere (e.g. the
+//! fingers of both hands in a clap) are not listed.
+//!
+//! # The contacts document (`*.contacts.json`), version 1
+//! A JSON object with sorted keys and these fields:
+//! - `format`: always `"selftouch-contacts"`; `version`: `1`.
+//! - `take`: the take's name (the BVH file stem); `avatar`: `"performer"`.
+//! - `kind`: `"semantic"`, `"self_contact"`, `"ground"`, `"control"` or
+//!   `"locomotion"` (the evaluation's table columns).
+//! - `frame_time_s`: seconds per frame (1/90); `frame_count`: frames.
+//! - `threshold_m`: the contact distance threshold (0.003).
+//! - `pairs`: the scripted pairs measured, `[{"a": region, "b": region or "floor"}]`.
+//! - `hold`: `{"first": f, "last": f}`, the scripted hold frames (inclusive).
+//! - `frames`: one entry per frame `{"frame": f, "contacts": [...]}`; each
+//!   contact has `region_a`, `region_b` (a region name or `"floor"`),
+//!   `distance_m` (measured gap, metres), `penetration_m` (deepest vertex of
+//!   one region inside the other's shell, metres, 0 if none), `point_ws`
+//!   (`[x, y, z]`, world metres: midpoint of the two closest points),
+//!   `a` and `b`: where on each side, in the bind pose relative to a bone
+//!   ([`crate::generate::GeneratedBody::region_relative`]): `{"bone": VRM
+//!   name, "fraction_along": 0 at the joint … 1 at the bone's end,
+//!   "angle_rad": around the bone axis, "radial_m": from the axis}`; `b` is
+//!   `null` for the floor.
+//!
+//! Floats are rounded to 6 decimals (metres, radians) so files are stable.
+
+pub mod measure;
+pub mod pose;
+pub mod reach;
+mod scripts;
+
+use glam::Vec3;
+use serde_json::{json, Value};
+
+use crate::error::Result;
+use crate::generate::{GeneratedBody, Region};
+use crate::take::{SourceFormat, Take};
+use measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
+
+pub use scripts::TAKE_NAMES;
+
+/// Frame rate of the generated takes.
+pub const FRAME_RATE_HZ: f32 = 90.0;
+/// Contact threshold, metres.
+pub const CONTACT_THRESHOLD_M: f32 = 0.003;
+
+/// The evaluation category of a take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TakeKind {
+    /// A pose that carries meaning (shush, hand near ear).
+    Semantic,
+    /// Body–body contact.
+    SelfContact,
+    /// Contact with the floor.
+    Ground,
+    /// No contact (control).
+    Control,
+    /// Walking.
+    Locomotion,
+}
+
+impl TakeKind {
+    /// The tag written in the contacts document.
+    pub fn tag(self) -> &'static str {
+        match self {
+            TakeKind::Semantic => "semantic",
+            TakeKind::SelfContact => "self_contact",
+            TakeKind::Ground => "ground",
+            TakeKind::Control => "control",
+            TakeKind::Locomotion => "locomotion",
+        }
+    }
+}
+
+/// The other side of a contact pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Other {
+    /// Another region of the body.
+    Region(Region),
+    /// The floor plane `y = 0`.
+    Floor,
+}
+
+/// One generated take and its ground truth.
+#[derive(Clone, Debug)]
+pub struct GeneratedTake {
+    /// The motion on the performer's skeleton.
+    pub take: Take,
+    /// Category.
+    pub kind: TakeKind,
+    /// Scripted pairs measured.
+    pub pairs: Vec<(Region, Other)>,
+    /// Scripted hold, first and last frame (inclusive).
+    pub hold: (usize, usize),
+    /// The contacts document (see the module docs).
+    pub contacts: Value,
+    /// Number of frames with at least one contact.
+    pub contact_frames: usize,
+}
+
+fn r6(x: f32) -> Value {
+    let v = (x as f64 * 1e6).round() / 1e6;
+    json!(if v == 0.0 { 0.0 } else { v })
+}
+
+fn loc(body: &GeneratedBody, bone: crate::skeleton::HumanBone, p_ms: Vec3) -> Value {
+    let l = body.region_relative(bone, p_ms);
+    json!({ "bone": l.bone.name(), "fraction_along": r6(l.fraction_along), "angle_rad": r6(l.angle_rad), "radial_m": r6(l.radial_m) })
+}
+
+/// Measures the scripted pairs in every frame of `frames` and builds the
+/// contacts document. Returns it with the number of frames with contacts.
+#[allow(clippy::too_many_arguments)]
+pub fn measure_contacts(
+    body: &GeneratedBody,
+    index: &RegionIndex,
+    name: &str,
+    kind: TakeKind,
+    pairs: &[(Region, Other)],
+    hold: (usize, usize),
+    frames: &[crate::skeleton::Pose],
+    frame_time_s: f32,
+) -> Result<(Value, usize)> {
+    let mut skinner = Skinner::new(body);
+    let bind = &body.mesh().positions;
+    let mut out_frames = Vec::with_capacity(frames.len());
+    let mut count = 0;
+    for (f, pose) in frames.iter().enumerate() {
+        let posed = skinner.pose(body, pose)?;
+        let p = &posed.positions_ws;
+        let mut list = Vec::new();
+        for (a, b) in pairs {
+            match b {
+                Other::Region(b) => {
+                    let Some(g) = region_gap(index, *a, *b, p, 0.01) else { continue };
+                    if g.distance_m > CONTACT_THRESHOLD_M {
+                        continue;
+                    }
+                    let v = g.vertex as usize;
+                    let [t0, t1, t2] = g.triangle_vertices.map(|i| i as usize);
+                    let on_tri_ms = bind[t0] * g.barycentric.x + bind[t1] * g.barycentric.y + bind[t2] * g.barycentric.z;
+                    let (va, vb) = (loc(body, body.vertex_bone[v], bind[v]), loc(body, body.vertex_bone[t0], on_tri_ms));
+                    let (la, lb) = if g.vertex_in_a { (va, vb) } else { (vb, va) };
+                    let mid = (p[v] + g.point_ws) * 0.5;
+                    list.push(json!({
+                        "region_a": a.name(), "region_b": b.name(),
+                        "distance_m": r6(g.distance_m), "penetration_m": r6(g.penetration_m),
+                        "point_ws": [r6(mid.x), r6(mid.y), r6(mid.z)], "a": la, "b": lb,
+                    }));
+                }
+                Other::Floor => {
+                    let Some((v, y)) = lowest_vertex(index, *a, p) else { continue };
+                    if y.abs() > CONTACT_THRESHOLD_M {
+                        continue;
+                    }
+                    let q = p[v as usize];
+                    list.push(json!({
+                        "region_a": a.name(), "region_b": "floor",
+                        "distance_m": r6(y.max(0.0)), "penetration_m": r6((-y).max(0.0)),
+                        "point_ws": [r6(q.x), r6(q.y * 0.5), r6(q.z)], "a": loc(body, body.vertex_bone[v as usize], bind[v as usize]), "b": Value::Null,
+                    }));
+                }
+            }
+        }
+        if !list.is_empty() {
+            count += 1;
+        }
+        out_frames.push(json!({ "frame": f, "contacts": list }));
+    }
+    let pairs_json: Vec<Value> = pairs
+        .iter()
+        .map(|(a, b)| json!({ "a": a.name(), "b": match b { Other::Region(r) => r.name(), Other::Floor => "floor" } }))
+        .collect();
+    let doc = json!({
+        "format": "selftouch-contacts", "version": 1, "take": name, "avatar": "performer", "kind": kind.tag(),
+        "frame_time_s": r6(frame_time_s), "frame_count": frames.len(), "threshold_m": r6(CONTACT_THRESHOLD_M),
+        "pairs": pairs_json, "hold": { "first": hold.0, "last": hold.1 }, "frames": out_frames,
+    });
+    Ok((doc, count))
+}
+
+/// Generates every take of [`TAKE_NAMES`] on `performer` (the `performer`
+/// preset's body), in that order.
+pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
+    let index = RegionIndex::new(performer);
+    let frame_time_s = 1.0 / FRAME_RATE_HZ;
+    let mut out = Vec::new();
+    for s in scripts::all(performer) {
+        let (frames, hold) = scripts::run(performer, &index, &s, frame_time_s)?;
+        let (contacts, contact_frames) = measure_contacts(performer, &index, s.name, s.kind, &s.pairs, hold, &frames, frame_time_s)?;
+        let take = Take {
+            name: s.name.to_string(),
+            format: SourceFormat::Generated,
+            skeleton: performer.avatar.skeleton.clone(),
+            frame_time_s,
+            frames,
+            humanoid_hints: performer.avatar.humanoid_hints.clone(),
+            warnings: Vec::new(),
+        };
+        out.push(GeneratedTake { take, kind: s.kind, pairs: s.pairs.clone(), hold, contacts, contact_frames });
+    }
+    Ok(out)
+}

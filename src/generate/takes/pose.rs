@@ -1,0 +1,163 @@
+//! Posing helpers for the take generator: the relaxed standing pose, the
+//! deterministic secondary motion (breathing, sway, weight shift), hand
+//! shapes, and arm placement by two-bone IK with a prescribed hand
+//! orientation.
+
+use glam::{Affine3A, Quat, Vec3};
+
+use crate::generate::GeneratedBody;
+use crate::geometry::{apply_two_bone, rotation_from_frames, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions};
+use crate::skeleton::{Digit, HumanBone, Pose, Side};
+
+/// Joint index of `b` in the generated skeleton.
+pub fn j(b: HumanBone) -> usize {
+    b.index()
+}
+
+/// A left-side bone's counterpart on `side`.
+pub fn sided(left: HumanBone, side: Side) -> HumanBone {
+    if side == Side::Left {
+        left
+    } else {
+        left.mirror()
+    }
+}
+
+/// World transforms of `pose`.
+pub fn fk(body: &GeneratedBody, pose: &Pose) -> Vec<Affine3A> {
+    let mut out = vec![Affine3A::IDENTITY; body.avatar.skeleton.len()];
+    body.avatar.skeleton.world_transforms(pose, &mut out);
+    out
+}
+
+/// Rotation part of an affine transform (unit scale).
+pub fn rot(m: &Affine3A) -> Quat {
+    Quat::from_mat3a(&m.matrix3).normalize()
+}
+
+/// Smoothstep `3u² − 2u³` of `u` clamped to [0, 1].
+pub fn smooth(u: f32) -> f32 {
+    let u = u.clamp(0.0, 1.0);
+    u * u * (3.0 - 2.0 * u)
+}
+
+/// Relaxed standing pose: arms down 70° from the T-pose with slightly bent
+/// elbows, relaxed fingers.
+pub fn relaxed(body: &GeneratedBody) -> Pose {
+    let mut p = Pose::rest(&body.avatar.skeleton);
+    for side in [Side::Left, Side::Right] {
+        let s = side.sign(); // +1 left
+        p.local_rotations[j(sided(HumanBone::LeftUpperArm, side))] = Quat::from_rotation_z(-s * 1.22);
+        p.local_rotations[j(sided(HumanBone::LeftLowerArm, side))] = Quat::from_rotation_y(-s * 0.25);
+        set_hand_shape(&mut p, side, HandShape::Relaxed, 1.0);
+    }
+    p
+}
+
+/// Adds the secondary motion at time `t_s` (seconds): a slow lateral weight
+/// shift and sway of the hips, breathing on the spine and chest, a slight
+/// head drift. Deterministic, a few millimetres and milliradians. `amount`
+/// scales it (1 normal).
+pub fn add_secondary(p: &mut Pose, t_s: f32, amount: f32) {
+    use std::f32::consts::TAU;
+    let a = amount;
+    p.root_translation += Vec3::new(0.012 * (TAU * 0.23 * t_s).sin(), 0.002 * (TAU * 0.46 * t_s).sin(), 0.006 * (TAU * 0.17 * t_s + 0.7).sin()) * a;
+    let breathe = (TAU * 0.28 * t_s).sin();
+    let sway = (TAU * 0.23 * t_s).sin();
+    let m = |q: &mut Quat, d: Quat| *q = (*q * d).normalize();
+    m(&mut p.local_rotations[j(HumanBone::Hips)], Quat::from_rotation_z(-0.015 * sway * a));
+    m(&mut p.local_rotations[j(HumanBone::Spine)], Quat::from_rotation_z(0.012 * sway * a) * Quat::from_rotation_x(-0.008 * breathe * a));
+    m(&mut p.local_rotations[j(HumanBone::Chest)], Quat::from_rotation_x(-0.012 * breathe * a));
+    m(&mut p.local_rotations[j(HumanBone::UpperChest)], Quat::from_rotation_x(-0.008 * breathe * a));
+    m(&mut p.local_rotations[j(HumanBone::Head)], Quat::from_rotation_y(0.02 * (TAU * 0.13 * t_s).sin() * a));
+}
+
+/// A hand shape (finger flexion per segment).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HandShape {
+    /// Slightly curled fingers.
+    Relaxed,
+    /// Straight fingers together.
+    Flat,
+    /// Index extended, the other fingers curled.
+    Point,
+    /// Fingers spread and curled as if scratching.
+    Claw,
+}
+
+fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
+    use Digit::*;
+    match (shape, d) {
+        (HandShape::Relaxed, Thumb) => [0.15, 0.15, 0.1],
+        (HandShape::Relaxed, _) => [0.2, 0.3, 0.2],
+        (HandShape::Flat, _) => [0.0, 0.02, 0.02],
+        (HandShape::Point, Index) => [0.03, 0.03, 0.02],
+        (HandShape::Point, Thumb) => [0.5, 0.5, 0.4],
+        (HandShape::Point, _) => [1.45, 1.6, 1.0],
+        (HandShape::Claw, Thumb) => [0.3, 0.3, 0.2],
+        (HandShape::Claw, _) => [0.5, 0.9, 0.6],
+    }
+}
+
+/// Flexion axis (local = world in the bind pose) of digit `d` on `side`:
+/// positive rotation curls the tip towards the palm (−Y).
+pub fn flex_axis(side: Side, d: Digit) -> Vec3 {
+    match d {
+        Digit::Thumb => Vec3::X,
+        _ => -side.sign() * Vec3::Z,
+    }
+}
+
+/// Sets the fingers of `side` to `shape`, blended from straight by `w` ∈ [0, 1].
+pub fn set_hand_shape(p: &mut Pose, side: Side, shape: HandShape, w: f32) {
+    for d in Digit::ALL {
+        let a = shape_angles(shape, d);
+        for (seg, ang) in a.iter().enumerate() {
+            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] = Quat::from_axis_angle(flex_axis(side, d), ang * w);
+        }
+    }
+}
+
+/// Blends the fingers of `side` from shape `a` to `b` by `w`.
+pub fn blend_hand_shape(p: &mut Pose, side: Side, a: HandShape, b: HandShape, w: f32) {
+    for d in Digit::ALL {
+        let (x, y) = (shape_angles(a, d), shape_angles(b, d));
+        for seg in 0..3 {
+            let ang = x[seg] + (y[seg] - x[seg]) * w;
+            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] = Quat::from_axis_angle(flex_axis(side, d), ang);
+        }
+    }
+}
+
+/// The hand's world rotation making its finger direction `fingers_ws` and
+/// its palmar direction `palm_ws` (orthogonalised: the palm direction wins).
+pub fn hand_rotation(side: Side, fingers_ws: Vec3, palm_ws: Vec3) -> Quat {
+    let palm = palm_ws.normalize();
+    let fingers = (fingers_ws - palm * fingers_ws.dot(palm)).normalize();
+    // Bind: fingers along ±X (left +X), palmar −Y.
+    rotation_from_frames(Vec3::X * side.sign(), -Vec3::Y, fingers, palm)
+}
+
+/// Places the arm of `side` so that the wrist reaches `wrist_ws` with the
+/// elbow bending towards `pole_ws`, then gives the hand the world rotation
+/// `hand_ws`. Returns the IK residual (metres).
+pub fn place_arm(body: &GeneratedBody, p: &mut Pose, side: Side, wrist_ws: Vec3, pole_ws: Vec3, hand_ws: Quat) -> f32 {
+    place_chain(body, p, [sided(HumanBone::LeftUpperArm, side), sided(HumanBone::LeftLowerArm, side), sided(HumanBone::LeftHand, side)], wrist_ws, pole_ws, Some(hand_ws))
+}
+
+/// Two-bone IK on `bones` = (root, mid, end) towards `end_ws`, then the end
+/// bone's world rotation set to `end_rot_ws` if given. Returns the residual.
+pub fn place_chain(body: &GeneratedBody, p: &mut Pose, bones: [HumanBone; 3], end_ws: Vec3, pole_ws: Vec3, end_rot_ws: Option<Quat>) -> f32 {
+    let sk = &body.avatar.skeleton;
+    let w = fk(body, p);
+    let pos = |b: HumanBone| Vec3::from(w[j(b)].translation);
+    let input = TwoBoneInput { root_ws: pos(bones[0]), mid_ws: pos(bones[1]), end_ws: pos(bones[2]), target_ws: end_ws, pole_ws };
+    let sol = solve_two_bone(&input, &TwoBoneOptions::default());
+    apply_two_bone(sk, &w, TwoBoneChain { root: j(bones[0]), mid: j(bones[1]), end: j(bones[2]) }, &sol, p);
+    if let Some(r) = end_rot_ws {
+        let w = fk(body, p);
+        let parent = rot(&w[j(bones[1])]);
+        p.local_rotations[j(bones[2])] = (parent.inverse() * r).normalize();
+    }
+    sol.residual_m
+}

@@ -1,0 +1,218 @@
+//! Reach takes: rest → reach → hold → release → rest, one or two hands
+//! placed by two-bone IK, with the contact corrected on the skinned mesh.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+
+use super::measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
+use super::pose::{add_secondary, blend_hand_shape, fk, j, place_arm, relaxed, rot, sided, smooth, HandShape};
+use crate::error::Result;
+use crate::generate::{GeneratedBody, Region};
+use crate::skeleton::{HumanBone, Pose, Side};
+
+/// What a hand aims at.
+#[derive(Clone, Copy, Debug)]
+pub enum Aim {
+    /// A vertex of `region`: the one nearest `centroid + pick` in the bind pose.
+    Surface(Region, Vec3),
+    /// A point given in the bind pose that moves with the upper chest, with
+    /// the surface normal it stands for (world, bind).
+    Free(Vec3, Vec3),
+    /// The floor at `(x, z)` in the bind pose moved with the hips horizontally.
+    Floor(f32, f32),
+}
+
+/// One hand's goal in a reach take.
+#[derive(Clone, Copy, Debug)]
+pub struct HandGoal {
+    /// Which hand.
+    pub side: Side,
+    /// Hand shape at the hold.
+    pub shape: HandShape,
+    /// Effector region (on this hand) and its pick offset (bind pose).
+    pub effector: (Region, Vec3),
+    /// Target.
+    pub aim: Aim,
+    /// Finger direction at the hold, world.
+    pub fingers_ws: Vec3,
+    /// Palmar direction at the hold; `None`: against the target normal.
+    pub palm_ws: Option<Vec3>,
+    /// Pole of the elbow relative to the shoulder, world.
+    pub pole_rel: Vec3,
+    /// Outward bulge of the reach path along the target normal, metres.
+    pub bulge_m: f32,
+    /// Signed gap to hold against the aim's region (or floor), metres;
+    /// `None`: no correction (free aim).
+    pub gap_m: Option<f32>,
+    /// Tangential oscillation during the hold: (amplitude vector world, Hz).
+    pub jiggle: (Vec3, f32),
+}
+
+/// Timeline of a reach take, seconds.
+#[derive(Clone, Copy, Debug)]
+pub struct Timeline {
+    /// Rest before the reach.
+    pub rest_s: f32,
+    /// Reach duration.
+    pub reach_s: f32,
+    /// Hold duration.
+    pub hold_s: f32,
+    /// Release duration.
+    pub release_s: f32,
+    /// Rest after.
+    pub after_s: f32,
+}
+
+impl Timeline {
+    /// The default: 0.3 / 0.9 / 1.4 / 0.9 / 0.3 s.
+    pub const DEFAULT: Timeline = Timeline { rest_s: 0.3, reach_s: 0.9, hold_s: 1.4, release_s: 0.9, after_s: 0.3 };
+
+    /// Total duration.
+    pub fn total_s(&self) -> f32 {
+        self.rest_s + self.reach_s + self.hold_s + self.release_s + self.after_s
+    }
+
+    /// Phase at `t`: 0 at rest, 1 during the hold (smoothstep in between).
+    pub fn phase(&self, t: f32) -> f32 {
+        let a = self.rest_s;
+        let b = a + self.reach_s;
+        let c = b + self.hold_s;
+        if t < b {
+            smooth((t - a) / self.reach_s)
+        } else if t <= c {
+            1.0
+        } else {
+            1.0 - smooth((t - c) / self.release_s)
+        }
+    }
+
+    /// Whether `t` is in the hold.
+    pub fn in_hold(&self, t: f32) -> bool {
+        let b = self.rest_s + self.reach_s;
+        t >= b && t <= b + self.hold_s
+    }
+}
+
+/// Bind-pose vertex of `region` nearest `centroid + pick`.
+pub fn pick_vertex(body: &GeneratedBody, index: &RegionIndex, region: Region, pick: Vec3) -> u32 {
+    let c = body.region_centroid(region).unwrap_or(Vec3::ZERO) + pick;
+    let pos = &body.mesh().positions;
+    *index.vertices[region.code() as usize]
+        .iter()
+        .min_by(|a, b| pos[**a as usize].distance_squared(c).total_cmp(&pos[**b as usize].distance_squared(c)))
+        .expect("every region has vertices")
+}
+
+/// Rigid world position and normal of bind vertex `v` under `w` (its segment bone).
+fn vertex_ws(body: &GeneratedBody, w: &[glam::Affine3A], inv: &[glam::Affine3A], v: u32) -> (Vec3, Vec3) {
+    let b = j(body.vertex_bone[v as usize]);
+    let m = w[b] * inv[b];
+    let p = m.transform_point3(body.mesh().positions[v as usize]);
+    let n = rot(&w[b]) * body.mesh().normals[v as usize];
+    (p, n.normalize_or_zero())
+}
+
+struct GoalState {
+    eff_vertex: u32,
+    aim_vertex: Option<u32>,
+    offset_m: f32,
+}
+
+/// Runs a reach script: one pose per frame at `frame_time_s`.
+pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
+    let inv = crate::geometry::inverse_rest_world(&body.avatar.skeleton);
+    let mut skinner = Skinner::new(body);
+    let mut states: Vec<GoalState> = goals
+        .iter()
+        .map(|g| GoalState {
+            eff_vertex: pick_vertex(body, index, g.effector.0, g.effector.1),
+            aim_vertex: match g.aim {
+                Aim::Surface(r, pick) => Some(pick_vertex(body, index, r, pick)),
+                _ => None,
+            },
+            offset_m: g.gap_m.unwrap_or(0.0),
+        })
+        .collect();
+    let n = (tl.total_s() / frame_time_s).round() as usize;
+    // Calibrate the offsets at the start of the hold so the reach already
+    // uses them, then run the frames in order (the offsets carry over).
+    let hold_start = tl.rest_s + tl.reach_s;
+    let hold_frame = (hold_start / frame_time_s).ceil();
+    frame(body, index, &inv, &mut skinner, goals, &mut states, tl, hold_frame * frame_time_s, 12)?;
+    let mut out = Vec::with_capacity(n);
+    for f in 0..n {
+        let t = f as f32 * frame_time_s;
+        out.push(frame(body, index, &inv, &mut skinner, goals, &mut states, tl, t, 6)?);
+    }
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn frame(
+    body: &GeneratedBody,
+    index: &RegionIndex,
+    inv: &[glam::Affine3A],
+    skinner: &mut Skinner,
+    goals: &[HandGoal],
+    states: &mut [GoalState],
+    tl: &Timeline,
+    t: f32,
+    max_iter: usize,
+) -> Result<Pose> {
+    let s = tl.phase(t);
+    let mut p = relaxed(body);
+    add_secondary(&mut p, t, 1.0);
+    for (g, st) in goals.iter().zip(states.iter_mut()) {
+        blend_hand_shape(&mut p, g.side, HandShape::Relaxed, g.shape, s);
+        let w = fk(body, &p);
+        let hand = j(sided(HumanBone::LeftHand, g.side));
+        let (eff0, _) = vertex_ws(body, &w, inv, st.eff_vertex);
+        let offset_hand = w[hand].inverse().transform_point3(eff0);
+        let r0 = rot(&w[hand]);
+        let shoulder = Vec3::from(w[j(sided(HumanBone::LeftUpperArm, g.side))].translation);
+        let (aim, normal) = match g.aim {
+            Aim::Surface(..) => vertex_ws(body, &w, inv, st.aim_vertex.expect("surface aims have a vertex")),
+            Aim::Free(pt, nrm) => {
+                let c = j(HumanBone::UpperChest);
+                let m = w[c] * inv[c];
+                (m.transform_point3(pt), (rot(&w[c]) * nrm).normalize())
+            }
+            Aim::Floor(x, z) => {
+                let h = Vec3::from(w[j(HumanBone::Hips)].translation);
+                let h0 = body.layout.joint(HumanBone::Hips);
+                (Vec3::new(x + h.x - h0.x, 0.0, z + h.z - h0.z), Vec3::Y)
+            }
+        };
+        let r1 = super::pose::hand_rotation(g.side, g.fingers_ws, g.palm_ws.unwrap_or(-normal));
+        let rs = r0.slerp(r1, s);
+        let hold = tl.in_hold(t);
+        let jig = if hold { g.jiggle.0 * (2.0 * PI * g.jiggle.1 * (t - tl.rest_s - tl.reach_s)).sin() * 1.0 } else { Vec3::ZERO };
+        let place = |p: &mut Pose, off: f32| {
+            let p1 = aim + normal * off + jig;
+            let ps = eff0.lerp(p1, s) + normal * g.bulge_m * (PI * s).sin();
+            let wrist = ps - rs * offset_hand;
+            place_arm(body, p, g.side, wrist, shoulder + g.pole_rel, rs)
+        };
+        let base = p.clone();
+        place(&mut p, st.offset_m);
+        if let (true, Some(want)) = (hold, g.gap_m) {
+            for _ in 0..max_iter {
+                let posed = skinner.pose(body, &p)?;
+                let gap = match g.aim {
+                    Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws).map_or(0.0, |(_, y)| y),
+                    Aim::Surface(r, _) => region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m()),
+                    Aim::Free(..) => want,
+                };
+                let err = gap - want;
+                if err.abs() < 0.0004 {
+                    break;
+                }
+                st.offset_m -= err;
+                p = base.clone();
+                place(&mut p, st.offset_m);
+            }
+        }
+    }
+    Ok(p)
+}

@@ -1,0 +1,199 @@
+//! The scripts of the generated takes.
+
+use glam::Vec3;
+
+use super::measure::RegionIndex;
+use super::pose::HandShape;
+use super::reach::{run as run_reach, Aim, HandGoal, Timeline};
+use super::{Other, TakeKind};
+use crate::error::Result;
+use crate::generate::{GeneratedBody, Region};
+use crate::skeleton::{HumanBone, Pose, Side};
+
+/// Names of the generated takes, in generation order.
+pub const TAKE_NAMES: [&str; 11] = [
+    "hand_on_belly",
+    "clap",
+    "shush",
+    "palms_pressed",
+    "hands_on_hips",
+    "fingertip_to_fingertip",
+    "hand_over_mouth",
+    "hand_on_opposite_shoulder",
+    "scratch_head",
+    "wave",
+    "hand_near_ear",
+];
+
+/// One take's script.
+pub struct Script {
+    /// Take name.
+    pub name: &'static str,
+    /// Category.
+    pub kind: TakeKind,
+    /// Hand goals, solved in order (a later hand may aim at an earlier one).
+    pub goals: Vec<HandGoal>,
+    /// Pairs measured for the ground truth.
+    pub pairs: Vec<(Region, Other)>,
+    /// Timeline.
+    pub timeline: Timeline,
+}
+
+const CONTACT_GAP_M: f32 = 0.0005;
+
+fn goal(side: Side, shape: HandShape, effector: (Region, Vec3), aim: Aim, fingers_ws: Vec3, pole_rel: Vec3) -> HandGoal {
+    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0) }
+}
+
+const PALM_PICK: Vec3 = Vec3::new(0.0, -0.03, 0.0);
+
+/// Every script for `body`, in [`TAKE_NAMES`] order.
+pub fn all(body: &GeneratedBody) -> Vec<Script> {
+    use Region as R;
+    use Side::{Left as L, Right as Rt};
+    let uc = body.layout.joint(HumanBone::UpperChest);
+    let tl = Timeline::DEFAULT;
+    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, timeline: tl };
+    let pair = |a: Region, b: Region| (a, Other::Region(b));
+    let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
+        side: L,
+        shape,
+        effector: (R::PalmL, PALM_PICK),
+        aim: Aim::Free(pt, -palm),
+        fingers_ws: fingers,
+        palm_ws: None,
+        pole_rel: Vec3::new(0.3, -0.35, -0.2),
+        bulge_m: 0.0,
+        gap_m: None,
+        jiggle: (Vec3::ZERO, 0.0),
+    };
+    let mut v = Vec::new();
+    // 1. Right palm on the belly, fingers across.
+    v.push(sc(
+        "hand_on_belly",
+        TakeKind::SelfContact,
+        vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::Belly, Vec3::Z * 0.2), Vec3::X, Vec3::new(-0.3, -0.3, -0.25))],
+        vec![pair(R::PalmR, R::Belly)],
+    ));
+    // 2. Clap: the left hand in front of the chest, the right palm onto it.
+    let clap_pt = uc + Vec3::new(0.012, -0.08, 0.33);
+    let clap_fingers = Vec3::new(0.0, 0.35, 1.0);
+    v.push(sc(
+        "clap",
+        TakeKind::SelfContact,
+        vec![
+            free_left(clap_pt, -Vec3::X, clap_fingers, HandShape::Flat),
+            HandGoal { bulge_m: 0.08, ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::PalmL, PALM_PICK), clap_fingers, Vec3::new(-0.3, -0.35, -0.2)) },
+        ],
+        vec![pair(R::PalmR, R::PalmL)],
+    ));
+    // 3. Shush: right index pad on the lips, finger up.
+    v.push(sc(
+        "shush",
+        TakeKind::Semantic,
+        vec![goal(Rt, HandShape::Point, (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)), Aim::Surface(R::Lips, Vec3::Z * 0.1), Vec3::new(0.0, 1.0, 0.25), Vec3::new(-0.25, -0.4, -0.1))],
+        vec![pair(R::IndexDistalR, R::Lips)],
+    ));
+    // 4. Palms pressed (prayer) in front of the chest, fingers up.
+    let pray_pt = uc + Vec3::new(0.012, -0.05, 0.24);
+    let pray_fingers = Vec3::new(0.0, 1.0, 0.3);
+    v.push(sc(
+        "palms_pressed",
+        TakeKind::SelfContact,
+        vec![
+            free_left(pray_pt, -Vec3::X, pray_fingers, HandShape::Flat),
+            HandGoal { bulge_m: 0.08, ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::PalmL, PALM_PICK), pray_fingers, Vec3::new(-0.3, -0.4, -0.1)) },
+        ],
+        vec![pair(R::PalmR, R::PalmL)],
+    ));
+    // 5. Hands on hips: palms on the sides of the pelvis, fingers forward and down, elbows out.
+    let hip_fingers = Vec3::new(0.0, -0.35, 1.0);
+    v.push(sc(
+        "hands_on_hips",
+        TakeKind::SelfContact,
+        vec![
+            goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::HipL, Vec3::new(0.2, 0.02, -0.02)), hip_fingers, Vec3::new(0.5, -0.1, -0.35)),
+            goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::HipR, Vec3::new(-0.2, 0.02, -0.02)), hip_fingers, Vec3::new(-0.5, -0.1, -0.35)),
+        ],
+        vec![pair(R::PalmL, R::HipL), pair(R::PalmR, R::HipR)],
+    ));
+    // 6. Fingertip to fingertip: index tips pointing at each other in front of the chest.
+    let ftf_pt = uc + Vec3::new(0.035, -0.12, 0.3);
+    v.push(sc(
+        "fingertip_to_fingertip",
+        TakeKind::SelfContact,
+        vec![
+            HandGoal {
+                effector: (R::IndexDistalL, Vec3::X * 0.03),
+                palm_ws: Some(-Vec3::Z),
+                ..free_left(ftf_pt, -Vec3::Z, -Vec3::X, HandShape::Point)
+            },
+            HandGoal {
+                palm_ws: Some(-Vec3::Z),
+                bulge_m: 0.06,
+                ..goal(Rt, HandShape::Point, (R::IndexDistalR, -Vec3::X * 0.03), Aim::Surface(R::IndexDistalL, Vec3::X * 0.03), Vec3::X, Vec3::new(-0.3, -0.35, -0.2))
+            },
+        ],
+        vec![pair(R::IndexDistalR, R::IndexDistalL)],
+    ));
+    // 7. Hand over the mouth (surprise): right palm on the lips.
+    v.push(sc(
+        "hand_over_mouth",
+        TakeKind::Semantic,
+        vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::Lips, Vec3::new(0.0, -0.01, 0.1)), Vec3::new(0.45, 1.0, 0.0), Vec3::new(-0.2, -0.4, 0.0))],
+        vec![pair(R::PalmR, R::Lips)],
+    ));
+    // 8. Right palm on the top of the left shoulder, elbow in front of the chest.
+    v.push(sc(
+        "hand_on_opposite_shoulder",
+        TakeKind::SelfContact,
+        vec![goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::ShoulderL, Vec3::new(0.0, 0.1, 0.0)), Vec3::new(0.4, 0.0, -1.0), Vec3::new(0.0, -0.35, 0.4))],
+        vec![pair(R::PalmR, R::ShoulderL)],
+    ));
+    // 9. Scratch the head: right index pad on the crown, scratching back and forth.
+    v.push(sc(
+        "scratch_head",
+        TakeKind::SelfContact,
+        vec![HandGoal {
+            jiggle: (Vec3::new(0.0, 0.0, 0.008), 2.5),
+            ..goal(Rt, HandShape::Claw, (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)), Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)), Vec3::new(1.0, 0.0, 0.0), Vec3::new(-0.5, 0.1, 0.0))
+        }],
+        vec![pair(R::IndexDistalR, R::TopOfHead)],
+    ));
+    // 10. Wave (control): right hand raised beside the head, waving side to side.
+    v.push(sc(
+        "wave",
+        TakeKind::Control,
+        vec![HandGoal {
+            side: Rt,
+            shape: HandShape::Flat,
+            effector: (R::PalmR, PALM_PICK),
+            aim: Aim::Free(uc + Vec3::new(-0.42, 0.3, 0.1), -Vec3::Z),
+            fingers_ws: Vec3::Y,
+            palm_ws: Some(Vec3::Z),
+            pole_rel: Vec3::new(-0.4, -0.4, 0.0),
+            bulge_m: 0.0,
+            gap_m: None,
+            jiggle: (Vec3::new(0.07, 0.0, 0.0), 1.6),
+        }],
+        vec![pair(R::PalmR, R::CheekR), pair(R::PalmR, R::EarR)],
+    ));
+    // 11. Hand near the ear (listening): right palm 3 cm from the ear, no contact.
+    v.push(sc(
+        "hand_near_ear",
+        TakeKind::Semantic,
+        vec![HandGoal { gap_m: Some(0.03), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::EarR, -Vec3::X * 0.1), Vec3::new(0.0, 1.0, 0.2), Vec3::new(-0.4, -0.3, 0.0)) }],
+        vec![pair(R::PalmR, R::EarR)],
+    ));
+    v
+}
+
+/// Runs `s`: the poses and the scripted hold (first, last frame).
+pub fn run(body: &GeneratedBody, index: &RegionIndex, s: &Script, frame_time_s: f32) -> Result<(Vec<Pose>, (usize, usize))> {
+    let frames = run_reach(body, index, &s.goals, &s.timeline, frame_time_s)?;
+    let tl = &s.timeline;
+    let first = ((tl.rest_s + tl.reach_s) / frame_time_s).ceil() as usize;
+    let last = ((tl.rest_s + tl.reach_s + tl.hold_s) / frame_time_s).floor() as usize;
+    let last = last.min(frames.len().saturating_sub(1));
+    Ok((frames, (first, last)))
+}
