@@ -191,25 +191,66 @@ pub fn measure_contacts(
     Ok((doc, count))
 }
 
+/// Generates the take called `name` (one of [`TAKE_NAMES`]) on `performer`;
+/// `None` for an unknown name.
+pub fn generate_take(performer: &GeneratedBody, name: &str) -> Option<Result<GeneratedTake>> {
+    let index = RegionIndex::new(performer);
+    let s = scripts::all(performer).into_iter().find(|s| s.name == name)?;
+    Some(run_script(performer, &index, &s))
+}
+
+fn run_script(performer: &GeneratedBody, index: &RegionIndex, s: &scripts::Script) -> Result<GeneratedTake> {
+    let frame_time_s = 1.0 / FRAME_RATE_HZ;
+    let (frames, hold) = scripts::run(performer, index, s, frame_time_s)?;
+    let (contacts, contact_frames) = measure_contacts(performer, index, s.name, s.kind, &s.pairs, hold, &frames, frame_time_s)?;
+    let take = Take {
+        name: s.name.to_string(),
+        format: SourceFormat::Generated,
+        skeleton: performer.avatar.skeleton.clone(),
+        frame_time_s,
+        frames,
+        humanoid_hints: performer.avatar.humanoid_hints.clone(),
+        warnings: Vec::new(),
+    };
+    Ok(GeneratedTake { take, kind: s.kind, pairs: s.pairs.clone(), hold, contacts, contact_frames })
+}
+
 /// Generates every take of [`TAKE_NAMES`] on `performer` (the `performer`
 /// preset's body), in that order.
 pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
     let index = RegionIndex::new(performer);
-    let frame_time_s = 1.0 / FRAME_RATE_HZ;
-    let mut out = Vec::new();
-    for s in scripts::all(performer) {
-        let (frames, hold) = scripts::run(performer, &index, &s, frame_time_s)?;
-        let (contacts, contact_frames) = measure_contacts(performer, &index, s.name, s.kind, &s.pairs, hold, &frames, frame_time_s)?;
-        let take = Take {
-            name: s.name.to_string(),
-            format: SourceFormat::Generated,
-            skeleton: performer.avatar.skeleton.clone(),
-            frame_time_s,
-            frames,
-            humanoid_hints: performer.avatar.humanoid_hints.clone(),
-            warnings: Vec::new(),
-        };
-        out.push(GeneratedTake { take, kind: s.kind, pairs: s.pairs.clone(), hold, contacts, contact_frames });
+    scripts::all(performer).iter().map(|s| run_script(performer, &index, s)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Debug aid: `TAKE=name cargo test --lib takes::tests::print_take -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_take() {
+        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let name = std::env::var("TAKE").unwrap_or("hand_on_belly".into());
+        let t = generate_take(&body, &name).unwrap().unwrap();
+        let index = RegionIndex::new(&body);
+        let mut sk = Skinner::new(&body);
+        for (f, pose) in t.take.frames.iter().enumerate().step_by(6) {
+            let p = sk.pose(&body, pose).unwrap().positions_ws;
+            let w = pose::fk(&body, pose);
+            let sh = glam::Vec3::from(w[crate::skeleton::HumanBone::RightUpperArm.index()].translation);
+            let hips = glam::Vec3::from(w[0].translation);
+            let mut line = format!("{f:4} shoulder_r {sh:.3} hips {hips:.3}");
+            for (a, b) in &t.pairs {
+                match b {
+                    Other::Floor => line += &format!("  {}-floor y {:.4}", a.name(), lowest_vertex(&index, *a, &p).unwrap().1),
+                    Other::Region(b) => {
+                        let g = region_gap(&index, *a, *b, &p, 0.01).unwrap();
+                        line += &format!("  {}-{} d {:.4} pen {:.4}", a.name(), b.name(), g.distance_m, g.penetration_m);
+                    }
+                }
+            }
+            println!("{line}");
+        }
     }
-    Ok(out)
 }

@@ -45,6 +45,8 @@ pub fn smooth(u: f32) -> f32 {
 /// elbows, relaxed fingers.
 pub fn relaxed(body: &GeneratedBody) -> Pose {
     let mut p = Pose::rest(&body.avatar.skeleton);
+    // Slightly soft knees, so the planted legs can follow the hip sway.
+    p.root_translation.y -= RELAXED_HIP_DROP_M;
     for side in [Side::Left, Side::Right] {
         let s = side.sign(); // +1 left
         p.local_rotations[j(sided(HumanBone::LeftUpperArm, side))] = Quat::from_rotation_z(-s * 1.22);
@@ -52,6 +54,21 @@ pub fn relaxed(body: &GeneratedBody) -> Pose {
         set_hand_shape(&mut p, side, HandShape::Relaxed, 1.0);
     }
     p
+}
+
+/// How much lower the hips are in [`relaxed`] than in the bind pose, metres.
+pub const RELAXED_HIP_DROP_M: f32 = 0.02;
+
+/// Keeps both feet where they are in the bind pose (flat on the floor) by
+/// two-bone IK on the legs, knees bending forward.
+pub fn plant_feet(body: &GeneratedBody, p: &mut Pose) {
+    for side in [Side::Left, Side::Right] {
+        let bones = [sided(HumanBone::LeftUpperLeg, side), sided(HumanBone::LeftLowerLeg, side), sided(HumanBone::LeftFoot, side)];
+        let ankle = body.layout.joint(bones[2]);
+        let knee = body.layout.joint(bones[1]);
+        place_chain(body, p, bones, ankle, knee + Vec3::new(0.0, 0.0, 1.0), Some(Quat::IDENTITY));
+        p.local_rotations[j(sided(HumanBone::LeftToes, side))] = Quat::IDENTITY;
+    }
 }
 
 /// Adds the secondary motion at time `t_s` (seconds): a slow lateral weight
@@ -160,4 +177,55 @@ pub fn place_chain(body: &GeneratedBody, p: &mut Pose, bones: [HumanBone; 3], en
         p.local_rotations[j(bones[2])] = (parent.inverse() * r).normalize();
     }
     sol.residual_m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothstep_closed_form() {
+        // 3u² − 2u³ at u = ½ is 3/4 − 1/4 = ½; clamped outside [0, 1].
+        assert_eq!(smooth(0.5), 0.5);
+        assert_eq!(smooth(-1.0), 0.0);
+        assert_eq!(smooth(2.0), 1.0);
+    }
+
+    #[test]
+    fn hand_rotation_maps_bind_axes_to_the_goal() {
+        // The left hand's bind fingers (+X) and palm (−Y) go exactly where asked
+        // when the two goal directions are already orthogonal.
+        for side in [Side::Left, Side::Right] {
+            let q = hand_rotation(side, Vec3::Z, Vec3::X);
+            assert!((q * (Vec3::X * side.sign())).abs_diff_eq(Vec3::Z, 1e-5));
+            assert!((q * -Vec3::Y).abs_diff_eq(Vec3::X, 1e-5));
+        }
+        // A non-orthogonal finger hint is projected: the palm direction wins.
+        let q = hand_rotation(Side::Left, Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
+        assert!((q * -Vec3::Y).abs_diff_eq(Vec3::Y, 1e-5) && (q * Vec3::X).abs_diff_eq(Vec3::X, 1e-5));
+    }
+
+    #[test]
+    fn flexion_curls_towards_the_palm() {
+        // Positive flexion about the flexion axis turns the finger's rest
+        // direction towards the palmar side (−Y) on both hands.
+        for side in [Side::Left, Side::Right] {
+            let tip = Quat::from_axis_angle(flex_axis(side, Digit::Index), 0.5) * (Vec3::X * side.sign());
+            assert!(tip.y < -0.4, "{side:?}: {tip}");
+        }
+    }
+
+    #[test]
+    fn place_arm_reaches_a_reachable_wrist_target() {
+        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let mut p = relaxed(&body);
+        let shoulder = body.layout.joint(HumanBone::RightUpperArm);
+        let target = shoulder + Vec3::new(0.1, -0.3, 0.25);
+        let hand_ws = hand_rotation(Side::Right, Vec3::Z, -Vec3::X);
+        let residual = place_arm(&body, &mut p, Side::Right, target, shoulder + Vec3::new(-0.3, -0.3, -0.2), hand_ws);
+        let w = fk(&body, &p);
+        let wrist = Vec3::from(w[j(HumanBone::RightHand)].translation);
+        assert!(residual < 1e-4 && wrist.distance(target) < 1e-4, "{wrist} vs {target}");
+        assert!(rot(&w[j(HumanBone::RightHand)]).dot(hand_ws).abs() > 1.0 - 1e-5);
+    }
 }

@@ -6,7 +6,7 @@ use std::f32::consts::PI;
 use glam::Vec3;
 
 use super::measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
-use super::pose::{add_secondary, blend_hand_shape, fk, j, place_arm, relaxed, rot, sided, smooth, HandShape};
+use super::pose::{add_secondary, blend_hand_shape, fk, j, place_arm, plant_feet, relaxed, rot, sided, smooth, HandShape};
 use crate::error::Result;
 use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
@@ -42,11 +42,26 @@ pub struct HandGoal {
     pub pole_rel: Vec3,
     /// Outward bulge of the reach path along the target normal, metres.
     pub bulge_m: f32,
+    /// Extra bulge of the reach path (world, metres at mid-reach), e.g. to
+    /// go around the body.
+    pub bulge_ws: Vec3,
     /// Signed gap to hold against the aim's region (or floor), metres;
     /// `None`: no correction (free aim).
     pub gap_m: Option<f32>,
     /// Tangential oscillation during the hold: (amplitude vector world, Hz).
     pub jiggle: (Vec3, f32),
+}
+
+/// Whole-body motion of a reach take, scaled by the phase (0 at rest, 1 in
+/// the hold); the feet stay planted (leg IK).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BodyMotion {
+    /// Hips lowered by this much, metres.
+    pub crouch_m: f32,
+    /// Hips moved back by this much, metres.
+    pub back_m: f32,
+    /// Forward lean spread over spine, chest and upper chest, radians.
+    pub lean_rad: f32,
 }
 
 /// Timeline of a reach take, seconds.
@@ -113,6 +128,9 @@ fn vertex_ws(body: &GeneratedBody, w: &[glam::Affine3A], inv: &[glam::Affine3A],
     (p, n.normalize_or_zero())
 }
 
+/// Distance of the pre-contact point from the target along its normal, metres.
+const APPROACH_M: f32 = 0.08;
+
 struct GoalState {
     eff_vertex: u32,
     aim_vertex: Option<u32>,
@@ -120,7 +138,7 @@ struct GoalState {
 }
 
 /// Runs a reach script: one pose per frame at `frame_time_s`.
-pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
+pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], motion: &BodyMotion, tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
     let inv = crate::geometry::inverse_rest_world(&body.avatar.skeleton);
     let mut skinner = Skinner::new(body);
     let mut states: Vec<GoalState> = goals
@@ -139,11 +157,11 @@ pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], tl: &T
     // uses them, then run the frames in order (the offsets carry over).
     let hold_start = tl.rest_s + tl.reach_s;
     let hold_frame = (hold_start / frame_time_s).ceil();
-    frame(body, index, &inv, &mut skinner, goals, &mut states, tl, hold_frame * frame_time_s, 12)?;
+    frame(body, index, &inv, &mut skinner, goals, motion, &mut states, tl, hold_frame * frame_time_s, 12)?;
     let mut out = Vec::with_capacity(n);
     for f in 0..n {
         let t = f as f32 * frame_time_s;
-        out.push(frame(body, index, &inv, &mut skinner, goals, &mut states, tl, t, 6)?);
+        out.push(frame(body, index, &inv, &mut skinner, goals, motion, &mut states, tl, t, 6)?);
     }
     Ok(out)
 }
@@ -155,6 +173,7 @@ fn frame(
     inv: &[glam::Affine3A],
     skinner: &mut Skinner,
     goals: &[HandGoal],
+    motion: &BodyMotion,
     states: &mut [GoalState],
     tl: &Timeline,
     t: f32,
@@ -162,7 +181,16 @@ fn frame(
 ) -> Result<Pose> {
     let s = tl.phase(t);
     let mut p = relaxed(body);
+    // The body reaches its posture with the hand orientation (s1), before
+    // the final approach along the normal.
+    let sb = (s / 0.65).min(1.0);
+    p.root_translation += Vec3::new(0.0, -motion.crouch_m, -motion.back_m) * sb;
+    for b in [HumanBone::Spine, HumanBone::Chest, HumanBone::UpperChest] {
+        p.local_rotations[j(b)] = glam::Quat::from_rotation_x(motion.lean_rad * sb / 3.0);
+    }
+    p.local_rotations[j(HumanBone::Neck)] = glam::Quat::from_rotation_x(-motion.lean_rad * sb * 0.4);
     add_secondary(&mut p, t, 1.0);
+    plant_feet(body, &mut p);
     for (g, st) in goals.iter().zip(states.iter_mut()) {
         blend_hand_shape(&mut p, g.side, HandShape::Relaxed, g.shape, s);
         let w = fk(body, &p);
@@ -185,12 +213,18 @@ fn frame(
             }
         };
         let r1 = super::pose::hand_rotation(g.side, g.fingers_ws, g.palm_ws.unwrap_or(-normal));
-        let rs = r0.slerp(r1, s);
+        // Two stages: to a pre-contact point `APPROACH_M` out along the
+        // normal (s ≤ 0.65, orientation reached there), then straight in
+        // along the normal, so the hand never comes at the surface from inside.
+        let s1 = (s / 0.65).min(1.0);
+        let s2 = ((s - 0.65) / 0.35).max(0.0);
+        let rs = r0.slerp(r1, s1);
         let hold = tl.in_hold(t);
         let jig = if hold { g.jiggle.0 * (2.0 * PI * g.jiggle.1 * (t - tl.rest_s - tl.reach_s)).sin() * 1.0 } else { Vec3::ZERO };
         let place = |p: &mut Pose, off: f32| {
             let p1 = aim + normal * off + jig;
-            let ps = eff0.lerp(p1, s) + normal * g.bulge_m * (PI * s).sin();
+            let pre = p1 + normal * APPROACH_M;
+            let ps = eff0.lerp(pre, s1) + (normal * g.bulge_m + g.bulge_ws) * (PI * s1).sin() - normal * APPROACH_M * s2;
             let wrist = ps - rs * offset_hand;
             place_arm(body, p, g.side, wrist, shoulder + g.pole_rel, rs)
         };
@@ -215,4 +249,22 @@ fn frame(
         }
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timeline_phase_closed_form() {
+        let tl = Timeline::DEFAULT;
+        // 0.3 s rest, 0.9 s reach: at 0.75 s the reach is half done, and
+        // smoothstep(½) = ½; the hold lasts 1.4 s at phase 1.
+        assert_eq!(tl.phase(0.1), 0.0);
+        assert!((tl.phase(0.75) - 0.5).abs() < 1e-6);
+        assert_eq!(tl.phase(1.5), 1.0);
+        assert!(tl.in_hold(1.2) && tl.in_hold(2.6) && !tl.in_hold(2.7));
+        assert!((tl.phase(3.05) - 0.5).abs() < 1e-5);
+        assert!((tl.total_s() - 3.8).abs() < 1e-6);
+    }
 }

@@ -4,14 +4,14 @@ use glam::Vec3;
 
 use super::measure::RegionIndex;
 use super::pose::HandShape;
-use super::reach::{run as run_reach, Aim, HandGoal, Timeline};
+use super::reach::{run as run_reach, Aim, BodyMotion, HandGoal, Timeline};
 use super::{Other, TakeKind};
 use crate::error::Result;
 use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 11] = [
+pub const TAKE_NAMES: [&str; 13] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -23,6 +23,8 @@ pub const TAKE_NAMES: [&str; 11] = [
     "scratch_head",
     "wave",
     "hand_near_ear",
+    "hand_on_knee",
+    "crouch_hand_on_floor",
 ];
 
 /// One take's script.
@@ -35,6 +37,8 @@ pub struct Script {
     pub goals: Vec<HandGoal>,
     /// Pairs measured for the ground truth.
     pub pairs: Vec<(Region, Other)>,
+    /// Whole-body motion (crouch, lean).
+    pub motion: BodyMotion,
     /// Timeline.
     pub timeline: Timeline,
 }
@@ -42,7 +46,7 @@ pub struct Script {
 const CONTACT_GAP_M: f32 = 0.0005;
 
 fn goal(side: Side, shape: HandShape, effector: (Region, Vec3), aim: Aim, fingers_ws: Vec3, pole_rel: Vec3) -> HandGoal {
-    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0) }
+    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, bulge_ws: Vec3::ZERO, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0) }
 }
 
 const PALM_PICK: Vec3 = Vec3::new(0.0, -0.03, 0.0);
@@ -53,7 +57,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     use Side::{Left as L, Right as Rt};
     let uc = body.layout.joint(HumanBone::UpperChest);
     let tl = Timeline::DEFAULT;
-    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, timeline: tl };
+    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, motion: BodyMotion::default(), timeline: tl };
     let pair = |a: Region, b: Region| (a, Other::Region(b));
     let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
         side: L,
@@ -64,6 +68,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         palm_ws: None,
         pole_rel: Vec3::new(0.3, -0.35, -0.2),
         bulge_m: 0.0,
+        bulge_ws: Vec3::ZERO,
         gap_m: None,
         jiggle: (Vec3::ZERO, 0.0),
     };
@@ -147,7 +152,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "hand_on_opposite_shoulder",
         TakeKind::SelfContact,
-        vec![goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::ShoulderL, Vec3::new(0.0, 0.1, 0.0)), Vec3::new(0.4, 0.0, -1.0), Vec3::new(0.0, -0.35, 0.4))],
+        vec![HandGoal { bulge_ws: Vec3::new(0.0, 0.0, 0.25), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::ShoulderL, Vec3::new(0.0, 0.1, 0.0)), Vec3::new(0.4, 0.0, -1.0), Vec3::new(0.0, -0.35, 0.4)) }],
         vec![pair(R::PalmR, R::ShoulderL)],
     ));
     // 9. Scratch the head: right index pad on the crown, scratching back and forth.
@@ -156,6 +161,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         TakeKind::SelfContact,
         vec![HandGoal {
             jiggle: (Vec3::new(0.0, 0.0, 0.008), 2.5),
+            bulge_ws: Vec3::new(-0.15, 0.0, 0.12),
             ..goal(Rt, HandShape::Claw, (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)), Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)), Vec3::new(1.0, 0.0, 0.0), Vec3::new(-0.5, 0.1, 0.0))
         }],
         vec![pair(R::IndexDistalR, R::TopOfHead)],
@@ -173,6 +179,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             palm_ws: Some(Vec3::Z),
             pole_rel: Vec3::new(-0.4, -0.4, 0.0),
             bulge_m: 0.0,
+            bulge_ws: Vec3::ZERO,
             gap_m: None,
             jiggle: (Vec3::new(0.07, 0.0, 0.0), 1.6),
         }],
@@ -185,15 +192,52 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         vec![HandGoal { gap_m: Some(0.03), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::EarR, -Vec3::X * 0.1), Vec3::new(0.0, 1.0, 0.2), Vec3::new(-0.4, -0.3, 0.0)) }],
         vec![pair(R::PalmR, R::EarR)],
     ));
+    // 12. Hand on the knee: knees bent, trunk leaning forward, left palm on the left knee.
+    v.push(Script {
+        motion: BodyMotion { crouch_m: 0.33, back_m: 0.1, lean_rad: 0.8 },
+        ..sc(
+            "hand_on_knee",
+            TakeKind::SelfContact,
+            vec![goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::KneeL, Vec3::new(0.0, 0.03, 0.2)), Vec3::new(0.0, -0.3, 1.0), Vec3::new(0.4, 0.0, -0.2))],
+            vec![pair(R::PalmL, R::KneeL)],
+        )
+    });
+    // 13. Crouch with the right palm flat on the floor in front.
+    let hips_y = body.layout.joint(HumanBone::Hips).y;
+    v.push(Script {
+        motion: BodyMotion { crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M, back_m: 0.15, lean_rad: 1.8 },
+        timeline: Timeline { reach_s: 1.2, release_s: 1.2, ..tl },
+        ..sc(
+            "crouch_hand_on_floor",
+            TakeKind::Ground,
+            vec![HandGoal {
+                palm_ws: Some(-Vec3::Y),
+                ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Floor(-0.2, 0.36), Vec3::new(0.2, 0.0, 1.0), Vec3::new(-0.4, 0.0, -0.2))
+            }],
+            vec![(R::PalmR, Other::Floor), (R::SoleL, Other::Floor), (R::SoleR, Other::Floor)],
+        )
+    });
     v
 }
 
 /// Runs `s`: the poses and the scripted hold (first, last frame).
 pub fn run(body: &GeneratedBody, index: &RegionIndex, s: &Script, frame_time_s: f32) -> Result<(Vec<Pose>, (usize, usize))> {
-    let frames = run_reach(body, index, &s.goals, &s.timeline, frame_time_s)?;
+    let frames = run_reach(body, index, &s.goals, &s.motion, &s.timeline, frame_time_s)?;
     let tl = &s.timeline;
     let first = ((tl.rest_s + tl.reach_s) / frame_time_s).ceil() as usize;
     let last = ((tl.rest_s + tl.reach_s + tl.hold_s) / frame_time_s).floor() as usize;
     let last = last.min(frames.len().saturating_sub(1));
     Ok((frames, (first, last)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn take_names_match_the_scripts() {
+        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let names: Vec<&str> = all(&body).iter().map(|s| s.name).collect();
+        assert_eq!(names, TAKE_NAMES);
+    }
 }

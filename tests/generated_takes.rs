@@ -1,0 +1,193 @@
+//! The committed `assets/` against the generator: byte-identical
+//! regeneration, ground-truth contacts re-measured on the re-read BVH files,
+//! hold length and liveliness of every take, and the avatars re-read with the
+//! `gltf` crate.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use glam::{Affine3A, Vec3};
+use selftouch::generate::takes::measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
+use selftouch::generate::takes::{CONTACT_THRESHOLD_M, FRAME_RATE_HZ, TAKE_NAMES};
+use selftouch::generate::{generate, write_assets, GeneratedBody, Morphology, Region, PRESETS};
+use selftouch::io::bvh::{parse, BvhOptions, BvhUnits};
+use selftouch::{Pose, Take};
+use serde_json::Value;
+
+fn assets() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
+}
+
+fn performer() -> GeneratedBody {
+    generate(&Morphology::preset("performer").unwrap(), "performer").unwrap()
+}
+
+fn files_under(root: &Path) -> BTreeSet<PathBuf> {
+    let mut out = BTreeSet::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn regenerating_gives_the_committed_bytes() {
+    let tmp = std::env::temp_dir().join(format!("selftouch_generated_takes_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let written = write_assets(&tmp).unwrap();
+    let fresh = files_under(&tmp);
+    let committed = files_under(&assets());
+    assert_eq!(fresh.len(), written.len(), "write_assets reports every file it writes");
+    assert_eq!(fresh, committed, "assets/ lists exactly the generated files (regenerate with `selftouch generate`)");
+    let mut total = 0u64;
+    for rel in &fresh {
+        let a = std::fs::read(tmp.join(rel)).unwrap();
+        let b = std::fs::read(assets().join(rel)).unwrap();
+        total += b.len() as u64;
+        assert!(a == b, "{} differs from the committed copy: regenerate assets/ with `selftouch generate`", rel.display());
+    }
+    assert!(total < 15_000_000, "assets/ is {total} bytes, over the 15 MB budget");
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+/// The take of `name` re-read from its committed BVH, with its frames
+/// re-indexed onto the performer's skeleton by joint name.
+fn reread(name: &str, body: &GeneratedBody) -> (Take, Vec<Pose>) {
+    let text = std::fs::read_to_string(assets().join("takes").join(format!("{name}.bvh"))).unwrap();
+    let take = parse(&text, &BvhOptions { units: BvhUnits::Metres, name: name.into(), ..Default::default() }).unwrap();
+    let sk = &body.avatar.skeleton;
+    let col: Vec<usize> = sk.names.iter().map(|n| take.skeleton.find(n).unwrap_or_else(|| panic!("{name}: joint {n} missing"))).collect();
+    let frames = take
+        .frames
+        .iter()
+        .map(|f| Pose { local_rotations: col.iter().map(|&c| f.local_rotations[c]).collect(), root_translation: f.root_translation })
+        .collect();
+    (take, frames)
+}
+
+fn contacts(name: &str) -> Value {
+    let text = std::fs::read_to_string(assets().join("takes").join(format!("{name}.contacts.json"))).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn marked(doc: &Value, frame: usize, a: &str, b: &str) -> bool {
+    doc["frames"][frame]["contacts"].as_array().unwrap().iter().any(|c| c["region_a"] == a && c["region_b"] == b)
+}
+
+/// Re-measures every 3rd frame: marked contacts are within 3 mm and
+/// penetrate ≤ 3 mm; unmarked frames at least 0.2 s away from a marked one
+/// are more than 1 cm apart; floor contacts touch y = 0 within 3 mm.
+#[test]
+fn contacts_hold_on_the_reread_bvh() {
+    let body = performer();
+    let index = RegionIndex::new(&body);
+    let mut skinner = Skinner::new(&body);
+    let margin = (0.2 * FRAME_RATE_HZ).ceil() as usize;
+    // BVH stores 6-decimal degrees: allow 0.1 mm for the round trip.
+    let tol = 1e-4;
+    for name in TAKE_NAMES {
+        let (_, frames) = reread(name, &body);
+        let doc = contacts(name);
+        assert_eq!(doc["format"], "selftouch-contacts");
+        assert_eq!(doc["version"], 1);
+        assert_eq!(doc["frame_count"].as_u64().unwrap() as usize, frames.len(), "{name}");
+        assert_eq!(doc["frames"].as_array().unwrap().len(), frames.len(), "{name}");
+        for pair in doc["pairs"].as_array().unwrap() {
+            let (a, b) = (pair["a"].as_str().unwrap(), pair["b"].as_str().unwrap());
+            let ra = Region::from_name(a).unwrap();
+            let marks: Vec<usize> = (0..frames.len()).filter(|&f| marked(&doc, f, a, b)).collect();
+            for f in (0..frames.len()).step_by(3) {
+                let is_marked = marks.binary_search(&f).is_ok();
+                let far = marks.iter().all(|&m| m.abs_diff(f) >= margin);
+                if !is_marked && !far {
+                    continue;
+                }
+                let p = skinner.pose(&body, &frames[f]).unwrap().positions_ws;
+                if b == "floor" {
+                    let y = lowest_vertex(&index, ra, &p).unwrap().1;
+                    if is_marked {
+                        assert!(y.abs() <= CONTACT_THRESHOLD_M + tol, "{name} frame {f}: {a} lowest point at y = {y}");
+                    } else {
+                        assert!(y > 0.01, "{name} frame {f}: {a} at y = {y} without a floor contact");
+                    }
+                    continue;
+                }
+                let rb = Region::from_name(b).unwrap();
+                let g = region_gap(&index, ra, rb, &p, 0.01).unwrap();
+                if is_marked {
+                    assert!(g.distance_m <= CONTACT_THRESHOLD_M + tol, "{name} frame {f}: {a}–{b} {} m apart", g.distance_m);
+                    assert!(g.penetration_m <= 0.003 + tol, "{name} frame {f}: {a}–{b} penetrate by {} m", g.penetration_m);
+                } else {
+                    assert!(g.distance_m > 0.01, "{name} frame {f}: {a}–{b} only {} m apart without a contact", g.distance_m);
+                }
+            }
+        }
+    }
+}
+
+fn joint_positions(body: &GeneratedBody, pose: &Pose) -> Vec<Vec3> {
+    let sk = &body.avatar.skeleton;
+    let mut w = vec![Affine3A::IDENTITY; sk.len()];
+    let mut p = vec![Vec3::ZERO; sk.len()];
+    sk.joint_positions(pose, &mut w, &mut p);
+    p
+}
+
+/// 90 Hz, at least 1 s of hold, contact takes in contact during the whole
+/// hold, and motion during the hold that is neither zero nor fast.
+#[test]
+fn takes_hold_a_second_at_90_hz_and_are_not_static() {
+    let body = performer();
+    for name in TAKE_NAMES {
+        let (take, frames) = reread(name, &body);
+        assert!((take.frame_time_s - 1.0 / 90.0).abs() < 1e-6, "{name}: frame time {}", take.frame_time_s);
+        let doc = contacts(name);
+        let (first, last) = (doc["hold"]["first"].as_u64().unwrap() as usize, doc["hold"]["last"].as_u64().unwrap() as usize);
+        assert!((last - first) as f32 * take.frame_time_s >= 1.0, "{name}: hold of {} frames", last - first);
+        let kind = doc["kind"].as_str().unwrap();
+        let has_contact = !matches!(name, "wave" | "hand_near_ear");
+        if has_contact {
+            for f in first..=last {
+                assert!(!doc["frames"][f]["contacts"].as_array().unwrap().is_empty(), "{name} ({kind}): no contact in hold frame {f}");
+            }
+        }
+        let mut max_speed = 0.0f32;
+        let mut prev = joint_positions(&body, &frames[first]);
+        for pose in &frames[first + 1..=last] {
+            let cur = joint_positions(&body, pose);
+            for (a, b) in prev.iter().zip(&cur) {
+                max_speed = max_speed.max(a.distance(*b) / take.frame_time_s);
+            }
+            prev = cur;
+        }
+        assert!(max_speed > 0.005, "{name}: static hold (max joint speed {max_speed} m/s)");
+        assert!(max_speed < 1.0, "{name}: hold too fast (max joint speed {max_speed} m/s)");
+    }
+}
+
+#[test]
+fn avatars_reread_with_the_gltf_crate() {
+    for name in PRESETS {
+        let bytes = std::fs::read(assets().join("avatars").join(format!("{name}.glb"))).unwrap();
+        let g = gltf::Gltf::from_slice(&bytes).unwrap();
+        let body = generate(&Morphology::preset(name).unwrap(), name).unwrap();
+        let skin = g.skins().next().expect("one skin");
+        assert_eq!(skin.joints().count(), 55, "{name}");
+        let prim = g.meshes().next().unwrap().primitives().next().unwrap();
+        let pos = prim.get(&gltf::Semantic::Positions).unwrap();
+        assert_eq!(pos.count(), body.mesh().positions.len(), "{name}");
+        let region = prim.attributes().find(|(s, _)| matches!(s, gltf::Semantic::Extras(n) if n == "REGION")).map(|(_, a)| a);
+        assert_eq!(region.expect("a _REGION attribute").count(), body.mesh().positions.len(), "{name}");
+        assert_eq!(prim.indices().unwrap().count(), body.mesh().indices.len(), "{name}");
+        let ext = g.document.extensions_used().collect::<Vec<_>>();
+        assert!(ext.contains(&"VRMC_vrm"), "{name}: extensions {ext:?}");
+    }
+}
