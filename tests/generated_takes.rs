@@ -169,7 +169,9 @@ fn takes_hold_a_second_at_90_hz_and_are_not_static() {
             prev = cur;
         }
         assert!(max_speed > 0.005, "{name}: static hold (max joint speed {max_speed} m/s)");
-        assert!(max_speed < 1.0, "{name}: hold too fast (max joint speed {max_speed} m/s)");
+        // Walking swings the feet at about 2 m/s; every other hold is slow.
+        let limit = if kind == "locomotion" { 3.0 } else { 1.0 };
+        assert!(max_speed < limit, "{name}: hold too fast (max joint speed {max_speed} m/s)");
     }
 }
 
@@ -190,4 +192,27 @@ fn avatars_reread_with_the_gltf_crate() {
         let ext = g.document.extensions_used().collect::<Vec<_>>();
         assert!(ext.contains(&"VRMC_vrm"), "{name}: extensions {ext:?}");
     }
+}
+
+/// Walk: while a sole is marked on the floor in consecutive frames, its
+/// foot joint moves less than 1 mm horizontally per frame.
+#[test]
+fn walk_feet_do_not_slide_while_planted() {
+    let body = performer();
+    let (_, frames) = reread("walk", &body);
+    let doc = contacts("walk");
+    let mut planted_frames = 0;
+    for (sole, foot) in [("sole_l", selftouch::HumanBone::LeftFoot), ("sole_r", selftouch::HumanBone::RightFoot)] {
+        for f in 1..frames.len() {
+            if marked(&doc, f - 1, sole, "floor") && marked(&doc, f, sole, "floor") {
+                let a = joint_positions(&body, &frames[f - 1])[foot.index()];
+                let b = joint_positions(&body, &frames[f])[foot.index()];
+                let d = Vec3::new(b.x - a.x, 0.0, b.z - a.z).length();
+                assert!(d < 0.001, "walk frame {f}: planted {sole} slid {d} m");
+                planted_frames += 1;
+            }
+        }
+    }
+    // Both feet are down most of the time (sanity: the check is not vacuous).
+    assert!(planted_frames > frames.len(), "only {planted_frames} planted foot-frames");
 }

@@ -40,6 +40,7 @@ pub mod measure;
 pub mod pose;
 pub mod reach;
 mod scripts;
+pub mod walk;
 
 use glam::Vec3;
 use serde_json::{json, Value};

@@ -100,6 +100,8 @@ pub enum HandShape {
     Point,
     /// Fingers spread and curled as if scratching.
     Claw,
+    /// Index curled to meet the thumb, the other fingers loosely curled.
+    Pinch,
 }
 
 fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
@@ -113,6 +115,9 @@ fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
         (HandShape::Point, _) => [1.45, 1.6, 1.0],
         (HandShape::Claw, Thumb) => [0.3, 0.3, 0.2],
         (HandShape::Claw, _) => [0.5, 0.9, 0.6],
+        (HandShape::Pinch, Thumb) => [0.15, 0.15, 0.1],
+        (HandShape::Pinch, Index) => [0.85, 0.9, 0.5],
+        (HandShape::Pinch, _) => [0.7, 0.9, 0.6],
     }
 }
 

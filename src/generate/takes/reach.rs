@@ -64,6 +64,18 @@ pub struct BodyMotion {
     pub lean_rad: f32,
 }
 
+/// The thumb pad of `side` onto a point of another digit of the same hand
+/// (finger IK on the thumb), after the arm goals.
+#[derive(Clone, Copy, Debug)]
+pub struct PinchGoal {
+    /// Which hand.
+    pub side: Side,
+    /// Target region (a finger segment of the same hand) and its pick offset.
+    pub target: (Region, Vec3),
+    /// Signed gap to hold, metres.
+    pub gap_m: f32,
+}
+
 /// Timeline of a reach take, seconds.
 #[derive(Clone, Copy, Debug)]
 pub struct Timeline {
@@ -138,7 +150,7 @@ struct GoalState {
 }
 
 /// Runs a reach script: one pose per frame at `frame_time_s`.
-pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], motion: &BodyMotion, tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
+pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch: Option<&PinchGoal>, motion: &BodyMotion, tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
     let inv = crate::geometry::inverse_rest_world(&body.avatar.skeleton);
     let mut skinner = Skinner::new(body);
     let mut states: Vec<GoalState> = goals
@@ -152,16 +164,17 @@ pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], motion
             offset_m: g.gap_m.unwrap_or(0.0),
         })
         .collect();
+    let mut pinch_offset = pinch.map_or(0.0, |g| g.gap_m);
     let n = (tl.total_s() / frame_time_s).round() as usize;
     // Calibrate the offsets at the start of the hold so the reach already
     // uses them, then run the frames in order (the offsets carry over).
     let hold_start = tl.rest_s + tl.reach_s;
     let hold_frame = (hold_start / frame_time_s).ceil();
-    frame(body, index, &inv, &mut skinner, goals, motion, &mut states, tl, hold_frame * frame_time_s, 12)?;
+    frame(body, index, &inv, &mut skinner, goals, pinch, motion, &mut states, &mut pinch_offset, tl, hold_frame * frame_time_s, 12)?;
     let mut out = Vec::with_capacity(n);
     for f in 0..n {
         let t = f as f32 * frame_time_s;
-        out.push(frame(body, index, &inv, &mut skinner, goals, motion, &mut states, tl, t, 6)?);
+        out.push(frame(body, index, &inv, &mut skinner, goals, pinch, motion, &mut states, &mut pinch_offset, tl, t, 6)?);
     }
     Ok(out)
 }
@@ -173,8 +186,10 @@ fn frame(
     inv: &[glam::Affine3A],
     skinner: &mut Skinner,
     goals: &[HandGoal],
+    pinch: Option<&PinchGoal>,
     motion: &BodyMotion,
     states: &mut [GoalState],
+    pinch_offset: &mut f32,
     tl: &Timeline,
     t: f32,
     max_iter: usize,
@@ -248,6 +263,9 @@ fn frame(
             }
         }
     }
+    if let Some(g) = pinch {
+        place_thumb(body, index, inv, skinner, g, &mut p, pinch_offset, s, tl.in_hold(t), max_iter)?;
+    }
     Ok(p)
 }
 
@@ -267,4 +285,56 @@ mod tests {
         assert!((tl.phase(3.05) - 0.5).abs() < 1e-5);
         assert!((tl.total_s() - 3.8).abs() < 1e-6);
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn place_thumb(
+    body: &GeneratedBody,
+    index: &RegionIndex,
+    inv: &[glam::Affine3A],
+    skinner: &mut Skinner,
+    g: &PinchGoal,
+    p: &mut Pose,
+    offset_m: &mut f32,
+    s: f32,
+    hold: bool,
+    max_iter: usize,
+) -> Result<()> {
+    use crate::geometry::{solve_finger, FingerChain, FingerLimits, DIP_PER_PIP};
+    use crate::skeleton::Digit;
+    let w = fk(body, p);
+    let side = g.side;
+    let hand = j(sided(HumanBone::LeftHand, side));
+    let bones = [0, 1, 2].map(|k| j(HumanBone::finger_bone(side, Digit::Thumb, k)));
+    let base = w[hand] * glam::Affine3A::from_translation(body.avatar.skeleton.rest_local[bones[0]].translation);
+    let r = crate::generate::skeleton::digit_direction(side, Digit::Thumb);
+    let n = (-Vec3::Y - r * (-Vec3::Y).dot(r)).normalize();
+    let chain = FingerChain { segment_lengths_m: body.layout.digit_segments_m[0], flexion_axis_bs: r.cross(n), rest_direction_bs: r, dip_per_pip: DIP_PER_PIP };
+    let target_vertex = pick_vertex(body, index, g.target.0, g.target.1);
+    let (tp, tn) = vertex_ws(body, &w, inv, target_vertex);
+    let radius = body.morphology.finger_radius_m[0];
+    let start = [bones[0], bones[1], bones[2]].map(|b| p.local_rotations[b]);
+    let place = |p: &mut Pose, off: f32| {
+        let sol = solve_finger(&base, &chain, &FingerLimits::thumb(), tp + tn * (off + radius));
+        let rots = sol.pose_local_rotations([glam::Quat::IDENTITY; 3]);
+        for k in 0..3 {
+            p.local_rotations[bones[k]] = start[k].slerp(rots[k], s).normalize();
+        }
+    };
+    place(p, *offset_m);
+    if hold {
+        let thumb = Region::finger_segment(side, Digit::Thumb, 2);
+        for _ in 0..max_iter {
+            let posed = skinner.pose(body, p)?;
+            let gap = region_gap(index, thumb, g.target.0, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m());
+            let err = gap - g.gap_m;
+            if err.abs() < 0.0004 {
+                break;
+            }
+            // Clamped: an unreachable target must not run away.
+            *offset_m = (*offset_m - err).clamp(-0.01, 0.02);
+            place(p, *offset_m);
+        }
+    }
+    Ok(())
 }

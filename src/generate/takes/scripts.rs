@@ -4,14 +4,14 @@ use glam::Vec3;
 
 use super::measure::RegionIndex;
 use super::pose::HandShape;
-use super::reach::{run as run_reach, Aim, BodyMotion, HandGoal, Timeline};
+use super::reach::{run as run_reach, Aim, BodyMotion, HandGoal, PinchGoal, Timeline};
 use super::{Other, TakeKind};
 use crate::error::Result;
 use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 13] = [
+pub const TAKE_NAMES: [&str; 15] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -25,6 +25,8 @@ pub const TAKE_NAMES: [&str; 13] = [
     "hand_near_ear",
     "hand_on_knee",
     "crouch_hand_on_floor",
+    "pinch",
+    "walk",
 ];
 
 /// One take's script.
@@ -37,6 +39,8 @@ pub struct Script {
     pub goals: Vec<HandGoal>,
     /// Pairs measured for the ground truth.
     pub pairs: Vec<(Region, Other)>,
+    /// Thumb goal, if any.
+    pub pinch: Option<PinchGoal>,
     /// Whole-body motion (crouch, lean).
     pub motion: BodyMotion,
     /// Timeline.
@@ -57,7 +61,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     use Side::{Left as L, Right as Rt};
     let uc = body.layout.joint(HumanBone::UpperChest);
     let tl = Timeline::DEFAULT;
-    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, motion: BodyMotion::default(), timeline: tl };
+    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, pinch: None, motion: BodyMotion::default(), timeline: tl };
     let pair = |a: Region, b: Region| (a, Other::Region(b));
     let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
         side: L,
@@ -217,12 +221,39 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             vec![(R::PalmR, Other::Floor), (R::SoleL, Other::Floor), (R::SoleR, Other::Floor)],
         )
     });
+    // 14. Pinch: right hand raised in front, thumb pad onto the curled index pad.
+    v.push(Script {
+        pinch: Some(PinchGoal { side: Rt, target: (R::IndexDistalR, Vec3::new(0.0, -0.02, 0.02)), gap_m: CONTACT_GAP_M }),
+        ..sc(
+            "pinch",
+            TakeKind::SelfContact,
+            vec![HandGoal {
+                side: Rt,
+                shape: HandShape::Pinch,
+                effector: (R::PalmR, PALM_PICK),
+                aim: Aim::Free(uc + Vec3::new(-0.12, -0.1, 0.3), Vec3::new(-0.3, 0.0, 0.0)),
+                fingers_ws: Vec3::new(0.3, 0.2, 1.0),
+                palm_ws: Some(Vec3::new(0.7, -0.7, 0.0)),
+                pole_rel: Vec3::new(-0.3, -0.4, -0.2),
+                bulge_m: 0.0,
+                bulge_ws: Vec3::ZERO,
+                gap_m: None,
+                jiggle: (Vec3::ZERO, 0.0),
+            }],
+            vec![pair(R::ThumbDistalR, R::IndexDistalR)],
+        )
+    });
+    // 15. Walk: see `takes::walk`.
+    v.push(sc("walk", TakeKind::Locomotion, Vec::new(), vec![(R::SoleL, Other::Floor), (R::SoleR, Other::Floor)]));
     v
 }
 
 /// Runs `s`: the poses and the scripted hold (first, last frame).
 pub fn run(body: &GeneratedBody, index: &RegionIndex, s: &Script, frame_time_s: f32) -> Result<(Vec<Pose>, (usize, usize))> {
-    let frames = run_reach(body, index, &s.goals, &s.motion, &s.timeline, frame_time_s)?;
+    if s.kind == TakeKind::Locomotion {
+        return Ok((super::walk::run(body, frame_time_s), super::walk::walking_frames(frame_time_s)));
+    }
+    let frames = run_reach(body, index, &s.goals, s.pinch.as_ref(), &s.motion, &s.timeline, frame_time_s)?;
     let tl = &s.timeline;
     let first = ((tl.rest_s + tl.reach_s) / frame_time_s).ceil() as usize;
     let last = ((tl.rest_s + tl.reach_s + tl.hold_s) / frame_time_s).floor() as usize;
