@@ -11,7 +11,7 @@ use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 15] = [
+pub const TAKE_NAMES: [&str; 16] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -27,6 +27,7 @@ pub const TAKE_NAMES: [&str; 15] = [
     "crouch_hand_on_floor",
     "pinch",
     "walk",
+    "hand_touches_foot",
 ];
 
 /// One take's script.
@@ -245,6 +246,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     });
     // 15. Walk: see `takes::walk`.
     v.push(sc("walk", TakeKind::Locomotion, Vec::new(), vec![(R::SoleL, Other::Floor), (R::SoleR, Other::Floor)]));
+    // 16. Crouch and touch the top of the right foot with the right palm.
+    v.push(Script {
+        motion: BodyMotion { crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M, back_m: 0.15, lean_rad: 1.8 },
+        timeline: Timeline { reach_s: 1.2, release_s: 1.2, ..tl },
+        ..sc(
+            "hand_touches_foot",
+            TakeKind::SelfContact,
+            vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::FootR, Vec3::new(0.0, 0.1, 0.03)), Vec3::new(0.0, 0.0, 1.0), Vec3::new(-0.4, 0.0, -0.2))],
+            vec![pair(R::PalmR, R::FootR)],
+        )
+    });
     v
 }
 
