@@ -52,7 +52,9 @@ pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
         "\n## Takes (`takes/`)\n\nMotions on the performer (1.72 m) at 90 Hz: rest → reach → hold → release → rest. \
          `{name}.bvh` is the motion (metres, ZXY rotations); `{name}.contacts.json` is its ground truth \
          (format `selftouch-contacts` version 1, documented in `selftouch::generate::takes`): the contacts measured on \
-         the skinned performer mesh per frame (distance ≤ 3 mm).\n\n\
+         the skinned performer mesh per frame (distance ≤ 3 mm). Only the scripted region pairs are measured. \
+         For `walk` the \"hold\" is the walking phase (soles on the floor while planted). Not generated yet: \
+         `arms_crossed`, `interlaced_fingers`, `hand_on_knee`.\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {

@@ -5,6 +5,17 @@
 //! small deterministic secondary motion (hip sway and weight shift,
 //! breathing on the spine, head drift) so no take is static.
 //!
+//! Takes ([`TAKE_NAMES`]): reach takes (see [`reach`]) for `hand_on_belly`,
+//! `clap`, `shush`, `palms_pressed`, `hands_on_hips`,
+//! `fingertip_to_fingertip`, `hand_over_mouth`, `hand_on_opposite_shoulder`,
+//! `scratch_head`, `wave` (control, no contact), `hand_near_ear` (held 3 cm
+//! from the ear, no contact), `hand_touches_foot` (crouching with the
+//! trunk leaning), `crouch_hand_on_floor` (floor
+//! contact), `pinch` (thumb finger IK onto the curled index); and `walk`
+//! ([`walk`], four steps with planted feet). Not generated yet:
+//! `arms_crossed`, `interlaced_fingers`, `hand_on_knee` (the correction
+//! oscillated on the curved knee: the hand jumped between frames).
+//!
 //! Each take comes with its ground truth, a [`Contacts`] document, decided
 //! from *measured* mesh distances (see [`measure`]): a scripted region pair
 //! is in contact in a frame when the smallest vertex–triangle distance
@@ -236,6 +247,17 @@ mod tests {
         let t = generate_take(&body, &name).unwrap().unwrap();
         let index = RegionIndex::new(&body);
         let mut sk = Skinner::new(&body);
+        let mut prev: Option<Vec<glam::Affine3A>> = None;
+        for (f, pose) in t.take.frames.iter().enumerate() {
+            let w = pose::fk(&body, pose);
+            if let Some(pw) = &prev {
+                let (jmax, v) = (0..w.len()).map(|i| (i, glam::Vec3::from(w[i].translation).distance(glam::Vec3::from(pw[i].translation)) * FRAME_RATE_HZ)).max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                if v > 1.0 {
+                    println!("frame {f}: joint {} at {v} m/s", body.avatar.skeleton.names[jmax]);
+                }
+            }
+            prev = Some(w);
+        }
         for (f, pose) in t.take.frames.iter().enumerate().step_by(6) {
             let p = sk.pose(&body, pose).unwrap().positions_ws;
             let w = pose::fk(&body, pose);

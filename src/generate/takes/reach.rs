@@ -245,8 +245,15 @@ fn frame(
         };
         let base = p.clone();
         place(&mut p, st.offset_m);
-        if let (true, Some(want)) = (hold, g.gap_m) {
-            for _ in 0..max_iter {
+        // In the hold the gap is driven to `want`; just before and after it
+        // (s ≥ 0.95) it is only pushed out when closer than `want`, so the
+        // approach and release never penetrate. The best offset seen is kept
+        // when the iteration does not converge (curved surfaces can make the
+        // signed gap jump between touching and penetrating points).
+        let near = s >= 0.95 && !matches!(g.aim, Aim::Free(..));
+        if let (true, Some(want)) = (hold || near, g.gap_m) {
+            let mut best = (f32::INFINITY, st.offset_m);
+            for it in 0..=max_iter {
                 let posed = skinner.pose(body, &p)?;
                 let gap = match g.aim {
                     Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws).map_or(0.0, |(_, y)| y),
@@ -254,10 +261,16 @@ fn frame(
                     Aim::Free(..) => want,
                 };
                 let err = gap - want;
+                if !hold && err >= 0.0 {
+                    break;
+                }
+                if err.abs() < best.0 {
+                    best = (err.abs(), st.offset_m);
+                }
                 if err.abs() < 0.0004 {
                     break;
                 }
-                st.offset_m -= err;
+                st.offset_m = if it == max_iter { best.1 } else { st.offset_m - err };
                 p = base.clone();
                 place(&mut p, st.offset_m);
             }

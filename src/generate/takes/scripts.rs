@@ -11,7 +11,7 @@ use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 16] = [
+pub const TAKE_NAMES: [&str; 15] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -23,7 +23,6 @@ pub const TAKE_NAMES: [&str; 16] = [
     "scratch_head",
     "wave",
     "hand_near_ear",
-    "hand_on_knee",
     "crouch_hand_on_floor",
     "pinch",
     "walk",
@@ -197,16 +196,6 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         vec![HandGoal { gap_m: Some(0.03), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::EarR, -Vec3::X * 0.1), Vec3::new(0.0, 1.0, 0.2), Vec3::new(-0.4, -0.3, 0.0)) }],
         vec![pair(R::PalmR, R::EarR)],
     ));
-    // 12. Hand on the knee: knees bent, trunk leaning forward, left palm on the left knee.
-    v.push(Script {
-        motion: BodyMotion { crouch_m: 0.33, back_m: 0.1, lean_rad: 0.8 },
-        ..sc(
-            "hand_on_knee",
-            TakeKind::SelfContact,
-            vec![goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::KneeL, Vec3::new(0.0, 0.03, 0.2)), Vec3::new(0.0, -0.3, 1.0), Vec3::new(0.4, 0.0, -0.2))],
-            vec![pair(R::PalmL, R::KneeL)],
-        )
-    });
     // 13. Crouch with the right palm flat on the floor in front.
     let hips_y = body.layout.joint(HumanBone::Hips).y;
     v.push(Script {
