@@ -96,8 +96,10 @@ pub struct Report {
     pub facing: Option<String>,
     /// Facing as a unit vector (world, horizontal).
     pub facing_vector: Option<[f32; 3]>,
-    /// Estimated standing height, metres.
+    /// Estimated standing height from the skeleton, metres.
     pub standing_height_m: Option<f32>,
+    /// Height of the meshes in the bind pose (highest minus lowest vertex), metres.
+    pub mesh_height_m: Option<f32>,
     /// Mesh statistics (avatars only).
     pub mesh: Option<MeshReport>,
     /// Takes in the file (a BVH or VRMA has one; a glTF one per animation).
@@ -172,6 +174,7 @@ fn empty(file: &str, kind: &'static str, format: String) -> Report {
         facing: None,
         facing_vector: None,
         standing_height_m: None,
+        mesh_height_m: None,
         mesh: None,
         takes: Vec::new(),
         warnings: Vec::new(),
@@ -198,6 +201,8 @@ pub fn avatar_report(file: &str, avatar: &Avatar, overrides: Option<&MapOverride
         materials: avatar.materials.len(),
         images: avatar.images.len(),
     });
+    let (lo, hi) = m.iter().flat_map(|x| x.positions.iter()).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    r.mesh_height_m = (hi > lo).then_some(hi - lo);
     r.takes = avatar.animations.iter().map(take_report).collect();
     r.warnings = avatar.warnings.iter().map(|w| w.to_string()).collect();
     r
@@ -268,8 +273,14 @@ impl Report {
         if let Some(f) = &self.facing {
             let _ = writeln!(s, "facing:          {f}");
         }
-        if let Some(h) = self.standing_height_m {
-            let _ = writeln!(s, "standing height: {h:.2} m");
+        match (self.standing_height_m, self.mesh_height_m) {
+            (Some(h), Some(m)) => {
+                let _ = writeln!(s, "standing height: {h:.2} m from the skeleton, {m:.2} m from the mesh");
+            }
+            (Some(h), None) => {
+                let _ = writeln!(s, "standing height: {h:.2} m from the skeleton");
+            }
+            _ => {}
         }
         if let Some(m) = &self.mesh {
             let _ = writeln!(
