@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod avatar;
+pub mod calibrate;
 pub mod egocentric;
 pub mod error;
 pub mod filter;

@@ -1,0 +1,639 @@
+//! Fitting the coarse body surface to an avatar's mesh
+//! ([`calibrate_avatar`]) and the performer's calibration
+//! ([`calibrate_performer`]).
+//!
+//! # Method
+//! Start from [`BodyModel::from_skeleton_anthropometric`] (topology, bones,
+//! frames, targets) and move geometry onto the mesh, in the bind pose, using
+//! only vertices *owned* by a bone (largest skin weight ≥ 0.5 on it; see
+//! `parts`), so skirts, hair and props skinned to their own joints stay out:
+//! - **Capsules** (limbs and finger segments): radius = the
+//!   [`LIMB_RADIUS_QUANTILE`] (65th percentile) of the distances of the
+//!   bone's vertices to the capsule axis, over the vertices whose projection
+//!   falls on the segment (limbs: the middle 80 % of it, away from the joint
+//!   bulges; fingers: all of it). A distal finger segment also gets its tip
+//!   from the mesh (98th percentile of the projections along its axis) and
+//!   its fingertip target is moved to stay on the capsule's pad. Fewer than
+//!   [`MIN_VERTICES`] vertices: the anthropometric radius is kept and flagged.
+//! - **Head sphere**: algebraic least-squares sphere through the head's
+//!   vertices (head, jaw, eyes), refitted once without the 20 % worst
+//!   residuals; radius = 60th percentile of the distances to its centre.
+//! - **Face**: from the head triangles, lines cast along the body's forward
+//!   (`rest::facing`) relative to the fitted sphere (centre `c`, radius
+//!   `R`): nose tip = the front-most hit of 9 lines at `c − (0.05…0.61)·R·up`;
+//!   temples = front hits at `c ± 0.65R·left + 0.1R·up`; jaw corners at
+//!   `c ± 0.55R·left − 0.6R·up`. A missed line puts the anchor on the sphere.
+//! - **Trunk**: for each anchor, on the torso's triangles (hips, spine,
+//!   chest, upper chest, neck, shoulders), at the anchor's height through
+//!   its bone's joint: the half-width from a sideways line (anchor at 0.8 of
+//!   it; not at the shoulder levels F0/B0, where the line runs into the
+//!   shoulder), then the depth as the mean front-most (back-most) hit of 4
+//!   lines along ±forward spread from the centre line to the anchor (the
+//!   chord that fits the band best along that level, so a belly pushes the
+//!   band out by ~75 % of its bulge).
+//! - **Palms**: in the hand's canonical frame (normal = the canonical
+//!   T-pose's palm-down `−Y` carried back to the rig by
+//!   [`crate::skeleton::rest::RestFrames`]), each palm anchor is raised to
+//!   the 90th percentile of the palm-side heights of the hand's vertices
+//!   (hand, thumb metacarpal and proximal phalanges) within `0.3 ×` palm
+//!   length of it in the palm plane; the dorsum target drops to the 10th
+//!   percentile (the back of the hand); palm targets follow their anchors.
+//! - **Soles**: from the foot and toe vertices: sole height = their 2nd
+//!   percentile `y`; heel and toe extents along the foot; heel anchors at
+//!   10 % of the foot length, ball anchors at the toe joint; half-widths =
+//!   0.85 × the 90th percentile of the vertices' medial/lateral offsets in a
+//!   band around each. Sole targets follow; leg length and sacrum height are
+//!   recomputed from the new heels.
+//!
+//! Every fitted value is sanity-checked (finite, positive, within a factor
+//! of the anthropometric value) and falls back with a note otherwise.
+//! Triangles are re-wound outward, τ is recomputed and the model validated.
+
+use std::collections::BTreeMap;
+
+use glam::{Affine3A, Vec3};
+
+use super::parts::{line_hits, quantile, Soup};
+use super::{AssetKey, Calibration, ElementFit, FitSource, HashOf, Subject};
+use crate::avatar::Avatar;
+use crate::egocentric::layout::{self, BodyPart, ANCHORS, ELEMENTS, ELEMENT_COUNT};
+use crate::egocentric::{BodyModel, Measurements};
+use crate::error::{Error, Result};
+use crate::geometry::TriangleBvh;
+use crate::skeleton::rest::{self, RestFrames};
+use crate::skeleton::{Digit, HumanBone, HumanoidMap, Side, Skeleton};
+use crate::surface::ElementKind;
+
+/// Percentile (as a fraction) of vertex–axis distances taken as a capsule's
+/// radius: above the median so the capsule encloses most of the limb, below
+/// the top so folds, buttons and a stray strap don't inflate it.
+pub const LIMB_RADIUS_QUANTILE: f32 = 0.65;
+/// Minimum number of owned vertices for fitting an element to the mesh.
+pub const MIN_VERTICES: usize = 8;
+
+use HumanBone as B;
+const TORSO: [HumanBone; 7] = [B::Hips, B::Spine, B::Chest, B::UpperChest, B::Neck, B::LeftShoulder, B::RightShoulder];
+const HEAD: [HumanBone; 4] = [B::Head, B::Jaw, B::LeftEye, B::RightEye];
+
+fn pick(side: Side, l: HumanBone) -> HumanBone {
+    if side == Side::Left { l } else { l.mirror() }
+}
+
+struct Fitter<'a> {
+    body: BodyModel,
+    soup: Soup,
+    world: Vec<Affine3A>,
+    inv: Vec<Affine3A>,
+    map: &'a HumanoidMap,
+    skeleton: &'a Skeleton,
+    forward: Vec3,
+    left: Vec3,
+    fits: Vec<ElementFit>,
+    /// Per anchor: fitted to the mesh.
+    anchor_fitted: Vec<bool>,
+    /// Palm normal (world, rest) per side, left first.
+    palm_normal: [Vec3; 2],
+    notes: Vec<String>,
+}
+
+impl Fitter<'_> {
+    fn pos(&self, j: usize) -> Vec3 {
+        self.world[j].translation.into()
+    }
+    fn anchor_ws(&self, k: usize) -> Vec3 {
+        self.world[self.body.anchor_joint[k] as usize].transform_point3(self.body.anchor_offset_ls[k])
+    }
+    fn set_anchor_ws(&mut self, k: usize, p: Vec3) {
+        self.body.anchor_offset_ls[k] = self.inv[self.body.anchor_joint[k] as usize].transform_point3(p);
+        self.anchor_fitted[k] = true;
+    }
+    fn target_ws(&self, slot: usize) -> Vec3 {
+        self.world[self.body.target_joint[slot] as usize].transform_point3(self.body.target_offset_ls[slot])
+    }
+    fn set_target_ws(&mut self, slot: usize, p: Vec3) {
+        self.body.target_offset_ls[slot] = self.inv[self.body.target_joint[slot] as usize].transform_point3(p);
+    }
+    fn joint_of(&self, b: HumanBone) -> Option<usize> {
+        self.map.joint(b).filter(|&j| j < self.skeleton.len())
+    }
+
+    fn capsules(&mut self) {
+        for k in 0..self.body.capsule_layout.len() {
+            let id = self.body.capsule_layout[k] as usize;
+            let Some(bone) = ELEMENTS[id].bone else { continue };
+            let m = self.world[self.body.capsule_joint[k] as usize];
+            let (a, b) = (m.transform_point3(self.body.capsule_a_ls[k]), m.transform_point3(self.body.capsule_b_ls[k]));
+            let axis = b - a;
+            let len2 = axis.length_squared();
+            let verts = self.soup.vertices_of(&[bone]);
+            let finger = bone.finger();
+            let (t0, t1) = if finger.is_some() { (0.0, 1.0) } else { (0.1, 0.9) };
+            let mut d: Vec<f32> = if len2 > 0.0 {
+                verts
+                    .iter()
+                    .filter_map(|p| {
+                        let t = (*p - a).dot(axis) / len2;
+                        (t0..=t1).contains(&t).then(|| p.distance(a + axis * t))
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let old_r = self.body.capsule_radius[k];
+            if d.len() < MIN_VERTICES {
+                self.fits[id].note = Some(format!("{} vertices on the segment (< {MIN_VERTICES}): anthropometric radius", d.len()));
+                continue;
+            }
+            let r = quantile(&mut d, LIMB_RADIUS_QUANTILE).unwrap_or(0.0);
+            if !(r.is_finite() && r > 0.05 * old_r && r < 8.0 * old_r) {
+                self.fits[id].note = Some(format!("fitted radius {r:.4} m implausible (anthropometric {old_r:.4} m): kept"));
+                continue;
+            }
+            let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
+            self.body.capsule_radius[k] = r;
+            self.fits[id] = ElementFit { source: FitSource::Mesh, radius: Some(r), residual: Some(rms), vertices: d.len(), ..self.fits[id].clone() };
+            if let Some((side, digit, 2)) = finger {
+                self.fit_fingertip(k, side, digit, a, b, old_r, &verts, r);
+            }
+        }
+    }
+
+    /// Distal segment `k`: tip from the mesh, then the fingertip pad target
+    /// moved to the new capsule (same pad direction, 3/4 along, on the surface).
+    #[allow(clippy::too_many_arguments)]
+    fn fit_fingertip(&mut self, k: usize, side: Side, digit: Digit, a: Vec3, b: Vec3, old_r: f32, verts: &[Vec3], r: f32) {
+        let dir = (b - a).normalize_or_zero();
+        if dir == Vec3::ZERO {
+            return;
+        }
+        let mut proj: Vec<f32> = verts
+            .iter()
+            .filter_map(|p| {
+                let s = (*p - a).dot(dir);
+                (s >= 0.0 && p.distance(a + dir * s) < 2.0 * r).then_some(s)
+            })
+            .collect();
+        let old_len = a.distance(b);
+        let mut new_b = b;
+        if let Some(tip) = quantile(&mut proj, 0.98) {
+            let len = tip - r;
+            if len > 0.3 * old_len && len < 3.0 * (old_len + old_r) {
+                new_b = a + dir * len;
+                let j = self.body.capsule_joint[k] as usize;
+                self.body.capsule_b_ls[k] = self.inv[j].transform_point3(new_b);
+            }
+        }
+        if let Some(slot) = self.body.target_slot(layout::fingertip(side, digit)) {
+            let t = self.target_ws(slot);
+            let on_axis = a + (b - a) * 0.75;
+            let pad = crate::surface::perpendicular_unit(t - on_axis, dir);
+            self.set_target_ws(slot, a + (new_b - a) * 0.75 + pad * r);
+        }
+    }
+
+    fn head(&mut self) -> (Vec3, f32) {
+        let hj = self.body.head_joint as usize;
+        let c0 = self.world[hj].transform_point3(self.body.head_center_ls);
+        let r0 = self.body.head_radius;
+        let verts = self.soup.vertices_of(&HEAD);
+        let id = layout::HEAD;
+        if verts.len() < 4 * MIN_VERTICES {
+            self.fits[id].note = Some(format!("{} head vertices: anthropometric sphere", verts.len()));
+            return (c0, r0);
+        }
+        let Some(c) = fit_sphere(&verts) else {
+            self.fits[id].note = Some("head vertices are degenerate: anthropometric sphere".into());
+            return (c0, r0);
+        };
+        let mut d: Vec<f32> = verts.iter().map(|p| p.distance(c)).collect();
+        let r = quantile(&mut d, 0.6).unwrap_or(0.0);
+        if !(r.is_finite() && r > 0.2 * r0 && r < 6.0 * r0 && c.distance(self.pos(hj)) < 3.0 * r) {
+            self.fits[id].note = Some(format!("fitted head sphere (r {r:.3} m) implausible: anthropometric sphere"));
+            return (c0, r0);
+        }
+        let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
+        self.body.head_center_ls = self.inv[hj].transform_point3(c);
+        self.body.head_radius = r;
+        self.fits[id] = ElementFit { source: FitSource::Mesh, radius: Some(r), residual: Some(rms), vertices: d.len(), ..self.fits[id].clone() };
+        (c, r)
+    }
+
+    fn face(&mut self, c: Vec3, r: f32) {
+        let tris = self.soup.triangles_of(&HEAD);
+        let (f, l, up) = (self.forward, self.left, Vec3::Y);
+        let front = |o: Vec3| line_hits(&self.soup.positions, &tris, o, f).into_iter().reduce(f32::max).map(|t| o + f * t);
+        let on_sphere = |o: Vec3| o + f * (r * r - (o - c).length_squared()).max(0.0).sqrt();
+        let nose = (0..9).filter_map(|s| front(c - up * (r * (0.05 + 0.07 * s as f32)))).max_by(|a, b| a.dot(f).total_cmp(&b.dot(f)));
+        let mut placed = vec![(layout::ANCHOR_NOSE, nose, c - up * (0.3 * r))];
+        for side in Side::BOTH {
+            let sx = side.sign();
+            let o = c + l * (sx * 0.65 * r) + up * (0.1 * r);
+            placed.push((layout::anchor_temple(side), front(o), o));
+            let o = c + l * (sx * 0.55 * r) - up * (0.6 * r);
+            placed.push((layout::anchor_jaw(side), front(o), o));
+        }
+        for (k, hit, o) in placed {
+            match hit {
+                Some(p) => self.set_anchor_ws(k, p),
+                None => {
+                    self.set_anchor_ws(k, on_sphere(o));
+                    self.anchor_fitted[k] = false;
+                    self.notes.push(format!("face anchor {} missed the head mesh: placed on the head sphere", ANCHORS[k].name));
+                }
+            }
+        }
+    }
+
+    fn trunk(&mut self) {
+        let tris = self.soup.triangles_of(&TORSO);
+        let (f, l) = (self.forward, self.left);
+        let positions = std::mem::take(&mut self.soup.positions);
+        let hits = |o: Vec3, d: Vec3| line_hits(&positions, &tris, o, d);
+        let mut missed = Vec::new();
+        for side in Side::BOTH {
+            let sx = side.sign();
+            let levels = (0..5).map(|lvl| (layout::anchor_front(lvl, side), lvl == 0, 1.0)).chain((0..4).map(|lvl| (layout::anchor_back(lvl, side), lvl == 0, -1.0)));
+            for (k, shoulder, out) in levels.collect::<Vec<_>>() {
+                let p = self.anchor_ws(k);
+                let j = self.body.anchor_joint[k] as usize;
+                let centre = self.pos(j) + Vec3::Y * (p.y - self.pos(j).y);
+                let mut x = (p - centre).dot(l);
+                if !shoulder {
+                    let w = hits(centre, l * sx).into_iter().reduce(f32::max).unwrap_or(-1.0);
+                    if w > 0.0 && 0.8 * w > 0.5 * x.abs() && 0.8 * w < 2.0 * x.abs() {
+                        x = sx * 0.8 * w;
+                    }
+                }
+                let depths: Vec<f32> = (0..4)
+                    .filter_map(|s| hits(centre + l * (x * s as f32 / 3.0), f * out).into_iter().reduce(f32::max))
+                    .collect();
+                if depths.len() < 2 {
+                    missed.push(ANCHORS[k].name);
+                    continue;
+                }
+                let depth = depths.iter().sum::<f32>() / depths.len() as f32;
+                let old = (p - centre).dot(f * out);
+                if !(depth.is_finite() && depth.abs() < 4.0 * old.abs().max(0.05)) {
+                    missed.push(ANCHORS[k].name);
+                    continue;
+                }
+                self.set_anchor_ws(k, centre + l * x + f * (out * depth));
+            }
+        }
+        self.soup.positions = positions;
+        if !missed.is_empty() {
+            self.notes.push(format!("trunk anchors off the torso mesh (anthropometric): {}", missed.join(", ")));
+        }
+    }
+
+    fn palms(&mut self) -> Result<()> {
+        let frames = RestFrames::new(self.skeleton, self.map)?;
+        for side in Side::BOTH {
+            let hand = pick(side, B::LeftHand);
+            let Some(hj) = self.joint_of(hand) else { continue };
+            let n_ls = frames.canonical_rest(hand).inverse() * Vec3::NEG_Y;
+            let n = self.world[hj].transform_vector3(n_ls).normalize_or(Vec3::NEG_Y);
+            let mut bones = vec![hand, pick(side, B::LeftThumbMetacarpal)];
+            bones.extend(Digit::ALL.iter().skip(1).map(|&d| HumanBone::finger_bone(side, d, 0)));
+            let verts = self.soup.vertices_of(&bones);
+            let wrist = self.pos(hj);
+            let ids = layout::anchors_palm(side);
+            let [wl, wt, im, lm] = ids.map(|k| self.anchor_ws(k));
+            let rho = 0.3 * ((im + lm) * 0.5).distance((wl + wt) * 0.5);
+            let plane = |p: Vec3| p - n * (p - wrist).dot(n);
+            let height = |at: Vec3, q: f32| -> Option<f32> {
+                let at = plane(at);
+                let mut h: Vec<f32> = verts.iter().filter(|v| plane(**v).distance(at) < rho).map(|v| (*v - wrist).dot(n)).collect();
+                (h.len() >= 4).then(|| quantile(&mut h, q)).flatten()
+            };
+            let mut fitted = 0;
+            for (k, p) in ids.into_iter().zip([wl, wt, im, lm]) {
+                if let Some(h) = height(p, 0.9) {
+                    self.set_anchor_ws(k, plane(p) + n * h);
+                    fitted += 1;
+                }
+            }
+            if fitted < 4 {
+                self.notes.push(format!("{} palm: {} of 4 anchors on the mesh", side.name(), fitted));
+            }
+            let [wl, wt, im, lm] = ids.map(|k| self.anchor_ws(k));
+            let [tp, ti, tl] = layout::palm_targets(side);
+            for (j, p) in [(tp, (wl + wt) * 0.5), (ti, im), (tl, lm)] {
+                if let Some(s) = self.body.target_slot(j) {
+                    self.set_target_ws(s, p);
+                }
+            }
+            if let Some(s) = self.body.target_slot(layout::dorsum_target(side)) {
+                let t = self.target_ws(s);
+                if let Some(h) = height(t, 0.1) {
+                    self.set_target_ws(s, plane(t) + n * h);
+                }
+            }
+            for e in layout::palm(side) {
+                self.fits[e].vertices = verts.len();
+            }
+            self.palm_normal[layout::side_index(side)] = n;
+        }
+        Ok(())
+    }
+
+    fn soles(&mut self) {
+        for side in Side::BOTH {
+            let foot = pick(side, B::LeftFoot);
+            let Some(fj) = self.joint_of(foot) else { continue };
+            let verts = self.soup.vertices_of(&[foot, pick(side, B::LeftToes)]);
+            if verts.len() < 4 * MIN_VERTICES {
+                self.notes.push(format!("{} foot: {} vertices, anthropometric sole", side.name(), verts.len()));
+                continue;
+            }
+            let ids = layout::anchors_sole(side);
+            let [hi, ho, bi, bo] = ids.map(|k| self.anchor_ws(k));
+            let ankle = self.pos(fj);
+            let h = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
+            let fwd = h((bi + bo) * 0.5 - (hi + ho) * 0.5).normalize_or(self.forward);
+            let med = h(hi - ho).normalize_or(-self.left * side.sign());
+            let mut ys: Vec<f32> = verts.iter().map(|v| v.y).collect();
+            let mut fs: Vec<f32> = verts.iter().map(|v| (*v - ankle).dot(fwd)).collect();
+            let sole_y = quantile(&mut ys, 0.02).unwrap_or(ankle.y);
+            let heel_f = quantile(&mut fs, 0.02).unwrap_or(0.0);
+            let toe_f = quantile(&mut fs, 0.98).unwrap_or(0.0);
+            let len = toe_f - heel_f;
+            if !(len > 0.0 && sole_y <= ankle.y) {
+                self.notes.push(format!("{} foot: degenerate vertices, anthropometric sole", side.name()));
+                continue;
+            }
+            let f_heel = heel_f + 0.1 * len;
+            let f_ball = match self.joint_of(pick(side, B::LeftToes)) {
+                Some(t) => (self.pos(t) - ankle).dot(fwd).clamp(heel_f + 0.5 * len, toe_f - 0.05 * len),
+                None => heel_f + 0.72 * len,
+            };
+            let widths = |fx: f32, old_in: f32, old_out: f32| -> (f32, f32) {
+                let band: Vec<f32> = verts.iter().filter(|v| ((**v - ankle).dot(fwd) - fx).abs() < 0.12 * len).map(|v| (*v - ankle).dot(med)).collect();
+                let mut a: Vec<f32> = band.clone();
+                let mut b: Vec<f32> = band.iter().map(|x| -x).collect();
+                let (wi, wo) = (quantile(&mut a, 0.9).unwrap_or(-1.0), quantile(&mut b, 0.9).unwrap_or(-1.0));
+                (if wi > 0.0 { 0.85 * wi } else { old_in }, if wo > 0.0 { 0.85 * wo } else { old_out })
+            };
+            let m_of = |p: Vec3| (p - ankle).dot(med);
+            let (hin, hout) = widths(f_heel, m_of(hi), -m_of(ho));
+            let (bin, bout) = widths(f_ball, m_of(bi), -m_of(bo));
+            let at = |fx: f32, m: f32| {
+                let p = ankle + fwd * fx + med * m;
+                Vec3::new(p.x, sole_y, p.z)
+            };
+            let new = [at(f_heel, hin), at(f_heel, -hout), at(f_ball, bin), at(f_ball, -bout)];
+            for (k, p) in ids.into_iter().zip(new) {
+                self.set_anchor_ws(k, p);
+            }
+            let [th, tbi, tbo] = layout::sole_targets(side);
+            for (j, p) in [(th, (new[0] + new[1]) * 0.5), (tbi, new[2]), (tbo, new[3])] {
+                if let Some(s) = self.body.target_slot(j) {
+                    self.set_target_ws(s, p);
+                }
+            }
+            for e in layout::sole(side) {
+                self.fits[e].vertices = verts.len();
+            }
+        }
+    }
+}
+
+/// Centre of the algebraic least-squares sphere through `points`
+/// (minimises Σ(|p − c|² − r²)², linear in `(c, r² − |c|²)`), refitted once
+/// without the 20 % of points farthest from the first sphere. `None` when
+/// the points are degenerate (fewer than 4, or coplanar).
+fn fit_sphere(points: &[Vec3]) -> Option<Vec3> {
+    fn solve(points: &[Vec3], mean: Vec3) -> Option<(Vec3, f32)> {
+        let mut m = glam::DMat4::ZERO;
+        let mut v = glam::DVec4::ZERO;
+        for p in points {
+            let q = (*p - mean).as_dvec3();
+            let row = glam::DVec4::new(2.0 * q.x, 2.0 * q.y, 2.0 * q.z, 1.0);
+            m += glam::DMat4::from_cols(row * row.x, row * row.y, row * row.z, row * row.w);
+            v += row * q.length_squared();
+        }
+        if points.len() < 4 || m.determinant().abs() < 1e-18 {
+            return None;
+        }
+        let u = m.inverse() * v;
+        let c = glam::DVec3::new(u.x, u.y, u.z);
+        let r2 = u.w + c.length_squared();
+        (r2 > 0.0 && c.is_finite()).then(|| (c.as_vec3() + mean, r2.sqrt() as f32))
+    }
+    let mean = points.iter().copied().sum::<Vec3>() / points.len().max(1) as f32;
+    let (c, r) = solve(points, mean)?;
+    let mut res: Vec<f32> = points.iter().map(|p| (p.distance(c) - r).abs()).collect();
+    let cut = quantile(&mut res, 0.8)?;
+    let kept: Vec<Vec3> = points.iter().copied().filter(|p| (p.distance(c) - r).abs() <= cut).collect();
+    Some(solve(&kept, mean).map_or(c, |(c, _)| c))
+}
+
+/// The initial report: present elements anthropometric, missing digits absent.
+fn initial_fits(body: &BodyModel) -> Vec<ElementFit> {
+    (0..ELEMENT_COUNT)
+        .map(|i| {
+            let e = &ELEMENTS[i];
+            let (source, radius) = match e.kind {
+                ElementKind::Triangle => (FitSource::Anthropometric, None),
+                ElementKind::Capsule => match body.capsule_slot(i) {
+                    Some(k) => (FitSource::Anthropometric, Some(body.capsule_radius[k])),
+                    None => (FitSource::Absent, None),
+                },
+                ElementKind::Sphere => (FitSource::Anthropometric, Some(body.head_radius)),
+            };
+            let note = (source == FitSource::Absent).then(|| "digit not in the skeleton".to_string());
+            ElementFit { id: i as u8, name: e.name.to_string(), source, radius, residual: None, vertices: 0, note }
+        })
+        .collect()
+}
+
+fn rms(v: &[f32]) -> f32 {
+    (v.iter().map(|x| x * x).sum::<f32>() / v.len().max(1) as f32).sqrt()
+}
+
+impl Fitter<'_> {
+    /// Re-winds every triangle outward (as the anthropometric builder does)
+    /// and reports the triangles: source, residual, vertex count.
+    fn finish_triangles(&mut self) {
+        let parts: Vec<(Vec<HumanBone>, fn(BodyPart) -> bool)> = vec![
+            (TORSO.to_vec(), |p| matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)),
+            (HEAD.to_vec(), |p| p == BodyPart::Face),
+            (vec![B::LeftHand, B::LeftThumbMetacarpal, B::LeftIndexProximal, B::LeftMiddleProximal, B::LeftRingProximal, B::LeftLittleProximal], |p| p == BodyPart::Palm(Side::Left)),
+            (vec![B::RightHand, B::RightThumbMetacarpal, B::RightIndexProximal, B::RightMiddleProximal, B::RightRingProximal, B::RightLittleProximal], |p| p == BodyPart::Palm(Side::Right)),
+            (vec![B::LeftFoot, B::LeftToes], |p| p == BodyPart::Sole(Side::Left)),
+            (vec![B::RightFoot, B::RightToes], |p| p == BodyPart::Sole(Side::Right)),
+        ];
+        for (bones, is_part) in parts {
+            let idx = self.soup.triangles_of(&bones);
+            let n_verts = self.soup.vertices_of(&bones).len();
+            let bvh = TriangleBvh::new(&self.soup.positions, &idx);
+            for t in 0..layout::TRIANGLE_COUNT {
+                let part = ELEMENTS[t].part;
+                if !is_part(part) {
+                    continue;
+                }
+                let out = match part {
+                    BodyPart::TrunkBack => -self.forward,
+                    BodyPart::Palm(s) => self.palm_normal[layout::side_index(s)],
+                    BodyPart::Sole(_) => Vec3::NEG_Y,
+                    _ => self.forward,
+                };
+                let [a, b, c] = self.body.triangle_anchors[t];
+                let [pa, pb, pc] = [a, b, c].map(|k| self.anchor_ws(k as usize));
+                if (pb - pa).cross(pc - pa).dot(out) < 0.0 {
+                    self.body.triangle_anchors[t] = [a, c, b];
+                }
+                let fitted = [a, b, c].iter().all(|&k| self.anchor_fitted[k as usize]);
+                if !fitted || bvh.is_empty() {
+                    self.fits[t].vertices = 0;
+                    if self.fits[t].note.is_none() && !fitted {
+                        self.fits[t].note = Some("some anchors not on the mesh: anthropometric".into());
+                    }
+                    continue;
+                }
+                let d: Vec<f32> = [pa, pb, pc, (pa + pb + pc) / 3.0].iter().filter_map(|p| bvh.closest_point(*p)).map(|h| h.distance()).collect();
+                self.fits[t].source = FitSource::Mesh;
+                self.fits[t].residual = Some(rms(&d));
+                self.fits[t].vertices = n_verts;
+            }
+        }
+    }
+
+    /// Leg length and sacrum height from the (new) heel anchors, as
+    /// [`BodyModel::from_skeleton_anthropometric`] defines them.
+    fn finish_lengths(&mut self) {
+        let heel = 0.25 * [Side::Left, Side::Right].iter().flat_map(|&s| layout::anchors_sole(s)[..2].to_vec()).map(|k| self.anchor_ws(k).y).sum::<f32>();
+        let p = |b: HumanBone| self.joint_of(b).map(|j| self.pos(j));
+        let leg = |u: HumanBone, k: HumanBone, f: HumanBone| -> Option<f32> { Some(p(u)?.distance(p(k)?) + p(k)?.distance(p(f)?) + p(f)?.y - heel) };
+        if let (Some(l), Some(r), Some(h)) = (leg(B::LeftUpperLeg, B::LeftLowerLeg, B::LeftFoot), leg(B::RightUpperLeg, B::RightLowerLeg, B::RightFoot), p(B::Hips)) {
+            let len = 0.5 * (l + r);
+            if len.is_finite() && len > 0.0 {
+                self.body.leg_length = len;
+                self.body.standing_sacrum_height = h.y - heel;
+            }
+        }
+    }
+}
+
+/// Bone name → joint name of `map` on `skeleton`.
+fn humanoid_names(skeleton: &Skeleton, map: &HumanoidMap) -> BTreeMap<String, String> {
+    HumanBone::ALL
+        .iter()
+        .filter_map(|&b| map.joint(b).filter(|&j| j < skeleton.len()).map(|j| (b.name().to_string(), skeleton.names[j].clone())))
+        .collect()
+}
+
+/// Vertices owned by humanoid bones below which a mesh counts as "not
+/// skinned to the humanoid" and the whole surface stays anthropometric.
+const MIN_OWNED_VERTICES: usize = 64;
+
+/// Calibrates `avatar` mapped by `map`: fits the coarse body surface to its
+/// mesh as the module docs describe, or, when it has no mesh skinned to the
+/// humanoid (fewer than 64 owned vertices, or no torso vertex), builds it
+/// from the skeleton and anthropometric ratios with `source:
+/// "anthropometric"`.
+///
+/// The asset key hashes the skeleton ([`super::skeleton_hash`],
+/// [`HashOf::Skeleton`]); callers that have the file replace it with the
+/// file's hash ([`Calibration::key_to_file`]).
+///
+/// Errors when `map` lacks a required bone or the rest pose is degenerate
+/// (as [`BodyModel::from_skeleton_anthropometric`]), or when the fitted model
+/// fails [`BodyModel::validate`] (a bug: reported, not panicked).
+pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibration> {
+    let sk = &avatar.skeleton;
+    let body = BodyModel::from_skeleton_anthropometric(sk, map, &Measurements::default())?;
+    let world = sk.rest_world_vec();
+    let inv = world.iter().map(|m| m.inverse()).collect();
+    let soup = Soup::new(avatar, map, &world);
+    let forward = rest::facing(sk, map);
+    let mut f = Fitter {
+        fits: initial_fits(&body),
+        anchor_fitted: vec![false; layout::ANCHOR_COUNT],
+        palm_normal: [Vec3::NEG_Y; 2],
+        body,
+        soup,
+        world,
+        inv,
+        map,
+        skeleton: sk,
+        forward,
+        left: Vec3::Y.cross(forward),
+        notes: Vec::new(),
+    };
+    let owned = f.soup.owned_count();
+    let torso = f.soup.vertices_of(&TORSO).len();
+    let mut source = FitSource::Mesh;
+    if owned < MIN_OWNED_VERTICES || torso == 0 {
+        source = FitSource::Anthropometric;
+        let why = if avatar.meshes.is_empty() { "no mesh".to_string() } else { format!("{owned} vertices owned by humanoid bones, {torso} on the torso") };
+        f.notes.push(format!("{why}: surface from the skeleton and anthropometric ratios"));
+        for e in &mut f.fits {
+            if e.source != FitSource::Absent {
+                e.note = Some("no mesh skinned to the humanoid".into());
+            }
+        }
+    } else {
+        // Palm normals as the anthropometric builder chose them, for windings
+        // when a hand has no mesh.
+        for side in Side::BOTH {
+            let [a, b, c] = f.body.triangle_anchors[layout::palm(side)[0]];
+            let [pa, pb, pc] = [a, b, c].map(|k| f.anchor_ws(k as usize));
+            f.palm_normal[layout::side_index(side)] = (pb - pa).cross(pc - pa).normalize_or(Vec3::NEG_Y);
+        }
+        f.capsules();
+        let (c, r) = f.head();
+        f.face(c, r);
+        f.trunk();
+        f.palms()?;
+        f.soles();
+        f.finish_triangles();
+        f.finish_lengths();
+    }
+    let standing_height = if source == FitSource::Mesh {
+        let (lo, hi) = f.soup.positions.iter().zip(&f.soup.bone).filter(|(_, &b)| b != super::parts::NO_BONE).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
+        hi - lo
+    } else {
+        rest::standing_height(sk, map)
+    };
+    let mut body = f.body;
+    body.compute_tau(sk);
+    body.validate().map_err(|e| Error::invalid(format!("calibration of '{}'", avatar.name), e.to_string()))?;
+    Ok(Calibration {
+        subject: Subject::Avatar,
+        source,
+        asset: AssetKey { name: avatar.name.clone(), sha256: super::skeleton_hash(sk), hash_of: HashOf::Skeleton },
+        joint_names: sk.names.clone(),
+        humanoid: humanoid_names(sk, map),
+        standing_height,
+        sacrum_height: body.standing_sacrum_height,
+        body,
+        elements: f.fits,
+        notes: f.notes,
+    })
+}
+
+/// The calibration of a performer: `skeleton` (rest pose as captured) plus
+/// anthropometric ratios scaled by its segment lengths, overridden by
+/// `measurements` where given ([`BodyModel::from_skeleton_anthropometric`]).
+/// Every element is [`FitSource::Anthropometric`]; the asset key hashes the
+/// skeleton and is named `"performer"` (rename `asset.name` as needed).
+///
+/// Errors as [`BodyModel::from_skeleton_anthropometric`] (a missing
+/// required bone, a non-positive measurement, a degenerate rest pose).
+pub fn calibrate_performer(skeleton: &Skeleton, map: &HumanoidMap, measurements: &Measurements) -> Result<Calibration> {
+    let body = BodyModel::from_skeleton_anthropometric(skeleton, map, measurements)?;
+    let elements = initial_fits(&body);
+    Ok(Calibration {
+        subject: Subject::Performer,
+        source: FitSource::Anthropometric,
+        asset: AssetKey { name: "performer".into(), sha256: super::skeleton_hash(skeleton), hash_of: HashOf::Skeleton },
+        joint_names: skeleton.names.clone(),
+        humanoid: humanoid_names(skeleton, map),
+        standing_height: measurements.height.unwrap_or_else(|| rest::standing_height(skeleton, map)),
+        sacrum_height: body.standing_sacrum_height,
+        body,
+        elements,
+        notes: Vec::new(),
+    })
+}
