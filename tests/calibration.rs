@@ -1,27 +1,308 @@
-//! Calibration of the generated presets and the shared avatars.
+//! Calibration (`selftouch::calibrate`) of the five generated presets and of
+//! every humanoid avatar of the shared data: elements present, radii within
+//! stated bounds, fitted girths against the generator's truth, the ogre's
+//! belly, the JSON document (round trip, hash, field-naming errors, golden
+//! file and versions), the rigid-mesh robot and the mesh-less VRM.
 
-use selftouch::calibrate::{calibrate_avatar, Calibration, FitSource};
-use selftouch::skeleton::map_humanoid;
-use selftouch::Avatar;
+use glam::Vec3;
+use selftouch::calibrate::{calibrate_avatar, calibrate_performer, Calibration, FitSource, HashOf};
+use selftouch::egocentric::layout::{self, ELEMENTS, FINGER_CAPSULE_BASE, HEAD};
+use selftouch::generate::{generate, GeneratedBody, Morphology, PRESETS};
+use selftouch::skeleton::{map_humanoid, HumanoidMap, Side};
+use selftouch::{Avatar, HumanBone};
 
-fn calibrate(avatar: &Avatar) -> Calibration {
+fn calibrate(avatar: &Avatar) -> (HumanoidMap, Calibration) {
     let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None).unwrap();
-    calibrate_avatar(avatar, &map).unwrap()
+    let c = calibrate_avatar(avatar, &map).unwrap_or_else(|e| panic!("{}: {e}", avatar.name));
+    (map, c)
 }
 
+fn preset(name: &str) -> GeneratedBody {
+    generate(&Morphology::preset(name).unwrap(), name).unwrap()
+}
+
+/// Hand length as the anthropometric model estimates it: twice the wrist →
+/// middle (else index, else first present) proximal joint distance.
+fn hand_length(avatar: &Avatar, map: &HumanoidMap, side: Side) -> Option<f32> {
+    let p = avatar.skeleton.rest_positions();
+    let wrist = p[map.joint(if side == Side::Left { HumanBone::LeftHand } else { HumanBone::RightHand })?];
+    let d = map.digits(side).into_iter().filter(|d| *d != selftouch::skeleton::Digit::Thumb).max_by_key(|d| (*d == selftouch::skeleton::Digit::Middle) as u8)?;
+    Some(2.0 * p[map.joint(HumanBone::finger_bone(side, d, 0))?].distance(wrist))
+}
+
+/// The checks every calibration must pass, with bounds scaled to the body:
+/// limb radii within 1–25 cm × (height / 1.75 m); finger radii within
+/// 1–12 % of the hand length (2–23 mm for a 19 cm hand); the head radius
+/// within 3–60 % of the height; capsules present exactly for the mapped
+/// digits; capsule axes inside the mesh's bounding box (1 cm margin).
+fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
+    let name = &avatar.name;
+    c.validate().unwrap();
+    let s = c.standing_height / 1.75;
+    let posed = c.body.posed(&avatar.skeleton.rest_world_vec());
+    let (lo, hi) = avatar.meshes.iter().flat_map(|m| &m.positions).fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| (l.min(*p), h.max(*p)));
+    for e in &c.elements {
+        let i = e.id as usize;
+        if let selftouch::egocentric::layout::BodyPart::Finger(side, digit, _) = ELEMENTS[i].part {
+            let present = map.digits(side).contains(&digit);
+            assert_eq!(e.source != FitSource::Absent, present, "{name}: {} present = {present}", e.name);
+            if present {
+                let hl = hand_length(avatar, map, side).unwrap();
+                let r = e.radius.unwrap();
+                assert!(r > 0.01 * hl && r < 0.12 * hl, "{name}: {} radius {r} vs hand {hl}", e.name);
+            }
+        } else {
+            assert_ne!(e.source, FitSource::Absent, "{name}: {}", e.name);
+        }
+        if (26..FINGER_CAPSULE_BASE).contains(&i) {
+            let r = e.radius.unwrap();
+            assert!(r > 0.01 * s && r < 0.25 * s, "{name}: {} radius {r} (scale {s})", e.name);
+        }
+        if i >= 26 && i < HEAD && e.source != FitSource::Absent && !avatar.meshes.is_empty() {
+            let cap = &posed.capsules[i - 26];
+            for p in [cap.a(), cap.b()] {
+                assert!(p.cmpge(lo - 0.01).all() && p.cmple(hi + 0.01).all(), "{name}: {} axis end {p} outside the mesh box {lo}..{hi}", e.name);
+            }
+        }
+    }
+    let hr = c.body.head_radius;
+    assert!(hr > 0.03 * c.standing_height && hr < 0.6 * c.standing_height, "{name}: head radius {hr}");
+}
+
+/// On the generated presets every element is fitted from the mesh (except
+/// where the report says why) and each tube's fitted radius is within 15 %
+/// of the generator's true mean radius (`segment_truth`): limbs and all 30
+/// finger segments.
 #[test]
-fn print_summaries() {
-    for p in selftouch::generate::PRESETS {
-        let g = selftouch::generate::generate(&selftouch::generate::Morphology::preset(p).unwrap(), p).unwrap();
-        let c = calibrate(&g.avatar);
+fn presets_fit_true_girths() {
+    for p in PRESETS {
+        let g = preset(p);
+        let (map, c) = calibrate(&g.avatar);
         print!("{}", c.summary());
+        check_common(&g.avatar, &map, &c);
         assert_eq!(c.source, FitSource::Mesh);
+        let mut worst = (0.0f32, "");
+        for e in &c.elements[26..HEAD] {
+            let bone = ELEMENTS[e.id as usize].bone.unwrap();
+            let truth = g.segment_truth(bone).unwrap().radius_m;
+            assert_eq!(e.source, FitSource::Mesh, "{p}: {} {:?}", e.name, e.note);
+            let err = (e.radius.unwrap() - truth).abs() / truth;
+            if err > worst.0 {
+                worst = (err, ELEMENTS[e.id as usize].name);
+            }
+            assert!(err < 0.15, "{p}: {} radius {} vs truth {truth}", e.name, e.radius.unwrap());
+        }
+        println!("  worst radius error {:.1} % ({})", worst.0 * 100.0, worst.1);
+        // Fewer than a handful of mesh fallbacks, and those have a note.
+        let fallbacks: Vec<_> = c.elements.iter().filter(|e| e.source == FitSource::Anthropometric).collect();
+        assert!(fallbacks.len() <= 4, "{p}: {} fallbacks", fallbacks.len());
+        assert!(fallbacks.iter().all(|e| e.note.is_some()));
     }
-    let Some(dir) = selftouch::shared_data_dir() else { return };
-    for f in std::fs::read_dir(dir.join("avatars")).unwrap() {
-        let f = f.unwrap().path();
-        if f.is_dir() { continue; }
-        let a = selftouch::io::read_avatar_path(&f).unwrap();
-        print!("{}", calibrate(&a).summary());
+}
+
+/// Forward offset (along the facing, from the hips joint) of the centroid of
+/// the belly band's triangles (front band 2: waist F2 → navel F3, triangles
+/// 4 and 5).
+fn belly_forward(g: &GeneratedBody, c: &Calibration) -> f32 {
+    let posed = c.body.posed(&g.avatar.skeleton.rest_world_vec());
+    let hips = g.layout.joint(HumanBone::Hips);
+    let mut sum = 0.0;
+    for t in [layout::trunk_front(2, 0), layout::trunk_front(2, 1)] {
+        let tri = &posed.triangles[t];
+        let centroid = (tri.a + tri.b + tri.c) / 3.0;
+        sum += (centroid - hips).z;
     }
+    sum / 2.0
+}
+
+/// The ogre's belly band sits ahead of the man's by about its belly size
+/// (0.16 m ± 30 %). Part of that is the ogre's deeper waist ((0.34 − 0.21)/2
+/// = 0.065 m), so the bump alone is also checked against the same ogre
+/// without a belly: the chord fit along the flank-to-flank level keeps
+/// ~75 % of the Gaussian bump (module docs of `calibrate::fit`), so the
+/// shift must be at least half the belly size and not more than it.
+#[test]
+fn ogre_belly_triangles_sit_on_the_belly() {
+    let man = preset("man");
+    let ogre = preset("ogre");
+    let (_, cm) = calibrate(&man.avatar);
+    let (_, co) = calibrate(&ogre.avatar);
+    let belly = ogre.morphology.belly_size_m;
+    let ahead = belly_forward(&ogre, &co) - belly_forward(&man, &cm);
+    println!("ogre belly band ahead of the man's by {ahead:.3} m (belly {belly} m)");
+    assert!((ahead - belly).abs() < 0.3 * belly, "{ahead} vs {belly}");
+    let mut flat = ogre.morphology.clone();
+    flat.belly_size_m = 0.0;
+    let flat = generate(&flat, "flat ogre").unwrap();
+    let (_, cf) = calibrate(&flat.avatar);
+    let bump = belly_forward(&ogre, &co) - belly_forward(&flat, &cf);
+    println!("bump alone: {bump:.3} m");
+    assert!(bump > 0.5 * belly && bump < belly, "{bump} vs {belly}");
+}
+
+/// Every humanoid avatar of the shared data calibrates and passes the
+/// common checks; files that are not humanoid (no mapping) are listed.
+#[test]
+fn shared_avatars_calibrate() {
+    let Some(dir) = selftouch::shared_data_dir() else {
+        println!("skipped: no shared data directory");
+        return;
+    };
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("avatars")).unwrap().chain(std::fs::read_dir(dir.join("avatars/conformance")).unwrap()).map(|f| f.unwrap().path()).filter(|p| p.is_file()).collect();
+    files.sort();
+    let mut done = 0;
+    for f in files {
+        let a = selftouch::io::read_avatar_path(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let Ok(map) = map_humanoid(&a.skeleton, &a.humanoid_hints, None) else {
+            println!("not humanoid, skipped: {}", f.display());
+            continue;
+        };
+        let c = calibrate_avatar(&a, &map).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        print!("{}", c.summary());
+        check_common(&a, &map, &c);
+        let back = Calibration::from_json(&c.to_json()).unwrap();
+        assert_eq!(back, c, "{}: JSON round trip", f.display());
+        done += 1;
+    }
+    assert!(done >= 8, "{done} avatars calibrated");
+}
+
+/// The debug robot is made of rigid boxes on its bone nodes: its limb
+/// capsules and head sphere are fitted from them (not anthropometric).
+#[test]
+fn debug_robot_calibrates_from_rigid_meshes() {
+    let Some(dir) = selftouch::shared_data_dir() else {
+        println!("skipped: no shared data directory");
+        return;
+    };
+    let a = selftouch::io::read_avatar_path(&dir.join("avatars/vrm-addon_debug_robot.vrm")).unwrap();
+    assert!(a.meshes.iter().all(|m| matches!(m.binding, selftouch::avatar::MeshBinding::Rigid { .. })));
+    let (_, c) = calibrate(&a);
+    assert_eq!(c.source, FitSource::Mesh);
+    for side in Side::BOTH {
+        for i in [layout::upper_arm(side), layout::forearm(side), layout::thigh(side), layout::shin(side)] {
+            let e = &c.elements[i];
+            assert_eq!(e.source, FitSource::Mesh, "{}: {:?}", e.name, e.note);
+            assert!(e.vertices >= 8);
+        }
+    }
+    assert_eq!(c.elements[HEAD].source, FitSource::Mesh);
+}
+
+/// `minimal.vrm` has no mesh: the calibration is anthropometric, flagged so
+/// overall and on every element, and still complete and valid.
+#[test]
+fn meshless_vrm_falls_back_to_anthropometric() {
+    let Some(dir) = selftouch::shared_data_dir() else {
+        println!("skipped: no shared data directory");
+        return;
+    };
+    let a = selftouch::io::read_avatar_path(&dir.join("avatars/conformance/vrm-addon_minimal.vrm")).unwrap();
+    assert!(a.meshes.is_empty());
+    let (map, c) = calibrate(&a);
+    assert_eq!(c.source, FitSource::Anthropometric);
+    assert!(c.notes.iter().any(|n| n.contains("no mesh")), "{:?}", c.notes);
+    assert!(c.elements.iter().all(|e| e.source != FitSource::Mesh && e.residual.is_none()));
+    // No fingers on this rig: 30 finger capsules absent, 35 elements present.
+    assert_eq!(c.elements.iter().filter(|e| e.source == FitSource::Absent).count(), 30);
+    check_common(&a, &map, &c);
+    assert!(c.to_json().contains("\"source\": \"anthropometric\""));
+}
+
+/// Round trip is exact; keying to a file's bytes is checked; a different
+/// file fails naming both hashes.
+#[test]
+fn json_round_trip_and_hash() {
+    let g = preset("woman");
+    let (_, mut c) = calibrate(&g.avatar);
+    assert_eq!(c.asset.hash_of, HashOf::Skeleton);
+    let json = c.to_json();
+    assert!(json.starts_with("{\n  \"format\": \"selftouch-calibration\",\n  \"version\": 1,"));
+    assert_eq!(Calibration::from_json(&json).unwrap(), c);
+    let bytes = b"pretend these are the GLB's bytes".to_vec();
+    c.key_to_file(&bytes);
+    let back = Calibration::from_json(&c.to_json()).unwrap();
+    back.check_file(&bytes).unwrap();
+    let mut other = bytes.clone();
+    other[0] ^= 1;
+    let e = back.check_file(&other).unwrap_err().to_string();
+    assert!(e.contains("does not match the file") && e.contains(&c.asset.sha256), "{e}");
+    back.check_skeleton(&g.avatar.skeleton).unwrap();
+}
+
+fn edit(json: &str, f: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(json).unwrap();
+    f(&mut v);
+    serde_json::to_string(&v).unwrap()
+}
+
+/// Malformed documents fail with the field's path in the message.
+#[test]
+fn malformed_json_names_the_field() {
+    let (_, c) = calibrate(&preset("child").avatar);
+    let json = c.to_json();
+    let cases: Vec<(String, &str)> = vec![
+        (edit(&json, |v| v["elements"][27]["radius"] = (-0.01).into()), "calibration.elements[27].radius: negative"),
+        (edit(&json, |v| v["elements"][27]["radius"] = 0.5.into()), "calibration.elements[27].radius: 0.5 differs"),
+        (edit(&json, |v| v["elements"][3]["radius"] = 0.5.into()), "calibration.elements[3].radius: this element has no radius"),
+        (edit(&json, |v| v["standing_height"] = "tall".into()), "calibration.standing_height: invalid type"),
+        (edit(&json, |v| v["subject"] = "robot".into()), "calibration.subject: unknown variant"),
+        (edit(&json, |v| { v.as_object_mut().unwrap().remove("body"); }), "calibration.body: missing"),
+        (edit(&json, |v| v["body"]["capsule_radius"][2] = (-1.0).into()), "calibration.body"),
+        (edit(&json, |v| v["humanoid"]["hips"] = "nope".into()), "calibration.humanoid.hips: joint 'nope'"),
+        (edit(&json, |v| v["asset"]["sha256"] = "xyz".into()), "calibration.asset.sha256"),
+        (edit(&json, |v| v["format"] = "something-else".into()), "calibration.format"),
+        (edit(&json, |v| v["extra"] = 1.into()), "calibration.extra: unknown field"),
+        ("[1, 2".to_string(), "calibration: not JSON"),
+    ];
+    for (text, want) in cases {
+        let e = Calibration::from_json(&text).unwrap_err().to_string();
+        assert!(e.contains(want), "want '{want}', got '{e}'");
+    }
+}
+
+const GOLDEN: &str = "tests/golden/calibration_child_v1.json";
+
+/// The committed golden file (the child preset's calibration as `selftouch`
+/// wrote it at version 1) still reads; hand-edited to version 0 or 2 it
+/// fails with a message saying which version this build reads.
+#[test]
+fn golden_file_reads_and_other_versions_fail() {
+    let text = std::fs::read_to_string(format!("{}/{GOLDEN}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let c = Calibration::from_json(&text).unwrap();
+    assert_eq!(c.asset.name, "child");
+    assert_eq!(c.elements.len(), 65);
+    assert!(text.contains("\"version\": 1,"));
+    let v2 = text.replacen("\"version\": 1,", "\"version\": 2,", 1);
+    let e = Calibration::from_json(&v2).unwrap_err().to_string();
+    assert_eq!(e, "calibration.version: calibration version 2 is newer than this selftouch (reads 1)");
+    let v0 = text.replacen("\"version\": 1,", "\"version\": 0,", 1);
+    let e = Calibration::from_json(&v0).unwrap_err().to_string();
+    assert!(e.contains("calibration version 0 is older") && e.contains("reads 1"), "{e}");
+    let none = text.replacen("\"version\": 1,", "", 1);
+    assert!(Calibration::from_json(&none).unwrap_err().to_string().starts_with("calibration.version: missing"));
+}
+
+/// Regenerates the golden file (run with `--ignored` after a deliberate
+/// format change, and bump the version).
+#[test]
+#[ignore]
+fn write_golden() {
+    let (_, c) = calibrate(&preset("child").avatar);
+    std::fs::write(format!("{}/{GOLDEN}", env!("CARGO_MANIFEST_DIR")), c.to_json() + "\n").unwrap();
+}
+
+/// A performer's calibration: anthropometric everywhere, measurements
+/// override (a given height is the standing height), same document format.
+#[test]
+fn performer_calibration() {
+    let g = preset("performer");
+    let map = map_humanoid(&g.avatar.skeleton, &g.avatar.humanoid_hints, None).unwrap();
+    let m = selftouch::egocentric::Measurements { height: Some(1.72), ..Default::default() };
+    let c = calibrate_performer(&g.avatar.skeleton, &map, &m).unwrap();
+    assert_eq!(c.standing_height, 1.72);
+    assert!(c.elements.iter().all(|e| e.source == FitSource::Anthropometric));
+    let back = Calibration::from_json(&c.to_json()).unwrap();
+    assert_eq!(back, c);
+    assert!(c.to_json().contains("\"subject\": \"performer\""));
 }

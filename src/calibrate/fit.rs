@@ -11,7 +11,8 @@
 //!   [`LIMB_RADIUS_QUANTILE`] (65th percentile) of the distances of the
 //!   bone's vertices to the capsule axis, over the vertices whose projection
 //!   falls on the segment (limbs: the middle 80 % of it, away from the joint
-//!   bulges; fingers: all of it). A distal finger segment also gets its tip
+//!   bulges; fingers, and limbs with fewer than [`MIN_VERTICES`] there such
+//!   as a box per bone: all of it). A distal finger segment also gets its tip
 //!   from the mesh (98th percentile of the projections along its axis) and
 //!   its fingertip target is moved to stay on the capsule's pad. Fewer than
 //!   [`MIN_VERTICES`] vertices: the anthropometric radius is kept and flagged.
@@ -24,7 +25,8 @@
 //!   temples = front hits at `c ± 0.65R·left + 0.1R·up`; jaw corners at
 //!   `c ± 0.55R·left − 0.6R·up`. A missed line puts the anchor on the sphere.
 //! - **Trunk**: for each anchor, on the torso's triangles (hips, spine,
-//!   chest, upper chest, neck, shoulders), at the anchor's height through
+//!   chest, upper chest, neck, shoulders, and the thighs for the hip line
+//!   and buttocks below the hip joints), at the anchor's height through
 //!   its bone's joint: the half-width from a sideways line (anchor at 0.8 of
 //!   it; not at the shoulder levels F0/B0, where the line runs into the
 //!   shoulder), then the depth as the mean front-most (back-most) hit of 4
@@ -73,6 +75,9 @@ pub const MIN_VERTICES: usize = 8;
 
 use HumanBone as B;
 const TORSO: [HumanBone; 7] = [B::Hips, B::Spine, B::Chest, B::UpperChest, B::Neck, B::LeftShoulder, B::RightShoulder];
+/// The trunk grid is fitted to the torso plus the thighs: the hip line and
+/// the buttocks lie below the hip joints, where skin is usually the thighs'.
+const TRUNK_FIT: [HumanBone; 9] = [B::Hips, B::Spine, B::Chest, B::UpperChest, B::Neck, B::LeftShoulder, B::RightShoulder, B::LeftUpperLeg, B::RightUpperLeg];
 const HEAD: [HumanBone; 4] = [B::Head, B::Jaw, B::LeftEye, B::RightEye];
 
 fn pick(side: Side, l: HumanBone) -> HumanBone {
@@ -127,8 +132,10 @@ impl Fitter<'_> {
             let len2 = axis.length_squared();
             let verts = self.soup.vertices_of(&[bone]);
             let finger = bone.finger();
-            let (t0, t1) = if finger.is_some() { (0.0, 1.0) } else { (0.1, 0.9) };
-            let mut d: Vec<f32> = if len2 > 0.0 {
+            let on_segment = |t0: f32, t1: f32| -> Vec<f32> {
+                if len2 <= 0.0 {
+                    return Vec::new();
+                }
                 verts
                     .iter()
                     .filter_map(|p| {
@@ -136,9 +143,12 @@ impl Fitter<'_> {
                         (t0..=t1).contains(&t).then(|| p.distance(a + axis * t))
                     })
                     .collect()
-            } else {
-                Vec::new()
             };
+            let mut d = if finger.is_some() { on_segment(0.0, 1.0) } else { on_segment(0.1, 0.9) };
+            if d.len() < MIN_VERTICES {
+                // Low-poly meshes (a box per bone) have vertices only at the ends.
+                d = on_segment(-0.02, 1.02);
+            }
             let old_r = self.body.capsule_radius[k];
             if d.len() < MIN_VERTICES {
                 self.fits[id].note = Some(format!("{} vertices on the segment (< {MIN_VERTICES}): anthropometric radius", d.len()));
@@ -245,7 +255,7 @@ impl Fitter<'_> {
     }
 
     fn trunk(&mut self) {
-        let tris = self.soup.triangles_of(&TORSO);
+        let tris = self.soup.triangles_of(&TRUNK_FIT);
         let (f, l) = (self.forward, self.left);
         let positions = std::mem::take(&mut self.soup.positions);
         let hits = |o: Vec3, d: Vec3| line_hits(&positions, &tris, o, d);
@@ -456,7 +466,7 @@ impl Fitter<'_> {
     /// and reports the triangles: source, residual, vertex count.
     fn finish_triangles(&mut self) {
         let parts: Vec<(Vec<HumanBone>, fn(BodyPart) -> bool)> = vec![
-            (TORSO.to_vec(), |p| matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)),
+            (TRUNK_FIT.to_vec(), |p| matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)),
             (HEAD.to_vec(), |p| p == BodyPart::Face),
             (vec![B::LeftHand, B::LeftThumbMetacarpal, B::LeftIndexProximal, B::LeftMiddleProximal, B::LeftRingProximal, B::LeftLittleProximal], |p| p == BodyPart::Palm(Side::Left)),
             (vec![B::RightHand, B::RightThumbMetacarpal, B::RightIndexProximal, B::RightMiddleProximal, B::RightRingProximal, B::RightLittleProximal], |p| p == BodyPart::Palm(Side::Right)),

@@ -1,6 +1,7 @@
 //! The `selftouch` command line: one module per subcommand over the library.
 
 mod args;
+mod cmd_calibrate;
 mod cmd_inspect;
 
 use std::process::ExitCode;
@@ -29,9 +30,11 @@ fn main() -> ExitCode {
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             print!("{}", cmd_inspect::USAGE);
+            print!("{}", cmd_calibrate::USAGE);
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
+        "calibrate" => cmd_calibrate::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {
