@@ -149,10 +149,13 @@ impl Calibration {
         if self.subject == Subject::Performer && self.source == FitSource::Mesh {
             return Err(err("calibration.source", "a performer calibration cannot be fitted to a mesh"));
         }
-        for (name, v) in [("standing_height", self.standing_height), ("sacrum_height", self.sacrum_height)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(err(format!("calibration.{name}"), format!("{v} is not a positive length")));
-            }
+        if !(self.standing_height.is_finite() && self.standing_height > 0.0) {
+            return Err(err("calibration.standing_height", format!("{} is not a positive length", self.standing_height)));
+        }
+        // Finite only, as `BodyModel::validate`: a rig whose declared hips
+        // joint sits at the floor (vrm-addon minimal.vrm) has 0.
+        if !self.sacrum_height.is_finite() {
+            return Err(err("calibration.sacrum_height", "not finite"));
         }
         if self.sacrum_height != self.body.standing_sacrum_height {
             return Err(err("calibration.sacrum_height", "differs from body.standing_sacrum_height"));
@@ -178,7 +181,13 @@ impl Calibration {
         }
         for (k, &id) in self.body.capsule_layout.iter().enumerate() {
             let bone = ELEMENTS[id as usize].bone.expect("capsules have a bone");
-            if joint_of[bone.index()] != Some(self.body.capsule_joint[k]) {
+            // A digit lacking its distal bone rides on its last mapped segment.
+            let ok = match (joint_of[bone.index()], bone.finger()) {
+                (Some(j), _) => j == self.body.capsule_joint[k],
+                (None, Some((side, digit, seg))) => (0..seg).any(|s| joint_of[HumanBone::finger_bone(side, digit, s).index()] == Some(self.body.capsule_joint[k])),
+                (None, None) => false,
+            };
+            if !ok {
                 return Err(err(format!("calibration.body.capsule_joint[{k}]"), format!("is not the joint of '{bone}' in calibration.humanoid")));
             }
         }
@@ -253,3 +262,38 @@ impl Calibration {
 }
 
 const KNOWN: [&str; 12] = ["format", "version", "subject", "source", "asset", "joint_names", "humanoid", "standing_height", "sacrum_height", "body", "elements", "notes"];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FIPS 180-2 test vector: SHA-256("abc").
+    #[test]
+    fn content_hash_known_vector() {
+        assert_eq!(content_hash(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        assert!(is_hex64(&content_hash(b"")));
+        assert!(!is_hex64("BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD"));
+    }
+
+    /// The skeleton hash changes with a name or a rest offset and not otherwise.
+    #[test]
+    fn skeleton_hash_tracks_names_and_rest() {
+        use crate::skeleton::Transform;
+        let mk = |name: &str, y: f32| Skeleton::new(vec!["root".into(), name.into()], vec![None, Some(0)], vec![Transform::IDENTITY, Transform::from_translation(glam::Vec3::Y * y)]).unwrap();
+        let h = skeleton_hash(&mk("a", 1.0));
+        assert_eq!(h, skeleton_hash(&mk("a", 1.0)));
+        assert_ne!(h, skeleton_hash(&mk("b", 1.0)));
+        assert_ne!(h, skeleton_hash(&mk("a", 1.0001)));
+    }
+
+    /// Version gate before anything else: a v2 document with nothing else
+    /// in it still reports the version, not a missing field.
+    #[test]
+    fn version_checked_first() {
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 2}"#).unwrap_err();
+        assert_eq!(e.kind, crate::ErrorKind::Unsupported);
+        assert_eq!(e.to_string(), "calibration.version: calibration version 2 is newer than this selftouch (reads 1)");
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 1}"#).unwrap_err();
+        assert_eq!(e.to_string(), "calibration.elements: missing");
+    }
+}

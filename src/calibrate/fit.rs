@@ -17,8 +17,8 @@
 //!   its fingertip target is moved to stay on the capsule's pad. Fewer than
 //!   [`MIN_VERTICES`] vertices: the anthropometric radius is kept and flagged.
 //! - **Head sphere**: algebraic least-squares sphere through the head's
-//!   vertices (head, jaw, eyes), refitted once without the 20 % worst
-//!   residuals; radius = 60th percentile of the distances to its centre.
+//!   vertices (head, jaw, eyes), refitted four times on the 80 % best
+//!   residuals (trimmed least squares); radius = 60th percentile of the distances to its centre.
 //! - **Face**: from the head triangles, lines cast along the body's forward
 //!   (`rest::facing`) relative to the fitted sphere (centre `c`, radius
 //!   `R`): nose tip = the front-most hit of 9 lines at `c − (0.05…0.61)·R·up`;
@@ -409,8 +409,9 @@ impl Fitter<'_> {
 }
 
 /// Centre of the algebraic least-squares sphere through `points`
-/// (minimises Σ(|p − c|² − r²)², linear in `(c, r² − |c|²)`), refitted once
-/// without the 20 % of points farthest from the first sphere. `None` when
+/// (minimises Σ(|p − c|² − r²)², linear in `(c, r² − |c|²)`), refitted four
+/// times on the 80 % of points nearest the previous sphere (trimmed least
+/// squares: hair buns, ears and props pull it less). `None` when
 /// the points are degenerate (fewer than 4, or coplanar).
 fn fit_sphere(points: &[Vec3]) -> Option<Vec3> {
     fn solve(points: &[Vec3], mean: Vec3) -> Option<(Vec3, f32)> {
@@ -431,11 +432,17 @@ fn fit_sphere(points: &[Vec3]) -> Option<Vec3> {
         (r2 > 0.0 && c.is_finite()).then(|| (c.as_vec3() + mean, r2.sqrt() as f32))
     }
     let mean = points.iter().copied().sum::<Vec3>() / points.len().max(1) as f32;
-    let (c, r) = solve(points, mean)?;
-    let mut res: Vec<f32> = points.iter().map(|p| (p.distance(c) - r).abs()).collect();
-    let cut = quantile(&mut res, 0.8)?;
-    let kept: Vec<Vec3> = points.iter().copied().filter(|p| (p.distance(c) - r).abs() <= cut).collect();
-    Some(solve(&kept, mean).map_or(c, |(c, _)| c))
+    let (mut c, mut r) = solve(points, mean)?;
+    for _ in 0..4 {
+        let mut res: Vec<f32> = points.iter().map(|p| (p.distance(c) - r).abs()).collect();
+        let cut = quantile(&mut res, 0.8)?;
+        let kept: Vec<Vec3> = points.iter().copied().filter(|p| (p.distance(c) - r).abs() <= cut).collect();
+        match solve(&kept, mean) {
+            Some(s) => (c, r) = s,
+            None => break,
+        }
+    }
+    Some(c)
 }
 
 /// The initial report: present elements anthropometric, missing digits absent.
@@ -599,6 +606,10 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         f.soles();
         f.finish_triangles();
         f.finish_lengths();
+        if f.fits.iter().all(|e| e.source != FitSource::Mesh) {
+            source = FitSource::Anthropometric;
+            f.notes.push("no element could be fitted to the mesh (it does not cover the humanoid's body): anthropometric surface".into());
+        }
     }
     let standing_height = if source == FitSource::Mesh {
         let (lo, hi) = f.soup.positions.iter().zip(&f.soup.bone).filter(|(_, &b)| b != super::parts::NO_BONE).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
@@ -606,6 +617,9 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
     } else {
         rest::standing_height(sk, map)
     };
+    if f.body.standing_sacrum_height <= 0.0 {
+        f.notes.push(format!("the hips joint is not above the heels (sacrum height {:.3} m): check the humanoid map", f.body.standing_sacrum_height));
+    }
     let mut body = f.body;
     body.compute_tau(sk);
     body.validate().map_err(|e| Error::invalid(format!("calibration of '{}'", avatar.name), e.to_string()))?;
@@ -646,4 +660,30 @@ pub fn calibrate_performer(skeleton: &Skeleton, map: &HumanoidMap, measurements:
         elements,
         notes: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points exactly on a sphere (centre (1, 2, 3), radius 0.5) give back
+    /// its centre: the algebraic fit is exact on exact data. Adding a clump
+    /// of outliers (a "ponytail") on one side barely moves it once the 20 %
+    /// worst residuals are dropped.
+    #[test]
+    fn sphere_fit_exact_and_robust() {
+        let c = Vec3::new(1.0, 2.0, 3.0);
+        let mut pts: Vec<Vec3> = (0..200)
+            .map(|i| {
+                let (t, p) = (i as f32 * 0.61, (i as f32 / 200.0) * std::f32::consts::PI);
+                c + 0.5 * Vec3::new(p.sin() * t.cos(), p.cos(), p.sin() * t.sin())
+            })
+            .collect();
+        assert!(fit_sphere(&pts).unwrap().distance(c) < 1e-4);
+        pts.extend((0..30).map(|i| c + Vec3::new(0.0, -0.3, -0.8 - 0.01 * i as f32)));
+        let moved = fit_sphere(&pts).unwrap().distance(c);
+        assert!(moved < 0.05, "{moved}");
+        // Degenerate: coplanar points.
+        assert!(fit_sphere(&[Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)]).is_none());
+    }
 }
