@@ -312,3 +312,27 @@ fn performer_calibration() {
     assert_eq!(back, c);
     assert!(c.to_json().contains("\"subject\": \"performer\""));
 }
+
+/// Prints the largest residuals per avatar (diagnostics for reports).
+#[test]
+#[ignore]
+fn print_worst_residuals() {
+    let dir = selftouch::shared_data_dir().unwrap();
+    let mut avatars: Vec<Avatar> = ["orangejuice_male_base_mesh.glb", "gdquest_mannequiny-0.3.0.glb", "quaternius_umw_Adventurer.gltf", "godot-vrm_Godette_vrm_v4.vrm"]
+        .iter()
+        .map(|f| selftouch::io::read_avatar_path(&dir.join("avatars").join(f)).unwrap())
+        .collect();
+    avatars.push(preset("ogre").avatar);
+    for a in &avatars {
+        let (_, c) = calibrate(a);
+        let mut e: Vec<_> = c.elements.iter().filter(|e| e.residual.is_some()).collect();
+        e.sort_by(|a, b| b.residual.partial_cmp(&a.residual).unwrap());
+        println!("{}:", a.name);
+        for e in e.iter().take(6) {
+            println!("  {} r={:?} res={:.1} mm n={}", e.name, e.radius, e.residual.unwrap() * 1e3, e.vertices);
+        }
+        for e in c.elements.iter().filter(|e| e.note.is_some() && e.source != FitSource::Absent) {
+            println!("  fallback {}: {}", e.name, e.note.as_ref().unwrap());
+        }
+    }
+}
