@@ -37,7 +37,8 @@
 //!   T-pose's palm-down `−Y` carried back to the rig by
 //!   [`crate::skeleton::rest::RestFrames`]), each palm anchor is raised to
 //!   the 90th percentile of the palm-side heights of the hand's vertices
-//!   (hand, thumb metacarpal and proximal phalanges) within `0.3 ×` palm
+//!   (hand, thumb metacarpal, proximal phalanges and the forearm, whose skin
+//!   often covers the wrist crease) within `0.3 ×` palm
 //!   length of it in the palm plane; the dorsum target drops to the 10th
 //!   percentile (the back of the hand); palm targets follow their anchors.
 //! - **Soles**: from the foot and toe vertices: sole height = their 2nd
@@ -303,7 +304,8 @@ impl Fitter<'_> {
             let Some(hj) = self.joint_of(hand) else { continue };
             let n_ls = frames.canonical_rest(hand).inverse() * Vec3::NEG_Y;
             let n = self.world[hj].transform_vector3(n_ls).normalize_or(Vec3::NEG_Y);
-            let mut bones = vec![hand, pick(side, B::LeftThumbMetacarpal)];
+            // The wrist anchors sit on the crease, often the forearm's skin.
+            let mut bones = vec![hand, pick(side, B::LeftThumbMetacarpal), pick(side, B::LeftLowerArm)];
             bones.extend(Digit::ALL.iter().skip(1).map(|&d| HumanBone::finger_bone(side, d, 0)));
             let verts = self.soup.vertices_of(&bones);
             let wrist = self.pos(hj);
@@ -475,8 +477,8 @@ impl Fitter<'_> {
         let parts: Vec<(Vec<HumanBone>, fn(BodyPart) -> bool)> = vec![
             (TRUNK_FIT.to_vec(), |p| matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)),
             (HEAD.to_vec(), |p| p == BodyPart::Face),
-            (vec![B::LeftHand, B::LeftThumbMetacarpal, B::LeftIndexProximal, B::LeftMiddleProximal, B::LeftRingProximal, B::LeftLittleProximal], |p| p == BodyPart::Palm(Side::Left)),
-            (vec![B::RightHand, B::RightThumbMetacarpal, B::RightIndexProximal, B::RightMiddleProximal, B::RightRingProximal, B::RightLittleProximal], |p| p == BodyPart::Palm(Side::Right)),
+            (vec![B::LeftHand, B::LeftLowerArm, B::LeftThumbMetacarpal, B::LeftIndexProximal, B::LeftMiddleProximal, B::LeftRingProximal, B::LeftLittleProximal], |p| p == BodyPart::Palm(Side::Left)),
+            (vec![B::RightHand, B::RightLowerArm, B::RightThumbMetacarpal, B::RightIndexProximal, B::RightMiddleProximal, B::RightRingProximal, B::RightLittleProximal], |p| p == BodyPart::Palm(Side::Right)),
             (vec![B::LeftFoot, B::LeftToes], |p| p == BodyPart::Sole(Side::Left)),
             (vec![B::RightFoot, B::RightToes], |p| p == BodyPart::Sole(Side::Right)),
         ];
