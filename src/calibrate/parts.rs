@@ -7,8 +7,9 @@
 //! A vertex belongs to bone `b` when its largest skin weight is ≥ 0.5 and
 //! goes to `b`'s joint. A rigid mesh attached to a joint counts as skinned
 //! to it with weight 1; static meshes belong to no bone. A joint the map
-//! leaves unmapped passes its vertices to its nearest mapped ancestor only
-//! when that ancestor is a limb bone (upper arm, forearm, thigh, shin) and
+//! leaves unmapped passes its vertices to its nearest mapped ancestor when
+//! it is an intermediate link of the humanoid chain (it has a mapped
+//! descendant: an extra spine segment), or when that ancestor is a limb bone (upper arm, forearm, thigh, shin) and
 //! the joint lies on the limb's segment (distance < 25 % of the segment
 //! length): twist bones count, accessories (skirt, hair, cape, weapon
 //! joints) do not.
@@ -72,6 +73,16 @@ pub(crate) fn bone_of_joints(avatar: &Avatar, map: &HumanoidMap, world: &[Affine
             out[j] = b.index() as u8;
         }
     }
+    // Joints with a mapped descendant: intermediate links of the humanoid
+    // chain (an extra spine segment), never accessories.
+    let mut chain = vec![false; sk.len()];
+    for j in (0..sk.len()).rev() {
+        if let Some(p) = sk.parents[j] {
+            if out[j] != NO_BONE || chain[j] {
+                chain[p] = true;
+            }
+        }
+    }
     for j in 0..sk.len() {
         if out[j] != NO_BONE {
             continue;
@@ -86,6 +97,10 @@ pub(crate) fn bone_of_joints(avatar: &Avatar, map: &HumanoidMap, world: &[Affine
         }
         let Some(k) = p else { continue };
         let Some(b) = map.bone_of_joint(k) else { continue };
+        if chain[j] {
+            out[j] = b.index() as u8;
+            continue;
+        }
         if !is_limb(b) {
             continue;
         }
@@ -217,6 +232,42 @@ pub(crate) fn quantile(values: &mut [f32], q: f32) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::{Skeleton, Transform};
+
+    /// The ownership rule on a small rig: an unmapped link between hips and
+    /// spine and a twist joint on the upper arm's segment adopt their
+    /// ancestor's bone; a skirt joint under the hips and a prop joint off the
+    /// arm's segment own nothing.
+    #[test]
+    fn ownership_of_unmapped_joints() {
+        let t = |x: f32, y: f32, z: f32| Transform::from_translation(Vec3::new(x, y, z));
+        let names = ["hips", "extra", "spine", "skirt", "upperArm", "twist", "lowerArm", "hand", "prop"].map(String::from).to_vec();
+        let parents = vec![None, Some(0), Some(1), Some(0), Some(2), Some(4), Some(4), Some(6), Some(4)];
+        let rest = vec![t(0.0, 1.0, 0.0), t(0.0, 0.1, 0.0), t(0.0, 0.1, 0.0), t(0.0, -0.1, 0.1), t(0.2, 0.2, 0.0), t(0.1, 0.0, 0.0), t(0.25, 0.0, 0.0), t(0.25, 0.0, 0.0), t(0.1, 0.3, 0.0)];
+        let skeleton = Skeleton::new(names, parents, rest).unwrap();
+        let mut joint_of = vec![None; crate::skeleton::HUMAN_BONE_COUNT];
+        for (b, j) in [(HumanBone::Hips, 0), (HumanBone::Spine, 2), (HumanBone::LeftUpperArm, 4), (HumanBone::LeftLowerArm, 6), (HumanBone::LeftHand, 7)] {
+            joint_of[b.index()] = Some(j);
+        }
+        let map = HumanoidMap { joint_of, confidence: 1.0, unmapped: vec![1, 3, 5, 8], missing: Vec::new(), notes: Vec::new() };
+        let avatar = Avatar {
+            name: "rig".into(),
+            format: crate::SourceFormat::Generated,
+            node_of_joint: (0..9).collect(),
+            skeleton,
+            meshes: Vec::new(),
+            materials: Vec::new(),
+            images: Vec::new(),
+            humanoid_hints: Vec::new(),
+            animations: Vec::new(),
+            warnings: Vec::new(),
+        };
+        let world = avatar.skeleton.rest_world_vec();
+        let got = bone_of_joints(&avatar, &map, &world);
+        let b = |h: HumanBone| h.index() as u8;
+        let want = [b(HumanBone::Hips), b(HumanBone::Hips), b(HumanBone::Spine), NO_BONE, b(HumanBone::LeftUpperArm), b(HumanBone::LeftUpperArm), b(HumanBone::LeftLowerArm), b(HumanBone::LeftHand), NO_BONE];
+        assert_eq!(got, want);
+    }
 
     /// A unit square in the z = 0 plane (two triangles) is crossed once by a
     /// line along z through its inside, at t = −origin.z, and missed outside.
