@@ -16,6 +16,8 @@ pub mod generate;
 pub mod inspect;
 pub mod io;
 pub mod metrics;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod skeleton;
 pub mod surface;
 pub mod take;

@@ -1,0 +1,167 @@
+//! Bind group layouts, pipelines and shader modules (set-up code).
+
+use super::input::MeshVertex;
+use super::overlay::OverlayVertex;
+use super::uniforms::{AvatarUniforms, JointUniforms, MaterialUniforms, SceneUniforms, ViewUniforms};
+
+/// Depth format of the renderer's own depth buffer (available on WebGL2).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
+
+const COMMON: &str = include_str!("shaders/common.wgsl");
+
+pub(crate) struct Pipelines {
+    pub frame_layout: wgpu::BindGroupLayout,
+    pub avatar_layout: wgpu::BindGroupLayout,
+    pub material_layout: wgpu::BindGroupLayout,
+    /// Indexed by `double_sided as usize | (blend as usize) << 1`.
+    pub mesh: [wgpu::RenderPipeline; 4],
+    pub floor: wgpu::RenderPipeline,
+    pub overlay: wgpu::RenderPipeline,
+}
+
+fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages, size: usize, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: dynamic,
+            min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+fn module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ShaderModule {
+    let full = format!("{COMMON}\n{source}");
+    device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(full.into()) })
+}
+
+fn alpha_blend() -> wgpu::BlendState {
+    wgpu::BlendState::ALPHA_BLENDING
+}
+
+impl Pipelines {
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        use std::mem::size_of;
+        use wgpu::ShaderStages as S;
+        let vf = S::VERTEX | S::FRAGMENT;
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("selftouch frame"),
+            entries: &[uniform_entry(0, vf, size_of::<ViewUniforms>(), true), uniform_entry(1, vf, size_of::<SceneUniforms>(), false)],
+        });
+        let avatar_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("selftouch avatar"),
+            entries: &[uniform_entry(0, vf, size_of::<AvatarUniforms>(), false), uniform_entry(1, S::VERTEX, size_of::<JointUniforms>(), false)],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("selftouch material"),
+            entries: &[
+                uniform_entry(0, S::FRAGMENT, size_of::<MaterialUniforms>(), false),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: S::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: S::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("selftouch mesh"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&avatar_layout), Some(&material_layout)],
+            immediate_size: 0,
+        });
+        let frame_only = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("selftouch frame only"),
+            bind_group_layouts: &[Some(&frame_layout)],
+            immediate_size: 0,
+        });
+        let mesh_module = module(device, "selftouch mesh.wgsl", include_str!("shaders/mesh.wgsl"));
+        let floor_module = module(device, "selftouch floor.wgsl", include_str!("shaders/floor.wgsl"));
+        let overlay_module = module(device, "selftouch overlay.wgsl", include_str!("shaders/overlay.wgsl"));
+
+        let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint16x4, 4 => Float32x4];
+        let overlay_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32x4];
+        let depth = |write: bool, compare: wgpu::CompareFunction| {
+            Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(write),
+                depth_compare: Some(compare),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            })
+        };
+        let make = |label: &str,
+                    layout: &wgpu::PipelineLayout,
+                    module: &wgpu::ShaderModule,
+                    buffers: &[Option<wgpu::VertexBufferLayout>],
+                    cull: Option<wgpu::Face>,
+                    blend: Option<wgpu::BlendState>,
+                    depth_stencil: Option<wgpu::DepthStencilState>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState { cull_mode: cull, ..Default::default() },
+                depth_stencil,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: size_of::<MeshVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &mesh_attrs,
+        })];
+        let mesh = [0usize, 1, 2, 3].map(|k| {
+            let (double_sided, blend) = (k & 1 == 1, k & 2 == 2);
+            make(
+                "selftouch mesh",
+                &mesh_layout,
+                &mesh_module,
+                &mesh_buffers,
+                (!double_sided).then_some(wgpu::Face::Back),
+                blend.then(alpha_blend),
+                depth(!blend, wgpu::CompareFunction::Less),
+            )
+        });
+        let floor = make("selftouch floor", &frame_only, &floor_module, &[], None, None, depth(true, wgpu::CompareFunction::Less));
+        let overlay_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: size_of::<OverlayVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &overlay_attrs,
+        })];
+        let overlay = make(
+            "selftouch overlay",
+            &frame_only,
+            &overlay_module,
+            &overlay_buffers,
+            None,
+            Some(alpha_blend()),
+            depth(false, wgpu::CompareFunction::Always),
+        );
+        Self { frame_layout, avatar_layout, material_layout, mesh, floor, overlay }
+    }
+}
