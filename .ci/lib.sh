@@ -108,6 +108,21 @@ ensure_chromium() {
     fi
 }
 
+# Debian's software Vulkan (lavapipe) for the renderer's native golden-image
+# test: wgpu finds it as a CPU adapter on a machine without a GPU.
+ensure_software_vulkan() {
+    if dpkg -s mesa-vulkan-drivers libvulkan1 >/dev/null 2>&1; then
+        say "software vulkan: already installed (mesa-vulkan-drivers, libvulkan1)"
+        return 0
+    fi
+    say "software vulkan: installing Debian's mesa-vulkan-drivers and libvulkan1"
+    export DEBIAN_FRONTEND=noninteractive
+    if ! as_root apt-get -o DPkg::Lock::Timeout=600 install -y mesa-vulkan-drivers libvulkan1; then
+        as_root apt-get -o DPkg::Lock::Timeout=600 update
+        as_root apt-get -o DPkg::Lock::Timeout=600 install -y mesa-vulkan-drivers libvulkan1
+    fi
+}
+
 # Where the shared conformance data is expected (see selftouch::shared_data_dir).
 report_shared_data() {
     if [ -d ../shared/data ]; then

@@ -74,6 +74,7 @@ step required "setup: rust target $WASM_TARGET" ensure_wasm_target
 step required "setup: wasm-bindgen-cli" ensure_wasm_bindgen
 step required "setup: npm ci" ensure_node_modules
 step required "setup: chromium" ensure_chromium
+step required "setup: software vulkan" ensure_software_vulkan
 
 # ---- Rust tests, once per feature set
 for set in "${TEST_FEATURE_SETS[@]}"; do
@@ -81,6 +82,13 @@ for set in "${TEST_FEATURE_SETS[@]}"; do
     # --show-output: the reason a data test printed when it skipped stays visible.
     step required "cargo test (features: $set)" cargo test $(feature_flags "$set") -- --show-output
 done
+# The renderer (feature `render`, wgpu): its unit tests and the native golden
+# image on a software Vulkan adapter (CI=1 makes a missing adapter a failure).
+XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"; chmod 700 "$XDG_RUNTIME_DIR"; export XDG_RUNTIME_DIR
+step required "cargo test --features render --lib render:: (renderer unit tests)" \
+    cargo test --features render --lib render::
+step required "cargo test --features render --test render_golden (native golden image)" \
+    env CI=1 cargo test --features render --test render_golden -- --show-output
 if [ -d benches ]; then
     step required "benches compile (cargo test --benches --no-run)" cargo test --benches --no-run
 fi
