@@ -18,6 +18,7 @@ pub mod inspect;
 pub mod io;
 pub mod metrics;
 pub mod skeleton;
+pub mod solve;
 pub mod surface;
 pub mod take;
 

@@ -148,7 +148,11 @@ pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBone
 
     // Root delta: map (old upper direction, old bend normal) onto the new
     // ones; the new bend normal is v × u (∝ upper' × lower' when bent).
-    let root_delta = match (try_unit(upper), try_unit(upper.cross(lower))) {
+    // A nearly straight chain's cross product is rounding noise (not ⟂ the
+    // upper bone): below 1e-4 of l1·l2 (≈ 0.006°) treat the chain as straight.
+    let bend = upper.cross(lower);
+    let n_old = if bend.length() > 1e-4 * l1 * l2 { try_unit(bend) } else { None };
+    let root_delta = match (try_unit(upper), n_old) {
         (Some(e1), Some(n_old)) if l2 > EPS_M => rotation_from_frames(e1, n_old, upper_dir_new, v.cross(u).normalize()),
         (Some(e1), _) => rotation_between(e1, upper_dir_new),
         // No upper bone: the root aims the lower bone directly.

@@ -134,7 +134,7 @@ pub fn average_two(q1: Quat, w1: f32, q2: Quat, w2: f32) -> Quat {
 /// Jacobi rotations. Returns a unit vector; for the zero matrix, e₃ (w).
 // Index loops mirror the Jacobi textbook formulas (rows and columns p, q).
 #[allow(clippy::needless_range_loop)]
-fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
+pub(crate) fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
     let mut v = [[0.0f64; 4]; 4];
     for (i, row) in v.iter_mut().enumerate() {
         row[i] = 1.0;

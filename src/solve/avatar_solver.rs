@@ -1,0 +1,179 @@
+//! The avatar side of one frame: initialisation, then the method's
+//! adaptation (egocentric loops, scaled-ik or nothing), the temporal
+//! switches, contact reporting and the final finiteness guard.
+//! Allocation-free per frame.
+
+use glam::Vec3;
+
+use super::fingers::{self, FingerScratch};
+use super::limbs::{self, apply_goals, effector_goal, AvatarScratch};
+use super::performer::PerformerState;
+use super::retargeter::{Method, SolveOptions};
+use super::rig::{AvatarSetup, SolverRig, LIMB_COUNT};
+use super::status::{Contact, Degraded, SolveStatus};
+use super::temporal::Temporal;
+use super::{baselines, init};
+use crate::egocentric::layout::TARGET_COUNT;
+use crate::egocentric::Retargeted;
+use crate::error::Result;
+use crate::skeleton::rest::RestScratch;
+use crate::skeleton::{Pose, Side};
+
+/// A solved avatar frame.
+#[derive(Clone, Debug)]
+pub struct AvatarPose {
+    /// The avatar skeleton's pose.
+    pub pose: Pose,
+    /// What happened on this frame.
+    pub status: SolveStatus,
+}
+
+/// Retargets performer states onto one avatar. Allocation-free per frame.
+#[derive(Clone, Debug)]
+pub struct AvatarSolver {
+    pub(super) setup: AvatarSetup,
+    pub(super) rig: SolverRig,
+    pub(super) opts: SolveOptions,
+    pub(super) scratch: AvatarScratch,
+    pub(super) fingers: FingerScratch,
+    pub(super) temporal: Temporal,
+    pub(super) rest_scratch: RestScratch,
+    pub(super) direct: Pose,
+    pub(super) out: AvatarPose,
+    pub(super) last_good: Pose,
+}
+
+impl AvatarSolver {
+    /// A solver for `setup` with `opts` (allocates its buffers once).
+    pub fn new(setup: AvatarSetup, opts: SolveOptions) -> Result<Self> {
+        let rig = SolverRig::new(&setup)?;
+        let rest = Pose::rest(&setup.skeleton);
+        Ok(Self {
+            scratch: AvatarScratch::new(&setup),
+            fingers: FingerScratch::default(),
+            temporal: Temporal::new(&rig),
+            rest_scratch: RestScratch::new(setup.skeleton.len()),
+            direct: rest.clone(),
+            out: AvatarPose { pose: rest.clone(), status: SolveStatus::default() },
+            last_good: rest,
+            rig,
+            opts,
+            setup,
+        })
+    }
+
+    /// The avatar set-up.
+    pub fn setup(&self) -> &AvatarSetup {
+        &self.setup
+    }
+    /// The derived rig (chains, effector calibration, scale references).
+    pub fn rig(&self) -> &SolverRig {
+        &self.rig
+    }
+    /// The options.
+    pub fn options(&self) -> &SolveOptions {
+        &self.opts
+    }
+    /// Changes the options (takes effect on the next frame).
+    pub fn set_options(&mut self, opts: SolveOptions) {
+        self.opts = opts;
+    }
+    /// The last frame's attracted targets `a_j` (world, metres).
+    pub fn targets(&self) -> &[Vec3; TARGET_COUNT] {
+        &self.scratch.attracted
+    }
+    /// The last retro-projection (Equation 1) on the avatar.
+    pub fn retargeted(&self) -> &Retargeted {
+        &self.scratch.retargeted
+    }
+    /// The last output.
+    pub fn output(&self) -> &AvatarPose {
+        &self.out
+    }
+    /// Forgets the temporal history (filters, foot locks, warm start).
+    pub fn reset(&mut self) {
+        self.temporal.reset();
+    }
+
+    pub(super) fn active(degraded: Degraded) -> ([bool; LIMB_COUNT], [bool; 2]) {
+        let mut limbs = [true; LIMB_COUNT];
+        let mut hands = [true; 2];
+        for side in Side::BOTH {
+            let s = crate::egocentric::layout::side_index(side);
+            limbs[super::rig::limb_index(side, false)] = !degraded.contains(Degraded::hand(side));
+            limbs[super::rig::limb_index(side, true)] = !degraded.contains(Degraded::foot(side));
+            hands[s] = !degraded.contains(Degraded::fingers(side)) && !degraded.contains(Degraded::hand(side));
+        }
+        (limbs, hands)
+    }
+
+    /// Solves one frame for `performer` (from [`super::PerformerEncoder::encode`]).
+    pub fn solve(&mut self, performer: &PerformerState) -> &AvatarPose {
+        #[cfg(not(target_arch = "wasm32"))]
+        let t0 = self.opts.measure_time.then(std::time::Instant::now);
+        let mut status = SolveStatus::default();
+        status.degraded = performer.degraded;
+        status.repaired_values = performer.repaired_values;
+        let (limbs_on, hands_on) = Self::active(performer.degraded);
+        let pose = &mut self.out.pose;
+        init::initialise(&self.setup.skeleton, &self.setup.rest, &performer.canonical, &mut self.rest_scratch, pose);
+        self.direct.local_rotations.copy_from_slice(&pose.local_rotations);
+        self.direct.root_translation = pose.root_translation;
+        match self.opts.method {
+            Method::Direct => {}
+            Method::ScaledIk => {
+                baselines::scaled_ik(&self.setup, &self.rig, performer.standing_height_m, &performer.effector_rel, limbs_on, &mut self.scratch, pose)
+            }
+            Method::Egocentric => {
+                let t = performer.time_s;
+                let s = &mut self.scratch;
+                fingers::save_direct(&self.rig, pose, &mut self.fingers);
+                let warm = if self.opts.warm_start { self.temporal.warm().copied() } else { None };
+                let r = limbs::converge(&self.setup, &self.rig, &performer.ego, &self.opts.limbs, limbs_on, warm.as_ref(), s, pose);
+                status.iterations = r.iterations;
+                status.converged = r.converged;
+                self.temporal.remember(&s.attracted);
+                if self.opts.filter_targets || self.opts.foot_lock {
+                    if self.opts.filter_targets {
+                        self.temporal.filter_targets(&mut s.attracted, t);
+                    }
+                    for (l, limb) in self.rig.limbs.iter().enumerate() {
+                        let Some(limb) = limb else { continue };
+                        let mid = s.world[limb.chain.mid].translation.into();
+                        let mut g = effector_goal(limb, &s.attracted, s.performer_rotation[l], s.ratio[l], mid);
+                        g.active &= limbs_on[l];
+                        s.goals[l] = g;
+                    }
+                    if self.opts.foot_lock {
+                        self.temporal.lock_feet(&mut s.goals, t);
+                    }
+                    apply_goals(&self.setup, &self.rig, &s.goals, &mut s.world, pose);
+                }
+                if self.opts.fingers {
+                    status.finger_iterations =
+                        fingers::converge(&self.setup, &self.rig, &performer.ego, &self.opts.finger_params, hands_on, s, &mut self.fingers, pose);
+                }
+                let ret = &s.retargeted;
+                for j in 0..TARGET_COUNT {
+                    if ret.is_valid(j) && ret.nearest_distance[j] <= self.opts.contact_distance_m {
+                        status.push_contact(Contact { target: j as u8, element: ret.dominant[j], distance_m: ret.nearest_distance[j] });
+                    }
+                }
+            }
+        }
+        if !pose.is_finite() {
+            status.degraded.insert(Degraded::SOLVER_FALLBACK);
+            let src = if self.direct.is_finite() { &self.direct } else { &self.last_good };
+            pose.local_rotations.copy_from_slice(&src.local_rotations);
+            pose.root_translation = src.root_translation;
+        }
+        self.last_good.local_rotations.copy_from_slice(&pose.local_rotations);
+        self.last_good.root_translation = pose.root_translation;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            status.solve_us = t0.map(|t| t.elapsed().as_secs_f32() * 1e6);
+        }
+        self.out.status = status;
+        &self.out
+    }
+}

@@ -1,0 +1,159 @@
+//! The finger convergence loop (paper §3.3.3). Fingers start from the
+//! captured finger pose (the direct transfer, saved by [`save_direct`]).
+//! Per iteration: pose the coarse body, retro-project the fingertips,
+//! attract each fingertip target (`a ← a + α (p' − a)`), solve each finger's
+//! IK ([`solve_finger`], thumb limits for the thumb; flexion from the
+//! base–target distance, realignment by MCP yaw–pitch) towards it, and blend
+//! the finger's local rotations from direct to IK by the fingertip's
+//! selection ratio `r = max_λ · ramp(d)`, `ramp` reaching 0 at one finger
+//! length (a fingertip farther than its finger can curl keeps the captured
+//! pose; one touching a surface follows the IK).
+//!
+//! The fingertip target is the pad of the distal segment, off the IK
+//! chain's axis: the chain is aimed at `a − R_dip · pad_ls` with the DIP
+//! rotation of the previous iteration, which the loop refines.
+
+use glam::{Quat, Vec3};
+
+use super::limbs::AvatarScratch;
+use super::rig::{rotation_of, CharacterSetup, SolverRig};
+use crate::egocentric::{decode, EgoFrame};
+use crate::geometry::solve_finger;
+use crate::skeleton::Pose;
+
+/// Parameters of the finger loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerParams {
+    /// Attraction per iteration, in (0, 1].
+    pub attraction: f32,
+    /// Stop when no fingertip target moved more than this, metres.
+    pub tolerance_m: f32,
+    /// Iteration cap (≥ 1).
+    pub max_iterations: u8,
+}
+
+impl FingerParams {
+    /// α = 0.7, 0.5 mm, 4 iterations: fingertip gaps are centimetres, so
+    /// `1 − 0.3⁴ ≈ 99 %` of them closes within the cap.
+    pub const DEFAULT: FingerParams = FingerParams { attraction: 0.7, tolerance_m: 5e-4, max_iterations: 4 };
+}
+
+impl Default for FingerParams {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// Per-finger state of the loop.
+#[derive(Clone, Copy, Debug)]
+pub struct FingerScratch {
+    /// The captured (direct) local rotations of each finger's three joints.
+    pub direct: [[Quat; 3]; 10],
+    /// Attracted fingertip targets, world, metres.
+    pub attracted: [Vec3; 10],
+    /// Selection ratio per finger.
+    pub ratio: [f32; 10],
+}
+
+impl Default for FingerScratch {
+    fn default() -> Self {
+        Self { direct: [[Quat::IDENTITY; 3]; 10], attracted: [Vec3::ZERO; 10], ratio: [0.0; 10] }
+    }
+}
+
+/// Saves the current (direct) finger rotations of `pose`.
+pub fn save_direct(rig: &SolverRig, pose: &Pose, s: &mut FingerScratch) {
+    for (f, finger) in rig.fingers.iter().enumerate() {
+        if let Some(fr) = finger {
+            s.direct[f] = fr.joints.map(|j| pose.local_rotations[j]);
+        }
+    }
+}
+
+/// Sets each finger of a side with `active[side]` from its direct pose,
+/// attracted target and ratio (IK + blend), without updating `world`
+/// (read for the fingers' bases and DIP rotations).
+pub fn pose_fingers(avatar: &CharacterSetup, rig: &SolverRig, active: [bool; 2], scratch: &AvatarScratch, s: &FingerScratch, pose: &mut Pose) {
+    let sk = &avatar.skeleton;
+    for (f, finger) in rig.fingers.iter().enumerate() {
+        let Some(fr) = finger else { continue };
+        let r = s.ratio[f];
+        if !active[f / 5] || r <= 1e-4 {
+            for k in 0..3 {
+                pose.local_rotations[fr.joints[k]] = s.direct[f][k];
+            }
+            continue;
+        }
+        let w = &scratch.world;
+        if scratch.posed.targets_ws[fr.tip_target].distance(s.attracted[f]) < 1e-4 {
+            // Already there (e.g. avatar = performer): keep the current rotations.
+            continue;
+        }
+        let [j0, _, j2] = fr.joints;
+        let world_from_base = match sk.parents[j0] {
+            Some(p) => w[p] * sk.rest_local[j0].to_affine(),
+            None => sk.rest_local[j0].to_affine(),
+        };
+        let target = s.attracted[f] - rotation_of(&w[j2]) * fr.pad_ls;
+        let sol = solve_finger(&world_from_base, &fr.chain, &fr.limits, target);
+        let ik = sol.pose_local_rotations(fr.rest_local);
+        for k in 0..3 {
+            let d = s.direct[f][k];
+            let q = if d.dot(ik[k]) < 0.0 { -ik[k] } else { ik[k] };
+            pose.local_rotations[fr.joints[k]] = d.slerp(q, r).normalize();
+        }
+    }
+}
+
+/// Runs the finger loop from `pose` (after the limb loop; its finger
+/// rotations must be the direct ones, saved in `s` by [`save_direct`]).
+/// Returns the iterations run. Allocation-free.
+#[allow(clippy::too_many_arguments)]
+pub fn converge(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    frame: &EgoFrame,
+    params: &FingerParams,
+    active: [bool; 2],
+    scratch: &mut AvatarScratch,
+    s: &mut FingerScratch,
+    pose: &mut Pose,
+) -> u8 {
+    if !active[0] && !active[1] || rig.fingers.iter().all(Option::is_none) {
+        return 0;
+    }
+    let sk = &avatar.skeleton;
+    let alpha = params.attraction.clamp(1e-3, 1.0);
+    let mut iterations = 0;
+    for it in 0..params.max_iterations.max(1) {
+        sk.world_transforms(pose, &mut scratch.world);
+        avatar.body.pose(&scratch.world, &mut scratch.posed);
+        decode(frame, &avatar.body, &scratch.posed, &mut scratch.retargeted);
+        let ret = &scratch.retargeted;
+        let mut displacement = 0.0f32;
+        for (f, finger) in rig.fingers.iter().enumerate() {
+            let Some(fr) = finger else { continue };
+            let j = fr.tip_target;
+            if it == 0 {
+                s.attracted[f] = scratch.posed.targets_ws[j];
+            }
+            if !ret.is_valid(j) || !active[f / 5] {
+                s.ratio[f] = 0.0;
+                continue;
+            }
+            let step = (ret.position_ws[j] - s.attracted[f]) * alpha;
+            if step.is_finite() {
+                s.attracted[f] += step;
+                displacement = displacement.max(step.length());
+            }
+            s.ratio[f] = (ret.max_weight[j] * super::ramp(ret.nearest_distance[j], fr.length_m)).clamp(0.0, 1.0);
+        }
+        pose_fingers(avatar, rig, active, scratch, s, pose);
+        iterations = it + 1;
+        if displacement < params.tolerance_m {
+            break;
+        }
+    }
+    sk.world_transforms(pose, &mut scratch.world);
+    iterations
+}

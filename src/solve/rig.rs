@@ -1,0 +1,333 @@
+//! Per-character set-up read by the solver jobs: the skeleton, its humanoid
+//! map, its coarse body model and rest frames ([`CharacterSetup`], used for
+//! both sides), and what the jobs derive from them once ([`SolverRig`]):
+//! limb chains, the effector rigid bodies calibrated in the rest pose,
+//! finger chains and the scale references of Equation 2.
+
+use glam::{Affine3A, Quat, Vec3};
+
+use crate::avatar::Avatar;
+use crate::egocentric::layout::{self, TARGETS};
+use crate::egocentric::{BodyModel, Measurements};
+use crate::error::{Error, Result};
+use crate::generate::{GeneratedBody, Morphology};
+use crate::geometry::{FingerChain, FingerLimits, TwoBoneChain, DIP_PER_PIP};
+use crate::skeleton::rest::{facing, standing_height, RestFrames};
+use crate::skeleton::{map_humanoid, Digit, HumanBone, HumanoidMap, Side, Skeleton};
+
+/// One character (performer or avatar) as the solver needs it.
+#[derive(Clone, Debug)]
+pub struct CharacterSetup {
+    /// The skeleton (parents first).
+    pub skeleton: Skeleton,
+    /// Its humanoid map.
+    pub map: HumanoidMap,
+    /// Its coarse body surface (calibrated on this skeleton).
+    pub body: BodyModel,
+    /// Its rest frames for the normalised rotation transfer.
+    pub rest: RestFrames,
+}
+
+/// The performer side (same representation as the avatar side).
+pub type PerformerSetup = CharacterSetup;
+/// The avatar side.
+pub type AvatarSetup = CharacterSetup;
+
+impl CharacterSetup {
+    /// Bundles a skeleton, its map and its body model, building the rest
+    /// frames. Errors when the body model was not built for this skeleton
+    /// (joint count differs, invalid model) or the map does not fit it.
+    pub fn new(skeleton: Skeleton, map: HumanoidMap, body: BodyModel) -> Result<Self> {
+        body.validate()?;
+        if body.joint_count != skeleton.len() {
+            return Err(Error::invalid(
+                "solver set-up",
+                format!("body model has {} joints, skeleton has {}", body.joint_count, skeleton.len()),
+            ));
+        }
+        let rest = RestFrames::new(&skeleton, &map)?;
+        Ok(Self { skeleton, map, body, rest })
+    }
+
+    /// Maps `avatar`'s skeleton (with its humanoid hints) and builds an
+    /// anthropometric body model with `measurements`.
+    pub fn from_avatar_anthropometric(avatar: &Avatar, measurements: &Measurements) -> Result<Self> {
+        let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)?;
+        let body = BodyModel::from_skeleton_anthropometric(&avatar.skeleton, &map, measurements)?;
+        Self::new(avatar.skeleton.clone(), map, body)
+    }
+
+    /// Set-up of a generated body: anthropometric model with the
+    /// morphology's measurements ([`measurements_of`]), whose trunk anchors
+    /// are then moved onto the generated mesh ([`fit_trunk_to_mesh`]; a
+    /// stop-gap until mesh calibration lands: it gives the ogre its belly).
+    pub fn from_generated(body: &GeneratedBody) -> Result<Self> {
+        let mut setup = Self::from_avatar_anthropometric(&body.avatar, &measurements_of(&body.morphology))?;
+        if let Some(trunk) = body.shells.iter().find(|s| s.name == "trunk") {
+            let positions = &body.mesh().positions[trunk.vertices.clone()];
+            fit_trunk_to_mesh(&mut setup.body, &setup.skeleton, &setup.map, positions);
+        }
+        Ok(setup)
+    }
+
+    /// [`CharacterSetup::from_generated`] of a preset by name (`"ogre"`,
+    /// `"child"`, `"performer"`, …); errors naming the presets when unknown.
+    pub fn preset(name: &str) -> Result<Self> {
+        let m = Morphology::preset(name).ok_or_else(|| {
+            Error::invalid("avatar preset", format!("unknown preset '{name}' (known: {})", crate::generate::PRESETS.join(", ")))
+        })?;
+        Self::from_generated(&crate::generate::generate(&m, name)?)
+    }
+}
+
+/// Body measurements of a generated morphology, for
+/// [`BodyModel::from_skeleton_anthropometric`]: stature, shoulder width,
+/// waist and hip girths (ellipses of the trunk's width with the depth ratios
+/// the anthropometric model assumes, 0.75 and 0.7) and hand length (palm +
+/// middle finger).
+pub fn measurements_of(m: &Morphology) -> Measurements {
+    let ellipse = |w: f32, ratio: f32| {
+        // Ramanujan's perimeter of semi-axes a = w/2, b = ratio·a.
+        let (a, b) = (0.5 * w, 0.5 * w * ratio);
+        std::f32::consts::PI * (3.0 * (a + b) - ((3.0 * a + b) * (a + 3.0 * b)).sqrt())
+    };
+    Measurements {
+        height: Some(m.height_m),
+        shoulder_width: Some(m.shoulder_width_m),
+        waist_girth: Some(ellipse(m.waist_width_m, 0.75)),
+        hip_girth: Some(ellipse(m.hip_width_m, 0.7)),
+        hand_length: Some(m.palm_length_m + m.finger_length_m[Digit::Middle.index()]),
+    }
+}
+
+/// Moves each trunk anchor of `body` forward (front grid) or backward (back
+/// grid) onto the outermost of `positions_bind` (bind-pose mesh vertices,
+/// world) found within 2.5 cm of the anchor's height and inside its lateral
+/// extent, so that the coarse trunk lies on (not inside) the mesh's front and
+/// back, bumps included. Anchors with no vertex nearby are left alone.
+/// Set-up code (allocates).
+pub fn fit_trunk_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, map: &HumanoidMap, positions_bind: &[Vec3]) {
+    let forward = facing(skeleton, map);
+    let lateral = Vec3::Y.cross(forward).normalize_or(Vec3::X);
+    let world = skeleton.rest_world_vec();
+    let mut fit = |k: usize, sign: f32| {
+        let j = body.anchor_joint[k] as usize;
+        let p = world[j].transform_point3(body.anchor_offset_ls[k]);
+        let half = p.dot(lateral).abs();
+        let centre_lat = 0.0f32;
+        let mut best: Option<f32> = None;
+        for v in positions_bind {
+            if (v.y - p.y).abs() > 0.025 || (v.dot(lateral) - centre_lat).abs() > half {
+                continue;
+            }
+            let f = sign * v.dot(forward);
+            best = Some(best.map_or(f, |b: f32| b.max(f)));
+        }
+        if let Some(b) = best {
+            let q = p + forward * (sign * b - p.dot(forward));
+            body.anchor_offset_ls[k] = world[j].inverse().transform_point3(q);
+        }
+    };
+    for side in Side::BOTH {
+        for level in 0..5 {
+            fit(layout::anchor_front(level, side), 1.0);
+        }
+        for level in 0..4 {
+            fit(layout::anchor_back(level, side), -1.0);
+        }
+    }
+}
+
+/// Limb order in [`SolverRig::limbs`]: left arm, right arm, left leg, right leg.
+pub const LIMB_COUNT: usize = 4;
+
+/// Index of a limb in [`SolverRig::limbs`].
+pub const fn limb_index(side: Side, leg: bool) -> usize {
+    layout::side_index(side) + if leg { 2 } else { 0 }
+}
+
+/// One arm or leg: its two-bone chain and its effector's rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimbRig {
+    /// Side.
+    pub side: Side,
+    /// Whether this is a leg.
+    pub leg: bool,
+    /// Shoulder–elbow–wrist or hip–knee–ankle joints.
+    pub chain: TwoBoneChain,
+    /// The elbow or knee target (the pole / swivel hint).
+    pub mid_target: usize,
+    /// The effector's targets (palm heel, index MCP, little MCP, dorsum; or
+    /// heel, ball inner, ball outer), first `target_count` used.
+    pub targets: [usize; 4],
+    /// How many of `targets` the body model has.
+    pub target_count: usize,
+    /// The targets' rest positions in the effector joint's frame, metres:
+    /// the rest-pose calibration of the effector offset.
+    pub model_es: [Vec3; 4],
+    /// Distance of the orientation ramp (§3.3.2.2), metres.
+    pub ramp_m: f32,
+}
+
+/// One finger: joints, IK chain, limits, the pad offset of its tip target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerRig {
+    /// Side.
+    pub side: Side,
+    /// Digit.
+    pub digit: Digit,
+    /// MCP (thumb: metacarpal), PIP (thumb: proximal), DIP (thumb: distal) joints.
+    pub joints: [usize; 3],
+    /// The fingertip target id.
+    pub tip_target: usize,
+    /// IK chain in the MCP's rest frame (straight rest finger).
+    pub chain: FingerChain,
+    /// Joint limits (thumb limits for the thumb).
+    pub limits: FingerLimits,
+    /// Fingertip pad minus the chain's axis tip, in the DIP joint's frame, metres.
+    pub pad_ls: Vec3,
+    /// Rest local rotations of the three joints.
+    pub rest_local: [Quat; 3],
+    /// Finger length MCP → tip, metres (the fingertip ramp distance).
+    pub length_m: f32,
+}
+
+/// What the solver jobs derive from a [`CharacterSetup`] once.
+#[derive(Clone, Debug)]
+pub struct SolverRig {
+    /// Arms and legs ([`limb_index`] order); `None` where a bone is unmapped.
+    pub limbs: [Option<LimbRig>; LIMB_COUNT],
+    /// Fingers, `5 × side + digit`; `None` where absent.
+    pub fingers: [Option<FingerRig>; 10],
+    /// Hand length per side, metres.
+    pub hand_length_m: [f32; 2],
+    /// Estimated standing height, metres.
+    pub standing_height_m: f32,
+    /// Standing sacrum (hips joint) height above the ground, metres.
+    pub sacrum_height_m: f32,
+    /// Hips joint.
+    pub hips: usize,
+    /// Rest ankle (foot joint) height above the ground per side, metres.
+    pub ankle_height_m: [f32; 2],
+    /// Rotation about +Y taking the rig's facing to +Z.
+    pub facing_fix: Quat,
+}
+
+impl SolverRig {
+    /// Derives the rig of `setup`. Errors when hips, arms or legs are unmapped.
+    pub fn new(setup: &CharacterSetup) -> Result<Self> {
+        let (sk, map, body) = (&setup.skeleton, &setup.map, &setup.body);
+        let ctx = "solver rig";
+        let joint = |b: HumanBone| map.joint(b).filter(|&j| j < sk.len()).ok_or_else(|| Error::invalid(ctx, format!("'{b}' is not mapped")));
+        let world = sk.rest_world_vec();
+        let rot = |j: usize| world[j].to_scale_rotation_translation().1;
+        let pos = |j: usize| Vec3::from(world[j].translation);
+        let posed = body.posed(&world);
+        let hips = joint(HumanBone::Hips)?;
+        let height = standing_height(sk, map);
+        let mut hand_length_m = [0.19 * height / 1.75; 2];
+        let mut limbs = [None; LIMB_COUNT];
+        let mut fingers = [None; 10];
+        for side in Side::BOTH {
+            let si = layout::side_index(side);
+            let pick = |l: HumanBone| if side == Side::Left { l } else { l.mirror() };
+            let hand = joint(pick(HumanBone::LeftHand))?;
+            if let Some(m) = map.joint(pick(HumanBone::LeftMiddleProximal)).filter(|&j| j < sk.len()) {
+                hand_length_m[si] = 2.0 * pos(m).distance(pos(hand));
+            }
+            for leg in [false, true] {
+                let (a, b, c) = if leg {
+                    (HumanBone::LeftUpperLeg, HumanBone::LeftLowerLeg, HumanBone::LeftFoot)
+                } else {
+                    (HumanBone::LeftUpperArm, HumanBone::LeftLowerArm, HumanBone::LeftHand)
+                };
+                let chain = TwoBoneChain { root: joint(pick(a))?, mid: joint(pick(b))?, end: joint(pick(c))? };
+                let mut all = [0usize; 4];
+                let n_all = if leg {
+                    all[..3].copy_from_slice(&layout::sole_targets(side));
+                    3
+                } else {
+                    all[..3].copy_from_slice(&layout::palm_targets(side));
+                    all[3] = layout::dorsum_target(side);
+                    4
+                };
+                let inv_end = world[chain.end].inverse();
+                let mut targets = [0usize; 4];
+                let mut model_es = [Vec3::ZERO; 4];
+                let mut count = 0;
+                for &t in &all[..n_all] {
+                    if posed.has_target(t) {
+                        targets[count] = t;
+                        model_es[count] = inv_end.transform_point3(posed.targets_ws[t]);
+                        count += 1;
+                    }
+                }
+                let mid_target = if leg { layout::knee_target(side) } else { layout::elbow_target(side) };
+                let ramp_m = super::EFFECTOR_RAMP_REF_M * hand_length_m[si] / super::HAND_LENGTH_REF_M;
+                limbs[limb_index(side, leg)] = Some(LimbRig { side, leg, chain, mid_target, targets, target_count: count, model_es, ramp_m });
+            }
+            let palm_n_ws = posed.triangles[layout::palm(side)[0]].face_normal();
+            for digit in Digit::ALL {
+                let j = |s: usize| map.joint(layout::finger_bone(side, digit, s)).filter(|&j| j < sk.len());
+                let (Some(j0), Some(j1), Some(j2)) = (j(0), j(1), j(2)) else { continue };
+                let tip_target = layout::fingertip(side, digit);
+                if !posed.has_target(tip_target) {
+                    continue;
+                }
+                let pad = posed.targets_ws[tip_target];
+                let (p0, p1, p2) = (pos(j0), pos(j1), pos(j2));
+                let Some(r_ws) = (pad - p0).try_normalize() else { continue };
+                let l2 = (pad - p2).dot(r_ws).max(0.0);
+                let axis_tip = p2 + r_ws * l2;
+                let r_bs = (rot(j0).inverse() * r_ws).normalize();
+                let n_bs = rot(j0).inverse() * palm_n_ws;
+                let n_bs = (n_bs - r_bs * n_bs.dot(r_bs)).normalize_or(r_bs.any_orthonormal_vector());
+                let a_bs = r_bs.cross(n_bs).normalize();
+                let chain = FingerChain {
+                    segment_lengths_m: [p0.distance(p1), p1.distance(p2), l2],
+                    flexion_axis_bs: a_bs,
+                    rest_direction_bs: r_bs,
+                    dip_per_pip: DIP_PER_PIP,
+                };
+                let limits = if digit == Digit::Thumb { FingerLimits::thumb() } else { FingerLimits::default() };
+                let pad_ls = rot(j2).inverse() * (pad - axis_tip);
+                let rest_local = [sk.rest_local[j0].rotation, sk.rest_local[j1].rotation, sk.rest_local[j2].rotation];
+                fingers[5 * si + digit.index()] = Some(FingerRig {
+                    side,
+                    digit,
+                    joints: [j0, j1, j2],
+                    tip_target,
+                    chain,
+                    limits,
+                    pad_ls,
+                    rest_local,
+                    length_m: p0.distance(pad),
+                });
+            }
+        }
+        debug_assert!(TARGETS.len() == layout::TARGET_COUNT);
+        let facing_fix = Quat::from_rotation_arc(facing(sk, map), Vec3::Z);
+        let ground = (0..sk.len()).map(|j| pos(j).y).fold(f32::INFINITY, f32::min);
+        let ankle_height_m = Side::BOTH.map(|side| {
+            let b = if side == Side::Left { HumanBone::LeftFoot } else { HumanBone::RightFoot };
+            map.joint(b).map_or(0.0, |j| pos(j).y - ground)
+        });
+        Ok(Self {
+            limbs,
+            fingers,
+            hand_length_m,
+            standing_height_m: height,
+            sacrum_height_m: setup.rest.rest_hips_height(),
+            hips,
+            ankle_height_m,
+            facing_fix,
+        })
+    }
+}
+
+/// World rotation of a joint from its world transform (uniform scale assumed).
+#[inline]
+pub(crate) fn rotation_of(m: &Affine3A) -> Quat {
+    let (_, r, _) = m.to_scale_rotation_translation();
+    r.normalize()
+}

@@ -1,0 +1,95 @@
+//! Beyond the paper (§5.1.1: "each frame is generated independently of the
+//! previous one … nothing prevents the characters' feet from sliding"):
+//! causal stabilisation for live mode, each switch in
+//! [`super::SolveOptions`].
+//!
+//! - **Warm start** (`warm_start`): the limb loop's attraction starts from
+//!   the previous frame's converged targets instead of the initial pose's.
+//!   The retargeting offset (a bigger belly, shorter arms) persists from
+//!   frame to frame while the motion between frames is millimetres, so the
+//!   loop starts near its fixed point and meets the 1 mm criterion in one or
+//!   two iterations instead of four or five.
+//! - **Target filtering** (`filter_targets`): a One Euro filter per target on
+//!   the converged attracted targets, once per frame (the filter is a
+//!   function of time: running it inside the iteration loop would count
+//!   iterations as time steps), followed by one more IK pass onto the
+//!   filtered targets. Parameters: [`OneEuroParams::POSITION_90HZ`]
+//!   (min cutoff 1 Hz, β = 3 /m, derivative cutoff 1 Hz): the targets are
+//!   body points at mocap rate with millimetre noise, plus the small
+//!   frame-to-frame jumps of the retro-projection when the dominant element
+//!   changes; 1 Hz at rest removes most of that (noise std ≈ 5× lower on a
+//!   still hand), while a hand moving at 2 m/s sees a 7 Hz cutoff (≈ 23 ms
+//!   lag), so reaching for a contact is not visibly late.
+//! - **Foot lock** (`foot_lock`): each ankle goal goes through a
+//!   [`FootLock`] with the reference thresholds scaled to the avatar's
+//!   standing height and its contact height set to the avatar's rest ankle
+//!   height: a foot low and slow is pinned where it was planted until it
+//!   lifts or drifts, then blended back (no pop).
+
+use glam::Vec3;
+
+use super::limbs::EffectorGoal;
+use super::rig::{limb_index, SolverRig, LIMB_COUNT};
+use crate::egocentric::layout::TARGET_COUNT;
+use crate::filter::{FootLock, FootLockParams, OneEuroBank, OneEuroParams};
+use crate::skeleton::Side;
+
+/// Causal temporal state of one avatar.
+#[derive(Clone, Debug)]
+pub struct Temporal {
+    bank: OneEuroBank<Vec3>,
+    feet: [FootLock; 2],
+    warm: [Vec3; TARGET_COUNT],
+    has_warm: bool,
+}
+
+impl Temporal {
+    /// State for an avatar with `rig` (allocates the filter bank once).
+    pub fn new(rig: &SolverRig) -> Self {
+        let mut params = FootLockParams::REFERENCE.scaled(rig.standing_height_m);
+        let mut feet = [FootLock::new(params); 2];
+        for side in Side::BOTH {
+            params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
+            feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
+        }
+        Self { bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ), feet, warm: [Vec3::ZERO; TARGET_COUNT], has_warm: false }
+    }
+
+    /// Forgets all history (a new take, a jump in time).
+    pub fn reset(&mut self) {
+        self.bank.reset();
+        self.feet.iter_mut().for_each(FootLock::reset);
+        self.has_warm = false;
+    }
+
+    /// Filters `targets` in place at time `t_s` (seconds, increasing);
+    /// returns how many samples were held (bad value or time).
+    pub fn filter_targets(&mut self, targets: &mut [Vec3; TARGET_COUNT], t_s: f64) -> usize {
+        self.bank.filter_in_place(targets, t_s)
+    }
+
+    /// Passes both ankle goals through their foot locks at time `t_s`.
+    pub fn lock_feet(&mut self, goals: &mut [EffectorGoal; LIMB_COUNT], t_s: f64) {
+        for side in Side::BOTH {
+            let g = &mut goals[limb_index(side, true)];
+            if !g.active {
+                continue;
+            }
+            let out = self.feet[crate::egocentric::layout::side_index(side)].update(t_s, g.position_ws);
+            if out.position_ws.is_finite() {
+                g.position_ws = out.position_ws;
+            }
+        }
+    }
+
+    /// Stores this frame's converged targets for the next warm start.
+    pub fn remember(&mut self, targets: &[Vec3; TARGET_COUNT]) {
+        self.warm = *targets;
+        self.has_warm = targets.iter().all(|p| p.is_finite());
+    }
+
+    /// The previous frame's targets, if any.
+    pub fn warm(&self) -> Option<&[Vec3; TARGET_COUNT]> {
+        self.has_warm.then_some(&self.warm)
+    }
+}
