@@ -217,30 +217,3 @@ fn methods_parse_and_name_themselves() {
     }
     assert!("sideways".parse::<Method>().is_err());
 }
-
-#[test]
-#[ignore]
-fn debug_identity() {
-    let perf = character("performer");
-    let pose = hand_on_belly(&perf);
-    for fingers in [false, true] {
-        let mut o = SolveOptions::stateless(Method::Egocentric);
-        o.fingers = fingers;
-        let mut r = Retargeter::new(perf.setup.clone(), perf.setup.clone(), o).unwrap();
-        let out = r.solve(&PerformerFrame::tracked(pose.clone(), 0.0)).clone();
-        let (a, b) = (perf.positions(&pose), perf.positions(&out.pose));
-        for (j, (x, y)) in a.iter().zip(&b).enumerate() {
-            if x.distance(*y) > 1e-4 {
-                eprintln!("fingers={fingers} joint {} moved {}", perf.setup.skeleton.names[j], x.distance(*y));
-            }
-        }
-        eprintln!("{:?}", out.status);
-        let ret = r.solver().retargeted();
-        let posed = perf.posed(&pose);
-        for j in 0..28 {
-            if ret.is_valid(j) {
-                eprintln!("target {j} p' err {}", ret.position_ws[j].distance(posed.targets_ws[j]));
-            }
-        }
-    }
-}

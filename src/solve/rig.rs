@@ -59,13 +59,20 @@ impl CharacterSetup {
 
     /// Set-up of a generated body: anthropometric model with the
     /// morphology's measurements ([`measurements_of`]), whose trunk anchors
-    /// are then moved onto the generated mesh ([`fit_trunk_to_mesh`]; a
+    /// and palm points are then moved onto the generated mesh
+    /// ([`fit_trunk_to_mesh`], [`fit_hand_to_mesh`]; a
     /// stop-gap until mesh calibration lands: it gives the ogre its belly).
     pub fn from_generated(body: &GeneratedBody) -> Result<Self> {
         let mut setup = Self::from_avatar_anthropometric(&body.avatar, &measurements_of(&body.morphology))?;
         if let Some(trunk) = body.shells.iter().find(|s| s.name == "trunk") {
             let positions = &body.mesh().positions[trunk.vertices.clone()];
             fit_trunk_to_mesh(&mut setup.body, &setup.skeleton, &setup.map, positions);
+        }
+        for side in Side::BOTH {
+            let name = if side == Side::Left { "palm_l" } else { "palm_r" };
+            if let Some(palm) = body.shells.iter().find(|s| s.name == name) {
+                fit_hand_to_mesh(&mut setup.body, &setup.skeleton, side, &body.mesh().positions[palm.vertices.clone()]);
+            }
         }
         Ok(setup)
     }
@@ -102,38 +109,76 @@ pub fn measurements_of(m: &Morphology) -> Measurements {
 
 /// Moves each trunk anchor of `body` forward (front grid) or backward (back
 /// grid) onto the outermost of `positions_bind` (bind-pose mesh vertices,
-/// world) found within 2.5 cm of the anchor's height and inside its lateral
-/// extent, so that the coarse trunk lies on (not inside) the mesh's front and
-/// back, bumps included. Anchors with no vertex nearby are left alone.
-/// Set-up code (allocates).
+/// world) found inside the anchor's lateral extent and within half the gap
+/// to the neighbouring levels, so that the coarse trunk envelops the mesh's
+/// front and back, bumps between levels included (the coarse surface may
+/// then float a little in front of the mesh, never behind it). Anchors with
+/// no vertex nearby are left alone. Set-up code (allocates).
 pub fn fit_trunk_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, map: &HumanoidMap, positions_bind: &[Vec3]) {
     let forward = facing(skeleton, map);
     let lateral = Vec3::Y.cross(forward).normalize_or(Vec3::X);
     let world = skeleton.rest_world_vec();
-    let mut fit = |k: usize, sign: f32| {
-        let j = body.anchor_joint[k] as usize;
-        let p = world[j].transform_point3(body.anchor_offset_ls[k]);
-        let half = p.dot(lateral).abs();
-        let centre_lat = 0.0f32;
-        let mut best: Option<f32> = None;
-        for v in positions_bind {
-            if (v.y - p.y).abs() > 0.025 || (v.dot(lateral) - centre_lat).abs() > half {
-                continue;
+    let anchor_ws = |body: &BodyModel, k: usize| world[body.anchor_joint[k] as usize].transform_point3(body.anchor_offset_ls[k]);
+    for side in Side::BOTH {
+        for (levels, sign) in [((0..5).map(|l| layout::anchor_front(l, side)).collect::<Vec<_>>(), 1.0f32), ((0..4).map(|l| layout::anchor_back(l, side)).collect(), -1.0)] {
+            let ys: Vec<f32> = levels.iter().map(|&k| anchor_ws(body, k).y).collect();
+            for (i, &k) in levels.iter().enumerate() {
+                let p = anchor_ws(body, k);
+                let up_gap = if i > 0 { (ys[i - 1] - ys[i]).abs() } else { f32::INFINITY };
+                let down_gap = if i + 1 < ys.len() { (ys[i] - ys[i + 1]).abs() } else { f32::INFINITY };
+                let window = (0.5 * up_gap.min(down_gap)).clamp(0.01, 0.06);
+                let half = p.dot(lateral).abs();
+                let best = positions_bind
+                    .iter()
+                    .filter(|v| (v.y - p.y).abs() <= window && v.dot(lateral).abs() <= half)
+                    .map(|v| sign * v.dot(forward))
+                    .fold(None, |b: Option<f32>, f| Some(b.map_or(f, |b| b.max(f))));
+                if let Some(b) = best {
+                    let j = body.anchor_joint[k] as usize;
+                    let q = p + forward * (sign * b - p.dot(forward));
+                    body.anchor_offset_ls[k] = world[j].inverse().transform_point3(q);
+                }
             }
-            let f = sign * v.dot(forward);
-            best = Some(best.map_or(f, |b: f32| b.max(f)));
         }
-        if let Some(b) = best {
-            let q = p + forward * (sign * b - p.dot(forward));
-            body.anchor_offset_ls[k] = world[j].inverse().transform_point3(q);
+    }
+}
+
+/// Moves the palm targets and palm anchors of `side` along the palm normal
+/// onto the outermost of `palm_vertices_bind` (the palm shell, bind pose,
+/// world) within 2 cm of them across the palm, and the dorsum target onto the
+/// back likewise, so that a palm target on a surface means the palm skin is
+/// on it. Set-up code.
+pub fn fit_hand_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, side: Side, palm_vertices_bind: &[Vec3]) {
+    let world = skeleton.rest_world_vec();
+    let posed = body.posed(&world);
+    let normal = posed.triangles[layout::palm(side)[0]].face_normal();
+    let outermost = |p: Vec3, n: Vec3| {
+        palm_vertices_bind
+            .iter()
+            .filter(|v| {
+                let d = **v - p;
+                (d - n * d.dot(n)).length() <= 0.02
+            })
+            .map(|v| (*v - p).dot(n))
+            .fold(None, |b: Option<f32>, f| Some(b.map_or(f, |b| b.max(f))))
+    };
+    let move_target = |body: &mut BodyModel, j: usize, n: Vec3| {
+        let Some(slot) = body.target_slot(j) else { return };
+        let joint = body.target_joint[slot] as usize;
+        let p = world[joint].transform_point3(body.target_offset_ls[slot]);
+        if let Some(h) = outermost(p, n) {
+            body.target_offset_ls[slot] = world[joint].inverse().transform_point3(p + n * h);
         }
     };
-    for side in Side::BOTH {
-        for level in 0..5 {
-            fit(layout::anchor_front(level, side), 1.0);
-        }
-        for level in 0..4 {
-            fit(layout::anchor_back(level, side), -1.0);
+    for j in layout::palm_targets(side) {
+        move_target(body, j, normal);
+    }
+    move_target(body, layout::dorsum_target(side), -normal);
+    for k in layout::anchors_palm(side) {
+        let joint = body.anchor_joint[k] as usize;
+        let p = world[joint].transform_point3(body.anchor_offset_ls[k]);
+        if let Some(h) = outermost(p, normal) {
+            body.anchor_offset_ls[k] = world[joint].inverse().transform_point3(p + normal * h);
         }
     }
 }

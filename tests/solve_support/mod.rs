@@ -56,7 +56,9 @@ impl Character {
     /// Palm normal of `side` at rest (world).
     pub fn rest_palm_normal(&self, side: Side) -> Vec3 {
         let posed = self.posed(&Pose::rest(&self.setup.skeleton));
-        posed.triangles[layout::palm(side)[0]].face_normal()
+        let n = posed.triangles[layout::palm(side)[0]].face_normal();
+        // Orthogonal to the rest finger direction (±X), as the frames need.
+        Vec3::new(0.0, n.y, n.z).normalize()
     }
 
     /// Two-bone IK of the arm of `side` putting the wrist at `wrist_ws` with world rotation `r`.
@@ -117,15 +119,15 @@ pub fn hand_on_belly(c: &Character) -> Pose {
     p
 }
 
-/// The front trunk triangle of the navel band nearest the midline, its
-/// centroid moved 3 cm towards the right side's… kept at the centroid.
+/// Centroid and normal of the navel-band front triangle on the right side
+/// (within reach of the right hand on every preset, the ogre's belly included).
 pub fn best_belly_triangle(c: &Character, pose: &Pose) -> (Vec3, Vec3) {
     // Front triangles: bands 0..4 × 2 triangles; band 2 is waist → navel.
     let candidates = [layout::trunk_front(2, 0), layout::trunk_front(2, 1)];
     let mut best = c.front_triangle(pose, candidates[0]);
     for &t in &candidates[1..] {
         let x = c.front_triangle(pose, t);
-        if x.0.x.abs() < best.0.x.abs() {
+        if x.0.x < best.0.x {
             best = x;
         }
     }
@@ -152,6 +154,9 @@ pub fn shush(c: &Character) -> Pose {
     for d in [Digit::Middle, Digit::Ring, Digit::Little, Digit::Thumb] {
         c.curl(&mut p, Side::Right, d, 80f32.to_radians());
     }
+    // A real shush: the index slightly bent (the IK can then lengthen or
+    // shorten it to the avatar's lips).
+    c.curl(&mut p, Side::Right, Digit::Index, 20f32.to_radians());
     let (lips, normal) = c.lips(&p);
     let tip_t = layout::fingertip(Side::Right, Digit::Index);
     // Fingers up, palm facing left (+X) slightly: hand rotation from the rest frame.
