@@ -2,6 +2,7 @@
 
 mod args;
 mod cmd_inspect;
+mod cmd_generate;
 
 use std::process::ExitCode;
 
@@ -12,6 +13,7 @@ usage: selftouch <command> [options]
 
 commands:
   --version                 print the version
+  generate [--out assets/]  write the generated avatars, takes and ground truth
   help                      this text
 ";
 
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
+        "generate" => cmd_generate::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {
