@@ -2,7 +2,9 @@
 
 mod args;
 mod cmd_inspect;
+mod cmd_bench;
 mod cmd_generate;
+mod cmd_retarget;
 
 use std::process::ExitCode;
 
@@ -31,10 +33,14 @@ fn main() -> ExitCode {
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             print!("{}", cmd_inspect::USAGE);
+            print!("{}", cmd_retarget::USAGE);
+            print!("{}", cmd_bench::USAGE);
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
         "generate" => cmd_generate::run(rest),
+        "retarget" => cmd_retarget::run(rest),
+        "bench" => cmd_bench::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {

@@ -1,0 +1,73 @@
+//! `selftouch bench [--json] [--take T]`: per method × avatar preset, the
+//! median and 95th percentile solve time per frame (live options), µs.
+
+use crate::args::Args;
+use crate::cmd_retarget::{load_avatar, load_take, performer_for, DEFAULT_TAKE};
+use selftouch::generate::PRESETS;
+use selftouch::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
+
+/// Usage line.
+pub const USAGE: &str = "  bench [--json] [--take T.bvh]\n                            solve time per frame for each method on every avatar preset (build with --release)\n";
+
+fn percentile(sorted: &[f32], q: f32) -> f32 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let k = ((sorted.len() - 1) as f32 * q).round() as usize;
+    sorted[k.min(sorted.len() - 1)]
+}
+
+/// Runs the subcommand.
+pub fn run(raw: &[String]) -> Result<(), String> {
+    let args = Args::parse(raw, &["take"])?;
+    args.only(&["json", "take"])?;
+    let take = load_take(args.value(&["take"]).unwrap_or(DEFAULT_TAKE))?;
+    let mut records = Vec::new();
+    for method in Method::ALL {
+        for preset in PRESETS {
+            let performer = performer_for(&take)?;
+            let (_, setup) = load_avatar(preset)?;
+            let opts = SolveOptions { method, measure_time: true, ..SolveOptions::default() };
+            let mut r = Retargeter::new(performer, setup, opts).map_err(|e| e.to_string())?;
+            let mut frame = PerformerFrame::tracked(take.frames[0].clone(), 0.0);
+            let mut times = Vec::with_capacity(take.frames.len());
+            // One warm-up pass, then the measured one.
+            for pass in 0..2 {
+                r.reset();
+                for (i, p) in take.frames.iter().enumerate() {
+                    frame.pose.clone_from(p);
+                    frame.time_s = i as f64 * take.frame_time_s as f64;
+                    let us = r.solve(&frame).status.solve_us.unwrap_or(0.0);
+                    if pass == 1 {
+                        times.push(us);
+                    }
+                }
+            }
+            times.sort_by(f32::total_cmp);
+            records.push(serde_json::json!({
+                "method": method.name(),
+                "avatar": preset,
+                "frames": times.len(),
+                "median_us": percentile(&times, 0.5),
+                "p95_us": percentile(&times, 0.95),
+            }));
+        }
+    }
+    if args.flag("json") {
+        println!("{}", serde_json::to_string_pretty(&records).map_err(|e| e.to_string())?);
+    } else {
+        println!("take '{}' ({} frames){}", take.name, take.frames.len(), if cfg!(debug_assertions) { " — debug build: figures are not representative" } else { "" });
+        println!("{:<12} {:<10} {:>7} {:>10} {:>10}", "method", "avatar", "frames", "median µs", "p95 µs");
+        for r in &records {
+            println!(
+                "{:<12} {:<10} {:>7} {:>10.1} {:>10.1}",
+                r["method"].as_str().unwrap_or(""),
+                r["avatar"].as_str().unwrap_or(""),
+                r["frames"],
+                r["median_us"].as_f64().unwrap_or(0.0),
+                r["p95_us"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    Ok(())
+}
