@@ -217,3 +217,38 @@ fn methods_parse_and_name_themselves() {
     }
     assert!("sideways".parse::<Method>().is_err());
 }
+
+#[test]
+fn the_default_take_retargets_live_and_offline() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/takes/hand_on_belly.bvh");
+    if !path.exists() {
+        eprintln!("skipped: {} is absent (run `selftouch generate`)", path.display());
+        return;
+    }
+    let take = selftouch::io::read_takes_path(&path, &Default::default()).unwrap().swap_remove(0);
+    let perf_body = selftouch::generate::generate(&selftouch::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+    let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(&perf_body, &take.skeleton, &take.humanoid_hints).unwrap();
+    let ogre = character("ogre");
+    let mut live = Retargeter::new(setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();
+    let a = live.solve_take(&take).unwrap();
+    let mut off = Retargeter::new(setup, ogre.setup.clone(), SolveOptions { offline: true, ..SolveOptions::default() }).unwrap();
+    let b = off.solve_take(&take).unwrap();
+    assert_eq!(a.len(), take.frames.len());
+    assert_eq!(b.len(), take.frames.len());
+    assert!(a.iter().chain(&b).all(Pose::is_finite));
+    // Offline smoothing: the right wrist's summed squared acceleration is
+    // not larger than live (zero-phase smoothing of the targets).
+    let wrist = ogre.joint(HumanBone::RightHand);
+    let acc = |poses: &[Pose]| {
+        let p: Vec<Vec3> = poses.iter().map(|q| ogre.positions(q)[wrist]).collect();
+        p.windows(3).map(|w| (w[0] - 2.0 * w[1] + w[2]).length_squared()).sum::<f32>()
+    };
+    let (acc_live, acc_off) = (acc(&a), acc(&b));
+    eprintln!("wrist acceleration energy: live {acc_live}, offline {acc_off}");
+    assert!(acc_off <= acc_live * 1.05, "offline {acc_off} vs live {acc_live}");
+    // A wrong skeleton is refused.
+    let mut bad = take.clone();
+    bad.skeleton = selftouch::Skeleton::new(vec!["root".into()], vec![None], vec![selftouch::Transform::IDENTITY]).unwrap();
+    let err = off.solve_take(&bad).unwrap_err().to_string();
+    assert!(err.contains("1 joints"), "{err}");
+}

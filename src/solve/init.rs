@@ -82,11 +82,12 @@ mod tests {
         let mut w = vec![Affine3A::IDENTITY; ogre.skeleton.len()];
         ogre.skeleton.world_transforms(&out, &mut w);
         let hips = Vec3::from(w[om.joint(HumanBone::Hips).unwrap()].translation);
-        // Generated rigs stand on y = 0 facing +Z, so heights are hips y and
-        // the travel is scaled by the same ratio.
+        // Generated rigs face +Z; heights are measured above each rig's
+        // ground (its lowest rest joint), and the travel is scaled by the same ratio.
+        let ground = ogre.skeleton.rest_positions().iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
         let k = or.rest_hips_height() / pr.rest_hips_height();
         let perf_hips = pr.rest_hips_height() - 0.2;
-        assert!((hips.y - equation2(or.rest_hips_height(), pr.rest_hips_height(), perf_hips)).abs() < 1e-4, "{hips}");
+        assert!((hips.y - ground - equation2(or.rest_hips_height(), pr.rest_hips_height(), perf_hips)).abs() < 1e-4, "{hips}");
         assert!((hips.x - 0.1 * k).abs() < 1e-4 && (hips.z - 0.5 * k).abs() < 1e-4, "{hips} k={k}");
         // Identity rest rotations on both rigs: the spine's local rotation is copied.
         let q = out.local_rotations[om.joint(HumanBone::Spine).unwrap()];

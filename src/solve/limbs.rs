@@ -257,3 +257,66 @@ pub fn converge(
     }
     result
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::TwoBoneChain;
+    use crate::skeleton::Side;
+
+    fn limb() -> LimbRig {
+        LimbRig {
+            side: Side::Right,
+            leg: false,
+            chain: TwoBoneChain { root: 0, mid: 1, end: 2 },
+            mid_target: 14,
+            targets: [0, 1, 2, 6],
+            target_count: 3,
+            model_es: [Vec3::new(0.0, -0.02, 0.0), Vec3::new(0.08, -0.02, 0.03), Vec3::new(0.08, -0.02, -0.03), Vec3::ZERO],
+            ramp_m: 0.1,
+        }
+    }
+
+    #[test]
+    fn ratio_zero_keeps_the_performer_rotation_and_the_centroid() {
+        // Targets rigidly rotated by 90° about Y and moved: with r = 0 the
+        // rotation is the performer's, and the wrist is placed so that the
+        // model centroid (rotated by it) lands on the attracted centroid.
+        let l = limb();
+        let q_rb = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        let t = Vec3::new(0.1, 1.0, 0.3);
+        let mut a = [Vec3::ZERO; TARGET_COUNT];
+        for k in 0..3 {
+            a[l.targets[k]] = q_rb * l.model_es[k] + t;
+        }
+        a[14] = Vec3::new(0.0, 1.2, -0.2);
+        let perf = Quat::from_rotation_x(0.3);
+        let g = effector_goal(&l, &a, perf, 0.0, Vec3::ZERO);
+        assert!(g.rotation_ws.dot(perf).abs() > 1.0 - 1e-6);
+        let qc = (l.model_es[0] + l.model_es[1] + l.model_es[2]) / 3.0;
+        let ac = (a[0] + a[1] + a[2]) / 3.0;
+        assert!((g.position_ws + perf * qc).distance(ac) < 1e-5);
+        assert_eq!(g.pole_ws, a[14]);
+        // r = 1: the rigid body's rotation and translation exactly.
+        let g1 = effector_goal(&l, &a, perf, 1.0, Vec3::ZERO);
+        assert!(g1.rotation_ws.dot(q_rb).abs() > 1.0 - 1e-5);
+        assert!(g1.position_ws.distance(t) < 1e-5);
+    }
+
+    #[test]
+    fn selection_ratio_is_max_lambda_gated_by_the_ramp() {
+        // λ = 0.8 at contact → 0.8; the same λ at half the ramp → 0.4
+        // (smoothstep(1/2) = 1/2); beyond the ramp → 0.
+        let l = limb();
+        let mut ret = Retargeted::new();
+        ret.valid = 0b111;
+        ret.max_weight[0] = 0.8;
+        ret.max_weight[1] = 0.3;
+        for d in [0.0f32, 0.05, 0.2] {
+            ret.nearest_distance = [f32::INFINITY; TARGET_COUNT];
+            ret.nearest_distance[2] = d;
+            let expected = 0.8 * super::super::ramp(d, 0.1);
+            assert!((selection_ratio(&l, &ret) - expected).abs() < 1e-6, "d={d}");
+        }
+    }
+}

@@ -63,18 +63,26 @@ impl CharacterSetup {
     /// ([`fit_trunk_to_mesh`], [`fit_hand_to_mesh`]; a
     /// stop-gap until mesh calibration lands: it gives the ogre its belly).
     pub fn from_generated(body: &GeneratedBody) -> Result<Self> {
-        let mut setup = Self::from_avatar_anthropometric(&body.avatar, &measurements_of(&body.morphology))?;
+        Self::from_generated_on(body, &body.avatar.skeleton, &body.avatar.humanoid_hints)
+    }
+
+    /// [`CharacterSetup::from_generated`] on another skeleton with the same
+    /// rest pose (e.g. the body's BVH export, whose joints are in file order):
+    /// the morphology's measurements and the generated mesh, `skeleton`'s
+    /// joints (mapped with `hints`).
+    pub fn from_generated_on(body: &GeneratedBody, skeleton: &Skeleton, hints: &[(HumanBone, usize)]) -> Result<Self> {
+        let map = map_humanoid(skeleton, hints, None)?;
+        let mut model = BodyModel::from_skeleton_anthropometric(skeleton, &map, &measurements_of(&body.morphology))?;
         if let Some(trunk) = body.shells.iter().find(|s| s.name == "trunk") {
-            let positions = &body.mesh().positions[trunk.vertices.clone()];
-            fit_trunk_to_mesh(&mut setup.body, &setup.skeleton, &setup.map, positions);
+            fit_trunk_to_mesh(&mut model, skeleton, &map, &body.mesh().positions[trunk.vertices.clone()]);
         }
         for side in Side::BOTH {
             let name = if side == Side::Left { "palm_l" } else { "palm_r" };
             if let Some(palm) = body.shells.iter().find(|s| s.name == name) {
-                fit_hand_to_mesh(&mut setup.body, &setup.skeleton, side, &body.mesh().positions[palm.vertices.clone()]);
+                fit_hand_to_mesh(&mut model, skeleton, side, &body.mesh().positions[palm.vertices.clone()]);
             }
         }
-        Ok(setup)
+        Self::new(skeleton.clone(), map, model)
     }
 
     /// [`CharacterSetup::from_generated`] of a preset by name (`"ogre"`,

@@ -88,7 +88,7 @@ pub struct Contact {
 }
 
 /// Per-frame report of the solver.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, PartialEq)]
 pub struct SolveStatus {
     /// Limb-loop iterations run (0 for the baselines).
     pub iterations: u8,
@@ -119,6 +119,20 @@ impl Default for SolveStatus {
             contact_count: 0,
             solve_us: None,
         }
+    }
+}
+
+impl std::fmt::Debug for SolveStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SolveStatus")
+            .field("iterations", &self.iterations)
+            .field("finger_iterations", &self.finger_iterations)
+            .field("converged", &self.converged)
+            .field("degraded", &self.degraded.names().collect::<Vec<_>>())
+            .field("repaired_values", &self.repaired_values)
+            .field("contacts", &self.contacts())
+            .field("solve_us", &self.solve_us)
+            .finish()
     }
 }
 
