@@ -21,6 +21,7 @@ pub mod metrics;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod skeleton;
+pub mod solve;
 pub mod surface;
 pub mod take;
 

@@ -3,7 +3,9 @@
 mod args;
 mod cmd_calibrate;
 mod cmd_inspect;
+mod cmd_bench;
 mod cmd_generate;
+mod cmd_retarget;
 
 use std::process::ExitCode;
 
@@ -33,11 +35,15 @@ fn main() -> ExitCode {
             print!("{USAGE}");
             print!("{}", cmd_inspect::USAGE);
             print!("{}", cmd_calibrate::USAGE);
+            print!("{}", cmd_retarget::USAGE);
+            print!("{}", cmd_bench::USAGE);
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
         "generate" => cmd_generate::run(rest),
         "calibrate" => cmd_calibrate::run(rest),
+        "retarget" => cmd_retarget::run(rest),
+        "bench" => cmd_bench::run(rest),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {
