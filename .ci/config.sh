@@ -30,7 +30,7 @@ STRICT_CLIPPY=0
 # What `npm start` runs: the selftouch CLI with these arguments when none are
 # given on the command line (empty for now: it prints its banner and usage;
 # point it at the built-in demo once the CLI has one).
-MAIN_DEFAULT_ARGS=(inspect assets/avatars/ogre.glb assets/takes/hand_on_belly.bvh)
+MAIN_DEFAULT_ARGS=(retarget -o target/hand_on_belly-ogre.glb)
 
 # Where tools installed by the scripts are cached between runs.
 SELFTOUCH_CACHE="${SELFTOUCH_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/selftouch}"
