@@ -5,11 +5,12 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use glam::{Affine3A, Vec3};
 use selftouch::generate::takes::measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
 use selftouch::generate::takes::{CONTACT_THRESHOLD_M, FRAME_RATE_HZ, TAKE_NAMES};
-use selftouch::generate::{generate, write_assets, GeneratedBody, Morphology, Region, PRESETS};
+use selftouch::generate::{asset_files, generate, GeneratedBody, Morphology, Region, PRESETS};
 use selftouch::io::bvh::{parse, BvhOptions, BvhUnits};
 use selftouch::{Pose, Take};
 use serde_json::Value;
@@ -38,24 +39,28 @@ fn files_under(root: &Path) -> BTreeSet<PathBuf> {
     out
 }
 
+/// One regeneration in memory, shared by the tests of this file.
+fn fresh() -> &'static [(PathBuf, Vec<u8>)] {
+    static FRESH: OnceLock<Vec<(PathBuf, Vec<u8>)>> = OnceLock::new();
+    FRESH.get_or_init(|| asset_files().unwrap())
+}
+
 #[test]
 fn regenerating_gives_the_committed_bytes() {
-    let tmp = std::env::temp_dir().join(format!("selftouch_generated_takes_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let written = write_assets(&tmp).unwrap();
-    let fresh = files_under(&tmp);
+    // `write_assets` (the CLI) writes exactly these files: it is a loop over
+    // `asset_files`, so the bytes are compared in memory (one regeneration).
+    let fresh = fresh();
+    let names: BTreeSet<PathBuf> = fresh.iter().map(|(p, _)| p.clone()).collect();
+    assert_eq!(names.len(), fresh.len(), "asset_files lists each file once");
     let committed = files_under(&assets());
-    assert_eq!(fresh.len(), written.len(), "write_assets reports every file it writes");
-    assert_eq!(fresh, committed, "assets/ lists exactly the generated files (regenerate with `selftouch generate`)");
+    assert_eq!(names, committed, "assets/ lists exactly the generated files (regenerate with `selftouch generate`)");
     let mut total = 0u64;
-    for rel in &fresh {
-        let a = std::fs::read(tmp.join(rel)).unwrap();
+    for (rel, a) in fresh {
         let b = std::fs::read(assets().join(rel)).unwrap();
         total += b.len() as u64;
-        assert!(a == b, "{} differs from the committed copy: regenerate assets/ with `selftouch generate`", rel.display());
+        assert!(*a == b, "{} differs from the committed copy: regenerate assets/ with `selftouch generate`", rel.display());
     }
     assert!(total < 15_000_000, "assets/ is {total} bytes, over the 15 MB budget");
-    std::fs::remove_dir_all(&tmp).unwrap();
 }
 
 /// The take of `name` re-read from its committed BVH, with its frames
@@ -215,4 +220,45 @@ fn walk_feet_do_not_slide_while_planted() {
     }
     // Both feet are down most of the time (sanity: the check is not vacuous).
     assert!(planted_frames > frames.len(), "only {planted_frames} planted foot-frames");
+}
+
+/// Every generated GLB through the project's own glTF reader: 55 joints with
+/// the humanoid hints of all 55 bones, the `_REGION` codes restored, bind
+/// positions equal to the generator's within 1e-6 m, and `map_humanoid`
+/// with the hints at confidence 1 with no note from the automatic search
+/// disagreeing with the names.
+#[test]
+fn avatars_round_trip_through_read_avatar_path() {
+    for name in PRESETS {
+        let path = assets().join("avatars").join(format!("{name}.glb"));
+        let a = selftouch::io::read_avatar_path(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let body = generate(&Morphology::preset(name).unwrap(), name).unwrap();
+        assert_eq!(a.skeleton.len(), 55, "{name}");
+        // The reader orders joints parents-first by its own walk: compare by name.
+        let mut names = a.skeleton.names.clone();
+        names.sort();
+        let mut want = body.avatar.skeleton.names.clone();
+        want.sort();
+        assert_eq!(names, want, "{name}");
+        let mut hinted: Vec<_> = a.humanoid_hints.iter().map(|(b, _)| b.index()).collect();
+        hinted.sort();
+        hinted.dedup();
+        assert_eq!(hinted.len(), 55, "{name}: hints for {} bones", hinted.len());
+        for (b, j) in &a.humanoid_hints {
+            assert_eq!(a.skeleton.names[*j], b.name(), "{name}: hint {b:?}");
+        }
+        assert_eq!(a.meshes.len(), 1, "{name}");
+        let (m, g) = (&a.meshes[0], body.mesh());
+        assert_eq!(m.regions, g.regions, "{name}: _REGION codes");
+        assert_eq!(m.indices, g.indices, "{name}");
+        assert_eq!(m.positions.len(), g.positions.len(), "{name}");
+        let worst = m.positions.iter().zip(&g.positions).map(|(p, q)| (*p - *q).abs().max_element()).fold(0.0f32, f32::max);
+        assert!(worst <= 1e-6, "{name}: positions differ by {worst} m");
+        let map = selftouch::skeleton::map_humanoid(&a.skeleton, &a.humanoid_hints, None).unwrap();
+        assert_eq!(map.confidence, 1.0, "{name}: notes {:?}", map.notes);
+        assert!(map.notes.iter().all(|n| !n.contains("disagree")), "{name}: {:?}", map.notes);
+        for b in selftouch::HumanBone::ALL {
+            assert_eq!(map.joint(b), a.skeleton.find(b.name()), "{name}: {b:?}");
+        }
+    }
 }

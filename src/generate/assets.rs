@@ -28,7 +28,17 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
 /// Deterministic: no time stamps, fixed float formatting; the same crate
 /// version writes the same bytes. Returns the paths written, in order.
 pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut written = Vec::new();
+    asset_files()?.into_iter().map(|(rel, bytes)| write_file(&out_dir.join(rel), &bytes)).collect()
+}
+
+/// What [`write_assets`] writes, in memory: each file's path relative to the
+/// assets folder (`/`-separated components) and its bytes, in write order.
+pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
+    let mut written: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    let mut push = |rel: PathBuf, bytes: Vec<u8>| -> Result<PathBuf> {
+        written.push((rel.clone(), bytes));
+        Ok(rel)
+    };
     let mut readme = String::from(
         "# selftouch generated assets\n\nWritten by `selftouch generate` (library: `selftouch::generate::write_assets`); \
          regenerate after changing the generator (a test compares these bytes).\n\n## Avatars (`avatars/`)\n\n\
@@ -41,7 +51,7 @@ pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
         let m = Morphology::preset(name).ok_or_else(|| Error::invalid("generate", format!("unknown preset '{name}'")))?;
         let body = generate(&m, name)?;
         let glb = write_glb(&body.avatar, None, &GlbOptions::default())?;
-        written.push(write_file(&out_dir.join("avatars").join(format!("{name}.glb")), &glb)?);
+        push(Path::new("avatars").join(format!("{name}.glb")), glb)?;
         let _ = writeln!(readme, "| `{name}.glb` | {:.2} | {} | {} |", m.height_m, body.mesh().positions.len(), body.mesh().indices.len() / 3);
         if name == "performer" {
             performer = Some(body);
@@ -53,16 +63,17 @@ pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
          `{name}.bvh` is the motion (metres, ZXY rotations); `{name}.contacts.json` is its ground truth \
          (format `selftouch-contacts` version 1, documented in `selftouch::generate::takes`): the contacts measured on \
          the skinned performer mesh per frame (distance ≤ 3 mm). Only the scripted region pairs are measured. \
-         For `walk` the \"hold\" is the walking phase (soles on the floor while planted). Not generated yet: \
-         `arms_crossed`, `interlaced_fingers`, `hand_on_knee`.\n\n\
+         For `walk` the \"hold\" is the walking phase (soles on the floor while planted). \
+         Not generated yet: `hand_on_knee` (see `selftouch::generate::takes`). Known defect: in `arms_crossed` the \
+         forearms interpenetrate by about 9 mm where they cross (not a measured pair).\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {
         let bvh = crate::io::bvh::write(&t.take);
-        written.push(write_file(&out_dir.join("takes").join(format!("{}.bvh", t.take.name)), bvh.as_bytes())?);
+        push(Path::new("takes").join(format!("{}.bvh", t.take.name)), bvh.into_bytes())?;
         let mut json = serde_json::to_string_pretty(&t.contacts).map_err(|e| Error::invalid("contacts", e.to_string()))?;
         json.push('\n');
-        written.push(write_file(&out_dir.join("takes").join(format!("{}.contacts.json", t.take.name)), json.as_bytes())?);
+        push(Path::new("takes").join(format!("{}.contacts.json", t.take.name)), json.into_bytes())?;
         let range = contact_range(&t.contacts).map_or("none".to_string(), |(a, b)| format!("{a}–{b}"));
         let _ = writeln!(
             readme,
@@ -77,7 +88,7 @@ pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
             range
         );
     }
-    written.push(write_file(&out_dir.join("README.md"), readme.as_bytes())?);
+    push(PathBuf::from("README.md"), readme.into_bytes())?;
     Ok(written)
 }
 

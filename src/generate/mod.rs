@@ -32,7 +32,7 @@ use std::ops::Range;
 
 use glam::Vec3;
 
-pub use assets::write_assets;
+pub use assets::{asset_files, write_assets};
 pub use morphology::{Morphology, PRESETS};
 pub use regions::{locate, segment_truth, true_segment_radius, Region, RegionLocation, SegmentTruth};
 pub use skeleton::{BodyLayout, BoneFrame};

@@ -136,10 +136,12 @@ impl Gap {
     }
 }
 
-fn nearest(index: &RegionIndex, from: Region, to: Region, p: &[Vec3]) -> Option<(f32, u32, Vec3, [u32; 3], Vec3)> {
-    let tris = &index.triangles[to.code() as usize];
-    let bvh = TriangleBvh::new(p, tris);
-    let mut best: Option<(f32, u32, Vec3, [u32; 3], Vec3)> = None;
+type Nearest = (f32, u32, Vec3, [u32; 3], Vec3);
+
+/// Closest vertex of `from` to the triangles `tris` of the other region
+/// (BVH `bvh` over them).
+fn nearest(index: &RegionIndex, from: Region, tris: &[u32], bvh: &TriangleBvh, p: &[Vec3]) -> Option<Nearest> {
+    let mut best: Option<Nearest> = None;
     for &v in &index.vertices[from.code() as usize] {
         let lim = best.map_or(f32::INFINITY, |b| b.0);
         if let Some(h) = bvh.closest_point_within(p[v as usize], lim) {
@@ -154,10 +156,10 @@ fn nearest(index: &RegionIndex, from: Region, to: Region, p: &[Vec3]) -> Option<
     best
 }
 
-fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3], near_m: f32) -> f32 {
-    let shell = &index.shell_triangles[into.code() as usize];
-    let bvh = TriangleBvh::new(p, shell);
-    let region_bvh = TriangleBvh::new(p, &index.triangles[into.code() as usize]);
+/// Deepest vertex of `from` inside the shells of `into` (`region_bvh`: the
+/// BVH over `into`'s own triangles, already built for [`nearest`]).
+fn depth(index: &RegionIndex, from: Region, into: Region, region_bvh: &TriangleBvh, p: &[Vec3], near_m: f32) -> f32 {
+    let mut bvh: Option<TriangleBvh> = None;
     let mut deepest = 0.0f32;
     for &v in &index.vertices[from.code() as usize] {
         let q = p[v as usize];
@@ -165,7 +167,9 @@ fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3], near_m: f3
         if region_bvh.closest_point_within(q, near_m).is_none() {
             continue;
         }
-        if let Some((sd, _)) = bvh.signed_distance(q) {
+        // The shell BVH is built only once a vertex is near.
+        let shell = bvh.get_or_insert_with(|| TriangleBvh::new(p, &index.shell_triangles[into.code() as usize]));
+        if let Some((sd, _)) = shell.signed_distance(q) {
             deepest = deepest.max(-sd);
         }
     }
@@ -176,12 +180,14 @@ fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3], near_m: f3
 /// Penetration is looked for among vertices within `near_m` of the other region.
 /// `None` when a region has no vertex.
 pub fn region_gap(index: &RegionIndex, a: Region, b: Region, p: &[Vec3], near_m: f32) -> Option<Gap> {
-    let ab = nearest(index, a, b, p)?;
-    let ba = nearest(index, b, a, p)?;
+    let (tris_a, tris_b) = (&index.triangles[a.code() as usize], &index.triangles[b.code() as usize]);
+    let (bvh_a, bvh_b) = (TriangleBvh::new(p, tris_a), TriangleBvh::new(p, tris_b));
+    let ab = nearest(index, a, tris_b, &bvh_b, p)?;
+    let ba = nearest(index, b, tris_a, &bvh_a, p)?;
     let (best, in_a) = if ab.0 <= ba.0 { (ab, true) } else { (ba, false) };
     let mut penetration_m = 0.0f32;
     if best.0 < near_m {
-        penetration_m = depth(index, a, b, p, near_m).max(depth(index, b, a, p, near_m));
+        penetration_m = depth(index, a, b, &bvh_b, p, near_m).max(depth(index, b, a, &bvh_a, p, near_m));
     }
     Some(Gap { distance_m: best.0, penetration_m, vertex: best.1, vertex_in_a: in_a, point_ws: best.2, triangle_vertices: best.3, barycentric: best.4 })
 }

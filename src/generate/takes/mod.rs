@@ -11,10 +11,19 @@
 //! `scratch_head`, `wave` (control, no contact), `hand_near_ear` (held 3 cm
 //! from the ear, no contact), `hand_touches_foot` (crouching with the
 //! trunk leaning), `crouch_hand_on_floor` (floor
-//! contact), `pinch` (thumb finger IK onto the curled index); and `walk`
-//! ([`walk`], four steps with planted feet). Not generated yet:
-//! `arms_crossed`, `interlaced_fingers`, `hand_on_knee` (the correction
-//! oscillated on the curved knee: the hand jumped between frames).
+//! contact), `pinch` (thumb finger IK onto the curled index),
+//! `arms_crossed` (each palm on the other upper arm, forearms across the
+//! chest; three placement passes per frame as each hand aims at the other
+//! arm, and a damped hold correction, see [`reach::HandGoal::damped_hold`];
+//! the forearms interpenetrate by about 9 mm where they cross and are not a
+//! measured pair),
+//! `interlaced_fingers` (palms together in front of the belly, the
+//! right hand shifted by half a finger spacing; the fingers stay nearly
+//! straight: the generated fingers leave gaps of a few millimetres only, so
+//! curled fingers could not pass between the other hand's without
+//! penetrating); and `walk` ([`walk`], four steps with planted feet).
+//! Not generated: `hand_on_knee` (the hand's orientation flips between
+//! frames in that pose; see the note in the scripts).
 //!
 //! Each take comes with its ground truth, a [`Contacts`] document, decided
 //! from *measured* mesh distances (see [`measure`]): a scripted region pair
@@ -253,7 +262,9 @@ mod tests {
             if let Some(pw) = &prev {
                 let (jmax, v) = (0..w.len()).map(|i| (i, glam::Vec3::from(w[i].translation).distance(glam::Vec3::from(pw[i].translation)) * FRAME_RATE_HZ)).max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
                 if v > 1.0 {
-                    println!("frame {f}: joint {} at {v} m/s", body.avatar.skeleton.names[jmax]);
+                    let at = |b: crate::skeleton::HumanBone| glam::Vec3::from(w[b.index()].translation);
+                    use crate::skeleton::HumanBone as H;
+                    println!("frame {f}: joint {} at {v} m/s; hand_l {:.3} lower_arm_l {:.3} lower_leg_l {:.3}", body.avatar.skeleton.names[jmax], at(H::LeftHand), at(H::LeftLowerArm), at(H::LeftLowerLeg));
                 }
             }
             prev = Some(w);

@@ -102,6 +102,9 @@ pub enum HandShape {
     Claw,
     /// Index curled to meet the thumb, the other fingers loosely curled.
     Pinch,
+    /// Fingers bent at the knuckles to close over the back of the other hand
+    /// (interlaced fingers), thumb relaxed.
+    Interlace,
 }
 
 fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
@@ -118,6 +121,8 @@ fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
         (HandShape::Pinch, Thumb) => [0.15, 0.15, 0.1],
         (HandShape::Pinch, Index) => [0.85, 0.9, 0.5],
         (HandShape::Pinch, _) => [0.7, 0.9, 0.6],
+        (HandShape::Interlace, Thumb) => [0.15, 0.15, 0.1],
+        (HandShape::Interlace, _) => [0.16, 0.16, 0.1],
     }
 }
 

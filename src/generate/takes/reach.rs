@@ -50,7 +50,17 @@ pub struct HandGoal {
     pub gap_m: Option<f32>,
     /// Tangential oscillation during the hold: (amplitude vector world, Hz).
     pub jiggle: (Vec3, f32),
+    /// Damped hold correction: after the offset is solved at the start of
+    /// the hold, each hold frame measures the gap once and moves the offset
+    /// by half the error, at most [`DAMPED_STEP_M`] per frame, so the hand
+    /// cannot jump on a curved target where the signed gap is discontinuous
+    /// (the knee). `false`: iterate to convergence every frame.
+    pub damped_hold: bool,
 }
+
+/// Largest change of a damped hold offset per frame, metres (0.3 mm at 90 Hz
+/// is 27 mm/s: enough to follow breathing and sway, far below a jump).
+pub const DAMPED_STEP_M: f32 = 0.0003;
 
 /// Whole-body motion of a reach take, scaled by the phase (0 at rest, 1 in
 /// the hold); the feet stay planted (leg IK).
@@ -149,8 +159,12 @@ struct GoalState {
     offset_m: f32,
 }
 
-/// Runs a reach script: one pose per frame at `frame_time_s`.
-pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch: Option<&PinchGoal>, motion: &BodyMotion, tl: &Timeline, frame_time_s: f32) -> Result<Vec<Pose>> {
+/// Runs a reach script: one pose per frame at `frame_time_s`. `passes`
+/// (≥ 1) is how often the goals are placed in each frame: more than one
+/// when hands aim at each other's arms (arms crossed), so each aim is read
+/// after the other arm has moved; the gap is corrected from the second pass on.
+#[allow(clippy::too_many_arguments)]
+pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch: Option<&PinchGoal>, motion: &BodyMotion, tl: &Timeline, frame_time_s: f32, passes: usize) -> Result<Vec<Pose>> {
     let inv = crate::geometry::inverse_rest_world(&body.avatar.skeleton);
     let mut skinner = Skinner::new(body);
     let mut states: Vec<GoalState> = goals
@@ -170,30 +184,31 @@ pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch:
     // uses them, then run the frames in order (the offsets carry over).
     let hold_start = tl.rest_s + tl.reach_s;
     let hold_frame = (hold_start / frame_time_s).ceil();
-    frame(body, index, &inv, &mut skinner, goals, pinch, motion, &mut states, &mut pinch_offset, tl, hold_frame * frame_time_s, 12)?;
+    let ctx = FrameCtx { body, index, inv: &inv, goals, pinch, motion, tl, passes: passes.max(1) };
+    frame(&ctx, &mut skinner, &mut states, &mut pinch_offset, hold_frame * frame_time_s, 12, true)?;
     let mut out = Vec::with_capacity(n);
     for f in 0..n {
         let t = f as f32 * frame_time_s;
-        out.push(frame(body, index, &inv, &mut skinner, goals, pinch, motion, &mut states, &mut pinch_offset, tl, t, 6)?);
+        out.push(frame(&ctx, &mut skinner, &mut states, &mut pinch_offset, t, 6, false)?);
     }
     Ok(out)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn frame(
-    body: &GeneratedBody,
-    index: &RegionIndex,
-    inv: &[glam::Affine3A],
-    skinner: &mut Skinner,
-    goals: &[HandGoal],
-    pinch: Option<&PinchGoal>,
-    motion: &BodyMotion,
-    states: &mut [GoalState],
-    pinch_offset: &mut f32,
-    tl: &Timeline,
-    t: f32,
-    max_iter: usize,
-) -> Result<Pose> {
+struct FrameCtx<'a> {
+    body: &'a GeneratedBody,
+    index: &'a RegionIndex,
+    inv: &'a [glam::Affine3A],
+    goals: &'a [HandGoal],
+    pinch: Option<&'a PinchGoal>,
+    motion: &'a BodyMotion,
+    tl: &'a Timeline,
+    passes: usize,
+}
+
+/// One frame at `t`. `calibrate`: the solve before the run (damped goals
+/// iterate fully there).
+fn frame(c: &FrameCtx, skinner: &mut Skinner, states: &mut [GoalState], pinch_offset: &mut f32, t: f32, max_iter: usize, calibrate: bool) -> Result<Pose> {
+    let FrameCtx { body, index, inv, goals, pinch, motion, tl, passes } = *c;
     let s = tl.phase(t);
     let mut p = relaxed(body);
     // The body reaches its posture with the hand orientation (s1), before
@@ -206,13 +221,18 @@ fn frame(
     p.local_rotations[j(HumanBone::Neck)] = glam::Quat::from_rotation_x(-motion.lean_rad * sb * 0.4);
     add_secondary(&mut p, t, 1.0);
     plant_feet(body, &mut p);
-    for (g, st) in goals.iter().zip(states.iter_mut()) {
+    // The effector's rest placement of each goal, from the first pass.
+    let mut starts: Vec<Option<(Vec3, Vec3, glam::Quat)>> = vec![None; goals.len()];
+    for pass in 0..passes {
+    for ((g, st), start) in goals.iter().zip(states.iter_mut()).zip(starts.iter_mut()) {
         blend_hand_shape(&mut p, g.side, HandShape::Relaxed, g.shape, s);
         let w = fk(body, &p);
         let hand = j(sided(HumanBone::LeftHand, g.side));
-        let (eff0, _) = vertex_ws(body, &w, inv, st.eff_vertex);
-        let offset_hand = w[hand].inverse().transform_point3(eff0);
-        let r0 = rot(&w[hand]);
+        let (eff0, offset_hand, r0) = *start.get_or_insert_with(|| {
+            let (eff0, _) = vertex_ws(body, &w, inv, st.eff_vertex);
+            (eff0, w[hand].inverse().transform_point3(eff0), rot(&w[hand]))
+        });
+        let correct = passes == 1 || pass >= 1;
         let shoulder = Vec3::from(w[j(sided(HumanBone::LeftUpperArm, g.side))].translation);
         let (aim, normal) = match g.aim {
             Aim::Surface(..) => vertex_ws(body, &w, inv, st.aim_vertex.expect("surface aims have a vertex")),
@@ -251,16 +271,30 @@ fn frame(
         // when the iteration does not converge (curved surfaces can make the
         // signed gap jump between touching and penetrating points).
         let near = s >= 0.95 && !matches!(g.aim, Aim::Free(..));
-        if let (true, Some(want)) = (hold || near, g.gap_m) {
+        // With several passes the first one only moves the arms near their
+        // goals; the later ones correct (each correction of one arm moves
+        // the other's aim a little less).
+        let measure = |skinner: &mut Skinner, p: &Pose, want: f32| -> Result<f32> {
+            let posed = skinner.pose(body, p)?;
+            Ok(match g.aim {
+                Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws).map_or(0.0, |(_, y)| y),
+                Aim::Surface(r, _) => region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m()),
+                Aim::Free(..) => want,
+            })
+        };
+        if let (true, true, Some(want)) = (correct, hold || near, g.gap_m) {
+            if g.damped_hold && hold && !calibrate {
+                let err = measure(skinner, &p, want)? - want;
+                if err.abs() >= 0.0004 {
+                    st.offset_m -= (0.5 * err).clamp(-DAMPED_STEP_M, DAMPED_STEP_M);
+                    p = base.clone();
+                    place(&mut p, st.offset_m);
+                }
+                continue;
+            }
             let mut best = (f32::INFINITY, st.offset_m);
             for it in 0..=max_iter {
-                let posed = skinner.pose(body, &p)?;
-                let gap = match g.aim {
-                    Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws).map_or(0.0, |(_, y)| y),
-                    Aim::Surface(r, _) => region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m()),
-                    Aim::Free(..) => want,
-                };
-                let err = gap - want;
+                let err = measure(skinner, &p, want)? - want;
                 if !hold && err >= 0.0 {
                     break;
                 }
@@ -275,6 +309,7 @@ fn frame(
                 place(&mut p, st.offset_m);
             }
         }
+    }
     }
     if let Some(g) = pinch {
         place_thumb(body, index, inv, skinner, g, &mut p, pinch_offset, s, tl.in_hold(t), max_iter)?;

@@ -11,7 +11,7 @@ use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 15] = [
+pub const TAKE_NAMES: [&str; 17] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -27,6 +27,8 @@ pub const TAKE_NAMES: [&str; 15] = [
     "pinch",
     "walk",
     "hand_touches_foot",
+    "arms_crossed",
+    "interlaced_fingers",
 ];
 
 /// One take's script.
@@ -45,12 +47,14 @@ pub struct Script {
     pub motion: BodyMotion,
     /// Timeline.
     pub timeline: Timeline,
+    /// Placement passes per frame (more than 1 when the hands aim at each other's arms).
+    pub passes: usize,
 }
 
 const CONTACT_GAP_M: f32 = 0.0005;
 
 fn goal(side: Side, shape: HandShape, effector: (Region, Vec3), aim: Aim, fingers_ws: Vec3, pole_rel: Vec3) -> HandGoal {
-    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, bulge_ws: Vec3::ZERO, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0) }
+    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, bulge_ws: Vec3::ZERO, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0), damped_hold: false }
 }
 
 const PALM_PICK: Vec3 = Vec3::new(0.0, -0.03, 0.0);
@@ -61,7 +65,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     use Side::{Left as L, Right as Rt};
     let uc = body.layout.joint(HumanBone::UpperChest);
     let tl = Timeline::DEFAULT;
-    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, pinch: None, motion: BodyMotion::default(), timeline: tl };
+    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, pinch: None, motion: BodyMotion::default(), timeline: tl, passes: 1 };
     let pair = |a: Region, b: Region| (a, Other::Region(b));
     let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
         side: L,
@@ -75,6 +79,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         bulge_ws: Vec3::ZERO,
         gap_m: None,
         jiggle: (Vec3::ZERO, 0.0),
+        damped_hold: false,
     };
     let mut v = Vec::new();
     // 1. Right palm on the belly, fingers across.
@@ -186,6 +191,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             bulge_ws: Vec3::ZERO,
             gap_m: None,
             jiggle: (Vec3::new(0.07, 0.0, 0.0), 1.6),
+            damped_hold: false,
         }],
         vec![pair(R::PalmR, R::CheekR), pair(R::PalmR, R::EarR)],
     ));
@@ -196,6 +202,13 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         vec![HandGoal { gap_m: Some(0.03), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::EarR, -Vec3::X * 0.1), Vec3::new(0.0, 1.0, 0.2), Vec3::new(-0.4, -0.3, 0.0)) }],
         vec![pair(R::PalmR, R::EarR)],
     ));
+    // 12. Hand on the knee: not generated. Crouched (0.25 m, lean 1.1 rad)
+    // with the left palm on the left knee, the hold stays calm at the knee
+    // but the wrist alternates between three places up to 17 cm apart from
+    // one frame to the next (the effector stays near the knee: the hand's
+    // orientation flips), also without any gap correction (it starts in the
+    // reach), so it is not the correction; a damped hold correction
+    // (`HandGoal::damped_hold`) alone does not fix it.
     // 13. Crouch with the right palm flat on the floor in front.
     let hips_y = body.layout.joint(HumanBone::Hips).y;
     v.push(Script {
@@ -229,6 +242,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 bulge_ws: Vec3::ZERO,
                 gap_m: None,
                 jiggle: (Vec3::ZERO, 0.0),
+                damped_hold: false,
             }],
             vec![pair(R::ThumbDistalR, R::IndexDistalR)],
         )
@@ -246,15 +260,69 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             vec![pair(R::PalmR, R::FootR)],
         )
     });
+    // 17. Arms crossed: forearms across the chest (the right one in front),
+    // each palm on the outer front of the other upper arm. Each hand aims
+    // at the other's arm: two placement passes per frame.
+    v.push(Script {
+        passes: 3,
+        ..sc(
+            "arms_crossed",
+            TakeKind::SelfContact,
+            vec![
+                HandGoal {
+                    bulge_ws: Vec3::new(0.0, 0.0, 0.2),
+                    damped_hold: true,
+                    ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::UpperArmL, Vec3::new(-0.09, 0.03, 0.12)), Vec3::new(1.0, -0.2, 0.0), Vec3::new(-0.1, -0.45, 0.45))
+                },
+                HandGoal {
+                    bulge_ws: Vec3::new(0.0, 0.0, 0.15),
+                    damped_hold: true,
+                    ..goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::UpperArmR, Vec3::new(-0.1, 0.12, -0.03)), Vec3::new(-1.0, -0.2, 0.0), Vec3::new(0.1, -0.5, -0.05))
+                },
+            ],
+            // Not measured: the forearms, which interpenetrate by about
+            // 9 mm where they cross (moving the aims and elbow poles by a
+            // few centimetres did not separate them).
+            vec![pair(R::PalmR, R::UpperArmL), pair(R::PalmL, R::UpperArmR)],
+        )
+    });
+    // 18. Interlaced fingers in front of the belly: palms together, the
+    // right hand shifted by half a finger spacing so its fingers lie between
+    // the left hand's, fingers curled over the back of the other hand.
+    let belly = body.region_centroid(R::Belly).unwrap_or(uc);
+    let il_pt = Vec3::new(0.012, belly.y + 0.02, belly.z + 0.2);
+    let il_fingers = Vec3::new(0.0, 0.2, 1.0);
+    v.push(sc(
+        "interlaced_fingers",
+        TakeKind::SelfContact,
+        vec![
+            HandGoal { pole_rel: Vec3::new(0.35, -0.3, -0.25), ..free_left(il_pt, -Vec3::X, il_fingers, HandShape::Interlace) },
+            HandGoal {
+                bulge_m: 0.08,
+                ..goal(Rt, HandShape::Interlace, (R::PalmR, PALM_PICK + INTERLACE_SHIFT), Aim::Surface(R::PalmL, PALM_PICK), il_fingers, Vec3::new(-0.35, -0.3, -0.25))
+            },
+        ],
+        vec![
+            pair(R::PalmR, R::PalmL),
+            pair(R::IndexProximalR, R::IndexProximalL),
+            pair(R::MiddleProximalR, R::MiddleProximalL),
+        ],
+    ));
     v
 }
+
+/// Shift of the right palm's effector pick across the fingers (bind +Z,
+/// towards the index), about half a finger spacing (palm width / 8): the
+/// effector point meets the left palm's centre, so the right hand sits that
+/// much towards its little finger and its fingers face the left hand's gaps.
+const INTERLACE_SHIFT: Vec3 = Vec3::new(0.0, 0.0, 0.01);
 
 /// Runs `s`: the poses and the scripted hold (first, last frame).
 pub fn run(body: &GeneratedBody, index: &RegionIndex, s: &Script, frame_time_s: f32) -> Result<(Vec<Pose>, (usize, usize))> {
     if s.kind == TakeKind::Locomotion {
         return Ok((super::walk::run(body, frame_time_s), super::walk::walking_frames(frame_time_s)));
     }
-    let frames = run_reach(body, index, &s.goals, s.pinch.as_ref(), &s.motion, &s.timeline, frame_time_s)?;
+    let frames = run_reach(body, index, &s.goals, s.pinch.as_ref(), &s.motion, &s.timeline, frame_time_s, s.passes)?;
     let tl = &s.timeline;
     let first = ((tl.rest_s + tl.reach_s) / frame_time_s).ceil() as usize;
     let last = ((tl.rest_s + tl.reach_s + tl.hold_s) / frame_time_s).floor() as usize;

@@ -190,6 +190,7 @@ fn read_primitive(
         }
         None => Vec::new(),
     };
+    let regions = read_regions(c, prim, nv, ctx, warnings)?;
     let mut repaired = 0usize;
     let binding = match skin {
         Some(s) => {
@@ -232,7 +233,28 @@ fn read_primitive(
         None => compute_normals(&positions, &indices),
     };
     let material = prim.material.map(|m| m.value()).filter(|&m| m < c.root.materials.len());
-    Ok(Some((Mesh { name, positions, normals, uvs, indices, binding, material, regions: Vec::new() }, repaired)))
+    Ok(Some((Mesh { name, positions, normals, uvs, indices, binding, material, regions }, repaired)))
+}
+
+/// The `_REGION` custom attribute (one unsigned integer per vertex, as the
+/// generator writes it: [`crate::generate::Region`] codes), or empty when the
+/// primitive has none. Other custom attributes are ignored. A `_REGION`
+/// whose count differs from the vertex count, or whose values exceed
+/// `u16`, is dropped with a warning; a float accessor is an error.
+fn read_regions(c: &MeshCtx, prim: &json::mesh::Primitive, nv: usize, ctx: &str, warnings: &mut Vec<Warning>) -> Result<Vec<u16>> {
+    let Some(a) = prim.attributes.iter().find(|(k, _)| matches!(k, Checked::Valid(Semantic::Extras(n)) if n == "REGION")).map(|(_, v)| v.value()) else {
+        return Ok(Vec::new());
+    };
+    let d = read_u32(c.root, c.buffers, a, &[1]).map_err(within(ctx))?;
+    if d.count() != nv {
+        warnings.push(Warning::new(ctx, format!("_REGION has {} values for {nv} vertices; regions dropped", d.count())));
+        return Ok(Vec::new());
+    }
+    if let Some(bad) = d.values.iter().find(|&&v| v > u16::MAX as u32) {
+        warnings.push(Warning::new(ctx, format!("_REGION value {bad} does not fit 16 bits; regions dropped")));
+        return Ok(Vec::new());
+    }
+    Ok(d.values.iter().map(|&v| v as u16).collect())
 }
 
 fn transform_geometry(m: &Affine3A, positions: &mut [Vec3], normals: Option<&mut Vec<Vec3>>) {

@@ -240,11 +240,15 @@ pub(crate) fn search(geo: &Geo) -> Found {
         // The offset tested is that of the child subtree's highest joint, so
         // zero-length joints (CMU `Neck`) and Second Life's folded `mSpine`
         // pairs continue the chain while eyes and arms do not.
+        // The child's own offset counts too: a head joint whose only
+        // children are eyes (higher, and far in front) has a highest joint
+        // off the vertical while the neck → head bone itself is upright
+        // (the generated avatars, VRM rigs without hair bones).
+        let upright = |d: Vec3| Vec3::new(d.x, 0.0, d.z).length() < 0.5 * d.y;
         let vertical = |j: usize, c: usize| {
             let from = geo.pos[j];
             let top = geo.subtree(c).into_iter().max_by(|&a, &b| geo.pos[a].y.total_cmp(&geo.pos[b].y)).unwrap_or(c);
-            let d = geo.pos[top] - from;
-            Vec3::new(d.x, 0.0, d.z).length() < 0.5 * d.y
+            upright(geo.pos[top] - from) || upright(geo.pos[c] - from)
         };
         while let Some(next) = geo
             .kids(j)
