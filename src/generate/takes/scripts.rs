@@ -208,7 +208,10 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     // one frame to the next (the effector stays near the knee: the hand's
     // orientation flips), also without any gap correction (it starts in the
     // reach), so it is not the correction; a damped hold correction
-    // (`HandGoal::damped_hold`) alone does not fix it.
+    // (`HandGoal::damped_hold`) alone does not fix it, nor does fixing the
+    // palm direction (`palm_ws`) so that it no longer depends on the knee's
+    // vertex normal: the cause is elsewhere (arm IK near full reach is the
+    // next suspect).
     // 13. Crouch with the right palm flat on the floor in front.
     let hips_y = body.layout.joint(HumanBone::Hips).y;
     v.push(Script {
