@@ -33,9 +33,10 @@ pub struct FingerParams {
 }
 
 impl FingerParams {
-    /// α = 0.7, 0.5 mm, 4 iterations: fingertip gaps are centimetres, so
-    /// `1 − 0.3⁴ ≈ 99 %` of them closes within the cap.
-    pub const DEFAULT: FingerParams = FingerParams { attraction: 0.7, tolerance_m: 5e-4, max_iterations: 4 };
+    /// α = 0.8, 0.5 mm, 3 iterations: fingertip gaps are centimetres, so
+    /// `1 − 0.2³ ≈ 99 %` of them closes within the cap (each iteration costs
+    /// a decode and up to ten finger IK solves, the solver's largest cost).
+    pub const DEFAULT: FingerParams = FingerParams { attraction: 0.8, tolerance_m: 5e-4, max_iterations: 3 };
 }
 
 impl Default for FingerParams {
@@ -78,7 +79,8 @@ pub fn pose_fingers(avatar: &CharacterSetup, rig: &SolverRig, active: [bool; 2],
     for (f, finger) in rig.fingers.iter().enumerate() {
         let Some(fr) = finger else { continue };
         let r = s.ratio[f];
-        if !active[f / 5] || r <= 1e-4 {
+        // Below 1 % the blend is invisible: keep the captured pose and skip the IK.
+        if !active[f / 5] || r < 0.01 {
             for k in 0..3 {
                 pose.local_rotations[fr.joints[k]] = s.direct[f][k];
             }
