@@ -16,11 +16,12 @@
 //! digit) keeps the weights normalised. Where τ_ij is 0 (element bone = target
 //! joint, which the layout's exclusions avoid) `τ'/τ` falls back to `leg'/leg`.
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 
 use super::body::{BodyModel, PosedBody};
-use super::encode::{element_point_frame, fill_triangle_frames, EgoFrame};
-use super::layout::{TARGET_COUNT, TRIANGLE_COUNT};
+use super::encode::{entry_point_frame, EgoFrame};
+use super::kernel::ElementCache;
+use super::layout::TARGET_COUNT;
 
 /// Marks "no element" in [`Retargeted::dominant`].
 pub const NO_ELEMENT: u8 = u8::MAX;
@@ -40,7 +41,8 @@ pub struct Retargeted {
     pub nearest_distance: [f32; TARGET_COUNT],
     /// Layout id of the element with the largest λ_ij ([`NO_ELEMENT`] if none).
     pub dominant: [u8; TARGET_COUNT],
-    triangle_frames: [Mat3; TRIANGLE_COUNT],
+    /// Scratch: per-element data of the avatar's current pose.
+    cache: ElementCache,
 }
 
 impl Default for Retargeted {
@@ -58,7 +60,7 @@ impl Retargeted {
             max_weight: [0.0; TARGET_COUNT],
             nearest_distance: [f32::INFINITY; TARGET_COUNT],
             dominant: [NO_ELEMENT; TARGET_COUNT],
-            triangle_frames: [Mat3::IDENTITY; TRIANGLE_COUNT],
+            cache: ElementCache::new(),
         }
     }
 
@@ -76,7 +78,7 @@ impl Retargeted {
 /// every target (to rounding); onto a copy scaled by `k` about the origin it
 /// returns the targets scaled by `k`.
 pub fn decode(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut Retargeted) {
-    fill_triangle_frames(posed, &mut out.triangle_frames);
+    out.cache.fill(posed);
     let leg_ratio = avatar.leg_length / frame.leg_length;
     out.valid = 0;
     for j in 0..TARGET_COUNT {
@@ -94,7 +96,7 @@ pub fn decode(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut
             bits &= bits - 1;
             let k = EgoFrame::at(j, i);
             let w = frame.weight[k];
-            let (x, r) = element_point_frame(posed, &out.triangle_frames, i, frame.coords[k]);
+            let (x, r) = entry_point_frame(frame, posed, &out.cache, i, k);
             let tau = frame.tau[k];
             let ratio = if tau > 1e-6 { avatar.tau[k] / tau } else { leg_ratio };
             acc += (x + r * frame.vector_ls[k] * ratio) * w;

@@ -33,8 +33,9 @@
 use glam::{Mat3, Vec3};
 
 use super::body::{BodyModel, PosedBody};
-use super::layout::{self, CAPSULE_BASE, ELEMENT_COUNT, TARGET_COUNT, TRIANGLE_COUNT};
-use crate::surface::{Capsule, CapsuleCoords, Sphere, SphereCoords, SurfacePrimitive, Triangle, TriangleCoords};
+use super::kernel::{ElementCache, Unit};
+use super::layout::{self, CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, TARGET_COUNT};
+use crate::surface::{Capsule, CapsuleCoords, Sphere, SphereCoords, SurfacePrimitive, Triangle};
 
 /// ε of the proximity kernel, metres (1 mm).
 pub const EPSILON: f32 = 1e-3;
@@ -62,6 +63,11 @@ pub fn alignment(cos_alpha: f32) -> f32 {
 pub struct EgoFrame {
     /// Normalised coordinates `x̂_ij`: triangle `[u, v, w]`, capsule
     /// `[t, θ, elevation]`, sphere `[azimuth, elevation, 0]` (radians).
+    ///
+    /// Written by [`encode()`] for inspection; for capsule and sphere
+    /// entries [`super::decode()`] reads the same angles from a private
+    /// cosine/sine copy made at encode time (no trigonometry per entry), so
+    /// editing the angles here by hand does not change a decode.
     pub coords: Vec<[f32; 3]>,
     /// `v_ij` in the element's local frame at `x_ij` (`[t₁, t₂, n]`
     /// components), metres.
@@ -87,8 +93,12 @@ pub struct EgoFrame {
     pub floor_weight: [f32; TARGET_COUNT],
     /// Leg length of the encoding body, metres (for the floor term).
     pub leg_length: f32,
-    /// Scratch: per-triangle local frames of the current pose.
-    triangle_frames: [Mat3; TRIANGLE_COUNT],
+    /// The angular coordinates of each active capsule/sphere entry as unit
+    /// cosines and sines (what decode reads instead of `coords`' angles,
+    /// see `kernel`).
+    unit: Vec<Unit>,
+    /// Scratch: per-element data of the current pose.
+    cache: ElementCache,
 }
 
 impl Default for EgoFrame {
@@ -114,7 +124,8 @@ impl EgoFrame {
             floor_raw_weight: [0.0; TARGET_COUNT],
             floor_weight: [0.0; TARGET_COUNT],
             leg_length: 1.0,
-            triangle_frames: [Mat3::IDENTITY; TRIANGLE_COUNT],
+            unit: vec![[1.0, 0.0, 1.0, 0.0]; n],
+            cache: ElementCache::new(),
         }
     }
 
@@ -158,45 +169,19 @@ pub fn sphere_frame(s: &Sphere, c: &SphereCoords) -> Mat3 {
     Mat3::from_cols(t1, n.cross(t1), n)
 }
 
-/// The surface point at `coords` on element `i` of `posed`, and the local
-/// frame there (the transposition `x̂ → x'` and `R'`). `triangle_frames`
-/// holds the posed triangles' frames.
-#[inline]
-pub(crate) fn element_point_frame(posed: &PosedBody, triangle_frames: &[Mat3; TRIANGLE_COUNT], i: usize, coords: [f32; 3]) -> (Vec3, Mat3) {
-    if i < TRIANGLE_COUNT {
-        let c = TriangleCoords::from_array(coords);
-        (posed.triangles[i].point_at(&c), triangle_frames[i])
-    } else if i < layout::HEAD {
-        let cap = &posed.capsules[i - CAPSULE_BASE];
-        let c = CapsuleCoords { t: coords[0], theta: coords[1], elevation: coords[2] };
-        (cap.point_at(&c), capsule_frame(cap, &c))
-    } else {
-        let c = SphereCoords { azimuth: coords[0], elevation: coords[1] };
-        (posed.head.point_at(&c), sphere_frame(&posed.head, &c))
-    }
-}
+/// Bits of the triangle layout ids in an element mask.
+const TRIANGLE_MASK: u128 = (1u128 << CAPSULE_BASE) - 1;
+/// Bits of the capsule slots (layout id − 26) after shifting a mask by 26.
+const CAPSULE_MASK: u128 = (1u128 << CAPSULE_COUNT) - 1;
 
-/// Projects `p` on element `i`: (point, coords, frame).
+/// `cos α` of a capsule or sphere pair from the `n` component `vz` of `v`
+/// (`v` is parallel to the normal there, so `cos α = ±1`; 1 at contact).
 #[inline]
-fn project(posed: &PosedBody, triangle_frames: &[Mat3; TRIANGLE_COUNT], i: usize, p: Vec3) -> (Vec3, [f32; 3], Mat3) {
-    if i < TRIANGLE_COUNT {
-        let q = posed.triangles[i].project(p);
-        (q.point, q.coords.to_array(), triangle_frames[i])
-    } else if i < layout::HEAD {
-        let cap = &posed.capsules[i - CAPSULE_BASE];
-        let q = cap.project(p);
-        (q.point, [q.coords.t, q.coords.theta, q.coords.elevation], capsule_frame(cap, &q.coords))
+fn cos_alpha_round(vz: f32) -> f32 {
+    if vz.abs() > 1e-9 {
+        vz.signum()
     } else {
-        let q = posed.head.project(p);
-        (q.point, [q.coords.azimuth, q.coords.elevation, 0.0], sphere_frame(&posed.head, &q.coords))
-    }
-}
-
-/// Fills `frames` with the local frames of `posed`'s triangles.
-#[inline]
-pub(crate) fn fill_triangle_frames(posed: &PosedBody, frames: &mut [Mat3; TRIANGLE_COUNT]) {
-    for (f, t) in frames.iter_mut().zip(posed.triangles.iter()) {
-        *f = triangle_frame(t);
+        1.0
     }
 }
 
@@ -207,9 +192,14 @@ pub(crate) fn fill_triangle_frames(posed: &PosedBody, frames: &mut [Mat3; TRIANG
 /// (to rounding); `weight[j][i] = 0` for excluded elements and, for
 /// body-level targets, for finger capsules; the identity
 /// `x_ij + R_i v_ij = p_j` holds for every active entry.
+///
+/// Cost: every eligible pair gets its weight from a closest-point distance
+/// (no angles); coordinates and `v_ls` of capsule and sphere pairs are
+/// computed for the active entries only (others are left stale, as
+/// [`EgoFrame`] allows).
 pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
     debug_assert_eq!(model.tau.len(), TARGET_COUNT * ELEMENT_COUNT);
-    fill_triangle_frames(posed, &mut out.triangle_frames);
+    out.cache.fill(posed);
     out.target_present = posed.target_present;
     out.leg_length = model.leg_length;
     for j in 0..TARGET_COUNT {
@@ -222,22 +212,42 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
         }
         let p = posed.targets_ws[j];
         let eligible = layout::ELIGIBLE[j] & posed.element_present;
+        let base = j * ELEMENT_COUNT;
         let mut sum = 0.0f32;
-        let mut bits = eligible;
+        // Pass 1, every eligible pair: the raw weight from |v| and cos α.
+        let mut bits = eligible & TRIANGLE_MASK;
         while bits != 0 {
             let i = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let (x, coords, frame) = project(posed, &out.triangle_frames, i, p);
-            let v = p - x;
-            let d = v.length();
-            let v_ls = frame.transpose() * v;
+            let (coords, v_ls, d) = out.cache.triangle_pair(posed, i, p);
             let cos_alpha = if d > 1e-9 { v_ls.z / d } else { 1.0 };
             let raw = alignment(cos_alpha) * proximity(d);
-            let k = EgoFrame::at(j, i);
+            let k = base + i;
             out.coords[k] = coords;
             out.vector_ls[k] = v_ls;
             out.distance[k] = d;
-            out.tau[k] = model.tau[k];
+            out.raw_weight[k] = raw;
+            sum += raw;
+        }
+        let mut bits = eligible >> CAPSULE_BASE & CAPSULE_MASK;
+        while bits != 0 {
+            let c = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let vz = out.cache.capsule_offset(c, p);
+            let d = vz.abs();
+            let raw = alignment(cos_alpha_round(vz)) * proximity(d);
+            let k = base + CAPSULE_BASE + c;
+            out.distance[k] = d;
+            out.raw_weight[k] = raw;
+            sum += raw;
+        }
+        let head = eligible >> layout::HEAD & 1 == 1;
+        if head {
+            let vz = out.cache.sphere_offset(p);
+            let d = vz.abs();
+            let raw = alignment(cos_alpha_round(vz)) * proximity(d);
+            let k = base + layout::HEAD;
+            out.distance[k] = d;
             out.raw_weight[k] = raw;
             sum += raw;
         }
@@ -249,20 +259,48 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
         if sum <= 0.0 {
             continue;
         }
+        // Pass 2: normalise; the active entries get τ, and capsule/sphere
+        // entries their coordinates and v_ls.
         let inv = 1.0 / sum;
         let mut active = 0u128;
         let mut bits = eligible;
         while bits != 0 {
             let i = bits.trailing_zeros() as usize;
             bits &= bits - 1;
-            let k = EgoFrame::at(j, i);
+            let k = base + i;
             let w = out.raw_weight[k] * inv;
             out.weight[k] = w;
-            if w >= NEGLIGIBLE_WEIGHT {
-                active |= 1u128 << i;
+            if w < NEGLIGIBLE_WEIGHT {
+                continue;
             }
+            active |= 1u128 << i;
+            out.tau[k] = model.tau[k];
+            if i < CAPSULE_BASE {
+                continue;
+            }
+            let (coords, unit, v_ls) =
+                if i < layout::HEAD { out.cache.capsule_coords(i - CAPSULE_BASE, p) } else { out.cache.sphere_coords(p) };
+            out.coords[k] = coords;
+            out.unit[k] = unit;
+            out.vector_ls[k] = v_ls;
         }
         out.active[j] = active;
+    }
+}
+
+/// The point of element `i` of `posed` (whose cache is `cache`) at entry
+/// `k` of `frame` (the transposition `x̂ → x'`) and the local frame `R'`
+/// there; the same as `point_at` and `*_frame` of the coordinates.
+#[inline]
+pub(crate) fn entry_point_frame(frame: &EgoFrame, posed: &PosedBody, cache: &ElementCache, i: usize, k: usize) -> (Vec3, Mat3) {
+    let c = &frame.coords[k];
+    if i < CAPSULE_BASE {
+        let t = &posed.triangles[i];
+        (t.a * c[0] + t.b * c[1] + t.c * c[2], cache.triangle_frames[i])
+    } else if i < layout::HEAD {
+        cache.capsule_point_frame(i - CAPSULE_BASE, c[0], &frame.unit[k])
+    } else {
+        cache.sphere_point_frame(&frame.unit[k])
     }
 }
 

@@ -14,6 +14,7 @@ pub mod anthropometric;
 pub mod body;
 pub mod decode;
 pub mod encode;
+mod kernel;
 pub mod layout;
 
 #[cfg(test)]

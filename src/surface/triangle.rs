@@ -161,10 +161,20 @@ impl Triangle {
     /// is always finite and still the closest point.
     #[inline]
     pub fn locate(&self, p: Vec3) -> (Vec3, TrianglePointLocation) {
-        use TrianglePointLocation::*;
         if self.is_degenerate() {
             return self.locate_degenerate(p);
         }
+        self.locate_regular(p)
+    }
+
+    /// [`Triangle::locate`] without the degeneracy test, for callers that
+    /// checked [`Triangle::is_degenerate`] once for many queries.
+    /// Precondition: the triangle is not degenerate (else the result may
+    /// not be finite).
+    #[inline]
+    pub(crate) fn locate_regular(&self, p: Vec3) -> (Vec3, TrianglePointLocation) {
+        use TrianglePointLocation::*;
+        debug_assert!(!self.is_degenerate());
         let (a, b, c) = (self.a, self.b, self.c);
         let ab = b - a;
         let ac = c - a;
