@@ -19,6 +19,8 @@ pub mod metrics;
 pub mod skeleton;
 pub mod surface;
 pub mod take;
+#[cfg(any(feature = "web", test))]
+pub mod web;
 
 pub use avatar::Avatar;
 pub use error::{Error, ErrorKind, Result, Warning};

@@ -1,0 +1,106 @@
+// Shared set-up for the browser tests: a static server for www/ on
+// 127.0.0.1 (selftouch serve when built with --features server, else a tiny
+// node server with the same MIME types), and headless Debian Chromium per
+// backend through playwright-core. No network is used.
+import { spawn } from 'node:child_process';
+import { createServer } from 'node:http';
+import { existsSync, mkdirSync, readFileSync, statSync } from 'node:fs';
+import { join, extname, resolve, normalize } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+export const REPO = resolve(fileURLToPath(new URL('../..', import.meta.url)));
+export const WWW = join(REPO, 'www');
+export const ARTIFACTS = join(REPO, 'test-artifacts');
+export const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+export const SHARED_DATA = resolve(REPO, '../shared/data');
+
+const QUIET = ['--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic', '--no-sandbox'];
+/** Chromium flags per backend (see /work/shared/ENVIRONMENT.md). */
+export const BACKENDS = {
+  webgl2: [...QUIET, '--enable-unsafe-swiftshader'],
+  webgpu: [...QUIET, '--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'],
+};
+
+const MIME = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.mjs': 'text/javascript; charset=utf-8', '.wasm': 'application/wasm', '.css': 'text/css; charset=utf-8', '.json': 'application/json', '.ts': 'text/plain' };
+
+function nodeServer() {
+  const server = createServer((req, res) => {
+    const url = new URL(req.url, 'http://x');
+    let path = normalize(join(WWW, decodeURIComponent(url.pathname)));
+    if (!path.startsWith(WWW)) { res.writeHead(403).end(); return; }
+    if (existsSync(path) && statSync(path).isDirectory()) path = join(path, 'index.html');
+    if (!existsSync(path)) { res.writeHead(404).end('not found'); return; }
+    res.writeHead(200, { 'content-type': MIME[extname(path)] || 'application/octet-stream', 'cache-control': 'no-cache', 'cross-origin-opener-policy': 'same-origin', 'cross-origin-embedder-policy': 'require-corp' });
+    res.end(readFileSync(path));
+  });
+  return new Promise((ok) => server.listen(0, '127.0.0.1', () => ok({ url: `http://127.0.0.1:${server.address().port}/`, kind: 'node', close: () => server.close() })));
+}
+
+/** Starts a server for www/: `{ url, kind, close }`. */
+export async function startServer() {
+  const bin = process.env.SELFTOUCH_BIN || join(REPO, 'target/debug/selftouch');
+  if (existsSync(bin)) {
+    const child = spawn(bin, ['serve', '--port', '0', '--root', WWW], { stdio: ['ignore', 'pipe', 'pipe'] });
+    const url = await new Promise((ok) => {
+      let out = '';
+      child.stdout.on('data', (d) => { out += d; const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//); if (m) ok(m[0]); });
+      child.on('exit', () => ok(null));
+      setTimeout(() => ok(null), 5000);
+    });
+    if (url) return { url, kind: 'selftouch serve', close: () => child.kill() };
+    child.kill();
+  }
+  return nodeServer();
+}
+
+/** Why the browser tests cannot run here, or null. */
+export function skipReason() {
+  if (!existsSync(CHROMIUM)) return `no Chromium at ${CHROMIUM} (apt-get install -y chromium)`;
+  return null;
+}
+
+/** Throws a clear error when www/pkg has not been built. */
+export function requirePkg() {
+  if (!existsSync(join(WWW, 'pkg/selftouch_bg.wasm'))) throw new Error('www/pkg has not been built: run `npm run build:web` first');
+}
+
+/** Keeps a screenshot of a failing page under test-artifacts/. */
+export async function keepScreenshot(page, name) {
+  try {
+    mkdirSync(ARTIFACTS, { recursive: true });
+    const path = join(ARTIFACTS, `${name}.png`);
+    await page.screenshot({ path });
+    console.log(`# screenshot kept: ${path}`);
+  } catch (e) {
+    console.log(`# could not keep a screenshot: ${e.message}`);
+  }
+}
+
+/**
+ * Pixel statistics of the canvas as it appears on screen (a screenshot,
+ * decoded by the page itself): fraction of pixels far from the corner
+ * (background) colour, and the luminance standard deviation.
+ */
+export async function canvasStats(page) {
+  const png = await page.locator('#canvas').screenshot();
+  return page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width; c.height = img.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    const bg = [d[0], d[1], d[2]];
+    let far = 0, sum = 0, sum2 = 0;
+    const n = d.length / 4;
+    for (let i = 0; i < d.length; i += 4) {
+      if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 30) far++;
+      const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
+      sum += y; sum2 += y * y;
+    }
+    const mean = sum / n;
+    return { width: c.width, height: c.height, background: bg, foreground: far / n, lumaStd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
+  }, png.toString('base64'));
+}

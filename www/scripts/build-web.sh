@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Builds the browser app into www/pkg (idempotent; safe to rerun):
+#   1. the wasm32 target (rustup) and wasm-bindgen-cli pinned to Cargo.lock's
+#      wasm-bindgen, installed once into ~/.cache/selftouch/wasm-bindgen-<v>;
+#   2. cargo rustc --release --lib --crate-type cdylib --features web (keeps LTO,
+#      which crate-type = ["cdylib", "rlib"] would silently drop);
+#   3. wasm-bindgen --target web, then wasm-opt -Oz from npm binaryen (Debian's
+#      binaryen 108 produces modules that fail to load).
+# Prints the wasm size (raw and gzip).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+ROOT_DIR=$(pwd)
+
+if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+  rustup target add wasm32-unknown-unknown
+fi
+
+WB_VERSION=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
+if [ -z "$WB_VERSION" ]; then
+  echo "build-web: no wasm-bindgen in Cargo.lock (run: cargo generate-lockfile)" >&2
+  exit 1
+fi
+CACHE="${SELFTOUCH_CACHE:-$HOME/.cache/selftouch}"
+WB_ROOT="$CACHE/wasm-bindgen-$WB_VERSION"
+WB="$WB_ROOT/bin/wasm-bindgen"
+mkdir -p "$WB_ROOT"
+(
+  flock 9 # one installer at a time (other engineers' scripts share this root)
+  if ! "$WB" --version 2>/dev/null | grep -q " $WB_VERSION\$"; then
+    echo "build-web: installing wasm-bindgen-cli $WB_VERSION into $WB_ROOT (about 2 minutes, once)"
+    # Not --locked: a locked webpki-roots version is missing from the registry.
+    cargo install wasm-bindgen-cli --version "=$WB_VERSION" --root "$WB_ROOT"
+  fi
+) 9>"$CACHE/wasm-bindgen-$WB_VERSION.lock"
+
+WASM_OPT="$ROOT_DIR/node_modules/.bin/wasm-opt"
+if [ ! -x "$WASM_OPT" ]; then
+  npm install --no-audit --no-fund
+fi
+
+cargo rustc --release --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
+"$WB" --target web --out-dir www/pkg target/wasm32-unknown-unknown/release/selftouch.wasm
+"$WASM_OPT" -Oz \
+  --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+  --enable-mutable-globals --enable-reference-types --enable-multivalue \
+  www/pkg/selftouch_bg.wasm -o www/pkg/selftouch_bg.opt.wasm
+mv www/pkg/selftouch_bg.opt.wasm www/pkg/selftouch_bg.wasm
+RAW=$(stat -c %s www/pkg/selftouch_bg.wasm)
+GZ=$(gzip -9 -c www/pkg/selftouch_bg.wasm | wc -c)
+echo "build-web: www/pkg/selftouch_bg.wasm $RAW bytes, $GZ bytes gzip -9"
