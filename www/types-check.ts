@@ -14,7 +14,7 @@ export async function useApi(canvas: HTMLCanvasElement): Promise<string> {
   app.seek(0);
   app.step(1 / 60);
   app.orbit(0.1, 0.0);
-  app.zoom(1.1);
+  app.zoom(1);
   app.resize(640, 480);
   app.frame();
   const times: Float32Array = app.solve_times();

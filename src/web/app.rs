@@ -7,9 +7,16 @@ use std::cell::RefCell;
 
 use wasm_bindgen::prelude::*;
 
+use glam::{Mat4, Vec3};
+
 use super::demo;
 use super::gpu::Gpu;
 use super::session::Session;
+use crate::render::{AvatarGpuInput, AvatarId, Camera, Overlays, Renderer};
+
+/// Side-by-side layout: the performer (skeleton lines) at −X, the avatar at +X, metres.
+const PERFORMER_OFFSET_X_M: f32 = -0.6;
+const AVATAR_OFFSET_X_M: f32 = 0.6;
 
 thread_local! {
     /// Panic messages caught by the hook, shown in `status().errors`.
@@ -47,10 +54,11 @@ fn to_js<T: serde::Serialize>(value: &T) -> Result<JsValue, JsError> {
 pub struct App {
     session: Session,
     gpu: Gpu,
-    /// Orbit camera: yaw and pitch (radians), distance (metres).
-    yaw: f32,
-    pitch: f32,
-    distance_m: f32,
+    renderer: Renderer,
+    avatar_id: Option<AvatarId>,
+    camera: Camera,
+    overlays: Overlays,
+    segments: Vec<[Vec3; 2]>,
 }
 
 #[wasm_bindgen]
@@ -65,7 +73,12 @@ impl App {
         let mut session = Session::new();
         session.set_avatar(demo::preset_avatar(demo::DEFAULT_AVATAR).map_err(js_err)?).map_err(js_err)?;
         session.set_take(demo::demo_take(demo::DEFAULT_TAKE).map_err(js_err)?).map_err(js_err)?;
-        Ok(App { session, gpu, yaw: 0.0, pitch: 0.15, distance_m: 4.5 })
+        let renderer = Renderer::new(&gpu.device, &gpu.queue, gpu.format());
+        let mut app = App { session, gpu, renderer, avatar_id: None, camera: Camera::default(), overlays: Overlays::default(), segments: Vec::new() };
+        app.upload_avatar().map_err(js_err)?;
+        app.camera.distance = 4.5;
+        app.camera.target = Vec3::new(0.0, 0.9, 0.0);
+        Ok(app)
     }
 
     /// `"webgpu"` or `"webgl2"`.
@@ -86,12 +99,14 @@ impl App {
     /// its info. `name` (the file name) appears in errors.
     pub fn load_avatar(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
         let info = self.session.load_avatar_bytes(bytes, name).map_err(js_err)?;
+        self.upload_avatar().map_err(js_err)?;
         to_js(&info)
     }
 
     /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`, `performer`).
     pub fn load_preset_avatar(&mut self, name: &str) -> Result<JsValue, JsError> {
         let info = demo::preset_avatar(name).and_then(|a| self.session.set_avatar(a)).map_err(js_err)?;
+        self.upload_avatar().map_err(js_err)?;
         to_js(&info)
     }
 
@@ -123,18 +138,17 @@ impl App {
         self.session.step(dt_s).map_err(js_err)
     }
 
-    /// Orbits the camera by `d_yaw`, `d_pitch` radians (pitch kept within ±85°).
-    pub fn orbit(&mut self, d_yaw: f32, d_pitch: f32) {
-        if d_yaw.is_finite() && d_pitch.is_finite() {
-            self.yaw += d_yaw;
-            self.pitch = (self.pitch + d_pitch).clamp(-1.48, 1.48);
+    /// Orbits the camera by a mouse drag of `dx_px`, `dy_px` pixels.
+    pub fn orbit(&mut self, dx_px: f32, dy_px: f32) {
+        if dx_px.is_finite() && dy_px.is_finite() {
+            self.camera.orbit(dx_px, dy_px, 0.01);
         }
     }
 
-    /// Multiplies the camera distance by `factor` (kept within 0.5–30 m).
-    pub fn zoom(&mut self, factor: f32) {
-        if factor.is_finite() && factor > 0.0 {
-            self.distance_m = (self.distance_m * factor).clamp(0.5, 30.0);
+    /// Zooms by `steps` wheel steps (positive: closer, ×1.1 per step).
+    pub fn zoom(&mut self, steps: f32) {
+        if steps.is_finite() {
+            self.camera.zoom(steps);
         }
     }
 
@@ -150,23 +164,39 @@ impl App {
             self.session.push_error(e.to_string());
             return Err(js_err(e));
         }
-        let result = self.gpu.frame(|_device, _queue, encoder, view| {
-            // Background only, until the renderer (branch `render`) is merged.
-            let _pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("background"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color { r: 0.09, g: 0.10, b: 0.12, a: 1.0 }), store: wgpu::StoreOp::Store },
-                })],
-                ..Default::default()
-            });
-        });
+        if let Some(id) = self.avatar_id {
+            let model = Mat4::from_translation(Vec3::new(AVATAR_OFFSET_X_M, 0.0, 0.0));
+            if let Err(e) = self.renderer.set_avatar_pose(id, model, self.session.skin_matrices()) {
+                self.session.push_error(e.to_string());
+                return Err(js_err(e));
+            }
+        }
+        self.session.performer_segments(&mut self.segments);
+        self.overlays.clear();
+        let shift = Vec3::new(PERFORMER_OFFSET_X_M, 0.0, 0.0);
+        for [a, b] in &self.segments {
+            self.overlays.lines.push((*a + shift, *b + shift, [0.95, 0.75, 0.2, 1.0]));
+        }
+        self.renderer.set_overlays(&self.overlays);
+        let (w, h) = (self.gpu.config.width, self.gpu.config.height);
+        self.camera.aspect = w as f32 / h.max(1) as f32;
+        let (renderer, camera) = (&mut self.renderer, &self.camera);
+        let result = self.gpu.frame(|_device, _queue, encoder, view| renderer.render(encoder, view, w, h, camera));
         result.map_err(|e| {
             self.session.push_error(e.clone());
             JsError::new(&e)
         })
+    }
+
+    /// Uploads the session's avatar to the renderer, replacing the previous one.
+    fn upload_avatar(&mut self) -> crate::Result<()> {
+        if let Some(id) = self.avatar_id.take() {
+            self.renderer.remove_avatar(id)?;
+        }
+        if let Some(avatar) = self.session.avatar() {
+            self.avatar_id = Some(self.renderer.add_avatar(&AvatarGpuInput::from_avatar(avatar)?));
+        }
+        Ok(())
     }
 
     /// Plain JSON status: `backend`, `avatar`, `take`, `frame`, `frameCount`,

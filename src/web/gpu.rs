@@ -77,7 +77,6 @@ impl Gpu {
     }
 
     /// The surface's texture format (`Rgba8Unorm` on WebGPU, `Rgba8UnormSrgb` on WebGL2 in practice).
-    #[allow(dead_code)] // for Renderer::new once branch `render` is merged
     pub fn format(&self) -> wgpu::TextureFormat {
         self.config.format
     }

@@ -98,6 +98,7 @@ for (const [backend, args] of Object.entries(BACKENDS)) {
       const file = join(dir, 'vrm-addon_debug_robot.vrm');
       if (!existsSync(file)) { t.skip(`no shared data at ${dir}`); console.log(`# skip: ${dir} is absent`); return; }
       assert.ok(readdirSync(dir).length > 0);
+      await page.evaluate(() => { document.getElementById('message').className = ''; });
       await page.setInputFiles('#file', file);
       await page.waitForFunction(() => window.selftouch.status().avatar.name !== 'ogre' || document.getElementById('message').classList.contains('error'), null, { timeout: 20_000 });
       const msg = await page.textContent('#message');

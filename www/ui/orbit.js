@@ -5,8 +5,8 @@ export function setupOrbit(app, canvas) {
   canvas.addEventListener('pointerup', () => { last = null; });
   canvas.addEventListener('pointermove', (e) => {
     if (!last) return;
-    app.orbit(-(e.clientX - last[0]) * 0.01, (e.clientY - last[1]) * 0.01);
+    app.orbit(e.clientX - last[0], e.clientY - last[1]);
     last = [e.clientX, e.clientY];
   });
-  canvas.addEventListener('wheel', (e) => { e.preventDefault(); app.zoom(Math.exp(e.deltaY * 0.001)); }, { passive: false });
+  canvas.addEventListener('wheel', (e) => { e.preventDefault(); app.zoom(-e.deltaY / 100); }, { passive: false });
 }

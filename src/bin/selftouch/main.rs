@@ -2,6 +2,8 @@
 
 mod args;
 mod cmd_inspect;
+#[cfg(feature = "server")]
+mod cmd_serve;
 
 use std::process::ExitCode;
 
@@ -14,6 +16,11 @@ commands:
   --version                 print the version
   help                      this text
 ";
+
+#[cfg(feature = "server")]
+const SERVE_USAGE: &str = cmd_serve::USAGE;
+#[cfg(not(feature = "server"))]
+const SERVE_USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (needs a build with --features server)\n";
 
 fn main() -> ExitCode {
     let raw: Vec<String> = std::env::args().skip(1).collect();
@@ -29,9 +36,14 @@ fn main() -> ExitCode {
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             print!("{}", cmd_inspect::USAGE);
+            print!("{SERVE_USAGE}");
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
+        #[cfg(feature = "server")]
+        "serve" => cmd_serve::run(rest),
+        #[cfg(not(feature = "server"))]
+        "serve" => Err("this selftouch was built without the web server: build it with `cargo build --features server` (or run `npm run serve:web`)".into()),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {
