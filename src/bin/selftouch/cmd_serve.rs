@@ -112,9 +112,10 @@ async fn headers(State(root): State<PathBuf>, req: Request, next: Next) -> Respo
             .into_response();
     }
     let mut res = next.run(req).await;
+    let ok = res.status().is_success();
     let h = res.headers_mut();
     let file = if path.ends_with('/') { format!("{path}index.html") } else { path.clone() };
-    if res.status().is_success() {
+    if ok {
         if let Some(m) = mime_of(&file) {
             h.insert(header::CONTENT_TYPE, HeaderValue::from_static(m));
         }
