@@ -24,6 +24,8 @@ pub mod skeleton;
 pub mod solve;
 pub mod surface;
 pub mod take;
+#[cfg(any(feature = "web", test))]
+pub mod web;
 
 pub use avatar::Avatar;
 pub use error::{Error, ErrorKind, Result, Warning};

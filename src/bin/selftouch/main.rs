@@ -6,6 +6,8 @@ mod cmd_inspect;
 mod cmd_bench;
 mod cmd_generate;
 mod cmd_retarget;
+#[cfg(feature = "server")]
+mod cmd_serve;
 
 use std::process::ExitCode;
 
@@ -19,6 +21,11 @@ commands:
   generate [--out assets/]  write the generated avatars, takes and ground truth
   help                      this text
 ";
+
+#[cfg(feature = "server")]
+const SERVE_USAGE: &str = cmd_serve::USAGE;
+#[cfg(not(feature = "server"))]
+const SERVE_USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (needs a build with --features server)\n";
 
 fn main() -> ExitCode {
     let raw: Vec<String> = std::env::args().skip(1).collect();
@@ -37,6 +44,7 @@ fn main() -> ExitCode {
             print!("{}", cmd_calibrate::USAGE);
             print!("{}", cmd_retarget::USAGE);
             print!("{}", cmd_bench::USAGE);
+            print!("{SERVE_USAGE}");
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
@@ -44,6 +52,10 @@ fn main() -> ExitCode {
         "calibrate" => cmd_calibrate::run(rest),
         "retarget" => cmd_retarget::run(rest),
         "bench" => cmd_bench::run(rest),
+        #[cfg(feature = "server")]
+        "serve" => cmd_serve::run(rest),
+        #[cfg(not(feature = "server"))]
+        "serve" => Err("this selftouch was built without the web server: build it with `cargo build --features server` (or run `npm run serve:web`)".into()),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
     };
     match result {
