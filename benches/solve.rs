@@ -13,7 +13,8 @@ use selftouch::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
 use selftouch::{HumanBone, Pose};
 
 fn setup(name: &str) -> CharacterSetup {
-    CharacterSetup::from_generated(&generate(&Morphology::preset(name).unwrap(), name).unwrap()).unwrap()
+    CharacterSetup::from_generated(&generate(&Morphology::preset(name).unwrap(), name).unwrap())
+        .unwrap()
 }
 
 /// Arms down, right palm on the belly (as in tests/solve_support).
@@ -21,7 +22,14 @@ fn hand_on_belly(c: &CharacterSetup) -> Pose {
     let rig = SolverRig::new(c).unwrap();
     let mut p = Pose::rest(&c.skeleton);
     for side in Side::BOTH {
-        let j = c.map.joint(if side == Side::Left { HumanBone::LeftUpperArm } else { HumanBone::RightUpperArm }).unwrap();
+        let j = c
+            .map
+            .joint(if side == Side::Left {
+                HumanBone::LeftUpperArm
+            } else {
+                HumanBone::RightUpperArm
+            })
+            .unwrap();
         p.local_rotations[j] = Quat::from_rotation_z(-side.sign() * 70f32.to_radians());
     }
     let mut w = vec![glam::Affine3A::IDENTITY; c.skeleton.len()];
@@ -35,8 +43,12 @@ fn hand_on_belly(c: &CharacterSetup) -> Pose {
     let centroid = (limb.model_es[0] + limb.model_es[1] + limb.model_es[2]) / 3.0;
     let shoulder = Vec3::from(w[limb.chain.root].translation);
     let mut goals = [EffectorGoal::default(); 4];
-    goals[limb_index(Side::Right, false)] =
-        EffectorGoal { position_ws: point - r * centroid, rotation_ws: r, pole_ws: shoulder + Vec3::new(-0.3, -0.3, -0.1), active: true };
+    goals[limb_index(Side::Right, false)] = EffectorGoal {
+        position_ws: point - r * centroid,
+        rotation_ws: r,
+        pole_ws: shoulder + Vec3::new(-0.3, -0.3, -0.1),
+        active: true,
+    };
     apply_goals(c, &rig, &goals, &mut w, &mut p);
     p
 }
@@ -47,7 +59,10 @@ fn bench(c: &mut Criterion) {
     let pose = hand_on_belly(&perf);
     let mut group = c.benchmark_group("solve_frame_performer_to_ogre");
     for method in Method::ALL {
-        let opts = SolveOptions { method, ..SolveOptions::default() };
+        let opts = SolveOptions {
+            method,
+            ..SolveOptions::default()
+        };
         let mut r = Retargeter::new(perf.clone(), ogre.clone(), opts).unwrap();
         let mut frame = PerformerFrame::tracked(pose.clone(), 0.0);
         let mut t = 0.0;

@@ -19,7 +19,9 @@ mod prelude {
 mod humanoid;
 
 use glam::{Affine3A, Quat};
-use selftouch::egocentric::{decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted};
+use selftouch::egocentric::{
+    decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted,
+};
 use selftouch::generate::{build_avatar, Morphology};
 use selftouch::{Pose, Skeleton};
 use std::fmt::Write as _;
@@ -28,7 +30,8 @@ use std::hint::black_box;
 fn preset(name: &str) -> (Skeleton, BodyModel) {
     let skeleton = build_avatar(&Morphology::preset(name).unwrap(), name).skeleton;
     let map = humanoid::map_by_name(&skeleton);
-    let model = BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default()).unwrap();
+    let model =
+        BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default()).unwrap();
     (skeleton, model)
 }
 
@@ -41,7 +44,13 @@ fn run_encode(n: usize, model: &BodyModel, posed: &PosedBody, frame: &mut EgoFra
 }
 
 #[inline(never)]
-fn run_decode(n: usize, frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut Retargeted) {
+fn run_decode(
+    n: usize,
+    frame: &EgoFrame,
+    avatar: &BodyModel,
+    posed: &PosedBody,
+    out: &mut Retargeted,
+) {
     for _ in 0..n {
         decode(black_box(frame), black_box(avatar), black_box(posed), out);
         black_box(&*out);
@@ -62,9 +71,11 @@ fn main() {
     let (ps, perf) = preset("performer");
     let (as_, avatar) = preset("ogre");
     let mut pose = Pose::rest(&ps);
-    pose.local_rotations[ps.find("rightUpperArm").unwrap()] = Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);
+    pose.local_rotations[ps.find("rightUpperArm").unwrap()] =
+        Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);
     pose.local_rotations[ps.find("rightLowerArm").unwrap()] = Quat::from_rotation_y(-1.6);
-    pose.local_rotations[ps.find("leftUpperArm").unwrap()] = Quat::from_rotation_z(1.1) * Quat::from_rotation_y(0.9);
+    pose.local_rotations[ps.find("leftUpperArm").unwrap()] =
+        Quat::from_rotation_z(1.1) * Quat::from_rotation_y(0.9);
     let mut wp = vec![Affine3A::IDENTITY; ps.len()];
     ps.world_transforms(&pose, &mut wp);
     let mut wa = vec![Affine3A::IDENTITY; as_.len()];
@@ -82,14 +93,34 @@ fn main() {
     if let Some(path) = args.get(2) {
         let mut s = String::new();
         for j in 0..28 {
-            let _ = writeln!(s, "target {j} floor {:e} {:e} active {:x}", frame.floor_height[j], frame.floor_weight[j], frame.active[j]);
+            let _ = writeln!(
+                s,
+                "target {j} floor {:e} {:e} active {:x}",
+                frame.floor_height[j], frame.floor_weight[j], frame.active[j]
+            );
             for i in 0..65 {
                 let k = EgoFrame::at(j, i);
                 if frame.raw_weight[k] > 0.0 {
-                    let _ = writeln!(s, "  {i} c {:?} v {:?} d {:e} w {:e} raw {:e}", frame.coords[k], frame.vector_ls[k].to_array(), frame.distance[k], frame.weight[k], frame.raw_weight[k]);
+                    let _ = writeln!(
+                        s,
+                        "  {i} c {:?} v {:?} d {:e} w {:e} raw {:e}",
+                        frame.coords[k],
+                        frame.vector_ls[k].to_array(),
+                        frame.distance[k],
+                        frame.weight[k],
+                        frame.raw_weight[k]
+                    );
                 }
             }
-            let _ = writeln!(s, "  out valid {} p {:?} max {:e} near {:e} dom {}", out.is_valid(j), out.position_ws[j].to_array(), out.max_weight[j], out.nearest_distance[j], out.dominant[j]);
+            let _ = writeln!(
+                s,
+                "  out valid {} p {:?} max {:e} near {:e} dom {}",
+                out.is_valid(j),
+                out.position_ws[j].to_array(),
+                out.max_weight[j],
+                out.nearest_distance[j],
+                out.dominant[j]
+            );
         }
         std::fs::write(path, s).unwrap();
     }

@@ -34,7 +34,11 @@ pub struct Error {
 impl Error {
     /// Makes an error of `kind` at `context` with `message`.
     pub fn new(kind: ErrorKind, context: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { kind, context: context.into(), message: message.into() }
+        Self {
+            kind,
+            context: context.into(),
+            message: message.into(),
+        }
     }
     /// A [`ErrorKind::Parse`] error.
     pub fn parse(context: impl Into<String>, message: impl Into<String>) -> Self {
@@ -82,7 +86,10 @@ pub struct Warning {
 impl Warning {
     /// Makes a warning at `context` with `message`.
     pub fn new(context: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { context: context.into(), message: message.into() }
+        Self {
+            context: context.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -99,7 +106,10 @@ mod tests {
     #[test]
     fn display_names_context_and_message() {
         let e = Error::parse("BVH line 12", "expected 6 channel values, found 5");
-        assert_eq!(e.to_string(), "BVH line 12: expected 6 channel values, found 5");
+        assert_eq!(
+            e.to_string(),
+            "BVH line 12: expected 6 channel values, found 5"
+        );
         assert_eq!(Error::invalid("", "empty").to_string(), "empty");
     }
 }

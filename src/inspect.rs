@@ -110,7 +110,12 @@ pub struct Report {
 
 /// Label for a horizontal facing vector: the axis within 10°, else the vector.
 pub fn facing_label(f: Vec3) -> String {
-    for (v, name) in [(Vec3::Z, "+Z"), (-Vec3::Z, "-Z"), (Vec3::X, "+X"), (-Vec3::X, "-X")] {
+    for (v, name) in [
+        (Vec3::Z, "+Z"),
+        (-Vec3::Z, "-Z"),
+        (Vec3::X, "+X"),
+        (-Vec3::X, "-X"),
+    ] {
         if f.dot(v) > 10f32.to_radians().cos() {
             return name.to_string();
         }
@@ -121,7 +126,10 @@ pub fn facing_label(f: Vec3) -> String {
 fn mapping_report(skeleton: &Skeleton, map: &HumanoidMap, declared: bool) -> MappingReport {
     let bones = HumanBone::ALL
         .iter()
-        .filter_map(|b| map.joint(*b).map(|j| (b.name().to_string(), skeleton.names[j].clone())))
+        .filter_map(|b| {
+            map.joint(*b)
+                .map(|j| (b.name().to_string(), skeleton.names[j].clone()))
+        })
         .collect::<Vec<_>>();
     let digits = |s: Side| map.digits(s).iter().map(|d| d.name().to_string()).collect();
     MappingReport {
@@ -132,21 +140,33 @@ fn mapping_report(skeleton: &Skeleton, map: &HumanoidMap, declared: bool) -> Map
         missing: map.missing.iter().map(|b| b.name().to_string()).collect(),
         missing_required: Vec::new(),
         unmapped_joints: map.unmapped.len(),
-        detached: map.detached_bones(skeleton).iter().map(|b| b.name().to_string()).collect(),
+        detached: map
+            .detached_bones(skeleton)
+            .iter()
+            .map(|b| b.name().to_string())
+            .collect(),
         digits_left: digits(Side::Left),
         digits_right: digits(Side::Right),
         notes: map.notes.clone(),
     }
 }
 
-fn skeleton_part(report: &mut Report, skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides: Option<&MapOverrides>) {
+fn skeleton_part(
+    report: &mut Report,
+    skeleton: &Skeleton,
+    hints: &[(HumanBone, usize)],
+    overrides: Option<&MapOverrides>,
+) {
     report.joints = skeleton.len();
     match map_humanoid(skeleton, hints, overrides) {
         Ok(map) => {
             let kind = rest_pose_kind(skeleton, &map);
             let (label, angle) = match kind {
                 RestPoseKind::TPose => ("T-pose".to_string(), None),
-                RestPoseKind::APose { arm_angle_deg } => (format!("A-pose ({arm_angle_deg:.0}° down)"), Some(arm_angle_deg)),
+                RestPoseKind::APose { arm_angle_deg } => (
+                    format!("A-pose ({arm_angle_deg:.0}° down)"),
+                    Some(arm_angle_deg),
+                ),
                 RestPoseKind::Other => ("other".to_string(), None),
             };
             let f = facing(skeleton, &map);
@@ -155,7 +175,11 @@ fn skeleton_part(report: &mut Report, skeleton: &Skeleton, hints: &[(HumanBone, 
             report.facing = Some(facing_label(f));
             report.facing_vector = Some(f.to_array());
             report.standing_height_m = Some(standing_height(skeleton, &map));
-            report.mapping = Some(mapping_report(skeleton, &map, !hints.is_empty() && overrides.is_none()));
+            report.mapping = Some(mapping_report(
+                skeleton,
+                &map,
+                !hints.is_empty() && overrides.is_none(),
+            ));
         }
         Err(e) => report.mapping_error = Some(e.to_string()),
     }
@@ -182,7 +206,12 @@ fn empty(file: &str, kind: &'static str, format: String) -> Report {
 }
 
 fn take_report(t: &Take) -> TakeReport {
-    TakeReport { name: t.name.clone(), frames: t.frames.len(), frame_rate_hz: t.frame_rate(), duration_s: t.duration_s() }
+    TakeReport {
+        name: t.name.clone(),
+        frames: t.frames.len(),
+        frame_rate_hz: t.frame_rate(),
+        duration_s: t.duration_s(),
+    }
 }
 
 /// Describes an avatar (and the animations it carries).
@@ -195,13 +224,27 @@ pub fn avatar_report(file: &str, avatar: &Avatar, overrides: Option<&MapOverride
         meshes: m.len(),
         vertices: m.iter().map(|x| x.positions.len()).sum(),
         triangles: m.iter().map(|x| x.indices.len() / 3).sum(),
-        skinned: m.iter().filter(|x| matches!(x.binding, MeshBinding::Skinned { .. })).count(),
-        rigid: m.iter().filter(|x| matches!(x.binding, MeshBinding::Rigid { .. })).count(),
-        static_meshes: m.iter().filter(|x| matches!(x.binding, MeshBinding::Static)).count(),
+        skinned: m
+            .iter()
+            .filter(|x| matches!(x.binding, MeshBinding::Skinned { .. }))
+            .count(),
+        rigid: m
+            .iter()
+            .filter(|x| matches!(x.binding, MeshBinding::Rigid { .. }))
+            .count(),
+        static_meshes: m
+            .iter()
+            .filter(|x| matches!(x.binding, MeshBinding::Static))
+            .count(),
         materials: avatar.materials.len(),
         images: avatar.images.len(),
     });
-    let (lo, hi) = m.iter().flat_map(|x| x.positions.iter()).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = m
+        .iter()
+        .flat_map(|x| x.positions.iter())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
     r.mesh_height_m = (hi > lo).then_some(hi - lo);
     r.takes = avatar.animations.iter().map(take_report).collect();
     r.warnings = avatar.warnings.iter().map(|w| w.to_string()).collect();
@@ -214,18 +257,28 @@ pub fn takes_report(file: &str, takes: &[Take], overrides: Option<&MapOverrides>
     let mut r = empty(file, "take", first.format.label().to_string());
     skeleton_part(&mut r, &first.skeleton, &first.humanoid_hints, overrides);
     r.takes = takes.iter().map(take_report).collect();
-    r.warnings = takes.iter().flat_map(|t| t.warnings.iter().map(|w| w.to_string())).collect();
+    r.warnings = takes
+        .iter()
+        .flat_map(|t| t.warnings.iter().map(|w| w.to_string()))
+        .collect();
     r
 }
 
 /// Reads `path` (avatar or take, decided from its content) and describes it.
 pub fn inspect_path(path: &std::path::Path, overrides: Option<&MapOverrides>) -> Result<Report> {
     use crate::io::{self, FileKind};
-    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path.display().to_string(), &e))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| crate::Error::io(path.display().to_string(), &e))?;
     let file = path.display().to_string();
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let kind = io::detect(&bytes, &file)?;
-    let is_take = matches!(kind, FileKind::Bvh | FileKind::Gltf(crate::SourceFormat::Vrma));
+    let is_take = matches!(
+        kind,
+        FileKind::Bvh | FileKind::Gltf(crate::SourceFormat::Vrma)
+    );
     let ctx = |mut e: crate::Error| {
         if !e.context.contains(&file) {
             e.context = format!("{file}: {}", e.context);
@@ -233,7 +286,13 @@ pub fn inspect_path(path: &std::path::Path, overrides: Option<&MapOverrides>) ->
         e
     };
     if is_take {
-        let takes = io::read_takes_bytes(&bytes, path.parent(), &stem, &io::bvh::BvhOptions::default()).map_err(ctx)?;
+        let takes = io::read_takes_bytes(
+            &bytes,
+            path.parent(),
+            &stem,
+            &io::bvh::BvhOptions::default(),
+        )
+        .map_err(ctx)?;
         Ok(takes_report(&file, &takes, overrides))
     } else {
         let avatar = io::read_avatar_bytes(&bytes, path.parent(), &stem).map_err(ctx)?;
@@ -251,15 +310,34 @@ impl Report {
         let _ = writeln!(s, "joints:          {}", self.joints);
         match (&self.mapping, &self.mapping_error) {
             (Some(m), _) => {
-                let src = if m.declared_by_file { "declared by the file" } else { "automatic" };
-                let _ = writeln!(s, "humanoid:        {} of 55 bones mapped ({src}, confidence {:.2})", m.mapped, m.confidence);
-                let _ = writeln!(s, "digits:          left {} ({}), right {} ({})", m.digits_left.len(), m.digits_left.join(", "), m.digits_right.len(), m.digits_right.join(", "));
+                let src = if m.declared_by_file {
+                    "declared by the file"
+                } else {
+                    "automatic"
+                };
+                let _ = writeln!(
+                    s,
+                    "humanoid:        {} of 55 bones mapped ({src}, confidence {:.2})",
+                    m.mapped, m.confidence
+                );
+                let _ = writeln!(
+                    s,
+                    "digits:          left {} ({}), right {} ({})",
+                    m.digits_left.len(),
+                    m.digits_left.join(", "),
+                    m.digits_right.len(),
+                    m.digits_right.join(", ")
+                );
                 if !m.missing.is_empty() {
                     let _ = writeln!(s, "missing bones:   {}", m.missing.join(", "));
                 }
                 let _ = writeln!(s, "unmapped joints: {}", m.unmapped_joints);
                 if !m.detached.is_empty() {
-                    let _ = writeln!(s, "detached bones:  {} (not below their humanoid parent)", m.detached.join(", "));
+                    let _ = writeln!(
+                        s,
+                        "detached bones:  {} (not below their humanoid parent)",
+                        m.detached.join(", ")
+                    );
                 }
             }
             (None, Some(e)) => {
@@ -275,7 +353,10 @@ impl Report {
         }
         match (self.standing_height_m, self.mesh_height_m) {
             (Some(h), Some(m)) => {
-                let _ = writeln!(s, "standing height: {h:.2} m from the skeleton, {m:.2} m from the mesh");
+                let _ = writeln!(
+                    s,
+                    "standing height: {h:.2} m from the skeleton, {m:.2} m from the mesh"
+                );
             }
             (Some(h), None) => {
                 let _ = writeln!(s, "standing height: {h:.2} m from the skeleton");
@@ -293,7 +374,11 @@ impl Report {
             let _ = writeln!(s, "frames:          none (no animation)");
         }
         for t in &self.takes {
-            let _ = writeln!(s, "frames:          {} at {:.2} fps ({:.2} s) '{}'", t.frames, t.frame_rate_hz, t.duration_s, t.name);
+            let _ = writeln!(
+                s,
+                "frames:          {} at {:.2} fps ({:.2} s) '{}'",
+                t.frames, t.frame_rate_hz, t.duration_s, t.name
+            );
         }
         for w in &self.warnings {
             let _ = writeln!(s, "warning:         {w}");

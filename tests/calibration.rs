@@ -25,8 +25,16 @@ fn preset(name: &str) -> GeneratedBody {
 /// middle (else index, else first present) proximal joint distance.
 fn hand_length(avatar: &Avatar, map: &HumanoidMap, side: Side) -> Option<f32> {
     let p = avatar.skeleton.rest_positions();
-    let wrist = p[map.joint(if side == Side::Left { HumanBone::LeftHand } else { HumanBone::RightHand })?];
-    let d = map.digits(side).into_iter().filter(|d| *d != selftouch::skeleton::Digit::Thumb).max_by_key(|d| (*d == selftouch::skeleton::Digit::Middle) as u8)?;
+    let wrist = p[map.joint(if side == Side::Left {
+        HumanBone::LeftHand
+    } else {
+        HumanBone::RightHand
+    })?];
+    let d = map
+        .digits(side)
+        .into_iter()
+        .filter(|d| *d != selftouch::skeleton::Digit::Thumb)
+        .max_by_key(|d| (*d == selftouch::skeleton::Digit::Middle) as u8)?;
     Some(2.0 * p[map.joint(HumanBone::finger_bone(side, d, 0))?].distance(wrist))
 }
 
@@ -42,12 +50,20 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
     c.validate().unwrap();
     let s = c.standing_height / 1.75;
     let posed = c.body.posed(&avatar.skeleton.rest_world_vec());
-    let (lo, hi) = avatar.meshes.iter().flat_map(|m| &m.positions).fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| (l.min(*p), h.max(*p)));
+    let (lo, hi) = avatar.meshes.iter().flat_map(|m| &m.positions).fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
     for e in &c.elements {
         let i = e.id as usize;
         if let selftouch::egocentric::layout::BodyPart::Finger(side, digit, _) = ELEMENTS[i].part {
             let present = map.digits(side).contains(&digit);
-            assert_eq!(e.source != FitSource::Absent, present, "{name}: {} present = {present}", e.name);
+            assert_eq!(
+                e.source != FitSource::Absent,
+                present,
+                "{name}: {} present = {present}",
+                e.name
+            );
             if present {
                 let hl = hand_length(avatar, map, side).unwrap();
                 let r = e.radius.unwrap();
@@ -55,24 +71,39 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
                 // metacarpal is 18 % of its hand length thick (measured):
                 // a stylised hand, allowed up to 20 %.
                 let max = if name.contains("Knight") { 0.2 } else { 0.12 };
-                assert!(r > 0.01 * hl && r < max * hl, "{name}: {} radius {r} vs hand {hl}", e.name);
+                assert!(
+                    r > 0.01 * hl && r < max * hl,
+                    "{name}: {} radius {r} vs hand {hl}",
+                    e.name
+                );
             }
         } else {
             assert_ne!(e.source, FitSource::Absent, "{name}: {}", e.name);
         }
         if (26..FINGER_CAPSULE_BASE).contains(&i) {
             let r = e.radius.unwrap();
-            assert!(r > 0.01 * s && r < 0.25 * s, "{name}: {} radius {r} (scale {s})", e.name);
+            assert!(
+                r > 0.01 * s && r < 0.25 * s,
+                "{name}: {} radius {r} (scale {s})",
+                e.name
+            );
         }
         if i >= 26 && i < HEAD && e.source == FitSource::Mesh {
             let cap = &posed.capsules[i - 26];
             for p in [cap.a(), cap.b()] {
-                assert!(p.cmpge(lo - 0.01).all() && p.cmple(hi + 0.01).all(), "{name}: {} axis end {p} outside the mesh box {lo}..{hi}", e.name);
+                assert!(
+                    p.cmpge(lo - 0.01).all() && p.cmple(hi + 0.01).all(),
+                    "{name}: {} axis end {p} outside the mesh box {lo}..{hi}",
+                    e.name
+                );
             }
         }
     }
     let hr = c.body.head_radius;
-    assert!(hr > 0.03 * c.standing_height && hr < 0.6 * c.standing_height, "{name}: head radius {hr}");
+    assert!(
+        hr > 0.03 * c.standing_height && hr < 0.6 * c.standing_height,
+        "{name}: head radius {hr}"
+    );
 }
 
 /// On the generated presets every element is fitted from the mesh (except
@@ -96,11 +127,24 @@ fn presets_fit_true_girths() {
             if err > worst.0 {
                 worst = (err, ELEMENTS[e.id as usize].name);
             }
-            assert!(err < 0.15, "{p}: {} radius {} vs truth {truth}", e.name, e.radius.unwrap());
+            assert!(
+                err < 0.15,
+                "{p}: {} radius {} vs truth {truth}",
+                e.name,
+                e.radius.unwrap()
+            );
         }
-        println!("  worst radius error {:.1} % ({})", worst.0 * 100.0, worst.1);
+        println!(
+            "  worst radius error {:.1} % ({})",
+            worst.0 * 100.0,
+            worst.1
+        );
         // Fewer than a handful of mesh fallbacks, and those have a note.
-        let fallbacks: Vec<_> = c.elements.iter().filter(|e| e.source == FitSource::Anthropometric).collect();
+        let fallbacks: Vec<_> = c
+            .elements
+            .iter()
+            .filter(|e| e.source == FitSource::Anthropometric)
+            .collect();
         assert!(fallbacks.len() <= 4, "{p}: {} fallbacks", fallbacks.len());
         assert!(fallbacks.iter().all(|e| e.note.is_some()));
     }
@@ -154,11 +198,17 @@ fn shared_avatars_calibrate() {
         println!("skipped: no shared data directory");
         return;
     };
-    let mut files: Vec<_> = std::fs::read_dir(dir.join("avatars")).unwrap().chain(std::fs::read_dir(dir.join("avatars/conformance")).unwrap()).map(|f| f.unwrap().path()).filter(|p| p.is_file()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("avatars"))
+        .unwrap()
+        .chain(std::fs::read_dir(dir.join("avatars/conformance")).unwrap())
+        .map(|f| f.unwrap().path())
+        .filter(|p| p.is_file())
+        .collect();
     files.sort();
     let mut done = 0;
     for f in files {
-        let a = selftouch::io::read_avatar_path(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let a =
+            selftouch::io::read_avatar_path(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let Ok(map) = map_humanoid(&a.skeleton, &a.humanoid_hints, None) else {
             println!("not humanoid, skipped: {}", f.display());
             continue;
@@ -181,12 +231,21 @@ fn debug_robot_calibrates_from_rigid_meshes() {
         println!("skipped: no shared data directory");
         return;
     };
-    let a = selftouch::io::read_avatar_path(&dir.join("avatars/vrm-addon_debug_robot.vrm")).unwrap();
-    assert!(a.meshes.iter().all(|m| matches!(m.binding, selftouch::avatar::MeshBinding::Rigid { .. })));
+    let a =
+        selftouch::io::read_avatar_path(&dir.join("avatars/vrm-addon_debug_robot.vrm")).unwrap();
+    assert!(a
+        .meshes
+        .iter()
+        .all(|m| matches!(m.binding, selftouch::avatar::MeshBinding::Rigid { .. })));
     let (_, c) = calibrate(&a);
     assert_eq!(c.source, FitSource::Mesh);
     for side in Side::BOTH {
-        for i in [layout::upper_arm(side), layout::forearm(side), layout::thigh(side), layout::shin(side)] {
+        for i in [
+            layout::upper_arm(side),
+            layout::forearm(side),
+            layout::thigh(side),
+            layout::shin(side),
+        ] {
             let e = &c.elements[i];
             assert_eq!(e.source, FitSource::Mesh, "{}: {:?}", e.name, e.note);
             assert!(e.vertices >= 8);
@@ -203,14 +262,28 @@ fn meshless_vrm_falls_back_to_anthropometric() {
         println!("skipped: no shared data directory");
         return;
     };
-    let a = selftouch::io::read_avatar_path(&dir.join("avatars/conformance/vrm-addon_minimal.vrm")).unwrap();
+    let a = selftouch::io::read_avatar_path(&dir.join("avatars/conformance/vrm-addon_minimal.vrm"))
+        .unwrap();
     assert!(a.meshes.is_empty());
     let (map, c) = calibrate(&a);
     assert_eq!(c.source, FitSource::Anthropometric);
-    assert!(c.notes.iter().any(|n| n.contains("no mesh")), "{:?}", c.notes);
-    assert!(c.elements.iter().all(|e| e.source != FitSource::Mesh && e.residual.is_none()));
+    assert!(
+        c.notes.iter().any(|n| n.contains("no mesh")),
+        "{:?}",
+        c.notes
+    );
+    assert!(c
+        .elements
+        .iter()
+        .all(|e| e.source != FitSource::Mesh && e.residual.is_none()));
     // No fingers on this rig: 30 finger capsules absent, 35 elements present.
-    assert_eq!(c.elements.iter().filter(|e| e.source == FitSource::Absent).count(), 30);
+    assert_eq!(
+        c.elements
+            .iter()
+            .filter(|e| e.source == FitSource::Absent)
+            .count(),
+        30
+    );
     check_common(&a, &map, &c);
     assert!(c.to_json().contains("\"source\": \"anthropometric\""));
 }
@@ -232,7 +305,10 @@ fn json_round_trip_and_hash() {
     let mut other = bytes.clone();
     other[0] ^= 1;
     let e = back.check_file(&other).unwrap_err().to_string();
-    assert!(e.contains("does not match the file") && e.contains(&c.asset.sha256), "{e}");
+    assert!(
+        e.contains("does not match the file") && e.contains(&c.asset.sha256),
+        "{e}"
+    );
     back.check_skeleton(&g.avatar.skeleton).unwrap();
 }
 
@@ -248,17 +324,52 @@ fn malformed_json_names_the_field() {
     let (_, c) = calibrate(&preset("child").avatar);
     let json = c.to_json();
     let cases: Vec<(String, &str)> = vec![
-        (edit(&json, |v| v["elements"][27]["radius"] = (-0.01).into()), "calibration.elements[27].radius: negative"),
-        (edit(&json, |v| v["elements"][27]["radius"] = 0.5.into()), "calibration.elements[27].radius: 0.5 differs"),
-        (edit(&json, |v| v["elements"][3]["radius"] = 0.5.into()), "calibration.elements[3].radius: this element has no radius"),
-        (edit(&json, |v| v["standing_height"] = "tall".into()), "calibration.standing_height: invalid type"),
-        (edit(&json, |v| v["subject"] = "robot".into()), "calibration.subject: unknown variant"),
-        (edit(&json, |v| { v.as_object_mut().unwrap().remove("body"); }), "calibration.body: missing"),
-        (edit(&json, |v| v["body"]["capsule_radius"][2] = (-1.0).into()), "calibration.body"),
-        (edit(&json, |v| v["humanoid"]["hips"] = "nope".into()), "calibration.humanoid.hips: joint 'nope'"),
-        (edit(&json, |v| v["asset"]["sha256"] = "xyz".into()), "calibration.asset.sha256"),
-        (edit(&json, |v| v["format"] = "something-else".into()), "calibration.format"),
-        (edit(&json, |v| v["extra"] = 1.into()), "calibration.extra: unknown field"),
+        (
+            edit(&json, |v| v["elements"][27]["radius"] = (-0.01).into()),
+            "calibration.elements[27].radius: negative",
+        ),
+        (
+            edit(&json, |v| v["elements"][27]["radius"] = 0.5.into()),
+            "calibration.elements[27].radius: 0.5 differs",
+        ),
+        (
+            edit(&json, |v| v["elements"][3]["radius"] = 0.5.into()),
+            "calibration.elements[3].radius: this element has no radius",
+        ),
+        (
+            edit(&json, |v| v["standing_height"] = "tall".into()),
+            "calibration.standing_height: invalid type",
+        ),
+        (
+            edit(&json, |v| v["subject"] = "robot".into()),
+            "calibration.subject: unknown variant",
+        ),
+        (
+            edit(&json, |v| {
+                v.as_object_mut().unwrap().remove("body");
+            }),
+            "calibration.body: missing",
+        ),
+        (
+            edit(&json, |v| v["body"]["capsule_radius"][2] = (-1.0).into()),
+            "calibration.body",
+        ),
+        (
+            edit(&json, |v| v["humanoid"]["hips"] = "nope".into()),
+            "calibration.humanoid.hips: joint 'nope'",
+        ),
+        (
+            edit(&json, |v| v["asset"]["sha256"] = "xyz".into()),
+            "calibration.asset.sha256",
+        ),
+        (
+            edit(&json, |v| v["format"] = "something-else".into()),
+            "calibration.format",
+        ),
+        (
+            edit(&json, |v| v["extra"] = 1.into()),
+            "calibration.extra: unknown field",
+        ),
         ("[1, 2".to_string(), "calibration: not JSON"),
     ];
     for (text, want) in cases {
@@ -281,12 +392,21 @@ fn golden_file_reads_and_other_versions_fail() {
     assert!(text.contains("\"version\": 1,"));
     let v2 = text.replacen("\"version\": 1,", "\"version\": 2,", 1);
     let e = Calibration::from_json(&v2).unwrap_err().to_string();
-    assert_eq!(e, "calibration.version: calibration version 2 is newer than this selftouch (reads 1)");
+    assert_eq!(
+        e,
+        "calibration.version: calibration version 2 is newer than this selftouch (reads 1)"
+    );
     let v0 = text.replacen("\"version\": 1,", "\"version\": 0,", 1);
     let e = Calibration::from_json(&v0).unwrap_err().to_string();
-    assert!(e.contains("calibration version 0 is older") && e.contains("reads 1"), "{e}");
+    assert!(
+        e.contains("calibration version 0 is older") && e.contains("reads 1"),
+        "{e}"
+    );
     let none = text.replacen("\"version\": 1,", "", 1);
-    assert!(Calibration::from_json(&none).unwrap_err().to_string().starts_with("calibration.version: missing"));
+    assert!(Calibration::from_json(&none)
+        .unwrap_err()
+        .to_string()
+        .starts_with("calibration.version: missing"));
 }
 
 /// Regenerates the golden file (run with `--ignored` after a deliberate
@@ -295,7 +415,11 @@ fn golden_file_reads_and_other_versions_fail() {
 #[ignore]
 fn write_golden() {
     let (_, c) = calibrate(&preset("child").avatar);
-    std::fs::write(format!("{}/{GOLDEN}", env!("CARGO_MANIFEST_DIR")), c.to_json() + "\n").unwrap();
+    std::fs::write(
+        format!("{}/{GOLDEN}", env!("CARGO_MANIFEST_DIR")),
+        c.to_json() + "\n",
+    )
+    .unwrap();
 }
 
 /// A performer's calibration: anthropometric everywhere, measurements
@@ -304,10 +428,16 @@ fn write_golden() {
 fn performer_calibration() {
     let g = preset("performer");
     let map = map_humanoid(&g.avatar.skeleton, &g.avatar.humanoid_hints, None).unwrap();
-    let m = selftouch::egocentric::Measurements { height: Some(1.72), ..Default::default() };
+    let m = selftouch::egocentric::Measurements {
+        height: Some(1.72),
+        ..Default::default()
+    };
     let c = calibrate_performer(&g.avatar.skeleton, &map, &m).unwrap();
     assert_eq!(c.standing_height, 1.72);
-    assert!(c.elements.iter().all(|e| e.source == FitSource::Anthropometric));
+    assert!(c
+        .elements
+        .iter()
+        .all(|e| e.source == FitSource::Anthropometric));
     let back = Calibration::from_json(&c.to_json()).unwrap();
     assert_eq!(back, c);
     assert!(c.to_json().contains("\"subject\": \"performer\""));
@@ -318,10 +448,15 @@ fn performer_calibration() {
 #[ignore]
 fn print_worst_residuals() {
     let dir = selftouch::shared_data_dir().unwrap();
-    let mut avatars: Vec<Avatar> = ["orangejuice_male_base_mesh.glb", "gdquest_mannequiny-0.3.0.glb", "quaternius_umw_Adventurer.gltf", "godot-vrm_Godette_vrm_v4.vrm"]
-        .iter()
-        .map(|f| selftouch::io::read_avatar_path(&dir.join("avatars").join(f)).unwrap())
-        .collect();
+    let mut avatars: Vec<Avatar> = [
+        "orangejuice_male_base_mesh.glb",
+        "gdquest_mannequiny-0.3.0.glb",
+        "quaternius_umw_Adventurer.gltf",
+        "godot-vrm_Godette_vrm_v4.vrm",
+    ]
+    .iter()
+    .map(|f| selftouch::io::read_avatar_path(&dir.join("avatars").join(f)).unwrap())
+    .collect();
     avatars.push(preset("ogre").avatar);
     for a in &avatars {
         let (_, c) = calibrate(a);
@@ -329,9 +464,19 @@ fn print_worst_residuals() {
         e.sort_by(|a, b| b.residual.partial_cmp(&a.residual).unwrap());
         println!("{}:", a.name);
         for e in e.iter().take(6) {
-            println!("  {} r={:?} res={:.1} mm n={}", e.name, e.radius, e.residual.unwrap() * 1e3, e.vertices);
+            println!(
+                "  {} r={:?} res={:.1} mm n={}",
+                e.name,
+                e.radius,
+                e.residual.unwrap() * 1e3,
+                e.vertices
+            );
         }
-        for e in c.elements.iter().filter(|e| e.note.is_some() && e.source != FitSource::Absent) {
+        for e in c
+            .elements
+            .iter()
+            .filter(|e| e.note.is_some() && e.source != FitSource::Absent)
+        {
             println!("  fallback {}: {}", e.name, e.note.as_ref().unwrap());
         }
     }

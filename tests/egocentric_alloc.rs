@@ -12,7 +12,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::{Affine3A, Quat};
-use selftouch::egocentric::{decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted};
+use selftouch::egocentric::{
+    decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted,
+};
 use selftouch::Pose;
 
 struct Counting;
@@ -51,7 +53,8 @@ fn encode_pose_decode_do_not_allocate() {
     let (ps, pm) = humanoid::test_humanoid(1.0, &[]);
     let (as_, am) = humanoid::test_humanoid(1.3, &["Ring"]);
     let perf = BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default()).unwrap();
-    let avatar = BodyModel::from_skeleton_anthropometric(&as_, &am, &Measurements::default()).unwrap();
+    let avatar =
+        BodyModel::from_skeleton_anthropometric(&as_, &am, &Measurements::default()).unwrap();
     let mut pose_p = Pose::rest(&ps);
     let pose_a = Pose::rest(&as_);
     let mut wp = vec![Affine3A::IDENTITY; ps.len()];
@@ -78,8 +81,16 @@ fn encode_pose_decode_do_not_allocate() {
     let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
     drop(v);
     COUNTING.with(|c| c.set(false));
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), after + 1, "the counting allocator works");
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst),
+        after + 1,
+        "the counting allocator works"
+    );
     // The loop really ran: targets were produced.
-    assert!(out.valid.count_ones() >= 26, "valid targets: {}", out.valid.count_ones());
+    assert!(
+        out.valid.count_ones() >= 26,
+        "valid targets: {}",
+        out.valid.count_ones()
+    );
     assert_eq!(after - before, 0, "allocations during 50 frames");
 }

@@ -11,7 +11,9 @@ mod humanoid;
 
 use glam::Vec3;
 use selftouch::egocentric::layout::{self, TARGET_COUNT};
-use selftouch::egocentric::{decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted};
+use selftouch::egocentric::{
+    decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted,
+};
 use selftouch::generate::{build_avatar, Morphology};
 use selftouch::skeleton::Side;
 use selftouch::surface::{CapsuleCoords, SphereCoords, SurfacePrimitive, TriangleCoords};
@@ -22,7 +24,8 @@ fn preset(name: &str) -> (Skeleton, BodyModel, PosedBody) {
     let avatar = build_avatar(&m, name);
     let skeleton = avatar.skeleton;
     let map = humanoid::map_by_name(&skeleton);
-    let model = BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default()).expect("model");
+    let model = BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default())
+        .expect("model");
     let posed = model.posed(&skeleton.rest_world_vec());
     (skeleton, model, posed)
 }
@@ -31,9 +34,16 @@ fn point_on(p: &PosedBody, i: usize, c: [f32; 3]) -> Vec3 {
     if i < layout::TRIANGLE_COUNT {
         p.triangles[i].point_at(&TriangleCoords::from_array(c))
     } else if i < layout::HEAD {
-        p.capsules[i - layout::CAPSULE_BASE].point_at(&CapsuleCoords { t: c[0], theta: c[1], elevation: c[2] })
+        p.capsules[i - layout::CAPSULE_BASE].point_at(&CapsuleCoords {
+            t: c[0],
+            theta: c[1],
+            elevation: c[2],
+        })
     } else {
-        p.head.point_at(&SphereCoords { azimuth: c[0], elevation: c[1] })
+        p.head.point_at(&SphereCoords {
+            azimuth: c[0],
+            elevation: c[1],
+        })
     }
 }
 
@@ -47,7 +57,10 @@ fn identity_on_every_preset() {
         let mut out = Retargeted::new();
         decode(&f, &model, &p, &mut out);
         for j in 0..TARGET_COUNT {
-            assert!(out.position_ws[j].distance(p.targets_ws[j]) <= 1e-5, "{name}: target {j}");
+            assert!(
+                out.position_ws[j].distance(p.targets_ws[j]) <= 1e-5,
+                "{name}: target {j}"
+            );
         }
     }
 }
@@ -80,7 +93,11 @@ fn contact_dominance_performer_to_ogre_and_child() {
             let e = out.position_ws[j].distance(point_on(&pa, i, c));
             eprintln!("{avatar} {}: λ = {w}, {e} m", layout::ELEMENTS[i].name);
             assert!(w >= 0.99, "{avatar} {}: λ = {w}", layout::ELEMENTS[i].name);
-            assert!(e <= 3e-3, "{avatar} {}: {e} m off", layout::ELEMENTS[i].name);
+            assert!(
+                e <= 3e-3,
+                "{avatar} {}: {e} m off",
+                layout::ELEMENTS[i].name
+            );
         }
     }
 }
@@ -93,7 +110,10 @@ fn continuity_performer_to_ogre() {
     let (_, am, pa) = preset("ogre");
     let j = layout::palm_targets(Side::Right)[0];
     let column: Vec<Vec3> = (0..5)
-        .map(|k| pp0.anchors_ws[layout::anchor_front(k, Side::Left)].lerp(pp0.anchors_ws[layout::anchor_front(k, Side::Right)], 0.4))
+        .map(|k| {
+            pp0.anchors_ws[layout::anchor_front(k, Side::Left)]
+                .lerp(pp0.anchors_ws[layout::anchor_front(k, Side::Right)], 0.4)
+        })
         .collect();
     let n = 400;
     let ratio = am.leg_length / perf.leg_length;

@@ -15,7 +15,9 @@ mod humanoid;
 
 use glam::{Affine3A, Quat, Vec3};
 use selftouch::egocentric::layout::{self, ELEMENT_COUNT, TARGET_COUNT};
-use selftouch::egocentric::{decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted};
+use selftouch::egocentric::{
+    decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted,
+};
 use selftouch::skeleton::{Digit, Side};
 use selftouch::surface::{CapsuleCoords, SphereCoords, SurfacePrimitive, TriangleCoords};
 use selftouch::{Pose, Skeleton};
@@ -37,7 +39,12 @@ fn performer() -> Body {
 
 /// Scaled by 1.25, belly and hips much wider, hands longer.
 fn fat_avatar() -> Body {
-    let m = Measurements { waist_girth: Some(1.35), hip_girth: Some(1.45), hand_length: Some(0.26), ..Default::default() };
+    let m = Measurements {
+        waist_girth: Some(1.35),
+        hip_girth: Some(1.45),
+        hand_length: Some(0.26),
+        ..Default::default()
+    };
     body(1.25, &[], &m)
 }
 
@@ -66,9 +73,11 @@ fn pose(s: &Skeleton, which: u32, _scale: f32) -> Pose {
         }
         _ => {
             // Right arm down and forward, elbow bent: hand in front of the belly.
-            p.local_rotations[find(s, "rightUpperArm")] = Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);
+            p.local_rotations[find(s, "rightUpperArm")] =
+                Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);
             p.local_rotations[find(s, "rightLowerArm")] = Quat::from_rotation_y(-1.6);
-            p.local_rotations[find(s, "leftUpperArm")] = Quat::from_rotation_z(1.1) * Quat::from_rotation_y(0.9);
+            p.local_rotations[find(s, "leftUpperArm")] =
+                Quat::from_rotation_z(1.1) * Quat::from_rotation_y(0.9);
             p.local_rotations[find(s, "leftLowerArm")] = Quat::from_rotation_y(2.2);
         }
     }
@@ -82,10 +91,16 @@ fn world(s: &Skeleton, p: &Pose) -> Vec<Affine3A> {
 }
 
 fn posed(b: &Body, which: u32, scale: f32) -> PosedBody {
-    b.model.posed(&world(&b.skeleton, &pose(&b.skeleton, which, scale)))
+    b.model
+        .posed(&world(&b.skeleton, &pose(&b.skeleton, which, scale)))
 }
 
-fn roundtrip(perf: &Body, perf_posed: &PosedBody, avatar: &Body, avatar_posed: &PosedBody) -> (EgoFrame, Retargeted) {
+fn roundtrip(
+    perf: &Body,
+    perf_posed: &PosedBody,
+    avatar: &Body,
+    avatar_posed: &PosedBody,
+) -> (EgoFrame, Retargeted) {
     let mut f = EgoFrame::new();
     encode(&perf.model, perf_posed, &mut f);
     let mut out = Retargeted::new();
@@ -98,9 +113,16 @@ fn point_on(p: &PosedBody, i: usize, c: [f32; 3]) -> Vec3 {
     if i < layout::TRIANGLE_COUNT {
         p.triangles[i].point_at(&TriangleCoords::from_array(c))
     } else if i < layout::HEAD {
-        p.capsules[i - layout::CAPSULE_BASE].point_at(&CapsuleCoords { t: c[0], theta: c[1], elevation: c[2] })
+        p.capsules[i - layout::CAPSULE_BASE].point_at(&CapsuleCoords {
+            t: c[0],
+            theta: c[1],
+            elevation: c[2],
+        })
     } else {
-        p.head.point_at(&SphereCoords { azimuth: c[0], elevation: c[1] })
+        p.head.point_at(&SphereCoords {
+            azimuth: c[0],
+            elevation: c[1],
+        })
     }
 }
 
@@ -117,14 +139,19 @@ fn identity_on_own_surface() {
                 // Contacts: right palm on the belly, left index tip on the lips, left sole heel on the floor.
                 let [_, ri, _] = layout::palm_targets(Side::Right);
                 p.targets_ws[ri] = point_on(&p, layout::trunk_front(2, 0), [0.3, 0.3, 0.4]);
-                p.targets_ws[layout::fingertip(Side::Left, Digit::Index)] = point_on(&p, layout::FACE[3], [0.2, 0.6, 0.2]);
+                p.targets_ws[layout::fingertip(Side::Left, Digit::Index)] =
+                    point_on(&p, layout::FACE[3], [0.2, 0.6, 0.2]);
                 p.targets_ws[layout::sole_targets(Side::Left)[0]].y = 0.0;
             }
             let (_, out) = roundtrip(&b, &p, &b, &p);
             for j in 0..TARGET_COUNT {
                 assert!(out.is_valid(j), "pose {which}: target {j}");
                 let e = out.position_ws[j].distance(p.targets_ws[j]);
-                assert!(e <= 1e-5, "pose {which} pass {pass}: {} off by {e} m", layout::TARGETS[j].name);
+                assert!(
+                    e <= 1e-5,
+                    "pose {which} pass {pass}: {} off by {e} m",
+                    layout::TARGETS[j].name
+                );
             }
         }
     }
@@ -142,12 +169,20 @@ fn uniform_scale() {
             let pp = posed(&b, which, 1.0);
             let pa = posed(&a, which, k);
             let (_, out) = roundtrip(&b, &pp, &a, &pa);
-            let root: Vec3 = world(&b.skeleton, &pose(&b.skeleton, which, 1.0))[0].translation.into();
-            let root_a: Vec3 = world(&a.skeleton, &pose(&a.skeleton, which, k))[0].translation.into();
+            let root: Vec3 = world(&b.skeleton, &pose(&b.skeleton, which, 1.0))[0]
+                .translation
+                .into();
+            let root_a: Vec3 = world(&a.skeleton, &pose(&a.skeleton, which, k))[0]
+                .translation
+                .into();
             for j in 0..TARGET_COUNT {
                 let want = (pp.targets_ws[j] - root) * k;
                 let got = out.position_ws[j] - root_a;
-                assert!(got.distance(want) <= 1e-4, "k {k} pose {which} {}: {got} vs {want}", layout::TARGETS[j].name);
+                assert!(
+                    got.distance(want) <= 1e-4,
+                    "k {k} pose {which} {}: {got} vs {want}",
+                    layout::TARGETS[j].name
+                );
             }
         }
     }
@@ -181,8 +216,15 @@ fn contact_dominance() {
         assert_eq!(out.dominant[j] as usize, i);
         let want = point_on(&pa, i, c);
         let e = out.position_ws[j].distance(want);
-        eprintln!("{}: λ = {w}, decoded {e} m from the contact point", layout::ELEMENTS[i].name);
-        assert!(e <= 3e-3, "{}: decoded {e} m from the avatar's contact point", layout::ELEMENTS[i].name);
+        eprintln!(
+            "{}: λ = {w}, decoded {e} m from the contact point",
+            layout::ELEMENTS[i].name
+        );
+        assert!(
+            e <= 3e-3,
+            "{}: decoded {e} m from the avatar's contact point",
+            layout::ELEMENTS[i].name
+        );
         assert!(out.nearest_distance[j] < 1e-4);
     }
 }
@@ -202,7 +244,10 @@ fn continuity_across_elements() {
     // A column of the front grid, 60 % of the way from the right to the left
     // flank: piecewise linear through the five levels.
     let column: Vec<Vec3> = (0..5)
-        .map(|k| pp0.anchors_ws[layout::anchor_front(k, Side::Left)].lerp(pp0.anchors_ws[layout::anchor_front(k, Side::Right)], 0.4))
+        .map(|k| {
+            pp0.anchors_ws[layout::anchor_front(k, Side::Left)]
+                .lerp(pp0.anchors_ws[layout::anchor_front(k, Side::Right)], 0.4)
+        })
         .collect();
     let n = 400;
     for offset in [0.02f32, 0.0] {
@@ -227,7 +272,10 @@ fn continuity_across_elements() {
         }
         let bound = 5.0 * step_len.max(0.5 / n as f32) * 1.25;
         eprintln!("offset {offset}: step {step_len} m, max jump {max_jump} m, bound {bound} m");
-        assert!(max_jump <= bound, "offset {offset}: max jump {max_jump} m > {bound} m");
+        assert!(
+            max_jump <= bound,
+            "offset {offset}: max jump {max_jump} m > {bound} m"
+        );
         assert!(max_jump > 0.0);
     }
 }
@@ -240,7 +288,10 @@ fn own_chain_exclusion_forearm() {
     let b = performer();
     let a = fat_avatar();
     let mut thin = fat_avatar();
-    let slot = thin.model.capsule_slot(layout::forearm(Side::Right)).unwrap();
+    let slot = thin
+        .model
+        .capsule_slot(layout::forearm(Side::Right))
+        .unwrap();
     thin.model.capsule_radius[slot] *= 0.4;
     let mut pp = posed(&b, 4, 1.0);
     let tip = layout::fingertip(Side::Left, Digit::Index);
@@ -254,10 +305,18 @@ fn own_chain_exclusion_forearm() {
     palm.push(layout::dorsum_target(Side::Right));
     for j in palm {
         assert_eq!(f.weight[EgoFrame::at(j, layout::forearm(Side::Right))], 0.0);
-        assert_eq!(out_a.position_ws[j], out_t.position_ws[j], "{}", layout::TARGETS[j].name);
+        assert_eq!(
+            out_a.position_ws[j],
+            out_t.position_ws[j],
+            "{}",
+            layout::TARGETS[j].name
+        );
     }
     let moved = out_a.position_ws[tip].distance(out_t.position_ws[tip]);
-    assert!(moved > 0.005, "the fingertip on the forearm should follow its surface: moved {moved}");
+    assert!(
+        moved > 0.005,
+        "the fingertip on the forearm should follow its surface: moved {moved}"
+    );
 }
 
 /// Pinch: the left thumb tip on the left index pad. The thumb's own capsules
@@ -272,18 +331,25 @@ fn pinch_uses_other_finger_of_same_hand() {
     let thumb = layout::fingertip(Side::Left, Digit::Thumb);
     let index_distal = layout::finger_capsule(Side::Left, Digit::Index, 2);
     // The index pad: where the index fingertip target projects on its distal capsule.
-    let pad = pp.capsules[index_distal - layout::CAPSULE_BASE].project(pp.targets_ws[layout::fingertip(Side::Left, Digit::Index)]);
+    let pad = pp.capsules[index_distal - layout::CAPSULE_BASE]
+        .project(pp.targets_ws[layout::fingertip(Side::Left, Digit::Index)]);
     pp.targets_ws[thumb] = pad.point;
     let (f, out) = roundtrip(&b, &pp, &a, &pa);
     for s in 0..3 {
-        assert_eq!(f.weight[EgoFrame::at(thumb, layout::finger_capsule(Side::Left, Digit::Thumb, s))], 0.0);
+        assert_eq!(
+            f.weight[EgoFrame::at(thumb, layout::finger_capsule(Side::Left, Digit::Thumb, s))],
+            0.0
+        );
     }
     assert_eq!(out.dominant[thumb] as usize, index_distal);
     let c = pad.coords;
     let want = pa.capsules[index_distal - layout::CAPSULE_BASE].point_at(&c);
     let e = out.position_ws[thumb].distance(want);
     eprintln!("pinch: λ = {}, error {e} m", out.max_weight[thumb]);
-    assert!(e <= 2e-3, "thumb tip decoded {e} m from the avatar's index pad");
+    assert!(
+        e <= 2e-3,
+        "thumb tip decoded {e} m from the avatar's index pad"
+    );
 }
 
 /// Σ λ = 1 for every target and both weight sets; finger capsules weigh 0
@@ -302,14 +368,20 @@ fn weights_are_normalised_and_masked() {
             assert!((sum - 1.0).abs() < 1e-5, "target {j}: Σλ = {sum}");
             for (i, &w) in row.iter().enumerate() {
                 assert!(w >= 0.0);
-                if layout::is_own_chain(i, j) || (j < layout::BODY_TARGET_COUNT && layout::is_finger_capsule(i)) {
+                if layout::is_own_chain(i, j)
+                    || (j < layout::BODY_TARGET_COUNT && layout::is_finger_capsule(i))
+                {
                     assert_eq!(w, 0.0, "target {j} element {i}");
                 }
             }
             assert!((0.0..=1.0).contains(&f.floor_weight[j]));
         }
         let tip = layout::fingertip(Side::Right, Digit::Middle);
-        let other: f32 = (0..3).map(|s| f.weight[EgoFrame::at(tip, layout::finger_capsule(Side::Right, Digit::Index, s))]).sum();
+        let other: f32 = (0..3)
+            .map(|s| {
+                f.weight[EgoFrame::at(tip, layout::finger_capsule(Side::Right, Digit::Index, s))]
+            })
+            .sum();
         assert!(other > 0.0, "neighbouring finger counts for a fingertip");
     }
 }
@@ -322,8 +394,14 @@ fn missing_digit() {
     let four = body(1.0, &["Little"], &Measurements::default());
     assert_eq!(four.model.capsule_layout.len(), 8 + 24);
     assert_eq!(four.model.target_layout.len(), 26);
-    assert!(four.model.capsule_slot(layout::finger_capsule(Side::Left, Digit::Little, 0)).is_none());
-    assert!(four.model.target_slot(layout::fingertip(Side::Right, Digit::Little)).is_none());
+    assert!(four
+        .model
+        .capsule_slot(layout::finger_capsule(Side::Left, Digit::Little, 0))
+        .is_none());
+    assert!(four
+        .model
+        .target_slot(layout::fingertip(Side::Right, Digit::Little))
+        .is_none());
     let p4 = posed(&four, 4, 1.0);
     let (_, out) = roundtrip(&four, &p4, &four, &p4);
     for j in 0..TARGET_COUNT {
@@ -346,7 +424,11 @@ fn missing_digit() {
         if out.is_valid(j) {
             assert!(out.position_ws[j].is_finite());
             // Same skeleton apart from the little fingers: targets come back close.
-            assert!(out.position_ws[j].distance(pp.targets_ws[j]) < 0.01, "{}", layout::TARGETS[j].name);
+            assert!(
+                out.position_ws[j].distance(pp.targets_ws[j]) < 0.01,
+                "{}",
+                layout::TARGETS[j].name
+            );
         }
     }
 }

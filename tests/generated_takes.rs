@@ -53,38 +53,73 @@ fn regenerating_gives_the_committed_bytes() {
     let names: BTreeSet<PathBuf> = fresh.iter().map(|(p, _)| p.clone()).collect();
     assert_eq!(names.len(), fresh.len(), "asset_files lists each file once");
     let committed = files_under(&assets());
-    assert_eq!(names, committed, "assets/ lists exactly the generated files (regenerate with `selftouch generate`)");
+    assert_eq!(
+        names, committed,
+        "assets/ lists exactly the generated files (regenerate with `selftouch generate`)"
+    );
     let mut total = 0u64;
     for (rel, a) in fresh {
         let b = std::fs::read(assets().join(rel)).unwrap();
         total += b.len() as u64;
-        assert!(*a == b, "{} differs from the committed copy: regenerate assets/ with `selftouch generate`", rel.display());
+        assert!(
+            *a == b,
+            "{} differs from the committed copy: regenerate assets/ with `selftouch generate`",
+            rel.display()
+        );
     }
-    assert!(total < 15_000_000, "assets/ is {total} bytes, over the 15 MB budget");
+    assert!(
+        total < 15_000_000,
+        "assets/ is {total} bytes, over the 15 MB budget"
+    );
 }
 
 /// The take of `name` re-read from its committed BVH, with its frames
 /// re-indexed onto the performer's skeleton by joint name.
 fn reread(name: &str, body: &GeneratedBody) -> (Take, Vec<Pose>) {
     let text = std::fs::read_to_string(assets().join("takes").join(format!("{name}.bvh"))).unwrap();
-    let take = parse(&text, &BvhOptions { units: BvhUnits::Metres, name: name.into(), ..Default::default() }).unwrap();
+    let take = parse(
+        &text,
+        &BvhOptions {
+            units: BvhUnits::Metres,
+            name: name.into(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let sk = &body.avatar.skeleton;
-    let col: Vec<usize> = sk.names.iter().map(|n| take.skeleton.find(n).unwrap_or_else(|| panic!("{name}: joint {n} missing"))).collect();
+    let col: Vec<usize> = sk
+        .names
+        .iter()
+        .map(|n| {
+            take.skeleton
+                .find(n)
+                .unwrap_or_else(|| panic!("{name}: joint {n} missing"))
+        })
+        .collect();
     let frames = take
         .frames
         .iter()
-        .map(|f| Pose { local_rotations: col.iter().map(|&c| f.local_rotations[c]).collect(), root_translation: f.root_translation })
+        .map(|f| Pose {
+            local_rotations: col.iter().map(|&c| f.local_rotations[c]).collect(),
+            root_translation: f.root_translation,
+        })
         .collect();
     (take, frames)
 }
 
 fn contacts(name: &str) -> Value {
-    let text = std::fs::read_to_string(assets().join("takes").join(format!("{name}.contacts.json"))).unwrap();
+    let text =
+        std::fs::read_to_string(assets().join("takes").join(format!("{name}.contacts.json")))
+            .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
 fn marked(doc: &Value, frame: usize, a: &str, b: &str) -> bool {
-    doc["frames"][frame]["contacts"].as_array().unwrap().iter().any(|c| c["region_a"] == a && c["region_b"] == b)
+    doc["frames"][frame]["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|c| c["region_a"] == a && c["region_b"] == b)
 }
 
 /// Re-measures every 3rd frame: marked contacts are within 3 mm and
@@ -103,12 +138,22 @@ fn contacts_hold_on_the_reread_bvh() {
         let doc = contacts(name);
         assert_eq!(doc["format"], "selftouch-contacts");
         assert_eq!(doc["version"], 1);
-        assert_eq!(doc["frame_count"].as_u64().unwrap() as usize, frames.len(), "{name}");
-        assert_eq!(doc["frames"].as_array().unwrap().len(), frames.len(), "{name}");
+        assert_eq!(
+            doc["frame_count"].as_u64().unwrap() as usize,
+            frames.len(),
+            "{name}"
+        );
+        assert_eq!(
+            doc["frames"].as_array().unwrap().len(),
+            frames.len(),
+            "{name}"
+        );
         for pair in doc["pairs"].as_array().unwrap() {
             let (a, b) = (pair["a"].as_str().unwrap(), pair["b"].as_str().unwrap());
             let ra = Region::from_name(a).unwrap();
-            let marks: Vec<usize> = (0..frames.len()).filter(|&f| marked(&doc, f, a, b)).collect();
+            let marks: Vec<usize> = (0..frames.len())
+                .filter(|&f| marked(&doc, f, a, b))
+                .collect();
             for f in (0..frames.len()).step_by(3) {
                 let is_marked = marks.binary_search(&f).is_ok();
                 let far = marks.iter().all(|&m| m.abs_diff(f) >= margin);
@@ -119,19 +164,37 @@ fn contacts_hold_on_the_reread_bvh() {
                 if b == "floor" {
                     let y = lowest_vertex(&index, ra, &p).unwrap().1;
                     if is_marked {
-                        assert!(y.abs() <= CONTACT_THRESHOLD_M + tol, "{name} frame {f}: {a} lowest point at y = {y}");
+                        assert!(
+                            y.abs() <= CONTACT_THRESHOLD_M + tol,
+                            "{name} frame {f}: {a} lowest point at y = {y}"
+                        );
                     } else {
-                        assert!(y > 0.01, "{name} frame {f}: {a} at y = {y} without a floor contact");
+                        assert!(
+                            y > 0.01,
+                            "{name} frame {f}: {a} at y = {y} without a floor contact"
+                        );
                     }
                     continue;
                 }
                 let rb = Region::from_name(b).unwrap();
                 let g = region_gap(&index, ra, rb, &p, 0.01).unwrap();
                 if is_marked {
-                    assert!(g.distance_m <= CONTACT_THRESHOLD_M + tol, "{name} frame {f}: {a}–{b} {} m apart", g.distance_m);
-                    assert!(g.penetration_m <= 0.003 + tol, "{name} frame {f}: {a}–{b} penetrate by {} m", g.penetration_m);
+                    assert!(
+                        g.distance_m <= CONTACT_THRESHOLD_M + tol,
+                        "{name} frame {f}: {a}–{b} {} m apart",
+                        g.distance_m
+                    );
+                    assert!(
+                        g.penetration_m <= 0.003 + tol,
+                        "{name} frame {f}: {a}–{b} penetrate by {} m",
+                        g.penetration_m
+                    );
                 } else {
-                    assert!(g.distance_m > 0.01, "{name} frame {f}: {a}–{b} only {} m apart without a contact", g.distance_m);
+                    assert!(
+                        g.distance_m > 0.01,
+                        "{name} frame {f}: {a}–{b} only {} m apart without a contact",
+                        g.distance_m
+                    );
                 }
             }
         }
@@ -153,15 +216,29 @@ fn takes_hold_a_second_at_90_hz_and_are_not_static() {
     let body = performer();
     for name in TAKE_NAMES {
         let (take, frames) = reread(name, &body);
-        assert!((take.frame_time_s - 1.0 / 90.0).abs() < 1e-6, "{name}: frame time {}", take.frame_time_s);
+        assert!(
+            (take.frame_time_s - 1.0 / 90.0).abs() < 1e-6,
+            "{name}: frame time {}",
+            take.frame_time_s
+        );
         let doc = contacts(name);
-        let (first, last) = (doc["hold"]["first"].as_u64().unwrap() as usize, doc["hold"]["last"].as_u64().unwrap() as usize);
-        assert!((last - first) as f32 * take.frame_time_s >= 1.0, "{name}: hold of {} frames", last - first);
+        let (first, last) = (
+            doc["hold"]["first"].as_u64().unwrap() as usize,
+            doc["hold"]["last"].as_u64().unwrap() as usize,
+        );
+        assert!(
+            (last - first) as f32 * take.frame_time_s >= 1.0,
+            "{name}: hold of {} frames",
+            last - first
+        );
         let kind = doc["kind"].as_str().unwrap();
         let has_contact = !matches!(name, "wave" | "hand_near_ear");
         if has_contact {
             for f in first..=last {
-                assert!(!doc["frames"][f]["contacts"].as_array().unwrap().is_empty(), "{name} ({kind}): no contact in hold frame {f}");
+                assert!(
+                    !doc["frames"][f]["contacts"].as_array().unwrap().is_empty(),
+                    "{name} ({kind}): no contact in hold frame {f}"
+                );
             }
         }
         let mut max_speed = 0.0f32;
@@ -173,10 +250,16 @@ fn takes_hold_a_second_at_90_hz_and_are_not_static() {
             }
             prev = cur;
         }
-        assert!(max_speed > 0.005, "{name}: static hold (max joint speed {max_speed} m/s)");
+        assert!(
+            max_speed > 0.005,
+            "{name}: static hold (max joint speed {max_speed} m/s)"
+        );
         // Walking swings the feet at about 2 m/s; every other hold is slow.
         let limit = if kind == "locomotion" { 3.0 } else { 1.0 };
-        assert!(max_speed < limit, "{name}: hold too fast (max joint speed {max_speed} m/s)");
+        assert!(
+            max_speed < limit,
+            "{name}: hold too fast (max joint speed {max_speed} m/s)"
+        );
     }
 }
 
@@ -191,9 +274,20 @@ fn avatars_reread_with_the_gltf_crate() {
         let prim = g.meshes().next().unwrap().primitives().next().unwrap();
         let pos = prim.get(&gltf::Semantic::Positions).unwrap();
         assert_eq!(pos.count(), body.mesh().positions.len(), "{name}");
-        let region = prim.attributes().find(|(s, _)| matches!(s, gltf::Semantic::Extras(n) if n == "REGION")).map(|(_, a)| a);
-        assert_eq!(region.expect("a _REGION attribute").count(), body.mesh().positions.len(), "{name}");
-        assert_eq!(prim.indices().unwrap().count(), body.mesh().indices.len(), "{name}");
+        let region = prim
+            .attributes()
+            .find(|(s, _)| matches!(s, gltf::Semantic::Extras(n) if n == "REGION"))
+            .map(|(_, a)| a);
+        assert_eq!(
+            region.expect("a _REGION attribute").count(),
+            body.mesh().positions.len(),
+            "{name}"
+        );
+        assert_eq!(
+            prim.indices().unwrap().count(),
+            body.mesh().indices.len(),
+            "{name}"
+        );
         let ext = g.document.extensions_used().collect::<Vec<_>>();
         assert!(ext.contains(&"VRMC_vrm"), "{name}: extensions {ext:?}");
     }
@@ -207,7 +301,10 @@ fn walk_feet_do_not_slide_while_planted() {
     let (_, frames) = reread("walk", &body);
     let doc = contacts("walk");
     let mut planted_frames = 0;
-    for (sole, foot) in [("sole_l", selftouch::HumanBone::LeftFoot), ("sole_r", selftouch::HumanBone::RightFoot)] {
+    for (sole, foot) in [
+        ("sole_l", selftouch::HumanBone::LeftFoot),
+        ("sole_r", selftouch::HumanBone::RightFoot),
+    ] {
         for f in 1..frames.len() {
             if marked(&doc, f - 1, sole, "floor") && marked(&doc, f, sole, "floor") {
                 let a = joint_positions(&body, &frames[f - 1])[foot.index()];
@@ -219,7 +316,10 @@ fn walk_feet_do_not_slide_while_planted() {
         }
     }
     // Both feet are down most of the time (sanity: the check is not vacuous).
-    assert!(planted_frames > frames.len(), "only {planted_frames} planted foot-frames");
+    assert!(
+        planted_frames > frames.len(),
+        "only {planted_frames} planted foot-frames"
+    );
 }
 
 /// Every generated GLB through the project's own glTF reader: 55 joints with
@@ -252,11 +352,20 @@ fn avatars_round_trip_through_read_avatar_path() {
         assert_eq!(m.regions, g.regions, "{name}: _REGION codes");
         assert_eq!(m.indices, g.indices, "{name}");
         assert_eq!(m.positions.len(), g.positions.len(), "{name}");
-        let worst = m.positions.iter().zip(&g.positions).map(|(p, q)| (*p - *q).abs().max_element()).fold(0.0f32, f32::max);
+        let worst = m
+            .positions
+            .iter()
+            .zip(&g.positions)
+            .map(|(p, q)| (*p - *q).abs().max_element())
+            .fold(0.0f32, f32::max);
         assert!(worst <= 1e-6, "{name}: positions differ by {worst} m");
         let map = selftouch::skeleton::map_humanoid(&a.skeleton, &a.humanoid_hints, None).unwrap();
         assert_eq!(map.confidence, 1.0, "{name}: notes {:?}", map.notes);
-        assert!(map.notes.iter().all(|n| !n.contains("disagree")), "{name}: {:?}", map.notes);
+        assert!(
+            map.notes.iter().all(|n| !n.contains("disagree")),
+            "{name}: {:?}",
+            map.notes
+        );
         for b in selftouch::HumanBone::ALL {
             assert_eq!(map.joint(b), a.skeleton.find(b.name()), "{name}: {b:?}");
         }

@@ -33,12 +33,24 @@ fn check_invariants(rel: &str, a: &Avatar) {
     assert_eq!(a.node_of_joint.len(), n, "{rel}");
     for m in &a.meshes {
         let nv = m.positions.len();
-        assert!(m.positions.iter().all(|p| p.is_finite()), "{rel} {}: finite positions", m.name);
+        assert!(
+            m.positions.iter().all(|p| p.is_finite()),
+            "{rel} {}: finite positions",
+            m.name
+        );
         assert_eq!(m.normals.len(), nv, "{rel} {}", m.name);
-        assert!(m.normals.iter().all(|v| (v.length() - 1.0).abs() < 1e-3), "{rel} {}: unit normals", m.name);
+        assert!(
+            m.normals.iter().all(|v| (v.length() - 1.0).abs() < 1e-3),
+            "{rel} {}: unit normals",
+            m.name
+        );
         assert!(m.uvs.is_empty() || m.uvs.len() == nv);
         assert_eq!(m.indices.len() % 3, 0);
-        assert!(m.indices.iter().all(|&i| (i as usize) < nv), "{rel} {}: indices in range", m.name);
+        assert!(
+            m.indices.iter().all(|&i| (i as usize) < nv),
+            "{rel} {}: indices in range",
+            m.name
+        );
         if let Some(mat) = m.material {
             assert!(mat < a.materials.len());
         }
@@ -48,7 +60,11 @@ fn check_invariants(rel: &str, a: &Avatar) {
                 assert_eq!(weights.len(), nv);
                 for (j, w) in joints.iter().zip(weights) {
                     let sum: f32 = w.iter().sum();
-                    assert!((sum - 1.0).abs() < 1e-5, "{rel} {}: weight sum {sum}", m.name);
+                    assert!(
+                        (sum - 1.0).abs() < 1e-5,
+                        "{rel} {}: weight sum {sum}",
+                        m.name
+                    );
                     assert!(w.iter().all(|x| x.is_finite() && *x >= 0.0));
                     assert!(j.iter().all(|&k| (k as usize) < n));
                 }
@@ -81,13 +97,19 @@ fn vertices(a: &Avatar) -> Vec<usize> {
 
 /// Vertical extent of all mesh vertices, metres.
 fn mesh_height(a: &Avatar) -> f32 {
-    let ys = a.meshes.iter().flat_map(|m| m.positions.iter().map(|p| p.y));
+    let ys = a
+        .meshes
+        .iter()
+        .flat_map(|m| m.positions.iter().map(|p| p.y));
     let (lo, hi) = ys.fold((f32::MAX, f32::MIN), |(l, h), y| (l.min(y), h.max(y)));
     hi - lo
 }
 
 fn hint(a: &Avatar, b: HumanBone) -> Option<usize> {
-    a.humanoid_hints.iter().find(|(x, _)| *x == b).map(|&(_, j)| j)
+    a.humanoid_hints
+        .iter()
+        .find(|(x, _)| *x == b)
+        .map(|&(_, j)| j)
 }
 
 fn joint_y(a: &Avatar, j: usize) -> f32 {
@@ -96,7 +118,9 @@ fn joint_y(a: &Avatar, j: usize) -> f32 {
 
 #[test]
 fn simple_skin_structure_and_animation() {
-    let Some(a) = load("avatars/conformance/khronos_SimpleSkin.gltf") else { return };
+    let Some(a) = load("avatars/conformance/khronos_SimpleSkin.gltf") else {
+        return;
+    };
     assert_eq!(a.format, SourceFormat::Gltf);
     assert_eq!(a.skeleton.len(), 2);
     assert_eq!(vertices(&a), vec![10]);
@@ -123,12 +147,18 @@ fn simple_skin_structure_and_animation() {
     expect(100, -(2.0 / 3.0) * th1); // 3.333 s: ⅔ from identity (3 s) to −θ1 (3.5 s).
     expect(165, 0.0);
     // Joint 0 is not animated: it keeps its rest rotation.
-    assert_eq!(t.frames[50].local_rotations[0], a.skeleton.rest_local[0].rotation);
+    assert_eq!(
+        t.frames[50].local_rotations[0],
+        a.skeleton.rest_local[0].rotation
+    );
 }
 
 #[test]
 fn nan_weights_asset_is_repaired_with_counts() {
-    let Some(a) = load("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb") else { return };
+    let Some(a) = load("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb")
+    else {
+        return;
+    };
     assert_eq!(a.format, SourceFormat::Glb);
     assert_eq!(a.skeleton.len(), 53);
     assert_eq!(a.meshes.len(), 16);
@@ -138,7 +168,14 @@ fn nan_weights_asset_is_repaired_with_counts() {
         .warnings
         .iter()
         .filter(|w| w.context.contains("primitive") && w.message.contains("NaN"))
-        .map(|w| w.message.split_whitespace().next().unwrap().parse::<usize>().unwrap())
+        .map(|w| {
+            w.message
+                .split_whitespace()
+                .next()
+                .unwrap()
+                .parse::<usize>()
+                .unwrap()
+        })
         .sum();
     assert_eq!(counts, 1860);
     assert!(a.warnings.iter().any(|w| w.message.contains("1860")));
@@ -149,13 +186,19 @@ fn nan_weights_asset_is_repaired_with_counts() {
 
 #[test]
 fn adventurer_rest_is_the_bind_pose_not_the_node_pose() {
-    let Some(a) = load("avatars/quaternius_umw_Adventurer.gltf") else { return };
+    let Some(a) = load("avatars/quaternius_umw_Adventurer.gltf") else {
+        return;
+    };
     assert_eq!(a.skeleton.len(), 63);
     assert_eq!(a.meshes.len(), 17);
     assert_eq!(a.animations.len(), 24);
     let h = mesh_height(&a);
     assert!((1.7..1.9).contains(&h), "height {h}");
-    let w = a.warnings.iter().find(|w| w.message.contains("node pose differs")).expect("node-pose warning");
+    let w = a
+        .warnings
+        .iter()
+        .find(|w| w.message.contains("node pose differs"))
+        .expect("node-pose warning");
     assert!(w.message.contains("UpperArm"), "{w}");
     // T-pose bind: the left upper arm → lower arm bone is horizontal in the rest pose
     // (its vertical drop is a small fraction of its length).
@@ -166,9 +209,14 @@ fn adventurer_rest_is_the_bind_pose_not_the_node_pose() {
     assert!(d.y.abs() < 0.2 * d.length(), "upper arm direction {d:?}");
     // No VRM hints: the hips is guessed (the fork's big child) and its
     // translation becomes root motion: the walk's hips bob is a few centimetres.
-    let walk = a.animations.iter().find(|t| t.name == "Walk").expect("Walk take");
+    let walk = a
+        .animations
+        .iter()
+        .find(|t| t.name == "Walk")
+        .expect("Walk take");
     let ys: Vec<f32> = walk.frames.iter().map(|f| f.root_translation.y).collect();
-    let bob = ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
+    let bob =
+        ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
     assert!((0.005..0.2).contains(&bob), "hips bob {bob}");
 }
 
@@ -200,7 +248,9 @@ fn mannequiny_knight_and_orangejuice() {
 
 #[test]
 fn vrm0_godette_hints_and_materials() {
-    let Some(a) = load("avatars/godot-vrm_Godette_vrm_v4.vrm") else { return };
+    let Some(a) = load("avatars/godot-vrm_Godette_vrm_v4.vrm") else {
+        return;
+    };
     assert_eq!(a.format, SourceFormat::Vrm0);
     assert_eq!(a.skeleton.len(), 68);
     assert_eq!(vertices(&a), vec![630, 2479, 2479, 2479]);
@@ -211,26 +261,44 @@ fn vrm0_godette_hints_and_materials() {
     let meta = hint(&a, HumanBone::LeftThumbMetacarpal).expect("leftThumbMetacarpal");
     let prox = hint(&a, HumanBone::LeftThumbProximal).expect("leftThumbProximal");
     assert_eq!(a.skeleton.parents[prox], Some(meta));
-    assert!(hint(&a, HumanBone::LeftRingProximal).is_none(), "Godette has no ring finger");
-    assert!(a.warnings.iter().any(|w| w.message.contains("morph targets")));
+    assert!(
+        hint(&a, HumanBone::LeftRingProximal).is_none(),
+        "Godette has no ring finger"
+    );
+    assert!(a
+        .warnings
+        .iter()
+        .any(|w| w.message.contains("morph targets")));
     assert!(a.materials.iter().any(|m| m.base_color_image.is_some()));
     assert_eq!(a.images.len(), 5);
-    assert!(a.images.iter().all(|i| !i.bytes.is_empty() && i.mime.starts_with("image/")));
+    assert!(a
+        .images
+        .iter()
+        .all(|i| !i.bytes.is_empty() && i.mime.starts_with("image/")));
     let h = mesh_height(&a);
     assert!((1.4..1.6).contains(&h), "height {h}");
 }
 
 #[test]
 fn vrm1_robot_is_rigid_and_fully_hinted() {
-    let Some(a) = load("avatars/vrm-addon_debug_robot.vrm") else { return };
+    let Some(a) = load("avatars/vrm-addon_debug_robot.vrm") else {
+        return;
+    };
     assert_eq!(a.format, SourceFormat::Vrm1);
     assert_eq!(a.skeleton.len(), 54);
     assert_eq!(a.meshes.len(), 66);
-    assert!(a.meshes.iter().all(|m| matches!(m.binding, MeshBinding::Rigid { .. })));
+    assert!(a
+        .meshes
+        .iter()
+        .all(|m| matches!(m.binding, MeshBinding::Rigid { .. })));
     assert_eq!(a.humanoid_hints.len(), 53);
     for side in ["left", "right"] {
         for d in ["Thumb", "Index", "Middle", "Ring", "Little"] {
-            let segs: &[&str] = if d == "Thumb" { &["Metacarpal", "Proximal", "Distal"] } else { &["Proximal", "Intermediate", "Distal"] };
+            let segs: &[&str] = if d == "Thumb" {
+                &["Metacarpal", "Proximal", "Distal"]
+            } else {
+                &["Proximal", "Intermediate", "Distal"]
+            };
             for s in segs {
                 let b = HumanBone::from_vrm1_name(&format!("{side}{d}{s}")).unwrap();
                 assert!(hint(&a, b).is_some(), "{b:?}");
@@ -240,28 +308,50 @@ fn vrm1_robot_is_rigid_and_fully_hinted() {
     // ~1.5 m: feet near 0, head at 1.56, hands at 1.5 (T-pose).
     let head = joint_y(&a, hint(&a, HumanBone::Head).unwrap());
     let foot = joint_y(&a, hint(&a, HumanBone::LeftFoot).unwrap());
-    assert!((1.4..1.7).contains(&(head - foot + 0.06)), "head {head} foot {foot}");
+    assert!(
+        (1.4..1.7).contains(&(head - foot + 0.06)),
+        "head {head} foot {foot}"
+    );
 }
 
 #[test]
 fn small_vrm_files() {
     if let Some(a) = load("avatars/vrm-spec_VRMC_materials_mtoon_UV_Animation_Test.vrm") {
         assert_eq!(a.format, SourceFormat::Vrm1);
-        assert_eq!((a.skeleton.len(), a.meshes.len(), a.humanoid_hints.len()), (55, 3, 53));
-        assert!(a.meshes.iter().all(|m| !matches!(m.binding, MeshBinding::Skinned { .. })));
+        assert_eq!(
+            (a.skeleton.len(), a.meshes.len(), a.humanoid_hints.len()),
+            (55, 3, 53)
+        );
+        assert!(a
+            .meshes
+            .iter()
+            .all(|m| !matches!(m.binding, MeshBinding::Skinned { .. })));
     }
     if let Some(a) = load("avatars/conformance/vrm-addon_minimal.vrm") {
         assert_eq!(a.format, SourceFormat::Vrm0);
-        assert_eq!((a.skeleton.len(), a.meshes.len(), a.humanoid_hints.len()), (17, 0, 17));
-        assert!(selftouch::skeleton::REQUIRED_BONES.iter().all(|&b| hint(&a, b).is_some()));
+        assert_eq!(
+            (a.skeleton.len(), a.meshes.len(), a.humanoid_hints.len()),
+            (17, 0, 17)
+        );
+        assert!(selftouch::skeleton::REQUIRED_BONES
+            .iter()
+            .all(|&b| hint(&a, b).is_some()));
     }
     if let Some(a) = load("avatars/conformance/vrm-addon_sphere.vrm") {
         assert_eq!(a.format, SourceFormat::Vrm0);
-        assert_eq!((a.skeleton.len(), vertices(&a), a.humanoid_hints.len()), (23, vec![1984], 22));
+        assert_eq!(
+            (a.skeleton.len(), vertices(&a), a.humanoid_hints.len()),
+            (23, vec![1984], 22)
+        );
     }
-    if let Some(a) = load("avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm") {
+    if let Some(a) =
+        load("avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm")
+    {
         assert_eq!(a.format, SourceFormat::Vrm1);
-        assert_eq!((a.skeleton.len(), vertices(&a), a.humanoid_hints.len()), (22, vec![4; 4], 22));
+        assert_eq!(
+            (a.skeleton.len(), vertices(&a), a.humanoid_hints.len()),
+            (22, vec![4; 4], 22)
+        );
     }
 }
 
@@ -284,9 +374,17 @@ fn vrma_takes() {
         assert!((t.frame_time_s - 1.0 / 24.0).abs() < 1e-4);
         assert!((t.duration_s() - 10.4).abs() < 0.05, "{}", t.duration_s());
         // The hips translation (hips is not joint 0 here) moves the root over the take.
-        let hips = t.humanoid_hints.iter().find(|(b, _)| *b == HumanBone::Hips).unwrap().1;
+        let hips = t
+            .humanoid_hints
+            .iter()
+            .find(|(b, _)| *b == HumanBone::Hips)
+            .unwrap()
+            .1;
         assert_ne!(hips, 0);
-        let moved = t.frames.iter().any(|f| f.root_translation.distance(t.frames[0].root_translation) > 1e-4);
+        let moved = t
+            .frames
+            .iter()
+            .any(|f| f.root_translation.distance(t.frames[0].root_translation) > 1e-4);
         assert!(moved);
     }
     if let Some(t) = take("takes/three-vrm_test.vrma") {
@@ -307,11 +405,20 @@ fn detect_formats_of_all_files() {
         ("takes/three-vrm_test.vrma", SourceFormat::Vrma),
     ];
     for (rel, f) in cases {
-        assert_eq!(detect_format(&std::fs::read(d.join(rel)).unwrap()), Some(f), "{rel}");
+        assert_eq!(
+            detect_format(&std::fs::read(d.join(rel)).unwrap()),
+            Some(f),
+            "{rel}"
+        );
     }
     assert_eq!(detect_format(b"not a model"), None);
     // A file without animations is no take.
-    let e = read_take(&std::fs::read(d.join("avatars/orangejuice_male_base_mesh.glb")).unwrap(), None, "x").unwrap_err();
+    let e = read_take(
+        &std::fs::read(d.join("avatars/orangejuice_male_base_mesh.glb")).unwrap(),
+        None,
+        "x",
+    )
+    .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Invalid);
 }
 
@@ -319,7 +426,11 @@ fn detect_formats_of_all_files() {
 fn split_glb(b: &[u8]) -> (serde_json::Value, Vec<u8>) {
     let jl = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
     let json = serde_json::from_slice(&b[20..20 + jl]).unwrap();
-    let bin = if b.len() > 28 + jl { b[28 + jl..].to_vec() } else { Vec::new() };
+    let bin = if b.len() > 28 + jl {
+        b[28 + jl..].to_vec()
+    } else {
+        Vec::new()
+    };
     (json, bin)
 }
 
@@ -350,7 +461,13 @@ fn required_draco_is_unsupported_by_name() {
     let (mut json, bin) = split_glb(&b);
     // Re-packed unchanged, the file still loads: the GLB writer is right.
     read_avatar(&make_glb(&json, &bin), None, "sphere").unwrap();
-    for ext in ["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization", "KHR_texture_basisu", "ACME_unknown"] {
+    for ext in [
+        "KHR_draco_mesh_compression",
+        "EXT_meshopt_compression",
+        "KHR_mesh_quantization",
+        "KHR_texture_basisu",
+        "ACME_unknown",
+    ] {
         json["extensionsRequired"] = serde_json::json!([ext]);
         json["extensionsUsed"] = serde_json::json!([ext, "VRM"]);
         let e = read_avatar(&make_glb(&json, &bin), None, "sphere").unwrap_err();
@@ -361,7 +478,10 @@ fn required_draco_is_unsupported_by_name() {
     json.as_object_mut().unwrap().remove("extensionsRequired");
     json["extensionsUsed"] = serde_json::json!(["ACME_unknown", "VRM"]);
     let a = read_avatar(&make_glb(&json, &bin), None, "sphere").unwrap();
-    assert!(a.warnings.iter().any(|w| w.message.contains("ACME_unknown")));
+    assert!(a
+        .warnings
+        .iter()
+        .any(|w| w.message.contains("ACME_unknown")));
 }
 
 #[test]
@@ -371,7 +491,9 @@ fn broken_references_name_where() {
     let (json, bin) = split_glb(&b);
     // An accessor count far past its buffer view.
     let mut j = json.clone();
-    let pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap();
+    let pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap();
     j["accessors"][pos as usize]["count"] = serde_json::json!(1_000_000);
     let e = read_avatar(&make_glb(&j, &bin), None, "s").unwrap_err();
     assert!(e.to_string().contains(&format!("accessor {pos}")), "{e}");
@@ -446,7 +568,10 @@ fn mutated_files_never_panic() {
                     // Change a few digits of the JSON: usually still valid JSON
                     // with wrong counts, offsets and indices.
                     for _ in 0..1 + rng.below(4) {
-                        let digits: Vec<usize> = (0..64).map(|_| js + rng.below(je - js)).filter(|&i| b[i].is_ascii_digit()).collect();
+                        let digits: Vec<usize> = (0..64)
+                            .map(|_| js + rng.below(je - js))
+                            .filter(|&i| b[i].is_ascii_digit())
+                            .collect();
                         if let Some(&i) = digits.first() {
                             b[i] = b'0' + rng.below(10) as u8;
                         }
@@ -486,7 +611,11 @@ fn integer_paths(v: &serde_json::Value, at: String, out: &mut Vec<String>) {
         }
         serde_json::Value::Object(o) => {
             for (k, x) in o {
-                integer_paths(x, format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")), out);
+                integer_paths(
+                    x,
+                    format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")),
+                    out,
+                );
             }
         }
         _ => {}
@@ -515,7 +644,11 @@ fn structurally_mutated_json_never_panics() {
     for rel in files {
         let orig = std::fs::read(d.join(rel)).unwrap();
         let glb = orig.starts_with(b"glTF");
-        let (json, bin) = if glb { split_glb(&orig) } else { (serde_json::from_slice(&orig).unwrap(), Vec::new()) };
+        let (json, bin) = if glb {
+            split_glb(&orig)
+        } else {
+            (serde_json::from_slice(&orig).unwrap(), Vec::new())
+        };
         let mut paths = Vec::new();
         integer_paths(&json, String::new(), &mut paths);
         for k in 0..40 {
@@ -523,12 +656,29 @@ fn structurally_mutated_json_never_panics() {
             for _ in 0..1 + rng.below(3) {
                 let p = &paths[rng.below(paths.len())];
                 let old = j.pointer(p).and_then(|v| v.as_u64()).unwrap_or(0);
-                let new = [0, 1, 3, 7, 255, 65_535, 1 << 22, 4_294_967_295, 1 << 40, old + 1, old * 2, old.saturating_sub(1)][rng.below(12)];
+                let new = [
+                    0,
+                    1,
+                    3,
+                    7,
+                    255,
+                    65_535,
+                    1 << 22,
+                    4_294_967_295,
+                    1 << 40,
+                    old + 1,
+                    old * 2,
+                    old.saturating_sub(1),
+                ][rng.below(12)];
                 if let Some(v) = j.pointer_mut(p) {
                     *v = serde_json::json!(new);
                 }
             }
-            let bytes = if glb { make_glb(&j, &bin) } else { serde_json::to_vec(&j).unwrap() };
+            let bytes = if glb {
+                make_glb(&j, &bin)
+            } else {
+                serde_json::to_vec(&j).unwrap()
+            };
             let r = std::panic::catch_unwind(|| match read_avatar(&bytes, None, "m") {
                 Ok(a) => {
                     check_invariants("mutant", &a);

@@ -13,10 +13,11 @@ use serde_json::Value;
 
 /// A valid 1×1 RGBA PNG (made with zlib + CRC by hand).
 const PNG_1X1: [u8; 70] = [
-    0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48, 0x44, 0x52, 0x00, 0x00, 0x00, 0x01,
-    0x00, 0x00, 0x00, 0x01, 0x08, 0x06, 0x00, 0x00, 0x00, 0x1f, 0x15, 0xc4, 0x89, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x44, 0x41,
-    0x54, 0x78, 0x9c, 0x63, 0xf8, 0xdf, 0xe0, 0xf0, 0x1f, 0x00, 0x07, 0x00, 0x02, 0xbf, 0x2b, 0xd7, 0xc7, 0xe2, 0x00, 0x00,
-    0x00, 0x00, 0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82,
+    0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48, 0x44, 0x52,
+    0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x01, 0x08, 0x06, 0x00, 0x00, 0x00, 0x1f, 0x15, 0xc4,
+    0x89, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x44, 0x41, 0x54, 0x78, 0x9c, 0x63, 0xf8, 0xdf, 0xe0, 0xf0,
+    0x1f, 0x00, 0x07, 0x00, 0x02, 0xbf, 0x2b, 0xd7, 0xc7, 0xe2, 0x00, 0x00, 0x00, 0x00, 0x49, 0x45,
+    0x4e, 0x44, 0xae, 0x42, 0x60, 0x82,
 ];
 
 // ---------------------------------------------------------------- helpers
@@ -30,14 +31,21 @@ fn u32_at(b: &[u8], at: usize) -> u32 {
 fn split_glb(glb: &[u8]) -> (Value, Vec<u8>) {
     assert_eq!(&glb[0..4], b"glTF");
     assert_eq!(u32_at(glb, 4), 2, "GLB version");
-    assert_eq!(u32_at(glb, 8) as usize, glb.len(), "header length = file length");
+    assert_eq!(
+        u32_at(glb, 8) as usize,
+        glb.len(),
+        "header length = file length"
+    );
     assert_eq!(glb.len() % 4, 0);
     let json_len = u32_at(glb, 12) as usize;
     assert_eq!(&glb[16..20], b"JSON");
     assert_eq!(json_len % 4, 0, "JSON chunk padded to 4 bytes");
     let json_bytes = &glb[20..20 + json_len];
     let text = std::str::from_utf8(json_bytes).unwrap();
-    assert!(text.trim_end_matches(' ').ends_with('}'), "JSON padded with spaces only");
+    assert!(
+        text.trim_end_matches(' ').ends_with('}'),
+        "JSON padded with spaces only"
+    );
     let doc: Value = serde_json::from_str(text).unwrap();
     let at = 20 + json_len;
     if at == glb.len() {
@@ -46,7 +54,11 @@ fn split_glb(glb: &[u8]) -> (Value, Vec<u8>) {
     let bin_len = u32_at(glb, at) as usize;
     assert_eq!(&glb[at + 4..at + 8], b"BIN\0");
     assert_eq!(bin_len % 4, 0, "BIN chunk padded to 4 bytes");
-    assert_eq!(at + 8 + bin_len, glb.len(), "BIN is the last chunk and fills the file");
+    assert_eq!(
+        at + 8 + bin_len,
+        glb.len(),
+        "BIN is the last chunk and fills the file"
+    );
     assert!(doc["buffers"][0]["byteLength"].as_u64().unwrap() as usize <= bin_len);
     (doc, glb[at + 8..].to_vec())
 }
@@ -55,7 +67,11 @@ fn split_glb(glb: &[u8]) -> (Value, Vec<u8>) {
 fn check_gltf_rules(doc: &Value) {
     let views = doc["bufferViews"].as_array().unwrap();
     for v in views {
-        assert_eq!(v["byteOffset"].as_u64().unwrap() % 4, 0, "views start on 4-byte boundaries");
+        assert_eq!(
+            v["byteOffset"].as_u64().unwrap() % 4,
+            0,
+            "views start on 4-byte boundaries"
+        );
         if let Some(s) = v.get("byteStride") {
             let s = s.as_u64().unwrap();
             assert!(s % 4 == 0 && (4..=252).contains(&s), "byteStride {s}");
@@ -68,10 +84,17 @@ fn check_gltf_rules(doc: &Value) {
                 let a = a.as_u64().unwrap() as usize;
                 let view = &views[accessors[a]["bufferView"].as_u64().unwrap() as usize];
                 assert_eq!(view["target"], 34962, "{sem} view targets ARRAY_BUFFER");
-                assert!(sem.starts_with('_') || ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0"].contains(&sem.as_str()));
+                assert!(
+                    sem.starts_with('_')
+                        || ["POSITION", "NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0"]
+                            .contains(&sem.as_str())
+                );
             }
             let pos = p["attributes"]["POSITION"].as_u64().unwrap() as usize;
-            assert!(accessors[pos].get("min").is_some() && accessors[pos].get("max").is_some(), "POSITION min/max");
+            assert!(
+                accessors[pos].get("min").is_some() && accessors[pos].get("max").is_some(),
+                "POSITION min/max"
+            );
             let ind = p["indices"].as_u64().unwrap() as usize;
             let view = &views[accessors[ind]["bufferView"].as_u64().unwrap() as usize];
             assert_eq!(view["target"], 34963);
@@ -81,13 +104,21 @@ fn check_gltf_rules(doc: &Value) {
     for a in doc["animations"].as_array().into_iter().flatten() {
         for s in a["samplers"].as_array().unwrap() {
             let input = &accessors[s["input"].as_u64().unwrap() as usize];
-            assert!(input.get("min").is_some() && input.get("max").is_some(), "sampler input min/max");
+            assert!(
+                input.get("min").is_some() && input.get("max").is_some(),
+                "sampler input min/max"
+            );
             assert_eq!(s["interpolation"], "LINEAR");
         }
     }
     for n in doc["nodes"].as_array().unwrap() {
         if let Some(r) = n.get("rotation") {
-            let q: Vec<f64> = r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            let q: Vec<f64> = r
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
             let len = q.iter().map(|x| x * x).sum::<f64>().sqrt();
             assert!((len - 1.0).abs() < 1e-6, "node rotation normalised: {len}");
         }
@@ -124,7 +155,9 @@ fn node_worlds(doc: &gltf::Document) -> Vec<Mat4> {
             None => local,
         }
     }
-    (0..doc.nodes().len()).map(|i| world(i, doc, &parent)).collect()
+    (0..doc.nodes().len())
+        .map(|i| world(i, doc, &parent))
+        .collect()
 }
 
 fn quat_close(a: Quat, b: Quat, tol: f32) -> bool {
@@ -141,9 +174,19 @@ fn skeleton3() -> Skeleton {
         vec!["hips".into(), "spine".into(), "hand".into()],
         vec![None, Some(0), Some(1)],
         vec![
-            Transform::from_rotation_translation(Quat::from_rotation_y(0.5236), Vec3::new(0.0, 1.0, 0.0)),
-            Transform { translation: Vec3::new(0.0, 0.3, 0.0), rotation: Quat::from_rotation_x(0.2), scale: Vec3::splat(1.1) },
-            Transform::from_rotation_translation(Quat::from_rotation_z(0.4), Vec3::new(0.2, 0.1, 0.0)),
+            Transform::from_rotation_translation(
+                Quat::from_rotation_y(0.5236),
+                Vec3::new(0.0, 1.0, 0.0),
+            ),
+            Transform {
+                translation: Vec3::new(0.0, 0.3, 0.0),
+                rotation: Quat::from_rotation_x(0.2),
+                scale: Vec3::splat(1.1),
+            },
+            Transform::from_rotation_translation(
+                Quat::from_rotation_z(0.4),
+                Vec3::new(0.2, 0.1, 0.0),
+            ),
         ],
     )
     .unwrap()
@@ -153,14 +196,35 @@ fn skeleton3() -> Skeleton {
 fn avatar3() -> Avatar {
     let skeleton = skeleton3();
     let positions: Vec<Vec3> = (0..8)
-        .map(|i| Vec3::new((i & 1) as f32 - 0.5, ((i >> 1) & 1) as f32 + 0.5, ((i >> 2) & 1) as f32 - 0.5) * 0.4)
+        .map(|i| {
+            Vec3::new(
+                (i & 1) as f32 - 0.5,
+                ((i >> 1) & 1) as f32 + 0.5,
+                ((i >> 2) & 1) as f32 - 0.5,
+            ) * 0.4
+        })
         .collect();
-    let normals: Vec<Vec3> = positions.iter().map(|p| (*p - Vec3::new(0.0, 0.4, 0.0)).normalize()).collect();
-    let uvs: Vec<Vec2> = (0..8).map(|i| Vec2::new(i as f32 / 8.0, 1.0 - i as f32 / 8.0)).collect();
+    let normals: Vec<Vec3> = positions
+        .iter()
+        .map(|p| (*p - Vec3::new(0.0, 0.4, 0.0)).normalize())
+        .collect();
+    let uvs: Vec<Vec2> = (0..8)
+        .map(|i| Vec2::new(i as f32 / 8.0, 1.0 - i as f32 / 8.0))
+        .collect();
     #[rustfmt::skip]
     let indices = vec![0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5];
-    let joints: Vec<[u16; 4]> = (0..8).map(|i| if i >= 4 { [1, 0, 0, 0] } else { [0, 1, 0, 0] }).collect();
-    let weights: Vec<[f32; 4]> = (0..8).map(|i| if i % 2 == 0 { [0.75, 0.25, 0.0, 0.0] } else { [1.0, 0.0, 0.0, 0.0] }).collect();
+    let joints: Vec<[u16; 4]> = (0..8)
+        .map(|i| if i >= 4 { [1, 0, 0, 0] } else { [0, 1, 0, 0] })
+        .collect();
+    let weights: Vec<[f32; 4]> = (0..8)
+        .map(|i| {
+            if i % 2 == 0 {
+                [0.75, 0.25, 0.0, 0.0]
+            } else {
+                [1.0, 0.0, 0.0, 0.0]
+            }
+        })
+        .collect();
     let hand_ws = skeleton.rest_positions()[2];
     let body = Mesh {
         name: "body".into(),
@@ -195,7 +259,10 @@ fn avatar3() -> Avatar {
             alpha_mode: AlphaMode::Mask { cutoff: 0.25 },
             double_sided: true,
         }],
-        images: vec![Image { mime: "image/png".into(), bytes: PNG_1X1.to_vec() }],
+        images: vec![Image {
+            mime: "image/png".into(),
+            bytes: PNG_1X1.to_vec(),
+        }],
         humanoid_hints: vec![],
         animations: vec![],
         warnings: vec![],
@@ -212,18 +279,30 @@ fn animation3(s: &Skeleton) -> AvatarAnimation {
             p
         })
         .collect();
-    AvatarAnimation { name: "bend".into(), frame_time_s: 0.25, frames }
+    AvatarAnimation {
+        name: "bend".into(),
+        frame_time_s: 0.25,
+        frames,
+    }
 }
 
 // ---------------------------------------------------------------- write_glb
 
 #[test]
 fn glb_container_and_gltf_rules() {
-    let glb = write_glb(&avatar3(), Some(&animation3(&skeleton3())), &GlbOptions::default()).unwrap();
+    let glb = write_glb(
+        &avatar3(),
+        Some(&animation3(&skeleton3())),
+        &GlbOptions::default(),
+    )
+    .unwrap();
     dump("box.glb", &glb);
     let (doc, bin) = split_glb(&glb);
     check_gltf_rules(&doc);
-    assert_eq!(doc["buffers"][0]["byteLength"].as_u64().unwrap() as usize, bin.len());
+    assert_eq!(
+        doc["buffers"][0]["byteLength"].as_u64().unwrap() as usize,
+        bin.len()
+    );
     parse(&glb);
 }
 
@@ -237,7 +316,11 @@ fn glb_nodes_equal_skeleton_rest_and_ibms_invert_world_rest() {
         assert_eq!(nodes[j].name(), Some(s.names[j].as_str()));
         let (t, r, sc) = nodes[j].transform().decomposed();
         assert!(Vec3::from(t).abs_diff_eq(s.rest_local[j].translation, 1e-6));
-        assert!(quat_close(Quat::from_array(r), s.rest_local[j].rotation, 1e-6));
+        assert!(quat_close(
+            Quat::from_array(r),
+            s.rest_local[j].rotation,
+            1e-6
+        ));
         assert!(Vec3::from(sc).abs_diff_eq(s.rest_local[j].scale, 1e-6));
     }
     // Hierarchy: hips → spine → {hand}, and hand carries the rigid prop node.
@@ -247,17 +330,33 @@ fn glb_nodes_equal_skeleton_rest_and_ibms_invert_world_rest() {
     let hand_kids = kids(2);
     assert_eq!(hand_kids.len(), 1);
     assert_eq!(nodes[hand_kids[0]].mesh().unwrap().name(), Some("prop"));
-    let scene: Vec<usize> = doc.default_scene().unwrap().nodes().map(|n| n.index()).collect();
+    let scene: Vec<usize> = doc
+        .default_scene()
+        .unwrap()
+        .nodes()
+        .map(|n| n.index())
+        .collect();
     assert!(scene.contains(&0) && !scene.contains(&1));
 
     // IBM_j · world_rest_j = I, with world computed from the file's own nodes.
     let skin = doc.skins().next().unwrap();
-    assert_eq!(skin.joints().map(|j| j.index()).collect::<Vec<_>>(), vec![0, 1, 2]);
-    let ibms: Vec<Mat4> =
-        skin.reader(|_| Some(&blob[..])).read_inverse_bind_matrices().unwrap().map(|m| Mat4::from_cols_array_2d(&m)).collect();
+    assert_eq!(
+        skin.joints().map(|j| j.index()).collect::<Vec<_>>(),
+        vec![0, 1, 2]
+    );
+    let ibms: Vec<Mat4> = skin
+        .reader(|_| Some(&blob[..]))
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .map(|m| Mat4::from_cols_array_2d(&m))
+        .collect();
     let worlds = node_worlds(&doc);
     for j in 0..3 {
-        assert!((ibms[j] * worlds[j]).abs_diff_eq(Mat4::IDENTITY, 1e-5), "joint {j}: {:?}", ibms[j] * worlds[j]);
+        assert!(
+            (ibms[j] * worlds[j]).abs_diff_eq(Mat4::IDENTITY, 1e-5),
+            "joint {j}: {:?}",
+            ibms[j] * worlds[j]
+        );
     }
 }
 
@@ -276,42 +375,96 @@ fn glb_vertex_data_reads_back_equal() {
     for (a, b) in nrm.iter().zip(&body_src.normals) {
         assert!(a.abs_diff_eq(*b, 1e-6));
     }
-    let uv: Vec<Vec2> = r.read_tex_coords(0).unwrap().into_f32().map(Vec2::from).collect();
+    let uv: Vec<Vec2> = r
+        .read_tex_coords(0)
+        .unwrap()
+        .into_f32()
+        .map(Vec2::from)
+        .collect();
     assert_eq!(uv, body_src.uvs);
-    let MeshBinding::Skinned { joints, weights } = &body_src.binding else { unreachable!() };
+    let MeshBinding::Skinned { joints, weights } = &body_src.binding else {
+        unreachable!()
+    };
     // glTF: zero-weight slots carry joint 0 (the fixture has joint 1 there on odd vertices).
-    let joints_gltf: Vec<[u16; 4]> =
-        joints.iter().zip(weights).map(|(j, w)| std::array::from_fn(|k| if w[k] == 0.0 { 0 } else { j[k] })).collect();
+    let joints_gltf: Vec<[u16; 4]> = joints
+        .iter()
+        .zip(weights)
+        .map(|(j, w)| std::array::from_fn(|k| if w[k] == 0.0 { 0 } else { j[k] }))
+        .collect();
     assert_ne!(joints_gltf, *joints);
-    assert_eq!(r.read_joints(0).unwrap().into_u16().collect::<Vec<_>>(), joints_gltf);
-    assert_eq!(r.read_weights(0).unwrap().into_f32().collect::<Vec<_>>(), *weights);
-    assert_eq!(r.read_indices().unwrap().into_u32().collect::<Vec<_>>(), body_src.indices);
-    let region_acc = prim.get(&Semantic::Extras("REGION".into())).expect("_REGION attribute");
+    assert_eq!(
+        r.read_joints(0).unwrap().into_u16().collect::<Vec<_>>(),
+        joints_gltf
+    );
+    assert_eq!(
+        r.read_weights(0).unwrap().into_f32().collect::<Vec<_>>(),
+        *weights
+    );
+    assert_eq!(
+        r.read_indices().unwrap().into_u32().collect::<Vec<_>>(),
+        body_src.indices
+    );
+    let region_acc = prim
+        .get(&Semantic::Extras("REGION".into()))
+        .expect("_REGION attribute");
     assert_eq!(region_acc.data_type(), gltf::accessor::DataType::U16);
-    let regions: Vec<u16> = gltf::accessor::Iter::<u16>::new(region_acc, get).unwrap().collect();
+    let regions: Vec<u16> = gltf::accessor::Iter::<u16>::new(region_acc, get)
+        .unwrap()
+        .collect();
     assert_eq!(regions, body_src.regions);
     // The POSITION bounds are the box's corners (±0.2, 0.2..0.6, ±0.2).
     let pos_acc = prim.get(&Semantic::Positions).unwrap();
-    let min: Vec<f32> = pos_acc.min().unwrap().as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
-    let max: Vec<f32> = pos_acc.max().unwrap().as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
-    assert!(Vec3::from_slice(&min).abs_diff_eq(Vec3::new(-0.2, 0.2, -0.2), 1e-6), "{min:?}");
-    assert!(Vec3::from_slice(&max).abs_diff_eq(Vec3::new(0.2, 0.6, 0.2), 1e-6), "{max:?}");
+    let min: Vec<f32> = pos_acc
+        .min()
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
+    let max: Vec<f32> = pos_acc
+        .max()
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
+    assert!(
+        Vec3::from_slice(&min).abs_diff_eq(Vec3::new(-0.2, 0.2, -0.2), 1e-6),
+        "{min:?}"
+    );
+    assert!(
+        Vec3::from_slice(&max).abs_diff_eq(Vec3::new(0.2, 0.6, 0.2), 1e-6),
+        "{max:?}"
+    );
 
     // The rigid prop: local positions mapped through the hand's world rest
     // give back the model-space ones; the normal likewise.
     let worlds = node_worlds(&doc);
-    let prop_node = doc.nodes().find(|n| n.mesh().is_some_and(|m| m.name() == Some("prop"))).unwrap();
+    let prop_node = doc
+        .nodes()
+        .find(|n| n.mesh().is_some_and(|m| m.name() == Some("prop")))
+        .unwrap();
     assert!(prop_node.skin().is_none());
     let pr = prop_node.mesh().unwrap().primitives().next().unwrap();
     let r = pr.reader(get);
     let w = worlds[prop_node.index()];
     for (local, model) in r.read_positions().unwrap().zip(&avatar.meshes[1].positions) {
-        assert!(w.transform_point3(Vec3::from(local)).abs_diff_eq(*model, 1e-5));
+        assert!(w
+            .transform_point3(Vec3::from(local))
+            .abs_diff_eq(*model, 1e-5));
     }
     let n_local = Vec3::from(r.read_normals().unwrap().next().unwrap());
     assert!((n_local.length() - 1.0).abs() < 1e-6);
-    assert!(w.transform_vector3(n_local).normalize().abs_diff_eq(Vec3::Z, 1e-5));
-    assert!(pr.get(&Semantic::Extras("REGION".into())).is_none(), "no regions, no _REGION");
+    assert!(w
+        .transform_vector3(n_local)
+        .normalize()
+        .abs_diff_eq(Vec3::Z, 1e-5));
+    assert!(
+        pr.get(&Semantic::Extras("REGION".into())).is_none(),
+        "no regions, no _REGION"
+    );
 }
 
 #[test]
@@ -319,15 +472,37 @@ fn glb_material_and_embedded_image() {
     let (doc, blob) = parse(&write_glb(&avatar3(), None, &GlbOptions::default()).unwrap());
     let mat = doc.materials().next().unwrap();
     assert_eq!(mat.name(), Some("skin"));
-    assert_eq!(mat.pbr_metallic_roughness().base_color_factor(), [0.9, 0.6, 0.5, 1.0]);
+    assert_eq!(
+        mat.pbr_metallic_roughness().base_color_factor(),
+        [0.9, 0.6, 0.5, 1.0]
+    );
     assert_eq!(mat.alpha_mode(), gltf::material::AlphaMode::Mask);
     assert_eq!(mat.alpha_cutoff(), Some(0.25));
     assert!(mat.double_sided());
-    let tex = mat.pbr_metallic_roughness().base_color_texture().unwrap().texture();
-    let gltf::image::Source::View { view, mime_type } = tex.source().source() else { panic!("image not in a buffer view") };
+    let tex = mat
+        .pbr_metallic_roughness()
+        .base_color_texture()
+        .unwrap()
+        .texture();
+    let gltf::image::Source::View { view, mime_type } = tex.source().source() else {
+        panic!("image not in a buffer view")
+    };
     assert_eq!(mime_type, "image/png");
-    assert_eq!(&blob[view.offset()..view.offset() + view.length()], &PNG_1X1[..]);
-    assert_eq!(doc.meshes().next().unwrap().primitives().next().unwrap().material().index(), Some(0));
+    assert_eq!(
+        &blob[view.offset()..view.offset() + view.length()],
+        &PNG_1X1[..]
+    );
+    assert_eq!(
+        doc.meshes()
+            .next()
+            .unwrap()
+            .primitives()
+            .next()
+            .unwrap()
+            .material()
+            .index(),
+        Some(0)
+    );
 }
 
 #[test]
@@ -339,10 +514,20 @@ fn glb_animation_keys_equal_the_poses() {
     assert_eq!(a.name(), Some("bend"));
     // hips and hand never leave their rest rotation: only spine rotates;
     // joint 0 translates.
-    let mut targets: Vec<(usize, String)> =
-        a.channels().map(|c| (c.target().node().index(), format!("{:?}", c.target().property()))).collect();
+    let mut targets: Vec<(usize, String)> = a
+        .channels()
+        .map(|c| {
+            (
+                c.target().node().index(),
+                format!("{:?}", c.target().property()),
+            )
+        })
+        .collect();
     targets.sort();
-    assert_eq!(targets, vec![(0, "Translation".to_string()), (1, "Rotation".to_string())]);
+    assert_eq!(
+        targets,
+        vec![(0, "Translation".to_string()), (1, "Rotation".to_string())]
+    );
     for c in a.channels() {
         let r = c.reader(|_| Some(&blob[..]));
         let times: Vec<f32> = r.read_inputs().unwrap().collect();
@@ -352,12 +537,21 @@ fn glb_animation_keys_equal_the_poses() {
                 for (f, q) in q.into_f32().enumerate() {
                     let q = Quat::from_array(q);
                     assert!((q.length() - 1.0).abs() < 1e-6);
-                    assert!(quat_close(q, anim.frames[f].local_rotations[1], 1e-6), "frame {f}");
+                    assert!(
+                        quat_close(q, anim.frames[f].local_rotations[1], 1e-6),
+                        "frame {f}"
+                    );
                 }
             }
             ReadOutputs::Translations(t) => {
                 let t: Vec<Vec3> = t.map(Vec3::from).collect();
-                assert_eq!(t, anim.frames.iter().map(|p| p.root_translation).collect::<Vec<_>>());
+                assert_eq!(
+                    t,
+                    anim.frames
+                        .iter()
+                        .map(|p| p.root_translation)
+                        .collect::<Vec<_>>()
+                );
             }
             _ => panic!("unexpected channel"),
         }
@@ -369,11 +563,15 @@ fn glb_nan_in_animation_names_joint_and_frame() {
     let avatar = avatar3();
     let mut anim = animation3(&avatar.skeleton);
     anim.frames[2].local_rotations[2].y = f32::NAN;
-    let err = write_glb(&avatar, Some(&anim), &GlbOptions::default()).unwrap_err().to_string();
+    let err = write_glb(&avatar, Some(&anim), &GlbOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("frame 2") && err.contains("'hand'"), "{err}");
     let mut anim = animation3(&avatar.skeleton);
     anim.frames[3].root_translation.x = f32::NAN;
-    let err = write_glb(&avatar, Some(&anim), &GlbOptions::default()).unwrap_err().to_string();
+    let err = write_glb(&avatar, Some(&anim), &GlbOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("frame 3") && err.contains("'hips'"), "{err}");
 }
 
@@ -381,19 +579,33 @@ fn glb_nan_in_animation_names_joint_and_frame() {
 fn glb_bad_meshes_and_images_are_errors() {
     let mut a = avatar3();
     a.meshes[0].indices[5] = 8;
-    let err = write_glb(&a, None, &GlbOptions::default()).unwrap_err().to_string();
-    assert!(err.contains("mesh 0 'body'") && err.contains("index 5"), "{err}");
+    let err = write_glb(&a, None, &GlbOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("mesh 0 'body'") && err.contains("index 5"),
+        "{err}"
+    );
     let mut a = avatar3();
     a.meshes[0].regions.pop();
-    assert!(write_glb(&a, None, &GlbOptions::default()).unwrap_err().to_string().contains("regions"));
+    assert!(write_glb(&a, None, &GlbOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("regions"));
     let mut a = avatar3();
     a.images[0].mime = "image/webp".into();
-    assert!(write_glb(&a, None, &GlbOptions::default()).unwrap_err().to_string().contains("image 0"));
+    assert!(write_glb(&a, None, &GlbOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("image 0"));
     let mut a = avatar3();
     if let MeshBinding::Skinned { joints, .. } = &mut a.meshes[0].binding {
         joints[3][0] = 3;
     }
-    assert!(write_glb(&a, None, &GlbOptions::default()).unwrap_err().to_string().contains("vertex 3"));
+    assert!(write_glb(&a, None, &GlbOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("vertex 3"));
 }
 
 // ---------------------------------------------------------------- humanoid fixtures
@@ -407,11 +619,12 @@ fn humanoid_rig(root_above_hips: bool) -> (Skeleton, HumanoidMap) {
     let mut names: Vec<&str> = Vec::new();
     let mut parents: Vec<Option<usize>> = Vec::new();
     let mut rest: Vec<Transform> = Vec::new();
-    let mut add = |name: &'static str, parent: Option<&str>, t: Vec3, names: &mut Vec<&'static str>| {
-        parents.push(parent.map(|p| names.iter().position(|n| *n == p).unwrap()));
-        names.push(name);
-        rest.push(Transform::from_translation(t));
-    };
+    let mut add =
+        |name: &'static str, parent: Option<&str>, t: Vec3, names: &mut Vec<&'static str>| {
+            parents.push(parent.map(|p| names.iter().position(|n| *n == p).unwrap()));
+            names.push(name);
+            rest.push(Transform::from_translation(t));
+        };
     if root_above_hips {
         add("Root", None, Vec3::ZERO, &mut names);
         add("hips", Some("Root"), Vec3::new(0.0, 0.9, 0.0), &mut names);
@@ -422,21 +635,57 @@ fn humanoid_rig(root_above_hips: bool) -> (Skeleton, HumanoidMap) {
     add("twist", Some("spine"), Vec3::new(0.0, 0.1, 0.0), &mut names);
     add("chest", Some("twist"), Vec3::new(0.0, 0.1, 0.0), &mut names);
     add("head", Some("chest"), Vec3::new(0.0, 0.3, 0.0), &mut names);
-    add("eyeL", Some("head"), Vec3::new(0.03, 0.05, 0.05), &mut names);
+    add(
+        "eyeL",
+        Some("head"),
+        Vec3::new(0.03, 0.05, 0.05),
+        &mut names,
+    );
     for (side, x) in [("L", 1.0f32), ("R", -1.0)] {
         let n = |s: &str| -> &'static str { Box::leak(format!("{s}{side}").into_boxed_str()) };
-        add(n("upperLeg"), Some("hips"), Vec3::new(0.1 * x, -0.05, 0.0), &mut names);
-        add(n("lowerLeg"), Some(n("upperLeg")), Vec3::new(0.0, -0.4, 0.0), &mut names);
-        add(n("foot"), Some(n("lowerLeg")), Vec3::new(0.0, -0.4, 0.0), &mut names);
-        add(n("upperArm"), Some("chest"), Vec3::new(0.2 * x, 0.2, 0.0), &mut names);
-        add(n("lowerArm"), Some(n("upperArm")), Vec3::new(0.3 * x, 0.0, 0.0), &mut names);
-        add(n("hand"), Some(n("lowerArm")), Vec3::new(0.25 * x, 0.0, 0.0), &mut names);
+        add(
+            n("upperLeg"),
+            Some("hips"),
+            Vec3::new(0.1 * x, -0.05, 0.0),
+            &mut names,
+        );
+        add(
+            n("lowerLeg"),
+            Some(n("upperLeg")),
+            Vec3::new(0.0, -0.4, 0.0),
+            &mut names,
+        );
+        add(
+            n("foot"),
+            Some(n("lowerLeg")),
+            Vec3::new(0.0, -0.4, 0.0),
+            &mut names,
+        );
+        add(
+            n("upperArm"),
+            Some("chest"),
+            Vec3::new(0.2 * x, 0.2, 0.0),
+            &mut names,
+        );
+        add(
+            n("lowerArm"),
+            Some(n("upperArm")),
+            Vec3::new(0.3 * x, 0.0, 0.0),
+            &mut names,
+        );
+        add(
+            n("hand"),
+            Some(n("lowerArm")),
+            Vec3::new(0.25 * x, 0.0, 0.0),
+            &mut names,
+        );
     }
     add("prop", Some("handL"), Vec3::new(0.1, 0.0, 0.0), &mut names);
     // A rotated rest on the left upper arm (VRM 1.0 allows non-identity rests).
     let ua = names.iter().position(|n| *n == "upperArmL").unwrap();
     rest[ua].rotation = Quat::from_rotation_y(0.3);
-    let skeleton = Skeleton::new(names.iter().map(|s| s.to_string()).collect(), parents, rest).unwrap();
+    let skeleton =
+        Skeleton::new(names.iter().map(|s| s.to_string()).collect(), parents, rest).unwrap();
 
     let mut joint_of = vec![None; HUMAN_BONE_COUNT];
     let pairs = [
@@ -461,7 +710,13 @@ fn humanoid_rig(root_above_hips: bool) -> (Skeleton, HumanoidMap) {
     for (bone, name) in pairs {
         joint_of[bone.index()] = skeleton.find(name);
     }
-    let map = HumanoidMap { joint_of, confidence: 1.0, unmapped: vec![], missing: vec![], notes: vec![] };
+    let map = HumanoidMap {
+        joint_of,
+        confidence: 1.0,
+        unmapped: vec![],
+        missing: vec![],
+        notes: vec![],
+    };
     (skeleton, map)
 }
 
@@ -503,7 +758,10 @@ fn vrm1_extension_has_the_bones_passed() {
     if let MeshBinding::Skinned { joints, .. } = &mut avatar.meshes[0].binding {
         joints.iter_mut().for_each(|j| *j = [0, 1, 0, 0]);
     }
-    let opts = GlbOptions { vrm1_humanoid: Some(&map), ..GlbOptions::default() };
+    let opts = GlbOptions {
+        vrm1_humanoid: Some(&map),
+        ..GlbOptions::default()
+    };
     let glb = write_glb(&avatar, None, &opts).unwrap();
     dump("humanoid.vrm", &glb);
     let (json, _) = split_glb(&glb);
@@ -516,20 +774,37 @@ fn vrm1_extension_has_the_bones_passed() {
     assert_eq!(vrm["meta"]["authors"][0], "selftouch");
     assert!(vrm["meta"]["licenseUrl"].is_string());
     let bones = vrm["humanoid"]["humanBones"].as_object().unwrap();
-    let expected: Vec<HumanBone> = HumanBone::ALL.iter().copied().filter(|b| map.has(*b)).collect();
+    let expected: Vec<HumanBone> = HumanBone::ALL
+        .iter()
+        .copied()
+        .filter(|b| map.has(*b))
+        .collect();
     assert_eq!(bones.len(), expected.len());
     let nodes: Vec<_> = doc.nodes().collect();
     for b in expected {
         let node = bones[b.name()]["node"].as_u64().unwrap() as usize;
-        assert_eq!(nodes[node].name(), Some(avatar.skeleton.names[map.joint(b).unwrap()].as_str()), "{}", b.name());
+        assert_eq!(
+            nodes[node].name(),
+            Some(avatar.skeleton.names[map.joint(b).unwrap()].as_str()),
+            "{}",
+            b.name()
+        );
     }
 
     // Hints are used when no map is passed; a missing required bone is an error.
     avatar.humanoid_hints = expected_hints(&map);
     let (doc, _) = parse(&write_glb(&avatar, None, &GlbOptions::default()).unwrap());
-    assert_eq!(doc.extension_value("VRMC_vrm").unwrap()["humanoid"]["humanBones"].as_object().unwrap().len(), 17);
+    assert_eq!(
+        doc.extension_value("VRMC_vrm").unwrap()["humanoid"]["humanBones"]
+            .as_object()
+            .unwrap()
+            .len(),
+        17
+    );
     avatar.humanoid_hints.retain(|(b, _)| *b != HumanBone::Head);
-    let err = write_glb(&avatar, None, &GlbOptions::default()).unwrap_err().to_string();
+    let err = write_glb(&avatar, None, &GlbOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("head"), "{err}");
     // Without a humanoid, plain glTF.
     avatar.humanoid_hints.clear();
@@ -538,20 +813,34 @@ fn vrm1_extension_has_the_bones_passed() {
 }
 
 fn expected_hints(map: &HumanoidMap) -> Vec<(HumanBone, usize)> {
-    HumanBone::ALL.iter().filter_map(|&b| map.joint(b).map(|j| (b, j))).collect()
+    HumanBone::ALL
+        .iter()
+        .filter_map(|&b| map.joint(b).map(|j| (b, j)))
+        .collect()
 }
 
 // ---------------------------------------------------------------- VRMA
 
 /// The take's FK world transforms at `frame`, and those from the parsed
 /// VRMA (node rest TRS overridden by the channels' keys at that frame), by node name.
-fn vrma_worlds(doc: &gltf::Document, blob: &[u8], frame: usize) -> std::collections::HashMap<String, Mat4> {
-    let mut locals: Vec<(Vec3, Quat, Vec3)> =
-        doc.nodes().map(|n| { let (t, r, s) = n.transform().decomposed(); (t.into(), Quat::from_array(r), s.into()) }).collect();
+fn vrma_worlds(
+    doc: &gltf::Document,
+    blob: &[u8],
+    frame: usize,
+) -> std::collections::HashMap<String, Mat4> {
+    let mut locals: Vec<(Vec3, Quat, Vec3)> = doc
+        .nodes()
+        .map(|n| {
+            let (t, r, s) = n.transform().decomposed();
+            (t.into(), Quat::from_array(r), s.into())
+        })
+        .collect();
     for c in doc.animations().next().unwrap().channels() {
         let node = c.target().node().index();
         match c.reader(|_| Some(blob)).read_outputs().unwrap() {
-            ReadOutputs::Rotations(q) => locals[node].1 = Quat::from_array(q.into_f32().nth(frame).unwrap()),
+            ReadOutputs::Rotations(q) => {
+                locals[node].1 = Quat::from_array(q.into_f32().nth(frame).unwrap())
+            }
             ReadOutputs::Translations(mut t) => locals[node].0 = t.nth(frame).unwrap().into(),
             _ => panic!("VRMA channels are rotations and translations only"),
         }
@@ -595,7 +884,11 @@ fn vrma_bones_nodes_and_keys() {
     for (name, v) in bones {
         let bone = HumanBone::from_vrm1_name(name).unwrap();
         let node = &nodes[v["node"].as_u64().unwrap() as usize];
-        assert_eq!(node.name(), Some(sk.names[map.joint(bone).unwrap()].as_str()), "{name}");
+        assert_eq!(
+            node.name(),
+            Some(sk.names[map.joint(bone).unwrap()].as_str()),
+            "{name}"
+        );
     }
     // Kept: mapped joints and their ancestors (twist); dropped: prop, eyeL.
     let names: Vec<&str> = nodes.iter().map(|n| n.name().unwrap()).collect();
@@ -606,7 +899,11 @@ fn vrma_bones_nodes_and_keys() {
         let j = sk.find(n.name().unwrap()).unwrap();
         let (t, r, _) = n.transform().decomposed();
         assert!(Vec3::from(t).abs_diff_eq(sk.rest_local[j].translation, 1e-6));
-        assert!(quat_close(Quat::from_array(r), sk.rest_local[j].rotation, 1e-6));
+        assert!(quat_close(
+            Quat::from_array(r),
+            sk.rest_local[j].rotation,
+            1e-6
+        ));
     }
     // Keys equal the take's rotations (hips is joint 0: its keys are the
     // pose's own rotation and root translation).
@@ -624,7 +921,15 @@ fn vrma_bones_nodes_and_keys() {
             ReadOutputs::Rotations(q) => {
                 rotated.push(j);
                 for (f, q) in q.into_f32().enumerate() {
-                    assert!(quat_close(Quat::from_array(q), take.frames[f].local_rotations[j].normalize(), 1e-6), "{} frame {f}", sk.names[j]);
+                    assert!(
+                        quat_close(
+                            Quat::from_array(q),
+                            take.frames[f].local_rotations[j].normalize(),
+                            1e-6
+                        ),
+                        "{} frame {f}",
+                        sk.names[j]
+                    );
                 }
             }
             ReadOutputs::Translations(t) => {
@@ -638,7 +943,10 @@ fn vrma_bones_nodes_and_keys() {
     }
     // Every mapped bone (but leftEye) rotates; so does the moving twist joint.
     rotated.sort();
-    let mut want: Vec<usize> = bones.keys().map(|b| map.joint(HumanBone::from_vrm1_name(b).unwrap()).unwrap()).collect();
+    let mut want: Vec<usize> = bones
+        .keys()
+        .map(|b| map.joint(HumanBone::from_vrm1_name(b).unwrap()).unwrap())
+        .collect();
     want.push(sk.find("twist").unwrap());
     want.sort();
     assert_eq!(rotated, want);
@@ -654,7 +962,11 @@ fn vrma_folds_joints_above_hips_into_hips() {
     dump("wave_root.vrma", &glb);
     let (doc, blob) = parse(&glb);
     let anim = doc.animations().next().unwrap();
-    assert!(anim.channels().all(|c| c.target().node().name() != Some("Root")), "no channel above hips");
+    assert!(
+        anim.channels()
+            .all(|c| c.target().node().name() != Some("Root")),
+        "no channel above hips"
+    );
     let sk = &take.skeleton;
     let mut fk = vec![Affine3A::IDENTITY; sk.len()];
     for f in 0..take.frames.len() {
@@ -688,8 +1000,14 @@ fn vrma_errors() {
     let (skeleton, mut map) = humanoid_rig(false);
     let mut take = humanoid_take(skeleton);
     map.joint_of[HumanBone::Neck.index()] = Some(99);
-    assert!(write_vrma(&take, &map).unwrap_err().to_string().contains("neck"));
+    assert!(write_vrma(&take, &map)
+        .unwrap_err()
+        .to_string()
+        .contains("neck"));
     map.joint_of[HumanBone::Neck.index()] = None;
     take.frames.clear();
-    assert!(write_vrma(&take, &map).unwrap_err().to_string().contains("no frames"));
+    assert!(write_vrma(&take, &map)
+        .unwrap_err()
+        .to_string()
+        .contains("no frames"));
 }

@@ -61,19 +61,85 @@ const NONE: &[Digit] = &[];
 /// The knight is 4.6 m in its scene: its armature node scales the
 /// centimetre bind space by 100 (no MANIFEST height; chibi: head at 0.74).
 const AVATARS: &[Expect] = &[
-    Expect { file: "avatars/gdquest_mannequiny-0.3.0.glb", digits: &[Th, I, M, R], rest: Rest::T, facing: Vec3::Z, height_m: 1.75 },
+    Expect {
+        file: "avatars/gdquest_mannequiny-0.3.0.glb",
+        digits: &[Th, I, M, R],
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.75,
+    },
     // Godette: 4 digits, no ring finger (VRM declares thumb, index, middle, little).
-    Expect { file: "avatars/godot-vrm_Godette_vrm_v4.vrm", digits: &[Th, I, M, L], rest: Rest::T, facing: Vec3::NEG_Z, height_m: 1.40 },
-    Expect { file: "avatars/orangejuice_male_base_mesh.glb", digits: FIVE, rest: Rest::A(57.0), facing: Vec3::X, height_m: 1.90 },
+    Expect {
+        file: "avatars/godot-vrm_Godette_vrm_v4.vrm",
+        digits: &[Th, I, M, L],
+        rest: Rest::T,
+        facing: Vec3::NEG_Z,
+        height_m: 1.40,
+    },
+    Expect {
+        file: "avatars/orangejuice_male_base_mesh.glb",
+        digits: FIVE,
+        rest: Rest::A(57.0),
+        facing: Vec3::X,
+        height_m: 1.90,
+    },
     // Knight: thumb plus one merged finger bone (mapped as the index).
-    Expect { file: "avatars/quaternius_KnightCharacter.glb", digits: &[Th, I], rest: Rest::T, facing: Vec3::Z, height_m: 4.59 },
-    Expect { file: "avatars/quaternius_umw_Adventurer.gltf", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.76 },
-    Expect { file: "avatars/vrm-addon_debug_robot.vrm", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.75 },
-    Expect { file: "avatars/vrm-spec_VRMC_materials_mtoon_UV_Animation_Test.vrm", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.73 },
-    Expect { file: "avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.76 },
-    Expect { file: "avatars/conformance/vrm-addon_minimal.vrm", digits: NONE, rest: Rest::T, facing: Vec3::NEG_Z, height_m: 1.94 },
-    Expect { file: "avatars/conformance/vrm-addon_sphere.vrm", digits: NONE, rest: Rest::T, facing: Vec3::NEG_Z, height_m: 1.22 },
-    Expect { file: "avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.22 },
+    Expect {
+        file: "avatars/quaternius_KnightCharacter.glb",
+        digits: &[Th, I],
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 4.59,
+    },
+    Expect {
+        file: "avatars/quaternius_umw_Adventurer.gltf",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.76,
+    },
+    Expect {
+        file: "avatars/vrm-addon_debug_robot.vrm",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.75,
+    },
+    Expect {
+        file: "avatars/vrm-spec_VRMC_materials_mtoon_UV_Animation_Test.vrm",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.73,
+    },
+    Expect {
+        file: "avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.76,
+    },
+    Expect {
+        file: "avatars/conformance/vrm-addon_minimal.vrm",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::NEG_Z,
+        height_m: 1.94,
+    },
+    Expect {
+        file: "avatars/conformance/vrm-addon_sphere.vrm",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::NEG_Z,
+        height_m: 1.22,
+    },
+    Expect {
+        file: "avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.22,
+    },
 ];
 
 /// The MANIFEST's heights (`~x m`, mesh extent), checked on the mesh ±7 %.
@@ -82,28 +148,100 @@ const MANIFEST_MESH_HEIGHT: &[(&str, f32)] = &[
     ("avatars/godot-vrm_Godette_vrm_v4.vrm", 1.5),
     ("avatars/orangejuice_male_base_mesh.glb", 1.95),
     ("avatars/quaternius_umw_Adventurer.gltf", 1.79),
-    ("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb", 1.8),
+    (
+        "avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb",
+        1.8,
+    ),
 ];
 
 /// The takes: only freebvh (Mixamo) has fingers; CMU's coarse hands
 /// (one-joint `LThumb`, `LeftHandIndex1`) and Second Life's have none.
 /// Rest: BVH offsets; mocapbank's arms hang down (`Other`).
 const TAKES: &[Expect] = &[
-    Expect { file: "takes/bvhpython_test_freebvh.bvh", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.78 },
-    Expect { file: "takes/bvhpython_test_mocapbank.bvh", digits: NONE, rest: Rest::Other, facing: Vec3::Z, height_m: 1.67 },
-    Expect { file: "takes/dme_cmu_example.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.42 },
-    Expect { file: "takes/dme_cmu_rest.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.50 },
-    Expect { file: "takes/dme_xia_angry_13_000.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.50 },
-    Expect { file: "takes/dme_xia_neutral_01_000.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.50 },
-    Expect { file: "takes/opencollar_kneel.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.94 },
-    Expect { file: "takes/opencollar_oc_stand_boy03.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.94 },
-    Expect { file: "takes/opencollar_tower.bvh", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.82 },
-    Expect { file: "takes/three-vrm_idle_loop.vrma", digits: NONE, rest: Rest::T, facing: Vec3::Z, height_m: 1.71 },
-    Expect { file: "takes/three-vrm_test.vrma", digits: FIVE, rest: Rest::T, facing: Vec3::Z, height_m: 1.73 },
+    Expect {
+        file: "takes/bvhpython_test_freebvh.bvh",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.78,
+    },
+    Expect {
+        file: "takes/bvhpython_test_mocapbank.bvh",
+        digits: NONE,
+        rest: Rest::Other,
+        facing: Vec3::Z,
+        height_m: 1.67,
+    },
+    Expect {
+        file: "takes/dme_cmu_example.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.42,
+    },
+    Expect {
+        file: "takes/dme_cmu_rest.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.50,
+    },
+    Expect {
+        file: "takes/dme_xia_angry_13_000.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.50,
+    },
+    Expect {
+        file: "takes/dme_xia_neutral_01_000.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.50,
+    },
+    Expect {
+        file: "takes/opencollar_kneel.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.94,
+    },
+    Expect {
+        file: "takes/opencollar_oc_stand_boy03.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.94,
+    },
+    Expect {
+        file: "takes/opencollar_tower.bvh",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.82,
+    },
+    Expect {
+        file: "takes/three-vrm_idle_loop.vrma",
+        digits: NONE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.71,
+    },
+    Expect {
+        file: "takes/three-vrm_test.vrma",
+        digits: FIVE,
+        rest: Rest::T,
+        facing: Vec3::Z,
+        height_m: 1.73,
+    },
 ];
 
 fn mesh_height(a: &Avatar) -> f32 {
-    let ys = a.meshes.iter().flat_map(|m| m.positions.iter().map(|p| p.y));
+    let ys = a
+        .meshes
+        .iter()
+        .flat_map(|m| m.positions.iter().map(|p| p.y));
     let (lo, hi) = ys.fold((f32::MAX, f32::MIN), |(l, h), y| (l.min(y), h.max(y)));
     hi - lo
 }
@@ -113,13 +251,19 @@ fn check(e: &Expect, s: &Skeleton, m: &HumanoidMap) -> Vec<String> {
     let mut bad = Vec::new();
     for side in Side::BOTH {
         if m.digits(side) != e.digits {
-            bad.push(format!("{side:?} digits {:?}, expected {:?}", m.digits(side), e.digits));
+            bad.push(format!(
+                "{side:?} digits {:?}, expected {:?}",
+                m.digits(side),
+                e.digits
+            ));
         }
     }
     let kind = rest_pose_kind(s, m);
     let ok = match (e.rest, kind) {
         (Rest::T, RestPoseKind::TPose) | (Rest::Other, RestPoseKind::Other) => true,
-        (Rest::A(want), RestPoseKind::APose { arm_angle_deg }) => (arm_angle_deg - want).abs() < 5.0,
+        (Rest::A(want), RestPoseKind::APose { arm_angle_deg }) => {
+            (arm_angle_deg - want).abs() < 5.0
+        }
         _ => false,
     };
     if !ok {
@@ -131,7 +275,10 @@ fn check(e: &Expect, s: &Skeleton, m: &HumanoidMap) -> Vec<String> {
     }
     let h = standing_height(s, m);
     if e.height_m > 0.0 && (h - e.height_m).abs() > 0.05 {
-        bad.push(format!("standing height {h:.3} m, expected {} ± 0.05", e.height_m));
+        bad.push(format!(
+            "standing height {h:.3} m, expected {} ± 0.05",
+            e.height_m
+        ));
     }
     bad
 }
@@ -149,7 +296,12 @@ fn every_humanoid_avatar_maps_with_its_digits_rest_facing_and_height() {
                 }
                 // A declared mapping is consistent with the rig (no "mirrored" or "not below" notes).
                 if !a.humanoid_hints.is_empty() {
-                    assert!(m.notes.iter().all(|n| !n.contains("inconsistent")), "{}: {:?}", e.file, m.notes);
+                    assert!(
+                        m.notes.iter().all(|n| !n.contains("inconsistent")),
+                        "{}: {:?}",
+                        e.file,
+                        m.notes
+                    );
                 }
             }
             Err(err) => failures.push(format!("{}: {err}", e.file)),
@@ -164,7 +316,10 @@ fn manifest_heights_match_the_meshes() {
     for &(file, want) in MANIFEST_MESH_HEIGHT {
         let a = read_avatar_path(&d.join(file)).unwrap();
         let h = mesh_height(&a);
-        assert!((h / want - 1.0).abs() < 0.07, "{file}: mesh height {h}, MANIFEST ~{want}");
+        assert!(
+            (h / want - 1.0).abs() < 0.07,
+            "{file}: mesh height {h}, MANIFEST ~{want}"
+        );
     }
 }
 
@@ -173,10 +328,15 @@ fn every_take_maps_with_its_digits_rest_and_facing() {
     let Some(d) = data() else { return };
     let mut failures = Vec::new();
     for e in TAKES {
-        let takes = read_takes_path(&d.join(e.file), &BvhOptions::default()).unwrap_or_else(|err| panic!("{}: {err}", e.file));
+        let takes = read_takes_path(&d.join(e.file), &BvhOptions::default())
+            .unwrap_or_else(|err| panic!("{}: {err}", e.file));
         let t = &takes[0];
         match map_humanoid(&t.skeleton, &t.humanoid_hints, None) {
-            Ok(m) => failures.extend(check(e, &t.skeleton, &m).into_iter().map(|b| format!("{}: {b}", e.file))),
+            Ok(m) => failures.extend(
+                check(e, &t.skeleton, &m)
+                    .into_iter()
+                    .map(|b| format!("{}: {b}", e.file)),
+            ),
             Err(err) => failures.push(format!("{}: {err}", e.file)),
         }
     }
@@ -208,22 +368,34 @@ fn ik_style_and_floor_rooted_rigs_are_mapped_with_notes() {
         assert_eq!(name(HumanBone::LeftFoot), Some(foot_l), "{file}");
         assert_eq!(name(HumanBone::RightFoot), Some(foot_r), "{file}");
         let det = m.detached_bones(&a.skeleton);
-        assert!(det.contains(&HumanBone::LeftFoot) && det.contains(&HumanBone::RightFoot), "{file}: {det:?}");
+        assert!(
+            det.contains(&HumanBone::LeftFoot) && det.contains(&HumanBone::RightFoot),
+            "{file}: {det:?}"
+        );
     }
     // The FBX conversion keeps the feet under the legs but hangs the legs off
     // the floor-level `Root` beside `Hips`: hips is the pelvis, legs detached.
-    let a = read_avatar_path(&d.join("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb")).unwrap();
+    let a = read_avatar_path(
+        &d.join("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb"),
+    )
+    .unwrap();
     let m = map_humanoid(&a.skeleton, &[], None).unwrap();
     let name = |b: HumanBone| m.joint(b).map(|j| a.skeleton.names[j].as_str());
     assert_eq!(name(HumanBone::Hips), Some("Hips"));
     assert_eq!(name(HumanBone::LeftUpperLeg), Some("UpperLeg.L"));
     assert_eq!(name(HumanBone::LeftFoot), Some("Foot.L"));
-    assert_eq!(m.detached_bones(&a.skeleton), vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]);
+    assert_eq!(
+        m.detached_bones(&a.skeleton),
+        vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]
+    );
     // The bind space is placed Y-up in metres (armature node: −90° about X, ×100).
     let p = a.skeleton.rest_positions();
     let head = p[m.joint(HumanBone::Head).unwrap()];
     let foot = p[m.joint(HumanBone::LeftFoot).unwrap()];
-    assert!((1.5..1.7).contains(&head.y) && foot.y.abs() < 0.05, "head {head:?} foot {foot:?}");
+    assert!(
+        (1.5..1.7).contains(&head.y) && foot.y.abs() < 0.05,
+        "head {head:?} foot {foot:?}"
+    );
 }
 
 fn quat_close(a: Quat, b: Quat, tol: f32) -> bool {
@@ -237,34 +409,55 @@ fn avatars_round_trip_through_glb() {
         let a = read_avatar_path(&d.join(e.file)).unwrap();
         let m = map_humanoid(&a.skeleton, &a.humanoid_hints, None).unwrap();
         let detached = !m.detached_bones(&a.skeleton).is_empty();
-        let opts = GlbOptions { vrm1_humanoid: Some(&m), ..GlbOptions::default() };
+        let opts = GlbOptions {
+            vrm1_humanoid: Some(&m),
+            ..GlbOptions::default()
+        };
         let bytes = if detached {
             // VRM 1.0 requires each bone below its humanoid parent: the writer
             // refuses, naming a bone; the plain glTF still round-trips.
             let err = write_glb(&a, None, &opts).unwrap_err();
-            assert!(err.to_string().contains("below") || err.to_string().contains("parent"), "{}: {err}", e.file);
+            assert!(
+                err.to_string().contains("below") || err.to_string().contains("parent"),
+                "{}: {err}",
+                e.file
+            );
             let mut plain = a.clone();
             plain.humanoid_hints.clear();
-            write_glb(&plain, None, &GlbOptions::default()).unwrap_or_else(|err| panic!("{}: {err}", e.file))
+            write_glb(&plain, None, &GlbOptions::default())
+                .unwrap_or_else(|err| panic!("{}: {err}", e.file))
         } else {
             write_glb(&a, None, &opts).unwrap_or_else(|err| panic!("{}: {err}", e.file))
         };
-        let b = read_avatar(&bytes, None, "rt").unwrap_or_else(|err| panic!("{} re-read: {err}", e.file));
+        let b = read_avatar(&bytes, None, "rt")
+            .unwrap_or_else(|err| panic!("{} re-read: {err}", e.file));
         assert_eq!(b.skeleton.len(), a.skeleton.len(), "{}", e.file);
         let (pa, pb) = (a.skeleton.rest_positions(), b.skeleton.rest_positions());
         for j in 0..pa.len() {
             assert_eq!(a.skeleton.names[j], b.skeleton.names[j], "{}", e.file);
-            assert!(pa[j].abs_diff_eq(pb[j], 1e-5), "{} joint {j}: {:?} vs {:?}", e.file, pa[j], pb[j]);
+            assert!(
+                pa[j].abs_diff_eq(pb[j], 1e-5),
+                "{} joint {j}: {:?} vs {:?}",
+                e.file,
+                pa[j],
+                pb[j]
+            );
         }
         // VRM 1.0 written: the re-read file declares the humanoid; plain: automatic again.
         assert_eq!(b.humanoid_hints.is_empty(), detached, "{}", e.file);
-        let m2 = map_humanoid(&b.skeleton, &b.humanoid_hints, None).unwrap_or_else(|err| panic!("{} re-map: {err}", e.file));
+        let m2 = map_humanoid(&b.skeleton, &b.humanoid_hints, None)
+            .unwrap_or_else(|err| panic!("{} re-map: {err}", e.file));
         assert_eq!(m2.joint_of, m.joint_of, "{}", e.file);
     }
 }
 
 fn freebvh(d: &std::path::Path) -> Take {
-    read_takes_path(&d.join("takes/bvhpython_test_freebvh.bvh"), &BvhOptions::default()).unwrap().remove(0)
+    read_takes_path(
+        &d.join("takes/bvhpython_test_freebvh.bvh"),
+        &BvhOptions::default(),
+    )
+    .unwrap()
+    .remove(0)
 }
 
 #[test]
@@ -274,23 +467,36 @@ fn bvh_take_round_trips_through_vrma() {
     let m = map_humanoid(&t.skeleton, &[], None).unwrap();
     // write_vrma writes the take's rest as the VRM T-pose: freebvh's rest is one.
     assert_eq!(rest_pose_kind(&t.skeleton, &m), RestPoseKind::TPose);
-    assert_eq!(m.joint(HumanBone::Hips), Some(0), "hips is the root: no folding, keys equal the take's");
+    assert_eq!(
+        m.joint(HumanBone::Hips),
+        Some(0),
+        "hips is the root: no folding, keys equal the take's"
+    );
     let bytes = write_vrma(&t, &m).unwrap();
     let back = read_take(&bytes, None, "rt").unwrap().remove(0);
     assert_eq!(back.frames.len(), t.frames.len());
     assert!((back.frame_time_s - t.frame_time_s).abs() < 1e-6);
     // Only mapped joints and their ancestors are written: compare by name.
     for (jb, name) in back.skeleton.names.iter().enumerate() {
-        let ja = t.skeleton.find(name).unwrap_or_else(|| panic!("joint {name} not in the source"));
+        let ja = t
+            .skeleton
+            .find(name)
+            .unwrap_or_else(|| panic!("joint {name} not in the source"));
         for (fa, fb) in t.frames.iter().zip(&back.frames) {
-            assert!(quat_close(fa.local_rotations[ja], fb.local_rotations[jb], 1e-5), "{name}");
+            assert!(
+                quat_close(fa.local_rotations[ja], fb.local_rotations[jb], 1e-5),
+                "{name}"
+            );
         }
     }
     // VRMA forbids the eyes in humanBones: they are left out.
     let eyes = |b: HumanBone| matches!(b, HumanBone::LeftEye | HumanBone::RightEye);
     for b in HumanBone::ALL.into_iter().filter(|&b| !eyes(b)) {
         if let Some(j) = m.joint(b) {
-            assert!(back.skeleton.find(&t.skeleton.names[j]).is_some(), "{b} written");
+            assert!(
+                back.skeleton.find(&t.skeleton.names[j]).is_some(),
+                "{b} written"
+            );
         }
     }
     for (fa, fb) in t.frames.iter().zip(&back.frames) {
@@ -310,16 +516,29 @@ fn bvh_take_round_trips_through_bvh() {
     let Some(d) = data() else { return };
     let t = freebvh(&d);
     let text = bvh::write(&t);
-    let opts = BvhOptions { units: BvhUnits::Metres, ..BvhOptions::default() };
+    let opts = BvhOptions {
+        units: BvhUnits::Metres,
+        ..BvhOptions::default()
+    };
     let back = bvh::parse(&text, &opts).unwrap();
     assert_eq!(back.frames.len(), t.frames.len());
     // End sites come back as end sites; joints keep their names and order.
     let mut compared = 0;
     for (jb, name) in back.skeleton.names.iter().enumerate() {
-        let Some(ja) = t.skeleton.find(name) else { continue };
-        assert!(t.skeleton.rest_local[ja].translation.abs_diff_eq(back.skeleton.rest_local[jb].translation, 1e-5), "{name}");
+        let Some(ja) = t.skeleton.find(name) else {
+            continue;
+        };
+        assert!(
+            t.skeleton.rest_local[ja]
+                .translation
+                .abs_diff_eq(back.skeleton.rest_local[jb].translation, 1e-5),
+            "{name}"
+        );
         for (fa, fb) in t.frames.iter().zip(&back.frames) {
-            assert!(quat_close(fa.local_rotations[ja], fb.local_rotations[jb], 1e-5), "{name}");
+            assert!(
+                quat_close(fa.local_rotations[ja], fb.local_rotations[jb], 1e-5),
+                "{name}"
+            );
         }
         compared += 1;
     }
@@ -346,7 +565,12 @@ fn rest_normalisation_round_trips_on_every_avatar() {
     let src_map = map_humanoid(&src.skeleton, &[], None).unwrap();
     let src_rf = RestFrames::new(&src.skeleton, &src_map).unwrap();
     let mut src_c = CanonicalPose::t_pose(1.0);
-    src_rf.to_canonical(&src.skeleton, &src.frames[40], &mut RestScratch::new(src.skeleton.len()), &mut src_c);
+    src_rf.to_canonical(
+        &src.skeleton,
+        &src.frames[40],
+        &mut RestScratch::new(src.skeleton.len()),
+        &mut src_c,
+    );
     for e in AVATARS {
         let a = read_avatar_path(&d.join(e.file)).unwrap();
         let s = &a.skeleton;
@@ -357,7 +581,8 @@ fn rest_normalisation_round_trips_on_every_avatar() {
             if let Some(j) = m.joint(b) {
                 // A different 0.5 rad turn per joint about a tilted axis.
                 let axis = Vec3::new(1.0, (j % 3) as f32, (j % 5) as f32 - 2.0).normalize();
-                pose.local_rotations[j] = Quat::from_axis_angle(axis, 0.5) * pose.local_rotations[j];
+                pose.local_rotations[j] =
+                    Quat::from_axis_angle(axis, 0.5) * pose.local_rotations[j];
             }
         }
         let mut sc = RestScratch::new(s.len());
@@ -371,7 +596,14 @@ fn rest_normalisation_round_trips_on_every_avatar() {
         s.joint_positions(&back, &mut w, &mut pb);
         let tol = 1e-5 * standing_height(s, &m).max(1.0);
         for j in 0..s.len() {
-            assert!(pa[j].distance(pb[j]) <= 2.0 * tol, "{} joint {j} '{}': {} vs {}", e.file, s.names[j], pa[j], pb[j]);
+            assert!(
+                pa[j].distance(pb[j]) <= 2.0 * tol,
+                "{} joint {j} '{}': {} vs {}",
+                e.file,
+                s.names[j],
+                pa[j],
+                pb[j]
+            );
         }
         rf.apply_canonical(s, &src_c, &mut sc, &mut back);
         assert!(back.is_finite(), "{}: transferred freebvh frame", e.file);
@@ -401,11 +633,24 @@ fn inspect_reports_on_every_shared_file() {
         match inspect_path(&p, None) {
             Ok(r) => {
                 let humanoid = !(name.contains("SimpleSkin") || name.contains("generic-hand"));
-                assert_eq!(r.mapping.is_some(), humanoid, "{name}: {:?}", r.mapping_error);
+                assert_eq!(
+                    r.mapping.is_some(),
+                    humanoid,
+                    "{name}: {:?}",
+                    r.mapping_error
+                );
                 if humanoid {
-                    assert!(r.facing.is_some() && r.rest_pose.is_some() && r.standing_height_m.unwrap() > 0.5, "{name}");
+                    assert!(
+                        r.facing.is_some()
+                            && r.rest_pose.is_some()
+                            && r.standing_height_m.unwrap() > 0.5,
+                        "{name}"
+                    );
                 } else {
-                    assert!(r.mapping_error.as_deref().unwrap().contains("hips"), "{name}");
+                    assert!(
+                        r.mapping_error.as_deref().unwrap().contains("hips"),
+                        "{name}"
+                    );
                 }
                 assert!(r.to_text().contains("kind:"));
             }

@@ -5,7 +5,9 @@
 mod common;
 use common::{fixture, rotated_scaled};
 use glam::{Affine3A, EulerRot, Quat, Vec3};
-use selftouch::skeleton::rest::{facing, rest_pose_kind, standing_height, CanonicalPose, RestFrames, RestPoseKind, RestScratch};
+use selftouch::skeleton::rest::{
+    facing, rest_pose_kind, standing_height, CanonicalPose, RestFrames, RestPoseKind, RestScratch,
+};
 use selftouch::skeleton::{map_humanoid, HumanBone as B, HumanoidMap};
 use selftouch::{Pose, Skeleton};
 
@@ -23,8 +25,15 @@ fn rig(s: Skeleton) -> Rig {
 
 /// Deterministic pseudo-random rotations (no rand dependency).
 fn rot(seed: u32, max_angle: f32) -> Quat {
-    let f = |k: u32| ((seed.wrapping_mul(2654435761).wrapping_add(k * 40503) % 1000) as f32 / 1000.0) * 2.0 - 1.0;
-    Quat::from_euler(EulerRot::XYZ, f(1) * max_angle, f(2) * max_angle, f(3) * max_angle)
+    let f = |k: u32| {
+        ((seed.wrapping_mul(2654435761).wrapping_add(k * 40503) % 1000) as f32 / 1000.0) * 2.0 - 1.0
+    };
+    Quat::from_euler(
+        EulerRot::XYZ,
+        f(1) * max_angle,
+        f(2) * max_angle,
+        f(3) * max_angle,
+    )
 }
 
 fn positions(s: &Skeleton, p: &Pose) -> Vec<Vec3> {
@@ -55,7 +64,9 @@ fn pose_world(r: &Rig, extra: &[(B, Quat)]) -> Pose {
     for i in 0..s.len() {
         let pw = s.parents[i].map_or(Quat::IDENTITY, |p| w[p]);
         let bone = r.m.bone_of_joint(i);
-        let target = bone.and_then(|b| extra.iter().find(|e| e.0 == b)).map(|e| e.1 * rest[i]);
+        let target = bone
+            .and_then(|b| extra.iter().find(|e| e.0 == b))
+            .map(|e| e.1 * rest[i]);
         w[i] = target.unwrap_or(pw * s.rest_local[i].rotation);
         pose.local_rotations[i] = pw.inverse() * w[i];
     }
@@ -71,7 +82,9 @@ fn bone_dirs(r: &Rig, pose: &Pose) -> Vec<(B, Vec3)> {
     let mut out = Vec::new();
     for b in B::ALL {
         let Some(jb) = r.m.joint(b) else { continue };
-        let Some(parent) = b.parent_in(|x| r.m.has(x)) else { continue };
+        let Some(parent) = b.parent_in(|x| r.m.has(x)) else {
+            continue;
+        };
         let jp = r.m.joint(parent).unwrap();
         let d = p[jb] - p[jp];
         if d.length() > 1e-6 {
@@ -103,7 +116,9 @@ fn same_directions(a: &Rig, b: &Rig, pose: &Pose, tol: f32) -> usize {
 fn limb(b: B) -> bool {
     let n = b.name();
     b.is_finger() && !n.ends_with("Proximal") && !n.ends_with("Metacarpal")
-        || ["UpperArm", "LowerArm", "Hand", "LowerLeg", "Foot", "Toes"].iter().any(|s| n.ends_with(s))
+        || ["UpperArm", "LowerArm", "Hand", "LowerLeg", "Foot", "Toes"]
+            .iter()
+            .any(|s| n.ends_with(s))
         || (b.is_finger() && n.contains("Middle"))
         || b == B::Head
 }
@@ -135,14 +150,21 @@ fn same_directions_of(a: &Rig, b: &Rig, pose: &Pose, tol: f32, keep: impl Fn(B) 
 fn arm_forward(r: &Rig) -> Pose {
     let f = Quat::from_rotation_arc(facing(&r.s, &r.m), Vec3::Z);
     let body = |q: Quat| f.inverse() * q * f; // a rotation given in the body frame
-    let mut pose = pose_world(r, &[(B::Spine, body(Quat::from_rotation_x(0.3))), (B::Head, body(Quat::from_rotation_y(0.5)))]);
+    let mut pose = pose_world(
+        r,
+        &[
+            (B::Spine, body(Quat::from_rotation_x(0.3))),
+            (B::Head, body(Quat::from_rotation_y(0.5))),
+        ],
+    );
     let mut c = CanonicalPose::t_pose(1.0);
     let mut sc = RestScratch::new(r.s.len());
     r.rf.to_canonical(&r.s, &pose, &mut sc, &mut c);
     // Canonical local rotations are in the canonical frame. Raising the left
     // arm (+X in the T-pose) forward to +Z is -90° about +Y
     // (Ry(θ)·X = (cos θ, 0, -sin θ)), relative to the chest; then the elbow bends.
-    c.local[B::LeftUpperArm.index()] = Quat::from_rotation_y(-std::f32::consts::FRAC_PI_2) * c.local[B::LeftUpperArm.index()];
+    c.local[B::LeftUpperArm.index()] =
+        Quat::from_rotation_y(-std::f32::consts::FRAC_PI_2) * c.local[B::LeftUpperArm.index()];
     c.local[B::LeftLowerArm.index()] = Quat::from_rotation_y(-0.7);
     c.local[B::RightUpperArm.index()] = Quat::from_rotation_z(-0.4);
     c.local[B::LeftIndexProximal.index()] = Quat::from_rotation_z(-0.6);
@@ -152,7 +174,13 @@ fn arm_forward(r: &Rig) -> Pose {
 
 #[test]
 fn round_trip_on_the_same_skeleton_is_identity() {
-    for f in ["mixamo_freebvh", "rigify_orangejuice", "godette_vrm0", "mannequiny", "vrm1_debug_robot"] {
+    for f in [
+        "mixamo_freebvh",
+        "rigify_orangejuice",
+        "godette_vrm0",
+        "mannequiny",
+        "vrm1_debug_robot",
+    ] {
         let r = rig(fixture(f).skeleton);
         let mut pose = Pose::rest(&r.s);
         for b in B::ALL {
@@ -166,7 +194,12 @@ fn round_trip_on_the_same_skeleton_is_identity() {
         let scale = standing_height(&r.s, &r.m);
         for (i, (x, y)) in a.iter().zip(&b).enumerate() {
             // f32 FK over ~10 joints: 1e-5 of the rig's height.
-            assert!(x.distance(*y) <= 1e-5 * scale.max(1.0), "{f} joint {} '{}': {x} vs {y}", i, r.s.names[i]);
+            assert!(
+                x.distance(*y) <= 1e-5 * scale.max(1.0),
+                "{f} joint {} '{}': {x} vs {y}",
+                i,
+                r.s.names[i]
+            );
         }
     }
 }
@@ -179,8 +212,21 @@ fn canonical_rest_of_a_t_pose_rig_is_identity() {
     let mut c = CanonicalPose::t_pose(1.0);
     let mut sc = RestScratch::new(r.s.len());
     r.rf.to_canonical(&r.s, &Pose::rest(&r.s), &mut sc, &mut c);
-    for b in [B::Hips, B::Spine, B::LeftUpperArm, B::LeftLowerArm, B::RightHand, B::LeftUpperLeg, B::RightLowerLeg] {
-        assert!(c.local[b.index()].abs_diff_eq(Quat::IDENTITY, 1e-5) || c.local[b.index()].abs_diff_eq(-Quat::IDENTITY, 1e-5), "{b}: {}", c.local[b.index()]);
+    for b in [
+        B::Hips,
+        B::Spine,
+        B::LeftUpperArm,
+        B::LeftLowerArm,
+        B::RightHand,
+        B::LeftUpperLeg,
+        B::RightLowerLeg,
+    ] {
+        assert!(
+            c.local[b.index()].abs_diff_eq(Quat::IDENTITY, 1e-5)
+                || c.local[b.index()].abs_diff_eq(-Quat::IDENTITY, 1e-5),
+            "{b}: {}",
+            c.local[b.index()]
+        );
     }
 }
 
@@ -204,7 +250,9 @@ fn t_pose_and_a_pose_rigs_transfer_to_the_same_directions() {
     assert_eq!(a.m.joint_of, t.m.joint_of);
     assert_eq!(rest_pose_kind(&t.s, &t.m), RestPoseKind::TPose);
     match rest_pose_kind(&a.s, &a.m) {
-        RestPoseKind::APose { arm_angle_deg } => assert!((arm_angle_deg - 45.0).abs() < 0.5, "{arm_angle_deg}"),
+        RestPoseKind::APose { arm_angle_deg } => {
+            assert!((arm_angle_deg - 45.0).abs() < 0.5, "{arm_angle_deg}")
+        }
         k => panic!("{k:?}"),
     }
     let pose = arm_forward(&t);
@@ -225,7 +273,11 @@ fn t_pose_and_a_pose_rigs_transfer_to_the_same_directions() {
 fn facing_does_not_change_transferred_directions() {
     let z = rig(fixture("vrm1_debug_robot").skeleton);
     for deg in [180.0f32, 90.0, -90.0] {
-        let turned = rig(rotated_scaled(&z.s, Quat::from_rotation_y(deg.to_radians()), 1.0));
+        let turned = rig(rotated_scaled(
+            &z.s,
+            Quat::from_rotation_y(deg.to_radians()),
+            1.0,
+        ));
         let f = facing(&turned.s, &turned.m);
         let expect = Quat::from_rotation_y(deg.to_radians()) * Vec3::Z;
         assert!(f.abs_diff_eq(expect, 1e-5), "{deg}: {f}");
@@ -243,11 +295,14 @@ fn joint_axis_conventions_do_not_change_transferred_directions() {
     // different local axes.
     let base = rig(fixture("vrm1_debug_robot").skeleton);
     let mut s = base.s.clone();
-    let q: Vec<Quat> = (0..s.len()).map(|i| rot(i as u32 * 13 + 1, 3.0).normalize()).collect();
+    let q: Vec<Quat> = (0..s.len())
+        .map(|i| rot(i as u32 * 13 + 1, 3.0).normalize())
+        .collect();
     for i in 0..s.len() {
         let qp = s.parents[i].map_or(Quat::IDENTITY, |p| q[p]);
         s.rest_local[i].translation = qp.inverse() * base.s.rest_local[i].translation;
-        s.rest_local[i].rotation = (qp.inverse() * base.s.rest_local[i].rotation * q[i]).normalize();
+        s.rest_local[i].rotation =
+            (qp.inverse() * base.s.rest_local[i].rotation * q[i]).normalize();
     }
     let other = rig(s);
     for (x, y) in other.s.rest_positions().iter().zip(base.s.rest_positions()) {
@@ -264,9 +319,17 @@ fn transfer_across_real_rigs_of_other_proportions_keeps_directions() {
     // and the robot (VRM 1.0, +Z): directions of shared bones agree.
     let robot = rig(fixture("vrm1_debug_robot").skeleton);
     let pose = arm_forward(&robot);
-    for f in ["godette_vrm0", "rigify_orangejuice", "mixamo_freebvh", "mannequiny"] {
+    for f in [
+        "godette_vrm0",
+        "rigify_orangejuice",
+        "mixamo_freebvh",
+        "mannequiny",
+    ] {
         let other = rig(fixture(f).skeleton);
-        assert!(same_directions_of(&robot, &other, &pose, 1e-4, limb) > 20, "{f}");
+        assert!(
+            same_directions_of(&robot, &other, &pose, 1e-4, limb) > 20,
+            "{f}"
+        );
     }
 }
 
@@ -278,7 +341,10 @@ fn hips_translation_scales_with_rest_hips_height() {
     pose.root_translation += Vec3::new(0.3, -0.1, 0.2);
     let moved = transfer(&small, &big, &pose);
     let hs = small.m.joint(B::Hips).unwrap();
-    let (ps, pb) = (positions(&small.s, &pose)[hs], positions(&big.s, &moved)[hs]);
+    let (ps, pb) = (
+        positions(&small.s, &pose)[hs],
+        positions(&big.s, &moved)[hs],
+    );
     // Twice the rig, twice the displacement (ground of both at the toe joints, y=0 here times scale).
     assert!(pb.abs_diff_eq(ps * 2.0, 1e-5), "{ps} {pb}");
 }
@@ -288,16 +354,31 @@ fn rest_pose_kind_facing_and_height_on_fixtures() {
     let r = rig(fixture("rigify_orangejuice").skeleton);
     match rest_pose_kind(&r.s, &r.m) {
         // The manifest measures the arms ~57° down.
-        RestPoseKind::APose { arm_angle_deg } => assert!((50.0..65.0).contains(&arm_angle_deg), "{arm_angle_deg}"),
+        RestPoseKind::APose { arm_angle_deg } => {
+            assert!((50.0..65.0).contains(&arm_angle_deg), "{arm_angle_deg}")
+        }
         k => panic!("{k:?}"),
     }
-    assert!(facing(&r.s, &r.m).abs_diff_eq(Vec3::X, 0.05), "{}", facing(&r.s, &r.m));
+    assert!(
+        facing(&r.s, &r.m).abs_diff_eq(Vec3::X, 0.05),
+        "{}",
+        facing(&r.s, &r.m)
+    );
     let h = standing_height(&r.s, &r.m);
     assert!((1.75..2.05).contains(&h), "{h}"); // manifest: ~1.95 m
-    for (f, dir) in [("godette_vrm0", Vec3::NEG_Z), ("vrm1_debug_robot", Vec3::Z), ("mannequiny", Vec3::Z), ("mixamo_freebvh", Vec3::Z)] {
+    for (f, dir) in [
+        ("godette_vrm0", Vec3::NEG_Z),
+        ("vrm1_debug_robot", Vec3::Z),
+        ("mannequiny", Vec3::Z),
+        ("mixamo_freebvh", Vec3::Z),
+    ] {
         let r = rig(fixture(f).skeleton);
         assert_eq!(rest_pose_kind(&r.s, &r.m), RestPoseKind::TPose, "{f}");
-        assert!(facing(&r.s, &r.m).abs_diff_eq(dir, 0.1), "{f}: {}", facing(&r.s, &r.m));
+        assert!(
+            facing(&r.s, &r.m).abs_diff_eq(dir, 0.1),
+            "{f}: {}",
+            facing(&r.s, &r.m)
+        );
     }
     let r = rig(fixture("vrm1_debug_robot").skeleton);
     let h = standing_height(&r.s, &r.m);
@@ -325,7 +406,9 @@ fn with_twist_bones(s: &Skeleton) -> Skeleton {
         rest[la].rotation = twist.inverse() * rest[la].rotation;
         names.push(format!("lowerarm_twist_01_{side}"));
         parents.push(Some(la));
-        rest.push(selftouch::Transform::from_translation(Vec3::new(0.05, 0.0, 0.0)));
+        rest.push(selftouch::Transform::from_translation(Vec3::new(
+            0.05, 0.0, 0.0,
+        )));
     }
     Skeleton::from_unordered(names, parents, rest).unwrap().0
 }
@@ -334,10 +417,23 @@ fn with_twist_bones(s: &Skeleton) -> Skeleton {
 fn twist_bones_are_skipped_by_mapping_and_carried_by_transfer() {
     let base = rig(fixture("vrm1_debug_robot").skeleton);
     let tw = rig(with_twist_bones(&base.s));
-    for (x, y) in [("upper_arm.L", "lower_arm.L"), ("upper_arm.R", "lower_arm.R")] {
+    for (x, y) in [
+        ("upper_arm.L", "lower_arm.L"),
+        ("upper_arm.R", "lower_arm.R"),
+    ] {
         let (jx, jy) = (tw.s.find(x).unwrap(), tw.s.find(y).unwrap());
-        assert_eq!(tw.m.bone_of_joint(jx).map(|b| b.name().ends_with("UpperArm")), Some(true), "{x}");
-        assert_eq!(tw.m.bone_of_joint(jy).map(|b| b.name().ends_with("LowerArm")), Some(true), "{y}");
+        assert_eq!(
+            tw.m.bone_of_joint(jx)
+                .map(|b| b.name().ends_with("UpperArm")),
+            Some(true),
+            "{x}"
+        );
+        assert_eq!(
+            tw.m.bone_of_joint(jy)
+                .map(|b| b.name().ends_with("LowerArm")),
+            Some(true),
+            "{y}"
+        );
     }
     for n in ["upper_arm_twist.L", "lowerarm_twist_01_R"] {
         assert!(tw.m.unmapped.contains(&tw.s.find(n).unwrap()), "{n}");

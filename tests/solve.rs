@@ -13,12 +13,19 @@ use selftouch::{HumanBone, Pose};
 use solve_support::*;
 
 fn retargeter(performer: &Character, avatar: &Character, method: Method) -> Retargeter {
-    Retargeter::new(performer.setup.clone(), avatar.setup.clone(), SolveOptions::stateless(method)).unwrap()
+    Retargeter::new(
+        performer.setup.clone(),
+        avatar.setup.clone(),
+        SolveOptions::stateless(method),
+    )
+    .unwrap()
 }
 
 fn solve_once(performer: &Character, avatar: &Character, method: Method, pose: &Pose) -> Pose {
     let mut r = retargeter(performer, avatar, method);
-    r.solve(&PerformerFrame::tracked(pose.clone(), 0.0)).pose.clone()
+    r.solve(&PerformerFrame::tracked(pose.clone(), 0.0))
+        .pose
+        .clone()
 }
 
 #[test]
@@ -27,12 +34,26 @@ fn avatar_equal_to_performer_reproduces_the_input() {
     // identity, Equation 1 returns every target onto itself, so the loops
     // have nothing to move.
     let perf = character("performer");
-    let poses = [("rest", Pose::rest(&perf.setup.skeleton)), ("arms_down", arms_down(&perf)), ("hand_on_belly", hand_on_belly(&perf)), ("clap", clap(&perf)), ("shush", shush(&perf)), ("crouch", crouch(&perf))];
+    let poses = [
+        ("rest", Pose::rest(&perf.setup.skeleton)),
+        ("arms_down", arms_down(&perf)),
+        ("hand_on_belly", hand_on_belly(&perf)),
+        ("clap", clap(&perf)),
+        ("shush", shush(&perf)),
+        ("crouch", crouch(&perf)),
+    ];
     let mut r = retargeter(&perf, &perf, Method::Egocentric);
     for (name, pose) in &poses {
-        let out = r.solve(&PerformerFrame::tracked(pose.clone(), 0.0)).pose.clone();
+        let out = r
+            .solve(&PerformerFrame::tracked(pose.clone(), 0.0))
+            .pose
+            .clone();
         let (a, b) = (perf.positions(pose), perf.positions(&out));
-        let worst = a.iter().zip(&b).map(|(x, y)| x.distance(*y)).fold(0.0f32, f32::max);
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max);
         assert!(worst < 1e-3, "{name}: joints moved up to {worst} m");
     }
 }
@@ -48,9 +69,17 @@ fn skinned(c: &Character, pose: &Pose) -> Vec<Vec3> {
 /// Vertices of shell `name` inside the trunk shell at `pose`, and the deepest (m).
 fn inside_trunk(c: &Character, pose: &Pose, name: &str) -> (usize, f32) {
     let pos = skinned(c, pose);
-    let shell = |n: &str| c.body.shells.iter().find(|s| s.name == n).unwrap_or_else(|| panic!("no shell {n}")).clone();
+    let shell = |n: &str| {
+        c.body
+            .shells
+            .iter()
+            .find(|s| s.name == n)
+            .unwrap_or_else(|| panic!("no shell {n}"))
+            .clone()
+    };
     let trunk = shell("trunk");
-    let idx: Vec<u32> = c.body.mesh().indices[3 * trunk.triangles.start..3 * trunk.triangles.end].to_vec();
+    let idx: Vec<u32> =
+        c.body.mesh().indices[3 * trunk.triangles.start..3 * trunk.triangles.end].to_vec();
     let bvh = TriangleBvh::new(&pos, &idx);
     let q = shell(name);
     let mut n = 0;
@@ -84,20 +113,32 @@ fn hand_on_belly_lands_on_the_ogre_belly_where_direct_penetrates() {
     let pp = perf.posed(&pose);
     for j in layout::palm_targets(Side::Right) {
         let d = distance_to_front_trunk(&perf, &pose, pp.targets_ws[j]);
-        assert!(d < 3e-3, "input palm target {j} is {d} m from the performer's belly");
+        assert!(
+            d < 3e-3,
+            "input palm target {j} is {d} m from the performer's belly"
+        );
     }
     let ego = solve_once(&perf, &ogre, Method::Egocentric, &pose);
     let direct = solve_once(&perf, &ogre, Method::Direct, &pose);
     let posed = ogre.posed(&ego);
     for j in layout::palm_targets(Side::Right) {
         let d = distance_to_front_trunk(&ogre, &ego, posed.targets_ws[j]);
-        assert!(d <= 5e-3, "palm target {j} is {d} m from the ogre's belly triangles");
+        assert!(
+            d <= 5e-3,
+            "palm target {j} is {d} m from the ogre's belly triangles"
+        );
     }
     let (n_ego, deep_ego) = inside_trunk(&ogre, &ego, "palm_r");
     let (n_direct, deep_direct) = inside_trunk(&ogre, &direct, "palm_r");
     eprintln!("palm_r vertices inside the ogre's trunk: egocentric {n_ego} (deepest {deep_ego} m), direct {n_direct} (deepest {deep_direct} m)");
-    assert!(n_direct > 0 && deep_direct > 0.01, "direct should sink into the ogre's belly");
-    assert!(n_ego == 0 || deep_ego < 2e-3, "egocentric palm penetrates the ogre by {deep_ego} m ({n_ego} vertices)");
+    assert!(
+        n_direct > 0 && deep_direct > 0.01,
+        "direct should sink into the ogre's belly"
+    );
+    assert!(
+        n_ego == 0 || deep_ego < 2e-3,
+        "egocentric palm penetrates the ogre by {deep_ego} m ({n_ego} vertices)"
+    );
 }
 
 #[test]
@@ -106,7 +147,13 @@ fn a_clap_stays_a_clap_on_the_child() {
     let child = character("child");
     let pose = clap(&perf);
     let pp = perf.posed(&pose);
-    let centroid = |p: &selftouch::egocentric::PosedBody, s: Side| layout::palm_targets(s).iter().map(|&j| p.targets_ws[j]).sum::<Vec3>() / 3.0;
+    let centroid = |p: &selftouch::egocentric::PosedBody, s: Side| {
+        layout::palm_targets(s)
+            .iter()
+            .map(|&j| p.targets_ws[j])
+            .sum::<Vec3>()
+            / 3.0
+    };
     let gap_in = centroid(&pp, Side::Left).distance(centroid(&pp, Side::Right));
     assert!(gap_in < 0.03, "input palms {gap_in} m apart");
     let out = solve_once(&perf, &child, Method::Egocentric, &pose);
@@ -128,10 +175,15 @@ fn shush_fingertip_touches_the_child_lips() {
     let face_distance = |c: &Character, p: &Pose| {
         let posed = c.posed(p);
         let [a, b, cc] = posed.triangles[FACE[3]].vertices();
-        closest_point_on_triangle(posed.targets_ws[tip], a, b, cc).0.distance(posed.targets_ws[tip])
+        closest_point_on_triangle(posed.targets_ws[tip], a, b, cc)
+            .0
+            .distance(posed.targets_ws[tip])
     };
     let d_in = face_distance(&perf, &pose);
-    assert!(d_in < 3e-3, "input fingertip {d_in} m from the performer's lips");
+    assert!(
+        d_in < 3e-3,
+        "input fingertip {d_in} m from the performer's lips"
+    );
     let out = solve_once(&perf, &child, Method::Egocentric, &pose);
     let d = face_distance(&child, &out);
     let d_direct = face_distance(&child, &solve_once(&perf, &child, Method::Direct, &pose));
@@ -147,25 +199,58 @@ fn a_hand_in_the_air_keeps_the_performer_orientation() {
     let ego = solve_once(&perf, &child, Method::Egocentric, &pose);
     let direct = solve_once(&perf, &child, Method::Direct, &pose);
     let h = child.joint(HumanBone::RightHand);
-    let (qe, qd) = (child.world(&ego)[h].to_scale_rotation_translation().1, child.world(&direct)[h].to_scale_rotation_translation().1);
+    let (qe, qd) = (
+        child.world(&ego)[h].to_scale_rotation_translation().1,
+        child.world(&direct)[h].to_scale_rotation_translation().1,
+    );
     let angle = qe.angle_between(qd).to_degrees();
-    assert!(angle < 2.0, "hand turned {angle}° away from the performer's orientation");
+    assert!(
+        angle < 2.0,
+        "hand turned {angle}° away from the performer's orientation"
+    );
 }
 
 #[test]
 fn the_same_take_gives_the_same_output_bit_for_bit() {
     let perf = character("performer");
     let ogre = character("ogre");
-    let frames: Vec<Pose> = (0..6).map(|i| if i % 2 == 0 { hand_on_belly(&perf) } else { clap(&perf) }).collect();
+    let frames: Vec<Pose> = (0..6)
+        .map(|i| {
+            if i % 2 == 0 {
+                hand_on_belly(&perf)
+            } else {
+                clap(&perf)
+            }
+        })
+        .collect();
     let run = || {
-        let mut r = Retargeter::new(perf.setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();
-        frames.iter().enumerate().map(|(i, p)| r.solve(&PerformerFrame::tracked(p.clone(), i as f64 / 90.0)).pose.clone()).collect::<Vec<_>>()
+        let mut r = Retargeter::new(
+            perf.setup.clone(),
+            ogre.setup.clone(),
+            SolveOptions::default(),
+        )
+        .unwrap();
+        frames
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                r.solve(&PerformerFrame::tracked(p.clone(), i as f64 / 90.0))
+                    .pose
+                    .clone()
+            })
+            .collect::<Vec<_>>()
     };
     let (a, b) = (run(), run());
     for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x.root_translation.to_array().map(f32::to_bits), y.root_translation.to_array().map(f32::to_bits));
+        assert_eq!(
+            x.root_translation.to_array().map(f32::to_bits),
+            y.root_translation.to_array().map(f32::to_bits)
+        );
         for (p, q) in x.local_rotations.iter().zip(&y.local_rotations) {
-            assert_eq!(p.to_array().map(f32::to_bits), q.to_array().map(f32::to_bits));
+            assert_eq!(
+                p.to_array().map(f32::to_bits),
+                q.to_array().map(f32::to_bits)
+            );
         }
     }
 }
@@ -174,37 +259,74 @@ fn the_same_take_gives_the_same_output_bit_for_bit() {
 fn nan_frames_and_lost_hands_give_finite_output_and_say_so() {
     let perf = character("performer");
     let ogre = character("ogre");
-    let mut r = Retargeter::new(perf.setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();
+    let mut r = Retargeter::new(
+        perf.setup.clone(),
+        ogre.setup.clone(),
+        SolveOptions::default(),
+    )
+    .unwrap();
     let good = hand_on_belly(&perf);
-    let first = r.solve(&PerformerFrame::tracked(good.clone(), 0.0)).pose.clone();
+    let first = r
+        .solve(&PerformerFrame::tracked(good.clone(), 0.0))
+        .pose
+        .clone();
     assert!(r.solver().output().status.degraded == Degraded::NONE);
     // NaN rotations and root.
     let mut bad = good.clone();
-    bad.local_rotations[perf.joint(HumanBone::RightLowerArm)] = glam::Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
+    bad.local_rotations[perf.joint(HumanBone::RightLowerArm)] =
+        glam::Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
     bad.root_translation.x = f32::INFINITY;
     let out = r.solve(&PerformerFrame::tracked(bad, 1.0 / 90.0));
     assert!(out.pose.is_finite());
-    assert!(out.status.degraded.contains(Degraded::REPAIRED_INPUT) && out.status.repaired_values == 2, "{:?}", out.status);
+    assert!(
+        out.status.degraded.contains(Degraded::REPAIRED_INPUT) && out.status.repaired_values == 2,
+        "{:?}",
+        out.status
+    );
     // A missing bone (truncated pose) and a zero quaternion.
     let mut short = good.clone();
-    short.local_rotations.truncate(perf.setup.skeleton.len() - 3);
+    short
+        .local_rotations
+        .truncate(perf.setup.skeleton.len() - 3);
     short.local_rotations[1] = glam::Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
     let out = r.solve(&PerformerFrame::tracked(short, 2.0 / 90.0));
-    assert!(out.pose.is_finite() && out.status.repaired_values == 4, "{:?}", out.status);
+    assert!(
+        out.pose.is_finite() && out.status.repaired_values == 4,
+        "{:?}",
+        out.status
+    );
     // Lost right hand: held, solved direct, flagged; the arm keeps its last good input.
     let mut moved = arms_down(&perf);
     moved.root_translation = good.root_translation;
-    let frame = PerformerFrame { pose: moved, tracking: Tracking { hands: [true, false], ..Tracking::ALL }, time_s: 3.0 / 90.0 };
+    let frame = PerformerFrame {
+        pose: moved,
+        tracking: Tracking {
+            hands: [true, false],
+            ..Tracking::ALL
+        },
+        time_s: 3.0 / 90.0,
+    };
     let out = r.solve(&frame);
     assert!(out.pose.is_finite());
-    assert!(out.status.degraded.contains(Degraded::RIGHT_HAND) && out.status.degraded.contains(Degraded::RIGHT_FINGERS), "{:?}", out.status.degraded);
+    assert!(
+        out.status.degraded.contains(Degraded::RIGHT_HAND)
+            && out.status.degraded.contains(Degraded::RIGHT_FINGERS),
+        "{:?}",
+        out.status.degraded
+    );
     assert!(!out.status.degraded.contains(Degraded::LEFT_HAND));
     let held = r.encoder().clean_pose();
     let ra = perf.joint(HumanBone::RightUpperArm);
-    assert_eq!(held.local_rotations[ra], good.local_rotations[ra], "the lost arm holds its last good rotation");
+    assert_eq!(
+        held.local_rotations[ra], good.local_rotations[ra],
+        "the lost arm holds its last good rotation"
+    );
     // Every frame all-NaN: still finite.
     let mut all_nan = good.clone();
-    all_nan.local_rotations.iter_mut().for_each(|q| *q = glam::Quat::from_xyzw(f32::NAN, f32::NAN, f32::NAN, f32::NAN));
+    all_nan
+        .local_rotations
+        .iter_mut()
+        .for_each(|q| *q = glam::Quat::from_xyzw(f32::NAN, f32::NAN, f32::NAN, f32::NAN));
     let out = r.solve(&PerformerFrame::tracked(all_nan, 4.0 / 90.0));
     assert!(out.pose.is_finite());
     let _ = first;
@@ -220,18 +342,42 @@ fn methods_parse_and_name_themselves() {
 
 #[test]
 fn the_default_take_retargets_live_and_offline() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/takes/hand_on_belly.bvh");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/takes/hand_on_belly.bvh");
     if !path.exists() {
-        eprintln!("skipped: {} is absent (run `selftouch generate`)", path.display());
+        eprintln!(
+            "skipped: {} is absent (run `selftouch generate`)",
+            path.display()
+        );
         return;
     }
-    let take = selftouch::io::read_takes_path(&path, &Default::default()).unwrap().swap_remove(0);
-    let perf_body = selftouch::generate::generate(&selftouch::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
-    let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(&perf_body, &take.skeleton, &take.humanoid_hints).unwrap();
+    let take = selftouch::io::read_takes_path(&path, &Default::default())
+        .unwrap()
+        .swap_remove(0);
+    let perf_body = selftouch::generate::generate(
+        &selftouch::generate::Morphology::preset("performer").unwrap(),
+        "performer",
+    )
+    .unwrap();
+    let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(
+        &perf_body,
+        &take.skeleton,
+        &take.humanoid_hints,
+    )
+    .unwrap();
     let ogre = character("ogre");
-    let mut live = Retargeter::new(setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();
+    let mut live =
+        Retargeter::new(setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();
     let a = live.solve_take(&take).unwrap();
-    let mut off = Retargeter::new(setup, ogre.setup.clone(), SolveOptions { offline: true, ..SolveOptions::default() }).unwrap();
+    let mut off = Retargeter::new(
+        setup,
+        ogre.setup.clone(),
+        SolveOptions {
+            offline: true,
+            ..SolveOptions::default()
+        },
+    )
+    .unwrap();
     let b = off.solve_take(&take).unwrap();
     assert_eq!(a.len(), take.frames.len());
     assert_eq!(b.len(), take.frames.len());
@@ -241,14 +387,24 @@ fn the_default_take_retargets_live_and_offline() {
     let wrist = ogre.joint(HumanBone::RightHand);
     let acc = |poses: &[Pose]| {
         let p: Vec<Vec3> = poses.iter().map(|q| ogre.positions(q)[wrist]).collect();
-        p.windows(3).map(|w| (w[0] - 2.0 * w[1] + w[2]).length_squared()).sum::<f32>()
+        p.windows(3)
+            .map(|w| (w[0] - 2.0 * w[1] + w[2]).length_squared())
+            .sum::<f32>()
     };
     let (acc_live, acc_off) = (acc(&a), acc(&b));
     eprintln!("wrist acceleration energy: live {acc_live}, offline {acc_off}");
-    assert!(acc_off <= acc_live * 1.05, "offline {acc_off} vs live {acc_live}");
+    assert!(
+        acc_off <= acc_live * 1.05,
+        "offline {acc_off} vs live {acc_live}"
+    );
     // A wrong skeleton is refused.
     let mut bad = take.clone();
-    bad.skeleton = selftouch::Skeleton::new(vec!["root".into()], vec![None], vec![selftouch::Transform::IDENTITY]).unwrap();
+    bad.skeleton = selftouch::Skeleton::new(
+        vec!["root".into()],
+        vec![None],
+        vec![selftouch::Transform::IDENTITY],
+    )
+    .unwrap();
     let err = off.solve_take(&bad).unwrap_err().to_string();
     assert!(err.contains("1 joints"), "{err}");
 }

@@ -34,12 +34,24 @@ static GLOBAL: Counting = Counting;
 fn solve_does_not_allocate_after_warm_up() {
     let perf = character("performer");
     let ogre = character("ogre");
-    let poses = [hand_on_belly(&perf), clap(&perf), shush(&perf), crouch(&perf)];
-    let mut frames: Vec<PerformerFrame> = poses.iter().enumerate().map(|(i, p)| PerformerFrame::tracked(p.clone(), i as f64 / 90.0)).collect();
+    let poses = [
+        hand_on_belly(&perf),
+        clap(&perf),
+        shush(&perf),
+        crouch(&perf),
+    ];
+    let mut frames: Vec<PerformerFrame> = poses
+        .iter()
+        .enumerate()
+        .map(|(i, p)| PerformerFrame::tracked(p.clone(), i as f64 / 90.0))
+        .collect();
     // A NaN frame and a lost hand exercise the repair paths too.
     let mut bad = frames[0].clone();
     bad.pose.local_rotations[3] = glam::Quat::NAN;
-    bad.tracking = Tracking { hands: [false, true], ..Tracking::ALL };
+    bad.tracking = Tracking {
+        hands: [false, true],
+        ..Tracking::ALL
+    };
     frames.push(bad);
     for method in Method::ALL {
         let mut opts = SolveOptions::default();
@@ -60,7 +72,13 @@ fn solve_does_not_allocate_after_warm_up() {
             }
         }
         let after = ALLOCS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "{}: {} allocations in 15 solves", method.name(), after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "{}: {} allocations in 15 solves",
+            method.name(),
+            after - before
+        );
     }
 }
 

@@ -46,7 +46,18 @@ pub fn skeleton_hash(skeleton: &Skeleton) -> String {
         let p = skeleton.parents[i].map_or(-1, |p| p as i64);
         let line = format!(
             "{}\t{}\t{} {} {}\t{} {} {} {}\t{} {} {}\n",
-            skeleton.names[i], p, t.translation.x, t.translation.y, t.translation.z, t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w, t.scale.x, t.scale.y, t.scale.z
+            skeleton.names[i],
+            p,
+            t.translation.x,
+            t.translation.y,
+            t.translation.z,
+            t.rotation.x,
+            t.rotation.y,
+            t.rotation.z,
+            t.rotation.w,
+            t.scale.x,
+            t.scale.y,
+            t.scale.z
         );
         h.update(line.as_bytes());
     }
@@ -58,7 +69,9 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 fn is_hex64(s: &str) -> bool {
-    s.len() == 64 && s.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+    s.len() == 64
+        && s.bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
 }
 
 #[derive(serde::Serialize)]
@@ -78,7 +91,12 @@ impl Calibration {
     /// written in shortest round-trip form, so [`Calibration::from_json`]
     /// gives back an equal value.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(&Doc { format: FORMAT, version: VERSION, calibration: self }).expect("a calibration always serialises (finite floats, string keys)")
+        serde_json::to_string_pretty(&Doc {
+            format: FORMAT,
+            version: VERSION,
+            calibration: self,
+        })
+        .expect("a calibration always serialises (finite floats, string keys)")
     }
 
     /// Reads and validates a calibration document. Errors (kind `Parse` for
@@ -87,26 +105,54 @@ impl Calibration {
     /// negative`, `calibration.version: calibration version 2 is newer than
     /// this selftouch (reads 1)`.
     pub fn from_json(text: &str) -> Result<Calibration> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| Error::parse("calibration", format!("not JSON: {e}")))?;
-        let obj = v.as_object().ok_or_else(|| err("calibration", "expected a JSON object"))?;
+        let v: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| Error::parse("calibration", format!("not JSON: {e}")))?;
+        let obj = v
+            .as_object()
+            .ok_or_else(|| err("calibration", "expected a JSON object"))?;
         match obj.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
-            Some(other) => return Err(err("calibration.format", format!("'{other}' is not '{FORMAT}'"))),
-            None => return Err(err("calibration.format", format!("missing (expected \"{FORMAT}\")"))),
+            Some(other) => {
+                return Err(err(
+                    "calibration.format",
+                    format!("'{other}' is not '{FORMAT}'"),
+                ))
+            }
+            None => {
+                return Err(err(
+                    "calibration.format",
+                    format!("missing (expected \"{FORMAT}\")"),
+                ))
+            }
         }
-        let version = obj.get("version").and_then(|x| x.as_u64()).ok_or_else(|| err("calibration.version", "missing or not a non-negative integer"))?;
+        let version = obj.get("version").and_then(|x| x.as_u64()).ok_or_else(|| {
+            err(
+                "calibration.version",
+                "missing or not a non-negative integer",
+            )
+        })?;
         if version > VERSION {
-            return Err(Error::unsupported("calibration.version", format!("calibration version {version} is newer than this selftouch (reads {VERSION})")));
+            return Err(Error::unsupported(
+                "calibration.version",
+                format!(
+                    "calibration version {version} is newer than this selftouch (reads {VERSION})"
+                ),
+            ));
         }
         if version < VERSION {
             return Err(Error::unsupported("calibration.version", format!("calibration version {version} is older than this selftouch reads (reads {VERSION}); recalibrate the asset")));
         }
         // Field by field, so a type error names its field.
-        let field = |name: &str| obj.get(name).ok_or_else(|| err(format!("calibration.{name}"), "missing"));
+        let field = |name: &str| {
+            obj.get(name)
+                .ok_or_else(|| err(format!("calibration.{name}"), "missing"))
+        };
         fn typed<T: serde::de::DeserializeOwned>(path: String, v: &serde_json::Value) -> Result<T> {
             serde_json::from_value(v.clone()).map_err(|e| err(path, e.to_string()))
         }
-        let elements_v = field("elements")?.as_array().ok_or_else(|| err("calibration.elements", "expected an array"))?;
+        let elements_v = field("elements")?
+            .as_array()
+            .ok_or_else(|| err("calibration.elements", "expected an array"))?;
         let mut elements = Vec::with_capacity(elements_v.len());
         for (i, e) in elements_v.iter().enumerate() {
             if let Some(r) = e.get("radius").and_then(|r| r.as_f64()) {
@@ -122,7 +168,10 @@ impl Calibration {
             asset: typed("calibration.asset".into(), field("asset")?)?,
             joint_names: typed("calibration.joint_names".into(), field("joint_names")?)?,
             humanoid: typed("calibration.humanoid".into(), field("humanoid")?)?,
-            standing_height: typed("calibration.standing_height".into(), field("standing_height")?)?,
+            standing_height: typed(
+                "calibration.standing_height".into(),
+                field("standing_height")?,
+            )?,
             sacrum_height: typed("calibration.sacrum_height".into(), field("sacrum_height")?)?,
             body: typed("calibration.body".into(), field("body")?)?,
             elements,
@@ -144,13 +193,22 @@ impl Calibration {
     /// reports (one per layout element, in order, radii equal to the body's).
     pub fn validate(&self) -> Result<()> {
         if !is_hex64(&self.asset.sha256) {
-            return Err(err("calibration.asset.sha256", "expected 64 lowercase hex digits"));
+            return Err(err(
+                "calibration.asset.sha256",
+                "expected 64 lowercase hex digits",
+            ));
         }
         if self.subject == Subject::Performer && self.source == FitSource::Mesh {
-            return Err(err("calibration.source", "a performer calibration cannot be fitted to a mesh"));
+            return Err(err(
+                "calibration.source",
+                "a performer calibration cannot be fitted to a mesh",
+            ));
         }
         if !(self.standing_height.is_finite() && self.standing_height > 0.0) {
-            return Err(err("calibration.standing_height", format!("{} is not a positive length", self.standing_height)));
+            return Err(err(
+                "calibration.standing_height",
+                format!("{} is not a positive length", self.standing_height),
+            ));
         }
         // Finite only, as `BodyModel::validate`: a rig whose declared hips
         // joint sits at the floor (vrm-addon minimal.vrm) has 0.
@@ -158,22 +216,47 @@ impl Calibration {
             return Err(err("calibration.sacrum_height", "not finite"));
         }
         if self.sacrum_height != self.body.standing_sacrum_height {
-            return Err(err("calibration.sacrum_height", "differs from body.standing_sacrum_height"));
+            return Err(err(
+                "calibration.sacrum_height",
+                "differs from body.standing_sacrum_height",
+            ));
         }
         let n = self.joint_names.len();
         if self.body.joint_count != n {
-            return Err(err("calibration.body.joint_count", format!("{} but there are {n} joint names", self.body.joint_count)));
+            return Err(err(
+                "calibration.body.joint_count",
+                format!("{} but there are {n} joint names", self.body.joint_count),
+            ));
         }
         let mut joint_of = [None; crate::skeleton::HUMAN_BONE_COUNT];
         for (bone, joint) in &self.humanoid {
-            let b = HumanBone::from_vrm1_name(bone).ok_or_else(|| err(format!("calibration.humanoid.{bone}"), "not a VRM 1.0 humanoid bone"))?;
-            let j = self.joint_names.iter().position(|x| x == joint).ok_or_else(|| err(format!("calibration.humanoid.{bone}"), format!("joint '{joint}' is not in joint_names")))?;
+            let b = HumanBone::from_vrm1_name(bone).ok_or_else(|| {
+                err(
+                    format!("calibration.humanoid.{bone}"),
+                    "not a VRM 1.0 humanoid bone",
+                )
+            })?;
+            let j = self
+                .joint_names
+                .iter()
+                .position(|x| x == joint)
+                .ok_or_else(|| {
+                    err(
+                        format!("calibration.humanoid.{bone}"),
+                        format!("joint '{joint}' is not in joint_names"),
+                    )
+                })?;
             joint_of[b.index()] = Some(j as u32);
         }
-        self.body.validate().map_err(|e| err("calibration.body", e.message))?;
+        self.body
+            .validate()
+            .map_err(|e| err("calibration.body", e.message))?;
         for (k, r) in self.body.capsule_radius.iter().enumerate() {
             if *r <= 0.0 {
-                return Err(err(format!("calibration.body.capsule_radius[{k}]"), "not positive"));
+                return Err(err(
+                    format!("calibration.body.capsule_radius[{k}]"),
+                    "not positive",
+                ));
             }
         }
         if self.body.head_radius <= 0.0 {
@@ -184,36 +267,68 @@ impl Calibration {
             // A digit lacking its distal bone rides on its last mapped segment.
             let ok = match (joint_of[bone.index()], bone.finger()) {
                 (Some(j), _) => j == self.body.capsule_joint[k],
-                (None, Some((side, digit, seg))) => (0..seg).any(|s| joint_of[HumanBone::finger_bone(side, digit, s).index()] == Some(self.body.capsule_joint[k])),
+                (None, Some((side, digit, seg))) => (0..seg).any(|s| {
+                    joint_of[HumanBone::finger_bone(side, digit, s).index()]
+                        == Some(self.body.capsule_joint[k])
+                }),
                 (None, None) => false,
             };
             if !ok {
-                return Err(err(format!("calibration.body.capsule_joint[{k}]"), format!("is not the joint of '{bone}' in calibration.humanoid")));
+                return Err(err(
+                    format!("calibration.body.capsule_joint[{k}]"),
+                    format!("is not the joint of '{bone}' in calibration.humanoid"),
+                ));
             }
         }
         if joint_of[HumanBone::Head.index()] != Some(self.body.head_joint) {
-            return Err(err("calibration.body.head_joint", "is not the joint of 'head' in calibration.humanoid"));
+            return Err(err(
+                "calibration.body.head_joint",
+                "is not the joint of 'head' in calibration.humanoid",
+            ));
         }
         if self.elements.len() != ELEMENT_COUNT {
-            return Err(err("calibration.elements", format!("{} entries, expected {ELEMENT_COUNT}", self.elements.len())));
+            return Err(err(
+                "calibration.elements",
+                format!("{} entries, expected {ELEMENT_COUNT}", self.elements.len()),
+            ));
         }
         for (i, e) in self.elements.iter().enumerate() {
             let path = |f: &str| format!("calibration.elements[{i}].{f}");
             if e.id as usize != i || e.name != ELEMENTS[i].name {
-                return Err(err(path("id"), format!("expected element {i} '{}'", ELEMENTS[i].name)));
+                return Err(err(
+                    path("id"),
+                    format!("expected element {i} '{}'", ELEMENTS[i].name),
+                ));
             }
             let want = match ELEMENTS[i].kind {
                 ElementKind::Triangle => None,
-                ElementKind::Capsule => self.body.capsule_slot(i).map(|k| self.body.capsule_radius[k]),
+                ElementKind::Capsule => self
+                    .body
+                    .capsule_slot(i)
+                    .map(|k| self.body.capsule_radius[k]),
                 ElementKind::Sphere => Some(self.body.head_radius),
             };
             let present = ELEMENTS[i].kind != ElementKind::Capsule || want.is_some();
             if present == (e.source == FitSource::Absent) {
-                return Err(err(path("source"), if present { "absent, but the body has the element" } else { "the body lacks this element: expected \"absent\"" }));
+                return Err(err(
+                    path("source"),
+                    if present {
+                        "absent, but the body has the element"
+                    } else {
+                        "the body lacks this element: expected \"absent\""
+                    },
+                ));
             }
             match (e.radius, want) {
-                (Some(r), _) if !(r.is_finite() && r > 0.0) => return Err(err(path("radius"), "not a positive length")),
-                (Some(r), Some(w)) if r != w => return Err(err(path("radius"), format!("{r} differs from the body model's {w}"))),
+                (Some(r), _) if !(r.is_finite() && r > 0.0) => {
+                    return Err(err(path("radius"), "not a positive length"))
+                }
+                (Some(r), Some(w)) if r != w => {
+                    return Err(err(
+                        path("radius"),
+                        format!("{r} differs from the body model's {w}"),
+                    ))
+                }
                 (None, Some(_)) => return Err(err(path("radius"), "missing")),
                 (Some(_), None) => return Err(err(path("radius"), "this element has no radius")),
                 _ => {}
@@ -224,7 +339,10 @@ impl Calibration {
                 }
             }
             if e.source == FitSource::Mesh && self.source != FitSource::Mesh {
-                return Err(err(path("source"), "\"mesh\" in a calibration whose source is not \"mesh\""));
+                return Err(err(
+                    path("source"),
+                    "\"mesh\" in a calibration whose source is not \"mesh\"",
+                ));
             }
         }
         let _ = layout::HEAD;
@@ -241,11 +359,20 @@ impl Calibration {
     /// `bytes` (hash equality). Errors name both hashes.
     pub fn check_file(&self, bytes: &[u8]) -> Result<()> {
         if self.asset.hash_of != HashOf::File {
-            return Err(err("calibration.asset.hash_of", "the calibration is keyed to a skeleton, not a file"));
+            return Err(err(
+                "calibration.asset.hash_of",
+                "the calibration is keyed to a skeleton, not a file",
+            ));
         }
         let h = content_hash(bytes);
         if h != self.asset.sha256 {
-            return Err(err("calibration.asset.sha256", format!("{} does not match the file (sha256 {h}): the asset changed, recalibrate it", self.asset.sha256)));
+            return Err(err(
+                "calibration.asset.sha256",
+                format!(
+                    "{} does not match the file (sha256 {h}): the asset changed, recalibrate it",
+                    self.asset.sha256
+                ),
+            ));
         }
         Ok(())
     }
@@ -254,14 +381,35 @@ impl Calibration {
     /// the same order).
     pub fn check_skeleton(&self, skeleton: &Skeleton) -> Result<()> {
         if skeleton.names != self.joint_names {
-            let k = skeleton.names.iter().zip(&self.joint_names).position(|(a, b)| a != b).unwrap_or(skeleton.len().min(self.joint_names.len()));
-            return Err(err(format!("calibration.joint_names[{k}]"), "does not match the skeleton's joints"));
+            let k = skeleton
+                .names
+                .iter()
+                .zip(&self.joint_names)
+                .position(|(a, b)| a != b)
+                .unwrap_or(skeleton.len().min(self.joint_names.len()));
+            return Err(err(
+                format!("calibration.joint_names[{k}]"),
+                "does not match the skeleton's joints",
+            ));
         }
         Ok(())
     }
 }
 
-const KNOWN: [&str; 12] = ["format", "version", "subject", "source", "asset", "joint_names", "humanoid", "standing_height", "sacrum_height", "body", "elements", "notes"];
+const KNOWN: [&str; 12] = [
+    "format",
+    "version",
+    "subject",
+    "source",
+    "asset",
+    "joint_names",
+    "humanoid",
+    "standing_height",
+    "sacrum_height",
+    "body",
+    "elements",
+    "notes",
+];
 
 #[cfg(test)]
 mod tests {
@@ -270,16 +418,31 @@ mod tests {
     /// FIPS 180-2 test vector: SHA-256("abc").
     #[test]
     fn content_hash_known_vector() {
-        assert_eq!(content_hash(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        assert_eq!(
+            content_hash(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
         assert!(is_hex64(&content_hash(b"")));
-        assert!(!is_hex64("BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD"));
+        assert!(!is_hex64(
+            "BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF61F20015AD"
+        ));
     }
 
     /// The skeleton hash changes with a name or a rest offset and not otherwise.
     #[test]
     fn skeleton_hash_tracks_names_and_rest() {
         use crate::skeleton::Transform;
-        let mk = |name: &str, y: f32| Skeleton::new(vec!["root".into(), name.into()], vec![None, Some(0)], vec![Transform::IDENTITY, Transform::from_translation(glam::Vec3::Y * y)]).unwrap();
+        let mk = |name: &str, y: f32| {
+            Skeleton::new(
+                vec!["root".into(), name.into()],
+                vec![None, Some(0)],
+                vec![
+                    Transform::IDENTITY,
+                    Transform::from_translation(glam::Vec3::Y * y),
+                ],
+            )
+            .unwrap()
+        };
         let h = skeleton_hash(&mk("a", 1.0));
         assert_eq!(h, skeleton_hash(&mk("a", 1.0)));
         assert_ne!(h, skeleton_hash(&mk("b", 1.0)));
@@ -290,10 +453,15 @@ mod tests {
     /// in it still reports the version, not a missing field.
     #[test]
     fn version_checked_first() {
-        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 2}"#).unwrap_err();
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 2}"#)
+            .unwrap_err();
         assert_eq!(e.kind, crate::ErrorKind::Unsupported);
-        assert_eq!(e.to_string(), "calibration.version: calibration version 2 is newer than this selftouch (reads 1)");
-        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 1}"#).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "calibration.version: calibration version 2 is newer than this selftouch (reads 1)"
+        );
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 1}"#)
+            .unwrap_err();
         assert_eq!(e.to_string(), "calibration.elements: missing");
     }
 }

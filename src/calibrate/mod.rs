@@ -135,15 +135,22 @@ impl Calibration {
         let count = |s: FitSource| self.elements.iter().filter(|e| e.source == s).count();
         let range = |ids: std::ops::Range<usize>| {
             let r: Vec<f32> = self.elements[ids].iter().filter_map(|e| e.radius).collect();
-            match (r.iter().copied().reduce(f32::min), r.iter().copied().reduce(f32::max)) {
+            match (
+                r.iter().copied().reduce(f32::min),
+                r.iter().copied().reduce(f32::max),
+            ) {
                 (Some(a), Some(b)) => format!("{:.1}–{:.1} mm", a * 1e3, b * 1e3),
                 _ => "none".into(),
             }
         };
         let mut res: Vec<f32> = self.elements.iter().filter_map(|e| e.residual).collect();
         res.sort_by(f32::total_cmp);
-        let med = res.get(res.len() / 2).map_or("-".into(), |r| format!("{:.1} mm", r * 1e3));
-        let max = res.last().map_or("-".into(), |r| format!("{:.1} mm", r * 1e3));
+        let med = res
+            .get(res.len() / 2)
+            .map_or("-".into(), |r| format!("{:.1} mm", r * 1e3));
+        let max = res
+            .last()
+            .map_or("-".into(), |r| format!("{:.1} mm", r * 1e3));
         let fell_back: Vec<&str> = self
             .elements
             .iter()

@@ -36,7 +36,14 @@ fn is_limb(b: HumanBone) -> bool {
     use HumanBone as H;
     matches!(
         b,
-        H::LeftUpperArm | H::RightUpperArm | H::LeftLowerArm | H::RightLowerArm | H::LeftUpperLeg | H::RightUpperLeg | H::LeftLowerLeg | H::RightLowerLeg
+        H::LeftUpperArm
+            | H::RightUpperArm
+            | H::LeftLowerArm
+            | H::RightLowerArm
+            | H::LeftUpperLeg
+            | H::RightUpperLeg
+            | H::LeftLowerLeg
+            | H::RightLowerLeg
     )
 }
 
@@ -58,7 +65,11 @@ fn limb_end(b: HumanBone) -> HumanBone {
 /// Distance from `p` to segment `[a, b]`, metres.
 fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
     let ab = b - a;
-    let t = if ab.length_squared() > 0.0 { ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     p.distance(a + ab * t)
 }
 
@@ -96,7 +107,9 @@ pub(crate) fn bone_of_joints(avatar: &Avatar, map: &HumanoidMap, world: &[Affine
             p = sk.parents[k];
         }
         let Some(k) = p else { continue };
-        let Some(b) = map.bone_of_joint(k) else { continue };
+        let Some(b) = map.bone_of_joint(k) else {
+            continue;
+        };
         if chain[j] {
             out[j] = b.index() as u8;
             continue;
@@ -120,7 +133,11 @@ impl Soup {
     pub fn new(avatar: &Avatar, map: &HumanoidMap, world: &[Affine3A]) -> Self {
         let joint_bone = bone_of_joints(avatar, map, world);
         let of_joint = |j: usize| joint_bone.get(j).copied().unwrap_or(NO_BONE);
-        let mut s = Soup { positions: Vec::new(), bone: Vec::new(), indices: Vec::new() };
+        let mut s = Soup {
+            positions: Vec::new(),
+            bone: Vec::new(),
+            indices: Vec::new(),
+        };
         for mesh in &avatar.meshes {
             let base = s.positions.len() as u32;
             s.positions.extend_from_slice(&mesh.positions);
@@ -131,14 +148,31 @@ impl Soup {
                             s.bone.push(NO_BONE);
                             continue;
                         };
-                        let (k, w) = ws.iter().enumerate().fold((0, f32::NEG_INFINITY), |acc, (k, &w)| if w > acc.1 { (k, w) } else { acc });
-                        s.bone.push(if w.is_finite() && w >= 0.5 { of_joint(js[k] as usize) } else { NO_BONE });
+                        let (k, w) =
+                            ws.iter()
+                                .enumerate()
+                                .fold(
+                                    (0, f32::NEG_INFINITY),
+                                    |acc, (k, &w)| if w > acc.1 { (k, w) } else { acc },
+                                );
+                        s.bone.push(if w.is_finite() && w >= 0.5 {
+                            of_joint(js[k] as usize)
+                        } else {
+                            NO_BONE
+                        });
                     }
                 }
-                MeshBinding::Rigid { joint } => s.bone.extend(std::iter::repeat_n(of_joint(*joint), mesh.positions.len())),
-                MeshBinding::Static => s.bone.extend(std::iter::repeat_n(NO_BONE, mesh.positions.len())),
+                MeshBinding::Rigid { joint } => s
+                    .bone
+                    .extend(std::iter::repeat_n(of_joint(*joint), mesh.positions.len())),
+                MeshBinding::Static => s
+                    .bone
+                    .extend(std::iter::repeat_n(NO_BONE, mesh.positions.len())),
             }
-            for (p, b) in s.positions[base as usize..].iter().zip(&mut s.bone[base as usize..]) {
+            for (p, b) in s.positions[base as usize..]
+                .iter()
+                .zip(&mut s.bone[base as usize..])
+            {
                 if !p.is_finite() {
                     *b = NO_BONE;
                 }
@@ -161,7 +195,12 @@ impl Soup {
     /// Positions of the vertices owned by any of `bones`.
     pub fn vertices_of(&self, bones: &[HumanBone]) -> Vec<Vec3> {
         let mask = mask_of(bones);
-        self.positions.iter().zip(&self.bone).filter(|(_, &b)| in_mask(mask, b)).map(|(p, _)| *p).collect()
+        self.positions
+            .iter()
+            .zip(&self.bone)
+            .filter(|(_, &b)| in_mask(mask, b))
+            .map(|(p, _)| *p)
+            .collect()
     }
 
     /// The triangles at least two of whose vertices are owned by `bones`,
@@ -170,7 +209,11 @@ impl Soup {
         let mask = mask_of(bones);
         let mut out = Vec::new();
         for t in self.indices.chunks_exact(3) {
-            if t.iter().filter(|&&i| in_mask(mask, self.bone[i as usize])).count() >= 2 {
+            if t.iter()
+                .filter(|&&i| in_mask(mask, self.bone[i as usize]))
+                .count()
+                >= 2
+            {
                 out.extend_from_slice(t);
             }
         }
@@ -241,15 +284,51 @@ mod tests {
     #[test]
     fn ownership_of_unmapped_joints() {
         let t = |x: f32, y: f32, z: f32| Transform::from_translation(Vec3::new(x, y, z));
-        let names = ["hips", "extra", "spine", "skirt", "upperArm", "twist", "lowerArm", "hand", "prop"].map(String::from).to_vec();
-        let parents = vec![None, Some(0), Some(1), Some(0), Some(2), Some(4), Some(4), Some(6), Some(4)];
-        let rest = vec![t(0.0, 1.0, 0.0), t(0.0, 0.1, 0.0), t(0.0, 0.1, 0.0), t(0.0, -0.1, 0.1), t(0.2, 0.2, 0.0), t(0.1, 0.0, 0.0), t(0.25, 0.0, 0.0), t(0.25, 0.0, 0.0), t(0.1, 0.3, 0.0)];
+        let names = [
+            "hips", "extra", "spine", "skirt", "upperArm", "twist", "lowerArm", "hand", "prop",
+        ]
+        .map(String::from)
+        .to_vec();
+        let parents = vec![
+            None,
+            Some(0),
+            Some(1),
+            Some(0),
+            Some(2),
+            Some(4),
+            Some(4),
+            Some(6),
+            Some(4),
+        ];
+        let rest = vec![
+            t(0.0, 1.0, 0.0),
+            t(0.0, 0.1, 0.0),
+            t(0.0, 0.1, 0.0),
+            t(0.0, -0.1, 0.1),
+            t(0.2, 0.2, 0.0),
+            t(0.1, 0.0, 0.0),
+            t(0.25, 0.0, 0.0),
+            t(0.25, 0.0, 0.0),
+            t(0.1, 0.3, 0.0),
+        ];
         let skeleton = Skeleton::new(names, parents, rest).unwrap();
         let mut joint_of = vec![None; crate::skeleton::HUMAN_BONE_COUNT];
-        for (b, j) in [(HumanBone::Hips, 0), (HumanBone::Spine, 2), (HumanBone::LeftUpperArm, 4), (HumanBone::LeftLowerArm, 6), (HumanBone::LeftHand, 7)] {
+        for (b, j) in [
+            (HumanBone::Hips, 0),
+            (HumanBone::Spine, 2),
+            (HumanBone::LeftUpperArm, 4),
+            (HumanBone::LeftLowerArm, 6),
+            (HumanBone::LeftHand, 7),
+        ] {
             joint_of[b.index()] = Some(j);
         }
-        let map = HumanoidMap { joint_of, confidence: 1.0, unmapped: vec![1, 3, 5, 8], missing: Vec::new(), notes: Vec::new() };
+        let map = HumanoidMap {
+            joint_of,
+            confidence: 1.0,
+            unmapped: vec![1, 3, 5, 8],
+            missing: Vec::new(),
+            notes: Vec::new(),
+        };
         let avatar = Avatar {
             name: "rig".into(),
             format: crate::SourceFormat::Generated,
@@ -265,7 +344,17 @@ mod tests {
         let world = avatar.skeleton.rest_world_vec();
         let got = bone_of_joints(&avatar, &map, &world);
         let b = |h: HumanBone| h.index() as u8;
-        let want = [b(HumanBone::Hips), b(HumanBone::Hips), b(HumanBone::Spine), NO_BONE, b(HumanBone::LeftUpperArm), b(HumanBone::LeftUpperArm), b(HumanBone::LeftLowerArm), b(HumanBone::LeftHand), NO_BONE];
+        let want = [
+            b(HumanBone::Hips),
+            b(HumanBone::Hips),
+            b(HumanBone::Spine),
+            NO_BONE,
+            b(HumanBone::LeftUpperArm),
+            b(HumanBone::LeftUpperArm),
+            b(HumanBone::LeftLowerArm),
+            b(HumanBone::LeftHand),
+            NO_BONE,
+        ];
         assert_eq!(got, want);
     }
 

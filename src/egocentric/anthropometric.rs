@@ -45,7 +45,8 @@ pub struct Measurements {
 /// ratio is `ratio` (Ramanujan's second approximation, error < 10⁻⁴ here).
 fn half_width_from_girth(girth: f32, ratio: f32) -> f32 {
     let h = ((1.0 - ratio) / (1.0 + ratio)).powi(2);
-    girth / (std::f32::consts::PI * (1.0 + ratio) * (1.0 + 3.0 * h / (10.0 + (4.0 - 3.0 * h).sqrt())))
+    girth
+        / (std::f32::consts::PI * (1.0 + ratio) * (1.0 + 3.0 * h / (10.0 + (4.0 - 3.0 * h).sqrt())))
 }
 
 struct Rest<'a> {
@@ -60,13 +61,21 @@ impl Rest<'_> {
         self.map
             .joint(b)
             .filter(|&j| j < self.skeleton.len())
-            .ok_or_else(|| Error::invalid("anthropometric body model", format!("the skeleton has no '{b}' joint")))
+            .ok_or_else(|| {
+                Error::invalid(
+                    "anthropometric body model",
+                    format!("the skeleton has no '{b}' joint"),
+                )
+            })
     }
     fn pos(&self, j: usize) -> Vec3 {
         self.world[j].translation.into()
     }
     fn pos_of(&self, b: HumanBone) -> Option<Vec3> {
-        self.map.joint(b).filter(|&j| j < self.skeleton.len()).map(|j| self.pos(j))
+        self.map
+            .joint(b)
+            .filter(|&j| j < self.skeleton.len())
+            .map(|j| self.pos(j))
     }
     fn point_ls(&self, j: usize, p_ws: Vec3) -> Vec3 {
         self.inv[j].transform_point3(p_ws)
@@ -101,7 +110,11 @@ impl BodyModel {
     /// Errors if a VRM-required bone (hips, spine, head, arms, legs, hands,
     /// feet) is not mapped, a measurement is not finite and positive, or the
     /// rest pose is degenerate (no shoulder width).
-    pub fn from_skeleton_anthropometric(skeleton: &Skeleton, map: &HumanoidMap, measurements: &Measurements) -> Result<BodyModel> {
+    pub fn from_skeleton_anthropometric(
+        skeleton: &Skeleton,
+        map: &HumanoidMap,
+        measurements: &Measurements,
+    ) -> Result<BodyModel> {
         let ctx = "anthropometric body model";
         for (name, v) in [
             ("height", measurements.height),
@@ -112,13 +125,21 @@ impl BodyModel {
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(Error::invalid(ctx, format!("measurement {name} = {v} must be finite and positive")));
+                    return Err(Error::invalid(
+                        ctx,
+                        format!("measurement {name} = {v} must be finite and positive"),
+                    ));
                 }
             }
         }
         let world = skeleton.rest_world_vec();
         let inv = world.iter().map(|m| m.inverse()).collect();
-        let r = Rest { skeleton, map, world, inv };
+        let r = Rest {
+            skeleton,
+            map,
+            world,
+            inv,
+        };
         use HumanBone as B;
         for b in crate::skeleton::REQUIRED_BONES {
             r.joint(b)?;
@@ -128,20 +149,28 @@ impl BodyModel {
         // Body axes and stature.
         let up = Vec3::Y;
         let shoulders = jp(B::LeftUpperArm)? - jp(B::RightUpperArm)?;
-        let lateral = horizontal(shoulders)
-            .try_normalize()
-            .ok_or_else(|| Error::invalid(ctx, "the upper-arm joints coincide horizontally: no left/right axis"))?;
+        let lateral = horizontal(shoulders).try_normalize().ok_or_else(|| {
+            Error::invalid(
+                ctx,
+                "the upper-arm joints coincide horizontally: no left/right axis",
+            )
+        })?;
         let forward = lateral.cross(up);
         let foot_y = jp(B::LeftFoot)?.y.min(jp(B::RightFoot)?.y);
         let head = jp(B::Head)?;
         let height = measurements.height.unwrap_or((head.y - foot_y) / 0.861);
         if !(height.is_finite() && height > 0.0) {
-            return Err(Error::invalid(ctx, "the head joint is not above the ankles: cannot estimate the stature"));
+            return Err(Error::invalid(
+                ctx,
+                "the head joint is not above the ankles: cannot estimate the stature",
+            ));
         }
         let h = height;
 
         // Trunk widths (half widths along `lateral`, half depths along `forward`).
-        let shoulder_width = measurements.shoulder_width.unwrap_or(horizontal(shoulders).length());
+        let shoulder_width = measurements
+            .shoulder_width
+            .unwrap_or(horizontal(shoulders).length());
         let chest_w = 0.42 * shoulder_width;
         let chest_d = 0.065 * h;
         let hip_spacing = horizontal(jp(B::LeftUpperLeg)? - jp(B::RightUpperLeg)?).length();
@@ -172,7 +201,11 @@ impl BodyModel {
         ];
         let back = [
             (h_y + 0.78 * span, chest_w, chest_d),
-            (h_y + 0.45 * span, 0.5 * (chest_w + waist_w), 0.5 * (chest_d + waist_d)),
+            (
+                h_y + 0.45 * span,
+                0.5 * (chest_w + waist_w),
+                0.5 * (chest_d + waist_d),
+            ),
             (h_y + 0.15 * span, waist_w, waist_d),
             (low - 0.06 * h, hip_w, hip_d),
         ];
@@ -181,9 +214,20 @@ impl BodyModel {
         let mut anchor_joint = [0u32; ANCHOR_COUNT];
         // Trunk anchors: bone = first candidate whose joint is not above the level.
         let trunk_bone = |k: usize, y: f32| -> Result<usize> {
-            let present: Vec<usize> = ANCHORS[k].bones.iter().filter_map(|&b| map.joint(b)).filter(|&j| j < skeleton.len()).collect();
-            let last = *present.last().ok_or_else(|| Error::invalid(ctx, format!("no bone for anchor {}", ANCHORS[k].name)))?;
-            Ok(present.iter().copied().find(|&j| r.pos(j).y <= y + 0.01 * h).unwrap_or(last))
+            let present: Vec<usize> = ANCHORS[k]
+                .bones
+                .iter()
+                .filter_map(|&b| map.joint(b))
+                .filter(|&j| j < skeleton.len())
+                .collect();
+            let last = *present.last().ok_or_else(|| {
+                Error::invalid(ctx, format!("no bone for anchor {}", ANCHORS[k].name))
+            })?;
+            Ok(present
+                .iter()
+                .copied()
+                .find(|&j| r.pos(j).y <= y + 0.01 * h)
+                .unwrap_or(last))
         };
         for side in Side::BOTH {
             let sx = side.sign();
@@ -209,8 +253,10 @@ impl BodyModel {
         anchor_joint[layout::ANCHOR_NOSE] = head_j;
         for side in Side::BOTH {
             let sx = side.sign();
-            anchor_ws[layout::anchor_temple(side)] = head + up * (0.04 * h) + lateral * (sx * 0.04 * h) + forward * (0.03 * h);
-            anchor_ws[layout::anchor_jaw(side)] = head - up * (0.01 * h) + lateral * (sx * 0.035 * h) + forward * (0.015 * h);
+            anchor_ws[layout::anchor_temple(side)] =
+                head + up * (0.04 * h) + lateral * (sx * 0.04 * h) + forward * (0.03 * h);
+            anchor_ws[layout::anchor_jaw(side)] =
+                head - up * (0.01 * h) + lateral * (sx * 0.035 * h) + forward * (0.015 * h);
             anchor_joint[layout::anchor_temple(side)] = head_j;
             anchor_joint[layout::anchor_jaw(side)] = head_j;
         }
@@ -229,16 +275,23 @@ impl BodyModel {
             let wrist = r.pos(hand_j);
             let elbow = jp(pick(B::LeftLowerArm, B::RightLowerArm))?;
             let proximal = |d: Digit| r.pos_of(layout::finger_bone(side, d, 0));
-            let hand_len = measurements.hand_length.unwrap_or_else(|| match proximal(Digit::Middle) {
-                Some(p) => 2.0 * p.distance(wrist),
-                None => 0.72 * wrist.distance(elbow),
-            });
+            let hand_len =
+                measurements
+                    .hand_length
+                    .unwrap_or_else(|| match proximal(Digit::Middle) {
+                        Some(p) => 2.0 * p.distance(wrist),
+                        None => 0.72 * wrist.distance(elbow),
+                    });
             let l = hand_len;
-            let bases: Vec<Vec3> = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little].iter().filter_map(|&d| proximal(d)).collect();
+            let bases: Vec<Vec3> = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
+                .iter()
+                .filter_map(|&d| proximal(d))
+                .collect();
             let hand_dir = if bases.is_empty() {
                 (wrist - elbow).normalize_or(lateral * sx)
             } else {
-                (bases.iter().copied().sum::<Vec3>() / bases.len() as f32 - wrist).normalize_or(lateral * sx)
+                (bases.iter().copied().sum::<Vec3>() / bases.len() as f32 - wrist)
+                    .normalize_or(lateral * sx)
             };
             let across = match (proximal(Digit::Index), proximal(Digit::Little)) {
                 (Some(i), Some(k)) => crate::surface::perpendicular_unit(i - k, hand_dir),
@@ -247,8 +300,12 @@ impl BodyModel {
             let normal = (hand_dir.cross(across) * sx).normalize_or(-up);
             palm_normal_of[si] = normal;
             let t = 0.06 * l;
-            let index_mcp = proximal(Digit::Index).unwrap_or(wrist + hand_dir * (0.5 * l) + across * (0.2 * l)) + normal * t;
-            let little_mcp = proximal(Digit::Little).unwrap_or(wrist + hand_dir * (0.47 * l) - across * (0.2 * l)) + normal * t;
+            let index_mcp = proximal(Digit::Index)
+                .unwrap_or(wrist + hand_dir * (0.5 * l) + across * (0.2 * l))
+                + normal * t;
+            let little_mcp = proximal(Digit::Little)
+                .unwrap_or(wrist + hand_dir * (0.47 * l) - across * (0.2 * l))
+                + normal * t;
             let wrist_c = wrist + hand_dir * (0.03 * l) + normal * t;
             let [wl, wt, im, lm] = layout::anchors_palm(side);
             anchor_ws[wl] = wrist_c - across * (0.2 * l);
@@ -262,15 +319,26 @@ impl BodyModel {
             targets.push((tp as u8, hand_j as u32, wrist_c));
             targets.push((ti as u8, hand_j as u32, index_mcp));
             targets.push((tl as u8, hand_j as u32, little_mcp));
-            targets.push((layout::dorsum_target(side) as u8, hand_j as u32, wrist + hand_dir * (0.3 * l) - normal * t));
+            targets.push((
+                layout::dorsum_target(side) as u8,
+                hand_j as u32,
+                wrist + hand_dir * (0.3 * l) - normal * t,
+            ));
 
             // Foot.
             let foot_j = r.joint(pick(B::LeftFoot, B::RightFoot))?;
             let ankle = r.pos(foot_j);
             let toes = r.pos_of(pick(B::LeftToes, B::RightToes));
-            let foot_fwd = toes.map(|p| horizontal(p - ankle)).and_then(|v| v.try_normalize()).unwrap_or(forward);
+            let foot_fwd = toes
+                .map(|p| horizontal(p - ankle))
+                .and_then(|v| v.try_normalize())
+                .unwrap_or(forward);
             let medial = -lateral * sx;
-            let sole_y = if ankle.y >= 0.0 && ankle.y <= 0.08 * h { 0.0 } else { ankle.y - 0.039 * h };
+            let sole_y = if ankle.y >= 0.0 && ankle.y <= 0.08 * h {
+                0.0
+            } else {
+                ankle.y - 0.039 * h
+            };
             heel_y[si] = sole_y;
             let at_sole = |p: Vec3| Vec3::new(p.x, sole_y, p.z);
             let heel = at_sole(ankle - foot_fwd * (0.035 * h));
@@ -290,23 +358,66 @@ impl BodyModel {
             targets.push((sbo as u8, foot_j as u32, anchor_ws[bo]));
 
             // Limb capsules and the elbow / knee targets.
-            let limb = |a: HumanBone, b: HumanBone, ratio: f32| -> Result<(u32, Vec3, Vec3, f32, Vec3)> {
-                let ja = r.joint(a)?;
-                Ok((ja as u32, r.pos(ja), jp(b)?, ratio * h, r.nearest_axis_ls(ja, forward)))
-            };
+            let limb =
+                |a: HumanBone, b: HumanBone, ratio: f32| -> Result<(u32, Vec3, Vec3, f32, Vec3)> {
+                    let ja = r.joint(a)?;
+                    Ok((
+                        ja as u32,
+                        r.pos(ja),
+                        jp(b)?,
+                        ratio * h,
+                        r.nearest_axis_ls(ja, forward),
+                    ))
+                };
             let rows = [
-                (layout::upper_arm(side), limb(pick(B::LeftUpperArm, B::RightUpperArm), pick(B::LeftLowerArm, B::RightLowerArm), 0.026)?),
-                (layout::forearm(side), limb(pick(B::LeftLowerArm, B::RightLowerArm), pick(B::LeftHand, B::RightHand), 0.02)?),
-                (layout::thigh(side), limb(pick(B::LeftUpperLeg, B::RightUpperLeg), pick(B::LeftLowerLeg, B::RightLowerLeg), 0.042)?),
-                (layout::shin(side), limb(pick(B::LeftLowerLeg, B::RightLowerLeg), pick(B::LeftFoot, B::RightFoot), 0.027)?),
+                (
+                    layout::upper_arm(side),
+                    limb(
+                        pick(B::LeftUpperArm, B::RightUpperArm),
+                        pick(B::LeftLowerArm, B::RightLowerArm),
+                        0.026,
+                    )?,
+                ),
+                (
+                    layout::forearm(side),
+                    limb(
+                        pick(B::LeftLowerArm, B::RightLowerArm),
+                        pick(B::LeftHand, B::RightHand),
+                        0.02,
+                    )?,
+                ),
+                (
+                    layout::thigh(side),
+                    limb(
+                        pick(B::LeftUpperLeg, B::RightUpperLeg),
+                        pick(B::LeftLowerLeg, B::RightLowerLeg),
+                        0.042,
+                    )?,
+                ),
+                (
+                    layout::shin(side),
+                    limb(
+                        pick(B::LeftLowerLeg, B::RightLowerLeg),
+                        pick(B::LeftFoot, B::RightFoot),
+                        0.027,
+                    )?,
+                ),
             ];
             for (id, (j, a, b, rad, rf)) in rows {
                 capsules.push((id as u8, j, a, b, rad, rf));
             }
             let elbow_j = r.joint(pick(B::LeftLowerArm, B::RightLowerArm))?;
-            targets.push((layout::elbow_target(side) as u8, elbow_j as u32, r.pos(elbow_j)));
+            targets.push((
+                layout::elbow_target(side) as u8,
+                elbow_j as u32,
+                r.pos(elbow_j),
+            ));
             let knee_j = r.joint(pick(B::LeftLowerLeg, B::RightLowerLeg))?;
-            targets.push((layout::knee_target(side) as u8, knee_j as u32, r.pos(knee_j)));
+            targets.push((
+                layout::knee_target(side) as u8,
+                knee_j as u32,
+                r.pos(knee_j),
+            ));
 
             // Fingers.
             for digit in map.digits(side) {
@@ -318,7 +429,11 @@ impl BodyModel {
                     None => (j1, p1 + (p1 - p0) * 0.7),
                 };
                 // Tip: an unmapped child of the distal joint (an end site), else extrapolated.
-                let end = skeleton.children(j2).into_iter().find(|&c| map.bone_of_joint(c).is_none()).map(|c| r.pos(c));
+                let end = skeleton
+                    .children(j2)
+                    .into_iter()
+                    .find(|&c| map.bone_of_joint(c).is_none())
+                    .map(|c| r.pos(c));
                 let p3 = end.filter(|_| j2 != j1).unwrap_or(p2 + (p2 - p1) * 0.8);
                 let radii = match digit {
                     Digit::Thumb => [0.055, 0.05, 0.045],
@@ -332,10 +447,18 @@ impl BodyModel {
                     if s == 2 {
                         // The distal cap ends at the tip.
                         let d = b - a;
-                        b = a + d * ((d.length() - rad).max(0.5 * d.length()) / d.length().max(1e-9));
+                        b = a + d
+                            * ((d.length() - rad).max(0.5 * d.length()) / d.length().max(1e-9));
                     }
                     let j = joints[s];
-                    capsules.push((layout::finger_capsule(side, digit, s) as u8, j as u32, a, b, rad, r.nearest_axis_ls(j, forward)));
+                    capsules.push((
+                        layout::finger_capsule(side, digit, s) as u8,
+                        j as u32,
+                        a,
+                        b,
+                        rad,
+                        r.nearest_axis_ls(j, forward),
+                    ));
                 }
                 // Fingertip pad: 3/4 along the distal segment, on the palm side
                 // (the thumb pad faces between the palm normal and the index).
@@ -347,7 +470,11 @@ impl BodyModel {
                 };
                 let pad = crate::surface::perpendicular_unit(pad_dir, axis);
                 let tip_b = capsules.last().map(|c| c.3).unwrap_or(b);
-                targets.push((layout::fingertip(side, digit) as u8, j2 as u32, a + (tip_b - a) * 0.75 + pad * (radii[2] * l)));
+                targets.push((
+                    layout::fingertip(side, digit) as u8,
+                    j2 as u32,
+                    a + (tip_b - a) * 0.75 + pad * (radii[2] * l),
+                ));
             }
         }
 
@@ -363,7 +490,11 @@ impl BodyModel {
             };
             let [pa, pb, pc] = [a, b, c].map(|k| anchor_ws[k as usize]);
             let n = (pb - pa).cross(pc - pa);
-            triangle_anchors.push(if n.dot(out) >= 0.0 { [a, b, c] } else { [a, c, b] });
+            triangle_anchors.push(if n.dot(out) >= 0.0 {
+                [a, b, c]
+            } else {
+                [a, c, b]
+            });
         }
 
         capsules.sort_by_key(|c| c.0);
@@ -374,16 +505,25 @@ impl BodyModel {
             Ok(jp(u)?.distance(jp(k)?) + jp(k)?.distance(jp(f)?) + jp(f)?.y - heel)
         };
         let leg_length = 0.5
-            * (leg(B::LeftUpperLeg, B::LeftLowerLeg, B::LeftFoot)? + leg(B::RightUpperLeg, B::RightLowerLeg, B::RightFoot)?);
+            * (leg(B::LeftUpperLeg, B::LeftLowerLeg, B::LeftFoot)?
+                + leg(B::RightUpperLeg, B::RightLowerLeg, B::RightFoot)?);
         let mut model = BodyModel {
             joint_count: skeleton.len(),
             anchor_joint: anchor_joint.to_vec(),
-            anchor_offset_ls: (0..ANCHOR_COUNT).map(|k| r.point_ls(anchor_joint[k] as usize, anchor_ws[k])).collect(),
+            anchor_offset_ls: (0..ANCHOR_COUNT)
+                .map(|k| r.point_ls(anchor_joint[k] as usize, anchor_ws[k]))
+                .collect(),
             triangle_anchors,
             capsule_layout: capsules.iter().map(|c| c.0).collect(),
             capsule_joint: capsules.iter().map(|c| c.1).collect(),
-            capsule_a_ls: capsules.iter().map(|c| r.point_ls(c.1 as usize, c.2)).collect(),
-            capsule_b_ls: capsules.iter().map(|c| r.point_ls(c.1 as usize, c.3)).collect(),
+            capsule_a_ls: capsules
+                .iter()
+                .map(|c| r.point_ls(c.1 as usize, c.2))
+                .collect(),
+            capsule_b_ls: capsules
+                .iter()
+                .map(|c| r.point_ls(c.1 as usize, c.3))
+                .collect(),
             capsule_radius: capsules.iter().map(|c| c.4).collect(),
             capsule_ref_ls: capsules.iter().map(|c| c.5).collect(),
             head_joint: head_j,
@@ -393,7 +533,10 @@ impl BodyModel {
             head_ref_ls: r.dir_ls(head_j as usize, forward),
             target_layout: targets.iter().map(|t| t.0).collect(),
             target_joint: targets.iter().map(|t| t.1).collect(),
-            target_offset_ls: targets.iter().map(|t| r.point_ls(t.1 as usize, t.2)).collect(),
+            target_offset_ls: targets
+                .iter()
+                .map(|t| r.point_ls(t.1 as usize, t.2))
+                .collect(),
             tau: Vec::new(),
             leg_length,
             standing_sacrum_height: h_y - heel,
@@ -443,7 +586,11 @@ mod tests {
                 layout::BodyPart::TrunkBack => -Vec3::Z,
                 _ => -Vec3::Y,
             };
-            assert!(n.dot(want) > 0.3, "{}: normal {n}", layout::ELEMENTS[i].name);
+            assert!(
+                n.dot(want) > 0.3,
+                "{}: normal {n}",
+                layout::ELEMENTS[i].name
+            );
             assert!(!t.is_degenerate(), "{}", layout::ELEMENTS[i].name);
         }
         // Soles on the floor (the test rig stands at y = 0), head above the shoulders.
@@ -463,7 +610,9 @@ mod tests {
         let (s, m, b) = model();
         let w = s.rest_world_vec();
         let p = b.posed(&w);
-        let elbow: Vec3 = w[m.joint(HumanBone::LeftLowerArm).unwrap()].translation.into();
+        let elbow: Vec3 = w[m.joint(HumanBone::LeftLowerArm).unwrap()]
+            .translation
+            .into();
         assert!(p.targets_ws[layout::elbow_target(Side::Left)].distance(elbow) < 1e-6);
         for side in Side::BOTH {
             for d in Digit::ALL {
@@ -487,9 +636,18 @@ mod tests {
         let shoulder = Vec3::new(0.15, 0.02, 0.0).length(); // leftShoulder → leftUpperArm
         let clav = Vec3::new(0.03, 0.11, 0.0).length(); // upperChest → leftShoulder
         let want = 0.28 + 2.0 * shoulder + 2.0 * clav;
-        let got = b.tau(layout::elbow_target(Side::Left), layout::upper_arm(Side::Right));
+        let got = b.tau(
+            layout::elbow_target(Side::Left),
+            layout::upper_arm(Side::Right),
+        );
         assert!((got - want).abs() < 1e-5, "{got} vs {want}");
-        assert_eq!(b.tau(layout::elbow_target(Side::Right), layout::upper_arm(Side::Left)), got);
+        assert_eq!(
+            b.tau(
+                layout::elbow_target(Side::Right),
+                layout::upper_arm(Side::Left)
+            ),
+            got
+        );
         // Absent pairs are 0, present ones positive.
         for &j in &b.target_layout {
             for i in 0..ELEMENT_COUNT {
@@ -506,14 +664,31 @@ mod tests {
     #[test]
     fn measurements_and_errors() {
         let (s, m, b) = model();
-        let wide = BodyModel::from_skeleton_anthropometric(&s, &m, &Measurements { hip_girth: Some(1.6), ..Default::default() }).unwrap();
+        let wide = BodyModel::from_skeleton_anthropometric(
+            &s,
+            &m,
+            &Measurements {
+                hip_girth: Some(1.6),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let k = layout::anchor_front(4, Side::Left);
         assert!(wide.anchor_offset_ls[k].x > b.anchor_offset_ls[k].x + 0.05);
-        let err = BodyModel::from_skeleton_anthropometric(&s, &m, &Measurements { height: Some(-1.0), ..Default::default() }).unwrap_err();
+        let err = BodyModel::from_skeleton_anthropometric(
+            &s,
+            &m,
+            &Measurements {
+                height: Some(-1.0),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("height"), "{err}");
         let mut m2 = m.clone();
         m2.joint_of[HumanBone::LeftFoot.index()] = None;
-        let err = BodyModel::from_skeleton_anthropometric(&s, &m2, &Measurements::default()).unwrap_err();
+        let err =
+            BodyModel::from_skeleton_anthropometric(&s, &m2, &Measurements::default()).unwrap_err();
         assert!(err.to_string().contains("leftFoot"), "{err}");
     }
 

@@ -22,7 +22,9 @@
 use glam::{Affine3A, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::layout::{self, ANCHOR_COUNT, CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, TARGET_COUNT, TRIANGLE_COUNT};
+use super::layout::{
+    self, ANCHOR_COUNT, CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, TARGET_COUNT, TRIANGLE_COUNT,
+};
 use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::surface::{Capsule, Sphere, Triangle};
@@ -157,10 +159,14 @@ impl BodyModel {
     /// If `world_from_joint.len() < self.joint_count` (a programming error:
     /// the transforms must come from this model's skeleton).
     pub fn pose(&self, world_from_joint: &[Affine3A], out: &mut PosedBody) {
-        assert!(world_from_joint.len() >= self.joint_count, "one transform per joint of the model's skeleton");
+        assert!(
+            world_from_joint.len() >= self.joint_count,
+            "one transform per joint of the model's skeleton"
+        );
         debug_assert!(self.validate().is_ok());
         for k in 0..ANCHOR_COUNT {
-            out.anchors_ws[k] = world_from_joint[self.anchor_joint[k] as usize].transform_point3(self.anchor_offset_ls[k]);
+            out.anchors_ws[k] = world_from_joint[self.anchor_joint[k] as usize]
+                .transform_point3(self.anchor_offset_ls[k]);
         }
         for (t, ids) in self.triangle_anchors.iter().enumerate() {
             let [a, b, c] = ids.map(|k| out.anchors_ws[k as usize]);
@@ -184,8 +190,9 @@ impl BodyModel {
             m.transform_vector3(self.head_ref_ls),
         );
         for k in 0..self.target_layout.len() {
-            out.targets_ws[self.target_layout[k] as usize] =
-                world_from_joint[self.target_joint[k] as usize].transform_point3(self.target_offset_ls[k]);
+            out.targets_ws[self.target_layout[k] as usize] = world_from_joint
+                [self.target_joint[k] as usize]
+                .transform_point3(self.target_offset_ls[k]);
         }
     }
 
@@ -230,9 +237,15 @@ impl BodyModel {
             return bad(format!("{TRIANGLE_COUNT} triangles expected"));
         }
         let n = self.capsule_layout.len();
-        if [self.capsule_joint.len(), self.capsule_a_ls.len(), self.capsule_b_ls.len(), self.capsule_radius.len(), self.capsule_ref_ls.len()]
-            .iter()
-            .any(|&l| l != n)
+        if [
+            self.capsule_joint.len(),
+            self.capsule_a_ls.len(),
+            self.capsule_b_ls.len(),
+            self.capsule_radius.len(),
+            self.capsule_ref_ls.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
         {
             return bad("capsule arrays differ in length".into());
         }
@@ -240,33 +253,59 @@ impl BodyModel {
         if self.target_joint.len() != m || self.target_offset_ls.len() != m {
             return bad("target arrays differ in length".into());
         }
-        if self.tau.len() != TARGET_COUNT * ELEMENT_COUNT || self.tau.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
+        if self.tau.len() != TARGET_COUNT * ELEMENT_COUNT
+            || self.tau.iter().any(|t| !(t.is_finite() && *t >= 0.0))
+        {
             return bad("tau must have 28 × 65 finite non-negative entries".into());
         }
         let jc = self.joint_count as u32;
-        let joints = self.anchor_joint.iter().chain(&self.capsule_joint).chain(&self.target_joint).chain(std::iter::once(&self.head_joint));
+        let joints = self
+            .anchor_joint
+            .iter()
+            .chain(&self.capsule_joint)
+            .chain(&self.target_joint)
+            .chain(std::iter::once(&self.head_joint));
         if let Some(j) = joints.copied().find(|&j| j >= jc) {
             return bad(format!("joint {j} out of range (joints: {jc})"));
         }
-        if let Some(t) = self.triangle_anchors.iter().position(|t| t.iter().any(|&a| a as usize >= ANCHOR_COUNT)) {
+        if let Some(t) = self
+            .triangle_anchors
+            .iter()
+            .position(|t| t.iter().any(|&a| a as usize >= ANCHOR_COUNT))
+        {
             return bad(format!("triangle {t}: anchor out of range"));
         }
-        let increasing = |v: &[u8], lo: usize, hi: usize| v.windows(2).all(|w| w[0] < w[1]) && v.iter().all(|&x| (lo..hi).contains(&(x as usize)));
+        let increasing = |v: &[u8], lo: usize, hi: usize| {
+            v.windows(2).all(|w| w[0] < w[1]) && v.iter().all(|&x| (lo..hi).contains(&(x as usize)))
+        };
         if !increasing(&self.capsule_layout, CAPSULE_BASE, layout::HEAD) {
             return bad("capsule layout ids must be increasing capsule ids".into());
         }
         if !increasing(&self.target_layout, 0, TARGET_COUNT) {
             return bad("target layout ids must be increasing target ids".into());
         }
-        let finite = self.anchor_offset_ls.iter().chain(&self.capsule_a_ls).chain(&self.capsule_b_ls).chain(&self.capsule_ref_ls).chain(&self.target_offset_ls).all(|v| v.is_finite())
-            && self.capsule_radius.iter().all(|r| r.is_finite() && *r >= 0.0)
+        let finite = self
+            .anchor_offset_ls
+            .iter()
+            .chain(&self.capsule_a_ls)
+            .chain(&self.capsule_b_ls)
+            .chain(&self.capsule_ref_ls)
+            .chain(&self.target_offset_ls)
+            .all(|v| v.is_finite())
+            && self
+                .capsule_radius
+                .iter()
+                .all(|r| r.is_finite() && *r >= 0.0)
             && self.head_center_ls.is_finite()
             && self.head_radius.is_finite()
             && self.head_radius >= 0.0;
         if !finite {
             return bad("offsets and radii must be finite, radii non-negative".into());
         }
-        if !(self.leg_length.is_finite() && self.leg_length > 0.0 && self.standing_sacrum_height.is_finite()) {
+        if !(self.leg_length.is_finite()
+            && self.leg_length > 0.0
+            && self.standing_sacrum_height.is_finite())
+        {
             return bad("leg length must be finite and positive".into());
         }
         Ok(())
@@ -317,7 +356,11 @@ pub fn tau_table(model: &BodyModel, skeleton: &Skeleton) -> Vec<f32> {
         let tj = model.target_joint[k] as usize;
         let row = &mut tau[j as usize * ELEMENT_COUNT..(j as usize + 1) * ELEMENT_COUNT];
         for (t, ids) in model.triangle_anchors.iter().enumerate() {
-            row[t] = ids.iter().map(|&a| path(model.anchor_joint[a as usize] as usize, tj)).sum::<f32>() / 3.0;
+            row[t] = ids
+                .iter()
+                .map(|&a| path(model.anchor_joint[a as usize] as usize, tj))
+                .sum::<f32>()
+                / 3.0;
         }
         for (c, &i) in model.capsule_layout.iter().enumerate() {
             row[i as usize] = path(model.capsule_joint[c] as usize, tj);

@@ -98,7 +98,11 @@ pub fn decode(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut
             let w = frame.weight[k];
             let (x, r) = entry_point_frame(frame, posed, &out.cache, i, k);
             let tau = frame.tau[k];
-            let ratio = if tau > 1e-6 { avatar.tau[k] / tau } else { leg_ratio };
+            let ratio = if tau > 1e-6 {
+                avatar.tau[k] / tau
+            } else {
+                leg_ratio
+            };
             acc += (x + r * frame.vector_ls[k] * ratio) * w;
             wsum += w;
             if w > out.max_weight[j] {

@@ -278,8 +278,11 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
             if i < CAPSULE_BASE {
                 continue;
             }
-            let (coords, unit, v_ls) =
-                if i < layout::HEAD { out.cache.capsule_coords(i - CAPSULE_BASE, p) } else { out.cache.sphere_coords(p) };
+            let (coords, unit, v_ls) = if i < layout::HEAD {
+                out.cache.capsule_coords(i - CAPSULE_BASE, p)
+            } else {
+                out.cache.sphere_coords(p)
+            };
             out.coords[k] = coords;
             out.unit[k] = unit;
             out.vector_ls[k] = v_ls;
@@ -292,11 +295,20 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
 /// `k` of `frame` (the transposition `x̂ → x'`) and the local frame `R'`
 /// there; the same as `point_at` and `*_frame` of the coordinates.
 #[inline]
-pub(crate) fn entry_point_frame(frame: &EgoFrame, posed: &PosedBody, cache: &ElementCache, i: usize, k: usize) -> (Vec3, Mat3) {
+pub(crate) fn entry_point_frame(
+    frame: &EgoFrame,
+    posed: &PosedBody,
+    cache: &ElementCache,
+    i: usize,
+    k: usize,
+) -> (Vec3, Mat3) {
     let c = &frame.coords[k];
     if i < CAPSULE_BASE {
         let t = &posed.triangles[i];
-        (t.a * c[0] + t.b * c[1] + t.c * c[2], cache.triangle_frames[i])
+        (
+            t.a * c[0] + t.b * c[1] + t.c * c[2],
+            cache.triangle_frames[i],
+        )
     } else if i < layout::HEAD {
         cache.capsule_point_frame(i - CAPSULE_BASE, c[0], &frame.unit[k])
     } else {
@@ -315,7 +327,10 @@ mod tests {
     #[test]
     fn frames_are_orthonormal_with_normal_last() {
         let check = |m: Mat3, n: Vec3| {
-            assert!((m.transpose() * m - Mat3::IDENTITY).abs_diff_eq(Mat3::ZERO, 1e-5), "{m}");
+            assert!(
+                (m.transpose() * m - Mat3::IDENTITY).abs_diff_eq(Mat3::ZERO, 1e-5),
+                "{m}"
+            );
             assert!((m.determinant() - 1.0).abs() < 1e-5);
             assert!(m.z_axis.abs_diff_eq(n, 1e-6));
         };
@@ -325,17 +340,45 @@ mod tests {
         assert!(triangle_frame(&tri).x_axis.abs_diff_eq(Vec3::X, 1e-6));
         let cap = Capsule::new(Vec3::ZERO, Vec3::Y, 0.1, Vec3::Z);
         for c in [
-            CapsuleCoords { t: 0.5, theta: 0.3, elevation: 0.0 },
-            CapsuleCoords { t: 1.0, theta: -2.0, elevation: 0.7 },
-            CapsuleCoords { t: 0.0, theta: 0.0, elevation: std::f32::consts::FRAC_PI_2 },
+            CapsuleCoords {
+                t: 0.5,
+                theta: 0.3,
+                elevation: 0.0,
+            },
+            CapsuleCoords {
+                t: 1.0,
+                theta: -2.0,
+                elevation: 0.7,
+            },
+            CapsuleCoords {
+                t: 0.0,
+                theta: 0.0,
+                elevation: std::f32::consts::FRAC_PI_2,
+            },
         ] {
             check(capsule_frame(&cap, &c), cap.normal_at(&c));
         }
         // On the cylinder t₂ is the axis.
-        let f = capsule_frame(&cap, &CapsuleCoords { t: 0.5, theta: 1.0, elevation: 0.0 });
+        let f = capsule_frame(
+            &cap,
+            &CapsuleCoords {
+                t: 0.5,
+                theta: 1.0,
+                elevation: 0.0,
+            },
+        );
         assert!(f.y_axis.abs_diff_eq(Vec3::Y, 1e-6));
         let s = Sphere::new(Vec3::ONE, 0.2);
-        for c in [SphereCoords { azimuth: 1.0, elevation: 0.0 }, SphereCoords { azimuth: 0.0, elevation: 1.5707964 }] {
+        for c in [
+            SphereCoords {
+                azimuth: 1.0,
+                elevation: 0.0,
+            },
+            SphereCoords {
+                azimuth: 0.0,
+                elevation: 1.5707964,
+            },
+        ] {
             check(sphere_frame(&s, &c), s.normal_at(&c));
         }
     }

@@ -74,8 +74,22 @@ impl ElementCache {
         Self {
             triangle_frames: [Mat3::IDENTITY; TRIANGLE_COUNT],
             triangle_regular: 0,
-            capsules: [CapsuleGeom { a: z, b: z, axis: Vec3::Y, ref_dir: Vec3::Z, binormal: Vec3::X, length: 0.0, radius: 0.0 }; CAPSULE_COUNT],
-            head: SphereGeom { center: z, pole: Vec3::Y, ref_dir: Vec3::Z, side: Vec3::X, radius: 0.0 },
+            capsules: [CapsuleGeom {
+                a: z,
+                b: z,
+                axis: Vec3::Y,
+                ref_dir: Vec3::Z,
+                binormal: Vec3::X,
+                length: 0.0,
+                radius: 0.0,
+            }; CAPSULE_COUNT],
+            head: SphereGeom {
+                center: z,
+                pole: Vec3::Y,
+                ref_dir: Vec3::Z,
+                side: Vec3::X,
+                radius: 0.0,
+            },
         }
     }
 
@@ -100,7 +114,13 @@ impl ElementCache {
             };
         }
         let h = &posed.head;
-        self.head = SphereGeom { center: h.center(), pole: h.pole(), ref_dir: h.ref_dir(), side: h.side(), radius: h.radius() };
+        self.head = SphereGeom {
+            center: h.center(),
+            pole: h.pole(),
+            ref_dir: h.ref_dir(),
+            side: h.side(),
+            radius: h.radius(),
+        };
     }
 
     /// Triangle `t` (layout id) against `p`: coordinates `[u, v, w]`, `v_ls`
@@ -108,9 +128,17 @@ impl ElementCache {
     #[inline]
     pub fn triangle_pair(&self, posed: &PosedBody, t: usize, p: Vec3) -> ([f32; 3], Vec3, f32) {
         let tri = &posed.triangles[t];
-        let (x, loc) = if self.triangle_regular >> t & 1 == 1 { tri.locate_regular(p) } else { tri.locate(p) };
+        let (x, loc) = if self.triangle_regular >> t & 1 == 1 {
+            tri.locate_regular(p)
+        } else {
+            tri.locate(p)
+        };
         let v = p - x;
-        (loc.barycentrics().to_array(), self.triangle_frames[t].transpose() * v, v.length())
+        (
+            loc.barycentrics().to_array(),
+            self.triangle_frames[t].transpose() * v,
+            v.length(),
+        )
     }
 
     /// Signed distance `|p − segment| − r` of `p` to capsule slot `c` (the

@@ -133,7 +133,13 @@ pub const fn side_index(side: Side) -> usize {
     }
 }
 const SIDES: [Side; 2] = [Side::Left, Side::Right];
-const DIGITS: [Digit; 5] = [Digit::Thumb, Digit::Index, Digit::Middle, Digit::Ring, Digit::Little];
+const DIGITS: [Digit; 5] = [
+    Digit::Thumb,
+    Digit::Index,
+    Digit::Middle,
+    Digit::Ring,
+    Digit::Little,
+];
 
 /// Which part of the body an element covers (what own-chain exclusion looks at).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -331,33 +337,105 @@ pub const ANCHORS: [AnchorInfo; ANCHOR_COUNT] = {
 };
 
 const ELEMENT_NAMES: [&str; ELEMENT_COUNT] = [
-    "trunk_front_0a", "trunk_front_0b", "trunk_front_1a", "trunk_front_1b", "trunk_front_2a", "trunk_front_2b",
-    "trunk_front_3a", "trunk_front_3b", "trunk_back_0a", "trunk_back_0b", "trunk_back_1a", "trunk_back_1b",
-    "trunk_back_2a", "trunk_back_2b", "face_top", "face_left_cheek", "face_right_cheek", "face_bottom",
-    "left_palm_a", "left_palm_b", "right_palm_a", "right_palm_b", "left_sole_a", "left_sole_b", "right_sole_a",
-    "right_sole_b", "left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm", "left_thigh", "left_shin",
-    "right_thigh", "right_shin", "left_thumb_metacarpal", "left_thumb_proximal", "left_thumb_distal",
-    "left_index_proximal", "left_index_intermediate", "left_index_distal", "left_middle_proximal",
-    "left_middle_intermediate", "left_middle_distal", "left_ring_proximal", "left_ring_intermediate",
-    "left_ring_distal", "left_little_proximal", "left_little_intermediate", "left_little_distal",
-    "right_thumb_metacarpal", "right_thumb_proximal", "right_thumb_distal", "right_index_proximal",
-    "right_index_intermediate", "right_index_distal", "right_middle_proximal", "right_middle_intermediate",
-    "right_middle_distal", "right_ring_proximal", "right_ring_intermediate", "right_ring_distal",
-    "right_little_proximal", "right_little_intermediate", "right_little_distal", "head",
+    "trunk_front_0a",
+    "trunk_front_0b",
+    "trunk_front_1a",
+    "trunk_front_1b",
+    "trunk_front_2a",
+    "trunk_front_2b",
+    "trunk_front_3a",
+    "trunk_front_3b",
+    "trunk_back_0a",
+    "trunk_back_0b",
+    "trunk_back_1a",
+    "trunk_back_1b",
+    "trunk_back_2a",
+    "trunk_back_2b",
+    "face_top",
+    "face_left_cheek",
+    "face_right_cheek",
+    "face_bottom",
+    "left_palm_a",
+    "left_palm_b",
+    "right_palm_a",
+    "right_palm_b",
+    "left_sole_a",
+    "left_sole_b",
+    "right_sole_a",
+    "right_sole_b",
+    "left_upper_arm",
+    "left_forearm",
+    "right_upper_arm",
+    "right_forearm",
+    "left_thigh",
+    "left_shin",
+    "right_thigh",
+    "right_shin",
+    "left_thumb_metacarpal",
+    "left_thumb_proximal",
+    "left_thumb_distal",
+    "left_index_proximal",
+    "left_index_intermediate",
+    "left_index_distal",
+    "left_middle_proximal",
+    "left_middle_intermediate",
+    "left_middle_distal",
+    "left_ring_proximal",
+    "left_ring_intermediate",
+    "left_ring_distal",
+    "left_little_proximal",
+    "left_little_intermediate",
+    "left_little_distal",
+    "right_thumb_metacarpal",
+    "right_thumb_proximal",
+    "right_thumb_distal",
+    "right_index_proximal",
+    "right_index_intermediate",
+    "right_index_distal",
+    "right_middle_proximal",
+    "right_middle_intermediate",
+    "right_middle_distal",
+    "right_ring_proximal",
+    "right_ring_intermediate",
+    "right_ring_distal",
+    "right_little_proximal",
+    "right_little_intermediate",
+    "right_little_distal",
+    "head",
 ];
 
 /// The 30 finger bones in finger-capsule order (left first, thumb→little, palm→tip).
 const FINGER_BONES: [HumanBone; 30] = [
-    B::LeftThumbMetacarpal, B::LeftThumbProximal, B::LeftThumbDistal,
-    B::LeftIndexProximal, B::LeftIndexIntermediate, B::LeftIndexDistal,
-    B::LeftMiddleProximal, B::LeftMiddleIntermediate, B::LeftMiddleDistal,
-    B::LeftRingProximal, B::LeftRingIntermediate, B::LeftRingDistal,
-    B::LeftLittleProximal, B::LeftLittleIntermediate, B::LeftLittleDistal,
-    B::RightThumbMetacarpal, B::RightThumbProximal, B::RightThumbDistal,
-    B::RightIndexProximal, B::RightIndexIntermediate, B::RightIndexDistal,
-    B::RightMiddleProximal, B::RightMiddleIntermediate, B::RightMiddleDistal,
-    B::RightRingProximal, B::RightRingIntermediate, B::RightRingDistal,
-    B::RightLittleProximal, B::RightLittleIntermediate, B::RightLittleDistal,
+    B::LeftThumbMetacarpal,
+    B::LeftThumbProximal,
+    B::LeftThumbDistal,
+    B::LeftIndexProximal,
+    B::LeftIndexIntermediate,
+    B::LeftIndexDistal,
+    B::LeftMiddleProximal,
+    B::LeftMiddleIntermediate,
+    B::LeftMiddleDistal,
+    B::LeftRingProximal,
+    B::LeftRingIntermediate,
+    B::LeftRingDistal,
+    B::LeftLittleProximal,
+    B::LeftLittleIntermediate,
+    B::LeftLittleDistal,
+    B::RightThumbMetacarpal,
+    B::RightThumbProximal,
+    B::RightThumbDistal,
+    B::RightIndexProximal,
+    B::RightIndexIntermediate,
+    B::RightIndexDistal,
+    B::RightMiddleProximal,
+    B::RightMiddleIntermediate,
+    B::RightMiddleDistal,
+    B::RightRingProximal,
+    B::RightRingIntermediate,
+    B::RightRingDistal,
+    B::RightLittleProximal,
+    B::RightLittleIntermediate,
+    B::RightLittleDistal,
 ];
 
 /// The finger bone of `side`, `digit`, `segment` (0..3), as a const.
@@ -376,7 +454,13 @@ const fn tri(name: &'static str, part: BodyPart, anchors: [usize; 3]) -> Element
 }
 
 const fn cap(name: &'static str, part: BodyPart, bone: HumanBone) -> ElementInfo {
-    ElementInfo { name, kind: ElementKind::Capsule, part, bone: Some(bone), anchors: [0; 3] }
+    ElementInfo {
+        name,
+        kind: ElementKind::Capsule,
+        part,
+        bone: Some(bone),
+        anchors: [0; 3],
+    }
 }
 
 const fn element_row(i: usize) -> ElementInfo {
@@ -386,17 +470,40 @@ const fn element_row(i: usize) -> ElementInfo {
         // Front band k between levels k (upper) and k + 1 (lower), split along the
         // upper-left → lower-right diagonal.
         let (k, h) = (i / 2, i % 2);
-        let (ul, ur, ll, lr) = (anchor_front(k, L), anchor_front(k, R), anchor_front(k + 1, L), anchor_front(k + 1, R));
-        return tri(name, BodyPart::TrunkFront, if h == 0 { [ur, ul, lr] } else { [ul, ll, lr] });
+        let (ul, ur, ll, lr) = (
+            anchor_front(k, L),
+            anchor_front(k, R),
+            anchor_front(k + 1, L),
+            anchor_front(k + 1, R),
+        );
+        return tri(
+            name,
+            BodyPart::TrunkFront,
+            if h == 0 { [ur, ul, lr] } else { [ul, ll, lr] },
+        );
     }
     if i < 14 {
         let (k, h) = ((i - 8) / 2, (i - 8) % 2);
-        let (ul, ur, ll, lr) = (anchor_back(k, L), anchor_back(k, R), anchor_back(k + 1, L), anchor_back(k + 1, R));
-        return tri(name, BodyPart::TrunkBack, if h == 0 { [ul, ur, lr] } else { [ul, lr, ll] });
+        let (ul, ur, ll, lr) = (
+            anchor_back(k, L),
+            anchor_back(k, R),
+            anchor_back(k + 1, L),
+            anchor_back(k + 1, R),
+        );
+        return tri(
+            name,
+            BodyPart::TrunkBack,
+            if h == 0 { [ul, ur, lr] } else { [ul, lr, ll] },
+        );
     }
     if i < 18 {
         let n = ANCHOR_NOSE;
-        let (tl, tr, jl, jr) = (anchor_temple(L), anchor_temple(R), anchor_jaw(L), anchor_jaw(R));
+        let (tl, tr, jl, jr) = (
+            anchor_temple(L),
+            anchor_temple(R),
+            anchor_jaw(L),
+            anchor_jaw(R),
+        );
         let anchors = match i - 14 {
             0 => [tl, tr, n],
             1 => [tl, n, jl],
@@ -408,12 +515,28 @@ const fn element_row(i: usize) -> ElementInfo {
     if i < 22 {
         let side = SIDES[(i - 18) / 2];
         let [wl, wt, im, lm] = anchors_palm(side);
-        return tri(name, BodyPart::Palm(side), if (i - 18) % 2 == 0 { [wl, wt, im] } else { [wl, im, lm] });
+        return tri(
+            name,
+            BodyPart::Palm(side),
+            if (i - 18) % 2 == 0 {
+                [wl, wt, im]
+            } else {
+                [wl, im, lm]
+            },
+        );
     }
     if i < 26 {
         let side = SIDES[(i - 22) / 2];
         let [hi, ho, bi, bo] = anchors_sole(side);
-        return tri(name, BodyPart::Sole(side), if (i - 22) % 2 == 0 { [hi, ho, bo] } else { [hi, bo, bi] });
+        return tri(
+            name,
+            BodyPart::Sole(side),
+            if (i - 22) % 2 == 0 {
+                [hi, ho, bo]
+            } else {
+                [hi, bo, bi]
+            },
+        );
     }
     if i < 34 {
         let k = i - 26;
@@ -432,9 +555,19 @@ const fn element_row(i: usize) -> ElementInfo {
     if i < 64 {
         let k = i - 34;
         let (side, digit, seg) = (SIDES[k / 15], DIGITS[(k % 15) / 3], k % 3);
-        return cap(name, BodyPart::Finger(side, digit, seg as u8), FINGER_BONES[k]);
+        return cap(
+            name,
+            BodyPart::Finger(side, digit, seg as u8),
+            FINGER_BONES[k],
+        );
     }
-    ElementInfo { name, kind: ElementKind::Sphere, part: BodyPart::Head, bone: Some(B::Head), anchors: [0; 3] }
+    ElementInfo {
+        name,
+        kind: ElementKind::Sphere,
+        part: BodyPart::Head,
+        bone: Some(B::Head),
+        anchors: [0; 3],
+    }
 }
 
 /// The 65 elements in layout order (see the module docs).
@@ -449,14 +582,34 @@ pub const ELEMENTS: [ElementInfo; ELEMENT_COUNT] = {
 };
 
 const TARGET_NAMES: [&str; TARGET_COUNT] = [
-    "left_palm_heel", "left_palm_index_mcp", "left_palm_little_mcp",
-    "right_palm_heel", "right_palm_index_mcp", "right_palm_little_mcp",
-    "left_dorsum", "right_dorsum",
-    "left_sole_heel", "left_sole_ball_inner", "left_sole_ball_outer",
-    "right_sole_heel", "right_sole_ball_inner", "right_sole_ball_outer",
-    "left_elbow", "right_elbow", "left_knee", "right_knee",
-    "left_thumb_tip", "left_index_tip", "left_middle_tip", "left_ring_tip", "left_little_tip",
-    "right_thumb_tip", "right_index_tip", "right_middle_tip", "right_ring_tip", "right_little_tip",
+    "left_palm_heel",
+    "left_palm_index_mcp",
+    "left_palm_little_mcp",
+    "right_palm_heel",
+    "right_palm_index_mcp",
+    "right_palm_little_mcp",
+    "left_dorsum",
+    "right_dorsum",
+    "left_sole_heel",
+    "left_sole_ball_inner",
+    "left_sole_ball_outer",
+    "right_sole_heel",
+    "right_sole_ball_inner",
+    "right_sole_ball_outer",
+    "left_elbow",
+    "right_elbow",
+    "left_knee",
+    "right_knee",
+    "left_thumb_tip",
+    "left_index_tip",
+    "left_middle_tip",
+    "left_ring_tip",
+    "left_little_tip",
+    "right_thumb_tip",
+    "right_index_tip",
+    "right_middle_tip",
+    "right_ring_tip",
+    "right_little_tip",
 ];
 
 const fn target_row(j: usize) -> TargetInfo {
@@ -466,7 +619,12 @@ const fn target_row(j: usize) -> TargetInfo {
     let (hand, foot, lower_arm, lower_leg) = if left {
         (B::LeftHand, B::LeftFoot, B::LeftLowerArm, B::LeftLowerLeg)
     } else {
-        (B::RightHand, B::RightFoot, B::RightLowerArm, B::RightLowerLeg)
+        (
+            B::RightHand,
+            B::RightFoot,
+            B::RightLowerArm,
+            B::RightLowerLeg,
+        )
     };
     let (kind, bone, chain) = match j {
         0..=5 => (TargetKind::Palm, hand, Chain::Arm(side)),
@@ -476,10 +634,19 @@ const fn target_row(j: usize) -> TargetInfo {
         16 | 17 => (TargetKind::Knee, lower_leg, Chain::Leg(side)),
         _ => {
             let digit = DIGITS[(j - 18) % 5];
-            (TargetKind::Fingertip, finger_bone(side, digit, 2), Chain::Finger(side, digit))
+            (
+                TargetKind::Fingertip,
+                finger_bone(side, digit, 2),
+                Chain::Finger(side, digit),
+            )
         }
     };
-    TargetInfo { name, kind, bone, chain }
+    TargetInfo {
+        name,
+        kind,
+        bone,
+        chain,
+    }
 }
 
 /// The 28 targets in layout order (see the module docs).
@@ -508,7 +675,8 @@ pub const fn is_own_chain(i: usize, j: usize) -> bool {
     match t.chain {
         Chain::Arm(s) => {
             let arm = matches!(e, BodyPart::UpperArm(x) | BodyPart::Forearm(x) if same_side(x, s));
-            let hand = matches!(e, BodyPart::Palm(x) | BodyPart::Finger(x, _, _) if same_side(x, s));
+            let hand =
+                matches!(e, BodyPart::Palm(x) | BodyPart::Finger(x, _, _) if same_side(x, s));
             match t.kind {
                 TargetKind::Elbow => arm,
                 _ => arm || hand,
@@ -522,7 +690,9 @@ pub const fn is_own_chain(i: usize, j: usize) -> bool {
                 _ => leg || foot,
             }
         }
-        Chain::Finger(s, d) => matches!(e, BodyPart::Finger(x, y, _) if same_side(x, s) && y as usize == d as usize),
+        Chain::Finger(s, d) => {
+            matches!(e, BodyPart::Finger(x, y, _) if same_side(x, s) && y as usize == d as usize)
+        }
     }
 }
 
@@ -573,11 +743,25 @@ mod tests {
         assert_eq!(n(ElementKind::Triangle), 26);
         assert_eq!(n(ElementKind::Capsule), 38);
         assert_eq!(n(ElementKind::Sphere), 1);
-        assert_eq!(TARGETS.iter().filter(|t| t.kind != TargetKind::Fingertip).count(), 18);
-        let mut names: Vec<_> = ELEMENTS.iter().map(|e| e.name).chain(TARGETS.iter().map(|t| t.name)).collect();
+        assert_eq!(
+            TARGETS
+                .iter()
+                .filter(|t| t.kind != TargetKind::Fingertip)
+                .count(),
+            18
+        );
+        let mut names: Vec<_> = ELEMENTS
+            .iter()
+            .map(|e| e.name)
+            .chain(TARGETS.iter().map(|t| t.name))
+            .collect();
         names.sort();
         names.dedup();
-        assert_eq!(names.len(), ELEMENT_COUNT + TARGET_COUNT, "names are unique");
+        assert_eq!(
+            names.len(),
+            ELEMENT_COUNT + TARGET_COUNT,
+            "names are unique"
+        );
     }
 
     /// Index helpers agree with the table rows.
@@ -632,7 +816,10 @@ mod tests {
     fn eligibility_counts() {
         assert_eq!(ELIGIBLE[palm_targets(Side::Left)[0]].count_ones(), 31);
         assert_eq!(ELIGIBLE[dorsum_target(Side::Right)].count_ones(), 31);
-        assert_eq!(ELIGIBLE[fingertip(Side::Right, Digit::Index)].count_ones(), 62);
+        assert_eq!(
+            ELIGIBLE[fingertip(Side::Right, Digit::Index)].count_ones(),
+            62
+        );
         assert_eq!(ELIGIBLE[elbow_target(Side::Left)].count_ones(), 33);
         assert_eq!(ELIGIBLE[knee_target(Side::Left)].count_ones(), 33);
         // Sole: 2 leg capsules, 2 sole triangles, 30 finger capsules.
@@ -644,7 +831,10 @@ mod tests {
         assert!(ELIGIBLE[j] & (1 << palm(Side::Left)[0]) != 0);
         for j in 0..TARGET_COUNT {
             assert!(ELIGIBLE[j] >> ELEMENT_COUNT == 0);
-            assert!(ELIGIBLE[j] & (1 << HEAD) != 0, "the head counts for every target");
+            assert!(
+                ELIGIBLE[j] & (1 << HEAD) != 0,
+                "the head counts for every target"
+            );
         }
     }
 
@@ -659,7 +849,13 @@ mod tests {
         }
         for a in ANCHORS {
             assert!(!a.bones.is_empty());
-            let side = if a.name.starts_with("left") { Some(Side::Left) } else if a.name.starts_with("right") { Some(Side::Right) } else { None };
+            let side = if a.name.starts_with("left") {
+                Some(Side::Left)
+            } else if a.name.starts_with("right") {
+                Some(Side::Right)
+            } else {
+                None
+            };
             if side.is_some() {
                 assert!(a.bones.iter().all(|b| b.side() == side), "{}", a.name);
             }

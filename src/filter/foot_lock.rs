@@ -94,7 +94,11 @@ impl FootLockParams {
     /// `height_m / REFERENCE_HEIGHT_M` (see the module docs). A non-finite
     /// or non-positive `height_m` leaves them unchanged.
     pub fn scaled(&self, height_m: f32) -> FootLockParams {
-        let s = if height_m.is_finite() && height_m > 0.0 { height_m / REFERENCE_HEIGHT_M } else { 1.0 };
+        let s = if height_m.is_finite() && height_m > 0.0 {
+            height_m / REFERENCE_HEIGHT_M
+        } else {
+            1.0
+        };
         FootLockParams {
             contact_y_m: self.contact_y_m * s,
             h_on_m: self.h_on_m * s,
@@ -188,7 +192,15 @@ impl FootLock {
     /// A lock with `params` (scale them first with
     /// [`FootLockParams::scaled`]), in the free state.
     pub fn new(params: FootLockParams) -> Self {
-        Self { params, state: FootState::Free, detector_planted: false, last_t_s: None, prev_input_ws: Vec3::ZERO, speed_mps: 0.0, last_output: Vec3::ZERO }
+        Self {
+            params,
+            state: FootState::Free,
+            detector_planted: false,
+            last_t_s: None,
+            prev_input_ws: Vec3::ZERO,
+            speed_mps: 0.0,
+            last_output: Vec3::ZERO,
+        }
     }
 
     /// Back to the free state with no history.
@@ -207,7 +219,11 @@ impl FootLock {
     /// ≤ 0 is ignored and the last output returned.
     pub fn update(&mut self, t_s: f64, foot_ws: Vec3) -> FootLockOutput {
         let p = self.params;
-        let held = FootLockOutput { position_ws: self.last_output, planted: self.detector_planted, lock_weight: self.lock_weight() };
+        let held = FootLockOutput {
+            position_ws: self.last_output,
+            planted: self.detector_planted,
+            lock_weight: self.lock_weight(),
+        };
         if !foot_ws.is_finite() || !t_s.is_finite() {
             return held;
         }
@@ -227,14 +243,21 @@ impl FootLock {
         }
         self.last_t_s = Some(t_s);
         self.prev_input_ws = foot_ws;
-        self.detector_planted = p.next_planted(self.detector_planted, foot_ws.y - p.contact_y_m, self.speed_mps);
+        self.detector_planted = p.next_planted(
+            self.detector_planted,
+            foot_ws.y - p.contact_y_m,
+            self.speed_mps,
+        );
         let planted = self.detector_planted;
         self.state = match self.state {
             FootState::Free if planted => FootState::Planted { anchor_ws: foot_ws },
             FootState::Free => FootState::Free,
             FootState::Planted { anchor_ws } => {
                 if !planted || horizontal(foot_ws - anchor_ws) > p.max_offset_m {
-                    FootState::Releasing { anchor_ws, elapsed_s: 0.0 }
+                    FootState::Releasing {
+                        anchor_ws,
+                        elapsed_s: 0.0,
+                    }
                 } else {
                     FootState::Planted { anchor_ws }
                 }
@@ -243,10 +266,16 @@ impl FootLock {
             // `max_offset_m` cannot re-lock at the old anchor); at its end
             // the weight is 1 and the output is the input, so planting there
             // again does not pop.
-            FootState::Releasing { anchor_ws, elapsed_s } => {
+            FootState::Releasing {
+                anchor_ws,
+                elapsed_s,
+            } => {
                 let e = elapsed_s + dt;
                 match (e >= p.blend_s, planted) {
-                    (false, _) => FootState::Releasing { anchor_ws, elapsed_s: e },
+                    (false, _) => FootState::Releasing {
+                        anchor_ws,
+                        elapsed_s: e,
+                    },
                     (true, true) => FootState::Planted { anchor_ws: foot_ws },
                     (true, false) => FootState::Free,
                 }
@@ -255,20 +284,29 @@ impl FootLock {
         let out = match self.state {
             FootState::Free => foot_ws,
             FootState::Planted { anchor_ws } => anchor_ws,
-            FootState::Releasing { anchor_ws, elapsed_s } => {
+            FootState::Releasing {
+                anchor_ws,
+                elapsed_s,
+            } => {
                 let w = smoothstep(elapsed_s / p.blend_s.max(1e-6));
                 anchor_ws.lerp(foot_ws, w)
             }
         };
         self.last_output = out;
-        FootLockOutput { position_ws: out, planted, lock_weight: self.lock_weight() }
+        FootLockOutput {
+            position_ws: out,
+            planted,
+            lock_weight: self.lock_weight(),
+        }
     }
 
     fn lock_weight(&self) -> f32 {
         match self.state {
             FootState::Free => 0.0,
             FootState::Planted { .. } => 1.0,
-            FootState::Releasing { elapsed_s, .. } => 1.0 - smoothstep(elapsed_s / self.params.blend_s.max(1e-6)),
+            FootState::Releasing { elapsed_s, .. } => {
+                1.0 - smoothstep(elapsed_s / self.params.blend_s.max(1e-6))
+            }
         }
     }
 }
@@ -300,7 +338,12 @@ fn median_filter(x: &[f32], half: usize) -> Vec<f32> {
     (0..x.len())
         .map(|i| {
             buf.clear();
-            buf.extend(x[i.saturating_sub(half)..(i + half + 1).min(x.len())].iter().copied().filter(|v| v.is_finite()));
+            buf.extend(
+                x[i.saturating_sub(half)..(i + half + 1).min(x.len())]
+                    .iter()
+                    .copied()
+                    .filter(|v| v.is_finite()),
+            );
             if buf.is_empty() {
                 f32::NAN
             } else {
@@ -331,7 +374,10 @@ pub fn plan_offline(positions_ws: &[Vec3], dt_s: f32, params: &FootLockParams) -
             horizontal(positions_ws[b] - positions_ws[a]) / ((b - a) as f32 * dt_s)
         })
         .collect();
-    let height: Vec<f32> = positions_ws.iter().map(|p| p.y - params.contact_y_m).collect();
+    let height: Vec<f32> = positions_ws
+        .iter()
+        .map(|p| p.y - params.contact_y_m)
+        .collect();
     let half = ((0.05 / dt_s).round() as usize).max(1);
     let (speed, height) = (median_filter(&speed, half), median_filter(&height, half));
     let min_len = (params.min_span_s / dt_s).ceil() as usize;
@@ -339,7 +385,9 @@ pub fn plan_offline(positions_ws: &[Vec3], dt_s: f32, params: &FootLockParams) -
     let mut planted = false;
     let mut start = 0;
     for i in 0..=n {
-        let now = i < n && positions_ws[i].is_finite() && params.next_planted(planted, height[i], speed[i]);
+        let now = i < n
+            && positions_ws[i].is_finite()
+            && params.next_planted(planted, height[i], speed[i]);
         if now && !planted {
             start = i;
         }
@@ -359,7 +407,11 @@ fn span_with_anchor(positions_ws: &[Vec3], start: usize, end: usize) -> PlantedS
         median_in_place(&mut buf)
     };
     let anchor_ws = Vec3::new(axis(0), axis(1), axis(2));
-    PlantedSpan { start, end, anchor_ws }
+    PlantedSpan {
+        start,
+        end,
+        anchor_ws,
+    }
 }
 
 /// Applies planted spans (from [`plan_offline`]) to a take: inside a span the
@@ -368,11 +420,20 @@ fn span_with_anchor(positions_ws: &[Vec3], start: usize, end: usize) -> PlantedS
 /// anchor, so there is no pop on either side (non-causal: the blend-in looks
 /// ahead). Where two blends overlap the stronger lock wins. Output has the
 /// length of `positions_ws`; spans out of range are clipped.
-pub fn lock_offline(positions_ws: &[Vec3], dt_s: f32, spans: &[PlantedSpan], params: &FootLockParams) -> Vec<Vec3> {
+pub fn lock_offline(
+    positions_ws: &[Vec3],
+    dt_s: f32,
+    spans: &[PlantedSpan],
+    params: &FootLockParams,
+) -> Vec<Vec3> {
     let n = positions_ws.len();
     let mut weight = vec![0.0f32; n];
     let mut anchor = positions_ws.to_vec();
-    let blend_frames = if dt_s > 0.0 && dt_s.is_finite() { params.blend_s / dt_s } else { 0.0 };
+    let blend_frames = if dt_s > 0.0 && dt_s.is_finite() {
+        params.blend_s / dt_s
+    } else {
+        0.0
+    };
     let mut put = |i: usize, w: f32, a: Vec3, weight: &mut [f32]| {
         if w > weight[i] {
             weight[i] = w;
@@ -395,7 +456,15 @@ pub fn lock_offline(positions_ws: &[Vec3], dt_s: f32, spans: &[PlantedSpan], par
             }
         }
     }
-    (0..n).map(|i| if weight[i] > 0.0 { positions_ws[i].lerp(anchor[i], weight[i]) } else { positions_ws[i] }).collect()
+    (0..n)
+        .map(|i| {
+            if weight[i] > 0.0 {
+                positions_ws[i].lerp(anchor[i], weight[i])
+            } else {
+                positions_ws[i]
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -406,7 +475,10 @@ mod tests {
     const DT: f32 = 1.0 / 90.0;
 
     fn run(lock: &mut FootLock, xs: &[Vec3]) -> Vec<FootLockOutput> {
-        xs.iter().enumerate().map(|(i, &x)| lock.update(i as f64 * DT as f64, x)).collect()
+        xs.iter()
+            .enumerate()
+            .map(|(i, &x)| lock.update(i as f64 * DT as f64, x))
+            .collect()
     }
 
     #[test]
@@ -425,7 +497,9 @@ mod tests {
         // throughout; the output stays where the foot was planted, so the
         // skate is removed. Over 1 s the input moves 5 cm (< max_offset).
         let p = FootLockParams::REFERENCE;
-        let xs: Vec<Vec3> = (0..90).map(|i| Vec3::new(0.05 * i as f32 * DT, p.contact_y_m + 0.005, 0.0)).collect();
+        let xs: Vec<Vec3> = (0..90)
+            .map(|i| Vec3::new(0.05 * i as f32 * DT, p.contact_y_m + 0.005, 0.0))
+            .collect();
         let out = run(&mut FootLock::new(p), &xs);
         for o in &out[1..] {
             assert!(o.planted);
@@ -461,8 +535,12 @@ mod tests {
         let mut max_ratio = 0.0f32;
         for i in 1..xs.len() {
             let jump = out[i].position_ws.distance(out[i - 1].position_ws);
-            let bound = xs[i].distance(xs[i - 1]) + 1.5 * horizontal(xs[i] - anchor).max((xs[i] - anchor).length()) * DT / p.blend_s;
-            assert!(jump <= bound * 1.001 + 1e-6, "frame {i}: jump {jump} > {bound}");
+            let bound = xs[i].distance(xs[i - 1])
+                + 1.5 * horizontal(xs[i] - anchor).max((xs[i] - anchor).length()) * DT / p.blend_s;
+            assert!(
+                jump <= bound * 1.001 + 1e-6,
+                "frame {i}: jump {jump} > {bound}"
+            );
             max_ratio = max_ratio.max(jump);
         }
         // After the blend the output is the input again.
@@ -477,15 +555,28 @@ mod tests {
         // state changes at most once.
         let p = FootLockParams::REFERENCE;
         let mut r = Rng(11);
-        let xs: Vec<Vec3> = (0..900).map(|_| Vec3::new(0.0, p.contact_y_m + p.h_on_m + r.range(-0.01, 0.01), 0.0)).collect();
+        let xs: Vec<Vec3> = (0..900)
+            .map(|_| Vec3::new(0.0, p.contact_y_m + p.h_on_m + r.range(-0.01, 0.01), 0.0))
+            .collect();
         let out = run(&mut FootLock::new(p), &xs);
-        let toggles = out.windows(2).filter(|w| w[0].planted != w[1].planted).count();
+        let toggles = out
+            .windows(2)
+            .filter(|w| w[0].planted != w[1].planted)
+            .count();
         assert!(toggles <= 1, "{toggles} toggles");
         assert!(out.last().unwrap().planted);
         // A rule without hysteresis (h_off = h_on) would toggle many times.
-        let q = FootLockParams { h_off_m: p.h_on_m, ..p };
+        let q = FootLockParams {
+            h_off_m: p.h_on_m,
+            ..p
+        };
         let out = run(&mut FootLock::new(q), &xs);
-        assert!(out.windows(2).filter(|w| w[0].planted != w[1].planted).count() > 10);
+        assert!(
+            out.windows(2)
+                .filter(|w| w[0].planted != w[1].planted)
+                .count()
+                > 10
+        );
     }
 
     #[test]
@@ -503,13 +594,24 @@ mod tests {
             xs.push(x);
         }
         let out = run(&mut FootLock::new(p), &xs);
-        let toggles = out.windows(2).filter(|w| w[0].planted != w[1].planted).count();
+        let toggles = out
+            .windows(2)
+            .filter(|w| w[0].planted != w[1].planted)
+            .count();
         assert!(toggles <= 1, "{toggles} toggles");
         assert!(out.last().unwrap().planted);
         // Control: without speed hysteresis (v_off = v_on) it chatters.
-        let q = FootLockParams { v_off_mps: p.v_on_mps, ..p };
+        let q = FootLockParams {
+            v_off_mps: p.v_on_mps,
+            ..p
+        };
         let out = run(&mut FootLock::new(q), &xs);
-        assert!(out.windows(2).filter(|w| w[0].planted != w[1].planted).count() > 3);
+        assert!(
+            out.windows(2)
+                .filter(|w| w[0].planted != w[1].planted)
+                .count()
+                > 3
+        );
     }
 
     #[test]
@@ -519,9 +621,15 @@ mod tests {
         // again at the input; the output never jumps and never lags the
         // input by more than max_offset.
         let p = FootLockParams::REFERENCE;
-        let xs: Vec<Vec3> = (0..180).map(|i| Vec3::new(0.12 * i as f32 * DT, p.contact_y_m, 0.0)).collect();
+        let xs: Vec<Vec3> = (0..180)
+            .map(|i| Vec3::new(0.12 * i as f32 * DT, p.contact_y_m, 0.0))
+            .collect();
         let out = run(&mut FootLock::new(p), &xs);
-        let anchors: std::collections::BTreeSet<u32> = out.iter().filter(|o| o.lock_weight == 1.0).map(|o| o.position_ws.x.to_bits()).collect();
+        let anchors: std::collections::BTreeSet<u32> = out
+            .iter()
+            .filter(|o| o.lock_weight == 1.0)
+            .map(|o| o.position_ws.x.to_bits())
+            .collect();
         assert!(anchors.len() >= 2, "{anchors:?}");
         for i in 1..out.len() {
             assert!(out[i].position_ws.distance(out[i - 1].position_ws) < 0.02);
@@ -532,8 +640,15 @@ mod tests {
     #[test]
     fn scaling_and_bad_samples() {
         let s = FootLockParams::REFERENCE.scaled(0.875);
-        assert!((s.h_on_m - 0.015).abs() < 1e-7 && (s.v_on_mps - 0.075).abs() < 1e-7 && s.blend_s == 0.15);
-        assert_eq!(FootLockParams::REFERENCE.scaled(f32::NAN), FootLockParams::REFERENCE);
+        assert!(
+            (s.h_on_m - 0.015).abs() < 1e-7
+                && (s.v_on_mps - 0.075).abs() < 1e-7
+                && s.blend_s == 0.15
+        );
+        assert_eq!(
+            FootLockParams::REFERENCE.scaled(f32::NAN),
+            FootLockParams::REFERENCE
+        );
         let mut l = FootLock::new(FootLockParams::REFERENCE);
         let a = l.update(0.0, Vec3::new(0.0, 0.08, 0.0));
         assert_eq!(l.update(0.0, Vec3::new(1.0, 0.08, 0.0)), a);
@@ -550,7 +665,11 @@ mod tests {
         let mut xs = Vec::new();
         for i in 0..60 {
             let t = i as f32 * DT;
-            xs.push(Vec3::new(1.0 * t, p.contact_y_m + 0.15 * (1.0 - t / (60.0 * DT)), 0.0));
+            xs.push(Vec3::new(
+                1.0 * t,
+                p.contact_y_m + 0.15 * (1.0 - t / (60.0 * DT)),
+                0.0,
+            ));
         }
         let plant = Vec3::new(xs[59].x + 0.01, p.contact_y_m, 0.0);
         xs.extend(std::iter::repeat_n(plant, 60));

@@ -14,6 +14,12 @@ pub mod foot_lock;
 pub mod offline;
 pub mod one_euro;
 
-pub use foot_lock::{lock_offline, plan_offline, FootLock, FootLockOutput, FootLockParams, FootState, PlantedSpan, REFERENCE_HEIGHT_M};
+pub use foot_lock::{
+    lock_offline, plan_offline, FootLock, FootLockOutput, FootLockParams, FootState, PlantedSpan,
+    REFERENCE_HEIGHT_M,
+};
 pub use offline::{gaussian_kernel, smooth_quat, smooth_vec3, DEFAULT_CUTOFF_HZ};
-pub use one_euro::{smoothing_alpha, FilterStep, Filtered, OneEuro, OneEuroBank, OneEuroF32, OneEuroParams, OneEuroQuat, OneEuroSignal, OneEuroVec3};
+pub use one_euro::{
+    smoothing_alpha, FilterStep, Filtered, OneEuro, OneEuroBank, OneEuroF32, OneEuroParams,
+    OneEuroQuat, OneEuroSignal, OneEuroVec3,
+};

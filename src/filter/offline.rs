@@ -52,15 +52,23 @@ const CUTOFF_TIMES_SIGMA: f32 = 0.132_505;
 /// When `dt_s` or `cutoff_hz` is not finite and > 0.
 pub fn gaussian_kernel(dt_s: f32, cutoff_hz: f32) -> Result<Vec<f32>> {
     if !(dt_s > 0.0 && dt_s.is_finite()) {
-        return Err(Error::invalid("offline smoothing", format!("frame period must be > 0 s, got {dt_s}")));
+        return Err(Error::invalid(
+            "offline smoothing",
+            format!("frame period must be > 0 s, got {dt_s}"),
+        ));
     }
     if !(cutoff_hz > 0.0 && cutoff_hz.is_finite()) {
-        return Err(Error::invalid("offline smoothing", format!("cutoff must be > 0 Hz, got {cutoff_hz}")));
+        return Err(Error::invalid(
+            "offline smoothing",
+            format!("cutoff must be > 0 Hz, got {cutoff_hz}"),
+        ));
     }
     let sigma_frames = CUTOFF_TIMES_SIGMA / cutoff_hz / dt_s;
     // A cutoff above Nyquist / a kernel narrower than a frame: identity.
     let radius = (3.0 * sigma_frames).ceil().min(10_000.0) as usize;
-    let mut w: Vec<f32> = (0..=radius).map(|k| (-0.5 * (k as f32 / sigma_frames.max(1e-6)).powi(2)).exp()).collect();
+    let mut w: Vec<f32> = (0..=radius)
+        .map(|k| (-0.5 * (k as f32 / sigma_frames.max(1e-6)).powi(2)).exp())
+        .collect();
     let total = w[0] + 2.0 * w[1..].iter().sum::<f32>();
     w.iter_mut().for_each(|x| *x /= total);
     Ok(w)
@@ -122,7 +130,10 @@ pub fn smooth_quat(samples: &[Quat], dt_s: f32, cutoff_hz: f32) -> Result<Vec<Qu
     let mut q: Vec<Quat> = Vec::with_capacity(samples.len());
     for (i, &s) in samples.iter().enumerate() {
         if !(s.is_finite() && s.length_squared() > 1e-12) {
-            return Err(Error::invalid(format!("offline smoothing, rotation {i}"), "not a finite non-zero quaternion"));
+            return Err(Error::invalid(
+                format!("offline smoothing, rotation {i}"),
+                "not a finite non-zero quaternion",
+            ));
         }
         let s = s.normalize();
         q.push(match q.last() {
@@ -167,8 +178,17 @@ mod tests {
         // (the Gaussian's −3 dB point by construction; sampling and
         // truncation change it by < 1 %).
         let w = gaussian_kernel(DT, DEFAULT_CUTOFF_HZ).unwrap();
-        let gain = |f: f32| w[0] + 2.0 * (1..w.len()).map(|k| w[k] * (std::f32::consts::TAU * f * k as f32 * DT).cos()).sum::<f32>();
-        assert!((gain(DEFAULT_CUTOFF_HZ) - std::f32::consts::FRAC_1_SQRT_2).abs() < 0.01, "{}", gain(DEFAULT_CUTOFF_HZ));
+        let gain = |f: f32| {
+            w[0] + 2.0
+                * (1..w.len())
+                    .map(|k| w[k] * (std::f32::consts::TAU * f * k as f32 * DT).cos())
+                    .sum::<f32>()
+        };
+        assert!(
+            (gain(DEFAULT_CUTOFF_HZ) - std::f32::consts::FRAC_1_SQRT_2).abs() < 0.01,
+            "{}",
+            gain(DEFAULT_CUTOFF_HZ)
+        );
         assert!((gain(0.0) - 1.0).abs() < 1e-6);
         assert!(gaussian_kernel(0.0, 6.0).is_err() && gaussian_kernel(DT, f32::NAN).is_err());
     }
@@ -178,7 +198,9 @@ mod tests {
         // Odd reflection keeps affine signals: x(−k) = 2x(0) − x(k) is the
         // ramp's own continuation, and a symmetric kernel of sum 1 maps an
         // affine signal to itself.
-        let xs: Vec<Vec3> = (0..50).map(|i| Vec3::new(0.3, -0.2, 1.0) + Vec3::new(2.0, 0.5, -1.0) * (i as f32 * DT)).collect();
+        let xs: Vec<Vec3> = (0..50)
+            .map(|i| Vec3::new(0.3, -0.2, 1.0) + Vec3::new(2.0, 0.5, -1.0) * (i as f32 * DT))
+            .collect();
         let ys = smooth_vec3(&xs, DT, DEFAULT_CUTOFF_HZ).unwrap();
         for (x, y) in xs.iter().zip(&ys) {
             assert!(x.distance(*y) < 1e-5, "{x} {y}");
@@ -191,7 +213,9 @@ mod tests {
     fn zero_phase_and_noise_reduction() {
         // A 1 Hz sine (gain exp(−(2π·σ)²/2) ≈ 0.99 at σ = 22 ms) is not
         // delayed: its peak stays on the same frame.
-        let xs: Vec<Vec3> = (0..180).map(|i| Vec3::X * (std::f32::consts::TAU * i as f32 * DT).sin()).collect();
+        let xs: Vec<Vec3> = (0..180)
+            .map(|i| Vec3::X * (std::f32::consts::TAU * i as f32 * DT).sin())
+            .collect();
         let ys = smooth_vec3(&xs, DT, DEFAULT_CUTOFF_HZ).unwrap();
         let argmax = |v: &[Vec3]| (40..70).max_by(|&a, &b| v[a].x.total_cmp(&v[b].x)).unwrap();
         assert_eq!(argmax(&xs), argmax(&ys));
@@ -200,7 +224,9 @@ mod tests {
         let mut r = Rng(5);
         let noise: Vec<Vec3> = (0..3000).map(|_| r.vec3(0.002)).collect();
         let sm = smooth_vec3(&noise, DT, DEFAULT_CUTOFF_HZ).unwrap();
-        let sd = |v: &[Vec3]| (v.iter().map(|x| x.length_squared()).sum::<f32>() / v.len() as f32).sqrt();
+        let sd = |v: &[Vec3]| {
+            (v.iter().map(|x| x.length_squared()).sum::<f32>() / v.len() as f32).sqrt()
+        };
         let ratio = sd(&sm[10..2990]) / sd(&noise[10..2990]);
         assert!(ratio < 0.4 && ratio > 0.3, "ratio {ratio}");
     }
@@ -210,8 +236,14 @@ mod tests {
         // Rotation at 2 rad/s about Y, every other sample negated: the
         // output must match the clean sequence (to second order: the kernel
         // spans ±0.15 rad) and never flip sign between frames.
-        let clean: Vec<Quat> = (0..60).map(|i| Quat::from_rotation_y(2.0 * i as f32 * DT)).collect();
-        let flipped: Vec<Quat> = clean.iter().enumerate().map(|(i, &q)| if i % 2 == 1 { -q } else { q }).collect();
+        let clean: Vec<Quat> = (0..60)
+            .map(|i| Quat::from_rotation_y(2.0 * i as f32 * DT))
+            .collect();
+        let flipped: Vec<Quat> = clean
+            .iter()
+            .enumerate()
+            .map(|(i, &q)| if i % 2 == 1 { -q } else { q })
+            .collect();
         let ys = smooth_quat(&flipped, DT, DEFAULT_CUTOFF_HZ).unwrap();
         for (i, (c, y)) in clean.iter().zip(&ys).enumerate() {
             assert!(c.dot(*y).abs() > 1.0 - 1e-5, "frame {i}");
@@ -220,7 +252,10 @@ mod tests {
             }
         }
         let still = vec![Quat::from_rotation_x(0.4); 20];
-        assert!(smooth_quat(&still, DT, 6.0).unwrap().iter().all(|q| q.dot(still[0]) > 1.0 - 1e-6));
+        assert!(smooth_quat(&still, DT, 6.0)
+            .unwrap()
+            .iter()
+            .all(|q| q.dot(still[0]) > 1.0 - 1e-6));
         assert!(smooth_quat(&[Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)], DT, 6.0).is_err());
     }
 }

@@ -61,12 +61,20 @@ impl OneEuroParams {
     /// (τ ≈ 0.16 s at rest, noise std reduced ≈ 5× on a still joint),
     /// `beta = 3 /m` (at 1 m/s the cutoff is 4 Hz, at 2 m/s — a fast hand —
     /// 7 Hz, i.e. ≈ 23 ms of lag), `d_cutoff_hz = 1`.
-    pub const POSITION_90HZ: OneEuroParams = OneEuroParams { min_cutoff_hz: 1.0, beta: 3.0, d_cutoff_hz: 1.0 };
+    pub const POSITION_90HZ: OneEuroParams = OneEuroParams {
+        min_cutoff_hz: 1.0,
+        beta: 3.0,
+        d_cutoff_hz: 1.0,
+    };
 
     /// Defaults for joint rotations (radians) at about 90 Hz:
     /// `min_cutoff_hz = 1`, `beta = 0.5 /rad` (at 2π rad/s — one turn per
     /// second — the cutoff is ≈ 4 Hz), `d_cutoff_hz = 1`.
-    pub const ROTATION_90HZ: OneEuroParams = OneEuroParams { min_cutoff_hz: 1.0, beta: 0.5, d_cutoff_hz: 1.0 };
+    pub const ROTATION_90HZ: OneEuroParams = OneEuroParams {
+        min_cutoff_hz: 1.0,
+        beta: 0.5,
+        d_cutoff_hz: 1.0,
+    };
 
     /// The time constant at rest, seconds: `1/(2π·min_cutoff_hz)`.
     pub fn rest_time_constant_s(&self) -> f32 {
@@ -270,7 +278,10 @@ pub type OneEuroQuat = OneEuro<Quat>;
 impl<T: OneEuroSignal> OneEuro<T> {
     /// A filter with `params` and no history.
     pub fn new(params: OneEuroParams) -> Self {
-        Self { params, state: None }
+        Self {
+            params,
+            state: None,
+        }
     }
 
     /// Forgets the history: the next good sample is passed through.
@@ -288,27 +299,56 @@ impl<T: OneEuroSignal> OneEuro<T> {
     pub fn filter(&mut self, x: T, t_s: f64) -> Filtered<T> {
         let last = self.last();
         if !x.is_valid() {
-            return Filtered { value: last, step: FilterStep::HeldBadValue };
+            return Filtered {
+                value: last,
+                step: FilterStep::HeldBadValue,
+            };
         }
         let Some(s) = self.state else {
             if !t_s.is_finite() {
-                return Filtered { value: last, step: FilterStep::HeldBadTime };
+                return Filtered {
+                    value: last,
+                    step: FilterStep::HeldBadTime,
+                };
             }
             let x = x.prepare(T::NEUTRAL);
-            self.state = Some(State { t_s, raw: x, out: x, deriv: T::ZERO_DERIV });
-            return Filtered { value: x, step: FilterStep::Initialized };
+            self.state = Some(State {
+                t_s,
+                raw: x,
+                out: x,
+                deriv: T::ZERO_DERIV,
+            });
+            return Filtered {
+                value: x,
+                step: FilterStep::Initialized,
+            };
         };
         let dt = (t_s - s.t_s) as f32;
         if !(dt > 0.0 && dt.is_finite()) {
-            return Filtered { value: last, step: FilterStep::HeldBadTime };
+            return Filtered {
+                value: last,
+                step: FilterStep::HeldBadTime,
+            };
         }
         let x = x.prepare(s.out);
         let p = self.params;
-        let d = T::lerp_deriv(s.deriv, x.derivative(s.raw, dt), smoothing_alpha(p.d_cutoff_hz, dt));
+        let d = T::lerp_deriv(
+            s.deriv,
+            x.derivative(s.raw, dt),
+            smoothing_alpha(p.d_cutoff_hz, dt),
+        );
         let cutoff = p.min_cutoff_hz + p.beta.max(0.0) * T::deriv_norm(d);
         let out = T::lerp_value(s.out, x, smoothing_alpha(cutoff, dt));
-        self.state = Some(State { t_s, raw: x, out, deriv: d });
-        Filtered { value: out, step: FilterStep::Filtered }
+        self.state = Some(State {
+            t_s,
+            raw: x,
+            out,
+            deriv: d,
+        });
+        Filtered {
+            value: out,
+            step: FilterStep::Filtered,
+        }
     }
 }
 
@@ -323,7 +363,9 @@ pub struct OneEuroBank<T: OneEuroSignal> {
 impl<T: OneEuroSignal> OneEuroBank<T> {
     /// `channels` filters with `params`.
     pub fn new(channels: usize, params: OneEuroParams) -> Self {
-        Self { filters: vec![OneEuro::new(params); channels] }
+        Self {
+            filters: vec![OneEuro::new(params); channels],
+        }
     }
 
     /// Number of channels.
@@ -395,7 +437,11 @@ mod tests {
         // of a unit step the remaining error is exactly (1 − α)^n, and
         // (1 − α)^(τ/dt) ≈ e^{-1} (within the discretisation error
         // dt/(2τ) ≈ 3.5 % at 90 Hz, 1 Hz).
-        let p = OneEuroParams { min_cutoff_hz: 1.0, beta: 0.0, d_cutoff_hz: 1.0 };
+        let p = OneEuroParams {
+            min_cutoff_hz: 1.0,
+            beta: 0.0,
+            d_cutoff_hz: 1.0,
+        };
         let mut f = OneEuroF32::new(p);
         f.filter(0.0, 0.0);
         let a = smoothing_alpha(1.0, DT as f32);
@@ -403,8 +449,13 @@ mod tests {
         for n in 1..=300 {
             y = f.filter(1.0, n as f64 * DT).value;
             let expected = 1.0 - (1.0 - a).powi(n);
-            assert!((y - expected).abs() < 1e-5, "n={n} y={y} expected={expected}");
-            if n as f64 * DT >= p.rest_time_constant_s() as f64 && n as f64 * DT < p.rest_time_constant_s() as f64 + DT {
+            assert!(
+                (y - expected).abs() < 1e-5,
+                "n={n} y={y} expected={expected}"
+            );
+            if n as f64 * DT >= p.rest_time_constant_s() as f64
+                && n as f64 * DT < p.rest_time_constant_s() as f64 + DT
+            {
                 // One time constant: ≈ 1 − 1/e = 0.632.
                 assert!((y - 0.632).abs() < 0.03, "y(τ) = {y}");
             }
@@ -452,14 +503,18 @@ mod tests {
         let v = Vec3::new(2.0, 0.0, 0.0);
         let p = OneEuroParams::default();
         let mut f = OneEuroVec3::new(p);
-        let bound = v.length() / (std::f32::consts::TAU * (p.min_cutoff_hz + p.beta * v.length())) * 1.05;
+        let bound =
+            v.length() / (std::f32::consts::TAU * (p.min_cutoff_hz + p.beta * v.length())) * 1.05;
         for i in 0..180 {
             let t = i as f64 * DT;
             let x = v * t as f32;
             let y = f.filter(x, t).value;
             if t > 0.5 {
                 let lag = (x - y).length();
-                assert!(lag < bound && lag > 0.8 * bound / 1.05, "lag {lag} bound {bound}");
+                assert!(
+                    lag < bound && lag > 0.8 * bound / 1.05,
+                    "lag {lag} bound {bound}"
+                );
             }
         }
     }
@@ -483,14 +538,44 @@ mod tests {
     #[test]
     fn variable_dt_and_bad_samples() {
         let mut f = OneEuroF32::new(OneEuroParams::default());
-        assert_eq!(f.filter(f32::NAN, 0.0), Filtered { value: 0.0, step: FilterStep::HeldBadValue });
+        assert_eq!(
+            f.filter(f32::NAN, 0.0),
+            Filtered {
+                value: 0.0,
+                step: FilterStep::HeldBadValue
+            }
+        );
         assert_eq!(f.filter(1.0, 0.0).step, FilterStep::Initialized);
         let y1 = f.filter(2.0, 0.01).value;
         // Repeated and backwards timestamps, NaN time and NaN value: held.
-        assert_eq!(f.filter(5.0, 0.01), Filtered { value: y1, step: FilterStep::HeldBadTime });
-        assert_eq!(f.filter(5.0, 0.0), Filtered { value: y1, step: FilterStep::HeldBadTime });
-        assert_eq!(f.filter(5.0, f64::NAN), Filtered { value: y1, step: FilterStep::HeldBadTime });
-        assert_eq!(f.filter(f32::INFINITY, 0.02), Filtered { value: y1, step: FilterStep::HeldBadValue });
+        assert_eq!(
+            f.filter(5.0, 0.01),
+            Filtered {
+                value: y1,
+                step: FilterStep::HeldBadTime
+            }
+        );
+        assert_eq!(
+            f.filter(5.0, 0.0),
+            Filtered {
+                value: y1,
+                step: FilterStep::HeldBadTime
+            }
+        );
+        assert_eq!(
+            f.filter(5.0, f64::NAN),
+            Filtered {
+                value: y1,
+                step: FilterStep::HeldBadTime
+            }
+        );
+        assert_eq!(
+            f.filter(f32::INFINITY, 0.02),
+            Filtered {
+                value: y1,
+                step: FilterStep::HeldBadValue
+            }
+        );
         // The state was untouched: the same as a fresh filter fed the good
         // samples only.
         let mut g = OneEuroF32::new(OneEuroParams::default());
@@ -498,7 +583,10 @@ mod tests {
         g.filter(2.0, 0.01);
         assert_eq!(f.filter(3.0, 0.05).value, g.filter(3.0, 0.05).value);
         // Larger dt → larger alpha: a step is followed further in one sample.
-        let (mut a, mut b) = (OneEuroF32::new(OneEuroParams::default()), OneEuroF32::new(OneEuroParams::default()));
+        let (mut a, mut b) = (
+            OneEuroF32::new(OneEuroParams::default()),
+            OneEuroF32::new(OneEuroParams::default()),
+        );
         a.filter(0.0, 0.0);
         b.filter(0.0, 0.0);
         assert!(a.filter(1.0, 0.05).value > b.filter(1.0, 0.01).value);
@@ -511,7 +599,10 @@ mod tests {
         // beta = 0: slerp(x̂, x, α) shortens the remaining angle by exactly
         // (1 − α) each sample, so after n samples of a 1 rad step about X
         // the angle left is (1 − α)^n rad.
-        let p = OneEuroParams { beta: 0.0, ..OneEuroParams::ROTATION_90HZ };
+        let p = OneEuroParams {
+            beta: 0.0,
+            ..OneEuroParams::ROTATION_90HZ
+        };
         let a = smoothing_alpha(p.min_cutoff_hz, DT as f32);
         let mut f = OneEuroQuat::new(p);
         f.filter(Quat::IDENTITY, 0.0);
@@ -535,7 +626,8 @@ mod tests {
         let mut prev: Option<Quat> = None;
         for i in 0..500 {
             let t = i as f64 * DT;
-            let q = Quat::from_rotation_y(t as f32 * 1.5) * Quat::from_rotation_x(0.01 * r.range(-1.0, 1.0));
+            let q = Quat::from_rotation_y(t as f32 * 1.5)
+                * Quat::from_rotation_x(0.01 * r.range(-1.0, 1.0));
             let signed = if i % 2 == 0 { q } else { -q };
             let y = f.filter(signed, t).value;
             let z = g.filter(q, t).value;
@@ -548,8 +640,15 @@ mod tests {
         }
         // Zero and NaN quaternions are held.
         let last = f.last();
-        assert_eq!(f.filter(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), 100.0).value, last);
-        assert_eq!(f.filter(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0), 100.0).value, last);
+        assert_eq!(
+            f.filter(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), 100.0).value,
+            last
+        );
+        assert_eq!(
+            f.filter(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0), 100.0)
+                .value,
+            last
+        );
         // A half-turn step converges to the target without NaN.
         let mut h = OneEuroQuat::new(OneEuroParams::ROTATION_90HZ);
         h.filter(Quat::IDENTITY, 0.0);

@@ -28,7 +28,10 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
 /// Deterministic: no time stamps, fixed float formatting; the same crate
 /// version writes the same bytes. Returns the paths written, in order.
 pub fn write_assets(out_dir: &Path) -> Result<Vec<PathBuf>> {
-    asset_files()?.into_iter().map(|(rel, bytes)| write_file(&out_dir.join(rel), &bytes)).collect()
+    asset_files()?
+        .into_iter()
+        .map(|(rel, bytes)| write_file(&out_dir.join(rel), &bytes))
+        .collect()
 }
 
 /// What [`write_assets`] writes, in memory: each file's path relative to the
@@ -48,11 +51,18 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
     );
     let mut performer = None;
     for name in PRESETS {
-        let m = Morphology::preset(name).ok_or_else(|| Error::invalid("generate", format!("unknown preset '{name}'")))?;
+        let m = Morphology::preset(name)
+            .ok_or_else(|| Error::invalid("generate", format!("unknown preset '{name}'")))?;
         let body = generate(&m, name)?;
         let glb = write_glb(&body.avatar, None, &GlbOptions::default())?;
         push(Path::new("avatars").join(format!("{name}.glb")), glb)?;
-        let _ = writeln!(readme, "| `{name}.glb` | {:.2} | {} | {} |", m.height_m, body.mesh().positions.len(), body.mesh().indices.len() / 3);
+        let _ = writeln!(
+            readme,
+            "| `{name}.glb` | {:.2} | {} | {} |",
+            m.height_m,
+            body.mesh().positions.len(),
+            body.mesh().indices.len() / 3
+        );
         if name == "performer" {
             performer = Some(body);
         }
@@ -70,11 +80,19 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
     );
     for t in generate_takes(&performer)? {
         let bvh = crate::io::bvh::write(&t.take);
-        push(Path::new("takes").join(format!("{}.bvh", t.take.name)), bvh.into_bytes())?;
-        let mut json = serde_json::to_string_pretty(&t.contacts).map_err(|e| Error::invalid("contacts", e.to_string()))?;
+        push(
+            Path::new("takes").join(format!("{}.bvh", t.take.name)),
+            bvh.into_bytes(),
+        )?;
+        let mut json = serde_json::to_string_pretty(&t.contacts)
+            .map_err(|e| Error::invalid("contacts", e.to_string()))?;
         json.push('\n');
-        push(Path::new("takes").join(format!("{}.contacts.json", t.take.name)), json.into_bytes())?;
-        let range = contact_range(&t.contacts).map_or("none".to_string(), |(a, b)| format!("{a}–{b}"));
+        push(
+            Path::new("takes").join(format!("{}.contacts.json", t.take.name)),
+            json.into_bytes(),
+        )?;
+        let range =
+            contact_range(&t.contacts).map_or("none".to_string(), |(a, b)| format!("{a}–{b}"));
         let _ = writeln!(
             readme,
             "| `{}` | {} | {} | {:.2} | {}–{} | {} | {} |",
@@ -97,7 +115,11 @@ pub(crate) fn contact_range(doc: &serde_json::Value) -> Option<(u64, u64)> {
     let frames = doc.get("frames")?.as_array()?;
     let with: Vec<u64> = frames
         .iter()
-        .filter(|f| f.get("contacts").and_then(|c| c.as_array()).is_some_and(|c| !c.is_empty()))
+        .filter(|f| {
+            f.get("contacts")
+                .and_then(|c| c.as_array())
+                .is_some_and(|c| !c.is_empty())
+        })
         .filter_map(|f| f.get("frame")?.as_u64())
         .collect();
     Some((*with.first()?, *with.last()?))

@@ -36,7 +36,11 @@ struct Influences {
 
 impl Influences {
     fn one(b: HumanBone) -> Self {
-        Self { n: 1, bones: [b; 4], w: [1.0, 0.0, 0.0, 0.0] }
+        Self {
+            n: 1,
+            bones: [b; 4],
+            w: [1.0, 0.0, 0.0, 0.0],
+        }
     }
 
     /// Adds `w` to `b` (merging with an existing entry). A fifth bone
@@ -52,7 +56,14 @@ impl Influences {
             self.w[self.n] = w;
             self.n += 1;
         } else {
-            let (k, _) = self.w.iter().enumerate().fold((0, f32::INFINITY), |a, (i, x)| if *x < a.1 { (i, *x) } else { a });
+            let (k, _) = self
+                .w
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f32::INFINITY),
+                    |a, (i, x)| if *x < a.1 { (i, *x) } else { a },
+                );
             if w > self.w[k] {
                 self.bones[k] = b;
                 self.w[k] = w;
@@ -69,7 +80,10 @@ impl Influences {
     /// Joint indices (= humanoid bone indices) and weights, heaviest first,
     /// summing to 1 (the last used slot takes `1 − Σ others`).
     fn finish(self) -> ([u16; 4], [f32; 4]) {
-        let mut e: Vec<(HumanBone, f32)> = (0..self.n).map(|i| (self.bones[i], self.w[i])).filter(|e| e.1 > 1e-6).collect();
+        let mut e: Vec<(HumanBone, f32)> = (0..self.n)
+            .map(|i| (self.bones[i], self.w[i]))
+            .filter(|e| e.1 > 1e-6)
+            .collect();
         debug_assert!(!e.is_empty(), "a vertex has at least one influence");
         e.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let total: f32 = e.iter().map(|x| x.1).sum();
@@ -78,7 +92,11 @@ impl Influences {
         let mut acc = 0.0;
         for (i, (b, w)) in e.iter().enumerate() {
             joints[i] = b.index() as u16;
-            weights[i] = if i + 1 == e.len() { 1.0 - acc } else { w / total };
+            weights[i] = if i + 1 == e.len() {
+                1.0 - acc
+            } else {
+                w / total
+            };
             acc += weights[i];
         }
         (joints, weights)
@@ -131,7 +149,13 @@ pub(super) struct Builder {
 
 impl Builder {
     /// Appends a shell; `attr(p)` gives each vertex's region, influences and segment bone.
-    fn add(&mut self, name: String, bone: HumanBone, mesh: ShellMesh, attr: impl Fn(Vec3) -> (Region, Influences, HumanBone)) {
+    fn add(
+        &mut self,
+        name: String,
+        bone: HumanBone,
+        mesh: ShellMesh,
+        attr: impl Fn(Vec3) -> (Region, Influences, HumanBone),
+    ) {
         let base = self.positions.len();
         let tri0 = self.indices.len() / 3;
         let normals = vertex_normals(&mesh.positions, &mesh.indices);
@@ -145,7 +169,8 @@ impl Builder {
             self.weights.push(w);
             self.vertex_bone.push(vb);
         }
-        self.indices.extend(mesh.indices.iter().map(|i| i + base as u32));
+        self.indices
+            .extend(mesh.indices.iter().map(|i| i + base as u32));
         self.shells.push(ShellInfo {
             name,
             bone,
@@ -208,10 +233,30 @@ impl TrunkProfile {
         let hips = m.hips_y_m();
         let t = m.trunk_length_m();
         Self {
-            keys_y: [m.leg_top_y_m(), hips + 0.33 * t, hips + 0.62 * t, l.shoulder_y_m],
-            half_w: [0.5 * m.hip_width_m, 0.5 * m.waist_width_m, 0.5 * m.chest_width_m, 0.5 * m.shoulder_width_m + 0.3 * m.upper_arm_radius_m],
-            front: [0.5 * 0.95 * m.waist_depth_m, 0.5 * m.waist_depth_m, 0.5 * m.chest_depth_m, 0.38 * m.chest_depth_m],
-            back: [0.5 * 1.1 * m.waist_depth_m, 0.5 * m.waist_depth_m, 0.5 * m.chest_depth_m, 0.38 * m.chest_depth_m],
+            keys_y: [
+                m.leg_top_y_m(),
+                hips + 0.33 * t,
+                hips + 0.62 * t,
+                l.shoulder_y_m,
+            ],
+            half_w: [
+                0.5 * m.hip_width_m,
+                0.5 * m.waist_width_m,
+                0.5 * m.chest_width_m,
+                0.5 * m.shoulder_width_m + 0.3 * m.upper_arm_radius_m,
+            ],
+            front: [
+                0.5 * 0.95 * m.waist_depth_m,
+                0.5 * m.waist_depth_m,
+                0.5 * m.chest_depth_m,
+                0.38 * m.chest_depth_m,
+            ],
+            back: [
+                0.5 * 1.1 * m.waist_depth_m,
+                0.5 * m.waist_depth_m,
+                0.5 * m.chest_depth_m,
+                0.38 * m.chest_depth_m,
+            ],
         }
     }
 
@@ -240,7 +285,11 @@ fn add_trunk(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
         let g = (-0.5 * ((y - belly_y) / belly_sigma).powi(2)).exp();
         move |t: f32| {
             let c = t.cos();
-            let depth = if c >= 0.0 { fd + m.belly_size_m * g * c * c } else { bd };
+            let depth = if c >= 0.0 {
+                fd + m.belly_size_m * g * c * c
+            } else {
+                bd
+            };
             Vec2::new(c * depth, t.sin() * hw) * k
         }
     };
@@ -257,7 +306,11 @@ fn add_trunk(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
     for (off, k) in cap_stations(y_top - y3, 5).into_iter().rev() {
         rings.push(frame.ring(y3 + off, n, section(y3, k)));
     }
-    let mesh = loft(&rings, Vec3::new(0.0, y_bottom, 0.0), Vec3::new(0.0, y_top, 0.0));
+    let mesh = loft(
+        &rings,
+        Vec3::new(0.0, y_bottom, 0.0),
+        Vec3::new(0.0, y_top, 0.0),
+    );
 
     use HumanBone as H;
     let j = |x: H| l.joint(x).y;
@@ -302,8 +355,10 @@ fn add_trunk(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
             Region::Belly
         };
         let mut inf = chain_weights(p.y, &chain_y, &chain_b, &bands);
-        let w_sh = smoothstep((p.x.abs() - sh_inner) / (sh_half - sh_inner)) * smoothstep((p.y - (y3 - 0.15 * sc)) / (0.1 * sc));
-        let w_leg = 0.7 * smoothstep((y0 - p.y) / (y0 - y_bottom)) * smoothstep(p.x.abs() / hip_half);
+        let w_sh = smoothstep((p.x.abs() - sh_inner) / (sh_half - sh_inner))
+            * smoothstep((p.y - (y3 - 0.15 * sc)) / (0.1 * sc));
+        let w_leg =
+            0.7 * smoothstep((y0 - p.y) / (y0 - y_bottom)) * smoothstep(p.x.abs() / hip_half);
         inf.scale(1.0 - w_sh - w_leg);
         inf.add(sided(side, H::LeftShoulder), w_sh);
         inf.add(sided(side, H::LeftUpperLeg), w_leg);
@@ -326,7 +381,16 @@ fn add_neck_and_head(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
     let band = 0.3 * len;
     b.add("neck".into(), H::Neck, mesh, |p| {
         let s = p.y - neck.y;
-        (Region::Neck, chain_weights(s, &[0.0, len], &[H::UpperChest, H::Neck, H::Head], &[band, band]), H::Neck)
+        (
+            Region::Neck,
+            chain_weights(
+                s,
+                &[0.0, len],
+                &[H::UpperChest, H::Neck, H::Head],
+                &[band, band],
+            ),
+            H::Neck,
+        )
     });
 
     // Head: an ellipsoid with a narrower jaw, a nose bump and ear bumps;
@@ -338,19 +402,32 @@ fn add_neck_and_head(b: &mut Builder, m: &Morphology, l: &BodyLayout) {
     let ear_h = 0.06 * m.head_width_m;
     let frame = ShellFrame::new(c, Vec3::Y, Vec3::Z);
     let (n_rings, n) = (24, 32);
-    let wrap = |t: f32| if t > std::f32::consts::PI { t - std::f32::consts::TAU } else { t };
+    let wrap = |t: f32| {
+        if t > std::f32::consts::PI {
+            t - std::f32::consts::TAU
+        } else {
+            t
+        }
+    };
     let mut rings = Vec::new();
     for i in 1..n_rings {
         let phi = std::f32::consts::PI * i as f32 / n_rings as f32;
         let s = -ay * phi.cos();
         let f = (s + ay) / (2.0 * ay);
         let k = phi.sin();
-        let jaw = if f < 0.45 { 0.78 + 0.22 * f / 0.45 } else { 1.0 };
+        let jaw = if f < 0.45 {
+            0.78 + 0.22 * f / 0.45
+        } else {
+            1.0
+        };
         rings.push(frame.ring(s, n, |t| {
             let tw = wrap(t);
             let nose = nose_h * (-((f - 0.40) / 0.06).powi(2)).exp() * (-(tw / 0.22).powi(2)).exp();
-            let ear = ear_h * (-((f - 0.48) / 0.08).powi(2)).exp() * (-((tw.abs() - std::f32::consts::FRAC_PI_2) / 0.2).powi(2)).exp();
-            Vec2::new(t.cos() * rz * k, t.sin() * rx * k * jaw) + Vec2::new(t.cos(), t.sin()) * (nose + ear)
+            let ear = ear_h
+                * (-((f - 0.48) / 0.08).powi(2)).exp()
+                * (-((tw.abs() - std::f32::consts::FRAC_PI_2) / 0.2).powi(2)).exp();
+            Vec2::new(t.cos() * rz * k, t.sin() * rx * k * jaw)
+                + Vec2::new(t.cos(), t.sin()) * (nose + ear)
         }));
     }
     let mesh = loft(&rings, c - Vec3::Y * ay, c + Vec3::Y * ay);
@@ -405,7 +482,11 @@ fn add_tube(
     let mesh = tapered_capsule(&frame, len, radii.0, radii.1, Vec2::ONE, 16, spacing, 4);
     b.add(name, bones[1], mesh, |p| {
         let s = frame.local(p).x;
-        (region(s, len), chain_weights(s, &[0.0, len], &bones, &[bands.0, bands.1]), bones[1])
+        (
+            region(s, len),
+            chain_weights(s, &[0.0, len], &bones, &[bands.0, bands.1]),
+            bones[1],
+        )
     });
 }
 
@@ -414,8 +495,14 @@ fn add_arm(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     let sfx = side_suffix(side);
     let s = |x: H| sided(side, x);
     let spacing = 0.025 * scale(m);
-    let (ua0, ua1) = (m.upper_arm_radius_m * (1.0 + LIMB_TAPER), m.upper_arm_radius_m * (1.0 - LIMB_TAPER));
-    let (fa0, fa1) = (m.forearm_radius_m * (1.0 + LIMB_TAPER), m.forearm_radius_m * (1.0 - LIMB_TAPER));
+    let (ua0, ua1) = (
+        m.upper_arm_radius_m * (1.0 + LIMB_TAPER),
+        m.upper_arm_radius_m * (1.0 - LIMB_TAPER),
+    );
+    let (fa0, fa1) = (
+        m.forearm_radius_m * (1.0 + LIMB_TAPER),
+        m.forearm_radius_m * (1.0 - LIMB_TAPER),
+    );
     let elbow_band = 0.8 * ua1;
     add_tube(
         b,
@@ -427,7 +514,13 @@ fn add_arm(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
         Vec3::Y,
         (0.8 * ua0, elbow_band),
         spacing,
-        |x, len| if x > len - 0.9 * ua1 { Region::sided(Region::ElbowL, side) } else { Region::sided(Region::UpperArmL, side) },
+        |x, len| {
+            if x > len - 0.9 * ua1 {
+                Region::sided(Region::ElbowL, side)
+            } else {
+                Region::sided(Region::UpperArmL, side)
+            }
+        },
     );
     add_tube(
         b,
@@ -439,7 +532,13 @@ fn add_arm(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
         Vec3::Y,
         (elbow_band, 0.6 * fa1),
         spacing,
-        |x, _| if x < 0.9 * fa0 { Region::sided(Region::ElbowL, side) } else { Region::sided(Region::ForearmL, side) },
+        |x, _| {
+            if x < 0.9 * fa0 {
+                Region::sided(Region::ElbowL, side)
+            } else {
+                Region::sided(Region::ForearmL, side)
+            }
+        },
     );
 }
 
@@ -448,8 +547,14 @@ fn add_leg(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     let sfx = side_suffix(side);
     let s = |x: H| sided(side, x);
     let spacing = 0.03 * scale(m);
-    let (th0, th1) = (m.thigh_radius_m * (1.0 + LIMB_TAPER), m.thigh_radius_m * (1.0 - LIMB_TAPER));
-    let (sh0, sh1) = (m.shin_radius_m * (1.0 + LIMB_TAPER), m.shin_radius_m * (1.0 - LIMB_TAPER));
+    let (th0, th1) = (
+        m.thigh_radius_m * (1.0 + LIMB_TAPER),
+        m.thigh_radius_m * (1.0 - LIMB_TAPER),
+    );
+    let (sh0, sh1) = (
+        m.shin_radius_m * (1.0 + LIMB_TAPER),
+        m.shin_radius_m * (1.0 - LIMB_TAPER),
+    );
     let knee_band = 0.8 * th1;
     add_tube(
         b,
@@ -461,7 +566,13 @@ fn add_leg(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
         Vec3::Z,
         (0.5 * th0, knee_band),
         spacing,
-        |x, len| if x > len - 0.9 * th1 { Region::sided(Region::KneeL, side) } else { Region::sided(Region::ThighL, side) },
+        |x, len| {
+            if x > len - 0.9 * th1 {
+                Region::sided(Region::KneeL, side)
+            } else {
+                Region::sided(Region::ThighL, side)
+            }
+        },
     );
     add_tube(
         b,
@@ -473,7 +584,13 @@ fn add_leg(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
         Vec3::Z,
         (knee_band, 0.6 * sh1),
         spacing,
-        |x, _| if x < 0.9 * sh0 { Region::sided(Region::KneeL, side) } else { Region::sided(Region::ShinL, side) },
+        |x, _| {
+            if x < 0.9 * sh0 {
+                Region::sided(Region::KneeL, side)
+            } else {
+                Region::sided(Region::ShinL, side)
+            }
+        },
     );
 }
 
@@ -497,8 +614,13 @@ fn add_hand(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     let pl = m.palm_length_m;
     let (s0, s1) = (-0.08 * pl, pl + 0.3 * m.finger_radius_m[2]);
     let half_w = |s: f32| 0.5 * m.palm_width_m * (0.78 + 0.22 * smoothstep((s - s0) / (s1 - s0)));
-    let half_t = |s: f32| 0.5 * m.palm_thickness_m * (0.9 + 0.1 * ((s - s0) / (s1 - s0)).clamp(0.0, 1.0));
-    let ring = |s: f32, k: f32| frame.ring(s, 16, move |t| boxy(t) * Vec2::new(half_t(s), half_w(s)) * k);
+    let half_t =
+        |s: f32| 0.5 * m.palm_thickness_m * (0.9 + 0.1 * ((s - s0) / (s1 - s0)).clamp(0.0, 1.0));
+    let ring = |s: f32, k: f32| {
+        frame.ring(s, 16, move |t| {
+            boxy(t) * Vec2::new(half_t(s), half_w(s)) * k
+        })
+    };
     let (c0, c1) = (half_t(s0), half_t(s1));
     let mut rings = Vec::new();
     for (off, k) in cap_stations(c0, 3) {
@@ -511,18 +633,42 @@ fn add_hand(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     for (off, k) in cap_stations(c1, 3).into_iter().rev() {
         rings.push(ring(s1, k).into_iter().map(|p| p + axis * off).collect());
     }
-    let mesh = loft(&rings, frame.point(s0 - c0, Vec2::ZERO), frame.point(s1 + c1, Vec2::ZERO));
-    let fingers = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little].map(|d| (H::finger_bone(side, d, 0), l.joint(H::finger_bone(side, d, 0))));
+    let mesh = loft(
+        &rings,
+        frame.point(s0 - c0, Vec2::ZERO),
+        frame.point(s1 + c1, Vec2::ZERO),
+    );
+    let fingers = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little].map(|d| {
+        (
+            H::finger_bone(side, d, 0),
+            l.joint(H::finger_bone(side, d, 0)),
+        )
+    });
     let lower = sided(side, H::LeftLowerArm);
     let wrist_band = 0.6 * m.forearm_radius_m * (1.0 - LIMB_TAPER);
     b.add(format!("palm_{sfx}"), hand, mesh, |p| {
         let loc = frame.local(p);
         // The tolerance keeps the ring's side vertices (θ = ±90°, y ≈ ±1e-9) on the back on both hands.
-        let region = if loc.y < -1e-6 { Region::sided(Region::PalmL, side) } else { Region::sided(Region::BackOfHandL, side) };
-        let (fb, fp) = fingers.iter().fold(fingers[0], |a, f| if (f.1.z - p.z).abs() < (a.1.z - p.z).abs() { *f } else { a });
+        let region = if loc.y < -1e-6 {
+            Region::sided(Region::PalmL, side)
+        } else {
+            Region::sided(Region::BackOfHandL, side)
+        };
+        let (fb, fp) = fingers.iter().fold(fingers[0], |a, f| {
+            if (f.1.z - p.z).abs() < (a.1.z - p.z).abs() {
+                *f
+            } else {
+                a
+            }
+        });
         let knuckle_s = frame.local(fp).x;
         let d = Digit::ALL[fb.finger().map_or(1, |f| f.1.index())];
-        let inf = chain_weights(loc.x, &[0.0, knuckle_s], &[lower, hand, fb], &[wrist_band, 0.6 * m.finger_radius_m[d.index()]]);
+        let inf = chain_weights(
+            loc.x,
+            &[0.0, knuckle_s],
+            &[lower, hand, fb],
+            &[wrist_band, 0.6 * m.finger_radius_m[d.index()]],
+        );
         (region, inf, hand)
     });
 
@@ -536,7 +682,12 @@ fn add_hand(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
         let frame = ShellFrame::new(base, skeleton::digit_direction(side, d), Vec3::Y);
         let mesh = tapered_capsule(&frame, total - r1, r0, r1, Vec2::ONE, 10, total / 9.0, 3);
         let joints_s = [0.0, segs[0], segs[0] + segs[1]];
-        let bones = [hand, base_bone, H::finger_bone(side, d, 1), H::finger_bone(side, d, 2)];
+        let bones = [
+            hand,
+            base_bone,
+            H::finger_bone(side, d, 1),
+            H::finger_bone(side, d, 2),
+        ];
         let radius_at = |s: f32| r * (1.0 + FINGER_TAPER - 2.0 * FINGER_TAPER * s / total);
         let bands = [
             (0.8 * r0).min(0.35 * segs[0]),
@@ -552,7 +703,11 @@ fn add_hand(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
             } else {
                 2
             };
-            (Region::finger_segment(side, d, seg), chain_weights(s, &joints_s, &bones, &bands), H::finger_bone(side, d, seg))
+            (
+                Region::finger_segment(side, d, seg),
+                chain_weights(s, &joints_s, &bones, &bands),
+                H::finger_bone(side, d, seg),
+            )
         });
     }
 }
@@ -565,13 +720,23 @@ fn add_foot(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     let fl = m.foot_length_m;
     let x = l.joint(foot).x + side.sign() * 0.08 * m.foot_width_m;
     let frame = ShellFrame::new(Vec3::new(x, 0.0, l.heel_z_m), Vec3::Z, Vec3::Y);
-    let height = |s: f32| m.ankle_height_m * keyed(&[(0.0, 1.3), (0.3, 1.35), (0.72, 0.6), (1.0, 0.42)], s / fl);
-    let width = |s: f32| m.foot_width_m * keyed(&[(0.0, 0.62), (0.3, 0.75), (0.72, 1.0), (1.0, 0.85)], s / fl);
+    let height = |s: f32| {
+        m.ankle_height_m * keyed(&[(0.0, 1.3), (0.3, 1.35), (0.72, 0.6), (1.0, 0.42)], s / fl)
+    };
+    let width = |s: f32| {
+        m.foot_width_m
+            * keyed(
+                &[(0.0, 0.62), (0.3, 0.75), (0.72, 1.0), (1.0, 0.85)],
+                s / fl,
+            )
+    };
     // Cross-section: an ellipse of the local height and width whose bottom
     // touches y = 0; the caps shrink it about a fixed centre.
     let ring = |s_at: f32, s_prof: f32, k: f32| {
         let (h, w) = (height(s_prof), width(s_prof));
-        frame.ring(s_at, 16, move |t| Vec2::new(0.5 * h + t.cos() * 0.5 * h * k, t.sin() * 0.5 * w * k))
+        frame.ring(s_at, 16, move |t| {
+            Vec2::new(0.5 * h + t.cos() * 0.5 * h * k, t.sin() * 0.5 * w * k)
+        })
     };
     let (c0, c1) = (0.35 * width(0.0), 0.35 * width(fl));
     let (sa, sb) = (c0, fl - c1);
@@ -587,7 +752,11 @@ fn add_foot(b: &mut Builder, m: &Morphology, l: &BodyLayout, side: Side) {
     for (off, k) in cap_stations(c1, 4).into_iter().rev() {
         rings.push(ring(sb + off, sb, k));
     }
-    let mesh = loft(&rings, frame.point(0.0, Vec2::new(0.5 * height(sa), 0.0)), frame.point(fl, Vec2::new(0.5 * height(sb), 0.0)));
+    let mesh = loft(
+        &rings,
+        frame.point(0.0, Vec2::new(0.5 * height(sa), 0.0)),
+        frame.point(fl, Vec2::new(0.5 * height(sb), 0.0)),
+    );
     let toes_s = l.joint(toes).z - l.heel_z_m;
     let band = 0.15 * m.foot_width_m;
     b.add(format!("foot_{sfx}"), foot, mesh, |p| {

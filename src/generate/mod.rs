@@ -34,7 +34,9 @@ use glam::Vec3;
 
 pub use assets::{asset_files, write_assets};
 pub use morphology::{Morphology, PRESETS};
-pub use regions::{locate, segment_truth, true_segment_radius, Region, RegionLocation, SegmentTruth};
+pub use regions::{
+    locate, segment_truth, true_segment_radius, Region, RegionLocation, SegmentTruth,
+};
 pub use skeleton::{BodyLayout, BoneFrame};
 
 use crate::avatar::{Avatar, Material, Mesh, MeshBinding};
@@ -146,7 +148,10 @@ pub fn generate(m: &Morphology, name: &str) -> Result<GeneratedBody> {
         normals: b.normals,
         uvs: Vec::new(),
         indices: b.indices,
-        binding: MeshBinding::Skinned { joints: b.joints, weights: b.weights },
+        binding: MeshBinding::Skinned {
+            joints: b.joints,
+            weights: b.weights,
+        },
         material: Some(0),
         regions: b.regions,
     };
@@ -156,12 +161,21 @@ pub fn generate(m: &Morphology, name: &str) -> Result<GeneratedBody> {
         node_of_joint: (0..skeleton.len()).collect(),
         skeleton,
         meshes: vec![mesh],
-        materials: vec![Material { name: "skin".into(), base_color: m.skin_color, ..Material::default() }],
+        materials: vec![Material {
+            name: "skin".into(),
+            base_color: m.skin_color,
+            ..Material::default()
+        }],
         images: Vec::new(),
         humanoid_hints: hints,
         animations: Vec::new(),
         warnings: Vec::new(),
     };
-    Ok(GeneratedBody { morphology: m.clone(), layout, avatar, shells: b.shells, vertex_bone: b.vertex_bone })
+    Ok(GeneratedBody {
+        morphology: m.clone(),
+        layout,
+        avatar,
+        shells: b.shells,
+        vertex_bone: b.vertex_bone,
+    })
 }
-

@@ -318,7 +318,11 @@ impl Morphology {
     /// Arm span in the T-pose, fingertip to fingertip (middle fingers), metres.
     pub fn arm_span_m(&self) -> f32 {
         self.shoulder_width_m
-            + 2.0 * (self.upper_arm_length_m + self.forearm_length_m + self.palm_length_m + self.finger_length_m[2])
+            + 2.0
+                * (self.upper_arm_length_m
+                    + self.forearm_length_m
+                    + self.palm_length_m
+                    + self.finger_length_m[2])
     }
 
     /// Checks that every measurement is finite and positive (the belly size
@@ -362,14 +366,29 @@ impl Morphology {
         }
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid(ctx, format!("{name} must be finite and > 0, got {v}")));
+                return Err(Error::invalid(
+                    ctx,
+                    format!("{name} must be finite and > 0, got {v}"),
+                ));
             }
         }
         if !(self.belly_size_m.is_finite() && self.belly_size_m >= 0.0) {
-            return Err(Error::invalid(ctx, format!("belly_size_m must be finite and >= 0, got {}", self.belly_size_m)));
+            return Err(Error::invalid(
+                ctx,
+                format!(
+                    "belly_size_m must be finite and >= 0, got {}",
+                    self.belly_size_m
+                ),
+            ));
         }
         if !(self.belly_height_frac > 0.0 && self.belly_height_frac < 1.0) {
-            return Err(Error::invalid(ctx, format!("belly_height_frac must be in (0, 1), got {}", self.belly_height_frac)));
+            return Err(Error::invalid(
+                ctx,
+                format!(
+                    "belly_height_frac must be in (0, 1), got {}",
+                    self.belly_height_frac
+                ),
+            ));
         }
         if !self.skin_color.iter().all(|c| c.is_finite()) {
             return Err(Error::invalid(ctx, "skin_color must be finite"));
@@ -386,10 +405,16 @@ impl Morphology {
             ));
         }
         if self.hip_joint_spacing_m >= self.hip_width_m {
-            return Err(Error::invalid(ctx, "hip_joint_spacing_m must be smaller than hip_width_m"));
+            return Err(Error::invalid(
+                ctx,
+                "hip_joint_spacing_m must be smaller than hip_width_m",
+            ));
         }
         if self.shoulder_width_m <= 2.0 * self.neck_radius_m {
-            return Err(Error::invalid(ctx, "shoulder_width_m must exceed the neck's diameter"));
+            return Err(Error::invalid(
+                ctx,
+                "shoulder_width_m must exceed the neck's diameter",
+            ));
         }
         Ok(())
     }
@@ -405,7 +430,10 @@ mod tests {
             let m = Morphology::preset(name).unwrap();
             m.validate().unwrap();
             // The thigh tubes' proximal radii r·(1 + 0.12) leave a gap between the legs.
-            assert!(m.hip_joint_spacing_m > 2.0 * 1.12 * m.thigh_radius_m, "{name}: thighs overlap");
+            assert!(
+                m.hip_joint_spacing_m > 2.0 * 1.12 * m.thigh_radius_m,
+                "{name}: thighs overlap"
+            );
         }
         assert!(Morphology::preset("troll").is_none());
     }

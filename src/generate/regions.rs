@@ -145,7 +145,9 @@ impl Region {
     /// `side`. Other regions are returned unchanged.
     pub fn sided(left: Region, side: Side) -> Region {
         match (left.side(), side) {
-            (Some(Side::Left), Side::Right) => Region::from_code(left.code() + left.right_offset()).unwrap_or(left),
+            (Some(Side::Left), Side::Right) => {
+                Region::from_code(left.code() + left.right_offset()).unwrap_or(left)
+            }
             _ => left,
         }
     }
@@ -188,7 +190,11 @@ impl Region {
             return None;
         }
         let k = (c - first) as usize;
-        Some((if k < 15 { Side::Left } else { Side::Right }, Digit::ALL[(k % 15) / 3], k % 3))
+        Some((
+            if k < 15 { Side::Left } else { Side::Right },
+            Digit::ALL[(k % 15) / 3],
+            k % 3,
+        ))
     }
 
     /// The humanoid bone the region mainly moves with.
@@ -201,7 +207,16 @@ impl Region {
         let side = self.side().unwrap_or(Side::Left);
         let s = |b: H| if side == Side::Left { b } else { b.mirror() };
         match self {
-            R::Lips | R::Nose | R::Chin | R::CheekL | R::CheekR | R::EarL | R::EarR | R::Forehead | R::TopOfHead | R::BackOfHead => H::Head,
+            R::Lips
+            | R::Nose
+            | R::Chin
+            | R::CheekL
+            | R::CheekR
+            | R::EarL
+            | R::EarR
+            | R::Forehead
+            | R::TopOfHead
+            | R::BackOfHead => H::Head,
             R::Neck => H::Neck,
             R::Chest | R::Back => H::UpperChest,
             R::Belly | R::LowerBack => H::Spine,
@@ -254,7 +269,12 @@ pub fn tube_bones() -> Vec<HumanBone> {
     use HumanBone as H;
     let mut v = vec![H::Neck];
     for side in Side::BOTH {
-        for b in [H::LeftUpperArm, H::LeftLowerArm, H::LeftUpperLeg, H::LeftLowerLeg] {
+        for b in [
+            H::LeftUpperArm,
+            H::LeftLowerArm,
+            H::LeftUpperLeg,
+            H::LeftLowerLeg,
+        ] {
             v.push(if side == Side::Left { b } else { b.mirror() });
         }
     }
@@ -274,7 +294,11 @@ pub fn segment_truth(m: &Morphology, bone: HumanBone) -> Option<SegmentTruth> {
 }
 
 /// [`segment_truth`] with a precomputed layout of `m`.
-pub fn segment_truth_in(m: &Morphology, layout: &BodyLayout, bone: HumanBone) -> Option<SegmentTruth> {
+pub fn segment_truth_in(
+    m: &Morphology,
+    layout: &BodyLayout,
+    bone: HumanBone,
+) -> Option<SegmentTruth> {
     use HumanBone as H;
     let f = layout.frame(bone);
     let start = f.origin_ms;
@@ -297,7 +321,11 @@ pub fn segment_truth_in(m: &Morphology, layout: &BodyLayout, bone: HumanBone) ->
         let at = |s: f32| r * (1.0 + FINGER_TAPER - 2.0 * FINGER_TAPER * s / total);
         return Some(make(at(a), at(b)));
     }
-    let left = if bone.side() == Some(Side::Right) { bone.mirror() } else { bone };
+    let left = if bone.side() == Some(Side::Right) {
+        bone.mirror()
+    } else {
+        bone
+    };
     let (r, taper) = match left {
         H::Neck => (m.neck_radius_m, NECK_TAPER),
         H::LeftUpperArm => (m.upper_arm_radius_m, LIMB_TAPER),
@@ -375,7 +403,10 @@ mod tests {
                 }
             }
         }
-        assert_eq!(Region::sided(Region::IndexDistalL, Side::Right), Region::IndexDistalR);
+        assert_eq!(
+            Region::sided(Region::IndexDistalL, Side::Right),
+            Region::IndexDistalR
+        );
         assert_eq!(Region::IndexDistalR.name(), "index_distal_r");
         assert_eq!(Region::KneeR.bone(), HumanBone::RightLowerLeg);
     }
@@ -392,7 +423,13 @@ mod tests {
         // A digit's three segment means average (length-weighted) to its mean radius,
         // because the taper is linear over the whole digit.
         let d = Digit::Index;
-        let total: f32 = (0..3).map(|s| segment_truth(&m, HumanBone::finger_bone(Side::Left, d, s)).unwrap().length_m).sum();
+        let total: f32 = (0..3)
+            .map(|s| {
+                segment_truth(&m, HumanBone::finger_bone(Side::Left, d, s))
+                    .unwrap()
+                    .length_m
+            })
+            .sum();
         let weighted: f32 = (0..3)
             .map(|s| {
                 let t = segment_truth(&m, HumanBone::finger_bone(Side::Left, d, s)).unwrap();
@@ -407,7 +444,12 @@ mod tests {
     fn locate_closed_form() {
         // A bone along +X from the origin, 0.3 m, reference +Y: the point
         // (0.15, 0, 0.05) is half-way, 5 cm out along +Z = X × Y → +90°.
-        let f = BoneFrame { origin_ms: Vec3::ZERO, axis: Vec3::X, reference: Vec3::Y, length_m: 0.3 };
+        let f = BoneFrame {
+            origin_ms: Vec3::ZERO,
+            axis: Vec3::X,
+            reference: Vec3::Y,
+            length_m: 0.3,
+        };
         let l = locate(HumanBone::LeftUpperArm, &f, Vec3::new(0.15, 0.0, 0.05));
         assert!((l.fraction_along - 0.5).abs() < 1e-6);
         assert!((l.angle_rad - std::f32::consts::FRAC_PI_2).abs() < 1e-6);

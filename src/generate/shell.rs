@@ -30,7 +30,11 @@ impl ShellFrame {
     pub fn new(origin: Vec3, axis: Vec3, reference: Vec3) -> Self {
         let axis = axis.normalize();
         let reference = (reference - axis * axis.dot(reference)).normalize();
-        Self { origin, axis, reference }
+        Self {
+            origin,
+            axis,
+            reference,
+        }
     }
 
     /// `axis × reference`: the direction of angle +90°.
@@ -47,13 +51,19 @@ impl ShellFrame {
     /// Local coordinates of `p`: (axial s, along reference, along binormal).
     pub fn local(&self, p: Vec3) -> Vec3 {
         let d = p - self.origin;
-        Vec3::new(d.dot(self.axis), d.dot(self.reference), d.dot(self.binormal()))
+        Vec3::new(
+            d.dot(self.axis),
+            d.dot(self.reference),
+            d.dot(self.binormal()),
+        )
     }
 
     /// A ring of `n` points at axial `s`; `offset(θ)` gives the in-plane
     /// offset for angle `θ` (radians, from `reference` toward `binormal`).
     pub fn ring(&self, s: f32, n: usize, offset: impl Fn(f32) -> Vec2) -> Vec<Vec3> {
-        (0..n).map(|j| self.point(s, offset(ring_angle(j, n)))).collect()
+        (0..n)
+            .map(|j| self.point(s, offset(ring_angle(j, n))))
+            .collect()
     }
 }
 
@@ -80,7 +90,10 @@ pub struct ShellMesh {
 pub fn loft(rings: &[Vec<Vec3>], pole_start: Vec3, pole_end: Vec3) -> ShellMesh {
     assert!(!rings.is_empty(), "a shell needs at least one ring");
     let n = rings[0].len();
-    assert!(n >= 3 && rings.iter().all(|r| r.len() == n), "rings must share a size of at least 3");
+    assert!(
+        n >= 3 && rings.iter().all(|r| r.len() == n),
+        "rings must share a size of at least 3"
+    );
     let mut positions = Vec::with_capacity(rings.len() * n + 2);
     positions.push(pole_start);
     for r in rings {
@@ -139,7 +152,8 @@ pub fn tapered_capsule(
     n_cap: usize,
 ) -> ShellMesh {
     let mut rings = Vec::new();
-    let circle = |scale: f32| move |t: f32| Vec2::new(t.cos() * ellipse.x, t.sin() * ellipse.y) * scale;
+    let circle =
+        |scale: f32| move |t: f32| Vec2::new(t.cos() * ellipse.x, t.sin() * ellipse.y) * scale;
     for (off, k) in cap_stations(r0, n_cap) {
         rings.push(frame.ring(-off, n_around, circle(r0 * k)));
     }
@@ -151,7 +165,11 @@ pub fn tapered_capsule(
     for (off, k) in cap_stations(r1, n_cap).into_iter().rev() {
         rings.push(frame.ring(length + off, n_around, circle(r1 * k)));
     }
-    loft(&rings, frame.point(-r0, Vec2::ZERO), frame.point(length + r1, Vec2::ZERO))
+    loft(
+        &rings,
+        frame.point(-r0, Vec2::ZERO),
+        frame.point(length + r1, Vec2::ZERO),
+    )
 }
 
 /// Signed volume enclosed by a closed triangle mesh, m³: `Σ v0·(v1×v2)/6`.
@@ -187,12 +205,17 @@ pub fn check_closed_manifold(indices: &[u32]) -> Result<(), String> {
     edges.sort_unstable();
     for w in edges.windows(2) {
         if w[0] == w[1] {
-            return Err(format!("directed edge {:?} used twice (inconsistent orientation or non-manifold)", w[0]));
+            return Err(format!(
+                "directed edge {:?} used twice (inconsistent orientation or non-manifold)",
+                w[0]
+            ));
         }
     }
     for &(a, b) in &edges {
         if edges.binary_search(&(b, a)).is_err() {
-            return Err(format!("edge ({a}, {b}) has no opposite half-edge (open boundary)"));
+            return Err(format!(
+                "edge ({a}, {b}) has no opposite half-edge (open boundary)"
+            ));
         }
     }
     Ok(())
@@ -208,7 +231,9 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
         acc[b] += n;
         acc[c] += n;
     }
-    acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Y)).collect()
+    acc.into_iter()
+        .map(|n| n.try_normalize().unwrap_or(Vec3::Y))
+        .collect()
 }
 
 #[cfg(test)]
@@ -225,10 +250,17 @@ mod tests {
         check_closed_manifold(&m.indices).unwrap();
         let v = signed_volume(&m.positions, &m.indices);
         let exact = std::f64::consts::PI * 0.01 * 0.5 + 4.0 / 3.0 * std::f64::consts::PI * 0.001;
-        assert!(v > 0.0 && (v - exact).abs() / exact < 0.03, "volume {v} vs {exact}");
+        assert!(
+            v > 0.0 && (v - exact).abs() / exact < 0.03,
+            "volume {v} vs {exact}"
+        );
         // Poles at s = -r0 and s = L + r1.
         assert!(m.positions[0].abs_diff_eq(Vec3::new(0.9, 2.0, 3.0), 1e-6));
-        assert!(m.positions.last().unwrap().abs_diff_eq(Vec3::new(1.6, 2.0, 3.0), 1e-6));
+        assert!(m
+            .positions
+            .last()
+            .unwrap()
+            .abs_diff_eq(Vec3::new(1.6, 2.0, 3.0), 1e-6));
     }
 
     #[test]

@@ -115,17 +115,45 @@ impl BodyLayout {
         let head_y = m.head_joint_y_m();
         let chin_y = m.chin_y_m();
         set(&mut j, HumanBone::Hips, Vec3::new(0.0, hips_y, 0.0));
-        set(&mut j, HumanBone::Spine, Vec3::new(0.0, hips_y + 0.12 * t, 0.0));
-        set(&mut j, HumanBone::Chest, Vec3::new(0.0, hips_y + 0.40 * t, 0.0));
-        set(&mut j, HumanBone::UpperChest, Vec3::new(0.0, hips_y + 0.68 * t, 0.0));
+        set(
+            &mut j,
+            HumanBone::Spine,
+            Vec3::new(0.0, hips_y + 0.12 * t, 0.0),
+        );
+        set(
+            &mut j,
+            HumanBone::Chest,
+            Vec3::new(0.0, hips_y + 0.40 * t, 0.0),
+        );
+        set(
+            &mut j,
+            HumanBone::UpperChest,
+            Vec3::new(0.0, hips_y + 0.68 * t, 0.0),
+        );
         set(&mut j, HumanBone::Neck, Vec3::new(0.0, neck_y, 0.0));
         set(&mut j, HumanBone::Head, Vec3::new(0.0, head_y, 0.0));
-        let head_center = Vec3::new(0.0, m.height_m - 0.5 * m.head_height_m, 0.06 * m.head_depth_m);
+        let head_center = Vec3::new(
+            0.0,
+            m.height_m - 0.5 * m.head_height_m,
+            0.06 * m.head_depth_m,
+        );
         let eye_y = chin_y + 0.52 * m.head_height_m;
         let eye_z = head_center.z + 0.3 * m.head_depth_m;
-        set(&mut j, HumanBone::LeftEye, Vec3::new(0.2 * m.head_width_m, eye_y, eye_z));
-        set(&mut j, HumanBone::RightEye, Vec3::new(-0.2 * m.head_width_m, eye_y, eye_z));
-        set(&mut j, HumanBone::Jaw, Vec3::new(0.0, head_y, head_center.z + 0.1 * m.head_depth_m));
+        set(
+            &mut j,
+            HumanBone::LeftEye,
+            Vec3::new(0.2 * m.head_width_m, eye_y, eye_z),
+        );
+        set(
+            &mut j,
+            HumanBone::RightEye,
+            Vec3::new(-0.2 * m.head_width_m, eye_y, eye_z),
+        );
+        set(
+            &mut j,
+            HumanBone::Jaw,
+            Vec3::new(0.0, head_y, head_center.z + 0.1 * m.head_depth_m),
+        );
 
         let leg_top = m.leg_top_y_m();
         let shoulder_y = neck_y - 0.02 * m.height_m;
@@ -135,16 +163,44 @@ impl BodyLayout {
         for side in Side::BOTH {
             let sx = side.sign();
             let hx = 0.5 * m.hip_joint_spacing_m * sx;
-            set(&mut j, bone(side, HumanBone::LeftUpperLeg), Vec3::new(hx, leg_top, 0.0));
-            set(&mut j, bone(side, HumanBone::LeftLowerLeg), Vec3::new(hx, leg_top - m.upper_leg_length_m, 0.0));
-            set(&mut j, bone(side, HumanBone::LeftFoot), Vec3::new(hx, m.ankle_height_m, 0.0));
-            set(&mut j, bone(side, HumanBone::LeftToes), Vec3::new(hx, 0.3 * m.ankle_height_m, toes_z));
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftUpperLeg),
+                Vec3::new(hx, leg_top, 0.0),
+            );
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftLowerLeg),
+                Vec3::new(hx, leg_top - m.upper_leg_length_m, 0.0),
+            );
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftFoot),
+                Vec3::new(hx, m.ankle_height_m, 0.0),
+            );
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftToes),
+                Vec3::new(hx, 0.3 * m.ankle_height_m, toes_z),
+            );
 
             let ax = 0.5 * m.shoulder_width_m * sx;
-            set(&mut j, bone(side, HumanBone::LeftShoulder), Vec3::new(0.12 * m.shoulder_width_m * sx, shoulder_y, 0.0));
-            set(&mut j, bone(side, HumanBone::LeftUpperArm), Vec3::new(ax, shoulder_y, 0.0));
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftShoulder),
+                Vec3::new(0.12 * m.shoulder_width_m * sx, shoulder_y, 0.0),
+            );
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftUpperArm),
+                Vec3::new(ax, shoulder_y, 0.0),
+            );
             let elbow_x = ax + m.upper_arm_length_m * sx;
-            set(&mut j, bone(side, HumanBone::LeftLowerArm), Vec3::new(elbow_x, shoulder_y, 0.0));
+            set(
+                &mut j,
+                bone(side, HumanBone::LeftLowerArm),
+                Vec3::new(elbow_x, shoulder_y, 0.0),
+            );
             let wrist = Vec3::new(elbow_x + m.forearm_length_m * sx, shoulder_y, 0.0);
             set(&mut j, bone(side, HumanBone::LeftHand), wrist);
         }
@@ -152,7 +208,11 @@ impl BodyLayout {
         let mut digit_segments_m = [[0.0; 3]; 5];
         let mut tips_ms = [[Vec3::ZERO; 5]; 2];
         for d in Digit::ALL {
-            let fr = if d == Digit::Thumb { THUMB_SEGMENT_FRACTIONS } else { FINGER_SEGMENT_FRACTIONS };
+            let fr = if d == Digit::Thumb {
+                THUMB_SEGMENT_FRACTIONS
+            } else {
+                FINGER_SEGMENT_FRACTIONS
+            };
             for s in 0..3 {
                 digit_segments_m[d.index()][s] = fr[s] * m.finger_length_m[d.index()];
             }
@@ -162,11 +222,21 @@ impl BodyLayout {
             for d in Digit::ALL {
                 let base = match d {
                     Digit::Thumb => {
-                        wrist + Vec3::new(0.18 * m.palm_length_m * side.sign(), -0.22 * m.palm_thickness_m, 0.30 * m.palm_width_m)
+                        wrist
+                            + Vec3::new(
+                                0.18 * m.palm_length_m * side.sign(),
+                                -0.22 * m.palm_thickness_m,
+                                0.30 * m.palm_width_m,
+                            )
                     }
                     _ => {
                         let k = d.index() - 1;
-                        wrist + Vec3::new(KNUCKLE_X_FRAC[k] * m.palm_length_m * side.sign(), 0.0, KNUCKLE_Z_FRAC[k] * m.palm_width_m)
+                        wrist
+                            + Vec3::new(
+                                KNUCKLE_X_FRAC[k] * m.palm_length_m * side.sign(),
+                                0.0,
+                                KNUCKLE_Z_FRAC[k] * m.palm_width_m,
+                            )
                     }
                 };
                 let dir = digit_direction(side, d);
@@ -180,7 +250,12 @@ impl BodyLayout {
         }
 
         // Bone frames.
-        let mut frames = [BoneFrame { origin_ms: Vec3::ZERO, axis: Vec3::Y, reference: Vec3::Z, length_m: 0.0 }; HUMAN_BONE_COUNT];
+        let mut frames = [BoneFrame {
+            origin_ms: Vec3::ZERO,
+            axis: Vec3::Y,
+            reference: Vec3::Z,
+            length_m: 0.0,
+        }; HUMAN_BONE_COUNT];
         for b in HumanBone::ALL {
             let o = j[b.index()];
             let end = bone_end(b, &j, &tips_ms, m, toe_tip_z);
@@ -191,9 +266,23 @@ impl BodyLayout {
             };
             let reference = if axis.y.abs() > 0.7 { Vec3::Z } else { Vec3::Y };
             let reference = (reference - axis * axis.dot(reference)).normalize();
-            frames[b.index()] = BoneFrame { origin_ms: o, axis, reference, length_m };
+            frames[b.index()] = BoneFrame {
+                origin_ms: o,
+                axis,
+                reference,
+                length_m,
+            };
         }
-        BodyLayout { joints_ms: j, frames, tips_ms, digit_segments_m, shoulder_y_m: shoulder_y, toe_tip_z_m: toe_tip_z, heel_z_m: heel_z, head_center_ms: head_center }
+        BodyLayout {
+            joints_ms: j,
+            frames,
+            tips_ms,
+            digit_segments_m,
+            shoulder_y_m: shoulder_y,
+            toe_tip_z_m: toe_tip_z,
+            heel_z_m: heel_z,
+            head_center_ms: head_center,
+        }
     }
 
     /// Joint position of `b`, metres.
@@ -214,8 +303,14 @@ impl BodyLayout {
     /// The [`Skeleton`] (joint `i` = `HumanBone::ALL[i]`, identity rest
     /// rotations) and the humanoid hints mapping each bone to its joint.
     pub fn skeleton(&self) -> (Skeleton, Vec<(HumanBone, usize)>) {
-        let names = HumanBone::ALL.iter().map(|b| b.name().to_string()).collect();
-        let parents: Vec<Option<usize>> = HumanBone::ALL.iter().map(|b| b.parent().map(|p| p.index())).collect();
+        let names = HumanBone::ALL
+            .iter()
+            .map(|b| b.name().to_string())
+            .collect();
+        let parents: Vec<Option<usize>> = HumanBone::ALL
+            .iter()
+            .map(|b| b.parent().map(|p| p.index()))
+            .collect();
         let rest = HumanBone::ALL
             .iter()
             .map(|b| {
@@ -223,7 +318,8 @@ impl BodyLayout {
                 Transform::from_translation(self.joint(*b) - p)
             })
             .collect();
-        let skeleton = Skeleton::new(names, parents, rest).expect("the humanoid table is parents-first with unique names");
+        let skeleton = Skeleton::new(names, parents, rest)
+            .expect("the humanoid table is parents-first with unique names");
         let hints = HumanBone::ALL.iter().map(|b| (*b, b.index())).collect();
         (skeleton, hints)
     }
@@ -231,11 +327,21 @@ impl BodyLayout {
 
 /// Where a bone ends: its main child joint, or for leaf bones the tip of the
 /// segment they carry.
-fn bone_end(b: HumanBone, j: &[Vec3; HUMAN_BONE_COUNT], tips: &[[Vec3; 5]; 2], m: &Morphology, toe_tip_z: f32) -> Vec3 {
+fn bone_end(
+    b: HumanBone,
+    j: &[Vec3; HUMAN_BONE_COUNT],
+    tips: &[[Vec3; 5]; 2],
+    m: &Morphology,
+    toe_tip_z: f32,
+) -> Vec3 {
     use HumanBone as H;
     let at = |x: H| j[x.index()];
     if let Some((side, digit, seg)) = b.finger() {
-        return if seg < 2 { at(H::finger_bone(side, digit, seg + 1)) } else { tips[side_index(side)][digit.index()] };
+        return if seg < 2 {
+            at(H::finger_bone(side, digit, seg + 1))
+        } else {
+            tips[side_index(side)][digit.index()]
+        };
     }
     let side = b.side().unwrap_or(Side::Left);
     let l = |x: H| bone(side, x);
@@ -283,7 +389,9 @@ mod tests {
         let l = BodyLayout::new(&m);
         // Knee: ankle 0.08 + shin 0.44 = 0.52 m; hip joints 0.98 m, ±0.095 m.
         assert!((l.joint(HumanBone::LeftLowerLeg).y - 0.52).abs() < 1e-6);
-        assert!(l.joint(HumanBone::LeftUpperLeg).abs_diff_eq(Vec3::new(0.095, 0.98, 0.0), 1e-6));
+        assert!(l
+            .joint(HumanBone::LeftUpperLeg)
+            .abs_diff_eq(Vec3::new(0.095, 0.98, 0.0), 1e-6));
         // The character's left is +X (VRM 1.0 facing +Z).
         assert!(l.joint(HumanBone::LeftHand).x > 0.5 && l.joint(HumanBone::RightHand).x < -0.5);
         // Wrist x = 0.19 + 0.30 + 0.265 = 0.755 m.

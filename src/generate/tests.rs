@@ -34,7 +34,12 @@ fn every_preset_has_the_full_named_humanoid() {
             assert_eq!(a.skeleton.names[*j], bone.name());
         }
         for bone in HumanBone::ALL {
-            assert_eq!(a.skeleton.find(bone.name()), Some(bone.index()), "{} lacks {bone}", a.name);
+            assert_eq!(
+                a.skeleton.find(bone.name()),
+                Some(bone.index()),
+                "{} lacks {bone}",
+                a.name
+            );
         }
         assert_eq!(a.node_of_joint.len(), HUMAN_BONE_COUNT);
     }
@@ -48,9 +53,18 @@ fn heights_and_feet_on_the_floor() {
         let top = p.iter().map(|v| v.y).fold(f32::MIN, f32::max);
         let bottom = p.iter().map(|v| v.y).fold(f32::MAX, f32::min);
         // The head shell's top pole is placed at the crown, height_m.
-        assert!((top - m.height_m).abs() < 0.01, "{}: top {top} vs {}", b.avatar.name, m.height_m);
+        assert!(
+            (top - m.height_m).abs() < 0.01,
+            "{}: top {top} vs {}",
+            b.avatar.name,
+            m.height_m
+        );
         // Foot cross-sections are ellipses whose bottom touches y = 0.
-        assert!(bottom.abs() < 1e-3, "{}: lowest vertex at {bottom}", b.avatar.name);
+        assert!(
+            bottom.abs() < 1e-3,
+            "{}: lowest vertex at {bottom}",
+            b.avatar.name
+        );
     }
     let h: Vec<f32> = all().iter().map(|b| b.morphology.height_m).collect();
     assert_eq!(h, vec![1.88, 1.65, 1.15, 1.95, 1.72]);
@@ -66,18 +80,29 @@ fn skin_weights_are_normalised_and_valid() {
         for (j, w) in joints.iter().zip(w) {
             assert!(w.iter().all(|x| x.is_finite() && *x >= 0.0), "{w:?}");
             let sum: f32 = w.iter().sum();
-            assert!((sum - 1.0).abs() <= 1e-6, "{}: weights {w:?} sum {sum}", b.avatar.name);
+            assert!(
+                (sum - 1.0).abs() <= 1e-6,
+                "{}: weights {w:?} sum {sum}",
+                b.avatar.name
+            );
             for k in 0..4 {
                 assert!((j[k] as usize) < HUMAN_BONE_COUNT);
                 if w[k] > 0.0 {
                     let bone = HumanBone::ALL[j[k] as usize];
-                    assert!(!matches!(bone, HumanBone::LeftEye | HumanBone::RightEye | HumanBone::Jaw));
+                    assert!(!matches!(
+                        bone,
+                        HumanBone::LeftEye | HumanBone::RightEye | HumanBone::Jaw
+                    ));
                 }
             }
         }
         // Blending really happens: some vertices have two or more influences.
         let blended = w.iter().filter(|w| w[1] > 0.05).count();
-        assert!(blended > n / 10, "{}: only {blended} blended vertices", b.avatar.name);
+        assert!(
+            blended > n / 10,
+            "{}: only {blended} blended vertices",
+            b.avatar.name
+        );
     }
 }
 
@@ -88,7 +113,11 @@ fn every_vertex_has_a_region_and_every_region_is_used() {
         assert_eq!(m.regions.len(), m.positions.len());
         assert!(m.regions.iter().all(|r| Region::from_code(*r).is_some()));
         for r in Region::ALL {
-            assert!(m.regions.contains(&r.code()), "{}: no vertex labelled {r}", b.avatar.name);
+            assert!(
+                m.regions.contains(&r.code()),
+                "{}: no vertex labelled {r}",
+                b.avatar.name
+            );
         }
     }
 }
@@ -105,8 +134,13 @@ fn shells_are_closed_outward_and_partition_the_mesh() {
             next_v = s.vertices.end;
             next_t = s.triangles.end;
             let idx = &m.indices[3 * s.triangles.start..3 * s.triangles.end];
-            assert!(idx.iter().all(|i| s.vertices.contains(&(*i as usize))), "{} shares vertices", s.name);
-            check_closed_manifold(idx).unwrap_or_else(|e| panic!("{} {}: {e}", b.avatar.name, s.name));
+            assert!(
+                idx.iter().all(|i| s.vertices.contains(&(*i as usize))),
+                "{} shares vertices",
+                s.name
+            );
+            check_closed_manifold(idx)
+                .unwrap_or_else(|e| panic!("{} {}: {e}", b.avatar.name, s.name));
             let v = signed_volume(&m.positions, idx);
             assert!(v > 0.0, "{} {}: signed volume {v}", b.avatar.name, s.name);
         }
@@ -127,8 +161,12 @@ fn triangle_budget() {
 #[test]
 fn child_head_is_relatively_bigger() {
     let head_ratio = |b: &GeneratedBody| {
-        let p: Vec<f32> = (0..b.mesh().positions.len()).filter(|&i| b.vertex_bone[i] == HumanBone::Head).map(|i| b.mesh().positions[i].y).collect();
-        let h = p.iter().copied().fold(f32::MIN, f32::max) - p.iter().copied().fold(f32::MAX, f32::min);
+        let p: Vec<f32> = (0..b.mesh().positions.len())
+            .filter(|&i| b.vertex_bone[i] == HumanBone::Head)
+            .map(|i| b.mesh().positions[i].y)
+            .collect();
+        let h =
+            p.iter().copied().fold(f32::MIN, f32::max) - p.iter().copied().fold(f32::MAX, f32::min);
         h / b.morphology.height_m
     };
     let (child, man) = (head_ratio(&body("child")), head_ratio(&body("man")));
@@ -140,7 +178,10 @@ fn child_head_is_relatively_bigger() {
 #[test]
 fn ogre_belly_protrudes_by_belly_size() {
     let front = |b: &GeneratedBody| {
-        (0..b.mesh().positions.len()).filter(|&i| b.region(i) == Region::Belly).map(|i| b.mesh().positions[i].z).fold(f32::MIN, f32::max)
+        (0..b.mesh().positions.len())
+            .filter(|&i| b.region(i) == Region::Belly)
+            .map(|i| b.mesh().positions[i].z)
+            .fold(f32::MIN, f32::max)
     };
     let ogre_m = Morphology::preset("ogre").unwrap();
     let mut flat = ogre_m.clone();
@@ -154,7 +195,12 @@ fn ogre_belly_protrudes_by_belly_size() {
     assert!((bump - ogre_m.belly_size_m).abs() < 0.01, "bump {bump}");
     // And the ogre's belly sticks out further than the man's by at least the bump.
     let man = body("man");
-    assert!(front(&ogre) - front(&man) > ogre_m.belly_size_m, "{} vs {}", front(&ogre), front(&man));
+    assert!(
+        front(&ogre) - front(&man) > ogre_m.belly_size_m,
+        "{} vs {}",
+        front(&ogre),
+        front(&man)
+    );
 }
 
 #[test]
@@ -164,9 +210,16 @@ fn arm_span_is_about_height_for_man_and_woman() {
         let xs = b.mesh().positions.iter().map(|p| p.x);
         let span = xs.clone().fold(f32::MIN, f32::max) - xs.fold(f32::MAX, f32::min);
         let h = b.morphology.height_m;
-        assert!((span / h - 1.0).abs() < 0.1, "{name}: span {span} height {h}");
+        assert!(
+            (span / h - 1.0).abs() < 0.1,
+            "{name}: span {span} height {h}"
+        );
         // The mesh's span is the fingertip-to-fingertip span of the morphology.
-        assert!((span - b.morphology.arm_span_m()).abs() < 0.005, "{name}: {span} vs {}", b.morphology.arm_span_m());
+        assert!(
+            (span - b.morphology.arm_span_m()).abs() < 0.005,
+            "{name}: {span} vs {}",
+            b.morphology.arm_span_m()
+        );
     }
 }
 
@@ -178,7 +231,11 @@ fn tube_radii_match_the_segment_truth() {
             let axis = (t.end_ms - t.start_ms) / t.length_m;
             // Distal segments end in the tip's rounded cap (radius = distal radius).
             let is_tip = bone.finger().is_some_and(|f| f.2 == 2);
-            let u_max = if is_tip { (t.length_m - t.radius_distal_m) / t.length_m } else { 0.9 };
+            let u_max = if is_tip {
+                (t.length_m - t.radius_distal_m) / t.length_m
+            } else {
+                0.9
+            };
             // Vertices of this bone's own segment in the middle 80 % of its axis.
             let mut sum = 0.0;
             let mut n = 0;
@@ -201,7 +258,12 @@ fn tube_radii_match_the_segment_truth() {
             // Rings are inscribed polygons (≥ 10 sides: cos(π/10) = 0.951 at
             // edge midpoints, vertices exactly on the circle), the distal
             // finger tube is shortened by its cap: within 3 %.
-            assert!((mean / t.radius_m - 1.0).abs() < 0.03, "{} {bone}: mean radial {mean} vs truth {}", b.avatar.name, t.radius_m);
+            assert!(
+                (mean / t.radius_m - 1.0).abs() < 0.03,
+                "{} {bone}: mean radial {mean} vs truth {}",
+                b.avatar.name,
+                t.radius_m
+            );
         }
     }
 }
@@ -213,20 +275,36 @@ fn lips_are_on_the_front_of_the_face_at_mouth_height() {
         let lips = b.region_centroid(Region::Lips).unwrap();
         let chin = m.chin_y_m();
         let f = (lips.y - chin) / m.head_height_m;
-        assert!((0.13..0.30).contains(&f), "{}: lips at {f} of the head height", b.avatar.name);
+        assert!(
+            (0.13..0.30).contains(&f),
+            "{}: lips at {f} of the head height",
+            b.avatar.name
+        );
         assert!(lips.x.abs() < 1e-3);
-        assert!(lips.z > b.layout.head_center_ms.z + 0.3 * m.head_depth_m, "{}: lips z {}", b.avatar.name, lips.z);
+        assert!(
+            lips.z > b.layout.head_center_ms.z + 0.3 * m.head_depth_m,
+            "{}: lips z {}",
+            b.avatar.name,
+            lips.z
+        );
         // Fingertip pads lie beyond the distal joints.
         for side in Side::BOTH {
-            let tip = b.region_centroid(Region::finger_segment(side, Digit::Index, 2)).unwrap();
-            let dip = b.layout.joint(HumanBone::finger_bone(side, Digit::Index, 2));
+            let tip = b
+                .region_centroid(Region::finger_segment(side, Digit::Index, 2))
+                .unwrap();
+            let dip = b
+                .layout
+                .joint(HumanBone::finger_bone(side, Digit::Index, 2));
             assert!((tip.x - dip.x) * side.sign() > 0.0);
         }
         // Left is +X.
         assert!(b.region_centroid(Region::PalmL).unwrap().x > 0.0);
         assert!(b.region_centroid(Region::EarR).unwrap().x < 0.0);
         // Palms face down.
-        assert!(b.region_centroid(Region::PalmL).unwrap().y < b.region_centroid(Region::BackOfHandL).unwrap().y);
+        assert!(
+            b.region_centroid(Region::PalmL).unwrap().y
+                < b.region_centroid(Region::BackOfHandL).unwrap().y
+        );
     }
 }
 
@@ -238,7 +316,11 @@ fn region_relative_locations_on_the_upper_arm() {
     // fraction 0.5, radial = the truth radius at mid-length (its mean).
     let top = (t.start_ms + t.end_ms) * 0.5 + Vec3::Y * t.radius_m;
     let l = b.region_relative(HumanBone::LeftUpperArm, top);
-    assert!((l.fraction_along - 0.5).abs() < 1e-5 && l.angle_rad.abs() < 1e-5 && (l.radial_m - t.radius_m).abs() < 1e-5);
+    assert!(
+        (l.fraction_along - 0.5).abs() < 1e-5
+            && l.angle_rad.abs() < 1e-5
+            && (l.radial_m - t.radius_m).abs() < 1e-5
+    );
     // The front (+Z) of the left arm is at +90° (axis +X × reference +Y = +Z).
     let front = (t.start_ms + t.end_ms) * 0.5 + Vec3::Z * t.radius_m;
     let l = b.region_relative(HumanBone::LeftUpperArm, front);
@@ -258,14 +340,37 @@ fn left_and_right_are_mirror_images() {
     let b = body("woman");
     let m = b.mesh();
     for name in ["upper_arm", "palm", "thumb", "index", "foot"] {
-        let l = b.shells.iter().find(|s| s.name == format!("{name}_l")).unwrap();
-        let r = b.shells.iter().find(|s| s.name == format!("{name}_r")).unwrap();
+        let l = b
+            .shells
+            .iter()
+            .find(|s| s.name == format!("{name}_l"))
+            .unwrap();
+        let r = b
+            .shells
+            .iter()
+            .find(|s| s.name == format!("{name}_r"))
+            .unwrap();
         for i in l.vertices.clone() {
             let mirrored = m.positions[i] * Vec3::new(-1.0, 1.0, 1.0);
-            let j = r.vertices.clone().min_by(|&a, &c| m.positions[a].distance(mirrored).total_cmp(&m.positions[c].distance(mirrored))).unwrap();
-            assert!(m.positions[j].distance(mirrored) < 1e-5, "{name}: no mirror for vertex {i}");
+            let j = r
+                .vertices
+                .clone()
+                .min_by(|&a, &c| {
+                    m.positions[a]
+                        .distance(mirrored)
+                        .total_cmp(&m.positions[c].distance(mirrored))
+                })
+                .unwrap();
+            assert!(
+                m.positions[j].distance(mirrored) < 1e-5,
+                "{name}: no mirror for vertex {i}"
+            );
             let ri = Region::from_code(m.regions[i]).unwrap();
-            assert_eq!(Region::sided(ri, Side::Right), Region::from_code(m.regions[j]).unwrap(), "{name} vertex {i}");
+            assert_eq!(
+                Region::sided(ri, Side::Right),
+                Region::from_code(m.regions[j]).unwrap(),
+                "{name} vertex {i}"
+            );
         }
     }
 }
@@ -277,11 +382,21 @@ fn generation_is_bit_deterministic() {
         let (a, b) = (build_avatar(&m, name), build_avatar(&m, name));
         let bits = |a: &Avatar| {
             let mesh = &a.meshes[0];
-            let mut v: Vec<u32> = mesh.positions.iter().chain(&mesh.normals).flat_map(|p| p.to_array().map(f32::to_bits)).collect();
+            let mut v: Vec<u32> = mesh
+                .positions
+                .iter()
+                .chain(&mesh.normals)
+                .flat_map(|p| p.to_array().map(f32::to_bits))
+                .collect();
             if let MeshBinding::Skinned { weights, .. } = &mesh.binding {
                 v.extend(weights.iter().flat_map(|w| w.map(f32::to_bits)));
             }
-            v.extend(a.skeleton.rest_local.iter().flat_map(|t| t.translation.to_array().map(f32::to_bits)));
+            v.extend(
+                a.skeleton
+                    .rest_local
+                    .iter()
+                    .flat_map(|t| t.translation.to_array().map(f32::to_bits)),
+            );
             v
         };
         assert_eq!(bits(&a), bits(&b));
@@ -326,10 +441,19 @@ fn skinning_a_bent_elbow_moves_the_forearm_rigidly() {
             .sum();
         if weights[i][0] == 1.0 {
             let j = joints[i][0] as usize;
-            let expected = if s.is_ancestor(elbow_j, j) { moved += 1; elbow + r * (*v - elbow) } else { kept += 1; *v };
-            assert!(skinned.abs_diff_eq(expected, 1e-4), "vertex {i} ({}): {skinned} vs {expected}", b.region(i));
+            let expected = if s.is_ancestor(elbow_j, j) {
+                moved += 1;
+                elbow + r * (*v - elbow)
+            } else {
+                kept += 1;
+                *v
+            };
+            assert!(
+                skinned.abs_diff_eq(expected, 1e-4),
+                "vertex {i} ({}): {skinned} vs {expected}",
+                b.region(i)
+            );
         }
     }
     assert!(moved > 300 && kept > 1000, "moved {moved} kept {kept}");
 }
-

@@ -53,7 +53,12 @@ impl Default for FingerLimits {
     /// MCP −20°…90° flexion, ±20° abduction, PIP 0…100°, DIP 0…80°.
     fn default() -> Self {
         let d = f32::to_radians;
-        Self { mcp_flex: (d(-20.0), d(90.0)), mcp_abd: (d(-20.0), d(20.0)), pip_flex: (d(0.0), d(100.0)), dip_flex: (d(0.0), d(80.0)) }
+        Self {
+            mcp_flex: (d(-20.0), d(90.0)),
+            mcp_abd: (d(-20.0), d(20.0)),
+            pip_flex: (d(0.0), d(100.0)),
+            dip_flex: (d(0.0), d(80.0)),
+        }
     }
 }
 
@@ -62,7 +67,12 @@ impl FingerLimits {
     /// ±40° abduction, MCP 0…60°, IP −10°…80°.
     pub fn thumb() -> Self {
         let d = f32::to_radians;
-        Self { mcp_flex: (d(-20.0), d(50.0)), mcp_abd: (d(-40.0), d(40.0)), pip_flex: (d(0.0), d(60.0)), dip_flex: (d(-10.0), d(80.0)) }
+        Self {
+            mcp_flex: (d(-20.0), d(50.0)),
+            mcp_abd: (d(-40.0), d(40.0)),
+            pip_flex: (d(0.0), d(60.0)),
+            dip_flex: (d(-10.0), d(80.0)),
+        }
     }
 }
 
@@ -122,7 +132,11 @@ impl FingerSolution {
     pub fn pose_local_rotations(&self, rest_local: [Quat; 3]) -> [Quat; 3] {
         let [r0, r1, r2] = rest_local;
         let [d0, d1, d2] = self.local_rotations_bs;
-        [(r0 * d0).normalize(), (d1 * r1).normalize(), (r1.inverse() * d2 * r1 * r2).normalize()]
+        [
+            (r0 * d0).normalize(),
+            (d1 * r1).normalize(),
+            (r1.inverse() * d2 * r1 * r2).normalize(),
+        ]
     }
 }
 
@@ -139,7 +153,11 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
     let a = chain.flexion_axis_bs;
     let n = a.cross(chain.rest_direction_bs);
     let mcp = Quat::from_axis_angle(n, g.mcp_abd) * Quat::from_axis_angle(a, g.mcp_flex);
-    [mcp, Quat::from_axis_angle(a, g.pip_flex), Quat::from_axis_angle(a, g.dip_flex)]
+    [
+        mcp,
+        Quat::from_axis_angle(a, g.pip_flex),
+        Quat::from_axis_angle(a, g.dip_flex),
+    ]
 }
 
 /// Solves the finger IK for `target_ws` (see the module docs).
@@ -155,8 +173,16 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
 /// Cost: a reachable target takes one 40-step bisection and one
 /// realignment; an unreachable one adds about 60 realignments (the PIP
 /// search), each a dozen small forward-kinematics evaluations.
-pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &FingerLimits, target_ws: Vec3) -> FingerSolution {
-    debug_assert!(chain.flexion_axis_bs.dot(chain.rest_direction_bs).abs() < 1e-3, "axis ⟂ rest direction");
+pub fn solve_finger(
+    world_from_base: &Affine3A,
+    chain: &FingerChain,
+    limits: &FingerLimits,
+    target_ws: Vec3,
+) -> FingerSolution {
+    debug_assert!(
+        chain.flexion_axis_bs.dot(chain.rest_direction_bs).abs() < 1e-3,
+        "axis ⟂ rest direction"
+    );
     let clamp = |x: f32, (lo, hi): (f32, f32)| x.clamp(lo, hi.max(lo));
     let k = chain.dip_per_pip;
     let [l0, l1, l2] = chain.segment_lengths_m;
@@ -183,7 +209,9 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
     // Near full reach D'(0) = 0, so a rounding error δ in the distance would
     // show as a spurious flexion √(2δ/c); targets within the rounding of the
     // base-frame transform of full reach count as at full reach.
-    let tol = 4.0 * f32::EPSILON * (target_ws.length() + Vec3::from(world_from_base.translation).length() + l0 + l1 + l2);
+    let tol = 4.0
+        * f32::EPSILON
+        * (target_ws.length() + Vec3::from(world_from_base.translation).length() + l0 + l1 + l2);
     let pip = if d_target >= dist(lo) - tol {
         lo
     } else if d_target <= dist(hi) {
@@ -217,17 +245,31 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
             let beta1 = tn.atan2(horiz);
             let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
             let beta2 = tn.atan2(-horiz);
-            let psi2 = if yaw_defined { wrap(psi1 + std::f32::consts::PI) } else { 0.0 };
+            let psi2 = if yaw_defined {
+                wrap(psi1 + std::f32::consts::PI)
+            } else {
+                0.0
+            };
             [(beta1 - beta0, psi1), (beta2 - beta0, psi2)]
         } else {
             [(0.0, 0.0); 2]
         };
         // Starts in the limits, so a NaN cost (non-finite input) still
         // yields limit-respecting angles.
-        let start = FingerAngles { mcp_flex: clamp(0.0, limits.mcp_flex), mcp_abd: clamp(0.0, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
+        let start = FingerAngles {
+            mcp_flex: clamp(0.0, limits.mcp_flex),
+            mcp_abd: clamp(0.0, limits.mcp_abd),
+            pip_flex: pip,
+            dip_flex: dip,
+        };
         let mut best = (start, f32::INFINITY);
         let mut consider = |phi: f32, psi: f32| {
-            let angles = FingerAngles { mcp_flex: clamp(phi, limits.mcp_flex), mcp_abd: clamp(psi, limits.mcp_abd), pip_flex: pip, dip_flex: dip };
+            let angles = FingerAngles {
+                mcp_flex: clamp(phi, limits.mcp_flex),
+                mcp_abd: clamp(psi, limits.mcp_abd),
+                pip_flex: pip,
+                dip_flex: dip,
+            };
             let err = finger_tip_bs(chain, &angles).distance_squared(t);
             if err < best.1 {
                 best = (angles, err);
@@ -277,7 +319,10 @@ pub fn solve_finger(world_from_base: &Affine3A, chain: &FingerChain, limits: &Fi
                 (k_best, e_best) = (k, e);
             }
         }
-        let (mut x0, mut x1) = (lo + step * k_best.saturating_sub(1) as f32, (lo + step * (k_best + 1) as f32).min(hi));
+        let (mut x0, mut x1) = (
+            lo + step * k_best.saturating_sub(1) as f32,
+            (lo + step * (k_best + 1) as f32).min(hi),
+        );
         let g = 0.618_034_f32;
         let (mut m0, mut m1) = (x1 - g * (x1 - x0), x0 + g * (x1 - x0));
         let (mut e0, mut e1) = (realign(m0).1, realign(m1).1);
@@ -342,7 +387,12 @@ mod tests {
     fn index_chain() -> FingerChain {
         // An index finger pointing +X, flexing about −Z, so that
         // n = a × r = (−Z) × X = −Y: the palm faces down (−Y).
-        FingerChain { segment_lengths_m: [0.045, 0.025, 0.02], flexion_axis_bs: -Vec3::Z, rest_direction_bs: Vec3::X, dip_per_pip: DIP_PER_PIP }
+        FingerChain {
+            segment_lengths_m: [0.045, 0.025, 0.02],
+            flexion_axis_bs: -Vec3::Z,
+            rest_direction_bs: Vec3::X,
+            dip_per_pip: DIP_PER_PIP,
+        }
     }
 
     fn base(r: &mut Rng) -> Affine3A {
@@ -375,7 +425,13 @@ mod tests {
             let s = solve_finger(&w, &c, &FingerLimits::default(), t);
             assert!(s.reached, "{}", s.residual_m);
             let g = s.angles;
-            assert!(g.mcp_flex.abs() < 1e-4 && g.mcp_abd.abs() < 1e-4 && g.pip_flex.abs() < 1e-6 && g.dip_flex.abs() < 1e-6, "{g:?}");
+            assert!(
+                g.mcp_flex.abs() < 1e-4
+                    && g.mcp_abd.abs() < 1e-4
+                    && g.pip_flex.abs() < 1e-6
+                    && g.dip_flex.abs() < 1e-6,
+                "{g:?}"
+            );
         }
     }
 
@@ -389,10 +445,21 @@ mod tests {
                 let t = w.transform_point3(r.vec3(0.15));
                 let s = solve_finger(&w, &c, &limits, t);
                 let g = s.angles;
-                assert!(within(g.mcp_flex, limits.mcp_flex) && within(g.mcp_abd, limits.mcp_abd), "{g:?}");
-                assert!(within(g.pip_flex, limits.pip_flex) && within(g.dip_flex, limits.dip_flex), "{g:?}");
+                assert!(
+                    within(g.mcp_flex, limits.mcp_flex) && within(g.mcp_abd, limits.mcp_abd),
+                    "{g:?}"
+                );
+                assert!(
+                    within(g.pip_flex, limits.pip_flex) && within(g.dip_flex, limits.dip_flex),
+                    "{g:?}"
+                );
                 // Coupling holds exactly (clamped ⅔ rule).
-                assert!((g.dip_flex - (c.dip_per_pip * g.pip_flex).clamp(limits.dip_flex.0, limits.dip_flex.1)).abs() < 1e-6);
+                assert!(
+                    (g.dip_flex
+                        - (c.dip_per_pip * g.pip_flex).clamp(limits.dip_flex.0, limits.dip_flex.1))
+                    .abs()
+                        < 1e-6
+                );
                 assert!(s.tip_ws.is_finite() && s.residual_m.is_finite());
             }
         }
@@ -411,7 +478,12 @@ mod tests {
                 let g = sample_angles(&mut r, &c, &limits);
                 let t = w.transform_point3(finger_tip_bs(&c, &g));
                 let s = solve_finger(&w, &c, &limits, t);
-                assert!(s.residual_m < 1e-4, "{} {g:?} → {:?}", s.residual_m, s.angles);
+                assert!(
+                    s.residual_m < 1e-4,
+                    "{} {g:?} → {:?}",
+                    s.residual_m,
+                    s.angles
+                );
                 assert!(s.reached);
             }
         }
@@ -425,7 +497,12 @@ mod tests {
         let [l0, l1, l2] = c.segment_lengths_m;
         for _ in 0..200 {
             let w = base(&mut r);
-            let s = solve_finger(&w, &c, &FingerLimits::default(), w.transform_point3(r.vec3(0.1)));
+            let s = solve_finger(
+                &w,
+                &c,
+                &FingerLimits::default(),
+                w.transform_point3(r.vec3(0.1)),
+            );
             let [d0, d1, d2] = s.local_rotations_bs;
             let x = c.rest_direction_bs;
             let tip = d0 * (x * l0) + (d0 * d1) * (x * l1) + (d0 * d1 * d2) * (x * l2);
@@ -441,19 +518,29 @@ mod tests {
         let w = Affine3A::IDENTITY;
         let s = solve_finger(&w, &c, &FingerLimits::default(), Vec3::new(0.0, -0.09, 0.0));
         assert!(s.reached);
-        assert!((s.angles.mcp_flex - std::f32::consts::FRAC_PI_2).abs() < 1e-4 && s.angles.pip_flex.abs() < 1e-6);
+        assert!(
+            (s.angles.mcp_flex - std::f32::consts::FRAC_PI_2).abs() < 1e-4
+                && s.angles.pip_flex.abs() < 1e-6
+        );
     }
 
     #[test]
     fn degenerate_targets_are_finite() {
         let c = index_chain();
         let w = Affine3A::from_translation(Vec3::new(0.2, 1.0, 0.0));
-        for t in [Vec3::new(0.2, 1.0, 0.0), Vec3::new(0.2, 0.95, 0.0), Vec3::new(50.0, 1.0, 0.0)] {
+        for t in [
+            Vec3::new(0.2, 1.0, 0.0),
+            Vec3::new(0.2, 0.95, 0.0),
+            Vec3::new(50.0, 1.0, 0.0),
+        ] {
             let s = solve_finger(&w, &c, &FingerLimits::default(), t);
             assert!(s.tip_ws.is_finite() && s.local_rotations_bs.iter().all(|q| q.is_finite()));
         }
         // Zero-length segments.
-        let z = FingerChain { segment_lengths_m: [0.0; 3], ..c };
+        let z = FingerChain {
+            segment_lengths_m: [0.0; 3],
+            ..c
+        };
         let s = solve_finger(&w, &z, &FingerLimits::default(), Vec3::ONE);
         assert!(s.tip_ws.is_finite());
     }
@@ -467,11 +554,20 @@ mod tests {
         for _ in 0..50 {
             let parent = r.quat();
             let rest = [r.quat(), r.quat(), r.quat()];
-            let s = solve_finger(&Affine3A::IDENTITY, &c, &FingerLimits::default(), r.vec3(0.08));
+            let s = solve_finger(
+                &Affine3A::IDENTITY,
+                &c,
+                &FingerLimits::default(),
+                r.vec3(0.08),
+            );
             let local = s.pose_local_rotations(rest);
             let b = parent * rest[0];
             let world_rest = [b, b * rest[1], b * rest[1] * rest[2]];
-            let world_new = [parent * local[0], parent * local[0] * local[1], parent * local[0] * local[1] * local[2]];
+            let world_new = [
+                parent * local[0],
+                parent * local[0] * local[1],
+                parent * local[0] * local[1] * local[2],
+            ];
             let [d0, d1, d2] = s.local_rotations_bs;
             let cum = [d0, d0 * d1, d0 * d1 * d2];
             for j in 0..3 {
@@ -511,9 +607,23 @@ mod tests {
                 // The MCP part is optimal for each PIP angle, and the PIP
                 // search is fine, so no sample may beat the solver by more
                 // than the PIP search resolution.
-                assert!(s.residual_m <= best + 1e-4, "solver {} vs sample {best}", s.residual_m);
+                assert!(
+                    s.residual_m <= best + 1e-4,
+                    "solver {} vs sample {best}",
+                    s.residual_m
+                );
             }
-            let dist = |pip: f32| finger_tip_bs(&c, &FingerAngles { pip_flex: pip, dip_flex: c.dip_per_pip * pip, ..Default::default() }).length();
+            let dist = |pip: f32| {
+                finger_tip_bs(
+                    &c,
+                    &FingerAngles {
+                        pip_flex: pip,
+                        dip_flex: c.dip_per_pip * pip,
+                        ..Default::default()
+                    },
+                )
+                .length()
+            };
             let lower = (t.length() - t.length().clamp(dist(l.pip_flex.1), dist(0.0))).abs();
             assert!(s.residual_m >= lower - 1e-6);
         }

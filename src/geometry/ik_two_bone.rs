@@ -108,7 +108,13 @@ pub struct TwoBoneChain {
 /// aims the upper bone. Accuracy for reachable targets: the end lands within
 /// a few f32 ulps of the reach (≈1e-6 m at arm scale).
 pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBoneSolution {
-    let TwoBoneInput { root_ws: a, mid_ws: b, end_ws: c, target_ws: t, pole_ws: p } = *input;
+    let TwoBoneInput {
+        root_ws: a,
+        mid_ws: b,
+        end_ws: c,
+        target_ws: t,
+        pole_ws: p,
+    } = *input;
     let (upper, lower) = (b - a, c - b);
     let (l1, l2) = (upper.length(), lower.length());
     let reach = l1 + l2;
@@ -116,7 +122,10 @@ pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBone
     // Direction towards the target, with fallbacks for a target at the root.
     let to_target = t - a;
     let d = to_target.length();
-    let u = try_unit(to_target).or_else(|| try_unit(c - a)).or_else(|| try_unit(upper)).unwrap_or(Vec3::Y);
+    let u = try_unit(to_target)
+        .or_else(|| try_unit(c - a))
+        .or_else(|| try_unit(upper))
+        .unwrap_or(Vec3::Y);
 
     // Effective distance: soft limit, then clamp into the reachable shell.
     let mut d_eff = d;
@@ -132,7 +141,9 @@ pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBone
 
     // Bend direction ⟂ u, towards the pole.
     let perp = |w: Vec3| try_unit(w - u * w.dot(u));
-    let v = perp(p - a).or_else(|| perp(upper)).unwrap_or_else(|| u.any_orthonormal_vector());
+    let v = perp(p - a)
+        .or_else(|| perp(upper))
+        .unwrap_or_else(|| u.any_orthonormal_vector());
 
     // New positions.
     let cos_alpha = if l1 > EPS_M && d_eff > EPS_M {
@@ -151,15 +162,25 @@ pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBone
     // A nearly straight chain's cross product is rounding noise (not ⟂ the
     // upper bone): below 1e-4 of l1·l2 (≈ 0.006°) treat the chain as straight.
     let bend = upper.cross(lower);
-    let n_old = if bend.length() > 1e-4 * l1 * l2 { try_unit(bend) } else { None };
+    let n_old = if bend.length() > 1e-4 * l1 * l2 {
+        try_unit(bend)
+    } else {
+        None
+    };
     let root_delta = match (try_unit(upper), n_old) {
-        (Some(e1), Some(n_old)) if l2 > EPS_M => rotation_from_frames(e1, n_old, upper_dir_new, v.cross(u).normalize()),
+        (Some(e1), Some(n_old)) if l2 > EPS_M => {
+            rotation_from_frames(e1, n_old, upper_dir_new, v.cross(u).normalize())
+        }
         (Some(e1), _) => rotation_between(e1, upper_dir_new),
         // No upper bone: the root aims the lower bone directly.
         (None, _) => rotation_between(c - a, end_new - a),
     };
     let lower_rotated = root_delta * lower;
-    let mid_delta = if l1 > EPS_M { rotation_between(lower_rotated, end_new - mid_new) } else { Quat::IDENTITY };
+    let mid_delta = if l1 > EPS_M {
+        rotation_between(lower_rotated, end_new - mid_new)
+    } else {
+        Quat::IDENTITY
+    };
 
     // Report the end actually produced by the rotations (not the ideal one).
     let end_ws = a + root_delta * upper + mid_delta * lower_rotated;
@@ -193,7 +214,10 @@ pub fn apply_two_bone(
     solution: &TwoBoneSolution,
     pose: &mut Pose,
 ) {
-    debug_assert!(skeleton.is_ancestor(chain.root, chain.mid) && chain.root != chain.mid, "mid must descend from root");
+    debug_assert!(
+        skeleton.is_ancestor(chain.root, chain.mid) && chain.root != chain.mid,
+        "mid must descend from root"
+    );
     let rot = |j: usize| world_from_joint[j].to_scale_rotation_translation().1;
     let parent_rot = |j: usize| skeleton.parents[j].map_or(Quat::IDENTITY, rot);
     let rd = solution.root_delta_ws;
@@ -203,7 +227,8 @@ pub fn apply_two_bone(
     // Mid: its parent is root or a descendant of root, so the parent's new
     // world rotation is rd · parent; local' = (rd·P)⁻¹ · md · rd · world(mid).
     let mid_parent_new = rd * parent_rot(chain.mid);
-    pose.local_rotations[chain.mid] = (mid_parent_new.inverse() * solution.mid_delta_ws * rd * rot(chain.mid)).normalize();
+    pose.local_rotations[chain.mid] =
+        (mid_parent_new.inverse() * solution.mid_delta_ws * rd * rot(chain.mid)).normalize();
 }
 
 #[cfg(test)]
@@ -213,7 +238,13 @@ mod tests {
     use crate::skeleton::Transform;
 
     fn input(a: Vec3, b: Vec3, c: Vec3, t: Vec3, p: Vec3) -> TwoBoneInput {
-        TwoBoneInput { root_ws: a, mid_ws: b, end_ws: c, target_ws: t, pole_ws: p }
+        TwoBoneInput {
+            root_ws: a,
+            mid_ws: b,
+            end_ws: c,
+            target_ws: t,
+            pole_ws: p,
+        }
     }
 
     /// Applies the deltas to the bone vectors directly (independent of the
@@ -228,12 +259,22 @@ mod tests {
     fn right_angle_elbow_at_sqrt2() {
         // l1 = l2 = 1 and |target| = √2: 1² + 1² = (√2)², so by Pythagoras
         // the angle at the elbow is 90°.
-        let i = input(Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, -1.0, 0.0));
+        let i = input(
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::X * 2.0,
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+        );
         let s = solve_two_bone(&i, &TwoBoneOptions::default());
         let (mid, end) = rebuild(&i, &s);
         assert!(s.reached && end.distance(i.target_ws) < 1e-6);
         let angle = (mid - i.root_ws).angle_between(end - mid);
-        assert!((angle.to_degrees() - 90.0).abs() < 1e-3, "{}", angle.to_degrees());
+        assert!(
+            (angle.to_degrees() - 90.0).abs() < 1e-3,
+            "{}",
+            angle.to_degrees()
+        );
         // The pole (1, -1, 0) puts the elbow at (1, 0, 0): the only point at
         // distance 1 from both the root and the target on the pole side.
         assert!(mid.abs_diff_eq(Vec3::X, 1e-6));
@@ -259,7 +300,9 @@ mod tests {
             assert!(end.distance(t) < 1e-5, "residual {}", end.distance(t));
             assert!(s.reached);
             // Bone lengths preserved (rotations only).
-            assert!(((mid - a).length() - l1).abs() < 1e-5 && ((end - mid).length() - l2).abs() < 1e-5);
+            assert!(
+                ((mid - a).length() - l1).abs() < 1e-5 && ((end - mid).length() - l2).abs() < 1e-5
+            );
             // Pole side: the elbow's offset from the root–target line points
             // the same way as the pole's offset (non-negative dot product).
             let off = |x: Vec3| (x - a) - dir * (x - a).dot(dir);
@@ -279,7 +322,13 @@ mod tests {
     fn unreachable_is_fully_extended_towards_target() {
         // Beyond l1 + l2 the closest pose is the straight chain along
         // root→target: end at root + (l1 + l2)·u.
-        let i = input(Vec3::ZERO, Vec3::Y, Vec3::new(0.0, 1.0, 0.5), Vec3::new(3.0, 0.0, 4.0), Vec3::Y);
+        let i = input(
+            Vec3::ZERO,
+            Vec3::Y,
+            Vec3::new(0.0, 1.0, 0.5),
+            Vec3::new(3.0, 0.0, 4.0),
+            Vec3::Y,
+        );
         let s = solve_two_bone(&i, &TwoBoneOptions::default());
         let (mid, end) = rebuild(&i, &s);
         let u = Vec3::new(0.6, 0.0, 0.8);
@@ -292,7 +341,13 @@ mod tests {
     fn too_close_is_folded() {
         // l1 = 1, l2 = 0.4, target at 0.1 < |l1 − l2| = 0.6: folded, end at
         // root + 0.6·u, mid at root + 1·u.
-        let i = input(Vec3::ZERO, Vec3::X, Vec3::new(1.0, 0.4, 0.0), Vec3::new(0.0, 0.0, 0.1), Vec3::Y);
+        let i = input(
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(1.0, 0.4, 0.0),
+            Vec3::new(0.0, 0.0, 0.1),
+            Vec3::Y,
+        );
         let s = solve_two_bone(&i, &TwoBoneOptions::default());
         let (mid, end) = rebuild(&i, &s);
         assert!(!s.reached);
@@ -320,8 +375,14 @@ mod tests {
         ];
         for i in cases {
             let s = solve_two_bone(&i, &TwoBoneOptions::default());
-            assert!(s.root_delta_ws.is_finite() && s.mid_delta_ws.is_finite(), "{i:?}");
-            assert!(s.mid_ws.is_finite() && s.end_ws.is_finite() && s.residual_m.is_finite(), "{i:?}");
+            assert!(
+                s.root_delta_ws.is_finite() && s.mid_delta_ws.is_finite(),
+                "{i:?}"
+            );
+            assert!(
+                s.mid_ws.is_finite() && s.end_ws.is_finite() && s.residual_m.is_finite(),
+                "{i:?}"
+            );
         }
         // Zero-length upper bone: the lower bone (length 1) aims at the target.
         let s = solve_two_bone(&cases[3], &TwoBoneOptions::default());
@@ -339,11 +400,21 @@ mod tests {
         // s = 0.9, L = 2: at d = 1.8 nothing changes; at d = 2 the effective
         // distance is 1.8 + 0.2(1 − e⁻¹) ≈ 1.92642; it never exceeds 2.
         let o = TwoBoneOptions { soft_start: 0.9 };
-        let base = |d: f32| input(Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Z * d, Vec3::Y);
+        let base = |d: f32| {
+            input(
+                Vec3::ZERO,
+                Vec3::X,
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::Z * d,
+                Vec3::Y,
+            )
+        };
         let s = solve_two_bone(&base(1.8), &o);
         assert!(s.reached);
         let s = solve_two_bone(&base(2.0), &o);
-        assert!((s.end_ws.length() - (1.8 + 0.2 * (1.0 - (-1.0f32).exp()))).abs() < 1e-5 && !s.reached);
+        assert!(
+            (s.end_ws.length() - (1.8 + 0.2 * (1.0 - (-1.0f32).exp()))).abs() < 1e-5 && !s.reached
+        );
         let s = solve_two_bone(&base(50.0), &o);
         assert!(s.end_ws.length() <= 2.0 + 1e-6);
     }
@@ -353,15 +424,32 @@ mod tests {
         // root → (twist) → mid → end with rotated rest frames and a parent:
         // after apply + FK the end joint sits on the target.
         let rest = vec![
-            Transform::from_rotation_translation(Quat::from_rotation_y(0.4), Vec3::new(0.1, 1.4, 0.0)),
-            Transform::from_rotation_translation(Quat::from_rotation_z(-1.2), Vec3::new(0.2, 0.0, 0.0)),
-            Transform::from_rotation_translation(Quat::from_rotation_x(0.3), Vec3::new(0.0, 0.15, 0.0)),
-            Transform::from_rotation_translation(Quat::from_rotation_z(0.5), Vec3::new(0.0, 0.15, 0.0)),
+            Transform::from_rotation_translation(
+                Quat::from_rotation_y(0.4),
+                Vec3::new(0.1, 1.4, 0.0),
+            ),
+            Transform::from_rotation_translation(
+                Quat::from_rotation_z(-1.2),
+                Vec3::new(0.2, 0.0, 0.0),
+            ),
+            Transform::from_rotation_translation(
+                Quat::from_rotation_x(0.3),
+                Vec3::new(0.0, 0.15, 0.0),
+            ),
+            Transform::from_rotation_translation(
+                Quat::from_rotation_z(0.5),
+                Vec3::new(0.0, 0.15, 0.0),
+            ),
             Transform::from_translation(Vec3::new(0.0, 0.28, 0.0)),
         ];
         let names = (0..5).map(|i| format!("j{i}")).collect();
-        let sk = Skeleton::new(names, vec![None, Some(0), Some(1), Some(2), Some(3)], rest).unwrap();
-        let chain = TwoBoneChain { root: 1, mid: 3, end: 4 };
+        let sk =
+            Skeleton::new(names, vec![None, Some(0), Some(1), Some(2), Some(3)], rest).unwrap();
+        let chain = TwoBoneChain {
+            root: 1,
+            mid: 3,
+            end: 4,
+        };
         let mut r = Rng(22);
         for _ in 0..200 {
             let mut pose = Pose::rest(&sk);
@@ -379,7 +467,11 @@ mod tests {
             apply_two_bone(&sk, &w, chain, &s, &mut pose);
             let mut w2 = vec![Affine3A::IDENTITY; 5];
             sk.world_transforms(&pose, &mut w2);
-            assert!(pos(&w2, 4).distance(t) < 1e-4, "{}", pos(&w2, 4).distance(t));
+            assert!(
+                pos(&w2, 4).distance(t) < 1e-4,
+                "{}",
+                pos(&w2, 4).distance(t)
+            );
             assert!(pos(&w2, 3).distance(s.mid_ws) < 1e-4);
         }
     }
@@ -391,14 +483,34 @@ mod tests {
         // conjugate by R (q → R q R⁻¹).
         let mut r = Rng(23);
         for _ in 0..300 {
-            let i = input(r.vec3(1.0), r.vec3(1.0), r.vec3(1.0), r.vec3(1.5), r.vec3(1.5));
+            let i = input(
+                r.vec3(1.0),
+                r.vec3(1.0),
+                r.vec3(1.0),
+                r.vec3(1.5),
+                r.vec3(1.5),
+            );
             let (rot, o, k) = (r.quat(), r.vec3(3.0), r.range(0.2, 3.0));
             let m = |x: Vec3| rot * x * k + o;
-            let j = input(m(i.root_ws), m(i.mid_ws), m(i.end_ws), m(i.target_ws), m(i.pole_ws));
-            let (s, t) = (solve_two_bone(&i, &TwoBoneOptions::default()), solve_two_bone(&j, &TwoBoneOptions::default()));
+            let j = input(
+                m(i.root_ws),
+                m(i.mid_ws),
+                m(i.end_ws),
+                m(i.target_ws),
+                m(i.pole_ws),
+            );
+            let (s, t) = (
+                solve_two_bone(&i, &TwoBoneOptions::default()),
+                solve_two_bone(&j, &TwoBoneOptions::default()),
+            );
             let tol = 1e-3 * (1.0 + k + o.length());
             assert!(m(s.end_ws).distance(t.end_ws) < tol && m(s.mid_ws).distance(t.mid_ws) < tol);
-            assert!((rot * s.root_delta_ws * rot.inverse()).dot(t.root_delta_ws).abs() > 1.0 - 1e-4);
+            assert!(
+                (rot * s.root_delta_ws * rot.inverse())
+                    .dot(t.root_delta_ws)
+                    .abs()
+                    > 1.0 - 1e-4
+            );
             assert_eq!(s.reached, t.reached);
         }
     }

@@ -22,9 +22,14 @@ pub mod winding;
 #[cfg(test)]
 pub(crate) mod test_rng;
 
-pub use ik_finger::{finger_tip_bs, solve_finger, DIP_PER_PIP, FingerAngles, FingerChain, FingerLimits, FingerSolution};
-pub use ik_two_bone::{apply_two_bone, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions, TwoBoneSolution};
-pub use point_mesh::{closest_point_on_triangle, closest_point_brute_force, MeshHit, TriangleBvh};
+pub use ik_finger::{
+    finger_tip_bs, solve_finger, FingerAngles, FingerChain, FingerLimits, FingerSolution,
+    DIP_PER_PIP,
+};
+pub use ik_two_bone::{
+    apply_two_bone, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions, TwoBoneSolution,
+};
+pub use point_mesh::{closest_point_brute_force, closest_point_on_triangle, MeshHit, TriangleBvh};
 pub use quat_average::{average_two, weighted_average, QuatAccumulator};
 pub use rotation::{rotation_between, rotation_from_frames, swing_twist, try_unit};
 pub use skinning::{inverse_rest_world, skin_matrices, skin_mesh, skin_normals, skin_positions};

@@ -83,7 +83,11 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, V
 }
 
 fn tri(positions: &[Vec3], indices: &[u32], t: usize) -> [Vec3; 3] {
-    [positions[indices[3 * t] as usize], positions[indices[3 * t + 1] as usize], positions[indices[3 * t + 2] as usize]]
+    [
+        positions[indices[3 * t] as usize],
+        positions[indices[3 * t + 1] as usize],
+        positions[indices[3 * t + 2] as usize],
+    ]
 }
 
 /// Closest point of the mesh to `p` by testing every triangle: O(T). `None`
@@ -98,7 +102,12 @@ pub fn closest_point_brute_force(positions: &[Vec3], indices: &[u32], p: Vec3) -
         let (q, bary) = closest_point_on_triangle(p, a, b, c);
         let d = q.distance_squared(p);
         if best.is_none_or(|h| d < h.distance_sq) {
-            best = Some(MeshHit { triangle: t, point: q, barycentric: bary, distance_sq: d });
+            best = Some(MeshHit {
+                triangle: t,
+                point: q,
+                barycentric: bary,
+                distance_sq: d,
+            });
         }
     }
     best
@@ -194,7 +203,12 @@ impl TriangleBvh {
         if n == 0 {
             return;
         }
-        self.nodes.push(Node { min: Vec3::ZERO, max: Vec3::ZERO, start: 0, count: n as u32 });
+        self.nodes.push(Node {
+            min: Vec3::ZERO,
+            max: Vec3::ZERO,
+            start: 0,
+            count: n as u32,
+        });
         // Iterative build: a work list of node indices to split.
         self.work.clear();
         self.work.push(0);
@@ -220,22 +234,41 @@ impl TriangleBvh {
                 chi = chi.max(c);
             }
             let ext = chi - clo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
             let mid = s + (e - s) / 2;
             // Partition [s, e) around the median centroid along the axis
             // (in place: no allocation).
             let centroids = &self.centroids;
-            self.order[s..e].select_nth_unstable_by(mid - s, |&x, &y| centroids[x as usize][axis].total_cmp(&centroids[y as usize][axis]));
+            self.order[s..e].select_nth_unstable_by(mid - s, |&x, &y| {
+                centroids[x as usize][axis].total_cmp(&centroids[y as usize][axis])
+            });
             let left = self.nodes.len();
-            self.nodes.push(Node { min: Vec3::ZERO, max: Vec3::ZERO, start: s as u32, count: (mid - s) as u32 });
-            self.nodes.push(Node { min: Vec3::ZERO, max: Vec3::ZERO, start: mid as u32, count: (e - mid) as u32 });
+            self.nodes.push(Node {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+                start: s as u32,
+                count: (mid - s) as u32,
+            });
+            self.nodes.push(Node {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+                start: mid as u32,
+                count: (e - mid) as u32,
+            });
             self.nodes[ni].start = left as u32;
             self.nodes[ni].count = 0;
             self.work.push(left);
             self.work.push(left + 1);
         }
         let order = &self.order;
-        self.triangles.extend(order.iter().map(|&t| tri(positions, indices, t as usize)));
+        self.triangles
+            .extend(order.iter().map(|&t| tri(positions, indices, t as usize)));
         self.build_dipoles();
     }
 
@@ -261,9 +294,18 @@ impl TriangleBvh {
                     area += d.area;
                 }
             }
-            let centre = if area > 0.0 { weighted / area } else { (n.min + n.max) * 0.5 };
+            let centre = if area > 0.0 {
+                weighted / area
+            } else {
+                (n.min + n.max) * 0.5
+            };
             let far = (centre - n.min).abs().max((n.max - centre).abs());
-            self.dipoles[ni] = Dipole { area_vec, centre, radius: far.length(), area };
+            self.dipoles[ni] = Dipole {
+                area_vec,
+                centre,
+                radius: far.length(),
+                area,
+            };
         }
     }
 
@@ -294,7 +336,11 @@ impl TriangleBvh {
             q.distance_squared(p)
         };
         let mut best: Option<MeshHit> = None;
-        let mut best_d2 = if max_distance.is_finite() { max_distance * max_distance } else { f32::INFINITY };
+        let mut best_d2 = if max_distance.is_finite() {
+            max_distance * max_distance
+        } else {
+            f32::INFINITY
+        };
         let mut stack = [0u32; STACK];
         let mut top = 1usize;
         while top > 0 {
@@ -313,13 +359,21 @@ impl TriangleBvh {
                     // Ties keep the lowest triangle index, as the brute force does.
                     if d2 < best_d2 || (d2 == best_d2 && best.is_none_or(|h| t < h.triangle)) {
                         best_d2 = d2;
-                        best = Some(MeshHit { triangle: t, point: q, barycentric: bary, distance_sq: d2 });
+                        best = Some(MeshHit {
+                            triangle: t,
+                            point: q,
+                            barycentric: bary,
+                            distance_sq: d2,
+                        });
                     }
                 }
             } else if top + 2 <= STACK {
                 // Push the farther child first so the nearer is visited first.
                 let (l, r) = (node.start, node.start + 1);
-                let (dl, dr) = (box_d2(&self.nodes[l as usize]), box_d2(&self.nodes[r as usize]));
+                let (dl, dr) = (
+                    box_d2(&self.nodes[l as usize]),
+                    box_d2(&self.nodes[r as usize]),
+                );
                 let (near, far) = if dl <= dr { (l, r) } else { (r, l) };
                 stack[top] = far;
                 stack[top + 1] = near;
@@ -342,18 +396,43 @@ pub(crate) mod tests {
     pub(crate) fn icosphere(n: usize, r: f32) -> (Vec<Vec3>, Vec<u32>) {
         let t = (1.0 + 5f32.sqrt()) / 2.0;
         let mut v: Vec<Vec3> = [
-            (-1.0, t, 0.0), (1.0, t, 0.0), (-1.0, -t, 0.0), (1.0, -t, 0.0),
-            (0.0, -1.0, t), (0.0, 1.0, t), (0.0, -1.0, -t), (0.0, 1.0, -t),
-            (t, 0.0, -1.0), (t, 0.0, 1.0), (-t, 0.0, -1.0), (-t, 0.0, 1.0),
+            (-1.0, t, 0.0),
+            (1.0, t, 0.0),
+            (-1.0, -t, 0.0),
+            (1.0, -t, 0.0),
+            (0.0, -1.0, t),
+            (0.0, 1.0, t),
+            (0.0, -1.0, -t),
+            (0.0, 1.0, -t),
+            (t, 0.0, -1.0),
+            (t, 0.0, 1.0),
+            (-t, 0.0, -1.0),
+            (-t, 0.0, 1.0),
         ]
         .iter()
         .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
         .collect();
         let mut f: Vec<[u32; 3]> = vec![
-            [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-            [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-            [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-            [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
         ];
         for _ in 0..n {
             let mut cache = std::collections::HashMap::new();
@@ -370,14 +449,35 @@ pub(crate) mod tests {
             }
             f = g;
         }
-        (v.into_iter().map(|p| p * r).collect(), f.into_iter().flatten().collect())
+        (
+            v.into_iter().map(|p| p * r).collect(),
+            f.into_iter().flatten().collect(),
+        )
     }
 
     /// An axis-aligned box from `-h` to `h` (outward, counter-clockwise faces).
     pub(crate) fn cuboid(h: Vec3) -> (Vec<Vec3>, Vec<u32>) {
-        let v = (0..8).map(|i| Vec3::new(if i & 1 == 1 { h.x } else { -h.x }, if i & 2 == 2 { h.y } else { -h.y }, if i & 4 == 4 { h.z } else { -h.z })).collect();
-        let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-        let idx = quads.iter().flat_map(|&[a, b, c, d]| [a, b, c, a, c, d]).collect();
+        let v = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 1 { h.x } else { -h.x },
+                    if i & 2 == 2 { h.y } else { -h.y },
+                    if i & 4 == 4 { h.z } else { -h.z },
+                )
+            })
+            .collect();
+        let quads = [
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+        ];
+        let idx = quads
+            .iter()
+            .flat_map(|&[a, b, c, d]| [a, b, c, a, c, d])
+            .collect();
         (v, idx)
     }
 
@@ -394,14 +494,27 @@ pub(crate) mod tests {
         let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
         // Above the face: orthogonal projection (drop z).
         let (q, bary) = closest_point_on_triangle(Vec3::new(0.25, 0.25, 2.0), a, b, c);
-        assert!(q.abs_diff_eq(Vec3::new(0.25, 0.25, 0.0), 1e-7) && bary.abs_diff_eq(Vec3::new(0.5, 0.25, 0.25), 1e-6));
+        assert!(
+            q.abs_diff_eq(Vec3::new(0.25, 0.25, 0.0), 1e-7)
+                && bary.abs_diff_eq(Vec3::new(0.5, 0.25, 0.25), 1e-6)
+        );
         // Beyond vertex b along +x: b itself.
-        assert_eq!(closest_point_on_triangle(Vec3::new(3.0, -1.0, 0.0), a, b, c).0, b);
+        assert_eq!(
+            closest_point_on_triangle(Vec3::new(3.0, -1.0, 0.0), a, b, c).0,
+            b
+        );
         // Outside the hypotenuse: its midpoint for the point (1, 1, 0).
         let (q, bary) = closest_point_on_triangle(Vec3::new(1.0, 1.0, 0.0), a, b, c);
-        assert!(q.abs_diff_eq(Vec3::new(0.5, 0.5, 0.0), 1e-7) && bary.abs_diff_eq(Vec3::new(0.0, 0.5, 0.5), 1e-7));
+        assert!(
+            q.abs_diff_eq(Vec3::new(0.5, 0.5, 0.0), 1e-7)
+                && bary.abs_diff_eq(Vec3::new(0.0, 0.5, 0.5), 1e-7)
+        );
         // Below edge ab: foot of the perpendicular.
-        assert!(closest_point_on_triangle(Vec3::new(0.3, -2.0, 1.0), a, b, c).0.abs_diff_eq(Vec3::new(0.3, 0.0, 0.0), 1e-7));
+        assert!(
+            closest_point_on_triangle(Vec3::new(0.3, -2.0, 1.0), a, b, c)
+                .0
+                .abs_diff_eq(Vec3::new(0.3, 0.0, 0.0), 1e-7)
+        );
         // Degenerate triangles stay finite and on the segment.
         let (q, _) = closest_point_on_triangle(Vec3::new(0.5, 1.0, 0.0), a, b, b * 0.5);
         assert!(q.abs_diff_eq(Vec3::new(0.5, 0.0, 0.0), 1e-6));
@@ -422,7 +535,11 @@ pub(crate) mod tests {
             let d = q.distance(p);
             for _ in 0..50 {
                 let (u, v) = (r.f32(), r.f32());
-                let (u, v) = if u + v > 1.0 { (1.0 - u, 1.0 - v) } else { (u, v) };
+                let (u, v) = if u + v > 1.0 {
+                    (1.0 - u, 1.0 - v)
+                } else {
+                    (u, v)
+                };
                 assert!((a + (b - a) * u + (c - a) * v).distance(p) >= d - 1e-5);
             }
         }
@@ -437,7 +554,11 @@ pub(crate) mod tests {
         // distance d of a point at radius ρ obeys |d − |ρ − R|| ≤ s.
         let rad = 0.5;
         let (v, idx) = icosphere(3, rad);
-        let emax = idx.chunks(3).flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]).map(|(a, b)| v[a as usize].distance(v[b as usize])).fold(0.0f32, f32::max);
+        let emax = idx
+            .chunks(3)
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .map(|(a, b)| v[a as usize].distance(v[b as usize]))
+            .fold(0.0f32, f32::max);
         let sag = rad - (rad * rad - emax * emax / 3.0).sqrt();
         let bvh = TriangleBvh::new(&v, &idx);
         let mut r = Rng(42);
@@ -445,7 +566,11 @@ pub(crate) mod tests {
             let p = r.unit() * r.range(0.0, 1.5);
             let exact = (p.length() - rad).abs();
             let d = bvh.closest_point(p).unwrap().distance();
-            assert!((d - exact).abs() <= sag + 1e-5, "ρ {} d {d} exact {exact} s {sag}", p.length());
+            assert!(
+                (d - exact).abs() <= sag + 1e-5,
+                "ρ {} d {d} exact {exact} s {sag}",
+                p.length()
+            );
         }
     }
 
@@ -479,7 +604,10 @@ pub(crate) mod tests {
         for round in 0..2 {
             for _ in 0..1000 {
                 let p = r.vec3(1.5);
-                let (a, b) = (bvh.closest_point(p).unwrap(), closest_point_brute_force(&v, &idx, p).unwrap());
+                let (a, b) = (
+                    bvh.closest_point(p).unwrap(),
+                    closest_point_brute_force(&v, &idx, p).unwrap(),
+                );
                 assert_eq!(a.distance_sq, b.distance_sq, "{p}");
                 assert!(a.point.abs_diff_eq(b.point, 1e-6));
             }
@@ -489,7 +617,9 @@ pub(crate) mod tests {
             }
             bvh.rebuild(&v, &idx);
         }
-        assert!(TriangleBvh::new(&v, &[]).closest_point(Vec3::ZERO).is_none());
+        assert!(TriangleBvh::new(&v, &[])
+            .closest_point(Vec3::ZERO)
+            .is_none());
         assert!(bvh.closest_point_within(Vec3::splat(100.0), 1.0).is_none());
     }
 }

@@ -144,7 +144,10 @@ pub(crate) fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
         return [0.0, 0.0, 0.0, 1.0];
     }
     for _sweep in 0..12 {
-        let off: f64 = (0..4).flat_map(|p| ((p + 1)..4).map(move |q| (p, q))).map(|(p, q)| a[p][q] * a[p][q]).sum();
+        let off: f64 = (0..4)
+            .flat_map(|p| ((p + 1)..4).map(move |q| (p, q)))
+            .map(|(p, q)| a[p][q] * a[p][q])
+            .sum();
         if off <= 1e-24 * norm2 {
             break;
         }
@@ -207,7 +210,10 @@ mod tests {
 
     /// Cost Markley maximises.
     fn cost(q: Quat, qs: &[Quat], ws: &[f32]) -> f32 {
-        qs.iter().zip(ws).map(|(qi, w)| w * q.dot(*qi).powi(2)).sum()
+        qs.iter()
+            .zip(ws)
+            .map(|(qi, w)| w * q.dot(*qi).powi(2))
+            .sum()
     }
 
     /// The general (Jacobi) path, forced even for two inputs.
@@ -226,7 +232,10 @@ mod tests {
         assert!(same_rotation(average_two(a, 1.0, b, 1.0), want, 1e-6));
         assert!(same_rotation(jacobi(&[a, b], &[1.0, 1.0]), want, 1e-6));
         // Three-quarters of a turn apart about Y, equal weight: Ry(0.6)/Ry(2.2) → Ry(1.4).
-        let got = weighted_average(&[Quat::from_rotation_y(0.6), Quat::from_rotation_y(2.2)], &[2.0, 2.0]);
+        let got = weighted_average(
+            &[Quat::from_rotation_y(0.6), Quat::from_rotation_y(2.2)],
+            &[2.0, 2.0],
+        );
         assert!(same_rotation(got, Quat::from_rotation_y(1.4), 1e-6));
     }
 
@@ -239,7 +248,11 @@ mod tests {
             assert!(same_rotation(average_two(a, 1.0, b, 0.0), a, 1e-6));
             assert!(same_rotation(average_two(a, 0.0, b, 1.0), b, 1e-6));
             assert!(same_rotation(jacobi(&[a, b], &[1.0, 0.0]), a, 1e-6));
-            assert!(same_rotation(weighted_average(&[a, b, r.quat()], &[0.0, 1.0, 0.0]), b, 1e-6));
+            assert!(same_rotation(
+                weighted_average(&[a, b, r.quat()], &[0.0, 1.0, 0.0]),
+                b,
+                1e-6
+            ));
         }
     }
 
@@ -251,8 +264,16 @@ mod tests {
             let qs = [r.quat(), r.quat(), r.quat()];
             let ws = [r.f32() + 0.1, r.f32() + 0.1, r.f32() + 0.1];
             let flipped = [-qs[0], qs[1], -qs[2]];
-            assert!(same_rotation(weighted_average(&qs, &ws), weighted_average(&flipped, &ws), 1e-5));
-            assert!(same_rotation(average_two(qs[0], ws[0], qs[1], ws[1]), average_two(-qs[0], ws[0], qs[1], ws[1]), 1e-6));
+            assert!(same_rotation(
+                weighted_average(&qs, &ws),
+                weighted_average(&flipped, &ws),
+                1e-5
+            ));
+            assert!(same_rotation(
+                average_two(qs[0], ws[0], qs[1], ws[1]),
+                average_two(-qs[0], ws[0], qs[1], ws[1]),
+                1e-6
+            ));
         }
     }
 
@@ -286,7 +307,11 @@ mod tests {
         let b = Quat::from_axis_angle(Vec3::X, 2.0 * 60f32.to_radians());
         let got = average_two(a, 3.0, b, 1.0);
         let phi = got.dot(a).acos();
-        assert!((phi.to_degrees() - 9.5533).abs() < 1e-2, "{}", phi.to_degrees());
+        assert!(
+            (phi.to_degrees() - 9.5533).abs() < 1e-2,
+            "{}",
+            phi.to_degrees()
+        );
     }
 
     #[test]
@@ -297,7 +322,9 @@ mod tests {
         for case in 0..20 {
             let n = 3 + case % 4;
             let centre = r.quat();
-            let qs: Vec<Quat> = (0..n).map(|_| (centre * Quat::from_scaled_axis(r.vec3(0.8))).normalize()).collect();
+            let qs: Vec<Quat> = (0..n)
+                .map(|_| (centre * Quat::from_scaled_axis(r.vec3(0.8))).normalize())
+                .collect();
             let ws: Vec<f32> = (0..n).map(|_| r.f32() + 0.05).collect();
             let avg = weighted_average(&qs, &ws);
             let best = cost(avg, &qs, &ws);
@@ -316,13 +343,25 @@ mod tests {
         assert_eq!(weighted_average(&[], &[]), Quat::IDENTITY);
         assert!(QuatAccumulator::new().average().is_none());
         // All weights non-positive: identity.
-        assert_eq!(weighted_average(&[Quat::from_rotation_x(1.0); 3], &[0.0, -1.0, f32::NAN]), Quat::IDENTITY);
+        assert_eq!(
+            weighted_average(&[Quat::from_rotation_x(1.0); 3], &[0.0, -1.0, f32::NAN]),
+            Quat::IDENTITY
+        );
         // Equal weights, half a turn apart: any point on the arc is optimal;
         // the result is finite and unit.
-        let q = average_two(Quat::IDENTITY, 1.0, Quat::from_rotation_x(std::f32::consts::PI), 1.0);
+        let q = average_two(
+            Quat::IDENTITY,
+            1.0,
+            Quat::from_rotation_x(std::f32::consts::PI),
+            1.0,
+        );
         assert!(q.is_finite() && (q.length() - 1.0).abs() < 1e-6);
         // Identical inputs average to themselves.
         let a = Quat::from_rotation_y(0.3);
-        assert!(same_rotation(weighted_average(&[a, a, a], &[1.0, 2.0, 3.0]), a, 1e-6));
+        assert!(same_rotation(
+            weighted_average(&[a, a, a], &[1.0, 2.0, 3.0]),
+            a,
+            1e-6
+        ));
     }
 }

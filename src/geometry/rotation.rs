@@ -38,7 +38,10 @@ pub fn rotation_between(from: Vec3, to: Vec3) -> Quat {
 /// The third axes are completed with `x × y`, so the result is a proper
 /// rotation.
 pub fn rotation_from_frames(from_x: Vec3, from_y: Vec3, to_x: Vec3, to_y: Vec3) -> Quat {
-    debug_assert!(from_x.dot(from_y).abs() < 1e-3 && to_x.dot(to_y).abs() < 1e-3, "pairs must be orthogonal");
+    debug_assert!(
+        from_x.dot(from_y).abs() < 1e-3 && to_x.dot(to_y).abs() < 1e-3,
+        "pairs must be orthogonal"
+    );
     let from = Mat3::from_cols(from_x, from_y, from_x.cross(from_y));
     let to = Mat3::from_cols(to_x, to_y, to_x.cross(to_y));
     // For an orthonormal matrix the inverse is the transpose.
@@ -61,7 +64,11 @@ pub fn swing_twist(q: Quat, twist_axis: Vec3) -> (Quat, Quat) {
     let p = axis * v.dot(axis);
     let t = Quat::from_xyzw(p.x, p.y, p.z, q.w);
     let l2 = t.length_squared();
-    let twist = if l2 > 1e-12 { t / l2.sqrt() } else { Quat::IDENTITY };
+    let twist = if l2 > 1e-12 {
+        t / l2.sqrt()
+    } else {
+        Quat::IDENTITY
+    };
     let swing = (q * twist.conjugate()).normalize();
     (swing, twist)
 }

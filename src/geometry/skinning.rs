@@ -19,7 +19,13 @@ pub fn inverse_rest_world(skeleton: &Skeleton) -> Vec<Affine3A> {
     skeleton
         .rest_world_vec()
         .iter()
-        .map(|m| if m.matrix3.determinant().abs() > 1e-30 { m.inverse() } else { Affine3A::IDENTITY })
+        .map(|m| {
+            if m.matrix3.determinant().abs() > 1e-30 {
+                m.inverse()
+            } else {
+                Affine3A::IDENTITY
+            }
+        })
         .collect()
 }
 
@@ -30,12 +36,21 @@ pub fn inverse_rest_world(skeleton: &Skeleton) -> Vec<Affine3A> {
 ///
 /// # Panics
 /// If the three slices differ in length.
-pub fn skin_matrices(world_from_joint: &[Affine3A], inverse_rest_world: &[Affine3A], skin_from_bind: &mut [Affine3A]) {
+pub fn skin_matrices(
+    world_from_joint: &[Affine3A],
+    inverse_rest_world: &[Affine3A],
+    skin_from_bind: &mut [Affine3A],
+) {
     assert!(
-        world_from_joint.len() == inverse_rest_world.len() && skin_from_bind.len() == world_from_joint.len(),
+        world_from_joint.len() == inverse_rest_world.len()
+            && skin_from_bind.len() == world_from_joint.len(),
         "one matrix per joint"
     );
-    for ((out, w), inv) in skin_from_bind.iter_mut().zip(world_from_joint).zip(inverse_rest_world) {
+    for ((out, w), inv) in skin_from_bind
+        .iter_mut()
+        .zip(world_from_joint)
+        .zip(inverse_rest_world)
+    {
         *out = *w * *inv;
     }
 }
@@ -50,24 +65,44 @@ pub fn skin_matrices(world_from_joint: &[Affine3A], inverse_rest_world: &[Affine
 /// Errors (nothing is panicked on, since meshes come from files): a joint
 /// index out of range of `skin_from_bind`, or `out_positions` / the binding
 /// not having one entry per vertex; the context names the mesh.
-pub fn skin_positions(mesh: &Mesh, skin_from_bind: &[Affine3A], out_positions: &mut [Vec3]) -> Result<()> {
+pub fn skin_positions(
+    mesh: &Mesh,
+    skin_from_bind: &[Affine3A],
+    out_positions: &mut [Vec3],
+) -> Result<()> {
     let ctx = || format!("mesh '{}'", mesh.name);
     if out_positions.len() != mesh.positions.len() {
-        return Err(Error::invalid(ctx(), format!("output has {} positions, mesh has {}", out_positions.len(), mesh.positions.len())));
+        return Err(Error::invalid(
+            ctx(),
+            format!(
+                "output has {} positions, mesh has {}",
+                out_positions.len(),
+                mesh.positions.len()
+            ),
+        ));
     }
     match &mesh.binding {
         MeshBinding::Static => out_positions.copy_from_slice(&mesh.positions),
         MeshBinding::Rigid { joint } => {
-            let m = skin_from_bind
-                .get(*joint)
-                .ok_or_else(|| Error::invalid(ctx(), format!("rigid joint {joint} out of range ({} joints)", skin_from_bind.len())))?;
+            let m = skin_from_bind.get(*joint).ok_or_else(|| {
+                Error::invalid(
+                    ctx(),
+                    format!(
+                        "rigid joint {joint} out of range ({} joints)",
+                        skin_from_bind.len()
+                    ),
+                )
+            })?;
             for (o, v) in out_positions.iter_mut().zip(&mesh.positions) {
                 *o = m.transform_point3(*v);
             }
         }
         MeshBinding::Skinned { joints, weights } => {
             if joints.len() != mesh.positions.len() || weights.len() != mesh.positions.len() {
-                return Err(Error::invalid(ctx(), "skin joints/weights do not have one entry per vertex"));
+                return Err(Error::invalid(
+                    ctx(),
+                    "skin joints/weights do not have one entry per vertex",
+                ));
             }
             for (i, (o, v)) in out_positions.iter_mut().zip(&mesh.positions).enumerate() {
                 let mut acc = Vec3::ZERO;
@@ -78,7 +113,13 @@ pub fn skin_positions(mesh: &Mesh, skin_from_bind: &[Affine3A], out_positions: &
                     }
                     let j = joints[i][s] as usize;
                     let m = skin_from_bind.get(j).ok_or_else(|| {
-                        Error::invalid(ctx(), format!("vertex {i} uses joint {j}, out of range ({} joints)", skin_from_bind.len()))
+                        Error::invalid(
+                            ctx(),
+                            format!(
+                                "vertex {i} uses joint {j}, out of range ({} joints)",
+                                skin_from_bind.len()
+                            ),
+                        )
                     })?;
                     acc += m.transform_point3(*v) * w;
                 }
@@ -97,30 +138,58 @@ pub fn skin_positions(mesh: &Mesh, skin_from_bind: &[Affine3A], out_positions: &
 /// sign(det L), which avoids a division and is exact for rotations and
 /// uniform scales), then normalised; a normal that degenerates (L singular)
 /// keeps its bind value. Errors as [`skin_positions`].
-pub fn skin_normals(mesh: &Mesh, skin_from_bind: &[Affine3A], out_normals: &mut [Vec3]) -> Result<()> {
+pub fn skin_normals(
+    mesh: &Mesh,
+    skin_from_bind: &[Affine3A],
+    out_normals: &mut [Vec3],
+) -> Result<()> {
     let ctx = || format!("mesh '{}'", mesh.name);
     if out_normals.len() != mesh.normals.len() {
-        return Err(Error::invalid(ctx(), format!("output has {} normals, mesh has {}", out_normals.len(), mesh.normals.len())));
+        return Err(Error::invalid(
+            ctx(),
+            format!(
+                "output has {} normals, mesh has {}",
+                out_normals.len(),
+                mesh.normals.len()
+            ),
+        ));
     }
     let transform = |l: Mat3A, n: Vec3| {
-        let cof = Mat3A::from_cols(l.y_axis.cross(l.z_axis), l.z_axis.cross(l.x_axis), l.x_axis.cross(l.y_axis));
+        let cof = Mat3A::from_cols(
+            l.y_axis.cross(l.z_axis),
+            l.z_axis.cross(l.x_axis),
+            l.x_axis.cross(l.y_axis),
+        );
         let v = cof * n * l.determinant().signum();
         let len = v.length();
-        if len > 1e-20 && len.is_finite() { v / len } else { n }
+        if len > 1e-20 && len.is_finite() {
+            v / len
+        } else {
+            n
+        }
     };
     match &mesh.binding {
         MeshBinding::Static => out_normals.copy_from_slice(&mesh.normals),
         MeshBinding::Rigid { joint } => {
-            let m = skin_from_bind
-                .get(*joint)
-                .ok_or_else(|| Error::invalid(ctx(), format!("rigid joint {joint} out of range ({} joints)", skin_from_bind.len())))?;
+            let m = skin_from_bind.get(*joint).ok_or_else(|| {
+                Error::invalid(
+                    ctx(),
+                    format!(
+                        "rigid joint {joint} out of range ({} joints)",
+                        skin_from_bind.len()
+                    ),
+                )
+            })?;
             for (o, n) in out_normals.iter_mut().zip(&mesh.normals) {
                 *o = transform(m.matrix3, *n);
             }
         }
         MeshBinding::Skinned { joints, weights } => {
             if joints.len() != mesh.normals.len() || weights.len() != mesh.normals.len() {
-                return Err(Error::invalid(ctx(), "skin joints/weights do not have one entry per vertex"));
+                return Err(Error::invalid(
+                    ctx(),
+                    "skin joints/weights do not have one entry per vertex",
+                ));
             }
             for (i, (o, n)) in out_normals.iter_mut().zip(&mesh.normals).enumerate() {
                 let mut l = Mat3A::ZERO;
@@ -131,7 +200,13 @@ pub fn skin_normals(mesh: &Mesh, skin_from_bind: &[Affine3A], out_normals: &mut 
                     }
                     let j = joints[i][s] as usize;
                     let m = skin_from_bind.get(j).ok_or_else(|| {
-                        Error::invalid(ctx(), format!("vertex {i} uses joint {j}, out of range ({} joints)", skin_from_bind.len()))
+                        Error::invalid(
+                            ctx(),
+                            format!(
+                                "vertex {i} uses joint {j}, out of range ({} joints)",
+                                skin_from_bind.len()
+                            ),
+                        )
                     })?;
                     l += m.matrix3 * w;
                 }
@@ -149,15 +224,29 @@ pub fn skin_normals(mesh: &Mesh, skin_from_bind: &[Affine3A], out_normals: &mut 
 /// matrices and skin matrices on every call; per frame use
 /// [`skin_matrices`] + [`skin_positions`]. Errors as [`skin_positions`],
 /// plus an out-of-range mesh index or a wrong number of joint transforms.
-pub fn skin_mesh(avatar: &Avatar, mesh_index: usize, world_from_joint: &[Affine3A], out_positions: &mut [Vec3]) -> Result<()> {
-    let mesh = avatar
-        .meshes
-        .get(mesh_index)
-        .ok_or_else(|| Error::invalid(format!("avatar '{}'", avatar.name), format!("mesh {mesh_index} out of range ({} meshes)", avatar.meshes.len())))?;
+pub fn skin_mesh(
+    avatar: &Avatar,
+    mesh_index: usize,
+    world_from_joint: &[Affine3A],
+    out_positions: &mut [Vec3],
+) -> Result<()> {
+    let mesh = avatar.meshes.get(mesh_index).ok_or_else(|| {
+        Error::invalid(
+            format!("avatar '{}'", avatar.name),
+            format!(
+                "mesh {mesh_index} out of range ({} meshes)",
+                avatar.meshes.len()
+            ),
+        )
+    })?;
     if world_from_joint.len() != avatar.skeleton.len() {
         return Err(Error::invalid(
             format!("avatar '{}'", avatar.name),
-            format!("{} joint transforms for {} joints", world_from_joint.len(), avatar.skeleton.len()),
+            format!(
+                "{} joint transforms for {} joints",
+                world_from_joint.len(),
+                avatar.skeleton.len()
+            ),
         ));
     }
     let inv = inverse_rest_world(&avatar.skeleton);
@@ -179,7 +268,10 @@ mod tests {
         let skeleton = Skeleton::new(
             vec!["root".into(), "child".into()],
             vec![None, Some(0)],
-            vec![Transform::IDENTITY, Transform::from_rotation_translation(Quat::from_rotation_x(0.3), Vec3::Y)],
+            vec![
+                Transform::IDENTITY,
+                Transform::from_rotation_translation(Quat::from_rotation_x(0.3), Vec3::Y),
+            ],
         )
         .unwrap();
         let n = positions.len();
@@ -219,12 +311,19 @@ mod tests {
         pose
     }
 
-    const PTS: [Vec3; 3] = [Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.5, 1.0, 0.3)];
+    const PTS: [Vec3; 3] = [
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(0.5, 1.0, 0.3),
+    ];
 
     #[test]
     fn rest_pose_returns_bind_positions() {
         // world_from_joint = rest_world makes every skin matrix the identity.
-        let binding = MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.3, 0.7, 0.0, 0.0]; 3] };
+        let binding = MeshBinding::Skinned {
+            joints: vec![[0, 1, 0, 0]; 3],
+            weights: vec![[0.3, 0.7, 0.0, 0.0]; 3],
+        };
         let a = avatar(binding, PTS.to_vec());
         let mut out = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &fk(&a, &Pose::rest(&a.skeleton)), &mut out).unwrap();
@@ -238,7 +337,13 @@ mod tests {
         // Rotating the child by 90° about its own Z, composed after its rest
         // rotation Rx(0.3), is the world rotation W = Rx(0.3)·Rz(90°)·Rx(0.3)⁻¹
         // about the child's position (0, 1, 0): v' = (0,1,0) + W (v − (0,1,0)).
-        let a = avatar(MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let a = avatar(
+            MeshBinding::Skinned {
+                joints: vec![[1, 0, 0, 0]; 3],
+                weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+            },
+            PTS.to_vec(),
+        );
         let mut out = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &fk(&a, &rotated_child(&a)), &mut out).unwrap();
         let rest = Quat::from_rotation_x(0.3);
@@ -252,11 +357,20 @@ mod tests {
     fn half_weights_blend_linearly() {
         // LBS is linear in the weights: 0.5/0.5 gives the midpoint of the
         // two single-joint results (root static here, so of v and the rotated v).
-        let mut a = avatar(MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let mut a = avatar(
+            MeshBinding::Skinned {
+                joints: vec![[0, 1, 0, 0]; 3],
+                weights: vec![[0.5, 0.5, 0.0, 0.0]; 3],
+            },
+            PTS.to_vec(),
+        );
         let w = fk(&a, &rotated_child(&a));
         let mut half = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &w, &mut half).unwrap();
-        a.meshes[0].binding = MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] };
+        a.meshes[0].binding = MeshBinding::Skinned {
+            joints: vec![[1, 0, 0, 0]; 3],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+        };
         let mut full = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &w, &mut full).unwrap();
         for i in 0..3 {
@@ -272,10 +386,16 @@ mod tests {
         let w = fk(&a, &rotated_child(&a));
         let mut rigid = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &w, &mut rigid).unwrap();
-        a.meshes[0].binding = MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] };
+        a.meshes[0].binding = MeshBinding::Skinned {
+            joints: vec![[1, 0, 0, 0]; 3],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+        };
         let mut skinned = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &w, &mut skinned).unwrap();
-        assert!(rigid.iter().zip(&skinned).all(|(x, y)| x.abs_diff_eq(*y, 1e-6)));
+        assert!(rigid
+            .iter()
+            .zip(&skinned)
+            .all(|(x, y)| x.abs_diff_eq(*y, 1e-6)));
         a.meshes[0].binding = MeshBinding::Static;
         let mut st = vec![Vec3::ZERO; 3];
         skin_mesh(&a, 0, &w, &mut st).unwrap();
@@ -288,11 +408,20 @@ mod tests {
         let w = fk(&a, &Pose::rest(&a.skeleton));
         let mut out = vec![Vec3::ZERO; 3];
         let e = skin_mesh(&a, 0, &w, &mut out).unwrap_err();
-        assert!(e.to_string().contains("mesh 'm'") && e.to_string().contains("9"), "{e}");
+        assert!(
+            e.to_string().contains("mesh 'm'") && e.to_string().contains("9"),
+            "{e}"
+        );
         assert!(skin_mesh(&a, 3, &w, &mut out).is_err());
         assert!(skin_mesh(&a, 0, &w[..1], &mut out).is_err());
         assert!(skin_mesh(&a, 0, &w, &mut out[..2]).is_err());
-        let b = avatar(MeshBinding::Skinned { joints: vec![[0, 7, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let b = avatar(
+            MeshBinding::Skinned {
+                joints: vec![[0, 7, 0, 0]; 3],
+                weights: vec![[0.5, 0.5, 0.0, 0.0]; 3],
+            },
+            PTS.to_vec(),
+        );
         assert!(skin_mesh(&b, 0, &w, &mut out).is_err());
     }
 
@@ -302,7 +431,13 @@ mod tests {
         // rotation test). Under a non-uniform scale S the inverse transpose
         // keeps normals perpendicular to transformed tangents:
         // (S⁻ᵀ n)·(S t) = n·t = 0.
-        let a = avatar(MeshBinding::Skinned { joints: vec![[1, 0, 0, 0]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] }, PTS.to_vec());
+        let a = avatar(
+            MeshBinding::Skinned {
+                joints: vec![[1, 0, 0, 0]; 3],
+                weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+            },
+            PTS.to_vec(),
+        );
         let w = fk(&a, &rotated_child(&a));
         let inv = inverse_rest_world(&a.skeleton);
         let mut skin = vec![Affine3A::IDENTITY; 2];
@@ -317,7 +452,10 @@ mod tests {
         m.normals = vec![Vec3::new(1.0, 1.0, 0.0).normalize(); 3];
         skin_normals(&m, &scaled, &mut out).unwrap();
         let tangent = Vec3::new(1.0, -1.0, 0.0);
-        assert!(out[0].dot(scaled[0].transform_vector3(tangent)).abs() < 1e-6 && (out[0].length() - 1.0).abs() < 1e-6);
+        assert!(
+            out[0].dot(scaled[0].transform_vector3(tangent)).abs() < 1e-6
+                && (out[0].length() - 1.0).abs() < 1e-6
+        );
         assert!(skin_normals(&m, &scaled, &mut out[..1]).is_err());
     }
 }

@@ -40,7 +40,12 @@ impl Rng {
     /// A random unit quaternion (uniform over rotations).
     pub fn quat(&mut self) -> Quat {
         loop {
-            let q = Quat::from_xyzw(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+            let q = Quat::from_xyzw(
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+            );
             let l = q.length_squared();
             if l > 1e-4 && l <= 1.0 {
                 return q.normalize();

@@ -89,7 +89,9 @@ impl TriangleBvh {
                 let (d, a) = (to_centre.as_dvec3(), dip.area_vec.as_dvec3());
                 sum += a.dot(d) / (dist as f64).powi(3);
             } else if node.count > 0 {
-                for [a, b, c] in &self.triangles[node.start as usize..(node.start + node.count) as usize] {
+                for [a, b, c] in
+                    &self.triangles[node.start as usize..(node.start + node.count) as usize]
+                {
                     sum += solid_angle_f64(a.as_dvec3() - pd, b.as_dvec3() - pd, c.as_dvec3() - pd);
                 }
             } else if top + 2 <= stack.len() {
@@ -107,7 +109,13 @@ impl TriangleBvh {
     /// [`winding_number`] on the mesh it was built from). O(T).
     pub fn winding_number_exact(&self, p: Vec3) -> f32 {
         let pd = p.as_dvec3();
-        let sum: f64 = self.triangles.iter().map(|[a, b, c]| solid_angle_f64(a.as_dvec3() - pd, b.as_dvec3() - pd, c.as_dvec3() - pd)).sum();
+        let sum: f64 = self
+            .triangles
+            .iter()
+            .map(|[a, b, c]| {
+                solid_angle_f64(a.as_dvec3() - pd, b.as_dvec3() - pd, c.as_dvec3() - pd)
+            })
+            .sum();
         (sum / (4.0 * std::f64::consts::PI)) as f32
     }
 
@@ -147,8 +155,12 @@ mod tests {
             assert!((winding_number(&sv, &si, p) - 1.0).abs() < 1e-4, "{p}");
             let q = r.unit() * r.range(1.05, 5.0);
             assert!(winding_number(&sv, &si, q).abs() < 1e-4, "{q}");
-            let inside = Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0)) * h * 0.98;
-            assert!((winding_number(&bv, &bi, inside) - 1.0).abs() < 1e-4, "{inside}");
+            let inside =
+                Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0)) * h * 0.98;
+            assert!(
+                (winding_number(&bv, &bi, inside) - 1.0).abs() < 1e-4,
+                "{inside}"
+            );
             let outside = r.vec3(2.0);
             if (outside.abs() - h).max_element() > 0.01 {
                 assert!(winding_number(&bv, &bi, outside).abs() < 1e-4, "{outside}");
@@ -168,7 +180,11 @@ mod tests {
             let th = std::f32::consts::FRAC_PI_2 * i as f32 / rings as f32; // 0 at the equator
             for j in 0..segs {
                 let ph = std::f32::consts::TAU * j as f32 / segs as f32;
-                v.push(Vec3::new(th.cos() * ph.cos(), th.sin(), -th.cos() * ph.sin()));
+                v.push(Vec3::new(
+                    th.cos() * ph.cos(),
+                    th.sin(),
+                    -th.cos() * ph.sin(),
+                ));
             }
         }
         let mut idx = Vec::new();
@@ -191,8 +207,16 @@ mod tests {
         // inside the dome it is above ½.
         let (v, idx) = hemisphere();
         // Orientation check: outward faces give w = +½.
-        for p in [Vec3::ZERO, Vec3::new(0.3, 0.0, -0.2), Vec3::new(-0.5, 0.0, 0.5)] {
-            assert!((winding_number(&v, &idx, p) - 0.5).abs() < 1e-4, "{p}: {}", winding_number(&v, &idx, p));
+        for p in [
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.0, -0.2),
+            Vec3::new(-0.5, 0.0, 0.5),
+        ] {
+            assert!(
+                (winding_number(&v, &idx, p) - 0.5).abs() < 1e-4,
+                "{p}: {}",
+                winding_number(&v, &idx, p)
+            );
         }
         assert!(winding_number(&v, &idx, Vec3::new(0.0, 0.5, 0.0)) > 0.5 + 0.1);
         assert!(winding_number(&v, &idx, Vec3::new(0.0, -0.5, 0.0)) < 0.5 - 0.1);
@@ -211,7 +235,10 @@ mod tests {
         let centre = (a + b + c) / 3.0;
         let below = winding_number(&pos, &idx, centre - Vec3::Z * 1e-4);
         let above = winding_number(&pos, &idx, centre + Vec3::Z * 1e-4);
-        assert!((below - 0.5).abs() < 1e-3 && (above + 0.5).abs() < 1e-3, "{below} {above}");
+        assert!(
+            (below - 0.5).abs() < 1e-3 && (above + 0.5).abs() < 1e-3,
+            "{below} {above}"
+        );
         assert!((below + above).abs() < 1e-7);
         assert_eq!(winding_number(&pos, &idx, Vec3::new(2.0, 2.0, 0.0)), 0.0);
         // A triangle seen from its vertex: finite (zero) solid angle.
@@ -228,7 +255,11 @@ mod tests {
         // documented accuracy (β = 3: < 0.02) away from the surface, and exactly classify points
         // (w > ½ inside) on a closed sphere, a box and an open hemisphere.
         let mut r = Rng(52);
-        let meshes = [icosphere(3, 1.0), cuboid(Vec3::new(0.4, 0.7, 0.3)), hemisphere()];
+        let meshes = [
+            icosphere(3, 1.0),
+            cuboid(Vec3::new(0.4, 0.7, 0.3)),
+            hemisphere(),
+        ];
         for (v, idx) in &meshes {
             let bvh = TriangleBvh::new(v, idx);
             for _ in 0..400 {
@@ -239,13 +270,19 @@ mod tests {
                 }
                 let exact = winding_number(v, idx, p);
                 let fast = bvh.winding_number_fast(p, 3.0);
-                assert!((exact - fast).abs() < 0.02, "{p}: exact {exact} fast {fast}");
+                assert!(
+                    (exact - fast).abs() < 0.02,
+                    "{p}: exact {exact} fast {fast}"
+                );
                 if (exact - 0.5).abs() > 0.05 {
                     assert_eq!(exact > 0.5, fast > 0.5);
                 }
             }
         }
-        assert_eq!(TriangleBvh::new(&[], &[]).winding_number_fast(Vec3::ZERO, 2.0), 0.0);
+        assert_eq!(
+            TriangleBvh::new(&[], &[]).winding_number_fast(Vec3::ZERO, 2.0),
+            0.0
+        );
     }
 
     #[test]
@@ -264,6 +301,8 @@ mod tests {
             assert!((d - sdf).abs() < 1e-5, "{p}: {d} vs {sdf}");
             assert!((bvh.winding_number_exact(p) - winding_number(&v, &idx, p)).abs() < 1e-6);
         }
-        assert!(TriangleBvh::new(&[], &[]).signed_distance(Vec3::ZERO).is_none());
+        assert!(TriangleBvh::new(&[], &[])
+            .signed_distance(Vec3::ZERO)
+            .is_none());
     }
 }

@@ -28,7 +28,8 @@ pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
         // Other JSON (hand-pose data, input profiles) is not glTF: glTF JSON
         // always has an `asset` object.
         let is_json_without_asset = f == SourceFormat::Gltf
-            && serde_json::from_slice::<serde_json::Value>(bytes).is_ok_and(|v| v.get("asset").is_none());
+            && serde_json::from_slice::<serde_json::Value>(bytes)
+                .is_ok_and(|v| v.get("asset").is_none());
         if is_json_without_asset {
             return Err(Error::unsupported(
                 context,
@@ -55,15 +56,26 @@ pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
 /// has none; `base_dir` resolves external buffers of a `.gltf`.
 pub fn read_avatar_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Avatar> {
     match detect(bytes, name)? {
-        FileKind::Gltf(SourceFormat::Vrma) => Err(Error::invalid(name, "this is a VRM Animation (.vrma), a take, not an avatar")),
+        FileKind::Gltf(SourceFormat::Vrma) => Err(Error::invalid(
+            name,
+            "this is a VRM Animation (.vrma), a take, not an avatar",
+        )),
         FileKind::Gltf(_) => gltf::read_avatar(bytes, base_dir, name),
-        FileKind::Bvh => Err(Error::invalid(name, "this is a BVH take, not an avatar (avatars are glTF, GLB or VRM)")),
+        FileKind::Bvh => Err(Error::invalid(
+            name,
+            "this is a BVH take, not an avatar (avatars are glTF, GLB or VRM)",
+        )),
     }
 }
 
 /// Reads the takes of a file: a BVH gives one, a VRMA one, a glTF / GLB / VRM
 /// one per animation (an error if it has none).
-pub fn read_takes_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str, bvh_options: &bvh::BvhOptions) -> Result<Vec<Take>> {
+pub fn read_takes_bytes(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    name: &str,
+    bvh_options: &bvh::BvhOptions,
+) -> Result<Vec<Take>> {
     match detect(bytes, name)? {
         FileKind::Bvh => {
             let mut opts = bvh_options.clone();
@@ -75,7 +87,10 @@ pub fn read_takes_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str, bvh_o
         FileKind::Gltf(_) => {
             let takes = gltf::read_take(bytes, base_dir, name)?;
             if takes.is_empty() {
-                return Err(Error::invalid(name, "the file has no animation to use as a take"));
+                return Err(Error::invalid(
+                    name,
+                    "the file has no animation to use as a take",
+                ));
             }
             Ok(takes)
         }
@@ -87,7 +102,9 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
 }
 
 fn file_stem(path: &Path) -> String {
-    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "file".into())
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "file".into())
 }
 
 /// Reads an avatar file; errors name the path.
@@ -99,13 +116,18 @@ pub fn read_avatar_path(path: &Path) -> Result<Avatar> {
 /// Reads the takes of a file; errors name the path.
 pub fn read_takes_path(path: &Path, bvh_options: &bvh::BvhOptions) -> Result<Vec<Take>> {
     let bytes = read_file(path)?;
-    read_takes_bytes(&bytes, path.parent(), &file_stem(path), bvh_options).map_err(|e| with_path(e, path))
+    read_takes_bytes(&bytes, path.parent(), &file_stem(path), bvh_options)
+        .map_err(|e| with_path(e, path))
 }
 
 fn with_path(mut e: Error, path: &Path) -> Error {
     let p = path.display().to_string();
     if !e.context.contains(&p) {
-        e.context = if e.context.is_empty() { p } else { format!("{p}: {}", e.context) };
+        e.context = if e.context.is_empty() {
+            p
+        } else {
+            format!("{p}: {}", e.context)
+        };
     }
     e
 }
@@ -117,10 +139,16 @@ mod tests {
     #[test]
     fn detect_names_what_it_expected() {
         assert_eq!(detect(b"HIERARCHY\nROOT Hips", "x").unwrap(), FileKind::Bvh);
-        assert_eq!(detect(b"\xef\xbb\xbf  hierarchy", "x").unwrap(), FileKind::Bvh);
+        assert_eq!(
+            detect(b"\xef\xbb\xbf  hierarchy", "x").unwrap(),
+            FileKind::Bvh
+        );
         let e = detect(b"PK\x03\x04 zip", "avatar.zip").unwrap_err();
         assert!(e.to_string().starts_with("avatar.zip: not a BVH"), "{e}");
-        assert!(detect(b"", "empty.glb").unwrap_err().to_string().contains("empty"));
+        assert!(detect(b"", "empty.glb")
+            .unwrap_err()
+            .to_string()
+            .contains("empty"));
     }
 
     #[test]

@@ -51,19 +51,38 @@ impl RegionMeshes {
     /// range of `labels` (the message gives the triangle).
     pub fn new(indices: &[u32], labels: &[u16]) -> Result<Self> {
         if indices.len() % 3 != 0 {
-            return Err(Error::invalid("region meshes", format!("{} indices is not a whole number of triangles", indices.len())));
+            return Err(Error::invalid(
+                "region meshes",
+                format!(
+                    "{} indices is not a whole number of triangles",
+                    indices.len()
+                ),
+            ));
         }
         let n = labels.len();
         let count = labels.iter().map(|&l| l as usize + 1).max().unwrap_or(0);
-        let mut s = Self { vertex_count: n, vertices: vec![Vec::new(); count], triangles: vec![Vec::new(); count], bvhs: vec![TriangleBvh::default(); count], bounds: vec![(Vec3::ZERO, Vec3::ZERO); count] };
+        let mut s = Self {
+            vertex_count: n,
+            vertices: vec![Vec::new(); count],
+            triangles: vec![Vec::new(); count],
+            bvhs: vec![TriangleBvh::default(); count],
+            bounds: vec![(Vec3::ZERO, Vec3::ZERO); count],
+        };
         for (v, &l) in labels.iter().enumerate() {
             s.vertices[l as usize].push(v as u32);
         }
         for (t, tri) in indices.chunks_exact(3).enumerate() {
             if tri.iter().any(|&i| i as usize >= n) {
-                return Err(Error::invalid(format!("region meshes, triangle {t}"), format!("vertex index out of range of {n} labels")));
+                return Err(Error::invalid(
+                    format!("region meshes, triangle {t}"),
+                    format!("vertex index out of range of {n} labels"),
+                ));
             }
-            let r = triangle_region(labels[tri[0] as usize], labels[tri[1] as usize], labels[tri[2] as usize]);
+            let r = triangle_region(
+                labels[tri[0] as usize],
+                labels[tri[1] as usize],
+                labels[tri[2] as usize],
+            );
             s.triangles[r as usize].extend_from_slice(tri);
         }
         Ok(s)
@@ -76,13 +95,17 @@ impl RegionMeshes {
 
     /// Vertex indices of `region` (empty when out of range).
     pub fn region_vertices(&self, region: u16) -> &[u32] {
-        self.vertices.get(region as usize).map_or(&[], |v| v.as_slice())
+        self.vertices
+            .get(region as usize)
+            .map_or(&[], |v| v.as_slice())
     }
 
     /// Triangle list (global vertex indices) of `region` (empty when out of
     /// range).
     pub fn region_triangles(&self, region: u16) -> &[u32] {
-        self.triangles.get(region as usize).map_or(&[], |v| v.as_slice())
+        self.triangles
+            .get(region as usize)
+            .map_or(&[], |v| v.as_slice())
     }
 
     /// Rebuilds every region's BVH and bounds for `positions` (metres, one per
@@ -92,7 +115,14 @@ impl RegionMeshes {
     /// When `positions` does not have one entry per label.
     pub fn update(&mut self, positions: &[Vec3]) -> Result<()> {
         if positions.len() != self.vertex_count {
-            return Err(Error::invalid("region meshes", format!("{} positions for {} labelled vertices", positions.len(), self.vertex_count)));
+            return Err(Error::invalid(
+                "region meshes",
+                format!(
+                    "{} positions for {} labelled vertices",
+                    positions.len(),
+                    self.vertex_count
+                ),
+            ));
         }
         for r in 0..self.region_count() {
             self.bvhs[r].rebuild(positions, &self.triangles[r]);
@@ -112,7 +142,10 @@ impl RegionMeshes {
     /// [`RegionMeshes::update`]. Allocation-free.
     pub fn distance(&self, positions: &[Vec3], a: u16, b: u16, max_m: f32) -> Option<f32> {
         let (a, b) = (a as usize, b as usize);
-        if a >= self.region_count() || b >= self.region_count() || positions.len() != self.vertex_count {
+        if a >= self.region_count()
+            || b >= self.region_count()
+            || positions.len() != self.vertex_count
+        {
             return None;
         }
         // Bounding boxes farther apart than max_m: no point can be closer.
@@ -137,7 +170,8 @@ impl RegionMeshes {
 
     /// Whether regions `a` and `b` are within [`CONTACT_DISTANCE_M`].
     pub fn in_contact(&self, positions: &[Vec3], a: u16, b: u16) -> bool {
-        self.distance(positions, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6)).is_some_and(|d| d <= CONTACT_DISTANCE_M)
+        self.distance(positions, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
+            .is_some_and(|d| d <= CONTACT_DISTANCE_M)
     }
 
     /// All region pairs `(a, b)`, `a < b`, in contact, in increasing order.
@@ -163,10 +197,21 @@ impl RegionMeshes {
 /// When the two slices differ in length.
 pub fn contact_recall(gt_frames: &[bool], hit_frames: &[bool]) -> Result<Option<f32>> {
     if gt_frames.len() != hit_frames.len() {
-        return Err(Error::invalid("contact recall", format!("{} ground-truth frames vs {} output frames", gt_frames.len(), hit_frames.len())));
+        return Err(Error::invalid(
+            "contact recall",
+            format!(
+                "{} ground-truth frames vs {} output frames",
+                gt_frames.len(),
+                hit_frames.len()
+            ),
+        ));
     }
     let gt = gt_frames.iter().filter(|&&g| g).count();
-    let hit = gt_frames.iter().zip(hit_frames).filter(|(&g, &h)| g && h).count();
+    let hit = gt_frames
+        .iter()
+        .zip(hit_frames)
+        .filter(|(&g, &h)| g && h)
+        .count();
     Ok((gt > 0).then(|| hit as f32 / gt as f32))
 }
 
@@ -204,7 +249,12 @@ pub fn bones_adjacent(a: HumanBone, b: HumanBone, present: impl Fn(HumanBone) ->
 /// (`region_bones[label]`: the bone a region belongs to; regions without a
 /// bone, or beyond the table, are adjacent to nothing). Pairs `(a, b)` with
 /// `a < b`, in increasing order. `meshes` must be updated for `positions`.
-pub fn false_contacts(meshes: &RegionMeshes, positions: &[Vec3], region_bones: &[Option<HumanBone>], ground_truth: &[(u16, u16)]) -> Vec<(u16, u16)> {
+pub fn false_contacts(
+    meshes: &RegionMeshes,
+    positions: &[Vec3],
+    region_bones: &[Option<HumanBone>],
+    ground_truth: &[(u16, u16)],
+) -> Vec<(u16, u16)> {
     let mut present = [false; HUMAN_BONE_COUNT];
     for b in region_bones.iter().flatten() {
         present[b.index()] = true;
@@ -213,7 +263,11 @@ pub fn false_contacts(meshes: &RegionMeshes, positions: &[Vec3], region_bones: &
     meshes
         .contact_pairs(positions)
         .into_iter()
-        .filter(|&(a, b)| !ground_truth.iter().any(|&(x, y)| (x, y) == (a, b) || (y, x) == (a, b)))
+        .filter(|&(a, b)| {
+            !ground_truth
+                .iter()
+                .any(|&(x, y)| (x, y) == (a, b) || (y, x) == (a, b))
+        })
         .filter(|&(a, b)| match (bone(a), bone(b)) {
             (Some(x), Some(y)) => !bones_adjacent(x, y, |h| present[h.index()]),
             _ => true,
@@ -228,7 +282,14 @@ mod tests {
     /// Two unit-ish squares (2 triangles each), region 0 in y = 0 and
     /// region 1 in y = `gap`, overlapping in x, z.
     fn two_plates(gap: f32) -> (Vec<Vec3>, Vec<u32>, Vec<u16>) {
-        let sq = |y: f32| [Vec3::new(0.0, y, 0.0), Vec3::new(0.1, y, 0.0), Vec3::new(0.1, y, 0.1), Vec3::new(0.0, y, 0.1)];
+        let sq = |y: f32| {
+            [
+                Vec3::new(0.0, y, 0.0),
+                Vec3::new(0.1, y, 0.0),
+                Vec3::new(0.1, y, 0.1),
+                Vec3::new(0.0, y, 0.1),
+            ]
+        };
         let positions: Vec<Vec3> = sq(0.0).into_iter().chain(sq(gap)).collect();
         let indices = vec![0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7];
         (positions, indices, vec![0, 0, 0, 0, 1, 1, 1, 1])
@@ -303,7 +364,10 @@ mod tests {
         // Forearm on upper arm: adjacent, not false.
         assert!(false_contacts(&m, &p, &[Some(LeftUpperArm), Some(LeftLowerArm)], &[]).is_empty());
         // Hand on head: false unless in the ground truth (either order).
-        assert_eq!(false_contacts(&m, &p, &[Some(LeftHand), Some(Head)], &[]), vec![(0, 1)]);
+        assert_eq!(
+            false_contacts(&m, &p, &[Some(LeftHand), Some(Head)], &[]),
+            vec![(0, 1)]
+        );
         assert!(false_contacts(&m, &p, &[Some(LeftHand), Some(Head)], &[(1, 0)]).is_empty());
         // Unknown bones: a contact is a false one.
         assert_eq!(false_contacts(&m, &p, &[], &[]), vec![(0, 1)]);

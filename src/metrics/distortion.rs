@@ -32,13 +32,23 @@ pub fn rotation_angle_deg(a: Quat, b: Quat) -> f32 {
 /// non-zero (the message gives its index).
 pub fn pose_distortion_deg(a_ls: &[Quat], b_ls: &[Quat]) -> Result<f32> {
     if a_ls.len() != b_ls.len() || a_ls.is_empty() {
-        return Err(Error::invalid("pose distortion", format!("rotation counts differ or are empty: {} vs {}", a_ls.len(), b_ls.len())));
+        return Err(Error::invalid(
+            "pose distortion",
+            format!(
+                "rotation counts differ or are empty: {} vs {}",
+                a_ls.len(),
+                b_ls.len()
+            ),
+        ));
     }
     let mut sum = 0.0f64;
     for (i, (a, b)) in a_ls.iter().zip(b_ls).enumerate() {
         let ok = |q: &Quat| q.is_finite() && q.length_squared() > 1e-12;
         if !ok(a) || !ok(b) {
-            return Err(Error::invalid(format!("pose distortion, rotation {i}"), "not a finite non-zero quaternion"));
+            return Err(Error::invalid(
+                format!("pose distortion, rotation {i}"),
+                "not a finite non-zero quaternion",
+            ));
         }
         sum += rotation_angle_deg(*a, *b) as f64;
     }
@@ -53,7 +63,10 @@ mod tests {
     #[test]
     fn ten_degrees_is_ten() {
         // b = a · R(10° about any axis): the relative rotation is 10°.
-        let a = [Quat::from_rotation_y(0.7), Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 2.0)];
+        let a = [
+            Quat::from_rotation_y(0.7),
+            Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 2.0),
+        ];
         let r = Quat::from_axis_angle(Vec3::new(0.0, 0.6, 0.8), 10f32.to_radians());
         let b = [a[0] * r, -(a[1] * r)];
         let d = pose_distortion_deg(&a, &b).unwrap();
@@ -63,9 +76,16 @@ mod tests {
         // Mean: one joint 10°, one 0° → 5°.
         assert!((pose_distortion_deg(&a, &[a[0] * r, a[1]]).unwrap() - 5.0).abs() < 1e-2);
         // A half turn is 180°.
-        assert!((rotation_angle_deg(Quat::IDENTITY, Quat::from_rotation_x(std::f32::consts::PI)) - 180.0).abs() < 1e-3);
+        assert!(
+            (rotation_angle_deg(Quat::IDENTITY, Quat::from_rotation_x(std::f32::consts::PI))
+                - 180.0)
+                .abs()
+                < 1e-3
+        );
         assert!(pose_distortion_deg(&a, &b[..1]).is_err());
-        assert!(pose_distortion_deg(&[Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)], &[Quat::IDENTITY]).is_err());
+        assert!(
+            pose_distortion_deg(&[Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)], &[Quat::IDENTITY]).is_err()
+        );
         assert!(rotation_angle_deg(a[1], -a[1]) < 1e-3);
     }
 }

@@ -20,14 +20,26 @@ pub const JITTER_EPSILON_PER_S3: f32 = 0.01;
 
 fn check(positions_ws: &[Vec3], joint_count: usize, dt_s: f32, what: &str) -> Result<usize> {
     if joint_count == 0 || positions_ws.len() % joint_count != 0 {
-        return Err(Error::invalid(format!("jitter, {what}"), format!("{} positions is not a whole number of frames of {joint_count} joints", positions_ws.len())));
+        return Err(Error::invalid(
+            format!("jitter, {what}"),
+            format!(
+                "{} positions is not a whole number of frames of {joint_count} joints",
+                positions_ws.len()
+            ),
+        ));
     }
     if !(dt_s > 0.0 && dt_s.is_finite()) {
-        return Err(Error::invalid("jitter", format!("frame period must be > 0 s, got {dt_s}")));
+        return Err(Error::invalid(
+            "jitter",
+            format!("frame period must be > 0 s, got {dt_s}"),
+        ));
     }
     let frames = positions_ws.len() / joint_count;
     if frames < 4 {
-        return Err(Error::invalid(format!("jitter, {what}"), format!("jerk needs at least 4 frames, got {frames}")));
+        return Err(Error::invalid(
+            format!("jitter, {what}"),
+            format!("jerk needs at least 4 frames, got {frames}"),
+        ));
     }
     Ok(frames)
 }
@@ -62,10 +74,21 @@ pub fn mean_jerk(positions_ws: &[Vec3], joint_count: usize, dt_s: f32) -> Result
 ///
 /// # Errors
 /// As [`mean_jerk`] for either take, or a height not finite and > 0.
-pub fn jitter_ratio(output_ws: &[Vec3], output_joints: usize, output_height_m: f32, input_ws: &[Vec3], input_joints: usize, input_height_m: f32, dt_s: f32) -> Result<f32> {
+pub fn jitter_ratio(
+    output_ws: &[Vec3],
+    output_joints: usize,
+    output_height_m: f32,
+    input_ws: &[Vec3],
+    input_joints: usize,
+    input_height_m: f32,
+    dt_s: f32,
+) -> Result<f32> {
     for h in [output_height_m, input_height_m] {
         if !(h > 0.0 && h.is_finite()) {
-            return Err(Error::invalid("jitter ratio", format!("standing height must be > 0 m, got {h}")));
+            return Err(Error::invalid(
+                "jitter ratio",
+                format!("standing height must be > 0 m, got {h}"),
+            ));
         }
     }
     let j_out = mean_jerk(output_ws, output_joints, dt_s)? / output_height_m;
@@ -80,7 +103,10 @@ mod tests {
     const DT: f32 = 1.0 / 90.0;
 
     fn take(frames: usize, f: impl Fn(f32, usize) -> Vec3) -> Vec<Vec3> {
-        (0..frames).flat_map(|i| (0..2).map(move |j| (i, j))).map(|(i, j)| f(i as f32 * DT, j)).collect()
+        (0..frames)
+            .flat_map(|i| (0..2).map(move |j| (i, j)))
+            .map(|(i, j)| f(i as f32 * DT, j))
+            .collect()
     }
 
     #[test]
@@ -90,7 +116,11 @@ mod tests {
         // sample exact in f32, so the result is exactly 0 (at 90 Hz, f32
         // rounding of ~1e-7 m is amplified by 1/dt³ ≈ 7·10⁵).
         let dt = 1.0 / 64.0;
-        let frames = |f: &dyn Fn(f32) -> Vec3| (0..30).flat_map(|i| [f(i as f32 * dt), f(i as f32 * dt) + Vec3::X]).collect::<Vec<_>>();
+        let frames = |f: &dyn Fn(f32) -> Vec3| {
+            (0..30)
+                .flat_map(|i| [f(i as f32 * dt), f(i as f32 * dt) + Vec3::X])
+                .collect::<Vec<_>>()
+        };
         let xs = frames(&|t| Vec3::new(1.0, 1.0, 0.0) + Vec3::new(1.5, -0.25, 2.0) * t);
         assert_eq!(mean_jerk(&xs, 2, dt).unwrap(), 0.0);
         let acc = frames(&|t| Vec3::Y * (4.0 * t * t));
@@ -110,11 +140,16 @@ mod tests {
         // Output = input scaled by ½ with half the height: the same
         // normalised jerk, ratio 1. Held poses: ε/ε = 1. Output still, input
         // shaky: ≈ 0.
-        let shaky = take(40, |t, j| Vec3::X * ((t * 90.0) as i32 % 2) as f32 * 0.001 + Vec3::Y * j as f32);
+        let shaky = take(40, |t, j| {
+            Vec3::X * ((t * 90.0) as i32 % 2) as f32 * 0.001 + Vec3::Y * j as f32
+        });
         let half: Vec<Vec3> = shaky.iter().map(|x| *x * 0.5).collect();
         assert!((jitter_ratio(&half, 2, 0.875, &shaky, 2, 1.75, DT).unwrap() - 1.0).abs() < 1e-4);
         let held = vec![Vec3::ONE; 20];
-        assert_eq!(jitter_ratio(&held, 1, 1.75, &held, 1, 1.75, DT).unwrap(), 1.0);
+        assert_eq!(
+            jitter_ratio(&held, 1, 1.75, &held, 1, 1.75, DT).unwrap(),
+            1.0
+        );
         assert!(jitter_ratio(&held, 2, 1.75, &shaky, 2, 1.75, DT).unwrap() < 1e-4);
         assert!(mean_jerk(&shaky[..5], 2, DT).is_err());
         assert!(mean_jerk(&shaky[..6], 2, DT).is_err());

@@ -16,7 +16,10 @@ pub mod jitter;
 pub mod penetration;
 pub mod skate;
 
-pub use contact::{bones_adjacent, contact_recall, false_contacts, triangle_region, RegionMeshes, CONTACT_DISTANCE_M};
+pub use contact::{
+    bones_adjacent, contact_recall, false_contacts, triangle_region, RegionMeshes,
+    CONTACT_DISTANCE_M,
+};
 pub use distortion::{pose_distortion_deg, rotation_angle_deg};
 pub use jitter::{jitter_ratio, mean_jerk, JITTER_EPSILON_PER_S3};
 pub use penetration::{finger_penetration, is_inside, penetration, PenetrationReport};

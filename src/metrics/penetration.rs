@@ -47,19 +47,38 @@ impl PenetrationReport {
             self.max_depth_cm = o.max_depth_cm;
             self.deepest_vertex = o.deepest_vertex;
         }
-        self.inside_share = if self.query_vertices > 0 { self.inside_vertices as f32 / self.query_vertices as f32 } else { 0.0 };
+        self.inside_share = if self.query_vertices > 0 {
+            self.inside_vertices as f32 / self.query_vertices as f32
+        } else {
+            0.0
+        };
     }
 }
 
 fn check(positions: &[Vec3], indices: &[u32], labels: &[u16]) -> Result<()> {
     if positions.len() != labels.len() {
-        return Err(Error::invalid("penetration", format!("{} positions vs {} labels", positions.len(), labels.len())));
+        return Err(Error::invalid(
+            "penetration",
+            format!("{} positions vs {} labels", positions.len(), labels.len()),
+        ));
     }
     if indices.len() % 3 != 0 {
-        return Err(Error::invalid("penetration", format!("{} indices is not a whole number of triangles", indices.len())));
+        return Err(Error::invalid(
+            "penetration",
+            format!(
+                "{} indices is not a whole number of triangles",
+                indices.len()
+            ),
+        ));
     }
-    if let Some(t) = indices.chunks_exact(3).position(|t| t.iter().any(|&i| i as usize >= positions.len())) {
-        return Err(Error::invalid(format!("penetration, triangle {t}"), format!("vertex index out of range of {} positions", positions.len())));
+    if let Some(t) = indices
+        .chunks_exact(3)
+        .position(|t| t.iter().any(|&i| i as usize >= positions.len()))
+    {
+        return Err(Error::invalid(
+            format!("penetration, triangle {t}"),
+            format!("vertex index out of range of {} positions", positions.len()),
+        ));
     }
     Ok(())
 }
@@ -73,10 +92,22 @@ pub fn is_inside(target: &TriangleBvh, p: Vec3) -> bool {
     w >= 0.5
 }
 
-fn run(positions: &[Vec3], indices: &[u32], labels: &[u16], is_query: &dyn Fn(u16) -> bool, is_target: &dyn Fn(u16) -> bool, bvh: &mut TriangleBvh, tris: &mut Vec<u32>) -> PenetrationReport {
+fn run(
+    positions: &[Vec3],
+    indices: &[u32],
+    labels: &[u16],
+    is_query: &dyn Fn(u16) -> bool,
+    is_target: &dyn Fn(u16) -> bool,
+    bvh: &mut TriangleBvh,
+    tris: &mut Vec<u32>,
+) -> PenetrationReport {
     tris.clear();
     for t in indices.chunks_exact(3) {
-        if is_target(triangle_region(labels[t[0] as usize], labels[t[1] as usize], labels[t[2] as usize])) {
+        if is_target(triangle_region(
+            labels[t[0] as usize],
+            labels[t[1] as usize],
+            labels[t[2] as usize],
+        )) {
             tris.extend_from_slice(t);
         }
     }
@@ -97,7 +128,11 @@ fn run(positions: &[Vec3], indices: &[u32], labels: &[u16], is_query: &dyn Fn(u1
             r.deepest_vertex = Some(v as u32);
         }
     }
-    r.inside_share = if r.query_vertices > 0 { r.inside_vertices as f32 / r.query_vertices as f32 } else { 0.0 };
+    r.inside_share = if r.query_vertices > 0 {
+        r.inside_vertices as f32 / r.query_vertices as f32
+    } else {
+        0.0
+    };
     r
 }
 
@@ -109,9 +144,23 @@ fn run(positions: &[Vec3], indices: &[u32], labels: &[u16], is_query: &dyn Fn(u1
 /// # Errors
 /// When `positions` and `labels` differ in length, `indices` is not a whole
 /// number of triangles, or an index is out of range.
-pub fn penetration(positions: &[Vec3], indices: &[u32], labels: &[u16], is_query: impl Fn(u16) -> bool, is_target: impl Fn(u16) -> bool) -> Result<PenetrationReport> {
+pub fn penetration(
+    positions: &[Vec3],
+    indices: &[u32],
+    labels: &[u16],
+    is_query: impl Fn(u16) -> bool,
+    is_target: impl Fn(u16) -> bool,
+) -> Result<PenetrationReport> {
     check(positions, indices, labels)?;
-    Ok(run(positions, indices, labels, &is_query, &is_target, &mut TriangleBvh::default(), &mut Vec::new()))
+    Ok(run(
+        positions,
+        indices,
+        labels,
+        &is_query,
+        &is_target,
+        &mut TriangleBvh::default(),
+        &mut Vec::new(),
+    ))
 }
 
 /// Penetration of fingers into other fingers and the palms: for each region
@@ -123,14 +172,21 @@ pub fn penetration(positions: &[Vec3], indices: &[u32], labels: &[u16], is_query
 ///
 /// # Errors
 /// As [`penetration`].
-pub fn finger_penetration(positions: &[Vec3], indices: &[u32], labels: &[u16], region_bones: &[Option<HumanBone>]) -> Result<PenetrationReport> {
+pub fn finger_penetration(
+    positions: &[Vec3],
+    indices: &[u32],
+    labels: &[u16],
+    region_bones: &[Option<HumanBone>],
+) -> Result<PenetrationReport> {
     check(positions, indices, labels)?;
     let bone = |r: u16| region_bones.get(r as usize).copied().flatten();
     let present = |b: HumanBone| region_bones.contains(&Some(b));
     let (mut bvh, mut tris) = (TriangleBvh::default(), Vec::new());
     let mut total = PenetrationReport::default();
     for (q, qb) in region_bones.iter().enumerate() {
-        let Some((side, digit, _)) = qb.and_then(|b| b.finger()) else { continue };
+        let Some((side, digit, _)) = qb.and_then(|b| b.finger()) else {
+            continue;
+        };
         let parent = qb.and_then(|b| b.parent_in(present));
         let q = q as u16;
         let is_target = |r: u16| match bone(r) {
@@ -141,7 +197,15 @@ pub fn finger_penetration(positions: &[Vec3], indices: &[u32], labels: &[u16], r
             },
             None => false,
         };
-        total.merge(run(positions, indices, labels, &|l| l == q, &is_target, &mut bvh, &mut tris));
+        total.merge(run(
+            positions,
+            indices,
+            labels,
+            &|l| l == q,
+            &is_target,
+            &mut bvh,
+            &mut tris,
+        ));
     }
     Ok(total)
 }
@@ -154,7 +218,13 @@ pub(crate) mod tests {
     /// A closed, outward-oriented capsule about the Y axis: radius `r`,
     /// cylinder from `y0 − half` to `y0 + half`, `seg` columns around and
     /// `rings` rings per hemisphere. Returns positions and triangles.
-    pub(crate) fn capsule(centre: Vec3, r: f32, half: f32, seg: usize, rings: usize) -> (Vec<Vec3>, Vec<u32>) {
+    pub(crate) fn capsule(
+        centre: Vec3,
+        r: f32,
+        half: f32,
+        seg: usize,
+        rings: usize,
+    ) -> (Vec<Vec3>, Vec<u32>) {
         // Rings from bottom to top: (y, radius).
         let mut profile = Vec::new();
         for i in 1..=rings {
@@ -179,11 +249,20 @@ pub(crate) mod tests {
         for j in 0..seg {
             // Bottom fan, seen from below counter-clockwise.
             t.extend([0, ring(0, j + 1), ring(0, j)]);
-            t.extend([top, ring(profile.len() - 1, j), ring(profile.len() - 1, j + 1)]);
+            t.extend([
+                top,
+                ring(profile.len() - 1, j),
+                ring(profile.len() - 1, j + 1),
+            ]);
         }
         for k in 0..profile.len() - 1 {
             for j in 0..seg {
-                let (a, b, c, d) = (ring(k, j), ring(k, j + 1), ring(k + 1, j + 1), ring(k + 1, j));
+                let (a, b, c, d) = (
+                    ring(k, j),
+                    ring(k, j + 1),
+                    ring(k + 1, j + 1),
+                    ring(k + 1, j),
+                );
                 t.extend([a, b, c, a, c, d]);
             }
         }
@@ -219,7 +298,10 @@ pub(crate) mod tests {
         assert_eq!((rep.query_vertices, rep.inside_vertices), (2, 1));
         assert_eq!(rep.inside_share, 0.5);
         let err_bound_cm = 100.0 * r * (1.0 - (std::f32::consts::PI / seg as f32).cos());
-        assert!(rep.max_depth_cm <= 2.0 + 1e-4 && rep.max_depth_cm >= 2.0 - err_bound_cm - 1e-4, "{rep:?}");
+        assert!(
+            rep.max_depth_cm <= 2.0 + 1e-4 && rep.max_depth_cm >= 2.0 - err_bound_cm - 1e-4,
+            "{rep:?}"
+        );
         assert_eq!(rep.deepest_vertex, Some((p.len() - 2) as u32));
         assert!(penetration(&p, &t, &labels[1..], |l| l == 0, |l| l == 1).is_err());
     }
@@ -238,13 +320,21 @@ pub(crate) mod tests {
         let (p3, t3) = capsule(Vec3::new(0.0, 0.0, 0.5), 0.01, 0.01, 16, 4);
         let mut p = Vec::new();
         let (mut t, mut l) = (Vec::new(), Vec::new());
-        for (k, (pp, tt)) in [(p0, t0), (p1, t1), (p2, t2), (p3, t3)].into_iter().enumerate() {
+        for (k, (pp, tt)) in [(p0, t0), (p1, t1), (p2, t2), (p3, t3)]
+            .into_iter()
+            .enumerate()
+        {
             let base = p.len() as u32;
             t.extend(tt.iter().map(|i| i + base));
             l.extend(std::iter::repeat_n(k as u16, pp.len()));
             p.extend(pp);
         }
-        let bones = [Some(LeftIndexDistal), Some(LeftMiddleDistal), Some(LeftHand), Some(LeftThumbMetacarpal)];
+        let bones = [
+            Some(LeftIndexDistal),
+            Some(LeftMiddleDistal),
+            Some(LeftHand),
+            Some(LeftThumbMetacarpal),
+        ];
         let rep = finger_penetration(&p, &t, &l, &bones).unwrap();
         // Every finger vertex is tested; some of the index's and middle's
         // vertices are inside each other; none of the metacarpal's count.
@@ -253,12 +343,24 @@ pub(crate) mod tests {
         let deepest = rep.deepest_vertex.unwrap() as usize;
         assert!(l[deepest] == 0 || l[deepest] == 1);
         // Overlap 1 cm: the deepest vertex is at most 1 cm deep.
-        assert!(rep.max_depth_cm <= 1.0 + 1e-3 && rep.max_depth_cm > 0.5, "{rep:?}");
+        assert!(
+            rep.max_depth_cm <= 1.0 + 1e-3 && rep.max_depth_cm > 0.5,
+            "{rep:?}"
+        );
         // Control: the metacarpal is inside the palm, so without the parent
         // exclusion all its vertices would have counted.
         let meta_in_palm = penetration(&p, &t, &l, |x| x == 3, |x| x == 2).unwrap();
         assert_eq!(meta_in_palm.inside_vertices, meta_in_palm.query_vertices);
-        let only_meta = finger_penetration(&p, &t, &l, &[None, None, Some(LeftHand), Some(LeftThumbMetacarpal)]).unwrap();
-        assert_eq!((only_meta.query_vertices, only_meta.inside_vertices), (l.iter().filter(|&&x| x == 3).count(), 0));
+        let only_meta = finger_penetration(
+            &p,
+            &t,
+            &l,
+            &[None, None, Some(LeftHand), Some(LeftThumbMetacarpal)],
+        )
+        .unwrap();
+        assert_eq!(
+            (only_meta.query_vertices, only_meta.inside_vertices),
+            (l.iter().filter(|&&x| x == 3).count(), 0)
+        );
     }
 }

@@ -34,16 +34,36 @@ pub struct SkateReport {
 /// # Errors
 /// When the two sequences differ in length, `dt_s` is not > 0, or a height
 /// is not finite and > 0.
-pub fn foot_skate(input_foot_ws: &[Vec3], output_foot_ws: &[Vec3], dt_s: f32, input_height_m: f32, output_height_m: f32, detector: &FootLockParams) -> Result<SkateReport> {
+pub fn foot_skate(
+    input_foot_ws: &[Vec3],
+    output_foot_ws: &[Vec3],
+    dt_s: f32,
+    input_height_m: f32,
+    output_height_m: f32,
+    detector: &FootLockParams,
+) -> Result<SkateReport> {
     if input_foot_ws.len() != output_foot_ws.len() {
-        return Err(Error::invalid("foot skate", format!("input has {} frames, output {}", input_foot_ws.len(), output_foot_ws.len())));
+        return Err(Error::invalid(
+            "foot skate",
+            format!(
+                "input has {} frames, output {}",
+                input_foot_ws.len(),
+                output_foot_ws.len()
+            ),
+        ));
     }
     if !(dt_s > 0.0 && dt_s.is_finite()) {
-        return Err(Error::invalid("foot skate", format!("frame period must be > 0 s, got {dt_s}")));
+        return Err(Error::invalid(
+            "foot skate",
+            format!("frame period must be > 0 s, got {dt_s}"),
+        ));
     }
     for h in [input_height_m, output_height_m] {
         if !(h > 0.0 && h.is_finite()) {
-            return Err(Error::invalid("foot skate", format!("standing height must be > 0 m, got {h}")));
+            return Err(Error::invalid(
+                "foot skate",
+                format!("standing height must be > 0 m, got {h}"),
+            ));
         }
     }
     let spans = plan_offline(input_foot_ws, dt_s, &detector.scaled(input_height_m));
@@ -59,7 +79,10 @@ pub fn foot_skate(input_foot_ws: &[Vec3], output_foot_ws: &[Vec3], dt_s: f32, in
         }
     }
     let mean_m_s = if pairs > 0 { sum / pairs as f64 } else { 0.0 };
-    Ok(SkateReport { mean_speed_cm_s: (mean_m_s * 100.0 * (REFERENCE_HEIGHT_M / output_height_m) as f64) as f32, planted_pairs: pairs })
+    Ok(SkateReport {
+        mean_speed_cm_s: (mean_m_s * 100.0 * (REFERENCE_HEIGHT_M / output_height_m) as f64) as f32,
+        planted_pairs: pairs,
+    })
 }
 
 #[cfg(test)]
@@ -85,27 +108,53 @@ mod tests {
         // (input and output at half scale, 2.5 cm/s) is also 5 on the
         // reference body.
         let p = FootLockParams::REFERENCE;
-        let xs: Vec<Vec3> = (0..90).map(|i| Vec3::new(0.03, 0.0, 0.04) * (i as f32 * DT) + Vec3::Y * p.contact_y_m).collect();
+        let xs: Vec<Vec3> = (0..90)
+            .map(|i| Vec3::new(0.03, 0.0, 0.04) * (i as f32 * DT) + Vec3::Y * p.contact_y_m)
+            .collect();
         let r = foot_skate(&xs, &xs, DT, 1.75, 1.75, &p).unwrap();
         assert!((r.mean_speed_cm_s - 5.0).abs() < 1e-3, "{r:?}");
         let half: Vec<Vec3> = xs.iter().map(|x| *x * 0.5).collect();
         let r = foot_skate(&half, &half, DT, 0.875, 0.875, &p).unwrap();
-        assert!((r.mean_speed_cm_s - 5.0).abs() < 1e-3 && r.planted_pairs == 89, "{r:?}");
+        assert!(
+            (r.mean_speed_cm_s - 5.0).abs() < 1e-3 && r.planted_pairs == 89,
+            "{r:?}"
+        );
         // A foot lock removes it (the planted frames still come from the
         // input, so this measures the lock, not a redefinition).
         let spans = plan_offline(&xs, DT, &p);
         let locked = lock_offline(&xs, DT, &spans, &p);
-        assert!(foot_skate(&xs, &locked, DT, 1.75, 1.75, &p).unwrap().mean_speed_cm_s < 1e-6);
+        assert!(
+            foot_skate(&xs, &locked, DT, 1.75, 1.75, &p)
+                .unwrap()
+                .mean_speed_cm_s
+                < 1e-6
+        );
         let mut live = FootLock::new(p);
-        let out: Vec<Vec3> = xs.iter().enumerate().map(|(i, &x)| live.update(i as f64 * DT as f64, x).position_ws).collect();
-        assert!(foot_skate(&xs, &out, DT, 1.75, 1.75, &p).unwrap().mean_speed_cm_s < 1e-6);
+        let out: Vec<Vec3> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| live.update(i as f64 * DT as f64, x).position_ws)
+            .collect();
+        assert!(
+            foot_skate(&xs, &out, DT, 1.75, 1.75, &p)
+                .unwrap()
+                .mean_speed_cm_s
+                < 1e-6
+        );
     }
 
     #[test]
     fn swinging_foot_is_not_counted_and_errors() {
         let p = FootLockParams::REFERENCE;
-        let xs: Vec<Vec3> = (0..90).map(|i| Vec3::new(2.0 * i as f32 * DT, 0.3, 0.0)).collect();
-        assert_eq!(foot_skate(&xs, &xs, DT, 1.75, 1.75, &p).unwrap().planted_pairs, 0);
+        let xs: Vec<Vec3> = (0..90)
+            .map(|i| Vec3::new(2.0 * i as f32 * DT, 0.3, 0.0))
+            .collect();
+        assert_eq!(
+            foot_skate(&xs, &xs, DT, 1.75, 1.75, &p)
+                .unwrap()
+                .planted_pairs,
+            0
+        );
         assert!(foot_skate(&xs, &xs[1..], DT, 1.75, 1.75, &p).is_err());
         assert!(foot_skate(&xs, &xs, -1.0, 1.75, 1.75, &p).is_err());
         assert!(foot_skate(&xs, &xs, DT, 1.75, f32::NAN, &p).is_err());

@@ -151,7 +151,11 @@ impl Camera {
 
     /// The [`View`] the renderer draws with.
     pub fn view(&self) -> View {
-        View { view_from_world: self.view_from_world(), clip_from_view: self.clip_from_view(), eye_ws: self.eye() }
+        View {
+            view_from_world: self.view_from_world(),
+            clip_from_view: self.clip_from_view(),
+            eye_ws: self.eye(),
+        }
     }
 
     /// Mouse orbit: a drag of (`dx_px`, `dy_px`) pixels turns the camera by
@@ -165,7 +169,8 @@ impl Camera {
     /// Wheel zoom: `steps` > 0 moves closer, each step dividing the distance
     /// by 1.1; clamped to [`Camera::MIN_DISTANCE`]..[`Camera::MAX_DISTANCE`].
     pub fn zoom(&mut self, steps: f32) {
-        self.distance = (self.distance * 1.1f32.powf(-steps)).clamp(Self::MIN_DISTANCE, Self::MAX_DISTANCE);
+        self.distance =
+            (self.distance * 1.1f32.powf(-steps)).clamp(Self::MIN_DISTANCE, Self::MAX_DISTANCE);
     }
 
     /// Pan: moves the target in the view plane so that the point under the
@@ -189,7 +194,10 @@ impl Camera {
     pub fn frame_bounds(&mut self, min: Vec3, max: Vec3) {
         let radius = 0.5 * (max - min).length();
         self.target = 0.5 * (min + max);
-        let half_fov = 0.5 * self.fov_y.min(2.0 * ((0.5 * self.fov_y).tan() * self.aspect).atan());
+        let half_fov = 0.5
+            * self
+                .fov_y
+                .min(2.0 * ((0.5 * self.fov_y).tan() * self.aspect).atan());
         self.distance = (radius / half_fov.sin()).clamp(Self::MIN_DISTANCE, Self::MAX_DISTANCE);
     }
 }
@@ -236,7 +244,13 @@ mod tests {
         // The look-at puts the target on the optical axis, so it projects to
         // NDC x = y = 0 for any angles, and its depth lies strictly in 0..1.
         for &(yaw, pitch) in &[(0.0, 0.0), (1.0, 0.5), (-2.5, -1.2), (3.0, 1.5)] {
-            let c = Camera { yaw, pitch, target: Vec3::new(0.3, 1.2, -0.7), aspect: 1.6, ..Camera::default() };
+            let c = Camera {
+                yaw,
+                pitch,
+                target: Vec3::new(0.3, 1.2, -0.7),
+                aspect: 1.6,
+                ..Camera::default()
+            };
             let p = ndc(c.view_proj(), c.target);
             assert!(p.x.abs() < 1e-5 && p.y.abs() < 1e-5, "{p:?}");
             assert!(p.z > 0.0 && p.z < 1.0);
@@ -247,7 +261,10 @@ mod tests {
     fn front_view_and_up() {
         // yaw = pitch = 0: eye on +Z; a point above the target projects above
         // the centre, a point at +X (the avatar's left, camera's right) right.
-        let c = Camera { pitch: 0.0, ..Camera::default() };
+        let c = Camera {
+            pitch: 0.0,
+            ..Camera::default()
+        };
         assert!((c.eye() - (c.target + Vec3::Z * c.distance)).length() < 1e-6);
         let m = c.view_proj();
         assert!(ndc(m, c.target + Vec3::Y * 0.1).y > 0.0);
@@ -268,7 +285,10 @@ mod tests {
 
     #[test]
     fn zoom_is_geometric_and_clamped() {
-        let mut c = Camera { distance: 2.0, ..Camera::default() };
+        let mut c = Camera {
+            distance: 2.0,
+            ..Camera::default()
+        };
         c.zoom(1.0);
         assert!((c.distance - 2.0 / 1.1).abs() < 1e-6);
         c.zoom(-2.0);
@@ -282,7 +302,11 @@ mod tests {
         // A drag of h/2 pixels at the target's depth covers half the visible
         // height: distance · tan(fov/2) metres; and it is perpendicular to
         // the viewing direction.
-        let mut c = Camera { yaw: 0.7, pitch: 0.3, ..Camera::default() };
+        let mut c = Camera {
+            yaw: 0.7,
+            pitch: 0.3,
+            ..Camera::default()
+        };
         let (t0, dir) = (c.target, c.eye_direction());
         c.pan(0.0, 300.0, 600.0);
         let d = c.target - t0;
@@ -298,7 +322,10 @@ mod tests {
 
     #[test]
     fn frame_bounds_fits_sphere() {
-        let mut c = Camera { aspect: 0.5, ..Camera::default() };
+        let mut c = Camera {
+            aspect: 0.5,
+            ..Camera::default()
+        };
         let (min, max) = (Vec3::new(-0.5, 0.0, -0.2), Vec3::new(0.5, 1.8, 0.2));
         c.frame_bounds(min, max);
         // Every box corner projects inside the NDC square.
@@ -315,7 +342,11 @@ mod tests {
 
     #[test]
     fn view_from_pose_round_trips() {
-        let c = Camera { yaw: 0.4, pitch: 0.2, ..Camera::default() };
+        let c = Camera {
+            yaw: 0.4,
+            pitch: 0.2,
+            ..Camera::default()
+        };
         let v = View::from_pose(c.view_from_world().inverse(), c.clip_from_view());
         assert!(v.view_from_world.abs_diff_eq(c.view_from_world(), 1e-5));
         assert!((v.eye_ws - c.eye()).length() < 1e-4);

@@ -113,16 +113,25 @@ impl AvatarGpuInput {
             let ctx = format!("render: mesh {mi} '{}'", mesh.name);
             let nv = mesh.positions.len();
             if mesh.normals.len() != nv || (!mesh.uvs.is_empty() && mesh.uvs.len() != nv) {
-                return Err(Error::invalid(ctx, "positions, normals and uvs differ in length"));
+                return Err(Error::invalid(
+                    ctx,
+                    "positions, normals and uvs differ in length",
+                ));
             }
             if mesh.indices.len() % 3 != 0 || mesh.indices.iter().any(|&i| i as usize >= nv) {
-                return Err(Error::invalid(ctx, "index count not a multiple of 3 or index out of range"));
+                return Err(Error::invalid(
+                    ctx,
+                    "index count not a multiple of 3 or index out of range",
+                ));
             }
             // Skeleton joints used by the mesh, and per vertex (joints, weights) in skeleton indices.
             let (used, per_vertex): (Vec<u32>, Vec<([u32; 4], [f32; 4])>) = match &mesh.binding {
                 MeshBinding::Skinned { joints, weights } => {
                     if joints.len() != nv || weights.len() != nv {
-                        return Err(Error::invalid(ctx, "skin joints/weights not one per vertex"));
+                        return Err(Error::invalid(
+                            ctx,
+                            "skin joints/weights not one per vertex",
+                        ));
                     }
                     let mut used = Vec::new();
                     let mut pv = Vec::with_capacity(nv);
@@ -132,7 +141,13 @@ impl AvatarGpuInput {
                         for k in 0..4 {
                             if w[k] != 0.0 {
                                 if j[k] as usize >= n_joints {
-                                    return Err(Error::invalid(ctx, format!("skin joint {} out of range ({n_joints} joints)", j[k])));
+                                    return Err(Error::invalid(
+                                        ctx,
+                                        format!(
+                                            "skin joint {} out of range ({n_joints} joints)",
+                                            j[k]
+                                        ),
+                                    ));
                                 }
                                 jj[k] = j[k] as u32;
                                 ww[k] = w[k];
@@ -147,16 +162,25 @@ impl AvatarGpuInput {
                 }
                 MeshBinding::Rigid { joint } => {
                     if *joint >= n_joints {
-                        return Err(Error::invalid(ctx, format!("rigid joint {joint} out of range ({n_joints} joints)")));
+                        return Err(Error::invalid(
+                            ctx,
+                            format!("rigid joint {joint} out of range ({n_joints} joints)"),
+                        ));
                     }
-                    (vec![*joint as u32], vec![([*joint as u32, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]); nv])
+                    (
+                        vec![*joint as u32],
+                        vec![([*joint as u32, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]); nv],
+                    )
                 }
                 MeshBinding::Static => (Vec::new(), vec![([0; 4], [0.0; 4]); nv]),
             };
             if used.len() > MAX_PALETTE_JOINTS {
                 return Err(Error::invalid(
                     ctx,
-                    format!("uses {} joints; the renderer draws at most {MAX_PALETTE_JOINTS} per mesh", used.len()),
+                    format!(
+                        "uses {} joints; the renderer draws at most {MAX_PALETTE_JOINTS} per mesh",
+                        used.len()
+                    ),
                 ));
             }
             let palette = match palettes.iter().position(|p| *p == used) {
@@ -185,8 +209,17 @@ impl AvatarGpuInput {
                     }
                 })
                 .collect();
-            let material = mesh.material.filter(|&m| m < default_material).unwrap_or(default_material);
-            meshes.push(GpuMeshInput { name: mesh.name.clone(), vertices, indices: mesh.indices.clone(), material, palette });
+            let material = mesh
+                .material
+                .filter(|&m| m < default_material)
+                .unwrap_or(default_material);
+            meshes.push(GpuMeshInput {
+                name: mesh.name.clone(),
+                vertices,
+                indices: mesh.indices.clone(),
+                material,
+                palette,
+            });
         }
         if palettes.is_empty() {
             palettes.push(Vec::new());
@@ -222,14 +255,22 @@ fn shadow_joints(avatar: &Avatar) -> Vec<(usize, Vec3, f32)> {
     let mut out: Vec<(usize, Vec3, f32)> = casters
         .iter()
         .filter_map(|&(bone, r)| {
-            avatar.humanoid_hints.iter().find(|(b, _)| *b == bone).map(|&(_, j)| (j, rest[j], r * height / 1.7))
+            avatar
+                .humanoid_hints
+                .iter()
+                .find(|(b, _)| *b == bone)
+                .map(|&(_, j)| (j, rest[j], r * height / 1.7))
         })
         .filter(|&(j, _, _)| j < rest.len())
         .collect();
     if out.is_empty() {
         let mut order: Vec<usize> = (0..rest.len()).collect();
         order.sort_by(|&a, &b| rest[a].y.total_cmp(&rest[b].y));
-        out = order.into_iter().take(2).map(|j| (j, rest[j], 0.08 * height / 1.7)).collect();
+        out = order
+            .into_iter()
+            .take(2)
+            .map(|j| (j, rest[j], 0.08 * height / 1.7))
+            .collect();
     }
     out
 }
@@ -249,7 +290,9 @@ mod tests {
         assert_eq!(g.meshes[0].vertices.len(), a.meshes[0].positions.len());
         // Palette slots map back to the original skeleton joints with the same weights.
         let pal = &g.palettes[g.meshes[0].palette];
-        let MeshBinding::Skinned { joints, weights } = &a.meshes[0].binding else { panic!() };
+        let MeshBinding::Skinned { joints, weights } = &a.meshes[0].binding else {
+            panic!()
+        };
         for (v, (j, w)) in g.meshes[0].vertices.iter().zip(joints.iter().zip(weights)) {
             for k in 0..4 {
                 assert_eq!(v.weights[k], w[k]);
@@ -280,9 +323,13 @@ mod tests {
 
     #[test]
     fn rigid_and_static_bindings() {
-        let g = AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Rigid { joint: 7 })).unwrap();
+        let g =
+            AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Rigid { joint: 7 })).unwrap();
         assert_eq!(g.palettes[g.meshes[0].palette], vec![7]);
-        assert!(g.meshes[0].vertices.iter().all(|v| v.weights == [1.0, 0.0, 0.0, 0.0] && v.joints[0] == 0));
+        assert!(g.meshes[0]
+            .vertices
+            .iter()
+            .all(|v| v.weights == [1.0, 0.0, 0.0, 0.0] && v.joints[0] == 0));
         // Mesh without material: the appended default one.
         assert_eq!(g.meshes[0].material, 1);
         let g = AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Static)).unwrap();
@@ -291,14 +338,24 @@ mod tests {
 
     #[test]
     fn bad_meshes_are_errors() {
-        let e = AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Rigid { joint: 9999 })).unwrap_err();
-        assert!(e.to_string().contains("tri") && e.to_string().contains("9999"), "{e}");
+        let e = AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Rigid { joint: 9999 }))
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("tri") && e.to_string().contains("9999"),
+            "{e}"
+        );
         let mut a = one_triangle(MeshBinding::Static);
         a.meshes[0].indices = vec![0, 1, 3];
         assert!(AvatarGpuInput::from_avatar(&a).is_err());
-        let mut a = one_triangle(MeshBinding::Skinned { joints: vec![[0; 4]; 2], weights: vec![[1.0, 0.0, 0.0, 0.0]; 2] });
+        let mut a = one_triangle(MeshBinding::Skinned {
+            joints: vec![[0; 4]; 2],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 2],
+        });
         assert!(AvatarGpuInput::from_avatar(&a).is_err());
-        a.meshes[0].binding = MeshBinding::Skinned { joints: vec![[0; 4]; 3], weights: vec![[1.0, 0.0, 0.0, 0.0]; 3] };
+        a.meshes[0].binding = MeshBinding::Skinned {
+            joints: vec![[0; 4]; 3],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; 3],
+        };
         assert!(AvatarGpuInput::from_avatar(&a).is_ok());
     }
 

@@ -198,7 +198,10 @@ fn material_uniforms(m: &GpuMaterialInput) -> MaterialUniforms {
         AlphaMode::Mask { cutoff } => cutoff,
         _ => -1.0,
     };
-    MaterialUniforms { base_color: m.base_color, params: [cutoff, if m.double_sided { 1.0 } else { 0.0 }, 0.0, 0.0] }
+    MaterialUniforms {
+        base_color: m.base_color,
+        params: [cutoff, if m.double_sided { 1.0 } else { 0.0 }, 0.0, 0.0],
+    }
 }
 
 fn srgb_encode(c: f32) -> f32 {
@@ -212,7 +215,11 @@ fn srgb_encode(c: f32) -> f32 {
 impl Renderer {
     /// Creates the pipelines for colour targets of `target_format` (the
     /// canvas/surface format, or `Rgba8UnormSrgb` offscreen).
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, target_format: wgpu::TextureFormat) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        target_format: wgpu::TextureFormat,
+    ) -> Self {
         let pipelines = Pipelines::new(device, target_format);
         let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("selftouch views"),
@@ -238,7 +245,10 @@ impl Renderer {
                         size: wgpu::BufferSize::new(std::mem::size_of::<ViewUniforms>() as u64),
                     }),
                 },
-                wgpu::BindGroupEntry { binding: 1, resource: scene_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: scene_buffer.as_entire_binding(),
+                },
             ],
         });
         let white = Self::make_texture(device, queue, 1, 1, &[255; 4]);
@@ -266,7 +276,9 @@ impl Renderer {
             overlay_count: 0,
             depth: None,
             next_slot: 0,
-            joints_scratch: Box::new(JointUniforms { rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS] }),
+            joints_scratch: Box::new(JointUniforms {
+                rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS],
+            }),
             settings: SceneSettings::default(),
         }
     }
@@ -276,8 +288,18 @@ impl Renderer {
         self.format
     }
 
-    fn make_texture(device: &wgpu::Device, queue: &wgpu::Queue, width: u32, height: u32, rgba: &[u8]) -> wgpu::TextureView {
-        let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+    fn make_texture(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        width: u32,
+        height: u32,
+        rgba: &[u8],
+    ) -> wgpu::TextureView {
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("selftouch base colour"),
             size,
@@ -289,22 +311,44 @@ impl Renderer {
             view_formats: &[],
         });
         queue.write_texture(
-            wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
             rgba,
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * width), rows_per_image: Some(height) },
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * width),
+                rows_per_image: Some(height),
+            },
             size,
         );
         texture.create_view(&wgpu::TextureViewDescriptor::default())
     }
 
-    fn material_bind_group(&self, uniform: &wgpu::Buffer, texture: &wgpu::TextureView) -> wgpu::BindGroup {
+    fn material_bind_group(
+        &self,
+        uniform: &wgpu::Buffer,
+        texture: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("selftouch material"),
             layout: &self.pipelines.material_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(texture) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(texture),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
             ],
         })
     }
@@ -323,7 +367,9 @@ impl Renderer {
         let mut palettes = Vec::new();
         let mut bind_groups = Vec::new();
         for p in &input.palettes {
-            let mut ju = JointUniforms { rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS] };
+            let mut ju = JointUniforms {
+                rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS],
+            };
             pack_palette(&identity, p, &mut ju);
             let buffer = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("selftouch joints"),
@@ -334,8 +380,14 @@ impl Renderer {
                 label: Some("selftouch avatar"),
                 layout: &self.pipelines.avatar_layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: avatar_uniform.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: buffer.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: avatar_uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: buffer.as_entire_binding(),
+                    },
                 ],
             }));
             palettes.push((p.clone(), buffer));
@@ -370,7 +422,11 @@ impl Renderer {
                     usage: wgpu::BufferUsages::UNIFORM,
                 });
                 let bind_group = self.material_bind_group(&uniform, &self.white);
-                GpuMaterial { input: m.clone(), uniform, bind_group }
+                GpuMaterial {
+                    input: m.clone(),
+                    uniform,
+                    bind_group,
+                }
             })
             .collect();
         let mut avatar = GpuAvatar {
@@ -393,8 +449,12 @@ impl Renderer {
     }
 
     fn write_avatar_uniform(&self, a: &mut GpuAvatar) {
-        let u = AvatarUniforms { world_from_model: a.world_from_model.to_cols_array_2d(), tint: a.tint };
-        self.queue.write_buffer(&a.avatar_uniform, 0, bytemuck::bytes_of(&u));
+        let u = AvatarUniforms {
+            world_from_model: a.world_from_model.to_cols_array_2d(),
+            tint: a.tint,
+        };
+        self.queue
+            .write_buffer(&a.avatar_uniform, 0, bytemuck::bytes_of(&u));
     }
 
     fn avatar_mut(&mut self, id: AvatarId) -> Result<&mut GpuAvatar> {
@@ -419,16 +479,30 @@ impl Renderer {
     ///
     /// Errors if the id is unknown, `skin.len()` differs from the avatar's
     /// joint count, or a matrix is not finite (the previous pose stays).
-    pub fn set_avatar_pose(&mut self, id: AvatarId, world_from_model: Mat4, skin: &[Mat4]) -> Result<()> {
-        let mut scratch = std::mem::replace(&mut self.joints_scratch, Box::new(bytemuck::Zeroable::zeroed()));
+    pub fn set_avatar_pose(
+        &mut self,
+        id: AvatarId,
+        world_from_model: Mat4,
+        skin: &[Mat4],
+    ) -> Result<()> {
+        let mut scratch = std::mem::replace(
+            &mut self.joints_scratch,
+            Box::new(bytemuck::Zeroable::zeroed()),
+        );
         let result = (|| {
             let queue = self.queue.clone();
             let a = self.avatar_mut(id)?;
             if skin.len() != a.joint_count {
-                return Err(Error::invalid("render: set_avatar_pose", format!("{} skin matrices for {} joints", skin.len(), a.joint_count)));
+                return Err(Error::invalid(
+                    "render: set_avatar_pose",
+                    format!("{} skin matrices for {} joints", skin.len(), a.joint_count),
+                ));
             }
             if !world_from_model.is_finite() || !skin.iter().all(|m| m.is_finite()) {
-                return Err(Error::invalid("render: set_avatar_pose", "non-finite matrix"));
+                return Err(Error::invalid(
+                    "render: set_avatar_pose",
+                    "non-finite matrix",
+                ));
             }
             a.world_from_model = world_from_model;
             for (palette, buffer) in &a.palettes {
@@ -459,7 +533,11 @@ impl Renderer {
     /// (alpha = strength; `[1, 1, 1, 0]` = no tint). Use it to tell the
     /// performer, direct and egocentric results apart.
     pub fn set_tint(&mut self, id: AvatarId, rgba: [f32; 4]) -> Result<()> {
-        let mut a = self.avatars.get_mut(id.0).and_then(|a| a.take()).ok_or_else(|| Error::invalid("render", format!("no avatar {}", id.0)))?;
+        let mut a = self
+            .avatars
+            .get_mut(id.0)
+            .and_then(|a| a.take())
+            .ok_or_else(|| Error::invalid("render", format!("no avatar {}", id.0)))?;
         a.tint = rgba;
         self.write_avatar_uniform(&mut a);
         self.avatars[id.0] = Some(a);
@@ -469,14 +547,27 @@ impl Renderer {
     /// Provides the pixels of image `image_index` of an avatar (decoded by
     /// the caller: RGBA8, sRGB, rows top to bottom, `width · height · 4`
     /// bytes). Every material using that image switches to it.
-    pub fn set_texture_rgba(&mut self, id: AvatarId, image_index: usize, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
+    pub fn set_texture_rgba(
+        &mut self,
+        id: AvatarId,
+        image_index: usize,
+        width: u32,
+        height: u32,
+        rgba: &[u8],
+    ) -> Result<()> {
         let ctx = format!("render: set_texture_rgba image {image_index}");
         let max = self.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
-            return Err(Error::invalid(ctx, format!("size {width}×{height} outside 1..={max}")));
+            return Err(Error::invalid(
+                ctx,
+                format!("size {width}×{height} outside 1..={max}"),
+            ));
         }
         if rgba.len() as u64 != 4 * width as u64 * height as u64 {
-            return Err(Error::invalid(ctx, format!("{} bytes for {width}×{height} RGBA8", rgba.len())));
+            return Err(Error::invalid(
+                ctx,
+                format!("{} bytes for {width}×{height} RGBA8", rgba.len()),
+            ));
         }
         if self.avatar_mut(id)?.textures.len() <= image_index {
             return Err(Error::invalid(ctx, "no such image in the avatar"));
@@ -540,7 +631,12 @@ impl Renderer {
             light_color: c3(s.light_color, s.toon.clamp(0.0, 1.0)),
             sky_color: c3(s.sky_color, 0.0),
             ground_color: c3(s.ground_color, 0.0),
-            floor: [s.checker_m.max(1e-3), n as f32, s.floor_fade_m.0, s.floor_fade_m.1.max(s.floor_fade_m.0 + 1e-3)],
+            floor: [
+                s.checker_m.max(1e-3),
+                n as f32,
+                s.floor_fade_m.0,
+                s.floor_fade_m.1.max(s.floor_fade_m.0 + 1e-3),
+            ],
             background: c3(s.background, 0.0),
             blobs,
         }
@@ -552,7 +648,11 @@ impl Renderer {
             _ => {
                 let t = self.device.create_texture(&wgpu::TextureDescriptor {
                     label: Some("selftouch depth"),
-                    size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
@@ -570,33 +670,71 @@ impl Renderer {
     /// Draws the scene seen by the orbit `camera` into the whole of
     /// `target` (`width × height` pixels, the renderer's target format),
     /// clearing it first. The camera's aspect is replaced by `width / height`.
-    pub fn render(&mut self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView, width: u32, height: u32, camera: &Camera) {
-        let cam = Camera { aspect: width.max(1) as f32 / height.max(1) as f32, ..*camera };
-        let t = RenderTarget { color: target, width, height, viewport: None, clear: true };
+    pub fn render(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+        camera: &Camera,
+    ) {
+        let cam = Camera {
+            aspect: width.max(1) as f32 / height.max(1) as f32,
+            ..*camera
+        };
+        let t = RenderTarget {
+            color: target,
+            width,
+            height,
+            viewport: None,
+            clear: true,
+        };
         self.render_view(encoder, &t, &cam.view());
     }
 
     /// Draws the scene for explicit view matrices (a WebXR eye, or
     /// [`Camera::view`]) into `target`. Up to [`VIEW_SLOTS`] calls may be
     /// recorded before one `queue.submit`, each with its own view.
-    pub fn render_view(&mut self, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget, view: &View) {
+    pub fn render_view(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        view: &View,
+    ) {
         if target.width == 0 || target.height == 0 {
             return;
         }
-        let [vx, vy, vw, vh] = target.viewport.unwrap_or([0.0, 0.0, target.width as f32, target.height as f32]);
+        let [vx, vy, vw, vh] =
+            target
+                .viewport
+                .unwrap_or([0.0, 0.0, target.width as f32, target.height as f32]);
         let slot = self.next_slot % VIEW_SLOTS;
         self.next_slot += 1;
         let vu = ViewUniforms {
             clip_from_world: view.clip_from_world().to_cols_array_2d(),
             eye_ws: [view.eye_ws.x, view.eye_ws.y, view.eye_ws.z, 1.0],
-            viewport: [vw, vh, self.settings.line_width_px, if self.format.is_srgb() { 0.0 } else { 1.0 }],
+            viewport: [
+                vw,
+                vh,
+                self.settings.line_width_px,
+                if self.format.is_srgb() { 0.0 } else { 1.0 },
+            ],
         };
         let offset = slot * VIEW_SLOT_STRIDE;
-        self.queue.write_buffer(&self.view_buffer, offset, bytemuck::bytes_of(&vu));
-        self.queue.write_buffer(&self.scene_buffer, 0, bytemuck::bytes_of(&self.scene_uniforms()));
+        self.queue
+            .write_buffer(&self.view_buffer, offset, bytemuck::bytes_of(&vu));
+        self.queue.write_buffer(
+            &self.scene_buffer,
+            0,
+            bytemuck::bytes_of(&self.scene_uniforms()),
+        );
         let depth = self.depth_view(target.width, target.height);
         let bg = self.settings.background;
-        let clear = if self.format.is_srgb() { bg } else { bg.map(srgb_encode) };
+        let clear = if self.format.is_srgb() {
+            bg
+        } else {
+            bg.map(srgb_encode)
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("selftouch scene"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -605,7 +743,12 @@ impl Renderer {
                 resolve_target: None,
                 ops: wgpu::Operations {
                     load: if target.clear {
-                        wgpu::LoadOp::Clear(wgpu::Color { r: clear[0] as f64, g: clear[1] as f64, b: clear[2] as f64, a: 1.0 })
+                        wgpu::LoadOp::Clear(wgpu::Color {
+                            r: clear[0] as f64,
+                            g: clear[1] as f64,
+                            b: clear[2] as f64,
+                            a: 1.0,
+                        })
                     } else {
                         wgpu::LoadOp::Load
                     },
@@ -614,7 +757,10 @@ impl Renderer {
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &depth,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
@@ -635,7 +781,10 @@ impl Renderer {
                     if blend != blend_pass {
                         continue;
                     }
-                    pass.set_pipeline(&self.pipelines.mesh[mat.input.double_sided as usize | (blend as usize) << 1]);
+                    pass.set_pipeline(
+                        &self.pipelines.mesh
+                            [mat.input.double_sided as usize | (blend as usize) << 1],
+                    );
                     pass.set_bind_group(1, &a.bind_groups[m.palette], &[]);
                     pass.set_bind_group(2, &mat.bind_group, &[]);
                     pass.set_vertex_buffer(0, m.vertices.slice(..));

@@ -33,13 +33,25 @@ pub fn render_to_image(
     let bgra = match format {
         F::Rgba8Unorm | F::Rgba8UnormSrgb => false,
         F::Bgra8Unorm | F::Bgra8UnormSrgb => true,
-        f => return Err(Error::invalid(ctx, format!("target format {f:?} is not 8-bit RGBA/BGRA"))),
+        f => {
+            return Err(Error::invalid(
+                ctx,
+                format!("target format {f:?} is not 8-bit RGBA/BGRA"),
+            ))
+        }
     };
     let max = device.limits().max_texture_dimension_2d;
     if width == 0 || height == 0 || width > max || height > max {
-        return Err(Error::invalid(ctx, format!("size {width}×{height} outside 1..={max}")));
+        return Err(Error::invalid(
+            ctx,
+            format!("size {width}×{height} outside 1..={max}"),
+        ));
     }
-    let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+    let size = wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: 1,
+    };
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("selftouch offscreen"),
         size,
@@ -58,13 +70,24 @@ pub fn render_to_image(
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("selftouch offscreen") });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("selftouch offscreen"),
+    });
     renderer.render(&mut encoder, &view, width, height, camera);
     encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo { texture: &texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
         wgpu::TexelCopyBufferInfo {
             buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(pitch), rows_per_image: Some(height) },
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(pitch),
+                rows_per_image: Some(height),
+            },
         },
         size,
     );
@@ -74,14 +97,20 @@ pub fn render_to_image(
         let _ = tx.send(r);
     });
     device
-        .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None })
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: None,
+        })
         .map_err(|e| Error::invalid(ctx, format!("GPU poll failed: {e}")))?;
     rx.recv()
         .map_err(|_| Error::invalid(ctx, "read-back callback never ran"))?
         .map_err(|e| Error::invalid(ctx, format!("buffer map failed: {e}")))?;
     let mut out = Vec::with_capacity(4 * width as usize * height as usize);
     {
-        let mapped = buffer.slice(..).get_mapped_range().map_err(|e| Error::invalid(ctx, format!("mapped range: {e}")))?;
+        let mapped = buffer
+            .slice(..)
+            .get_mapped_range()
+            .map_err(|e| Error::invalid(ctx, format!("mapped range: {e}")))?;
         for row in mapped.chunks(pitch as usize).take(height as usize) {
             out.extend_from_slice(&row[..4 * width as usize]);
         }

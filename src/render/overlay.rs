@@ -29,13 +29,21 @@ impl Overlays {
 
     /// Adds the three edges of triangle `a b c`.
     pub fn add_triangle_wireframe(&mut self, a: Vec3, b: Vec3, c: Vec3, rgba: [f32; 4]) {
-        self.lines.extend([(a, b, rgba), (b, c, rgba), (c, a, rgba)]);
+        self.lines
+            .extend([(a, b, rgba), (b, c, rgba), (c, a, rgba)]);
     }
 
     /// Adds a wireframe capsule of axis `a`–`b` and `radius` metres: a ring
     /// of `segments` edges around each end, four lines along the sides and
     /// two half-circle arcs over each cap (`segments` is clamped to 4..=64).
-    pub fn add_capsule_wireframe(&mut self, a: Vec3, b: Vec3, radius: f32, rgba: [f32; 4], segments: usize) {
+    pub fn add_capsule_wireframe(
+        &mut self,
+        a: Vec3,
+        b: Vec3,
+        radius: f32,
+        rgba: [f32; 4],
+        segments: usize,
+    ) {
         let n = segments.clamp(4, 64);
         let axis = (b - a).try_normalize().unwrap_or(Vec3::Y);
         let (u, v) = axis.any_orthonormal_pair();
@@ -103,7 +111,14 @@ pub const VERTICES_PER_LINE: usize = 6;
 /// normal (upper faces brighter) so the points read as solid.
 pub fn build_overlay_vertices(overlays: &Overlays, out: &mut Vec<OverlayVertex>) {
     out.clear();
-    const DIRS: [Vec3; 6] = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z];
+    const DIRS: [Vec3; 6] = [
+        Vec3::X,
+        Vec3::NEG_X,
+        Vec3::Y,
+        Vec3::NEG_Y,
+        Vec3::Z,
+        Vec3::NEG_Z,
+    ];
     for &(c, r, rgba) in &overlays.points {
         if !c.is_finite() || !(r > 0.0 && r.is_finite()) {
             continue;
@@ -116,7 +131,13 @@ pub fn build_overlay_vertices(overlays: &Overlays, out: &mut Vec<OverlayVertex>)
                     let shade = 0.7 + 0.3 * normal.y.max(0.0) - 0.15 * (-normal.y).max(0.0);
                     let color = [rgba[0] * shade, rgba[1] * shade, rgba[2] * shade, rgba[3]];
                     for p in [a, b, d] {
-                        out.push(OverlayVertex { position: (c + r * p).to_array(), side: 0.0, other: [0.0; 3], _pad: 0.0, color });
+                        out.push(OverlayVertex {
+                            position: (c + r * p).to_array(),
+                            side: 0.0,
+                            other: [0.0; 3],
+                            _pad: 0.0,
+                            color,
+                        });
                     }
                 }
             }
@@ -126,7 +147,13 @@ pub fn build_overlay_vertices(overlays: &Overlays, out: &mut Vec<OverlayVertex>)
         if !a.is_finite() || !b.is_finite() {
             continue;
         }
-        let v = |p: Vec3, o: Vec3, side: f32| OverlayVertex { position: p.to_array(), side, other: o.to_array(), _pad: 0.0, color };
+        let v = |p: Vec3, o: Vec3, side: f32| OverlayVertex {
+            position: p.to_array(),
+            side,
+            other: o.to_array(),
+            _pad: 0.0,
+            color,
+        };
         // At `b` the screen direction b→a is reversed, so the side sign is
         // flipped to stay on the same geometric side as at `a`.
         let (ap, am, bp, bm) = (v(a, b, 1.0), v(a, b, -1.0), v(b, a, -1.0), v(b, a, 1.0));
@@ -140,7 +167,10 @@ mod tests {
 
     #[test]
     fn octahedron_vertices_lie_at_radius() {
-        let o = Overlays { points: vec![(Vec3::new(1.0, 2.0, 3.0), 0.02, [1.0, 0.0, 0.0, 1.0])], lines: vec![] };
+        let o = Overlays {
+            points: vec![(Vec3::new(1.0, 2.0, 3.0), 0.02, [1.0, 0.0, 0.0, 1.0])],
+            lines: vec![],
+        };
         let mut v = Vec::new();
         build_overlay_vertices(&o, &mut v);
         assert_eq!(v.len(), VERTICES_PER_POINT);
@@ -154,7 +184,10 @@ mod tests {
         // direction) of unit length after normalisation: faces are distinct.
         let mut centroids: Vec<Vec3> = v
             .chunks(3)
-            .map(|t| t.iter().map(|x| Vec3::from(x.position)).sum::<Vec3>() / 3.0 - Vec3::new(1.0, 2.0, 3.0))
+            .map(|t| {
+                t.iter().map(|x| Vec3::from(x.position)).sum::<Vec3>() / 3.0
+                    - Vec3::new(1.0, 2.0, 3.0)
+            })
             .collect();
         centroids.dedup_by(|a, b| (*a - *b).length() < 1e-6);
         assert_eq!(centroids.len(), 8);
@@ -163,17 +196,24 @@ mod tests {
     #[test]
     fn line_quad_has_both_sides_at_both_ends() {
         let (a, b) = (Vec3::ZERO, Vec3::X);
-        let o = Overlays { points: vec![], lines: vec![(a, b, [0.0, 1.0, 0.0, 1.0])] };
+        let o = Overlays {
+            points: vec![],
+            lines: vec![(a, b, [0.0, 1.0, 0.0, 1.0])],
+        };
         let mut v = Vec::new();
         build_overlay_vertices(&o, &mut v);
         assert_eq!(v.len(), VERTICES_PER_LINE);
         // Geometric side = side · (sign of the direction to `other`): at `a`
         // the direction is +x, at `b` it is −x. Each triangle must span both
         // geometric sides (no zero-area strip) and both ends.
-        let geo = |x: &OverlayVertex| x.side * (Vec3::from(x.other) - Vec3::from(x.position)).x.signum();
+        let geo =
+            |x: &OverlayVertex| x.side * (Vec3::from(x.other) - Vec3::from(x.position)).x.signum();
         for t in v.chunks(3) {
             assert!(t.iter().any(|x| geo(x) > 0.0) && t.iter().any(|x| geo(x) < 0.0));
-            assert!(t.iter().any(|x| x.position == [0.0; 3]) && t.iter().any(|x| x.position == [1.0, 0.0, 0.0]));
+            assert!(
+                t.iter().any(|x| x.position == [0.0; 3])
+                    && t.iter().any(|x| x.position == [1.0, 0.0, 0.0])
+            );
         }
         // Across the quad, each (end, geometric side) corner appears.
         for end in [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]] {
@@ -186,7 +226,11 @@ mod tests {
     #[test]
     fn bad_items_are_skipped() {
         let o = Overlays {
-            points: vec![(Vec3::ZERO, 0.0, [1.0; 4]), (Vec3::NAN, 0.1, [1.0; 4]), (Vec3::ONE, 0.1, [1.0; 4])],
+            points: vec![
+                (Vec3::ZERO, 0.0, [1.0; 4]),
+                (Vec3::NAN, 0.1, [1.0; 4]),
+                (Vec3::ONE, 0.1, [1.0; 4]),
+            ],
             lines: vec![(Vec3::ZERO, Vec3::splat(f32::INFINITY), [1.0; 4])],
         };
         let mut v = Vec::new();

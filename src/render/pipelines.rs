@@ -2,7 +2,9 @@
 
 use super::input::MeshVertex;
 use super::overlay::OverlayVertex;
-use super::uniforms::{AvatarUniforms, JointUniforms, MaterialUniforms, SceneUniforms, ViewUniforms};
+use super::uniforms::{
+    AvatarUniforms, JointUniforms, MaterialUniforms, SceneUniforms, ViewUniforms,
+};
 
 /// Depth format of the renderer's own depth buffer (available on WebGL2).
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
@@ -19,7 +21,12 @@ pub(crate) struct Pipelines {
     pub overlay: wgpu::RenderPipeline,
 }
 
-fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages, size: usize, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
+fn uniform_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    size: usize,
+    dynamic: bool,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
@@ -34,7 +41,10 @@ fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages, size: usize, dyna
 
 fn module(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ShaderModule {
     let full = format!("{COMMON}\n{source}");
-    device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(full.into()) })
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(full.into()),
+    })
 }
 
 fn alpha_blend() -> wgpu::BlendState {
@@ -48,11 +58,17 @@ impl Pipelines {
         let vf = S::VERTEX | S::FRAGMENT;
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("selftouch frame"),
-            entries: &[uniform_entry(0, vf, size_of::<ViewUniforms>(), true), uniform_entry(1, vf, size_of::<SceneUniforms>(), false)],
+            entries: &[
+                uniform_entry(0, vf, size_of::<ViewUniforms>(), true),
+                uniform_entry(1, vf, size_of::<SceneUniforms>(), false),
+            ],
         });
         let avatar_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("selftouch avatar"),
-            entries: &[uniform_entry(0, vf, size_of::<AvatarUniforms>(), false), uniform_entry(1, S::VERTEX, size_of::<JointUniforms>(), false)],
+            entries: &[
+                uniform_entry(0, vf, size_of::<AvatarUniforms>(), false),
+                uniform_entry(1, S::VERTEX, size_of::<JointUniforms>(), false),
+            ],
         });
         let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("selftouch material"),
@@ -78,7 +94,11 @@ impl Pipelines {
         });
         let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("selftouch mesh"),
-            bind_group_layouts: &[Some(&frame_layout), Some(&avatar_layout), Some(&material_layout)],
+            bind_group_layouts: &[
+                Some(&frame_layout),
+                Some(&avatar_layout),
+                Some(&material_layout),
+            ],
             immediate_size: 0,
         });
         let frame_only = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -86,12 +106,25 @@ impl Pipelines {
             bind_group_layouts: &[Some(&frame_layout)],
             immediate_size: 0,
         });
-        let mesh_module = module(device, "selftouch mesh.wgsl", include_str!("shaders/mesh.wgsl"));
-        let floor_module = module(device, "selftouch floor.wgsl", include_str!("shaders/floor.wgsl"));
-        let overlay_module = module(device, "selftouch overlay.wgsl", include_str!("shaders/overlay.wgsl"));
+        let mesh_module = module(
+            device,
+            "selftouch mesh.wgsl",
+            include_str!("shaders/mesh.wgsl"),
+        );
+        let floor_module = module(
+            device,
+            "selftouch floor.wgsl",
+            include_str!("shaders/floor.wgsl"),
+        );
+        let overlay_module = module(
+            device,
+            "selftouch overlay.wgsl",
+            include_str!("shaders/overlay.wgsl"),
+        );
 
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint16x4, 4 => Float32x4];
-        let overlay_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32x4];
+        let overlay_attrs =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32x4];
         let depth = |write: bool, compare: wgpu::CompareFunction| {
             Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
@@ -117,14 +150,21 @@ impl Pipelines {
                     compilation_options: Default::default(),
                     buffers,
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: cull, ..Default::default() },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: cull,
+                    ..Default::default()
+                },
                 depth_stencil,
                 multisample: wgpu::MultisampleState::default(),
                 fragment: Some(wgpu::FragmentState {
                     module,
                     entry_point: Some("fs_main"),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL })],
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -147,7 +187,15 @@ impl Pipelines {
                 depth(!blend, wgpu::CompareFunction::Less),
             )
         });
-        let floor = make("selftouch floor", &frame_only, &floor_module, &[], None, None, depth(true, wgpu::CompareFunction::Less));
+        let floor = make(
+            "selftouch floor",
+            &frame_only,
+            &floor_module,
+            &[],
+            None,
+            None,
+            depth(true, wgpu::CompareFunction::Less),
+        );
         let overlay_buffers = [Some(wgpu::VertexBufferLayout {
             array_stride: size_of::<OverlayVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -162,6 +210,13 @@ impl Pipelines {
             Some(alpha_blend()),
             depth(false, wgpu::CompareFunction::Always),
         );
-        Self { frame_layout, avatar_layout, material_layout, mesh, floor, overlay }
+        Self {
+            frame_layout,
+            avatar_layout,
+            material_layout,
+            mesh,
+            floor,
+            overlay,
+        }
     }
 }

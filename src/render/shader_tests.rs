@@ -6,7 +6,9 @@
 
 use wgpu::naga;
 
-use super::uniforms::{AvatarUniforms, JointUniforms, MaterialUniforms, SceneUniforms, ViewUniforms};
+use super::uniforms::{
+    AvatarUniforms, JointUniforms, MaterialUniforms, SceneUniforms, ViewUniforms,
+};
 
 const COMMON: &str = include_str!("shaders/common.wgsl");
 const SHADERS: [(&str, &str); 3] = [
@@ -17,11 +19,15 @@ const SHADERS: [(&str, &str); 3] = [
 
 fn parse(name: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let full = format!("{COMMON}\n{src}");
-    let module = naga::front::wgsl::parse_str(&full).unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&full)));
+    let module = naga::front::wgsl::parse_str(&full)
+        .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&full)));
     // WebGL2-level capabilities: none beyond the core.
-    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{name}.wgsl invalid: {}", e.emit_to_string(&full)));
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{name}.wgsl invalid: {}", e.emit_to_string(&full)));
     (module, info)
 }
 
@@ -29,19 +35,40 @@ fn parse(name: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
 fn shaders_translate_to_glsl_es_300() {
     for (name, src) in SHADERS {
         let (module, info) = parse(name, src);
-        for (stage, entry) in [(naga::ShaderStage::Vertex, "vs_main"), (naga::ShaderStage::Fragment, "fs_main")] {
+        for (stage, entry) in [
+            (naga::ShaderStage::Vertex, "vs_main"),
+            (naga::ShaderStage::Fragment, "fs_main"),
+        ] {
             let options = naga::back::glsl::Options {
-                version: naga::back::glsl::Version::Embedded { version: 300, is_webgl: true },
+                version: naga::back::glsl::Version::Embedded {
+                    version: 300,
+                    is_webgl: true,
+                },
                 ..Default::default()
             };
-            let pipeline = naga::back::glsl::PipelineOptions { shader_stage: stage, entry_point: entry.into(), multiview: None };
+            let pipeline = naga::back::glsl::PipelineOptions {
+                shader_stage: stage,
+                entry_point: entry.into(),
+                multiview: None,
+            };
             let mut out = String::new();
-            let mut w = naga::back::glsl::Writer::new(&mut out, &module, &info, &options, &pipeline, Default::default())
+            let mut w = naga::back::glsl::Writer::new(
+                &mut out,
+                &module,
+                &info,
+                &options,
+                &pipeline,
+                Default::default(),
+            )
+            .unwrap_or_else(|e| panic!("{name}.wgsl {entry}: {e}"));
+            w.write()
                 .unwrap_or_else(|e| panic!("{name}.wgsl {entry}: {e}"));
-            w.write().unwrap_or_else(|e| panic!("{name}.wgsl {entry}: {e}"));
             assert!(out.starts_with("#version 300 es"), "{name} {entry}");
             // WebGL2 has no storage buffers.
-            assert!(!out.contains("buffer "), "{name} {entry} uses a storage buffer");
+            assert!(
+                !out.contains("buffer "),
+                "{name} {entry} uses a storage buffer"
+            );
         }
     }
 }
@@ -62,8 +89,12 @@ fn naga_layouts_equal_rust_sizes() {
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
         for (handle, ty) in module.types.iter() {
-            if let Some((sname, size)) = expect.iter().find(|(n, _)| ty.name.as_deref() == Some(*n)) {
-                assert_eq!(layouter[handle].size as usize, *size, "{sname} in {name}.wgsl");
+            if let Some((sname, size)) = expect.iter().find(|(n, _)| ty.name.as_deref() == Some(*n))
+            {
+                assert_eq!(
+                    layouter[handle].size as usize, *size,
+                    "{sname} in {name}.wgsl"
+                );
                 found += 1;
             }
         }

@@ -129,16 +129,31 @@ mod tests {
         assert_eq!(size_of::<MaterialUniforms>(), 32);
         // 256 joints × 3 rows × 16 bytes = 12 KiB ≤ WebGL2's 16 KiB block.
         assert_eq!(size_of::<JointUniforms>(), 12288);
-        assert!(size_of::<JointUniforms>() as u32 <= wgpu::Limits::downlevel_webgl2_defaults().max_uniform_buffer_binding_size as u32);
-        assert!(VIEW_SLOT_STRIDE as u32 >= wgpu::Limits::downlevel_webgl2_defaults().min_uniform_buffer_offset_alignment);
-        for s in [size_of::<ViewUniforms>(), size_of::<SceneUniforms>(), size_of::<AvatarUniforms>(), size_of::<MaterialUniforms>()] {
+        assert!(
+            size_of::<JointUniforms>() as u32
+                <= wgpu::Limits::downlevel_webgl2_defaults().max_uniform_buffer_binding_size as u32
+        );
+        assert!(
+            VIEW_SLOT_STRIDE as u32
+                >= wgpu::Limits::downlevel_webgl2_defaults().min_uniform_buffer_offset_alignment
+        );
+        for s in [
+            size_of::<ViewUniforms>(),
+            size_of::<SceneUniforms>(),
+            size_of::<AvatarUniforms>(),
+            size_of::<MaterialUniforms>(),
+        ] {
             assert_eq!(s % 16, 0);
         }
     }
 
     #[test]
     fn affine_rows_reproduce_the_matrix() {
-        let m = Mat4::from_scale_rotation_translation(Vec3::splat(1.3), Quat::from_rotation_z(0.7), Vec3::new(1.0, -2.0, 0.5));
+        let m = Mat4::from_scale_rotation_translation(
+            Vec3::splat(1.3),
+            Quat::from_rotation_z(0.7),
+            Vec3::new(1.0, -2.0, 0.5),
+        );
         let rows = affine_rows(&m);
         let p = Vec4::new(0.3, -0.4, 2.0, 1.0);
         let q = m * p;
@@ -149,8 +164,12 @@ mod tests {
 
     #[test]
     fn palette_packs_in_slot_order() {
-        let skin: Vec<Mat4> = (0..5).map(|i| Mat4::from_translation(Vec3::splat(i as f32))).collect();
-        let mut out = JointUniforms { rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS] };
+        let skin: Vec<Mat4> = (0..5)
+            .map(|i| Mat4::from_translation(Vec3::splat(i as f32)))
+            .collect();
+        let mut out = JointUniforms {
+            rows: [[0.0; 4]; 3 * MAX_PALETTE_JOINTS],
+        };
         pack_palette(&skin, &[4, 1], &mut out);
         // Slot 0 holds joint 4: translation column 4 appears as the rows' w.
         assert_eq!(out.rows[0][3], 4.0);

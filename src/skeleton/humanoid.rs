@@ -61,7 +61,13 @@ pub enum Digit {
 
 impl Digit {
     /// All five digits, thumb to little.
-    pub const ALL: [Digit; 5] = [Digit::Thumb, Digit::Index, Digit::Middle, Digit::Ring, Digit::Little];
+    pub const ALL: [Digit; 5] = [
+        Digit::Thumb,
+        Digit::Index,
+        Digit::Middle,
+        Digit::Ring,
+        Digit::Little,
+    ];
     /// Lower-case name (`"thumb"`, …, `"little"`).
     pub fn name(self) -> &'static str {
         match self {
@@ -259,7 +265,8 @@ impl HumanBone {
     /// If `segment >= 3`.
     pub fn finger_bone(side: Side, digit: Digit, segment: usize) -> HumanBone {
         assert!(segment < 3, "a digit has 3 segments, got segment {segment}");
-        let base = HumanBone::LeftThumbMetacarpal.index() + if side == Side::Right { 15 } else { 0 };
+        let base =
+            HumanBone::LeftThumbMetacarpal.index() + if side == Side::Right { 15 } else { 0 };
         HumanBone::ALL[base + digit.index() * 3 + segment]
     }
 
@@ -318,7 +325,10 @@ mod tests {
                 }
             }
         }
-        assert_eq!(HumanBone::finger_bone(Side::Right, Digit::Little, 2), HumanBone::RightLittleDistal);
+        assert_eq!(
+            HumanBone::finger_bone(Side::Right, Digit::Little, 2),
+            HumanBone::RightLittleDistal
+        );
         assert_eq!(HumanBone::LeftHand.finger(), None);
     }
 

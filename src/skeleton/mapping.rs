@@ -47,7 +47,10 @@ impl HumanoidMap {
 
     /// The human bone a joint plays, if any.
     pub fn bone_of_joint(&self, joint: usize) -> Option<HumanBone> {
-        HumanBone::ALL.iter().copied().find(|b| self.joint(*b) == Some(joint))
+        HumanBone::ALL
+            .iter()
+            .copied()
+            .find(|b| self.joint(*b) == Some(joint))
     }
 
     /// Mapped bones whose joint is not below the joint of their nearest
@@ -64,8 +67,11 @@ impl HumanoidMap {
             .copied()
             .filter(|&b| {
                 let Some(j) = self.joint(b) else { return false };
-                let Some(p) = b.parent_in(|x| self.has(x)) else { return false };
-                self.joint(p).is_some_and(|pj| pj == j || !skeleton.is_ancestor(pj, j))
+                let Some(p) = b.parent_in(|x| self.has(x)) else {
+                    return false;
+                };
+                self.joint(p)
+                    .is_some_and(|pj| pj == j || !skeleton.is_ancestor(pj, j))
             })
             .collect()
     }
@@ -108,7 +114,11 @@ impl HumanoidMap {
 /// Errors (kind `Invalid`) when a required bone ([`super::REQUIRED_BONES`])
 /// cannot be found, naming every missing one, or when a hint or override is
 /// inconsistent with the skeleton (naming the bone or joint).
-pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides: Option<&MapOverrides>) -> Result<HumanoidMap> {
+pub fn map_humanoid(
+    skeleton: &Skeleton,
+    hints: &[(HumanBone, usize)],
+    overrides: Option<&MapOverrides>,
+) -> Result<HumanoidMap> {
     let n = skeleton.len();
     let pos = skeleton.rest_positions();
     let mut children = vec![Vec::new(); n];
@@ -122,7 +132,10 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     if let Some(o) = overrides {
         for name in &o.ignore {
             let j = skeleton.find(name).ok_or_else(|| {
-                Error::invalid("mapping overrides key 'ignore'", format!("no joint named '{name}' in the skeleton"))
+                Error::invalid(
+                    "mapping overrides key 'ignore'",
+                    format!("no joint named '{name}' in the skeleton"),
+                )
             })?;
             for k in 0..n {
                 if skeleton.is_ancestor(j, k) {
@@ -134,20 +147,41 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let (lo, hi) = (0..n)
         .filter(|&i| active[i])
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| (lo.min(pos[i].y), hi.max(pos[i].y)));
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| {
+            (lo.min(pos[i].y), hi.max(pos[i].y))
+        });
     let h = if hi > lo { hi - lo } else { 1.0 };
     let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
-    let mut geo = topology::Geo { pos: pos.clone(), children, active: active.clone(), hints: hints_n.clone(), h };
+    let mut geo = topology::Geo {
+        pos: pos.clone(),
+        children,
+        active: active.clone(),
+        hints: hints_n.clone(),
+        h,
+    };
     let mut found = topology::search(&geo);
     // Up-axis safety net: a rig left Z-up (or lying on another axis) has no
     // downward leg chains with +Y up. Retry with each other axis as up; the
     // first that finds every required bone is kept, with a note.
     let mut up = Vec3::Y;
     if !required_found(&found.joint_of) {
-        for (axis, label) in [(Vec3::Z, "+Z"), (Vec3::NEG_Z, "-Z"), (Vec3::X, "+X"), (Vec3::NEG_X, "-X"), (Vec3::NEG_Y, "-Y")] {
+        for (axis, label) in [
+            (Vec3::Z, "+Z"),
+            (Vec3::NEG_Z, "-Z"),
+            (Vec3::X, "+X"),
+            (Vec3::NEG_X, "-X"),
+            (Vec3::NEG_Y, "-Y"),
+        ] {
             let up_from = glam::Quat::from_rotation_arc(axis, Vec3::Y);
             geo.pos = pos.iter().map(|&p| up_from * p).collect();
-            let (lo, hi) = geo.pos.iter().zip(&active).filter(|(_, &a)| a).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
+            let (lo, hi) = geo
+                .pos
+                .iter()
+                .zip(&active)
+                .filter(|(_, &a)| a)
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| {
+                    (lo.min(p.y), hi.max(p.y))
+                });
             geo.h = if hi > lo { hi - lo } else { 1.0 };
             let alt = topology::search(&geo);
             if required_found(&alt.joint_of) {
@@ -168,18 +202,28 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     let mut joint_of = found.joint_of;
     let mut confidence = found.confidence;
-    let found_notes: Vec<String> = found.notes.iter().map(|n| name_joints(n, skeleton)).collect();
+    let found_notes: Vec<String> = found
+        .notes
+        .iter()
+        .map(|n| name_joints(n, skeleton))
+        .collect();
     if hints.is_empty() {
         notes.extend(found_notes);
     } else {
         // With declared bones the search only checks them: say its notes are its own.
-        notes.extend(found_notes.into_iter().map(|n| format!("automatic search: {n}")));
+        notes.extend(
+            found_notes
+                .into_iter()
+                .map(|n| format!("automatic search: {n}")),
+        );
     }
 
     // Names agreeing or not with the topology.
     let mut disagree = Vec::new();
     for b in HumanBone::ALL {
-        let Some(j) = joint_of[b.index()] else { continue };
+        let Some(j) = joint_of[b.index()] else {
+            continue;
+        };
         let hn = &hints_n[j];
         if let (Some(s), Some(bs)) = (hn.side, b.side()) {
             if s != bs {
@@ -195,7 +239,10 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
     }
     if !disagree.is_empty() {
         confidence *= 0.97f32.powi(disagree.len() as i32).max(0.5);
-        notes.push(format!("names that disagree with the topology (topology kept): {}", disagree.join(", ")));
+        notes.push(format!(
+            "names that disagree with the topology (topology kept): {}",
+            disagree.join(", ")
+        ));
     }
 
     // File hints.
@@ -212,7 +259,10 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
                 if other != b {
                     return Err(Error::invalid(
                         format!("humanoid hint '{b}'"),
-                        format!("joint {j} '{}' is already declared as '{other}'", skeleton.names[j]),
+                        format!(
+                            "joint {j} '{}' is already declared as '{other}'",
+                            skeleton.names[j]
+                        ),
                     ));
                 }
             }
@@ -242,21 +292,31 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
         }
         // Only against a facing the topology had evidence for (toes, side
         // names): an assumed facing would flag correct VRM 0.x rigs (−Z).
-        let arms = (joint_of[HumanBone::LeftUpperArm.index()], joint_of[HumanBone::RightUpperArm.index()]);
+        let arms = (
+            joint_of[HumanBone::LeftUpperArm.index()],
+            joint_of[HumanBone::RightUpperArm.index()],
+        );
         if let (Some(l), Some(r), true) = (arms.0, arms.1, found.facing_known) {
             let left_axis = up.cross(found.facing);
             if (pos[l] - pos[r]).dot(left_axis) < 0.0 {
-                broken.push("declared left and right arms are mirrored relative to the rig's facing".into());
+                broken.push(
+                    "declared left and right arms are mirrored relative to the rig's facing".into(),
+                );
             }
         }
         let all_required = super::REQUIRED_BONES.iter().all(|b| hinted(*b));
         confidence = if all_required { 1.0 } else { confidence };
         if differ > 0 {
-            notes.push(format!("{differ} declared bones differ from the topology's choice (declaration kept)"));
+            notes.push(format!(
+                "{differ} declared bones differ from the topology's choice (declaration kept)"
+            ));
         }
         if !broken.is_empty() {
             confidence *= 0.8;
-            notes.push(format!("declared bones inconsistent: {}", broken.join("; ")));
+            notes.push(format!(
+                "declared bones inconsistent: {}",
+                broken.join("; ")
+            ));
         }
     }
 
@@ -266,7 +326,10 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
             let j = match joint {
                 None => None,
                 Some(name) => Some(skeleton.find(name).ok_or_else(|| {
-                    Error::invalid(format!("mapping overrides key '{b}'"), format!("no joint named '{name}' in the skeleton"))
+                    Error::invalid(
+                        format!("mapping overrides key '{b}'"),
+                        format!("no joint named '{name}' in the skeleton"),
+                    )
                 })?),
             };
             if let Some(j) = j {
@@ -281,10 +344,21 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
         }
     }
 
-    let missing: Vec<HumanBone> = HumanBone::ALL.iter().copied().filter(|b| joint_of[b.index()].is_none()).collect();
-    let required_missing: Vec<&str> = missing.iter().filter(|b| b.is_required()).map(|b| b.name()).collect();
+    let missing: Vec<HumanBone> = HumanBone::ALL
+        .iter()
+        .copied()
+        .filter(|b| joint_of[b.index()].is_none())
+        .collect();
+    let required_missing: Vec<&str> = missing
+        .iter()
+        .filter(|b| b.is_required())
+        .map(|b| b.name())
+        .collect();
     if !required_missing.is_empty() {
-        let mut msg = format!("required humanoid bones not found: {}", required_missing.join(", "));
+        let mut msg = format!(
+            "required humanoid bones not found: {}",
+            required_missing.join(", ")
+        );
         if !notes.is_empty() {
             msg.push_str(&format!(" ({})", notes.join("; ")));
         }
@@ -296,7 +370,13 @@ pub fn map_humanoid(skeleton: &Skeleton, hints: &[(HumanBone, usize)], overrides
         is_mapped[*j] = true;
     }
     let unmapped = (0..n).filter(|&j| !is_mapped[j]).collect();
-    Ok(HumanoidMap { joint_of, confidence: confidence.clamp(0.0, 1.0), unmapped, missing, notes })
+    Ok(HumanoidMap {
+        joint_of,
+        confidence: confidence.clamp(0.0, 1.0),
+        unmapped,
+        missing,
+        notes,
+    })
 }
 
 /// `note` with each `joint N` followed by the joint's name (`joint 3 'Foot.L'`).
@@ -309,7 +389,11 @@ fn name_joints(note: &str, skeleton: &Skeleton) -> String {
         let digits = tail.bytes().take_while(u8::is_ascii_digit).count();
         let (num, after) = tail.split_at(digits);
         out.push_str(num);
-        if let Some(name) = num.parse::<usize>().ok().and_then(|j| skeleton.names.get(j)) {
+        if let Some(name) = num
+            .parse::<usize>()
+            .ok()
+            .and_then(|j| skeleton.names.get(j))
+        {
             out.push_str(&format!(" '{name}'"));
         }
         rest = after;
@@ -320,7 +404,9 @@ fn name_joints(note: &str, skeleton: &Skeleton) -> String {
 
 /// Whether every required bone ([`super::REQUIRED_BONES`]) has a joint.
 fn required_found(joint_of: &[Option<usize>]) -> bool {
-    super::REQUIRED_BONES.iter().all(|b| joint_of[b.index()].is_some())
+    super::REQUIRED_BONES
+        .iter()
+        .all(|b| joint_of[b.index()].is_some())
 }
 
 /// Whether a name's part is compatible with the bone it was mapped to.
@@ -379,8 +465,16 @@ pub(crate) fn stick_figure(arm_down_deg: f32) -> Skeleton {
         let hand = add(Some(la), dir * 0.25);
         for (k, dz) in [(0, 0.04f32), (1, 0.02), (2, 0.0), (3, -0.02), (4, -0.04)] {
             // Thumb (k = 0) forward and short, fingers along the arm.
-            let base = if k == 0 { Vec3::new(sx * 0.02, -0.01, 0.04) } else { dir * 0.08 + Vec3::new(0.0, 0.0, dz) };
-            let seg = if k == 0 { (dir + Vec3::Z).normalize() * 0.03 } else { dir * 0.03 };
+            let base = if k == 0 {
+                Vec3::new(sx * 0.02, -0.01, 0.04)
+            } else {
+                dir * 0.08 + Vec3::new(0.0, 0.0, dz)
+            };
+            let seg = if k == 0 {
+                (dir + Vec3::Z).normalize() * 0.03
+            } else {
+                dir * 0.03
+            };
             let d0 = add(Some(hand), base);
             let d1 = add(Some(d0), seg);
             add(Some(d1), seg);
@@ -418,8 +512,12 @@ mod tests {
         assert_eq!(m.joint(HumanBone::LeftIndexProximal), Some(12));
         assert_eq!(m.joint(HumanBone::LeftLittleDistal), Some(23));
         assert_eq!(m.digits(Side::Right), Digit::ALL.to_vec());
-        assert!(m.joint(HumanBone::RightUpperArm).is_some_and(|j| s.rest_positions()[j].x < 0.0));
-        assert!(m.joint(HumanBone::LeftToes).is_some_and(|j| s.rest_positions()[j].x > 0.0));
+        assert!(m
+            .joint(HumanBone::RightUpperArm)
+            .is_some_and(|j| s.rest_positions()[j].x < 0.0));
+        assert!(m
+            .joint(HumanBone::LeftToes)
+            .is_some_and(|j| s.rest_positions()[j].x > 0.0));
         assert_eq!(m.confidence, 1.0, "{:?}", m.notes);
         assert!(m.unmapped.is_empty());
     }
@@ -439,7 +537,10 @@ mod tests {
         for i in 0..s.len() {
             let old = s.parents[i];
             let is_leg = legs_off_root && old == Some(0) && pos[i].y < 1.0;
-            let is_foot = detach_feet && old.is_some_and(|p| s.parents[p].is_some_and(|q| s.parents[q] == Some(0) && pos[q].y < 1.0));
+            let is_foot = detach_feet
+                && old.is_some_and(|p| {
+                    s.parents[p].is_some_and(|q| s.parents[q] == Some(0) && pos[q].y < 1.0)
+                });
             names.push(s.names[i].clone());
             if old.is_none() || is_leg || is_foot {
                 parents.push(Some(0));
@@ -462,7 +563,10 @@ mod tests {
             assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b}");
         }
         assert!((m.confidence - 0.9).abs() < 1e-6, "{:?}", m.notes);
-        assert_eq!(m.detached_bones(&s), vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]);
+        assert_eq!(
+            m.detached_bones(&s),
+            vec![HumanBone::LeftUpperLeg, HumanBone::RightUpperLeg]
+        );
         assert!(base.detached_bones(&stick_figure(0.0)).is_empty());
     }
 
@@ -473,12 +577,29 @@ mod tests {
         let base = map_humanoid(&stick_figure(0.0), &[], None).unwrap();
         // Feet sit at the knee + 0.42 m down the thigh's line, toes keep
         // their parent: the same joints as the intact figure.
-        for b in [HumanBone::LeftFoot, HumanBone::RightFoot, HumanBone::LeftToes, HumanBone::RightToes] {
-            assert_eq!(m.joint(b), base.joint(b).map(|j| j + 1), "{b} {:?}", m.notes);
+        for b in [
+            HumanBone::LeftFoot,
+            HumanBone::RightFoot,
+            HumanBone::LeftToes,
+            HumanBone::RightToes,
+        ] {
+            assert_eq!(
+                m.joint(b),
+                base.joint(b).map(|j| j + 1),
+                "{b} {:?}",
+                m.notes
+            );
         }
         let d = m.detached_bones(&s);
-        assert!(d.contains(&HumanBone::LeftFoot) && d.contains(&HumanBone::RightFoot), "{d:?}");
-        assert!(m.notes.iter().filter(|n| n.contains("IK-style")).count() == 2, "{:?}", m.notes);
+        assert!(
+            d.contains(&HumanBone::LeftFoot) && d.contains(&HumanBone::RightFoot),
+            "{d:?}"
+        );
+        assert!(
+            m.notes.iter().filter(|n| n.contains("IK-style")).count() == 2,
+            "{:?}",
+            m.notes
+        );
     }
 
     #[test]
@@ -504,6 +625,9 @@ mod tests {
         }
         let e = map_humanoid(&s, &[], None).unwrap_err();
         assert_eq!(e.kind, crate::error::ErrorKind::Invalid);
-        assert!(e.message.contains("hips") && e.message.contains("leftUpperLeg"), "{e}");
+        assert!(
+            e.message.contains("hips") && e.message.contains("leftUpperLeg"),
+            "{e}"
+        );
     }
 }

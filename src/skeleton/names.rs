@@ -114,7 +114,16 @@ pub fn tokens(name: &str) -> Vec<String> {
         cur.push(c);
     }
     flush(&mut cur, &mut out);
-    const PREFIXES: [&str; 8] = ["mixamorig", "def", "org", "mch", "bip", "bip01", "bip001", "armature"];
+    const PREFIXES: [&str; 8] = [
+        "mixamorig",
+        "def",
+        "org",
+        "mch",
+        "bip",
+        "bip01",
+        "bip001",
+        "armature",
+    ];
     while out.len() > 1 && PREFIXES.contains(&out[0].as_str()) {
         out.remove(0);
         // "Bip01" tokenises as "bip" "01"
@@ -193,7 +202,11 @@ fn part_of(words: &[&str], sided: bool) -> Option<Part> {
     }
     let joined: String = words.concat();
     let j = joined.as_str();
-    let part = if has("forearm") || (has("fore") && has("arm")) || j.contains("lowerarm") || has("elbow") {
+    let part = if has("forearm")
+        || (has("fore") && has("arm"))
+        || j.contains("lowerarm")
+        || has("elbow")
+    {
         Part::LowerArm
     } else if j.contains("upperarm") || has("shldr") || (has("arm") && !has("fore")) {
         Part::UpperArm
@@ -203,7 +216,12 @@ fn part_of(words: &[&str], sided: bool) -> Option<Part> {
         Part::ShoulderOrUpperArm
     } else if has("hand") || has("wrist") || has("palm") {
         Part::Hand
-    } else if has("upleg") || (has("up") && has("leg")) || has("thigh") || j.contains("upperleg") || (has("hip") && sided && !has("joint")) {
+    } else if has("upleg")
+        || (has("up") && has("leg"))
+        || has("thigh")
+        || j.contains("upperleg")
+        || (has("hip") && sided && !has("joint"))
+    {
         Part::UpperLeg
     } else if has("leg") || has("calf") || has("shin") || has("knee") || j.contains("lowerleg") {
         Part::LowerLeg
@@ -215,7 +233,13 @@ fn part_of(words: &[&str], sided: bool) -> Option<Part> {
         Part::UpperChest
     } else if has("chest") {
         Part::Chest
-    } else if has("spine") || has("abdomen") || has("lowerback") || (has("lower") && has("back")) || has("torso") || has("tummy") {
+    } else if has("spine")
+        || has("abdomen")
+        || has("lowerback")
+        || (has("lower") && has("back"))
+        || has("torso")
+        || has("tummy")
+    {
         Part::Spine
     } else if has("hips") || has("hip") || has("pelvis") {
         Part::Hips
@@ -242,7 +266,10 @@ mod tests {
 
     #[test]
     fn tokenises_common_conventions() {
-        assert_eq!(tokens("mixamorig:LeftHandIndex1"), ["left", "hand", "index", "1"]);
+        assert_eq!(
+            tokens("mixamorig:LeftHandIndex1"),
+            ["left", "hand", "index", "1"]
+        );
         assert_eq!(tokens("lShldr"), ["l", "shldr"]);
         assert_eq!(tokens("LThumb"), ["l", "thumb"]);
         assert_eq!(tokens("DEF-f_index.01.L"), ["f", "index", "01", "l"]);
@@ -254,7 +281,10 @@ mod tests {
     #[test]
     fn hints_read_side_part_and_number() {
         let h = hint("mixamorig:LeftHandIndex1");
-        assert_eq!((h.side, h.part, h.number), (Some(Side::Left), Some(Part::Digit(Digit::Index)), Some(1)));
+        assert_eq!(
+            (h.side, h.part, h.number),
+            (Some(Side::Left), Some(Part::Digit(Digit::Index)), Some(1))
+        );
         assert_eq!(hint("lForeArm").part, Some(Part::LowerArm));
         assert_eq!(hint("lShldr").part, Some(Part::UpperArm));
         assert_eq!(hint("LeftShoulder").part, Some(Part::ShoulderOrUpperArm));
@@ -266,16 +296,28 @@ mod tests {
         assert_eq!(hint("calf_l").part, Some(Part::LowerLeg));
         assert_eq!(hint("ball_l").part, Some(Part::Toes));
         assert_eq!(hint("mElbowLeft").part, Some(Part::LowerArm));
-        assert_eq!(hint("DEF-f_pinky.02.R").part, Some(Part::Digit(Digit::Little)));
+        assert_eq!(
+            hint("DEF-f_pinky.02.R").part,
+            Some(Part::Digit(Digit::Little))
+        );
         assert_eq!(hint("hip").part, Some(Part::Hips));
         assert_eq!(hint("mHipLeft").part, Some(Part::UpperLeg));
         // CMU's LHipJoint is a pelvis offset, not the thigh: no part.
         assert_eq!(hint("LHipJoint").part, None);
         assert!(hint("mixamorig:HeadTop_End").nub);
         assert_eq!(hint("MiddleHand.L").part, None);
-        assert_eq!(hint("LeftHandMiddle1").part, Some(Part::Digit(Digit::Middle)));
+        assert_eq!(
+            hint("LeftHandMiddle1").part,
+            Some(Part::Digit(Digit::Middle))
+        );
         assert!(hint("upperarm_twist_01_l").helper);
         assert_eq!(hint("Index1.L").side, Some(Side::Left));
-        assert_eq!(hint("j17"), NameHint { number: Some(17), ..NameHint::default() });
+        assert_eq!(
+            hint("j17"),
+            NameHint {
+                number: Some(17),
+                ..NameHint::default()
+            }
+        );
     }
 }

@@ -137,7 +137,9 @@ fn canonical_dir(b: HumanBone) -> Option<Vec3> {
     let sx = b.side().map_or(0.0, Side::sign);
     Some(match b {
         H::LeftEye | H::RightEye | H::Jaw => return None,
-        _ if b.finger().is_some_and(|(_, d, _)| d == Digit::Thumb) => Vec3::new(sx, 0.0, 1.0).normalize(),
+        _ if b.finger().is_some_and(|(_, d, _)| d == Digit::Thumb) => {
+            Vec3::new(sx, 0.0, 1.0).normalize()
+        }
         _ if n.ends_with("Foot") || n.ends_with("Toes") => Vec3::Z,
         _ if n.ends_with("Leg") => Vec3::NEG_Y,
         _ if sx != 0.0 => Vec3::new(sx, 0.0, 0.0),
@@ -149,7 +151,11 @@ fn canonical_dir(b: HumanBone) -> Option<Vec3> {
 fn direction_children(b: HumanBone) -> Vec<HumanBone> {
     use HumanBone as H;
     if let Some((side, d, s)) = b.finger() {
-        return if s < 2 { vec![HumanBone::finger_bone(side, d, s + 1)] } else { vec![] };
+        return if s < 2 {
+            vec![HumanBone::finger_bone(side, d, s + 1)]
+        } else {
+            vec![]
+        };
     }
     match b {
         H::Hips => vec![H::Spine],
@@ -212,7 +218,9 @@ fn ground_y(p: &[Vec3]) -> f32 {
 pub fn standing_height(skeleton: &Skeleton, map: &HumanoidMap) -> f32 {
     let p = skeleton.rest_positions();
     let g = ground_y(&p);
-    let Some(head) = map.joint(HumanBone::Head) else { return 0.0 };
+    let Some(head) = map.joint(HumanBone::Head) else {
+        return 0.0;
+    };
     let top = (0..skeleton.len())
         .filter(|&k| skeleton.is_ancestor(head, k))
         .map(|k| p[k].y)
@@ -225,7 +233,10 @@ pub fn standing_height(skeleton: &Skeleton, map: &HumanoidMap) -> f32 {
 pub fn rest_pose_kind(skeleton: &Skeleton, map: &HumanoidMap) -> RestPoseKind {
     let p = skeleton.rest_positions();
     let mut angles = Vec::new();
-    for (u, l) in [(HumanBone::LeftUpperArm, HumanBone::LeftLowerArm), (HumanBone::RightUpperArm, HumanBone::RightLowerArm)] {
+    for (u, l) in [
+        (HumanBone::LeftUpperArm, HumanBone::LeftLowerArm),
+        (HumanBone::RightUpperArm, HumanBone::RightLowerArm),
+    ] {
         if let (Some(a), Some(b)) = (map.joint(u), map.joint(l)) {
             let d = p[b] - p[a];
             let horiz = Vec3::new(d.x, 0.0, d.z).length();
@@ -253,16 +264,27 @@ impl RestFrames {
     pub fn new(skeleton: &Skeleton, map: &HumanoidMap) -> Result<Self> {
         let n = skeleton.len();
         if map.joint_of.len() != HUMAN_BONE_COUNT {
-            return Err(Error::invalid("rest frames", format!("map has {} bones, expected {HUMAN_BONE_COUNT}", map.joint_of.len())));
+            return Err(Error::invalid(
+                "rest frames",
+                format!(
+                    "map has {} bones, expected {HUMAN_BONE_COUNT}",
+                    map.joint_of.len()
+                ),
+            ));
         }
         for b in HumanBone::ALL {
             if let Some(j) = map.joint(b) {
                 if j >= n {
-                    return Err(Error::invalid(format!("rest frames, bone '{b}'"), format!("joint {j} out of range ({n} joints)")));
+                    return Err(Error::invalid(
+                        format!("rest frames, bone '{b}'"),
+                        format!("joint {j} out of range ({n} joints)"),
+                    ));
                 }
             }
         }
-        let hips = map.joint(HumanBone::Hips).ok_or_else(|| Error::invalid("rest frames", "hips are not mapped"))?;
+        let hips = map
+            .joint(HumanBone::Hips)
+            .ok_or_else(|| Error::invalid("rest frames", "hips are not mapped"))?;
         let world = skeleton.rest_world_vec();
         let pos: Vec<Vec3> = world.iter().map(|m| Vec3::from(m.translation)).collect();
         let mut rot = vec![Quat::IDENTITY; n];
@@ -303,7 +325,16 @@ impl RestFrames {
             }
         }
         let rest_hips_height = (pos[hips].y - ground).max(1e-6);
-        Ok(Self { joint_of: map.joint_of.clone(), bone_of_joint, inv_t, t, facing_fix, ground_y: ground, rest_hips_height, hips })
+        Ok(Self {
+            joint_of: map.joint_of.clone(),
+            bone_of_joint,
+            inv_t,
+            t,
+            facing_fix,
+            ground_y: ground,
+            rest_hips_height,
+            hips,
+        })
     }
 
     /// The rest hips height above the ground (lowest rest joint), metres.
@@ -326,12 +357,30 @@ impl RestFrames {
     /// # Panics
     /// If `pose`, `scratch` or `out` are not sized for `skeleton` (one entry
     /// per joint, per human bone).
-    pub fn to_canonical(&self, skeleton: &Skeleton, pose: &Pose, scratch: &mut RestScratch, out: &mut CanonicalPose) {
+    pub fn to_canonical(
+        &self,
+        skeleton: &Skeleton,
+        pose: &Pose,
+        scratch: &mut RestScratch,
+        out: &mut CanonicalPose,
+    ) {
         let n = skeleton.len();
-        assert_eq!(pose.local_rotations.len(), n, "pose has one rotation per joint");
+        assert_eq!(
+            pose.local_rotations.len(),
+            n,
+            "pose has one rotation per joint"
+        );
         assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
-        assert_eq!(self.bone_of_joint.len(), n, "rest frames built for this skeleton");
-        assert_eq!(out.local.len(), HUMAN_BONE_COUNT, "canonical pose has one entry per human bone");
+        assert_eq!(
+            self.bone_of_joint.len(),
+            n,
+            "rest frames built for this skeleton"
+        );
+        assert_eq!(
+            out.local.len(),
+            HUMAN_BONE_COUNT,
+            "canonical pose has one entry per human bone"
+        );
         for i in 0..n {
             let q = pose.local_rotations[i];
             scratch.world_rot[i] = match skeleton.parents[i] {
@@ -341,7 +390,9 @@ impl RestFrames {
         }
         for b in HumanBone::ALL {
             let k = b.index();
-            let parent_n = b.parent().map_or(Quat::IDENTITY, |p| scratch.n_ws[p.index()]);
+            let parent_n = b
+                .parent()
+                .map_or(Quat::IDENTITY, |p| scratch.n_ws[p.index()]);
             match self.joint_of[k] {
                 Some(j) => {
                     let nb = (self.facing_fix * scratch.world_rot[j] * self.inv_t[k]).normalize();
@@ -371,16 +422,40 @@ impl RestFrames {
     ///
     /// # Panics
     /// If `out`, `scratch` or `canonical` are not sized for `skeleton`.
-    pub fn apply_canonical(&self, skeleton: &Skeleton, canonical: &CanonicalPose, scratch: &mut RestScratch, out: &mut Pose) {
+    pub fn apply_canonical(
+        &self,
+        skeleton: &Skeleton,
+        canonical: &CanonicalPose,
+        scratch: &mut RestScratch,
+        out: &mut Pose,
+    ) {
         let n = skeleton.len();
-        assert_eq!(out.local_rotations.len(), n, "pose has one rotation per joint");
+        assert_eq!(
+            out.local_rotations.len(),
+            n,
+            "pose has one rotation per joint"
+        );
         assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
-        assert_eq!(self.bone_of_joint.len(), n, "rest frames built for this skeleton");
-        assert_eq!(canonical.local.len(), HUMAN_BONE_COUNT, "canonical pose has one entry per human bone");
+        assert_eq!(
+            self.bone_of_joint.len(),
+            n,
+            "rest frames built for this skeleton"
+        );
+        assert_eq!(
+            canonical.local.len(),
+            HUMAN_BONE_COUNT,
+            "canonical pose has one entry per human bone"
+        );
         for b in HumanBone::ALL {
             let k = b.index();
-            let parent_n = b.parent().map_or(Quat::IDENTITY, |p| scratch.n_ws[p.index()]);
-            scratch.n_ws[k] = if canonical.present[k] { (parent_n * canonical.local[k]).normalize() } else { parent_n };
+            let parent_n = b
+                .parent()
+                .map_or(Quat::IDENTITY, |p| scratch.n_ws[p.index()]);
+            scratch.n_ws[k] = if canonical.present[k] {
+                (parent_n * canonical.local[k]).normalize()
+            } else {
+                parent_n
+            };
         }
         // Per joint in parents-first order: W' = F'⁻¹·N·T' for mapped joints,
         // W'_parent · rest for unmapped ones (twist bones follow their parent).
@@ -415,8 +490,13 @@ mod tests {
         // Left is +X, thumbs 45° forward, legs down, feet forward.
         assert_eq!(canonical_dir(HumanBone::LeftLowerArm), Some(Vec3::X));
         assert_eq!(canonical_dir(HumanBone::RightHand), Some(Vec3::NEG_X));
-        assert_eq!(canonical_dir(HumanBone::RightLittleDistal), Some(Vec3::NEG_X));
-        assert!(canonical_dir(HumanBone::LeftThumbProximal).unwrap().abs_diff_eq(Vec3::new(1.0, 0.0, 1.0).normalize(), 1e-6));
+        assert_eq!(
+            canonical_dir(HumanBone::RightLittleDistal),
+            Some(Vec3::NEG_X)
+        );
+        assert!(canonical_dir(HumanBone::LeftThumbProximal)
+            .unwrap()
+            .abs_diff_eq(Vec3::new(1.0, 0.0, 1.0).normalize(), 1e-6));
         assert_eq!(canonical_dir(HumanBone::LeftLowerLeg), Some(Vec3::NEG_Y));
         assert_eq!(canonical_dir(HumanBone::RightFoot), Some(Vec3::Z));
         assert_eq!(canonical_dir(HumanBone::Neck), Some(Vec3::Y));
@@ -431,8 +511,16 @@ mod tests {
         let s = stick_figure(0.0);
         let m = map_humanoid(&s, &[], None).unwrap();
         let rf = RestFrames::new(&s, &m).unwrap();
-        for b in [HumanBone::Hips, HumanBone::LeftUpperArm, HumanBone::RightLowerLeg, HumanBone::LeftIndexDistal] {
-            assert!(rf.canonical_rest(b).abs_diff_eq(Quat::IDENTITY, 1e-6), "{b}");
+        for b in [
+            HumanBone::Hips,
+            HumanBone::LeftUpperArm,
+            HumanBone::RightLowerLeg,
+            HumanBone::LeftIndexDistal,
+        ] {
+            assert!(
+                rf.canonical_rest(b).abs_diff_eq(Quat::IDENTITY, 1e-6),
+                "{b}"
+            );
         }
         let mut c = CanonicalPose::t_pose(1.0);
         let mut sc = RestScratch::new(s.len());
@@ -444,13 +532,21 @@ mod tests {
                 // Canonical feet point along +Z; this rig's foot bone also
                 // points down, so its normalised rotation takes +Z to that
                 // rest direction (N_b · c_b = rest direction).
-                assert!((q * Vec3::Z).abs_diff_eq(foot_dir, 1e-5), "{b}: {}", q * Vec3::Z);
+                assert!(
+                    (q * Vec3::Z).abs_diff_eq(foot_dir, 1e-5),
+                    "{b}: {}",
+                    q * Vec3::Z
+                );
             } else {
                 assert!(q.abs_diff_eq(Quat::IDENTITY, 1e-5), "{b}: {q}");
             }
         }
         // Hips 1.0 m above the origin; ground = toe joint at 1.0-0.05-0.45-0.42-0.06 = 0.02.
-        assert!(c.hips_position.abs_diff_eq(Vec3::new(0.0, 0.98, 0.0), 1e-5), "{}", c.hips_position);
+        assert!(
+            c.hips_position.abs_diff_eq(Vec3::new(0.0, 0.98, 0.0), 1e-5),
+            "{}",
+            c.hips_position
+        );
         assert!((rf.rest_hips_height() - 0.98).abs() < 1e-5);
     }
 
@@ -461,7 +557,9 @@ mod tests {
         let s = stick_figure(30.0);
         let m = map_humanoid(&s, &[], None).unwrap();
         match rest_pose_kind(&s, &m) {
-            RestPoseKind::APose { arm_angle_deg } => assert!((arm_angle_deg - 30.0).abs() < 1e-3, "{arm_angle_deg}"),
+            RestPoseKind::APose { arm_angle_deg } => {
+                assert!((arm_angle_deg - 30.0).abs() < 1e-3, "{arm_angle_deg}")
+            }
             k => panic!("{k:?}"),
         }
         let rf = RestFrames::new(&s, &m).unwrap();
@@ -470,7 +568,10 @@ mod tests {
         rf.to_canonical(&s, &Pose::rest(&s), &mut sc, &mut c);
         let q = c.local[HumanBone::LeftUpperArm.index()];
         let expect = Quat::from_rotation_z(-30f32.to_radians());
-        assert!(q.abs_diff_eq(expect, 1e-5) || q.abs_diff_eq(-expect, 1e-5), "{q}");
+        assert!(
+            q.abs_diff_eq(expect, 1e-5) || q.abs_diff_eq(-expect, 1e-5),
+            "{q}"
+        );
         // The lower arm continues the upper arm: identity relative to it.
         assert!(c.local[HumanBone::LeftLowerArm.index()].abs_diff_eq(Quat::IDENTITY, 1e-5));
     }

@@ -30,16 +30,27 @@ impl Default for Transform {
 
 impl Transform {
     /// The identity transform.
-    pub const IDENTITY: Transform = Transform { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE };
+    pub const IDENTITY: Transform = Transform {
+        translation: Vec3::ZERO,
+        rotation: Quat::IDENTITY,
+        scale: Vec3::ONE,
+    };
 
     /// A pure translation.
     pub fn from_translation(translation: Vec3) -> Self {
-        Self { translation, ..Self::IDENTITY }
+        Self {
+            translation,
+            ..Self::IDENTITY
+        }
     }
 
     /// Translation and rotation, unit scale.
     pub fn from_rotation_translation(rotation: Quat, translation: Vec3) -> Self {
-        Self { translation, rotation, scale: Vec3::ONE }
+        Self {
+            translation,
+            rotation,
+            scale: Vec3::ONE,
+        }
     }
 
     /// As an affine matrix `T * R * S`.
@@ -55,7 +66,11 @@ impl Transform {
             && translation.is_finite()
             && rotation.is_finite()
             && scale.abs().min_element() > 1e-12;
-        ok.then(|| Self { translation, rotation: rotation.normalize(), scale })
+        ok.then(|| Self {
+            translation,
+            rotation: rotation.normalize(),
+            scale,
+        })
     }
 
     /// Decomposes a column-major 4×4 matrix; `None` as for [`Transform::from_affine`].
@@ -90,12 +105,21 @@ impl Skeleton {
     ///
     /// Errors name the offending joint. Use [`Skeleton::from_unordered`] when
     /// joints may come children-first.
-    pub fn new(names: Vec<String>, parents: Vec<Option<usize>>, rest_local: Vec<Transform>) -> Result<Self> {
+    pub fn new(
+        names: Vec<String>,
+        parents: Vec<Option<usize>>,
+        rest_local: Vec<Transform>,
+    ) -> Result<Self> {
         let n = names.len();
         if parents.len() != n || rest_local.len() != n {
             return Err(Error::invalid(
                 "skeleton",
-                format!("{} names, {} parents and {} rest transforms: counts differ", n, parents.len(), rest_local.len()),
+                format!(
+                    "{} names, {} parents and {} rest transforms: counts differ",
+                    n,
+                    parents.len(),
+                    rest_local.len()
+                ),
             ));
         }
         if n == 0 {
@@ -112,13 +136,23 @@ impl Skeleton {
                 }
             }
             if !rest_local[i].is_finite() {
-                return Err(Error::invalid(format!("skeleton joint {i} '{}'", names[i]), "rest transform is not finite"));
+                return Err(Error::invalid(
+                    format!("skeleton joint {i} '{}'", names[i]),
+                    "rest transform is not finite",
+                ));
             }
             if !seen.insert(names[i].as_str()) {
-                return Err(Error::invalid(format!("skeleton joint {i} '{}'", names[i]), "duplicate joint name"));
+                return Err(Error::invalid(
+                    format!("skeleton joint {i} '{}'", names[i]),
+                    "duplicate joint name",
+                ));
             }
         }
-        Ok(Self { names, parents, rest_local })
+        Ok(Self {
+            names,
+            parents,
+            rest_local,
+        })
     }
 
     /// Builds a skeleton from joints in any order (parents may follow
@@ -133,14 +167,20 @@ impl Skeleton {
     ) -> Result<(Self, Vec<usize>)> {
         let n = names.len();
         if parents.len() != n || rest_local.len() != n {
-            return Err(Error::invalid("skeleton", "names, parents and rest transforms differ in count"));
+            return Err(Error::invalid(
+                "skeleton",
+                "names, parents and rest transforms differ in count",
+            ));
         }
         let mut children = vec![Vec::new(); n];
         let mut roots = Vec::new();
         for (i, p) in parents.iter().enumerate() {
             match *p {
                 Some(p) if p >= n => {
-                    return Err(Error::invalid(format!("skeleton joint {i} '{}'", names[i]), format!("parent index {p} out of range (joints: {n})")))
+                    return Err(Error::invalid(
+                        format!("skeleton joint {i} '{}'", names[i]),
+                        format!("parent index {p} out of range (joints: {n})"),
+                    ))
                 }
                 Some(p) => children[p].push(i),
                 None => roots.push(i),
@@ -156,14 +196,20 @@ impl Skeleton {
             stack.extend(children[i].iter().rev());
         }
         if order.len() != n {
-            return Err(Error::invalid("skeleton", "the joint hierarchy has a cycle"));
+            return Err(Error::invalid(
+                "skeleton",
+                "the joint hierarchy has a cycle",
+            ));
         }
         let mut new_of_old = vec![usize::MAX; n];
         for (new, &old) in order.iter().enumerate() {
             new_of_old[old] = new;
         }
         let names2 = order.iter().map(|&o| names[o].clone()).collect();
-        let parents2 = order.iter().map(|&o| parents[o].map(|p| new_of_old[p])).collect();
+        let parents2 = order
+            .iter()
+            .map(|&o| parents[o].map(|p| new_of_old[p]))
+            .collect();
         let rest2 = order.iter().map(|&o| rest_local[o]).collect();
         Ok((Self::new(names2, parents2, rest2)?, order))
     }
@@ -185,7 +231,9 @@ impl Skeleton {
 
     /// Children of joint `i`, in index order (allocates; for set-up code).
     pub fn children(&self, i: usize) -> Vec<usize> {
-        (0..self.len()).filter(|&c| self.parents[c] == Some(i)).collect()
+        (0..self.len())
+            .filter(|&c| self.parents[c] == Some(i))
+            .collect()
     }
 
     /// Whether `ancestor` is `joint` or one of its ancestors.
@@ -224,14 +272,19 @@ impl Skeleton {
 
     /// World rest positions of the joints, metres.
     pub fn rest_positions(&self) -> Vec<Vec3> {
-        self.rest_world_vec().iter().map(|m| Vec3::from(m.translation)).collect()
+        self.rest_world_vec()
+            .iter()
+            .map(|m| Vec3::from(m.translation))
+            .collect()
     }
 
     /// Rest length of each bone, metres: the world distance from the joint's
     /// parent to the joint (0 for roots).
     pub fn bone_lengths(&self) -> Vec<f32> {
         let p = self.rest_positions();
-        (0..self.len()).map(|i| self.parents[i].map_or(0.0, |q| p[i].distance(p[q]))).collect()
+        (0..self.len())
+            .map(|i| self.parents[i].map_or(0.0, |q| p[i].distance(p[q])))
+            .collect()
     }
 
     /// Forward kinematics: `world_from_joint` for `pose` into `out`, without
@@ -245,11 +298,20 @@ impl Skeleton {
     pub fn world_transforms(&self, pose: &Pose, out: &mut [Affine3A]) {
         let n = self.len();
         assert_eq!(out.len(), n, "output has one entry per joint");
-        assert_eq!(pose.local_rotations.len(), n, "pose has one rotation per joint");
+        assert_eq!(
+            pose.local_rotations.len(),
+            n,
+            "pose has one rotation per joint"
+        );
         for i in 0..n {
             let rest = &self.rest_local[i];
-            let t = if i == 0 { pose.root_translation } else { rest.translation };
-            let local = Affine3A::from_scale_rotation_translation(rest.scale, pose.local_rotations[i], t);
+            let t = if i == 0 {
+                pose.root_translation
+            } else {
+                rest.translation
+            };
+            let local =
+                Affine3A::from_scale_rotation_translation(rest.scale, pose.local_rotations[i], t);
             out[i] = match self.parents[i] {
                 Some(p) => out[p] * local,
                 None => local,
@@ -262,9 +324,18 @@ impl Skeleton {
     ///
     /// # Panics
     /// As [`Skeleton::world_transforms`], and if `positions_ws.len() != self.len()`.
-    pub fn joint_positions(&self, pose: &Pose, scratch: &mut [Affine3A], positions_ws: &mut [Vec3]) {
+    pub fn joint_positions(
+        &self,
+        pose: &Pose,
+        scratch: &mut [Affine3A],
+        positions_ws: &mut [Vec3],
+    ) {
         self.world_transforms(pose, scratch);
-        assert_eq!(positions_ws.len(), self.len(), "output has one entry per joint");
+        assert_eq!(
+            positions_ws.len(),
+            self.len(),
+            "output has one entry per joint"
+        );
         for (p, m) in positions_ws.iter_mut().zip(scratch.iter()) {
             *p = Vec3::from(m.translation);
         }
@@ -366,8 +437,16 @@ mod tests {
     #[test]
     fn from_unordered_rejects_cycles_and_bad_parents() {
         let rest = vec![Transform::IDENTITY; 2];
-        assert!(Skeleton::from_unordered(vec!["a".into(), "b".into()], vec![Some(1), Some(0)], rest.clone()).is_err());
-        assert!(Skeleton::from_unordered(vec!["a".into(), "b".into()], vec![None, Some(7)], rest).is_err());
+        assert!(Skeleton::from_unordered(
+            vec!["a".into(), "b".into()],
+            vec![Some(1), Some(0)],
+            rest.clone()
+        )
+        .is_err());
+        assert!(
+            Skeleton::from_unordered(vec!["a".into(), "b".into()], vec![None, Some(7)], rest)
+                .is_err()
+        );
     }
 
     #[test]

@@ -54,7 +54,10 @@ impl AvatarSolver {
             temporal: Temporal::new(&rig),
             rest_scratch: RestScratch::new(setup.skeleton.len()),
             direct: rest.clone(),
-            out: AvatarPose { pose: rest.clone(), status: SolveStatus::default() },
+            out: AvatarPose {
+                pose: rest.clone(),
+                status: SolveStatus::default(),
+            },
             last_good: rest,
             rig,
             opts,
@@ -102,7 +105,8 @@ impl AvatarSolver {
             let s = crate::egocentric::layout::side_index(side);
             limbs[super::rig::limb_index(side, false)] = !degraded.contains(Degraded::hand(side));
             limbs[super::rig::limb_index(side, true)] = !degraded.contains(Degraded::foot(side));
-            hands[s] = !degraded.contains(Degraded::fingers(side)) && !degraded.contains(Degraded::hand(side));
+            hands[s] = !degraded.contains(Degraded::fingers(side))
+                && !degraded.contains(Degraded::hand(side));
         }
         (limbs, hands)
     }
@@ -116,20 +120,47 @@ impl AvatarSolver {
         status.repaired_values = performer.repaired_values;
         let (limbs_on, hands_on) = Self::active(performer.degraded);
         let pose = &mut self.out.pose;
-        init::initialise(&self.setup.skeleton, &self.setup.rest, &performer.canonical, &mut self.rest_scratch, pose);
-        self.direct.local_rotations.copy_from_slice(&pose.local_rotations);
+        init::initialise(
+            &self.setup.skeleton,
+            &self.setup.rest,
+            &performer.canonical,
+            &mut self.rest_scratch,
+            pose,
+        );
+        self.direct
+            .local_rotations
+            .copy_from_slice(&pose.local_rotations);
         self.direct.root_translation = pose.root_translation;
         match self.opts.method {
             Method::Direct => {}
-            Method::ScaledIk => {
-                baselines::scaled_ik(&self.setup, &self.rig, performer.standing_height_m, &performer.effector_rel, limbs_on, &mut self.scratch, pose)
-            }
+            Method::ScaledIk => baselines::scaled_ik(
+                &self.setup,
+                &self.rig,
+                performer.standing_height_m,
+                &performer.effector_rel,
+                limbs_on,
+                &mut self.scratch,
+                pose,
+            ),
             Method::Egocentric => {
                 let t = performer.time_s;
                 let s = &mut self.scratch;
                 fingers::save_direct(&self.rig, pose, &mut self.fingers);
-                let warm = if self.opts.warm_start { self.temporal.warm().copied() } else { None };
-                let r = limbs::converge(&self.setup, &self.rig, &performer.ego, &self.opts.limbs, limbs_on, warm.as_ref(), s, pose);
+                let warm = if self.opts.warm_start {
+                    self.temporal.warm().copied()
+                } else {
+                    None
+                };
+                let r = limbs::converge(
+                    &self.setup,
+                    &self.rig,
+                    &performer.ego,
+                    &self.opts.limbs,
+                    limbs_on,
+                    warm.as_ref(),
+                    s,
+                    pose,
+                );
                 status.iterations = r.iterations;
                 status.converged = r.converged;
                 self.temporal.remember(&s.attracted);
@@ -140,7 +171,13 @@ impl AvatarSolver {
                     for (l, limb) in self.rig.limbs.iter().enumerate() {
                         let Some(limb) = limb else { continue };
                         let mid = s.world[limb.chain.mid].translation.into();
-                        let mut g = effector_goal(limb, &s.attracted, s.performer_rotation[l], s.ratio[l], mid);
+                        let mut g = effector_goal(
+                            limb,
+                            &s.attracted,
+                            s.performer_rotation[l],
+                            s.ratio[l],
+                            mid,
+                        );
                         g.active &= limbs_on[l];
                         s.goals[l] = g;
                     }
@@ -150,24 +187,42 @@ impl AvatarSolver {
                     apply_goals(&self.setup, &self.rig, &s.goals, &mut s.world, pose);
                 }
                 if self.opts.fingers {
-                    status.finger_iterations =
-                        fingers::converge(&self.setup, &self.rig, &performer.ego, &self.opts.finger_params, hands_on, s, &mut self.fingers, pose);
+                    status.finger_iterations = fingers::converge(
+                        &self.setup,
+                        &self.rig,
+                        &performer.ego,
+                        &self.opts.finger_params,
+                        hands_on,
+                        s,
+                        &mut self.fingers,
+                        pose,
+                    );
                 }
                 let ret = &s.retargeted;
                 for j in 0..TARGET_COUNT {
                     if ret.is_valid(j) && ret.nearest_distance[j] <= self.opts.contact_distance_m {
-                        status.push_contact(Contact { target: j as u8, element: ret.dominant[j], distance_m: ret.nearest_distance[j] });
+                        status.push_contact(Contact {
+                            target: j as u8,
+                            element: ret.dominant[j],
+                            distance_m: ret.nearest_distance[j],
+                        });
                     }
                 }
             }
         }
         if !pose.is_finite() {
             status.degraded.insert(Degraded::SOLVER_FALLBACK);
-            let src = if self.direct.is_finite() { &self.direct } else { &self.last_good };
+            let src = if self.direct.is_finite() {
+                &self.direct
+            } else {
+                &self.last_good
+            };
             pose.local_rotations.copy_from_slice(&src.local_rotations);
             pose.root_translation = src.root_translation;
         }
-        self.last_good.local_rotations.copy_from_slice(&pose.local_rotations);
+        self.last_good
+            .local_rotations
+            .copy_from_slice(&pose.local_rotations);
         self.last_good.root_translation = pose.root_translation;
         #[cfg(not(target_arch = "wasm32"))]
         {

@@ -18,7 +18,12 @@ use crate::skeleton::rest::{CanonicalPose, RestScratch};
 use crate::skeleton::Pose;
 
 /// The direct transfer (see the module docs). Allocation-free.
-pub fn direct(avatar: &CharacterSetup, canonical: &CanonicalPose, scratch: &mut RestScratch, out: &mut Pose) {
+pub fn direct(
+    avatar: &CharacterSetup,
+    canonical: &CanonicalPose,
+    scratch: &mut RestScratch,
+    out: &mut Pose,
+) {
     super::init::initialise(&avatar.skeleton, &avatar.rest, canonical, scratch, out);
 }
 

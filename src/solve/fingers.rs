@@ -36,7 +36,11 @@ impl FingerParams {
     /// α = 0.8, 0.5 mm, 3 iterations: fingertip gaps are centimetres, so
     /// `1 − 0.2³ ≈ 99 %` of them closes within the cap (each iteration costs
     /// a decode and up to ten finger IK solves, the solver's largest cost).
-    pub const DEFAULT: FingerParams = FingerParams { attraction: 0.8, tolerance_m: 5e-4, max_iterations: 3 };
+    pub const DEFAULT: FingerParams = FingerParams {
+        attraction: 0.8,
+        tolerance_m: 5e-4,
+        max_iterations: 3,
+    };
 }
 
 impl Default for FingerParams {
@@ -58,7 +62,11 @@ pub struct FingerScratch {
 
 impl Default for FingerScratch {
     fn default() -> Self {
-        Self { direct: [[Quat::IDENTITY; 3]; 10], attracted: [Vec3::ZERO; 10], ratio: [0.0; 10] }
+        Self {
+            direct: [[Quat::IDENTITY; 3]; 10],
+            attracted: [Vec3::ZERO; 10],
+            ratio: [0.0; 10],
+        }
     }
 }
 
@@ -74,7 +82,14 @@ pub fn save_direct(rig: &SolverRig, pose: &Pose, s: &mut FingerScratch) {
 /// Sets each finger of a side with `active[side]` from its direct pose,
 /// attracted target and ratio (IK + blend), without updating `world`
 /// (read for the fingers' bases and DIP rotations).
-pub fn pose_fingers(avatar: &CharacterSetup, rig: &SolverRig, active: [bool; 2], scratch: &AvatarScratch, s: &FingerScratch, pose: &mut Pose) {
+pub fn pose_fingers(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    active: [bool; 2],
+    scratch: &AvatarScratch,
+    s: &FingerScratch,
+    pose: &mut Pose,
+) {
     let sk = &avatar.skeleton;
     for (f, finger) in rig.fingers.iter().enumerate() {
         let Some(fr) = finger else { continue };
@@ -148,7 +163,8 @@ pub fn converge(
                 s.attracted[f] += step;
                 displacement = displacement.max(step.length());
             }
-            s.ratio[f] = (ret.max_weight[j] * super::ramp(ret.nearest_distance[j], fr.length_m)).clamp(0.0, 1.0);
+            s.ratio[f] = (ret.max_weight[j] * super::ramp(ret.nearest_distance[j], fr.length_m))
+                .clamp(0.0, 1.0);
         }
         pose_fingers(avatar, rig, active, scratch, s, pose);
         iterations = it + 1;

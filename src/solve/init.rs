@@ -23,7 +23,11 @@ use crate::skeleton::{Pose, Skeleton};
 ///
 /// Identity: a performer standing (`current = standing`) puts the avatar
 /// at its own standing height.
-pub fn equation2(avatar_standing_m: f32, performer_standing_m: f32, performer_current_m: f32) -> f32 {
+pub fn equation2(
+    avatar_standing_m: f32,
+    performer_standing_m: f32,
+    performer_current_m: f32,
+) -> f32 {
     avatar_standing_m / performer_standing_m.max(1e-3) * performer_current_m
 }
 
@@ -42,7 +46,13 @@ pub fn scaled_sacrum(canonical: &CanonicalPose, avatar_standing_m: f32) -> Vec3 
 /// The root translation realises Equation 2 on the hips joint (and the same
 /// ratio on its horizontal travel); every mapped bone takes the performer's
 /// normalised local rotation; unmapped joints keep their rest rotation.
-pub fn initialise(skeleton: &Skeleton, rest: &RestFrames, canonical: &CanonicalPose, scratch: &mut RestScratch, out: &mut Pose) {
+pub fn initialise(
+    skeleton: &Skeleton,
+    rest: &RestFrames,
+    canonical: &CanonicalPose,
+    scratch: &mut RestScratch,
+    out: &mut Pose,
+) {
     rest.apply_canonical(skeleton, canonical, scratch, out);
 }
 
@@ -63,11 +73,18 @@ mod tests {
 
     #[test]
     fn initial_pose_puts_the_sacrum_at_equation2_and_copies_rotations() {
-        let perf = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap().avatar;
-        let ogre = generate(&Morphology::preset("ogre").unwrap(), "ogre").unwrap().avatar;
+        let perf = generate(&Morphology::preset("performer").unwrap(), "performer")
+            .unwrap()
+            .avatar;
+        let ogre = generate(&Morphology::preset("ogre").unwrap(), "ogre")
+            .unwrap()
+            .avatar;
         let pm = map_humanoid(&perf.skeleton, &perf.humanoid_hints, None).unwrap();
         let om = map_humanoid(&ogre.skeleton, &ogre.humanoid_hints, None).unwrap();
-        let (pr, or) = (RestFrames::new(&perf.skeleton, &pm).unwrap(), RestFrames::new(&ogre.skeleton, &om).unwrap());
+        let (pr, or) = (
+            RestFrames::new(&perf.skeleton, &pm).unwrap(),
+            RestFrames::new(&ogre.skeleton, &om).unwrap(),
+        );
         // Performer crouches 20 cm, walks 0.5 m forward, bends the spine and turns.
         let mut pose = Pose::rest(&perf.skeleton);
         pose.root_translation += Vec3::new(0.1, -0.2, 0.5);
@@ -84,11 +101,24 @@ mod tests {
         let hips = Vec3::from(w[om.joint(HumanBone::Hips).unwrap()].translation);
         // Generated rigs face +Z; heights are measured above each rig's
         // ground (its lowest rest joint), and the travel is scaled by the same ratio.
-        let ground = ogre.skeleton.rest_positions().iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+        let ground = ogre
+            .skeleton
+            .rest_positions()
+            .iter()
+            .map(|p| p.y)
+            .fold(f32::INFINITY, f32::min);
         let k = or.rest_hips_height() / pr.rest_hips_height();
         let perf_hips = pr.rest_hips_height() - 0.2;
-        assert!((hips.y - ground - equation2(or.rest_hips_height(), pr.rest_hips_height(), perf_hips)).abs() < 1e-4, "{hips}");
-        assert!((hips.x - 0.1 * k).abs() < 1e-4 && (hips.z - 0.5 * k).abs() < 1e-4, "{hips} k={k}");
+        assert!(
+            (hips.y - ground - equation2(or.rest_hips_height(), pr.rest_hips_height(), perf_hips))
+                .abs()
+                < 1e-4,
+            "{hips}"
+        );
+        assert!(
+            (hips.x - 0.1 * k).abs() < 1e-4 && (hips.z - 0.5 * k).abs() < 1e-4,
+            "{hips} k={k}"
+        );
         // Identity rest rotations on both rigs: the spine's local rotation is copied.
         let q = out.local_rotations[om.joint(HumanBone::Spine).unwrap()];
         assert!(q.dot(pose.local_rotations[spine]).abs() > 1.0 - 1e-5);

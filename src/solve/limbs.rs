@@ -50,7 +50,11 @@ pub struct LimbParams {
 
 impl LimbParams {
     /// α = 0.6, 1 mm, 6 iterations (see the module docs).
-    pub const DEFAULT: LimbParams = LimbParams { attraction: 0.6, tolerance_m: 1e-3, max_iterations: 6 };
+    pub const DEFAULT: LimbParams = LimbParams {
+        attraction: 0.6,
+        tolerance_m: 1e-3,
+        max_iterations: 6,
+    };
 }
 
 impl Default for LimbParams {
@@ -74,7 +78,12 @@ pub struct EffectorGoal {
 
 impl Default for EffectorGoal {
     fn default() -> Self {
-        Self { position_ws: Vec3::ZERO, rotation_ws: Quat::IDENTITY, pole_ws: Vec3::ZERO, active: false }
+        Self {
+            position_ws: Vec3::ZERO,
+            rotation_ws: Quat::IDENTITY,
+            pole_ws: Vec3::ZERO,
+            active: false,
+        }
     }
 }
 
@@ -127,7 +136,13 @@ pub fn selection_ratio(limb: &LimbRig, ret: &Retargeted) -> f32 {
 /// The goal of `limb` for the targets `attracted`, the performer's effector
 /// rotation `performer_ws` and the selection ratio `ratio`; `mid_ws` is the
 /// current elbow/knee (pole fallback).
-pub fn effector_goal(limb: &LimbRig, attracted: &[Vec3; TARGET_COUNT], performer_ws: Quat, ratio: f32, mid_ws: Vec3) -> EffectorGoal {
+pub fn effector_goal(
+    limb: &LimbRig,
+    attracted: &[Vec3; TARGET_COUNT],
+    performer_ws: Quat,
+    ratio: f32,
+    mid_ws: Vec3,
+) -> EffectorGoal {
     let n = limb.target_count;
     let mut obs = [Vec3::ZERO; 4];
     for k in 0..n {
@@ -135,26 +150,47 @@ pub fn effector_goal(limb: &LimbRig, attracted: &[Vec3; TARGET_COUNT], performer
     }
     let weights = [1.0f32; 4];
     let fit = fit_rigid(&limb.model_es[..n], &obs[..n], &weights[..n]);
-    let rotation_ws = if fit.well_posed { average_two(performer_ws, 1.0 - ratio, fit.rotation, ratio) } else { performer_ws };
+    let rotation_ws = if fit.well_posed {
+        average_two(performer_ws, 1.0 - ratio, fit.rotation, ratio)
+    } else {
+        performer_ws
+    };
     // Place the effector so the targets' centroid lands on the attracted centroid.
     let (mut qc, mut ac) = (Vec3::ZERO, Vec3::ZERO);
     for k in 0..n {
         qc += limb.model_es[k];
         ac += obs[k];
     }
-    let position_ws = if n > 0 { (ac - rotation_ws * qc) / n as f32 } else { mid_ws };
+    let position_ws = if n > 0 {
+        (ac - rotation_ws * qc) / n as f32
+    } else {
+        mid_ws
+    };
     let pole = attracted[limb.mid_target];
-    EffectorGoal { position_ws, rotation_ws, pole_ws: if pole.is_finite() { pole } else { mid_ws }, active: n > 0 }
+    EffectorGoal {
+        position_ws,
+        rotation_ws,
+        pole_ws: if pole.is_finite() { pole } else { mid_ws },
+        active: n > 0,
+    }
 }
 
 /// Solves every active goal's two-bone IK and sets its effector's world
 /// rotation, writing `pose` and leaving `world` as its forward kinematics.
 /// Limbs are independent subtrees, so one FK pass serves all four IK solves.
-pub fn apply_goals(avatar: &CharacterSetup, rig: &SolverRig, goals: &[EffectorGoal; LIMB_COUNT], world: &mut [Affine3A], pose: &mut Pose) {
+pub fn apply_goals(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    goals: &[EffectorGoal; LIMB_COUNT],
+    world: &mut [Affine3A],
+    pose: &mut Pose,
+) {
     let sk = &avatar.skeleton;
     let mut any = false;
     for (limb, goal) in rig.limbs.iter().zip(goals) {
-        let (Some(limb), true) = (limb, goal.active) else { continue };
+        let (Some(limb), true) = (limb, goal.active) else {
+            continue;
+        };
         let c = limb.chain;
         let input = TwoBoneInput {
             root_ws: world[c.root].translation.into(),
@@ -172,7 +208,9 @@ pub fn apply_goals(avatar: &CharacterSetup, rig: &SolverRig, goals: &[EffectorGo
     }
     sk.world_transforms(pose, world);
     for (limb, goal) in rig.limbs.iter().zip(goals) {
-        let (Some(limb), true) = (limb, goal.active) else { continue };
+        let (Some(limb), true) = (limb, goal.active) else {
+            continue;
+        };
         let end = limb.chain.end;
         let parent = sk.parents[end].map_or(Quat::IDENTITY, |p| rotation_of(&world[p]));
         pose.local_rotations[end] = (parent.inverse() * goal.rotation_ws).normalize();
@@ -221,7 +259,10 @@ pub fn converge(
         }
     }
     let alpha = params.attraction.clamp(1e-3, 1.0);
-    let mut result = LoopResult { iterations: 0, converged: false };
+    let mut result = LoopResult {
+        iterations: 0,
+        converged: false,
+    };
     for it in 0..params.max_iterations.max(1) {
         if it > 0 {
             avatar.body.pose(&s.world, &mut s.posed);
@@ -229,8 +270,13 @@ pub fn converge(
         decode(frame, &avatar.body, &s.posed, &mut s.retargeted);
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
-            let (Some(limb), true) = (limb, active[l]) else { continue };
-            for &j in limb.targets[..limb.target_count].iter().chain(std::iter::once(&limb.mid_target)) {
+            let (Some(limb), true) = (limb, active[l]) else {
+                continue;
+            };
+            for &j in limb.targets[..limb.target_count]
+                .iter()
+                .chain(std::iter::once(&limb.mid_target))
+            {
                 if s.retargeted.is_valid(j) {
                     let step = (s.retargeted.position_ws[j] - s.attracted[j]) * alpha;
                     if step.is_finite() {
@@ -244,7 +290,13 @@ pub fn converge(
             let Some(limb) = limb else { continue };
             s.ratio[l] = selection_ratio(limb, &s.retargeted);
             let mid_ws = s.world[limb.chain.mid].translation.into();
-            let mut g = effector_goal(limb, &s.attracted, s.performer_rotation[l], s.ratio[l], mid_ws);
+            let mut g = effector_goal(
+                limb,
+                &s.attracted,
+                s.performer_rotation[l],
+                s.ratio[l],
+                mid_ws,
+            );
             g.active &= active[l];
             s.goals[l] = g;
         }
@@ -268,11 +320,20 @@ mod tests {
         LimbRig {
             side: Side::Right,
             leg: false,
-            chain: TwoBoneChain { root: 0, mid: 1, end: 2 },
+            chain: TwoBoneChain {
+                root: 0,
+                mid: 1,
+                end: 2,
+            },
             mid_target: 14,
             targets: [0, 1, 2, 6],
             target_count: 3,
-            model_es: [Vec3::new(0.0, -0.02, 0.0), Vec3::new(0.08, -0.02, 0.03), Vec3::new(0.08, -0.02, -0.03), Vec3::ZERO],
+            model_es: [
+                Vec3::new(0.0, -0.02, 0.0),
+                Vec3::new(0.08, -0.02, 0.03),
+                Vec3::new(0.08, -0.02, -0.03),
+                Vec3::ZERO,
+            ],
             ramp_m: 0.1,
         }
     }

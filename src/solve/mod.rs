@@ -34,7 +34,10 @@ pub mod rigid;
 pub mod status;
 pub mod temporal;
 
-pub use retargeter::{AvatarPose, AvatarSolver, Method, PerformerEncoder, PerformerFrame, PerformerState, Retargeter, SolveOptions, Tracking};
+pub use retargeter::{
+    AvatarPose, AvatarSolver, Method, PerformerEncoder, PerformerFrame, PerformerState, Retargeter,
+    SolveOptions, Tracking,
+};
 pub use rig::{AvatarSetup, PerformerSetup, SolverRig};
 pub use status::{Contact, Degraded, SolveStatus};
 

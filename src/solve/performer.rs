@@ -32,7 +32,12 @@ pub struct Tracking {
 
 impl Tracking {
     /// Everything tracked.
-    pub const ALL: Tracking = Tracking { hands: [true; 2], fingers: [true; 2], feet: [true; 2], head: true };
+    pub const ALL: Tracking = Tracking {
+        hands: [true; 2],
+        fingers: [true; 2],
+        feet: [true; 2],
+        head: true,
+    };
 }
 
 impl Default for Tracking {
@@ -56,7 +61,11 @@ pub struct PerformerFrame {
 impl PerformerFrame {
     /// A fully tracked frame.
     pub fn tracked(pose: Pose, time_s: f64) -> Self {
-        Self { pose, tracking: Tracking::ALL, time_s }
+        Self {
+            pose,
+            tracking: Tracking::ALL,
+            time_s,
+        }
     }
 }
 
@@ -106,18 +115,38 @@ fn to_left(b: HumanBone) -> HumanBone {
 }
 
 fn part_bones(part: usize) -> Vec<HumanBone> {
-    let side = if part % 2 == 0 { Side::Left } else { Side::Right };
+    let side = if part % 2 == 0 {
+        Side::Left
+    } else {
+        Side::Right
+    };
     HumanBone::ALL
         .into_iter()
         .filter(|b| match part {
             0 | 1 => {
                 b.side() == Some(side)
                     && (b.is_finger()
-                        || matches!(to_left(*b), HumanBone::LeftShoulder | HumanBone::LeftUpperArm | HumanBone::LeftLowerArm | HumanBone::LeftHand))
+                        || matches!(
+                            to_left(*b),
+                            HumanBone::LeftShoulder
+                                | HumanBone::LeftUpperArm
+                                | HumanBone::LeftLowerArm
+                                | HumanBone::LeftHand
+                        ))
             }
             2 | 3 => b.side() == Some(side) && b.is_finger(),
-            4 | 5 => b.side() == Some(side) && matches!(to_left(*b), HumanBone::LeftFoot | HumanBone::LeftToes),
-            _ => matches!(b, HumanBone::Neck | HumanBone::Head | HumanBone::LeftEye | HumanBone::RightEye | HumanBone::Jaw),
+            4 | 5 => {
+                b.side() == Some(side)
+                    && matches!(to_left(*b), HumanBone::LeftFoot | HumanBone::LeftToes)
+            }
+            _ => matches!(
+                b,
+                HumanBone::Neck
+                    | HumanBone::Head
+                    | HumanBone::LeftEye
+                    | HumanBone::RightEye
+                    | HumanBone::Jaw
+            ),
         })
         .collect()
 }
@@ -128,7 +157,13 @@ impl PerformerEncoder {
         let rig = SolverRig::new(&setup)?;
         let n = setup.skeleton.len();
         let rest = Pose::rest(&setup.skeleton);
-        let part_joints = std::array::from_fn(|p| part_bones(p).into_iter().filter_map(|b| setup.map.joint(b)).filter(|&j| j < n).collect());
+        let part_joints = std::array::from_fn(|p| {
+            part_bones(p)
+                .into_iter()
+                .filter_map(|b| setup.map.joint(b))
+                .filter(|&j| j < n)
+                .collect()
+        });
         let state = PerformerState {
             ego: EgoFrame::new(),
             canonical: CanonicalPose::t_pose(1.0),
@@ -179,14 +214,24 @@ impl PerformerEncoder {
         sk.world_transforms(&self.clean, &mut self.world);
         self.setup.body.pose(&self.world, &mut self.posed);
         encode(&self.setup.body, &self.posed, &mut self.state.ego);
-        self.setup.rest.to_canonical(sk, &self.clean, &mut self.rest_scratch, &mut self.state.canonical);
+        self.setup.rest.to_canonical(
+            sk,
+            &self.clean,
+            &mut self.rest_scratch,
+            &mut self.state.canonical,
+        );
         let hips = Vec3::from(self.world[self.rig.hips].translation);
         for (l, limb) in self.rig.limbs.iter().enumerate() {
             if let Some(limb) = limb {
-                self.state.effector_rel[l] = self.rig.facing_fix * (Vec3::from(self.world[limb.chain.end].translation) - hips);
+                self.state.effector_rel[l] = self.rig.facing_fix
+                    * (Vec3::from(self.world[limb.chain.end].translation) - hips);
             }
         }
-        self.state.time_s = if frame.time_s.is_finite() { frame.time_s } else { self.state.time_s };
+        self.state.time_s = if frame.time_s.is_finite() {
+            frame.time_s
+        } else {
+            self.state.time_s
+        };
         self.state.degraded = degraded;
         self.state.repaired_values = repaired;
         &self.state
@@ -215,9 +260,21 @@ impl PerformerEncoder {
             repaired += 1;
             self.last_good.root_translation
         };
-        let mut degraded = if repaired > 0 { Degraded::REPAIRED_INPUT } else { Degraded::NONE };
+        let mut degraded = if repaired > 0 {
+            Degraded::REPAIRED_INPUT
+        } else {
+            Degraded::NONE
+        };
         let tr = &frame.tracking;
-        let lost = [!tr.hands[0], !tr.hands[1], !tr.fingers[0], !tr.fingers[1], !tr.feet[0], !tr.feet[1], !tr.head];
+        let lost = [
+            !tr.hands[0],
+            !tr.hands[1],
+            !tr.fingers[0],
+            !tr.fingers[1],
+            !tr.feet[0],
+            !tr.feet[1],
+            !tr.head,
+        ];
         let flags = [
             Degraded::LEFT_HAND,
             Degraded::RIGHT_HAND,
@@ -236,12 +293,17 @@ impl PerformerEncoder {
             }
         }
         // A lost hand takes its fingers with it.
-        for (h, f) in [(Degraded::LEFT_HAND, Degraded::LEFT_FINGERS), (Degraded::RIGHT_HAND, Degraded::RIGHT_FINGERS)] {
+        for (h, f) in [
+            (Degraded::LEFT_HAND, Degraded::LEFT_FINGERS),
+            (Degraded::RIGHT_HAND, Degraded::RIGHT_FINGERS),
+        ] {
             if degraded.contains(h) {
                 degraded.insert(f);
             }
         }
-        self.last_good.local_rotations.copy_from_slice(&self.clean.local_rotations);
+        self.last_good
+            .local_rotations
+            .copy_from_slice(&self.clean.local_rotations);
         self.last_good.root_translation = self.clean.root_translation;
         (repaired.min(u16::MAX as usize) as u16, degraded)
     }

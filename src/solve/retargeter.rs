@@ -56,7 +56,10 @@ impl FromStr for Method {
             "egocentric" | "ego" => Ok(Method::Egocentric),
             "direct" => Ok(Method::Direct),
             "scaled-ik" | "scaled_ik" | "scaledik" => Ok(Method::ScaledIk),
-            _ => Err(Error::invalid("method", format!("unknown method '{s}' (known: egocentric, direct, scaled-ik)"))),
+            _ => Err(Error::invalid(
+                "method",
+                format!("unknown method '{s}' (known: egocentric, direct, scaled-ik)"),
+            )),
         }
     }
 }
@@ -114,7 +117,13 @@ impl SolveOptions {
     /// `method` with every temporal switch off: each frame solved on its
     /// own (the paper's behaviour; what the exactness tests use).
     pub fn stateless(method: Method) -> Self {
-        Self { method, filter_targets: false, foot_lock: false, warm_start: false, ..Self::default() }
+        Self {
+            method,
+            filter_targets: false,
+            foot_lock: false,
+            warm_start: false,
+            ..Self::default()
+        }
     }
 }
 
@@ -128,7 +137,10 @@ pub struct Retargeter {
 impl Retargeter {
     /// Builds both halves. Errors when a set-up lacks hips, arms or legs.
     pub fn new(performer: PerformerSetup, avatar: AvatarSetup, opts: SolveOptions) -> Result<Self> {
-        Ok(Self { encoder: PerformerEncoder::new(performer)?, solver: AvatarSolver::new(avatar, opts)? })
+        Ok(Self {
+            encoder: PerformerEncoder::new(performer)?,
+            solver: AvatarSolver::new(avatar, opts)?,
+        })
     }
 
     /// Solves one frame. Allocation-free.
@@ -174,7 +186,10 @@ impl Retargeter {
         if take.skeleton.len() != n {
             return Err(Error::invalid(
                 format!("take '{}'", take.name),
-                format!("skeleton has {} joints, the performer has {n}", take.skeleton.len()),
+                format!(
+                    "skeleton has {} joints, the performer has {n}",
+                    take.skeleton.len()
+                ),
             ));
         }
         self.reset();
@@ -192,7 +207,12 @@ impl Retargeter {
             return Ok(out);
         }
         // Pass 1: independent frames.
-        self.solver.opts = SolveOptions { filter_targets: false, foot_lock: false, fingers: false, ..opts };
+        self.solver.opts = SolveOptions {
+            filter_targets: false,
+            foot_lock: false,
+            fingers: false,
+            ..opts
+        };
         let frames = take.frames.len();
         let mut tracks = vec![Vec::with_capacity(frames); BODY_TARGET_COUNT];
         let mut ratios = [Vec::with_capacity(frames), Vec::with_capacity(frames)];
@@ -226,18 +246,37 @@ impl Retargeter {
             let state = self.encoder.encode(&frame);
             let sv = &mut self.solver;
             let (limbs_on, _) = AvatarSolver::active(state.degraded);
-            super::init::initialise(&sv.setup.skeleton, &sv.setup.rest, &state.canonical, &mut sv.rest_scratch, &mut sv.out.pose);
-            sv.setup.skeleton.world_transforms(&sv.out.pose, &mut sv.scratch.world);
+            super::init::initialise(
+                &sv.setup.skeleton,
+                &sv.setup.rest,
+                &state.canonical,
+                &mut sv.rest_scratch,
+                &mut sv.out.pose,
+            );
+            sv.setup
+                .skeleton
+                .world_transforms(&sv.out.pose, &mut sv.scratch.world);
             for (j, t) in tracks.iter().enumerate() {
                 sv.scratch.attracted[j] = t[i];
             }
-            let r = [ratios[0][i].x, ratios[0][i].y, ratios[0][i].z, ratios[1][i].x];
+            let r = [
+                ratios[0][i].x,
+                ratios[0][i].y,
+                ratios[0][i].z,
+                ratios[1][i].x,
+            ];
             let mut g = [EffectorGoal::default(); LIMB_COUNT];
             for (l, limb) in sv.rig.limbs.iter().enumerate() {
                 let Some(limb) = limb else { continue };
                 let w = &sv.scratch.world;
                 let perf_rot = super::rig::rotation_of(&w[limb.chain.end]);
-                g[l] = effector_goal(limb, &sv.scratch.attracted, perf_rot, r[l].clamp(0.0, 1.0), w[limb.chain.mid].translation.into());
+                g[l] = effector_goal(
+                    limb,
+                    &sv.scratch.attracted,
+                    perf_rot,
+                    r[l].clamp(0.0, 1.0),
+                    w[limb.chain.mid].translation.into(),
+                );
                 g[l].active &= limbs_on[l];
             }
             goals.push(g);
@@ -247,7 +286,8 @@ impl Retargeter {
         if opts.foot_lock && frames > 1 {
             for side in Side::BOTH {
                 let l = limb_index(side, true);
-                let mut params = FootLockParams::REFERENCE.scaled(self.solver.rig.standing_height_m);
+                let mut params =
+                    FootLockParams::REFERENCE.scaled(self.solver.rig.standing_height_m);
                 params.contact_y_m = self.solver.rig.ankle_height_m[side_index(side)];
                 let track: Vec<Vec3> = goals.iter().map(|g| g[l].position_ws).collect();
                 let spans = plan_offline(&track, dt, &params);
@@ -270,10 +310,21 @@ impl Retargeter {
             let pose = &mut sv.out.pose;
             pose.clone_from(&initial[i]);
             fingers::save_direct(&sv.rig, pose, &mut sv.fingers);
-            sv.setup.skeleton.world_transforms(pose, &mut sv.scratch.world);
+            sv.setup
+                .skeleton
+                .world_transforms(pose, &mut sv.scratch.world);
             apply_goals(&sv.setup, &sv.rig, &goals[i], &mut sv.scratch.world, pose);
             if opts.fingers {
-                fingers::converge(&sv.setup, &sv.rig, &state.ego, &opts.finger_params, hands_on, &mut sv.scratch, &mut sv.fingers, pose);
+                fingers::converge(
+                    &sv.setup,
+                    &sv.rig,
+                    &state.ego,
+                    &opts.finger_params,
+                    hands_on,
+                    &mut sv.scratch,
+                    &mut sv.fingers,
+                    pose,
+                );
             }
             if !pose.is_finite() {
                 pose.clone_from(&initial[i]);

@@ -42,16 +42,28 @@ impl CharacterSetup {
         if body.joint_count != skeleton.len() {
             return Err(Error::invalid(
                 "solver set-up",
-                format!("body model has {} joints, skeleton has {}", body.joint_count, skeleton.len()),
+                format!(
+                    "body model has {} joints, skeleton has {}",
+                    body.joint_count,
+                    skeleton.len()
+                ),
             ));
         }
         let rest = RestFrames::new(&skeleton, &map)?;
-        Ok(Self { skeleton, map, body, rest })
+        Ok(Self {
+            skeleton,
+            map,
+            body,
+            rest,
+        })
     }
 
     /// Maps `avatar`'s skeleton (with its humanoid hints) and builds an
     /// anthropometric body model with `measurements`.
-    pub fn from_avatar_anthropometric(avatar: &Avatar, measurements: &Measurements) -> Result<Self> {
+    pub fn from_avatar_anthropometric(
+        avatar: &Avatar,
+        measurements: &Measurements,
+    ) -> Result<Self> {
         let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)?;
         let body = BodyModel::from_skeleton_anthropometric(&avatar.skeleton, &map, measurements)?;
         Self::new(avatar.skeleton.clone(), map, body)
@@ -70,16 +82,38 @@ impl CharacterSetup {
     /// rest pose (e.g. the body's BVH export, whose joints are in file order):
     /// the morphology's measurements and the generated mesh, `skeleton`'s
     /// joints (mapped with `hints`).
-    pub fn from_generated_on(body: &GeneratedBody, skeleton: &Skeleton, hints: &[(HumanBone, usize)]) -> Result<Self> {
+    pub fn from_generated_on(
+        body: &GeneratedBody,
+        skeleton: &Skeleton,
+        hints: &[(HumanBone, usize)],
+    ) -> Result<Self> {
         let map = map_humanoid(skeleton, hints, None)?;
-        let mut model = BodyModel::from_skeleton_anthropometric(skeleton, &map, &measurements_of(&body.morphology))?;
+        let mut model = BodyModel::from_skeleton_anthropometric(
+            skeleton,
+            &map,
+            &measurements_of(&body.morphology),
+        )?;
         if let Some(trunk) = body.shells.iter().find(|s| s.name == "trunk") {
-            fit_trunk_to_mesh(&mut model, skeleton, &map, &body.mesh().positions[trunk.vertices.clone()]);
+            fit_trunk_to_mesh(
+                &mut model,
+                skeleton,
+                &map,
+                &body.mesh().positions[trunk.vertices.clone()],
+            );
         }
         for side in Side::BOTH {
-            let name = if side == Side::Left { "palm_l" } else { "palm_r" };
+            let name = if side == Side::Left {
+                "palm_l"
+            } else {
+                "palm_r"
+            };
             if let Some(palm) = body.shells.iter().find(|s| s.name == name) {
-                fit_hand_to_mesh(&mut model, skeleton, side, &body.mesh().positions[palm.vertices.clone()]);
+                fit_hand_to_mesh(
+                    &mut model,
+                    skeleton,
+                    side,
+                    &body.mesh().positions[palm.vertices.clone()],
+                );
             }
         }
         Self::new(skeleton.clone(), map, model)
@@ -89,7 +123,13 @@ impl CharacterSetup {
     /// `"child"`, `"performer"`, …); errors naming the presets when unknown.
     pub fn preset(name: &str) -> Result<Self> {
         let m = Morphology::preset(name).ok_or_else(|| {
-            Error::invalid("avatar preset", format!("unknown preset '{name}' (known: {})", crate::generate::PRESETS.join(", ")))
+            Error::invalid(
+                "avatar preset",
+                format!(
+                    "unknown preset '{name}' (known: {})",
+                    crate::generate::PRESETS.join(", ")
+                ),
+            )
         })?;
         Self::from_generated(&crate::generate::generate(&m, name)?)
     }
@@ -122,18 +162,41 @@ pub fn measurements_of(m: &Morphology) -> Measurements {
 /// front and back, bumps between levels included (the coarse surface may
 /// then float a little in front of the mesh, never behind it). Anchors with
 /// no vertex nearby are left alone. Set-up code (allocates).
-pub fn fit_trunk_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, map: &HumanoidMap, positions_bind: &[Vec3]) {
+pub fn fit_trunk_to_mesh(
+    body: &mut BodyModel,
+    skeleton: &Skeleton,
+    map: &HumanoidMap,
+    positions_bind: &[Vec3],
+) {
     let forward = facing(skeleton, map);
     let lateral = Vec3::Y.cross(forward).normalize_or(Vec3::X);
     let world = skeleton.rest_world_vec();
-    let anchor_ws = |body: &BodyModel, k: usize| world[body.anchor_joint[k] as usize].transform_point3(body.anchor_offset_ls[k]);
+    let anchor_ws = |body: &BodyModel, k: usize| {
+        world[body.anchor_joint[k] as usize].transform_point3(body.anchor_offset_ls[k])
+    };
     for side in Side::BOTH {
-        for (levels, sign) in [((0..5).map(|l| layout::anchor_front(l, side)).collect::<Vec<_>>(), 1.0f32), ((0..4).map(|l| layout::anchor_back(l, side)).collect(), -1.0)] {
+        for (levels, sign) in [
+            (
+                (0..5)
+                    .map(|l| layout::anchor_front(l, side))
+                    .collect::<Vec<_>>(),
+                1.0f32,
+            ),
+            ((0..4).map(|l| layout::anchor_back(l, side)).collect(), -1.0),
+        ] {
             let ys: Vec<f32> = levels.iter().map(|&k| anchor_ws(body, k).y).collect();
             for (i, &k) in levels.iter().enumerate() {
                 let p = anchor_ws(body, k);
-                let up_gap = if i > 0 { (ys[i - 1] - ys[i]).abs() } else { f32::INFINITY };
-                let down_gap = if i + 1 < ys.len() { (ys[i] - ys[i + 1]).abs() } else { f32::INFINITY };
+                let up_gap = if i > 0 {
+                    (ys[i - 1] - ys[i]).abs()
+                } else {
+                    f32::INFINITY
+                };
+                let down_gap = if i + 1 < ys.len() {
+                    (ys[i] - ys[i + 1]).abs()
+                } else {
+                    f32::INFINITY
+                };
                 let window = (0.5 * up_gap.min(down_gap)).clamp(0.01, 0.06);
                 let half = p.dot(lateral).abs();
                 let best = positions_bind
@@ -156,7 +219,12 @@ pub fn fit_trunk_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, map: &Humano
 /// world) within 2 cm of them across the palm, and the dorsum target onto the
 /// back likewise, so that a palm target on a surface means the palm skin is
 /// on it. Set-up code.
-pub fn fit_hand_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, side: Side, palm_vertices_bind: &[Vec3]) {
+pub fn fit_hand_to_mesh(
+    body: &mut BodyModel,
+    skeleton: &Skeleton,
+    side: Side,
+    palm_vertices_bind: &[Vec3],
+) {
     let world = skeleton.rest_world_vec();
     let posed = body.posed(&world);
     let normal = posed.triangles[layout::palm(side)[0]].face_normal();
@@ -171,7 +239,9 @@ pub fn fit_hand_to_mesh(body: &mut BodyModel, skeleton: &Skeleton, side: Side, p
             .fold(None, |b: Option<f32>, f| Some(b.map_or(f, |b| b.max(f))))
     };
     let move_target = |body: &mut BodyModel, j: usize, n: Vec3| {
-        let Some(slot) = body.target_slot(j) else { return };
+        let Some(slot) = body.target_slot(j) else {
+            return;
+        };
         let joint = body.target_joint[slot] as usize;
         let p = world[joint].transform_point3(body.target_offset_ls[slot]);
         if let Some(h) = outermost(p, n) {
@@ -271,7 +341,11 @@ impl SolverRig {
     pub fn new(setup: &CharacterSetup) -> Result<Self> {
         let (sk, map, body) = (&setup.skeleton, &setup.map, &setup.body);
         let ctx = "solver rig";
-        let joint = |b: HumanBone| map.joint(b).filter(|&j| j < sk.len()).ok_or_else(|| Error::invalid(ctx, format!("'{b}' is not mapped")));
+        let joint = |b: HumanBone| {
+            map.joint(b)
+                .filter(|&j| j < sk.len())
+                .ok_or_else(|| Error::invalid(ctx, format!("'{b}' is not mapped")))
+        };
         let world = sk.rest_world_vec();
         let rot = |j: usize| world[j].to_scale_rotation_translation().1;
         let pos = |j: usize| Vec3::from(world[j].translation);
@@ -285,16 +359,31 @@ impl SolverRig {
             let si = layout::side_index(side);
             let pick = |l: HumanBone| if side == Side::Left { l } else { l.mirror() };
             let hand = joint(pick(HumanBone::LeftHand))?;
-            if let Some(m) = map.joint(pick(HumanBone::LeftMiddleProximal)).filter(|&j| j < sk.len()) {
+            if let Some(m) = map
+                .joint(pick(HumanBone::LeftMiddleProximal))
+                .filter(|&j| j < sk.len())
+            {
                 hand_length_m[si] = 2.0 * pos(m).distance(pos(hand));
             }
             for leg in [false, true] {
                 let (a, b, c) = if leg {
-                    (HumanBone::LeftUpperLeg, HumanBone::LeftLowerLeg, HumanBone::LeftFoot)
+                    (
+                        HumanBone::LeftUpperLeg,
+                        HumanBone::LeftLowerLeg,
+                        HumanBone::LeftFoot,
+                    )
                 } else {
-                    (HumanBone::LeftUpperArm, HumanBone::LeftLowerArm, HumanBone::LeftHand)
+                    (
+                        HumanBone::LeftUpperArm,
+                        HumanBone::LeftLowerArm,
+                        HumanBone::LeftHand,
+                    )
                 };
-                let chain = TwoBoneChain { root: joint(pick(a))?, mid: joint(pick(b))?, end: joint(pick(c))? };
+                let chain = TwoBoneChain {
+                    root: joint(pick(a))?,
+                    mid: joint(pick(b))?,
+                    end: joint(pick(c))?,
+                };
                 let mut all = [0usize; 4];
                 let n_all = if leg {
                     all[..3].copy_from_slice(&layout::sole_targets(side));
@@ -315,26 +404,48 @@ impl SolverRig {
                         count += 1;
                     }
                 }
-                let mid_target = if leg { layout::knee_target(side) } else { layout::elbow_target(side) };
-                let ramp_m = super::EFFECTOR_RAMP_REF_M * hand_length_m[si] / super::HAND_LENGTH_REF_M;
-                limbs[limb_index(side, leg)] = Some(LimbRig { side, leg, chain, mid_target, targets, target_count: count, model_es, ramp_m });
+                let mid_target = if leg {
+                    layout::knee_target(side)
+                } else {
+                    layout::elbow_target(side)
+                };
+                let ramp_m =
+                    super::EFFECTOR_RAMP_REF_M * hand_length_m[si] / super::HAND_LENGTH_REF_M;
+                limbs[limb_index(side, leg)] = Some(LimbRig {
+                    side,
+                    leg,
+                    chain,
+                    mid_target,
+                    targets,
+                    target_count: count,
+                    model_es,
+                    ramp_m,
+                });
             }
             let palm_n_ws = posed.triangles[layout::palm(side)[0]].face_normal();
             for digit in Digit::ALL {
-                let j = |s: usize| map.joint(layout::finger_bone(side, digit, s)).filter(|&j| j < sk.len());
-                let (Some(j0), Some(j1), Some(j2)) = (j(0), j(1), j(2)) else { continue };
+                let j = |s: usize| {
+                    map.joint(layout::finger_bone(side, digit, s))
+                        .filter(|&j| j < sk.len())
+                };
+                let (Some(j0), Some(j1), Some(j2)) = (j(0), j(1), j(2)) else {
+                    continue;
+                };
                 let tip_target = layout::fingertip(side, digit);
                 if !posed.has_target(tip_target) {
                     continue;
                 }
                 let pad = posed.targets_ws[tip_target];
                 let (p0, p1, p2) = (pos(j0), pos(j1), pos(j2));
-                let Some(r_ws) = (pad - p0).try_normalize() else { continue };
+                let Some(r_ws) = (pad - p0).try_normalize() else {
+                    continue;
+                };
                 let l2 = (pad - p2).dot(r_ws).max(0.0);
                 let axis_tip = p2 + r_ws * l2;
                 let r_bs = (rot(j0).inverse() * r_ws).normalize();
                 let n_bs = rot(j0).inverse() * palm_n_ws;
-                let n_bs = (n_bs - r_bs * n_bs.dot(r_bs)).normalize_or(r_bs.any_orthonormal_vector());
+                let n_bs =
+                    (n_bs - r_bs * n_bs.dot(r_bs)).normalize_or(r_bs.any_orthonormal_vector());
                 let a_bs = r_bs.cross(n_bs).normalize();
                 let chain = FingerChain {
                     segment_lengths_m: [p0.distance(p1), p1.distance(p2), l2],
@@ -342,9 +453,17 @@ impl SolverRig {
                     rest_direction_bs: r_bs,
                     dip_per_pip: DIP_PER_PIP,
                 };
-                let limits = if digit == Digit::Thumb { FingerLimits::thumb() } else { FingerLimits::default() };
+                let limits = if digit == Digit::Thumb {
+                    FingerLimits::thumb()
+                } else {
+                    FingerLimits::default()
+                };
                 let pad_ls = rot(j2).inverse() * (pad - axis_tip);
-                let rest_local = [sk.rest_local[j0].rotation, sk.rest_local[j1].rotation, sk.rest_local[j2].rotation];
+                let rest_local = [
+                    sk.rest_local[j0].rotation,
+                    sk.rest_local[j1].rotation,
+                    sk.rest_local[j2].rotation,
+                ];
                 fingers[5 * si + digit.index()] = Some(FingerRig {
                     side,
                     digit,
@@ -360,9 +479,15 @@ impl SolverRig {
         }
         debug_assert!(TARGETS.len() == layout::TARGET_COUNT);
         let facing_fix = Quat::from_rotation_arc(facing(sk, map), Vec3::Z);
-        let ground = (0..sk.len()).map(|j| pos(j).y).fold(f32::INFINITY, f32::min);
+        let ground = (0..sk.len())
+            .map(|j| pos(j).y)
+            .fold(f32::INFINITY, f32::min);
         let ankle_height_m = Side::BOTH.map(|side| {
-            let b = if side == Side::Left { HumanBone::LeftFoot } else { HumanBone::RightFoot };
+            let b = if side == Side::Left {
+                HumanBone::LeftFoot
+            } else {
+                HumanBone::RightFoot
+            };
             map.joint(b).map_or(0.0, |j| pos(j).y - ground)
         });
         Ok(Self {

@@ -38,7 +38,10 @@ pub struct RigidFit {
 /// # Panics
 /// If the three slices differ in length.
 pub fn fit_rigid(model: &[Vec3], observed: &[Vec3], weights: &[f32]) -> RigidFit {
-    assert!(model.len() == observed.len() && model.len() == weights.len(), "one weight per point pair");
+    assert!(
+        model.len() == observed.len() && model.len() == weights.len(),
+        "one weight per point pair"
+    );
     let (mut wsum, mut qc, mut ac, mut count) = (0.0f32, Vec3::ZERO, Vec3::ZERO, 0usize);
     for k in 0..model.len() {
         let w = weights[k];
@@ -50,7 +53,12 @@ pub fn fit_rigid(model: &[Vec3], observed: &[Vec3], weights: &[f32]) -> RigidFit
         }
     }
     if wsum <= 0.0 {
-        return RigidFit { rotation: Quat::IDENTITY, translation: Vec3::ZERO, rms_m: 0.0, well_posed: false };
+        return RigidFit {
+            rotation: Quat::IDENTITY,
+            translation: Vec3::ZERO,
+            rms_m: 0.0,
+            well_posed: false,
+        };
     }
     qc /= wsum;
     ac /= wsum;
@@ -98,11 +106,18 @@ pub fn fit_rigid(model: &[Vec3], observed: &[Vec3], weights: &[f32]) -> RigidFit
     }
     // Rank of the model spread: the second-largest principal variance must be > 0.
     let tr = spread[0][0] + spread[1][1] + spread[2][2];
-    let minor = spread[0][0] * spread[1][1] - spread[0][1] * spread[1][0] + spread[1][1] * spread[2][2] - spread[1][2] * spread[2][1]
+    let minor = spread[0][0] * spread[1][1] - spread[0][1] * spread[1][0]
+        + spread[1][1] * spread[2][2]
+        - spread[1][2] * spread[2][1]
         + spread[0][0] * spread[2][2]
         - spread[0][2] * spread[2][0];
     let well_posed = count >= 3 && minor > 1e-12 * tr.max(1e-12) && minor > 1e-12;
-    RigidFit { rotation, translation, rms_m: (err / wsum).sqrt(), well_posed }
+    RigidFit {
+        rotation,
+        translation,
+        rms_m: (err / wsum).sqrt(),
+        well_posed,
+    }
 }
 
 #[cfg(test)]
@@ -110,7 +125,12 @@ mod tests {
     use super::*;
 
     fn pts() -> [Vec3; 4] {
-        [Vec3::new(0.0, -0.02, 0.01), Vec3::new(0.09, -0.02, 0.03), Vec3::new(0.08, -0.02, -0.04), Vec3::new(0.05, 0.02, 0.0)]
+        [
+            Vec3::new(0.0, -0.02, 0.01),
+            Vec3::new(0.09, -0.02, 0.03),
+            Vec3::new(0.08, -0.02, -0.04),
+            Vec3::new(0.05, 0.02, 0.0),
+        ]
     }
 
     #[test]
@@ -122,7 +142,12 @@ mod tests {
         let a = q.map(|p| r * p + t);
         let fit = fit_rigid(&q, &a, &[1.0; 4]);
         assert!(fit.well_posed);
-        assert!(fit.rotation.dot(r).abs() > 1.0 - 1e-6, "{:?} vs {:?}", fit.rotation, r);
+        assert!(
+            fit.rotation.dot(r).abs() > 1.0 - 1e-6,
+            "{:?} vs {:?}",
+            fit.rotation,
+            r
+        );
         assert!(fit.translation.distance(t) < 1e-5);
         assert!(fit.rms_m < 1e-5);
     }
@@ -145,8 +170,17 @@ mod tests {
     fn noisy_points_give_the_translation_of_the_centroids() {
         // With R = I the optimum translation is ā − q̄ (mean of the offsets).
         let q = pts();
-        let off = [Vec3::new(0.001, 0.0, 0.0), Vec3::new(-0.001, 0.0, 0.0), Vec3::new(0.0, 0.001, 0.0), Vec3::new(0.0, -0.001, 0.0)];
-        let a: Vec<Vec3> = q.iter().zip(off).map(|(p, o)| *p + Vec3::new(1.0, 0.0, 0.0) + o).collect();
+        let off = [
+            Vec3::new(0.001, 0.0, 0.0),
+            Vec3::new(-0.001, 0.0, 0.0),
+            Vec3::new(0.0, 0.001, 0.0),
+            Vec3::new(0.0, -0.001, 0.0),
+        ];
+        let a: Vec<Vec3> = q
+            .iter()
+            .zip(off)
+            .map(|(p, o)| *p + Vec3::new(1.0, 0.0, 0.0) + o)
+            .collect();
         let fit = fit_rigid(&q, &a, &[1.0; 4]);
         assert!(fit.translation.distance(Vec3::new(1.0, 0.0, 0.0)) < 2e-3);
         assert!(fit.rms_m > 0.0 && fit.rms_m < 2e-3);

@@ -33,8 +33,17 @@ impl Degraded {
     /// output) was returned instead.
     pub const SOLVER_FALLBACK: Degraded = Degraded(1 << 8);
 
-    const NAMES: [&'static str; 9] =
-        ["left_hand", "right_hand", "left_fingers", "right_fingers", "left_foot", "right_foot", "head", "repaired_input", "solver_fallback"];
+    const NAMES: [&'static str; 9] = [
+        "left_hand",
+        "right_hand",
+        "left_fingers",
+        "right_fingers",
+        "left_foot",
+        "right_foot",
+        "head",
+        "repaired_input",
+        "solver_fallback",
+    ];
 
     /// Whether every flag of `other` is set.
     pub fn contains(self, other: Degraded) -> bool {
@@ -71,7 +80,9 @@ impl Degraded {
     }
     /// Names of the set flags (snake case, stable), in bit order.
     pub fn names(self) -> impl Iterator<Item = &'static str> {
-        (0..Self::NAMES.len()).filter(move |b| self.0 >> b & 1 == 1).map(|b| Self::NAMES[b])
+        (0..Self::NAMES.len())
+            .filter(move |b| self.0 >> b & 1 == 1)
+            .map(|b| Self::NAMES[b])
     }
 }
 
@@ -165,14 +176,21 @@ mod tests {
         d.insert(Degraded::RIGHT_HAND);
         d.insert(Degraded::REPAIRED_INPUT);
         assert!(d.contains(Degraded::RIGHT_HAND) && !d.contains(Degraded::LEFT_HAND));
-        assert_eq!(d.names().collect::<Vec<_>>(), ["right_hand", "repaired_input"]);
+        assert_eq!(
+            d.names().collect::<Vec<_>>(),
+            ["right_hand", "repaired_input"]
+        );
     }
 
     #[test]
     fn contacts_are_bounded() {
         let mut s = SolveStatus::default();
         for k in 0..40 {
-            s.push_contact(Contact { target: k as u8, element: 0, distance_m: 0.0 });
+            s.push_contact(Contact {
+                target: k as u8,
+                element: 0,
+                distance_m: 0.0,
+            });
         }
         assert_eq!(s.contacts().len(), TARGET_COUNT);
         s.clear_contacts();

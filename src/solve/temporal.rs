@@ -52,7 +52,12 @@ impl Temporal {
             params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
             feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
         }
-        Self { bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ), feet, warm: [Vec3::ZERO; TARGET_COUNT], has_warm: false }
+        Self {
+            bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ),
+            feet,
+            warm: [Vec3::ZERO; TARGET_COUNT],
+            has_warm: false,
+        }
     }
 
     /// Forgets all history (a new take, a jump in time).
@@ -75,7 +80,8 @@ impl Temporal {
             if !g.active {
                 continue;
             }
-            let out = self.feet[crate::egocentric::layout::side_index(side)].update(t_s, g.position_ws);
+            let out =
+                self.feet[crate::egocentric::layout::side_index(side)].update(t_s, g.position_ws);
             if out.position_ws.is_finite() {
                 g.position_ws = out.position_ws;
             }

@@ -82,16 +82,32 @@ impl From<CapsuleRepr> for Capsule {
             && (d - r.axis * d.dot(r.axis)).length_squared() <= 1e-12;
         if valid {
             // Already consistent (e.g. written by this crate): keep it bit for bit.
-            return Capsule { a: r.a, b: r.b, radius: r.radius, axis: r.axis, ref_dir: r.ref_dir };
+            return Capsule {
+                a: r.a,
+                b: r.b,
+                radius: r.radius,
+                axis: r.axis,
+                ref_dir: r.ref_dir,
+            };
         }
-        let axis = if d.length_squared() > TINY_LENGTH_SQUARED { d } else { r.axis };
+        let axis = if d.length_squared() > TINY_LENGTH_SQUARED {
+            d
+        } else {
+            r.axis
+        };
         Capsule::from_axis(r.a, axis, d.length(), r.radius, r.ref_dir)
     }
 }
 
 impl From<Capsule> for CapsuleRepr {
     fn from(c: Capsule) -> Self {
-        Self { a: c.a, b: c.b, radius: c.radius, axis: c.axis, ref_dir: c.ref_dir }
+        Self {
+            a: c.a,
+            b: c.b,
+            radius: c.radius,
+            axis: c.axis,
+            ref_dir: c.ref_dir,
+        }
     }
 }
 
@@ -117,7 +133,10 @@ impl Capsule {
         let axis = if d.length_squared() > TINY_LENGTH_SQUARED {
             d.normalize()
         } else {
-            ref_hint.try_normalize().unwrap_or(Vec3::X).any_orthonormal_vector()
+            ref_hint
+                .try_normalize()
+                .unwrap_or(Vec3::X)
+                .any_orthonormal_vector()
         };
         let length = d.length();
         Self::from_axis(a, axis, length, radius, ref_hint)
@@ -131,7 +150,13 @@ impl Capsule {
     pub fn from_axis(a: Vec3, axis: Vec3, length: f32, radius: f32, ref_hint: Vec3) -> Self {
         let axis = axis.try_normalize().unwrap_or(Vec3::Y);
         let length = length.max(0.0);
-        Self { a, b: a + axis * length, radius: radius.max(0.0), axis, ref_dir: perpendicular_unit(ref_hint, axis) }
+        Self {
+            a,
+            b: a + axis * length,
+            radius: radius.max(0.0),
+            axis,
+            ref_dir: perpendicular_unit(ref_hint, axis),
+        }
     }
 
     /// Start of the axis segment (centre of the cap with `t = 0`), metres.
@@ -182,9 +207,18 @@ impl Capsule {
     pub fn transformed(&self, world_from_bone: &Affine3A) -> Self {
         let a = world_from_bone.transform_point3(self.a);
         let b = world_from_bone.transform_point3(self.b);
-        let axis = world_from_bone.transform_vector3(self.axis).try_normalize().unwrap_or(self.axis);
+        let axis = world_from_bone
+            .transform_vector3(self.axis)
+            .try_normalize()
+            .unwrap_or(self.axis);
         let ref_dir = perpendicular_unit(world_from_bone.transform_vector3(self.ref_dir), axis);
-        Self { a, b, radius: self.radius * uniform_scale(world_from_bone), axis, ref_dir }
+        Self {
+            a,
+            b,
+            radius: self.radius * uniform_scale(world_from_bone),
+            axis,
+            ref_dir,
+        }
     }
 
     /// Unit radial direction `ρ(θ) = cos θ · ref_dir + sin θ · binormal`.
@@ -246,9 +280,25 @@ impl SurfacePrimitive for Capsule {
                 let t = (s / self.length()).clamp(0.0, 1.0);
                 if len2 > TINY_LENGTH_SQUARED {
                     let len = len2.sqrt();
-                    (radial / len, len, CapsuleCoords { t, theta: self.angle_of(radial), elevation: 0.0 })
+                    (
+                        radial / len,
+                        len,
+                        CapsuleCoords {
+                            t,
+                            theta: self.angle_of(radial),
+                            elevation: 0.0,
+                        },
+                    )
                 } else {
-                    (self.ref_dir, 0.0, CapsuleCoords { t, theta: 0.0, elevation: 0.0 })
+                    (
+                        self.ref_dir,
+                        0.0,
+                        CapsuleCoords {
+                            t,
+                            theta: 0.0,
+                            elevation: 0.0,
+                        },
+                    )
                 }
             }
             Region::CapA | Region::CapB => {
@@ -260,13 +310,34 @@ impl SurfacePrimitive for Capsule {
                     // Height above the rim plane, towards the pole of this cap.
                     let up = if region == Region::CapA { -h } else { h };
                     let elevation = up.max(0.0).atan2(radial_len);
-                    (d / len, len, CapsuleCoords { t, theta: self.angle_of(d), elevation })
+                    (
+                        d / len,
+                        len,
+                        CapsuleCoords {
+                            t,
+                            theta: self.angle_of(d),
+                            elevation,
+                        },
+                    )
                 } else {
-                    (self.ref_dir, 0.0, CapsuleCoords { t, theta: 0.0, elevation: 0.0 })
+                    (
+                        self.ref_dir,
+                        0.0,
+                        CapsuleCoords {
+                            t,
+                            theta: 0.0,
+                            elevation: 0.0,
+                        },
+                    )
                 }
             }
         };
-        Projection { point: foot + normal * self.radius, coords, normal, signed_distance: dist - self.radius }
+        Projection {
+            point: foot + normal * self.radius,
+            coords,
+            normal,
+            signed_distance: dist - self.radius,
+        }
     }
 
     /// The surface point at `c` (see the module docs); non-canonical inputs
@@ -279,7 +350,9 @@ impl SurfacePrimitive for Capsule {
             let center = if c.t < 0.5 { self.a } else { self.b };
             center + self.normal_at(c) * self.radius
         } else {
-            self.a + self.axis * (self.length() * c.t.clamp(0.0, 1.0)) + self.radial(c.theta) * self.radius
+            self.a
+                + self.axis * (self.length() * c.t.clamp(0.0, 1.0))
+                + self.radial(c.theta) * self.radius
         }
     }
 
@@ -321,7 +394,13 @@ mod tests {
     fn random_capsule(rng: &mut Rng) -> Capsule {
         let a = rng.vec3(-1.0, 1.0);
         let len = rng.range(0.0, 1.5);
-        Capsule::from_axis(a, rng.unit_vec3(), len, rng.range(0.05, 0.5), rng.unit_vec3())
+        Capsule::from_axis(
+            a,
+            rng.unit_vec3(),
+            len,
+            rng.range(0.05, 0.5),
+            rng.unit_vec3(),
+        )
     }
 
     /// Canonical coordinates: a third on the cylinder, a third on each cap,
@@ -329,10 +408,26 @@ mod tests {
     fn random_coords(rng: &mut Rng) -> CapsuleCoords {
         let theta = rng.range(-PI, PI);
         match rng.next_u64() % 8 {
-            0..=2 => CapsuleCoords { t: rng.f32(), theta, elevation: 0.0 },
-            3 | 4 => CapsuleCoords { t: 0.0, theta, elevation: rng.range(0.0, FRAC_PI_2) },
-            5 | 6 => CapsuleCoords { t: 1.0, theta, elevation: rng.range(0.0, FRAC_PI_2) },
-            _ => CapsuleCoords { t: (rng.next_u64() % 2) as f32, theta: 0.0, elevation: FRAC_PI_2 },
+            0..=2 => CapsuleCoords {
+                t: rng.f32(),
+                theta,
+                elevation: 0.0,
+            },
+            3 | 4 => CapsuleCoords {
+                t: 0.0,
+                theta,
+                elevation: rng.range(0.0, FRAC_PI_2),
+            },
+            5 | 6 => CapsuleCoords {
+                t: 1.0,
+                theta,
+                elevation: rng.range(0.0, FRAC_PI_2),
+            },
+            _ => CapsuleCoords {
+                t: (rng.next_u64() % 2) as f32,
+                theta: 0.0,
+                elevation: FRAC_PI_2,
+            },
         }
     }
 
@@ -344,7 +439,10 @@ mod tests {
         assert_near(a.elevation, b.elevation, tol);
         let c = a.elevation.cos();
         if c > 1e-2 {
-            assert!(angle_diff(a.theta, b.theta).abs() <= tol / c, "{a:?} vs {b:?}");
+            assert!(
+                angle_diff(a.theta, b.theta).abs() <= tol / c,
+                "{a:?} vs {b:?}"
+            );
         }
     }
 
@@ -405,14 +503,21 @@ mod tests {
                     samples.push(b + (rho * e.cos() + ax * e.sin()) * r);
                 }
             }
-            let spacing = cap.length() / nt as f32 + r * TAU / nth as f32 + r * FRAC_PI_2 / ne as f32;
+            let spacing =
+                cap.length() / nt as f32 + r * TAU / nth as f32 + r * FRAC_PI_2 / ne as f32;
             for _ in 0..40 {
                 let p = rng.vec3(-2.0, 2.0);
                 let q = cap.project(p);
                 let d = (p - q.point).length();
-                let best = samples.iter().map(|s| (p - *s).length()).fold(f32::INFINITY, f32::min);
+                let best = samples
+                    .iter()
+                    .map(|s| (p - *s).length())
+                    .fold(f32::INFINITY, f32::min);
                 assert!(d <= best + 1e-5, "projection {d} worse than sample {best}");
-                assert!(best - d <= spacing, "projection {d} suspiciously better than {best}");
+                assert!(
+                    best - d <= spacing,
+                    "projection {d} suspiciously better than {best}"
+                );
                 assert_near(cap.signed_distance(q.point), 0.0, 1e-5);
                 assert_near(q.signed_distance.abs(), d, 1e-5);
             }
@@ -461,7 +566,8 @@ mod tests {
     fn transposition_keeps_fraction_and_angle() {
         let mut rng = Rng::new(24);
         let src = y_capsule();
-        let dst = Capsule::new(Vec3::ZERO, Vec3::new(0.0, 3.0, 0.0), 0.8, Vec3::X).transformed(&rng.rigid());
+        let dst = Capsule::new(Vec3::ZERO, Vec3::new(0.0, 3.0, 0.0), 0.8, Vec3::X)
+            .transformed(&rng.rigid());
         for _ in 0..2000 {
             let c = random_coords(&mut rng);
             let x = dst.point_at(&src.project(src.point_at(&c)).coords);
@@ -475,7 +581,11 @@ mod tests {
                 assert_near(radial.length(), dst.radius(), 1e-5);
             } else {
                 // Cap: the point sits at elevation φ beyond the right end.
-                let h = if c.t < 0.5 { -along } else { along - dst.length() };
+                let h = if c.t < 0.5 {
+                    -along
+                } else {
+                    along - dst.length()
+                };
                 assert_near(h, dst.radius() * c.elevation.sin(), 1e-5);
             }
             if c.elevation.cos() > 1e-2 {
@@ -596,18 +706,38 @@ mod tests {
         let q = ball.project(Vec3::ONE);
         assert_close(q.point, Vec3::ONE + ball.ref_dir() * 0.5, 1e-6);
         assert_near(q.signed_distance, -0.5, 1e-6);
-        assert_eq!(q.coords, CapsuleCoords { t: 0.0, theta: 0.0, elevation: 0.0 });
+        assert_eq!(
+            q.coords,
+            CapsuleCoords {
+                t: 0.0,
+                theta: 0.0,
+                elevation: 0.0
+            }
+        );
 
         let c = y_capsule();
-        for p in [Vec3::ZERO, Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 1.3, 0.0), Vec3::new(0.0, -1.0, 0.0)] {
+        for p in [
+            Vec3::ZERO,
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(0.0, 1.3, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+        ] {
             let q = c.project(p);
             assert!(q.point.is_finite() && q.normal.is_finite() && q.signed_distance.is_finite());
-            assert!(q.coords.t.is_finite() && q.coords.theta.is_finite() && q.coords.elevation.is_finite());
+            assert!(
+                q.coords.t.is_finite()
+                    && q.coords.theta.is_finite()
+                    && q.coords.elevation.is_finite()
+            );
             assert_near(c.signed_distance(q.point), 0.0, 1e-6);
         }
         let seg = Capsule::new(Vec3::ZERO, Vec3::X, -1.0, Vec3::Y);
         assert_eq!(seg.radius(), 0.0);
-        assert_close(seg.project(Vec3::new(0.5, 2.0, 0.0)).point, Vec3::new(0.5, 0.0, 0.0), 1e-6);
+        assert_close(
+            seg.project(Vec3::new(0.5, 2.0, 0.0)).point,
+            Vec3::new(0.5, 0.0, 0.0),
+            1e-6,
+        );
         // Reference hint parallel to the axis and NaN radius.
         let odd = Capsule::new(Vec3::ZERO, Vec3::Y, f32::NAN, Vec3::Y);
         assert!(odd.ref_dir().is_finite() && odd.radius() == 0.0);

@@ -186,7 +186,12 @@ impl Element {
     #[inline]
     pub fn project(&self, p: Vec3) -> Projection<NormalisedCoords> {
         fn wrap<C>(q: Projection<C>, f: fn(C) -> NormalisedCoords) -> Projection<NormalisedCoords> {
-            Projection { point: q.point, coords: f(q.coords), normal: q.normal, signed_distance: q.signed_distance }
+            Projection {
+                point: q.point,
+                coords: f(q.coords),
+                normal: q.normal,
+                signed_distance: q.signed_distance,
+            }
         }
         match self {
             Element::Triangle(s) => wrap(s.project(p), NormalisedCoords::Triangle),
@@ -328,8 +333,13 @@ mod tests {
         let e = Element::from(s).transformed(&m);
         assert_eq!(e, Element::Sphere(s.transformed(&m)));
         let p = Vec3::new(0.3, 1.7, 0.2);
-        let (c0, c1) = (Element::from(s).project(p).coords, e.project(m.transform_point3(p)).coords);
-        let (NormalisedCoords::Sphere(c0), NormalisedCoords::Sphere(c1)) = (c0, c1) else { panic!("kind") };
+        let (c0, c1) = (
+            Element::from(s).project(p).coords,
+            e.project(m.transform_point3(p)).coords,
+        );
+        let (NormalisedCoords::Sphere(c0), NormalisedCoords::Sphere(c1)) = (c0, c1) else {
+            panic!("kind")
+        };
         assert_near(c0.elevation, c1.elevation, 1e-5);
         assert_near(angle_diff(c0.azimuth, c1.azimuth), 0.0, 1e-5);
     }

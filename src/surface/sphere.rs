@@ -48,7 +48,12 @@ impl From<SphereRepr> for Sphere {
             && r.pole.dot(r.ref_dir).abs() <= 1e-6;
         if valid {
             // Already consistent (e.g. written by this crate): keep it bit for bit.
-            return Sphere { center: r.center, radius: r.radius, pole: r.pole, ref_dir: r.ref_dir };
+            return Sphere {
+                center: r.center,
+                radius: r.radius,
+                pole: r.pole,
+                ref_dir: r.ref_dir,
+            };
         }
         Sphere::with_frame(r.center, r.radius, r.pole, r.ref_dir)
     }
@@ -56,7 +61,12 @@ impl From<SphereRepr> for Sphere {
 
 impl From<Sphere> for SphereRepr {
     fn from(s: Sphere) -> Self {
-        Self { center: s.center, radius: s.radius, pole: s.pole, ref_dir: s.ref_dir }
+        Self {
+            center: s.center,
+            radius: s.radius,
+            pole: s.pole,
+            ref_dir: s.ref_dir,
+        }
     }
 }
 
@@ -83,7 +93,12 @@ impl Sphere {
     #[inline]
     pub fn with_frame(center: Vec3, radius: f32, pole_hint: Vec3, ref_hint: Vec3) -> Self {
         let pole = pole_hint.try_normalize().unwrap_or(Vec3::Y);
-        Self { center, radius: radius.max(0.0), pole, ref_dir: perpendicular_unit(ref_hint, pole) }
+        Self {
+            center,
+            radius: radius.max(0.0),
+            pole,
+            ref_dir: perpendicular_unit(ref_hint, pole),
+        }
     }
 
     /// Centre, metres.
@@ -118,7 +133,10 @@ impl Sphere {
     /// reflection reverses the sense of the azimuth.
     #[inline]
     pub fn transformed(&self, world_from_bone: &Affine3A) -> Self {
-        let pole = world_from_bone.transform_vector3(self.pole).try_normalize().unwrap_or(self.pole);
+        let pole = world_from_bone
+            .transform_vector3(self.pole)
+            .try_normalize()
+            .unwrap_or(self.pole);
         Self {
             center: world_from_bone.transform_point3(self.center),
             radius: self.radius * uniform_scale(world_from_bone),
@@ -145,12 +163,35 @@ impl SurfacePrimitive for Sphere {
             let z = d.dot(self.side());
             let y = d.dot(self.pole);
             let horizontal2 = x * x + z * z;
-            let azimuth = if horizontal2 > TINY_LENGTH_SQUARED { z.atan2(x) } else { 0.0 };
-            (d / len, len, SphereCoords { azimuth, elevation: y.atan2(horizontal2.sqrt()) })
+            let azimuth = if horizontal2 > TINY_LENGTH_SQUARED {
+                z.atan2(x)
+            } else {
+                0.0
+            };
+            (
+                d / len,
+                len,
+                SphereCoords {
+                    azimuth,
+                    elevation: y.atan2(horizontal2.sqrt()),
+                },
+            )
         } else {
-            (self.ref_dir, 0.0, SphereCoords { azimuth: 0.0, elevation: 0.0 })
+            (
+                self.ref_dir,
+                0.0,
+                SphereCoords {
+                    azimuth: 0.0,
+                    elevation: 0.0,
+                },
+            )
         };
-        Projection { point: self.center + normal * self.radius, coords, normal, signed_distance: dist - self.radius }
+        Projection {
+            point: self.center + normal * self.radius,
+            coords,
+            normal,
+            signed_distance: dist - self.radius,
+        }
     }
 
     /// `center + radius · normal_at(c)`; any angles are accepted (elevation
@@ -163,7 +204,9 @@ impl SurfacePrimitive for Sphere {
     /// `cos φ (cos θ ref_dir + sin θ side) + sin φ pole` (unit).
     #[inline]
     fn normal_at(&self, c: &SphereCoords) -> Vec3 {
-        let e = c.elevation.clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
+        let e = c
+            .elevation
+            .clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
         let (sa, ca) = c.azimuth.sin_cos();
         let (se, ce) = e.sin_cos();
         (self.ref_dir * ca + self.side() * sa) * ce + self.pole * se
@@ -182,18 +225,38 @@ mod tests {
     use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     fn random_sphere(rng: &mut Rng) -> Sphere {
-        Sphere::with_frame(rng.vec3(-1.0, 1.0), rng.range(0.05, 0.5), rng.unit_vec3(), rng.unit_vec3())
+        Sphere::with_frame(
+            rng.vec3(-1.0, 1.0),
+            rng.range(0.05, 0.5),
+            rng.unit_vec3(),
+            rng.unit_vec3(),
+        )
     }
 
     /// Random angles, with exact poles, equator and the azimuth seam ±π.
     fn random_coords(rng: &mut Rng) -> SphereCoords {
         match rng.next_u64() % 10 {
-            0 => SphereCoords { azimuth: 0.0, elevation: FRAC_PI_2 },
-            1 => SphereCoords { azimuth: 0.0, elevation: -FRAC_PI_2 },
-            2 => SphereCoords { azimuth: PI, elevation: rng.range(-FRAC_PI_2, FRAC_PI_2) },
-            3 => SphereCoords { azimuth: rng.range(-PI, PI), elevation: 0.0 },
+            0 => SphereCoords {
+                azimuth: 0.0,
+                elevation: FRAC_PI_2,
+            },
+            1 => SphereCoords {
+                azimuth: 0.0,
+                elevation: -FRAC_PI_2,
+            },
+            2 => SphereCoords {
+                azimuth: PI,
+                elevation: rng.range(-FRAC_PI_2, FRAC_PI_2),
+            },
+            3 => SphereCoords {
+                azimuth: rng.range(-PI, PI),
+                elevation: 0.0,
+            },
             // Uniform on the sphere: elevation = asin(uniform).
-            _ => SphereCoords { azimuth: rng.range(-PI, PI), elevation: rng.range(-1.0, 1.0).asin() },
+            _ => SphereCoords {
+                azimuth: rng.range(-PI, PI),
+                elevation: rng.range(-1.0, 1.0).asin(),
+            },
         }
     }
 
@@ -202,7 +265,10 @@ mod tests {
         assert_near(a.elevation, b.elevation, tol);
         let c = a.elevation.cos();
         if c > 1e-2 {
-            assert!(angle_diff(a.azimuth, b.azimuth).abs() <= tol / c, "{a:?} vs {b:?}");
+            assert!(
+                angle_diff(a.azimuth, b.azimuth).abs() <= tol / c,
+                "{a:?} vs {b:?}"
+            );
         }
     }
 
@@ -214,12 +280,43 @@ mod tests {
         let s = Sphere::new(Vec3::new(0.0, 1.6, 0.0), 0.1);
         assert_close(s.side(), Vec3::X, 1e-7);
         let cases = [
-            (Vec3::new(0.0, 1.6, 1.0), Vec3::new(0.0, 1.6, 0.1), SphereCoords { azimuth: 0.0, elevation: 0.0 }, 0.9),
-            (Vec3::new(2.0, 1.6, 0.0), Vec3::new(0.1, 1.6, 0.0), SphereCoords { azimuth: FRAC_PI_2, elevation: 0.0 }, 1.9),
-            (Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, 1.7, 0.0), SphereCoords { azimuth: 0.0, elevation: FRAC_PI_2 }, 1.3),
+            (
+                Vec3::new(0.0, 1.6, 1.0),
+                Vec3::new(0.0, 1.6, 0.1),
+                SphereCoords {
+                    azimuth: 0.0,
+                    elevation: 0.0,
+                },
+                0.9,
+            ),
+            (
+                Vec3::new(2.0, 1.6, 0.0),
+                Vec3::new(0.1, 1.6, 0.0),
+                SphereCoords {
+                    azimuth: FRAC_PI_2,
+                    elevation: 0.0,
+                },
+                1.9,
+            ),
+            (
+                Vec3::new(0.0, 3.0, 0.0),
+                Vec3::new(0.0, 1.7, 0.0),
+                SphereCoords {
+                    azimuth: 0.0,
+                    elevation: FRAC_PI_2,
+                },
+                1.3,
+            ),
             // Behind and 45° down: azimuth π, elevation −π/4.
-            (Vec3::new(0.0, 1.55, -0.05), Vec3::new(0.0, 1.6 - 0.1 / 2f32.sqrt(), -0.1 / 2f32.sqrt()),
-             SphereCoords { azimuth: PI, elevation: -FRAC_PI_4 }, 0.05 * 2f32.sqrt() - 0.1),
+            (
+                Vec3::new(0.0, 1.55, -0.05),
+                Vec3::new(0.0, 1.6 - 0.1 / 2f32.sqrt(), -0.1 / 2f32.sqrt()),
+                SphereCoords {
+                    azimuth: PI,
+                    elevation: -FRAC_PI_4,
+                },
+                0.05 * 2f32.sqrt() - 0.1,
+            ),
         ];
         for (p, x, coords, sd) in cases {
             let q = s.project(p);
@@ -244,7 +341,8 @@ mod tests {
                 let az = 2.0 * PI * i as f32 / na as f32;
                 for j in 0..=ne {
                     let el = -FRAC_PI_2 + PI * j as f32 / ne as f32;
-                    let dir = (s.ref_dir() * az.cos() + s.side() * az.sin()) * el.cos() + s.pole() * el.sin();
+                    let dir = (s.ref_dir() * az.cos() + s.side() * az.sin()) * el.cos()
+                        + s.pole() * el.sin();
                     samples.push(s.center() + dir * s.radius());
                 }
             }
@@ -253,7 +351,10 @@ mod tests {
                 let p = rng.vec3(-2.0, 2.0);
                 let q = s.project(p);
                 let d = (p - q.point).length();
-                let best = samples.iter().map(|x| (p - *x).length()).fold(f32::INFINITY, f32::min);
+                let best = samples
+                    .iter()
+                    .map(|x| (p - *x).length())
+                    .fold(f32::INFINITY, f32::min);
                 assert!(d <= best + 1e-5, "projection {d} worse than sample {best}");
                 assert!(best - d <= spacing);
                 assert_near((q.point - s.center()).length(), s.radius(), 1e-5);
@@ -350,7 +451,10 @@ mod tests {
             let json = serde_json::to_string(&s).unwrap();
             assert_eq!(serde_json::from_str::<Sphere>(&json).unwrap(), s);
         }
-        let e: Sphere = serde_json::from_str(r#"{"center":[0,0,0],"radius":0.1,"pole":[0,3,0],"ref_dir":[0,1,1]}"#).unwrap();
+        let e: Sphere = serde_json::from_str(
+            r#"{"center":[0,0,0],"radius":0.1,"pole":[0,3,0],"ref_dir":[0,1,1]}"#,
+        )
+        .unwrap();
         assert_close(e.pole(), Vec3::Y, 1e-7);
         assert_close(e.ref_dir(), Vec3::Z, 1e-7);
     }
@@ -373,7 +477,13 @@ mod tests {
         let s = Sphere::new(Vec3::ONE, 0.2);
         let q = s.project(Vec3::ONE);
         assert_close(q.point, Vec3::new(1.0, 1.0, 1.2), 1e-6);
-        assert_eq!(q.coords, SphereCoords { azimuth: 0.0, elevation: 0.0 });
+        assert_eq!(
+            q.coords,
+            SphereCoords {
+                azimuth: 0.0,
+                elevation: 0.0
+            }
+        );
         assert_near(q.signed_distance, -0.2, 1e-7);
         let dot = Sphere::with_frame(Vec3::ZERO, -3.0, Vec3::ZERO, Vec3::Y);
         assert_eq!(dot.radius(), 0.0);

@@ -49,20 +49,31 @@ impl Rng {
     pub(crate) fn rigid(&mut self) -> Affine3A {
         let axis = self.unit_vec3();
         let angle = self.range(-std::f32::consts::PI, std::f32::consts::PI);
-        Affine3A::from_rotation_translation(Quat::from_axis_angle(axis, angle), self.vec3(-2.0, 2.0))
+        Affine3A::from_rotation_translation(
+            Quat::from_axis_angle(axis, angle),
+            self.vec3(-2.0, 2.0),
+        )
     }
 }
 
 /// Asserts `|a − b| ≤ tol` componentwise-in-length.
 #[track_caller]
 pub(crate) fn assert_close(a: Vec3, b: Vec3, tol: f32) {
-    assert!((a - b).length() <= tol, "{a} vs {b}: distance {} > {tol}", (a - b).length());
+    assert!(
+        (a - b).length() <= tol,
+        "{a} vs {b}: distance {} > {tol}",
+        (a - b).length()
+    );
 }
 
 /// Asserts `|a − b| ≤ tol`.
 #[track_caller]
 pub(crate) fn assert_near(a: f32, b: f32, tol: f32) {
-    assert!((a - b).abs() <= tol, "{a} vs {b}: difference {} > {tol}", (a - b).abs());
+    assert!(
+        (a - b).abs() <= tol,
+        "{a} vs {b}: difference {} > {tol}",
+        (a - b).abs()
+    );
 }
 
 /// Difference of two angles wrapped to (−π, π].

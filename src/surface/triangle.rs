@@ -46,7 +46,11 @@ impl TriangleCoords {
     /// Coordinates from `[u, v, w]`.
     #[inline]
     pub fn from_array(uvw: [f32; 3]) -> Self {
-        Self { u: uvw[0], v: uvw[1], w: uvw[2] }
+        Self {
+            u: uvw[0],
+            v: uvw[1],
+            w: uvw[2],
+        }
     }
 
     /// `[u, v, w]`.
@@ -241,13 +245,24 @@ impl Triangle {
 
     /// Projection of `p` together with the feature it lies on.
     #[inline]
-    pub fn project_with_location(&self, p: Vec3) -> (Projection<TriangleCoords>, TrianglePointLocation) {
+    pub fn project_with_location(
+        &self,
+        p: Vec3,
+    ) -> (Projection<TriangleCoords>, TrianglePointLocation) {
         let (point, loc) = self.locate(p);
         let normal = self.face_normal();
         let d = p - point;
         let dist = d.length();
         let signed_distance = if d.dot(normal) < 0.0 { -dist } else { dist };
-        (Projection { point, coords: loc.barycentrics(), normal, signed_distance }, loc)
+        (
+            Projection {
+                point,
+                coords: loc.barycentrics(),
+                normal,
+                signed_distance,
+            },
+            loc,
+        )
     }
 
     /// The triangle posed by `world_from_bone`: each vertex is transformed.
@@ -312,7 +327,11 @@ mod tests {
     }
 
     fn random_tri(rng: &mut Rng) -> Triangle {
-        Triangle::new(rng.vec3(-1.0, 1.0), rng.vec3(-1.0, 1.0), rng.vec3(-1.0, 1.0))
+        Triangle::new(
+            rng.vec3(-1.0, 1.0),
+            rng.vec3(-1.0, 1.0),
+            rng.vec3(-1.0, 1.0),
+        )
     }
 
     fn random_coords(rng: &mut Rng) -> TriangleCoords {
@@ -336,7 +355,10 @@ mod tests {
     }
 
     fn coords_close(a: TriangleCoords, b: TriangleCoords, tol: f32) -> bool {
-        a.to_array().iter().zip(b.to_array()).all(|(x, y)| (x - y).abs() <= tol)
+        a.to_array()
+            .iter()
+            .zip(b.to_array())
+            .all(|(x, y)| (x - y).abs() <= tol)
     }
 
     /// Each Voronoi region of the unit right triangle, with expected answers
@@ -348,15 +370,40 @@ mod tests {
         assert_close(t.face_normal(), Vec3::Z, 1e-7);
         let cases: [(Vec3, Vec3, TrianglePointLocation, f32); 7] = [
             // Above the face: straight down, barycentrics (1 − x − y, x, y).
-            (Vec3::new(0.25, 0.25, 2.0), Vec3::new(0.25, 0.25, 0.0), OnFace([0.5, 0.25, 0.25]), 2.0),
+            (
+                Vec3::new(0.25, 0.25, 2.0),
+                Vec3::new(0.25, 0.25, 0.0),
+                OnFace([0.5, 0.25, 0.25]),
+                2.0,
+            ),
             // Below and outside at vertex a: the distance is |p| = √11, behind → negative.
-            (Vec3::new(-1.0, -1.0, -3.0), Vec3::ZERO, OnVertex(0), -(11f32).sqrt()),
+            (
+                Vec3::new(-1.0, -1.0, -3.0),
+                Vec3::ZERO,
+                OnVertex(0),
+                -(11f32).sqrt(),
+            ),
             // In-plane below edge ab: foot at its midpoint, distance 1, in-plane counts as positive.
-            (Vec3::new(0.5, -1.0, 0.0), Vec3::new(0.5, 0.0, 0.0), OnEdge(0, [0.5, 0.5]), 1.0),
+            (
+                Vec3::new(0.5, -1.0, 0.0),
+                Vec3::new(0.5, 0.0, 0.0),
+                OnEdge(0, [0.5, 0.5]),
+                1.0,
+            ),
             // Beyond the hypotenuse bc: foot at its midpoint, distance |(0.5, 0.5)| = √0.5.
-            (Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.5, 0.5, 0.0), OnEdge(1, [0.5, 0.5]), 0.5f32.sqrt()),
+            (
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.5, 0.5, 0.0),
+                OnEdge(1, [0.5, 0.5]),
+                0.5f32.sqrt(),
+            ),
             // Left of edge ca, above: foot (0, 0.5, 0), distance √2.
-            (Vec3::new(-1.0, 0.5, 1.0), Vec3::new(0.0, 0.5, 0.0), OnEdge(2, [0.5, 0.5]), 2f32.sqrt()),
+            (
+                Vec3::new(-1.0, 0.5, 1.0),
+                Vec3::new(0.0, 0.5, 0.0),
+                OnEdge(2, [0.5, 0.5]),
+                2f32.sqrt(),
+            ),
             // Past vertex b: the edge-ab and edge-bc feet fall beyond b.
             (Vec3::new(2.0, -1.0, 0.0), Vec3::X, OnVertex(1), 2f32.sqrt()),
             // Past vertex c.
@@ -365,8 +412,15 @@ mod tests {
         for (p, x, loc, sd) in cases {
             let (q, l) = t.project_with_location(p);
             assert_close(q.point, x, 1e-6);
-            assert_eq!(std::mem::discriminant(&l), std::mem::discriminant(&loc), "{p}");
-            assert!(coords_close(l.barycentrics(), loc.barycentrics(), 1e-6), "{p}: {l:?} vs {loc:?}");
+            assert_eq!(
+                std::mem::discriminant(&l),
+                std::mem::discriminant(&loc),
+                "{p}"
+            );
+            assert!(
+                coords_close(l.barycentrics(), loc.barycentrics(), 1e-6),
+                "{p}: {l:?} vs {loc:?}"
+            );
             assert_near(q.signed_distance, sd, 1e-5);
             assert_close(t.point_at(&q.coords), x, 1e-6);
         }
@@ -385,19 +439,35 @@ mod tests {
             for i in 0..=N {
                 for j in 0..=(N - i) {
                     let (v, w) = (i as f32 / N as f32, j as f32 / N as f32);
-                    samples.push(t.point_at(&TriangleCoords { u: 1.0 - v - w, v, w }));
+                    samples.push(t.point_at(&TriangleCoords {
+                        u: 1.0 - v - w,
+                        v,
+                        w,
+                    }));
                 }
             }
-            let spacing = [t.b - t.a, t.c - t.a].iter().map(|e| e.length()).sum::<f32>() / N as f32;
+            let spacing = [t.b - t.a, t.c - t.a]
+                .iter()
+                .map(|e| e.length())
+                .sum::<f32>()
+                / N as f32;
             for _ in 0..40 {
                 let p = rng.vec3(-2.0, 2.0);
                 let q = t.project(p);
                 let d = (p - q.point).length();
-                let best = samples.iter().map(|s| (p - *s).length()).fold(f32::INFINITY, f32::min);
+                let best = samples
+                    .iter()
+                    .map(|s| (p - *s).length())
+                    .fold(f32::INFINITY, f32::min);
                 assert!(d <= best + 1e-5, "projection {d} worse than sample {best}");
-                assert!(best - d <= spacing, "projection {d} suspiciously better than {best}");
+                assert!(
+                    best - d <= spacing,
+                    "projection {d} suspiciously better than {best}"
+                );
                 let c = q.coords.to_array();
-                assert!(c.iter().all(|&x| x >= -1e-6) && (c.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+                assert!(
+                    c.iter().all(|&x| x >= -1e-6) && (c.iter().sum::<f32>() - 1.0).abs() < 1e-5
+                );
                 assert_near((q.point - t.a).dot(t.face_normal()), 0.0, 1e-5);
             }
         }
@@ -412,7 +482,10 @@ mod tests {
         while n < 2000 {
             let t = random_tri(&mut rng);
             // Skip slivers: barycentric recovery is ill-conditioned on them.
-            let e_max = [t.b - t.a, t.c - t.b, t.a - t.c].iter().map(|e| e.length_squared()).fold(0.0, f32::max);
+            let e_max = [t.b - t.a, t.c - t.b, t.a - t.c]
+                .iter()
+                .map(|e| e.length_squared())
+                .fold(0.0, f32::max);
             if t.scaled_normal().length_squared() < 0.05 * e_max * e_max {
                 continue;
             }
@@ -443,10 +516,22 @@ mod tests {
     #[test]
     fn transposition_reproduces_weighted_vertices() {
         let src = unit_tri();
-        let dst = Triangle::new(Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 2.0, 3.0), Vec3::new(1.0, 2.5, 5.0));
+        let dst = Triangle::new(
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(4.0, 2.0, 3.0),
+            Vec3::new(1.0, 2.5, 5.0),
+        );
         let q = src.project(Vec3::new(0.2, 0.3, 0.7));
         // (0.2, 0.3) in the unit right triangle has barycentrics (0.5, 0.2, 0.3).
-        assert!(coords_close(q.coords, TriangleCoords { u: 0.5, v: 0.2, w: 0.3 }, 1e-6));
+        assert!(coords_close(
+            q.coords,
+            TriangleCoords {
+                u: 0.5,
+                v: 0.2,
+                w: 0.3
+            },
+            1e-6
+        ));
         let x = dst.point_at(&q.coords);
         assert_close(x, dst.a * 0.5 + dst.b * 0.2 + dst.c * 0.3, 1e-6);
         assert!(coords_close(dst.project(x).coords, q.coords, 1e-5));
@@ -527,7 +612,11 @@ mod tests {
     /// the point; everything finite.
     #[test]
     fn degenerate_triangles_are_finite() {
-        let line = Triangle::new(Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
+        let line = Triangle::new(
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+        );
         assert!(line.is_degenerate());
         let q = line.project(Vec3::new(1.5, 1.0, 0.0));
         assert_close(q.point, Vec3::new(1.5, 0.0, 0.0), 1e-6);
@@ -536,7 +625,11 @@ mod tests {
         assert_near(q.normal.length(), 1.0, 1e-6);
         assert_near(q.normal.dot(Vec3::X), 0.0, 1e-6);
         // Beyond the end: vertex b.
-        assert_close(line.project(Vec3::new(3.0, 0.0, 1.0)).point, Vec3::new(2.0, 0.0, 0.0), 1e-6);
+        assert_close(
+            line.project(Vec3::new(3.0, 0.0, 1.0)).point,
+            Vec3::new(2.0, 0.0, 0.0),
+            1e-6,
+        );
 
         let dot = Triangle::new(Vec3::ONE, Vec3::ONE, Vec3::ONE);
         let q = dot.project(Vec3::new(1.0, 4.0, 5.0));

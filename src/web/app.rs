@@ -29,7 +29,10 @@ fn install_panic_hook() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         std::panic::set_hook(Box::new(|info| {
-            PANICS.with(|p| p.borrow_mut().push(format!("internal error (panic): {info}")));
+            PANICS.with(|p| {
+                p.borrow_mut()
+                    .push(format!("internal error (panic): {info}"))
+            });
             console_error_panic_hook::hook(info);
         }));
     });
@@ -40,7 +43,9 @@ fn js_err(e: crate::Error) -> JsError {
 }
 
 fn now_ms() -> f64 {
-    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.now())
 }
 
 fn to_js<T: serde::Serialize>(value: &T) -> Result<JsValue, JsError> {
@@ -71,10 +76,22 @@ impl App {
         install_panic_hook();
         let gpu = Gpu::new(canvas).await.map_err(|e| JsError::new(&e))?;
         let mut session = Session::new();
-        session.set_avatar(demo::preset_avatar(demo::DEFAULT_AVATAR).map_err(js_err)?).map_err(js_err)?;
-        session.set_take(demo::demo_take(demo::DEFAULT_TAKE).map_err(js_err)?).map_err(js_err)?;
+        session
+            .set_avatar(demo::preset_avatar(demo::DEFAULT_AVATAR).map_err(js_err)?)
+            .map_err(js_err)?;
+        session
+            .set_take(demo::demo_take(demo::DEFAULT_TAKE).map_err(js_err)?)
+            .map_err(js_err)?;
         let renderer = Renderer::new(&gpu.device, &gpu.queue, gpu.format());
-        let mut app = App { session, gpu, renderer, avatar_id: None, camera: Camera::default(), overlays: Overlays::default(), segments: Vec::new() };
+        let mut app = App {
+            session,
+            gpu,
+            renderer,
+            avatar_id: None,
+            camera: Camera::default(),
+            overlays: Overlays::default(),
+            segments: Vec::new(),
+        };
         app.upload_avatar().map_err(js_err)?;
         app.camera.distance = 4.5;
         app.camera.target = Vec3::new(0.0, 0.9, 0.0);
@@ -98,14 +115,19 @@ impl App {
     /// Loads an avatar file (glTF with embedded buffers, GLB, VRM); resolves to
     /// its info. `name` (the file name) appears in errors.
     pub fn load_avatar(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
-        let info = self.session.load_avatar_bytes(bytes, name).map_err(js_err)?;
+        let info = self
+            .session
+            .load_avatar_bytes(bytes, name)
+            .map_err(js_err)?;
         self.upload_avatar().map_err(js_err)?;
         to_js(&info)
     }
 
     /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`, `performer`).
     pub fn load_preset_avatar(&mut self, name: &str) -> Result<JsValue, JsError> {
-        let info = demo::preset_avatar(name).and_then(|a| self.session.set_avatar(a)).map_err(js_err)?;
+        let info = demo::preset_avatar(name)
+            .and_then(|a| self.session.set_avatar(a))
+            .map_err(js_err)?;
         self.upload_avatar().map_err(js_err)?;
         to_js(&info)
     }
@@ -118,7 +140,9 @@ impl App {
 
     /// Uses a built-in take (`arm-raise`).
     pub fn load_preset_take(&mut self, name: &str) -> Result<JsValue, JsError> {
-        let info = demo::demo_take(name).and_then(|t| self.session.set_take(t)).map_err(js_err)?;
+        let info = demo::demo_take(name)
+            .and_then(|t| self.session.set_take(t))
+            .map_err(js_err)?;
         to_js(&info)
     }
 
@@ -166,7 +190,10 @@ impl App {
         }
         if let Some(id) = self.avatar_id {
             let model = Mat4::from_translation(Vec3::new(AVATAR_OFFSET_X_M, 0.0, 0.0));
-            if let Err(e) = self.renderer.set_avatar_pose(id, model, self.session.skin_matrices()) {
+            if let Err(e) = self
+                .renderer
+                .set_avatar_pose(id, model, self.session.skin_matrices())
+            {
                 self.session.push_error(e.to_string());
                 return Err(js_err(e));
             }
@@ -175,13 +202,17 @@ impl App {
         self.overlays.clear();
         let shift = Vec3::new(PERFORMER_OFFSET_X_M, 0.0, 0.0);
         for [a, b] in &self.segments {
-            self.overlays.lines.push((*a + shift, *b + shift, [0.95, 0.75, 0.2, 1.0]));
+            self.overlays
+                .lines
+                .push((*a + shift, *b + shift, [0.95, 0.75, 0.2, 1.0]));
         }
         self.renderer.set_overlays(&self.overlays);
         let (w, h) = (self.gpu.config.width, self.gpu.config.height);
         self.camera.aspect = w as f32 / h.max(1) as f32;
         let (renderer, camera) = (&mut self.renderer, &self.camera);
-        let result = self.gpu.frame(|_device, _queue, encoder, view| renderer.render(encoder, view, w, h, camera));
+        let result = self
+            .gpu
+            .frame(|_device, _queue, encoder, view| renderer.render(encoder, view, w, h, camera));
         result.map_err(|e| {
             self.session.push_error(e.clone());
             JsError::new(&e)
@@ -194,7 +225,10 @@ impl App {
             self.renderer.remove_avatar(id)?;
         }
         if let Some(avatar) = self.session.avatar() {
-            self.avatar_id = Some(self.renderer.add_avatar(&AvatarGpuInput::from_avatar(avatar)?));
+            self.avatar_id = Some(
+                self.renderer
+                    .add_avatar(&AvatarGpuInput::from_avatar(avatar)?),
+            );
         }
         Ok(())
     }

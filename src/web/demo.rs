@@ -23,7 +23,10 @@ pub fn preset_avatar(name: &str) -> Result<Avatar> {
     let m = Morphology::preset(name).ok_or_else(|| {
         Error::invalid(
             format!("avatar preset '{name}'"),
-            format!("unknown preset (known: {})", crate::generate::PRESETS.join(", ")),
+            format!(
+                "unknown preset (known: {})",
+                crate::generate::PRESETS.join(", ")
+            ),
         )
     })?;
     try_build_avatar(&m, name)
@@ -33,7 +36,10 @@ pub fn preset_avatar(name: &str) -> Result<Avatar> {
 /// `performer` skeleton.
 pub fn demo_take(name: &str) -> Result<Take> {
     if name != DEFAULT_TAKE {
-        return Err(Error::invalid(format!("take preset '{name}'"), format!("unknown preset (known: {})", DEMO_TAKES.join(", "))));
+        return Err(Error::invalid(
+            format!("take preset '{name}'"),
+            format!("unknown preset (known: {})", DEMO_TAKES.join(", ")),
+        ));
     }
     let performer = preset_avatar("performer")?;
     arm_raise_take(&performer.skeleton, &performer.humanoid_hints, 4.0, 30.0)
@@ -53,9 +59,17 @@ pub fn demo_take(name: &str) -> Result<Take> {
 ///
 /// Errors when the skeleton cannot be mapped onto the humanoid, or
 /// `duration_s`/`fps` are not positive.
-pub fn arm_raise_take(skeleton: &Skeleton, hints: &[(HumanBone, usize)], duration_s: f32, fps: f32) -> Result<Take> {
+pub fn arm_raise_take(
+    skeleton: &Skeleton,
+    hints: &[(HumanBone, usize)],
+    duration_s: f32,
+    fps: f32,
+) -> Result<Take> {
     if !(duration_s > 0.0 && fps > 0.0 && duration_s.is_finite() && fps.is_finite()) {
-        return Err(Error::invalid("arm raise take", "duration and frame rate must be positive"));
+        return Err(Error::invalid(
+            "arm raise take",
+            "duration and frame rate must be positive",
+        ));
     }
     let map = map_humanoid(skeleton, hints, None)?;
     let rest_world = skeleton.rest_world_vec();
@@ -66,7 +80,8 @@ pub fn arm_raise_take(skeleton: &Skeleton, hints: &[(HumanBone, usize)], duratio
     let set = |pose: &mut Pose, bone: HumanBone, q_ws: Quat| {
         if let Some(j) = map.joint(bone) {
             let w = world_rot(&rest_world[j]);
-            pose.local_rotations[j] = (rest.local_rotations[j] * (w.inverse() * q_ws * w)).normalize();
+            pose.local_rotations[j] =
+                (rest.local_rotations[j] * (w.inverse() * q_ws * w)).normalize();
         }
     };
     let mut frames = Vec::with_capacity(n);
@@ -76,13 +91,33 @@ pub fn arm_raise_take(skeleton: &Skeleton, hints: &[(HumanBone, usize)], duratio
         let mut pose = rest.clone();
         // Left arm along +X at rest: a rotation about +Z lifts it.
         let left = (-70f32 + 130.0 * u).to_radians();
-        set(&mut pose, HumanBone::LeftUpperArm, Quat::from_rotation_z(left));
+        set(
+            &mut pose,
+            HumanBone::LeftUpperArm,
+            Quat::from_rotation_z(left),
+        );
         // Bending the left forearm forward (+X towards +Z) is a rotation about −Y.
-        set(&mut pose, HumanBone::LeftLowerArm, Quat::from_rotation_y(-(50f32 * u).to_radians()));
+        set(
+            &mut pose,
+            HumanBone::LeftLowerArm,
+            Quat::from_rotation_y(-(50f32 * u).to_radians()),
+        );
         // Right arm along −X: a rotation about +Z by +70° lowers it.
-        set(&mut pose, HumanBone::RightUpperArm, Quat::from_rotation_z(70f32.to_radians()));
-        set(&mut pose, HumanBone::RightLowerArm, Quat::from_rotation_y(15f32.to_radians()));
-        set(&mut pose, HumanBone::Chest, Quat::from_rotation_y((10.0 * s).to_radians()));
+        set(
+            &mut pose,
+            HumanBone::RightUpperArm,
+            Quat::from_rotation_z(70f32.to_radians()),
+        );
+        set(
+            &mut pose,
+            HumanBone::RightLowerArm,
+            Quat::from_rotation_y(15f32.to_radians()),
+        );
+        set(
+            &mut pose,
+            HumanBone::Chest,
+            Quat::from_rotation_y((10.0 * s).to_radians()),
+        );
         pose.root_translation = rest.root_translation + Vec3::new(0.02 * s, 0.0, 0.0);
         frames.push(pose);
     }
@@ -114,18 +149,26 @@ mod tests {
         assert_eq!(take.frames.len(), 120);
         let sk = &take.skeleton;
         let map = map_humanoid(sk, &take.humanoid_hints, None).unwrap();
-        let shoulder_y = sk.rest_world_vec()[map.joint(HumanBone::LeftUpperArm).unwrap()].translation.y;
+        let shoulder_y = sk.rest_world_vec()[map.joint(HumanBone::LeftUpperArm).unwrap()]
+            .translation
+            .y;
         // Frame 0: upper arm 70° below horizontal, so the hand is well below the shoulder;
         // frame n/2 (u = 1): 60° above, so it is above the shoulder.
         assert!(hand_height(&take, 0, HumanBone::LeftHand) < shoulder_y - 0.2);
         assert!(hand_height(&take, 60, HumanBone::LeftHand) > shoulder_y + 0.2);
         // The right arm hangs the whole time.
         for f in [0, 30, 60, 90] {
-            assert!(hand_height(&take, f, HumanBone::RightHand) < shoulder_y - 0.2, "frame {f}");
+            assert!(
+                hand_height(&take, f, HumanBone::RightHand) < shoulder_y - 0.2,
+                "frame {f}"
+            );
         }
         // The loop is seamless: frame n−1 is close to frame 0 (u small), and rotations are unit.
         for p in &take.frames {
-            assert!(p.local_rotations.iter().all(|q| (q.length() - 1.0).abs() < 1e-4));
+            assert!(p
+                .local_rotations
+                .iter()
+                .all(|q| (q.length() - 1.0).abs() < 1e-4));
         }
     }
 
@@ -133,7 +176,10 @@ mod tests {
     fn unknown_presets_are_named() {
         let e = preset_avatar("troll").unwrap_err().to_string();
         assert!(e.contains("troll") && e.contains("ogre"), "{e}");
-        assert!(demo_take("dance").unwrap_err().to_string().contains("arm-raise"));
+        assert!(demo_take("dance")
+            .unwrap_err()
+            .to_string()
+            .contains("arm-raise"));
         assert!(arm_raise_take(&preset_avatar("man").unwrap().skeleton, &[], 0.0, 30.0).is_err());
     }
 }

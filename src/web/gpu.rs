@@ -46,7 +46,10 @@ impl Gpu {
         let (w, h) = (canvas.width().max(1), canvas.height().max(1));
         // Drops BROWSER_WEBGPU unless navigator.gpu really returns an adapter, so the
         // canvas gets only one kind of context.
-        let instance = new_instance_with_webgpu_detection(wgpu::InstanceDescriptor::new_without_display_handle()).await;
+        let instance = new_instance_with_webgpu_detection(
+            wgpu::InstanceDescriptor::new_without_display_handle(),
+        )
+        .await;
         let surface = instance
             .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
             .map_err(|e| format!("cannot create a WebGPU or WebGL2 surface on the canvas: {e}"))?;
@@ -62,18 +65,33 @@ impl Gpu {
             _ => Backend::WebGl2,
         };
         let required_limits = match backend {
-            Backend::WebGpu => wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
-            Backend::WebGl2 => wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            Backend::WebGpu => {
+                wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits())
+            }
+            Backend::WebGl2 => {
+                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits())
+            }
         };
         let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor { label: Some("selftouch"), required_limits, ..Default::default() })
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("selftouch"),
+                required_limits,
+                ..Default::default()
+            })
             .await
             .map_err(|e| format!("cannot open the graphics device: {e}"))?;
-        let config = surface
-            .get_default_config(&adapter, w, h)
-            .ok_or_else(|| "the canvas surface supports no format this adapter can draw".to_string())?;
+        let config = surface.get_default_config(&adapter, w, h).ok_or_else(|| {
+            "the canvas surface supports no format this adapter can draw".to_string()
+        })?;
         surface.configure(&device, &config);
-        Ok(Self { _instance: instance, surface, device, queue, config, backend })
+        Ok(Self {
+            _instance: instance,
+            surface,
+            device,
+            queue,
+            config,
+            backend,
+        })
     }
 
     /// The surface's texture format (`Rgba8Unorm` on WebGPU, `Rgba8UnormSrgb` on WebGL2 in practice).
@@ -83,7 +101,8 @@ impl Gpu {
 
     /// Reconfigures for a canvas of `width × height` pixels (no-op when unchanged or zero).
     pub fn resize(&mut self, width: u32, height: u32) {
-        if width == 0 || height == 0 || (width == self.config.width && height == self.config.height) {
+        if width == 0 || height == 0 || (width == self.config.width && height == self.config.height)
+        {
             return;
         }
         self.config.width = width;
@@ -94,20 +113,33 @@ impl Gpu {
     /// Acquires the next canvas texture, lets `draw` record into an encoder
     /// targeting its view, submits and presents. Errors (as text) when the
     /// surface cannot give a texture (reconfigures once on `Outdated`/`Lost`).
-    pub fn frame(&mut self, draw: impl FnOnce(&wgpu::Device, &wgpu::Queue, &mut wgpu::CommandEncoder, &wgpu::TextureView)) -> Result<(), String> {
+    pub fn frame(
+        &mut self,
+        draw: impl FnOnce(&wgpu::Device, &wgpu::Queue, &mut wgpu::CommandEncoder, &wgpu::TextureView),
+    ) -> Result<(), String> {
         let texture = match self.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
-            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => return Ok(()),
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
+                return Ok(())
+            }
             _ => {
                 self.surface.configure(&self.device, &self.config);
                 match self.surface.get_current_texture() {
-                    wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+                    wgpu::CurrentSurfaceTexture::Success(t)
+                    | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
                     _ => return Err("the canvas surface gives no texture to draw into".into()),
                 }
             }
         };
-        let view = texture.texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        let view = texture
+            .texture
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
         draw(&self.device, &self.queue, &mut encoder, &view);
         self.queue.submit([encoder.finish()]);
         self.queue.present(texture);

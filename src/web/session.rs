@@ -54,9 +54,15 @@ impl Method {
     /// Parses a method name. Errors name the known methods; a known method
     /// that is not available yet is an error saying so.
     pub fn parse(name: &str) -> Result<Method> {
-        let m = Method::ALL.into_iter().find(|m| m.name() == name).ok_or_else(|| {
-            Error::invalid(format!("method '{name}'"), "unknown method (known: direct, scaled-ik, egocentric)")
-        })?;
+        let m = Method::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                Error::invalid(
+                    format!("method '{name}'"),
+                    "unknown method (known: direct, scaled-ik, egocentric)",
+                )
+            })?;
         if !m.available() {
             return Err(Error::unsupported(
                 format!("method '{name}'"),
@@ -209,7 +215,10 @@ impl Default for Session {
 }
 
 fn warnings_text(w: &[crate::Warning], map: &HumanoidMap) -> Vec<String> {
-    w.iter().map(|w| w.to_string()).chain(map.notes.iter().cloned()).collect()
+    w.iter()
+        .map(|w| w.to_string())
+        .chain(map.notes.iter().cloned())
+        .collect()
 }
 
 fn mapped(map: &HumanoidMap) -> usize {
@@ -251,12 +260,20 @@ impl Session {
     /// skeleton or cannot be mapped onto the humanoid (no hips…).
     pub fn set_avatar(&mut self, avatar: Avatar) -> Result<AvatarInfo> {
         if avatar.skeleton.is_empty() {
-            return Err(Error::invalid(format!("avatar '{}'", avatar.name), "has no skeleton to retarget onto"));
+            return Err(Error::invalid(
+                format!("avatar '{}'", avatar.name),
+                "has no skeleton to retarget onto",
+            ));
         }
         let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)?;
         let rest = RestFrames::new(&avatar.skeleton, &map)?;
         let n = avatar.skeleton.len();
-        let slot = AvatarSlot { inverse_rest_world: inverse_rest_world(&avatar.skeleton), map, rest, avatar };
+        let slot = AvatarSlot {
+            inverse_rest_world: inverse_rest_world(&avatar.skeleton),
+            map,
+            rest,
+            avatar,
+        };
         self.avatar_scratch = RestScratch::new(n);
         self.avatar_pose = Some(Pose::rest(&slot.avatar.skeleton));
         self.avatar_world = vec![Affine3A::IDENTITY; n];
@@ -281,11 +298,21 @@ impl Session {
             return Err(Error::invalid(ctx(), "has no frames"));
         }
         if !(take.frame_time_s > 0.0 && take.frame_time_s.is_finite()) {
-            return Err(Error::invalid(ctx(), format!("frame time {} s is not positive", take.frame_time_s)));
+            return Err(Error::invalid(
+                ctx(),
+                format!("frame time {} s is not positive", take.frame_time_s),
+            ));
         }
         let n = take.skeleton.len();
-        if let Some(f) = take.frames.iter().position(|p| p.local_rotations.len() != n || !p.is_finite()) {
-            return Err(Error::invalid(format!("take '{}' frame {f}", take.name), "pose does not fit the skeleton or is not finite"));
+        if let Some(f) = take
+            .frames
+            .iter()
+            .position(|p| p.local_rotations.len() != n || !p.is_finite())
+        {
+            return Err(Error::invalid(
+                format!("take '{}' frame {f}", take.name),
+                "pose does not fit the skeleton or is not finite",
+            ));
         }
         let map = map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
         let rest = RestFrames::new(&take.skeleton, &map)?;
@@ -332,7 +359,10 @@ impl Session {
             return Err(Error::invalid("seek", "no take is loaded"));
         }
         if frame >= n {
-            return Err(Error::invalid(format!("seek to frame {frame}"), format!("the take has frames 0..={}", n - 1)));
+            return Err(Error::invalid(
+                format!("seek to frame {frame}"),
+                format!("the take has frames 0..={}", n - 1),
+            ));
         }
         self.frame = frame;
         self.time_s = frame as f32 * self.take.as_ref().map_or(1.0, |t| t.take.frame_time_s);
@@ -344,13 +374,17 @@ impl Session {
     /// it does nothing.
     pub fn step(&mut self, dt_s: f64) -> Result<()> {
         if !dt_s.is_finite() {
-            return Err(Error::invalid("step", format!("time step {dt_s} s is not finite")));
+            return Err(Error::invalid(
+                "step",
+                format!("time step {dt_s} s is not finite"),
+            ));
         }
         let Some(t) = &self.take else { return Ok(()) };
         let duration = t.take.duration_s() as f64;
         let time = (self.time_s as f64 + dt_s).rem_euclid(duration);
         self.time_s = time as f32;
-        self.frame = ((time / t.take.frame_time_s as f64).floor() as usize).min(t.take.frames.len() - 1);
+        self.frame =
+            ((time / t.take.frame_time_s as f64).floor() as usize).min(t.take.frames.len() - 1);
         Ok(())
     }
 
@@ -365,28 +399,57 @@ impl Session {
         let Some(t) = &self.take else {
             if let (Some(a), Some(pose)) = (&self.avatar, &mut self.avatar_pose) {
                 *pose = Pose::rest(&a.avatar.skeleton);
-                a.avatar.skeleton.world_transforms(pose, &mut self.avatar_world);
-                fill_skin(&self.avatar_world, &a.inverse_rest_world, &mut self.skin_from_bind);
+                a.avatar
+                    .skeleton
+                    .world_transforms(pose, &mut self.avatar_world);
+                fill_skin(
+                    &self.avatar_world,
+                    &a.inverse_rest_world,
+                    &mut self.skin_from_bind,
+                );
             }
             return Ok(());
         };
         let pose_in = &t.take.frames[self.frame];
-        t.take.skeleton.world_transforms(pose_in, &mut self.performer_world);
-        let (Some(a), Some(pose_out)) = (&self.avatar, &mut self.avatar_pose) else { return Ok(()) };
+        t.take
+            .skeleton
+            .world_transforms(pose_in, &mut self.performer_world);
+        let (Some(a), Some(pose_out)) = (&self.avatar, &mut self.avatar_pose) else {
+            return Ok(());
+        };
         let t0 = clock_ms();
         match self.method {
             Method::Direct => {
-                t.rest.to_canonical(&t.take.skeleton, pose_in, &mut self.take_scratch, &mut self.canonical);
-                a.rest.apply_canonical(&a.avatar.skeleton, &self.canonical, &mut self.avatar_scratch, pose_out);
+                t.rest.to_canonical(
+                    &t.take.skeleton,
+                    pose_in,
+                    &mut self.take_scratch,
+                    &mut self.canonical,
+                );
+                a.rest.apply_canonical(
+                    &a.avatar.skeleton,
+                    &self.canonical,
+                    &mut self.avatar_scratch,
+                    pose_out,
+                );
             }
             m => {
                 // Unreachable through `set_method`; kept as an error, not a panic.
-                return Err(Error::unsupported(format!("method '{}'", m.name()), "not available in this build"));
+                return Err(Error::unsupported(
+                    format!("method '{}'", m.name()),
+                    "not available in this build",
+                ));
             }
         }
         let micros = (clock_ms() - t0) * 1000.0;
-        a.avatar.skeleton.world_transforms(pose_out, &mut self.avatar_world);
-        fill_skin(&self.avatar_world, &a.inverse_rest_world, &mut self.skin_from_bind);
+        a.avatar
+            .skeleton
+            .world_transforms(pose_out, &mut self.avatar_world);
+        fill_skin(
+            &self.avatar_world,
+            &a.inverse_rest_world,
+            &mut self.skin_from_bind,
+        );
         self.last_solve_micros = micros;
         self.solve_micros[self.frame] = micros as f32;
         self.solved_frames += 1;
@@ -430,7 +493,10 @@ impl Session {
         if let Some(t) = &self.take {
             for (j, p) in t.take.skeleton.parents.iter().enumerate() {
                 if let Some(p) = *p {
-                    out.push([self.performer_world[p].translation.into(), self.performer_world[j].translation.into()]);
+                    out.push([
+                        self.performer_world[p].translation.into(),
+                        self.performer_world[j].translation.into(),
+                    ]);
                 }
             }
         }
@@ -483,7 +549,13 @@ impl Session {
             time_s: self.time_s,
             solved_frames: self.solved_frames,
             method: self.method.name(),
-            methods: Method::ALL.iter().map(|m| MethodInfo { name: m.name(), available: m.available() }).collect(),
+            methods: Method::ALL
+                .iter()
+                .map(|m| MethodInfo {
+                    name: m.name(),
+                    available: m.available(),
+                })
+                .collect(),
             solve_micros: self.last_solve_micros,
             contacts: Vec::new(),
             errors: self.errors.clone(),
@@ -497,7 +569,10 @@ impl Session {
             return Err(Error::invalid("export", "load an avatar and a take first"));
         };
         if self.method != Method::Direct {
-            return Err(Error::unsupported(format!("method '{}'", self.method.name()), "not available in this build"));
+            return Err(Error::unsupported(
+                format!("method '{}'", self.method.name()),
+                "not available in this build",
+            ));
         }
         let mut canonical = CanonicalPose::t_pose(t.rest.rest_hips_height());
         debug_assert_eq!(canonical.local.len(), HUMAN_BONE_COUNT);
@@ -506,17 +581,30 @@ impl Session {
         let mut frames = Vec::with_capacity(t.take.frames.len());
         for pose in &t.take.frames {
             let mut out = Pose::rest(&a.avatar.skeleton);
-            t.rest.to_canonical(&t.take.skeleton, pose, &mut src, &mut canonical);
-            a.rest.apply_canonical(&a.avatar.skeleton, &canonical, &mut dst, &mut out);
+            t.rest
+                .to_canonical(&t.take.skeleton, pose, &mut src, &mut canonical);
+            a.rest
+                .apply_canonical(&a.avatar.skeleton, &canonical, &mut dst, &mut out);
             frames.push(out);
         }
         Ok(Take {
-            name: format!("{} on {} ({})", t.take.name, a.avatar.name, self.method.name()),
+            name: format!(
+                "{} on {} ({})",
+                t.take.name,
+                a.avatar.name,
+                self.method.name()
+            ),
             format: crate::SourceFormat::Generated,
             skeleton: a.avatar.skeleton.clone(),
             frame_time_s: t.take.frame_time_s,
             frames,
-            humanoid_hints: a.map.joint_of.iter().enumerate().filter_map(|(b, j)| j.map(|j| (crate::HumanBone::ALL[b], j))).collect(),
+            humanoid_hints: a
+                .map
+                .joint_of
+                .iter()
+                .enumerate()
+                .filter_map(|(b, j)| j.map(|j| (crate::HumanBone::ALL[b], j)))
+                .collect(),
             warnings: Vec::new(),
         })
     }
@@ -528,13 +616,22 @@ impl Session {
     pub fn export(&self, format: &str) -> Result<Vec<u8>> {
         let take = match format {
             "bvh" | "glb" | "vrma" => self.retargeted_take()?,
-            other => return Err(Error::invalid(format!("export format '{other}'"), "unknown format (known: bvh, glb, vrma)")),
+            other => {
+                return Err(Error::invalid(
+                    format!("export format '{other}'"),
+                    "unknown format (known: bvh, glb, vrma)",
+                ))
+            }
         };
         let a = self.avatar.as_ref().expect("retargeted_take checked");
         match format {
             "bvh" => Ok(crate::io::bvh::write(&take).into_bytes()),
             "glb" => {
-                let anim = AvatarAnimation { name: take.name.clone(), frame_time_s: take.frame_time_s, frames: take.frames };
+                let anim = AvatarAnimation {
+                    name: take.name.clone(),
+                    frame_time_s: take.frame_time_s,
+                    frames: take.frames,
+                };
                 write_glb(&a.avatar, Some(&anim), &GlbOptions::default())
             }
             _ => write_vrma(&take, &a.map),

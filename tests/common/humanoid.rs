@@ -6,8 +6,8 @@
 //! `HumanBone` and `HumanoidMap`.
 #![allow(dead_code)]
 
-use glam::Vec3;
 use super::prelude::*;
+use glam::Vec3;
 
 /// World rest positions (metres) of the left side and midline; the right
 /// side mirrors x. (name, parent, position).
@@ -31,24 +31,60 @@ const LEFT: &[(&str, &str, [f32; 3])] = &[
     ("leftLowerArm", "leftUpperArm", [0.46, 1.42, -0.01]),
     ("leftHand", "leftLowerArm", [0.72, 1.42, -0.01]),
     ("leftThumbMetacarpal", "leftHand", [0.745, 1.41, 0.015]),
-    ("leftThumbProximal", "leftThumbMetacarpal", [0.775, 1.405, 0.04]),
+    (
+        "leftThumbProximal",
+        "leftThumbMetacarpal",
+        [0.775, 1.405, 0.04],
+    ),
     ("leftThumbDistal", "leftThumbProximal", [0.80, 1.40, 0.06]),
     ("leftThumbEnd", "leftThumbDistal", [0.82, 1.395, 0.075]),
     ("leftIndexProximal", "leftHand", [0.81, 1.42, 0.015]),
-    ("leftIndexIntermediate", "leftIndexProximal", [0.855, 1.42, 0.015]),
-    ("leftIndexDistal", "leftIndexIntermediate", [0.88, 1.42, 0.015]),
+    (
+        "leftIndexIntermediate",
+        "leftIndexProximal",
+        [0.855, 1.42, 0.015],
+    ),
+    (
+        "leftIndexDistal",
+        "leftIndexIntermediate",
+        [0.88, 1.42, 0.015],
+    ),
     ("leftIndexEnd", "leftIndexDistal", [0.902, 1.42, 0.015]),
     ("leftMiddleProximal", "leftHand", [0.815, 1.42, -0.005]),
-    ("leftMiddleIntermediate", "leftMiddleProximal", [0.865, 1.42, -0.005]),
-    ("leftMiddleDistal", "leftMiddleIntermediate", [0.895, 1.42, -0.005]),
+    (
+        "leftMiddleIntermediate",
+        "leftMiddleProximal",
+        [0.865, 1.42, -0.005],
+    ),
+    (
+        "leftMiddleDistal",
+        "leftMiddleIntermediate",
+        [0.895, 1.42, -0.005],
+    ),
     ("leftMiddleEnd", "leftMiddleDistal", [0.919, 1.42, -0.005]),
     ("leftRingProximal", "leftHand", [0.81, 1.42, -0.025]),
-    ("leftRingIntermediate", "leftRingProximal", [0.855, 1.42, -0.025]),
-    ("leftRingDistal", "leftRingIntermediate", [0.883, 1.42, -0.025]),
+    (
+        "leftRingIntermediate",
+        "leftRingProximal",
+        [0.855, 1.42, -0.025],
+    ),
+    (
+        "leftRingDistal",
+        "leftRingIntermediate",
+        [0.883, 1.42, -0.025],
+    ),
     ("leftRingEnd", "leftRingDistal", [0.905, 1.42, -0.025]),
     ("leftLittleProximal", "leftHand", [0.795, 1.42, -0.043]),
-    ("leftLittleIntermediate", "leftLittleProximal", [0.83, 1.42, -0.043]),
-    ("leftLittleDistal", "leftLittleIntermediate", [0.85, 1.42, -0.043]),
+    (
+        "leftLittleIntermediate",
+        "leftLittleProximal",
+        [0.83, 1.42, -0.043],
+    ),
+    (
+        "leftLittleDistal",
+        "leftLittleIntermediate",
+        [0.85, 1.42, -0.043],
+    ),
     ("leftLittleEnd", "leftLittleDistal", [0.87, 1.42, -0.043]),
 ];
 
@@ -63,12 +99,21 @@ pub fn test_humanoid(scale: f32, drop_digits: &[&str]) -> (Skeleton, HumanoidMap
         rows.push((n.to_string(), p.to_string(), Vec3::from(*x)));
     }
     for (n, p, x) in LEFT {
-        let m = |s: &str| if let Some(r) = s.strip_prefix("left") { format!("right{r}") } else { s.to_string() };
+        let m = |s: &str| {
+            if let Some(r) = s.strip_prefix("left") {
+                format!("right{r}")
+            } else {
+                s.to_string()
+            }
+        };
         rows.push((m(n), m(p), Vec3::new(-x[0], x[1], x[2])));
     }
     rows.retain(|(n, _, _)| !drop_digits.iter().any(|d| n.contains(d)));
     let names: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
-    let parents: Vec<Option<usize>> = rows.iter().map(|r| names.iter().position(|n| *n == r.1)).collect();
+    let parents: Vec<Option<usize>> = rows
+        .iter()
+        .map(|r| names.iter().position(|n| *n == r.1))
+        .collect();
     let rest: Vec<Transform> = rows
         .iter()
         .zip(&parents)
@@ -92,6 +137,16 @@ pub fn map_by_name(skeleton: &Skeleton) -> HumanoidMap {
             None => unmapped.push(i),
         }
     }
-    let missing = HumanBone::ALL.iter().copied().filter(|b| joint_of[b.index()].is_none()).collect();
-    HumanoidMap { joint_of, confidence: 1.0, unmapped, missing, notes: Vec::new() }
+    let missing = HumanBone::ALL
+        .iter()
+        .copied()
+        .filter(|b| joint_of[b.index()].is_none())
+        .collect();
+    HumanoidMap {
+        joint_of,
+        confidence: 1.0,
+        unmapped,
+        missing,
+        notes: Vec::new(),
+    }
 }

@@ -14,12 +14,19 @@ pub struct Fixture {
 
 fn v3(v: &serde_json::Value) -> Vec3 {
     let a = v.as_array().expect("array");
-    Vec3::new(a[0].as_f64().unwrap() as f32, a[1].as_f64().unwrap() as f32, a[2].as_f64().unwrap() as f32)
+    Vec3::new(
+        a[0].as_f64().unwrap() as f32,
+        a[1].as_f64().unwrap() as f32,
+        a[2].as_f64().unwrap() as f32,
+    )
 }
 
 /// Loads `tests/fixtures/rigs/{name}.json`.
 pub fn fixture(name: &str) -> Fixture {
-    let path = format!("{}/tests/fixtures/rigs/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/tests/fixtures/rigs/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut names = Vec::new();
@@ -36,8 +43,16 @@ pub fn fixture(name: &str) -> Fixture {
             r[3].as_f64().unwrap() as f32,
         )
         .normalize();
-        let s = if j.get("s").is_some() { v3(&j["s"]) } else { Vec3::ONE };
-        rest.push(Transform { translation: v3(&j["t"]), rotation: q, scale: s });
+        let s = if j.get("s").is_some() {
+            v3(&j["s"])
+        } else {
+            Vec3::ONE
+        };
+        rest.push(Transform {
+            translation: v3(&j["t"]),
+            rotation: q,
+            scale: s,
+        });
     }
     let skeleton = Skeleton::new(names, parents, rest).unwrap();
     let mut declared = Vec::new();

@@ -34,7 +34,10 @@ impl Character {
         w
     }
     pub fn positions(&self, pose: &Pose) -> Vec<Vec3> {
-        self.world(pose).iter().map(|m| Vec3::from(m.translation)).collect()
+        self.world(pose)
+            .iter()
+            .map(|m| Vec3::from(m.translation))
+            .collect()
     }
     pub fn posed(&self, pose: &Pose) -> selftouch::egocentric::PosedBody {
         self.setup.body.posed(&self.world(pose))
@@ -44,11 +47,24 @@ impl Character {
     /// its palm targets' centroid lands on `point_ws`, with the palm normal
     /// along `palm_normal_ws` and the fingers along `fingers_ws`; the elbow
     /// bends towards `pole_ws`.
-    pub fn place_palm(&self, pose: &mut Pose, side: Side, point_ws: Vec3, palm_normal_ws: Vec3, fingers_ws: Vec3, pole_ws: Vec3) {
+    pub fn place_palm(
+        &self,
+        pose: &mut Pose,
+        side: Side,
+        point_ws: Vec3,
+        palm_normal_ws: Vec3,
+        fingers_ws: Vec3,
+        pole_ws: Vec3,
+    ) {
         let limb = self.rig.limbs[limb_index(side, false)].unwrap();
         let rest_dir = Vec3::X * side.sign();
         let rest_normal = self.rest_palm_normal(side);
-        let r = rotation_from_frames(rest_dir, rest_normal, fingers_ws.normalize(), palm_normal_ws.normalize());
+        let r = rotation_from_frames(
+            rest_dir,
+            rest_normal,
+            fingers_ws.normalize(),
+            palm_normal_ws.normalize(),
+        );
         let palm_centroid = (limb.model_es[0] + limb.model_es[1] + limb.model_es[2]) / 3.0;
         self.place_hand(pose, side, point_ws - r * palm_centroid, r, pole_ws);
     }
@@ -64,7 +80,12 @@ impl Character {
     /// Two-bone IK of the arm of `side` putting the wrist at `wrist_ws` with world rotation `r`.
     pub fn place_hand(&self, pose: &mut Pose, side: Side, wrist_ws: Vec3, r: Quat, pole_ws: Vec3) {
         let mut goals = [EffectorGoal::default(); 4];
-        goals[limb_index(side, false)] = EffectorGoal { position_ws: wrist_ws, rotation_ws: r, pole_ws, active: true };
+        goals[limb_index(side, false)] = EffectorGoal {
+            position_ws: wrist_ws,
+            rotation_ws: r,
+            pole_ws,
+            active: true,
+        };
         let mut w = self.world(pose);
         apply_goals(&self.setup, &self.rig, &goals, &mut w, pose);
     }
@@ -101,7 +122,11 @@ impl Character {
 pub fn arms_down(c: &Character) -> Pose {
     let mut p = Pose::rest(&c.setup.skeleton);
     for side in Side::BOTH {
-        let j = c.joint(if side == Side::Left { HumanBone::LeftUpperArm } else { HumanBone::RightUpperArm });
+        let j = c.joint(if side == Side::Left {
+            HumanBone::LeftUpperArm
+        } else {
+            HumanBone::RightUpperArm
+        });
         p.local_rotations[j] = Quat::from_rotation_z(-side.sign() * 70f32.to_radians());
     }
     p
@@ -115,7 +140,14 @@ pub fn hand_on_belly(c: &Character) -> Pose {
     let (point, normal) = best_belly_triangle(c, &p);
     let shoulder = c.positions(&p)[c.joint(HumanBone::RightUpperArm)];
     let pole = shoulder + Vec3::new(-0.3, -0.3, -0.1);
-    c.place_palm(&mut p, Side::Right, point + normal * 0.0, -normal, Vec3::X, pole);
+    c.place_palm(
+        &mut p,
+        Side::Right,
+        point + normal * 0.0,
+        -normal,
+        Vec3::X,
+        pole,
+    );
     p
 }
 
@@ -141,7 +173,11 @@ pub fn clap(c: &Character) -> Pose {
     let chest = pos[c.joint(HumanBone::Chest)];
     let point = Vec3::new(0.0, chest.y, chest.z + 0.3 * c.rig.standing_height_m / 1.75);
     for side in Side::BOTH {
-        let shoulder = pos[c.joint(if side == Side::Left { HumanBone::LeftUpperArm } else { HumanBone::RightUpperArm })];
+        let shoulder = pos[c.joint(if side == Side::Left {
+            HumanBone::LeftUpperArm
+        } else {
+            HumanBone::RightUpperArm
+        })];
         let pole = shoulder + Vec3::new(side.sign() * 0.3, -0.3, -0.1);
         c.place_palm(&mut p, side, point, Vec3::X * -side.sign(), Vec3::Z, pole);
     }
@@ -160,7 +196,12 @@ pub fn shush(c: &Character) -> Pose {
     let (lips, normal) = c.lips(&p);
     let tip_t = layout::fingertip(Side::Right, Digit::Index);
     // Fingers up, palm facing left (+X) slightly: hand rotation from the rest frame.
-    let r = rotation_from_frames(Vec3::NEG_X, c.rest_palm_normal(Side::Right), Vec3::Y, Vec3::X);
+    let r = rotation_from_frames(
+        Vec3::NEG_X,
+        c.rest_palm_normal(Side::Right),
+        Vec3::Y,
+        Vec3::X,
+    );
     // Where the fingertip target sits relative to the wrist at rest, in the hand frame.
     let rest = c.posed(&p);
     let hand = c.joint(HumanBone::RightHand);
@@ -170,7 +211,13 @@ pub fn shush(c: &Character) -> Pose {
     let shoulder = pos[c.joint(HumanBone::RightUpperArm)];
     let pole = shoulder + Vec3::new(-0.3, -0.4, 0.0);
     // The pad faces +X after r; put it on the lips' plane, pad against the surface.
-    c.place_hand(&mut p, Side::Right, lips + normal * 0.0 - r * tip_hs, r, pole);
+    c.place_hand(
+        &mut p,
+        Side::Right,
+        lips + normal * 0.0 - r * tip_hs,
+        r,
+        pole,
+    );
     p
 }
 
@@ -189,8 +236,16 @@ pub fn crouch(c: &Character) -> Pose {
     let mut p = arms_down(c);
     p.root_translation.y -= 0.15;
     for side in Side::BOTH {
-        let ul = c.joint(if side == Side::Left { HumanBone::LeftUpperLeg } else { HumanBone::RightUpperLeg });
-        let ll = c.joint(if side == Side::Left { HumanBone::LeftLowerLeg } else { HumanBone::RightLowerLeg });
+        let ul = c.joint(if side == Side::Left {
+            HumanBone::LeftUpperLeg
+        } else {
+            HumanBone::RightUpperLeg
+        });
+        let ll = c.joint(if side == Side::Left {
+            HumanBone::LeftLowerLeg
+        } else {
+            HumanBone::RightLowerLeg
+        });
         p.local_rotations[ul] = Quat::from_rotation_x(-0.7);
         p.local_rotations[ll] = Quat::from_rotation_x(1.2);
     }

@@ -17,11 +17,16 @@ impl Args {
         let mut i = 0;
         while i < raw.len() {
             let a = &raw[i];
-            if let Some(body) = a.strip_prefix("--").or_else(|| a.strip_prefix('-').filter(|b| !b.is_empty() && !b.starts_with(char::is_numeric))) {
+            if let Some(body) = a.strip_prefix("--").or_else(|| {
+                a.strip_prefix('-')
+                    .filter(|b| !b.is_empty() && !b.starts_with(char::is_numeric))
+            }) {
                 if let Some((k, v)) = body.split_once('=') {
                     options.push((k.to_string(), Some(v.to_string())));
                 } else if takes_value.contains(&body) {
-                    let v = raw.get(i + 1).ok_or_else(|| format!("option '{a}' needs a value"))?;
+                    let v = raw
+                        .get(i + 1)
+                        .ok_or_else(|| format!("option '{a}' needs a value"))?;
                     options.push((body.to_string(), Some(v.clone())));
                     i += 1;
                 } else {
@@ -32,7 +37,10 @@ impl Args {
             }
             i += 1;
         }
-        Ok(Self { positional, options })
+        Ok(Self {
+            positional,
+            options,
+        })
     }
 
     /// Positional arguments in order.
@@ -47,13 +55,28 @@ impl Args {
 
     /// The value of the last `--name VALUE` given, if any (first of `names` that matches).
     pub fn value(&self, names: &[&str]) -> Option<&str> {
-        self.options.iter().rev().find(|(k, _)| names.contains(&k.as_str())).and_then(|(_, v)| v.as_deref())
+        self.options
+            .iter()
+            .rev()
+            .find(|(k, _)| names.contains(&k.as_str()))
+            .and_then(|(_, v)| v.as_deref())
     }
 
     /// Rejects options not in `known`, naming the first unknown one.
     pub fn only(&self, known: &[&str]) -> Result<(), String> {
-        match self.options.iter().find(|(k, _)| !known.contains(&k.as_str())) {
-            Some((k, _)) => Err(format!("unknown option '--{k}' (known: {})", known.iter().map(|k| format!("--{k}")).collect::<Vec<_>>().join(", "))),
+        match self
+            .options
+            .iter()
+            .find(|(k, _)| !known.contains(&k.as_str()))
+        {
+            Some((k, _)) => Err(format!(
+                "unknown option '--{k}' (known: {})",
+                known
+                    .iter()
+                    .map(|k| format!("--{k}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
             None => Ok(()),
         }
     }

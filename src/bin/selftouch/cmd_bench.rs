@@ -27,7 +27,11 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         for preset in PRESETS {
             let performer = performer_for(&take)?;
             let (_, setup) = load_avatar(preset)?;
-            let opts = SolveOptions { method, measure_time: true, ..SolveOptions::default() };
+            let opts = SolveOptions {
+                method,
+                measure_time: true,
+                ..SolveOptions::default()
+            };
             let mut r = Retargeter::new(performer, setup, opts).map_err(|e| e.to_string())?;
             let mut frame = PerformerFrame::tracked(take.frames[0].clone(), 0.0);
             let mut times = Vec::with_capacity(take.frames.len());
@@ -54,10 +58,25 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         }
     }
     if args.flag("json") {
-        println!("{}", serde_json::to_string_pretty(&records).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&records).map_err(|e| e.to_string())?
+        );
     } else {
-        println!("take '{}' ({} frames){}", take.name, take.frames.len(), if cfg!(debug_assertions) { " — debug build: figures are not representative" } else { "" });
-        println!("{:<12} {:<10} {:>7} {:>10} {:>10}", "method", "avatar", "frames", "median µs", "p95 µs");
+        println!(
+            "take '{}' ({} frames){}",
+            take.name,
+            take.frames.len(),
+            if cfg!(debug_assertions) {
+                " — debug build: figures are not representative"
+            } else {
+                ""
+            }
+        );
+        println!(
+            "{:<12} {:<10} {:>7} {:>10} {:>10}",
+            "method", "avatar", "frames", "median µs", "p95 µs"
+        );
         for r in &records {
             println!(
                 "{:<12} {:<10} {:>7} {:>10.1} {:>10.1}",

@@ -20,8 +20,11 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     };
     let path = std::path::Path::new(file);
     let bytes = std::fs::read(path).map_err(|e| format!("{file}: {e}"))?;
-    let stem = path.file_stem().map_or("avatar".into(), |s| s.to_string_lossy().into_owned());
-    let avatar = selftouch::io::read_avatar_bytes(&bytes, path.parent(), &stem).map_err(|e| format!("{file}: {e}"))?;
+    let stem = path
+        .file_stem()
+        .map_or("avatar".into(), |s| s.to_string_lossy().into_owned());
+    let avatar = selftouch::io::read_avatar_bytes(&bytes, path.parent(), &stem)
+        .map_err(|e| format!("{file}: {e}"))?;
     let overrides = match args.value(&["map"]) {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| format!("{p}: {e}"))?;
@@ -29,7 +32,8 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         }
         None => None,
     };
-    let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, overrides.as_ref()).map_err(|e| format!("{file}: {e}"))?;
+    let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, overrides.as_ref())
+        .map_err(|e| format!("{file}: {e}"))?;
     let mut cal = calibrate_avatar(&avatar, &map).map_err(|e| format!("{file}: {e}"))?;
     cal.key_to_file(&bytes);
     let json = cal.to_json();
@@ -42,16 +46,20 @@ pub fn run(raw: &[String]) -> Result<(), String> {
 }
 
 fn check(args: &Args) -> Result<(), String> {
-    let (cal_path, file) = match args.positional() {
-        [c] => (c, None),
-        [c, f] => (c, Some(f)),
-        _ => return Err(format!("calibrate --check needs the calibration and optionally the asset file\n{USAGE}")),
-    };
+    let (cal_path, file) =
+        match args.positional() {
+            [c] => (c, None),
+            [c, f] => (c, Some(f)),
+            _ => return Err(format!(
+                "calibrate --check needs the calibration and optionally the asset file\n{USAGE}"
+            )),
+        };
     let text = std::fs::read_to_string(cal_path).map_err(|e| format!("{cal_path}: {e}"))?;
     let cal = Calibration::from_json(&text).map_err(|e| format!("{cal_path}: {e}"))?;
     if let Some(f) = file {
         let bytes = std::fs::read(f).map_err(|e| format!("{f}: {e}"))?;
-        cal.check_file(&bytes).map_err(|e| format!("{cal_path}: {e}"))?;
+        cal.check_file(&bytes)
+            .map_err(|e| format!("{cal_path}: {e}"))?;
         eprintln!("{cal_path}: valid, and it is the calibration of {f}");
     } else {
         eprintln!("{cal_path}: valid calibration of '{}'", cal.asset.name);

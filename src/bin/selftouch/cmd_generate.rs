@@ -9,11 +9,22 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let a = Args::parse(raw, &["out", "o"])?;
     a.only(&["out", "o"])?;
     if !a.positional().is_empty() {
-        return Err(format!("generate takes no positional argument (got '{}')", a.positional()[0]));
+        return Err(format!(
+            "generate takes no positional argument (got '{}')",
+            a.positional()[0]
+        ));
     }
     let out = a.value(&["out", "o"]).unwrap_or("assets");
     let files = selftouch::generate::write_assets(Path::new(out)).map_err(|e| e.to_string())?;
-    let total: u64 = files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum();
-    println!("wrote {} files ({:.2} MB) to {out}", files.len(), total as f64 / 1e6);
+    let total: u64 = files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
+    println!(
+        "wrote {} files ({:.2} MB) to {out}",
+        files.len(),
+        total as f64 / 1e6
+    );
     Ok(())
 }

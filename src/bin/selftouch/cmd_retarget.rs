@@ -27,7 +27,8 @@ pub fn load_take(path: &str) -> Result<Take, String> {
         };
         return Err(format!("take '{path}' not found{hint}"));
     }
-    let mut takes = selftouch::io::read_takes_path(p, &Default::default()).map_err(|e| e.to_string())?;
+    let mut takes =
+        selftouch::io::read_takes_path(p, &Default::default()).map_err(|e| e.to_string())?;
     if takes.is_empty() {
         return Err(format!("{path}: no take in the file"));
     }
@@ -39,16 +40,27 @@ pub fn load_take(path: &str) -> Result<Take, String> {
 /// joints (the generated takes), else an anthropometric body on the take's
 /// own skeleton.
 pub fn performer_for(take: &Take) -> Result<CharacterSetup, String> {
-    let preset = generate(&Morphology::preset("performer").expect("preset"), "performer").map_err(|e| e.to_string())?;
+    let preset = generate(
+        &Morphology::preset("performer").expect("preset"),
+        "performer",
+    )
+    .map_err(|e| e.to_string())?;
     let mut a = preset.avatar.skeleton.names.clone();
     let mut b = take.skeleton.names.clone();
     a.sort();
     b.sort();
     if a == b {
-        return CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints).map_err(|e| e.to_string());
+        return CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints)
+            .map_err(|e| e.to_string());
     }
-    let map = selftouch::skeleton::map_humanoid(&take.skeleton, &take.humanoid_hints, None).map_err(|e| e.to_string())?;
-    let body = selftouch::egocentric::BodyModel::from_skeleton_anthropometric(&take.skeleton, &map, &Default::default()).map_err(|e| e.to_string())?;
+    let map = selftouch::skeleton::map_humanoid(&take.skeleton, &take.humanoid_hints, None)
+        .map_err(|e| e.to_string())?;
+    let body = selftouch::egocentric::BodyModel::from_skeleton_anthropometric(
+        &take.skeleton,
+        &map,
+        &Default::default(),
+    )
+    .map_err(|e| e.to_string())?;
     CharacterSetup::new(take.skeleton.clone(), map, body).map_err(|e| e.to_string())
 }
 
@@ -61,10 +73,14 @@ pub fn load_avatar(spec: &str) -> Result<(Avatar, CharacterSetup), String> {
     }
     let p = PathBuf::from(spec);
     if !p.exists() {
-        return Err(format!("avatar '{spec}' is neither a file nor a preset ({})", PRESETS.join(", ")));
+        return Err(format!(
+            "avatar '{spec}' is neither a file nor a preset ({})",
+            PRESETS.join(", ")
+        ));
     }
     let avatar = selftouch::io::read_avatar_path(&p).map_err(|e| e.to_string())?;
-    let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default()).map_err(|e| e.to_string())?;
+    let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default())
+        .map_err(|e| e.to_string())?;
     Ok((avatar, setup))
 }
 
@@ -72,16 +88,30 @@ pub fn load_avatar(spec: &str) -> Result<(Avatar, CharacterSetup), String> {
 pub fn run(raw: &[String]) -> Result<(), String> {
     let args = Args::parse(raw, &["take", "avatar", "method", "o", "out"])?;
     args.only(&["take", "avatar", "method", "offline", "o", "out"])?;
-    let out = args.value(&["o", "out"]).ok_or_else(|| format!("retarget needs -o OUT\n{USAGE}"))?;
-    let method: Method = args.value(&["method"]).unwrap_or("egocentric").parse().map_err(|e: selftouch::Error| e.to_string())?;
+    let out = args
+        .value(&["o", "out"])
+        .ok_or_else(|| format!("retarget needs -o OUT\n{USAGE}"))?;
+    let method: Method = args
+        .value(&["method"])
+        .unwrap_or("egocentric")
+        .parse()
+        .map_err(|e: selftouch::Error| e.to_string())?;
     let take = load_take(args.value(&["take"]).unwrap_or(DEFAULT_TAKE))?;
     let performer = performer_for(&take)?;
     let (avatar, setup) = load_avatar(args.value(&["avatar"]).unwrap_or("ogre"))?;
     let map = setup.map.clone();
-    let opts = SolveOptions { method, offline: args.flag("offline"), ..SolveOptions::default() };
+    let opts = SolveOptions {
+        method,
+        offline: args.flag("offline"),
+        ..SolveOptions::default()
+    };
     let mut r = Retargeter::new(performer, setup, opts).map_err(|e| e.to_string())?;
     let frames = r.solve_take(&take).map_err(|e| e.to_string())?;
-    let ext = Path::new(out).extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = Path::new(out)
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let name = format!("{} on {} ({})", take.name, avatar.name, method.name());
     let as_take = || Take {
         name: name.clone(),
@@ -94,14 +124,30 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     };
     let bytes = match ext.as_str() {
         "glb" => {
-            let anim = AvatarAnimation { name: name.clone(), frame_time_s: take.frame_time_s, frames: frames.clone() };
+            let anim = AvatarAnimation {
+                name: name.clone(),
+                frame_time_s: take.frame_time_s,
+                frames: frames.clone(),
+            };
             write_glb(&avatar, Some(&anim), &GlbOptions::default()).map_err(|e| e.to_string())?
         }
         "bvh" => selftouch::io::bvh::write(&as_take()).into_bytes(),
         "vrma" => write_vrma(&as_take(), &map).map_err(|e| e.to_string())?,
-        _ => return Err(format!("output '{out}': extension must be .glb, .bvh or .vrma")),
+        _ => {
+            return Err(format!(
+                "output '{out}': extension must be .glb, .bvh or .vrma"
+            ))
+        }
     };
     std::fs::write(out, &bytes).map_err(|e| format!("{out}: {e}"))?;
-    println!("{out}: {} frames of '{}' on '{}' ({}{}), {} bytes", frames.len(), take.name, avatar.name, method.name(), if opts.offline { ", offline" } else { "" }, bytes.len());
+    println!(
+        "{out}: {} frames of '{}' on '{}' ({}{}), {} bytes",
+        frames.len(),
+        take.name,
+        avatar.name,
+        method.name(),
+        if opts.offline { ", offline" } else { "" },
+        bytes.len()
+    );
     Ok(())
 }

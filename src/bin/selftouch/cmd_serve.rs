@@ -33,17 +33,26 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let args = Args::parse(raw, &["port", "bind", "root"])?;
     args.only(&["port", "bind", "root"])?;
     if let Some(p) = args.positional().first() {
-        return Err(format!("serve takes no positional argument (got '{p}')\n{USAGE}"));
+        return Err(format!(
+            "serve takes no positional argument (got '{p}')\n{USAGE}"
+        ));
     }
     let port: u16 = match args.value(&["port"]) {
-        Some(p) => p.parse().map_err(|_| format!("--port '{p}' is not a port number (0–65535)"))?,
+        Some(p) => p
+            .parse()
+            .map_err(|_| format!("--port '{p}' is not a port number (0–65535)"))?,
         None => 8080,
     };
     let bind = args.value(&["bind"]).unwrap_or("127.0.0.1");
-    let ip: std::net::IpAddr = bind.parse().map_err(|_| format!("--bind '{bind}' is not an IP address"))?;
+    let ip: std::net::IpAddr = bind
+        .parse()
+        .map_err(|_| format!("--bind '{bind}' is not an IP address"))?;
     let root = PathBuf::from(args.value(&["root"]).unwrap_or("www"));
     if !root.join("index.html").is_file() {
-        return Err(format!("{}: no index.html here (give the page's folder with --root)", root.display()));
+        return Err(format!(
+            "{}: no index.html here (give the page's folder with --root)",
+            root.display()
+        ));
     }
     let pkg_built = root.join("pkg/selftouch_bg.wasm").is_file();
     if !pkg_built {
@@ -58,7 +67,9 @@ pub fn run(raw: &[String]) -> Result<(), String> {
 }
 
 async fn serve(addr: SocketAddr, root: PathBuf) -> Result<(), String> {
-    let listener = tokio::net::TcpListener::bind(addr).await.map_err(|e| format!("cannot listen on {addr}: {e}"))?;
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .map_err(|e| format!("cannot listen on {addr}: {e}"))?;
     let local = listener.local_addr().map_err(|e| e.to_string())?;
     let app = Router::new()
         .fallback_service(ServeDir::new(&root).append_index_html_on_directories(true))
@@ -98,7 +109,11 @@ fn mime_of(path: &str) -> Option<&'static str> {
 fn is_hashed(path: &str) -> bool {
     let name = path.rsplit('/').next().unwrap_or(path);
     let parts: Vec<&str> = name.split('.').collect();
-    parts.len() >= 3 && parts[parts.len() - 2].len() >= 8 && parts[parts.len() - 2].chars().all(|c| c.is_ascii_hexdigit())
+    parts.len() >= 3
+        && parts[parts.len() - 2].len() >= 8
+        && parts[parts.len() - 2]
+            .chars()
+            .all(|c| c.is_ascii_hexdigit())
 }
 
 async fn headers(State(root): State<PathBuf>, req: Request, next: Next) -> Response {
@@ -114,17 +129,34 @@ async fn headers(State(root): State<PathBuf>, req: Request, next: Next) -> Respo
     let mut res = next.run(req).await;
     let ok = res.status().is_success();
     let h = res.headers_mut();
-    let file = if path.ends_with('/') { format!("{path}index.html") } else { path.clone() };
+    let file = if path.ends_with('/') {
+        format!("{path}index.html")
+    } else {
+        path.clone()
+    };
     if ok {
         if let Some(m) = mime_of(&file) {
             h.insert(header::CONTENT_TYPE, HeaderValue::from_static(m));
         }
     }
-    let cache = if is_hashed(&file) { "public, max-age=31536000, immutable" } else { "no-cache" };
+    let cache = if is_hashed(&file) {
+        "public, max-age=31536000, immutable"
+    } else {
+        "no-cache"
+    };
     h.insert(header::CACHE_CONTROL, HeaderValue::from_static(cache));
-    h.insert("cross-origin-opener-policy", HeaderValue::from_static("same-origin"));
-    h.insert("cross-origin-embedder-policy", HeaderValue::from_static("require-corp"));
-    h.insert(header::X_CONTENT_TYPE_OPTIONS, HeaderValue::from_static("nosniff"));
+    h.insert(
+        "cross-origin-opener-policy",
+        HeaderValue::from_static("same-origin"),
+    );
+    h.insert(
+        "cross-origin-embedder-policy",
+        HeaderValue::from_static("require-corp"),
+    );
+    h.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
     res
 }
 

@@ -1,10 +1,10 @@
 //! The `selftouch` command line: one module per subcommand over the library.
 
 mod args;
-mod cmd_calibrate;
-mod cmd_inspect;
 mod cmd_bench;
+mod cmd_calibrate;
 mod cmd_generate;
+mod cmd_inspect;
 mod cmd_retarget;
 #[cfg(feature = "server")]
 mod cmd_serve;

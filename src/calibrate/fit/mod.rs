@@ -76,14 +76,36 @@ pub const LIMB_RADIUS_QUANTILE: f32 = 0.65;
 pub const MIN_VERTICES: usize = 8;
 
 use HumanBone as B;
-const TORSO: [HumanBone; 7] = [B::Hips, B::Spine, B::Chest, B::UpperChest, B::Neck, B::LeftShoulder, B::RightShoulder];
+const TORSO: [HumanBone; 7] = [
+    B::Hips,
+    B::Spine,
+    B::Chest,
+    B::UpperChest,
+    B::Neck,
+    B::LeftShoulder,
+    B::RightShoulder,
+];
 /// The trunk grid is fitted to the torso plus the thighs: the hip line and
 /// the buttocks lie below the hip joints, where skin is usually the thighs'.
-const TRUNK_FIT: [HumanBone; 9] = [B::Hips, B::Spine, B::Chest, B::UpperChest, B::Neck, B::LeftShoulder, B::RightShoulder, B::LeftUpperLeg, B::RightUpperLeg];
+const TRUNK_FIT: [HumanBone; 9] = [
+    B::Hips,
+    B::Spine,
+    B::Chest,
+    B::UpperChest,
+    B::Neck,
+    B::LeftShoulder,
+    B::RightShoulder,
+    B::LeftUpperLeg,
+    B::RightUpperLeg,
+];
 const HEAD: [HumanBone; 4] = [B::Head, B::Jaw, B::LeftEye, B::RightEye];
 
 fn pick(side: Side, l: HumanBone) -> HumanBone {
-    if side == Side::Left { l } else { l.mirror() }
+    if side == Side::Left {
+        l
+    } else {
+        l.mirror()
+    }
 }
 
 struct Fitter<'a> {
@@ -108,17 +130,21 @@ impl Fitter<'_> {
         self.world[j].translation.into()
     }
     fn anchor_ws(&self, k: usize) -> Vec3 {
-        self.world[self.body.anchor_joint[k] as usize].transform_point3(self.body.anchor_offset_ls[k])
+        self.world[self.body.anchor_joint[k] as usize]
+            .transform_point3(self.body.anchor_offset_ls[k])
     }
     fn set_anchor_ws(&mut self, k: usize, p: Vec3) {
-        self.body.anchor_offset_ls[k] = self.inv[self.body.anchor_joint[k] as usize].transform_point3(p);
+        self.body.anchor_offset_ls[k] =
+            self.inv[self.body.anchor_joint[k] as usize].transform_point3(p);
         self.anchor_fitted[k] = true;
     }
     fn target_ws(&self, slot: usize) -> Vec3 {
-        self.world[self.body.target_joint[slot] as usize].transform_point3(self.body.target_offset_ls[slot])
+        self.world[self.body.target_joint[slot] as usize]
+            .transform_point3(self.body.target_offset_ls[slot])
     }
     fn set_target_ws(&mut self, slot: usize, p: Vec3) {
-        self.body.target_offset_ls[slot] = self.inv[self.body.target_joint[slot] as usize].transform_point3(p);
+        self.body.target_offset_ls[slot] =
+            self.inv[self.body.target_joint[slot] as usize].transform_point3(p);
     }
     fn joint_of(&self, b: HumanBone) -> Option<usize> {
         self.map.joint(b).filter(|&j| j < self.skeleton.len())
@@ -127,9 +153,14 @@ impl Fitter<'_> {
     fn capsules(&mut self) {
         for k in 0..self.body.capsule_layout.len() {
             let id = self.body.capsule_layout[k] as usize;
-            let Some(bone) = ELEMENTS[id].bone else { continue };
+            let Some(bone) = ELEMENTS[id].bone else {
+                continue;
+            };
             let m = self.world[self.body.capsule_joint[k] as usize];
-            let (a, b) = (m.transform_point3(self.body.capsule_a_ls[k]), m.transform_point3(self.body.capsule_b_ls[k]));
+            let (a, b) = (
+                m.transform_point3(self.body.capsule_a_ls[k]),
+                m.transform_point3(self.body.capsule_b_ls[k]),
+            );
             let axis = b - a;
             let len2 = axis.length_squared();
             let verts = self.soup.vertices_of(&[bone]);
@@ -146,24 +177,39 @@ impl Fitter<'_> {
                     })
                     .collect()
             };
-            let mut d = if finger.is_some() { on_segment(0.0, 1.0) } else { on_segment(0.1, 0.9) };
+            let mut d = if finger.is_some() {
+                on_segment(0.0, 1.0)
+            } else {
+                on_segment(0.1, 0.9)
+            };
             if d.len() < MIN_VERTICES {
                 // Low-poly meshes (a box per bone) have vertices only at the ends.
                 d = on_segment(-0.02, 1.02);
             }
             let old_r = self.body.capsule_radius[k];
             if d.len() < MIN_VERTICES {
-                self.fits[id].note = Some(format!("{} vertices on the segment (< {MIN_VERTICES}): anthropometric radius", d.len()));
+                self.fits[id].note = Some(format!(
+                    "{} vertices on the segment (< {MIN_VERTICES}): anthropometric radius",
+                    d.len()
+                ));
                 continue;
             }
             let r = quantile(&mut d, LIMB_RADIUS_QUANTILE).unwrap_or(0.0);
             if !(r.is_finite() && r > 0.05 * old_r && r < 8.0 * old_r) {
-                self.fits[id].note = Some(format!("fitted radius {r:.4} m implausible (anthropometric {old_r:.4} m): kept"));
+                self.fits[id].note = Some(format!(
+                    "fitted radius {r:.4} m implausible (anthropometric {old_r:.4} m): kept"
+                ));
                 continue;
             }
             let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
             self.body.capsule_radius[k] = r;
-            self.fits[id] = ElementFit { source: FitSource::Mesh, radius: Some(r), residual: Some(rms), vertices: d.len(), ..self.fits[id].clone() };
+            self.fits[id] = ElementFit {
+                source: FitSource::Mesh,
+                radius: Some(r),
+                residual: Some(rms),
+                vertices: d.len(),
+                ..self.fits[id].clone()
+            };
             if let Some((side, digit, 2)) = finger {
                 self.fit_fingertip(k, side, digit, a, b, old_r, &verts, r);
             }
@@ -173,7 +219,17 @@ impl Fitter<'_> {
     /// Distal segment `k`: tip from the mesh, then the fingertip pad target
     /// moved to the new capsule (same pad direction, 3/4 along, on the surface).
     #[allow(clippy::too_many_arguments)]
-    fn fit_fingertip(&mut self, k: usize, side: Side, digit: Digit, a: Vec3, b: Vec3, old_r: f32, verts: &[Vec3], r: f32) {
+    fn fit_fingertip(
+        &mut self,
+        k: usize,
+        side: Side,
+        digit: Digit,
+        a: Vec3,
+        b: Vec3,
+        old_r: f32,
+        verts: &[Vec3],
+        r: f32,
+    ) {
         let dir = (b - a).normalize_or_zero();
         if dir == Vec3::ZERO {
             return;
@@ -210,7 +266,10 @@ impl Fitter<'_> {
         let verts = self.soup.vertices_of(&HEAD);
         let id = layout::HEAD;
         if verts.len() < 4 * MIN_VERTICES {
-            self.fits[id].note = Some(format!("{} head vertices: anthropometric sphere", verts.len()));
+            self.fits[id].note = Some(format!(
+                "{} head vertices: anthropometric sphere",
+                verts.len()
+            ));
             return (c0, r0);
         }
         let Some(c) = fit_sphere(&verts) else {
@@ -220,16 +279,23 @@ impl Fitter<'_> {
         let mut d: Vec<f32> = verts.iter().map(|p| p.distance(c)).collect();
         let r = quantile(&mut d, 0.6).unwrap_or(0.0);
         if !(r.is_finite() && r > 0.2 * r0 && r < 6.0 * r0 && c.distance(self.pos(hj)) < 3.0 * r) {
-            self.fits[id].note = Some(format!("fitted head sphere (r {r:.3} m) implausible: anthropometric sphere"));
+            self.fits[id].note = Some(format!(
+                "fitted head sphere (r {r:.3} m) implausible: anthropometric sphere"
+            ));
             return (c0, r0);
         }
         let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
         self.body.head_center_ls = self.inv[hj].transform_point3(c);
         self.body.head_radius = r;
-        self.fits[id] = ElementFit { source: FitSource::Mesh, radius: Some(r), residual: Some(rms), vertices: d.len(), ..self.fits[id].clone() };
+        self.fits[id] = ElementFit {
+            source: FitSource::Mesh,
+            radius: Some(r),
+            residual: Some(rms),
+            vertices: d.len(),
+            ..self.fits[id].clone()
+        };
         (c, r)
     }
-
 }
 
 /// Centre of the algebraic least-squares sphere through `points`
@@ -260,7 +326,11 @@ fn fit_sphere(points: &[Vec3]) -> Option<Vec3> {
     for _ in 0..4 {
         let mut res: Vec<f32> = points.iter().map(|p| (p.distance(c) - r).abs()).collect();
         let cut = quantile(&mut res, 0.8)?;
-        let kept: Vec<Vec3> = points.iter().copied().filter(|p| (p.distance(c) - r).abs() <= cut).collect();
+        let kept: Vec<Vec3> = points
+            .iter()
+            .copied()
+            .filter(|p| (p.distance(c) - r).abs() <= cut)
+            .collect();
         match solve(&kept, mean) {
             Some(s) => (c, r) = s,
             None => break,
@@ -282,8 +352,17 @@ fn initial_fits(body: &BodyModel) -> Vec<ElementFit> {
                 },
                 ElementKind::Sphere => (FitSource::Anthropometric, Some(body.head_radius)),
             };
-            let note = (source == FitSource::Absent).then(|| "digit not in the skeleton".to_string());
-            ElementFit { id: i as u8, name: e.name.to_string(), source, radius, residual: None, vertices: 0, note }
+            let note =
+                (source == FitSource::Absent).then(|| "digit not in the skeleton".to_string());
+            ElementFit {
+                id: i as u8,
+                name: e.name.to_string(),
+                source,
+                radius,
+                residual: None,
+                vertices: 0,
+                note,
+            }
         })
         .collect()
 }
@@ -296,10 +375,21 @@ impl Fitter<'_> {
     /// Leg length and sacrum height from the (new) heel anchors, as
     /// [`BodyModel::from_skeleton_anthropometric`] defines them.
     fn finish_lengths(&mut self) {
-        let heel = 0.25 * [Side::Left, Side::Right].iter().flat_map(|&s| layout::anchors_sole(s)[..2].to_vec()).map(|k| self.anchor_ws(k).y).sum::<f32>();
+        let heel = 0.25
+            * [Side::Left, Side::Right]
+                .iter()
+                .flat_map(|&s| layout::anchors_sole(s)[..2].to_vec())
+                .map(|k| self.anchor_ws(k).y)
+                .sum::<f32>();
         let p = |b: HumanBone| self.joint_of(b).map(|j| self.pos(j));
-        let leg = |u: HumanBone, k: HumanBone, f: HumanBone| -> Option<f32> { Some(p(u)?.distance(p(k)?) + p(k)?.distance(p(f)?) + p(f)?.y - heel) };
-        if let (Some(l), Some(r), Some(h)) = (leg(B::LeftUpperLeg, B::LeftLowerLeg, B::LeftFoot), leg(B::RightUpperLeg, B::RightLowerLeg, B::RightFoot), p(B::Hips)) {
+        let leg = |u: HumanBone, k: HumanBone, f: HumanBone| -> Option<f32> {
+            Some(p(u)?.distance(p(k)?) + p(k)?.distance(p(f)?) + p(f)?.y - heel)
+        };
+        if let (Some(l), Some(r), Some(h)) = (
+            leg(B::LeftUpperLeg, B::LeftLowerLeg, B::LeftFoot),
+            leg(B::RightUpperLeg, B::RightLowerLeg, B::RightFoot),
+            p(B::Hips),
+        ) {
             let len = 0.5 * (l + r);
             if len.is_finite() && len > 0.0 {
                 self.body.leg_length = len;
@@ -313,7 +403,11 @@ impl Fitter<'_> {
 fn humanoid_names(skeleton: &Skeleton, map: &HumanoidMap) -> BTreeMap<String, String> {
     HumanBone::ALL
         .iter()
-        .filter_map(|&b| map.joint(b).filter(|&j| j < skeleton.len()).map(|j| (b.name().to_string(), skeleton.names[j].clone())))
+        .filter_map(|&b| {
+            map.joint(b)
+                .filter(|&j| j < skeleton.len())
+                .map(|j| (b.name().to_string(), skeleton.names[j].clone()))
+        })
         .collect()
 }
 
@@ -360,8 +454,14 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
     let mut source = FitSource::Mesh;
     if owned < MIN_OWNED_VERTICES || torso == 0 {
         source = FitSource::Anthropometric;
-        let why = if avatar.meshes.is_empty() { "no mesh".to_string() } else { format!("{owned} vertices owned by humanoid bones, {torso} on the torso") };
-        f.notes.push(format!("{why}: surface from the skeleton and anthropometric ratios"));
+        let why = if avatar.meshes.is_empty() {
+            "no mesh".to_string()
+        } else {
+            format!("{owned} vertices owned by humanoid bones, {torso} on the torso")
+        };
+        f.notes.push(format!(
+            "{why}: surface from the skeleton and anthropometric ratios"
+        ));
         for e in &mut f.fits {
             if e.source != FitSource::Absent {
                 e.note = Some("no mesh skinned to the humanoid".into());
@@ -373,7 +473,8 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         for side in Side::BOTH {
             let [a, b, c] = f.body.triangle_anchors[layout::palm(side)[0]];
             let [pa, pb, pc] = [a, b, c].map(|k| f.anchor_ws(k as usize));
-            f.palm_normal[layout::side_index(side)] = (pb - pa).cross(pc - pa).normalize_or(Vec3::NEG_Y);
+            f.palm_normal[layout::side_index(side)] =
+                (pb - pa).cross(pc - pa).normalize_or(Vec3::NEG_Y);
         }
         f.capsules();
         let (c, r) = f.head();
@@ -389,21 +490,37 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         }
     }
     let standing_height = if source == FitSource::Mesh {
-        let (lo, hi) = f.soup.positions.iter().zip(&f.soup.bone).filter(|(_, &b)| b != super::parts::NO_BONE).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(p.y), hi.max(p.y)));
+        let (lo, hi) = f
+            .soup
+            .positions
+            .iter()
+            .zip(&f.soup.bone)
+            .filter(|(_, &b)| b != super::parts::NO_BONE)
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| {
+                (lo.min(p.y), hi.max(p.y))
+            });
         hi - lo
     } else {
         rest::standing_height(sk, map)
     };
     if f.body.standing_sacrum_height <= 0.0 {
-        f.notes.push(format!("the hips joint is not above the heels (sacrum height {:.3} m): check the humanoid map", f.body.standing_sacrum_height));
+        f.notes.push(format!(
+            "the hips joint is not above the heels (sacrum height {:.3} m): check the humanoid map",
+            f.body.standing_sacrum_height
+        ));
     }
     let mut body = f.body;
     body.compute_tau(sk);
-    body.validate().map_err(|e| Error::invalid(format!("calibration of '{}'", avatar.name), e.to_string()))?;
+    body.validate()
+        .map_err(|e| Error::invalid(format!("calibration of '{}'", avatar.name), e.to_string()))?;
     Ok(Calibration {
         subject: Subject::Avatar,
         source,
-        asset: AssetKey { name: avatar.name.clone(), sha256: super::skeleton_hash(sk), hash_of: HashOf::Skeleton },
+        asset: AssetKey {
+            name: avatar.name.clone(),
+            sha256: super::skeleton_hash(sk),
+            hash_of: HashOf::Skeleton,
+        },
         joint_names: sk.names.clone(),
         humanoid: humanoid_names(sk, map),
         standing_height,
@@ -422,16 +539,26 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
 ///
 /// Errors as [`BodyModel::from_skeleton_anthropometric`] (a missing
 /// required bone, a non-positive measurement, a degenerate rest pose).
-pub fn calibrate_performer(skeleton: &Skeleton, map: &HumanoidMap, measurements: &Measurements) -> Result<Calibration> {
+pub fn calibrate_performer(
+    skeleton: &Skeleton,
+    map: &HumanoidMap,
+    measurements: &Measurements,
+) -> Result<Calibration> {
     let body = BodyModel::from_skeleton_anthropometric(skeleton, map, measurements)?;
     let elements = initial_fits(&body);
     Ok(Calibration {
         subject: Subject::Performer,
         source: FitSource::Anthropometric,
-        asset: AssetKey { name: "performer".into(), sha256: super::skeleton_hash(skeleton), hash_of: HashOf::Skeleton },
+        asset: AssetKey {
+            name: "performer".into(),
+            sha256: super::skeleton_hash(skeleton),
+            hash_of: HashOf::Skeleton,
+        },
         joint_names: skeleton.names.clone(),
         humanoid: humanoid_names(skeleton, map),
-        standing_height: measurements.height.unwrap_or_else(|| rest::standing_height(skeleton, map)),
+        standing_height: measurements
+            .height
+            .unwrap_or_else(|| rest::standing_height(skeleton, map)),
         sacrum_height: body.standing_sacrum_height,
         body,
         elements,

@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 
-use super::{pick, rms, Fitter, HEAD, MIN_VERTICES, TRUNK_FIT, B};
+use super::{pick, rms, Fitter, B, HEAD, MIN_VERTICES, TRUNK_FIT};
 use crate::calibrate::parts::{line_hits, quantile};
 use crate::calibrate::FitSource;
 use crate::egocentric::layout::{self, BodyPart, ANCHORS, ELEMENTS};
@@ -17,9 +17,16 @@ impl Fitter<'_> {
     pub(super) fn face(&mut self, c: Vec3, r: f32) {
         let tris = self.soup.triangles_of(&HEAD);
         let (f, l, up) = (self.forward, self.left, Vec3::Y);
-        let front = |o: Vec3| line_hits(&self.soup.positions, &tris, o, f).into_iter().reduce(f32::max).map(|t| o + f * t);
+        let front = |o: Vec3| {
+            line_hits(&self.soup.positions, &tris, o, f)
+                .into_iter()
+                .reduce(f32::max)
+                .map(|t| o + f * t)
+        };
         let on_sphere = |o: Vec3| o + f * (r * r - (o - c).length_squared()).max(0.0).sqrt();
-        let nose = (0..9).filter_map(|s| front(c - up * (r * (0.05 + 0.07 * s as f32)))).max_by(|a, b| a.dot(f).total_cmp(&b.dot(f)));
+        let nose = (0..9)
+            .filter_map(|s| front(c - up * (r * (0.05 + 0.07 * s as f32))))
+            .max_by(|a, b| a.dot(f).total_cmp(&b.dot(f)));
         let mut placed = vec![(layout::ANCHOR_NOSE, nose, c - up * (0.3 * r))];
         for side in Side::BOTH {
             let sx = side.sign();
@@ -34,7 +41,10 @@ impl Fitter<'_> {
                 None => {
                     self.set_anchor_ws(k, on_sphere(o));
                     self.anchor_fitted[k] = false;
-                    self.notes.push(format!("face anchor {} missed the head mesh: placed on the head sphere", ANCHORS[k].name));
+                    self.notes.push(format!(
+                        "face anchor {} missed the head mesh: placed on the head sphere",
+                        ANCHORS[k].name
+                    ));
                 }
             }
         }
@@ -48,20 +58,29 @@ impl Fitter<'_> {
         let mut missed = Vec::new();
         for side in Side::BOTH {
             let sx = side.sign();
-            let levels = (0..5).map(|lvl| (layout::anchor_front(lvl, side), lvl == 0, 1.0)).chain((0..4).map(|lvl| (layout::anchor_back(lvl, side), lvl == 0, -1.0)));
+            let levels = (0..5)
+                .map(|lvl| (layout::anchor_front(lvl, side), lvl == 0, 1.0))
+                .chain((0..4).map(|lvl| (layout::anchor_back(lvl, side), lvl == 0, -1.0)));
             for (k, shoulder, out) in levels.collect::<Vec<_>>() {
                 let p = self.anchor_ws(k);
                 let j = self.body.anchor_joint[k] as usize;
                 let centre = self.pos(j) + Vec3::Y * (p.y - self.pos(j).y);
                 let mut x = (p - centre).dot(l);
                 if !shoulder {
-                    let w = hits(centre, l * sx).into_iter().reduce(f32::max).unwrap_or(-1.0);
+                    let w = hits(centre, l * sx)
+                        .into_iter()
+                        .reduce(f32::max)
+                        .unwrap_or(-1.0);
                     if w > 0.0 && 0.8 * w > 0.5 * x.abs() && 0.8 * w < 2.0 * x.abs() {
                         x = sx * 0.8 * w;
                     }
                 }
                 let depths: Vec<f32> = (0..4)
-                    .filter_map(|s| hits(centre + l * (x * s as f32 / 3.0), f * out).into_iter().reduce(f32::max))
+                    .filter_map(|s| {
+                        hits(centre + l * (x * s as f32 / 3.0), f * out)
+                            .into_iter()
+                            .reduce(f32::max)
+                    })
                     .collect();
                 if depths.len() < 2 {
                     missed.push(ANCHORS[k].name);
@@ -78,7 +97,10 @@ impl Fitter<'_> {
         }
         self.soup.positions = positions;
         if !missed.is_empty() {
-            self.notes.push(format!("trunk anchors off the torso mesh (anthropometric): {}", missed.join(", ")));
+            self.notes.push(format!(
+                "trunk anchors off the torso mesh (anthropometric): {}",
+                missed.join(", ")
+            ));
         }
     }
 
@@ -86,12 +108,25 @@ impl Fitter<'_> {
         let frames = RestFrames::new(self.skeleton, self.map)?;
         for side in Side::BOTH {
             let hand = pick(side, B::LeftHand);
-            let Some(hj) = self.joint_of(hand) else { continue };
+            let Some(hj) = self.joint_of(hand) else {
+                continue;
+            };
             let n_ls = frames.canonical_rest(hand).inverse() * Vec3::NEG_Y;
-            let n = self.world[hj].transform_vector3(n_ls).normalize_or(Vec3::NEG_Y);
+            let n = self.world[hj]
+                .transform_vector3(n_ls)
+                .normalize_or(Vec3::NEG_Y);
             // The wrist anchors sit on the crease, often the forearm's skin.
-            let mut bones = vec![hand, pick(side, B::LeftThumbMetacarpal), pick(side, B::LeftLowerArm)];
-            bones.extend(Digit::ALL.iter().skip(1).map(|&d| HumanBone::finger_bone(side, d, 0)));
+            let mut bones = vec![
+                hand,
+                pick(side, B::LeftThumbMetacarpal),
+                pick(side, B::LeftLowerArm),
+            ];
+            bones.extend(
+                Digit::ALL
+                    .iter()
+                    .skip(1)
+                    .map(|&d| HumanBone::finger_bone(side, d, 0)),
+            );
             let verts = self.soup.vertices_of(&bones);
             let wrist = self.pos(hj);
             let ids = layout::anchors_palm(side);
@@ -100,7 +135,11 @@ impl Fitter<'_> {
             let plane = |p: Vec3| p - n * (p - wrist).dot(n);
             let height = |at: Vec3, q: f32| -> Option<f32> {
                 let at = plane(at);
-                let mut h: Vec<f32> = verts.iter().filter(|v| plane(**v).distance(at) < rho).map(|v| (*v - wrist).dot(n)).collect();
+                let mut h: Vec<f32> = verts
+                    .iter()
+                    .filter(|v| plane(**v).distance(at) < rho)
+                    .map(|v| (*v - wrist).dot(n))
+                    .collect();
                 (h.len() >= 4).then(|| quantile(&mut h, q)).flatten()
             };
             let mut fitted = 0;
@@ -111,7 +150,11 @@ impl Fitter<'_> {
                 }
             }
             if fitted < 4 {
-                self.notes.push(format!("{} palm: {} of 4 anchors on the mesh", side.name(), fitted));
+                self.notes.push(format!(
+                    "{} palm: {} of 4 anchors on the mesh",
+                    side.name(),
+                    fitted
+                ));
             }
             let [wl, wt, im, lm] = ids.map(|k| self.anchor_ws(k));
             let [tp, ti, tl] = layout::palm_targets(side);
@@ -137,10 +180,16 @@ impl Fitter<'_> {
     pub(super) fn soles(&mut self) {
         for side in Side::BOTH {
             let foot = pick(side, B::LeftFoot);
-            let Some(fj) = self.joint_of(foot) else { continue };
+            let Some(fj) = self.joint_of(foot) else {
+                continue;
+            };
             let verts = self.soup.vertices_of(&[foot, pick(side, B::LeftToes)]);
             if verts.len() < 4 * MIN_VERTICES {
-                self.notes.push(format!("{} foot: {} vertices, anthropometric sole", side.name(), verts.len()));
+                self.notes.push(format!(
+                    "{} foot: {} vertices, anthropometric sole",
+                    side.name(),
+                    verts.len()
+                ));
                 continue;
             }
             let ids = layout::anchors_sole(side);
@@ -156,20 +205,35 @@ impl Fitter<'_> {
             let toe_f = quantile(&mut fs, 0.98).unwrap_or(0.0);
             let len = toe_f - heel_f;
             if !(len > 0.0 && sole_y <= ankle.y) {
-                self.notes.push(format!("{} foot: degenerate vertices, anthropometric sole", side.name()));
+                self.notes.push(format!(
+                    "{} foot: degenerate vertices, anthropometric sole",
+                    side.name()
+                ));
                 continue;
             }
             let f_heel = heel_f + 0.1 * len;
             let f_ball = match self.joint_of(pick(side, B::LeftToes)) {
-                Some(t) => (self.pos(t) - ankle).dot(fwd).clamp(heel_f + 0.5 * len, toe_f - 0.05 * len),
+                Some(t) => (self.pos(t) - ankle)
+                    .dot(fwd)
+                    .clamp(heel_f + 0.5 * len, toe_f - 0.05 * len),
                 None => heel_f + 0.72 * len,
             };
             let widths = |fx: f32, old_in: f32, old_out: f32| -> (f32, f32) {
-                let band: Vec<f32> = verts.iter().filter(|v| ((**v - ankle).dot(fwd) - fx).abs() < 0.12 * len).map(|v| (*v - ankle).dot(med)).collect();
+                let band: Vec<f32> = verts
+                    .iter()
+                    .filter(|v| ((**v - ankle).dot(fwd) - fx).abs() < 0.12 * len)
+                    .map(|v| (*v - ankle).dot(med))
+                    .collect();
                 let mut a: Vec<f32> = band.clone();
                 let mut b: Vec<f32> = band.iter().map(|x| -x).collect();
-                let (wi, wo) = (quantile(&mut a, 0.9).unwrap_or(-1.0), quantile(&mut b, 0.9).unwrap_or(-1.0));
-                (if wi > 0.0 { 0.85 * wi } else { old_in }, if wo > 0.0 { 0.85 * wo } else { old_out })
+                let (wi, wo) = (
+                    quantile(&mut a, 0.9).unwrap_or(-1.0),
+                    quantile(&mut b, 0.9).unwrap_or(-1.0),
+                );
+                (
+                    if wi > 0.0 { 0.85 * wi } else { old_in },
+                    if wo > 0.0 { 0.85 * wo } else { old_out },
+                )
             };
             let m_of = |p: Vec3| (p - ankle).dot(med);
             let (hin, hout) = widths(f_heel, m_of(hi), -m_of(ho));
@@ -178,7 +242,12 @@ impl Fitter<'_> {
                 let p = ankle + fwd * fx + med * m;
                 Vec3::new(p.x, sole_y, p.z)
             };
-            let new = [at(f_heel, hin), at(f_heel, -hout), at(f_ball, bin), at(f_ball, -bout)];
+            let new = [
+                at(f_heel, hin),
+                at(f_heel, -hout),
+                at(f_ball, bin),
+                at(f_ball, -bout),
+            ];
             for (k, p) in ids.into_iter().zip(new) {
                 self.set_anchor_ws(k, p);
             }
@@ -197,12 +266,40 @@ impl Fitter<'_> {
     /// and reports the triangles: source, residual, vertex count.
     pub(super) fn finish_triangles(&mut self) {
         let parts: Vec<(Vec<HumanBone>, fn(BodyPart) -> bool)> = vec![
-            (TRUNK_FIT.to_vec(), |p| matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)),
+            (TRUNK_FIT.to_vec(), |p| {
+                matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)
+            }),
             (HEAD.to_vec(), |p| p == BodyPart::Face),
-            (vec![B::LeftHand, B::LeftLowerArm, B::LeftThumbMetacarpal, B::LeftIndexProximal, B::LeftMiddleProximal, B::LeftRingProximal, B::LeftLittleProximal], |p| p == BodyPart::Palm(Side::Left)),
-            (vec![B::RightHand, B::RightLowerArm, B::RightThumbMetacarpal, B::RightIndexProximal, B::RightMiddleProximal, B::RightRingProximal, B::RightLittleProximal], |p| p == BodyPart::Palm(Side::Right)),
-            (vec![B::LeftFoot, B::LeftToes], |p| p == BodyPart::Sole(Side::Left)),
-            (vec![B::RightFoot, B::RightToes], |p| p == BodyPart::Sole(Side::Right)),
+            (
+                vec![
+                    B::LeftHand,
+                    B::LeftLowerArm,
+                    B::LeftThumbMetacarpal,
+                    B::LeftIndexProximal,
+                    B::LeftMiddleProximal,
+                    B::LeftRingProximal,
+                    B::LeftLittleProximal,
+                ],
+                |p| p == BodyPart::Palm(Side::Left),
+            ),
+            (
+                vec![
+                    B::RightHand,
+                    B::RightLowerArm,
+                    B::RightThumbMetacarpal,
+                    B::RightIndexProximal,
+                    B::RightMiddleProximal,
+                    B::RightRingProximal,
+                    B::RightLittleProximal,
+                ],
+                |p| p == BodyPart::Palm(Side::Right),
+            ),
+            (vec![B::LeftFoot, B::LeftToes], |p| {
+                p == BodyPart::Sole(Side::Left)
+            }),
+            (vec![B::RightFoot, B::RightToes], |p| {
+                p == BodyPart::Sole(Side::Right)
+            }),
         ];
         for (bones, is_part) in parts {
             let idx = self.soup.triangles_of(&bones);
@@ -228,11 +325,16 @@ impl Fitter<'_> {
                 if !fitted || bvh.is_empty() {
                     self.fits[t].vertices = 0;
                     if self.fits[t].note.is_none() && !fitted {
-                        self.fits[t].note = Some("some anchors not on the mesh: anthropometric".into());
+                        self.fits[t].note =
+                            Some("some anchors not on the mesh: anthropometric".into());
                     }
                     continue;
                 }
-                let d: Vec<f32> = [pa, pb, pc, (pa + pb + pc) / 3.0].iter().filter_map(|p| bvh.closest_point(*p)).map(|h| h.distance()).collect();
+                let d: Vec<f32> = [pa, pb, pc, (pa + pb + pc) / 3.0]
+                    .iter()
+                    .filter_map(|p| bvh.closest_point(*p))
+                    .map(|h| h.distance())
+                    .collect();
                 self.fits[t].source = FitSource::Mesh;
                 self.fits[t].residual = Some(rms(&d));
                 self.fits[t].vertices = n_verts;

@@ -63,7 +63,11 @@ impl RegionIndex {
                 out
             })
             .collect();
-        Self { vertices, triangles, shell_triangles }
+        Self {
+            vertices,
+            triangles,
+            shell_triangles,
+        }
     }
 }
 
@@ -88,7 +92,10 @@ impl Skinner {
     pub fn new(body: &GeneratedBody) -> Self {
         let inverse_rest = inverse_rest_world(&body.avatar.skeleton);
         let skin_from_bind = vec![Affine3A::IDENTITY; inverse_rest.len()];
-        Self { inverse_rest, skin_from_bind }
+        Self {
+            inverse_rest,
+            skin_from_bind,
+        }
     }
 
     /// FK and skinning of `pose` (one rotation per joint of the body's skeleton).
@@ -96,10 +103,17 @@ impl Skinner {
         let sk = &body.avatar.skeleton;
         let mut world_from_joint = vec![Affine3A::IDENTITY; sk.len()];
         sk.world_transforms(pose, &mut world_from_joint);
-        skin_matrices(&world_from_joint, &self.inverse_rest, &mut self.skin_from_bind);
+        skin_matrices(
+            &world_from_joint,
+            &self.inverse_rest,
+            &mut self.skin_from_bind,
+        );
         let mut positions_ws = vec![Vec3::ZERO; body.mesh().positions.len()];
         skin_positions(body.mesh(), &self.skin_from_bind, &mut positions_ws)?;
-        Ok(Posed { world_from_joint, positions_ws })
+        Ok(Posed {
+            world_from_joint,
+            positions_ws,
+        })
     }
 }
 
@@ -140,7 +154,13 @@ type Nearest = (f32, u32, Vec3, [u32; 3], Vec3);
 
 /// Closest vertex of `from` to the triangles `tris` of the other region
 /// (BVH `bvh` over them).
-fn nearest(index: &RegionIndex, from: Region, tris: &[u32], bvh: &TriangleBvh, p: &[Vec3]) -> Option<Nearest> {
+fn nearest(
+    index: &RegionIndex,
+    from: Region,
+    tris: &[u32],
+    bvh: &TriangleBvh,
+    p: &[Vec3],
+) -> Option<Nearest> {
     let mut best: Option<Nearest> = None;
     for &v in &index.vertices[from.code() as usize] {
         let lim = best.map_or(f32::INFINITY, |b| b.0);
@@ -158,7 +178,14 @@ fn nearest(index: &RegionIndex, from: Region, tris: &[u32], bvh: &TriangleBvh, p
 
 /// Deepest vertex of `from` inside the shells of `into` (`region_bvh`: the
 /// BVH over `into`'s own triangles, already built for [`nearest`]).
-fn depth(index: &RegionIndex, from: Region, into: Region, region_bvh: &TriangleBvh, p: &[Vec3], near_m: f32) -> f32 {
+fn depth(
+    index: &RegionIndex,
+    from: Region,
+    into: Region,
+    region_bvh: &TriangleBvh,
+    p: &[Vec3],
+    near_m: f32,
+) -> f32 {
     let mut bvh: Option<TriangleBvh> = None;
     let mut deepest = 0.0f32;
     for &v in &index.vertices[from.code() as usize] {
@@ -168,7 +195,9 @@ fn depth(index: &RegionIndex, from: Region, into: Region, region_bvh: &TriangleB
             continue;
         }
         // The shell BVH is built only once a vertex is near.
-        let shell = bvh.get_or_insert_with(|| TriangleBvh::new(p, &index.shell_triangles[into.code() as usize]));
+        let shell = bvh.get_or_insert_with(|| {
+            TriangleBvh::new(p, &index.shell_triangles[into.code() as usize])
+        });
         if let Some((sd, _)) = shell.signed_distance(q) {
             deepest = deepest.max(-sd);
         }
@@ -179,20 +208,45 @@ fn depth(index: &RegionIndex, from: Region, into: Region, region_bvh: &TriangleB
 /// Measures the gap between regions `a` and `b` at skinned positions `p`.
 /// Penetration is looked for among vertices within `near_m` of the other region.
 /// `None` when a region has no vertex.
-pub fn region_gap(index: &RegionIndex, a: Region, b: Region, p: &[Vec3], near_m: f32) -> Option<Gap> {
-    let (tris_a, tris_b) = (&index.triangles[a.code() as usize], &index.triangles[b.code() as usize]);
+pub fn region_gap(
+    index: &RegionIndex,
+    a: Region,
+    b: Region,
+    p: &[Vec3],
+    near_m: f32,
+) -> Option<Gap> {
+    let (tris_a, tris_b) = (
+        &index.triangles[a.code() as usize],
+        &index.triangles[b.code() as usize],
+    );
     let (bvh_a, bvh_b) = (TriangleBvh::new(p, tris_a), TriangleBvh::new(p, tris_b));
     let ab = nearest(index, a, tris_b, &bvh_b, p)?;
     let ba = nearest(index, b, tris_a, &bvh_a, p)?;
-    let (best, in_a) = if ab.0 <= ba.0 { (ab, true) } else { (ba, false) };
+    let (best, in_a) = if ab.0 <= ba.0 {
+        (ab, true)
+    } else {
+        (ba, false)
+    };
     let mut penetration_m = 0.0f32;
     if best.0 < near_m {
-        penetration_m = depth(index, a, b, &bvh_b, p, near_m).max(depth(index, b, a, &bvh_a, p, near_m));
+        penetration_m =
+            depth(index, a, b, &bvh_b, p, near_m).max(depth(index, b, a, &bvh_a, p, near_m));
     }
-    Some(Gap { distance_m: best.0, penetration_m, vertex: best.1, vertex_in_a: in_a, point_ws: best.2, triangle_vertices: best.3, barycentric: best.4 })
+    Some(Gap {
+        distance_m: best.0,
+        penetration_m,
+        vertex: best.1,
+        vertex_in_a: in_a,
+        point_ws: best.2,
+        triangle_vertices: best.3,
+        barycentric: best.4,
+    })
 }
 
 /// Lowest vertex of region `r` (index and height `y`, metres) at positions `p`.
 pub fn lowest_vertex(index: &RegionIndex, r: Region, p: &[Vec3]) -> Option<(u32, f32)> {
-    index.vertices[r.code() as usize].iter().map(|&v| (v, p[v as usize].y)).min_by(|x, y| x.1.total_cmp(&y.1))
+    index.vertices[r.code() as usize]
+        .iter()
+        .map(|&v| (v, p[v as usize].y))
+        .min_by(|x, y| x.1.total_cmp(&y.1))
 }

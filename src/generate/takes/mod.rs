@@ -165,14 +165,21 @@ pub fn measure_contacts(
         for (a, b) in pairs {
             match b {
                 Other::Region(b) => {
-                    let Some(g) = region_gap(index, *a, *b, p, 0.01) else { continue };
+                    let Some(g) = region_gap(index, *a, *b, p, 0.01) else {
+                        continue;
+                    };
                     if g.distance_m > CONTACT_THRESHOLD_M {
                         continue;
                     }
                     let v = g.vertex as usize;
                     let [t0, t1, t2] = g.triangle_vertices.map(|i| i as usize);
-                    let on_tri_ms = bind[t0] * g.barycentric.x + bind[t1] * g.barycentric.y + bind[t2] * g.barycentric.z;
-                    let (va, vb) = (loc(body, body.vertex_bone[v], bind[v]), loc(body, body.vertex_bone[t0], on_tri_ms));
+                    let on_tri_ms = bind[t0] * g.barycentric.x
+                        + bind[t1] * g.barycentric.y
+                        + bind[t2] * g.barycentric.z;
+                    let (va, vb) = (
+                        loc(body, body.vertex_bone[v], bind[v]),
+                        loc(body, body.vertex_bone[t0], on_tri_ms),
+                    );
                     let (la, lb) = if g.vertex_in_a { (va, vb) } else { (vb, va) };
                     let mid = (p[v] + g.point_ws) * 0.5;
                     list.push(json!({
@@ -182,7 +189,9 @@ pub fn measure_contacts(
                     }));
                 }
                 Other::Floor => {
-                    let Some((v, y)) = lowest_vertex(index, *a, p) else { continue };
+                    let Some((v, y)) = lowest_vertex(index, *a, p) else {
+                        continue;
+                    };
                     if y.abs() > CONTACT_THRESHOLD_M {
                         continue;
                     }
@@ -216,14 +225,29 @@ pub fn measure_contacts(
 /// `None` for an unknown name.
 pub fn generate_take(performer: &GeneratedBody, name: &str) -> Option<Result<GeneratedTake>> {
     let index = RegionIndex::new(performer);
-    let s = scripts::all(performer).into_iter().find(|s| s.name == name)?;
+    let s = scripts::all(performer)
+        .into_iter()
+        .find(|s| s.name == name)?;
     Some(run_script(performer, &index, &s))
 }
 
-fn run_script(performer: &GeneratedBody, index: &RegionIndex, s: &scripts::Script) -> Result<GeneratedTake> {
+fn run_script(
+    performer: &GeneratedBody,
+    index: &RegionIndex,
+    s: &scripts::Script,
+) -> Result<GeneratedTake> {
     let frame_time_s = 1.0 / FRAME_RATE_HZ;
     let (frames, hold) = scripts::run(performer, index, s, frame_time_s)?;
-    let (contacts, contact_frames) = measure_contacts(performer, index, s.name, s.kind, &s.pairs, hold, &frames, frame_time_s)?;
+    let (contacts, contact_frames) = measure_contacts(
+        performer,
+        index,
+        s.name,
+        s.kind,
+        &s.pairs,
+        hold,
+        &frames,
+        frame_time_s,
+    )?;
     let take = Take {
         name: s.name.to_string(),
         format: SourceFormat::Generated,
@@ -233,14 +257,24 @@ fn run_script(performer: &GeneratedBody, index: &RegionIndex, s: &scripts::Scrip
         humanoid_hints: performer.avatar.humanoid_hints.clone(),
         warnings: Vec::new(),
     };
-    Ok(GeneratedTake { take, kind: s.kind, pairs: s.pairs.clone(), hold, contacts, contact_frames })
+    Ok(GeneratedTake {
+        take,
+        kind: s.kind,
+        pairs: s.pairs.clone(),
+        hold,
+        contacts,
+        contact_frames,
+    })
 }
 
 /// Generates every take of [`TAKE_NAMES`] on `performer` (the `performer`
 /// preset's body), in that order.
 pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
     let index = RegionIndex::new(performer);
-    scripts::all(performer).iter().map(|s| run_script(performer, &index, s)).collect()
+    scripts::all(performer)
+        .iter()
+        .map(|s| run_script(performer, &index, s))
+        .collect()
 }
 
 #[cfg(test)]
@@ -251,7 +285,11 @@ mod tests {
     #[test]
     #[ignore]
     fn print_take() {
-        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let body = crate::generate::generate(
+            &crate::generate::Morphology::preset("performer").unwrap(),
+            "performer",
+        )
+        .unwrap();
         let name = std::env::var("TAKE").unwrap_or("hand_on_belly".into());
         let t = generate_take(&body, &name).unwrap().unwrap();
         let index = RegionIndex::new(&body);
@@ -260,9 +298,20 @@ mod tests {
         for (f, pose) in t.take.frames.iter().enumerate() {
             let w = pose::fk(&body, pose);
             if let Some(pw) = &prev {
-                let (jmax, v) = (0..w.len()).map(|i| (i, glam::Vec3::from(w[i].translation).distance(glam::Vec3::from(pw[i].translation)) * FRAME_RATE_HZ)).max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+                let (jmax, v) = (0..w.len())
+                    .map(|i| {
+                        (
+                            i,
+                            glam::Vec3::from(w[i].translation)
+                                .distance(glam::Vec3::from(pw[i].translation))
+                                * FRAME_RATE_HZ,
+                        )
+                    })
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
                 if v > 1.0 {
-                    let at = |b: crate::skeleton::HumanBone| glam::Vec3::from(w[b.index()].translation);
+                    let at =
+                        |b: crate::skeleton::HumanBone| glam::Vec3::from(w[b.index()].translation);
                     use crate::skeleton::HumanBone as H;
                     println!("frame {f}: joint {} at {v} m/s; hand_l {:.3} lower_arm_l {:.3} lower_leg_l {:.3}", body.avatar.skeleton.names[jmax], at(H::LeftHand), at(H::LeftLowerArm), at(H::LeftLowerLeg));
                 }
@@ -272,15 +321,28 @@ mod tests {
         for (f, pose) in t.take.frames.iter().enumerate().step_by(6) {
             let p = sk.pose(&body, pose).unwrap().positions_ws;
             let w = pose::fk(&body, pose);
-            let sh = glam::Vec3::from(w[crate::skeleton::HumanBone::RightUpperArm.index()].translation);
+            let sh =
+                glam::Vec3::from(w[crate::skeleton::HumanBone::RightUpperArm.index()].translation);
             let hips = glam::Vec3::from(w[0].translation);
             let mut line = format!("{f:4} shoulder_r {sh:.3} hips {hips:.3}");
             for (a, b) in &t.pairs {
                 match b {
-                    Other::Floor => line += &format!("  {}-floor y {:.4}", a.name(), lowest_vertex(&index, *a, &p).unwrap().1),
+                    Other::Floor => {
+                        line += &format!(
+                            "  {}-floor y {:.4}",
+                            a.name(),
+                            lowest_vertex(&index, *a, &p).unwrap().1
+                        )
+                    }
                     Other::Region(b) => {
                         let g = region_gap(&index, *a, *b, &p, 0.01).unwrap();
-                        line += &format!("  {}-{} d {:.4} pen {:.4}", a.name(), b.name(), g.distance_m, g.penetration_m);
+                        line += &format!(
+                            "  {}-{} d {:.4} pen {:.4}",
+                            a.name(),
+                            b.name(),
+                            g.distance_m,
+                            g.penetration_m
+                        );
                     }
                 }
             }

@@ -6,7 +6,10 @@
 use glam::{Affine3A, Quat, Vec3};
 
 use crate::generate::GeneratedBody;
-use crate::geometry::{apply_two_bone, rotation_from_frames, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions};
+use crate::geometry::{
+    apply_two_bone, rotation_from_frames, solve_two_bone, TwoBoneChain, TwoBoneInput,
+    TwoBoneOptions,
+};
 use crate::skeleton::{Digit, HumanBone, Pose, Side};
 
 /// Joint index of `b` in the generated skeleton.
@@ -49,8 +52,10 @@ pub fn relaxed(body: &GeneratedBody) -> Pose {
     p.root_translation.y -= RELAXED_HIP_DROP_M;
     for side in [Side::Left, Side::Right] {
         let s = side.sign(); // +1 left
-        p.local_rotations[j(sided(HumanBone::LeftUpperArm, side))] = Quat::from_rotation_z(-s * 1.22);
-        p.local_rotations[j(sided(HumanBone::LeftLowerArm, side))] = Quat::from_rotation_y(-s * 0.25);
+        p.local_rotations[j(sided(HumanBone::LeftUpperArm, side))] =
+            Quat::from_rotation_z(-s * 1.22);
+        p.local_rotations[j(sided(HumanBone::LeftLowerArm, side))] =
+            Quat::from_rotation_y(-s * 0.25);
         set_hand_shape(&mut p, side, HandShape::Relaxed, 1.0);
     }
     p
@@ -63,10 +68,21 @@ pub const RELAXED_HIP_DROP_M: f32 = 0.02;
 /// two-bone IK on the legs, knees bending forward.
 pub fn plant_feet(body: &GeneratedBody, p: &mut Pose) {
     for side in [Side::Left, Side::Right] {
-        let bones = [sided(HumanBone::LeftUpperLeg, side), sided(HumanBone::LeftLowerLeg, side), sided(HumanBone::LeftFoot, side)];
+        let bones = [
+            sided(HumanBone::LeftUpperLeg, side),
+            sided(HumanBone::LeftLowerLeg, side),
+            sided(HumanBone::LeftFoot, side),
+        ];
         let ankle = body.layout.joint(bones[2]);
         let knee = body.layout.joint(bones[1]);
-        place_chain(body, p, bones, ankle, knee + Vec3::new(0.0, 0.0, 1.0), Some(Quat::IDENTITY));
+        place_chain(
+            body,
+            p,
+            bones,
+            ankle,
+            knee + Vec3::new(0.0, 0.0, 1.0),
+            Some(Quat::IDENTITY),
+        );
         p.local_rotations[j(sided(HumanBone::LeftToes, side))] = Quat::IDENTITY;
     }
 }
@@ -78,15 +94,34 @@ pub fn plant_feet(body: &GeneratedBody, p: &mut Pose) {
 pub fn add_secondary(p: &mut Pose, t_s: f32, amount: f32) {
     use std::f32::consts::TAU;
     let a = amount;
-    p.root_translation += Vec3::new(0.012 * (TAU * 0.23 * t_s).sin(), 0.002 * (TAU * 0.46 * t_s).sin(), 0.006 * (TAU * 0.17 * t_s + 0.7).sin()) * a;
+    p.root_translation += Vec3::new(
+        0.012 * (TAU * 0.23 * t_s).sin(),
+        0.002 * (TAU * 0.46 * t_s).sin(),
+        0.006 * (TAU * 0.17 * t_s + 0.7).sin(),
+    ) * a;
     let breathe = (TAU * 0.28 * t_s).sin();
     let sway = (TAU * 0.23 * t_s).sin();
     let m = |q: &mut Quat, d: Quat| *q = (*q * d).normalize();
-    m(&mut p.local_rotations[j(HumanBone::Hips)], Quat::from_rotation_z(-0.015 * sway * a));
-    m(&mut p.local_rotations[j(HumanBone::Spine)], Quat::from_rotation_z(0.012 * sway * a) * Quat::from_rotation_x(-0.008 * breathe * a));
-    m(&mut p.local_rotations[j(HumanBone::Chest)], Quat::from_rotation_x(-0.012 * breathe * a));
-    m(&mut p.local_rotations[j(HumanBone::UpperChest)], Quat::from_rotation_x(-0.008 * breathe * a));
-    m(&mut p.local_rotations[j(HumanBone::Head)], Quat::from_rotation_y(0.02 * (TAU * 0.13 * t_s).sin() * a));
+    m(
+        &mut p.local_rotations[j(HumanBone::Hips)],
+        Quat::from_rotation_z(-0.015 * sway * a),
+    );
+    m(
+        &mut p.local_rotations[j(HumanBone::Spine)],
+        Quat::from_rotation_z(0.012 * sway * a) * Quat::from_rotation_x(-0.008 * breathe * a),
+    );
+    m(
+        &mut p.local_rotations[j(HumanBone::Chest)],
+        Quat::from_rotation_x(-0.012 * breathe * a),
+    );
+    m(
+        &mut p.local_rotations[j(HumanBone::UpperChest)],
+        Quat::from_rotation_x(-0.008 * breathe * a),
+    );
+    m(
+        &mut p.local_rotations[j(HumanBone::Head)],
+        Quat::from_rotation_y(0.02 * (TAU * 0.13 * t_s).sin() * a),
+    );
 }
 
 /// A hand shape (finger flexion per segment).
@@ -140,7 +175,8 @@ pub fn set_hand_shape(p: &mut Pose, side: Side, shape: HandShape, w: f32) {
     for d in Digit::ALL {
         let a = shape_angles(shape, d);
         for (seg, ang) in a.iter().enumerate() {
-            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] = Quat::from_axis_angle(flex_axis(side, d), ang * w);
+            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] =
+                Quat::from_axis_angle(flex_axis(side, d), ang * w);
         }
     }
 }
@@ -151,7 +187,8 @@ pub fn blend_hand_shape(p: &mut Pose, side: Side, a: HandShape, b: HandShape, w:
         let (x, y) = (shape_angles(a, d), shape_angles(b, d));
         for seg in 0..3 {
             let ang = x[seg] + (y[seg] - x[seg]) * w;
-            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] = Quat::from_axis_angle(flex_axis(side, d), ang);
+            p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] =
+                Quat::from_axis_angle(flex_axis(side, d), ang);
         }
     }
 }
@@ -168,19 +205,60 @@ pub fn hand_rotation(side: Side, fingers_ws: Vec3, palm_ws: Vec3) -> Quat {
 /// Places the arm of `side` so that the wrist reaches `wrist_ws` with the
 /// elbow bending towards `pole_ws`, then gives the hand the world rotation
 /// `hand_ws`. Returns the IK residual (metres).
-pub fn place_arm(body: &GeneratedBody, p: &mut Pose, side: Side, wrist_ws: Vec3, pole_ws: Vec3, hand_ws: Quat) -> f32 {
-    place_chain(body, p, [sided(HumanBone::LeftUpperArm, side), sided(HumanBone::LeftLowerArm, side), sided(HumanBone::LeftHand, side)], wrist_ws, pole_ws, Some(hand_ws))
+pub fn place_arm(
+    body: &GeneratedBody,
+    p: &mut Pose,
+    side: Side,
+    wrist_ws: Vec3,
+    pole_ws: Vec3,
+    hand_ws: Quat,
+) -> f32 {
+    place_chain(
+        body,
+        p,
+        [
+            sided(HumanBone::LeftUpperArm, side),
+            sided(HumanBone::LeftLowerArm, side),
+            sided(HumanBone::LeftHand, side),
+        ],
+        wrist_ws,
+        pole_ws,
+        Some(hand_ws),
+    )
 }
 
 /// Two-bone IK on `bones` = (root, mid, end) towards `end_ws`, then the end
 /// bone's world rotation set to `end_rot_ws` if given. Returns the residual.
-pub fn place_chain(body: &GeneratedBody, p: &mut Pose, bones: [HumanBone; 3], end_ws: Vec3, pole_ws: Vec3, end_rot_ws: Option<Quat>) -> f32 {
+pub fn place_chain(
+    body: &GeneratedBody,
+    p: &mut Pose,
+    bones: [HumanBone; 3],
+    end_ws: Vec3,
+    pole_ws: Vec3,
+    end_rot_ws: Option<Quat>,
+) -> f32 {
     let sk = &body.avatar.skeleton;
     let w = fk(body, p);
     let pos = |b: HumanBone| Vec3::from(w[j(b)].translation);
-    let input = TwoBoneInput { root_ws: pos(bones[0]), mid_ws: pos(bones[1]), end_ws: pos(bones[2]), target_ws: end_ws, pole_ws };
+    let input = TwoBoneInput {
+        root_ws: pos(bones[0]),
+        mid_ws: pos(bones[1]),
+        end_ws: pos(bones[2]),
+        target_ws: end_ws,
+        pole_ws,
+    };
     let sol = solve_two_bone(&input, &TwoBoneOptions::default());
-    apply_two_bone(sk, &w, TwoBoneChain { root: j(bones[0]), mid: j(bones[1]), end: j(bones[2]) }, &sol, p);
+    apply_two_bone(
+        sk,
+        &w,
+        TwoBoneChain {
+            root: j(bones[0]),
+            mid: j(bones[1]),
+            end: j(bones[2]),
+        },
+        &sol,
+        p,
+    );
     if let Some(r) = end_rot_ws {
         let w = fk(body, p);
         let parent = rot(&w[j(bones[1])]);
@@ -212,7 +290,9 @@ mod tests {
         }
         // A non-orthogonal finger hint is projected: the palm direction wins.
         let q = hand_rotation(Side::Left, Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
-        assert!((q * -Vec3::Y).abs_diff_eq(Vec3::Y, 1e-5) && (q * Vec3::X).abs_diff_eq(Vec3::X, 1e-5));
+        assert!(
+            (q * -Vec3::Y).abs_diff_eq(Vec3::Y, 1e-5) && (q * Vec3::X).abs_diff_eq(Vec3::X, 1e-5)
+        );
     }
 
     #[test]
@@ -220,22 +300,37 @@ mod tests {
         // Positive flexion about the flexion axis turns the finger's rest
         // direction towards the palmar side (−Y) on both hands.
         for side in [Side::Left, Side::Right] {
-            let tip = Quat::from_axis_angle(flex_axis(side, Digit::Index), 0.5) * (Vec3::X * side.sign());
+            let tip =
+                Quat::from_axis_angle(flex_axis(side, Digit::Index), 0.5) * (Vec3::X * side.sign());
             assert!(tip.y < -0.4, "{side:?}: {tip}");
         }
     }
 
     #[test]
     fn place_arm_reaches_a_reachable_wrist_target() {
-        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let body = crate::generate::generate(
+            &crate::generate::Morphology::preset("performer").unwrap(),
+            "performer",
+        )
+        .unwrap();
         let mut p = relaxed(&body);
         let shoulder = body.layout.joint(HumanBone::RightUpperArm);
         let target = shoulder + Vec3::new(0.1, -0.3, 0.25);
         let hand_ws = hand_rotation(Side::Right, Vec3::Z, -Vec3::X);
-        let residual = place_arm(&body, &mut p, Side::Right, target, shoulder + Vec3::new(-0.3, -0.3, -0.2), hand_ws);
+        let residual = place_arm(
+            &body,
+            &mut p,
+            Side::Right,
+            target,
+            shoulder + Vec3::new(-0.3, -0.3, -0.2),
+            hand_ws,
+        );
         let w = fk(&body, &p);
         let wrist = Vec3::from(w[j(HumanBone::RightHand)].translation);
-        assert!(residual < 1e-4 && wrist.distance(target) < 1e-4, "{wrist} vs {target}");
+        assert!(
+            residual < 1e-4 && wrist.distance(target) < 1e-4,
+            "{wrist} vs {target}"
+        );
         assert!(rot(&w[j(HumanBone::RightHand)]).dot(hand_ws).abs() > 1.0 - 1e-5);
     }
 }

@@ -6,7 +6,10 @@ use std::f32::consts::PI;
 use glam::Vec3;
 
 use super::measure::{lowest_vertex, region_gap, RegionIndex, Skinner};
-use super::pose::{add_secondary, blend_hand_shape, fk, j, place_arm, plant_feet, relaxed, rot, sided, smooth, HandShape};
+use super::pose::{
+    add_secondary, blend_hand_shape, fk, j, place_arm, plant_feet, relaxed, rot, sided, smooth,
+    HandShape,
+};
 use crate::error::Result;
 use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
@@ -103,7 +106,13 @@ pub struct Timeline {
 
 impl Timeline {
     /// The default: 0.3 / 0.9 / 1.4 / 0.9 / 0.3 s.
-    pub const DEFAULT: Timeline = Timeline { rest_s: 0.3, reach_s: 0.9, hold_s: 1.4, release_s: 0.9, after_s: 0.3 };
+    pub const DEFAULT: Timeline = Timeline {
+        rest_s: 0.3,
+        reach_s: 0.9,
+        hold_s: 1.4,
+        release_s: 0.9,
+        after_s: 0.3,
+    };
 
     /// Total duration.
     pub fn total_s(&self) -> f32 {
@@ -137,12 +146,21 @@ pub fn pick_vertex(body: &GeneratedBody, index: &RegionIndex, region: Region, pi
     let pos = &body.mesh().positions;
     *index.vertices[region.code() as usize]
         .iter()
-        .min_by(|a, b| pos[**a as usize].distance_squared(c).total_cmp(&pos[**b as usize].distance_squared(c)))
+        .min_by(|a, b| {
+            pos[**a as usize]
+                .distance_squared(c)
+                .total_cmp(&pos[**b as usize].distance_squared(c))
+        })
         .expect("every region has vertices")
 }
 
 /// Rigid world position and normal of bind vertex `v` under `w` (its segment bone).
-fn vertex_ws(body: &GeneratedBody, w: &[glam::Affine3A], inv: &[glam::Affine3A], v: u32) -> (Vec3, Vec3) {
+fn vertex_ws(
+    body: &GeneratedBody,
+    w: &[glam::Affine3A],
+    inv: &[glam::Affine3A],
+    v: u32,
+) -> (Vec3, Vec3) {
     let b = j(body.vertex_bone[v as usize]);
     let m = w[b] * inv[b];
     let p = m.transform_point3(body.mesh().positions[v as usize]);
@@ -164,7 +182,16 @@ struct GoalState {
 /// when hands aim at each other's arms (arms crossed), so each aim is read
 /// after the other arm has moved; the gap is corrected from the second pass on.
 #[allow(clippy::too_many_arguments)]
-pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch: Option<&PinchGoal>, motion: &BodyMotion, tl: &Timeline, frame_time_s: f32, passes: usize) -> Result<Vec<Pose>> {
+pub fn run(
+    body: &GeneratedBody,
+    index: &RegionIndex,
+    goals: &[HandGoal],
+    pinch: Option<&PinchGoal>,
+    motion: &BodyMotion,
+    tl: &Timeline,
+    frame_time_s: f32,
+    passes: usize,
+) -> Result<Vec<Pose>> {
     let inv = crate::geometry::inverse_rest_world(&body.avatar.skeleton);
     let mut skinner = Skinner::new(body);
     let mut states: Vec<GoalState> = goals
@@ -184,12 +211,37 @@ pub fn run(body: &GeneratedBody, index: &RegionIndex, goals: &[HandGoal], pinch:
     // uses them, then run the frames in order (the offsets carry over).
     let hold_start = tl.rest_s + tl.reach_s;
     let hold_frame = (hold_start / frame_time_s).ceil();
-    let ctx = FrameCtx { body, index, inv: &inv, goals, pinch, motion, tl, passes: passes.max(1) };
-    frame(&ctx, &mut skinner, &mut states, &mut pinch_offset, hold_frame * frame_time_s, 12, true)?;
+    let ctx = FrameCtx {
+        body,
+        index,
+        inv: &inv,
+        goals,
+        pinch,
+        motion,
+        tl,
+        passes: passes.max(1),
+    };
+    frame(
+        &ctx,
+        &mut skinner,
+        &mut states,
+        &mut pinch_offset,
+        hold_frame * frame_time_s,
+        12,
+        true,
+    )?;
     let mut out = Vec::with_capacity(n);
     for f in 0..n {
         let t = f as f32 * frame_time_s;
-        out.push(frame(&ctx, &mut skinner, &mut states, &mut pinch_offset, t, 6, false)?);
+        out.push(frame(
+            &ctx,
+            &mut skinner,
+            &mut states,
+            &mut pinch_offset,
+            t,
+            6,
+            false,
+        )?);
     }
     Ok(out)
 }
@@ -207,8 +259,25 @@ struct FrameCtx<'a> {
 
 /// One frame at `t`. `calibrate`: the solve before the run (damped goals
 /// iterate fully there).
-fn frame(c: &FrameCtx, skinner: &mut Skinner, states: &mut [GoalState], pinch_offset: &mut f32, t: f32, max_iter: usize, calibrate: bool) -> Result<Pose> {
-    let FrameCtx { body, index, inv, goals, pinch, motion, tl, passes } = *c;
+fn frame(
+    c: &FrameCtx,
+    skinner: &mut Skinner,
+    states: &mut [GoalState],
+    pinch_offset: &mut f32,
+    t: f32,
+    max_iter: usize,
+    calibrate: bool,
+) -> Result<Pose> {
+    let FrameCtx {
+        body,
+        index,
+        inv,
+        goals,
+        pinch,
+        motion,
+        tl,
+        passes,
+    } = *c;
     let s = tl.phase(t);
     let mut p = relaxed(body);
     // The body reaches its posture with the hand orientation (s1), before
@@ -218,101 +287,135 @@ fn frame(c: &FrameCtx, skinner: &mut Skinner, states: &mut [GoalState], pinch_of
     for b in [HumanBone::Spine, HumanBone::Chest, HumanBone::UpperChest] {
         p.local_rotations[j(b)] = glam::Quat::from_rotation_x(motion.lean_rad * sb / 3.0);
     }
-    p.local_rotations[j(HumanBone::Neck)] = glam::Quat::from_rotation_x(-motion.lean_rad * sb * 0.4);
+    p.local_rotations[j(HumanBone::Neck)] =
+        glam::Quat::from_rotation_x(-motion.lean_rad * sb * 0.4);
     add_secondary(&mut p, t, 1.0);
     plant_feet(body, &mut p);
     // The effector's rest placement of each goal, from the first pass.
     let mut starts: Vec<Option<(Vec3, Vec3, glam::Quat)>> = vec![None; goals.len()];
     for pass in 0..passes {
-    for ((g, st), start) in goals.iter().zip(states.iter_mut()).zip(starts.iter_mut()) {
-        blend_hand_shape(&mut p, g.side, HandShape::Relaxed, g.shape, s);
-        let w = fk(body, &p);
-        let hand = j(sided(HumanBone::LeftHand, g.side));
-        let (eff0, offset_hand, r0) = *start.get_or_insert_with(|| {
-            let (eff0, _) = vertex_ws(body, &w, inv, st.eff_vertex);
-            (eff0, w[hand].inverse().transform_point3(eff0), rot(&w[hand]))
-        });
-        let correct = passes == 1 || pass >= 1;
-        let shoulder = Vec3::from(w[j(sided(HumanBone::LeftUpperArm, g.side))].translation);
-        let (aim, normal) = match g.aim {
-            Aim::Surface(..) => vertex_ws(body, &w, inv, st.aim_vertex.expect("surface aims have a vertex")),
-            Aim::Free(pt, nrm) => {
-                let c = j(HumanBone::UpperChest);
-                let m = w[c] * inv[c];
-                (m.transform_point3(pt), (rot(&w[c]) * nrm).normalize())
-            }
-            Aim::Floor(x, z) => {
-                let h = Vec3::from(w[j(HumanBone::Hips)].translation);
-                let h0 = body.layout.joint(HumanBone::Hips);
-                (Vec3::new(x + h.x - h0.x, 0.0, z + h.z - h0.z), Vec3::Y)
-            }
-        };
-        let r1 = super::pose::hand_rotation(g.side, g.fingers_ws, g.palm_ws.unwrap_or(-normal));
-        // Two stages: to a pre-contact point `APPROACH_M` out along the
-        // normal (s ≤ 0.65, orientation reached there), then straight in
-        // along the normal, so the hand never comes at the surface from inside.
-        let s1 = (s / 0.65).min(1.0);
-        let s2 = ((s - 0.65) / 0.35).max(0.0);
-        let rs = r0.slerp(r1, s1);
-        let hold = tl.in_hold(t);
-        let jig = if hold { g.jiggle.0 * (2.0 * PI * g.jiggle.1 * (t - tl.rest_s - tl.reach_s)).sin() * 1.0 } else { Vec3::ZERO };
-        let place = |p: &mut Pose, off: f32| {
-            let p1 = aim + normal * off + jig;
-            let pre = p1 + normal * APPROACH_M;
-            let ps = eff0.lerp(pre, s1) + (normal * g.bulge_m + g.bulge_ws) * (PI * s1).sin() - normal * APPROACH_M * s2;
-            let wrist = ps - rs * offset_hand;
-            place_arm(body, p, g.side, wrist, shoulder + g.pole_rel, rs)
-        };
-        let base = p.clone();
-        place(&mut p, st.offset_m);
-        // In the hold the gap is driven to `want`; just before and after it
-        // (s ≥ 0.95) it is only pushed out when closer than `want`, so the
-        // approach and release never penetrate. The best offset seen is kept
-        // when the iteration does not converge (curved surfaces can make the
-        // signed gap jump between touching and penetrating points).
-        let near = s >= 0.95 && !matches!(g.aim, Aim::Free(..));
-        // With several passes the first one only moves the arms near their
-        // goals; the later ones correct (each correction of one arm moves
-        // the other's aim a little less).
-        let measure = |skinner: &mut Skinner, p: &Pose, want: f32| -> Result<f32> {
-            let posed = skinner.pose(body, p)?;
-            Ok(match g.aim {
-                Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws).map_or(0.0, |(_, y)| y),
-                Aim::Surface(r, _) => region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m()),
-                Aim::Free(..) => want,
-            })
-        };
-        if let (true, true, Some(want)) = (correct, hold || near, g.gap_m) {
-            if g.damped_hold && hold && !calibrate {
-                let err = measure(skinner, &p, want)? - want;
-                if err.abs() >= 0.0004 {
-                    st.offset_m -= (0.5 * err).clamp(-DAMPED_STEP_M, DAMPED_STEP_M);
+        for ((g, st), start) in goals.iter().zip(states.iter_mut()).zip(starts.iter_mut()) {
+            blend_hand_shape(&mut p, g.side, HandShape::Relaxed, g.shape, s);
+            let w = fk(body, &p);
+            let hand = j(sided(HumanBone::LeftHand, g.side));
+            let (eff0, offset_hand, r0) = *start.get_or_insert_with(|| {
+                let (eff0, _) = vertex_ws(body, &w, inv, st.eff_vertex);
+                (
+                    eff0,
+                    w[hand].inverse().transform_point3(eff0),
+                    rot(&w[hand]),
+                )
+            });
+            let correct = passes == 1 || pass >= 1;
+            let shoulder = Vec3::from(w[j(sided(HumanBone::LeftUpperArm, g.side))].translation);
+            let (aim, normal) = match g.aim {
+                Aim::Surface(..) => vertex_ws(
+                    body,
+                    &w,
+                    inv,
+                    st.aim_vertex.expect("surface aims have a vertex"),
+                ),
+                Aim::Free(pt, nrm) => {
+                    let c = j(HumanBone::UpperChest);
+                    let m = w[c] * inv[c];
+                    (m.transform_point3(pt), (rot(&w[c]) * nrm).normalize())
+                }
+                Aim::Floor(x, z) => {
+                    let h = Vec3::from(w[j(HumanBone::Hips)].translation);
+                    let h0 = body.layout.joint(HumanBone::Hips);
+                    (Vec3::new(x + h.x - h0.x, 0.0, z + h.z - h0.z), Vec3::Y)
+                }
+            };
+            let r1 = super::pose::hand_rotation(g.side, g.fingers_ws, g.palm_ws.unwrap_or(-normal));
+            // Two stages: to a pre-contact point `APPROACH_M` out along the
+            // normal (s ≤ 0.65, orientation reached there), then straight in
+            // along the normal, so the hand never comes at the surface from inside.
+            let s1 = (s / 0.65).min(1.0);
+            let s2 = ((s - 0.65) / 0.35).max(0.0);
+            let rs = r0.slerp(r1, s1);
+            let hold = tl.in_hold(t);
+            let jig = if hold {
+                g.jiggle.0 * (2.0 * PI * g.jiggle.1 * (t - tl.rest_s - tl.reach_s)).sin() * 1.0
+            } else {
+                Vec3::ZERO
+            };
+            let place = |p: &mut Pose, off: f32| {
+                let p1 = aim + normal * off + jig;
+                let pre = p1 + normal * APPROACH_M;
+                let ps = eff0.lerp(pre, s1) + (normal * g.bulge_m + g.bulge_ws) * (PI * s1).sin()
+                    - normal * APPROACH_M * s2;
+                let wrist = ps - rs * offset_hand;
+                place_arm(body, p, g.side, wrist, shoulder + g.pole_rel, rs)
+            };
+            let base = p.clone();
+            place(&mut p, st.offset_m);
+            // In the hold the gap is driven to `want`; just before and after it
+            // (s ≥ 0.95) it is only pushed out when closer than `want`, so the
+            // approach and release never penetrate. The best offset seen is kept
+            // when the iteration does not converge (curved surfaces can make the
+            // signed gap jump between touching and penetrating points).
+            let near = s >= 0.95 && !matches!(g.aim, Aim::Free(..));
+            // With several passes the first one only moves the arms near their
+            // goals; the later ones correct (each correction of one arm moves
+            // the other's aim a little less).
+            let measure = |skinner: &mut Skinner, p: &Pose, want: f32| -> Result<f32> {
+                let posed = skinner.pose(body, p)?;
+                Ok(match g.aim {
+                    Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws)
+                        .map_or(0.0, |(_, y)| y),
+                    Aim::Surface(r, _) => {
+                        region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01)
+                            .map_or(0.0, |x| x.signed_m())
+                    }
+                    Aim::Free(..) => want,
+                })
+            };
+            if let (true, true, Some(want)) = (correct, hold || near, g.gap_m) {
+                if g.damped_hold && hold && !calibrate {
+                    let err = measure(skinner, &p, want)? - want;
+                    if err.abs() >= 0.0004 {
+                        st.offset_m -= (0.5 * err).clamp(-DAMPED_STEP_M, DAMPED_STEP_M);
+                        p = base.clone();
+                        place(&mut p, st.offset_m);
+                    }
+                    continue;
+                }
+                let mut best = (f32::INFINITY, st.offset_m);
+                for it in 0..=max_iter {
+                    let err = measure(skinner, &p, want)? - want;
+                    if !hold && err >= 0.0 {
+                        break;
+                    }
+                    if err.abs() < best.0 {
+                        best = (err.abs(), st.offset_m);
+                    }
+                    if err.abs() < 0.0004 {
+                        break;
+                    }
+                    st.offset_m = if it == max_iter {
+                        best.1
+                    } else {
+                        st.offset_m - err
+                    };
                     p = base.clone();
                     place(&mut p, st.offset_m);
                 }
-                continue;
-            }
-            let mut best = (f32::INFINITY, st.offset_m);
-            for it in 0..=max_iter {
-                let err = measure(skinner, &p, want)? - want;
-                if !hold && err >= 0.0 {
-                    break;
-                }
-                if err.abs() < best.0 {
-                    best = (err.abs(), st.offset_m);
-                }
-                if err.abs() < 0.0004 {
-                    break;
-                }
-                st.offset_m = if it == max_iter { best.1 } else { st.offset_m - err };
-                p = base.clone();
-                place(&mut p, st.offset_m);
             }
         }
     }
-    }
     if let Some(g) = pinch {
-        place_thumb(body, index, inv, skinner, g, &mut p, pinch_offset, s, tl.in_hold(t), max_iter)?;
+        place_thumb(
+            body,
+            index,
+            inv,
+            skinner,
+            g,
+            &mut p,
+            pinch_offset,
+            s,
+            tl.in_hold(t),
+            max_iter,
+        )?;
     }
     Ok(p)
 }
@@ -354,16 +457,27 @@ fn place_thumb(
     let side = g.side;
     let hand = j(sided(HumanBone::LeftHand, side));
     let bones = [0, 1, 2].map(|k| j(HumanBone::finger_bone(side, Digit::Thumb, k)));
-    let base = w[hand] * glam::Affine3A::from_translation(body.avatar.skeleton.rest_local[bones[0]].translation);
+    let base = w[hand]
+        * glam::Affine3A::from_translation(body.avatar.skeleton.rest_local[bones[0]].translation);
     let r = crate::generate::skeleton::digit_direction(side, Digit::Thumb);
     let n = (-Vec3::Y - r * (-Vec3::Y).dot(r)).normalize();
-    let chain = FingerChain { segment_lengths_m: body.layout.digit_segments_m[0], flexion_axis_bs: r.cross(n), rest_direction_bs: r, dip_per_pip: DIP_PER_PIP };
+    let chain = FingerChain {
+        segment_lengths_m: body.layout.digit_segments_m[0],
+        flexion_axis_bs: r.cross(n),
+        rest_direction_bs: r,
+        dip_per_pip: DIP_PER_PIP,
+    };
     let target_vertex = pick_vertex(body, index, g.target.0, g.target.1);
     let (tp, tn) = vertex_ws(body, &w, inv, target_vertex);
     let radius = body.morphology.finger_radius_m[0];
     let start = [bones[0], bones[1], bones[2]].map(|b| p.local_rotations[b]);
     let place = |p: &mut Pose, off: f32| {
-        let sol = solve_finger(&base, &chain, &FingerLimits::thumb(), tp + tn * (off + radius));
+        let sol = solve_finger(
+            &base,
+            &chain,
+            &FingerLimits::thumb(),
+            tp + tn * (off + radius),
+        );
         let rots = sol.pose_local_rotations([glam::Quat::IDENTITY; 3]);
         for k in 0..3 {
             p.local_rotations[bones[k]] = start[k].slerp(rots[k], s).normalize();
@@ -374,7 +488,8 @@ fn place_thumb(
         let thumb = Region::finger_segment(side, Digit::Thumb, 2);
         for _ in 0..max_iter {
             let posed = skinner.pose(body, p)?;
-            let gap = region_gap(index, thumb, g.target.0, &posed.positions_ws, 0.01).map_or(0.0, |x| x.signed_m());
+            let gap = region_gap(index, thumb, g.target.0, &posed.positions_ws, 0.01)
+                .map_or(0.0, |x| x.signed_m());
             let err = gap - g.gap_m;
             if err.abs() < 0.0004 {
                 break;

@@ -53,8 +53,28 @@ pub struct Script {
 
 const CONTACT_GAP_M: f32 = 0.0005;
 
-fn goal(side: Side, shape: HandShape, effector: (Region, Vec3), aim: Aim, fingers_ws: Vec3, pole_rel: Vec3) -> HandGoal {
-    HandGoal { side, shape, effector, aim, fingers_ws, palm_ws: None, pole_rel, bulge_m: 0.05, bulge_ws: Vec3::ZERO, gap_m: Some(CONTACT_GAP_M), jiggle: (Vec3::ZERO, 0.0), damped_hold: false }
+fn goal(
+    side: Side,
+    shape: HandShape,
+    effector: (Region, Vec3),
+    aim: Aim,
+    fingers_ws: Vec3,
+    pole_rel: Vec3,
+) -> HandGoal {
+    HandGoal {
+        side,
+        shape,
+        effector,
+        aim,
+        fingers_ws,
+        palm_ws: None,
+        pole_rel,
+        bulge_m: 0.05,
+        bulge_ws: Vec3::ZERO,
+        gap_m: Some(CONTACT_GAP_M),
+        jiggle: (Vec3::ZERO, 0.0),
+        damped_hold: false,
+    }
 }
 
 const PALM_PICK: Vec3 = Vec3::new(0.0, -0.03, 0.0);
@@ -65,7 +85,16 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     use Side::{Left as L, Right as Rt};
     let uc = body.layout.joint(HumanBone::UpperChest);
     let tl = Timeline::DEFAULT;
-    let sc = |name, kind, goals, pairs| Script { name, kind, goals, pairs, pinch: None, motion: BodyMotion::default(), timeline: tl, passes: 1 };
+    let sc = |name, kind, goals, pairs| Script {
+        name,
+        kind,
+        goals,
+        pairs,
+        pinch: None,
+        motion: BodyMotion::default(),
+        timeline: tl,
+        passes: 1,
+    };
     let pair = |a: Region, b: Region| (a, Other::Region(b));
     let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
         side: L,
@@ -86,7 +115,14 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "hand_on_belly",
         TakeKind::SelfContact,
-        vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::Belly, Vec3::Z * 0.2), Vec3::X, Vec3::new(-0.3, -0.3, -0.25))],
+        vec![goal(
+            Rt,
+            HandShape::Flat,
+            (R::PalmR, PALM_PICK),
+            Aim::Surface(R::Belly, Vec3::Z * 0.2),
+            Vec3::X,
+            Vec3::new(-0.3, -0.3, -0.25),
+        )],
         vec![pair(R::PalmR, R::Belly)],
     ));
     // 2. Clap: the left hand in front of the chest, the right palm onto it.
@@ -97,7 +133,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         TakeKind::SelfContact,
         vec![
             free_left(clap_pt, -Vec3::X, clap_fingers, HandShape::Flat),
-            HandGoal { bulge_m: 0.08, ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::PalmL, PALM_PICK), clap_fingers, Vec3::new(-0.3, -0.35, -0.2)) },
+            HandGoal {
+                bulge_m: 0.08,
+                ..goal(
+                    Rt,
+                    HandShape::Flat,
+                    (R::PalmR, PALM_PICK),
+                    Aim::Surface(R::PalmL, PALM_PICK),
+                    clap_fingers,
+                    Vec3::new(-0.3, -0.35, -0.2),
+                )
+            },
         ],
         vec![pair(R::PalmR, R::PalmL)],
     ));
@@ -105,7 +151,14 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "shush",
         TakeKind::Semantic,
-        vec![goal(Rt, HandShape::Point, (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)), Aim::Surface(R::Lips, Vec3::Z * 0.1), Vec3::new(0.0, 1.0, 0.25), Vec3::new(-0.25, -0.4, -0.1))],
+        vec![goal(
+            Rt,
+            HandShape::Point,
+            (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)),
+            Aim::Surface(R::Lips, Vec3::Z * 0.1),
+            Vec3::new(0.0, 1.0, 0.25),
+            Vec3::new(-0.25, -0.4, -0.1),
+        )],
         vec![pair(R::IndexDistalR, R::Lips)],
     ));
     // 4. Palms pressed (prayer) in front of the chest, fingers up.
@@ -116,7 +169,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         TakeKind::SelfContact,
         vec![
             free_left(pray_pt, -Vec3::X, pray_fingers, HandShape::Flat),
-            HandGoal { bulge_m: 0.08, ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::PalmL, PALM_PICK), pray_fingers, Vec3::new(-0.3, -0.4, -0.1)) },
+            HandGoal {
+                bulge_m: 0.08,
+                ..goal(
+                    Rt,
+                    HandShape::Flat,
+                    (R::PalmR, PALM_PICK),
+                    Aim::Surface(R::PalmL, PALM_PICK),
+                    pray_fingers,
+                    Vec3::new(-0.3, -0.4, -0.1),
+                )
+            },
         ],
         vec![pair(R::PalmR, R::PalmL)],
     ));
@@ -126,8 +189,22 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         "hands_on_hips",
         TakeKind::SelfContact,
         vec![
-            goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::HipL, Vec3::new(0.2, 0.02, -0.02)), hip_fingers, Vec3::new(0.5, -0.1, -0.35)),
-            goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::HipR, Vec3::new(-0.2, 0.02, -0.02)), hip_fingers, Vec3::new(-0.5, -0.1, -0.35)),
+            goal(
+                L,
+                HandShape::Relaxed,
+                (R::PalmL, PALM_PICK),
+                Aim::Surface(R::HipL, Vec3::new(0.2, 0.02, -0.02)),
+                hip_fingers,
+                Vec3::new(0.5, -0.1, -0.35),
+            ),
+            goal(
+                Rt,
+                HandShape::Relaxed,
+                (R::PalmR, PALM_PICK),
+                Aim::Surface(R::HipR, Vec3::new(-0.2, 0.02, -0.02)),
+                hip_fingers,
+                Vec3::new(-0.5, -0.1, -0.35),
+            ),
         ],
         vec![pair(R::PalmL, R::HipL), pair(R::PalmR, R::HipR)],
     ));
@@ -145,7 +222,14 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             HandGoal {
                 palm_ws: Some(-Vec3::Z),
                 bulge_m: 0.06,
-                ..goal(Rt, HandShape::Point, (R::IndexDistalR, -Vec3::X * 0.03), Aim::Surface(R::IndexDistalL, Vec3::X * 0.03), Vec3::X, Vec3::new(-0.3, -0.35, -0.2))
+                ..goal(
+                    Rt,
+                    HandShape::Point,
+                    (R::IndexDistalR, -Vec3::X * 0.03),
+                    Aim::Surface(R::IndexDistalL, Vec3::X * 0.03),
+                    Vec3::X,
+                    Vec3::new(-0.3, -0.35, -0.2),
+                )
             },
         ],
         vec![pair(R::IndexDistalR, R::IndexDistalL)],
@@ -154,14 +238,31 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "hand_over_mouth",
         TakeKind::Semantic,
-        vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::Lips, Vec3::new(0.0, -0.01, 0.1)), Vec3::new(0.45, 1.0, 0.0), Vec3::new(-0.2, -0.4, 0.0))],
+        vec![goal(
+            Rt,
+            HandShape::Flat,
+            (R::PalmR, PALM_PICK),
+            Aim::Surface(R::Lips, Vec3::new(0.0, -0.01, 0.1)),
+            Vec3::new(0.45, 1.0, 0.0),
+            Vec3::new(-0.2, -0.4, 0.0),
+        )],
         vec![pair(R::PalmR, R::Lips)],
     ));
     // 8. Right palm on the top of the left shoulder, elbow in front of the chest.
     v.push(sc(
         "hand_on_opposite_shoulder",
         TakeKind::SelfContact,
-        vec![HandGoal { bulge_ws: Vec3::new(0.0, 0.0, 0.25), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::ShoulderL, Vec3::new(0.0, 0.1, 0.0)), Vec3::new(0.4, 0.0, -1.0), Vec3::new(0.0, -0.35, 0.4)) }],
+        vec![HandGoal {
+            bulge_ws: Vec3::new(0.0, 0.0, 0.25),
+            ..goal(
+                Rt,
+                HandShape::Relaxed,
+                (R::PalmR, PALM_PICK),
+                Aim::Surface(R::ShoulderL, Vec3::new(0.0, 0.1, 0.0)),
+                Vec3::new(0.4, 0.0, -1.0),
+                Vec3::new(0.0, -0.35, 0.4),
+            )
+        }],
         vec![pair(R::PalmR, R::ShoulderL)],
     ));
     // 9. Scratch the head: right index pad on the crown, scratching back and forth.
@@ -171,7 +272,14 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         vec![HandGoal {
             jiggle: (Vec3::new(0.0, 0.0, 0.008), 2.5),
             bulge_ws: Vec3::new(-0.15, 0.0, 0.12),
-            ..goal(Rt, HandShape::Claw, (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)), Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)), Vec3::new(1.0, 0.0, 0.0), Vec3::new(-0.5, 0.1, 0.0))
+            ..goal(
+                Rt,
+                HandShape::Claw,
+                (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)),
+                Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(-0.5, 0.1, 0.0),
+            )
         }],
         vec![pair(R::IndexDistalR, R::TopOfHead)],
     ));
@@ -199,7 +307,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "hand_near_ear",
         TakeKind::Semantic,
-        vec![HandGoal { gap_m: Some(0.03), ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::EarR, -Vec3::X * 0.1), Vec3::new(0.0, 1.0, 0.2), Vec3::new(-0.4, -0.3, 0.0)) }],
+        vec![HandGoal {
+            gap_m: Some(0.03),
+            ..goal(
+                Rt,
+                HandShape::Relaxed,
+                (R::PalmR, PALM_PICK),
+                Aim::Surface(R::EarR, -Vec3::X * 0.1),
+                Vec3::new(0.0, 1.0, 0.2),
+                Vec3::new(-0.4, -0.3, 0.0),
+            )
+        }],
         vec![pair(R::PalmR, R::EarR)],
     ));
     // 12. Hand on the knee: not generated. Crouched (0.25 m, lean 1.1 rad)
@@ -215,21 +333,44 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     // 13. Crouch with the right palm flat on the floor in front.
     let hips_y = body.layout.joint(HumanBone::Hips).y;
     v.push(Script {
-        motion: BodyMotion { crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M, back_m: 0.15, lean_rad: 1.8 },
-        timeline: Timeline { reach_s: 1.2, release_s: 1.2, ..tl },
+        motion: BodyMotion {
+            crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
+            back_m: 0.15,
+            lean_rad: 1.8,
+        },
+        timeline: Timeline {
+            reach_s: 1.2,
+            release_s: 1.2,
+            ..tl
+        },
         ..sc(
             "crouch_hand_on_floor",
             TakeKind::Ground,
             vec![HandGoal {
                 palm_ws: Some(-Vec3::Y),
-                ..goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Floor(-0.2, 0.36), Vec3::new(0.2, 0.0, 1.0), Vec3::new(-0.4, 0.0, -0.2))
+                ..goal(
+                    Rt,
+                    HandShape::Flat,
+                    (R::PalmR, PALM_PICK),
+                    Aim::Floor(-0.2, 0.36),
+                    Vec3::new(0.2, 0.0, 1.0),
+                    Vec3::new(-0.4, 0.0, -0.2),
+                )
             }],
-            vec![(R::PalmR, Other::Floor), (R::SoleL, Other::Floor), (R::SoleR, Other::Floor)],
+            vec![
+                (R::PalmR, Other::Floor),
+                (R::SoleL, Other::Floor),
+                (R::SoleR, Other::Floor),
+            ],
         )
     });
     // 14. Pinch: right hand raised in front, thumb pad onto the curled index pad.
     v.push(Script {
-        pinch: Some(PinchGoal { side: Rt, target: (R::IndexDistalR, Vec3::new(0.0, -0.02, 0.02)), gap_m: CONTACT_GAP_M }),
+        pinch: Some(PinchGoal {
+            side: Rt,
+            target: (R::IndexDistalR, Vec3::new(0.0, -0.02, 0.02)),
+            gap_m: CONTACT_GAP_M,
+        }),
         ..sc(
             "pinch",
             TakeKind::SelfContact,
@@ -251,15 +392,35 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         )
     });
     // 15. Walk: see `takes::walk`.
-    v.push(sc("walk", TakeKind::Locomotion, Vec::new(), vec![(R::SoleL, Other::Floor), (R::SoleR, Other::Floor)]));
+    v.push(sc(
+        "walk",
+        TakeKind::Locomotion,
+        Vec::new(),
+        vec![(R::SoleL, Other::Floor), (R::SoleR, Other::Floor)],
+    ));
     // 16. Crouch and touch the top of the right foot with the right palm.
     v.push(Script {
-        motion: BodyMotion { crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M, back_m: 0.15, lean_rad: 1.8 },
-        timeline: Timeline { reach_s: 1.2, release_s: 1.2, ..tl },
+        motion: BodyMotion {
+            crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
+            back_m: 0.15,
+            lean_rad: 1.8,
+        },
+        timeline: Timeline {
+            reach_s: 1.2,
+            release_s: 1.2,
+            ..tl
+        },
         ..sc(
             "hand_touches_foot",
             TakeKind::SelfContact,
-            vec![goal(Rt, HandShape::Flat, (R::PalmR, PALM_PICK), Aim::Surface(R::FootR, Vec3::new(0.0, 0.1, 0.03)), Vec3::new(0.0, 0.0, 1.0), Vec3::new(-0.4, 0.0, -0.2))],
+            vec![goal(
+                Rt,
+                HandShape::Flat,
+                (R::PalmR, PALM_PICK),
+                Aim::Surface(R::FootR, Vec3::new(0.0, 0.1, 0.03)),
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(-0.4, 0.0, -0.2),
+            )],
             vec![pair(R::PalmR, R::FootR)],
         )
     });
@@ -275,12 +436,26 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 HandGoal {
                     bulge_ws: Vec3::new(0.0, 0.0, 0.2),
                     damped_hold: true,
-                    ..goal(Rt, HandShape::Relaxed, (R::PalmR, PALM_PICK), Aim::Surface(R::UpperArmL, Vec3::new(-0.09, 0.03, 0.12)), Vec3::new(1.0, -0.2, 0.0), Vec3::new(-0.1, -0.45, 0.45))
+                    ..goal(
+                        Rt,
+                        HandShape::Relaxed,
+                        (R::PalmR, PALM_PICK),
+                        Aim::Surface(R::UpperArmL, Vec3::new(-0.09, 0.03, 0.12)),
+                        Vec3::new(1.0, -0.2, 0.0),
+                        Vec3::new(-0.1, -0.45, 0.45),
+                    )
                 },
                 HandGoal {
                     bulge_ws: Vec3::new(0.0, 0.0, 0.15),
                     damped_hold: true,
-                    ..goal(L, HandShape::Relaxed, (R::PalmL, PALM_PICK), Aim::Surface(R::UpperArmR, Vec3::new(-0.1, 0.12, -0.03)), Vec3::new(-1.0, -0.2, 0.0), Vec3::new(0.1, -0.5, -0.05))
+                    ..goal(
+                        L,
+                        HandShape::Relaxed,
+                        (R::PalmL, PALM_PICK),
+                        Aim::Surface(R::UpperArmR, Vec3::new(-0.1, 0.12, -0.03)),
+                        Vec3::new(-1.0, -0.2, 0.0),
+                        Vec3::new(0.1, -0.5, -0.05),
+                    )
                 },
             ],
             // Not measured: the forearms, which interpenetrate by about
@@ -299,10 +474,20 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         "interlaced_fingers",
         TakeKind::SelfContact,
         vec![
-            HandGoal { pole_rel: Vec3::new(0.35, -0.3, -0.25), ..free_left(il_pt, -Vec3::X, il_fingers, HandShape::Interlace) },
+            HandGoal {
+                pole_rel: Vec3::new(0.35, -0.3, -0.25),
+                ..free_left(il_pt, -Vec3::X, il_fingers, HandShape::Interlace)
+            },
             HandGoal {
                 bulge_m: 0.08,
-                ..goal(Rt, HandShape::Interlace, (R::PalmR, PALM_PICK + INTERLACE_SHIFT), Aim::Surface(R::PalmL, PALM_PICK), il_fingers, Vec3::new(-0.35, -0.3, -0.25))
+                ..goal(
+                    Rt,
+                    HandShape::Interlace,
+                    (R::PalmR, PALM_PICK + INTERLACE_SHIFT),
+                    Aim::Surface(R::PalmL, PALM_PICK),
+                    il_fingers,
+                    Vec3::new(-0.35, -0.3, -0.25),
+                )
             },
         ],
         vec![
@@ -321,11 +506,28 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
 const INTERLACE_SHIFT: Vec3 = Vec3::new(0.0, 0.0, 0.01);
 
 /// Runs `s`: the poses and the scripted hold (first, last frame).
-pub fn run(body: &GeneratedBody, index: &RegionIndex, s: &Script, frame_time_s: f32) -> Result<(Vec<Pose>, (usize, usize))> {
+pub fn run(
+    body: &GeneratedBody,
+    index: &RegionIndex,
+    s: &Script,
+    frame_time_s: f32,
+) -> Result<(Vec<Pose>, (usize, usize))> {
     if s.kind == TakeKind::Locomotion {
-        return Ok((super::walk::run(body, frame_time_s), super::walk::walking_frames(frame_time_s)));
+        return Ok((
+            super::walk::run(body, frame_time_s),
+            super::walk::walking_frames(frame_time_s),
+        ));
     }
-    let frames = run_reach(body, index, &s.goals, s.pinch.as_ref(), &s.motion, &s.timeline, frame_time_s, s.passes)?;
+    let frames = run_reach(
+        body,
+        index,
+        &s.goals,
+        s.pinch.as_ref(),
+        &s.motion,
+        &s.timeline,
+        frame_time_s,
+        s.passes,
+    )?;
     let tl = &s.timeline;
     let first = ((tl.rest_s + tl.reach_s) / frame_time_s).ceil() as usize;
     let last = ((tl.rest_s + tl.reach_s + tl.hold_s) / frame_time_s).floor() as usize;
@@ -339,7 +541,11 @@ mod tests {
 
     #[test]
     fn take_names_match_the_scripts() {
-        let body = crate::generate::generate(&crate::generate::Morphology::preset("performer").unwrap(), "performer").unwrap();
+        let body = crate::generate::generate(
+            &crate::generate::Morphology::preset("performer").unwrap(),
+            "performer",
+        )
+        .unwrap();
         let names: Vec<&str> = all(&body).iter().map(|s| s.name).collect();
         assert_eq!(names, TAKE_NAMES);
     }

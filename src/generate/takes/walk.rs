@@ -20,7 +20,12 @@ pub const STEP_M: f32 = 0.32;
 /// Swing foot clearance at mid-swing, metres.
 pub const ARC_M: f32 = 0.05;
 /// Steps: which foot moves and its new forward offset (metres from the start).
-const STEPS: [(Side, f32); 4] = [(Side::Left, STEP_M), (Side::Right, 2.0 * STEP_M), (Side::Left, 3.0 * STEP_M), (Side::Right, 3.0 * STEP_M)];
+const STEPS: [(Side, f32); 4] = [
+    (Side::Left, STEP_M),
+    (Side::Right, 2.0 * STEP_M),
+    (Side::Left, 3.0 * STEP_M),
+    (Side::Right, 3.0 * STEP_M),
+];
 
 /// Forward offset and height of each foot at `t` (left, right).
 fn feet(t: f32) -> [(f32, f32); 2] {
@@ -34,7 +39,11 @@ fn feet(t: f32) -> [(f32, f32); 2] {
         if t >= start {
             let from = z[i];
             z[i] = from + (to - from) * smooth(u);
-            y[i] = if u > 0.0 && u < 1.0 { ARC_M * (PI * u).sin() } else { 0.0 };
+            y[i] = if u > 0.0 && u < 1.0 {
+                ARC_M * (PI * u).sin()
+            } else {
+                0.0
+            };
         }
     }
     [(z[0], y[0]), (z[1], y[1])]
@@ -47,7 +56,10 @@ pub fn duration_s() -> f32 {
 
 /// The walking phase (first, last frame) used as the take's "hold".
 pub fn walking_frames(frame_time_s: f32) -> (usize, usize) {
-    ((REST_S / frame_time_s).ceil() as usize, ((REST_S + STEPS.len() as f32 * STEP_S) / frame_time_s).floor() as usize)
+    (
+        (REST_S / frame_time_s).ceil() as usize,
+        ((REST_S + STEPS.len() as f32 * STEP_S) / frame_time_s).floor() as usize,
+    )
 }
 
 /// The poses of the walk at `frame_time_s`.
@@ -61,7 +73,8 @@ pub fn run(body: &GeneratedBody, frame_time_s: f32) -> Vec<Pose> {
             let mut p = relaxed(body);
             // Pelvis: midway between the feet, lowered a little while walking,
             // shifted over the stance foot.
-            let walking = smooth((f as f32 - first as f32) / 20.0) * (1.0 - smooth((f as f32 - last as f32 + 20.0) / 20.0));
+            let walking = smooth((f as f32 - first as f32) / 20.0)
+                * (1.0 - smooth((f as f32 - last as f32 + 20.0) / 20.0));
             let mid = 0.5 * (ft[0].0 + ft[1].0);
             let shift = -0.025 * (PI * (t - REST_S) / STEP_S).sin() * walking;
             p.root_translation += Vec3::new(shift, -0.03 * walking, mid);
@@ -71,10 +84,15 @@ pub fn run(body: &GeneratedBody, frame_time_s: f32) -> Vec<Pose> {
             for side in [Side::Left, Side::Right] {
                 let s = if side == Side::Left { swing } else { -swing };
                 let ua = j(sided(HumanBone::LeftUpperArm, side));
-                p.local_rotations[ua] = (Quat::from_rotation_x(-s) * p.local_rotations[ua]).normalize();
+                p.local_rotations[ua] =
+                    (Quat::from_rotation_x(-s) * p.local_rotations[ua]).normalize();
             }
             for (i, side) in [Side::Left, Side::Right].into_iter().enumerate() {
-                let bones = [sided(HumanBone::LeftUpperLeg, side), sided(HumanBone::LeftLowerLeg, side), sided(HumanBone::LeftFoot, side)];
+                let bones = [
+                    sided(HumanBone::LeftUpperLeg, side),
+                    sided(HumanBone::LeftLowerLeg, side),
+                    sided(HumanBone::LeftFoot, side),
+                ];
                 let ankle = body.layout.joint(bones[2]) + Vec3::new(0.0, ft[i].1, ft[i].0);
                 let knee = body.layout.joint(bones[1]) + Vec3::new(0.0, 0.0, ft[i].0 + 1.0);
                 place_chain(body, &mut p, bones, ankle, knee, Some(Quat::IDENTITY));

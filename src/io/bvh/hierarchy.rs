@@ -65,9 +65,17 @@ struct Open {
 /// `end_line` is the line reported when the tokens run out.
 pub(super) fn parse_hierarchy(toks: &[Tok<'_>], end_line: usize) -> Result<Vec<RawJoint>> {
     let mut it = 0usize;
-    let first = toks.first().ok_or_else(|| Error::parse(at(end_line.max(1)), "empty file: expected 'HIERARCHY'"))?;
+    let first = toks
+        .first()
+        .ok_or_else(|| Error::parse(at(end_line.max(1)), "empty file: expected 'HIERARCHY'"))?;
     if !first.s.eq_ignore_ascii_case("HIERARCHY") {
-        return Err(Error::parse(at(first.line), format!("expected 'HIERARCHY', found '{}': not a BVH file", excerpt(first.s))));
+        return Err(Error::parse(
+            at(first.line),
+            format!(
+                "expected 'HIERARCHY', found '{}': not a BVH file",
+                excerpt(first.s)
+            ),
+        ));
     }
     it += 1;
     let mut joints: Vec<RawJoint> = Vec::new();
@@ -76,16 +84,29 @@ pub(super) fn parse_hierarchy(toks: &[Tok<'_>], end_line: usize) -> Result<Vec<R
         let t = toks[it];
         let kw = t.s.to_ascii_lowercase();
         it += 1;
-        let is_end = (kw == "end" && toks.get(it).is_some_and(|n| n.s.eq_ignore_ascii_case("site"))) || kw == "endsite";
+        let is_end = (kw == "end"
+            && toks
+                .get(it)
+                .is_some_and(|n| n.s.eq_ignore_ascii_case("site")))
+            || kw == "endsite";
         if kw == "root" || kw == "joint" || is_end {
             if kw == "root" && !stack.is_empty() {
-                return Err(Error::parse(at(t.line), "ROOT inside another joint (missing '}'?)"));
+                return Err(Error::parse(
+                    at(t.line),
+                    "ROOT inside another joint (missing '}'?)",
+                ));
             }
             if kw != "root" && stack.is_empty() {
-                return Err(Error::parse(at(t.line), format!("'{}' outside any ROOT", excerpt(t.s))));
+                return Err(Error::parse(
+                    at(t.line),
+                    format!("'{}' outside any ROOT", excerpt(t.s)),
+                ));
             }
             if joints.len() >= MAX_JOINTS {
-                return Err(Error::unsupported(at(t.line), format!("more than {MAX_JOINTS} joints")));
+                return Err(Error::unsupported(
+                    at(t.line),
+                    format!("more than {MAX_JOINTS} joints"),
+                ));
             }
             let parent = stack.last().map(|o| o.joint);
             if let Some(p) = parent {
@@ -105,31 +126,66 @@ pub(super) fn parse_hierarchy(toks: &[Tok<'_>], end_line: usize) -> Result<Vec<R
                     it += 1;
                 }
                 if parts.is_empty() {
-                    return Err(Error::parse(at(t.line), format!("{} without a name", t.s.to_ascii_uppercase())));
+                    return Err(Error::parse(
+                        at(t.line),
+                        format!("{} without a name", t.s.to_ascii_uppercase()),
+                    ));
                 }
                 parts.join(" ")
             };
             match toks.get(it) {
                 Some(b) if b.s == "{" => it += 1,
-                Some(b) => return Err(Error::parse(at(b.line), format!("expected '{{' after '{}', found '{}'", excerpt(&name), excerpt(b.s)))),
-                None => return Err(Error::parse(at(end_line), format!("hierarchy ends before the '{{' of '{}'", excerpt(&name)))),
+                Some(b) => {
+                    return Err(Error::parse(
+                        at(b.line),
+                        format!(
+                            "expected '{{' after '{}', found '{}'",
+                            excerpt(&name),
+                            excerpt(b.s)
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(Error::parse(
+                        at(end_line),
+                        format!("hierarchy ends before the '{{' of '{}'", excerpt(&name)),
+                    ))
+                }
             }
-            joints.push(RawJoint { name, parent, offset: DVec3::ZERO, channels: Vec::new(), is_end_site: is_end, line: t.line });
-            stack.push(Open { joint: joints.len() - 1, has_offset: false });
+            joints.push(RawJoint {
+                name,
+                parent,
+                offset: DVec3::ZERO,
+                channels: Vec::new(),
+                is_end_site: is_end,
+                line: t.line,
+            });
+            stack.push(Open {
+                joint: joints.len() - 1,
+                has_offset: false,
+            });
             continue;
         }
         let Some(open) = stack.last_mut() else {
-            return Err(Error::parse(at(t.line), format!("expected 'ROOT' or 'MOTION', found '{}'", excerpt(t.s))));
+            return Err(Error::parse(
+                at(t.line),
+                format!("expected 'ROOT' or 'MOTION', found '{}'", excerpt(t.s)),
+            ));
         };
         let j = open.joint;
         match kw.as_str() {
             "offset" => {
                 if open.has_offset {
-                    return Err(Error::parse(at(t.line), format!("second OFFSET in '{}'", excerpt(&joints[j].name))));
+                    return Err(Error::parse(
+                        at(t.line),
+                        format!("second OFFSET in '{}'", excerpt(&joints[j].name)),
+                    ));
                 }
                 let mut v = [0.0; 3];
                 for c in &mut v {
-                    let n = toks.get(it).ok_or_else(|| Error::parse(at(end_line), "hierarchy ends inside an OFFSET"))?;
+                    let n = toks.get(it).ok_or_else(|| {
+                        Error::parse(at(end_line), "hierarchy ends inside an OFFSET")
+                    })?;
                     *c = number(n.s, n.line, "OFFSET value")?;
                     it += 1;
                 }
@@ -141,38 +197,79 @@ pub(super) fn parse_hierarchy(toks: &[Tok<'_>], end_line: usize) -> Result<Vec<R
                     return Err(Error::parse(at(t.line), "an End Site cannot have CHANNELS"));
                 }
                 if !joints[j].channels.is_empty() {
-                    return Err(Error::parse(at(t.line), format!("second CHANNELS in '{}'", excerpt(&joints[j].name))));
+                    return Err(Error::parse(
+                        at(t.line),
+                        format!("second CHANNELS in '{}'", excerpt(&joints[j].name)),
+                    ));
                 }
-                let n_tok = toks.get(it).filter(|n| n.line == t.line).ok_or_else(|| Error::parse(at(t.line), "CHANNELS without a count"))?;
+                let n_tok = toks
+                    .get(it)
+                    .filter(|n| n.line == t.line)
+                    .ok_or_else(|| Error::parse(at(t.line), "CHANNELS without a count"))?;
                 it += 1;
-                let count: usize =
-                    n_tok.s.parse().map_err(|_| Error::parse(at(t.line), format!("CHANNELS count '{}' is not a whole number", excerpt(n_tok.s))))?;
+                let count: usize = n_tok.s.parse().map_err(|_| {
+                    Error::parse(
+                        at(t.line),
+                        format!(
+                            "CHANNELS count '{}' is not a whole number",
+                            excerpt(n_tok.s)
+                        ),
+                    )
+                })?;
                 let mut chans = Vec::new();
                 while it < toks.len() && toks[it].line == t.line {
                     let c = Channel::from_name(toks[it].s).ok_or_else(|| {
-                        Error::unsupported(at(t.line), format!("unknown channel '{}' (expected X/Y/Z position or rotation)", excerpt(toks[it].s)))
+                        Error::unsupported(
+                            at(t.line),
+                            format!(
+                                "unknown channel '{}' (expected X/Y/Z position or rotation)",
+                                excerpt(toks[it].s)
+                            ),
+                        )
                     })?;
                     chans.push(c);
                     it += 1;
                 }
                 if chans.len() != count {
-                    return Err(Error::parse(at(t.line), format!("CHANNELS declares {count} channels but names {}", chans.len())));
+                    return Err(Error::parse(
+                        at(t.line),
+                        format!(
+                            "CHANNELS declares {count} channels but names {}",
+                            chans.len()
+                        ),
+                    ));
                 }
                 joints[j].channels = chans;
             }
             "}" => {
                 if !open.has_offset {
-                    return Err(Error::parse(at(t.line), format!("'{}' has no OFFSET", excerpt(&joints[j].name))));
+                    return Err(Error::parse(
+                        at(t.line),
+                        format!("'{}' has no OFFSET", excerpt(&joints[j].name)),
+                    ));
                 }
                 stack.pop();
             }
-            _ => return Err(Error::parse(at(t.line), format!("unexpected '{}' in '{}'", excerpt(t.s), excerpt(&joints[j].name)))),
+            _ => {
+                return Err(Error::parse(
+                    at(t.line),
+                    format!(
+                        "unexpected '{}' in '{}'",
+                        excerpt(t.s),
+                        excerpt(&joints[j].name)
+                    ),
+                ))
+            }
         }
     }
     if let Some(open) = stack.last() {
         return Err(Error::parse(
             at(end_line),
-            format!("hierarchy is truncated: '{}' (line {}) is not closed by '}}'", excerpt(&joints[open.joint].name), joints[open.joint].line),
+            format!(
+                "hierarchy is truncated: '{}' (line {}) is not closed by '}}'",
+                excerpt(&joints[open.joint].name),
+                joints[open.joint].line
+            ),
         ));
     }
     if joints.is_empty() {
@@ -196,7 +293,10 @@ mod tests {
         let j = h("hierarchy\nRoot hips {\n offset 0 1 0\n channels 6 XPOSITION Yposition Zposition zrotation Xrotation Yrotation\n JOINT spine\n {\n\tOFFSET 0\t2 0\n\tCHANNELS 3 Xrotation Yrotation Zrotation\n\tEnd Site\n\t{ OFFSET 0 0.5 0 }\n }\n}\n")
             .unwrap();
         assert_eq!(j.len(), 3);
-        assert_eq!((j[0].name.as_str(), j[1].name.as_str(), j[2].name.as_str()), ("hips", "spine", "spine_end"));
+        assert_eq!(
+            (j[0].name.as_str(), j[1].name.as_str(), j[2].name.as_str()),
+            ("hips", "spine", "spine_end")
+        );
         assert_eq!(j[1].parent, Some(0));
         assert_eq!(j[2].parent, Some(1));
         assert!(j[2].is_end_site);
@@ -207,13 +307,34 @@ mod tests {
     #[test]
     fn errors_name_the_line() {
         let cases: &[(&str, &str)] = &[
-            ("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\n", "BVH line 4: hierarchy is truncated"),
-            ("HIERARCHY\nROOT a\n{\nOFFSET 0 x 0\n}\n", "BVH line 4: OFFSET value 'x' is not a number"),
-            ("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation\n}\n", "BVH line 5: CHANNELS declares 3 channels but names 2"),
-            ("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Wrotation\n}\n", "BVH line 5: unknown channel"),
-            ("HIERARCHY\nROOT a\n{\nCHANNELS 0\n}\n", "BVH line 5: 'a' has no OFFSET"),
-            ("HIERARCHY\nROOT a\n{\nOFFSET 0 nan 0\n}\n", "BVH line 4: OFFSET value 'nan' is not a finite"),
-            ("HIERARCHY\nJOINT a\n{\n}\n", "BVH line 2: 'JOINT' outside any ROOT"),
+            (
+                "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\n",
+                "BVH line 4: hierarchy is truncated",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\nOFFSET 0 x 0\n}\n",
+                "BVH line 4: OFFSET value 'x' is not a number",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation\n}\n",
+                "BVH line 5: CHANNELS declares 3 channels but names 2",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Wrotation\n}\n",
+                "BVH line 5: unknown channel",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\nCHANNELS 0\n}\n",
+                "BVH line 5: 'a' has no OFFSET",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\nOFFSET 0 nan 0\n}\n",
+                "BVH line 4: OFFSET value 'nan' is not a finite",
+            ),
+            (
+                "HIERARCHY\nJOINT a\n{\n}\n",
+                "BVH line 2: 'JOINT' outside any ROOT",
+            ),
             ("\u{7f}ELF\n", "BVH line 1: expected 'HIERARCHY'"),
             ("HIERARCHY\n", "BVH line 1: the hierarchy declares no ROOT"),
         ];

@@ -44,7 +44,10 @@ pub(super) struct Tok<'a> {
 pub(super) fn tokens<'a>(lines: &[&'a str], first_line: usize) -> Vec<Tok<'a>> {
     let mut out = Vec::new();
     for (i, l) in lines.iter().enumerate() {
-        out.extend(l.split_whitespace().map(|s| Tok { line: first_line + i, s }));
+        out.extend(l.split_whitespace().map(|s| Tok {
+            line: first_line + i,
+            s,
+        }));
     }
     out
 }
@@ -67,8 +70,14 @@ pub(super) fn excerpt(s: &str) -> String {
 pub(super) fn number(tok: &str, line: usize, what: &str) -> Result<f64, Error> {
     match tok.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(Error::invalid(at(line), format!("{what} '{}' is not a finite number", excerpt(tok)))),
-        Err(_) => Err(Error::parse(at(line), format!("{what} '{}' is not a number", excerpt(tok)))),
+        Ok(_) => Err(Error::invalid(
+            at(line),
+            format!("{what} '{}' is not a finite number", excerpt(tok)),
+        )),
+        Err(_) => Err(Error::parse(
+            at(line),
+            format!("{what} '{}' is not a number", excerpt(tok)),
+        )),
     }
 }
 
@@ -92,6 +101,9 @@ mod tests {
             let e = number(bad, 7, "value").unwrap_err();
             assert_eq!(e.context, "BVH line 7", "{bad}");
         }
-        assert!(number("1.#QNAN", 3, "value").unwrap_err().to_string().starts_with("BVH line 3: value"));
+        assert!(number("1.#QNAN", 3, "value")
+            .unwrap_err()
+            .to_string()
+            .starts_with("BVH line 3: value"));
     }
 }

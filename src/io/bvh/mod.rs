@@ -49,7 +49,10 @@ mod write;
 use glam::DVec3;
 
 pub use hierarchy::MAX_JOINTS;
-pub use units::{detect as detect_units, metres_per_unit, unit_label, UnitDecision, CMU_METRES_PER_UNIT, PLAUSIBLE_HEIGHT_M};
+pub use units::{
+    detect as detect_units, metres_per_unit, unit_label, UnitDecision, CMU_METRES_PER_UNIT,
+    PLAUSIBLE_HEIGHT_M,
+};
 pub use write::{write, write_with_units, zxy_from_quat};
 
 use crate::error::{Error, Result, Warning};
@@ -88,7 +91,11 @@ pub struct BvhOptions {
 
 impl Default for BvhOptions {
     fn default() -> Self {
-        Self { units: BvhUnits::Auto, drop_tpose_frame0: false, name: "bvh".into() }
+        Self {
+            units: BvhUnits::Auto,
+            drop_tpose_frame0: false,
+            name: "bvh".into(),
+        }
     }
 }
 
@@ -105,10 +112,17 @@ pub fn parse(text: &str, opts: &BvhOptions) -> Result<Take> {
 pub fn parse_bytes(bytes: &[u8], opts: &BvhOptions) -> Result<Take> {
     let line_of = |pos: usize| 1 + bytes[..pos].iter().filter(|&&b| b == b'\n').count();
     if let Some(pos) = bytes.iter().position(|&b| b == 0) {
-        return Err(Error::parse(at(line_of(pos)), "NUL byte: this is a binary file, not BVH text"));
+        return Err(Error::parse(
+            at(line_of(pos)),
+            "NUL byte: this is a binary file, not BVH text",
+        ));
     }
-    let text = std::str::from_utf8(bytes)
-        .map_err(|e| Error::parse(at(line_of(e.valid_up_to())), "not UTF-8 text: BVH files are plain text"))?;
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        Error::parse(
+            at(line_of(e.valid_up_to())),
+            "not UTF-8 text: BVH files are plain text",
+        )
+    })?;
     parse(text, opts)
 }
 
@@ -116,15 +130,25 @@ pub fn parse_bytes(bytes: &[u8], opts: &BvhOptions) -> Result<Take> {
 pub fn parse_with_units(text: &str, opts: &BvhOptions) -> Result<(Take, UnitDecision)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines = split_lines(text);
-    let motion_idx = lines.iter().position(|l| l.split_whitespace().next().is_some_and(|t| t.eq_ignore_ascii_case("MOTION")));
+    let motion_idx = lines.iter().position(|l| {
+        l.split_whitespace()
+            .next()
+            .is_some_and(|t| t.eq_ignore_ascii_case("MOTION"))
+    });
     let h_end = motion_idx.unwrap_or(lines.len());
     let joints = hierarchy::parse_hierarchy(&tokens(&lines[..h_end], 1), h_end.max(1))?;
     let Some(motion_idx) = motion_idx else {
-        return Err(Error::parse(at(lines.len()), "file ends without a MOTION section"));
+        return Err(Error::parse(
+            at(lines.len()),
+            "file ends without a MOTION section",
+        ));
     };
     let motion_line = motion_idx + 1;
     if lines[motion_idx].split_whitespace().nth(1).is_some() {
-        return Err(Error::parse(at(motion_line), "unexpected text after MOTION"));
+        return Err(Error::parse(
+            at(motion_line),
+            "unexpected text after MOTION",
+        ));
     }
 
     let decision = decide_units(&joints, opts.units)?;
@@ -144,7 +168,10 @@ pub fn parse_with_units(text: &str, opts: &BvhOptions) -> Result<(Take, UnitDeci
             n += 1;
         }
         if name != j.name {
-            warnings.push(Warning::new(at(j.line), format!("duplicate joint name '{}' renamed '{name}'", j.name)));
+            warnings.push(Warning::new(
+                at(j.line),
+                format!("duplicate joint name '{}' renamed '{name}'", j.name),
+            ));
         }
         names.push(name);
     }
@@ -152,17 +179,24 @@ pub fn parse_with_units(text: &str, opts: &BvhOptions) -> Result<(Take, UnitDeci
     for j in &joints {
         let t = (j.offset * k).as_vec3();
         if !t.is_finite() {
-            return Err(Error::invalid(at(j.line), format!("OFFSET of '{}' does not fit in 32-bit floats", j.name)));
+            return Err(Error::invalid(
+                at(j.line),
+                format!("OFFSET of '{}' does not fit in 32-bit floats", j.name),
+            ));
         }
         rest_local.push(Transform::from_translation(t));
     }
     let parents = joints.iter().map(|j| j.parent).collect();
-    let skeleton = Skeleton::new(names, parents, rest_local).map_err(|e| Error::invalid("BVH hierarchy", e.to_string()))?;
+    let skeleton = Skeleton::new(names, parents, rest_local)
+        .map_err(|e| Error::invalid("BVH hierarchy", e.to_string()))?;
 
     let mut frames = m.frames;
     if opts.drop_tpose_frame0 {
         if frames.is_empty() {
-            warnings.push(Warning::new(at(motion_line), "drop_tpose_frame0: there is no frame to drop"));
+            warnings.push(Warning::new(
+                at(motion_line),
+                "drop_tpose_frame0: there is no frame to drop",
+            ));
         } else {
             frames.remove(0);
         }
@@ -186,7 +220,11 @@ pub fn detected_units(text: &str, units: BvhUnits) -> Result<UnitDecision> {
     let lines = split_lines(text);
     let h_end = lines
         .iter()
-        .position(|l| l.split_whitespace().next().is_some_and(|t| t.eq_ignore_ascii_case("MOTION")))
+        .position(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|t| t.eq_ignore_ascii_case("MOTION"))
+        })
         .unwrap_or(lines.len());
     let joints = hierarchy::parse_hierarchy(&tokens(&lines[..h_end], 1), h_end.max(1))?;
     decide_units(&joints, units)
@@ -210,19 +248,33 @@ fn decide_units(joints: &[hierarchy::RawJoint], units: BvhUnits) -> Result<UnitD
     if units == BvhUnits::Auto {
         return Ok(units::detect(h));
     }
-    let m = units::metres_per_unit(units)
-        .ok_or_else(|| Error::invalid("BVH options", format!("invalid unit {units:?}: a scale must be finite and > 0")))?;
-    Ok(UnitDecision { units, metres_per_unit: m, rest_height_file_units: h, confident: true, detected: false })
+    let m = units::metres_per_unit(units).ok_or_else(|| {
+        Error::invalid(
+            "BVH options",
+            format!("invalid unit {units:?}: a scale must be finite and > 0"),
+        )
+    })?;
+    Ok(UnitDecision {
+        units,
+        metres_per_unit: m,
+        rest_height_file_units: h,
+        confident: true,
+        detected: false,
+    })
 }
 
 /// Whether frame 0 looks like a reference T-pose prepended to the motion (the
 /// Second Life convention): every rotation of frame 0 within 0.5° of the rest
 /// (identity), while some later frame differs by more than 5°. Cheap: one pass.
 pub fn frame0_looks_like_tpose(take: &Take) -> bool {
-    let Some(f0) = take.frames.first() else { return false };
+    let Some(f0) = take.frames.first() else {
+        return false;
+    };
     let near = |q: glam::Quat, deg: f32| q.angle_between(glam::Quat::IDENTITY) <= deg.to_radians();
     f0.local_rotations.iter().all(|&q| near(q, 0.5))
-        && take.frames[1..].iter().any(|f| f.local_rotations.iter().any(|&q| !near(q, 5.0)))
+        && take.frames[1..]
+            .iter()
+            .any(|f| f.local_rotations.iter().any(|&q| !near(q, 5.0)))
 }
 
 #[cfg(test)]

@@ -36,7 +36,9 @@ impl UnitDecision {
         let how = match (self.detected, self.confident) {
             (false, _) => "given",
             (true, true) => "detected",
-            (true, false) if self.units == BvhUnits::Scale(CMU_METRES_PER_UNIT) => "guessed from the height (CMU-derived scale)",
+            (true, false) if self.units == BvhUnits::Scale(CMU_METRES_PER_UNIT) => {
+                "guessed from the height (CMU-derived scale)"
+            }
             (true, false) => "guessed (height outside every plausible human range; nearest chosen)",
         };
         format!(
@@ -111,7 +113,13 @@ pub fn detect(rest_height_file_units: f32) -> UnitDecision {
     if h.is_finite() && h > 0.0 {
         for (u, m) in candidates() {
             let (lo, hi) = (PLAUSIBLE_HEIGHT_M.0 / m, PLAUSIBLE_HEIGHT_M.1 / m);
-            let dist = if h < lo { (lo / h).ln() } else if h > hi { (h / hi).ln() } else { 0.0 };
+            let dist = if h < lo {
+                (lo / h).ln()
+            } else if h > hi {
+                (h / hi).ln()
+            } else {
+                0.0
+            };
             if dist < best.2 {
                 best = (u, m, dist);
             }
@@ -119,7 +127,13 @@ pub fn detect(rest_height_file_units: f32) -> UnitDecision {
     }
     // The CMU scale is a convention, not a declared unit: always a guess.
     let confident = best.2 == 0.0 && best.0 != BvhUnits::Scale(CMU_METRES_PER_UNIT);
-    UnitDecision { units: best.0, metres_per_unit: best.1, rest_height_file_units: h, confident, detected: true }
+    UnitDecision {
+        units: best.0,
+        metres_per_unit: best.1,
+        rest_height_file_units: h,
+        confident,
+        detected: true,
+    }
 }
 
 #[cfg(test)]
@@ -133,7 +147,10 @@ mod tests {
         assert_eq!(detect(175.0).units, BvhUnits::Centimetres);
         assert_eq!(detect(1.75 / 0.0254).units, BvhUnits::Inches);
         assert_eq!(detect(1750.0).units, BvhUnits::Millimetres);
-        assert_eq!(detect(1.75 / CMU_METRES_PER_UNIT).units, BvhUnits::Scale(CMU_METRES_PER_UNIT));
+        assert_eq!(
+            detect(1.75 / CMU_METRES_PER_UNIT).units,
+            BvhUnits::Scale(CMU_METRES_PER_UNIT)
+        );
         assert!(detect(70.0).confident);
         assert!(!detect(30.0).confident, "the CMU scale is always a guess");
     }

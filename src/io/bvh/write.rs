@@ -22,7 +22,11 @@ pub fn zxy_from_quat(q: Quat) -> (f64, f64, f64) {
     let e = |r: usize, c: usize| m.col(c)[r];
     // R = Rz Rx Ry: row 2 = (-cx sy, sx, cx cy); column 1 = (-sz cx, cz cx, sx).
     let x = e(2, 1).atan2(e(0, 1).hypot(e(1, 1)));
-    let z = if e(0, 1).hypot(e(1, 1)) > 1e-9 { (-e(0, 1)).atan2(e(1, 1)) } else { 0.0 };
+    let z = if e(0, 1).hypot(e(1, 1)) > 1e-9 {
+        (-e(0, 1)).atan2(e(1, 1))
+    } else {
+        0.0
+    };
     let rest = (DQuat::from_rotation_z(z) * DQuat::from_rotation_x(x)).inverse() * q;
     // `rest` is a rotation about Y: (0, sin(y/2), 0, cos(y/2)).
     let y = 2.0 * rest.y.atan2(rest.w);
@@ -54,7 +58,8 @@ pub fn write(take: &Take) -> String {
 pub fn write_with_units(take: &Take, units: BvhUnits) -> Result<String> {
     let m = match units {
         BvhUnits::Auto => 1.0,
-        u => metres_per_unit_f64(u).ok_or_else(|| Error::invalid("BVH options", format!("invalid unit {u:?}")))?,
+        u => metres_per_unit_f64(u)
+            .ok_or_else(|| Error::invalid("BVH options", format!("invalid unit {u:?}")))?,
     };
     Ok(write_scaled(take, 1.0 / m))
 }
@@ -64,7 +69,10 @@ fn num(out: &mut String, v: f64) {
     let start = out.len();
     let _ = write!(out, "{v:.6}");
     if out[start..].contains('.') {
-        let trimmed = out[start..].trim_end_matches('0').trim_end_matches('.').len();
+        let trimmed = out[start..]
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .len();
         out.truncate(start + trimmed);
     }
     if &out[start..] == "-0" {
@@ -88,10 +96,20 @@ fn write_scaled(take: &Take, units_per_metre: f64) -> String {
         }
     }
     let name = |i: usize| -> String {
-        let raw: String = s.names[i].chars().map(|c| if c.is_whitespace() { '_' } else { c }).collect();
-        if raw.is_empty() { format!("joint{i}") } else { raw }
+        let raw: String = s.names[i]
+            .chars()
+            .map(|c| if c.is_whitespace() { '_' } else { c })
+            .collect();
+        if raw.is_empty() {
+            format!("joint{i}")
+        } else {
+            raw
+        }
     };
-    let is_end = |i: usize| children[i].is_empty() && s.parents[i].is_some_and(|p| s.names[i] == format!("{}_end", s.names[p]));
+    let is_end = |i: usize| {
+        children[i].is_empty()
+            && s.parents[i].is_some_and(|p| s.names[i] == format!("{}_end", s.names[p]))
+    };
 
     let mut out = String::from("HIERARCHY\n");
     let mut order = Vec::with_capacity(n); // joints with channels, in column order
@@ -101,7 +119,8 @@ fn write_scaled(take: &Take, units_per_metre: f64) -> String {
     }
     let mut stack: Vec<Step> = roots.iter().rev().map(|&r| Step::Open(r, 0)).collect();
     // Indentation is capped so a hostile 10 000-deep chain stays linear in size.
-    let tabs = |out: &mut String, d: usize| out.extend(std::iter::repeat_n('\t', d.min(MAX_INDENT)));
+    let tabs =
+        |out: &mut String, d: usize| out.extend(std::iter::repeat_n('\t', d.min(MAX_INDENT)));
     while let Some(step) = stack.pop() {
         match step {
             Step::Close(d) => {
@@ -142,12 +161,21 @@ fn write_scaled(take: &Take, units_per_metre: f64) -> String {
             }
         }
     }
-    let _ = write!(out, "MOTION\nFrames: {}\nFrame Time: {}\n", take.frames.len(), take.frame_time_s);
+    let _ = write!(
+        out,
+        "MOTION\nFrames: {}\nFrame Time: {}\n",
+        take.frames.len(),
+        take.frame_time_s
+    );
     for f in &take.frames {
         let mut first = true;
         for &i in &order {
             if s.parents[i].is_none() {
-                let t = if i == 0 { f.root_translation } else { s.rest_local[i].translation };
+                let t = if i == 0 {
+                    f.root_translation
+                } else {
+                    s.rest_local[i].translation
+                };
                 for c in t.to_array() {
                     if !first {
                         out.push(' ');
@@ -178,11 +206,21 @@ mod tests {
     #[test]
     fn zxy_extraction_recomposes_including_gimbal_lock() {
         // Angles chosen to include x = ±90° exactly (gimbal lock) and near it.
-        let cases = [(0.3, -1.1, 2.0), (1.0, std::f64::consts::FRAC_PI_2, 0.5), (-2.0, -std::f64::consts::FRAC_PI_2 + 1e-4, 0.7), (0.0, 0.0, 0.0)];
+        let cases = [
+            (0.3, -1.1, 2.0),
+            (1.0, std::f64::consts::FRAC_PI_2, 0.5),
+            (-2.0, -std::f64::consts::FRAC_PI_2 + 1e-4, 0.7),
+            (0.0, 0.0, 0.0),
+        ];
         for (z, x, y) in cases {
-            let q = (DQuat::from_rotation_z(z) * DQuat::from_rotation_x(x) * DQuat::from_rotation_y(y)).as_quat();
+            let q =
+                (DQuat::from_rotation_z(z) * DQuat::from_rotation_x(x) * DQuat::from_rotation_y(y))
+                    .as_quat();
             let (z2, x2, y2) = zxy_from_quat(q);
-            let q2 = (DQuat::from_rotation_z(z2) * DQuat::from_rotation_x(x2) * DQuat::from_rotation_y(y2)).as_quat();
+            let q2 = (DQuat::from_rotation_z(z2)
+                * DQuat::from_rotation_x(x2)
+                * DQuat::from_rotation_y(y2))
+            .as_quat();
             assert!(q.dot(q2).abs() > 1.0 - 1e-6, "{:?}: {q} vs {q2}", (z, x, y));
         }
     }
@@ -197,11 +235,18 @@ mod tests {
         let skeleton = Skeleton::new(
             vec!["r".into(), "c".into()],
             vec![None, Some(0)],
-            vec![Transform::from_translation(Vec3::ZERO), Transform::from_translation(Vec3::new(0.0, 0.5, 0.0))],
+            vec![
+                Transform::from_translation(Vec3::ZERO),
+                Transform::from_translation(Vec3::new(0.0, 0.5, 0.0)),
+            ],
         )
         .unwrap();
-        let rot = Quat::from_rotation_z(30f32.to_radians()) * Quat::from_rotation_x(-45f32.to_radians());
-        let pose = Pose { local_rotations: vec![rot, Quat::from_rotation_y(90f32.to_radians())], root_translation: Vec3::new(0.0, 1.0, 0.25) };
+        let rot =
+            Quat::from_rotation_z(30f32.to_radians()) * Quat::from_rotation_x(-45f32.to_radians());
+        let pose = Pose {
+            local_rotations: vec![rot, Quat::from_rotation_y(90f32.to_radians())],
+            root_translation: Vec3::new(0.0, 1.0, 0.25),
+        };
         let take = Take {
             name: "t".into(),
             format: SourceFormat::Generated,
@@ -213,10 +258,21 @@ mod tests {
         };
         let text = write_with_units(&take, BvhUnits::Centimetres).unwrap();
         let last = text.lines().last().unwrap();
-        let v: Vec<f64> = last.split_whitespace().map(|s| s.parse().unwrap()).collect();
+        let v: Vec<f64> = last
+            .split_whitespace()
+            .map(|s| s.parse().unwrap())
+            .collect();
         let want = [0.0, 100.0, 25.0, 30.0, -45.0, 0.0, 0.0, 0.0, 90.0];
-        assert!(v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-3), "{last}");
-        assert!(text.contains("\t\tOFFSET 0 50 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t}\n}\nMOTION\n"), "{text}");
+        assert!(
+            v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-3),
+            "{last}"
+        );
+        assert!(
+            text.contains(
+                "\t\tOFFSET 0 50 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t}\n}\nMOTION\n"
+            ),
+            "{text}"
+        );
         assert!(text.contains("Frame Time: 0.5\n"));
         assert!(write_with_units(&take, BvhUnits::Scale(0.0)).is_err());
     }

@@ -51,7 +51,12 @@ pub struct Sampler {
 
 impl Sampler {
     /// Checks the invariants, naming `what` in errors.
-    pub fn new(times: Vec<f32>, values: Vec<Vec4>, interpolation: Interpolation, what: &str) -> Result<Self> {
+    pub fn new(
+        times: Vec<f32>,
+        values: Vec<Vec4>,
+        interpolation: Interpolation,
+        what: &str,
+    ) -> Result<Self> {
         if times.is_empty() {
             return Err(Error::invalid(what, "sampler has no keyframes"));
         }
@@ -59,20 +64,46 @@ impl Sampler {
             return Err(Error::invalid(what, format!("key time {k} is not finite")));
         }
         if let Some(k) = times.windows(2).position(|w| w[1] < w[0]) {
-            return Err(Error::invalid(what, format!("key times decrease at key {} ({} s after {} s)", k + 1, times[k + 1], times[k])));
+            return Err(Error::invalid(
+                what,
+                format!(
+                    "key times decrease at key {} ({} s after {} s)",
+                    k + 1,
+                    times[k + 1],
+                    times[k]
+                ),
+            ));
         }
-        let per = if interpolation == Interpolation::CubicSpline { 3 } else { 1 };
+        let per = if interpolation == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
         if values.len() != times.len() * per {
             return Err(Error::invalid(
                 what,
-                format!("{} output values for {} keys ({:?} needs {} per key)", values.len(), times.len(), interpolation, per),
+                format!(
+                    "{} output values for {} keys ({:?} needs {} per key)",
+                    values.len(),
+                    times.len(),
+                    interpolation,
+                    per
+                ),
             ));
         }
-        Ok(Self { times, values, interpolation })
+        Ok(Self {
+            times,
+            values,
+            interpolation,
+        })
     }
 
     fn value(&self, k: usize) -> Vec4 {
-        if self.interpolation == Interpolation::CubicSpline { self.values[3 * k + 1] } else { self.values[k] }
+        if self.interpolation == Interpolation::CubicSpline {
+            self.values[3 * k + 1]
+        } else {
+            self.values[k]
+        }
     }
 
     /// The key interval around `t`: `(k, s)` with `t` between key `k` and
@@ -102,7 +133,10 @@ impl Sampler {
         let b0 = self.values[3 * k + 2];
         let a1 = self.values[3 * (k + 1)];
         let v1 = self.values[3 * (k + 1) + 1];
-        v0 * (2.0 * s3 - 3.0 * s2 + 1.0) + b0 * (dt * (s3 - 2.0 * s2 + s)) + v1 * (-2.0 * s3 + 3.0 * s2) + a1 * (dt * (s3 - s2))
+        v0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+            + b0 * (dt * (s3 - 2.0 * s2 + s))
+            + v1 * (-2.0 * s3 + 3.0 * s2)
+            + a1 * (dt * (s3 - s2))
     }
 
     /// The value at `t` seconds, component-wise (LERP for LINEAR).
@@ -127,12 +161,18 @@ impl Sampler {
             Err(k) => q(self.value(k)),
             Ok((k, s)) => match self.interpolation {
                 Interpolation::Step => q(self.value(k)),
-                Interpolation::Linear => q(self.value(k)).normalize().slerp(q(self.value(k + 1)).normalize(), s),
+                Interpolation::Linear => q(self.value(k))
+                    .normalize()
+                    .slerp(q(self.value(k + 1)).normalize(), s),
                 Interpolation::CubicSpline => q(self.hermite(k, s)),
             },
         };
         let l = r.length();
-        if l.is_finite() && l > 1e-9 { r / l } else { Quat::IDENTITY }
+        if l.is_finite() && l > 1e-9 {
+            r / l
+        } else {
+            Quat::IDENTITY
+        }
     }
 }
 
@@ -153,7 +193,13 @@ pub(crate) fn uniform_spacing(samplers: &[&Sampler]) -> Option<f32> {
     dt.filter(|&d| (1.0 / 240.0 - 1e-6..=0.1 + 1e-6).contains(&d))
 }
 
-fn read_sampler(root: &json::Root, buffers: &[Vec<u8>], a: usize, si: usize, comps: usize) -> Result<Sampler> {
+fn read_sampler(
+    root: &json::Root,
+    buffers: &[Vec<u8>],
+    a: usize,
+    si: usize,
+    comps: usize,
+) -> Result<Sampler> {
     let what = format!("glTF animation {a} sampler {si}");
     let s = root.animations[a]
         .samplers
@@ -169,7 +215,11 @@ fn read_sampler(root: &json::Root, buffers: &[Vec<u8>], a: usize, si: usize, com
     let values = (0..output.count())
         .map(|i| {
             let v = output.get(i);
-            if comps == 3 { Vec4::new(v[0], v[1], v[2], 0.0) } else { Vec4::new(v[0], v[1], v[2], v[3]) }
+            if comps == 3 {
+                Vec4::new(v[0], v[1], v[2], 0.0)
+            } else {
+                Vec4::new(v[0], v[1], v[2], v[3])
+            }
         })
         .collect();
     Sampler::new(input.values, values, interpolation, &what)
@@ -187,7 +237,9 @@ pub(crate) struct AnimCtx<'a> {
 
 /// One take per animation of the document.
 pub(crate) fn read_takes(c: &AnimCtx) -> Result<Vec<Take>> {
-    (0..c.root.animations.len()).map(|a| read_take(c, a)).collect()
+    (0..c.root.animations.len())
+        .map(|a| read_take(c, a))
+        .collect()
 }
 
 enum Target {
@@ -198,7 +250,11 @@ enum Target {
 fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
     let anim = &c.root.animations[a];
     let skeleton = &c.info.skeleton;
-    let hips = c.hints.iter().find(|(b, _)| *b == HumanBone::Hips).map(|&(_, j)| j);
+    let hips = c
+        .hints
+        .iter()
+        .find(|(b, _)| *b == HumanBone::Hips)
+        .map(|&(_, j)| j);
     let trunk = trunk_joints(skeleton, hips);
     let mut warnings = Vec::new();
     let mut channels: Vec<(Target, Sampler)> = Vec::new();
@@ -208,7 +264,10 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         if node >= c.root.nodes.len() {
             return Err(Error::invalid(
                 format!("glTF animation {a} channel {ci}"),
-                format!("target node {node} is out of range ({} nodes)", c.root.nodes.len()),
+                format!(
+                    "target node {node} is out of range ({} nodes)",
+                    c.root.nodes.len()
+                ),
             ));
         }
         let Some(joint) = c.info.joint_of_node.get(node).copied().flatten() else {
@@ -217,11 +276,18 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
         };
         let path = match ch.target.path {
             Checked::Valid(p) => p,
-            Checked::Invalid => return Err(Error::parse(format!("glTF animation {a} channel {ci}"), "invalid target path")),
+            Checked::Invalid => {
+                return Err(Error::parse(
+                    format!("glTF animation {a} channel {ci}"),
+                    "invalid target path",
+                ))
+            }
         };
         let target = match path {
             Property::Rotation => Target::Rotation(joint),
-            Property::Translation if joint == 0 || trunk.contains(&joint) => Target::Translation(joint),
+            Property::Translation if joint == 0 || trunk.contains(&joint) => {
+                Target::Translation(joint)
+            }
             Property::Translation => {
                 other_t += 1;
                 continue;
@@ -235,17 +301,33 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
                 continue;
             }
         };
-        let comps = if matches!(target, Target::Rotation(_)) { 4 } else { 3 };
-        let sampler = read_sampler(c.root, c.buffers, a, ch.sampler.value(), comps)
-            .map_err(|e| Error::new(e.kind, format!("{} (channel {ci}): {}", node_ctx(c.root, node), e.context), e.message))?;
+        let comps = if matches!(target, Target::Rotation(_)) {
+            4
+        } else {
+            3
+        };
+        let sampler =
+            read_sampler(c.root, c.buffers, a, ch.sampler.value(), comps).map_err(|e| {
+                Error::new(
+                    e.kind,
+                    format!("{} (channel {ci}): {}", node_ctx(c.root, node), e.context),
+                    e.message,
+                )
+            })?;
         channels.push((target, sampler));
     }
     let ctx = format!("glTF animation {a}");
     for (n, what) in [
-        (off_joint, "channels target nodes that are not skeleton joints; skipped"),
+        (
+            off_joint,
+            "channels target nodes that are not skeleton joints; skipped",
+        ),
         (scales, "scale channels ignored (poses keep rest scales)"),
         (morphs, "morph-weight channels ignored"),
-        (other_t, "translation channels on non-trunk joints ignored (poses keep rest offsets)"),
+        (
+            other_t,
+            "translation channels on non-trunk joints ignored (poses keep rest offsets)",
+        ),
     ] {
         if n > 0 {
             warnings.push(Warning::new(&ctx, format!("{n} {what}")));
@@ -253,12 +335,21 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
     }
     let samplers: Vec<&Sampler> = channels.iter().map(|(_, s)| s).collect();
     let frame_time_s = uniform_spacing(&samplers).unwrap_or(1.0 / 30.0);
-    let end = samplers.iter().map(|s| *s.times.last().unwrap_or(&0.0)).fold(0.0f32, f32::max);
+    let end = samplers
+        .iter()
+        .map(|s| *s.times.last().unwrap_or(&0.0))
+        .fold(0.0f32, f32::max);
     let frames_f = (end / frame_time_s).round() + 1.0;
     let max_frames = MAX_ROTATIONS / skeleton.len().max(1);
     // Also rejects NaN (a NaN duration compares false).
     if frames_f.is_nan() || frames_f > max_frames as f32 {
-        return Err(Error::invalid(&ctx, format!("lasts {end} s: more than {max_frames} frames of {} joints", skeleton.len())));
+        return Err(Error::invalid(
+            &ctx,
+            format!(
+                "lasts {end} s: more than {max_frames} frames of {} joints",
+                skeleton.len()
+            ),
+        ));
     }
     let n_frames = frames_f as usize;
     let rest = Pose::rest(skeleton);
@@ -284,7 +375,8 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
             for (target, s) in &channels {
                 if let Target::Translation(j) = *target {
                     if let (Some(p), true) = (skeleton.parents[j], j != 0) {
-                        shift += scratch[p].matrix3 * (s.sample_vec3(t) - skeleton.rest_local[j].translation);
+                        shift += scratch[p].matrix3
+                            * (s.sample_vec3(t) - skeleton.rest_local[j].translation);
                     }
                 }
             }
@@ -313,7 +405,10 @@ fn read_take(c: &AnimCtx, a: usize) -> Result<Take> {
 /// with several children, plus the hips and its ancestors. The hips is the
 /// file's hint, else the fork's child holding at least half of the joints.
 /// Moving any of them moves the whole body rigidly.
-pub(crate) fn trunk_joints(skeleton: &crate::skeleton::Skeleton, hips: Option<usize>) -> Vec<usize> {
+pub(crate) fn trunk_joints(
+    skeleton: &crate::skeleton::Skeleton,
+    hips: Option<usize>,
+) -> Vec<usize> {
     let mut out = vec![0];
     let mut j = 0;
     loop {
@@ -336,7 +431,11 @@ pub(crate) fn trunk_joints(skeleton: &crate::skeleton::Skeleton, hips: Option<us
                 size[p] += size[i];
             }
         }
-        hips = skeleton.children(j).into_iter().max_by_key(|&c| size[c]).filter(|&c| 2 * size[c] >= n);
+        hips = skeleton
+            .children(j)
+            .into_iter()
+            .max_by_key(|&c| size[c])
+            .filter(|&c| 2 * size[c] >= n);
     }
     let mut h = hips;
     while let Some(k) = h {
@@ -360,11 +459,23 @@ mod tests {
     #[test]
     fn linear_and_step_scalars() {
         // Keys 0 → 10 over [1, 3] s: LINEAR at 2 s is the midpoint 5; STEP holds 0.
-        let lin = Sampler::new(vec![1.0, 3.0], vec![v(0.0), v(10.0)], Interpolation::Linear, "t").unwrap();
+        let lin = Sampler::new(
+            vec![1.0, 3.0],
+            vec![v(0.0), v(10.0)],
+            Interpolation::Linear,
+            "t",
+        )
+        .unwrap();
         assert_eq!(lin.sample_vec3(2.0).x, 5.0);
         assert_eq!(lin.sample_vec3(0.0).x, 0.0, "clamped before the first key");
         assert_eq!(lin.sample_vec3(9.0).x, 10.0, "clamped after the last key");
-        let step = Sampler::new(vec![1.0, 3.0], vec![v(0.0), v(10.0)], Interpolation::Step, "t").unwrap();
+        let step = Sampler::new(
+            vec![1.0, 3.0],
+            vec![v(0.0), v(10.0)],
+            Interpolation::Step,
+            "t",
+        )
+        .unwrap();
         assert_eq!(step.sample_vec3(2.9).x, 0.0);
         assert_eq!(step.sample_vec3(3.0).x, 10.0);
     }
@@ -389,8 +500,16 @@ mod tests {
     fn rotations_slerp_and_stay_unit() {
         // Identity → 90° about Y: halfway is 45° about Y.
         let q1 = Quat::from_rotation_y(FRAC_PI_2);
-        let s = Sampler::new(vec![0.0, 1.0], vec![Vec4::from(Quat::IDENTITY), Vec4::from(q1)], Interpolation::Linear, "t").unwrap();
-        assert!(s.sample_quat(0.5).abs_diff_eq(Quat::from_rotation_y(FRAC_PI_2 / 2.0), 1e-6));
+        let s = Sampler::new(
+            vec![0.0, 1.0],
+            vec![Vec4::from(Quat::IDENTITY), Vec4::from(q1)],
+            Interpolation::Linear,
+            "t",
+        )
+        .unwrap();
+        assert!(s
+            .sample_quat(0.5)
+            .abs_diff_eq(Quat::from_rotation_y(FRAC_PI_2 / 2.0), 1e-6));
         // CUBICSPLINE with zero tangents between the same keys: normalised,
         // and by symmetry also the 45° rotation at the midpoint.
         let z = Vec4::ZERO;
@@ -405,14 +524,22 @@ mod tests {
     fn bad_times_are_errors() {
         let one = vec![v(0.0), v(0.0)];
         assert!(Sampler::new(vec![1.0, 0.0], one.clone(), Interpolation::Linear, "t").is_err());
-        assert!(Sampler::new(vec![0.0, f32::NAN], one.clone(), Interpolation::Linear, "t").is_err());
+        assert!(
+            Sampler::new(vec![0.0, f32::NAN], one.clone(), Interpolation::Linear, "t").is_err()
+        );
         assert!(Sampler::new(vec![0.0, 1.0], one, Interpolation::CubicSpline, "t").is_err());
         assert!(Sampler::new(vec![], vec![], Interpolation::Step, "t").is_err());
     }
 
     #[test]
     fn uniform_spacing_detects_common_grid() {
-        let a = Sampler::new(vec![0.0, 0.1, 0.2], vec![v(0.0); 3], Interpolation::Linear, "a").unwrap();
+        let a = Sampler::new(
+            vec![0.0, 0.1, 0.2],
+            vec![v(0.0); 3],
+            Interpolation::Linear,
+            "a",
+        )
+        .unwrap();
         let b = Sampler::new(vec![0.0, 0.1], vec![v(0.0); 2], Interpolation::Linear, "b").unwrap();
         assert!((uniform_spacing(&[&a, &b]).unwrap() - 0.1).abs() < 1e-6);
         let c = Sampler::new(vec![0.0, 0.05], vec![v(0.0); 2], Interpolation::Linear, "c").unwrap();

@@ -28,11 +28,21 @@ pub(crate) fn triangulate(mode: Mode, idx: &[u32]) -> Option<Vec<u32>> {
         Mode::Triangles => Some(idx[..n - n % 3].to_vec()),
         Mode::TriangleStrip => Some(
             (0..n.saturating_sub(2))
-                .flat_map(|i| if i % 2 == 0 { [idx[i], idx[i + 1], idx[i + 2]] } else { [idx[i + 1], idx[i], idx[i + 2]] })
+                .flat_map(|i| {
+                    if i % 2 == 0 {
+                        [idx[i], idx[i + 1], idx[i + 2]]
+                    } else {
+                        [idx[i + 1], idx[i], idx[i + 2]]
+                    }
+                })
                 .collect(),
         ),
         // glTF: fan triangle i is (p_{i+1}, p_{i+2}, p_0).
-        Mode::TriangleFan => Some((0..n.saturating_sub(2)).flat_map(|i| [idx[i + 1], idx[i + 2], idx[0]]).collect()),
+        Mode::TriangleFan => Some(
+            (0..n.saturating_sub(2))
+                .flat_map(|i| [idx[i + 1], idx[i + 2], idx[0]])
+                .collect(),
+        ),
         Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => None,
     }
 }
@@ -50,7 +60,11 @@ pub(crate) fn compute_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> 
     // Huge coordinates can overflow a face normal to infinity: fall back to
     // the normal of the scaled-down sum, then to +Y.
     n.iter()
-        .map(|v| v.try_normalize().or_else(|| (*v * 1e-30).try_normalize()).unwrap_or(Vec3::Y))
+        .map(|v| {
+            v.try_normalize()
+                .or_else(|| (*v * 1e-30).try_normalize())
+                .unwrap_or(Vec3::Y)
+        })
         .collect()
 }
 
@@ -91,8 +105,14 @@ pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Ve
     let mut nan_total = 0usize;
     let mut nan_meshes = 0usize;
     for &node in &c.h.order {
-        let Some(mesh_index) = c.root.nodes[node].mesh.map(|m| m.value()) else { continue };
-        let mesh = c.root.meshes.get(mesh_index).ok_or_else(|| Error::invalid(node_ctx(c.root, node), "mesh index out of range"))?;
+        let Some(mesh_index) = c.root.nodes[node].mesh.map(|m| m.value()) else {
+            continue;
+        };
+        let mesh = c
+            .root
+            .meshes
+            .get(mesh_index)
+            .ok_or_else(|| Error::invalid(node_ctx(c.root, node), "mesh index out of range"))?;
         let skin = c.root.nodes[node].skin.map(|s| s.value());
         let base_name = mesh
             .name
@@ -100,13 +120,25 @@ pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Ve
             .filter(|s| !s.is_empty())
             .or_else(|| c.root.nodes[node].name.clone())
             .unwrap_or_else(|| format!("mesh{mesh_index}"));
-        if mesh.primitives.iter().any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty())) {
-            warnings.push(Warning::new(format!("glTF mesh {mesh_index} '{base_name}'"), "morph targets ignored"));
+        if mesh
+            .primitives
+            .iter()
+            .any(|p| p.targets.as_ref().is_some_and(|t| !t.is_empty()))
+        {
+            warnings.push(Warning::new(
+                format!("glTF mesh {mesh_index} '{base_name}'"),
+                "morph targets ignored",
+            ));
         }
         for (pi, prim) in mesh.primitives.iter().enumerate() {
             let ctx = format!("glTF mesh {mesh_index} '{base_name}' primitive {pi}");
-            let name = if mesh.primitives.len() > 1 { format!("{base_name}.{pi}") } else { base_name.clone() };
-            if let Some((m, repaired)) = read_primitive(c, node, skin, prim, &ctx, name, warnings)? {
+            let name = if mesh.primitives.len() > 1 {
+                format!("{base_name}.{pi}")
+            } else {
+                base_name.clone()
+            };
+            if let Some((m, repaired)) = read_primitive(c, node, skin, prim, &ctx, name, warnings)?
+            {
                 if repaired > 0 {
                     nan_total += repaired;
                     nan_meshes += 1;
@@ -120,13 +152,19 @@ pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Ve
         }
     }
     if nan_meshes > 1 {
-        warnings.push(Warning::new("glTF meshes", format!("{nan_total} vertices in all had invalid skin weights repaired")));
+        warnings.push(Warning::new(
+            "glTF meshes",
+            format!("{nan_total} vertices in all had invalid skin weights repaired"),
+        ));
     }
     Ok(out)
 }
 
 fn attribute(prim: &json::mesh::Primitive, want: Semantic) -> Option<usize> {
-    prim.attributes.iter().find(|(k, _)| matches!(k, Checked::Valid(s) if *s == want)).map(|(_, v)| v.value())
+    prim.attributes
+        .iter()
+        .find(|(k, _)| matches!(k, Checked::Valid(s) if *s == want))
+        .map(|(_, v)| v.value())
 }
 
 /// One primitive, or `None` when skipped. Also returns the number of
@@ -144,11 +182,18 @@ fn read_primitive(
         Checked::Valid(m) => m,
         Checked::Invalid => return Err(Error::parse(ctx, "invalid primitive mode")),
     };
-    if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
-        warnings.push(Warning::new(ctx, format!("{mode:?} primitive skipped (only triangles are used)")));
+    if matches!(
+        mode,
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+    ) {
+        warnings.push(Warning::new(
+            ctx,
+            format!("{mode:?} primitive skipped (only triangles are used)"),
+        ));
         return Ok(None);
     }
-    let pos_acc = attribute(prim, Semantic::Positions).ok_or_else(|| Error::invalid(ctx, "has no POSITION attribute"))?;
+    let pos_acc = attribute(prim, Semantic::Positions)
+        .ok_or_else(|| Error::invalid(ctx, "has no POSITION attribute"))?;
     let pos = read_f32(c.root, c.buffers, pos_acc, &[3]).map_err(within(ctx))?;
     let nv = pos.count();
     let mut positions: Vec<Vec3> = (0..nv).map(|i| Vec3::from_slice(pos.get(i))).collect();
@@ -156,7 +201,10 @@ fn read_primitive(
         Some(a) => {
             let d = read_u32(c.root, c.buffers, a.value(), &[1]).map_err(within(ctx))?;
             if let Some(&bad) = d.values.iter().find(|&&i| i as usize >= nv) {
-                return Err(Error::invalid(format!("{ctx} indices (accessor {})", a.value()), format!("index {bad} is out of range ({nv} vertices)")));
+                return Err(Error::invalid(
+                    format!("{ctx} indices (accessor {})", a.value()),
+                    format!("index {bad} is out of range ({nv} vertices)"),
+                ));
             }
             d.values
         }
@@ -164,15 +212,28 @@ fn read_primitive(
     };
     let indices = triangulate(mode, &raw_idx).unwrap_or_default();
     if mode == Mode::Triangles && raw_idx.len() % 3 != 0 {
-        warnings.push(Warning::new(ctx, format!("{} indices is not a multiple of 3; the last incomplete triangle dropped", raw_idx.len())));
+        warnings.push(Warning::new(
+            ctx,
+            format!(
+                "{} indices is not a multiple of 3; the last incomplete triangle dropped",
+                raw_idx.len()
+            ),
+        ));
     }
     let mut normals = match attribute(prim, Semantic::Normals) {
         Some(a) => {
             let d = read_f32(c.root, c.buffers, a, &[3]).map_err(within(ctx))?;
             if d.count() == nv {
-                Some((0..nv).map(|i| Vec3::from_slice(d.get(i))).collect::<Vec<_>>())
+                Some(
+                    (0..nv)
+                        .map(|i| Vec3::from_slice(d.get(i)))
+                        .collect::<Vec<_>>(),
+                )
             } else {
-                warnings.push(Warning::new(ctx, "NORMAL count differs from POSITION count; normals recomputed"));
+                warnings.push(Warning::new(
+                    ctx,
+                    "NORMAL count differs from POSITION count; normals recomputed",
+                ));
                 None
             }
         }
@@ -184,7 +245,10 @@ fn read_primitive(
             if d.count() == nv {
                 (0..nv).map(|i| Vec2::from_slice(d.get(i))).collect()
             } else {
-                warnings.push(Warning::new(ctx, "TEXCOORD_0 count differs from POSITION count; UVs dropped"));
+                warnings.push(Warning::new(
+                    ctx,
+                    "TEXCOORD_0 count differs from POSITION count; UVs dropped",
+                ));
                 Vec::new()
             }
         }
@@ -194,7 +258,12 @@ fn read_primitive(
     let mut repaired = 0usize;
     let binding = match skin {
         Some(s) => {
-            if let Some(m) = c.info.model_from_bind.get(s).filter(|m| **m != Affine3A::IDENTITY) {
+            if let Some(m) = c
+                .info
+                .model_from_bind
+                .get(s)
+                .filter(|m| **m != Affine3A::IDENTITY)
+            {
                 transform_geometry(m, &mut positions, normals.as_mut());
             }
             let (b, r) = read_skinning(c, node, s, prim, nv, ctx, warnings)?;
@@ -207,7 +276,10 @@ fn read_primitive(
             let (model_from_mesh, binding) = match joint_at_or_above(c.h, c.info, node) {
                 Some(j) => {
                     let jn = c.info.node_of_joint[j];
-                    (c.info.bind_world[j] * c.h.world[jn].inverse() * c.h.world[node], MeshBinding::Rigid { joint: j })
+                    (
+                        c.info.bind_world[j] * c.h.world[jn].inverse() * c.h.world[node],
+                        MeshBinding::Rigid { joint: j },
+                    )
                 }
                 None => (c.h.world[node], MeshBinding::Static),
             };
@@ -225,15 +297,36 @@ fn read_primitive(
             if bad == 0 {
                 unit.into_iter().flatten().collect()
             } else {
-                warnings.push(Warning::new(ctx, format!("{bad} zero or non-finite normals replaced by computed ones")));
+                warnings.push(Warning::new(
+                    ctx,
+                    format!("{bad} zero or non-finite normals replaced by computed ones"),
+                ));
                 let computed = compute_normals(&positions, &indices);
-                unit.iter().zip(computed).map(|(u, c)| u.unwrap_or(c)).collect()
+                unit.iter()
+                    .zip(computed)
+                    .map(|(u, c)| u.unwrap_or(c))
+                    .collect()
             }
         }
         None => compute_normals(&positions, &indices),
     };
-    let material = prim.material.map(|m| m.value()).filter(|&m| m < c.root.materials.len());
-    Ok(Some((Mesh { name, positions, normals, uvs, indices, binding, material, regions }, repaired)))
+    let material = prim
+        .material
+        .map(|m| m.value())
+        .filter(|&m| m < c.root.materials.len());
+    Ok(Some((
+        Mesh {
+            name,
+            positions,
+            normals,
+            uvs,
+            indices,
+            binding,
+            material,
+            regions,
+        },
+        repaired,
+    )))
 }
 
 /// The `_REGION` custom attribute (one unsigned integer per vertex, as the
@@ -241,17 +334,37 @@ fn read_primitive(
 /// primitive has none. Other custom attributes are ignored. A `_REGION`
 /// whose count differs from the vertex count, or whose values exceed
 /// `u16`, is dropped with a warning; a float accessor is an error.
-fn read_regions(c: &MeshCtx, prim: &json::mesh::Primitive, nv: usize, ctx: &str, warnings: &mut Vec<Warning>) -> Result<Vec<u16>> {
-    let Some(a) = prim.attributes.iter().find(|(k, _)| matches!(k, Checked::Valid(Semantic::Extras(n)) if n == "REGION")).map(|(_, v)| v.value()) else {
+fn read_regions(
+    c: &MeshCtx,
+    prim: &json::mesh::Primitive,
+    nv: usize,
+    ctx: &str,
+    warnings: &mut Vec<Warning>,
+) -> Result<Vec<u16>> {
+    let Some(a) = prim
+        .attributes
+        .iter()
+        .find(|(k, _)| matches!(k, Checked::Valid(Semantic::Extras(n)) if n == "REGION"))
+        .map(|(_, v)| v.value())
+    else {
         return Ok(Vec::new());
     };
     let d = read_u32(c.root, c.buffers, a, &[1]).map_err(within(ctx))?;
     if d.count() != nv {
-        warnings.push(Warning::new(ctx, format!("_REGION has {} values for {nv} vertices; regions dropped", d.count())));
+        warnings.push(Warning::new(
+            ctx,
+            format!(
+                "_REGION has {} values for {nv} vertices; regions dropped",
+                d.count()
+            ),
+        ));
         return Ok(Vec::new());
     }
     if let Some(bad) = d.values.iter().find(|&&v| v > u16::MAX as u32) {
-        warnings.push(Warning::new(ctx, format!("_REGION value {bad} does not fit 16 bits; regions dropped")));
+        warnings.push(Warning::new(
+            ctx,
+            format!("_REGION value {bad} does not fit 16 bits; regions dropped"),
+        ));
         return Ok(Vec::new());
     }
     Ok(d.values.iter().map(|&v| v as u16).collect())
@@ -279,29 +392,60 @@ fn read_skinning(
     ctx: &str,
     warnings: &mut Vec<Warning>,
 ) -> Result<(MeshBinding, usize)> {
-    let skin = c.root.skins.get(s).ok_or_else(|| Error::invalid(node_ctx(c.root, node), format!("skin {s} out of range")))?;
+    let skin =
+        c.root.skins.get(s).ok_or_else(|| {
+            Error::invalid(node_ctx(c.root, node), format!("skin {s} out of range"))
+        })?;
     let skin_joint: Vec<u16> = skin
         .joints
         .iter()
         .map(|j| {
-            let jj = c.info.joint_of_node.get(j.value()).copied().flatten().unwrap_or(0);
+            let jj = c
+                .info
+                .joint_of_node
+                .get(j.value())
+                .copied()
+                .flatten()
+                .unwrap_or(0);
             u16::try_from(jj).map_err(|_| Error::unsupported(ctx, "more than 65536 joints"))
         })
         .collect::<Result<_>>()?;
     let fallback = joint_at_or_above(c.h, c.info, node)
         .or_else(|| skin_joint.first().map(|&j| j as usize))
         .unwrap_or(0) as u16;
-    let (Some(ja), Some(wa)) = (attribute(prim, Semantic::Joints(0)), attribute(prim, Semantic::Weights(0))) else {
-        warnings.push(Warning::new(ctx, "skinned mesh without JOINTS_0/WEIGHTS_0; bound wholly to one joint"));
-        return Ok((MeshBinding::Skinned { joints: vec![[fallback, 0, 0, 0]; nv], weights: vec![[1.0, 0.0, 0.0, 0.0]; nv] }, 0));
+    let (Some(ja), Some(wa)) = (
+        attribute(prim, Semantic::Joints(0)),
+        attribute(prim, Semantic::Weights(0)),
+    ) else {
+        warnings.push(Warning::new(
+            ctx,
+            "skinned mesh without JOINTS_0/WEIGHTS_0; bound wholly to one joint",
+        ));
+        return Ok((
+            MeshBinding::Skinned {
+                joints: vec![[fallback, 0, 0, 0]; nv],
+                weights: vec![[1.0, 0.0, 0.0, 0.0]; nv],
+            },
+            0,
+        ));
     };
     let jd = read_u32(c.root, c.buffers, ja, &[4]).map_err(within(ctx))?;
     let wd = read_f32_lossy(c.root, c.buffers, wa, &[4]).map_err(within(ctx))?;
     if jd.count() != nv || wd.count() != nv {
-        return Err(Error::invalid(ctx, format!("JOINTS_0 has {} and WEIGHTS_0 {} entries for {nv} vertices", jd.count(), wd.count())));
+        return Err(Error::invalid(
+            ctx,
+            format!(
+                "JOINTS_0 has {} and WEIGHTS_0 {} entries for {nv} vertices",
+                jd.count(),
+                wd.count()
+            ),
+        ));
     }
     if attribute(prim, Semantic::Joints(1)).is_some() {
-        warnings.push(Warning::new(ctx, "JOINTS_1/WEIGHTS_1 ignored (only four influences are used); weights renormalised"));
+        warnings.push(Warning::new(
+            ctx,
+            "JOINTS_1/WEIGHTS_1 ignored (only four influences are used); weights renormalised",
+        ));
     }
     let mut joints = Vec::with_capacity(nv);
     let mut weights = Vec::with_capacity(nv);
@@ -318,7 +462,10 @@ fn read_skinning(
                 None => {
                     return Err(Error::invalid(
                         format!("{ctx} JOINTS_0 (accessor {ja})"),
-                        format!("vertex {v} uses skin joint {sj} but skin {s} has {} joints", skin_joint.len()),
+                        format!(
+                            "vertex {v} uses skin joint {sj} but skin {s} has {} joints",
+                            skin_joint.len()
+                        ),
                     ))
                 }
             }
@@ -340,7 +487,11 @@ fn read_skinning(
 /// double-sidedness; VRM 0.x MToon `_Color` / `_MainTex` fill in what the
 /// glTF material lacks (`_Color` is taken as sRGB-encoded, as Unity stores it,
 /// and converted to linear).
-pub(crate) fn read_materials(root: &json::Root, raw: &Value, warnings: &mut Vec<Warning>) -> Vec<Material> {
+pub(crate) fn read_materials(
+    root: &json::Root,
+    raw: &Value,
+    warnings: &mut Vec<Warning>,
+) -> Vec<Material> {
     let image_of_texture = |t: usize| -> Option<usize> {
         let src = root.textures.get(t)?.source.value();
         (src < root.images.len()).then_some(src)
@@ -353,7 +504,10 @@ pub(crate) fn read_materials(root: &json::Root, raw: &Value, warnings: &mut Vec<
             let name = m.name.clone().unwrap_or_default();
             let pbr = &m.pbr_metallic_roughness;
             let mut base_color = pbr.base_color_factor.0;
-            let mut base_color_image = pbr.base_color_texture.as_ref().and_then(|t| image_of_texture(t.index.value()));
+            let mut base_color_image = pbr
+                .base_color_texture
+                .as_ref()
+                .and_then(|t| image_of_texture(t.index.value()));
             let has_factor = raw_mats
                 .and_then(|a| a.get(i))
                 .and_then(|m| m.get("pbrMetallicRoughness"))
@@ -364,22 +518,36 @@ pub(crate) fn read_materials(root: &json::Root, raw: &Value, warnings: &mut Vec<
                 }
                 if !has_factor {
                     if let Some(c) = v0.color {
-                        base_color = [vrm::srgb_to_linear(c[0]), vrm::srgb_to_linear(c[1]), vrm::srgb_to_linear(c[2]), c[3]];
+                        base_color = [
+                            vrm::srgb_to_linear(c[0]),
+                            vrm::srgb_to_linear(c[1]),
+                            vrm::srgb_to_linear(c[2]),
+                            c[3],
+                        ];
                     }
                 }
             }
             if !base_color.iter().all(|x| x.is_finite()) {
-                warnings.push(Warning::new(format!("glTF material {i}"), "non-finite base colour replaced by white"));
+                warnings.push(Warning::new(
+                    format!("glTF material {i}"),
+                    "non-finite base colour replaced by white",
+                ));
                 base_color = [1.0; 4];
             }
             let alpha_mode = match m.alpha_mode {
-                Checked::Valid(json::material::AlphaMode::Mask) => {
-                    AlphaMode::Mask { cutoff: m.alpha_cutoff.map_or(0.5, |c| c.0) }
-                }
+                Checked::Valid(json::material::AlphaMode::Mask) => AlphaMode::Mask {
+                    cutoff: m.alpha_cutoff.map_or(0.5, |c| c.0),
+                },
                 Checked::Valid(json::material::AlphaMode::Blend) => AlphaMode::Blend,
                 _ => AlphaMode::Opaque,
             };
-            Material { name, base_color, base_color_image, alpha_mode, double_sided: m.double_sided }
+            Material {
+                name,
+                base_color,
+                base_color_image,
+                alpha_mode,
+                double_sided: m.double_sided,
+            }
         })
         .collect()
 }
@@ -391,11 +559,20 @@ mod tests {
     #[test]
     fn strips_and_fans_triangulate_per_spec() {
         // Strip 0 1 2 3: triangles (0,1,2) and, winding flipped, (2,1,3).
-        assert_eq!(triangulate(Mode::TriangleStrip, &[0, 1, 2, 3]).unwrap(), vec![0, 1, 2, 2, 1, 3]);
+        assert_eq!(
+            triangulate(Mode::TriangleStrip, &[0, 1, 2, 3]).unwrap(),
+            vec![0, 1, 2, 2, 1, 3]
+        );
         // Fan 0 1 2 3: (1,2,0) and (2,3,0).
-        assert_eq!(triangulate(Mode::TriangleFan, &[0, 1, 2, 3]).unwrap(), vec![1, 2, 0, 2, 3, 0]);
+        assert_eq!(
+            triangulate(Mode::TriangleFan, &[0, 1, 2, 3]).unwrap(),
+            vec![1, 2, 0, 2, 3, 0]
+        );
         assert!(triangulate(Mode::Lines, &[0, 1]).is_none());
-        assert_eq!(triangulate(Mode::TriangleStrip, &[0, 1]).unwrap(), Vec::<u32>::new());
+        assert_eq!(
+            triangulate(Mode::TriangleStrip, &[0, 1]).unwrap(),
+            Vec::<u32>::new()
+        );
     }
 
     #[test]

@@ -72,7 +72,11 @@ pub fn detect_format(bytes: &[u8]) -> Option<SourceFormat> {
     if !raw.is_object() {
         return None;
     }
-    Some(vrm::vrm_format(&raw).unwrap_or(if c.is_glb { SourceFormat::Glb } else { SourceFormat::Gltf }))
+    Some(vrm::vrm_format(&raw).unwrap_or(if c.is_glb {
+        SourceFormat::Glb
+    } else {
+        SourceFormat::Gltf
+    }))
 }
 
 /// A parsed, validated document with its resolved buffers.
@@ -85,11 +89,16 @@ struct Doc {
 
 fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> Result<Doc> {
     let c = read::split_container(bytes)?;
-    let raw: Value = serde_json::from_slice(c.json).map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
+    let raw: Value =
+        serde_json::from_slice(c.json).map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
     if !raw.is_object() {
-        return Err(Error::parse("glTF JSON", "the document is not a JSON object"));
+        return Err(Error::parse(
+            "glTF JSON",
+            "the document is not a JSON object",
+        ));
     }
-    let mut root: json::Root = serde_json::from_value(raw.clone()).map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
+    let mut root: json::Root = serde_json::from_value(raw.clone())
+        .map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
     for (i, ext) in root.extensions_required.iter().enumerate() {
         if !TOLERATED_REQUIRED.contains(&ext.as_str()) {
             return Err(Error::unsupported(
@@ -105,7 +114,10 @@ fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> 
         .filter(|e| !TOLERATED_REQUIRED.contains(e))
         .collect();
     if !used_unknown.is_empty() {
-        warnings.push(Warning::new("glTF extensionsUsed", format!("extensions ignored: {}", used_unknown.join(", "))));
+        warnings.push(Warning::new(
+            "glTF extensionsUsed",
+            format!("extensions ignored: {}", used_unknown.join(", ")),
+        ));
     }
     // The extensions were checked above; the crate itself knows none of them.
     root.extensions_required.clear();
@@ -117,7 +129,11 @@ fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> 
                 if acc.value() >= root.accessors.len() {
                     return Err(Error::invalid(
                         format!("glTF mesh {m} primitive {p} attribute {sem:?}"),
-                        format!("accessor {} is out of range ({} accessors)", acc.value(), root.accessors.len()),
+                        format!(
+                            "accessor {} is out of range ({} accessors)",
+                            acc.value(),
+                            root.accessors.len()
+                        ),
                     ));
                 }
             }
@@ -126,14 +142,33 @@ fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> 
     let doc = ::gltf::Document::from_json(root).map_err(|e| match e {
         ::gltf::Error::Validation(errs) => {
             let (path, err) = &errs[0];
-            Error::invalid(format!("glTF {}", path), format!("{err}{}", if errs.len() > 1 { format!(" (and {} more problems)", errs.len() - 1) } else { String::new() }))
+            Error::invalid(
+                format!("glTF {}", path),
+                format!(
+                    "{err}{}",
+                    if errs.len() > 1 {
+                        format!(" (and {} more problems)", errs.len() - 1)
+                    } else {
+                        String::new()
+                    }
+                ),
+            )
         }
         other => Error::parse("glTF JSON", other.to_string()),
     })?;
     let root = doc.into_json();
     let buffers = read::resolve_buffers(&root, c.bin, base_dir)?;
-    let format = vrm::vrm_format(&raw).unwrap_or(if c.is_glb { SourceFormat::Glb } else { SourceFormat::Gltf });
-    Ok(Doc { raw, root, buffers, format })
+    let format = vrm::vrm_format(&raw).unwrap_or(if c.is_glb {
+        SourceFormat::Glb
+    } else {
+        SourceFormat::Gltf
+    });
+    Ok(Doc {
+        raw,
+        root,
+        buffers,
+        format,
+    })
 }
 
 /// Reads an avatar from glTF / GLB / VRM / VRMA bytes.
@@ -162,7 +197,12 @@ pub fn read_avatar(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<
         .iter()
         .filter_map(|&(b, node)| info.joint_of_node[node].map(|j| (b, j)))
         .collect();
-    let mctx = mesh::MeshCtx { root: &d.root, buffers: &d.buffers, h: &hier, info: &info };
+    let mctx = mesh::MeshCtx {
+        root: &d.root,
+        buffers: &d.buffers,
+        h: &hier,
+        info: &info,
+    };
     let meshes = mesh::read_meshes(&mctx, &mut warnings)?;
     let materials = mesh::read_materials(&d.root, &d.raw, &mut warnings);
     let images = read::read_images(&d.root, &d.buffers, base_dir, &mut warnings);
@@ -200,7 +240,10 @@ pub fn read_avatar(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<
 pub fn read_take(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Vec<Take>> {
     let avatar = read_avatar(bytes, base_dir, name)?;
     if avatar.animations.is_empty() {
-        return Err(Error::invalid(format!("glTF file '{name}'"), "has no animations"));
+        return Err(Error::invalid(
+            format!("glTF file '{name}'"),
+            "has no animations",
+        ));
     }
     let mut takes = avatar.animations;
     for t in &mut takes {
@@ -238,7 +281,10 @@ mod tests {
         for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, h, h] {
             b.extend(v.to_le_bytes()); // 60..92 key rotations
         }
-        let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&b));
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&b)
+        );
         serde_json::json!({
             "asset": {"version": "2.0"},
             "scene": 0, "scenes": [{"nodes": [0]}],
@@ -277,7 +323,14 @@ mod tests {
         let m = &a.meshes[0];
         assert_eq!(m.binding, MeshBinding::Rigid { joint: 0 });
         // Node transform (+1 in y) applied; vertex 2 replaced by the sparse value (0, 0, 5).
-        assert_eq!(m.positions, vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 5.0)]);
+        assert_eq!(
+            m.positions,
+            vec![
+                Vec3::new(0.0, 1.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 5.0)
+            ]
+        );
         assert_eq!(m.indices, vec![0, 1, 2], "indices generated");
         // (1,0,0) × (0,0,5) = (0,−5,0): the computed normal is −Y.
         assert!(m.normals.iter().all(|n| n.abs_diff_eq(-Vec3::Y, 1e-6)));
@@ -286,7 +339,8 @@ mod tests {
         // Keys 1 s apart → 30 Hz, 31 frames; STEP holds key 0 until 1 s.
         assert_eq!(t.frames.len(), 31);
         assert_eq!(t.frames[29].local_rotations[1], Quat::IDENTITY);
-        assert!(t.frames[30].local_rotations[1].abs_diff_eq(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2), 1e-6));
+        assert!(t.frames[30].local_rotations[1]
+            .abs_diff_eq(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2), 1e-6));
     }
 
     #[test]
@@ -296,17 +350,31 @@ mod tests {
         // Frame 0: the displacement −X, rotated by Ry(90°) to +Z, moves the root
         // from (0,1,0) to (0,1,1), so the child lands at root_rest · (0,0,0) = (0,1,0).
         let mut j = tiny_gltf();
-        j["nodes"][0]["rotation"] = serde_json::json!([0.0, std::f32::consts::FRAC_1_SQRT_2, 0.0, std::f32::consts::FRAC_1_SQRT_2]);
+        j["nodes"][0]["rotation"] = serde_json::json!([
+            0.0,
+            std::f32::consts::FRAC_1_SQRT_2,
+            0.0,
+            std::f32::consts::FRAC_1_SQRT_2
+        ]);
         j["accessors"][2]["type"] = serde_json::json!("VEC3");
         j["animations"][0]["channels"][0]["target"]["path"] = serde_json::json!("translation");
         let a = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap();
         let t = &a.animations[0];
         assert!(t.warnings.is_empty(), "{:?}", t.warnings);
-        assert!(t.frames[0].root_translation.abs_diff_eq(Vec3::new(0.0, 1.0, 1.0), 1e-6), "{:?}", t.frames[0].root_translation);
+        assert!(
+            t.frames[0]
+                .root_translation
+                .abs_diff_eq(Vec3::new(0.0, 1.0, 1.0), 1e-6),
+            "{:?}",
+            t.frames[0].root_translation
+        );
         let mut w = vec![glam::Affine3A::IDENTITY; 2];
         a.skeleton.world_transforms(&t.frames[0], &mut w);
         assert!(Vec3::from(w[1].translation).abs_diff_eq(Vec3::new(0.0, 1.0, 0.0), 1e-6));
-        assert!(t.frames[30].root_translation.abs_diff_eq(Vec3::Y, 1e-6), "back at rest from 1 s");
+        assert!(
+            t.frames[30].root_translation.abs_diff_eq(Vec3::Y, 1e-6),
+            "back at rest from 1 s"
+        );
     }
 
     #[test]
@@ -314,7 +382,10 @@ mod tests {
         let mut j = tiny_gltf();
         j["buffers"][0]["uri"] = serde_json::json!("tiny.bin");
         let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();
-        assert!(e.to_string().contains("buffer 0") && e.to_string().contains("tiny.bin"), "{e}");
+        assert!(
+            e.to_string().contains("buffer 0") && e.to_string().contains("tiny.bin"),
+            "{e}"
+        );
         let mut j = tiny_gltf();
         j["accessors"][0]["sparse"]["indices"]["byteOffset"] = serde_json::json!(0);
         j["accessors"][0]["sparse"]["count"] = serde_json::json!(5);
@@ -322,9 +393,13 @@ mod tests {
         assert!(e.to_string().contains("accessor 0"), "{e}");
         let mut j = tiny_gltf();
         j["nodes"][1]["children"] = serde_json::json!([0]);
-        assert!(read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").is_err(), "cycle");
+        assert!(
+            read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").is_err(),
+            "cycle"
+        );
         let mut j = tiny_gltf();
-        j["nodes"][0]["matrix"] = serde_json::json!([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+        j["nodes"][0]["matrix"] =
+            serde_json::json!([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
         j["nodes"][0]["translation"] = serde_json::Value::Null;
         j["animations"][0]["channels"][0]["target"]["node"] = serde_json::json!(7);
         let e = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "t").unwrap_err();

@@ -38,16 +38,32 @@ fn le_u32(b: &[u8], at: usize) -> Option<u32> {
 /// BIN chunk) or passes JSON through. Errors name the GLB header or chunk.
 pub(crate) fn split_container(bytes: &[u8]) -> Result<Container<'_>> {
     if !bytes.starts_with(b"glTF") {
-        return Ok(Container { json: bytes, bin: None, is_glb: false });
+        return Ok(Container {
+            json: bytes,
+            bin: None,
+            is_glb: false,
+        });
     }
     let ctx = "GLB header";
-    let version = le_u32(bytes, 4).ok_or_else(|| Error::parse(ctx, "truncated header (fewer than 12 bytes)"))?;
+    let version = le_u32(bytes, 4)
+        .ok_or_else(|| Error::parse(ctx, "truncated header (fewer than 12 bytes)"))?;
     if version != 2 {
-        return Err(Error::unsupported(ctx, format!("GLB version {version}; only version 2 is supported")));
+        return Err(Error::unsupported(
+            ctx,
+            format!("GLB version {version}; only version 2 is supported"),
+        ));
     }
-    let total = le_u32(bytes, 8).ok_or_else(|| Error::parse(ctx, "truncated header (fewer than 12 bytes)"))? as usize;
+    let total = le_u32(bytes, 8)
+        .ok_or_else(|| Error::parse(ctx, "truncated header (fewer than 12 bytes)"))?
+        as usize;
     if total < 12 || total > bytes.len() {
-        return Err(Error::parse(ctx, format!("declared length {total} bytes but the file has {} bytes", bytes.len())));
+        return Err(Error::parse(
+            ctx,
+            format!(
+                "declared length {total} bytes but the file has {} bytes",
+                bytes.len()
+            ),
+        ));
     }
     let data = &bytes[..total];
     let mut at = 12usize;
@@ -56,12 +72,23 @@ pub(crate) fn split_container(bytes: &[u8]) -> Result<Container<'_>> {
     let mut chunk_index = 0;
     while at < data.len() {
         let ctx = format!("GLB chunk {chunk_index}");
-        let len = le_u32(data, at).ok_or_else(|| Error::parse(&ctx, "truncated chunk header"))? as usize;
-        let ty = le_u32(data, at + 4).ok_or_else(|| Error::parse(&ctx, "truncated chunk header"))?;
+        let len =
+            le_u32(data, at).ok_or_else(|| Error::parse(&ctx, "truncated chunk header"))? as usize;
+        let ty =
+            le_u32(data, at + 4).ok_or_else(|| Error::parse(&ctx, "truncated chunk header"))?;
         let start = at + 8;
-        let end = start.checked_add(len).filter(|&e| e <= data.len()).ok_or_else(|| {
-            Error::parse(&ctx, format!("chunk of {len} bytes runs past the end of the file ({} bytes)", data.len()))
-        })?;
+        let end = start
+            .checked_add(len)
+            .filter(|&e| e <= data.len())
+            .ok_or_else(|| {
+                Error::parse(
+                    &ctx,
+                    format!(
+                        "chunk of {len} bytes runs past the end of the file ({} bytes)",
+                        data.len()
+                    ),
+                )
+            })?;
         let body = &data[start..end];
         match (chunk_index, ty) {
             (0, 0x4E4F_534A) => json_chunk = Some(body),
@@ -74,7 +101,11 @@ pub(crate) fn split_container(bytes: &[u8]) -> Result<Container<'_>> {
         at = end.checked_add(3).map_or(usize::MAX, |e| e & !3);
     }
     let json = json_chunk.ok_or_else(|| Error::parse("GLB", "no JSON chunk"))?;
-    Ok(Container { json, bin, is_glb: true })
+    Ok(Container {
+        json,
+        bin,
+        is_glb: true,
+    })
 }
 
 /// Decodes `data:[mime][;base64],payload` URIs.
@@ -101,7 +132,9 @@ fn percent_decode(uri: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(v) = u8::from_str_radix(std::str::from_utf8(&b[i + 1..i + 3]).unwrap_or("zz"), 16) {
+            if let Ok(v) =
+                u8::from_str_radix(std::str::from_utf8(&b[i + 1..i + 3]).unwrap_or("zz"), 16)
+            {
                 out.push(v);
                 i += 3;
                 continue;
@@ -115,37 +148,63 @@ fn percent_decode(uri: &str) -> String {
 
 /// Reads bytes named by a URI: a data URI, or a relative path under `base_dir`.
 /// `what` names the referring object for errors (e.g. `glTF buffer 0`).
-pub(crate) fn read_uri(uri: &str, base_dir: Option<&Path>, what: &str) -> Result<(Option<String>, Vec<u8>)> {
+pub(crate) fn read_uri(
+    uri: &str,
+    base_dir: Option<&Path>,
+    what: &str,
+) -> Result<(Option<String>, Vec<u8>)> {
     if let Some(decoded) = decode_data_uri(uri) {
         let (mime, bytes) = decoded.map_err(|m| Error::parse(what, m))?;
         return Ok((Some(mime).filter(|m| !m.is_empty()), bytes));
     }
     if uri.contains("://") {
-        return Err(Error::unsupported(what, format!("URI '{uri}' is not a relative file or a data URI")));
+        return Err(Error::unsupported(
+            what,
+            format!("URI '{uri}' is not a relative file or a data URI"),
+        ));
     }
     let Some(dir) = base_dir else {
-        return Err(Error::invalid(what, format!("refers to the external file '{uri}' but no base directory was given")));
+        return Err(Error::invalid(
+            what,
+            format!("refers to the external file '{uri}' but no base directory was given"),
+        ));
     };
     let path = dir.join(percent_decode(uri));
-    let bytes = std::fs::read(&path).map_err(|e| Error::io(format!("{what} ({})", path.display()), &e))?;
+    let bytes =
+        std::fs::read(&path).map_err(|e| Error::io(format!("{what} ({})", path.display()), &e))?;
     Ok((None, bytes))
 }
 
 /// Every buffer of the document, resolved to bytes (at least `byteLength` long).
-pub(crate) fn resolve_buffers(root: &json::Root, bin: Option<&[u8]>, base_dir: Option<&Path>) -> Result<Vec<Vec<u8>>> {
+pub(crate) fn resolve_buffers(
+    root: &json::Root,
+    bin: Option<&[u8]>,
+    base_dir: Option<&Path>,
+) -> Result<Vec<Vec<u8>>> {
     let mut out = Vec::with_capacity(root.buffers.len());
     for (i, b) in root.buffers.iter().enumerate() {
         let what = format!("glTF buffer {i}");
         let bytes = match &b.uri {
             None => match bin {
                 Some(bin) => bin.to_vec(),
-                None => return Err(Error::invalid(&what, "has no URI and the file has no GLB binary chunk")),
+                None => {
+                    return Err(Error::invalid(
+                        &what,
+                        "has no URI and the file has no GLB binary chunk",
+                    ))
+                }
             },
             Some(uri) => read_uri(uri, base_dir, &what)?.1,
         };
         let declared = b.byte_length.0;
         if (bytes.len() as u64) < declared {
-            return Err(Error::parse(&what, format!("declares {declared} bytes but only {} are present", bytes.len())));
+            return Err(Error::parse(
+                &what,
+                format!(
+                    "declares {declared} bytes but only {} are present",
+                    bytes.len()
+                ),
+            ));
         }
         out.push(bytes);
     }
@@ -153,19 +212,34 @@ pub(crate) fn resolve_buffers(root: &json::Root, bin: Option<&[u8]>, base_dir: O
 }
 
 /// The bytes of buffer view `view`, range-checked.
-pub(crate) fn view_bytes<'b>(root: &json::Root, buffers: &'b [Vec<u8>], view: usize) -> Result<&'b [u8]> {
+pub(crate) fn view_bytes<'b>(
+    root: &json::Root,
+    buffers: &'b [Vec<u8>],
+    view: usize,
+) -> Result<&'b [u8]> {
     let what = format!("glTF bufferView {view}");
-    let v = root.buffer_views.get(view).ok_or_else(|| Error::invalid(&what, "does not exist"))?;
-    let buf = buffers
-        .get(v.buffer.value())
-        .ok_or_else(|| Error::invalid(&what, format!("refers to missing buffer {}", v.buffer.value())))?;
+    let v = root
+        .buffer_views
+        .get(view)
+        .ok_or_else(|| Error::invalid(&what, "does not exist"))?;
+    let buf = buffers.get(v.buffer.value()).ok_or_else(|| {
+        Error::invalid(
+            &what,
+            format!("refers to missing buffer {}", v.buffer.value()),
+        )
+    })?;
     let start = v.byte_offset.map_or(0, |o| o.0);
     let end = start.checked_add(v.byte_length.0);
     match end {
         Some(end) if end <= buf.len() as u64 => Ok(&buf[start as usize..end as usize]),
         _ => Err(Error::parse(
             &what,
-            format!("bytes {start}+{} run past the end of buffer {} ({} bytes)", v.byte_length.0, v.buffer.value(), buf.len()),
+            format!(
+                "bytes {start}+{} run past the end of buffer {} ({} bytes)",
+                v.byte_length.0,
+                v.buffer.value(),
+                buf.len()
+            ),
         )),
     }
 }
@@ -205,19 +279,35 @@ fn component(c: json::accessor::ComponentType, normalized: bool, b: &[u8]) -> f6
     match c {
         I8 => {
             let v = b[0] as i8 as f64;
-            if normalized { (v / 127.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 127.0).max(-1.0)
+            } else {
+                v
+            }
         }
         U8 => {
             let v = b[0] as f64;
-            if normalized { v / 255.0 } else { v }
+            if normalized {
+                v / 255.0
+            } else {
+                v
+            }
         }
         I16 => {
             let v = i16::from_le_bytes([b[0], b[1]]) as f64;
-            if normalized { (v / 32767.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
         }
         U16 => {
             let v = u16::from_le_bytes([b[0], b[1]]) as f64;
-            if normalized { v / 65535.0 } else { v }
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
         }
         U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
         F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
@@ -243,7 +333,10 @@ fn decode_strided(
     if count == 0 {
         return Ok(());
     }
-    let last = stride.checked_mul(count - 1).and_then(|x| x.checked_add(offset)).and_then(|x| x.checked_add(elem));
+    let last = stride
+        .checked_mul(count - 1)
+        .and_then(|x| x.checked_add(offset))
+        .and_then(|x| x.checked_add(elem));
     match last {
         Some(end) if end <= data.len() as u64 => {}
         _ => {
@@ -267,9 +360,17 @@ fn decode_strided(
 /// Decodes accessor `index` as f64 values (normalised integers mapped to
 /// [0, 1] or [−1, 1] per the glTF spec, other integers as their value),
 /// including sparse substitution. `want` lists acceptable component counts.
-pub(crate) fn read_accessor(root: &json::Root, buffers: &[Vec<u8>], index: usize, want: &[usize]) -> Result<AccessorData<f64>> {
+pub(crate) fn read_accessor(
+    root: &json::Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+    want: &[usize],
+) -> Result<AccessorData<f64>> {
     let what = format!("glTF accessor {index}");
-    let a = root.accessors.get(index).ok_or_else(|| Error::invalid(&what, "does not exist"))?;
+    let a = root
+        .accessors
+        .get(index)
+        .ok_or_else(|| Error::invalid(&what, "does not exist"))?;
     let ct = match a.component_type {
         json::validation::Checked::Valid(json::accessor::GenericComponentType(c)) => c,
         _ => return Err(Error::parse(&what, "invalid componentType")),
@@ -280,35 +381,61 @@ pub(crate) fn read_accessor(root: &json::Root, buffers: &[Vec<u8>], index: usize
     };
     let components = ty.multiplicity();
     if !want.contains(&components) {
-        return Err(Error::invalid(&what, format!("has {components} components per element; expected {want:?}")));
+        return Err(Error::invalid(
+            &what,
+            format!("has {components} components per element; expected {want:?}"),
+        ));
     }
     let count = a.count.0;
     if count.saturating_mul(components as u64) > MAX_ACCESSOR_VALUES {
-        return Err(Error::invalid(&what, format!("count {count} exceeds the limit of {MAX_ACCESSOR_VALUES} values")));
+        return Err(Error::invalid(
+            &what,
+            format!("count {count} exceeds the limit of {MAX_ACCESSOR_VALUES} values"),
+        ));
     }
     let cs = component_size(ct);
     if matches!(ty, json::accessor::Type::Mat2 | json::accessor::Type::Mat3) && cs < 4 {
-        return Err(Error::unsupported(&what, "matrices of 1- or 2-byte components (column padding) are not supported"));
+        return Err(Error::unsupported(
+            &what,
+            "matrices of 1- or 2-byte components (column padding) are not supported",
+        ));
     }
     let elem = (cs * components) as u64;
     let mut values = Vec::new();
     match a.buffer_view {
         Some(v) => {
-            let data = view_bytes(root, buffers, v.value()).map_err(|e| Error::new(e.kind, format!("{what}: {}", e.context), e.message))?;
+            let data = view_bytes(root, buffers, v.value())
+                .map_err(|e| Error::new(e.kind, format!("{what}: {}", e.context), e.message))?;
             let view = &root.buffer_views[v.value()];
             let stride = view.byte_stride.map_or(elem, |s| s.0 as u64);
             if stride < elem {
-                return Err(Error::parse(&what, format!("byteStride {stride} is smaller than an element ({elem} bytes)")));
+                return Err(Error::parse(
+                    &what,
+                    format!("byteStride {stride} is smaller than an element ({elem} bytes)"),
+                ));
             }
             let offset = a.byte_offset.map_or(0, |o| o.0);
-            decode_strided(data, offset, stride, count, components, ct, a.normalized, &what, &mut values)?;
+            decode_strided(
+                data,
+                offset,
+                stride,
+                count,
+                components,
+                ct,
+                a.normalized,
+                &what,
+                &mut values,
+            )?;
         }
         None => values.resize(count as usize * components, 0.0),
     }
     if let Some(sparse) = &a.sparse {
         let n = sparse.count.0;
         if n > count {
-            return Err(Error::invalid(&what, format!("sparse count {n} exceeds the accessor count {count}")));
+            return Err(Error::invalid(
+                &what,
+                format!("sparse count {n} exceeds the accessor count {count}"),
+            ));
         }
         let ict = match sparse.indices.component_type {
             json::validation::Checked::Valid(json::accessor::IndexComponentType(c)) => c,
@@ -317,24 +444,53 @@ pub(crate) fn read_accessor(root: &json::Root, buffers: &[Vec<u8>], index: usize
         let idata = view_bytes(root, buffers, sparse.indices.buffer_view.value())?;
         let mut idx = Vec::new();
         let isz = component_size(ict) as u64;
-        decode_strided(idata, sparse.indices.byte_offset.0, isz, n, 1, ict, false, &format!("{what} sparse indices"), &mut idx)?;
+        decode_strided(
+            idata,
+            sparse.indices.byte_offset.0,
+            isz,
+            n,
+            1,
+            ict,
+            false,
+            &format!("{what} sparse indices"),
+            &mut idx,
+        )?;
         let vdata = view_bytes(root, buffers, sparse.values.buffer_view.value())?;
         let mut vals = Vec::new();
-        decode_strided(vdata, sparse.values.byte_offset.0, elem, n, components, ct, a.normalized, &format!("{what} sparse values"), &mut vals)?;
+        decode_strided(
+            vdata,
+            sparse.values.byte_offset.0,
+            elem,
+            n,
+            components,
+            ct,
+            a.normalized,
+            &format!("{what} sparse values"),
+            &mut vals,
+        )?;
         for (k, &i) in idx.iter().enumerate() {
             let i = i as u64;
             if i >= count {
-                return Err(Error::invalid(&what, format!("sparse index {i} is out of range (count {count})")));
+                return Err(Error::invalid(
+                    &what,
+                    format!("sparse index {i} is out of range (count {count})"),
+                ));
             }
             let i = i as usize;
-            values[i * components..(i + 1) * components].copy_from_slice(&vals[k * components..(k + 1) * components]);
+            values[i * components..(i + 1) * components]
+                .copy_from_slice(&vals[k * components..(k + 1) * components]);
         }
     }
     Ok(AccessorData { components, values })
 }
 
 /// As [`read_accessor`], converted to f32; errors if any value is not finite.
-pub(crate) fn read_f32(root: &json::Root, buffers: &[Vec<u8>], index: usize, want: &[usize]) -> Result<AccessorData<f32>> {
+pub(crate) fn read_f32(
+    root: &json::Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+    want: &[usize],
+) -> Result<AccessorData<f32>> {
     let d = read_accessor(root, buffers, index, want)?;
     let mut values = Vec::with_capacity(d.values.len());
     for (k, &v) in d.values.iter().enumerate() {
@@ -342,34 +498,69 @@ pub(crate) fn read_f32(root: &json::Root, buffers: &[Vec<u8>], index: usize, wan
         if !f.is_finite() {
             return Err(Error::invalid(
                 format!("glTF accessor {index}"),
-                format!("element {} holds a non-finite value", k / d.components.max(1)),
+                format!(
+                    "element {} holds a non-finite value",
+                    k / d.components.max(1)
+                ),
             ));
         }
         values.push(f);
     }
-    Ok(AccessorData { components: d.components, values })
+    Ok(AccessorData {
+        components: d.components,
+        values,
+    })
 }
 
 /// As [`read_accessor`], keeping non-finite values (skin weights are repaired later).
-pub(crate) fn read_f32_lossy(root: &json::Root, buffers: &[Vec<u8>], index: usize, want: &[usize]) -> Result<AccessorData<f32>> {
+pub(crate) fn read_f32_lossy(
+    root: &json::Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+    want: &[usize],
+) -> Result<AccessorData<f32>> {
     let d = read_accessor(root, buffers, index, want)?;
-    Ok(AccessorData { components: d.components, values: d.values.iter().map(|&v| v as f32).collect() })
+    Ok(AccessorData {
+        components: d.components,
+        values: d.values.iter().map(|&v| v as f32).collect(),
+    })
 }
 
 /// Reads an integer accessor (indices, joints); errors on float or
 /// normalised data.
-pub(crate) fn read_u32(root: &json::Root, buffers: &[Vec<u8>], index: usize, want: &[usize]) -> Result<AccessorData<u32>> {
+pub(crate) fn read_u32(
+    root: &json::Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+    want: &[usize],
+) -> Result<AccessorData<u32>> {
     let what = format!("glTF accessor {index}");
-    let a = root.accessors.get(index).ok_or_else(|| Error::invalid(&what, "does not exist"))?;
+    let a = root
+        .accessors
+        .get(index)
+        .ok_or_else(|| Error::invalid(&what, "does not exist"))?;
     match a.component_type {
-        json::validation::Checked::Valid(json::accessor::GenericComponentType(json::accessor::ComponentType::F32)) => {
-            return Err(Error::invalid(&what, "holds floats where integers are required"))
+        json::validation::Checked::Valid(json::accessor::GenericComponentType(
+            json::accessor::ComponentType::F32,
+        )) => {
+            return Err(Error::invalid(
+                &what,
+                "holds floats where integers are required",
+            ))
         }
-        _ if a.normalized => return Err(Error::invalid(&what, "is normalised where plain integers are required")),
+        _ if a.normalized => {
+            return Err(Error::invalid(
+                &what,
+                "is normalised where plain integers are required",
+            ))
+        }
         _ => {}
     }
     let d = read_accessor(root, buffers, index, want)?;
-    Ok(AccessorData { components: d.components, values: d.values.iter().map(|&v| v as u32).collect() })
+    Ok(AccessorData {
+        components: d.components,
+        values: d.values.iter().map(|&v| v as u32).collect(),
+    })
 }
 
 /// The encoded images of the document, one per glTF image (same indices).
@@ -392,7 +583,10 @@ pub(crate) fn read_images(
         let (mime, bytes) = match got {
             Ok((m, b)) => (declared.or(m), b),
             Err(e) => {
-                warnings.push(Warning::new(&what, format!("not loaded ({e}); kept as an empty image")));
+                warnings.push(Warning::new(
+                    &what,
+                    format!("not loaded ({e}); kept as an empty image"),
+                ));
                 (declared, Vec::new())
             }
         };
@@ -429,7 +623,16 @@ mod tests {
         b.extend(2u32.to_le_bytes());
         b.extend(4u32.to_le_bytes());
         assert!(split_container(&b).is_err());
-        let err = split_container(&[b"glTF".as_slice(), &1u32.to_le_bytes(), &12u32.to_le_bytes()].concat()).err().unwrap();
+        let err = split_container(
+            &[
+                b"glTF".as_slice(),
+                &1u32.to_le_bytes(),
+                &12u32.to_le_bytes(),
+            ]
+            .concat(),
+        )
+        .err()
+        .unwrap();
         assert_eq!(err.kind, crate::ErrorKind::Unsupported);
     }
 
@@ -452,7 +655,9 @@ mod tests {
 
     #[test]
     fn data_uri_decodes() {
-        let (mime, b) = decode_data_uri("data:application/octet-stream;base64,AAEC").unwrap().unwrap();
+        let (mime, b) = decode_data_uri("data:application/octet-stream;base64,AAEC")
+            .unwrap()
+            .unwrap();
         assert_eq!(mime, "application/octet-stream");
         assert_eq!(b, vec![0, 1, 2]);
         assert!(decode_data_uri("data:text/plain,abc").unwrap().is_err());

@@ -63,9 +63,16 @@ fn node_local(root: &json::Root, i: usize) -> Result<Affine3A> {
         Some(m) => Affine3A::from_mat4(Mat4::from_cols_array(&m)),
         None => {
             let t = n.translation.map_or(Vec3::ZERO, Vec3::from_array);
-            let r = n.rotation.as_ref().map_or(Quat::IDENTITY, |q| Quat::from_array(q.0));
+            let r = n
+                .rotation
+                .as_ref()
+                .map_or(Quat::IDENTITY, |q| Quat::from_array(q.0));
             let s = n.scale.map_or(Vec3::ONE, Vec3::from_array);
-            let r = if r.is_finite() && r.length_squared() > 1e-12 { r.normalize() } else { r };
+            let r = if r.is_finite() && r.length_squared() > 1e-12 {
+                r.normalize()
+            } else {
+                r
+            };
             Affine3A::from_scale_rotation_translation(s, r, t)
         }
     };
@@ -84,10 +91,16 @@ pub(crate) fn hierarchy(root: &json::Root) -> Result<Hierarchy> {
         for c in node.children.iter().flatten() {
             let c = c.value();
             if c >= n {
-                return Err(Error::invalid(node_ctx(root, i), format!("child {c} is out of range ({n} nodes)")));
+                return Err(Error::invalid(
+                    node_ctx(root, i),
+                    format!("child {c} is out of range ({n} nodes)"),
+                ));
             }
             if parent[c].is_some() || c == i {
-                return Err(Error::invalid(node_ctx(root, c), "has more than one parent (the node graph must be a tree)"));
+                return Err(Error::invalid(
+                    node_ctx(root, c),
+                    "has more than one parent (the node graph must be a tree)",
+                ));
             }
             parent[c] = Some(i);
         }
@@ -105,7 +118,10 @@ pub(crate) fn hierarchy(root: &json::Root) -> Result<Hierarchy> {
         stack.extend(children[i].iter().rev());
     }
     if order.len() != n {
-        return Err(Error::invalid("glTF nodes", "the node hierarchy has a cycle"));
+        return Err(Error::invalid(
+            "glTF nodes",
+            "the node hierarchy has a cycle",
+        ));
     }
     let mut local = vec![Affine3A::IDENTITY; n];
     let mut world = vec![Affine3A::IDENTITY; n];
@@ -116,7 +132,12 @@ pub(crate) fn hierarchy(root: &json::Root) -> Result<Hierarchy> {
             None => local[i],
         };
     }
-    Ok(Hierarchy { parent, order, local, world })
+    Ok(Hierarchy {
+        parent,
+        order,
+        local,
+        world,
+    })
 }
 
 /// The skeleton read from a document.
@@ -138,13 +159,24 @@ pub(crate) struct SkeletonInfo {
 fn skin_ibms(root: &json::Root, buffers: &[Vec<u8>], s: usize) -> Result<Vec<Mat4>> {
     let skin = &root.skins[s];
     let n = skin.joints.len();
-    let Some(acc) = skin.inverse_bind_matrices else { return Ok(vec![Mat4::IDENTITY; n]) };
-    let d: AccessorData<f32> = read_f32(root, buffers, acc.value(), &[16])
-        .map_err(|e| Error::new(e.kind, format!("glTF skin {s} inverseBindMatrices: {}", e.context), e.message))?;
+    let Some(acc) = skin.inverse_bind_matrices else {
+        return Ok(vec![Mat4::IDENTITY; n]);
+    };
+    let d: AccessorData<f32> = read_f32(root, buffers, acc.value(), &[16]).map_err(|e| {
+        Error::new(
+            e.kind,
+            format!("glTF skin {s} inverseBindMatrices: {}", e.context),
+            e.message,
+        )
+    })?;
     if d.count() < n {
         return Err(Error::invalid(
             format!("glTF skin {s}"),
-            format!("{n} joints but accessor {} holds only {} inverse bind matrices", acc.value(), d.count()),
+            format!(
+                "{n} joints but accessor {} holds only {} inverse bind matrices",
+                acc.value(),
+                d.count()
+            ),
         ));
     }
     Ok((0..n).map(|j| Mat4::from_cols_slice(d.get(j))).collect())
@@ -169,7 +201,10 @@ pub(crate) fn build_skeleton(
         }
         for (k, j) in skin.joints.iter().enumerate() {
             let f = is_joint.get_mut(j.value()).ok_or_else(|| {
-                Error::invalid(format!("glTF skin {s} joint {k}"), format!("node {} is out of range ({n} nodes)", j.value()))
+                Error::invalid(
+                    format!("glTF skin {s} joint {k}"),
+                    format!("node {} is out of range ({n} nodes)", j.value()),
+                )
             })?;
             *f = true;
         }
@@ -238,7 +273,10 @@ pub(crate) fn build_skeleton(
             }
         }
         if s > 0 && !model_from_bind[s].abs_diff_eq(model_from_bind[0], 1e-4) {
-            warnings.push(Warning::new(format!("glTF skin {s}"), "its bind space is placed differently from skin 0's"));
+            warnings.push(Warning::new(
+                format!("glTF skin {s}"),
+                "its bind space is placed differently from skin 0's",
+            ));
         }
         let mut disagree = 0usize;
         for (j, bind) in root.skins[s].joints.iter().zip(binds) {
@@ -286,7 +324,11 @@ pub(crate) fn build_skeleton(
             Some(s) if !s.is_empty() => s.to_string(),
             _ => format!("node{node}"),
         };
-        let name = if seen.contains(&base) { format!("{base}#{node}") } else { base };
+        let name = if seen.contains(&base) {
+            format!("{base}#{node}")
+        } else {
+            base
+        };
         seen.insert(name.clone());
         names.push(name);
         let p = h.parent[node];
@@ -295,8 +337,12 @@ pub(crate) fn build_skeleton(
             Some(p) => world_bind[p].inverse() * world_bind[node],
             None => world_bind[node],
         };
-        let t = Transform::from_affine(&local)
-            .ok_or_else(|| Error::invalid(node_ctx(root, node), "bind transform is degenerate (zero scale or not finite)"))?;
+        let t = Transform::from_affine(&local).ok_or_else(|| {
+            Error::invalid(
+                node_ctx(root, node),
+                "bind transform is degenerate (zero scale or not finite)",
+            )
+        })?;
         if bind_of[node].is_some() {
             if let Some(node_t) = Transform::from_affine(&h.local[node]) {
                 let angle = t.rotation.angle_between(node_t.rotation);
@@ -328,7 +374,13 @@ pub(crate) fn build_skeleton(
     }
     // Recompute world binds through the skeleton so they agree exactly with FK.
     let bind_world = skeleton.rest_world_vec();
-    Ok(SkeletonInfo { skeleton, node_of_joint, joint_of_node, bind_world, model_from_bind })
+    Ok(SkeletonInfo {
+        skeleton,
+        node_of_joint,
+        joint_of_node,
+        bind_world,
+        model_from_bind,
+    })
 }
 
 /// The nearest joint at or above `node`.

@@ -32,7 +32,10 @@ pub(crate) fn vrm_format(raw: &Value) -> Option<SourceFormat> {
 /// 0.x name equals its 1.0 name.
 pub fn vrm0_bone(name: &str) -> Option<HumanBone> {
     for side in ["left", "right"] {
-        if let Some(seg) = name.strip_prefix(side).and_then(|r| r.strip_prefix("Thumb")) {
+        if let Some(seg) = name
+            .strip_prefix(side)
+            .and_then(|r| r.strip_prefix("Thumb"))
+        {
             let new = match seg {
                 "Proximal" => "Metacarpal",
                 "Intermediate" => "Proximal",
@@ -50,7 +53,10 @@ fn node_index(v: &Value, node_count: usize, ctx: &str) -> Result<usize> {
         .as_u64()
         .ok_or_else(|| Error::parse(ctx, "'node' is not a non-negative integer"))?;
     if n as usize >= node_count || n > u32::MAX as u64 {
-        return Err(Error::invalid(ctx, format!("node {n} is out of range ({node_count} nodes)")));
+        return Err(Error::invalid(
+            ctx,
+            format!("node {n} is out of range ({node_count} nodes)"),
+        ));
     }
     Ok(n as usize)
 }
@@ -58,23 +64,51 @@ fn node_index(v: &Value, node_count: usize, ctx: &str) -> Result<usize> {
 /// The humanoid bones the file declares, as (bone, glTF node) pairs in file
 /// order. Unknown bone names and repeated bones become warnings (the first
 /// occurrence is kept); out-of-range nodes are errors.
-pub(crate) fn humanoid_nodes(raw: &Value, node_count: usize, warnings: &mut Vec<Warning>) -> Result<Vec<(HumanBone, usize)>> {
+pub(crate) fn humanoid_nodes(
+    raw: &Value,
+    node_count: usize,
+    warnings: &mut Vec<Warning>,
+) -> Result<Vec<(HumanBone, usize)>> {
     let mut out: Vec<(HumanBone, usize)> = Vec::new();
     let mut push = |bone: HumanBone, node: usize, ctx: &str, warnings: &mut Vec<Warning>| {
         if out.iter().any(|&(b, _)| b == bone) {
-            warnings.push(Warning::new(ctx, format!("humanoid bone '{}' declared twice; the first is kept", bone.name())));
+            warnings.push(Warning::new(
+                ctx,
+                format!(
+                    "humanoid bone '{}' declared twice; the first is kept",
+                    bone.name()
+                ),
+            ));
         } else if let Some(&(b, _)) = out.iter().find(|&&(_, n)| n == node) {
-            warnings.push(Warning::new(ctx, format!("node {node} is already humanoid bone '{}'; '{}' ignored", b.name(), bone.name())));
+            warnings.push(Warning::new(
+                ctx,
+                format!(
+                    "node {node} is already humanoid bone '{}'; '{}' ignored",
+                    b.name(),
+                    bone.name()
+                ),
+            ));
         } else {
             out.push((bone, node));
         }
     };
-    let Some(ext) = raw.get("extensions") else { return Ok(out) };
+    let Some(ext) = raw.get("extensions") else {
+        return Ok(out);
+    };
     // VRM 1.0 and VRMA share the `humanoid.humanBones.{name}.node` layout.
     for key in ["VRMC_vrm_animation", "VRMC_vrm"] {
-        let Some(bones) = ext.get(key).and_then(|e| e.get("humanoid")).and_then(|h| h.get("humanBones")) else { continue };
+        let Some(bones) = ext
+            .get(key)
+            .and_then(|e| e.get("humanoid"))
+            .and_then(|h| h.get("humanBones"))
+        else {
+            continue;
+        };
         let Some(map) = bones.as_object() else {
-            return Err(Error::parse(format!("{key}.humanoid.humanBones"), "is not an object"));
+            return Err(Error::parse(
+                format!("{key}.humanoid.humanBones"),
+                "is not an object",
+            ));
         };
         for (name, b) in map {
             let ctx = format!("{key}.humanoid.humanBones.{name}");
@@ -87,7 +121,11 @@ pub(crate) fn humanoid_nodes(raw: &Value, node_count: usize, warnings: &mut Vec<
         }
         return Ok(sorted(out));
     }
-    if let Some(bones) = ext.get("VRM").and_then(|e| e.get("humanoid")).and_then(|h| h.get("humanBones")) {
+    if let Some(bones) = ext
+        .get("VRM")
+        .and_then(|e| e.get("humanoid"))
+        .and_then(|h| h.get("humanBones"))
+    {
         let Some(list) = bones.as_array() else {
             return Err(Error::parse("VRM.humanoid.humanBones", "is not an array"));
         };
@@ -95,7 +133,10 @@ pub(crate) fn humanoid_nodes(raw: &Value, node_count: usize, warnings: &mut Vec<
             let ctx = format!("VRM.humanoid.humanBones[{i}]");
             let name = b.get("bone").and_then(Value::as_str).unwrap_or("");
             let Some(bone) = vrm0_bone(name) else {
-                warnings.push(Warning::new(&ctx, format!("unknown VRM 0.x humanoid bone '{name}'; ignored")));
+                warnings.push(Warning::new(
+                    &ctx,
+                    format!("unknown VRM 0.x humanoid bone '{name}'; ignored"),
+                ));
                 continue;
             };
             let node = node_index(b.get("node").unwrap_or(&Value::Null), node_count, &ctx)?;
@@ -117,7 +158,11 @@ pub(crate) fn meta_name(raw: &Value) -> Option<String> {
         .get("VRMC_vrm")
         .and_then(|v| v.get("meta"))
         .and_then(|m| m.get("name"))
-        .or_else(|| ext.get("VRM").and_then(|v| v.get("meta")).and_then(|m| m.get("title")))?
+        .or_else(|| {
+            ext.get("VRM")
+                .and_then(|v| v.get("meta"))
+                .and_then(|m| m.get("title"))
+        })?
         .as_str()?
         .trim();
     (!name.is_empty()).then(|| name.to_string())
@@ -136,15 +181,27 @@ pub(crate) struct Vrm0Material {
 /// The `VRM.materialProperties` entry for glTF material `index` named `name`:
 /// matched by name, else by position.
 pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm0Material> {
-    let props = raw.get("extensions")?.get("VRM")?.get("materialProperties")?.as_array()?;
+    let props = raw
+        .get("extensions")?
+        .get("VRM")?
+        .get("materialProperties")?
+        .as_array()?;
     let entry = props
         .iter()
         .find(|p| !name.is_empty() && p.get("name").and_then(Value::as_str) == Some(name))
         .or_else(|| props.get(index))?;
-    let color = entry.get("vectorProperties").and_then(|v| v.get("_Color")).and_then(Value::as_array).and_then(|a| {
-        let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
-        (c.len() == 4 && c.iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2], c[3]])
-    });
+    let color = entry
+        .get("vectorProperties")
+        .and_then(|v| v.get("_Color"))
+        .and_then(Value::as_array)
+        .and_then(|a| {
+            let c: Vec<f32> = a
+                .iter()
+                .filter_map(Value::as_f64)
+                .map(|x| x as f32)
+                .collect();
+            (c.len() == 4 && c.iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2], c[3]])
+        });
     let main_tex = entry
         .get("textureProperties")
         .and_then(|t| t.get("_MainTex"))
@@ -169,10 +226,22 @@ mod tests {
     #[test]
     fn vrm0_thumb_names_shift_one_segment() {
         // VRM 1.0 migration: 0.x thumb Proximal/Intermediate/Distal → 1.0 Metacarpal/Proximal/Distal.
-        assert_eq!(vrm0_bone("leftThumbProximal"), Some(HumanBone::LeftThumbMetacarpal));
-        assert_eq!(vrm0_bone("leftThumbIntermediate"), Some(HumanBone::LeftThumbProximal));
-        assert_eq!(vrm0_bone("rightThumbDistal"), Some(HumanBone::RightThumbDistal));
-        assert_eq!(vrm0_bone("leftIndexIntermediate"), Some(HumanBone::LeftIndexIntermediate));
+        assert_eq!(
+            vrm0_bone("leftThumbProximal"),
+            Some(HumanBone::LeftThumbMetacarpal)
+        );
+        assert_eq!(
+            vrm0_bone("leftThumbIntermediate"),
+            Some(HumanBone::LeftThumbProximal)
+        );
+        assert_eq!(
+            vrm0_bone("rightThumbDistal"),
+            Some(HumanBone::RightThumbDistal)
+        );
+        assert_eq!(
+            vrm0_bone("leftIndexIntermediate"),
+            Some(HumanBone::LeftIndexIntermediate)
+        );
         assert_eq!(vrm0_bone("hips"), Some(HumanBone::Hips));
         assert_eq!(vrm0_bone("leftThumbMetacarpal"), None);
     }
@@ -185,11 +254,17 @@ mod tests {
         let h = humanoid_nodes(&v1, 3, &mut w).unwrap();
         assert_eq!(h, vec![(HumanBone::Hips, 1), (HumanBone::Spine, 2)]);
         assert_eq!(w.len(), 1, "unknown bone 'tail' warned");
-        assert!(humanoid_nodes(&v1, 2, &mut w).unwrap_err().to_string().contains("spine"));
+        assert!(humanoid_nodes(&v1, 2, &mut w)
+            .unwrap_err()
+            .to_string()
+            .contains("spine"));
         let v0: Value = serde_json::json!({"extensions": {"VRM": {"humanoid": {"humanBones": [
             {"bone": "leftThumbProximal", "node": 0}, {"bone": "hips", "node": 1}]}}}});
         let h = humanoid_nodes(&v0, 2, &mut Vec::new()).unwrap();
-        assert_eq!(h, vec![(HumanBone::Hips, 1), (HumanBone::LeftThumbMetacarpal, 0)]);
+        assert_eq!(
+            h,
+            vec![(HumanBone::Hips, 1), (HumanBone::LeftThumbMetacarpal, 0)]
+        );
         assert_eq!(vrm_format(&v0), Some(SourceFormat::Vrm0));
         assert_eq!(vrm_format(&v1), Some(SourceFormat::Vrm1));
     }

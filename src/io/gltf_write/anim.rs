@@ -13,12 +13,23 @@ use crate::skeleton::{Pose, Skeleton};
 ///
 /// `what` names the motion in error contexts (e.g. `animation 'walk'`); a
 /// failure's context is `"{what} frame {f}"` and its message names the joint.
-pub(crate) fn check_frames(what: &str, skeleton: &Skeleton, frame_time_s: f32, frames: &[Pose]) -> Result<()> {
+pub(crate) fn check_frames(
+    what: &str,
+    skeleton: &Skeleton,
+    frame_time_s: f32,
+    frames: &[Pose],
+) -> Result<()> {
     if frames.is_empty() {
-        return Err(Error::invalid(what, "has no frames (a glTF animation needs at least one keyframe)"));
+        return Err(Error::invalid(
+            what,
+            "has no frames (a glTF animation needs at least one keyframe)",
+        ));
     }
     if !(frame_time_s.is_finite() && frame_time_s > 0.0) {
-        return Err(Error::invalid(what, format!("frame time {frame_time_s} s is not a positive finite number")));
+        return Err(Error::invalid(
+            what,
+            format!("frame time {frame_time_s} s is not a positive finite number"),
+        ));
     }
     let n = skeleton.len();
     for (f, pose) in frames.iter().enumerate() {
@@ -26,19 +37,40 @@ pub(crate) fn check_frames(what: &str, skeleton: &Skeleton, frame_time_s: f32, f
         if pose.local_rotations.len() != n {
             return Err(Error::invalid(
                 ctx(),
-                format!("{} rotations for a skeleton of {n} joints", pose.local_rotations.len()),
+                format!(
+                    "{} rotations for a skeleton of {n} joints",
+                    pose.local_rotations.len()
+                ),
             ));
         }
         for (j, q) in pose.local_rotations.iter().enumerate() {
             if !q.is_finite() {
-                return Err(Error::invalid(ctx(), format!("joint {j} '{}': rotation is not finite (NaN or infinite)", skeleton.names[j])));
+                return Err(Error::invalid(
+                    ctx(),
+                    format!(
+                        "joint {j} '{}': rotation is not finite (NaN or infinite)",
+                        skeleton.names[j]
+                    ),
+                ));
             }
             if q.length_squared() < 1e-12 {
-                return Err(Error::invalid(ctx(), format!("joint {j} '{}': rotation has zero length", skeleton.names[j])));
+                return Err(Error::invalid(
+                    ctx(),
+                    format!(
+                        "joint {j} '{}': rotation has zero length",
+                        skeleton.names[j]
+                    ),
+                ));
             }
         }
         if !pose.root_translation.is_finite() {
-            return Err(Error::invalid(ctx(), format!("joint 0 '{}': root translation is not finite (NaN or infinite)", skeleton.names[0])));
+            return Err(Error::invalid(
+                ctx(),
+                format!(
+                    "joint 0 '{}': root translation is not finite (NaN or infinite)",
+                    skeleton.names[0]
+                ),
+            ));
         }
     }
     Ok(())
@@ -47,7 +79,9 @@ pub(crate) fn check_frames(what: &str, skeleton: &Skeleton, frame_time_s: f32, f
 /// Keyframe times `f · frame_time_s` for `count` frames, seconds (computed in
 /// f64 so long takes do not accumulate rounding).
 pub(crate) fn frame_times(count: usize, frame_time_s: f32) -> Vec<f32> {
-    (0..count).map(|f| (f as f64 * frame_time_s as f64) as f32).collect()
+    (0..count)
+        .map(|f| (f as f64 * frame_time_s as f64) as f32)
+        .collect()
 }
 
 /// Normalises each quaternion and flips its sign where needed so that
@@ -82,9 +116,17 @@ pub(crate) fn same_rotation(q: Quat, r: Quat) -> bool {
 
 /// Adds a LINEAR sampler reading `input`/`output` and a channel driving
 /// `path` (`"rotation"`, `"translation"`) of `node`.
-pub(crate) fn push_channel(samplers: &mut Vec<Value>, channels: &mut Vec<Value>, input: usize, output: usize, node: usize, path: &str) {
+pub(crate) fn push_channel(
+    samplers: &mut Vec<Value>,
+    channels: &mut Vec<Value>,
+    input: usize,
+    output: usize,
+    node: usize,
+    path: &str,
+) {
     samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
-    channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }));
+    channels
+        .push(json!({ "sampler": samplers.len() - 1, "target": { "node": node, "path": path } }));
 }
 
 /// A node's TRS as glTF JSON (`rotation` normalised; `scale` only when not 1).

@@ -53,7 +53,14 @@ impl BinBuilder {
     }
 
     /// Adds an accessor over the whole of buffer view `view`; returns its index.
-    fn accessor(&mut self, view: usize, component_type: u32, count: usize, kind: &str, min_max: Option<(Vec<f32>, Vec<f32>)>) -> usize {
+    fn accessor(
+        &mut self,
+        view: usize,
+        component_type: u32,
+        count: usize,
+        kind: &str,
+        min_max: Option<(Vec<f32>, Vec<f32>)>,
+    ) -> usize {
         let mut a = json!({ "bufferView": view, "componentType": component_type, "count": count, "type": kind });
         if let Some((min, max)) = min_max {
             a["min"] = json!(min);
@@ -66,11 +73,19 @@ impl BinBuilder {
     /// A `VEC3` float accessor; `with_bounds` adds per-component min/max
     /// (required for `POSITION`). Precondition: `data` is not empty.
     pub fn vec3(&mut self, data: &[Vec3], target: Option<u32>, with_bounds: bool) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|v| v.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
         let view = self.view(&bytes, target, None);
         let bounds = with_bounds.then(|| {
-            let min = data.iter().fold(Vec3::splat(f32::INFINITY), |m, v| m.min(*v));
-            let max = data.iter().fold(Vec3::splat(f32::NEG_INFINITY), |m, v| m.max(*v));
+            let min = data
+                .iter()
+                .fold(Vec3::splat(f32::INFINITY), |m, v| m.min(*v));
+            let max = data
+                .iter()
+                .fold(Vec3::splat(f32::NEG_INFINITY), |m, v| m.max(*v));
             (min.to_array().to_vec(), max.to_array().to_vec())
         });
         self.accessor(view, FLOAT, data.len(), "VEC3", bounds)
@@ -78,14 +93,22 @@ impl BinBuilder {
 
     /// A `VEC2` float accessor (texture coordinates).
     pub fn vec2(&mut self, data: &[Vec2], target: Option<u32>) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|v| v.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
         let view = self.view(&bytes, target, None);
         self.accessor(view, FLOAT, data.len(), "VEC2", None)
     }
 
     /// A `VEC4` float accessor (weights, or quaternions stored x, y, z, w).
     pub fn vec4(&mut self, data: &[[f32; 4]], target: Option<u32>) -> usize {
-        let bytes: Vec<u8> = data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flatten()
+            .flat_map(|f| f.to_le_bytes())
+            .collect();
         let view = self.view(&bytes, target, None);
         self.accessor(view, FLOAT, data.len(), "VEC4", None)
     }
@@ -98,7 +121,11 @@ impl BinBuilder {
 
     /// A `VEC4` unsigned-short accessor (`JOINTS_0`).
     pub fn u16x4(&mut self, data: &[[u16; 4]], target: Option<u32>) -> usize {
-        let bytes: Vec<u8> = data.iter().flatten().flat_map(|j| j.to_le_bytes()).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flatten()
+            .flat_map(|j| j.to_le_bytes())
+            .collect();
         let view = self.view(&bytes, target, None);
         self.accessor(view, UNSIGNED_SHORT, data.len(), "VEC4", None)
     }
@@ -107,10 +134,13 @@ impl BinBuilder {
     /// vertex-attribute element to start on a 4-byte boundary, so each value
     /// is followed by two zero bytes and the view has `byteStride` 4.
     pub fn u16_attribute(&mut self, data: &[u16]) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|r| {
-            let b = r.to_le_bytes();
-            [b[0], b[1], 0, 0]
-        }).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|r| {
+                let b = r.to_le_bytes();
+                [b[0], b[1], 0, 0]
+            })
+            .collect();
         let view = self.view(&bytes, Some(ARRAY_BUFFER), Some(4));
         self.accessor(view, UNSIGNED_SHORT, data.len(), "SCALAR", None)
     }
@@ -129,12 +159,22 @@ impl BinBuilder {
         let view = self.view(&bytes, None, None);
         let min = data.iter().copied().fold(f32::INFINITY, f32::min);
         let max = data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        self.accessor(view, FLOAT, data.len(), "SCALAR", Some((vec![min], vec![max])))
+        self.accessor(
+            view,
+            FLOAT,
+            data.len(),
+            "SCALAR",
+            Some((vec![min], vec![max])),
+        )
     }
 
     /// A `MAT4` float accessor, column-major (inverse bind matrices).
     pub fn mat4(&mut self, data: &[Mat4]) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|m| m.to_cols_array()).flat_map(f32::to_le_bytes).collect();
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|m| m.to_cols_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
         let view = self.view(&bytes, None, None);
         self.accessor(view, FLOAT, data.len(), "MAT4", None)
     }
@@ -157,7 +197,11 @@ impl BinBuilder {
 /// Packs a glTF JSON document and its BIN chunk (already padded to 4 bytes,
 /// possibly empty: then no BIN chunk is written) into a GLB file.
 pub(crate) fn pack_glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
-    debug_assert_eq!(bin.len() % 4, 0, "BIN chunk is padded by BinBuilder::finish");
+    debug_assert_eq!(
+        bin.len() % 4,
+        0,
+        "BIN chunk is padded by BinBuilder::finish"
+    );
     // `Value` serialisation cannot fail (string keys only).
     let mut json_bytes = serde_json::to_vec(doc).unwrap_or_default();
     while json_bytes.len() % 4 != 0 {

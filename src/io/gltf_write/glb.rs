@@ -3,7 +3,9 @@
 use glam::{Mat4, Vec3};
 use serde_json::{json, Value};
 
-use super::anim::{check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation};
+use super::anim::{
+    check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation,
+};
 use super::bin::{pack_glb, BinBuilder, ARRAY_BUFFER};
 use super::humanoid::check_humanoid;
 use super::{asset, AvatarAnimation, GlbOptions};
@@ -27,7 +29,11 @@ use crate::skeleton::HumanBone;
 /// required bone or naming a joint out of range or twice, and an animation
 /// that is empty, has a bad frame time, or holds NaN (the error names the
 /// joint and frame).
-pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &GlbOptions) -> Result<Vec<u8>> {
+pub fn write_glb(
+    avatar: &Avatar,
+    animation: Option<&AvatarAnimation>,
+    opts: &GlbOptions,
+) -> Result<Vec<u8>> {
     let skeleton = &avatar.skeleton;
     let n = skeleton.len();
     if n == 0 {
@@ -35,7 +41,10 @@ pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &Gl
     }
     for (j, t) in skeleton.rest_local.iter().enumerate() {
         if !t.is_finite() {
-            return Err(Error::invalid(format!("skeleton joint {j} '{}'", skeleton.names[j]), "rest transform is not finite"));
+            return Err(Error::invalid(
+                format!("skeleton joint {j} '{}'", skeleton.names[j]),
+                "rest transform is not finite",
+            ));
         }
     }
     let rest_world = skeleton.rest_world_vec();
@@ -60,7 +69,8 @@ pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &Gl
     // Skin.
     let ibms: Vec<Mat4> = rest_world.iter().map(|w| Mat4::from(w.inverse())).collect();
     let ibm_accessor = b.mat4(&ibms);
-    let mut skin = json!({ "joints": (0..n).collect::<Vec<_>>(), "inverseBindMatrices": ibm_accessor });
+    let mut skin =
+        json!({ "joints": (0..n).collect::<Vec<_>>(), "inverseBindMatrices": ibm_accessor });
     if scene_nodes.len() == 1 {
         skin["skeleton"] = json!(scene_nodes[0]);
     }
@@ -77,11 +87,23 @@ pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &Gl
                 // transpose of world_from_joint's linear part.
                 let normal_m = glam::Mat3A::from(rest_world[joint].matrix3).transpose();
                 (
-                    mesh.positions.iter().map(|p| joint_from_world.transform_point3(*p)).collect(),
-                    mesh.normals.iter().map(|v| (normal_m * *v).normalize_or(Vec3::Y)).collect(),
+                    mesh.positions
+                        .iter()
+                        .map(|p| joint_from_world.transform_point3(*p))
+                        .collect(),
+                    mesh.normals
+                        .iter()
+                        .map(|v| (normal_m * *v).normalize_or(Vec3::Y))
+                        .collect(),
                 )
             }
-            _ => (mesh.positions.clone(), mesh.normals.iter().map(|v| v.normalize_or(Vec3::Y)).collect()),
+            _ => (
+                mesh.positions.clone(),
+                mesh.normals
+                    .iter()
+                    .map(|v| v.normalize_or(Vec3::Y))
+                    .collect(),
+            ),
         };
         let mut attributes = json!({
             "POSITION": b.vec3(&positions, Some(ARRAY_BUFFER), true),
@@ -98,7 +120,8 @@ pub fn write_glb(avatar: &Avatar, animation: Option<&AvatarAnimation>, opts: &Gl
         if !mesh.regions.is_empty() {
             attributes["_REGION"] = json!(b.u16_attribute(&mesh.regions));
         }
-        let mut prim = json!({ "attributes": attributes, "indices": b.indices(&mesh.indices), "mode": 4 });
+        let mut prim =
+            json!({ "attributes": attributes, "indices": b.indices(&mesh.indices), "mode": 4 });
         if let Some(mat) = mesh.material {
             prim["material"] = json!(mat);
         }
@@ -154,7 +177,10 @@ fn check_mesh(ctx: &str, mesh: &Mesh, joints: usize, materials: usize) -> Result
         return bad(format!("{} normals for {nv} vertices", mesh.normals.len()));
     }
     if !mesh.uvs.is_empty() && mesh.uvs.len() != nv {
-        return bad(format!("{} texture coordinates for {nv} vertices", mesh.uvs.len()));
+        return bad(format!(
+            "{} texture coordinates for {nv} vertices",
+            mesh.uvs.len()
+        ));
     }
     if !mesh.regions.is_empty() && mesh.regions.len() != nv {
         return bad(format!("{} regions for {nv} vertices", mesh.regions.len()));
@@ -169,10 +195,16 @@ fn check_mesh(ctx: &str, mesh: &Mesh, joints: usize, materials: usize) -> Result
         return bad(format!("vertex {i}: texture coordinate is not finite"));
     }
     if mesh.indices.is_empty() || mesh.indices.len() % 3 != 0 {
-        return bad(format!("{} indices is not a positive multiple of 3", mesh.indices.len()));
+        return bad(format!(
+            "{} indices is not a positive multiple of 3",
+            mesh.indices.len()
+        ));
     }
     if let Some(i) = mesh.indices.iter().position(|&i| i as usize >= nv) {
-        return bad(format!("index {i} is {} but there are {nv} vertices", mesh.indices[i]));
+        return bad(format!(
+            "index {i} is {} but there are {nv} vertices",
+            mesh.indices[i]
+        ));
     }
     if let Some(m) = mesh.material {
         if m >= materials {
@@ -180,24 +212,37 @@ fn check_mesh(ctx: &str, mesh: &Mesh, joints: usize, materials: usize) -> Result
         }
     }
     match &mesh.binding {
-        MeshBinding::Skinned { joints: js, weights } => {
+        MeshBinding::Skinned {
+            joints: js,
+            weights,
+        } => {
             if js.len() != nv || weights.len() != nv {
-                return bad(format!("{} joint sets and {} weight sets for {nv} vertices", js.len(), weights.len()));
+                return bad(format!(
+                    "{} joint sets and {} weight sets for {nv} vertices",
+                    js.len(),
+                    weights.len()
+                ));
             }
             for (i, (jv, wv)) in js.iter().zip(weights).enumerate() {
                 if let Some(&j) = jv.iter().find(|&&j| j as usize >= joints) {
-                    return bad(format!("vertex {i}: joint {j} out of range ({joints} joints)"));
+                    return bad(format!(
+                        "vertex {i}: joint {j} out of range ({joints} joints)"
+                    ));
                 }
                 if wv.iter().any(|w| !w.is_finite()) {
                     return bad(format!("vertex {i}: skin weight is not finite"));
                 }
                 if wv.iter().any(|&w| w < 0.0) || wv.iter().sum::<f32>() <= 0.0 {
-                    return bad(format!("vertex {i}: skin weights {wv:?} are negative or sum to 0"));
+                    return bad(format!(
+                        "vertex {i}: skin weights {wv:?} are negative or sum to 0"
+                    ));
                 }
             }
         }
         MeshBinding::Rigid { joint } if *joint >= joints => {
-            return bad(format!("rigid joint {joint} out of range ({joints} joints)"));
+            return bad(format!(
+                "rigid joint {joint} out of range ({joints} joints)"
+            ));
         }
         _ => {}
     }
@@ -236,7 +281,10 @@ fn write_materials(avatar: &Avatar, b: &mut BinBuilder, doc: &mut Value) -> Resu
             if img.mime != "image/png" && img.mime != "image/jpeg" {
                 return Err(Error::unsupported(
                     format!("image {i}"),
-                    format!("MIME type '{}' (core glTF embeds only image/png and image/jpeg)", img.mime),
+                    format!(
+                        "MIME type '{}' (core glTF embeds only image/png and image/jpeg)",
+                        img.mime
+                    ),
                 ));
             }
             let view = b.view(&img.bytes, None, None);
@@ -246,7 +294,8 @@ fn write_materials(avatar: &Avatar, b: &mut BinBuilder, doc: &mut Value) -> Resu
         doc["images"] = Value::Array(images);
         doc["textures"] = Value::Array(textures);
         // LINEAR / LINEAR_MIPMAP_LINEAR, REPEAT (glTF's usual choice).
-        doc["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
+        doc["samplers"] =
+            json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497 }]);
     }
     if avatar.materials.is_empty() {
         return Ok(());
@@ -260,7 +309,10 @@ fn write_materials(avatar: &Avatar, b: &mut BinBuilder, doc: &mut Value) -> Resu
         let mut pbr = json!({ "baseColorFactor": mat.base_color, "metallicFactor": 0.0, "roughnessFactor": 1.0 });
         if let Some(img) = mat.base_color_image {
             if img >= avatar.images.len() {
-                return Err(Error::invalid(ctx(), format!("image {img} out of range ({} images)", avatar.images.len())));
+                return Err(Error::invalid(
+                    ctx(),
+                    format!("image {img} out of range ({} images)", avatar.images.len()),
+                ));
             }
             pbr["baseColorTexture"] = json!({ "index": img });
         }
@@ -269,7 +321,10 @@ fn write_materials(avatar: &Avatar, b: &mut BinBuilder, doc: &mut Value) -> Resu
             AlphaMode::Opaque => v["alphaMode"] = json!("OPAQUE"),
             AlphaMode::Mask { cutoff } => {
                 if !(cutoff.is_finite() && cutoff >= 0.0) {
-                    return Err(Error::invalid(ctx(), format!("alpha cutoff {cutoff} is not a non-negative number")));
+                    return Err(Error::invalid(
+                        ctx(),
+                        format!("alpha cutoff {cutoff} is not a non-negative number"),
+                    ));
                 }
                 v["alphaMode"] = json!("MASK");
                 v["alphaCutoff"] = json!(cutoff);
@@ -286,12 +341,21 @@ fn write_materials(avatar: &Avatar, b: &mut BinBuilder, doc: &mut Value) -> Resu
 /// rest rotation, a translation channel on joint 0.
 fn write_animation(avatar: &Avatar, anim: &AvatarAnimation, b: &mut BinBuilder) -> Result<Value> {
     let skeleton = &avatar.skeleton;
-    check_frames(&format!("animation '{}'", anim.name), skeleton, anim.frame_time_s, &anim.frames)?;
+    check_frames(
+        &format!("animation '{}'", anim.name),
+        skeleton,
+        anim.frame_time_s,
+        &anim.frames,
+    )?;
     let input = b.scalars_with_bounds(&frame_times(anim.frames.len(), anim.frame_time_s));
     let (mut samplers, mut channels) = (Vec::new(), Vec::new());
     for j in 0..skeleton.len() {
         let rest = skeleton.rest_local[j].rotation;
-        if anim.frames.iter().all(|f| same_rotation(f.local_rotations[j], rest)) {
+        if anim
+            .frames
+            .iter()
+            .all(|f| same_rotation(f.local_rotations[j], rest))
+        {
             continue;
         }
         let keys = continuous_unit(anim.frames.iter().map(|f| f.local_rotations[j]));
@@ -300,26 +364,43 @@ fn write_animation(avatar: &Avatar, anim: &AvatarAnimation, b: &mut BinBuilder) 
     }
     let root: Vec<Vec3> = anim.frames.iter().map(|f| f.root_translation).collect();
     let output = b.vec3(&root, None, false);
-    push_channel(&mut samplers, &mut channels, input, output, 0, "translation");
+    push_channel(
+        &mut samplers,
+        &mut channels,
+        input,
+        output,
+        0,
+        "translation",
+    );
     Ok(json!({ "name": anim.name, "samplers": samplers, "channels": channels }))
 }
 
 /// The `VRMC_vrm` extension object, or `None` when there is no humanoid.
 fn vrm_extension(avatar: &Avatar, opts: &GlbOptions) -> Result<Option<Value>> {
     let bones: Vec<(HumanBone, usize)> = match opts.vrm1_humanoid {
-        Some(map) => HumanBone::ALL.iter().filter_map(|&bone| map.joint(bone).map(|j| (bone, j))).collect(),
+        Some(map) => HumanBone::ALL
+            .iter()
+            .filter_map(|&bone| map.joint(bone).map(|j| (bone, j)))
+            .collect(),
         None if !avatar.humanoid_hints.is_empty() => avatar.humanoid_hints.clone(),
         None => return Ok(None),
     };
     if opts.authors.is_empty() {
-        return Err(Error::invalid("VRM meta", "authors is empty (VRM 1.0 requires at least one)"));
+        return Err(Error::invalid(
+            "VRM meta",
+            "authors is empty (VRM 1.0 requires at least one)",
+        ));
     }
     check_humanoid("VRM humanoid", &bones, &avatar.skeleton)?;
     let mut human_bones = serde_json::Map::new();
     for &(bone, j) in &bones {
         human_bones.insert(bone.name().to_string(), json!({ "node": j }));
     }
-    let name = if avatar.name.is_empty() { "avatar" } else { avatar.name.as_str() };
+    let name = if avatar.name.is_empty() {
+        "avatar"
+    } else {
+        avatar.name.as_str()
+    };
     Ok(Some(json!({
         "specVersion": "1.0",
         "meta": {
@@ -351,7 +432,10 @@ mod tests {
         let skeleton = Skeleton::new(
             vec!["a".into(), "b".into()],
             vec![None, Some(0)],
-            vec![Transform::from_translation(Vec3::Y), Transform::from_translation(Vec3::Y)],
+            vec![
+                Transform::from_translation(Vec3::Y),
+                Transform::from_translation(Vec3::Y),
+            ],
         )
         .unwrap();
         Avatar {
@@ -365,7 +449,10 @@ mod tests {
                 normals: vec![Vec3::Z; 3],
                 uvs: vec![],
                 indices: vec![0, 1, 2],
-                binding: MeshBinding::Skinned { joints: vec![[0, 1, 0, 0]; 3], weights: vec![[0.5, 0.5, 0.0, 0.0]; 3] },
+                binding: MeshBinding::Skinned {
+                    joints: vec![[0, 1, 0, 0]; 3],
+                    weights: vec![[0.5, 0.5, 0.0, 0.0]; 3],
+                },
                 material: None,
                 regions: vec![],
             }],
@@ -379,7 +466,9 @@ mod tests {
 
     /// Writes `a` and returns the error text (the test fails if writing succeeds).
     fn err_of(a: &Avatar) -> String {
-        write_glb(a, None, &GlbOptions::default()).unwrap_err().to_string()
+        write_glb(a, None, &GlbOptions::default())
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
@@ -398,7 +487,10 @@ mod tests {
             (|m| m.normals[2].y = f32::INFINITY, "vertex 2: normal"),
             (|m| m.indices.push(0), "multiple of 3"),
             (|m| m.material = Some(0), "material 0 out of range"),
-            (|m| m.binding = MeshBinding::Rigid { joint: 2 }, "rigid joint 2"),
+            (
+                |m| m.binding = MeshBinding::Rigid { joint: 2 },
+                "rigid joint 2",
+            ),
             (
                 |m| {
                     if let MeshBinding::Skinned { weights, .. } = &mut m.binding {
@@ -412,7 +504,10 @@ mod tests {
             let mut a = tiny();
             brk(&mut a.meshes[0]);
             let e = err_of(&a);
-            assert!(e.contains("mesh 0 'tri'") && e.contains(want), "wanted '{want}' in: {e}");
+            assert!(
+                e.contains("mesh 0 'tri'") && e.contains(want),
+                "wanted '{want}' in: {e}"
+            );
         }
     }
 
@@ -428,7 +523,10 @@ mod tests {
         a.humanoid_hints = vec![(HumanBone::Hips, 0)];
         let e = err_of(&a);
         assert!(e.contains("required bones missing: spine"), "{e}");
-        let opts = GlbOptions { authors: vec![], ..GlbOptions::default() };
+        let opts = GlbOptions {
+            authors: vec![],
+            ..GlbOptions::default()
+        };
         let e = write_glb(&a, None, &opts).unwrap_err().to_string();
         assert!(e.contains("authors"), "{e}");
     }
@@ -444,7 +542,11 @@ mod tests {
         if let MeshBinding::Skinned { weights, .. } = &mut a.meshes[0].binding {
             weights[2] = [0.0; 4];
         }
-        assert!(err_of(&a).contains("vertex 2: skin weights"), "{}", err_of(&a));
+        assert!(
+            err_of(&a).contains("vertex 2: skin weights"),
+            "{}",
+            err_of(&a)
+        );
     }
 
     #[test]
@@ -456,8 +558,19 @@ mod tests {
         let glb = write_glb(&a, None, &GlbOptions::default()).unwrap();
         let g = gltf::Gltf::from_slice(&glb).unwrap();
         let blob = g.blob.clone().unwrap();
-        let prim = g.document.meshes().next().unwrap().primitives().next().unwrap();
-        let n: Vec<[f32; 3]> = prim.reader(|_| Some(&blob[..])).read_normals().unwrap().collect();
+        let prim = g
+            .document
+            .meshes()
+            .next()
+            .unwrap()
+            .primitives()
+            .next()
+            .unwrap();
+        let n: Vec<[f32; 3]> = prim
+            .reader(|_| Some(&blob[..]))
+            .read_normals()
+            .unwrap()
+            .collect();
         assert_eq!(n[0], [0.0, 1.0, 0.0]);
         assert_eq!(n[1], [0.0, 0.0, 1.0]);
     }
@@ -475,8 +588,24 @@ mod tests {
         let glb = write_glb(&a, None, &GlbOptions::default()).unwrap();
         let g = gltf::Gltf::from_slice(&glb).unwrap();
         let blob = g.blob.clone().unwrap();
-        let prim = g.document.meshes().next().unwrap().primitives().next().unwrap();
-        let n = Vec3::from(prim.reader(|_| Some(&blob[..])).read_normals().unwrap().next().unwrap());
-        assert!(n.abs_diff_eq(Vec3::new(2.0, 1.0, 0.0).normalize(), 1e-6), "{n}");
+        let prim = g
+            .document
+            .meshes()
+            .next()
+            .unwrap()
+            .primitives()
+            .next()
+            .unwrap();
+        let n = Vec3::from(
+            prim.reader(|_| Some(&blob[..]))
+                .read_normals()
+                .unwrap()
+                .next()
+                .unwrap(),
+        );
+        assert!(
+            n.abs_diff_eq(Vec3::new(2.0, 1.0, 0.0).normalize(), 1e-6),
+            "{n}"
+        );
     }
 }

@@ -10,26 +10,47 @@ use crate::skeleton::{HumanBone, Skeleton, REQUIRED_BONES};
 /// Checks `bones` (each bone at most once) on `skeleton`; `what` names the
 /// humanoid in error contexts (`"VRM humanoid"`, `"VRMA humanoid"`).
 /// Returns the joint of each bone, indexed by [`HumanBone::index`].
-pub(crate) fn check_humanoid(what: &str, bones: &[(HumanBone, usize)], skeleton: &Skeleton) -> Result<Vec<Option<usize>>> {
+pub(crate) fn check_humanoid(
+    what: &str,
+    bones: &[(HumanBone, usize)],
+    skeleton: &Skeleton,
+) -> Result<Vec<Option<usize>>> {
     let n = skeleton.len();
     let mut joint_of = vec![None; HumanBone::ALL.len()];
     let mut bone_of_joint: Vec<Option<HumanBone>> = vec![None; n];
     for &(bone, j) in bones {
         let ctx = || format!("{what} bone '{}'", bone.name());
         if j >= n {
-            return Err(Error::invalid(ctx(), format!("joint {j} out of range ({n} joints)")));
+            return Err(Error::invalid(
+                ctx(),
+                format!("joint {j} out of range ({n} joints)"),
+            ));
         }
         if joint_of[bone.index()].is_some() {
             return Err(Error::invalid(ctx(), "is listed twice"));
         }
         if let Some(other) = bone_of_joint[j].replace(bone) {
-            return Err(Error::invalid(ctx(), format!("joint {j} '{}' is already '{}'", skeleton.names[j], other.name())));
+            return Err(Error::invalid(
+                ctx(),
+                format!(
+                    "joint {j} '{}' is already '{}'",
+                    skeleton.names[j],
+                    other.name()
+                ),
+            ));
         }
         joint_of[bone.index()] = Some(j);
     }
-    let missing: Vec<&str> = REQUIRED_BONES.iter().filter(|b| joint_of[b.index()].is_none()).map(|b| b.name()).collect();
+    let missing: Vec<&str> = REQUIRED_BONES
+        .iter()
+        .filter(|b| joint_of[b.index()].is_none())
+        .map(|b| b.name())
+        .collect();
     if !missing.is_empty() {
-        return Err(Error::invalid(what, format!("required bones missing: {}", missing.join(", "))));
+        return Err(Error::invalid(
+            what,
+            format!("required bones missing: {}", missing.join(", ")),
+        ));
     }
     for &(bone, _) in bones {
         let ctx = || format!("{what} bone '{}'", bone.name());
@@ -41,7 +62,10 @@ pub(crate) fn check_humanoid(what: &str, bones: &[(HumanBone, usize)], skeleton:
         };
         if let Some(p) = needs {
             if joint_of[p.index()].is_none() {
-                return Err(Error::invalid(ctx(), format!("needs '{}', which is not mapped", p.name())));
+                return Err(Error::invalid(
+                    ctx(),
+                    format!("needs '{}', which is not mapped", p.name()),
+                ));
             }
         }
     }
@@ -52,7 +76,12 @@ pub(crate) fn check_humanoid(what: &str, bones: &[(HumanBone, usize)], skeleton:
             if pj == j || !skeleton.is_ancestor(pj, j) {
                 return Err(Error::invalid(
                     ctx(),
-                    format!("joint {j} '{}' is not below its parent bone '{}' (joint {pj} '{}')", skeleton.names[j], p.name(), skeleton.names[pj]),
+                    format!(
+                        "joint {j} '{}' is not below its parent bone '{}' (joint {pj} '{}')",
+                        skeleton.names[j],
+                        p.name(),
+                        skeleton.names[pj]
+                    ),
                 ));
             }
         }
@@ -88,7 +117,10 @@ mod tests {
         order.swap(0, 1);
         let (s, bones) = chain(&order);
         let e = check_humanoid("h", &bones, &s).unwrap_err().to_string();
-        assert!(e.contains("'spine'") && e.contains("not below its parent bone 'hips'"), "{e}");
+        assert!(
+            e.contains("'spine'") && e.contains("not below its parent bone 'hips'"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -96,20 +128,32 @@ mod tests {
         let mut order = REQUIRED_BONES.to_vec();
         order.push(HumanBone::UpperChest);
         let (s, bones) = chain(&order);
-        assert!(check_humanoid("h", &bones, &s).unwrap_err().to_string().contains("needs 'chest'"));
+        assert!(check_humanoid("h", &bones, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("needs 'chest'"));
         let mut order = REQUIRED_BONES.to_vec();
         order.extend([HumanBone::LeftIndexProximal, HumanBone::LeftIndexDistal]);
         let (s, bones) = chain(&order);
-        assert!(check_humanoid("h", &bones, &s).unwrap_err().to_string().contains("needs 'leftIndexIntermediate'"));
+        assert!(check_humanoid("h", &bones, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("needs 'leftIndexIntermediate'"));
     }
 
     #[test]
     fn twice_and_out_of_range_fail() {
         let (s, mut bones) = chain(&REQUIRED_BONES);
         bones.push((HumanBone::Hips, 3));
-        assert!(check_humanoid("h", &bones, &s).unwrap_err().to_string().contains("twice"));
+        assert!(check_humanoid("h", &bones, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("twice"));
         let (s, mut bones) = chain(&REQUIRED_BONES);
         bones[2].1 = 40;
-        assert!(check_humanoid("h", &bones, &s).unwrap_err().to_string().contains("out of range"));
+        assert!(check_humanoid("h", &bones, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("out of range"));
     }
 }

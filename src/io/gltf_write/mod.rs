@@ -100,7 +100,11 @@ pub struct GlbOptions<'a> {
 
 impl Default for GlbOptions<'_> {
     fn default() -> Self {
-        Self { vrm1_humanoid: None, authors: vec!["selftouch".into()], license_url: "https://vrm.dev/licenses/1.0/".into() }
+        Self {
+            vrm1_humanoid: None,
+            authors: vec!["selftouch".into()],
+            license_url: "https://vrm.dev/licenses/1.0/".into(),
+        }
     }
 }
 

@@ -4,11 +4,13 @@
 use glam::{Affine3A, Quat, Vec3};
 use serde_json::{json, Value};
 
-use super::anim::{check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation};
-use super::bin::{pack_glb, BinBuilder};
+use super::anim::{
+    check_frames, continuous_unit, frame_times, node_trs, push_channel, same_rotation,
+};
 use super::asset;
-use crate::error::{Error, Result};
+use super::bin::{pack_glb, BinBuilder};
 use super::humanoid::check_humanoid;
+use crate::error::{Error, Result};
 use crate::skeleton::{HumanBone, HumanoidMap};
 use crate::take::Take;
 
@@ -35,14 +37,25 @@ pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
     let sk = &take.skeleton;
     let n = sk.len();
     if n == 0 {
-        return Err(Error::invalid(format!("take '{}'", take.name), "skeleton has no joints"));
+        return Err(Error::invalid(
+            format!("take '{}'", take.name),
+            "skeleton has no joints",
+        ));
     }
     for (j, t) in sk.rest_local.iter().enumerate() {
         if !t.is_finite() {
-            return Err(Error::invalid(format!("skeleton joint {j} '{}'", sk.names[j]), "rest transform is not finite"));
+            return Err(Error::invalid(
+                format!("skeleton joint {j} '{}'", sk.names[j]),
+                "rest transform is not finite",
+            ));
         }
     }
-    check_frames(&format!("take '{}'", take.name), sk, take.frame_time_s, &take.frames)?;
+    check_frames(
+        &format!("take '{}'", take.name),
+        sk,
+        take.frame_time_s,
+        &take.frames,
+    )?;
 
     // Humanoid bones (without the eyes, which VRMA forbids), checked.
     let bones: Vec<(HumanBone, usize)> = HumanBone::ALL
@@ -81,7 +94,10 @@ pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
     for &j in &joint_of_node {
         let mut v = node_trs(&sk.rest_local[j]);
         v["name"] = json!(sk.names[j]);
-        let kids: Vec<usize> = (j + 1..n).filter(|&c| keep[c] && sk.parents[c] == Some(j)).map(|c| node_of[c]).collect();
+        let kids: Vec<usize> = (j + 1..n)
+            .filter(|&c| keep[c] && sk.parents[c] == Some(j))
+            .map(|c| node_of[c])
+            .collect();
         if !kids.is_empty() {
             v["children"] = json!(kids);
         }
@@ -97,20 +113,48 @@ pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
     let (mut samplers, mut channels) = (Vec::new(), Vec::new());
     let (hips_rot, hips_pos) = hips_track(take, hips);
     let out = b.quats(&continuous_unit(hips_rot));
-    push_channel(&mut samplers, &mut channels, input, out, node_of[hips], "rotation");
+    push_channel(
+        &mut samplers,
+        &mut channels,
+        input,
+        out,
+        node_of[hips],
+        "rotation",
+    );
     let out = b.vec3(&hips_pos, None, false);
-    push_channel(&mut samplers, &mut channels, input, out, node_of[hips], "translation");
+    push_channel(
+        &mut samplers,
+        &mut channels,
+        input,
+        out,
+        node_of[hips],
+        "translation",
+    );
     for &j in &joint_of_node {
         if j == hips || !sk.is_ancestor(hips, j) {
             continue; // hips done; joints above hips are folded into it
         }
         let rest = sk.rest_local[j].rotation;
         let mapped = bone_of_joint[j].is_some();
-        if !mapped && take.frames.iter().all(|f| same_rotation(f.local_rotations[j], rest)) {
+        if !mapped
+            && take
+                .frames
+                .iter()
+                .all(|f| same_rotation(f.local_rotations[j], rest))
+        {
             continue;
         }
-        let out = b.quats(&continuous_unit(take.frames.iter().map(|f| f.local_rotations[j])));
-        push_channel(&mut samplers, &mut channels, input, out, node_of[j], "rotation");
+        let out = b.quats(&continuous_unit(
+            take.frames.iter().map(|f| f.local_rotations[j]),
+        ));
+        push_channel(
+            &mut samplers,
+            &mut channels,
+            input,
+            out,
+            node_of[j],
+            "rotation",
+        );
     }
 
     let mut human_bones = serde_json::Map::new();
@@ -137,17 +181,30 @@ pub fn write_vrma(take: &Take, map: &HumanoidMap) -> Result<Vec<u8>> {
 fn hips_track(take: &Take, hips: usize) -> (Vec<Quat>, Vec<Vec3>) {
     let sk = &take.skeleton;
     let Some(parent) = sk.parents[hips] else {
-        let rot = take.frames.iter().map(|f| f.local_rotations[hips]).collect();
+        let rot = take
+            .frames
+            .iter()
+            .map(|f| f.local_rotations[hips])
+            .collect();
         let pos = take
             .frames
             .iter()
-            .map(|f| if hips == 0 { f.root_translation } else { sk.rest_local[hips].translation })
+            .map(|f| {
+                if hips == 0 {
+                    f.root_translation
+                } else {
+                    sk.rest_local[hips].translation
+                }
+            })
             .collect();
         return (rot, pos);
     };
     let parent_from_world = sk.rest_world_vec()[parent].inverse();
     let mut world = vec![Affine3A::IDENTITY; sk.len()];
-    let (mut rot, mut pos) = (Vec::with_capacity(take.frames.len()), Vec::with_capacity(take.frames.len()));
+    let (mut rot, mut pos) = (
+        Vec::with_capacity(take.frames.len()),
+        Vec::with_capacity(take.frames.len()),
+    );
     let mut unit = crate::skeleton::Pose::rest(sk);
     for f in &take.frames {
         // FK of unit quaternions: a non-unit key would scale the matrices.
@@ -180,7 +237,9 @@ mod tests {
         joint_of[HumanBone::Hips.index()] = Some(1);
         for b in REQUIRED_BONES.iter().skip(1) {
             // REQUIRED_BONES lists parents first, so the parent is mapped already.
-            let parent = b.parent_in(|p| joint_of[p.index()].is_some()).and_then(|p| joint_of[p.index()]);
+            let parent = b
+                .parent_in(|p| joint_of[p.index()].is_some())
+                .and_then(|p| joint_of[p.index()]);
             joint_of[b.index()] = Some(names.len());
             names.push(b.name().to_string());
             parents.push(parent);
@@ -196,7 +255,16 @@ mod tests {
             humanoid_hints: vec![],
             warnings: vec![],
         };
-        (take, HumanoidMap { joint_of, confidence: 1.0, unmapped: vec![], missing: vec![], notes: vec![] })
+        (
+            take,
+            HumanoidMap {
+                joint_of,
+                confidence: 1.0,
+                unmapped: vec![],
+                missing: vec![],
+                notes: vec![],
+            },
+        )
     }
 
     #[test]
@@ -213,7 +281,11 @@ mod tests {
         let (r, t) = hips_track(&take, 1);
         assert!(t[0].abs_diff_eq(Vec3::new(1.0, 1.0, 0.0), 1e-6), "{}", t[0]);
         let want = ry * Quat::from_rotation_x(0.3);
-        assert!(r[0].abs_diff_eq(want, 1e-6) || r[0].abs_diff_eq(-want, 1e-6), "{}", r[0]);
+        assert!(
+            r[0].abs_diff_eq(want, 1e-6) || r[0].abs_diff_eq(-want, 1e-6),
+            "{}",
+            r[0]
+        );
     }
 
     #[test]
@@ -228,7 +300,10 @@ mod tests {
         let (take, mut map) = rig();
         map.joint_of[HumanBone::Neck.index()] = Some(0);
         let e = write_vrma(&take, &map).unwrap_err().to_string();
-        assert!(e.contains("'neck'") && e.contains("not below its parent bone 'spine'"), "{e}");
+        assert!(
+            e.contains("'neck'") && e.contains("not below its parent bone 'spine'"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -243,7 +318,10 @@ mod tests {
     fn bad_frame_time_and_wrong_pose_size_are_errors() {
         let (mut take, map) = rig();
         take.frame_time_s = 0.0;
-        assert!(write_vrma(&take, &map).unwrap_err().to_string().contains("frame time"));
+        assert!(write_vrma(&take, &map)
+            .unwrap_err()
+            .to_string()
+            .contains("frame time"));
         let (mut take, map) = rig();
         take.frames[0].local_rotations.pop();
         let e = write_vrma(&take, &map).unwrap_err().to_string();

@@ -34,20 +34,25 @@ impl MapOverrides {
     /// key: an unknown human bone, a value that is not a string or null, an
     /// `ignore` that is not an array of strings.
     pub fn from_json(text: &str) -> Result<Self> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| Error::parse("mapping overrides", format!("not valid JSON: {e}")))?;
-        let obj = value
-            .as_object()
-            .ok_or_else(|| Error::invalid("mapping overrides", "expected a JSON object of human bone name → joint name"))?;
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| Error::parse("mapping overrides", format!("not valid JSON: {e}")))?;
+        let obj = value.as_object().ok_or_else(|| {
+            Error::invalid(
+                "mapping overrides",
+                "expected a JSON object of human bone name → joint name",
+            )
+        })?;
         let mut out = MapOverrides::default();
         for (key, v) in obj {
             let ctx = format!("mapping overrides key '{key}'");
             if key == "ignore" {
-                let arr = v.as_array().ok_or_else(|| Error::invalid(&ctx, "expected an array of joint names"))?;
+                let arr = v
+                    .as_array()
+                    .ok_or_else(|| Error::invalid(&ctx, "expected an array of joint names"))?;
                 for (i, item) in arr.iter().enumerate() {
-                    let name = item
-                        .as_str()
-                        .ok_or_else(|| Error::invalid(&ctx, format!("item {i} is not a string (joint name)")))?;
+                    let name = item.as_str().ok_or_else(|| {
+                        Error::invalid(&ctx, format!("item {i} is not a string (joint name)"))
+                    })?;
                     out.ignore.push(name.to_string());
                 }
                 continue;
@@ -58,7 +63,12 @@ impl MapOverrides {
             let joint = match v {
                 serde_json::Value::Null => None,
                 serde_json::Value::String(s) => Some(s.clone()),
-                _ => return Err(Error::invalid(&ctx, "value must be a joint name (string) or null")),
+                _ => {
+                    return Err(Error::invalid(
+                        &ctx,
+                        "value must be a joint name (string) or null",
+                    ))
+                }
             };
             out.bones.insert(bone, joint);
         }
@@ -73,8 +83,14 @@ mod tests {
 
     #[test]
     fn parses_bones_nulls_and_ignore() {
-        let o = MapOverrides::from_json(r#"{"leftUpperArm": "Bip01_L_UpperArm", "jaw": null, "ignore": ["Prop"]}"#).unwrap();
-        assert_eq!(o.bones[&HumanBone::LeftUpperArm].as_deref(), Some("Bip01_L_UpperArm"));
+        let o = MapOverrides::from_json(
+            r#"{"leftUpperArm": "Bip01_L_UpperArm", "jaw": null, "ignore": ["Prop"]}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            o.bones[&HumanBone::LeftUpperArm].as_deref(),
+            Some("Bip01_L_UpperArm")
+        );
         assert_eq!(o.bones[&HumanBone::Jaw], None);
         assert_eq!(o.ignore, ["Prop"]);
     }
@@ -88,7 +104,13 @@ mod tests {
         assert!(e.to_string().contains("'head'"), "{e}");
         let e = MapOverrides::from_json(r#"{"ignore": "x"}"#).unwrap_err();
         assert!(e.to_string().contains("'ignore'"), "{e}");
-        assert_eq!(MapOverrides::from_json("[1]").unwrap_err().kind, ErrorKind::Invalid);
-        assert_eq!(MapOverrides::from_json("{").unwrap_err().kind, ErrorKind::Parse);
+        assert_eq!(
+            MapOverrides::from_json("[1]").unwrap_err().kind,
+            ErrorKind::Invalid
+        );
+        assert_eq!(
+            MapOverrides::from_json("{").unwrap_err().kind,
+            ErrorKind::Parse
+        );
     }
 }

@@ -121,14 +121,23 @@ impl Geo {
         out
     }
     fn min_y(&self, j: usize) -> f32 {
-        self.subtree(j).iter().map(|&k| self.pos[k].y).fold(f32::INFINITY, f32::min)
+        self.subtree(j)
+            .iter()
+            .map(|&k| self.pos[k].y)
+            .fold(f32::INFINITY, f32::min)
     }
     fn max_y(&self, j: usize) -> f32 {
-        self.subtree(j).iter().map(|&k| self.pos[k].y).fold(f32::NEG_INFINITY, f32::max)
+        self.subtree(j)
+            .iter()
+            .map(|&k| self.pos[k].y)
+            .fold(f32::NEG_INFINITY, f32::max)
     }
     /// Farthest distance from `from` to any joint of `c`'s subtree.
     fn reach(&self, from: Vec3, c: usize) -> f32 {
-        self.subtree(c).iter().map(|&k| self.pos[k].distance(from)).fold(0.0, f32::max)
+        self.subtree(c)
+            .iter()
+            .map(|&k| self.pos[k].distance(from))
+            .fold(0.0, f32::max)
     }
     fn horizontal_reach(&self, from: Vec3, c: usize) -> (f32, Vec3) {
         let mut best = (0.0, Vec3::ZERO);
@@ -147,7 +156,10 @@ impl Geo {
         let mut j = c;
         loop {
             let p = self.pos[j];
-            let next = self.kids(j).into_iter().max_by(|&a, &b| self.reach(p, a).total_cmp(&self.reach(p, b)));
+            let next = self
+                .kids(j)
+                .into_iter()
+                .max_by(|&a, &b| self.reach(p, a).total_cmp(&self.reach(p, b)));
             match next {
                 Some(n) => {
                     path.push(n);
@@ -169,7 +181,9 @@ impl Geo {
 /// two bone lengths times `bonus(i)`. `None` when the chain is shorter than 3.
 fn best_triple(geo: &Geo, chain: &[usize], bonus: impl Fn(usize) -> f32) -> Option<usize> {
     (0..chain.len().saturating_sub(2)).max_by(|&a, &b| {
-        let s = |i: usize| (geo.len(chain[i], chain[i + 1]) + geo.len(chain[i + 1], chain[i + 2])) * bonus(i);
+        let s = |i: usize| {
+            (geo.len(chain[i], chain[i + 1]) + geo.len(chain[i + 1], chain[i + 2])) * bonus(i)
+        };
         s(a).total_cmp(&s(b))
     })
 }
@@ -199,12 +213,22 @@ pub(crate) fn search(geo: &Geo) -> Found {
     };
     // Of all joints with two downward chains, the one whose second-lowest
     // chain reaches lowest (arms hanging in an A-pose lose to the legs).
-    let second_low = |j: usize| leg_children(j).get(1).map_or(f32::INFINITY, |&c| geo.min_y(c));
+    let second_low = |j: usize| {
+        leg_children(j)
+            .get(1)
+            .map_or(f32::INFINITY, |&c| geo.min_y(c))
+    };
     let hips = (0..n)
         .filter(|&j| geo.active[j] && leg_children(j).len() >= 2)
         .min_by(|&a, &b| second_low(a).total_cmp(&second_low(b)));
     let (hips, legs) = match hips {
-        Some(hips) => (hips, leg_children(hips).into_iter().take(2).collect::<Vec<usize>>()),
+        Some(hips) => (
+            hips,
+            leg_children(hips)
+                .into_iter()
+                .take(2)
+                .collect::<Vec<usize>>(),
+        ),
         None => match floor_root_hips(geo) {
             Some((root, pelvis, legs)) => {
                 f.notes.push(format!(
@@ -215,7 +239,8 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 (pelvis, legs)
             }
             None => {
-                f.notes.push("no joint with two downward leg chains: hips and legs not found".into());
+                f.notes
+                    .push("no joint with two downward leg chains: hips and legs not found".into());
                 f.confidence = 0.0;
                 return f;
             }
@@ -235,7 +260,9 @@ pub(crate) fn search(geo: &Geo) -> Found {
         chain.push(j);
         // Up the middle: the child rising most above `j` less its sideways
         // reach (T-pose hands can be as high as a leaf head joint).
-        let upness = |j: usize, c: usize| geo.max_y(c) - geo.pos[j].y - geo.horizontal_reach(geo.pos[j], c).0;
+        let upness = |j: usize, c: usize| {
+            geo.max_y(c) - geo.pos[j].y - geo.horizontal_reach(geo.pos[j], c).0
+        };
         // Only mostly-vertical children continue the chain (not the eyes).
         // The offset tested is that of the child subtree's highest joint, so
         // zero-length joints (CMU `Neck`) and Second Life's folded `mSpine`
@@ -247,7 +274,11 @@ pub(crate) fn search(geo: &Geo) -> Found {
         let upright = |d: Vec3| Vec3::new(d.x, 0.0, d.z).length() < 0.5 * d.y;
         let vertical = |j: usize, c: usize| {
             let from = geo.pos[j];
-            let top = geo.subtree(c).into_iter().max_by(|&a, &b| geo.pos[a].y.total_cmp(&geo.pos[b].y)).unwrap_or(c);
+            let top = geo
+                .subtree(c)
+                .into_iter()
+                .max_by(|&a, &b| geo.pos[a].y.total_cmp(&geo.pos[b].y))
+                .unwrap_or(c);
             upright(geo.pos[top] - from) || upright(geo.pos[c] - from)
         };
         while let Some(next) = geo
@@ -277,9 +308,14 @@ pub(crate) fn search(geo: &Geo) -> Found {
     cands.sort_by(|a, b| b.2.total_cmp(&a.2));
     let arm_a = cands.first().copied();
     let arm_b = arm_a.and_then(|a| cands.iter().skip(1).find(|c| c.3.dot(a.3) < 0.0).copied());
-    let arms: Vec<(usize, usize, Vec3)> = [arm_a, arm_b].into_iter().flatten().map(|(k, c, _, d)| (k, c, d)).collect();
+    let arms: Vec<(usize, usize, Vec3)> = [arm_a, arm_b]
+        .into_iter()
+        .flatten()
+        .map(|(k, c, _, d)| (k, c, d))
+        .collect();
     if arms.len() < 2 {
-        f.notes.push("fewer than two lateral chains off the spine: arms not found".into());
+        f.notes
+            .push("fewer than two lateral chains off the spine: arms not found".into());
     }
     let branch_k = arms.iter().map(|a| a.0).max();
 
@@ -291,9 +327,12 @@ pub(crate) fn search(geo: &Geo) -> Found {
         Vec3::new(d.x, 0.0, d.z)
     };
     let perp = Vec3::Y.cross(lateral).normalize_or_zero(); // one of the two horizontal normals
-    // Leg chains first (toes give the front).
+                                                           // Leg chains first (toes give the front).
     let leg_chains: Vec<Vec<usize>> = legs.iter().map(|&c| geo.path_by_reach(c)).collect();
-    let leg_pick: Vec<Option<usize>> = leg_chains.iter().map(|c| best_triple(geo, c, |_| 1.0)).collect();
+    let leg_pick: Vec<Option<usize>> = leg_chains
+        .iter()
+        .map(|c| best_triple(geo, c, |_| 1.0))
+        .collect();
     let mut toe_dir = Vec3::ZERO;
     for (c, i) in leg_chains.iter().zip(&leg_pick) {
         if let Some(i) = *i {
@@ -312,7 +351,15 @@ pub(crate) fn search(geo: &Geo) -> Found {
     };
     // Which way is "left" according to names, as a horizontal vector.
     // (`f32::signum` maps 0 to 1: a chain without side names must count 0.)
-    let sign = |x: f32| if x > 0.0 { 1.0 } else if x < 0.0 { -1.0 } else { 0.0 };
+    let sign = |x: f32| {
+        if x > 0.0 {
+            1.0
+        } else if x < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    };
     let mut name_left = Vec3::ZERO;
     for &(k, c, d) in &arms {
         let _ = k;
@@ -333,7 +380,8 @@ pub(crate) fn search(geo: &Geo) -> Found {
             facing = -perp;
         }
         if names_facing.length() > 1e-3 && names_facing.dot(facing) < 0.0 {
-            f.notes.push("side names contradict the toes' direction; topology kept".into());
+            f.notes
+                .push("side names contradict the toes' direction; topology kept".into());
             f.confidence *= 0.8;
         }
     } else if names_facing.length() > 1e-3 {
@@ -346,17 +394,29 @@ pub(crate) fn search(geo: &Geo) -> Found {
         if perp.z < 0.0 {
             facing = -perp;
         }
-        f.notes.push("no toes and no side names: facing assumed nearest +Z".into());
+        f.notes
+            .push("no toes and no side names: facing assumed nearest +Z".into());
         f.confidence *= 0.7;
     }
     f.facing = facing;
-    f.facing_known = perp != Vec3::ZERO && (toe_dir.length() > 0.02 * h || names_facing.length() > 1e-3);
+    f.facing_known =
+        perp != Vec3::ZERO && (toe_dir.length() > 0.02 * h || names_facing.length() > 1e-3);
     let left_axis = Vec3::Y.cross(facing);
-    let side_of = |p: Vec3| if (p - hips_p).dot(left_axis) >= 0.0 { Side::Left } else { Side::Right };
+    let side_of = |p: Vec3| {
+        if (p - hips_p).dot(left_axis) >= 0.0 {
+            Side::Left
+        } else {
+            Side::Right
+        }
+    };
 
     // --- legs
     // Detached feet must not be the hips, its ancestors or anything above the hips.
-    let mut exclude: Vec<usize> = geo.subtree(hips).into_iter().filter(|j| !legs.iter().any(|&l| geo.subtree(l).contains(j))).collect();
+    let mut exclude: Vec<usize> = geo
+        .subtree(hips)
+        .into_iter()
+        .filter(|j| !legs.iter().any(|&l| geo.subtree(l).contains(j)))
+        .collect();
     for j in 0..n {
         if geo.subtree(j).contains(&hips) {
             exclude.push(j);
@@ -366,11 +426,22 @@ pub(crate) fn search(geo: &Geo) -> Found {
         let mean = c.iter().map(|&k| geo.pos[k]).sum::<Vec3>() / c.len() as f32;
         let side = side_of(mean);
         let (ul, ll, ft, to) = match side {
-            Side::Left => (HumanBone::LeftUpperLeg, HumanBone::LeftLowerLeg, HumanBone::LeftFoot, HumanBone::LeftToes),
-            Side::Right => (HumanBone::RightUpperLeg, HumanBone::RightLowerLeg, HumanBone::RightFoot, HumanBone::RightToes),
+            Side::Left => (
+                HumanBone::LeftUpperLeg,
+                HumanBone::LeftLowerLeg,
+                HumanBone::LeftFoot,
+                HumanBone::LeftToes,
+            ),
+            Side::Right => (
+                HumanBone::RightUpperLeg,
+                HumanBone::RightLowerLeg,
+                HumanBone::RightFoot,
+                HumanBone::RightToes,
+            ),
         };
         if f.joint_of[ul.index()].is_some() {
-            f.notes.push(format!("both legs found on the {} side", side.name()));
+            f.notes
+                .push(format!("both legs found on the {} side", side.name()));
             f.confidence *= 0.5;
             continue;
         }
@@ -405,7 +476,10 @@ pub(crate) fn search(geo: &Geo) -> Found {
                         ));
                         f.confidence *= 0.9;
                     }
-                    None => f.notes.push(format!("{} leg chain has no foot joint below the knee", side.name())),
+                    None => f.notes.push(format!(
+                        "{} leg chain has no foot joint below the knee",
+                        side.name()
+                    )),
                 }
             }
         }
@@ -415,7 +489,11 @@ pub(crate) fn search(geo: &Geo) -> Found {
     let mut hands: Vec<(Side, usize, usize, usize)> = Vec::new(); // side, hand, lower arm, next chain joint
     let mut shoulder_y = Vec::new();
     for &(_, c, d) in &arms {
-        let side = if d.dot(left_axis) >= 0.0 { Side::Left } else { Side::Right };
+        let side = if d.dot(left_axis) >= 0.0 {
+            Side::Left
+        } else {
+            Side::Right
+        };
         let a = geo.path_by_reach(c);
         let branches = |j: usize| geo.kids(j).len() >= 2;
         let bonus = |i: usize| {
@@ -432,11 +510,22 @@ pub(crate) fn search(geo: &Geo) -> Found {
             b
         };
         let (sh, ua, la, ha) = match side {
-            Side::Left => (HumanBone::LeftShoulder, HumanBone::LeftUpperArm, HumanBone::LeftLowerArm, HumanBone::LeftHand),
-            Side::Right => (HumanBone::RightShoulder, HumanBone::RightUpperArm, HumanBone::RightLowerArm, HumanBone::RightHand),
+            Side::Left => (
+                HumanBone::LeftShoulder,
+                HumanBone::LeftUpperArm,
+                HumanBone::LeftLowerArm,
+                HumanBone::LeftHand,
+            ),
+            Side::Right => (
+                HumanBone::RightShoulder,
+                HumanBone::RightUpperArm,
+                HumanBone::RightLowerArm,
+                HumanBone::RightHand,
+            ),
         };
         if f.joint_of[ua.index()].is_some() {
-            f.notes.push(format!("both arms found on the {} side", side.name()));
+            f.notes
+                .push(format!("both arms found on the {} side", side.name()));
             f.confidence *= 0.5;
             continue;
         }
@@ -457,7 +546,8 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 if a.len() > 1 {
                     set(&mut f, la, a[1]);
                 }
-                f.notes.push(format!("{} arm chain too short for a hand", side.name()));
+                f.notes
+                    .push(format!("{} arm chain too short for a hand", side.name()));
             }
         }
     }
@@ -471,8 +561,13 @@ pub(crate) fn search(geo: &Geo) -> Found {
             let below_hips = p.y < hips_p.y - 0.02 * h;
             // A fold: the chain's next bone points down (Second Life mSpine1 → mSpine2).
             // and its return (mSpine2, lower than mSpine1).
-            let prev_y = if k == 0 { hips_p.y } else { geo.pos[chain[k - 1]].y };
-            let fold = k < bk && (geo.pos[chain[k + 1]].y < p.y - 0.01 * h || p.y < prev_y - 0.01 * h);
+            let prev_y = if k == 0 {
+                hips_p.y
+            } else {
+                geo.pos[chain[k - 1]].y
+            };
+            let fold =
+                k < bk && (geo.pos[chain[k + 1]].y < p.y - 0.01 * h || p.y < prev_y - 0.01 * h);
             let coincident = spine.iter().any(|&q| geo.pos[q].distance(p) < 1e-3 * h);
             if below_hips || (fold || coincident) && k < bk {
                 dropped += 1;
@@ -497,7 +592,10 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 set(&mut f, HumanBone::Chest, spine[m - 2]);
                 set(&mut f, HumanBone::UpperChest, spine[m - 1]);
                 if m > 3 {
-                    f.notes.push(format!("{m} spine joints: the middle {} stay unmapped", m - 3));
+                    f.notes.push(format!(
+                        "{m} spine joints: the middle {} stay unmapped",
+                        m - 3
+                    ));
                 }
             }
         }
@@ -510,7 +608,10 @@ pub(crate) fn search(geo: &Geo) -> Found {
         let torso = (y_sh - hips_p.y).max(1e-6);
         let named = above.iter().position(|&j| geo.part(j) == Some(Part::Head));
         let head_k = named.or_else(|| {
-            let limit = above.iter().position(|&j| geo.pos[j].y - y_sh > 0.55 * torso).unwrap_or(above.len());
+            let limit = above
+                .iter()
+                .position(|&j| geo.pos[j].y - y_sh > 0.55 * torso)
+                .unwrap_or(above.len());
             if limit == 0 {
                 (!above.is_empty()).then_some(0)
             } else {
@@ -526,7 +627,11 @@ pub(crate) fn search(geo: &Geo) -> Found {
             for c in geo.kids(above[k]) {
                 match geo.part(c) {
                     Some(Part::Eye) => {
-                        let b = if side_of(geo.pos[c]) == Side::Left { HumanBone::LeftEye } else { HumanBone::RightEye };
+                        let b = if side_of(geo.pos[c]) == Side::Left {
+                            HumanBone::LeftEye
+                        } else {
+                            HumanBone::RightEye
+                        };
                         set(&mut f, b, c);
                     }
                     Some(Part::Jaw) => set(&mut f, HumanBone::Jaw, c),
@@ -534,7 +639,8 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 }
             }
         } else {
-            f.notes.push("no chain joint above the arms: head not found".into());
+            f.notes
+                .push("no chain joint above the arms: head not found".into());
         }
     } else if let Some(&s) = chain.first() {
         set(&mut f, HumanBone::Spine, s);
@@ -570,17 +676,33 @@ fn digits(geo: &Geo, f: &mut Found, side: Side, hand: usize, lower: usize, facin
     if chains.is_empty() {
         return;
     }
-    let reps: Vec<Vec3> = chains.iter().map(|c| c.iter().map(|&j| geo.pos[j]).sum::<Vec3>() / c.len() as f32 - hp).collect();
+    let reps: Vec<Vec3> = chains
+        .iter()
+        .map(|c| c.iter().map(|&j| geo.pos[j]).sum::<Vec3>() / c.len() as f32 - hp)
+        .collect();
     let axis = (reps.iter().copied().sum::<Vec3>()).normalize_or_zero();
     let front = (facing - axis * facing.dot(axis)).normalize_or_zero();
     let scale = reps.iter().map(|r| r.length()).sum::<f32>() / reps.len() as f32;
     let fwd: Vec<f32> = reps.iter().map(|r| r.dot(front)).collect();
-    let named = |k: usize, d: Digit| chains[k].iter().any(|&j| geo.part(j) == Some(Part::Digit(d)));
+    let named = |k: usize, d: Digit| {
+        chains[k]
+            .iter()
+            .any(|&j| geo.part(j) == Some(Part::Digit(d)))
+    };
     let mut order: Vec<usize> = (0..chains.len()).collect();
     let mut thumb = None;
     if chains.len() >= 2 {
-        let score = |k: usize| fwd[k] + if named(k, Digit::Thumb) { 0.5 * scale } else { 0.0 };
-        let t = (0..chains.len()).max_by(|&a, &b| score(a).total_cmp(&score(b))).unwrap_or(0);
+        let score = |k: usize| {
+            fwd[k]
+                + if named(k, Digit::Thumb) {
+                    0.5 * scale
+                } else {
+                    0.0
+                }
+        };
+        let t = (0..chains.len())
+            .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+            .unwrap_or(0);
         thumb = Some(t);
         order.retain(|&k| k != t);
     }
@@ -596,7 +718,8 @@ fn digits(geo: &Geo, f: &mut Found, side: Side, hand: usize, lower: usize, facin
     let mut distinct = by_name.iter().flatten().copied().collect::<Vec<_>>();
     distinct.sort();
     distinct.dedup();
-    let ids: Vec<Digit> = if by_name.iter().all(|d| d.is_some()) && distinct.len() == by_name.len() {
+    let ids: Vec<Digit> = if by_name.iter().all(|d| d.is_some()) && distinct.len() == by_name.len()
+    {
         by_name.iter().flatten().copied().collect()
     } else {
         let by_count: &[Digit] = match order.len() {
@@ -608,10 +731,17 @@ fn digits(geo: &Geo, f: &mut Found, side: Side, hand: usize, lower: usize, facin
         by_count.to_vec()
     };
     if order.len() > 4 {
-        f.notes.push(format!("{} hand has {} fingers besides the thumb: extra ones unmapped", side.name(), order.len()));
+        f.notes.push(format!(
+            "{} hand has {} fingers besides the thumb: extra ones unmapped",
+            side.name(),
+            order.len()
+        ));
     }
     if order.len() == 1 && thumb.is_some() {
-        f.notes.push(format!("{} hand: one merged finger mapped as the index", side.name()));
+        f.notes.push(format!(
+            "{} hand: one merged finger mapped as the index",
+            side.name()
+        ));
     }
     if let Some(t) = thumb {
         for (s, &j) in chains[t].iter().take(3).enumerate() {
@@ -620,7 +750,8 @@ fn digits(geo: &Geo, f: &mut Found, side: Side, hand: usize, lower: usize, facin
     }
     for (&k, &d) in order.iter().zip(&ids) {
         let c = &chains[k];
-        let skip = usize::from(c.len() >= 4 && geo.pos[c[0]].distance(hp) < 0.5 * geo.len(c[0], c[1]));
+        let skip =
+            usize::from(c.len() >= 4 && geo.pos[c[0]].distance(hp) < 0.5 * geo.len(c[0], c[1]));
         for (s, &j) in c.iter().skip(skip).take(3).enumerate() {
             f.joint_of[HumanBone::finger_bone(side, d, s).index()] = Some(j);
         }

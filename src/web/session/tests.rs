@@ -15,7 +15,9 @@ fn session(avatar: &str) -> Session {
 
 fn avatar_joint_ws(s: &Session, bone: HumanBone) -> Vec3 {
     let a = s.avatar.as_ref().unwrap();
-    s.avatar_world[a.map.joint(bone).unwrap()].translation.into()
+    s.avatar_world[a.map.joint(bone).unwrap()]
+        .translation
+        .into()
 }
 
 #[test]
@@ -27,7 +29,10 @@ fn direct_onto_the_performer_itself_reproduces_the_take() {
         s.seek(f).unwrap();
         s.solve(&clock).unwrap();
         for (j, (a, p)) in s.avatar_world.iter().zip(s.performer_world()).enumerate() {
-            assert!((a.translation - p.translation).length() < 1e-4, "frame {f} joint {j}");
+            assert!(
+                (a.translation - p.translation).length() < 1e-4,
+                "frame {f} joint {j}"
+            );
         }
     }
 }
@@ -39,10 +44,16 @@ fn direct_onto_the_ogre_keeps_the_arm_raise() {
     let mut s = session("ogre");
     s.seek(60).unwrap();
     s.solve(&clock).unwrap();
-    assert!(avatar_joint_ws(&s, HumanBone::LeftHand).y > avatar_joint_ws(&s, HumanBone::LeftUpperArm).y + 0.2);
+    assert!(
+        avatar_joint_ws(&s, HumanBone::LeftHand).y
+            > avatar_joint_ws(&s, HumanBone::LeftUpperArm).y + 0.2
+    );
     s.seek(0).unwrap();
     s.solve(&clock).unwrap();
-    assert!(avatar_joint_ws(&s, HumanBone::LeftHand).y < avatar_joint_ws(&s, HumanBone::LeftUpperArm).y - 0.2);
+    assert!(
+        avatar_joint_ws(&s, HumanBone::LeftHand).y
+            < avatar_joint_ws(&s, HumanBone::LeftUpperArm).y - 0.2
+    );
     assert_eq!(s.status("none").solved_frames, 2);
 }
 
@@ -77,7 +88,11 @@ fn methods_not_yet_available_are_refused() {
     let mut s = session("ogre");
     let e = s.set_method("egocentric").unwrap_err().to_string();
     assert!(e.contains("not available yet"), "{e}");
-    assert!(s.set_method("magic").unwrap_err().to_string().contains("known: direct"));
+    assert!(s
+        .set_method("magic")
+        .unwrap_err()
+        .to_string()
+        .contains("known: direct"));
     assert_eq!(s.method(), Method::Direct);
     s.set_method("direct").unwrap();
     let st = s.status("webgl2");
@@ -89,7 +104,17 @@ fn status_is_plain_json_with_the_documented_keys() {
     let mut s = session("ogre");
     s.solve(&|| 1.0).unwrap();
     let v = serde_json::to_value(s.status("webgpu")).unwrap();
-    for k in ["backend", "avatar", "take", "frame", "method", "solveMicros", "contacts", "errors", "frameCount"] {
+    for k in [
+        "backend",
+        "avatar",
+        "take",
+        "frame",
+        "method",
+        "solveMicros",
+        "contacts",
+        "errors",
+        "frameCount",
+    ] {
         assert!(v.get(k).is_some(), "missing {k}: {v}");
     }
     assert_eq!(v["backend"], "webgpu");
@@ -101,9 +126,15 @@ fn status_is_plain_json_with_the_documented_keys() {
 #[test]
 fn bad_files_are_errors_and_keep_the_previous_state() {
     let mut s = session("ogre");
-    let e = s.load_avatar_bytes(b"not a model", "junk.glb").unwrap_err().to_string();
+    let e = s
+        .load_avatar_bytes(b"not a model", "junk.glb")
+        .unwrap_err()
+        .to_string();
     assert!(e.starts_with("junk.glb"), "{e}");
-    let e = s.load_take_bytes(b"HIERARCHY\nROOT", "broken.bvh").unwrap_err().to_string();
+    let e = s
+        .load_take_bytes(b"HIERARCHY\nROOT", "broken.bvh")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("broken.bvh") || e.contains("BVH"), "{e}");
     assert_eq!(s.status("none").avatar.unwrap().name, "ogre");
     assert_eq!(s.frame_count(), 120);
@@ -121,7 +152,11 @@ fn exports_read_back_with_the_same_motion() {
     assert_eq!(takes[0].frames.len(), 120);
     // FK of the re-read BVH's frame 60 puts the left hand where the retargeted take has it.
     let hand = |t: &Take| {
-        let j = t.skeleton.find("leftHand").or_else(|| t.skeleton.find("LeftHand")).unwrap();
+        let j = t
+            .skeleton
+            .find("leftHand")
+            .or_else(|| t.skeleton.find("LeftHand"))
+            .unwrap();
         let mut w = vec![Affine3A::IDENTITY; t.skeleton.len()];
         t.skeleton.world_transforms(&t.frames[60], &mut w);
         w[j].translation
@@ -129,6 +164,10 @@ fn exports_read_back_with_the_same_motion() {
     assert!((hand(&back[0]) - hand(&retargeted)).length() < 1e-3);
     let vrma = s.export("vrma").unwrap();
     assert_eq!(&vrma[..4], b"glTF");
-    assert!(s.export("fbx").unwrap_err().to_string().contains("known: bvh"));
+    assert!(s
+        .export("fbx")
+        .unwrap_err()
+        .to_string()
+        .contains("known: bvh"));
     assert!(Session::new().export("bvh").is_err());
 }

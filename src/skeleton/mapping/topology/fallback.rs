@@ -31,7 +31,11 @@ pub(super) fn floor_root_hips(geo: &Geo) -> Option<(usize, usize, Vec<usize>)> {
         v.sort_by(|&a, &b| geo.min_y(a).total_cmp(&geo.min_y(b)));
         v
     };
-    let second_low = |j: usize| rising_legs(j).get(1).map_or(f32::INFINITY, |&c| geo.min_y(c));
+    let second_low = |j: usize| {
+        rising_legs(j)
+            .get(1)
+            .map_or(f32::INFINITY, |&c| geo.min_y(c))
+    };
     let root = (0..geo.pos.len())
         .filter(|&j| geo.active[j] && rising_legs(j).len() >= 2)
         .min_by(|&a, &b| second_low(a).total_cmp(&second_low(b)))?;
@@ -54,7 +58,14 @@ pub(super) fn floor_root_hips(geo: &Geo) -> Option<(usize, usize, Vec<usize>)> {
 /// thigh lengths within 40° of the thigh's direction; a name saying `foot` on
 /// that side wins, else the one nearest the predicted ankle (knee + the thigh
 /// vector).
-pub(super) fn detached_foot(geo: &Geo, upper: usize, lower: usize, side: Side, side_of: impl Fn(Vec3) -> Side, exclude: &[usize]) -> Option<usize> {
+pub(super) fn detached_foot(
+    geo: &Geo,
+    upper: usize,
+    lower: usize,
+    side: Side,
+    side_of: impl Fn(Vec3) -> Side,
+    exclude: &[usize],
+) -> Option<usize> {
     let (hip, knee) = (geo.pos[upper], geo.pos[lower]);
     let thigh = knee - hip;
     let len = thigh.length();
@@ -75,7 +86,8 @@ pub(super) fn detached_foot(geo: &Geo, upper: usize, lower: usize, side: Side, s
             && (0.5 * len..1.6 * len).contains(&drop)
             && d.normalize_or_zero().dot(thigh / len) > 40f32.to_radians().cos()
     };
-    let named = |j: usize| geo.part(j) == Some(Part::Foot) && geo.hints[j].side.is_none_or(|s| s == side);
+    let named =
+        |j: usize| geo.part(j) == Some(Part::Foot) && geo.hints[j].side.is_none_or(|s| s == side);
     (0..geo.pos.len()).filter(|&j| ok(j)).min_by(|&a, &b| {
         let key = |j: usize| (u8::from(!named(j)), geo.pos[j].distance(ankle));
         let (ka, kb) = (key(a), key(b));
