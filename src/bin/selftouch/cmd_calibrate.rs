@@ -46,14 +46,15 @@ pub fn run(raw: &[String]) -> Result<(), String> {
 }
 
 fn check(args: &Args) -> Result<(), String> {
-    let (cal_path, file) =
-        match args.positional() {
-            [c] => (c, None),
-            [c, f] => (c, Some(f)),
-            _ => return Err(format!(
+    let (cal_path, file) = match args.positional() {
+        [c] => (c, None),
+        [c, f] => (c, Some(f)),
+        _ => {
+            return Err(format!(
                 "calibrate --check needs the calibration and optionally the asset file\n{USAGE}"
-            )),
-        };
+            ))
+        }
+    };
     let text = std::fs::read_to_string(cal_path).map_err(|e| format!("{cal_path}: {e}"))?;
     let cal = Calibration::from_json(&text).map_err(|e| format!("{cal_path}: {e}"))?;
     if let Some(f) = file {
