@@ -106,23 +106,9 @@ pub fn skin_positions(
             }
             for (i, (o, v)) in out_positions.iter_mut().zip(&mesh.positions).enumerate() {
                 let mut acc = Vec3::ZERO;
-                for s in 0..4 {
-                    let w = weights[i][s];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let j = joints[i][s] as usize;
-                    let m = skin_from_bind.get(j).ok_or_else(|| {
-                        Error::invalid(
-                            ctx(),
-                            format!(
-                                "vertex {i} uses joint {j}, out of range ({} joints)",
-                                skin_from_bind.len()
-                            ),
-                        )
-                    })?;
-                    acc += m.transform_point3(*v) * w;
-                }
+                for_each_influence(&joints[i], &weights[i], skin_from_bind, i, &ctx, |m, w| {
+                    acc += m.transform_point3(*v) * w
+                })?;
                 *o = acc;
             }
         }
@@ -193,23 +179,9 @@ pub fn skin_normals(
             }
             for (i, (o, n)) in out_normals.iter_mut().zip(&mesh.normals).enumerate() {
                 let mut l = Mat3A::ZERO;
-                for s in 0..4 {
-                    let w = weights[i][s];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let j = joints[i][s] as usize;
-                    let m = skin_from_bind.get(j).ok_or_else(|| {
-                        Error::invalid(
-                            ctx(),
-                            format!(
-                                "vertex {i} uses joint {j}, out of range ({} joints)",
-                                skin_from_bind.len()
-                            ),
-                        )
-                    })?;
-                    l += m.matrix3 * w;
-                }
+                for_each_influence(&joints[i], &weights[i], skin_from_bind, i, &ctx, |m, w| {
+                    l += m.matrix3 * w
+                })?;
                 *o = transform(l, *n);
             }
         }
@@ -253,6 +225,36 @@ pub fn skin_mesh(
     let mut skin = vec![Affine3A::IDENTITY; inv.len()];
     skin_matrices(world_from_joint, &inv, &mut skin);
     skin_positions(mesh, &skin, out_positions)
+}
+
+/// Calls `f(skin_from_bind[joint], weight)` for each non-zero influence of
+/// vertex `i`; errors (naming the vertex and joint) when a joint index is out
+/// of range. Shared by [`skin_positions`] and [`skin_normals`].
+fn for_each_influence(
+    joints: &[u16; 4],
+    weights: &[f32; 4],
+    skin_from_bind: &[Affine3A],
+    i: usize,
+    ctx: &dyn Fn() -> String,
+    mut f: impl FnMut(&Affine3A, f32),
+) -> Result<()> {
+    for (&j, &w) in joints.iter().zip(weights) {
+        if w == 0.0 {
+            continue;
+        }
+        let j = j as usize;
+        let m = skin_from_bind.get(j).ok_or_else(|| {
+            Error::invalid(
+                ctx(),
+                format!(
+                    "vertex {i} uses joint {j}, out of range ({} joints)",
+                    skin_from_bind.len()
+                ),
+            )
+        })?;
+        f(m, w);
+    }
+    Ok(())
 }
 
 #[cfg(test)]
