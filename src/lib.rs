@@ -12,6 +12,7 @@ pub mod avatar;
 pub mod calibrate;
 pub mod egocentric;
 pub mod error;
+pub mod eval;
 pub mod filter;
 pub mod generate;
 pub mod geometry;

@@ -168,6 +168,70 @@ impl RegionMeshes {
         found.then_some(best)
     }
 
+    /// The closest pair of points between regions `a` and `b` (see the
+    /// module docs for the vertex–triangle rule) if their distance is below
+    /// `max_m`: `(distance_m, point_on_a, point_on_b)`, world metres. `None`
+    /// as [`RegionMeshes::distance`]. Allocation-free.
+    ///
+    /// Identity: the distance equals [`RegionMeshes::distance`] for the same
+    /// arguments, and `|point_on_a − point_on_b|` equals it (to rounding).
+    pub fn closest_pair(
+        &self,
+        positions: &[Vec3],
+        a: u16,
+        b: u16,
+        max_m: f32,
+    ) -> Option<(f32, Vec3, Vec3)> {
+        let (a, b) = (a as usize, b as usize);
+        if a >= self.region_count()
+            || b >= self.region_count()
+            || positions.len() != self.vertex_count
+        {
+            return None;
+        }
+        let ((alo, ahi), (blo, bhi)) = (self.bounds[a], self.bounds[b]);
+        let gap = (blo - ahi).max(alo - bhi).max(Vec3::ZERO);
+        if !(gap.length() < max_m) {
+            return None;
+        }
+        let mut best = max_m;
+        let mut out = None;
+        for (from, to, a_is_vertex) in [(a, b, true), (b, a, false)] {
+            for &v in &self.vertices[from] {
+                let p = positions[v as usize];
+                if let Some(hit) = self.bvhs[to].closest_point_within(p, best) {
+                    best = hit.distance();
+                    out = Some(if a_is_vertex {
+                        (best, p, hit.point)
+                    } else {
+                        (best, hit.point, p)
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The BVH of `region`'s triangles (as of the last
+    /// [`RegionMeshes::update`]); `None` when out of range.
+    pub fn region_bvh(&self, region: u16) -> Option<&TriangleBvh> {
+        self.bvhs.get(region as usize)
+    }
+
+    /// Axis-aligned bounds `(min, max)` of `region`'s vertices, metres (as of
+    /// the last update; inverted — min > max — when the region is empty).
+    pub fn region_bounds(&self, region: u16) -> Option<(Vec3, Vec3)> {
+        self.bounds.get(region as usize).copied()
+    }
+
+    /// Lowest vertex of `region` (smallest y), if the region has vertices.
+    pub fn lowest_vertex(&self, positions: &[Vec3], region: u16) -> Option<Vec3> {
+        self.region_vertices(region)
+            .iter()
+            .filter_map(|&v| positions.get(v as usize).copied())
+            .min_by(|p, q| p.y.total_cmp(&q.y))
+    }
+
     /// Whether regions `a` and `b` are within [`CONTACT_DISTANCE_M`].
     pub fn in_contact(&self, positions: &[Vec3], a: u16, b: u16) -> bool {
         self.distance(positions, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
@@ -324,6 +388,23 @@ mod tests {
         assert!(m.update(&p[1..]).is_err());
         assert!(RegionMeshes::new(&[0, 1], &l).is_err());
         assert!(RegionMeshes::new(&[0, 1, 99], &l).is_err());
+    }
+
+    #[test]
+    fn closest_pair_points_lie_on_each_region() {
+        // Plates 1 cm apart: the closest points differ by exactly the gap
+        // along +y, one on each plate (y = 0 on region 0, y = 0.01 on 1).
+        let (p, i, l) = two_plates(0.01);
+        let mut m = RegionMeshes::new(&i, &l).unwrap();
+        m.update(&p).unwrap();
+        let (d, pa, pb) = m.closest_pair(&p, 0, 1, 1.0).unwrap();
+        assert!((d - 0.01).abs() < 1e-6);
+        assert!(pa.y.abs() < 1e-6 && (pb.y - 0.01).abs() < 1e-6, "{pa} {pb}");
+        assert!(((pb - pa).length() - d).abs() < 1e-6);
+        let (_, qa, qb) = m.closest_pair(&p, 1, 0, 1.0).unwrap();
+        assert!((qa.y - 0.01).abs() < 1e-6 && qb.y.abs() < 1e-6);
+        assert!(m.closest_pair(&p, 0, 1, 0.005).is_none());
+        assert_eq!(m.lowest_vertex(&p, 1).unwrap().y, 0.01);
     }
 
     #[test]

@@ -22,5 +22,7 @@ pub use contact::{
 };
 pub use distortion::{pose_distortion_deg, rotation_angle_deg};
 pub use jitter::{jitter_ratio, mean_jerk, JITTER_EPSILON_PER_S3};
-pub use penetration::{finger_penetration, is_inside, penetration, PenetrationReport};
+pub use penetration::{
+    finger_penetration, is_inside, penetration, region_penetration, PenetrationReport,
+};
 pub use skate::{foot_skate, SkateReport};

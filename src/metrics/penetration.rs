@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 use crate::geometry::TriangleBvh;
 use crate::skeleton::HumanBone;
 
-use super::contact::triangle_region;
+use super::contact::{triangle_region, RegionMeshes};
 
 /// Result of a penetration query.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -40,7 +40,9 @@ pub struct PenetrationReport {
 }
 
 impl PenetrationReport {
-    fn merge(&mut self, o: PenetrationReport) {
+    /// Adds `o`'s counts to `self` (the share is recomputed; the deepest
+    /// vertex is the deeper of the two).
+    pub fn merge(&mut self, o: PenetrationReport) {
         self.query_vertices += o.query_vertices;
         self.inside_vertices += o.inside_vertices;
         if o.max_depth_cm > self.max_depth_cm {
@@ -210,6 +212,64 @@ pub fn finger_penetration(
     Ok(total)
 }
 
+/// Penetration of the vertices of region `query` into the union of the
+/// regions satisfying `is_target` (never `query` itself), reusing the
+/// per-region BVHs of `meshes` (updated for `positions`) instead of building
+/// one for the target: the generalised winding number is additive over
+/// triangle sets, so the target's number at a vertex is the sum of the
+/// regions' ([`TriangleBvh::winding_number_fast`], β = 3, recomputed
+/// exactly when the sum lies within 0.1 of ½, as [`is_inside`]). The depth
+/// of an inside vertex is its distance to the nearest target region
+/// surface, cm. Allocation-free.
+pub fn region_penetration(
+    meshes: &RegionMeshes,
+    positions: &[Vec3],
+    query: u16,
+    is_target: impl Fn(u16) -> bool,
+) -> PenetrationReport {
+    let n = meshes.region_count() as u16;
+    let targets = || {
+        (0..n)
+            .filter(|&r| r != query && is_target(r))
+            .filter_map(|r| meshes.region_bvh(r))
+            .filter(|b| !b.is_empty())
+    };
+    let mut rep = PenetrationReport::default();
+    if targets().next().is_none() {
+        rep.query_vertices = meshes.region_vertices(query).len();
+        return rep;
+    }
+    for &v in meshes.region_vertices(query) {
+        let Some(&p) = positions.get(v as usize) else {
+            continue;
+        };
+        rep.query_vertices += 1;
+        let mut w: f32 = targets().map(|b| b.winding_number_fast(p, 3.0)).sum();
+        if (w - 0.5).abs() < 0.1 {
+            w = targets().map(|b| b.winding_number_exact(p)).sum();
+        }
+        if !(w >= 0.5) {
+            continue;
+        }
+        rep.inside_vertices += 1;
+        let depth_cm = targets()
+            .filter_map(|b| b.closest_point(p))
+            .map(|h| h.distance() * 100.0)
+            .fold(f32::INFINITY, f32::min);
+        let depth_cm = if depth_cm.is_finite() { depth_cm } else { 0.0 };
+        if rep.deepest_vertex.is_none() || depth_cm > rep.max_depth_cm {
+            rep.max_depth_cm = depth_cm;
+            rep.deepest_vertex = Some(v);
+        }
+    }
+    rep.inside_share = if rep.query_vertices > 0 {
+        rep.inside_vertices as f32 / rep.query_vertices as f32
+    } else {
+        0.0
+    };
+    rep
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -304,6 +364,38 @@ pub(crate) mod tests {
         );
         assert_eq!(rep.deepest_vertex, Some((p.len() - 2) as u32));
         assert!(penetration(&p, &t, &labels[1..], |l| l == 0, |l| l == 1).is_err());
+    }
+
+    #[test]
+    fn region_penetration_sums_windings_over_regions() {
+        // The capsule of the depth test split into two regions (1 and 2) by
+        // the sign of x of each triangle's first vertex: neither half is
+        // closed, but their windings add up to the whole capsule's, so the
+        // query point 3 cm from the axis (region 0) is inside and 2 cm deep
+        // (minus at most the tessellation error, as in the depth test); a
+        // point outside is not inside; the query region itself is never a
+        // target.
+        let r = 0.05;
+        let seg = 32;
+        let (mut p, t) = capsule(Vec3::ZERO, r, 0.1, seg, 8);
+        let mut labels: Vec<u16> = p.iter().map(|q| if q.x >= 0.0 { 1 } else { 2 }).collect();
+        let a = TAU * 0.5 / seg as f32;
+        p.push(Vec3::new(0.03 * a.cos(), 0.0, -0.03 * a.sin()));
+        labels.push(0);
+        p.push(Vec3::new(-0.08, 0.0, 0.0));
+        labels.push(0);
+        let mut m = RegionMeshes::new(&t, &labels).unwrap();
+        m.update(&p).unwrap();
+        let rep = region_penetration(&m, &p, 0, |_| true);
+        assert_eq!((rep.query_vertices, rep.inside_vertices), (2, 1), "{rep:?}");
+        let err_bound_cm = 100.0 * r * (1.0 - (std::f32::consts::PI / seg as f32).cos());
+        assert!(
+            rep.max_depth_cm <= 2.0 + 1e-4 && rep.max_depth_cm >= 2.0 - err_bound_cm - 1e-4,
+            "{rep:?}"
+        );
+        // No target at all: counted, never inside.
+        let none = region_penetration(&m, &p, 0, |_| false);
+        assert_eq!((none.query_vertices, none.inside_vertices), (2, 0));
     }
 
     #[test]

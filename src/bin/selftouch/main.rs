@@ -3,6 +3,7 @@
 mod args;
 mod cmd_bench;
 mod cmd_calibrate;
+mod cmd_eval;
 mod cmd_generate;
 mod cmd_inspect;
 mod cmd_retarget;
@@ -44,6 +45,7 @@ fn main() -> ExitCode {
             print!("{}", cmd_calibrate::USAGE);
             print!("{}", cmd_retarget::USAGE);
             print!("{}", cmd_bench::USAGE);
+            print!("{}", cmd_eval::USAGE);
             print!("{SERVE_USAGE}");
             Ok(())
         }
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         "calibrate" => cmd_calibrate::run(rest),
         "retarget" => cmd_retarget::run(rest),
         "bench" => cmd_bench::run(rest),
+        "eval" => cmd_eval::run(rest),
         #[cfg(feature = "server")]
         "serve" => cmd_serve::run(rest),
         #[cfg(not(feature = "server"))]

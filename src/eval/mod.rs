@@ -1,0 +1,90 @@
+//! The objective evaluation (`selftouch eval`, the paper's Table 1 as
+//! numbers): one take on one avatar with one method, live or offline,
+//! measured on the avatar's skinned mesh so that the solver cannot grade
+//! itself. Pure: no files, no threads (the command drives those).
+//!
+//! Flow: [`PreparedAvatar::new`] (humanoid map, mesh calibration of the
+//! coarse surface, region labels), [`PreparedTake::new`] (the performer, the
+//! ground truth, what is measured on the input once), then [`evaluate`] per
+//! method, giving an [`EvalRecord`].
+//!
+//! # Metrics (units; `None`/null where a metric does not apply)
+//! - **contact recall** (`contact_recall`): of the ground truth's (pair,
+//!   frame) contacts, the share where, on the avatar's skinned mesh, the
+//!   same two regions are within 1.5 cm ([`crate::metrics::contact`]'s
+//!   vertex–triangle distance; a floor pair: the region's lowest vertex
+//!   within 1.5 cm of `y = 0`). Pairs naming a region the avatar lacks
+//!   (e.g. a ring finger on a four-digit hand) are left out and listed in
+//!   `unmeasured_pairs`. Null when no contact is measurable.
+//! - **coarse recall** (`contact_recall_coarse`): the same on the avatar's
+//!   coarse surface: the avatar's output pose is encoded on its own body
+//!   model and a pair counts when a target of one side's regions is within
+//!   1.5 cm of an element standing for the other's ([`regions`]); pairs the
+//!   coarse surface cannot express (no target on either side, e.g.
+//!   proximal finger segments) are left out.
+//! - **location error** (`location_error_cm`, cm): for recalled contacts
+//!   with a document location, the distance between where the contact lands
+//!   (the closest point of each side's region to the other side) and the
+//!   avatar vertex the document's region-relative location maps to
+//!   ([`location`]); mean over both sides and frames.
+//! - **false contacts** (`false_contacts`, pairs per frame): region pairs
+//!   within 1.5 cm on the avatar that are not in the ground truth, not
+//!   anatomically adjacent ([`crate::metrics::bones_adjacent`] on the
+//!   regions' bones) and that the performer did not bring within 3 cm (on
+//!   its own mesh for the project's takes, on its coarse surface
+//!   otherwise): incidental contacts the performer also has are not false.
+//! - **penetration** (`penetration_ratio`, share in 0..1;
+//!   `penetration_max_cm`): elbow, forearm, palm and back-of-hand vertices
+//!   inside the rest of the body (every region not on the same arm) by
+//!   generalised winding number summed over the per-region BVHs
+//!   ([`crate::metrics::region_penetration`]; works on open meshes), pooled
+//!   over both arms and the evaluated frames; the deepest vertex's distance
+//!   to that surface. `finger_penetration_*`: each finger segment against
+//!   the other digits (both hands) and the palms, except a first segment
+//!   against its own palm.
+//! - **jitter** (`jitter_ratio`): mean jerk of the output's humanoid joints
+//!   over the input's, both divided by standing height, with
+//!   [`crate::metrics::JITTER_EPSILON_PER_S3`] (see
+//!   [`crate::metrics::jitter_ratio`]); over the bones both rigs map.
+//! - **foot skate** (`foot_skate_cm_s`, cm/s on a 1.75 m body): mean
+//!   horizontal speed of the output's foot joints over the frame pairs
+//!   where the *input's* foot is planted ([`crate::metrics::foot_skate`]),
+//!   both feet pooled; null when the input never plants a foot.
+//! - **pose distortion** (`distortion_deg`, degrees): mean angle between
+//!   the input's and the output's canonical (rest-normalised) local
+//!   rotations over the bones both map and all frames
+//!   ([`crate::metrics::pose_distortion_deg`]).
+//! - **solve time** (`solve_median_us`, µs): live, the median of the
+//!   solver's own per-frame timing; offline, the whole `solve_take` wall
+//!   time divided by the frames.
+//!
+//! # Cost
+//! Mesh metrics run on every `mesh_stride`-th frame (the command's default
+//! is 3: 30 Hz on the 90 Hz takes); per evaluated frame the mesh is skinned
+//! once and one BVH per region rebuilt; the contact queries use region
+//! bounding boxes first; penetration queries only hand, forearm and finger
+//! vertices and reuses the region BVHs (winding numbers add over triangle
+//! sets, so no per-query BVH is built).
+//!
+//! # Ground truth
+//! A `*.contacts.json` document (version 1, see [`truth::read_contacts`])
+//! when the take has one; otherwise contacts are detected on the
+//! performer's calibrated coarse surface: a target within 1 cm of an
+//! element it may touch, or of the floor ([`truth::detect_coarse`]). The
+//! avatar's mesh regions are its `_REGION` labels or, for any other avatar,
+//! transferred from its skinning ([`regions`]).
+
+pub mod location;
+pub mod mesh;
+pub mod prepare;
+pub mod regions;
+pub mod run;
+pub mod truth;
+
+pub use mesh::EvalMesh;
+pub use prepare::{PerformerSource, PreparedAvatar, PreparedTake};
+pub use run::{evaluate, EvalOptions, EvalRecord};
+pub use truth::{detect_coarse, read_contacts, ContactTruth, PairSide, TruthPair, TruthSource};
+
+/// Default frame stride of the mesh metrics (see the module docs).
+pub const DEFAULT_MESH_STRIDE: usize = 3;

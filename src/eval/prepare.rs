@@ -1,0 +1,372 @@
+//! Set-up shared by many evaluation jobs: an avatar ([`PreparedAvatar`]:
+//! mapped, mesh-calibrated, its mesh labelled) and a take
+//! ([`PreparedTake`]: its performer, ground truth, and everything measured
+//! on the input once — joint positions, canonical rotations, the contacts
+//! the performer makes).
+
+use glam::{Affine3A, Quat, Vec3};
+
+use crate::avatar::Avatar;
+use crate::calibrate::{calibrate_avatar, calibrate_performer};
+use crate::egocentric::{BodyModel, EgoFrame, Measurements};
+use crate::error::{Error, Result};
+use crate::generate::GeneratedBody;
+use crate::skeleton::rest::{standing_height, CanonicalPose, RestScratch};
+use crate::skeleton::{map_humanoid, HumanBone, HumanoidMap, Skeleton, HUMAN_BONE_COUNT};
+use crate::solve::rig::CharacterSetup;
+use crate::solve::{PerformerEncoder, PerformerFrame};
+use crate::take::Take;
+
+use super::location::{relative_from_truth, BoneFrames, BoneRelative};
+use super::mesh::EvalMesh;
+use super::truth::{detect_coarse, ContactTruth, TruthSource};
+
+/// Contacts are detected on the performer's coarse surface within this
+/// distance, metres (the 1 cm).
+pub const COARSE_DETECT_M: f32 = 0.01;
+/// Two regions closer than this on the performer are "brought together"
+/// for the false-contact metric, metres (twice the contact distance, so
+/// that a pair touching on the avatar and nearly touching on the performer
+/// is not counted as false).
+pub const PERFORMER_NEAR_M: f32 = 0.03;
+
+/// An avatar ready for evaluation.
+#[derive(Clone, Debug)]
+pub struct PreparedAvatar {
+    /// Display name (file stem).
+    pub name: String,
+    /// The avatar as read.
+    pub avatar: Avatar,
+    /// Its solver set-up, with the coarse surface fitted to its mesh.
+    pub setup: CharacterSetup,
+    /// Standing height, metres (from the calibration).
+    pub height_m: f32,
+    /// Its labelled, posable mesh.
+    pub mesh: EvalMesh,
+    /// Its evaluation bone frames.
+    pub frames: BoneFrames,
+    /// Notes (fallbacks, meshes left out, regions transferred).
+    pub notes: Vec<String>,
+}
+
+impl PreparedAvatar {
+    /// Maps, calibrates (on the mesh; the calibration falls back to
+    /// anthropometric ratios where the mesh does not tell) and labels
+    /// `avatar`.
+    ///
+    /// # Errors
+    /// When the humanoid map fails (missing required bones), the solver
+    /// set-up cannot be built, or no mesh follows the skeleton; the context
+    /// names the avatar.
+    pub fn new(name: &str, avatar: Avatar) -> Result<Self> {
+        let ctx = |e: Error| Error::invalid(format!("avatar '{name}'"), e.to_string());
+        let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None).map_err(ctx)?;
+        let cal = calibrate_avatar(&avatar, &map).map_err(ctx)?;
+        let mut notes = cal.notes.clone();
+        let height_m = if cal.standing_height > 0.1 {
+            cal.standing_height
+        } else {
+            standing_height(&avatar.skeleton, &map)
+        };
+        let setup = CharacterSetup::new(avatar.skeleton.clone(), map, cal.body).map_err(ctx)?;
+        let mesh = EvalMesh::new(&avatar, &setup.map).map_err(ctx)?;
+        if !mesh.labels_from_file {
+            notes.push("mesh regions transferred from the skinning".into());
+        }
+        notes.extend(mesh.notes.iter().cloned());
+        let frames = BoneFrames::new(&avatar.skeleton, &setup.map);
+        Ok(Self {
+            name: name.to_string(),
+            avatar,
+            setup,
+            height_m,
+            mesh,
+            frames,
+            notes,
+        })
+    }
+}
+
+/// The performer of a take.
+#[derive(Clone, Copy, Debug)]
+pub enum PerformerSource<'a> {
+    /// A performer avatar whose skeleton is the take's (same joint names and
+    /// bind pose; the project's `performer.glb`), with the generated body it
+    /// was made from when the take has a contacts document (its bone frames
+    /// decode the document's locations).
+    Avatar {
+        /// The performer avatar.
+        avatar: &'a Avatar,
+        /// The generated performer (for document locations).
+        generated: Option<&'a GeneratedBody>,
+    },
+    /// Calibrate from the take's own skeleton (anthropometric surface).
+    Skeleton,
+}
+
+/// A take ready for evaluation, shared by its jobs.
+#[derive(Clone, Debug)]
+pub struct PreparedTake {
+    /// The take.
+    pub take: Take,
+    /// The performer set-up on the take's skeleton.
+    pub performer: CharacterSetup,
+    /// The performer's standing height, metres.
+    pub height_m: f32,
+    /// The ground truth (document or detected).
+    pub truth: ContactTruth,
+    /// Per frame, per [`HumanBone`] index: the input's joint position
+    /// (world, metres), `None` when unmapped.
+    pub input_joints: Vec<Vec<Option<Vec3>>>,
+    /// Per frame: the input's canonical local rotations and presence.
+    pub input_canonical: Vec<CanonicalPose>,
+    /// Per pair, for sides a and b, per frame: the document location in
+    /// evaluation-frame terms (`None` when unknown).
+    pub truth_relative: Vec<[Vec<Option<BoneRelative>>; 2]>,
+    /// Frame stride of the mesh metrics.
+    pub mesh_stride: usize,
+    /// Per evaluated frame (`0, stride, 2·stride…`), the region pairs
+    /// `(a, b)`, `a < b`, the performer brought within
+    /// [`PERFORMER_NEAR_M`] (on its mesh when it has one, else on its
+    /// coarse surface).
+    pub performer_near: Vec<Vec<(u16, u16)>>,
+    /// Notes.
+    pub notes: Vec<String>,
+}
+
+fn remap_body(body: &BodyModel, new_of_old: &[usize], joint_count: usize) -> BodyModel {
+    let m = |j: &u32| new_of_old[*j as usize] as u32;
+    let mut b = body.clone();
+    b.joint_count = joint_count;
+    b.anchor_joint = body.anchor_joint.iter().map(m).collect();
+    b.capsule_joint = body.capsule_joint.iter().map(m).collect();
+    b.target_joint = body.target_joint.iter().map(m).collect();
+    b.head_joint = m(&body.head_joint);
+    b
+}
+
+/// For each joint of `a`, the joint of `b` with the same name, when every
+/// name is found and the bind poses agree (world positions within 1 mm).
+fn same_rig(a: &Skeleton, b: &Skeleton) -> Option<Vec<usize>> {
+    if a.len() != b.len() {
+        return None;
+    }
+    let remap: Vec<usize> = a.names.iter().map(|n| b.find(n)).collect::<Option<_>>()?;
+    let (pa, pb) = (a.rest_positions(), b.rest_positions());
+    remap
+        .iter()
+        .enumerate()
+        .all(|(i, &k)| (pa[i] - pb[k]).length() < 1e-3)
+        .then_some(remap)
+}
+
+fn mapped_positions(map: &HumanoidMap, world: &[Affine3A]) -> Vec<Option<Vec3>> {
+    (0..HUMAN_BONE_COUNT)
+        .map(|b| map.joint_of[b].map(|j| Vec3::from(world[j].translation)))
+        .collect()
+}
+
+impl PreparedTake {
+    /// Prepares `take`: its performer from `source`, its truth (`truth`, or
+    /// detected on the performer's coarse surface when `None`), the input
+    /// measurements, and the performer's own contacts on every
+    /// `mesh_stride`-th frame.
+    ///
+    /// # Errors
+    /// When the take has no frames, its skeleton cannot be mapped or
+    /// calibrated, or the document does not fit it; the context names the
+    /// take.
+    pub fn new(
+        take: Take,
+        truth: Option<ContactTruth>,
+        source: PerformerSource<'_>,
+        mesh_stride: usize,
+    ) -> Result<Self> {
+        let ctx = |e: Error| Error::invalid(format!("take '{}'", take.name), e.to_string());
+        if take.frames.is_empty() {
+            return Err(ctx(Error::invalid("take", "no frames")));
+        }
+        let stride = mesh_stride.max(1);
+        let sk = &take.skeleton;
+        let map = map_humanoid(sk, &take.humanoid_hints, None).map_err(ctx)?;
+        let mut notes = Vec::new();
+        let mut performer_mesh = None;
+        let mut generated = None;
+        let (body, height_m) = match source {
+            PerformerSource::Avatar {
+                avatar,
+                generated: g,
+            } => match same_rig(&avatar.skeleton, sk) {
+                Some(remap) => {
+                    let amap = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)
+                        .map_err(ctx)?;
+                    let cal = calibrate_avatar(avatar, &amap).map_err(ctx)?;
+                    performer_mesh = Some((EvalMesh::new(avatar, &amap).map_err(ctx)?, remap.clone()));
+                    generated = g;
+                    (remap_body(&cal.body, &remap, sk.len()), cal.standing_height)
+                }
+                None => {
+                    notes.push(
+                        "the take's skeleton is not the performer avatar's: performer calibrated from the take's skeleton".into(),
+                    );
+                    let cal = calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
+                    (cal.body, cal.standing_height)
+                }
+            },
+            PerformerSource::Skeleton => {
+                let cal = calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
+                (cal.body, cal.standing_height)
+            }
+        };
+        let height_m = if height_m > 0.1 {
+            height_m
+        } else {
+            standing_height(sk, &map).max(0.1)
+        };
+        let performer = CharacterSetup::new(sk.clone(), map, body).map_err(ctx)?;
+        let n = take.frames.len();
+        // Input pass: FK, canonical pose, coarse encoding.
+        let mut encoder = PerformerEncoder::new(performer.clone()).map_err(ctx)?;
+        let mut world = vec![Affine3A::IDENTITY; sk.len()];
+        let mut scratch = RestScratch::new(sk.len());
+        let mut input_joints = Vec::with_capacity(n);
+        let mut input_canonical = Vec::with_capacity(n);
+        let mut egos: Vec<EgoFrame> = Vec::new();
+        let need_egos = truth.is_none() || performer_mesh.is_none();
+        let dt = take.frame_time_s.max(1e-4) as f64;
+        for (f, pose) in take.frames.iter().enumerate() {
+            if pose.local_rotations.len() != sk.len() {
+                return Err(ctx(Error::invalid(
+                    format!("frame {f}"),
+                    format!(
+                        "{} rotations for {} joints",
+                        pose.local_rotations.len(),
+                        sk.len()
+                    ),
+                )));
+            }
+            sk.world_transforms(pose, &mut world);
+            input_joints.push(mapped_positions(&performer.map, &world));
+            let mut c = CanonicalPose::t_pose(1.0);
+            performer.rest.to_canonical(sk, pose, &mut scratch, &mut c);
+            input_canonical.push(c);
+            if need_egos {
+                let st = encoder.encode(&PerformerFrame::tracked(pose.clone(), f as f64 * dt));
+                egos.push(st.ego.clone());
+            }
+        }
+        let truth = match truth {
+            Some(t) => {
+                if t.frame_count != n {
+                    return Err(ctx(Error::invalid(
+                        "contacts",
+                        format!("{} frames for a take of {n}", t.frame_count),
+                    )));
+                }
+                t
+            }
+            None => {
+                let mut t = detect_coarse(&egos, COARSE_DETECT_M);
+                t.kind = "unknown".into();
+                t
+            }
+        };
+        // Document locations in evaluation-frame terms.
+        let take_frames = BoneFrames::new(sk, &performer.map);
+        let truth_relative = truth
+            .pairs
+            .iter()
+            .map(|p| {
+                let conv = |locs: &Vec<Option<super::truth::TruthLocation>>| -> Vec<Option<BoneRelative>> {
+                    locs.iter()
+                        .map(|l| {
+                            let (l, g) = (l.as_ref()?, generated?);
+                            relative_from_truth(l, &g.layout, &take_frames)
+                        })
+                        .collect()
+                };
+                [conv(&p.location_a), conv(&p.location_b)]
+            })
+            .collect();
+        if truth.source == TruthSource::Document && generated.is_none() {
+            notes.push("no generated performer: the location error is not measured".into());
+        }
+        // The performer's own contacts on the evaluated frames.
+        let mut performer_near = Vec::new();
+        let mut aw = Vec::new();
+        for f in (0..n).step_by(stride) {
+            let near = match &mut performer_mesh {
+                Some((mesh, remap)) => {
+                    sk.world_transforms(&take.frames[f], &mut world);
+                    aw.clear();
+                    aw.extend(remap.iter().map(|&k| world[k]));
+                    mesh.pose(&aw).map_err(ctx)?;
+                    near_pairs(mesh, PERFORMER_NEAR_M)
+                }
+                None => coarse_near_pairs(&egos[f], PERFORMER_NEAR_M),
+            };
+            performer_near.push(near);
+        }
+        Ok(Self {
+            take,
+            performer,
+            height_m,
+            truth,
+            input_joints,
+            input_canonical,
+            truth_relative,
+            mesh_stride: stride,
+            performer_near,
+            notes,
+        })
+    }
+}
+
+/// All region pairs `(a, b)`, `a < b`, within `max_m` on a posed mesh.
+pub fn near_pairs(mesh: &EvalMesh, max_m: f32) -> Vec<(u16, u16)> {
+    let n = mesh.regions.region_count() as u16;
+    let mut out = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            if mesh
+                .regions
+                .distance(&mesh.positions, a, b, max_m * (1.0 + 1e-6))
+                .is_some_and(|d| d <= max_m)
+            {
+                out.push((a, b));
+            }
+        }
+    }
+    out
+}
+
+/// Region pairs brought within `max_m` on a coarse surface (every region of
+/// the element with the target's region), `(a, b)` with `a < b`, sorted.
+pub fn coarse_near_pairs(ego: &EgoFrame, max_m: f32) -> Vec<(u16, u16)> {
+    use crate::egocentric::layout::{ELEMENT_COUNT, TARGET_COUNT};
+    let mut out = Vec::new();
+    for j in 0..TARGET_COUNT {
+        let Some(tr) = super::regions::target_region(j) else {
+            continue;
+        };
+        for i in 0..ELEMENT_COUNT {
+            if super::truth::coarse_near(ego, j, i, max_m) {
+                for r in super::regions::element_regions(i) {
+                    let (a, b) = (tr.code().min(r.code()), tr.code().max(r.code()));
+                    if a != b {
+                        out.push((a, b));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The canonical rotations of `bone` in both poses when present in both.
+pub fn canonical_pair(a: &CanonicalPose, b: &CanonicalPose, bone: HumanBone) -> Option<(Quat, Quat)> {
+    let k = bone.index();
+    (a.present[k] && b.present[k]).then(|| (a.local[k], b.local[k]))
+}

@@ -1,0 +1,481 @@
+//! One evaluation job: a prepared take on a prepared avatar with one method,
+//! live or offline, measured by every metric of [`super`].
+
+use std::time::Instant;
+
+use glam::{Affine3A, Quat, Vec3};
+use serde::Serialize;
+
+use crate::egocentric::layout::{ELEMENT_COUNT, TARGET_COUNT};
+use crate::error::{Error, Result};
+use crate::filter::FootLockParams;
+use crate::generate::Region;
+use crate::metrics::{
+    bones_adjacent, foot_skate, jitter_ratio, pose_distortion_deg, region_penetration,
+    PenetrationReport, CONTACT_DISTANCE_M,
+};
+use crate::skeleton::rest::{CanonicalPose, RestScratch};
+use crate::skeleton::{HumanBone, Pose, Side, HUMAN_BONE_COUNT};
+use crate::solve::{Method, PerformerEncoder, PerformerFrame, Retargeter, SolveOptions};
+
+use super::location::expected_vertex;
+use super::prepare::{PreparedAvatar, PreparedTake};
+use super::regions::{element_regions, target_region};
+use super::truth::{coarse_floor, coarse_near, PairSide, TruthSource};
+
+/// How to run a job.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalOptions {
+    /// The method.
+    pub method: Method,
+    /// Offline (look-ahead) solving instead of live.
+    pub offline: bool,
+}
+
+/// The measurements of one take × avatar × method (JSON field names are
+/// the issue's; `None` serialises as `null`: the metric does not apply).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EvalRecord {
+    /// Take name.
+    pub take: String,
+    /// Avatar name.
+    pub avatar: String,
+    /// Method name (`egocentric`, `direct`, `scaled-ik`).
+    pub method: String,
+    /// Whether the take was solved offline.
+    pub offline: bool,
+    /// The take's category (`semantic`, `self_contact`, `ground`,
+    /// `control`, `locomotion`, or `unknown` for detected truth).
+    pub kind: String,
+    /// `document` or `coarse` (where the ground truth came from).
+    pub truth: String,
+    /// Frames in the take.
+    pub frames: usize,
+    /// Frames the mesh metrics were evaluated on (every stride-th).
+    pub mesh_frames: usize,
+    /// Frames where the ground truth has at least one contact.
+    pub contact_frames: usize,
+    /// Share of ground-truth (pair, frame) contacts that are within 1.5 cm
+    /// on the avatar's skinned mesh (evaluated frames only).
+    pub contact_recall: Option<f32>,
+    /// The same on the avatar's coarse surface (pairs it can express).
+    pub contact_recall_coarse: Option<f32>,
+    /// Mean distance between where a recalled contact lands on the avatar
+    /// and where the document's location maps, cm.
+    pub location_error_cm: Option<f32>,
+    /// Mean number per evaluated frame of region pairs within 1.5 cm on the
+    /// avatar that the performer did not bring within 3 cm, are not in the
+    /// ground truth and are not anatomically adjacent.
+    pub false_contacts: f32,
+    /// Share of the hand and forearm vertices inside the rest of the body,
+    /// over the evaluated frames.
+    pub penetration_ratio: Option<f32>,
+    /// Deepest such vertex, cm.
+    pub penetration_max_cm: Option<f32>,
+    /// Share of finger vertices inside other fingers or the palms.
+    pub finger_penetration_ratio: Option<f32>,
+    /// Deepest such vertex, cm.
+    pub finger_penetration_max_cm: Option<f32>,
+    /// Output mean jerk over the input's, both normalised by height.
+    pub jitter_ratio: Option<f32>,
+    /// Mean horizontal foot speed over input-planted frames, cm/s on a
+    /// 1.75 m body.
+    pub foot_skate_cm_s: Option<f32>,
+    /// Mean joint-angle deviation from the captured pose, degrees.
+    pub distortion_deg: Option<f32>,
+    /// Median solve time per frame, µs (offline: total / frames).
+    pub solve_median_us: Option<f32>,
+    /// Ground-truth pairs the avatar cannot show (a region it lacks).
+    pub unmeasured_pairs: Vec<String>,
+    /// Notes from the set-up.
+    pub notes: Vec<String>,
+}
+
+fn median(mut v: Vec<f32>) -> Option<f32> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f32::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// Solves the take, returning the poses and the per-frame solve times (µs).
+fn solve(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions) -> Result<(Vec<Pose>, Vec<f32>)> {
+    let so = SolveOptions {
+        method: opts.method,
+        offline: opts.offline,
+        measure_time: true,
+        ..SolveOptions::default()
+    };
+    let mut r = Retargeter::new(take.performer.clone(), avatar.setup.clone(), so)?;
+    let t = &take.take;
+    if opts.offline {
+        let t0 = Instant::now();
+        let poses = r.solve_take(t)?;
+        let us = t0.elapsed().as_secs_f32() * 1e6 / t.frames.len().max(1) as f32;
+        return Ok((poses, vec![us]));
+    }
+    let dt = t.frame_time_s.max(1e-4) as f64;
+    let mut frame = PerformerFrame::tracked(t.frames[0].clone(), 0.0);
+    let (mut poses, mut times) = (Vec::with_capacity(t.frames.len()), Vec::new());
+    for (i, p) in t.frames.iter().enumerate() {
+        frame.pose.clone_from(p);
+        frame.time_s = i as f64 * dt;
+        let out = r.solve(&frame);
+        if let Some(us) = out.status.solve_us {
+            times.push(us);
+        }
+        poses.push(out.pose.clone());
+    }
+    Ok((poses, times))
+}
+
+fn arm_regions(side: Side) -> [Region; 4] {
+    let s = |r| Region::sided(r, side);
+    [
+        s(Region::ElbowL),
+        s(Region::ForearmL),
+        s(Region::PalmL),
+        s(Region::BackOfHandL),
+    ]
+}
+
+fn on_arm(r: Region, side: Side) -> bool {
+    if let Some((s, _, _)) = r.finger() {
+        return s == side;
+    }
+    arm_regions(side).contains(&r) || r == Region::sided(Region::UpperArmL, side)
+}
+
+fn is_hand(r: Region) -> bool {
+    matches!(
+        r,
+        Region::PalmL | Region::PalmR | Region::BackOfHandL | Region::BackOfHandR
+    )
+}
+
+/// Runs one job (see the module docs of [`super`] for each metric).
+///
+/// # Errors
+/// When the solver cannot be built for this pair (e.g. the avatar lacks
+/// arms or legs) or a pose cannot be skinned; the context names the take
+/// and avatar.
+pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions) -> Result<EvalRecord> {
+    let ctx = |e: Error| {
+        Error::invalid(
+            format!("take '{}' on '{}' ({})", take.take.name, avatar.name, opts.method.name()),
+            e.to_string(),
+        )
+    };
+    let (poses, times) = solve(take, avatar, opts).map_err(ctx)?;
+    let t = &take.take;
+    let n = poses.len();
+    let dt = t.frame_time_s.max(1e-4);
+    let sk = &avatar.setup.skeleton;
+    let amap = &avatar.setup.map;
+    // Per-frame FK and canonical poses of the output.
+    let mut world = vec![Affine3A::IDENTITY; sk.len()];
+    let mut scratch = RestScratch::new(sk.len());
+    let mut out_joints: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(n);
+    let mut out_canon: Vec<CanonicalPose> = Vec::with_capacity(n);
+    for pose in &poses {
+        sk.world_transforms(pose, &mut world);
+        out_joints.push(
+            (0..HUMAN_BONE_COUNT)
+                .map(|b| amap.joint_of[b].map(|j| Vec3::from(world[j].translation)))
+                .collect(),
+        );
+        let mut c = CanonicalPose::t_pose(1.0);
+        avatar.setup.rest.to_canonical(sk, pose, &mut scratch, &mut c);
+        out_canon.push(c);
+    }
+    // Jitter over the bones both sides have.
+    let common: Vec<usize> = (0..HUMAN_BONE_COUNT)
+        .filter(|&b| take.input_joints[0][b].is_some() && out_joints[0][b].is_some())
+        .collect();
+    let flat = |js: &Vec<Vec<Option<Vec3>>>| -> Vec<Vec3> {
+        js.iter()
+            .flat_map(|f| common.iter().map(move |&b| f[b].unwrap_or(Vec3::ZERO)))
+            .collect()
+    };
+    let jitter = if n >= 4 && !common.is_empty() {
+        jitter_ratio(
+            &flat(&out_joints),
+            common.len(),
+            avatar.height_m,
+            &flat(&take.input_joints),
+            common.len(),
+            take.height_m,
+            dt,
+        )
+        .ok()
+    } else {
+        None
+    };
+    // Foot skate, both feet pooled by planted frame pairs.
+    let (mut skate_sum, mut skate_pairs) = (0.0f64, 0usize);
+    for foot in [HumanBone::LeftFoot, HumanBone::RightFoot] {
+        let b = foot.index();
+        let (Some(_), Some(_)) = (take.input_joints[0][b], out_joints[0][b]) else {
+            continue;
+        };
+        let input: Vec<Vec3> = take.input_joints.iter().map(|f| f[b].unwrap_or(Vec3::ZERO)).collect();
+        let output: Vec<Vec3> = out_joints.iter().map(|f| f[b].unwrap_or(Vec3::ZERO)).collect();
+        if let Ok(r) = foot_skate(
+            &input,
+            &output,
+            dt,
+            take.height_m,
+            avatar.height_m,
+            &FootLockParams::REFERENCE,
+        ) {
+            skate_sum += r.mean_speed_cm_s as f64 * r.planted_pairs as f64;
+            skate_pairs += r.planted_pairs;
+        }
+    }
+    let skate = (skate_pairs > 0).then(|| (skate_sum / skate_pairs as f64) as f32);
+    // Distortion over the bones both have.
+    let (mut qa, mut qb): (Vec<Quat>, Vec<Quat>) = (Vec::new(), Vec::new());
+    for (ci, co) in take.input_canonical.iter().zip(&out_canon) {
+        for bone in HumanBone::ALL {
+            if let Some((a, b)) = super::prepare::canonical_pair(ci, co, bone) {
+                qa.push(a);
+                qb.push(b);
+            }
+        }
+    }
+    let distortion = pose_distortion_deg(&qa, &qb).ok();
+    // Mesh metrics on every stride-th frame.
+    let mut mesh = avatar.mesh.clone();
+    let truth = &take.truth;
+    let present = |rs: &[u16]| rs.iter().any(|&r| mesh.has_region(r));
+    let mut unmeasured = Vec::new();
+    let measurable: Vec<bool> = truth
+        .pairs
+        .iter()
+        .map(|p| {
+            let ok = present(&p.a)
+                && match &p.b {
+                    PairSide::Floor => true,
+                    PairSide::Regions(b) => present(b),
+                };
+            if !ok && p.active.iter().any(|&x| x) {
+                unmeasured.push(p.label.clone());
+            }
+            ok
+        })
+        .collect();
+    // Coarse candidates per pair: (target, element or ELEMENT_COUNT = floor).
+    let coarse_cands: Vec<Vec<(usize, usize)>> = truth
+        .pairs
+        .iter()
+        .map(|p| coarse_candidates(&p.a, &p.b))
+        .collect();
+    // Expected vertices per pair and side (lazily per frame).
+    let region_verts = |rs: &[u16]| -> Vec<u32> {
+        rs.iter()
+            .flat_map(|&r| mesh.regions.region_vertices(r).iter().copied())
+            .collect::<Vec<u32>>()
+    };
+    let cand_a: Vec<Vec<u32>> = truth.pairs.iter().map(|p| region_verts(&p.a)).collect();
+    let cand_b: Vec<Vec<u32>> = truth
+        .pairs
+        .iter()
+        .map(|p| match &p.b {
+            PairSide::Regions(b) => region_verts(b),
+            PairSide::Floor => Vec::new(),
+        })
+        .collect();
+    let gt_pairs: Vec<(u16, u16)> = truth
+        .pairs
+        .iter()
+        .flat_map(|p| {
+            let bs: Vec<u16> = match &p.b {
+                PairSide::Regions(b) => b.clone(),
+                PairSide::Floor => Vec::new(),
+            };
+            p.a.iter()
+                .flat_map(move |&a| bs.clone().into_iter().map(move |b| (a.min(b), a.max(b))))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let region_bone = |r: u16| Region::from_code(r).map(Region::bone);
+    let mut bone_present = [false; HUMAN_BONE_COUNT];
+    for r in 0..mesh.regions.region_count() as u16 {
+        if mesh.has_region(r) {
+            if let Some(b) = region_bone(r) {
+                bone_present[b.index()] = true;
+            }
+        }
+    }
+    let mut coarse_encoder = PerformerEncoder::new(avatar.setup.clone()).map_err(ctx)?;
+    let (mut gt_n, mut gt_hit, mut co_n, mut co_hit) = (0usize, 0usize, 0usize, 0usize);
+    let (mut loc_sum, mut loc_n) = (0.0f64, 0usize);
+    let (mut false_sum, mut mesh_frames) = (0usize, 0usize);
+    let mut pen = PenetrationReport::default();
+    let mut fpen = PenetrationReport::default();
+    let mut any_fingers = false;
+    for (k, f) in (0..n).step_by(take.mesh_stride).enumerate() {
+        mesh.pose_skeleton(sk, &poses[f], &mut world).map_err(ctx)?;
+        mesh_frames += 1;
+        let pos = &mesh.positions;
+        // Ground-truth pairs on the mesh.
+        for (pi, p) in truth.pairs.iter().enumerate() {
+            if !p.active[f] {
+                continue;
+            }
+            if measurable[pi] {
+                gt_n += 1;
+                let hit = match &p.b {
+                    PairSide::Floor => p
+                        .a
+                        .iter()
+                        .filter_map(|&a| mesh.regions.lowest_vertex(pos, a))
+                        .min_by(|x, y| x.y.total_cmp(&y.y))
+                        .filter(|v| v.y <= CONTACT_DISTANCE_M)
+                        .map(|v| (v.y.max(0.0), v, v)),
+                    PairSide::Regions(bs) => p
+                        .a
+                        .iter()
+                        .flat_map(|&a| bs.iter().map(move |&b| (a, b)))
+                        .filter_map(|(a, b)| {
+                            mesh.regions.closest_pair(pos, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
+                        })
+                        .min_by(|x, y| x.0.total_cmp(&y.0)),
+                };
+                if let Some((_, on_a, on_b)) = hit {
+                    gt_hit += 1;
+                    let rel = &take.truth_relative[pi];
+                    let sides = [(&rel[0], &cand_a[pi], on_a), (&rel[1], &cand_b[pi], on_b)];
+                    for (rel_side, cands, landed) in sides {
+                        let Some(r) = rel_side.get(f).copied().flatten() else {
+                            continue;
+                        };
+                        if let Some(v) = expected_vertex(&r, &avatar.frames, &mesh.bind, cands) {
+                            loc_sum += (pos[v as usize] - landed).length() as f64 * 100.0;
+                            loc_n += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // Coarse recall on the avatar's own surface.
+        let ego = &coarse_encoder
+            .encode(&PerformerFrame::tracked(poses[f].clone(), f as f64 * dt as f64))
+            .ego;
+        for (pi, p) in truth.pairs.iter().enumerate() {
+            if !p.active[f] || coarse_cands[pi].is_empty() {
+                continue;
+            }
+            co_n += 1;
+            let hit = coarse_cands[pi].iter().any(|&(j, i)| {
+                if i == ELEMENT_COUNT {
+                    coarse_floor(ego, j, CONTACT_DISTANCE_M)
+                } else {
+                    coarse_near(ego, j, i, CONTACT_DISTANCE_M)
+                }
+            });
+            co_hit += hit as usize;
+        }
+        // False contacts.
+        let near = &take.performer_near[k.min(take.performer_near.len().saturating_sub(1))];
+        let pairs = mesh.regions.contact_pairs(pos);
+        false_sum += pairs
+            .iter()
+            .filter(|pr| !gt_pairs.contains(pr) && near.binary_search(pr).is_err())
+            .filter(|&&(a, b)| match (region_bone(a), region_bone(b)) {
+                (Some(x), Some(y)) => !bones_adjacent(x, y, |h| bone_present[h.index()]),
+                _ => true,
+            })
+            .count();
+        // Hand and forearm into the rest of the body.
+        for side in Side::BOTH {
+            for q in arm_regions(side) {
+                if !mesh.has_region(q.code()) {
+                    continue;
+                }
+                pen.merge(region_penetration(&mesh.regions, pos, q.code(), |r| {
+                    Region::from_code(r).is_some_and(|r| !on_arm(r, side))
+                }));
+            }
+        }
+        // Fingers into other fingers and the palms.
+        for q in Region::ALL {
+            let Some((side, digit, seg)) = q.finger() else {
+                continue;
+            };
+            if !mesh.has_region(q.code()) {
+                continue;
+            }
+            any_fingers = true;
+            fpen.merge(region_penetration(&mesh.regions, pos, q.code(), |r| {
+                let Some(r) = Region::from_code(r) else {
+                    return false;
+                };
+                match r.finger() {
+                    Some((s, d, _)) => !(s == side && d == digit),
+                    None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
+                }
+            }));
+        }
+    }
+    let ratio = |a: usize, b: usize| (b > 0).then(|| a as f32 / b as f32);
+    let mut notes = take.notes.clone();
+    notes.extend(avatar.notes.iter().cloned());
+    Ok(EvalRecord {
+        take: t.name.clone(),
+        avatar: avatar.name.clone(),
+        method: opts.method.name().into(),
+        offline: opts.offline,
+        kind: truth.kind.clone(),
+        truth: match truth.source {
+            TruthSource::Document => "document",
+            TruthSource::Coarse => "coarse",
+        }
+        .into(),
+        frames: n,
+        mesh_frames,
+        contact_frames: truth.contact_frames(),
+        contact_recall: ratio(gt_hit, gt_n),
+        contact_recall_coarse: ratio(co_hit, co_n),
+        location_error_cm: (loc_n > 0).then(|| (loc_sum / loc_n as f64) as f32),
+        false_contacts: false_sum as f32 / mesh_frames.max(1) as f32,
+        penetration_ratio: (pen.query_vertices > 0).then_some(pen.inside_share),
+        penetration_max_cm: (pen.query_vertices > 0).then_some(pen.max_depth_cm),
+        finger_penetration_ratio: (any_fingers && fpen.query_vertices > 0).then_some(fpen.inside_share),
+        finger_penetration_max_cm: (any_fingers && fpen.query_vertices > 0).then_some(fpen.max_depth_cm),
+        jitter_ratio: jitter,
+        foot_skate_cm_s: skate,
+        distortion_deg: distortion,
+        solve_median_us: median(times),
+        unmeasured_pairs: unmeasured,
+        notes,
+    })
+}
+
+/// The (target, element) pairs of the coarse surface that express a truth
+/// pair (`ELEMENT_COUNT` stands for the floor): a target of one side's
+/// regions against an element standing for one of the other side's.
+pub fn coarse_candidates(a: &[u16], b: &PairSide) -> Vec<(usize, usize)> {
+    let tr = |j: usize| target_region(j).map(Region::code);
+    let el_has = |i: usize, rs: &[u16]| element_regions(i).iter().any(|r| rs.contains(&r.code()));
+    let mut out = Vec::new();
+    for j in 0..TARGET_COUNT {
+        let Some(r) = tr(j) else { continue };
+        match b {
+            PairSide::Floor => {
+                if a.contains(&r) {
+                    out.push((j, ELEMENT_COUNT));
+                }
+            }
+            PairSide::Regions(bs) => {
+                for i in 0..ELEMENT_COUNT {
+                    if (a.contains(&r) && el_has(i, bs)) || (bs.contains(&r) && el_has(i, a)) {
+                        out.push((j, i));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
