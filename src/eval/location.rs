@@ -225,7 +225,8 @@ pub fn relative_from_truth(
 ) -> Option<BoneRelative> {
     let g = layout.frame(loc.bone);
     let radial_dir = g.reference * loc.angle_rad.cos() + g.binormal() * loc.angle_rad.sin();
-    let p_gen = g.origin_ms + g.axis * (loc.fraction_along * g.length_m) + radial_dir * loc.radial_m;
+    let p_gen =
+        g.origin_ms + g.axis * (loc.fraction_along * g.length_m) + radial_dir * loc.radial_m;
     let f = take_frames.frame(loc.bone)?;
     let p = p_gen - g.origin_ms + f.origin;
     let (fraction, angle_rad) = f.locate(p);
@@ -276,7 +277,10 @@ mod tests {
         };
         let (o, d) = f.ray(0.4, 1.0);
         let (fr, a) = f.locate(o + d * 0.05);
-        assert!((fr - 0.4).abs() < 1e-5 && (a - 1.0).abs() < 1e-5, "{fr} {a}");
+        assert!(
+            (fr - 0.4).abs() < 1e-5 && (a - 1.0).abs() < 1e-5,
+            "{fr} {a}"
+        );
         assert!((f.binormal() - Vec3::Z).length() < 1e-6);
     }
 
@@ -303,7 +307,8 @@ mod tests {
             .collect();
         let v = expected_vertex(&rel, &frames, &mesh.positions, &lips).unwrap();
         let g = body.layout.frame(HumanBone::Head);
-        let p_doc = g.origin_ms + g.axis * (loc.fraction_along * g.length_m) + g.reference * loc.radial_m;
+        let p_doc =
+            g.origin_ms + g.axis * (loc.fraction_along * g.length_m) + g.reference * loc.radial_m;
         let err = (mesh.positions[v as usize] - p_doc).length();
         assert!(err < 0.02, "{err}");
         assert!(expected_vertex(&rel, &frames, &mesh.positions, &[]).is_none());

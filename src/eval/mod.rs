@@ -30,9 +30,13 @@
 //! - **false contacts** (`false_contacts`, pairs per frame): region pairs
 //!   within 1.5 cm on the avatar that are not in the ground truth, not
 //!   anatomically adjacent ([`crate::metrics::bones_adjacent`] on the
-//!   regions' bones) and that the performer did not bring within 3 cm (on
-//!   its own mesh for the project's takes, on its coarse surface
-//!   otherwise): incidental contacts the performer also has are not false.
+//!   regions' bones), not bordering each other in the avatar's bind pose
+//!   (within 1.5 cm there: seams between regions of one shell), and that
+//!   the performer did not bring within 3 cm — on its own mesh for the
+//!   project's takes; on its coarse surface otherwise, where only the pairs
+//!   that surface can express are judged (a pair it cannot measure, such as
+//!   upper arm against chest, is not counted): incidental contacts the
+//!   performer also has are not false.
 //! - **penetration** (`penetration_ratio`, share in 0..1;
 //!   `penetration_max_cm`): elbow, forearm, palm and back-of-hand vertices
 //!   inside the rest of the body (every region not on the same arm) by

@@ -45,6 +45,9 @@ pub struct PreparedAvatar {
     pub mesh: EvalMesh,
     /// Its evaluation bone frames.
     pub frames: BoneFrames,
+    /// Region pairs `(a, b)`, `a < b`, within 1.5 cm in the bind pose:
+    /// regions that border each other on the mesh, never false contacts.
+    pub bind_neighbours: Vec<(u16, u16)>,
     /// Notes (fallbacks, meshes left out, regions transferred).
     pub notes: Vec<String>,
 }
@@ -75,6 +78,7 @@ impl PreparedAvatar {
         }
         notes.extend(mesh.notes.iter().cloned());
         let frames = BoneFrames::new(&avatar.skeleton, &setup.map);
+        let bind_neighbours = near_pairs(&mesh, crate::metrics::CONTACT_DISTANCE_M);
         Ok(Self {
             name: name.to_string(),
             avatar,
@@ -82,6 +86,7 @@ impl PreparedAvatar {
             height_m,
             mesh,
             frames,
+            bind_neighbours,
             notes,
         })
     }
@@ -130,6 +135,11 @@ pub struct PreparedTake {
     /// [`PERFORMER_NEAR_M`] (on its mesh when it has one, else on its
     /// coarse surface).
     pub performer_near: Vec<Vec<(u16, u16)>>,
+    /// The region pairs whose nearness the performer side can judge: `None`
+    /// for all (the performer has a mesh), else those its coarse surface can
+    /// express ([`coarse_expressible_pairs`]); other pairs are not counted
+    /// as false contacts.
+    pub performer_judges: Option<Vec<(u16, u16)>>,
     /// Notes.
     pub notes: Vec<String>,
 }
@@ -201,7 +211,8 @@ impl PreparedTake {
                     let amap = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)
                         .map_err(ctx)?;
                     let cal = calibrate_avatar(avatar, &amap).map_err(ctx)?;
-                    performer_mesh = Some((EvalMesh::new(avatar, &amap).map_err(ctx)?, remap.clone()));
+                    performer_mesh =
+                        Some((EvalMesh::new(avatar, &amap).map_err(ctx)?, remap.clone()));
                     generated = g;
                     (remap_body(&cal.body, &remap, sk.len()), cal.standing_height)
                 }
@@ -209,7 +220,8 @@ impl PreparedTake {
                     notes.push(
                         "the take's skeleton is not the performer avatar's: performer calibrated from the take's skeleton".into(),
                     );
-                    let cal = calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
+                    let cal =
+                        calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
                     (cal.body, cal.standing_height)
                 }
             },
@@ -277,14 +289,15 @@ impl PreparedTake {
             .pairs
             .iter()
             .map(|p| {
-                let conv = |locs: &Vec<Option<super::truth::TruthLocation>>| -> Vec<Option<BoneRelative>> {
-                    locs.iter()
-                        .map(|l| {
-                            let (l, g) = (l.as_ref()?, generated?);
-                            relative_from_truth(l, &g.layout, &take_frames)
-                        })
-                        .collect()
-                };
+                let conv =
+                    |locs: &Vec<Option<super::truth::TruthLocation>>| -> Vec<Option<BoneRelative>> {
+                        locs.iter()
+                            .map(|l| {
+                                let (l, g) = (l.as_ref()?, generated?);
+                                relative_from_truth(l, &g.layout, &take_frames)
+                            })
+                            .collect()
+                    };
                 [conv(&p.location_a), conv(&p.location_b)]
             })
             .collect();
@@ -307,6 +320,7 @@ impl PreparedTake {
             };
             performer_near.push(near);
         }
+        let performer_judges = performer_mesh.is_none().then(coarse_expressible_pairs);
         Ok(Self {
             take,
             performer,
@@ -317,6 +331,7 @@ impl PreparedTake {
             truth_relative,
             mesh_stride: stride,
             performer_near,
+            performer_judges,
             notes,
         })
     }
@@ -365,8 +380,38 @@ pub fn coarse_near_pairs(ego: &EgoFrame, max_m: f32) -> Vec<(u16, u16)> {
     out
 }
 
+/// Region pairs `(a, b)`, `a < b`, sorted, that a coarse surface can bring
+/// together: a target's region with any region of an element the target
+/// may touch ([`crate::egocentric::layout::ELIGIBLE`]).
+pub fn coarse_expressible_pairs() -> Vec<(u16, u16)> {
+    use crate::egocentric::layout::{ELEMENT_COUNT, ELIGIBLE, TARGET_COUNT};
+    let mut out = Vec::new();
+    for j in 0..TARGET_COUNT {
+        let Some(tr) = super::regions::target_region(j) else {
+            continue;
+        };
+        for i in 0..ELEMENT_COUNT {
+            if ELIGIBLE[j] >> i & 1 == 1 {
+                for r in super::regions::element_regions(i) {
+                    let (a, b) = (tr.code().min(r.code()), tr.code().max(r.code()));
+                    if a != b {
+                        out.push((a, b));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
 /// The canonical rotations of `bone` in both poses when present in both.
-pub fn canonical_pair(a: &CanonicalPose, b: &CanonicalPose, bone: HumanBone) -> Option<(Quat, Quat)> {
+pub fn canonical_pair(
+    a: &CanonicalPose,
+    b: &CanonicalPose,
+    bone: HumanBone,
+) -> Option<(Quat, Quat)> {
     let k = bone.index();
     (a.present[k] && b.present[k]).then(|| (a.local[k], b.local[k]))
 }

@@ -263,7 +263,11 @@ pub fn transfer_regions(
             Region::finger_segment(side, digit, seg)
         } else if is_head(b) {
             let d = v - head;
-            let (fy, f, l) = ((v.y - head.y) / head_h, d.dot(forward) / head_r, d.dot(left) / head_r);
+            let (fy, f, l) = (
+                (v.y - head.y) / head_h,
+                d.dot(forward) / head_r,
+                d.dot(left) / head_r,
+            );
             if fy >= 0.8 {
                 R::TopOfHead
             } else if f < -0.25 {
@@ -420,12 +424,19 @@ mod tests {
             .collect();
         let got = transfer_regions(&av.skeleton, &map, &mesh.positions, &dominant);
         let n = got.len() as f32;
-        let same = got.iter().zip(&mesh.regions).filter(|(a, b)| a == b).count() as f32;
+        let same = got
+            .iter()
+            .zip(&mesh.regions)
+            .filter(|(a, b)| a == b)
+            .count() as f32;
         let fam = got
             .iter()
             .zip(&mesh.regions)
             .filter(|(a, b)| {
-                let (a, b) = (Region::from_code(**a).unwrap(), Region::from_code(**b).unwrap());
+                let (a, b) = (
+                    Region::from_code(**a).unwrap(),
+                    Region::from_code(**b).unwrap(),
+                );
                 a.bone() == b.bone() || a.side() == b.side() && a.finger().is_none()
             })
             .count() as f32;

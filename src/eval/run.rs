@@ -100,7 +100,11 @@ fn median(mut v: Vec<f32>) -> Option<f32> {
 }
 
 /// Solves the take, returning the poses and the per-frame solve times (µs).
-fn solve(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions) -> Result<(Vec<Pose>, Vec<f32>)> {
+fn solve(
+    take: &PreparedTake,
+    avatar: &PreparedAvatar,
+    opts: &EvalOptions,
+) -> Result<(Vec<Pose>, Vec<f32>)> {
     let so = SolveOptions {
         method: opts.method,
         offline: opts.offline,
@@ -160,10 +164,19 @@ fn is_hand(r: Region) -> bool {
 /// When the solver cannot be built for this pair (e.g. the avatar lacks
 /// arms or legs) or a pose cannot be skinned; the context names the take
 /// and avatar.
-pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions) -> Result<EvalRecord> {
+pub fn evaluate(
+    take: &PreparedTake,
+    avatar: &PreparedAvatar,
+    opts: &EvalOptions,
+) -> Result<EvalRecord> {
     let ctx = |e: Error| {
         Error::invalid(
-            format!("take '{}' on '{}' ({})", take.take.name, avatar.name, opts.method.name()),
+            format!(
+                "take '{}' on '{}' ({})",
+                take.take.name,
+                avatar.name,
+                opts.method.name()
+            ),
             e.to_string(),
         )
     };
@@ -186,7 +199,10 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
                 .collect(),
         );
         let mut c = CanonicalPose::t_pose(1.0);
-        avatar.setup.rest.to_canonical(sk, pose, &mut scratch, &mut c);
+        avatar
+            .setup
+            .rest
+            .to_canonical(sk, pose, &mut scratch, &mut c);
         out_canon.push(c);
     }
     // Jitter over the bones both sides have.
@@ -219,8 +235,15 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
         let (Some(_), Some(_)) = (take.input_joints[0][b], out_joints[0][b]) else {
             continue;
         };
-        let input: Vec<Vec3> = take.input_joints.iter().map(|f| f[b].unwrap_or(Vec3::ZERO)).collect();
-        let output: Vec<Vec3> = out_joints.iter().map(|f| f[b].unwrap_or(Vec3::ZERO)).collect();
+        let input: Vec<Vec3> = take
+            .input_joints
+            .iter()
+            .map(|f| f[b].unwrap_or(Vec3::ZERO))
+            .collect();
+        let output: Vec<Vec3> = out_joints
+            .iter()
+            .map(|f| f[b].unwrap_or(Vec3::ZERO))
+            .collect();
         if let Ok(r) = foot_skate(
             &input,
             &output,
@@ -327,19 +350,20 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
             if measurable[pi] {
                 gt_n += 1;
                 let hit = match &p.b {
-                    PairSide::Floor => p
-                        .a
-                        .iter()
-                        .filter_map(|&a| mesh.regions.lowest_vertex(pos, a))
-                        .min_by(|x, y| x.y.total_cmp(&y.y))
-                        .filter(|v| v.y <= CONTACT_DISTANCE_M)
-                        .map(|v| (v.y.max(0.0), v, v)),
+                    PairSide::Floor => {
+                        p.a.iter()
+                            .filter_map(|&a| mesh.regions.lowest_vertex(pos, a))
+                            .min_by(|x, y| x.y.total_cmp(&y.y))
+                            .filter(|v| v.y <= CONTACT_DISTANCE_M)
+                            .map(|v| (v.y.max(0.0), v, v))
+                    }
                     PairSide::Regions(bs) => p
                         .a
                         .iter()
                         .flat_map(|&a| bs.iter().map(move |&b| (a, b)))
                         .filter_map(|(a, b)| {
-                            mesh.regions.closest_pair(pos, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
+                            mesh.regions
+                                .closest_pair(pos, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
                         })
                         .min_by(|x, y| x.0.total_cmp(&y.0)),
                 };
@@ -361,7 +385,10 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
         }
         // Coarse recall on the avatar's own surface.
         let ego = &coarse_encoder
-            .encode(&PerformerFrame::tracked(poses[f].clone(), f as f64 * dt as f64))
+            .encode(&PerformerFrame::tracked(
+                poses[f].clone(),
+                f as f64 * dt as f64,
+            ))
             .ego;
         for (pi, p) in truth.pairs.iter().enumerate() {
             if !p.active[f] || coarse_cands[pi].is_empty() {
@@ -383,6 +410,12 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
         false_sum += pairs
             .iter()
             .filter(|pr| !gt_pairs.contains(pr) && near.binary_search(pr).is_err())
+            .filter(|pr| avatar.bind_neighbours.binary_search(pr).is_err())
+            .filter(|pr| {
+                take.performer_judges
+                    .as_ref()
+                    .is_none_or(|j| j.binary_search(pr).is_ok())
+            })
             .filter(|&&(a, b)| match (region_bone(a), region_bone(b)) {
                 (Some(x), Some(y)) => !bones_adjacent(x, y, |h| bone_present[h.index()]),
                 _ => true,
@@ -442,8 +475,10 @@ pub fn evaluate(take: &PreparedTake, avatar: &PreparedAvatar, opts: &EvalOptions
         false_contacts: false_sum as f32 / mesh_frames.max(1) as f32,
         penetration_ratio: (pen.query_vertices > 0).then_some(pen.inside_share),
         penetration_max_cm: (pen.query_vertices > 0).then_some(pen.max_depth_cm),
-        finger_penetration_ratio: (any_fingers && fpen.query_vertices > 0).then_some(fpen.inside_share),
-        finger_penetration_max_cm: (any_fingers && fpen.query_vertices > 0).then_some(fpen.max_depth_cm),
+        finger_penetration_ratio: (any_fingers && fpen.query_vertices > 0)
+            .then_some(fpen.inside_share),
+        finger_penetration_max_cm: (any_fingers && fpen.query_vertices > 0)
+            .then_some(fpen.max_depth_cm),
         jitter_ratio: jitter,
         foot_skate_cm_s: skate,
         distortion_deg: distortion,
@@ -478,4 +513,59 @@ pub fn coarse_candidates(a: &[u16], b: &PairSide) -> Vec<(usize, usize)> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::egocentric::layout;
+
+    #[test]
+    fn coarse_candidates_express_the_document_pairs() {
+        // Palm on belly: the right palm's three targets (3, 4, 5) against
+        // the front bands that stand for the belly (bands 1–3, elements
+        // 2..8) — and nothing else.
+        let c = coarse_candidates(
+            &[Region::PalmR.code()],
+            &PairSide::Regions(vec![Region::Belly.code()]),
+        );
+        let mut want = Vec::new();
+        for j in 3..6 {
+            for i in 2..8 {
+                want.push((j, i));
+            }
+        }
+        assert_eq!(c, want);
+        // Pinch, either way round: the thumb tip on the index distal
+        // capsule and the index tip on the thumb distal capsule.
+        let (t, ix) = (Region::ThumbDistalR.code(), Region::IndexDistalR.code());
+        let c = coarse_candidates(&[t], &PairSide::Regions(vec![ix]));
+        let thumb_tip = layout::fingertip(Side::Right, crate::skeleton::Digit::Thumb);
+        let index_tip = layout::fingertip(Side::Right, crate::skeleton::Digit::Index);
+        assert!(c.contains(&(
+            thumb_tip,
+            layout::finger_capsule(Side::Right, crate::skeleton::Digit::Index, 2)
+        )));
+        assert!(c.contains(&(
+            index_tip,
+            layout::finger_capsule(Side::Right, crate::skeleton::Digit::Thumb, 2)
+        )));
+        // Sole on the floor: the three sole targets; proximal segments
+        // have no target, so that pair is not expressible.
+        assert_eq!(
+            coarse_candidates(&[Region::SoleL.code()], &PairSide::Floor),
+            vec![(8, ELEMENT_COUNT), (9, ELEMENT_COUNT), (10, ELEMENT_COUNT)]
+        );
+        assert!(coarse_candidates(
+            &[Region::IndexProximalR.code()],
+            &PairSide::Regions(vec![Region::IndexProximalL.code()])
+        )
+        .is_empty());
+    }
+
+    #[test]
+    fn median_of_times() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(vec![]), None);
+    }
 }

@@ -111,8 +111,8 @@ fn location(v: &Value) -> Option<TruthLocation> {
 /// or a frame index is out of range; the context names the field or frame.
 pub fn read_contacts(text: &str, frame_count: usize) -> Result<ContactTruth> {
     let ctx = "contacts document";
-    let doc: Value = serde_json::from_str(text)
-        .map_err(|e| Error::invalid(ctx, format!("not JSON: {e}")))?;
+    let doc: Value =
+        serde_json::from_str(text).map_err(|e| Error::invalid(ctx, format!("not JSON: {e}")))?;
     if doc.get("format").and_then(Value::as_str) != Some("selftouch-contacts") {
         return Err(Error::invalid(ctx, "format is not \"selftouch-contacts\""));
     }
@@ -330,7 +330,10 @@ mod tests {
     fn rejects_bad_documents_clearly() {
         let e = read_contacts(&DOC.replace("\"version\":1", "\"version\":2"), 3).unwrap_err();
         assert!(e.to_string().contains("version 2"), "{e}");
-        assert!(read_contacts(DOC, 4).unwrap_err().to_string().contains("frame_count"));
+        assert!(read_contacts(DOC, 4)
+            .unwrap_err()
+            .to_string()
+            .contains("frame_count"));
         assert!(read_contacts(&DOC.replace("\"lips\"}]", "\"lipz\"}]"), 3).is_err());
         assert!(read_contacts("[", 3).is_err());
         assert!(read_contacts(&DOC.replace("selftouch-contacts", "x"), 3).is_err());

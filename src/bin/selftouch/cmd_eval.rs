@@ -115,7 +115,7 @@ fn load_takes(path: &Path) -> Result<Vec<TakeFile>, String> {
         let c = p.with_file_name(format!("{}.contacts.json", stem(&p)));
         let single = takes.len() == 1;
         for mut t in takes {
-            if t.name.is_empty() {
+            if single || t.name.is_empty() {
                 t.name = stem(&p);
             }
             out.push(TakeFile {
@@ -152,19 +152,35 @@ fn fmt(v: Option<f32>, scale: f32, prec: usize) -> String {
 
 /// Mean of `get` over `records`, ignoring nulls.
 fn mean(records: &[&EvalRecord], get: &dyn Fn(&EvalRecord) -> Option<f32>) -> Option<f32> {
-    let v: Vec<f32> = records.iter().filter_map(|r| get(r)).filter(|x| x.is_finite()).collect();
+    let v: Vec<f32> = records
+        .iter()
+        .filter_map(|r| get(r))
+        .filter(|x| x.is_finite())
+        .collect();
     (!v.is_empty()).then(|| v.iter().sum::<f32>() / v.len() as f32)
 }
 
 fn print_table(records: &[EvalRecord]) {
+    let tw = records
+        .iter()
+        .map(|r| r.take.len())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    let aw = records
+        .iter()
+        .map(|r| r.avatar.len())
+        .max()
+        .unwrap_or(6)
+        .max(6);
     println!(
-        "{:<26} {:<12} {:<11} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
+        "{:<tw$} {:<aw$} {:<11} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
         "take", "avatar", "method", "recall", "coarse", "loc cm", "false", "pen %", "pen cm",
         "fpen %", "jitter", "skate", "dist°", "frames", "µs"
     );
     for r in records {
         println!(
-            "{:<26} {:<12} {:<11} {:>6} {:>6} {:>6} {:>6.2} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
+            "{:<tw$} {:<aw$} {:<11} {:>6} {:>6} {:>6} {:>6.2} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
             r.take,
             r.avatar,
             r.method,
@@ -225,8 +241,10 @@ fn print_table(records: &[EvalRecord]) {
         for m in &methods {
             print!("{:<32}", format!("{name} · {m}"));
             for (_, keep) in &groups {
-                let sel: Vec<&EvalRecord> =
-                    records.iter().filter(|r| &r.method == m && keep(r)).collect();
+                let sel: Vec<&EvalRecord> = records
+                    .iter()
+                    .filter(|r| &r.method == m && keep(r))
+                    .collect();
                 print!(" {:>12}", fmt(mean(&sel, &|r| get(r)), scale, prec));
             }
             println!();
@@ -237,7 +255,9 @@ fn print_table(records: &[EvalRecord]) {
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
     let args = Args::parse(raw, &["takes", "avatars", "methods", "jobs", "stride"])?;
-    args.only(&["takes", "avatars", "methods", "offline", "json", "jobs", "stride"])?;
+    args.only(&[
+        "takes", "avatars", "methods", "offline", "json", "jobs", "stride",
+    ])?;
     let takes_path = PathBuf::from(args.value(&["takes"]).unwrap_or("assets/takes"));
     let avatars_path = PathBuf::from(args.value(&["avatars"]).unwrap_or("assets/avatars"));
     let methods: Vec<Method> = args
@@ -245,7 +265,11 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .unwrap_or("egocentric,direct,scaled-ik")
         .split(',')
         .filter(|s| !s.trim().is_empty())
-        .map(|s| s.trim().parse().map_err(|e: selftouch::Error| e.to_string()))
+        .map(|s| {
+            s.trim()
+                .parse()
+                .map_err(|e: selftouch::Error| e.to_string())
+        })
         .collect::<Result<_, _>>()?;
     if methods.is_empty() {
         return Err("--methods names no method".into());
@@ -276,9 +300,13 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .collect();
     let performer: Option<(Avatar, GeneratedBody)> = match &performer_path {
         Some(p) => {
-            let a = selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            let g = generate(&Morphology::preset("performer").expect("preset"), "performer")
-                .map_err(|e| e.to_string())?;
+            let a =
+                selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let g = generate(
+                &Morphology::preset("performer").expect("preset"),
+                "performer",
+            )
+            .map_err(|e| e.to_string())?;
             Some((a, g))
         }
         None => None,
@@ -304,7 +332,8 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         &|i| stem(&avatar_files[i]),
         &|i| {
             let p = &avatar_files[i];
-            let a = selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let a =
+                selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
             PreparedAvatar::new(&stem(p), a).map_err(|e| format!("{}: {e}", p.display()))
         },
     );
@@ -317,7 +346,8 @@ pub fn run(raw: &[String]) -> Result<(), String> {
             let tf = &take_files[i];
             let truth = match &tf.contacts {
                 Some(c) => {
-                    let text = std::fs::read_to_string(c).map_err(|e| format!("{}: {e}", c.display()))?;
+                    let text =
+                        std::fs::read_to_string(c).map_err(|e| format!("{}: {e}", c.display()))?;
                     Some(
                         read_contacts(&text, tf.take.frames.len())
                             .map_err(|e| format!("{}: {e}", c.display()))?,
@@ -338,11 +368,19 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let mut failures: Vec<String> = Vec::new();
     let ok_avatars: Vec<&PreparedAvatar> = avatars
         .iter()
-        .filter_map(|a| a.as_ref().map_err(|e| failures.push(format!("avatar skipped: {e}"))).ok())
+        .filter_map(|a| {
+            a.as_ref()
+                .map_err(|e| failures.push(format!("avatar skipped: {e}")))
+                .ok()
+        })
         .collect();
     let ok_takes: Vec<&PreparedTake> = prepared_takes
         .iter()
-        .filter_map(|t| t.as_ref().map_err(|e| failures.push(format!("take skipped: {e}"))).ok())
+        .filter_map(|t| {
+            t.as_ref()
+                .map_err(|e| failures.push(format!("take skipped: {e}")))
+                .ok()
+        })
         .collect();
     for f in &failures {
         eprintln!("eval: {f}");
@@ -359,11 +397,17 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     }
     let label = |i: usize| {
         let (t, a, m) = work[i];
-        format!("{} on {} ({})", ok_takes[t].take.name, ok_avatars[a].name, m.name())
+        format!(
+            "{} on {} ({})",
+            ok_takes[t].take.name,
+            ok_avatars[a].name,
+            m.name()
+        )
     };
     let results = parallel(work.len(), jobs, "job", &label, &|i| {
         let (t, a, method) = work[i];
-        evaluate(ok_takes[t], ok_avatars[a], &EvalOptions { method, offline }).map_err(|e| e.to_string())
+        evaluate(ok_takes[t], ok_avatars[a], &EvalOptions { method, offline })
+            .map_err(|e| e.to_string())
     });
     let mut records = Vec::new();
     for r in results {
