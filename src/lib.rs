@@ -20,6 +20,9 @@ pub mod io;
 pub mod metrics;
 #[cfg(feature = "render")]
 pub mod render;
+pub mod remote;
+#[cfg(feature = "server")]
+pub mod server;
 pub mod skeleton;
 pub mod solve;
 pub mod surface;

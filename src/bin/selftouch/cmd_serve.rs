@@ -11,6 +11,11 @@
 //!   isolated, so `performance.now()` has 5 µs resolution (100 µs otherwise),
 //!   which the per-frame solve times need.
 //! - A missing `www/pkg` is reported at start and by any `/pkg/…` request.
+//! - The remote-view relay ([`selftouch::server`]): `POST /api/rooms`,
+//!   `/ws/rooms/{room}/publish?token=…`, `/ws/rooms/{room}/view`, stats.
+//! - `--tls-cert FILE --tls-key FILE` (PEM) serve HTTPS and WSS with rustls,
+//!   so viewers on other machines get the secure context WebXR and WebGPU
+//!   need; without them, plain HTTP (put a TLS proxy in front).
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -20,18 +25,21 @@ use axum::extract::{Request, State};
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
-use axum::Router;
+use axum::serve::ListenerExt as _;
+use axum_server::tls_rustls::RustlsConfig;
+use selftouch::server::{self, Relay, RelayConfig};
 use tower_http::services::ServeDir;
 
 use crate::args::Args;
 
 /// Usage line for `selftouch help`.
-pub const USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (default 127.0.0.1:8080, root www/; --port 0 picks a free port)\n";
+pub const USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR] [--tls-cert PEM --tls-key PEM]\n                            serve the browser app and the remote-view relay (default 127.0.0.1:8080, root www/;\n                            --port 0 picks a free port; with a certificate and key, HTTPS/WSS)\n";
 
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
-    let args = Args::parse(raw, &["port", "bind", "root"])?;
-    args.only(&["port", "bind", "root"])?;
+    const OPTS: [&str; 5] = ["port", "bind", "root", "tls-cert", "tls-key"];
+    let args = Args::parse(raw, &OPTS)?;
+    args.only(&OPTS)?;
     if let Some(p) = args.positional().first() {
         return Err(format!(
             "serve takes no positional argument (got '{p}')\n{USAGE}"
@@ -54,6 +62,11 @@ pub fn run(raw: &[String]) -> Result<(), String> {
             root.display()
         ));
     }
+    let tls = match (args.value(&["tls-cert"]), args.value(&["tls-key"])) {
+        (Some(c), Some(k)) => Some((PathBuf::from(c), PathBuf::from(k))),
+        (None, None) => None,
+        _ => return Err("--tls-cert and --tls-key go together".into()),
+    };
     let pkg_built = root.join("pkg/selftouch_bg.wasm").is_file();
     if !pkg_built {
         eprintln!("selftouch serve: {}/pkg has not been built: run `npm run build:web` first (the page will say so too)", root.display());
@@ -63,21 +76,54 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .enable_all()
         .build()
         .map_err(|e| format!("cannot start the async runtime: {e}"))?;
-    runtime.block_on(serve(SocketAddr::new(ip, port), root))
+    runtime.block_on(serve(SocketAddr::new(ip, port), root, tls))
 }
 
-async fn serve(addr: SocketAddr, root: PathBuf) -> Result<(), String> {
-    let listener = tokio::net::TcpListener::bind(addr)
-        .await
-        .map_err(|e| format!("cannot listen on {addr}: {e}"))?;
-    let local = listener.local_addr().map_err(|e| e.to_string())?;
-    let app = Router::new()
+async fn serve(
+    addr: SocketAddr,
+    root: PathBuf,
+    tls: Option<(PathBuf, PathBuf)>,
+) -> Result<(), String> {
+    let relay = Relay::new(RelayConfig {
+        tls: tls.is_some(),
+        ..RelayConfig::default()
+    });
+    relay.spawn_reaper();
+    let app = server::router(relay)
         .fallback_service(ServeDir::new(&root).append_index_html_on_directories(true))
         .layer(middleware::from_fn_with_state(root.clone(), headers));
+    let listener =
+        std::net::TcpListener::bind(addr).map_err(|e| format!("cannot listen on {addr}: {e}"))?;
+    let local = listener.local_addr().map_err(|e| e.to_string())?;
+    let scheme = if tls.is_some() { "https" } else { "http" };
     // Tests read this line to find the port.
-    println!("selftouch serve: http://{local}/ (root {})", root.display());
+    println!("selftouch serve: {scheme}://{local}/ (root {})", root.display());
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
+    if let Some((cert, key)) = tls {
+        let config = RustlsConfig::from_pem_file(&cert, &key).await.map_err(|e| {
+            format!("TLS: cannot load {} / {}: {e}", cert.display(), key.display())
+        })?;
+        let handle = axum_server::Handle::new();
+        let h = handle.clone();
+        tokio::spawn(async move {
+            let _ = tokio::signal::ctrl_c().await;
+            h.graceful_shutdown(Some(std::time::Duration::from_secs(2)));
+        });
+        return axum_server::from_tcp_rustls(listener, config)
+            .map_err(|e| format!("cannot listen on {addr}: {e}"))?
+            .handle(handle)
+            .serve(app.into_make_service())
+            .await
+            .map_err(|e| format!("server error: {e}"));
+    }
+    listener.set_nonblocking(true).map_err(|e| e.to_string())?;
+    let listener = tokio::net::TcpListener::from_std(listener)
+        .map_err(|e| format!("cannot listen on {addr}: {e}"))?
+        .tap_io(|tcp| {
+            // Pose frames are small and latency matters: no Nagle delay.
+            let _ = tcp.set_nodelay(true);
+        });
     axum::serve(listener, app)
         .with_graceful_shutdown(async {
             let _ = tokio::signal::ctrl_c().await;

@@ -7,6 +7,8 @@ mod cmd_generate;
 mod cmd_inspect;
 mod cmd_retarget;
 #[cfg(feature = "server")]
+mod cmd_bench_relay;
+#[cfg(feature = "server")]
 mod cmd_serve;
 
 use std::process::ExitCode;
@@ -25,7 +27,7 @@ commands:
 #[cfg(feature = "server")]
 const SERVE_USAGE: &str = cmd_serve::USAGE;
 #[cfg(not(feature = "server"))]
-const SERVE_USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (needs a build with --features server)\n";
+const SERVE_USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR] [--tls-cert PEM --tls-key PEM]\n                            serve the browser app (needs a build with --features server)\n";
 
 fn main() -> ExitCode {
     let raw: Vec<String> = std::env::args().skip(1).collect();
@@ -45,6 +47,8 @@ fn main() -> ExitCode {
             print!("{}", cmd_retarget::USAGE);
             print!("{}", cmd_bench::USAGE);
             print!("{SERVE_USAGE}");
+            #[cfg(feature = "server")]
+            print!("{}", cmd_bench_relay::USAGE);
             Ok(())
         }
         "inspect" => cmd_inspect::run(rest),
@@ -54,6 +58,10 @@ fn main() -> ExitCode {
         "bench" => cmd_bench::run(rest),
         #[cfg(feature = "server")]
         "serve" => cmd_serve::run(rest),
+        #[cfg(feature = "server")]
+        "bench-relay" => cmd_bench_relay::run(rest),
+        #[cfg(not(feature = "server"))]
+        "bench-relay" => Err("bench-relay needs a build with --features server".into()),
         #[cfg(not(feature = "server"))]
         "serve" => Err("this selftouch was built without the web server: build it with `cargo build --features server` (or run `npm run serve:web`)".into()),
         other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
