@@ -17,6 +17,7 @@ pub mod generate;
 pub mod geometry;
 pub mod inspect;
 pub mod io;
+pub mod live;
 pub mod metrics;
 #[cfg(feature = "render")]
 pub mod render;
