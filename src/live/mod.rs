@@ -37,5 +37,6 @@ pub use body::PerformerBody;
 pub use calibration::{CalibrationFlow, CalibrationStep, PerformerCalibration, StepState};
 pub use estimate::{Estimator, LiveFrame, LiveStatus};
 pub use hand::{HandFrame, HandGeometry};
+pub use record::LiveTake;
 
 pub use xr::{PartStatus, XrHand, XrPose, XrSample, HAND_JOINT_COUNT, HAND_JOINT_NAMES};
