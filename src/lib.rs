@@ -18,9 +18,13 @@ pub mod generate;
 pub mod geometry;
 pub mod inspect;
 pub mod io;
+pub mod live;
 pub mod metrics;
 #[cfg(feature = "render")]
 pub mod render;
+pub mod remote;
+#[cfg(feature = "server")]
+pub mod server;
 pub mod skeleton;
 pub mod solve;
 pub mod surface;
