@@ -85,7 +85,11 @@ impl PerformerBody {
         let (mut skeleton, hints) = layout.skeleton();
         let rest_hand = Side::BOTH.map(|side| {
             let hand = HumanBone::LeftHand;
-            let hand = if side == Side::Left { hand } else { hand.mirror() };
+            let hand = if side == Side::Left {
+                hand
+            } else {
+                hand.mirror()
+            };
             HandFrame {
                 origin: layout.joint(hand),
                 dir: Vec3::X * side.sign(),
@@ -110,10 +114,12 @@ impl PerformerBody {
                     let b1 = HumanBone::finger_bone(side, digit, 1);
                     let dir = (layout.joint(b1) - layout.joint(b0)).normalize_or(f.dir);
                     let parent_ws = f.origin;
-                    skeleton.rest_local[b0.index()] = Transform::from_translation(base_ws - parent_ws);
+                    skeleton.rest_local[b0.index()] =
+                        Transform::from_translation(base_ws - parent_ws);
                     for s in 1..3 {
                         let b = HumanBone::finger_bone(side, digit, s);
-                        skeleton.rest_local[b.index()] = Transform::from_translation(dir * lens[s - 1]);
+                        skeleton.rest_local[b.index()] =
+                            Transform::from_translation(dir * lens[s - 1]);
                     }
                 }
             }
@@ -125,7 +131,10 @@ impl PerformerBody {
             .iter()
             .map(|a| a.to_scale_rotation_translation().1)
             .collect();
-        let rest_pos_ws: Vec<Vec3> = rest_world.iter().map(|a| Vec3::from(a.translation)).collect();
+        let rest_pos_ws: Vec<Vec3> = rest_world
+            .iter()
+            .map(|a| Vec3::from(a.translation))
+            .collect();
         let mut rest_dir_ws = vec![Vec3::Y; n];
         for b in HumanBone::ALL {
             let j = b.index();

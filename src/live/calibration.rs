@@ -369,7 +369,11 @@ fn scaled(m: &Morphology, k: f32) -> Morphology {
     ] {
         *v *= k;
     }
-    for v in s.finger_length_m.iter_mut().chain(s.finger_radius_m.iter_mut()) {
+    for v in s
+        .finger_length_m
+        .iter_mut()
+        .chain(s.finger_radius_m.iter_mut())
+    {
         *v *= k;
     }
     s
@@ -523,8 +527,7 @@ impl CalibrationFlow {
                     return Err("both hands must be seen");
                 };
                 let w = a.distance(b);
-                if !(0.15..0.7).contains(&w) || a.y.max(b.y) > 0.68 * h || a.y.min(b.y) < 0.38 * h
-                {
+                if !(0.15..0.7).contains(&w) || a.y.max(b.y) > 0.68 * h || a.y.min(b.y) < 0.38 * h {
                     return Err("put both hands on your hips");
                 }
                 Ok(vec![w])
@@ -534,7 +537,10 @@ impl CalibrationFlow {
                     return Err("both hands must be seen");
                 }
                 for side in Side::BOTH {
-                    let (toucher, touched) = (&s.hands[side_index(side)], &s.hands[side_index(side.mirror())]);
+                    let (toucher, touched) = (
+                        &s.hands[side_index(side)],
+                        &s.hands[side_index(side.mirror())],
+                    );
                     let (Some(p), Some(f)) = (
                         palm_point(toucher, side),
                         hand_frame(&touched.positions, side.mirror()),
@@ -593,7 +599,11 @@ impl CalibrationFlow {
                 return state(0.0, false, need, self.index, step);
             }
         };
-        let keys = [s.head.position, s.hands[0].positions[0], s.hands[1].positions[0]];
+        let keys = [
+            s.head.position,
+            s.hands[0].positions[0],
+            s.hands[1].positions[0],
+        ];
         let restart = match &self.hold {
             None => true,
             Some((_, k0)) => k0
@@ -611,7 +621,10 @@ impl CalibrationFlow {
             *a += v;
         }
         self.count += 1;
-        if matches!(step, CalibrationStep::StandStraight | CalibrationStep::ArmsOut) {
+        if matches!(
+            step,
+            CalibrationStep::StandStraight | CalibrationStep::ArmsOut
+        ) {
             for side in Side::BOTH {
                 let hand = &s.hands[side_index(side)];
                 if usable(hand) {

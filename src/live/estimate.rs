@@ -116,7 +116,11 @@ impl LiveFrame {
     pub fn finger_radius(&self, side: Side, digit: Digit, segment: usize) -> f32 {
         let r = &self.joint_radii_m[side_index(side)];
         let a = super::xr::bone_start_joint(digit, segment.min(2));
-        let b = if segment >= 2 { super::xr::digit_tip(digit) } else { a + 1 };
+        let b = if segment >= 2 {
+            super::xr::digit_tip(digit)
+        } else {
+            a + 1
+        };
         0.5 * (r[a] + r[b])
     }
 }
@@ -289,10 +293,15 @@ impl Estimator {
         self.pos.clone_from(&self.body.rest_pos_ws);
         for side in Side::BOTH {
             let ua = self.bone(HumanBone::LeftUpperArm, side);
-            let reach = self.body.rest_distance(HumanBone::LeftUpperArm, HumanBone::LeftLowerArm)
-                + self.body.rest_distance(HumanBone::LeftLowerArm, HumanBone::LeftHand);
+            let reach = self
+                .body
+                .rest_distance(HumanBone::LeftUpperArm, HumanBone::LeftLowerArm)
+                + self
+                    .body
+                    .rest_distance(HumanBone::LeftLowerArm, HumanBone::LeftHand);
             let root = self.pos[ua];
-            let target = root + Vec3::new(0.1 * side.sign(), -0.98, 0.05).normalize() * 0.98 * reach;
+            let target =
+                root + Vec3::new(0.1 * side.sign(), -0.98, 0.05).normalize() * 0.98 * reach;
             let pole = root + Vec3::new(0.3 * side.sign(), -0.5, -1.0);
             self.solve_arm(side, target, pole);
         }
@@ -308,7 +317,11 @@ impl Estimator {
     }
 
     fn bone(&self, left: HumanBone, side: Side) -> usize {
-        let b = if side == Side::Right { left.mirror() } else { left };
+        let b = if side == Side::Right {
+            left.mirror()
+        } else {
+            left
+        };
         self.body.joint(b)
     }
 
@@ -422,7 +435,8 @@ impl Estimator {
         let b = &self.body;
         let j_head = b.joint(HumanBone::Head);
         let eye_mid = 0.5
-            * (b.rest_pos_ws[HumanBone::LeftEye.index()] + b.rest_pos_ws[HumanBone::RightEye.index()]);
+            * (b.rest_pos_ws[HumanBone::LeftEye.index()]
+                + b.rest_pos_ws[HumanBone::RightEye.index()]);
         let p_head = hmd.position - d_head * (eye_mid - b.rest_pos_ws[j_head]);
 
         // 2. Heading.
@@ -466,7 +480,10 @@ impl Estimator {
             * Quat::from_rotation_x(theta)
             * self.body.rest_rot_ws[j_neck];
         let cur = neck_unposed * self.body.rest_dir_ls[j_neck];
-        self.put(j_neck, rotation_between(cur, p_head - p_neck) * neck_unposed);
+        self.put(
+            j_neck,
+            rotation_between(cur, p_head - p_neck) * neck_unposed,
+        );
         self.put(j_head, d_head * self.body.rest_rot_ws[j_head]);
         self.fk();
 
@@ -530,7 +547,13 @@ impl Estimator {
                 let w_hd = self.w[hd];
                 for digit in Digit::ALL {
                     let bones = self.body.fingers[h][digit.index()];
-                    digit_world_rotations(w_hd, digit, &bones, &hand.positions, &mut self.scratch_digit);
+                    digit_world_rotations(
+                        w_hd,
+                        digit,
+                        &bones,
+                        &hand.positions,
+                        &mut self.scratch_digit,
+                    );
                     for s in 0..3 {
                         self.put(bones[s].joint, self.scratch_digit[s]);
                     }
@@ -676,8 +699,8 @@ impl Estimator {
                 Some(u) => {
                     let u = (u + dt / STEP_TIME_S).min(1.0);
                     let s = smoothstep(u);
-                    let p = f.from.lerp(f.to, s)
-                        + Vec3::Y * (0.06 * (std::f32::consts::PI * u).sin());
+                    let p =
+                        f.from.lerp(f.to, s) + Vec3::Y * (0.06 * (std::f32::consts::PI * u).sin());
                     let yaw = f.from_yaw + wrap(f.to_yaw - f.from_yaw) * s;
                     if u >= 1.0 {
                         f.planted = f.to;

@@ -122,7 +122,9 @@ impl HandGeometry {
                 p[a].distance(p[b])
             })
         });
-        let radii_m = hand.radii.map(|r| if r.is_finite() { r.max(0.0) } else { 0.0 });
+        let radii_m = hand
+            .radii
+            .map(|r| if r.is_finite() { r.max(0.0) } else { 0.0 });
         Some(HandGeometry {
             joints_hs,
             lengths_m,

@@ -77,7 +77,10 @@ impl Reader<'_> {
         if self.bytes.len() - self.at < n {
             return Err(Error::parse(
                 self.where_(),
-                format!("file ends inside {what} ({} of {n} bytes left)", self.bytes.len() - self.at),
+                format!(
+                    "file ends inside {what} ({} of {n} bytes left)",
+                    self.bytes.len() - self.at
+                ),
             ));
         }
         let s = &self.bytes[self.at..self.at + n];
@@ -132,7 +135,10 @@ impl LiveTake {
                 }
             }
         }
-        debug_assert_eq!(out.len(), 8 + 4 + 4 + json.len() + 4 + self.samples.len() * SAMPLE_BYTES);
+        debug_assert_eq!(
+            out.len(),
+            8 + 4 + 4 + json.len() + 4 + self.samples.len() * SAMPLE_BYTES
+        );
         out
     }
 
@@ -147,7 +153,10 @@ impl LiveTake {
             sample: None,
         };
         if r.take(8, "the magic")? != MAGIC {
-            return Err(Error::parse("live take byte 0", "not a selftouch live take (bad magic)"));
+            return Err(Error::parse(
+                "live take byte 0",
+                "not a selftouch live take (bad magic)",
+            ));
         }
         let version = r.u32("the version")?;
         if version != VERSION {
@@ -159,8 +168,12 @@ impl LiveTake {
         let len = r.u32("the calibration length")? as usize;
         let at = r.at;
         let json = r.take(len, "the calibration")?;
-        let text = std::str::from_utf8(json)
-            .map_err(|e| Error::parse(format!("live take byte {at}"), format!("calibration is not UTF-8: {e}")))?;
+        let text = std::str::from_utf8(json).map_err(|e| {
+            Error::parse(
+                format!("live take byte {at}"),
+                format!("calibration is not UTF-8: {e}"),
+            )
+        })?;
         let calibration = PerformerCalibration::from_json(text).map_err(|e| {
             Error::parse(format!("live take byte {at} (calibration)"), e.to_string())
         })?;
@@ -183,7 +196,10 @@ impl LiveTake {
             let f = r.u32("the flags")?.to_le_bytes();
             if f[0] & !0x1f != 0 || f[1..] != [0, 0, 0] {
                 r.at -= 4;
-                return Err(Error::parse(r.where_(), format!("unknown flag bits {:#04x}", f[0])));
+                return Err(Error::parse(
+                    r.where_(),
+                    format!("unknown flag bits {:#04x}", f[0]),
+                ));
             }
             let flags = f[0];
             let head = r.pose("the head pose")?;
@@ -206,7 +222,10 @@ impl LiveTake {
                 time_s,
                 head,
                 head_tracked: flags & 1 != 0,
-                grips: [(flags & 2 != 0).then_some(gl), (flags & 4 != 0).then_some(gr)],
+                grips: [
+                    (flags & 2 != 0).then_some(gl),
+                    (flags & 4 != 0).then_some(gr),
+                ],
                 hands,
             });
         }
@@ -225,7 +244,11 @@ impl LiveTake {
     /// frames a live session with the same calibration produced.
     pub fn replay(&self) -> Result<Vec<PerformerFrame>> {
         let mut e = self.estimator()?;
-        Ok(self.samples.iter().map(|s| e.estimate(s).frame.clone()).collect())
+        Ok(self
+            .samples
+            .iter()
+            .map(|s| e.estimate(s).frame.clone())
+            .collect())
     }
 
     /// The replayed motion as a [`Take`] sampled at `fps` from the first
@@ -234,11 +257,17 @@ impl LiveTake {
     /// positive or there are no samples.
     pub fn to_take(&self, name: &str, fps: f32) -> Result<Take> {
         if !(fps.is_finite() && fps > 0.0) {
-            return Err(Error::invalid("live take export", format!("frame rate {fps} is not positive")));
+            return Err(Error::invalid(
+                "live take export",
+                format!("frame rate {fps} is not positive"),
+            ));
         }
         let frames = self.replay()?;
         let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
-            return Err(Error::invalid("live take export", "the take has no samples"));
+            return Err(Error::invalid(
+                "live take export",
+                "the take has no samples",
+            ));
         };
         let body = self.calibration.body()?;
         let dt = 1.0 / fps as f64;

@@ -7,7 +7,9 @@ use glam::{Affine3A, Quat, Vec3};
 
 use super::body::PerformerBody;
 use super::hand::{HandFrame, HandGeometry};
-use super::xr::{bone_start_joint, digit_tip, side_index, XrHand, XrPose, XrSample, HAND_JOINT_COUNT};
+use super::xr::{
+    bone_start_joint, digit_tip, side_index, XrHand, XrPose, XrSample, HAND_JOINT_COUNT,
+};
 use crate::skeleton::{Digit, HumanBone, Pose, Side};
 
 /// Fraction of the wrist → knuckle segment at which a finger's XR
@@ -32,7 +34,11 @@ pub fn xr_hand_from_world(
     radius_m: [f32; HAND_JOINT_COUNT],
 ) -> XrHand {
     let h = side_index(side);
-    let hand_b = if side == Side::Left { HumanBone::LeftHand } else { HumanBone::RightHand };
+    let hand_b = if side == Side::Left {
+        HumanBone::LeftHand
+    } else {
+        HumanBone::RightHand
+    };
     let pos = |b: HumanBone| Vec3::from(world[b.index()].translation);
     let rot = |b: HumanBone| world[b.index()].to_scale_rotation_translation().1;
     let mut p = [Vec3::ZERO; HAND_JOINT_COUNT];

@@ -55,8 +55,18 @@ fn handy_hand(name: &str) -> Option<XrHand> {
         .unwrap_or_else(|| panic!("pose {name}"));
     let mut h = XrHand::untracked();
     h.tracked = true;
-    for (i, p) in pose["jointPositions"].as_array().unwrap().iter().enumerate() {
-        let c: Vec<f32> = p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32 * 1e-3).collect();
+    for (i, p) in pose["jointPositions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let c: Vec<f32> = p
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32 * 1e-3)
+            .collect();
         h.positions[i] = Vec3::new(c[0], c[1], c[2]);
     }
     h.radii = typical_radii();
@@ -104,18 +114,27 @@ fn tip(body: &PerformerBody, w: &[Affine3A], side: Side, digit: Digit) -> Vec3 {
 /// recorded hands: this checks our reading of the spec on real data.
 #[test]
 fn iwer_wrist_axes_match_position_frame() {
-    for name in ["iwer_hand_relaxed.json", "iwer_hand_pinch.json", "iwer_hand_point.json"] {
+    for name in [
+        "iwer_hand_relaxed.json",
+        "iwer_hand_pinch.json",
+        "iwer_hand_point.json",
+    ] {
         let Some(h) = iwer_hand(name) else { return };
         let f = hand_frame(&h.positions, Side::Left).unwrap();
         let q = h.orientations[0];
         let a_dir = (q * Vec3::NEG_Z).angle_between(f.dir).to_degrees();
         let a_dorsal = (q * Vec3::Y).angle_between(f.dorsal).to_degrees();
         eprintln!("{name}: wrist −Z vs dir {a_dir:.1}°, +Y vs dorsal {a_dorsal:.1}°");
-        assert!(a_dir < 25.0 && a_dorsal < 30.0, "{name}: {a_dir} {a_dorsal}");
+        assert!(
+            a_dir < 25.0 && a_dorsal < 30.0,
+            "{name}: {a_dir} {a_dorsal}"
+        );
         // Each phalanx joint's −Z points at the next joint.
         let j = 7; // index intermediate
         let d = (h.positions[j + 1] - h.positions[j]).normalize();
-        let a = (h.orientations[j] * Vec3::NEG_Z).angle_between(d).to_degrees();
+        let a = (h.orientations[j] * Vec3::NEG_Z)
+            .angle_between(d)
+            .to_degrees();
         assert!(a < 20.0, "{name}: index intermediate −Z off by {a}°");
     }
 }
@@ -147,7 +166,9 @@ fn digit_bend(pose: &Pose, side: Side, digit: Digit) -> f32 {
 /// recorded "flat" hand is not perfectly straight: 35–41° measured).
 #[test]
 fn fist_and_flat_flexion_on_recorded_hands() {
-    let (Some(fist), Some(flat)) = (handy_hand("fist"), handy_hand("flat")) else { return };
+    let (Some(fist), Some(flat)) = (handy_hand("fist"), handy_hand("flat")) else {
+        return;
+    };
     let body = PerformerBody::preset();
     let (_, p_fist) = estimate_hand(body.clone(), &fist);
     let (_, p_flat) = estimate_hand(body, &flat);
@@ -170,14 +191,24 @@ fn pinch_brings_tips_together_after_fk() {
     let hands = [iwer_hand("iwer_hand_pinch.json"), handy_hand("pinch")];
     for h in hands {
         let Some(h) = h else { return };
-        let raw = h.positions[digit_tip(Digit::Thumb)].distance(h.positions[digit_tip(Digit::Index)]);
+        let raw =
+            h.positions[digit_tip(Digit::Thumb)].distance(h.positions[digit_tip(Digit::Index)]);
         let g = HandGeometry::measure(&h, Side::Left).unwrap();
         let m = crate::generate::Morphology::preset("performer").unwrap();
         let body = PerformerBody::new(&m, Some(&[g, g.mirrored()])).unwrap();
         let (body, pose) = estimate_hand(body, &h);
         let w = world(&body, &pose);
-        let d = tip(&body, &w, Side::Left, Digit::Thumb).distance(tip(&body, &w, Side::Left, Digit::Index));
-        eprintln!("pinch: input tips {:.1} mm apart, after FK {:.1} mm", raw * 1e3, d * 1e3);
+        let d = tip(&body, &w, Side::Left, Digit::Thumb).distance(tip(
+            &body,
+            &w,
+            Side::Left,
+            Digit::Index,
+        ));
+        eprintln!(
+            "pinch: input tips {:.1} mm apart, after FK {:.1} mm",
+            raw * 1e3,
+            d * 1e3
+        );
         assert!(d < 0.015, "{d}");
     }
 }
@@ -194,7 +225,14 @@ fn open_hand(body: &PerformerBody, side: Side, f: HandFrame) -> XrHand {
 #[test]
 fn upper_body_reaches_and_bends_plausibly() {
     let body = PerformerBody::preset();
-    let sh = |s: Side| body.rest_pos_ws[if s == Side::Left { HumanBone::LeftUpperArm } else { HumanBone::RightUpperArm }.index()];
+    let sh = |s: Side| {
+        body.rest_pos_ws[if s == Side::Left {
+            HumanBone::LeftUpperArm
+        } else {
+            HumanBone::RightUpperArm
+        }
+        .index()]
+    };
     let targets = [
         (Side::Left, sh(Side::Left) + Vec3::new(0.05, -0.25, 0.35)),
         (Side::Right, sh(Side::Right) + Vec3::new(0.10, -0.10, 0.30)),
@@ -202,7 +240,11 @@ fn upper_body_reaches_and_bends_plausibly() {
     let mut e = Estimator::new(body.clone());
     let mut s = XrSample::head_only(0.0, standing_head(&body));
     for (side, t) in targets {
-        let f = HandFrame { origin: t, dir: Vec3::new(0.0, 0.0, 1.0), dorsal: Vec3::Y };
+        let f = HandFrame {
+            origin: t,
+            dir: Vec3::new(0.0, 0.0, 1.0),
+            dorsal: Vec3::Y,
+        };
         s.hands[super::xr::side_index(side)] = open_hand(&body, side, f);
     }
     let out = e.estimate(&s).clone();
@@ -213,12 +255,18 @@ fn upper_body_reaches_and_bends_plausibly() {
         let elbow = pos(&w, b(HumanBone::LeftLowerArm));
         let shoulder = pos(&w, b(HumanBone::LeftUpperArm));
         let bend = (elbow - shoulder).angle_between(wrist - elbow).to_degrees();
-        eprintln!("{side:?}: wrist error {:.2} mm, elbow bend {bend:.0}°, elbow y − shoulder y {:.3} m",
-            wrist.distance(t) * 1e3, elbow.y - shoulder.y);
+        eprintln!(
+            "{side:?}: wrist error {:.2} mm, elbow bend {bend:.0}°, elbow y − shoulder y {:.3} m",
+            wrist.distance(t) * 1e3,
+            elbow.y - shoulder.y
+        );
         assert!(wrist.distance(t) < 0.01);
         assert!((20.0..150.0).contains(&bend), "{bend}");
         assert!(elbow.y < shoulder.y, "elbow above the shoulder");
-        assert!((elbow.x - shoulder.x) * side.sign() > -0.05, "elbow crosses the body");
+        assert!(
+            (elbow.x - shoulder.x) * side.sign() > -0.05,
+            "elbow crosses the body"
+        );
     }
     let spine = pos(&w, HumanBone::Neck) - pos(&w, HumanBone::Hips);
     let lean = spine.angle_between(Vec3::Y).to_degrees();
@@ -227,7 +275,8 @@ fn upper_body_reaches_and_bends_plausibly() {
     let mut s2 = s.clone();
     s2.time_s = 1.0 / 90.0;
     s2.head.position += Vec3::new(0.0, -0.3, 0.25);
-    s2.head.orientation = Quat::from_rotation_y(std::f32::consts::PI) * Quat::from_rotation_x(-40f32.to_radians());
+    s2.head.orientation =
+        Quat::from_rotation_y(std::f32::consts::PI) * Quat::from_rotation_x(-40f32.to_radians());
     let out = e.estimate(&s2).clone();
     let w = world(&body, &out.frame.pose);
     let spine = pos(&w, HumanBone::Neck) - pos(&w, HumanBone::Hips);
@@ -243,9 +292,21 @@ fn tracked_sequence(body: &PerformerBody, n: usize, lost: std::ops::Range<usize>
             let t = i as f64 / 90.0;
             let mut s = XrSample::head_only(t, standing_head(body));
             let wrist = sh + Vec3::new(0.1, -0.2 + 0.05 * (t as f32 * 3.0).sin(), 0.35);
-            let f = HandFrame { origin: wrist, dir: Vec3::Z, dorsal: Vec3::Y };
+            let f = HandFrame {
+                origin: wrist,
+                dir: Vec3::Z,
+                dorsal: Vec3::Y,
+            };
             s.hands[0] = open_hand(body, Side::Left, f);
-            s.hands[1] = open_hand(body, Side::Right, HandFrame { origin: wrist * Vec3::new(-1.0, 1.0, 1.0), dir: Vec3::Z, dorsal: Vec3::Y });
+            s.hands[1] = open_hand(
+                body,
+                Side::Right,
+                HandFrame {
+                    origin: wrist * Vec3::new(-1.0, 1.0, 1.0),
+                    dir: Vec3::Z,
+                    dorsal: Vec3::Y,
+                },
+            );
             if lost.contains(&i) {
                 s.hands[0].tracked = false;
             }
@@ -265,7 +326,10 @@ fn hand_loss_fades_monotone_and_continuous() {
     let mut e = Estimator::new(body.clone());
     let relaxed = {
         let mut e2 = Estimator::new(body.clone());
-        e2.estimate(&XrSample::head_only(0.0, standing_head(&body))).frame.pose.clone()
+        e2.estimate(&XrSample::head_only(0.0, standing_head(&body)))
+            .frame
+            .pose
+            .clone()
     };
     let ua = HumanBone::LeftUpperArm.index();
     let mut dist = Vec::new();
@@ -276,16 +340,24 @@ fn hand_loss_fades_monotone_and_continuous() {
         outs.push(f);
     }
     let total = dist[59];
-    assert!(total > 0.3, "the tracked arm differs from relaxed ({total})");
+    assert!(
+        total > 0.3,
+        "the tracked arm differs from relaxed ({total})"
+    );
     for i in 60..120 {
         assert!(dist[i] <= dist[i - 1] + 1e-5, "not monotone at {i}");
-        let step = outs[i].frame.pose.local_rotations[ua].angle_between(outs[i - 1].frame.pose.local_rotations[ua]);
-        assert!(step <= 1.5 * total / (0.3 * 90.0) + 1e-3, "jump {step} at {i}");
+        let step = outs[i].frame.pose.local_rotations[ua]
+            .angle_between(outs[i - 1].frame.pose.local_rotations[ua]);
+        assert!(
+            step <= 1.5 * total / (0.3 * 90.0) + 1e-3,
+            "jump {step} at {i}"
+        );
     }
     assert!(dist[60 + 28] < 1e-3, "faded out after 0.3 s: {}", dist[88]);
     assert!(!outs[100].frame.tracking.hands[0] && outs[100].frame.tracking.hands[1]);
     for i in 120..180 {
-        let step = outs[i].frame.pose.local_rotations[ua].angle_between(outs[i - 1].frame.pose.local_rotations[ua]);
+        let step = outs[i].frame.pose.local_rotations[ua]
+            .angle_between(outs[i - 1].frame.pose.local_rotations[ua]);
         assert!(step < 0.06, "jump {step} on return at {i}");
     }
     assert!(outs[179].status.hand_weight[0] == 1.0);
@@ -302,7 +374,10 @@ fn nan_input_rejected_per_part() {
     let mut s = seq[1].clone();
     s.hands[0].positions[7].x = f32::NAN;
     s.head.orientation = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
-    s.grips[1] = Some(XrPose { position: Vec3::splat(f32::INFINITY), orientation: Quat::IDENTITY });
+    s.grips[1] = Some(XrPose {
+        position: Vec3::splat(f32::INFINITY),
+        orientation: Quat::IDENTITY,
+    });
     let f = e.estimate(&s).clone();
     assert_eq!(f.status.hands[0], PartStatus::Rejected);
     assert_eq!(f.status.head, PartStatus::Rejected);
@@ -314,7 +389,9 @@ fn nan_input_rejected_per_part() {
     let mut t = seq[2].clone();
     t.time_s = f64::NAN;
     let f = e.estimate(&t);
-    assert!(f.frame.pose.local_rotations.iter().all(|q| q.is_finite()) && f.frame.time_s.is_finite());
+    assert!(
+        f.frame.pose.local_rotations.iter().all(|q| q.is_finite()) && f.frame.time_s.is_finite()
+    );
 }
 
 /// Walking the head 0.6 m sideways over a second makes the feet step
@@ -332,16 +409,25 @@ fn feet_stay_planted_then_step() {
         let mut h = head;
         h.position.x += 0.03 * (i as f32 * 0.2).sin();
         let f = e.estimate(&XrSample::head_only(i as f64 / 90.0, h)).clone();
-        assert!(!f.status.stepping[0] && !f.status.stepping[1], "sway made a step");
+        assert!(
+            !f.status.stepping[0] && !f.status.stepping[1],
+            "sway made a step"
+        );
         let foot = pos(&world(&body, &f.frame.pose), HumanBone::LeftFoot);
         // Straight standing legs lose < 1 mm of reach when the pelvis sways 3 cm.
-        assert!(foot.distance(foot0) < 2e-3, "planted foot slid {}", foot.distance(foot0));
+        assert!(
+            foot.distance(foot0) < 2e-3,
+            "planted foot slid {}",
+            foot.distance(foot0)
+        );
     }
     let mut last = None;
     for i in 0..300 {
         let mut h = head;
         h.position.x += 0.6 * (i as f32 / 90.0).min(1.0);
-        let f = e.estimate(&XrSample::head_only(1.0 + i as f64 / 90.0, h)).clone();
+        let f = e
+            .estimate(&XrSample::head_only(1.0 + i as f64 / 90.0, h))
+            .clone();
         stepped |= f.status.stepping.iter().any(|s| *s);
         both |= f.status.stepping[0] && f.status.stepping[1];
         last = Some(f);
@@ -362,7 +448,9 @@ fn estimator_is_deterministic() {
     let seq = tracked_sequence(&body, 60, 20..40);
     let run = || {
         let mut e = Estimator::new(body.clone());
-        seq.iter().map(|s| e.estimate(s).frame.clone()).collect::<Vec<_>>()
+        seq.iter()
+            .map(|s| e.estimate(s).frame.clone())
+            .collect::<Vec<_>>()
     };
     assert_eq!(run(), run());
 }
@@ -370,10 +458,22 @@ fn estimator_is_deterministic() {
 /// Places a hand of geometry `g` so that its palm skin point is at
 /// `contact` with the back of the hand towards `dorsal`.
 fn palm_at(g: &HandGeometry, dir: Vec3, dorsal: Vec3, contact: Vec3) -> XrHand {
-    let f0 = HandFrame { origin: Vec3::ZERO, dir, dorsal };
-    let c = 0.5 * (f0.to_space(g.joints_hs[MIDDLE_KNUCKLE - 1]) + f0.to_space(g.joints_hs[MIDDLE_KNUCKLE]));
+    let f0 = HandFrame {
+        origin: Vec3::ZERO,
+        dir,
+        dorsal,
+    };
+    let c = 0.5
+        * (f0.to_space(g.joints_hs[MIDDLE_KNUCKLE - 1]) + f0.to_space(g.joints_hs[MIDDLE_KNUCKLE]));
     let origin = contact + dorsal * g.radii_m[MIDDLE_KNUCKLE - 1] - c;
-    xr_hand_from_geometry(g, &HandFrame { origin, dir, dorsal })
+    xr_hand_from_geometry(
+        g,
+        &HandFrame {
+            origin,
+            dir,
+            dorsal,
+        },
+    )
 }
 
 fn feed_for(flow: &mut CalibrationFlow, s: &XrSample, t0: &mut f64) -> CalibrationStep {
@@ -401,9 +501,21 @@ fn calibration_recovers_synthetic_sizes() {
     let p = Morphology::preset("performer").unwrap();
     let mut m = p.clone();
     let k = 1.08;
-    for v in [&mut m.height_m, &mut m.head_height_m, &mut m.head_width_m, &mut m.head_depth_m, &mut m.neck_length_m, &mut m.shoulder_width_m,
-        &mut m.upper_arm_length_m, &mut m.forearm_length_m, &mut m.upper_leg_length_m,
-        &mut m.lower_leg_length_m, &mut m.ankle_height_m, &mut m.palm_length_m, &mut m.palm_width_m] {
+    for v in [
+        &mut m.height_m,
+        &mut m.head_height_m,
+        &mut m.head_width_m,
+        &mut m.head_depth_m,
+        &mut m.neck_length_m,
+        &mut m.shoulder_width_m,
+        &mut m.upper_arm_length_m,
+        &mut m.forearm_length_m,
+        &mut m.upper_leg_length_m,
+        &mut m.lower_leg_length_m,
+        &mut m.ankle_height_m,
+        &mut m.palm_length_m,
+        &mut m.palm_width_m,
+    ] {
         *v *= k;
     }
     for f in m.finger_length_m.iter_mut() {
@@ -425,29 +537,93 @@ fn calibration_recovers_synthetic_sizes() {
     let mut flow = CalibrationFlow::new();
     let mut t0 = 0.0;
     // 1–2: stand (T-pose) twice.
-    assert_eq!(feed_for(&mut flow, &tpose, &mut t0), CalibrationStep::ArmsOut);
-    assert_eq!(feed_for(&mut flow, &tpose, &mut t0), CalibrationStep::PalmOnChest);
+    assert_eq!(
+        feed_for(&mut flow, &tpose, &mut t0),
+        CalibrationStep::ArmsOut
+    );
+    assert_eq!(
+        feed_for(&mut flow, &tpose, &mut t0),
+        CalibrationStep::PalmOnChest
+    );
     // 3: right palm on the chest, fingers towards the left.
-    none.hands[1] = palm_at(&g, Vec3::X, Vec3::Z, Vec3::new(0.0, hips_y + 0.6 * t, 0.5 * m.chest_depth_m));
-    assert_eq!(feed_for(&mut flow, &none, &mut t0), CalibrationStep::PalmOnBelly);
-    none.hands[1] = palm_at(&g, Vec3::X, Vec3::Z, Vec3::new(0.0, hips_y + 0.2 * t, 0.5 * m.waist_depth_m));
-    assert_eq!(feed_for(&mut flow, &none, &mut t0), CalibrationStep::HandsOnHips);
+    none.hands[1] = palm_at(
+        &g,
+        Vec3::X,
+        Vec3::Z,
+        Vec3::new(0.0, hips_y + 0.6 * t, 0.5 * m.chest_depth_m),
+    );
+    assert_eq!(
+        feed_for(&mut flow, &none, &mut t0),
+        CalibrationStep::PalmOnBelly
+    );
+    none.hands[1] = palm_at(
+        &g,
+        Vec3::X,
+        Vec3::Z,
+        Vec3::new(0.0, hips_y + 0.2 * t, 0.5 * m.waist_depth_m),
+    );
+    assert_eq!(
+        feed_for(&mut flow, &none, &mut t0),
+        CalibrationStep::HandsOnHips
+    );
     let mut hips = none.clone();
-    hips.hands[0] = palm_at(&gl, Vec3::NEG_Y, Vec3::X, Vec3::new(0.5 * m.hip_width_m, hips_y, 0.0));
-    hips.hands[1] = palm_at(&g, Vec3::NEG_Y, Vec3::NEG_X, Vec3::new(-0.5 * m.hip_width_m, hips_y, 0.0));
-    assert_eq!(feed_for(&mut flow, &hips, &mut t0), CalibrationStep::HandOnForearm);
+    hips.hands[0] = palm_at(
+        &gl,
+        Vec3::NEG_Y,
+        Vec3::X,
+        Vec3::new(0.5 * m.hip_width_m, hips_y, 0.0),
+    );
+    hips.hands[1] = palm_at(
+        &g,
+        Vec3::NEG_Y,
+        Vec3::NEG_X,
+        Vec3::new(-0.5 * m.hip_width_m, hips_y, 0.0),
+    );
+    assert_eq!(
+        feed_for(&mut flow, &hips, &mut t0),
+        CalibrationStep::HandOnForearm
+    );
     // 6: left arm forward (palm down), right palm on its forearm, 12 cm behind the wrist.
     let mut fore = none.clone();
     let wl = Vec3::new(0.15, 1.2, 0.45);
-    fore.hands[0] = xr_hand_from_geometry(&gl, &HandFrame { origin: wl, dir: Vec3::Z, dorsal: Vec3::Y });
-    fore.hands[1] = palm_at(&g, Vec3::X, Vec3::Y, wl - Vec3::Z * 0.12 + Vec3::Y * m.forearm_radius_m);
-    assert_eq!(feed_for(&mut flow, &fore, &mut t0), CalibrationStep::FingertipToFingertip);
+    fore.hands[0] = xr_hand_from_geometry(
+        &gl,
+        &HandFrame {
+            origin: wl,
+            dir: Vec3::Z,
+            dorsal: Vec3::Y,
+        },
+    );
+    fore.hands[1] = palm_at(
+        &g,
+        Vec3::X,
+        Vec3::Y,
+        wl - Vec3::Z * 0.12 + Vec3::Y * m.forearm_radius_m,
+    );
+    assert_eq!(
+        feed_for(&mut flow, &fore, &mut t0),
+        CalibrationStep::FingertipToFingertip
+    );
     // 7: index tips 1.2 × their radii apart.
     let mut tips = none.clone();
     let ti = digit_tip(Digit::Index);
     let place = |hand: &XrHand, at: Vec3| moved(hand, hand.positions[0] + at - hand.positions[ti]);
-    let lh = xr_hand_from_geometry(&gl, &HandFrame { origin: Vec3::ZERO, dir: Vec3::NEG_X, dorsal: Vec3::Y });
-    let rh = xr_hand_from_geometry(&g, &HandFrame { origin: Vec3::ZERO, dir: Vec3::X, dorsal: Vec3::Y });
+    let lh = xr_hand_from_geometry(
+        &gl,
+        &HandFrame {
+            origin: Vec3::ZERO,
+            dir: Vec3::NEG_X,
+            dorsal: Vec3::Y,
+        },
+    );
+    let rh = xr_hand_from_geometry(
+        &g,
+        &HandFrame {
+            origin: Vec3::ZERO,
+            dir: Vec3::X,
+            dorsal: Vec3::Y,
+        },
+    );
     let gap = 1.2 * (lh.radii[ti] + rh.radii[ti]);
     tips.hands[0] = place(&lh, Vec3::new(0.5 * gap, 1.2, 0.4));
     tips.hands[1] = place(&rh, Vec3::new(-0.5 * gap, 1.2, 0.4));
@@ -469,14 +645,21 @@ fn calibration_recovers_synthetic_sizes() {
         ("radius scale", c.radius_scale, 1.2),
     ];
     for (name, got, want) in checks {
-        eprintln!("{name}: {got:.4} (true {want:.4}, error {:.1} mm)", (got - want).abs() * 1e3);
+        eprintln!(
+            "{name}: {got:.4} (true {want:.4}, error {:.1} mm)",
+            (got - want).abs() * 1e3
+        );
         assert!((got - want).abs() < 0.005, "{name}: {got} vs {want}");
     }
     for (side, h) in c.hands.iter().enumerate() {
         let h = h.unwrap();
         for d in Digit::ALL {
             let (got, want) = (h.digit_length(d), m.finger_length_m[d.index()]);
-            assert!((got - want).abs() < 0.001, "side {side} {}: {got} vs {want}", d.name());
+            assert!(
+                (got - want).abs() < 0.001,
+                "side {side} {}: {got} vs {want}",
+                d.name()
+            );
         }
     }
     // The calibration document round-trips through the shared JSON format.
@@ -521,8 +704,14 @@ fn take_for_test() -> LiveTake {
     let body = PerformerBody::preset();
     let mut samples = tracked_sequence(&body, 45, 10..20);
     samples[5].hands[1].positions[3] = Vec3::NAN;
-    samples[7].grips[0] = Some(XrPose { position: Vec3::new(0.1, 1.0, 0.3), orientation: Quat::from_rotation_x(0.3) });
-    LiveTake { calibration: PerformerCalibration::preset(), samples }
+    samples[7].grips[0] = Some(XrPose {
+        position: Vec3::new(0.1, 1.0, 0.3),
+        orientation: Quat::from_rotation_x(0.3),
+    });
+    LiveTake {
+        calibration: PerformerCalibration::preset(),
+        samples,
+    }
 }
 
 /// Write → read is exact (NaN payloads included: compared bit for bit);
@@ -536,7 +725,11 @@ fn live_take_round_trip_and_replay() {
     assert_eq!(back.to_bytes(), bytes, "bit-exact round trip");
     assert_eq!(back.calibration, take.calibration);
     let mut live = Estimator::new(take.calibration.body().unwrap());
-    let frames: Vec<_> = take.samples.iter().map(|s| live.estimate(s).frame.clone()).collect();
+    let frames: Vec<_> = take
+        .samples
+        .iter()
+        .map(|s| live.estimate(s).frame.clone())
+        .collect();
     assert_eq!(back.replay().unwrap(), frames);
 }
 
@@ -551,7 +744,10 @@ fn live_take_malformed_rejected() {
     }
     let mut b = bytes.clone();
     b[0] = b'X';
-    assert!(LiveTake::read(&b).unwrap_err().to_string().contains("magic"));
+    assert!(LiveTake::read(&b)
+        .unwrap_err()
+        .to_string()
+        .contains("magic"));
     let mut b = bytes.clone();
     b[8] = 2;
     let e = LiveTake::read(&b).unwrap_err().to_string();
@@ -564,10 +760,16 @@ fn live_take_malformed_rejected() {
     assert!(e.contains("sample 0") && e.contains("flag"), "{e}");
     let mut b = bytes.clone();
     b.push(0);
-    assert!(LiveTake::read(&b).unwrap_err().to_string().contains("remain"));
+    assert!(LiveTake::read(&b)
+        .unwrap_err()
+        .to_string()
+        .contains("remain"));
     let mut b = bytes.clone();
     b[20] = b'#';
-    assert!(LiveTake::read(&b).unwrap_err().to_string().contains("calibration"));
+    assert!(LiveTake::read(&b)
+        .unwrap_err()
+        .to_string()
+        .contains("calibration"));
 }
 
 /// Export: the BVH re-reads with the live skeleton's joints and the
@@ -576,7 +778,10 @@ fn live_take_malformed_rejected() {
 fn live_take_exports() {
     let take = take_for_test();
     let t = take.to_take("live", 30.0).unwrap();
-    assert_eq!(t.frames.len(), ((44.0 / 90.0) * 30.0f64).floor() as usize + 1);
+    assert_eq!(
+        t.frames.len(),
+        ((44.0 / 90.0) * 30.0f64).floor() as usize + 1
+    );
     let text = take.to_bvh("live", 30.0).unwrap();
     let back = crate::io::bvh::parse(&text, &Default::default()).unwrap();
     assert_eq!(back.frames.len(), t.frames.len());
@@ -597,4 +802,27 @@ fn live_frames_reach_the_solver() {
         let out = r.solve(f);
         assert!(out.pose.local_rotations.iter().all(|q| q.is_finite()));
     }
+}
+
+/// Prints the estimation time per frame (run with `--ignored
+/// --nocapture`; a figure for the report, never asserted).
+#[test]
+#[ignore]
+fn bench_estimate_per_frame() {
+    let body = PerformerBody::preset();
+    let seq = tracked_sequence(&body, 900, 300..400);
+    let mut e = Estimator::new(body);
+    for s in &seq[..90] {
+        e.estimate(s);
+    }
+    let t = std::time::Instant::now();
+    let mut n = 0;
+    for _ in 0..3 {
+        for s in &seq {
+            std::hint::black_box(e.estimate(s));
+            n += 1;
+        }
+    }
+    let per = t.elapsed().as_secs_f64() / n as f64;
+    eprintln!("estimate: {n} frames, {:.1} µs per frame", per * 1e6);
 }
