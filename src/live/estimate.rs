@@ -613,7 +613,8 @@ impl Estimator {
         self.out.frame.time_s = time_s;
         self.out.frame.tracking = Tracking {
             hands: [0, 1].map(|h| live[h] || status.hand_weight[h] > 0.0),
-            fingers: [0, 1].map(|h| fingers_live[h] || status.hand_weight[h] > 0.0),
+            // Grip-only hands leave the fingers untracked; a fading hand keeps them.
+            fingers: [0, 1].map(|h| fingers_live[h] || (!live[h] && status.hand_weight[h] > 0.0)),
             feet: [false; 2],
             head: head_status == PartStatus::Ok,
         };

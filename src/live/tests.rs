@@ -386,6 +386,18 @@ fn nan_input_rejected_per_part() {
     assert!(f.frame.pose.local_rotations.iter().all(|q| q.is_finite()));
     assert!(f.frame.pose.root_translation.is_finite());
     assert!(!f.frame.tracking.head);
+    // The right grip was rejected but its hand is tracked: fingers follow the hand.
+    assert!(f.frame.tracking.fingers[1]);
+    // Grip only (no hand joints): the arm is tracked, the fingers are not.
+    let mut g = seq[2].clone();
+    g.hands[1] = XrHand::untracked();
+    g.grips[1] = Some(XrPose {
+        position: Vec3::new(-0.2, 1.1, 0.35),
+        orientation: Quat::IDENTITY,
+    });
+    let f = e.estimate(&g).clone();
+    assert_eq!(f.status.grips[1], PartStatus::Ok);
+    assert!(f.frame.tracking.hands[1] && !f.frame.tracking.fingers[1]);
     let mut t = seq[2].clone();
     t.time_s = f64::NAN;
     let f = e.estimate(&t);
