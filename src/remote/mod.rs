@@ -48,8 +48,9 @@
 //! # Precision
 //! Rotations: 15 bits per kept component, step 4.3·10⁻⁵; the worst angular
 //! error measured over 250 000 random and adversarial unit quaternions is
-//! printed by `quat::tests::worst_angular_error_is_bounded` (about 6.4·10⁻⁵
-//! rad, 0.004°; the test asserts < 1.2·10⁻⁴ rad). Root translation and time
+//! printed by `quat::tests::worst_angular_error_is_bounded`: 1.49·10⁻⁴ rad
+//! (0.0085°), at the analytic bound (see [`quat`]); the test asserts
+//! < 1.6·10⁻⁴ rad. Root translation and time
 //! are not quantised (f32 metres, f64 seconds).
 //!
 //! # Sequence numbers and time
@@ -81,6 +82,8 @@ mod tests;
 
 #[cfg(test)]
 pub(crate) mod test_rng {
+    use glam::Quat;
+
     /// A small deterministic generator (xorshift64*), so the test is
     /// reproducible without a dependency.
     pub(crate) struct Rng(pub u64);

@@ -20,9 +20,12 @@
 //! | 47    | reserved, 0                                |
 //!
 //! **Precision**: each kept component is off by at most half a step
-//! (2.16·10⁻⁵); the worst rotation error measured over 200 000 random and
-//! adversarial quaternions by `worst_angular_error_is_bounded` below is
-//! under 1.2·10⁻⁴ rad (0.007°), see that test for the figure it prints.
+//! (2.16·10⁻⁵ = δ). The rebuilt component `w = sqrt(1 − Σc²)` is off by
+//! `Σ|c|·δ / w`, worst when all four components are near 1/2 (3δ), so
+//! `|Δq| ≤ √(3δ² + 9δ²) = 3.46 δ` and the angle `≈ 2|Δq| ≤ 1.5·10⁻⁴ rad`.
+//! Measured by `worst_angular_error_is_bounded` below over 250 000 random and
+//! adversarial quaternions: **1.49·10⁻⁴ rad (0.0085°)** worst; the test
+//! asserts < 1.6·10⁻⁴.
 
 use glam::Quat;
 
@@ -167,9 +170,9 @@ mod tests {
             add(Quat::from_xyzw(RANGE, s[0] * RANGE, a, 0.0).normalize());
         }
         println!("smallest-three 48-bit: worst angular error {worst:.3e} rad over 250 000 quaternions");
-        // Bound: 3 components off by ≤ half a step (2.16e-5) give |Δq| ≤
-        // 3.7e-5 plus the rebuilt component's share, θ ≈ 2|Δq| ≲ 1.2e-4.
-        assert!(worst < 1.2e-4, "worst {worst}");
+        // Bound (module docs): |Δq| ≤ √12 · 2.16e-5 = 7.5e-5, θ ≈ 2|Δq| ≤
+        // 1.5e-4, reached with the four components near 1/2.
+        assert!(worst < 1.6e-4, "worst {worst}");
         assert!(worst > 1e-6, "a 15-bit code cannot be this exact: {worst}");
     }
 

@@ -61,7 +61,7 @@ fn assert_pose_close(a: &Pose, b: &Pose) {
     assert_eq!(a.root_translation, b.root_translation, "root is not quantised");
     for (j, (qa, qb)) in a.local_rotations.iter().zip(&b.local_rotations).enumerate() {
         let e = angle_between(*qa, *qb);
-        assert!(e < 1.2e-4, "joint {j}: {e} rad");
+        assert!(e < 1.6e-4, "joint {j}: {e} rad");
     }
 }
 
@@ -292,25 +292,29 @@ fn rejects_malformed_hellos() {
 
 #[test]
 fn writer_refuses_what_it_cannot_carry() {
-    let mut f = performer(0, 2);
-    let Message::Performer(p) = &mut f.message else { panic!() };
-    p.pose.local_rotations[1] = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    let with = |edit: &dyn Fn(&mut PerformerFrame)| {
+        let mut f = performer(0, 2);
+        if let Message::Performer(p) = &mut f.message {
+            edit(p);
+        }
+        f
+    };
+    let f = with(&|p| p.pose.local_rotations[1] = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
     let mut out = vec![9u8];
     let e = f.write(&mut out).unwrap_err();
     assert_eq!(e.context, "remote pose joint 1");
     assert_eq!(out, [9], "nothing appended on error");
-    p.pose.local_rotations[1] = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
-    assert!(f.to_bytes().is_err());
-    p.pose.local_rotations[1] = Quat::IDENTITY;
-    p.time_s = f64::INFINITY;
-    assert!(f.to_bytes().unwrap_err().message.contains("not finite"));
-    p.time_s = 0.0;
-    p.pose.root_translation.y = f32::NAN;
-    assert!(f.to_bytes().is_err());
-    p.pose.root_translation.y = 0.0;
-    p.pose.local_rotations = vec![Quat::IDENTITY; MAX_JOINTS + 1];
-    assert!(f.to_bytes().unwrap_err().message.contains("at most 1024"));
-    p.pose.local_rotations.pop();
+    assert!(with(&|p| p.pose.local_rotations[1] = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0))
+        .to_bytes()
+        .is_err());
+    let e = with(&|p| p.time_s = f64::INFINITY).to_bytes().unwrap_err();
+    assert!(e.message.contains("not finite"));
+    assert!(with(&|p| p.pose.root_translation.y = f32::NAN).to_bytes().is_err());
+    let e = with(&|p| p.pose.local_rotations = vec![Quat::IDENTITY; MAX_JOINTS + 1])
+        .to_bytes()
+        .unwrap_err();
+    assert!(e.message.contains("at most 1024"));
+    let f = with(&|p| p.pose.local_rotations = vec![Quat::IDENTITY; MAX_JOINTS]);
     assert_eq!(f.to_bytes().unwrap().len(), 30 + 6 * MAX_JOINTS);
 }
 
