@@ -15,6 +15,7 @@ pub mod error;
 pub mod filter;
 pub mod generate;
 pub mod geometry;
+pub mod hid;
 pub mod inspect;
 pub mod io;
 pub mod metrics;
@@ -24,6 +25,7 @@ pub mod skeleton;
 pub mod solve;
 pub mod surface;
 pub mod take;
+pub mod vmc;
 #[cfg(any(feature = "web", test))]
 pub mod web;
 

@@ -26,12 +26,14 @@ use tower_http::services::ServeDir;
 use crate::args::Args;
 
 /// Usage line for `selftouch help`.
-pub const USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (default 127.0.0.1:8080, root www/; --port 0 picks a free port)\n";
+pub const USAGE: &str = concat!("  serve [--port P] [--bind ADDR] [--root DIR]\n                            serve the browser app (default 127.0.0.1:8080, root www/; --port 0 picks a free port)\n", "        [--vmc-port P [--vmc-bind ADDR]] [--vmc-send HOST:PORT]\n                            receive VMC on UDP P (latest frame at GET /vmc/latest); send POST /vmc/pose as VMC\n");
 
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
-    let args = Args::parse(raw, &["port", "bind", "root"])?;
-    args.only(&["port", "bind", "root"])?;
+    let known = [&["port", "bind", "root"][..], &crate::vmc_glue::OPTIONS].concat();
+    let args = Args::parse(raw, &known)?;
+    args.only(&known)?;
+    let vmc = crate::vmc_glue::VmcOptions::parse(&args)?;
     if let Some(p) = args.positional().first() {
         return Err(format!(
             "serve takes no positional argument (got '{p}')\n{USAGE}"
@@ -63,15 +65,20 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .enable_all()
         .build()
         .map_err(|e| format!("cannot start the async runtime: {e}"))?;
-    runtime.block_on(serve(SocketAddr::new(ip, port), root))
+    runtime.block_on(serve(SocketAddr::new(ip, port), root, vmc))
 }
 
-async fn serve(addr: SocketAddr, root: PathBuf) -> Result<(), String> {
+async fn serve(
+    addr: SocketAddr,
+    root: PathBuf,
+    vmc: crate::vmc_glue::VmcOptions,
+) -> Result<(), String> {
     let listener = tokio::net::TcpListener::bind(addr)
         .await
         .map_err(|e| format!("cannot listen on {addr}: {e}"))?;
     let local = listener.local_addr().map_err(|e| e.to_string())?;
     let app = Router::new()
+        .merge(crate::vmc_glue::router(vmc).await?)
         .fallback_service(ServeDir::new(&root).append_index_html_on_directories(true))
         .layer(middleware::from_fn_with_state(root.clone(), headers));
     // Tests read this line to find the port.

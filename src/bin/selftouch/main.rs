@@ -8,6 +8,8 @@ mod cmd_inspect;
 mod cmd_retarget;
 #[cfg(feature = "server")]
 mod cmd_serve;
+#[cfg(feature = "server")]
+mod vmc_glue;
 
 use std::process::ExitCode;
 
