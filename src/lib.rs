@@ -16,6 +16,7 @@ pub mod eval;
 pub mod filter;
 pub mod generate;
 pub mod geometry;
+pub mod hid;
 pub mod inspect;
 pub mod io;
 pub mod live;
@@ -29,6 +30,7 @@ pub mod skeleton;
 pub mod solve;
 pub mod surface;
 pub mod take;
+pub mod vmc;
 #[cfg(any(feature = "web", test))]
 pub mod web;
 

@@ -33,13 +33,21 @@ use tower_http::services::ServeDir;
 use crate::args::Args;
 
 /// Usage line for `selftouch help`.
-pub const USAGE: &str = "  serve [--port P] [--bind ADDR] [--root DIR] [--tls-cert PEM --tls-key PEM]\n                            serve the browser app and the remote-view relay (default 127.0.0.1:8080, root www/;\n                            --port 0 picks a free port; with a certificate and key, HTTPS/WSS)\n";
+pub const USAGE: &str = concat!(
+    "  serve [--port P] [--bind ADDR] [--root DIR] [--tls-cert PEM --tls-key PEM]\n                            serve the browser app and the remote-view relay (default 127.0.0.1:8080, root www/;\n                            --port 0 picks a free port; with a certificate and key, HTTPS/WSS)\n",
+    "        [--vmc-port P [--vmc-bind ADDR]] [--vmc-send HOST:PORT]\n                            receive VMC on UDP P (latest frame at GET /vmc/latest); send POST /vmc/pose as VMC\n"
+);
 
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
-    const OPTS: [&str; 5] = ["port", "bind", "root", "tls-cert", "tls-key"];
-    let args = Args::parse(raw, &OPTS)?;
-    args.only(&OPTS)?;
+    let known = [
+        &["port", "bind", "root", "tls-cert", "tls-key"][..],
+        &crate::vmc_glue::OPTIONS,
+    ]
+    .concat();
+    let args = Args::parse(raw, &known)?;
+    args.only(&known)?;
+    let vmc = crate::vmc_glue::VmcOptions::parse(&args)?;
     if let Some(p) = args.positional().first() {
         return Err(format!(
             "serve takes no positional argument (got '{p}')\n{USAGE}"
@@ -76,13 +84,14 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .enable_all()
         .build()
         .map_err(|e| format!("cannot start the async runtime: {e}"))?;
-    runtime.block_on(serve(SocketAddr::new(ip, port), root, tls))
+    runtime.block_on(serve(SocketAddr::new(ip, port), root, tls, vmc))
 }
 
 async fn serve(
     addr: SocketAddr,
     root: PathBuf,
     tls: Option<(PathBuf, PathBuf)>,
+    vmc: crate::vmc_glue::VmcOptions,
 ) -> Result<(), String> {
     let relay = Relay::new(RelayConfig {
         tls: tls.is_some(),
@@ -90,6 +99,7 @@ async fn serve(
     });
     relay.spawn_reaper();
     let app = server::router(relay)
+        .merge(crate::vmc_glue::router(vmc).await?)
         .fallback_service(ServeDir::new(&root).append_index_html_on_directories(true))
         .layer(middleware::from_fn_with_state(root.clone(), headers));
     let listener =

@@ -11,6 +11,8 @@ mod cmd_retarget;
 mod cmd_bench_relay;
 #[cfg(feature = "server")]
 mod cmd_serve;
+#[cfg(feature = "server")]
+mod vmc_glue;
 
 use std::process::ExitCode;
 
