@@ -43,8 +43,35 @@ pub enum AlphaMode {
     Blend,
 }
 
+/// MToon's toon shading, reduced to what the renderer approximates (VRM 1.0
+/// `VRMC_materials_mtoon` terms; VRM 0.x properties are migrated to them).
+///
+/// Shading of a lit point with unit normal `n` and light direction `l`:
+/// `s = linearstep(−1 + toony, 1 − toony, n·l + shift)`, colour
+/// `mix(shade_color · base_texture, base, s)` (MToon 1.0 "Lighting").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Toon {
+    /// `shadeColorFactor`: linear RGB of the shaded side.
+    pub shade_color: [f32; 3],
+    /// `shadingShiftFactor`, added to `n·l` (−1..1; 0 = boundary at the terminator).
+    pub shading_shift: f32,
+    /// `shadingToonyFactor`, 0..1 (1 = a hard step, 0 = smooth over −1..1).
+    pub shading_toony: f32,
+}
+
+impl Default for Toon {
+    /// The MToon 1.0 defaults: black shade, shift 0, toony 0.9.
+    fn default() -> Self {
+        Self {
+            shade_color: [0.0; 3],
+            shading_shift: 0.0,
+            shading_toony: 0.9,
+        }
+    }
+}
+
 /// A material, reduced to what the renderer uses (MToon is approximated by its
-/// base colour and texture).
+/// base colour, texture and [`Toon`] shading terms).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     /// Name in the file.
@@ -57,6 +84,10 @@ pub struct Material {
     pub alpha_mode: AlphaMode,
     /// Whether back faces are drawn.
     pub double_sided: bool,
+    /// MToon shading terms when the file declares an MToon material (VRM),
+    /// `None` for plain glTF materials.
+    #[serde(default)]
+    pub toon: Option<Toon>,
 }
 
 impl Default for Material {
@@ -67,6 +98,7 @@ impl Default for Material {
             base_color_image: None,
             alpha_mode: AlphaMode::Opaque,
             double_sided: false,
+            toon: None,
         }
     }
 }

@@ -258,6 +258,7 @@ fn avatar3() -> Avatar {
             base_color_image: Some(0),
             alpha_mode: AlphaMode::Mask { cutoff: 0.25 },
             double_sided: true,
+            toon: None,
         }],
         images: vec![Image {
             mime: "image/png".into(),

@@ -11,7 +11,7 @@
 
 use glam::Vec3;
 
-use crate::avatar::{AlphaMode, Avatar, MeshBinding};
+use crate::avatar::{AlphaMode, Avatar, MeshBinding, Toon};
 use crate::error::{Error, Result};
 use crate::skeleton::HumanBone;
 
@@ -49,6 +49,14 @@ pub struct GpuMeshInput {
     pub material: usize,
     /// Index into [`AvatarGpuInput::palettes`].
     pub palette: usize,
+    /// Centre of the bind-pose bounding box, model space, metres: with
+    /// `anchor_joint` it places the mesh for back-to-front sorting of
+    /// blended meshes.
+    pub centre_ms: Vec3,
+    /// The skeleton joint carrying the largest total skin weight (the
+    /// rigid joint for a rigid mesh, `None` for a static one): the mesh's
+    /// centre follows its skin matrix.
+    pub anchor_joint: Option<usize>,
 }
 
 /// A material reduced to what the shader uses.
@@ -63,6 +71,8 @@ pub struct GpuMaterialInput {
     pub alpha_mode: AlphaMode,
     /// Whether back faces are drawn (and lit with the flipped normal).
     pub double_sided: bool,
+    /// MToon shading terms (`None`: Lambert with the scene's toon step).
+    pub toon: Option<Toon>,
 }
 
 /// Everything the renderer needs from an avatar, as plain data.
@@ -98,6 +108,7 @@ impl AvatarGpuInput {
                 image: m.base_color_image.filter(|&i| i < avatar.images.len()),
                 alpha_mode: m.alpha_mode,
                 double_sided: m.double_sided,
+                toon: m.toon,
             })
             .collect();
         let default_material = materials.len();
@@ -106,6 +117,7 @@ impl AvatarGpuInput {
             image: None,
             alpha_mode: AlphaMode::Opaque,
             double_sided: false,
+            toon: None,
         });
         let mut palettes: Vec<Vec<u32>> = Vec::new();
         let mut meshes = Vec::with_capacity(avatar.meshes.len());
@@ -209,6 +221,30 @@ impl AvatarGpuInput {
                     }
                 })
                 .collect();
+            let anchor_joint = match &mesh.binding {
+                MeshBinding::Skinned { weights, .. } => {
+                    let mut total = vec![0.0f32; used.len()];
+                    for (&(jj, ww), _) in per_vertex.iter().zip(weights) {
+                        for k in 0..4 {
+                            if ww[k] != 0.0 {
+                                if let Ok(slot) = used.binary_search(&jj[k]) {
+                                    total[slot] += ww[k];
+                                }
+                            }
+                        }
+                    }
+                    (0..used.len())
+                        .max_by(|&a, &b| total[a].total_cmp(&total[b]))
+                        .map(|slot| used[slot] as usize)
+                }
+                MeshBinding::Rigid { joint } => Some(*joint),
+                MeshBinding::Static => None,
+            };
+            let (lo, hi) = mesh.positions.iter().fold(
+                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            );
+            let centre_ms = if nv > 0 { 0.5 * (lo + hi) } else { Vec3::ZERO };
             let material = mesh
                 .material
                 .filter(|&m| m < default_material)
@@ -219,6 +255,8 @@ impl AvatarGpuInput {
                 indices: mesh.indices.clone(),
                 material,
                 palette,
+                centre_ms,
+                anchor_joint,
             });
         }
         if palettes.is_empty() {
@@ -301,6 +339,15 @@ mod tests {
                 }
             }
         }
+        // The anchor is the joint with the largest summed weight.
+        let mut total = vec![0.0f32; a.skeleton.len()];
+        for (j, w) in joints.iter().zip(weights) {
+            for k in 0..4 {
+                total[j[k] as usize] += w[k];
+            }
+        }
+        let best = (0..total.len()).max_by(|&x, &y| total[x].total_cmp(&total[y]));
+        assert_eq!(g.meshes[0].anchor_joint, best);
         // Feet, toes, hands and hips declared: 7 shadow casters.
         assert_eq!(g.shadow_joints.len(), 7);
     }
@@ -326,6 +373,9 @@ mod tests {
         let g =
             AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Rigid { joint: 7 })).unwrap();
         assert_eq!(g.palettes[g.meshes[0].palette], vec![7]);
+        assert_eq!(g.meshes[0].anchor_joint, Some(7));
+        // Bounding-box centre of (0,0,0), (1,0,0), (0,1,0).
+        assert_eq!(g.meshes[0].centre_ms, Vec3::new(0.5, 0.5, 0.0));
         assert!(g.meshes[0]
             .vertices
             .iter()
@@ -334,6 +384,7 @@ mod tests {
         assert_eq!(g.meshes[0].material, 1);
         let g = AvatarGpuInput::from_avatar(&one_triangle(MeshBinding::Static)).unwrap();
         assert!(g.meshes[0].vertices.iter().all(|v| v.weights == [0.0; 4]));
+        assert_eq!(g.meshes[0].anchor_joint, None);
     }
 
     #[test]

@@ -21,14 +21,27 @@
 //! (`Rgba8UnormSrgb`, WebGL2 canvas) the hardware encodes; otherwise
 //! (`Rgba8Unorm` / `Bgra8Unorm`, WebGPU canvas) the shaders encode.
 //!
-//! Textures: the core keeps images encoded and this crate has no image
-//! decoder, so base-colour textures start white; the page decodes
-//! (`createImageBitmap`) and calls [`Renderer::set_texture_rgba`] with RGBA8
-//! pixels (native callers can do the same with any decoder).
+//! Textures: the core keeps images encoded; base-colour textures start
+//! white until [`Renderer::load_avatar_textures`] decodes the avatar's PNG /
+//! JPEG images ([`decode`]) and uploads them with mipmaps, or the caller
+//! hands decoded RGBA8 pixels to [`Renderer::set_texture_rgba`] (the page
+//! can decode with `createImageBitmap` instead).
+//!
+//! Alpha: OPAQUE and MASK (discard below the cutoff) meshes are drawn first
+//! with depth writes; BLEND meshes after them, sorted back to front by
+//! their centre ([`sort`]), without depth writes. MToon materials
+//! ([`crate::avatar::Toon`]) get MToon 1.0's shade colour / toony / shift
+//! ramp; other materials Lambert with the scene's toon step.
 //!
 //! Contact shadows: each avatar's feet, toes, hands and hips cast a soft
 //! Gaussian blob on the floor, darker and tighter the closer the joint is to
-//! `y = 0`, gone above 0.35 m. No shadow maps.
+//! `y = 0`, gone above 0.35 m (at most [`uniforms::MAX_SHADOW_BLOBS`] in a
+//! scene). No shadow maps.
+//!
+//! Overlays ([`Overlays`]): plain positions and colours the caller builds
+//! (coarse surface elements, targets, retro-projection arrows, contacts
+//! coloured by [`overlay::contact_color`]); translucent surfaces after the
+//! avatars, then points and lines over everything.
 //!
 //! # Use (native, WebGPU or WebGL2 alike)
 //! ```ignore
@@ -46,11 +59,15 @@
 //! queue.submit([enc.finish()]);
 //! frame.present();
 //! ```
-//! For WebXR, wrap the session's framebuffer as a `TextureView` and call
-//! [`Renderer::render_view`] once per eye with [`View::from_pose`], the
-//! eye's viewport, and `clear: false` for the second eye.
+//! For WebXR (or any texture the caller owns, in any supported format), wrap
+//! the framebuffer as a `TextureView` and call [`Renderer::render_view_as`]
+//! with its format once per eye, with [`View::from_pose`], the eye's
+//! viewport, and `clear: false` for the second eye. Several avatars side by
+//! side: one [`Renderer::add_avatar`] each, each posed with its own
+//! `world_from_model` (e.g. translations of ±1 m in x).
 
 pub mod camera;
+pub mod decode;
 pub mod input;
 #[cfg(not(target_arch = "wasm32"))]
 mod offscreen;
@@ -58,6 +75,7 @@ pub mod overlay;
 mod pipelines;
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod shader_tests;
+pub mod sort;
 pub mod uniforms;
 
 use glam::{Mat4, Vec3};
@@ -67,13 +85,16 @@ pub use camera::{Camera, View};
 pub use input::{AvatarGpuInput, GpuMaterialInput, GpuMeshInput, MeshVertex, MAX_PALETTE_JOINTS};
 #[cfg(not(target_arch = "wasm32"))]
 pub use offscreen::render_to_image;
-pub use overlay::{build_overlay_vertices, OverlayVertex, Overlays};
-pub use pipelines::DEPTH_FORMAT;
+pub use decode::{decode_image, Rgba8Image};
+pub use overlay::{
+    build_overlay_vertices, build_surface_vertices, contact_color, OverlayVertex, Overlays,
+};
+pub use pipelines::{is_supported_target, DEPTH_FORMAT};
 /// The wgpu this renderer is built on (use it to create devices and views of the same version).
 pub use wgpu;
 
-use crate::avatar::AlphaMode;
-use crate::error::{Error, Result};
+use crate::avatar::{AlphaMode, Avatar};
+use crate::error::{Error, Result, Warning};
 use pipelines::Pipelines;
 use uniforms::*;
 
@@ -146,6 +167,10 @@ struct GpuMesh {
     index_count: u32,
     material: usize,
     palette: usize,
+    centre_ms: Vec3,
+    anchor_joint: Option<usize>,
+    /// Current world position of `centre_ms` (for blend sorting).
+    centre_ws: Vec3,
 }
 
 struct GpuMaterial {
@@ -186,6 +211,14 @@ pub struct Renderer {
     overlay_vertices: Vec<OverlayVertex>,
     overlay_buffer: Option<(wgpu::Buffer, u64)>,
     overlay_count: u32,
+    surface_vertices: Vec<OverlayVertex>,
+    surface_buffer: Option<(wgpu::Buffer, u64)>,
+    surface_count: u32,
+    surface_depth_test: bool,
+    /// Scratch for blend sorting: (avatar slot, mesh index) and centres.
+    blend_draws: Vec<(usize, usize)>,
+    blend_centres: Vec<Vec3>,
+    blend_order: Vec<usize>,
     depth: Option<(wgpu::TextureView, u32, u32)>,
     next_slot: u64,
     joints_scratch: Box<JointUniforms>,
@@ -198,9 +231,18 @@ fn material_uniforms(m: &GpuMaterialInput) -> MaterialUniforms {
         AlphaMode::Mask { cutoff } => cutoff,
         _ => -1.0,
     };
+    let (toony, shift, shade) = match m.toon {
+        Some(t) => (
+            t.shading_toony.clamp(0.0, 1.0),
+            t.shading_shift,
+            [t.shade_color[0], t.shade_color[1], t.shade_color[2], 0.0],
+        ),
+        None => (-1.0, 0.0, [0.0; 4]),
+    };
     MaterialUniforms {
         base_color: m.base_color,
-        params: [cutoff, if m.double_sided { 1.0 } else { 0.0 }, 0.0, 0.0],
+        params: [cutoff, if m.double_sided { 1.0 } else { 0.0 }, toony, shift],
+        shade,
     }
 }
 
@@ -251,13 +293,22 @@ impl Renderer {
                 },
             ],
         });
-        let white = Self::make_texture(device, queue, 1, 1, &[255; 4]);
+        let white = Self::make_texture(
+            device,
+            queue,
+            &[Rgba8Image {
+                width: 1,
+                height: 1,
+                pixels: vec![255; 4],
+            }],
+        );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("selftouch base colour"),
             address_mode_u: wgpu::AddressMode::Repeat,
             address_mode_v: wgpu::AddressMode::Repeat,
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
         Self {
@@ -274,6 +325,13 @@ impl Renderer {
             overlay_vertices: Vec::new(),
             overlay_buffer: None,
             overlay_count: 0,
+            surface_vertices: Vec::new(),
+            surface_buffer: None,
+            surface_count: 0,
+            surface_depth_test: false,
+            blend_draws: Vec::new(),
+            blend_centres: Vec::new(),
+            blend_order: Vec::new(),
             depth: None,
             next_slot: 0,
             joints_scratch: Box::new(JointUniforms {
@@ -288,43 +346,49 @@ impl Renderer {
         self.format
     }
 
+    /// A sampled sRGB texture from a mip chain (level 0 first, each level
+    /// half the previous one, as [`decode::mip_chain`] builds).
     fn make_texture(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        width: u32,
-        height: u32,
-        rgba: &[u8],
+        levels: &[Rgba8Image],
     ) -> wgpu::TextureView {
         let size = wgpu::Extent3d {
-            width,
-            height,
+            width: levels[0].width,
+            height: levels[0].height,
             depth_or_array_layers: 1,
         };
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("selftouch base colour"),
             size,
-            mip_level_count: 1,
+            mip_level_count: levels.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rgba8UnormSrgb,
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
-        queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            rgba,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(4 * width),
-                rows_per_image: Some(height),
-            },
-            size,
-        );
+        for (level, img) in levels.iter().enumerate() {
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: level as u32,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                &img.pixels,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * img.width),
+                    rows_per_image: Some(img.height),
+                },
+                wgpu::Extent3d {
+                    width: img.width,
+                    height: img.height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
         texture.create_view(&wgpu::TextureViewDescriptor::default())
     }
 
@@ -410,6 +474,9 @@ impl Renderer {
                 index_count: m.indices.len() as u32,
                 material: m.material,
                 palette: m.palette,
+                centre_ms: m.centre_ms,
+                anchor_joint: m.anchor_joint.filter(|&j| j < input.joint_count),
+                centre_ws: m.centre_ms,
             })
             .collect();
         let materials = input
@@ -513,6 +580,12 @@ impl Renderer {
             for (out, &(j, rest_ms, _)) in a.shadow_ws.iter_mut().zip(&a.shadow_joints) {
                 *out = world_from_model.transform_point3(skin[j].transform_point3(rest_ms));
             }
+            for m in &mut a.meshes {
+                let c = m
+                    .anchor_joint
+                    .map_or(m.centre_ms, |j| skin[j].transform_point3(m.centre_ms));
+                m.centre_ws = world_from_model.transform_point3(c);
+            }
             Ok(())
         })();
         self.joints_scratch = scratch;
@@ -572,8 +645,21 @@ impl Renderer {
         if self.avatar_mut(id)?.textures.len() <= image_index {
             return Err(Error::invalid(ctx, "no such image in the avatar"));
         }
-        let view = Self::make_texture(&self.device, &self.queue, width, height, rgba);
-        let mut a = self.avatars[id.0].take().expect("checked above");
+        let chain = decode::mip_chain(
+            Rgba8Image {
+                width,
+                height,
+                pixels: rgba.to_vec(),
+            },
+            max,
+        );
+        self.install_texture(id, image_index, &chain);
+        Ok(())
+    }
+
+    fn install_texture(&mut self, id: AvatarId, image_index: usize, chain: &[Rgba8Image]) {
+        let view = Self::make_texture(&self.device, &self.queue, chain);
+        let mut a = self.avatars[id.0].take().expect("checked by the caller");
         for m in &mut a.materials {
             if m.input.image == Some(image_index) {
                 m.bind_group = self.material_bind_group(&m.uniform, &view);
@@ -581,32 +667,90 @@ impl Renderer {
         }
         a.textures[image_index] = Some(view);
         self.avatars[id.0] = Some(a);
-        Ok(())
+    }
+
+    /// Decodes the base-colour images of `avatar` (the one `id` was built
+    /// from: same images in the same order) and uploads them with mipmaps;
+    /// images larger than the device's texture limit are scaled down by
+    /// halving. Images no material uses are skipped.
+    ///
+    /// An image that fails to decode stays white and yields a [`Warning`]
+    /// naming it (`avatar image 3: PNG: …`); errors only if `id` is unknown
+    /// or `avatar` has a different image count than the uploaded one.
+    pub fn load_avatar_textures(&mut self, id: AvatarId, avatar: &Avatar) -> Result<Vec<Warning>> {
+        let max = self.device.limits().max_texture_dimension_2d;
+        let a = self.avatar_mut(id)?;
+        if a.textures.len() != avatar.images.len() {
+            return Err(Error::invalid(
+                "render: load_avatar_textures",
+                format!(
+                    "avatar has {} images, the uploaded one {}",
+                    avatar.images.len(),
+                    a.textures.len()
+                ),
+            ));
+        }
+        let used: Vec<usize> = {
+            let mut u: Vec<usize> = a.materials.iter().filter_map(|m| m.input.image).collect();
+            u.sort_unstable();
+            u.dedup();
+            u
+        };
+        let mut warnings = Vec::new();
+        for i in used {
+            let context = format!("avatar image {i}");
+            match decode_image(&avatar.images[i], &context) {
+                Ok(img) => self.install_texture(id, i, &decode::mip_chain(img, max)),
+                Err(e) => warnings.push(Warning::new(
+                    context,
+                    format!("{e}; drawn untextured"),
+                )),
+            }
+        }
+        Ok(warnings)
     }
 
     /// Replaces the overlays (built into GPU vertices now; drawn by every
-    /// following render until replaced).
+    /// following render until replaced). Reuses its buffers: no allocation
+    /// once they are large enough.
     pub fn set_overlays(&mut self, overlays: &Overlays) {
         let mut v = std::mem::take(&mut self.overlay_vertices);
         build_overlay_vertices(overlays, &mut v);
-        let bytes = (v.len() * std::mem::size_of::<OverlayVertex>()) as u64;
-        if bytes > self.overlay_buffer.as_ref().map_or(0, |b| b.1) {
-            let size = bytes.next_power_of_two().max(4096);
-            let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("selftouch overlays"),
-                size,
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            self.overlay_buffer = Some((buffer, size));
-        }
-        if let Some((buffer, _)) = &self.overlay_buffer {
-            if bytes > 0 {
-                self.queue.write_buffer(buffer, 0, bytemuck::cast_slice(&v));
-            }
-        }
+        Self::upload_vertices(&self.device, &self.queue, &mut self.overlay_buffer, &v);
         self.overlay_count = v.len() as u32;
         self.overlay_vertices = v;
+        let mut v = std::mem::take(&mut self.surface_vertices);
+        build_surface_vertices(overlays, &mut v);
+        Self::upload_vertices(&self.device, &self.queue, &mut self.surface_buffer, &v);
+        self.surface_count = v.len() as u32;
+        self.surface_vertices = v;
+        self.surface_depth_test = overlays.surface_depth_test;
+    }
+
+    /// Writes `v` into `slot`'s vertex buffer, growing it (powers of two,
+    /// ≥ 4 KiB) when too small.
+    fn upload_vertices(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slot: &mut Option<(wgpu::Buffer, u64)>,
+        v: &[OverlayVertex],
+    ) {
+        let bytes = std::mem::size_of_val(v) as u64;
+        if bytes > slot.as_ref().map_or(0, |b| b.1) {
+            let size = bytes.next_power_of_two().max(4096);
+            *slot = Some((
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("selftouch overlays"),
+                    size,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                size,
+            ));
+        }
+        if let (Some((buffer, _)), true) = (slot.as_ref(), bytes > 0) {
+            queue.write_buffer(buffer, 0, bytemuck::cast_slice(v));
+        }
     }
 
     fn scene_uniforms(&self) -> SceneUniforms {
@@ -693,12 +837,71 @@ impl Renderer {
     }
 
     /// Draws the scene for explicit view matrices (a WebXR eye, or
-    /// [`Camera::view`]) into `target`. Up to [`VIEW_SLOTS`] calls may be
-    /// recorded before one `queue.submit`, each with its own view.
+    /// [`Camera::view`]) into `target`, a view of the renderer's target
+    /// format. Up to [`VIEW_SLOTS`] calls may be recorded before one
+    /// `queue.submit`, each with its own view.
     pub fn render_view(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
+        view: &View,
+    ) {
+        let set = self.pipelines.index_for(&self.device, self.format);
+        self.draw(encoder, target, set, self.format.is_srgb(), view);
+    }
+
+    /// Like [`Renderer::render_view`] for a colour view of another
+    /// `format` (a WebXR layer's framebuffer, a texture the caller owns):
+    /// `target.width × target.height` is the size of that texture in
+    /// pixels, `target.viewport` the part drawn. Pipelines for a new format
+    /// are built on first use (a few milliseconds) and kept.
+    ///
+    /// Errors (drawing nothing) if `format` is not [`is_supported_target`]
+    /// or the viewport lies outside the texture.
+    pub fn render_view_as(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        format: wgpu::TextureFormat,
+        view: &View,
+    ) -> Result<()> {
+        let ctx = "render: render_view_as";
+        if !is_supported_target(format) {
+            return Err(Error::invalid(
+                ctx,
+                format!("cannot draw into {format:?} (RGBA8/BGRA8, sRGB or not, or Rgba16Float)"),
+            ));
+        }
+        if let Some([x, y, w, h]) = target.viewport {
+            let inside = x >= 0.0
+                && y >= 0.0
+                && w > 0.0
+                && h > 0.0
+                && x + w <= target.width as f32
+                && y + h <= target.height as f32;
+            if !inside {
+                return Err(Error::invalid(
+                    ctx,
+                    format!(
+                        "viewport {x},{y} {w}×{h} outside the {}×{} target",
+                        target.width, target.height
+                    ),
+                ));
+            }
+        }
+        let set = self.pipelines.index_for(&self.device, format);
+        // Float targets hold linear values, like sRGB ones after decoding.
+        let linear_target = format.is_srgb() || format == wgpu::TextureFormat::Rgba16Float;
+        self.draw(encoder, target, set, linear_target, view);
+        Ok(())
+    }
+
+    fn draw(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        set: usize,
+        linear_target: bool,
         view: &View,
     ) {
         if target.width == 0 || target.height == 0 {
@@ -717,7 +920,7 @@ impl Renderer {
                 vw,
                 vh,
                 self.settings.line_width_px,
-                if self.format.is_srgb() { 0.0 } else { 1.0 },
+                if linear_target { 0.0 } else { 1.0 },
             ],
         };
         let offset = slot * VIEW_SLOT_STRIDE;
@@ -728,13 +931,29 @@ impl Renderer {
             0,
             bytemuck::bytes_of(&self.scene_uniforms()),
         );
+        // Blended meshes, back to front from this eye.
+        self.blend_draws.clear();
+        self.blend_centres.clear();
+        for (ai, a) in self.avatars.iter().enumerate() {
+            let Some(a) = a.as_ref().filter(|a| a.visible) else {
+                continue;
+            };
+            for (mi, m) in a.meshes.iter().enumerate() {
+                if a.materials[m.material].input.alpha_mode == AlphaMode::Blend {
+                    self.blend_draws.push((ai, mi));
+                    self.blend_centres.push(m.centre_ws);
+                }
+            }
+        }
+        sort::back_to_front(view.eye_ws, &self.blend_centres, &mut self.blend_order);
         let depth = self.depth_view(target.width, target.height);
         let bg = self.settings.background;
-        let clear = if self.format.is_srgb() {
+        let clear = if linear_target {
             bg
         } else {
             bg.map(srgb_encode)
         };
+        let p = self.pipelines.set(set);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("selftouch scene"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -770,31 +989,39 @@ impl Renderer {
         pass.set_viewport(vx, vy, vw, vh, 0.0, 1.0);
         pass.set_bind_group(0, &self.frame_bind_group, &[offset as u32]);
         if self.settings.floor {
-            pass.set_pipeline(&self.pipelines.floor);
+            pass.set_pipeline(&p.floor);
             pass.draw(0..6, 0..1);
         }
-        for blend_pass in [false, true] {
-            for a in self.avatars.iter().flatten().filter(|a| a.visible) {
-                for m in &a.meshes {
-                    let mat = &a.materials[m.material];
-                    let blend = mat.input.alpha_mode == AlphaMode::Blend;
-                    if blend != blend_pass {
-                        continue;
-                    }
-                    pass.set_pipeline(
-                        &self.pipelines.mesh
-                            [mat.input.double_sided as usize | (blend as usize) << 1],
-                    );
-                    pass.set_bind_group(1, &a.bind_groups[m.palette], &[]);
-                    pass.set_bind_group(2, &mat.bind_group, &[]);
-                    pass.set_vertex_buffer(0, m.vertices.slice(..));
-                    pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..m.index_count, 0, 0..1);
+        let draw_mesh = |pass: &mut wgpu::RenderPass, a: &GpuAvatar, m: &GpuMesh| {
+            let mat = &a.materials[m.material];
+            let blend = mat.input.alpha_mode == AlphaMode::Blend;
+            pass.set_pipeline(&p.mesh[mat.input.double_sided as usize | (blend as usize) << 1]);
+            pass.set_bind_group(1, &a.bind_groups[m.palette], &[]);
+            pass.set_bind_group(2, &mat.bind_group, &[]);
+            pass.set_vertex_buffer(0, m.vertices.slice(..));
+            pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..m.index_count, 0, 0..1);
+        };
+        for a in self.avatars.iter().flatten().filter(|a| a.visible) {
+            for m in &a.meshes {
+                if a.materials[m.material].input.alpha_mode != AlphaMode::Blend {
+                    draw_mesh(&mut pass, a, m);
                 }
             }
         }
+        for &k in &self.blend_order {
+            let (ai, mi) = self.blend_draws[k];
+            if let Some(a) = &self.avatars[ai] {
+                draw_mesh(&mut pass, a, &a.meshes[mi]);
+            }
+        }
+        if let (Some((buffer, _)), true) = (&self.surface_buffer, self.surface_count > 0) {
+            pass.set_pipeline(&p.surface[self.surface_depth_test as usize]);
+            pass.set_vertex_buffer(0, buffer.slice(..));
+            pass.draw(0..self.surface_count, 0..1);
+        }
         if let (Some((buffer, _)), true) = (&self.overlay_buffer, self.overlay_count > 0) {
-            pass.set_pipeline(&self.pipelines.overlay);
+            pass.set_pipeline(&p.overlay);
             pass.set_vertex_buffer(0, buffer.slice(..));
             pass.draw(0..self.overlay_count, 0..1);
         }

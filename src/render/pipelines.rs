@@ -11,14 +11,41 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
 
 const COMMON: &str = include_str!("shaders/common.wgsl");
 
+/// Bind group layouts and shader modules (format-independent), and one
+/// [`TargetPipelines`] per colour format drawn to so far.
 pub(crate) struct Pipelines {
     pub frame_layout: wgpu::BindGroupLayout,
     pub avatar_layout: wgpu::BindGroupLayout,
     pub material_layout: wgpu::BindGroupLayout,
+    mesh_layout: wgpu::PipelineLayout,
+    frame_only: wgpu::PipelineLayout,
+    mesh_module: wgpu::ShaderModule,
+    floor_module: wgpu::ShaderModule,
+    overlay_module: wgpu::ShaderModule,
+    sets: Vec<TargetPipelines>,
+}
+
+/// The render pipelines for one colour format.
+pub(crate) struct TargetPipelines {
+    pub format: wgpu::TextureFormat,
     /// Indexed by `double_sided as usize | (blend as usize) << 1`.
     pub mesh: [wgpu::RenderPipeline; 4],
     pub floor: wgpu::RenderPipeline,
+    /// Points and lines, over everything.
     pub overlay: wgpu::RenderPipeline,
+    /// Translucent surfaces: `[0]` over everything, `[1]` depth-tested.
+    pub surface: [wgpu::RenderPipeline; 2],
+}
+
+/// Whether the renderer can draw into colour targets of `format`: an
+/// 8-bit-per-channel RGBA/BGRA format (sRGB or not) or `Rgba16Float`, all
+/// blendable and renderable on WebGL2-level devices.
+pub fn is_supported_target(format: wgpu::TextureFormat) -> bool {
+    use wgpu::TextureFormat as F;
+    matches!(
+        format,
+        F::Rgba8Unorm | F::Rgba8UnormSrgb | F::Bgra8Unorm | F::Bgra8UnormSrgb | F::Rgba16Float
+    )
 }
 
 fn uniform_entry(
@@ -121,7 +148,38 @@ impl Pipelines {
             "selftouch overlay.wgsl",
             include_str!("shaders/overlay.wgsl"),
         );
+        let mut p = Self {
+            frame_layout,
+            avatar_layout,
+            material_layout,
+            mesh_layout,
+            frame_only,
+            mesh_module,
+            floor_module,
+            overlay_module,
+            sets: Vec::new(),
+        };
+        p.index_for(device, format);
+        p
+    }
 
+    /// Index into `sets` of the pipelines for `format`, created on first use.
+    pub fn index_for(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) -> usize {
+        if let Some(i) = self.sets.iter().position(|s| s.format == format) {
+            return i;
+        }
+        let set = self.build(device, format);
+        self.sets.push(set);
+        self.sets.len() - 1
+    }
+
+    /// The pipelines at an index returned by [`Pipelines::index_for`].
+    pub fn set(&self, index: usize) -> &TargetPipelines {
+        &self.sets[index]
+    }
+
+    fn build(&self, device: &wgpu::Device, format: wgpu::TextureFormat) -> TargetPipelines {
+        use std::mem::size_of;
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint16x4, 4 => Float32x4];
         let overlay_attrs =
             wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32x4];
@@ -179,8 +237,8 @@ impl Pipelines {
             let (double_sided, blend) = (k & 1 == 1, k & 2 == 2);
             make(
                 "selftouch mesh",
-                &mesh_layout,
-                &mesh_module,
+                &self.mesh_layout,
+                &self.mesh_module,
                 &mesh_buffers,
                 (!double_sided).then_some(wgpu::Face::Back),
                 blend.then(alpha_blend),
@@ -189,8 +247,8 @@ impl Pipelines {
         });
         let floor = make(
             "selftouch floor",
-            &frame_only,
-            &floor_module,
+            &self.frame_only,
+            &self.floor_module,
             &[],
             None,
             None,
@@ -203,20 +261,34 @@ impl Pipelines {
         })];
         let overlay = make(
             "selftouch overlay",
-            &frame_only,
-            &overlay_module,
+            &self.frame_only,
+            &self.overlay_module,
             &overlay_buffers,
             None,
             Some(alpha_blend()),
             depth(false, wgpu::CompareFunction::Always),
         );
-        Self {
-            frame_layout,
-            avatar_layout,
-            material_layout,
+        let surface = [
+            wgpu::CompareFunction::Always,
+            wgpu::CompareFunction::LessEqual,
+        ]
+        .map(|compare| {
+            make(
+                "selftouch overlay surface",
+                &self.frame_only,
+                &self.overlay_module,
+                &overlay_buffers,
+                None,
+                Some(alpha_blend()),
+                depth(false, compare),
+            )
+        });
+        TargetPipelines {
+            format,
             mesh,
             floor,
             overlay,
+            surface,
         }
     }
 }

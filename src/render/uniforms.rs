@@ -31,7 +31,8 @@ pub const VIEW_SLOT_STRIDE: u64 = 256;
 pub const VIEW_SLOTS: u64 = 8;
 
 /// Contact-shadow blobs in [`SceneUniforms`].
-pub const MAX_SHADOW_BLOBS: usize = 32;
+/// (64: seven casters each for eight avatars, plus room.)
+pub const MAX_SHADOW_BLOBS: usize = 64;
 
 /// Scene lighting and floor (group 0, binding 1).
 #[repr(C)]
@@ -81,8 +82,12 @@ pub struct JointUniforms {
 pub struct MaterialUniforms {
     /// Linear RGBA base colour factor (multiplies the texture).
     pub base_color: [f32; 4],
-    /// Alpha cutoff (−1 when not masking), 1.0 if double-sided, two unused.
+    /// Alpha cutoff (−1 when not masking), 1.0 if double-sided, MToon
+    /// `shadingToonyFactor` (−1 when the material is not MToon: plain
+    /// Lambert with the scene's toon step), MToon `shadingShiftFactor`.
     pub params: [f32; 4],
+    /// MToon shade colour (linear rgb, multiplied by the base texture), w unused.
+    pub shade: [f32; 4],
 }
 
 /// The three rows of `m`'s upper 3×4 part (`m` is assumed affine: its last
@@ -126,7 +131,8 @@ mod tests {
         assert_eq!(offset_of!(SceneUniforms, blobs), 96);
         assert_eq!(size_of::<AvatarUniforms>(), 80);
         assert_eq!(offset_of!(AvatarUniforms, tint), 64);
-        assert_eq!(size_of::<MaterialUniforms>(), 32);
+        assert_eq!(size_of::<MaterialUniforms>(), 48);
+        assert_eq!(offset_of!(MaterialUniforms, shade), 32);
         // 256 joints × 3 rows × 16 bytes = 12 KiB ≤ WebGL2's 16 KiB block.
         assert_eq!(size_of::<JointUniforms>(), 12288);
         assert!(

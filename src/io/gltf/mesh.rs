@@ -486,7 +486,8 @@ fn read_skinning(
 /// Materials: base colour factor and texture, alpha mode and cutoff,
 /// double-sidedness; VRM 0.x MToon `_Color` / `_MainTex` fill in what the
 /// glTF material lacks (`_Color` is taken as sRGB-encoded, as Unity stores it,
-/// and converted to linear).
+/// and converted to linear); MToon shading terms from `VRMC_materials_mtoon`
+/// (VRM 1.0) or migrated from VRM 0.x `_ShadeColor` / `_ShadeShift` / `_ShadeToony`.
 pub(crate) fn read_materials(
     root: &json::Root,
     raw: &Value,
@@ -512,7 +513,11 @@ pub(crate) fn read_materials(
                 .and_then(|a| a.get(i))
                 .and_then(|m| m.get("pbrMetallicRoughness"))
                 .is_some_and(|p| p.get("baseColorFactor").is_some());
+            let mut toon = raw_mats.and_then(|a| a.get(i)).and_then(vrm::vrm1_mtoon);
             if let Some(v0) = vrm::vrm0_material(raw, i, &name) {
+                if toon.is_none() {
+                    toon = v0.toon;
+                }
                 if base_color_image.is_none() {
                     base_color_image = v0.main_tex.and_then(image_of_texture);
                 }
@@ -547,6 +552,7 @@ pub(crate) fn read_materials(
                 base_color_image,
                 alpha_mode,
                 double_sided: m.double_sided,
+                toon,
             }
         })
         .collect()

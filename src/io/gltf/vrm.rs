@@ -4,6 +4,7 @@
 
 use serde_json::Value;
 
+use crate::avatar::Toon;
 use crate::error::{Error, Result, Warning};
 use crate::skeleton::HumanBone;
 use crate::take::SourceFormat;
@@ -176,6 +177,9 @@ pub(crate) struct Vrm0Material {
     pub color: Option<[f32; 4]>,
     /// `textureProperties._MainTex`, a glTF texture index.
     pub main_tex: Option<usize>,
+    /// MToon shading migrated to VRM 1.0 terms, when the entry's shader is
+    /// `VRM/MToon`.
+    pub toon: Option<Toon>,
 }
 
 /// The `VRM.materialProperties` entry for glTF material `index` named `name`:
@@ -207,7 +211,83 @@ pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm
         .and_then(|t| t.get("_MainTex"))
         .and_then(Value::as_u64)
         .map(|t| t as usize);
-    Some(Vrm0Material { color, main_tex })
+    let is_mtoon = entry.get("shader").and_then(Value::as_str) == Some("VRM/MToon");
+    let toon = is_mtoon.then(|| {
+        let float = |k: &str, default: f32| {
+            entry
+                .get("floatProperties")
+                .and_then(|f| f.get(k))
+                .and_then(Value::as_f64)
+                .map(|x| x as f32)
+                .filter(|x| x.is_finite())
+                .unwrap_or(default)
+        };
+        let shade = entry
+            .get("vectorProperties")
+            .and_then(|v| v.get("_ShadeColor"))
+            .and_then(Value::as_array)
+            .and_then(|a| {
+                let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
+                (c.len() >= 3 && c[..3].iter().all(|x| x.is_finite()))
+                    .then(|| [c[0], c[1], c[2]].map(srgb_to_linear))
+            })
+            .unwrap_or([0.97, 0.81, 0.86].map(srgb_to_linear));
+        let (shading_shift, shading_toony) =
+            migrate_toon_0x(float("_ShadeShift", 0.0), float("_ShadeToony", 0.9));
+        Toon {
+            shade_color: shade,
+            shading_shift,
+            shading_toony,
+        }
+    });
+    Some(Vrm0Material {
+        color,
+        main_tex,
+        toon,
+    })
+}
+
+/// VRM 0.x MToon `(_ShadeShift, _ShadeToony)` → VRM 1.0 `(shadingShiftFactor,
+/// shadingToonyFactor)`.
+///
+/// MToon 0.x maps `n·l` linearly from `[shift, mix(1, shift, toony)]` to
+/// `[0, 1]`; MToon 1.0 maps `n·l + shift₁` from `[−1 + toony₁, 1 − toony₁]`.
+/// Equal ranges give `shift₁ = −(min + max) / 2`, `toony₁ = (2 − (max − min)) / 2`
+/// (clamped to −1..1 and 0..1), the migration UniVRM uses.
+pub(crate) fn migrate_toon_0x(shade_shift: f32, shade_toony: f32) -> (f32, f32) {
+    let min = shade_shift;
+    let max = 1.0 + (shade_shift - 1.0) * shade_toony;
+    (
+        (-(min + max) * 0.5).clamp(-1.0, 1.0),
+        ((2.0 - (max - min)) * 0.5).clamp(0.0, 1.0),
+    )
+}
+
+/// The `VRMC_materials_mtoon` extension of a raw glTF material, as [`Toon`]
+/// (missing members take the MToon 1.0 defaults; non-finite ones too).
+pub(crate) fn vrm1_mtoon(raw_material: &Value) -> Option<Toon> {
+    let ext = raw_material.get("extensions")?.get("VRMC_materials_mtoon")?;
+    let d = Toon::default();
+    let num = |k: &str, default: f32| {
+        ext.get(k)
+            .and_then(Value::as_f64)
+            .map(|x| x as f32)
+            .filter(|x| x.is_finite())
+            .unwrap_or(default)
+    };
+    let shade_color = ext
+        .get("shadeColorFactor")
+        .and_then(Value::as_array)
+        .and_then(|a| {
+            let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
+            (c.len() >= 3 && c[..3].iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2]])
+        })
+        .unwrap_or(d.shade_color);
+    Some(Toon {
+        shade_color,
+        shading_shift: num("shadingShiftFactor", d.shading_shift).clamp(-1.0, 1.0),
+        shading_toony: num("shadingToonyFactor", d.shading_toony).clamp(0.0, 1.0),
+    })
 }
 
 /// sRGB transfer function inverse: an sRGB-encoded channel in [0, 1] to linear.
@@ -222,6 +302,33 @@ pub(crate) fn srgb_to_linear(c: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mtoon_0x_migration_keeps_the_shading_range() {
+        // Defaults (shift 0, toony 0.9): 0.x range [0, 0.1]; the 1.0 range
+        // [−1 + t, 1 − t] − s must be the same: t = 0.95, s = −0.05.
+        let (s, t) = migrate_toon_0x(0.0, 0.9);
+        assert!((s + 0.05).abs() < 1e-6 && (t - 0.95).abs() < 1e-6, "{s} {t}");
+        // Toony 0: 0.x range [shift, 1]; with shift −1 that is the whole
+        // −1..1 span: 1.0 shift 0, toony 0 (plain half-Lambert-like ramp).
+        let (s, t) = migrate_toon_0x(-1.0, 0.0);
+        assert!(s.abs() < 1e-6 && t.abs() < 1e-6, "{s} {t}");
+        for (shift, toony) in [(0.3, 0.5), (-0.4, 0.8), (0.1, 0.2)] {
+            let (s, t) = migrate_toon_0x(shift, toony);
+            let (min, max) = (shift, 1.0 + (shift - 1.0) * toony);
+            assert!(((-1.0 + t - s) - min).abs() < 1e-5 && ((1.0 - t - s) - max).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn vrm1_mtoon_reads_factors_with_defaults() {
+        let m = serde_json::json!({"extensions": {"VRMC_materials_mtoon": {
+            "shadeColorFactor": [0.2, 0.1, 0.3], "shadingToonyFactor": 0.5}}});
+        let t = vrm1_mtoon(&m).unwrap();
+        assert_eq!(t.shade_color, [0.2, 0.1, 0.3]);
+        assert_eq!((t.shading_shift, t.shading_toony), (0.0, 0.5));
+        assert!(vrm1_mtoon(&serde_json::json!({})).is_none());
+    }
 
     #[test]
     fn vrm0_thumb_names_shift_one_segment() {

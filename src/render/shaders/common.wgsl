@@ -16,7 +16,7 @@ struct SceneUniforms {
     // checker size m, blob count, fade start m, fade end m
     floor: vec4<f32>,
     background: vec4<f32>,
-    blobs: array<vec4<f32>, 32>,
+    blobs: array<vec4<f32>, 64>,
 };
 
 @group(0) @binding(0) var<uniform> u_view: ViewUniforms;

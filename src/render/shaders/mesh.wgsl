@@ -12,8 +12,10 @@ struct JointUniforms {
 
 struct MaterialUniforms {
     base_color: vec4<f32>,
-    // alpha cutoff (<0: none), double-sided, unused, unused
+    // alpha cutoff (<0: none), double-sided, MToon toony (<0: not MToon), MToon shift
     params: vec4<f32>,
+    // MToon shade colour (linear rgb), unused
+    shade: vec4<f32>,
 };
 
 @group(1) @binding(0) var<uniform> u_avatar: AvatarUniforms;
@@ -77,7 +79,8 @@ fn vs_main(v: VertexIn) -> VertexOut {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var base = u_material.base_color * textureSample(t_base, s_base, in.uv);
+    let tex = textureSample(t_base, s_base, in.uv);
+    let base = u_material.base_color * tex;
     if (u_material.params.x >= 0.0 && base.a < u_material.params.x) {
         discard;
     }
@@ -86,5 +89,19 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         n = -n;
     }
     let rgb = mix(base.rgb, u_avatar.tint.rgb, u_avatar.tint.a);
+    let toony = u_material.params.z;
+    if (toony >= 0.0) {
+        // MToon 1.0 lighting: shading = linearstep(−1 + toony, 1 − toony,
+        // n·l + shift); colour = mix(shade, lit, shading) · light, plus the
+        // hemispheric ambient on the lit colour (MToon's GI term, simplified).
+        let lo = -1.0 + toony;
+        let width = max(2.0 - 2.0 * toony, 1e-4);
+        let s = clamp((dot(n, u_scene.light_dir.xyz) + u_material.params.w - lo) / width, 0.0, 1.0);
+        let shade_rgb = mix(u_material.shade.rgb * tex.rgb,
+                            u_avatar.tint.rgb, u_avatar.tint.a);
+        let hemi = mix(u_scene.ground_color.rgb, u_scene.sky_color.rgb, 0.5 + 0.5 * n.y);
+        let lit = mix(shade_rgb, rgb, s) * u_scene.light_color.rgb + rgb * hemi;
+        return output_color(vec4<f32>(lit, base.a));
+    }
     return output_color(vec4<f32>(rgb * shade(n, u_scene.light_color.w), base.a));
 }
