@@ -350,6 +350,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn vertex_layout_offsets() {
+        // The pipeline's attribute offsets (pipelines.rs) read these.
+        use std::mem::{offset_of, size_of};
+        assert_eq!(offset_of!(OverlayVertex, side), 12);
+        assert_eq!(offset_of!(OverlayVertex, other), 16);
+        assert_eq!(offset_of!(OverlayVertex, color), 32);
+        assert_eq!(size_of::<OverlayVertex>(), 48);
+    }
+
+    #[test]
     fn contact_colours_by_distance() {
         // Inside: red; touching (0 and exactly 1 cm): lit; 10 cm and beyond: far.
         assert_eq!(contact_color(-0.001), PENETRATION_RGBA);
