@@ -263,6 +263,49 @@ fn takes_hold_a_second_at_90_hz_and_are_not_static() {
     }
 }
 
+/// Fastest a wrist may move between two frames, m/s: a brisk human reach
+/// peaks near 1.5–2 m/s; a jump of the IK (a swivel or orientation flip)
+/// shows as 5–15 m/s at 90 Hz (a few centimetres in one frame).
+const WRIST_SPEED_LIMIT_M_S: f32 = 3.0;
+
+/// In every frame of every take (not only the hold) both wrists move
+/// slower than [`WRIST_SPEED_LIMIT_M_S`]: no IK jump anywhere.
+#[test]
+fn wrists_never_jump() {
+    let body = performer();
+    let wrists = [
+        selftouch::HumanBone::LeftHand,
+        selftouch::HumanBone::RightHand,
+    ];
+    let mut fast = Vec::new();
+    for name in TAKE_NAMES {
+        let (take, frames) = reread(name, &body);
+        let mut prev = joint_positions(&body, &frames[0]);
+        let mut worst = (0.0f32, 0usize);
+        for (f, pose) in frames.iter().enumerate().skip(1) {
+            let cur = joint_positions(&body, pose);
+            for w in wrists {
+                let v = prev[w.index()].distance(cur[w.index()]) / take.frame_time_s;
+                if std::env::var("DUMP").is_ok_and(|d| d == name) {
+                    println!("{name} frame {f} {w:?} {v:.3} m/s");
+                }
+                if v > worst.0 {
+                    worst = (v, f);
+                }
+            }
+            prev = cur;
+        }
+        println!(
+            "{name}: fastest wrist {:.3} m/s into frame {}",
+            worst.0, worst.1
+        );
+        if worst.0 >= WRIST_SPEED_LIMIT_M_S {
+            fast.push(format!("{name}: {} m/s into frame {}", worst.0, worst.1));
+        }
+    }
+    assert!(fast.is_empty(), "wrists too fast: {fast:?}");
+}
+
 #[test]
 fn avatars_reread_with_the_gltf_crate() {
     for name in PRESETS {
@@ -369,5 +412,79 @@ fn avatars_round_trip_through_read_avatar_path() {
         for b in selftouch::HumanBone::ALL {
             assert_eq!(map.joint(b), a.skeleton.find(b.name()), "{name}: {b:?}");
         }
+    }
+}
+
+/// Runs of consecutive frames (first, last) where `pair` is marked.
+fn runs(doc: &Value, a: &str, b: &str) -> Vec<(usize, usize)> {
+    let n = doc["frames"].as_array().unwrap().len();
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for f in 0..n {
+        if marked(doc, f, a, b) {
+            match out.last_mut() {
+                Some(r) if r.1 + 1 == f => r.1 = f,
+                _ => out.push((f, f)),
+            }
+        }
+    }
+    out
+}
+
+/// For the closing note: the presets' proportions and every committed
+/// take's frames and contact runs, as Markdown tables, from the generator
+/// and the committed files (`cargo test --test generated_takes
+/// print_asset_tables -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn print_asset_tables() {
+    println!("| avatar | height | shoulder width | hip width (pelvis / joints) | arm (shoulder–wrist) | leg (hip joint–floor) | belly protrusion / waist depth | head (h × w × d) | hand (wrist–middle tip) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for name in PRESETS {
+        let m = Morphology::preset(name).unwrap();
+        println!(
+            "| {name} | {:.3} | {:.3} | {:.3} / {:.3} | {:.3} | {:.3} | {:.3} / {:.3} | {:.3} × {:.3} × {:.3} | {:.3} |",
+            m.height_m,
+            m.shoulder_width_m,
+            m.hip_width_m,
+            m.hip_joint_spacing_m,
+            m.upper_arm_length_m + m.forearm_length_m,
+            m.leg_top_y_m(),
+            m.belly_size_m,
+            m.waist_depth_m,
+            m.head_height_m,
+            m.head_width_m,
+            m.head_depth_m,
+            m.palm_length_m + m.finger_length_m[2],
+        );
+    }
+    println!();
+    println!("| take | kind | frames | seconds | hold | contact runs per pair |");
+    println!("|---|---|---|---|---|---|");
+    for name in TAKE_NAMES {
+        let doc = contacts(name);
+        let n = doc["frame_count"].as_u64().unwrap();
+        let dt = doc["frame_time_s"].as_f64().unwrap();
+        let mut cells = Vec::new();
+        for pair in doc["pairs"].as_array().unwrap() {
+            let (a, b) = (pair["a"].as_str().unwrap(), pair["b"].as_str().unwrap());
+            let r = runs(&doc, a, b);
+            let text = if r.is_empty() {
+                "none".to_string()
+            } else {
+                r.iter()
+                    .map(|(x, y)| format!("{x}–{y}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            cells.push(format!("{a}–{b}: {text}"));
+        }
+        println!(
+            "| {name} | {} | {n} | {:.2} | {}–{} | {} |",
+            doc["kind"].as_str().unwrap(),
+            n as f64 * dt,
+            doc["hold"]["first"],
+            doc["hold"]["last"],
+            cells.join("; ")
+        );
     }
 }

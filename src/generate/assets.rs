@@ -74,8 +74,9 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
          (format `selftouch-contacts` version 1, documented in `selftouch::generate::takes`): the contacts measured on \
          the skinned performer mesh per frame (distance ≤ 3 mm). Only the scripted region pairs are measured. \
          For `walk` the \"hold\" is the walking phase (soles on the floor while planted). \
-         Not generated yet: `hand_on_knee` (see `selftouch::generate::takes`). Known defect: in `arms_crossed` the \
-         forearms interpenetrate by about 9 mm where they cross (not a measured pair).\n\n\
+         Known defects (see `selftouch::generate::takes`): in `arms_crossed` the forearms interpenetrate where they \
+         cross (not a measured pair); in `interlaced_fingers` the fingers are side by side, not passing between \
+         the other hand's.\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {

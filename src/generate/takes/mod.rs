@@ -12,18 +12,29 @@
 //! from the ear, no contact), `hand_touches_foot` (crouching with the
 //! trunk leaning), `crouch_hand_on_floor` (floor
 //! contact), `pinch` (thumb finger IK onto the curled index),
+//! `hand_on_knee` (the trunk bent forward at the hips and the spine, knees
+//! soft, the left palm on the front of the left knee; see
+//! [`reach::BodyMotion::hinge_rad`]),
 //! `arms_crossed` (each palm on the other upper arm, forearms across the
 //! chest; three placement passes per frame as each hand aims at the other
 //! arm, and a damped hold correction, see [`reach::HandGoal::damped_hold`];
-//! the forearms interpenetrate by about 9 mm where they cross and are not a
-//! measured pair),
+//! known defect: the forearms interpenetrate where they cross, the right
+//! forearm near its elbow through the left one near its wrist, about 2.6 cm
+//! deep (the pair measure, which looks for penetration within 1 cm of the
+//! other region, reports about 9.5 mm), so they are not a measured pair),
 //! `interlaced_fingers` (palms together in front of the belly, the
 //! right hand shifted by half a finger spacing; the fingers stay nearly
 //! straight: the generated fingers leave gaps of a few millimetres only, so
 //! curled fingers could not pass between the other hand's without
-//! penetrating); and `walk` ([`walk`], four steps with planted feet).
-//! Not generated: `hand_on_knee` (the hand's orientation flips between
-//! frames in that pose; see the note in the scripts).
+//! penetrating: not truly interlaced yet); and `walk` ([`walk`], four
+//! steps with planted feet).
+//!
+//! No wrist moves faster than 3 m/s between two frames in any take (the
+//! `wrists_never_jump` test of `tests/generated_takes.rs`). The earlier
+//! failure of `hand_on_knee` (wrist jumps of up to 17 cm, deep crouch with
+//! the trunk bent 1.1 rad in the spine alone) is gone with a shallower
+//! posture that bends mostly at the hips and keeps the knee well inside
+//! the arm's reach (the palm reaches with the elbow bent).
 //!
 //! Each take comes with its ground truth, a [`Contacts`] document, decided
 //! from *measured* mesh distances (see [`measure`]): a scripted region pair
@@ -280,6 +291,100 @@ pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn env_vec(name: &str) -> Option<Vec3> {
+        let v: Vec<f32> = std::env::var(name)
+            .ok()?
+            .split(',')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        Some(Vec3::new(v[0], v[1], v[2]))
+    }
+
+    /// Debug aid: runs `arms_crossed` with the elbow poles from `RP` / `LP`
+    /// (`x,y,z`, relative to the shoulder) and prints the worst signed gap
+    /// of every pair during the hold.
+    #[test]
+    #[ignore]
+    fn tune_take() {
+        let body = crate::generate::generate(
+            &crate::generate::Morphology::preset("performer").unwrap(),
+            "performer",
+        )
+        .unwrap();
+        let index = RegionIndex::new(&body);
+        let name = std::env::var("TAKE").unwrap_or("arms_crossed".into());
+        let mut s = scripts::all(&body)
+            .into_iter()
+            .find(|s| s.name == name)
+            .unwrap();
+        for (k, var) in ["G0P", "G1P"].iter().enumerate() {
+            if let Some(v) = env_vec(var) {
+                s.goals[k].pole_rel = v;
+            }
+        }
+        for (k, var) in ["G0A", "G1A"].iter().enumerate() {
+            if let (Some(v), scripts::Aim::Surface(r, _)) = (env_vec(var), s.goals[k].aim) {
+                s.goals[k].aim = scripts::Aim::Surface(r, v);
+            }
+        }
+        let t = run_script(&body, &index, &s).unwrap();
+        let mut sk = Skinner::new(&body);
+        let mut worst = vec![(f32::INFINITY, f32::NEG_INFINITY, 0usize); t.pairs.len()];
+        for (f, pose) in t.take.frames.iter().enumerate().step_by(3) {
+            let p = sk.pose(&body, pose).unwrap().positions_ws;
+            for (k, (a, b)) in t.pairs.iter().enumerate() {
+                if let Other::Region(b) = b {
+                    let g = region_gap(&index, *a, *b, &p, 0.01).unwrap().signed_m();
+                    if f >= t.hold.0 && f <= t.hold.1 {
+                        worst[k].0 = worst[k].0.min(g);
+                        worst[k].1 = worst[k].1.max(g);
+                    } else if g < 0.01 && g > -1.0 {
+                        worst[k].2 += 1;
+                    }
+                }
+            }
+        }
+        if std::env::var("DEEP").is_ok() {
+            let f = (t.hold.0 + t.hold.1) / 2;
+            let p = sk.pose(&body, &t.take.frames[f]).unwrap().positions_ws;
+            for (a, b) in &t.pairs {
+                let Other::Region(b) = b else { continue };
+                for (x, y) in [(*a, *b), (*b, *a)] {
+                    let shell = crate::geometry::TriangleBvh::new(
+                        &p,
+                        &index.shell_triangles[y.code() as usize],
+                    );
+                    let mut deep = (0.0f32, 0u32);
+                    for &v in &index.vertices[x.code() as usize] {
+                        if let Some((sd, _)) = shell.signed_distance(p[v as usize]) {
+                            if -sd > deep.0 {
+                                deep = (-sd, v);
+                            }
+                        }
+                    }
+                    if deep.0 > 0.0 {
+                        let l = body.vertex_location(deep.1 as usize);
+                        println!("frame {f}: {} vertex {} at {:.3} ({} along {:.2}) is {:.4} inside the shells of {}", x.name(), deep.1, p[deep.1 as usize], l.bone.name(), l.fraction_along, deep.0, y.name());
+                    }
+                }
+            }
+        }
+        for (k, (a, b)) in t.pairs.iter().enumerate() {
+            let b = match b {
+                Other::Region(r) => r.name(),
+                Other::Floor => "floor",
+            };
+            println!(
+                "{} – {}: hold signed gap {:.4} … {:.4}; frames outside the hold within 1 cm: {}",
+                a.name(),
+                b,
+                worst[k].0,
+                worst[k].1,
+                worst[k].2
+            );
+        }
+    }
 
     /// Debug aid: `TAKE=name cargo test --lib takes::tests::print_take -- --ignored --nocapture`.
     #[test]

@@ -75,6 +75,9 @@ pub struct BodyMotion {
     pub back_m: f32,
     /// Forward lean spread over spine, chest and upper chest, radians.
     pub lean_rad: f32,
+    /// Forward bend at the hip joints (the whole trunk pivots on the
+    /// pelvis; the planted legs follow by IK), radians.
+    pub hinge_rad: f32,
 }
 
 /// The thumb pad of `side` onto a point of another digit of the same hand
@@ -167,6 +170,9 @@ fn vertex_ws(
     let n = rot(&w[b]) * body.mesh().normals[v as usize];
     (p, n.normalize_or_zero())
 }
+
+/// Fade-in and fade-out of a hold's jiggle, seconds.
+const JIGGLE_FADE_S: f32 = 0.2;
 
 /// Distance of the pre-contact point from the target along its normal, metres.
 const APPROACH_M: f32 = 0.08;
@@ -288,7 +294,12 @@ fn frame(
         p.local_rotations[j(b)] = glam::Quat::from_rotation_x(motion.lean_rad * sb / 3.0);
     }
     p.local_rotations[j(HumanBone::Neck)] =
-        glam::Quat::from_rotation_x(-motion.lean_rad * sb * 0.4);
+        glam::Quat::from_rotation_x(-(motion.lean_rad + motion.hinge_rad) * sb * 0.4);
+    if motion.hinge_rad != 0.0 {
+        let h = j(HumanBone::Hips);
+        p.local_rotations[h] =
+            (glam::Quat::from_rotation_x(motion.hinge_rad * sb) * p.local_rotations[h]).normalize();
+    }
     add_secondary(&mut p, t, 1.0);
     plant_feet(body, &mut p);
     // The effector's rest placement of each goal, from the first pass.
@@ -335,7 +346,11 @@ fn frame(
             let rs = r0.slerp(r1, s1);
             let hold = tl.in_hold(t);
             let jig = if hold {
-                g.jiggle.0 * (2.0 * PI * g.jiggle.1 * (t - tl.rest_s - tl.reach_s)).sin() * 1.0
+                // Faded in and out over 0.2 s so the hand does not jump
+                // where the hold ends in mid-swing.
+                let u = t - tl.rest_s - tl.reach_s;
+                let fade = smooth(u.min(tl.hold_s - u) / JIGGLE_FADE_S);
+                g.jiggle.0 * (2.0 * PI * g.jiggle.1 * u).sin() * fade
             } else {
                 Vec3::ZERO
             };

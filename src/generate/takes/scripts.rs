@@ -4,14 +4,15 @@ use glam::Vec3;
 
 use super::measure::RegionIndex;
 use super::pose::HandShape;
-use super::reach::{run as run_reach, Aim, BodyMotion, HandGoal, PinchGoal, Timeline};
+pub(super) use super::reach::Aim;
+use super::reach::{run as run_reach, BodyMotion, HandGoal, PinchGoal, Timeline};
 use super::{Other, TakeKind};
 use crate::error::Result;
 use crate::generate::{GeneratedBody, Region};
 use crate::skeleton::{HumanBone, Pose, Side};
 
 /// Names of the generated takes, in generation order.
-pub const TAKE_NAMES: [&str; 17] = [
+pub const TAKE_NAMES: [&str; 18] = [
     "hand_on_belly",
     "clap",
     "shush",
@@ -23,6 +24,7 @@ pub const TAKE_NAMES: [&str; 17] = [
     "scratch_head",
     "wave",
     "hand_near_ear",
+    "hand_on_knee",
     "crouch_hand_on_floor",
     "pinch",
     "walk",
@@ -266,23 +268,26 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         vec![pair(R::PalmR, R::ShoulderL)],
     ));
     // 9. Scratch the head: right index pad on the crown, scratching back and forth.
-    v.push(sc(
-        "scratch_head",
-        TakeKind::SelfContact,
-        vec![HandGoal {
-            jiggle: (Vec3::new(0.0, 0.0, 0.008), 2.5),
-            bulge_ws: Vec3::new(-0.15, 0.0, 0.12),
-            ..goal(
-                Rt,
-                HandShape::Claw,
-                (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)),
-                Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)),
-                Vec3::new(1.0, 0.0, 0.0),
-                Vec3::new(-0.5, 0.1, 0.0),
-            )
-        }],
-        vec![pair(R::IndexDistalR, R::TopOfHead)],
-    ));
+    v.push(Script {
+        timeline: SLOW_REACH,
+        ..sc(
+            "scratch_head",
+            TakeKind::SelfContact,
+            vec![HandGoal {
+                jiggle: (Vec3::new(0.0, 0.0, 0.008), 2.5),
+                bulge_ws: Vec3::new(-0.15, 0.0, 0.12),
+                ..goal(
+                    Rt,
+                    HandShape::Claw,
+                    (R::IndexDistalR, Vec3::new(0.0, -0.03, 0.0)),
+                    Aim::Surface(R::TopOfHead, Vec3::new(-0.02, 0.1, 0.0)),
+                    Vec3::new(1.0, 0.0, 0.0),
+                    Vec3::new(-0.5, 0.1, 0.0),
+                )
+            }],
+            vec![pair(R::IndexDistalR, R::TopOfHead)],
+        )
+    });
     // 10. Wave (control): right hand raised beside the head, waving side to side.
     v.push(sc(
         "wave",
@@ -320,16 +325,28 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         }],
         vec![pair(R::PalmR, R::EarR)],
     ));
-    // 12. Hand on the knee: not generated. Crouched (0.25 m, lean 1.1 rad)
-    // with the left palm on the left knee, the hold stays calm at the knee
-    // but the wrist alternates between three places up to 17 cm apart from
-    // one frame to the next (the effector stays near the knee: the hand's
-    // orientation flips), also without any gap correction (it starts in the
-    // reach), so it is not the correction; a damped hold correction
-    // (`HandGoal::damped_hold`) alone does not fix it, nor does fixing the
-    // palm direction (`palm_ws`) so that it no longer depends on the knee's
-    // vertex normal: the cause is elsewhere (arm IK near full reach is the
-    // next suspect).
+    // 12. Hand on the knee: bent forward at the hips and the spine with
+    // soft knees, the left palm resting on the front of the left knee,
+    // fingers over the kneecap, elbow out.
+    v.push(Script {
+        motion: KNEE_MOTION,
+        ..sc(
+            "hand_on_knee",
+            TakeKind::SelfContact,
+            vec![HandGoal {
+                palm_ws: Some(KNEE_PALM),
+                ..goal(
+                    L,
+                    HandShape::Relaxed,
+                    (R::PalmL, PALM_PICK),
+                    Aim::Surface(R::KneeL, KNEE_PICK),
+                    Vec3::new(0.0, -0.8, 0.6),
+                    Vec3::new(0.45, 0.0, -0.2),
+                )
+            }],
+            vec![pair(R::PalmL, R::KneeL)],
+        )
+    });
     // 13. Crouch with the right palm flat on the floor in front.
     let hips_y = body.layout.joint(HumanBone::Hips).y;
     v.push(Script {
@@ -337,6 +354,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
             back_m: 0.15,
             lean_rad: 1.8,
+            hinge_rad: 0.0,
         },
         timeline: Timeline {
             reach_s: 1.2,
@@ -404,6 +422,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
             back_m: 0.15,
             lean_rad: 1.8,
+            hinge_rad: 0.0,
         },
         timeline: Timeline {
             reach_s: 1.2,
@@ -429,6 +448,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     // at the other's arm: two placement passes per frame.
     v.push(Script {
         passes: 3,
+        timeline: SLOW_REACH,
         ..sc(
             "arms_crossed",
             TakeKind::SelfContact,
@@ -458,9 +478,11 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                     )
                 },
             ],
-            // Not measured: the forearms, which interpenetrate by about
-            // 9 mm where they cross (moving the aims and elbow poles by a
-            // few centimetres did not separate them).
+            // Not measured: the forearms, which interpenetrate where they
+            // cross (the right forearm near its elbow runs through the left
+            // one near its wrist, about 2.6 cm deep at mid-hold; moving the
+            // elbow poles, the aims or protracting the right shoulder by up
+            // to 0.45 rad did not separate them).
             vec![pair(R::PalmR, R::UpperArmL), pair(R::PalmL, R::UpperArmR)],
         )
     });
@@ -498,6 +520,28 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     ));
     v
 }
+
+/// Timeline of the takes whose hands travel far (over the head, across the
+/// chest): 1.3 s reach and release, so no wrist moves faster than 3 m/s.
+const SLOW_REACH: Timeline = Timeline {
+    reach_s: 1.3,
+    release_s: 1.3,
+    ..Timeline::DEFAULT
+};
+
+/// Body motion of `hand_on_knee`: a moderate crouch (knees bend as the
+/// planted legs follow), hips back, the trunk pivoting on the pelvis and a
+/// little in the spine, so the knee is well inside the arm's reach.
+const KNEE_MOTION: BodyMotion = BodyMotion {
+    crouch_m: 0.16,
+    back_m: 0.12,
+    lean_rad: 0.45,
+    hinge_rad: 0.7,
+};
+/// Pick on the knee region (bind pose, from its centroid): the front, a little up.
+const KNEE_PICK: Vec3 = Vec3::new(0.0, 0.02, 0.1);
+/// Palmar direction at the hold on the knee: down and back, onto the front-top of the kneecap.
+const KNEE_PALM: Vec3 = Vec3::new(0.0, -0.6, -0.8);
 
 /// Shift of the right palm's effector pick across the fingers (bind +Z,
 /// towards the index), about half a finger spacing (palm width / 8): the
