@@ -101,6 +101,15 @@ step required "cargo build --lib --target $WASM_TARGET ${WASM_BUILD_FLAGS[*]}" \
 # Tests there use playwright-core (node_modules) with executablePath
 # '/usr/bin/chromium'; the wasm-bindgen runner is in $WASM_BINDGEN_BIN_DIR.
 if [ -d "$BROWSER_TEST_DIR" ]; then
+    # What the browser tests need, built idempotently (cargo and build-web.sh
+    # skip what is up to date): the page's wasm in www/pkg (release, LTO) and
+    # `selftouch serve` (feature server; the tests fall back to a node static
+    # server when the binary cannot serve). Screenshots of failing tests are
+    # kept in target/browser-artifacts/.
+    step required "build www/pkg (npm run build:web)" bash www/scripts/build-web.sh
+    step required "TypeScript check of the wasm API (npm run check:types)" npx --no-install tsc --noEmit -p www/tsconfig.json
+    step required "selftouch serve (cargo build --features server --bin selftouch)" \
+        cargo build --features server --bin selftouch
     step required "browser tests (node --test $BROWSER_TEST_DIR/)" node --test "$BROWSER_TEST_DIR/"
 else
     skip_step "browser tests" "no $BROWSER_TEST_DIR/ yet"

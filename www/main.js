@@ -1,24 +1,47 @@
-// selftouch page: loads the wasm app, wires the UI modules, runs the frame loop.
-// `window.selftouch.status()` returns the status JSON; `firstFrameMs` is the
-// time from navigation start to the first rendered frame.
+// selftouch page: loads the wasm app, the default avatar (the ogre) and take
+// (hand_on_belly) from pkg/assets/, calibrates (cached in IndexedDB), wires
+// the UI modules and runs the frame loop.
+//
+// `window.selftouch`:
+//   status()      plain JSON (the app's status plus the page's own errors and timings)
+//   firstFrameMs  time from navigation start to the first rendered frame, ms
+//   ready         a promise resolved once the defaults are loaded
+//   frameTimes()  the last 240 frame times (wall time in app.frame(), ms)
+//   app           the wasm App (for tests and debugging)
 import { showError, showInfo, errorText } from './ui/messages.js';
-import { setupFiles } from './ui/files.js';
+import { setupFiles, fetchWithProgress } from './ui/files.js';
 import { Timeline } from './ui/timeline.js';
 import { setupOrbit } from './ui/orbit.js';
 import { Metrics } from './ui/metrics.js';
 import { setupExport } from './ui/export.js';
+import { calibrateWithCache } from './ui/calibration.js';
 
-const selftouch = { status: () => null, firstFrameMs: null, app: null, error: null };
+const DEFAULT_AVATAR = 'ogre.glb';
+const DEFAULT_TAKE = 'hand_on_belly.bvh';
+const ASSETS = 'pkg/assets';
+
+const pageErrors = [];
+const frameTimes = [];
+const timings = { calibration: null, calibrationMs: null, defaultsMs: null };
+let resolveReady;
+const selftouch = {
+  status: () => null,
+  firstFrameMs: null,
+  error: null,
+  app: null,
+  ready: new Promise((r) => { resolveReady = r; }),
+  frameTimes: () => frameTimes.slice(),
+  timings,
+};
 window.selftouch = selftouch;
 
 function fillSelect(select, items, selected) {
   select.replaceChildren();
   for (const it of items) {
     const o = document.createElement('option');
-    o.value = it.name;
+    o.value = it.value ?? it.name;
     o.textContent = it.label || it.name;
-    o.disabled = !!it.disabled;
-    o.selected = it.name === selected;
+    o.selected = o.value === selected;
     select.append(o);
   }
 }
@@ -26,7 +49,7 @@ function fillSelect(select, items, selected) {
 function showInfoList(status) {
   const dl = document.getElementById('info-list');
   const rows = [];
-  if (status.avatar) rows.push(['avatar', `${status.avatar.name} (${status.avatar.format}), ${status.avatar.joints} joints, ${status.avatar.mappedBones} bones mapped, ${status.avatar.vertices} vertices`]);
+  if (status.avatar) rows.push(['avatar', `${status.avatar.name} (${status.avatar.format}), ${status.avatar.joints} joints, ${status.avatar.mappedBones} bones mapped, ${status.avatar.vertices} vertices, body: ${status.avatar.body}`]);
   if (status.take) rows.push(['take', `${status.take.name} (${status.take.format}), ${status.take.frames} frames at ${status.take.fps.toFixed(0)} fps`]);
   const warnings = [...(status.avatar?.warnings || []), ...(status.take?.warnings || [])];
   if (warnings.length) rows.push(['notes', warnings.slice(0, 5).join('; ')]);
@@ -37,13 +60,24 @@ function showInfoList(status) {
   }));
 }
 
+function showLegend(status) {
+  const parts = ['performer'];
+  if (status.directView) parts.push('direct');
+  parts.push(status.avatars > 1 ? `${status.method} ×${status.avatars}` : status.method);
+  document.getElementById('legend').textContent = parts.join(' · ');
+}
+
+const paint = () => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
+
 async function start() {
+  const t0 = performance.now();
   let mod;
   try {
     mod = await import('./pkg/selftouch.js');
   } catch (e) {
     throw new Error(`www/pkg has not been built (run: npm run build:web): ${errorText(e)}`);
   }
+  showInfo('Starting the wasm module…');
   await mod.default();
   const canvas = document.getElementById('canvas');
   const fit = () => {
@@ -54,27 +88,79 @@ async function start() {
   [canvas.width, canvas.height] = fit();
   const app = await mod.App.new(canvas);
   selftouch.app = app;
-  selftouch.status = () => app.status();
+  selftouch.status = () => {
+    const s = app.status();
+    s.errors = [...s.errors, ...pageErrors];
+    s.calibration = timings.calibration;
+    return s;
+  };
   document.getElementById('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
 
+  // Presets: the bundled asset files, then the generated avatars and synthesised takes.
+  let index = { avatars: [], takes: [] };
+  try {
+    const res = await fetch(`${ASSETS}/index.json`);
+    if (res.ok) index = await res.json();
+  } catch { /* no bundled assets: generated presets only */ }
   const presets = mod.App.presets();
-  fillSelect(document.getElementById('avatar-preset'), presets.avatars.map((name) => ({ name })), 'ogre');
-  fillSelect(document.getElementById('take-preset'), presets.takes.map((name) => ({ name })), 'arm-raise');
-  fillSelect(document.getElementById('method'), presets.methods.map((m) => ({ name: m.name, label: m.available ? m.name : `${m.name} (not available yet)`, disabled: !m.available })), 'direct');
-  document.getElementById('method-note').textContent = presets.methods.some((m) => !m.available)
-    ? 'only direct works until the self-contact solver lands' : '';
+  const avatarItems = [...index.avatars.map((f) => ({ name: f, value: `file:${f}` })), ...presets.avatars.map((n) => ({ name: `${n} (generated)`, value: `gen:${n}` }))];
+  const takeItems = [...index.takes.map((f) => ({ name: f, value: `file:${f}` })), ...presets.takes.map((n) => ({ name: `${n} (synthesised)`, value: `gen:${n}` }))];
+  const hasDefaults = index.avatars.includes(DEFAULT_AVATAR) && index.takes.includes(DEFAULT_TAKE);
+  fillSelect(document.getElementById('avatar-preset'), avatarItems, hasDefaults ? `file:${DEFAULT_AVATAR}` : 'gen:ogre');
+  fillSelect(document.getElementById('take-preset'), takeItems, hasDefaults ? `file:${DEFAULT_TAKE}` : `gen:${presets.takes[0]}`);
+  fillSelect(document.getElementById('method'), presets.methods.map((m) => ({ name: m.name })), 'egocentric');
+
+  const refresh = () => { const s = selftouch.status(); showInfoList(s); showLegend(s); };
+
+  // Loading: avatars are calibrated (cached by content hash) right after they load.
+  const loadBytes = async (kind, bytes, name) => {
+    showInfo(`Parsing ${name}…`);
+    await paint();
+    if (kind === 'take') {
+      const info = app.load_take(bytes, name);
+      showInfo(`Loaded take ${info.name} (${info.format}, ${info.frames} frames)`);
+    } else {
+      const info = app.load_avatar(bytes, name);
+      const c = await calibrateWithCache(app, info, showInfo);
+      timings.calibration = c.source;
+      timings.calibrationMs = c.ms;
+      showInfo(`Loaded avatar ${info.name} (${info.format}); body surface ${c.source === 'cached' ? 'from the cache' : `fitted in ${c.ms.toFixed(0)} ms`}`);
+    }
+    refresh();
+  };
+  const loadPreset = async (kind, value) => {
+    const [src, name] = [value.slice(0, value.indexOf(':')), value.slice(value.indexOf(':') + 1)];
+    if (src === 'gen') {
+      if (kind === 'avatar') app.load_preset_avatar(name); else app.load_preset_take(name);
+      timings.calibration = kind === 'avatar' ? 'generated' : timings.calibration;
+      refresh();
+      return;
+    }
+    const dir = kind === 'avatar' ? 'avatars' : 'takes';
+    showInfo(`Downloading ${name}…`);
+    const bytes = await fetchWithProgress(`${ASSETS}/${dir}/${name}`, name);
+    await loadBytes(kind, bytes, name);
+  };
+
+  await loadPreset('avatar', document.getElementById('avatar-preset').value);
+  await loadPreset('take', document.getElementById('take-preset').value);
+  app.set_method('egocentric');
+  timings.defaultsMs = performance.now() - t0;
 
   const timeline = new Timeline(app);
   const metrics = new Metrics(app);
-  const refresh = () => showInfoList(app.status());
   refresh();
-  setupFiles(app, document.getElementById('view'), refresh);
+  setupFiles(document.getElementById('view'), loadBytes);
   setupOrbit(app, canvas);
   setupExport(app);
-  const guard = (f) => { try { f(); refresh(); showInfo('OK'); } catch (e) { showError(errorText(e)); } };
-  document.getElementById('avatar-preset').addEventListener('change', (e) => guard(() => app.load_preset_avatar(e.target.value)));
-  document.getElementById('take-preset').addEventListener('change', (e) => guard(() => app.load_preset_take(e.target.value)));
+  const guard = async (f) => { try { await f(); refresh(); } catch (e) { showError(errorText(e)); } };
+  document.getElementById('avatar-preset').addEventListener('change', (e) => guard(() => loadPreset('avatar', e.target.value)));
+  document.getElementById('take-preset').addEventListener('change', (e) => guard(() => loadPreset('take', e.target.value)));
   document.getElementById('method').addEventListener('change', (e) => guard(() => app.set_method(e.target.value)));
+  const layout = () => guard(() => app.set_layout(Number(document.getElementById('crowd').value), document.getElementById('show-direct').checked));
+  document.getElementById('crowd').addEventListener('change', layout);
+  document.getElementById('show-direct').addEventListener('change', layout);
+  document.getElementById('show-overlays').addEventListener('change', (e) => app.set_overlays(e.target.checked));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
 
   let last = performance.now();
@@ -84,8 +170,11 @@ async function start() {
     last = t;
     try {
       timeline.tick(dt);
+      const f0 = performance.now();
       app.frame();
-      if (selftouch.firstFrameMs === null) selftouch.firstFrameMs = performance.now();
+      frameTimes.push(performance.now() - f0);
+      if (frameTimes.length > 240) frameTimes.shift();
+      if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();
       timeline.show(s);
       metrics.show(s, t);
@@ -97,9 +186,15 @@ async function start() {
     requestAnimationFrame(loop);
   };
   requestAnimationFrame(loop);
+  showInfo(`Ready: ${document.getElementById('legend').textContent} on ${app.backend()}`);
 }
+
+window.addEventListener('error', (e) => pageErrors.push(`page error: ${e.message}`));
+window.addEventListener('unhandledrejection', (e) => pageErrors.push(`unhandled rejection: ${errorText(e.reason)}`));
 
 start().catch((e) => {
   selftouch.error = errorText(e);
+  pageErrors.push(selftouch.error);
   showError(selftouch.error);
+  resolveReady();
 });

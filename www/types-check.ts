@@ -6,20 +6,30 @@ export async function useApi(canvas: HTMLCanvasElement): Promise<string> {
   await init();
   const app: App = await App.new(canvas);
   const backend: string = app.backend();
-  const info: unknown = app.load_preset_avatar('ogre');
-  app.load_preset_take('arm-raise');
   const bytes: Uint8Array = new Uint8Array(0);
   try { app.load_avatar(bytes, 'empty.glb'); } catch (e) { console.log((e as Error).message); }
-  app.set_method('direct');
+  const info: unknown = app.load_preset_avatar('ogre');
+  const json: string = app.calibrate();
+  app.apply_calibration(json);
+  app.load_preset_take('arm-raise');
+  try { app.load_take(bytes, 'empty.bvh'); } catch (e) { console.log((e as Error).message); }
+  app.set_method('egocentric');
+  app.set_layout(8, false);
+  app.set_overlays(false);
   app.seek(0);
   app.step(1 / 60);
   app.orbit(0.1, 0.0);
+  app.pan(1, 1);
   app.zoom(1);
+  app.reset_camera();
   app.resize(640, 480);
   app.frame();
   const times: Float32Array = app.solve_times();
+  const contact: Float32Array = app.series('contact');
+  const mean: number = app.time_method('direct', 1);
+  const probe: unknown = app.contact_probe();
   const bvh: Uint8Array = app.export('bvh');
   const status: unknown = app.status();
   const presets: unknown = App.presets();
-  return `${backend} ${String(info)} ${times.length} ${bvh.length} ${JSON.stringify(status)} ${JSON.stringify(presets)}`;
+  return `${backend} ${String(info)} ${times.length} ${contact.length} ${mean} ${JSON.stringify(probe)} ${bvh.length} ${JSON.stringify(status)} ${JSON.stringify(presets)}`;
 }

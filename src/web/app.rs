@@ -7,16 +7,20 @@ use std::cell::RefCell;
 
 use wasm_bindgen::prelude::*;
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec3, Vec4};
 
 use super::demo;
+use super::session::metrics::target_name;
 use super::gpu::Gpu;
 use super::session::Session;
 use crate::render::{AvatarGpuInput, AvatarId, Camera, Overlays, Renderer};
 
-/// Side-by-side layout: the performer (skeleton lines) at −X, the avatar at +X, metres.
-const PERFORMER_OFFSET_X_M: f32 = -0.6;
-const AVATAR_OFFSET_X_M: f32 = 0.6;
+/// Colours of the overlays (linear RGBA): performer bones, contacts within
+/// 1 cm, contacts farther, targets inside the body by more than 5 mm.
+const BONE_RGBA: [f32; 4] = [0.95, 0.75, 0.2, 1.0];
+const CONTACT_RGBA: [f32; 4] = [0.2, 1.0, 0.3, 1.0];
+const NEAR_RGBA: [f32; 4] = [1.0, 0.85, 0.1, 1.0];
+const PENETRATION_RGBA: [f32; 4] = [1.0, 0.15, 0.15, 1.0];
 
 thread_local! {
     /// Panic messages caught by the hook, shown in `status().errors`.
@@ -54,48 +58,45 @@ fn to_js<T: serde::Serialize>(value: &T) -> Result<JsValue, JsError> {
         .map_err(|e| JsError::new(&format!("cannot convert to a JS value: {e}")))
 }
 
-/// The browser app: one canvas, one avatar, one take.
+/// The browser app: one canvas, a performer and the avatar views side by side.
 #[wasm_bindgen]
 pub struct App {
     session: Session,
     gpu: Gpu,
     renderer: Renderer,
-    avatar_id: Option<AvatarId>,
+    /// Renderer avatar per session view.
+    view_ids: Vec<AvatarId>,
+    /// Scene x offset per session view, and of the performer, metres.
+    view_x_m: Vec<f32>,
+    performer_x_m: f32,
     camera: Camera,
     overlays: Overlays,
+    show_overlays: bool,
     segments: Vec<[Vec3; 2]>,
 }
 
 #[wasm_bindgen]
 impl App {
-    /// Creates the app on `canvas` (WebGPU if available, else WebGL2) with the
-    /// default avatar (generated ogre) and take (synthesised arm raise).
-    /// Resolves to the app; rejects with an `Error` when no graphics backend works.
+    /// Creates the app on `canvas` (WebGPU if available, else WebGL2) with
+    /// nothing loaded (the page loads the default avatar and take from
+    /// `pkg/assets/`). Rejects with an `Error` when no graphics backend works.
     #[wasm_bindgen(js_name = new)]
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsError> {
         install_panic_hook();
         let gpu = Gpu::new(canvas).await.map_err(|e| JsError::new(&e))?;
-        let mut session = Session::new();
-        session
-            .set_avatar(demo::preset_avatar(demo::DEFAULT_AVATAR).map_err(js_err)?)
-            .map_err(js_err)?;
-        session
-            .set_take(demo::demo_take(demo::DEFAULT_TAKE).map_err(js_err)?)
-            .map_err(js_err)?;
         let renderer = Renderer::new(&gpu.device, &gpu.queue, gpu.format());
-        let mut app = App {
-            session,
+        Ok(App {
+            session: Session::new(),
             gpu,
             renderer,
-            avatar_id: None,
+            view_ids: Vec::new(),
+            view_x_m: Vec::new(),
+            performer_x_m: 0.0,
             camera: Camera::default(),
             overlays: Overlays::default(),
+            show_overlays: true,
             segments: Vec::new(),
-        };
-        app.upload_avatar().map_err(js_err)?;
-        app.camera.distance = 4.5;
-        app.camera.target = Vec3::new(0.0, 0.9, 0.0);
-        Ok(app)
+        })
     }
 
     /// `"webgpu"` or `"webgl2"`.
@@ -103,38 +104,50 @@ impl App {
         self.gpu.backend.name().into()
     }
 
-    /// The built-in presets: `{ avatars: [...], takes: [...], methods: [...] }`.
+    /// The built-in presets: `{ avatars: [...], takes: [...], methods: [...] }`
+    /// (generated avatars and synthesised takes; the page adds the files of `pkg/assets/`).
     pub fn presets() -> Result<JsValue, JsError> {
         to_js(&serde_json::json!({
             "avatars": crate::generate::PRESETS,
             "takes": demo::DEMO_TAKES,
-            "methods": super::session::Method::ALL.iter().map(|m| serde_json::json!({"name": m.name(), "available": m.available()})).collect::<Vec<_>>(),
+            "methods": super::session::Method::ALL.iter().map(|m| serde_json::json!({"name": m.name(), "available": true})).collect::<Vec<_>>(),
         }))
     }
 
-    /// Loads an avatar file (glTF with embedded buffers, GLB, VRM); resolves to
-    /// its info. `name` (the file name) appears in errors.
+    /// Loads an avatar file (glTF with embedded buffers, GLB, VRM) on an
+    /// anthropometric body model; resolves to its info (with `sha256`, the
+    /// calibration cache key). `name` (the file name) appears in errors.
     pub fn load_avatar(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
         let info = self
             .session
             .load_avatar_bytes(bytes, name)
             .map_err(js_err)?;
-        self.upload_avatar().map_err(js_err)?;
+        self.sync_views().map_err(js_err)?;
         to_js(&info)
     }
 
     /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`, `performer`).
     pub fn load_preset_avatar(&mut self, name: &str) -> Result<JsValue, JsError> {
-        let info = demo::preset_avatar(name)
-            .and_then(|a| self.session.set_avatar(a))
-            .map_err(js_err)?;
-        self.upload_avatar().map_err(js_err)?;
+        let info = self.session.load_preset_avatar(name).map_err(js_err)?;
+        self.sync_views().map_err(js_err)?;
         to_js(&info)
+    }
+
+    /// Fits the body surface to the loaded avatar's mesh and uses it; returns
+    /// the calibration JSON (to cache by `sha256`).
+    pub fn calibrate(&mut self) -> Result<String, JsError> {
+        self.session.calibrate().map_err(js_err)
+    }
+
+    /// Uses a cached calibration JSON of the loaded avatar (checked against its file hash).
+    pub fn apply_calibration(&mut self, json: &str) -> Result<(), JsError> {
+        self.session.apply_calibration(json).map_err(js_err)
     }
 
     /// Loads a take file (BVH, VRMA, or glTF / GLB / VRM with an animation).
     pub fn load_take(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
         let info = self.session.load_take_bytes(bytes, name).map_err(js_err)?;
+        self.layout();
         to_js(&info)
     }
 
@@ -143,13 +156,27 @@ impl App {
         let info = demo::demo_take(name)
             .and_then(|t| self.session.set_take(t))
             .map_err(js_err)?;
+        self.layout();
         to_js(&info)
     }
 
-    /// Selects the retargeting method (`direct`; `scaled-ik` and
-    /// `egocentric` throw "not available yet" until the solver lands).
+    /// Selects the method of the right-hand views (`egocentric`, `direct`, `scaled-ik`).
     pub fn set_method(&mut self, name: &str) -> Result<(), JsError> {
         self.session.set_method(name).map_err(js_err)
+    }
+
+    /// Shows `count` avatars (1..=16) solved with the selected method, with
+    /// or without the direct view beside them.
+    pub fn set_layout(&mut self, count: u32, direct_view: bool) -> Result<(), JsError> {
+        self.session
+            .set_layout(count as usize, direct_view)
+            .map_err(js_err)?;
+        self.sync_views().map_err(js_err)
+    }
+
+    /// Draws the overlays (performer bones, contact points) or not.
+    pub fn set_overlays(&mut self, on: bool) {
+        self.show_overlays = on;
     }
 
     /// Moves to `frame` (0-based). Throws when out of range.
@@ -169,11 +196,25 @@ impl App {
         }
     }
 
+    /// Pans the camera by a drag of `dx_px`, `dy_px` pixels.
+    pub fn pan(&mut self, dx_px: f32, dy_px: f32) {
+        if dx_px.is_finite() && dy_px.is_finite() {
+            let h = self.gpu.config.height as f32;
+            self.camera.pan(dx_px, dy_px, h);
+        }
+    }
+
     /// Zooms by `steps` wheel steps (positive: closer, ×1.1 per step).
     pub fn zoom(&mut self, steps: f32) {
         if steps.is_finite() {
             self.camera.zoom(steps);
         }
+    }
+
+    /// Frames every view again (the `F` key).
+    pub fn reset_camera(&mut self) {
+        self.camera = Camera::default();
+        self.layout();
     }
 
     /// Resizes the drawing surface to `width × height` device pixels.
@@ -188,24 +229,11 @@ impl App {
             self.session.push_error(e.to_string());
             return Err(js_err(e));
         }
-        if let Some(id) = self.avatar_id {
-            let model = Mat4::from_translation(Vec3::new(AVATAR_OFFSET_X_M, 0.0, 0.0));
-            if let Err(e) = self
-                .renderer
-                .set_avatar_pose(id, model, self.session.skin_matrices())
-            {
-                self.session.push_error(e.to_string());
-                return Err(js_err(e));
-            }
+        if let Err(e) = self.pose_views() {
+            self.session.push_error(e.to_string());
+            return Err(js_err(e));
         }
-        self.session.performer_segments(&mut self.segments);
-        self.overlays.clear();
-        let shift = Vec3::new(PERFORMER_OFFSET_X_M, 0.0, 0.0);
-        for [a, b] in &self.segments {
-            self.overlays
-                .lines
-                .push((*a + shift, *b + shift, [0.95, 0.75, 0.2, 1.0]));
-        }
+        self.build_overlays();
         self.renderer.set_overlays(&self.overlays);
         let (w, h) = (self.gpu.config.width, self.gpu.config.height);
         self.camera.aspect = w as f32 / h.max(1) as f32;
@@ -219,36 +247,180 @@ impl App {
         })
     }
 
-    /// Uploads the session's avatar to the renderer, replacing the previous one.
-    fn upload_avatar(&mut self) -> crate::Result<()> {
-        if let Some(id) = self.avatar_id.take() {
-            self.renderer.remove_avatar(id)?;
-        }
-        if let Some(avatar) = self.session.avatar() {
-            self.avatar_id = Some(
-                self.renderer
-                    .add_avatar(&AvatarGpuInput::from_avatar(avatar)?),
-            );
-        }
-        Ok(())
-    }
-
     /// Plain JSON status: `backend`, `avatar`, `take`, `frame`, `frameCount`,
     /// `timeS`, `solvedFrames`, `method`, `methods`, `solveMicros`,
-    /// `contacts`, `errors`.
+    /// `directSolveMicros`, `avatars`, `directView`, `contacts` (`target`,
+    /// `element`, `distance_m`, `direct_distance_m`), `contactErrorM`,
+    /// `penetrationM`, `errors`.
     pub fn status(&self) -> Result<JsValue, JsError> {
         let mut s = self.session.status(self.gpu.backend.name());
         PANICS.with(|p| s.errors.extend(p.borrow().iter().cloned()));
         to_js(&s)
     }
 
-    /// Per take frame, the last solve time in microseconds (NaN: not solved yet).
+    /// Per take frame, the last solve time of the selected method in
+    /// microseconds (NaN: not solved yet).
     pub fn solve_times(&self) -> Vec<f32> {
-        self.session.solve_times_micros().to_vec()
+        self.session.series("solve").to_vec()
+    }
+
+    /// A per-frame series over the take (see `Session::series`): `solve`
+    /// (µs), `contact`, `penetration` (m), and `direct-…` for the direct view.
+    pub fn series(&self, name: &str) -> Vec<f32> {
+        self.session.series(name).to_vec()
+    }
+
+    /// Mean solve time per frame of `method` over `passes` passes of the
+    /// take, microseconds (a fresh solver, timed with `performance.now`).
+    pub fn time_method(&self, method: &str, passes: u32) -> Result<f64, JsError> {
+        let m = method.parse().map_err(js_err)?;
+        self.session
+            .time_method(m, passes as usize, &now_ms)
+            .map_err(js_err)
+    }
+
+    /// Where the performer's contacts of the current frame are on screen:
+    /// `[{ target, selected: [x, y], direct: [x, y] }]` in canvas pixels
+    /// (origin top left) for the first selected view and the direct view,
+    /// the same target on both avatars. Empty before a solve.
+    pub fn contact_probe(&self) -> Result<JsValue, JsError> {
+        let bits = self.session.performer_contact_bits();
+        let mut out = Vec::new();
+        let (Some((sel, _)), Some((dir, _))) = (self.session.view_targets(1), self.session.view_targets(0)) else {
+            return to_js(&out);
+        };
+        let (sx, dx) = (self.view_x(1), self.view_x(0));
+        for j in 0..sel.len() {
+            if bits >> j & 1 == 1 {
+                out.push(serde_json::json!({
+                    "target": target_name(j),
+                    "selected": self.to_screen(sel[j] + Vec3::X * sx),
+                    "direct": self.to_screen(dir[j] + Vec3::X * dx),
+                }));
+            }
+        }
+        to_js(&out)
     }
 
     /// The retargeted take as a file: `bvh`, `glb` or `vrma`.
     pub fn export(&self, format: &str) -> Result<Vec<u8>, JsError> {
         self.session.export(format).map_err(js_err)
+    }
+}
+
+impl App {
+    /// Replaces the renderer's avatars by one per session view and lays them out.
+    fn sync_views(&mut self) -> crate::Result<()> {
+        for id in self.view_ids.drain(..) {
+            self.renderer.remove_avatar(id)?;
+        }
+        if let Some(avatar) = self.session.avatar() {
+            let input = AvatarGpuInput::from_avatar(avatar)?;
+            for k in 0..self.session.view_count() {
+                let id = self.renderer.add_avatar(&input);
+                self.renderer
+                    .set_avatar_visible(id, self.session.view_visible(k))?;
+                self.view_ids.push(id);
+            }
+        }
+        self.layout();
+        Ok(())
+    }
+
+    fn view_x(&self, k: usize) -> f32 {
+        self.view_x_m.get(k).copied().unwrap_or(0.0)
+    }
+
+    /// Places the performer and the shown views in a row along +X, centred,
+    /// one avatar width and a bit apart, and frames them.
+    fn layout(&mut self) {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        if let Some(a) = self.session.avatar() {
+            for m in &a.meshes {
+                for p in &m.positions {
+                    lo = lo.min(*p);
+                    hi = hi.max(*p);
+                }
+            }
+        }
+        let (width, height) = if lo.x <= hi.x {
+            (hi.x - lo.x, hi.y.max(0.5))
+        } else {
+            (0.8, 1.8)
+        };
+        let spacing = (width * 1.25).max(0.9);
+        let n = self.session.view_count();
+        let shown: Vec<usize> = (0..n).filter(|&k| self.session.view_visible(k)).collect();
+        let slots = shown.len() + 1;
+        let x0 = -0.5 * spacing * (slots - 1) as f32;
+        self.performer_x_m = x0;
+        self.view_x_m = vec![0.0; n];
+        for (slot, &k) in shown.iter().enumerate() {
+            self.view_x_m[k] = x0 + spacing * (slot + 1) as f32;
+        }
+        let (w, h) = (self.gpu.config.width, self.gpu.config.height);
+        self.camera.aspect = w as f32 / h.max(1) as f32;
+        self.camera.frame_bounds(
+            Vec3::new(x0 - 0.5 * spacing, 0.0, -0.3),
+            Vec3::new(-x0 + 0.5 * spacing, height, 0.3),
+        );
+    }
+
+    fn pose_views(&mut self) -> crate::Result<()> {
+        for (k, &id) in self.view_ids.iter().enumerate() {
+            if !self.session.view_visible(k) {
+                continue;
+            }
+            let model = Mat4::from_translation(Vec3::X * self.view_x(k));
+            self.renderer
+                .set_avatar_pose(id, model, self.session.skin_matrices(k))?;
+        }
+        Ok(())
+    }
+
+    fn build_overlays(&mut self) {
+        self.overlays.clear();
+        if !self.show_overlays {
+            return;
+        }
+        self.session.performer_segments(&mut self.segments);
+        let shift = Vec3::X * self.performer_x_m;
+        for [a, b] in &self.segments {
+            self.overlays.lines.push((*a + shift, *b + shift, BONE_RGBA));
+        }
+        let bits = self.session.performer_contact_bits();
+        for k in [0, 1] {
+            if !self.session.view_visible(k) {
+                continue;
+            }
+            let Some((targets, distances)) = self.session.view_targets(k) else {
+                continue;
+            };
+            let shift = Vec3::X * self.view_x(k);
+            for (j, (p, d)) in targets.iter().zip(distances).enumerate() {
+                if bits >> j & 1 == 0 {
+                    continue;
+                }
+                let rgba = if *d < -0.005 {
+                    PENETRATION_RGBA
+                } else if d.abs() <= 0.01 {
+                    CONTACT_RGBA
+                } else {
+                    NEAR_RGBA
+                };
+                self.overlays.points.push((*p + shift, 0.02, rgba));
+            }
+        }
+    }
+
+    /// Canvas pixel (origin top left) of world point `p`; `[NaN, NaN]` behind the eye.
+    fn to_screen(&self, p: Vec3) -> [f32; 2] {
+        let (w, h) = (self.gpu.config.width as f32, self.gpu.config.height as f32);
+        let clip = self.camera.view_proj() * Vec4::new(p.x, p.y, p.z, 1.0);
+        if clip.w <= 0.0 {
+            return [f32::NAN, f32::NAN];
+        }
+        let ndc = clip.truncate() / clip.w;
+        [(ndc.x * 0.5 + 0.5) * w, (0.5 - ndc.y * 0.5) * h]
     }
 }

@@ -1,91 +1,101 @@
 //! [`Session`]: everything the browser page does, in pure Rust (no
 //! wasm-bindgen, web-sys or wgpu types), so it is tested natively: the loaded
-//! avatar and take, the retargeting method, the playhead, per-frame solve
-//! times, the status report and the exports.
+//! avatar and take, the views and their retargeting methods, the playhead,
+//! per-frame solve times and contact metrics, calibration, the status
+//! report and the exports.
 //!
-//! Retargeting methods ([`Method`]): only [`Method::Direct`] exists today —
-//! the take's pose is expressed on the canonical humanoid
-//! ([`RestFrames::to_canonical`]) and applied onto the avatar
-//! ([`RestFrames::apply_canonical`], hips scaled by the ratio of rest hips
-//! heights). `scaled-ik` and `egocentric` are listed so the page has its
-//! switch, but selecting them is an error until the solver lands: the page
-//! never shows a result a method did not compute.
+//! **Views.** One performer (the take) drives several avatar views through
+//! one [`PerformerEncoder`]: view 0 is always [`Method::Direct`] (the
+//! paper's baseline, shown for comparison; it can be hidden), views `1..`
+//! use the selected method (default [`Method::Egocentric`]; more than one
+//! when the page asks for a crowd, to measure the cost per avatar). Every
+//! view has its own [`AvatarSolver`] on the same [`AvatarSetup`].
+//!
+//! **Solving.** Frames are solved stateless
+//! ([`SolveOptions::stateless`]): a frame's result does not depend on
+//! where the playhead came from, so scrubbing, looping and tests see the
+//! same pose for the same frame. The solve time of a view is the shared
+//! encoding plus that view's solve, read from the clock the caller passes.
+//!
+//! **Calibration.** An avatar read from a file starts on an
+//! anthropometric body model; [`Session::calibrate`] fits the coarse
+//! surface to its mesh ([`calibrate_avatar`]) and returns the versioned
+//! JSON document, which the page caches by the file's SHA-256 and gives
+//! back on the next visit through [`Session::apply_calibration`].
+//!
+//! **Metrics** ([`metrics`]): per frame and view, the signed distance of
+//! every target to the nearest body element of the posed avatar; the
+//! performer's contacts (targets within 1.5 cm on the performer) are the
+//! ones compared.
+
+pub mod metrics;
 
 use glam::{Affine3A, Mat4, Vec3};
 use serde::Serialize;
 
+use crate::calibrate::{calibrate_avatar, content_hash, Calibration};
+use crate::egocentric::{BodyModel, EgoFrame, PosedBody};
 use crate::error::{Error, Result};
 use crate::geometry::skinning::inverse_rest_world;
 use crate::io::bvh::BvhOptions;
 use crate::io::gltf_write::{write_glb, write_vrma, AvatarAnimation, GlbOptions};
-use crate::skeleton::rest::{CanonicalPose, RestFrames, RestScratch};
-use crate::skeleton::{map_humanoid, HumanoidMap, Pose, HUMAN_BONE_COUNT};
+use crate::skeleton::Pose;
+use crate::solve::rig::CharacterSetup;
+pub use crate::solve::Method;
+use crate::solve::{
+    AvatarSetup, AvatarSolver, PerformerEncoder, PerformerFrame, PerformerSetup, Retargeter,
+    SolveOptions,
+};
 use crate::{Avatar, Take};
+use metrics::{contact_error_m, element_name, performer_contacts, target_name, TargetDistances};
 
-/// A retargeting method the page can select.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Direct kinematics: canonical local rotations copied, hips scaled.
-    Direct,
-    /// Direct plus IK on the end effectors scaled by limb lengths (not yet available).
-    ScaledIk,
-    /// The egocentric self-contact solver of the paper (not yet available).
-    Egocentric,
+/// Most avatars the selected method can be shown on at once.
+pub const MAX_CROWD: usize = 16;
+
+/// Where the avatar's body model came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodySource {
+    /// Anthropometric ratios on the skeleton (before calibration).
+    Anthropometric,
+    /// The generator's own measurements and mesh (generated presets).
+    Generated,
+    /// Fitted to the mesh in this session.
+    Calibrated,
+    /// A calibration document given back (the page's cache).
+    Cached,
 }
 
-impl Method {
-    /// Every method, in the order the page lists them.
-    pub const ALL: [Method; 3] = [Method::Direct, Method::ScaledIk, Method::Egocentric];
-
-    /// The name used by the page and the API (`"direct"`, `"scaled-ik"`, `"egocentric"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Direct => "direct",
-            Method::ScaledIk => "scaled-ik",
-            Method::Egocentric => "egocentric",
-        }
-    }
-
-    /// Whether this build can run the method.
-    pub fn available(self) -> bool {
-        matches!(self, Method::Direct)
-    }
-
-    /// Parses a method name. Errors name the known methods; a known method
-    /// that is not available yet is an error saying so.
-    pub fn parse(name: &str) -> Result<Method> {
-        let m = Method::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .ok_or_else(|| {
-                Error::invalid(
-                    format!("method '{name}'"),
-                    "unknown method (known: direct, scaled-ik, egocentric)",
-                )
-            })?;
-        if !m.available() {
-            return Err(Error::unsupported(
-                format!("method '{name}'"),
-                "not available yet: the self-contact solver has not landed in this build; only 'direct' works",
-            ));
-        }
-        Ok(m)
-    }
-}
-
-/// The loaded avatar with its mapping and per-skeleton tables.
+/// The loaded avatar with its solver set-up.
 struct AvatarSlot {
     avatar: Avatar,
-    map: HumanoidMap,
-    rest: RestFrames,
+    setup: AvatarSetup,
     inverse_rest_world: Vec<Affine3A>,
+    body_source: BodySource,
+    /// SHA-256 of the file it was read from (`None` for generated avatars).
+    sha256: Option<String>,
 }
 
-/// The loaded take with its mapping.
+/// The loaded take with its performer.
 struct TakeSlot {
     take: Take,
-    map: HumanoidMap,
-    rest: RestFrames,
+    encoder: PerformerEncoder,
+}
+
+/// One avatar view: a solver and what the last solve produced.
+struct View {
+    solver: AvatarSolver,
+    world: Vec<Affine3A>,
+    skin_from_bind: Vec<Mat4>,
+    posed: PosedBody,
+    distances: TargetDistances,
+    /// Per take frame: the last solve time, microseconds (NaN: not solved yet).
+    solve_micros: Vec<f32>,
+    /// Per take frame: contact error, metres (NaN: not solved or no contact).
+    contact_error_m: Vec<f32>,
+    /// Per take frame: deepest penetration, metres (NaN: not solved).
+    penetration_m: Vec<f32>,
+    last_micros: f64,
 }
 
 /// What the page shows about a loaded avatar.
@@ -108,6 +118,10 @@ pub struct AvatarInfo {
     pub triangles: usize,
     /// Estimated standing height, metres.
     pub height_m: f32,
+    /// Where the body model came from.
+    pub body: BodySource,
+    /// SHA-256 of the file (absent for generated avatars).
+    pub sha256: Option<String>,
     /// Reader warnings and mapping notes, as text.
     pub warnings: Vec<String>,
 }
@@ -134,14 +148,17 @@ pub struct TakeInfo {
     pub warnings: Vec<String>,
 }
 
-/// A contact the solver reports (empty until the solver lands).
+/// A contact of the performer as the selected view reproduces it.
 #[derive(Clone, Debug, Serialize, PartialEq)]
-#[serde(rename_all = "camelCase")]
 pub struct ContactInfo {
-    /// The two body parts, e.g. `"leftIndexDistal–head"`.
-    pub pair: String,
-    /// Signed distance on the avatar, metres.
+    /// Target name (layout), e.g. `"right_palm_center"`.
+    pub target: &'static str,
+    /// Nearest element on the avatar (layout name), e.g. `"trunk_front_2_l"`.
+    pub element: &'static str,
+    /// Signed distance on the avatar, metres (negative: inside).
     pub distance_m: f32,
+    /// Same target's signed distance on the direct view, metres (`None` when hidden).
+    pub direct_distance_m: Option<f32>,
 }
 
 /// A retargeting method as the status lists it.
@@ -149,7 +166,7 @@ pub struct ContactInfo {
 pub struct MethodInfo {
     /// API name.
     pub name: &'static str,
-    /// Whether it can be selected.
+    /// Whether it can be selected (all can, in this build).
     pub available: bool,
 }
 
@@ -175,10 +192,24 @@ pub struct Status {
     pub method: &'static str,
     /// Every method and whether it is available.
     pub methods: Vec<MethodInfo>,
-    /// Time of the last solve, microseconds (0 before the first).
+    /// Solve time of the selected method on the last frame (shared encoding +
+    /// first selected view), microseconds (0 before the first).
     pub solve_micros: f64,
-    /// Contacts on the current frame (empty until the solver lands).
+    /// Same for the direct view (0 when hidden).
+    pub direct_solve_micros: f64,
+    /// Avatars solved with the selected method (the crowd size).
+    pub avatars: usize,
+    /// Whether the direct view is shown.
+    pub direct_view: bool,
+    /// The performer's contacts on the current frame, as the selected view
+    /// reproduces them.
     pub contacts: Vec<ContactInfo>,
+    /// Contact error of the selected view on this frame: the largest
+    /// `|distance|` over the contacts, metres (`None` without contacts).
+    pub contact_error_m: Option<f32>,
+    /// Deepest penetration of a target into the avatar's body on this frame
+    /// (selected view), metres.
+    pub penetration_m: f32,
     /// Errors since start (failed solves, panics reported by the web layer), newest last.
     pub errors: Vec<String>,
 }
@@ -191,21 +222,19 @@ pub struct Session {
     avatar: Option<AvatarSlot>,
     take: Option<TakeSlot>,
     method: Method,
+    crowd: usize,
+    direct_view: bool,
     time_s: f32,
     frame: usize,
     solved_frames: u64,
-    last_solve_micros: f64,
-    /// Per take frame: the last solve time, microseconds (NaN: not solved yet).
-    solve_micros: Vec<f32>,
     errors: Vec<String>,
-    // Per-frame buffers, sized on load, reused.
-    canonical: CanonicalPose,
-    take_scratch: RestScratch,
-    avatar_scratch: RestScratch,
-    avatar_pose: Option<Pose>,
-    avatar_world: Vec<Affine3A>,
-    skin_from_bind: Vec<Mat4>,
+    /// View 0: direct; views 1..: the selected method.
+    views: Vec<View>,
+    frame_in: Option<PerformerFrame>,
     performer_world: Vec<Affine3A>,
+    performer_distances: TargetDistances,
+    performer_contacts: u32,
+    ego_scratch: Box<EgoFrame>,
 }
 
 impl Default for Session {
@@ -214,50 +243,122 @@ impl Default for Session {
     }
 }
 
-fn warnings_text(w: &[crate::Warning], map: &HumanoidMap) -> Vec<String> {
+fn warnings_text(w: &[crate::Warning], notes: &[String]) -> Vec<String> {
     w.iter()
         .map(|w| w.to_string())
-        .chain(map.notes.iter().cloned())
+        .chain(notes.iter().cloned())
         .collect()
 }
 
-fn mapped(map: &HumanoidMap) -> usize {
+fn mapped(map: &crate::HumanoidMap) -> usize {
     map.joint_of.iter().filter(|j| j.is_some()).count()
 }
 
+/// The performer of `take`: the generated performer preset's body (its
+/// measurements and mesh) on the take's skeleton when that has the preset's
+/// joints (the generated takes in `assets/`), else an anthropometric body on
+/// the take's own skeleton (the same rule as `selftouch retarget`).
+pub fn performer_for(take: &Take) -> Result<PerformerSetup> {
+    let preset = crate::generate::generate(
+        &crate::generate::Morphology::preset("performer").expect("preset exists"),
+        "performer",
+    )?;
+    let mut a = preset.avatar.skeleton.names.clone();
+    let mut b = take.skeleton.names.clone();
+    a.sort();
+    b.sort();
+    if a == b {
+        return CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints);
+    }
+    let map = crate::skeleton::map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
+    let body = BodyModel::from_skeleton_anthropometric(&take.skeleton, &map, &Default::default())?;
+    CharacterSetup::new(take.skeleton.clone(), map, body)
+}
+
+fn nan_vec(n: usize) -> Vec<f32> {
+    vec![f32::NAN; n]
+}
+
+impl View {
+    fn new(setup: &AvatarSetup, method: Method, frames: usize) -> Result<Self> {
+        let n = setup.skeleton.len();
+        let solver = AvatarSolver::new(setup.clone(), SolveOptions::stateless(method))?;
+        let rest = setup.skeleton.rest_world_vec();
+        Ok(Self {
+            posed: setup.body.posed(&rest),
+            solver,
+            world: rest,
+            skin_from_bind: vec![Mat4::IDENTITY; n],
+            distances: TargetDistances::default(),
+            solve_micros: nan_vec(frames),
+            contact_error_m: nan_vec(frames),
+            penetration_m: nan_vec(frames),
+            last_micros: 0.0,
+        })
+    }
+
+    fn method(&self) -> Method {
+        self.solver.options().method
+    }
+}
+
 impl Session {
-    /// An empty session: no avatar, no take, method `direct`.
+    /// An empty session: no avatar, no take, method `egocentric`, one
+    /// avatar of it beside the direct view.
     pub fn new() -> Self {
         Self {
             avatar: None,
             take: None,
-            method: Method::Direct,
+            method: Method::Egocentric,
+            crowd: 1,
+            direct_view: true,
             time_s: 0.0,
             frame: 0,
             solved_frames: 0,
-            last_solve_micros: 0.0,
-            solve_micros: Vec::new(),
             errors: Vec::new(),
-            canonical: CanonicalPose::t_pose(1.0),
-            take_scratch: RestScratch::new(0),
-            avatar_scratch: RestScratch::new(0),
-            avatar_pose: None,
-            avatar_world: Vec::new(),
-            skin_from_bind: Vec::new(),
+            views: Vec::new(),
+            frame_in: None,
             performer_world: Vec::new(),
+            performer_distances: TargetDistances::default(),
+            performer_contacts: 0,
+            ego_scratch: Box::new(EgoFrame::new()),
         }
     }
 
     /// Loads an avatar from file bytes (glTF, GLB, VRM; the kind is read from
-    /// the bytes). `name` names the file in errors. On error the previous
-    /// avatar stays.
+    /// the bytes) on an anthropometric body model until [`Session::calibrate`]
+    /// or [`Session::apply_calibration`]. `name` names the file in errors.
+    /// On error the previous avatar stays.
     pub fn load_avatar_bytes(&mut self, bytes: &[u8], name: &str) -> Result<AvatarInfo> {
         let avatar = crate::io::read_avatar_bytes(bytes, None, name)?;
-        self.set_avatar(avatar)
+        let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default())
+            .map_err(|e| prefix(name, e))?;
+        self.install_avatar(
+            avatar,
+            setup,
+            BodySource::Anthropometric,
+            Some(content_hash(bytes)),
+        )
     }
 
-    /// Uses `avatar` (already read or generated). Errors when it has no
-    /// skeleton or cannot be mapped onto the humanoid (no hips…).
+    /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`,
+    /// `performer`) with the generator's own body model.
+    pub fn load_preset_avatar(&mut self, name: &str) -> Result<AvatarInfo> {
+        let m = crate::generate::Morphology::preset(name).ok_or_else(|| {
+            Error::invalid(
+                format!("avatar preset '{name}'"),
+                format!(
+                    "unknown preset (known: {})",
+                    crate::generate::PRESETS.join(", ")
+                ),
+            )
+        })?;
+        let body = crate::generate::generate(&m, name)?;
+        let setup = CharacterSetup::from_generated(&body)?;
+        self.install_avatar(body.avatar, setup, BodySource::Generated, None)
+    }
+
+    /// Uses an already read `avatar` on an anthropometric body model.
     pub fn set_avatar(&mut self, avatar: Avatar) -> Result<AvatarInfo> {
         if avatar.skeleton.is_empty() {
             return Err(Error::invalid(
@@ -265,30 +366,100 @@ impl Session {
                 "has no skeleton to retarget onto",
             ));
         }
-        let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)?;
-        let rest = RestFrames::new(&avatar.skeleton, &map)?;
-        let n = avatar.skeleton.len();
-        let slot = AvatarSlot {
+        let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default())?;
+        self.install_avatar(avatar, setup, BodySource::Anthropometric, None)
+    }
+
+    fn install_avatar(
+        &mut self,
+        avatar: Avatar,
+        setup: AvatarSetup,
+        body_source: BodySource,
+        sha256: Option<String>,
+    ) -> Result<AvatarInfo> {
+        let frames = self.frame_count();
+        // Build every view before replacing anything, so an error keeps the old state.
+        let views = build_views(&setup, self.method, self.crowd, frames)?;
+        self.avatar = Some(AvatarSlot {
             inverse_rest_world: inverse_rest_world(&avatar.skeleton),
-            map,
-            rest,
             avatar,
-        };
-        self.avatar_scratch = RestScratch::new(n);
-        self.avatar_pose = Some(Pose::rest(&slot.avatar.skeleton));
-        self.avatar_world = vec![Affine3A::IDENTITY; n];
-        self.skin_from_bind = vec![Mat4::IDENTITY; n];
-        self.avatar = Some(slot);
-        self.reset_timings();
+            setup,
+            body_source,
+            sha256,
+        });
+        self.views = views;
         Ok(self.avatar_info().expect("just set"))
+    }
+
+    /// SHA-256 of the loaded avatar's file (the calibration cache key), if
+    /// it came from a file.
+    pub fn avatar_sha256(&self) -> Option<&str> {
+        self.avatar.as_ref()?.sha256.as_deref()
+    }
+
+    /// Fits the coarse body surface to the loaded avatar's mesh, uses it, and
+    /// returns the calibration document (JSON, keyed to the file's hash when
+    /// the avatar came from a file). Errors without an avatar or when the
+    /// fit fails (the avatar keeps its current body model).
+    pub fn calibrate(&mut self) -> Result<String> {
+        let a = self
+            .avatar
+            .as_ref()
+            .ok_or_else(|| Error::invalid("calibrate", "no avatar is loaded"))?;
+        let mut cal = calibrate_avatar(&a.avatar, &a.setup.map)?;
+        if let Some(h) = &a.sha256 {
+            cal.asset.sha256 = h.clone();
+            cal.asset.hash_of = crate::calibrate::HashOf::File;
+        }
+        let json = cal.to_json();
+        self.use_body(cal.body, BodySource::Calibrated)?;
+        Ok(json)
+    }
+
+    /// Uses a calibration document made earlier by [`Session::calibrate`]
+    /// for this avatar. Errors (the avatar keeps its body model) when the
+    /// document is invalid, belongs to another file (hash) or skeleton.
+    pub fn apply_calibration(&mut self, json: &str) -> Result<()> {
+        let a = self
+            .avatar
+            .as_ref()
+            .ok_or_else(|| Error::invalid("calibration", "no avatar is loaded"))?;
+        let cal = Calibration::from_json(json)?;
+        if let Some(h) = &a.sha256 {
+            if &cal.asset.sha256 != h {
+                return Err(Error::invalid(
+                    "calibration.asset.sha256",
+                    format!(
+                        "{} is not the loaded file's hash {h}: recalibrate",
+                        cal.asset.sha256
+                    ),
+                ));
+            }
+        }
+        cal.check_skeleton(&a.avatar.skeleton)?;
+        self.use_body(cal.body, BodySource::Cached)
+    }
+
+    fn use_body(&mut self, body: BodyModel, source: BodySource) -> Result<()> {
+        let a = self.avatar.as_ref().expect("checked by the callers");
+        let setup = CharacterSetup::new(a.avatar.skeleton.clone(), a.setup.map.clone(), body)?;
+        let views = build_views(&setup, self.method, self.crowd, self.frame_count())?;
+        let a = self.avatar.as_mut().expect("checked by the callers");
+        a.setup = setup;
+        a.body_source = source;
+        self.views = views;
+        Ok(())
     }
 
     /// Loads the first take of a file (BVH, VRMA, or a glTF / GLB / VRM with
     /// an animation). On error the previous take stays.
     pub fn load_take_bytes(&mut self, bytes: &[u8], name: &str) -> Result<TakeInfo> {
         let mut takes = crate::io::read_takes_bytes(bytes, None, name, &BvhOptions::default())?;
+        if takes.is_empty() {
+            return Err(Error::invalid(name, "the file holds no take"));
+        }
         let take = takes.swap_remove(0);
-        self.set_take(take)
+        self.set_take(take).map_err(|e| prefix(name, e))
     }
 
     /// Uses `take`. Errors when it has no frames or cannot be mapped.
@@ -314,26 +485,53 @@ impl Session {
                 "pose does not fit the skeleton or is not finite",
             ));
         }
-        let map = map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
-        let rest = RestFrames::new(&take.skeleton, &map)?;
-        self.take_scratch = RestScratch::new(n);
-        self.performer_world = vec![Affine3A::IDENTITY; n];
-        self.canonical = CanonicalPose::t_pose(rest.rest_hips_height());
-        self.take = Some(TakeSlot { take, map, rest });
+        let setup = performer_for(&take)?;
+        let rest = setup.skeleton.rest_world_vec();
+        let encoder = PerformerEncoder::new(setup)?;
+        self.performer_world = rest;
+        self.frame_in = Some(PerformerFrame::tracked(Pose::rest(&take.skeleton), 0.0));
+        self.take = Some(TakeSlot { take, encoder });
         self.time_s = 0.0;
         self.frame = 0;
-        self.reset_timings();
+        self.reset_series();
         Ok(self.take_info().expect("just set"))
     }
 
-    fn reset_timings(&mut self) {
-        let n = self.take.as_ref().map_or(0, |t| t.take.frames.len());
-        self.solve_micros = vec![f32::NAN; n];
+    fn reset_series(&mut self) {
+        let n = self.frame_count();
+        for v in &mut self.views {
+            v.solve_micros = nan_vec(n);
+            v.contact_error_m = nan_vec(n);
+            v.penetration_m = nan_vec(n);
+        }
     }
 
-    /// Selects a method by name (see [`Method::parse`]).
+    /// Selects the method of views `1..` by name (`egocentric`, `direct`,
+    /// `scaled-ik`). Errors name the known methods.
     pub fn set_method(&mut self, name: &str) -> Result<()> {
-        self.method = Method::parse(name)?;
+        let m: Method = name.parse()?;
+        self.method = m;
+        self.rebuild_views()
+    }
+
+    /// Shows `count` avatars (1 ..= [`MAX_CROWD`]) solved with the selected
+    /// method, and the direct view or not.
+    pub fn set_layout(&mut self, count: usize, direct_view: bool) -> Result<()> {
+        if !(1..=MAX_CROWD).contains(&count) {
+            return Err(Error::invalid(
+                "layout",
+                format!("{count} avatars: give 1 to {MAX_CROWD}"),
+            ));
+        }
+        self.crowd = count;
+        self.direct_view = direct_view;
+        self.rebuild_views()
+    }
+
+    fn rebuild_views(&mut self) -> Result<()> {
+        if let Some(a) = &self.avatar {
+            self.views = build_views(&a.setup, self.method, self.crowd, self.frame_count())?;
+        }
         Ok(())
     }
 
@@ -388,72 +586,82 @@ impl Session {
         Ok(())
     }
 
-    /// Solves the current frame with the selected method: fills the avatar
-    /// pose, its skinning matrices ([`Session::skin_matrices`]) and the
+    /// Solves the current frame on every view: fills each view's skinning
+    /// matrices ([`Session::skin_matrices`]), its metrics, and the
     /// performer's joint transforms. `clock_ms` reads a monotonic clock in
-    /// milliseconds (the page passes `performance.now`); the time between
-    /// the two reads around the solve is recorded. Without a take the avatar
-    /// stays in its rest pose; without an avatar only the performer is posed.
-    /// Allocation-free.
+    /// milliseconds (the page passes `performance.now`). Without a take the
+    /// avatars stay in their rest pose. Allocation-free.
     pub fn solve(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
-        let Some(t) = &self.take else {
-            if let (Some(a), Some(pose)) = (&self.avatar, &mut self.avatar_pose) {
-                *pose = Pose::rest(&a.avatar.skeleton);
-                a.avatar
-                    .skeleton
-                    .world_transforms(pose, &mut self.avatar_world);
-                fill_skin(
-                    &self.avatar_world,
-                    &a.inverse_rest_world,
-                    &mut self.skin_from_bind,
-                );
-            }
+        let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
             return Ok(());
         };
-        let pose_in = &t.take.frames[self.frame];
-        t.take
-            .skeleton
-            .world_transforms(pose_in, &mut self.performer_world);
-        let (Some(a), Some(pose_out)) = (&self.avatar, &mut self.avatar_pose) else {
-            return Ok(());
-        };
+        frame_in.pose.clone_from(&t.take.frames[self.frame]);
+        frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
         let t0 = clock_ms();
-        match self.method {
-            Method::Direct => {
-                t.rest.to_canonical(
-                    &t.take.skeleton,
-                    pose_in,
-                    &mut self.take_scratch,
-                    &mut self.canonical,
-                );
-                a.rest.apply_canonical(
-                    &a.avatar.skeleton,
-                    &self.canonical,
-                    &mut self.avatar_scratch,
-                    pose_out,
-                );
+        t.encoder.encode(frame_in);
+        let encode_ms = clock_ms() - t0;
+        let encoder = &t.encoder;
+        let state = encoder.state();
+        // The performer's own contacts, from its egocentric encoding.
+        encoder
+            .setup()
+            .skeleton
+            .world_transforms(encoder.clean_pose(), &mut self.performer_world);
+        self.performer_distances = TargetDistances::from_ego(&state.ego);
+        self.performer_contacts = performer_contacts(&self.performer_distances);
+        let Some(a) = &self.avatar else {
+            return Ok(());
+        };
+        let f = self.frame;
+        for (k, v) in self.views.iter_mut().enumerate() {
+            if k == 0 && !self.direct_view {
+                continue;
             }
-            m => {
-                // Unreachable through `set_method`; kept as an error, not a panic.
-                return Err(Error::unsupported(
-                    format!("method '{}'", m.name()),
-                    "not available in this build",
-                ));
+            let t1 = clock_ms();
+            let out = v.solver.solve(state);
+            let micros = (encode_ms + clock_ms() - t1) * 1000.0;
+            a.setup.skeleton.world_transforms(&out.pose, &mut v.world);
+            fill_skin(&v.world, &a.inverse_rest_world, &mut v.skin_from_bind);
+            v.last_micros = micros;
+            v.solve_micros[f] = micros as f32;
+            // Metrics for the direct view and the first selected one only (a
+            // crowd shares them: every member solves the same frame alike).
+            if k <= 1 {
+                a.setup.body.pose(&v.world, &mut v.posed);
+                v.distances = TargetDistances::of_body(&a.setup.body, &v.posed, &mut self.ego_scratch);
+                v.contact_error_m[f] =
+                    contact_error_m(&v.distances, self.performer_contacts).unwrap_or(f32::NAN);
+                v.penetration_m[f] = v.distances.penetration_m();
             }
         }
-        let micros = (clock_ms() - t0) * 1000.0;
-        a.avatar
-            .skeleton
-            .world_transforms(pose_out, &mut self.avatar_world);
-        fill_skin(
-            &self.avatar_world,
-            &a.inverse_rest_world,
-            &mut self.skin_from_bind,
-        );
-        self.last_solve_micros = micros;
-        self.solve_micros[self.frame] = micros as f32;
         self.solved_frames += 1;
         Ok(())
+    }
+
+    /// Times `passes` passes over the whole take with `method` on the loaded
+    /// avatar (a fresh stateless solver; the views are untouched), and
+    /// returns the mean solve time per frame (encoding + solve),
+    /// microseconds. Errors without an avatar and a take, or for `passes = 0`.
+    pub fn time_method(&self, method: Method, passes: usize, clock_ms: &dyn Fn() -> f64) -> Result<f64> {
+        let (Some(a), Some(t)) = (&self.avatar, &self.take) else {
+            return Err(Error::invalid("timing", "load an avatar and a take first"));
+        };
+        if passes == 0 {
+            return Err(Error::invalid("timing", "give at least one pass"));
+        }
+        let mut encoder = t.encoder.clone();
+        let mut solver = AvatarSolver::new(a.setup.clone(), SolveOptions::stateless(method))?;
+        let mut frame = PerformerFrame::tracked(Pose::rest(&t.take.skeleton), 0.0);
+        let t0 = clock_ms();
+        for _ in 0..passes {
+            for (i, p) in t.take.frames.iter().enumerate() {
+                frame.pose.clone_from(p);
+                frame.time_s = i as f64 * t.take.frame_time_s as f64;
+                solver.solve(encoder.encode(&frame));
+            }
+        }
+        let frames = (passes * t.take.frames.len()) as f64;
+        Ok((clock_ms() - t0) * 1000.0 / frames)
     }
 
     /// Records an error for the status (oldest dropped past 32).
@@ -474,11 +682,44 @@ impl Session {
         self.take.as_ref().map(|t| &t.take)
     }
 
-    /// The avatar's skinning matrices after the last [`Session::solve`]
+    /// Number of avatar views (direct + the selected method's), shown or not.
+    pub fn view_count(&self) -> usize {
+        self.views.len()
+    }
+
+    /// Whether view `k` is drawn (view 0, direct, can be hidden).
+    pub fn view_visible(&self, k: usize) -> bool {
+        k < self.views.len() && (k > 0 || self.direct_view)
+    }
+
+    /// The method of view `k` (`None` out of range).
+    pub fn view_method(&self, k: usize) -> Option<Method> {
+        self.views.get(k).map(View::method)
+    }
+
+    /// View `k`'s skinning matrices after the last [`Session::solve`]
     /// (`skin_from_bind_j = world_from_joint_j · rest_world_j⁻¹`, model
-    /// space), one per joint; identity before the first solve.
-    pub fn skin_matrices(&self) -> &[Mat4] {
-        &self.skin_from_bind
+    /// space), one per joint; identity before the first solve; empty out of range.
+    pub fn skin_matrices(&self, k: usize) -> &[Mat4] {
+        self.views.get(k).map_or(&[], |v| &v.skin_from_bind)
+    }
+
+    /// View `k`'s `world_from_joint` after the last solve (metres); empty out of range.
+    pub fn view_world(&self, k: usize) -> &[Affine3A] {
+        self.views.get(k).map_or(&[], |v| &v.world)
+    }
+
+    /// View `k`'s posed body targets (world, metres, before the view's
+    /// offset), with the signed distance of each to its nearest element.
+    pub fn view_targets(&self, k: usize) -> Option<(&[Vec3], &[f32])> {
+        self.views
+            .get(k)
+            .map(|v| (&v.posed.targets_ws[..], &v.distances.distance_m[..]))
+    }
+
+    /// The performer's contacts on the last solved frame (bit `j`: target `j`).
+    pub fn performer_contact_bits(&self) -> u32 {
+        self.performer_contacts
     }
 
     /// The performer's `world_from_joint` after the last solve (metres), one per take joint.
@@ -502,9 +743,24 @@ impl Session {
         }
     }
 
-    /// Per take frame, the last solve time in microseconds (NaN where not solved yet).
-    pub fn solve_times_micros(&self) -> &[f32] {
-        &self.solve_micros
+    /// Per take frame, series of the first selected view (NaN where not
+    /// solved yet): `"solve"` (µs), `"contact"` (contact error, m),
+    /// `"penetration"` (m); `"direct-…"` the same for the direct view.
+    /// Empty for an unknown name or without views.
+    pub fn series(&self, name: &str) -> &[f32] {
+        let (k, what) = match name.strip_prefix("direct-") {
+            Some(w) => (0, w),
+            None => (1, name),
+        };
+        let Some(v) = self.views.get(k) else {
+            return &[];
+        };
+        match what {
+            "solve" => &v.solve_micros,
+            "contact" => &v.contact_error_m,
+            "penetration" => &v.penetration_m,
+            _ => &[],
+        }
     }
 
     fn avatar_info(&self) -> Option<AvatarInfo> {
@@ -514,12 +770,14 @@ impl Session {
             name: av.name.clone(),
             format: av.format.label().into(),
             joints: av.skeleton.len(),
-            mapped_bones: mapped(&a.map),
+            mapped_bones: mapped(&a.setup.map),
             meshes: av.meshes.len(),
             vertices: av.meshes.iter().map(|m| m.positions.len()).sum(),
             triangles: av.meshes.iter().map(|m| m.indices.len() / 3).sum(),
-            height_m: crate::skeleton::rest::standing_height(&av.skeleton, &a.map),
-            warnings: warnings_text(&av.warnings, &a.map),
+            height_m: crate::skeleton::rest::standing_height(&av.skeleton, &a.setup.map),
+            body: a.body_source,
+            sha256: a.sha256.clone(),
+            warnings: warnings_text(&av.warnings, &a.setup.map.notes),
         })
     }
 
@@ -530,16 +788,31 @@ impl Session {
             name: tk.name.clone(),
             format: tk.format.label().into(),
             joints: tk.skeleton.len(),
-            mapped_bones: mapped(&t.map),
+            mapped_bones: mapped(&t.encoder.setup().map),
             frames: tk.frames.len(),
             fps: tk.frame_rate(),
             duration_s: tk.duration_s(),
-            warnings: warnings_text(&tk.warnings, &t.map),
+            warnings: warnings_text(&tk.warnings, &t.encoder.setup().map.notes),
         })
     }
 
     /// The status report; `backend` is what the web layer rendered with.
     pub fn status(&self, backend: &str) -> Status {
+        let main = self.views.get(1);
+        let direct = self.views.first().filter(|_| self.direct_view);
+        let mut contacts = Vec::new();
+        if let Some(v) = main {
+            for j in 0..crate::egocentric::layout::TARGET_COUNT {
+                if self.performer_contacts >> j & 1 == 1 {
+                    contacts.push(ContactInfo {
+                        target: target_name(j),
+                        element: element_name(v.distances.element[j] as usize),
+                        distance_m: v.distances.distance_m[j],
+                        direct_distance_m: direct.map(|d| d.distances.distance_m[j]),
+                    });
+                }
+            }
+        }
         Status {
             backend: backend.into(),
             avatar: self.avatar_info(),
@@ -553,40 +826,33 @@ impl Session {
                 .iter()
                 .map(|m| MethodInfo {
                     name: m.name(),
-                    available: m.available(),
+                    available: true,
                 })
                 .collect(),
-            solve_micros: self.last_solve_micros,
-            contacts: Vec::new(),
+            solve_micros: main.map_or(0.0, |v| v.last_micros),
+            direct_solve_micros: direct.map_or(0.0, |v| v.last_micros),
+            avatars: self.crowd,
+            direct_view: self.direct_view,
+            contacts,
+            contact_error_m: main.and_then(|v| contact_error_m(&v.distances, self.performer_contacts)),
+            penetration_m: main.map_or(0.0, |v| v.distances.penetration_m()),
             errors: self.errors.clone(),
         }
     }
 
-    /// The whole take retargeted onto the avatar with the selected method, as
-    /// a take on the avatar's skeleton. Allocates (export only).
+    /// The whole take retargeted onto the avatar with the selected method
+    /// (a fresh stateless retargeter), as a take on the avatar's skeleton.
+    /// Allocates (export only).
     pub fn retargeted_take(&self) -> Result<Take> {
         let (Some(a), Some(t)) = (&self.avatar, &self.take) else {
             return Err(Error::invalid("export", "load an avatar and a take first"));
         };
-        if self.method != Method::Direct {
-            return Err(Error::unsupported(
-                format!("method '{}'", self.method.name()),
-                "not available in this build",
-            ));
-        }
-        let mut canonical = CanonicalPose::t_pose(t.rest.rest_hips_height());
-        debug_assert_eq!(canonical.local.len(), HUMAN_BONE_COUNT);
-        let mut src = RestScratch::new(t.take.skeleton.len());
-        let mut dst = RestScratch::new(a.avatar.skeleton.len());
-        let mut frames = Vec::with_capacity(t.take.frames.len());
-        for pose in &t.take.frames {
-            let mut out = Pose::rest(&a.avatar.skeleton);
-            t.rest
-                .to_canonical(&t.take.skeleton, pose, &mut src, &mut canonical);
-            a.rest
-                .apply_canonical(&a.avatar.skeleton, &canonical, &mut dst, &mut out);
-            frames.push(out);
-        }
+        let mut r = Retargeter::new(
+            t.encoder.setup().clone(),
+            a.setup.clone(),
+            SolveOptions::stateless(self.method),
+        )?;
+        let frames = r.solve_take(&t.take)?;
         Ok(Take {
             name: format!(
                 "{} on {} ({})",
@@ -599,6 +865,7 @@ impl Session {
             frame_time_s: t.take.frame_time_s,
             frames,
             humanoid_hints: a
+                .setup
                 .map
                 .joint_of
                 .iter()
@@ -634,9 +901,28 @@ impl Session {
                 };
                 write_glb(&a.avatar, Some(&anim), &GlbOptions::default())
             }
-            _ => write_vrma(&take, &a.map),
+            _ => write_vrma(&take, &a.setup.map),
         }
     }
+}
+
+/// Prefixes an error's context with the file name when it does not name it yet.
+fn prefix(name: &str, e: Error) -> Error {
+    let text = e.to_string();
+    if text.starts_with(name) {
+        e
+    } else {
+        Error::invalid(name, text)
+    }
+}
+
+fn build_views(setup: &AvatarSetup, method: Method, crowd: usize, frames: usize) -> Result<Vec<View>> {
+    let mut views = Vec::with_capacity(crowd + 1);
+    views.push(View::new(setup, Method::Direct, frames)?);
+    for _ in 0..crowd {
+        views.push(View::new(setup, method, frames)?);
+    }
+    Ok(views)
 }
 
 fn fill_skin(world: &[Affine3A], inverse_rest: &[Affine3A], out: &mut [Mat4]) {

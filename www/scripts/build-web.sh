@@ -6,6 +6,9 @@
 #      which crate-type = ["cdylib", "rlib"] would silently drop);
 #   3. wasm-bindgen --target web, then wasm-opt -Oz from npm binaryen (Debian's
 #      binaryen 108 produces modules that fail to load).
+#   4. copies assets/avatars/*.glb and assets/takes/*.bvh into www/pkg/assets
+#      with an index.json (the page's presets).
+# wasm-bindgen and wasm-opt are skipped when the cargo output did not change.
 # Prints the wasm size (raw and gzip).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -39,12 +42,36 @@ if [ ! -x "$WASM_OPT" ]; then
 fi
 
 cargo rustc --release --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
-"$WB" --target web --out-dir www/pkg target/wasm32-unknown-unknown/release/selftouch.wasm
-"$WASM_OPT" -Oz \
-  --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-  --enable-mutable-globals --enable-reference-types --enable-multivalue \
-  www/pkg/selftouch_bg.wasm -o www/pkg/selftouch_bg.opt.wasm
-mv www/pkg/selftouch_bg.opt.wasm www/pkg/selftouch_bg.wasm
+SRC=target/wasm32-unknown-unknown/release/selftouch.wasm
+SRC_SHA=$(sha256sum "$SRC" | cut -d' ' -f1)
+mkdir -p www/pkg
+if [ -f www/pkg/selftouch_bg.wasm ] && [ "$(cat www/pkg/.source-sha256 2>/dev/null)" = "$SRC_SHA" ]; then
+  echo "build-web: www/pkg is up to date with $SRC"
+else
+  "$WB" --target web --out-dir www/pkg "$SRC"
+  "$WASM_OPT" -Oz \
+    --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+    --enable-mutable-globals --enable-reference-types --enable-multivalue \
+    www/pkg/selftouch_bg.wasm -o www/pkg/selftouch_bg.opt.wasm
+  mv www/pkg/selftouch_bg.opt.wasm www/pkg/selftouch_bg.wasm
+  echo "$SRC_SHA" > www/pkg/.source-sha256
+fi
+
+# The bundled presets: the repository's generated avatars and takes, served
+# beside the wasm (not embedded in it, which keeps the module small) so any
+# static host of www/ has the default ogre and hand_on_belly.
+rm -rf www/pkg/assets
+mkdir -p www/pkg/assets/avatars www/pkg/assets/takes
+cp assets/avatars/*.glb www/pkg/assets/avatars/
+cp assets/takes/*.bvh www/pkg/assets/takes/
+node -e '
+  const fs = require("fs");
+  const list = (d, ext) => fs.readdirSync(d).filter((f) => f.endsWith(ext)).sort();
+  fs.writeFileSync("www/pkg/assets/index.json", JSON.stringify({
+    avatars: list("www/pkg/assets/avatars", ".glb"),
+    takes: list("www/pkg/assets/takes", ".bvh"),
+  }, null, 1) + "\n");
+'
 RAW=$(stat -c %s www/pkg/selftouch_bg.wasm)
 GZ=$(gzip -9 -c www/pkg/selftouch_bg.wasm | wc -c)
 echo "build-web: www/pkg/selftouch_bg.wasm $RAW bytes, $GZ bytes gzip -9"

@@ -1,4 +1,5 @@
-// Timeline: play/pause, scrub, speed, and the keyboard (space, arrows).
+// Timeline: play/pause, scrub, speed, and the keyboard (space, arrows,
+// Home/End, [ and ] for speed).
 export class Timeline {
   constructor(app) {
     this.app = app;
@@ -16,7 +17,16 @@ export class Timeline {
       if (e.code === 'Space') { e.preventDefault(); this.toggle(); }
       else if (e.code === 'ArrowRight') { e.preventDefault(); this.stepFrames(1); }
       else if (e.code === 'ArrowLeft') { e.preventDefault(); this.stepFrames(-1); }
+      else if (e.code === 'Home') { e.preventDefault(); this.pause(); this.app.seek(0); }
+      else if (e.code === 'End') { e.preventDefault(); this.pause(); const n = this.app.status().frameCount; if (n) this.app.seek(n - 1); }
+      else if (e.key === '[' || e.key === ']') { e.preventDefault(); this.changeSpeed(e.key === ']' ? 1 : -1); }
     });
+  }
+  changeSpeed(dir) {
+    const sel = document.getElementById('speed');
+    const i = Math.min(sel.options.length - 1, Math.max(0, sel.selectedIndex + dir));
+    sel.selectedIndex = i;
+    this.speed = Number(sel.value);
   }
   toggle() { this.playing ? this.pause() : this.resume(); }
   pause() { this.playing = false; this.play.textContent = '▶'; }

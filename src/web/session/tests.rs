@@ -8,14 +8,15 @@ fn clock() -> f64 {
 
 fn session(avatar: &str) -> Session {
     let mut s = Session::new();
-    s.set_avatar(preset_avatar(avatar).unwrap()).unwrap();
+    s.load_preset_avatar(avatar).unwrap();
     s.set_take(demo_take(DEFAULT_TAKE).unwrap()).unwrap();
+    s.set_method("direct").unwrap();
     s
 }
 
 fn avatar_joint_ws(s: &Session, bone: HumanBone) -> Vec3 {
     let a = s.avatar.as_ref().unwrap();
-    s.avatar_world[a.map.joint(bone).unwrap()]
+    s.view_world(1)[a.setup.map.joint(bone).unwrap()]
         .translation
         .into()
 }
@@ -28,7 +29,7 @@ fn direct_onto_the_performer_itself_reproduces_the_take() {
     for f in [0, 37, 60, 119] {
         s.seek(f).unwrap();
         s.solve(&clock).unwrap();
-        for (j, (a, p)) in s.avatar_world.iter().zip(s.performer_world()).enumerate() {
+        for (j, (a, p)) in s.view_world(1).iter().zip(s.performer_world()).enumerate() {
             assert!(
                 (a.translation - p.translation).length() < 1e-4,
                 "frame {f} joint {j}"
@@ -63,7 +64,7 @@ fn rest_avatar_without_take_has_identity_skin() {
     let mut s = Session::new();
     s.set_avatar(preset_avatar("child").unwrap()).unwrap();
     s.solve(&clock).unwrap();
-    for m in s.skin_matrices() {
+    for m in s.skin_matrices(1) {
         assert!(m.abs_diff_eq(Mat4::IDENTITY, 1e-5));
     }
 }
@@ -84,19 +85,21 @@ fn playhead_loops_and_checks_its_input() {
 }
 
 #[test]
-fn methods_not_yet_available_are_refused() {
+fn methods_parse_and_unknown_ones_are_refused() {
     let mut s = session("ogre");
-    let e = s.set_method("egocentric").unwrap_err().to_string();
-    assert!(e.contains("not available yet"), "{e}");
-    assert!(s
-        .set_method("magic")
-        .unwrap_err()
-        .to_string()
-        .contains("known: direct"));
-    assert_eq!(s.method(), Method::Direct);
-    s.set_method("direct").unwrap();
+    s.set_method("egocentric").unwrap();
+    assert_eq!(s.method(), Method::Egocentric);
+    assert_eq!(s.view_method(0), Some(Method::Direct));
+    assert_eq!(s.view_method(1), Some(Method::Egocentric));
+    let e = s.set_method("magic").unwrap_err().to_string();
+    assert!(e.contains("known: egocentric"), "{e}");
+    assert_eq!(s.method(), Method::Egocentric);
     let st = s.status("webgl2");
-    assert_eq!(st.methods.iter().filter(|m| m.available).count(), 1);
+    assert_eq!(st.methods.iter().filter(|m| m.available).count(), 3);
+    assert!(s.set_layout(0, true).is_err());
+    s.set_layout(8, false).unwrap();
+    assert_eq!(s.view_count(), 9);
+    assert!(!s.view_visible(0) && s.view_visible(8));
 }
 
 #[test]
@@ -170,4 +173,86 @@ fn exports_read_back_with_the_same_motion() {
         .to_string()
         .contains("known: bvh"));
     assert!(Session::new().export("bvh").is_err());
+}
+
+/// The repository's own assets (assets/ is part of the repository).
+fn asset(path: &str) -> Vec<u8> {
+    std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(path))
+        .unwrap_or_else(|e| panic!("assets/{path}: {e}"))
+}
+
+fn belly_on_ogre_file() -> Session {
+    let mut s = Session::new();
+    s.load_avatar_bytes(&asset("avatars/ogre.glb"), "ogre.glb")
+        .unwrap();
+    s.load_take_bytes(&asset("takes/hand_on_belly.bvh"), "hand_on_belly.bvh")
+        .unwrap();
+    s
+}
+
+#[test]
+fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
+    let mut s = belly_on_ogre_file();
+    let sha = s.avatar_sha256().unwrap().to_string();
+    assert_eq!(sha, crate::calibrate::content_hash(&asset("avatars/ogre.glb")));
+    assert_eq!(s.status("none").avatar.unwrap().body, BodySource::Anthropometric);
+    let json = s.calibrate().unwrap();
+    assert_eq!(s.status("none").avatar.unwrap().body, BodySource::Calibrated);
+    assert!(json.contains(&sha));
+    // A second visit: the cached document is accepted and gives the same body.
+    let mut again = belly_on_ogre_file();
+    again.apply_calibration(&json).unwrap();
+    assert_eq!(again.status("none").avatar.unwrap().body, BodySource::Cached);
+    for f in [0, 60] {
+        s.seek(f).unwrap();
+        again.seek(f).unwrap();
+        s.solve(&clock).unwrap();
+        again.solve(&clock).unwrap();
+        assert_eq!(s.view_world(1), again.view_world(1), "frame {f}");
+    }
+    // Another file's hash is refused and the body stays.
+    let other = json.replace(&sha, &"0".repeat(64));
+    let e = again.apply_calibration(&other).unwrap_err().to_string();
+    assert!(e.contains("recalibrate"), "{e}");
+    assert_eq!(again.status("none").avatar.unwrap().body, BodySource::Cached);
+    assert!(again.apply_calibration("{").is_err());
+}
+
+#[test]
+fn egocentric_keeps_the_hand_on_the_ogres_belly_better_than_direct() {
+    // hand_on_belly: the performer's palm rests on the belly for the middle of
+    // the take. On the ogre (a much larger belly) direct copies the arm's
+    // rotations, so the palm ends up inside the belly or off it; the
+    // egocentric solver retro-projects the palm onto the ogre's surface.
+    let mut s = belly_on_ogre_file();
+    s.calibrate().unwrap();
+    let n = s.frame_count();
+    let (mut ego_sum, mut direct_sum, mut frames) = (0.0f32, 0.0f32, 0);
+    for f in 0..n {
+        s.seek(f).unwrap();
+        s.solve(&clock).unwrap();
+        let st = s.status("none");
+        if st.contacts.is_empty() {
+            continue;
+        }
+        frames += 1;
+        if frames == 1 || f == n / 2 {
+            eprintln!("frame {f}: {:?}", st.contacts);
+        }
+        ego_sum += st.contacts.iter().map(|c| c.distance_m.abs()).fold(0.0, f32::max);
+        direct_sum += st
+            .contacts
+            .iter()
+            .map(|c| c.direct_distance_m.unwrap().abs())
+            .fold(0.0, f32::max);
+    }
+    assert!(frames > n / 4, "the performer touches on {frames} of {n} frames");
+    let (ego, direct) = (ego_sum / frames as f32, direct_sum / frames as f32);
+    eprintln!("mean contact error over {frames} frames: egocentric {ego:.4} m, direct {direct:.4} m");
+    assert!(ego < 0.02, "egocentric mean contact error {ego} m");
+    assert!(ego < 0.5 * direct, "egocentric {ego} m vs direct {direct} m");
+    let series = s.series("contact");
+    assert_eq!(series.len(), n);
+    assert!(s.series("solve").iter().all(|t| t.is_finite()));
+    assert!(s.series("nonsense").is_empty());
 }

@@ -10,7 +10,8 @@ import { fileURLToPath } from 'node:url';
 
 export const REPO = resolve(fileURLToPath(new URL('../..', import.meta.url)));
 export const WWW = join(REPO, 'www');
-export const ARTIFACTS = join(REPO, 'test-artifacts');
+/** Screenshots of failing tests (kept as CI artifacts). */
+export const ARTIFACTS = process.env.SELFTOUCH_ARTIFACTS || join(REPO, 'target/browser-artifacts');
 export const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 export const SHARED_DATA = resolve(REPO, '../shared/data');
 
@@ -21,7 +22,7 @@ export const BACKENDS = {
   webgpu: [...QUIET, '--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'],
 };
 
-const MIME = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.mjs': 'text/javascript; charset=utf-8', '.wasm': 'application/wasm', '.css': 'text/css; charset=utf-8', '.json': 'application/json', '.ts': 'text/plain' };
+const MIME = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.mjs': 'text/javascript; charset=utf-8', '.wasm': 'application/wasm', '.css': 'text/css; charset=utf-8', '.json': 'application/json', '.ts': 'text/plain', '.glb': 'model/gltf-binary', '.bvh': 'text/plain' };
 
 function nodeServer() {
   const server = createServer((req, res) => {
@@ -64,7 +65,7 @@ export function requirePkg() {
   if (!existsSync(join(WWW, 'pkg/selftouch_bg.wasm'))) throw new Error('www/pkg has not been built: run `npm run build:web` first');
 }
 
-/** Keeps a screenshot of a failing page under test-artifacts/. */
+/** Keeps a screenshot of a failing page under target/browser-artifacts/. */
 export async function keepScreenshot(page, name) {
   try {
     mkdirSync(ARTIFACTS, { recursive: true });
@@ -103,4 +104,41 @@ export async function canvasStats(page) {
     const mean = sum / n;
     return { width: c.width, height: c.height, background: bg, foreground: far / n, lumaStd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
   }, png.toString('base64'));
+}
+
+/** Decodes a PNG screenshot in the page: `{ width, height, data }` (RGBA bytes as an array). */
+async function decode(page, png) {
+  return page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width; c.height = img.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    return { width: c.width, height: c.height, data: Array.from(ctx.getImageData(0, 0, c.width, c.height).data) };
+  }, png.toString('base64'));
+}
+
+/** The canvas as it appears on screen, decoded: `{ width, height, data }`. */
+export async function canvasPixels(page) {
+  return decode(page, await page.locator('#canvas').screenshot());
+}
+
+/**
+ * Mean absolute RGB difference (0..255) between the square patches of
+ * half-size `r` pixels centred on `a` and on `b` of image `img`.
+ */
+export function patchDiff(img, a, b, r) {
+  let sum = 0, n = 0;
+  for (let dy = -r; dy <= r; dy++) {
+    for (let dx = -r; dx <= r; dx++) {
+      const [xa, ya, xb, yb] = [Math.round(a[0] + dx), Math.round(a[1] + dy), Math.round(b[0] + dx), Math.round(b[1] + dy)];
+      if ([xa, xb].some((x) => x < 0 || x >= img.width) || [ya, yb].some((y) => y < 0 || y >= img.height)) continue;
+      const ia = 4 * (ya * img.width + xa), ib = 4 * (yb * img.width + xb);
+      for (let c = 0; c < 3; c++) sum += Math.abs(img.data[ia + c] - img.data[ib + c]);
+      n += 3;
+    }
+  }
+  return n ? sum / n : NaN;
 }
