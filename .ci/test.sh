@@ -89,6 +89,12 @@ step required "cargo test --features render --lib render:: (renderer unit tests)
     cargo test --features render --lib render::
 step required "cargo test --features render --test render_golden (native golden image)" \
     env CI=1 cargo test --features render --test render_golden -- --show-output
+# The relay and the VMC UDP transport (feature `server`, tokio + axum):
+# loopback tests on 127.0.0.1 only, each bounded in time.
+step required "cargo test --features server --test relay --test vmc (loopback)" \
+    cargo test --features server --test relay --test vmc
+step required "cargo test --features server --lib server:: vmc:: (loopback)" \
+    cargo test --features server --lib -- server:: vmc::
 if [ -d benches ]; then
     step required "benches compile (cargo test --benches --no-run)" cargo test --benches --no-run
 fi
