@@ -119,8 +119,10 @@ mod tests {
                 assert!((f.tilt_error(Vec3::Y) - expect).abs() < 1e-4, "step {n}");
             }
         }
-        // After 2 s = 4τ the error is below e⁻⁴ (≈ 1.8 %) of 30°.
-        assert!(f.tilt_error(Vec3::Y) < 0.0185 * 0.5236);
+        // After 2 s ≈ 4τ: (1 − α)^500 = e^(500·ln(1 − α)) ≈ e^−3.98 ≈ 1.86 %
+        // of 30° (the discrete step is a little slower than e^(−t/τ)).
+        assert!(f.tilt_error(Vec3::Y) < 0.0190 * 0.5236);
+        assert!(f.tilt_error(Vec3::Y) > 0.0180 * 0.5236);
     }
 
     #[test]
