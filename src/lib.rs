@@ -11,6 +11,7 @@
 pub mod avatar;
 pub mod calibrate;
 pub mod egocentric;
+pub mod embed;
 pub mod error;
 pub mod filter;
 pub mod generate;

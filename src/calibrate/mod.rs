@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 use crate::egocentric::BodyModel;
 
 pub use doc::{content_hash, skeleton_hash, FORMAT, VERSION};
-pub use fit::{calibrate_avatar, calibrate_performer, LIMB_RADIUS_QUANTILE, MIN_VERTICES};
+pub use fit::{
+    calibrate_avatar, calibrate_performer, calibration_of_body, LIMB_RADIUS_QUANTILE, MIN_VERTICES,
+};
 
 /// Whose body a calibration describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -21,7 +21,7 @@ use glam::Vec3;
 use super::body::{BodyModel, PosedBody};
 use super::encode::{entry_point_frame, EgoFrame};
 use super::kernel::ElementCache;
-use super::layout::TARGET_COUNT;
+use super::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
 
 /// Marks "no element" in [`Retargeted::dominant`].
 pub const NO_ELEMENT: u8 = u8::MAX;
@@ -78,10 +78,35 @@ impl Retargeted {
 /// every target (to rounding); onto a copy scaled by `k` about the origin it
 /// returns the targets scaled by `k`.
 pub fn decode(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, out: &mut Retargeted) {
+    decode_targets(frame, avatar, posed, ALL_TARGETS, out);
+}
+
+/// Bits of every target in a target mask.
+pub const ALL_TARGETS: u32 = (1 << TARGET_COUNT) - 1;
+/// Bits of the 18 body-level targets (palms, dorsums, soles, elbows, knees).
+pub const BODY_TARGETS: u32 = (1 << BODY_TARGET_COUNT) - 1;
+/// Bits of the 10 fingertip targets.
+pub const FINGERTIP_TARGETS: u32 = ALL_TARGETS & !BODY_TARGETS;
+
+/// [`decode`] of the targets whose bit is set in `targets` only; the other
+/// targets' entries of `out` (and their `valid` bits) are left as they were.
+/// A loop that reads only some targets (the limb loop the body-level ones,
+/// the finger loop the fingertips) skips the others' cost; each target's
+/// result is bit for bit the one [`decode`] gives. Allocation-free.
+pub fn decode_targets(
+    frame: &EgoFrame,
+    avatar: &BodyModel,
+    posed: &PosedBody,
+    targets: u32,
+    out: &mut Retargeted,
+) {
     out.cache.fill(posed);
     let leg_ratio = avatar.leg_length / frame.leg_length;
-    out.valid = 0;
+    out.valid &= !targets;
     for j in 0..TARGET_COUNT {
+        if targets >> j & 1 == 0 {
+            continue;
+        }
         out.max_weight[j] = 0.0;
         out.nearest_distance[j] = f32::INFINITY;
         out.dominant[j] = NO_ELEMENT;

@@ -28,5 +28,7 @@ pub(crate) mod test_humanoid;
 
 pub use anthropometric::Measurements;
 pub use body::{tau_table, BodyModel, PosedBody};
-pub use decode::{decode, Retargeted, NO_ELEMENT};
+pub use decode::{
+    decode, decode_targets, Retargeted, ALL_TARGETS, BODY_TARGETS, FINGERTIP_TARGETS, NO_ELEMENT,
+};
 pub use encode::{encode, EgoFrame};

@@ -172,7 +172,8 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
 ///
 /// Cost: a reachable target takes one 40-step bisection and one
 /// realignment; an unreachable one adds about 60 realignments (the PIP
-/// search), each a dozen small forward-kinematics evaluations.
+/// search), each ten closed-form tip evaluations (about a dozen sines,
+/// cosines and arctangents; no quaternions are built in the search).
 pub fn solve_finger(
     world_from_base: &Affine3A,
     chain: &FingerChain,
@@ -230,6 +231,16 @@ pub fn solve_finger(
     };
     // 2. Yaw–pitch realignment of the tip direction with the target, for a
     // given PIP angle; returns the clamped angles and the squared error.
+    //
+    // In the orthonormal basis (r, a, n) of the base frame the tip is closed
+    // form: the PIP and DIP keep it in the (r, n) plane at p₀ = (px, py)
+    // (`planar`); R_a(φ) turns (r, n) into (r cφ + n sφ, n cφ − r sφ)
+    // (a × r = n, a × n = −r) and R_n(ψ) turns r into r cψ − a sψ
+    // (n × r = −a), so with X = px cφ − py sφ, Y = px sφ + py cφ the tip is
+    // (X cψ, −X sψ, Y) — what `finger_tip_bs` computes with quaternions,
+    // without building them. Everything that does not depend on the PIP
+    // angle (the branches' yaw, the limits' sines and cosines, the target
+    // turned by each yaw bound) is computed once here.
     let r = chain.rest_direction_bs;
     let a = chain.flexion_axis_bs;
     let n = a.cross(r);
@@ -237,23 +248,45 @@ pub fn solve_finger(
     let horiz = (tr * tr + ta * ta).sqrt();
     let has_dir = try_unit(t).is_some();
     let yaw_defined = horiz > 1e-9 * d_target.max(1e-30);
+    let err_of = |px: f32, py: f32, (s_phi, c_phi): (f32, f32), (s_psi, c_psi): (f32, f32)| {
+        let x = px * c_phi - py * s_phi;
+        let y = px * s_phi + py * c_phi;
+        let (er, ea, en) = (x * c_psi - tr, -x * s_psi - ta, y - tn);
+        er * er + ea * ea + en * en
+    };
+    let (beta1, beta2) = (tn.atan2(horiz), tn.atan2(-horiz));
+    let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
+    let psi2 = if yaw_defined {
+        wrap(psi1 + std::f32::consts::PI)
+    } else {
+        0.0
+    };
+    let branch_psi = if has_dir {
+        [
+            clamp(psi1, limits.mcp_abd),
+            clamp(psi2, limits.mcp_abd),
+        ]
+    } else {
+        [clamp(0.0, limits.mcp_abd); 2]
+    };
+    let branch_psi_sc = branch_psi.map(f32::sin_cos);
+    let phi_bounds = [limits.mcp_flex.0, limits.mcp_flex.1];
+    let psi_bounds = [limits.mcp_abd.0, limits.mcp_abd.1];
+    // Clamped like `consider` clamps (the upper bound never below the lower).
+    let phi_bound_vals = phi_bounds.map(|b| clamp(b, limits.mcp_flex));
+    let psi_bound_vals = psi_bounds.map(|b| clamp(b, limits.mcp_abd));
+    let phi_bound_sc = phi_bound_vals.map(f32::sin_cos);
+    let psi_bound_sc = psi_bound_vals.map(f32::sin_cos);
+    // The target turned by R_n(−ψ_b): its r component (a and n need no turn
+    // for the best flexion about a, see `best_angle`).
+    let t_local_r = psi_bounds.map(|b| {
+        let (s, c) = b.sin_cos();
+        tr * c - ta * s
+    });
     let realign = |pip: f32| -> (FingerAngles, f32) {
         let dip = dip_of(pip);
         let (px, py) = planar(pip);
         let beta0 = py.atan2(px);
-        let branches: [(f32, f32); 2] = if has_dir {
-            let beta1 = tn.atan2(horiz);
-            let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
-            let beta2 = tn.atan2(-horiz);
-            let psi2 = if yaw_defined {
-                wrap(psi1 + std::f32::consts::PI)
-            } else {
-                0.0
-            };
-            [(beta1 - beta0, psi1), (beta2 - beta0, psi2)]
-        } else {
-            [(0.0, 0.0); 2]
-        };
         // Starts in the limits, so a NaN cost (non-finite input) still
         // yields limit-respecting angles.
         let start = FingerAngles {
@@ -263,20 +296,27 @@ pub fn solve_finger(
             dip_flex: dip,
         };
         let mut best = (start, f32::INFINITY);
-        let mut consider = |phi: f32, psi: f32| {
-            let angles = FingerAngles {
-                mcp_flex: clamp(phi, limits.mcp_flex),
-                mcp_abd: clamp(psi, limits.mcp_abd),
-                pip_flex: pip,
-                dip_flex: dip,
-            };
-            let err = finger_tip_bs(chain, &angles).distance_squared(t);
+        // `phi`, `psi` already clamped; `sc` their (sin, cos).
+        let mut consider = |phi: f32, phi_sc: (f32, f32), psi: f32, psi_sc: (f32, f32)| {
+            let err = err_of(px, py, phi_sc, psi_sc);
             if err < best.1 {
+                let angles = FingerAngles {
+                    mcp_flex: phi,
+                    mcp_abd: psi,
+                    pip_flex: pip,
+                    dip_flex: dip,
+                };
                 best = (angles, err);
             }
         };
-        for (phi, psi) in branches {
-            consider(wrap(phi), psi);
+        let branch_phi = if has_dir {
+            [beta1 - beta0, beta2 - beta0]
+        } else {
+            [0.0; 2]
+        };
+        for b in 0..2 {
+            let phi = clamp(wrap(branch_phi[b]), limits.mcp_flex);
+            consider(phi, phi.sin_cos(), branch_psi[b], branch_psi_sc[b]);
         }
         // When the direction lies outside the MCP limits the constrained
         // optimum is on an edge of the (φ, ψ) box: with one angle at a bound
@@ -285,19 +325,33 @@ pub fn solve_finger(
         if has_dir {
             // Corners (the edge optimum when the unconstrained 1D angle is
             // outside the interval and the far endpoint is nearer on the circle).
-            for phi_b in [limits.mcp_flex.0, limits.mcp_flex.1] {
-                for psi_b in [limits.mcp_abd.0, limits.mcp_abd.1] {
-                    consider(phi_b, psi_b);
+            for i in 0..2 {
+                for k in 0..2 {
+                    consider(
+                        phi_bound_vals[i],
+                        phi_bound_sc[i],
+                        psi_bound_vals[k],
+                        psi_bound_sc[k],
+                    );
                 }
             }
-            let p0 = r * px + n * py;
-            for phi_b in [limits.mcp_flex.0, limits.mcp_flex.1] {
-                let q = Quat::from_axis_angle(a, phi_b) * p0;
-                consider(phi_b, best_angle_about(n, q, t));
+            for i in 0..2 {
+                // q = R_a(φ_b) p₀ = r X + n Y; the best yaw about n aligns
+                // X r with the target's (r, a) part.
+                let (s, c) = phi_bounds[i].sin_cos();
+                let x = px * c - py * s;
+                let psi = clamp(best_angle(-x * ta, x * tr), limits.mcp_abd);
+                consider(phi_bound_vals[i], phi_bound_sc[i], psi, psi.sin_cos());
             }
-            for psi_b in [limits.mcp_abd.0, limits.mcp_abd.1] {
-                let t_local = Quat::from_axis_angle(n, -psi_b) * t;
-                consider(best_angle_about(a, p0, t_local), psi_b);
+            for k in 0..2 {
+                // p₀ ⟂ a: the best flexion about a aligns p₀ with the
+                // target's (r, n) part after undoing the yaw bound.
+                let tl = t_local_r[k];
+                let phi = clamp(
+                    best_angle(px * tn - py * tl, px * tl + py * tn),
+                    limits.mcp_flex,
+                );
+                consider(phi, phi.sin_cos(), psi_bound_vals[k], psi_bound_sc[k]);
             }
         }
         best
@@ -355,12 +409,11 @@ pub fn solve_finger(
     }
 }
 
-/// The angle `x` maximising `(R_k(x) q) · t` for the unit axis `k`:
-/// `atan2((k × q⊥)·t, q⊥·t)` with `q⊥` the part of `q` perpendicular to `k`
-/// (0 when that part or the target's is zero).
-fn best_angle_about(k: Vec3, q: Vec3, t: Vec3) -> f32 {
-    let q_perp = q - k * q.dot(k);
-    let (c, s) = (q_perp.dot(t), k.cross(q_perp).dot(t));
+/// The angle `x` maximising `c cos x + s sin x`: `atan2(s, c)`, 0 when both
+/// are 0. For a rotation `R_k(x)` about a unit axis `k` of a vector `q`
+/// towards `t`, `c = q⊥·t` and `s = (k × q⊥)·t` with `q⊥` the part of `q`
+/// perpendicular to `k`.
+fn best_angle(s: f32, c: f32) -> f32 {
     if c == 0.0 && s == 0.0 {
         0.0
     } else {

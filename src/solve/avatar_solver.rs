@@ -14,7 +14,7 @@ use super::status::{Contact, Degraded, SolveStatus};
 use super::temporal::Temporal;
 use super::{baselines, init};
 use crate::egocentric::layout::TARGET_COUNT;
-use crate::egocentric::Retargeted;
+use crate::egocentric::{decode_targets, Retargeted, FINGERTIP_TARGETS};
 use crate::error::Result;
 use crate::skeleton::rest::RestScratch;
 use crate::skeleton::{Pose, Side};
@@ -196,6 +196,17 @@ impl AvatarSolver {
                         s,
                         &mut self.fingers,
                         pose,
+                    );
+                } else {
+                    // The limb loop decodes the body-level targets only;
+                    // the contact report needs the fingertips too.
+                    self.setup.body.pose(&s.world, &mut s.posed);
+                    decode_targets(
+                        &performer.ego,
+                        &self.setup.body,
+                        &s.posed,
+                        FINGERTIP_TARGETS,
+                        &mut s.retargeted,
                     );
                 }
                 let ret = &s.retargeted;

@@ -17,7 +17,7 @@ use glam::{Quat, Vec3};
 
 use super::limbs::AvatarScratch;
 use super::rig::{rotation_of, CharacterSetup, SolverRig};
-use crate::egocentric::{decode, EgoFrame};
+use crate::egocentric::{decode_targets, EgoFrame, ALL_TARGETS, FINGERTIP_TARGETS};
 use crate::geometry::solve_finger;
 use crate::skeleton::Pose;
 
@@ -145,7 +145,12 @@ pub fn converge(
     for it in 0..params.max_iterations.max(1) {
         sk.world_transforms(pose, &mut scratch.world);
         avatar.body.pose(&scratch.world, &mut scratch.posed);
-        decode(frame, &avatar.body, &scratch.posed, &mut scratch.retargeted);
+        // The first pass decodes every target (the body-level ones on the
+        // limb loop's final pose, for the contact report); finger moves do
+        // not change the body-level targets' decode (their weight set has
+        // no finger capsule), so later passes decode the fingertips only.
+        let targets = if it == 0 { ALL_TARGETS } else { FINGERTIP_TARGETS };
+        decode_targets(frame, &avatar.body, &scratch.posed, targets, &mut scratch.retargeted);
         let ret = &scratch.retargeted;
         let mut displacement = 0.0f32;
         for (f, finger) in rig.fingers.iter().enumerate() {

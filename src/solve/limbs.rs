@@ -33,7 +33,7 @@ use glam::{Affine3A, Quat, Vec3};
 use super::rig::{rotation_of, CharacterSetup, LimbRig, SolverRig, LIMB_COUNT};
 use super::rigid::fit_rigid;
 use crate::egocentric::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
-use crate::egocentric::{decode, EgoFrame, PosedBody, Retargeted};
+use crate::egocentric::{decode_targets, EgoFrame, PosedBody, Retargeted, BODY_TARGETS};
 use crate::geometry::{apply_two_bone, average_two, solve_two_bone, TwoBoneInput, TwoBoneOptions};
 use crate::skeleton::Pose;
 
@@ -267,7 +267,10 @@ pub fn converge(
         if it > 0 {
             avatar.body.pose(&s.world, &mut s.posed);
         }
-        decode(frame, &avatar.body, &s.posed, &mut s.retargeted);
+        // The limb loop reads the body-level targets only (the fingertips,
+        // decoded by the finger loop, are most of the cost: they weigh all
+        // 65 elements).
+        decode_targets(frame, &avatar.body, &s.posed, BODY_TARGETS, &mut s.retargeted);
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
             let (Some(limb), true) = (limb, active[l]) else {

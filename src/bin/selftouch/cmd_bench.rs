@@ -7,7 +7,7 @@ use selftouch::generate::PRESETS;
 use selftouch::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
 
 /// Usage line.
-pub const USAGE: &str = "  bench [--json] [--take T.bvh]\n                            solve time per frame for each method on every avatar preset (build with --release)\n";
+pub const USAGE: &str = "  bench [--json] [--take T.bvh] [--export-setups DIR]\n                            solve time per frame for each method on every avatar preset (build with --release);\n                            --export-setups writes the performer's and presets' body models as calibration JSON\n                            into DIR instead (what `npm run bench:wasm` loads, to solve the same problem)\n";
 
 fn percentile(sorted: &[f32], q: f32) -> f32 {
     if sorted.is_empty() {
@@ -17,11 +17,36 @@ fn percentile(sorted: &[f32], q: f32) -> f32 {
     sorted[k.min(sorted.len() - 1)]
 }
 
+/// Writes `performer.calibration.json` (the take's performer) and
+/// `<preset>.calibration.json` for every preset: the exact body models the
+/// bench solves with, for the wasm bench to load.
+fn export_setups(take: &selftouch::take::Take, dir: &std::path::Path) -> Result<(), String> {
+    use selftouch::calibrate::{calibration_of_body, Subject};
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let performer = performer_for(take)?;
+    let mut all = vec![("performer".to_string(), Subject::Performer, performer)];
+    for preset in PRESETS {
+        all.push((preset.to_string(), Subject::Avatar, load_avatar(preset)?.1));
+    }
+    for (name, subject, s) in all {
+        let h = selftouch::skeleton::rest::standing_height(&s.skeleton, &s.map);
+        let cal = calibration_of_body(subject, &name, &s.skeleton, &s.map, &s.body, h)
+            .map_err(|e| e.to_string())?;
+        let path = dir.join(format!("{name}.calibration.json"));
+        std::fs::write(&path, cal.to_json()).map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("{}", path.display());
+    }
+    Ok(())
+}
+
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
-    let args = Args::parse(raw, &["take"])?;
-    args.only(&["json", "take"])?;
+    let args = Args::parse(raw, &["take", "export-setups"])?;
+    args.only(&["json", "take", "export-setups"])?;
     let take = load_take(args.value(&["take"]).unwrap_or(DEFAULT_TAKE))?;
+    if let Some(dir) = args.value(&["export-setups"]) {
+        return export_setups(&take, std::path::Path::new(dir));
+    }
     let mut records = Vec::new();
     for method in Method::ALL {
         for preset in PRESETS {

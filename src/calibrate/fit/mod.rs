@@ -566,6 +566,54 @@ pub fn calibrate_performer(
     })
 }
 
+/// The calibration document of an already built `body` on `skeleton`
+/// (mapped by `map`): every element reported [`FitSource::Anthropometric`]
+/// (or absent), keyed to the skeleton ([`HashOf::Skeleton`]) under `name`,
+/// with `standing_height` in metres. Used to hand a solver set-up built
+/// natively (e.g. a generated preset's) to another runtime — the wasm
+/// solver — so that both solve with the same body model, bit for bit.
+///
+/// Errors when the body model does not pass [`BodyModel::validate`] or does
+/// not fit the skeleton (joint count).
+pub fn calibration_of_body(
+    subject: Subject,
+    name: &str,
+    skeleton: &Skeleton,
+    map: &HumanoidMap,
+    body: &BodyModel,
+    standing_height: f32,
+) -> Result<Calibration> {
+    body.validate()?;
+    if body.joint_count != skeleton.len() {
+        return Err(crate::error::Error::invalid(
+            "calibration",
+            format!(
+                "body model has {} joints, skeleton has {}",
+                body.joint_count,
+                skeleton.len()
+            ),
+        ));
+    }
+    let c = Calibration {
+        subject,
+        source: FitSource::Anthropometric,
+        asset: AssetKey {
+            name: name.into(),
+            sha256: super::skeleton_hash(skeleton),
+            hash_of: HashOf::Skeleton,
+        },
+        joint_names: skeleton.names.clone(),
+        humanoid: humanoid_names(skeleton, map),
+        standing_height,
+        sacrum_height: body.standing_sacrum_height,
+        body: body.clone(),
+        elements: initial_fits(body),
+        notes: Vec::new(),
+    };
+    c.validate()?;
+    Ok(c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,207 @@
+//! The `#[wasm_bindgen]` class `Solver` over [`SolverCore`] (feature
+//! `embed`, wasm32 only). Every method that can fail throws a JS `Error`
+//! whose message is the [`crate::error::Error`]'s (where, then what).
+//!
+//! ```js
+//! const s = new Solver();
+//! s.loadPerformer(bvhBytes, "take.bvh");          // or a GLB/VRM rig, + calibration JSON
+//! s.loadAvatar(vrmBytes, "avatar.vrm");           // calibrated from its mesh
+//! s.setMethod("egocentric");
+//! s.solveFrame(rotationsXYZW, rootXYZ, timeS);    // or s.solveTakeFrame(i)
+//! const q = s.avatarRotations();                  // Float32Array, 4 per joint
+//! const names = s.avatarJointNames();             // the file's node names
+//! const st = s.status();                          // {solveMicros, contacts, degraded, …}
+//! ```
+
+use js_sys::{Array, Float32Array, Function, Reflect};
+use wasm_bindgen::prelude::*;
+
+use super::{Options, SolverCore};
+
+fn js_err(e: impl std::fmt::Display) -> JsValue {
+    js_sys::Error::new(&e.to_string()).into()
+}
+
+/// `performance.now()` when the host has it (browsers, workers, Node ≥ 16),
+/// else `Date.now()`; milliseconds.
+fn clock() -> impl Fn() -> f64 {
+    let perf = Reflect::get(&js_sys::global(), &JsValue::from_str("performance"))
+        .ok()
+        .filter(|p| p.is_object());
+    let now = perf.as_ref().and_then(|p| {
+        Reflect::get(p, &JsValue::from_str("now"))
+            .ok()
+            .and_then(|f| f.dyn_into::<Function>().ok())
+    });
+    move || match (&perf, &now) {
+        (Some(p), Some(f)) => f.call0(p).ok().and_then(|v| v.as_f64()).unwrap_or(0.0),
+        _ => js_sys::Date::now(),
+    }
+}
+
+fn names(list: &[String]) -> Array {
+    list.iter().map(|s| JsValue::from_str(s)).collect()
+}
+
+fn to_js<T: serde::Serialize>(v: &T) -> Result<JsValue, JsValue> {
+    serde_wasm_bindgen::to_value(v).map_err(js_err)
+}
+
+/// The selftouch solver: one performer retargeted onto one avatar.
+#[wasm_bindgen]
+pub struct Solver {
+    core: SolverCore,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+#[wasm_bindgen]
+impl Solver {
+    /// An empty solver (method egocentric, live, every switch on).
+    #[wasm_bindgen(constructor)]
+    pub fn new() -> Solver {
+        Solver {
+            core: SolverCore::new(),
+        }
+    }
+
+    /// Loads the performer: a take (BVH, VRMA, GLB/VRM with an animation) or
+    /// a rig (GLB/VRM), with an optional calibration JSON. Returns
+    /// `{name, joints, bodySource, standingHeightM}`.
+    #[wasm_bindgen(js_name = loadPerformer)]
+    pub fn load_performer(
+        &mut self,
+        bytes: &[u8],
+        name: &str,
+        calibration_json: Option<String>,
+    ) -> Result<JsValue, JsValue> {
+        let info = self
+            .core
+            .load_performer(bytes, name, calibration_json.as_deref())
+            .map_err(js_err)?;
+        to_js(&info)
+    }
+
+    /// Loads the avatar (GLB/VRM/glTF bytes), calibrated from its mesh unless
+    /// a calibration JSON is given. Returns `{name, joints, bodySource,
+    /// standingHeightM}`.
+    #[wasm_bindgen(js_name = loadAvatar)]
+    pub fn load_avatar(
+        &mut self,
+        bytes: &[u8],
+        name: &str,
+        calibration_json: Option<String>,
+    ) -> Result<JsValue, JsValue> {
+        let info = self
+            .core
+            .load_avatar(bytes, name, calibration_json.as_deref())
+            .map_err(js_err)?;
+        to_js(&info)
+    }
+
+    /// Loads a take for the performer. Returns `{name, frames, frameTimeS}`.
+    #[wasm_bindgen(js_name = loadTake)]
+    pub fn load_take(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsValue> {
+        let info = self.core.load_take(bytes, name).map_err(js_err)?;
+        to_js(&info)
+    }
+
+    /// `"egocentric"`, `"direct"` or `"scaled-ik"`.
+    #[wasm_bindgen(js_name = setMethod)]
+    pub fn set_method(&mut self, name: &str) -> Result<(), JsValue> {
+        self.core.set_method(name).map_err(js_err)
+    }
+
+    /// Live switches `{fingers, filter, footLock, warmStart}` (booleans;
+    /// missing ones default to true; unknown fields are an error).
+    #[wasm_bindgen(js_name = setOptions)]
+    pub fn set_options(&mut self, options: JsValue) -> Result<(), JsValue> {
+        let o: Options = serde_wasm_bindgen::from_value(options)
+            .map_err(|e| js_err(format!("options: {e}")))?;
+        self.core.set_options(o);
+        Ok(())
+    }
+
+    /// Solves one live frame: `rotations` x, y, z, w per performer joint,
+    /// `root` x, y, z (metres), `timeS` seconds.
+    #[wasm_bindgen(js_name = solveFrame)]
+    pub fn solve_frame(
+        &mut self,
+        rotations: &[f32],
+        root: &[f32],
+        time_s: f64,
+    ) -> Result<(), JsValue> {
+        self.core
+            .solve_frame(rotations, root, time_s, &clock())
+            .map_err(js_err)
+    }
+
+    /// Solves frame `index` of the loaded take (live; play in order).
+    #[wasm_bindgen(js_name = solveTakeFrame)]
+    pub fn solve_take_frame(&mut self, index: usize) -> Result<(), JsValue> {
+        self.core
+            .solve_take_frame(index, &clock())
+            .map_err(js_err)
+    }
+
+    /// Solves the whole take with look-ahead; returns the frame count. Read
+    /// the frames with `offlineFrame(i)` then `avatarRotations()`.
+    #[wasm_bindgen(js_name = solveTakeOffline)]
+    pub fn solve_take_offline(&mut self) -> Result<usize, JsValue> {
+        self.core.solve_take_offline().map_err(js_err)
+    }
+
+    /// Makes offline frame `index` the output.
+    #[wasm_bindgen(js_name = offlineFrame)]
+    pub fn offline_frame(&mut self, index: usize) -> Result<(), JsValue> {
+        self.core.offline_frame(index).map_err(js_err)
+    }
+
+    /// Forgets the temporal history.
+    pub fn reset(&mut self) {
+        self.core.reset();
+    }
+
+    /// The avatar's local rotations (x, y, z, w per joint, raw node space).
+    #[wasm_bindgen(js_name = avatarRotations)]
+    pub fn avatar_rotations(&self) -> Float32Array {
+        Float32Array::from(self.core.avatar_rotations())
+    }
+
+    /// The avatar root joint's translation (x, y, z, metres).
+    #[wasm_bindgen(js_name = avatarRoot)]
+    pub fn avatar_root(&self) -> Float32Array {
+        Float32Array::from(&self.core.avatar_root()[..])
+    }
+
+    /// The avatar's joint (node) names, in output order.
+    #[wasm_bindgen(js_name = avatarJointNames)]
+    pub fn avatar_joint_names(&self) -> Array {
+        names(self.core.avatar_joint_names())
+    }
+
+    /// The performer's joint names, in input order.
+    #[wasm_bindgen(js_name = performerJointNames)]
+    pub fn performer_joint_names(&self) -> Array {
+        names(self.core.performer_joint_names())
+    }
+
+    /// The loaded take `{name, frames, frameTimeS}`, or `undefined`.
+    #[wasm_bindgen(js_name = takeInfo)]
+    pub fn take_info(&self) -> Result<JsValue, JsValue> {
+        match self.core.take_info() {
+            Some(t) => to_js(&t),
+            None => Ok(JsValue::UNDEFINED),
+        }
+    }
+
+    /// The last solve: `{method, solveMicros, iterations, fingerIterations,
+    /// contacts: [{target, element, distanceM}], degraded: [names]}`.
+    pub fn status(&self) -> Result<JsValue, JsValue> {
+        to_js(self.core.status())
+    }
+}
