@@ -120,8 +120,8 @@ impl Solver {
     /// missing ones default to true; unknown fields are an error).
     #[wasm_bindgen(js_name = setOptions)]
     pub fn set_options(&mut self, options: JsValue) -> Result<(), JsValue> {
-        let o: Options = serde_wasm_bindgen::from_value(options)
-            .map_err(|e| js_err(format!("options: {e}")))?;
+        let o: Options =
+            serde_wasm_bindgen::from_value(options).map_err(|e| js_err(format!("options: {e}")))?;
         self.core.set_options(o);
         Ok(())
     }
@@ -143,9 +143,7 @@ impl Solver {
     /// Solves frame `index` of the loaded take (live; play in order).
     #[wasm_bindgen(js_name = solveTakeFrame)]
     pub fn solve_take_frame(&mut self, index: usize) -> Result<(), JsValue> {
-        self.core
-            .solve_take_frame(index, &clock())
-            .map_err(js_err)
+        self.core.solve_take_frame(index, &clock()).map_err(js_err)
     }
 
     /// Solves the whole take with look-ahead; returns the frame count. Read
@@ -199,7 +197,7 @@ impl Solver {
         }
     }
 
-    /// The last solve: `{method, solveMicros, iterations, fingerIterations,
+    /// The last solve: `{method, solveMicros, encodeMicros, iterations, fingerIterations,
     /// contacts: [{target, element, distanceM}], degraded: [names]}`.
     pub fn status(&self) -> Result<JsValue, JsValue> {
         to_js(self.core.status())

@@ -96,8 +96,13 @@ pub struct ContactInfo {
 pub struct StatusInfo {
     /// Method used.
     pub method: String,
-    /// Solve wall time, microseconds (the clock the caller passed; 0 when none).
+    /// Wall time of the avatar's solve, microseconds (the clock the caller
+    /// passed; 0 when none) — what `selftouch bench` reports natively.
     pub solve_micros: f64,
+    /// Wall time of the performer's encoding (input repair, egocentric
+    /// coordinates), microseconds: shared by all avatars of one performer,
+    /// paid once per frame on top of `solve_micros`.
+    pub encode_micros: f64,
     /// Limb-loop iterations (0 for the baselines).
     pub iterations: u8,
     /// Finger-loop iterations.
@@ -433,7 +438,9 @@ impl SolverCore {
     /// The avatar skeleton's joint names (the file's node names; the order
     /// of output rotations).
     pub fn avatar_joint_names(&self) -> &[String] {
-        self.avatar.as_ref().map_or(&[], |a| &a.setup.skeleton.names)
+        self.avatar
+            .as_ref()
+            .map_or(&[], |a| &a.setup.skeleton.names)
     }
 
     /// The current take, if any.
@@ -453,7 +460,10 @@ impl SolverCore {
         time_s: f64,
         clock_ms: &dyn Fn() -> f64,
     ) -> Result<()> {
-        let n = self.performer.as_ref().map_or(0, |p| p.setup.skeleton.len());
+        let n = self
+            .performer
+            .as_ref()
+            .map_or(0, |p| p.setup.skeleton.len());
         self.ready()?;
         if rotations.len() != 4 * n {
             return Err(Error::invalid(
@@ -498,7 +508,10 @@ impl SolverCore {
         let Some(p) = take.frames.get(index) else {
             return Err(Error::invalid(
                 "solve take frame",
-                format!("frame {index} out of range (take has {})", take.frames.len()),
+                format!(
+                    "frame {index} out of range (take has {})",
+                    take.frames.len()
+                ),
             ));
         };
         self.frame.pose.clone_from(p);
@@ -509,14 +522,18 @@ impl SolverCore {
     fn solve_current(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
         let method = self.method.name();
         let r = self.retargeter.as_mut().expect("checked by ready()");
+        let (encoder, solver) = r.parts_mut();
         let t0 = clock_ms();
-        let out = r.solve(&self.frame);
-        let micros = (clock_ms() - t0) * 1000.0;
+        let state = encoder.encode(&self.frame);
+        let t1 = clock_ms();
+        let out = solver.solve(state);
+        let t2 = clock_ms();
         let s = &out.status;
         let st = &mut self.status;
         st.method.clear();
         st.method.push_str(method);
-        st.solve_micros = micros;
+        st.encode_micros = (t1 - t0) * 1000.0;
+        st.solve_micros = (t2 - t1) * 1000.0;
         st.iterations = s.iterations;
         st.finger_iterations = s.finger_iterations;
         st.contacts.clear();
@@ -533,7 +550,11 @@ impl SolverCore {
         }
         st.degraded.extend(s.degraded.names().map(String::from));
         let pose = &r.solver().output().pose;
-        for (o, q) in self.rotations.chunks_exact_mut(4).zip(&pose.local_rotations) {
+        for (o, q) in self
+            .rotations
+            .chunks_exact_mut(4)
+            .zip(&pose.local_rotations)
+        {
             o.copy_from_slice(&q.to_array());
         }
         self.root = pose.root_translation.to_array();
@@ -582,7 +603,11 @@ impl SolverCore {
 
     fn write_output(&mut self, pose: &Pose) {
         self.rotations.resize(4 * pose.local_rotations.len(), 0.0);
-        for (o, q) in self.rotations.chunks_exact_mut(4).zip(&pose.local_rotations) {
+        for (o, q) in self
+            .rotations
+            .chunks_exact_mut(4)
+            .zip(&pose.local_rotations)
+        {
             o.copy_from_slice(&q.to_array());
         }
         self.root = pose.root_translation.to_array();
@@ -628,7 +653,11 @@ fn check_take(take: &Take) -> Result<()> {
         ));
     }
     let n = take.skeleton.len();
-    if let Some(f) = take.frames.iter().position(|p| p.local_rotations.len() != n) {
+    if let Some(f) = take
+        .frames
+        .iter()
+        .position(|p| p.local_rotations.len() != n)
+    {
         return Err(Error::invalid(
             format!("take '{}' frame {f}", take.name),
             "pose does not fit the skeleton",

@@ -70,7 +70,11 @@ fn same_output_as_the_native_solver() {
     assert_eq!(pi.body_source, "calibration");
     assert_eq!(pi.joints, take.skeleton.len());
     let ai = core
-        .load_avatar(&glb, "child.glb", Some(&calibration_json(&a, Subject::Avatar)))
+        .load_avatar(
+            &glb,
+            "child.glb",
+            Some(&calibration_json(&a, Subject::Avatar)),
+        )
         .unwrap();
     assert_eq!(ai.joints, avatar.skeleton.len());
     assert_eq!(core.avatar_joint_names(), &avatar.skeleton.names[..]);

@@ -262,10 +262,7 @@ pub fn solve_finger(
         0.0
     };
     let branch_psi = if has_dir {
-        [
-            clamp(psi1, limits.mcp_abd),
-            clamp(psi2, limits.mcp_abd),
-        ]
+        [clamp(psi1, limits.mcp_abd), clamp(psi2, limits.mcp_abd)]
     } else {
         [clamp(0.0, limits.mcp_abd); 2]
     };

@@ -149,8 +149,18 @@ pub fn converge(
         // limb loop's final pose, for the contact report); finger moves do
         // not change the body-level targets' decode (their weight set has
         // no finger capsule), so later passes decode the fingertips only.
-        let targets = if it == 0 { ALL_TARGETS } else { FINGERTIP_TARGETS };
-        decode_targets(frame, &avatar.body, &scratch.posed, targets, &mut scratch.retargeted);
+        let targets = if it == 0 {
+            ALL_TARGETS
+        } else {
+            FINGERTIP_TARGETS
+        };
+        decode_targets(
+            frame,
+            &avatar.body,
+            &scratch.posed,
+            targets,
+            &mut scratch.retargeted,
+        );
         let ret = &scratch.retargeted;
         let mut displacement = 0.0f32;
         for (f, finger) in rig.fingers.iter().enumerate() {

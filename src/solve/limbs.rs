@@ -270,7 +270,13 @@ pub fn converge(
         // The limb loop reads the body-level targets only (the fingertips,
         // decoded by the finger loop, are most of the cost: they weigh all
         // 65 elements).
-        decode_targets(frame, &avatar.body, &s.posed, BODY_TARGETS, &mut s.retargeted);
+        decode_targets(
+            frame,
+            &avatar.body,
+            &s.posed,
+            BODY_TARGETS,
+            &mut s.retargeted,
+        );
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
             let (Some(limb), true) = (limb, active[l]) else {

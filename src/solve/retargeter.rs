@@ -149,6 +149,12 @@ impl Retargeter {
         self.solver.solve(state)
     }
 
+    /// Both halves, mutable: `let (e, s) = r.parts_mut(); s.solve(e.encode(&f))`
+    /// is [`Retargeter::solve`] (for timing the halves apart).
+    pub fn parts_mut(&mut self) -> (&mut PerformerEncoder, &mut AvatarSolver) {
+        (&mut self.encoder, &mut self.solver)
+    }
+
     /// The performer half.
     pub fn encoder(&self) -> &PerformerEncoder {
         &self.encoder

@@ -17,16 +17,33 @@ fn percentile(sorted: &[f32], q: f32) -> f32 {
     sorted[k.min(sorted.len() - 1)]
 }
 
-/// Writes `performer.calibration.json` (the take's performer) and
-/// `<preset>.calibration.json` for every preset: the exact body models the
-/// bench solves with, for the wasm bench to load.
+/// Writes `take-performer.calibration.json` (the take's performer) and
+/// `<preset>.calibration.json` for every preset: the body models the bench
+/// solves with (the presets' on the joint order of their GLB in assets/),
+/// for the wasm bench to load.
 fn export_setups(take: &selftouch::take::Take, dir: &std::path::Path) -> Result<(), String> {
     use selftouch::calibrate::{calibration_of_body, Subject};
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let performer = performer_for(take)?;
-    let mut all = vec![("performer".to_string(), Subject::Performer, performer)];
+    let mut all = vec![("take-performer".to_string(), Subject::Performer, performer)];
     for preset in PRESETS {
-        all.push((preset.to_string(), Subject::Avatar, load_avatar(preset)?.1));
+        // On the skeleton of assets/avatars/<preset>.glb (what the wasm
+        // bench loads: the same rest pose, joints in the file's order).
+        let path = format!("assets/avatars/{preset}.glb");
+        let glb = selftouch::io::read_avatar_path(std::path::Path::new(&path))
+            .map_err(|e| e.to_string())?;
+        let body = selftouch::generate::generate(
+            &selftouch::generate::Morphology::preset(preset).ok_or("preset")?,
+            preset,
+        )
+        .map_err(|e| e.to_string())?;
+        let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(
+            &body,
+            &glb.skeleton,
+            &glb.humanoid_hints,
+        )
+        .map_err(|e| e.to_string())?;
+        all.push((preset.to_string(), Subject::Avatar, setup));
     }
     for (name, subject, s) in all {
         let h = selftouch::skeleton::rest::standing_height(&s.skeleton, &s.map);
