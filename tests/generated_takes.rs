@@ -177,7 +177,7 @@ fn contacts_hold_on_the_reread_bvh() {
                     continue;
                 }
                 let rb = Region::from_name(b).unwrap();
-                let g = region_gap(&index, ra, rb, &p, 0.01).unwrap();
+                let g = region_gap(&index, ra, rb, &p).unwrap();
                 if is_marked {
                     assert!(
                         g.distance_m <= CONTACT_THRESHOLD_M + tol,
@@ -485,6 +485,82 @@ fn print_asset_tables() {
             doc["hold"]["first"],
             doc["hold"]["last"],
             cells.join("; ")
+        );
+    }
+}
+
+/// `interlaced_fingers` really interlaces: in every 3rd hold frame of the
+/// re-read BVH, the midpoints of the eight proximal phalanges (index …
+/// little of both hands), sorted along the left hand's knuckle axis,
+/// alternate between the hands (so each inner finger of one hand lies
+/// between two fingers of the other), and neighbours of opposite hands are
+/// in one layer: their offset along the left palm's normal is less than a
+/// finger diameter (else the fingers would lie side by side in two layers,
+/// which alternate in projection too). The ground truth records every
+/// adjacent opposite pair (L index–R index, R index–L middle, … R ring–L
+/// little, L little–R little) in contact at mid-hold.
+#[test]
+fn interlaced_fingers_pass_between_each_other() {
+    use selftouch::skeleton::{Digit, HumanBone, Side};
+    let body = performer();
+    let (_, frames) = reread("interlaced_fingers", &body);
+    let doc = contacts("interlaced_fingers");
+    let (first, last) = (
+        doc["hold"]["first"].as_u64().unwrap() as usize,
+        doc["hold"]["last"].as_u64().unwrap() as usize,
+    );
+    let sk = &body.avatar.skeleton;
+    let fingers = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little];
+    let diameter = 2.0 * body.morphology.finger_radius_m[2];
+    for f in (first..=last).step_by(3) {
+        let mut w = vec![Affine3A::IDENTITY; sk.len()];
+        let mut p = vec![Vec3::ZERO; sk.len()];
+        sk.joint_positions(&frames[f], &mut w, &mut p);
+        let hand_l = w[HumanBone::LeftHand.index()];
+        // Bind: the index side is +Z, the palmar side −Y, on both hands.
+        let knuckle_axis = hand_l.transform_vector3(Vec3::Z).normalize();
+        let palm_normal = hand_l.transform_vector3(-Vec3::Y).normalize();
+        let mut mids: Vec<(f32, Side, Vec3)> = Vec::new();
+        for side in [Side::Left, Side::Right] {
+            for d in fingers {
+                let a = p[HumanBone::finger_bone(side, d, 0).index()];
+                let b = p[HumanBone::finger_bone(side, d, 1).index()];
+                let m = (a + b) * 0.5;
+                mids.push((m.dot(knuckle_axis), side, m));
+            }
+        }
+        mids.sort_by(|x, y| y.0.total_cmp(&x.0));
+        for k in 1..mids.len() {
+            assert_ne!(
+                mids[k].1,
+                mids[k - 1].1,
+                "frame {f}: proximal phalanges {} and {} along the knuckle axis are of the same hand: {:?}",
+                k - 1,
+                k,
+                mids.iter().map(|m| (m.0, m.1)).collect::<Vec<_>>()
+            );
+            let layer = (mids[k].2 - mids[k - 1].2).dot(palm_normal).abs();
+            assert!(
+                layer < diameter,
+                "frame {f}: neighbours {} and {} are {layer} m apart across the palm (diameter {diameter})",
+                k - 1,
+                k
+            );
+        }
+    }
+    let mid = (first + last) / 2;
+    for (a, b) in [
+        ("index_proximal_r", "index_proximal_l"),
+        ("index_proximal_r", "middle_proximal_l"),
+        ("middle_proximal_r", "middle_proximal_l"),
+        ("middle_proximal_r", "ring_proximal_l"),
+        ("ring_proximal_r", "ring_proximal_l"),
+        ("ring_proximal_r", "little_proximal_l"),
+        ("little_proximal_r", "little_proximal_l"),
+    ] {
+        assert!(
+            marked(&doc, mid, a, b),
+            "frame {mid}: {a}–{b} not in contact"
         );
     }
 }

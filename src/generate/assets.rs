@@ -74,9 +74,11 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
          (format `selftouch-contacts` version 1, documented in `selftouch::generate::takes`): the contacts measured on \
          the skinned performer mesh per frame (distance ≤ 3 mm). Only the scripted region pairs are measured. \
          For `walk` the \"hold\" is the walking phase (soles on the floor while planted). \
-         Known defects (see `selftouch::generate::takes`): in `arms_crossed` the forearms interpenetrate where they \
-         cross (not a measured pair); in `interlaced_fingers` the fingers are side by side, not passing between \
-         the other hand's.\n\n\
+         Penetration is the deepest vertex of one region inside the other's closed shells (winding number), over \
+         all vertices. In `interlaced_fingers` each finger passes between two of the other hand's (the adjacent proximal phalanges \
+         of opposite hands are measured pairs). \
+         Known defect (see `selftouch::generate::takes`): in `arms_crossed` the forearms interpenetrate where they \
+         cross, about 2.8 cm deep (not a measured pair).\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {

@@ -176,28 +176,28 @@ fn nearest(
     best
 }
 
-/// Deepest vertex of `from` inside the shells of `into` (`region_bvh`: the
-/// BVH over `into`'s own triangles, already built for [`nearest`]).
-fn depth(
-    index: &RegionIndex,
-    from: Region,
-    into: Region,
-    region_bvh: &TriangleBvh,
-    p: &[Vec3],
-    near_m: f32,
-) -> f32 {
+/// Deepest vertex of `from` inside the shells of `into`: every vertex of
+/// `from` inside the shells' bounding box is tested (signed distance to the
+/// shells, inside by generalised winding number), so the depth is not capped
+/// by any search radius. The shell BVH is built only once a vertex is in the box.
+fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3]) -> f32 {
+    let shell_tris = &index.shell_triangles[into.code() as usize];
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &v in shell_tris {
+        lo = lo.min(p[v as usize]);
+        hi = hi.max(p[v as usize]);
+    }
     let mut bvh: Option<TriangleBvh> = None;
     let mut deepest = 0.0f32;
     for &v in &index.vertices[from.code() as usize] {
         let q = p[v as usize];
-        // Only vertices near the other region can be inside it.
-        if region_bvh.closest_point_within(q, near_m).is_none() {
+        if q.cmplt(lo).any() || q.cmpgt(hi).any() {
             continue;
         }
-        // The shell BVH is built only once a vertex is near.
-        let shell = bvh.get_or_insert_with(|| {
-            TriangleBvh::new(p, &index.shell_triangles[into.code() as usize])
-        });
+        let shell = bvh.get_or_insert_with(|| TriangleBvh::new(p, shell_tris));
+        if shell.winding_number_fast(q, 3.0) < 0.4 {
+            continue;
+        }
         if let Some((sd, _)) = shell.signed_distance(q) {
             deepest = deepest.max(-sd);
         }
@@ -206,15 +206,10 @@ fn depth(
 }
 
 /// Measures the gap between regions `a` and `b` at skinned positions `p`.
-/// Penetration is looked for among vertices within `near_m` of the other region.
+/// The penetration is the deepest vertex of either region inside the
+/// other's shells, over all their vertices (no search radius).
 /// `None` when a region has no vertex.
-pub fn region_gap(
-    index: &RegionIndex,
-    a: Region,
-    b: Region,
-    p: &[Vec3],
-    near_m: f32,
-) -> Option<Gap> {
+pub fn region_gap(index: &RegionIndex, a: Region, b: Region, p: &[Vec3]) -> Option<Gap> {
     let (tris_a, tris_b) = (
         &index.triangles[a.code() as usize],
         &index.triangles[b.code() as usize],
@@ -227,11 +222,7 @@ pub fn region_gap(
     } else {
         (ba, false)
     };
-    let mut penetration_m = 0.0f32;
-    if best.0 < near_m {
-        penetration_m =
-            depth(index, a, b, &bvh_b, p, near_m).max(depth(index, b, a, &bvh_a, p, near_m));
-    }
+    let penetration_m = depth(index, a, b, p).max(depth(index, b, a, p));
     Some(Gap {
         distance_m: best.0,
         penetration_m,

@@ -19,14 +19,17 @@
 //! chest; three placement passes per frame as each hand aims at the other
 //! arm, and a damped hold correction, see [`reach::HandGoal::damped_hold`];
 //! known defect: the forearms interpenetrate where they cross, the right
-//! forearm near its elbow through the left one near its wrist, about 2.6 cm
-//! deep (the pair measure, which looks for penetration within 1 cm of the
-//! other region, reports about 9.5 mm), so they are not a measured pair),
-//! `interlaced_fingers` (palms together in front of the belly, the
-//! right hand shifted by half a finger spacing; the fingers stay nearly
-//! straight: the generated fingers leave gaps of a few millimetres only, so
-//! curled fingers could not pass between the other hand's without
-//! penetrating: not truly interlaced yet); and `walk` ([`walk`], four
+//! forearm near its elbow through the left one near its wrist, about 2.8 cm
+//! deep, so they are not a measured pair; [`reach::HandGoal::clear`], a
+//! per-frame elbow swivel against such a collision, exists but reduced
+//! the depth only to 4–18 mm at its 1.2 rad limit and is not used),
+//! `interlaced_fingers` (palms together in front of the belly, the fingers
+//! fanned about 0.3 rad between neighbours, see
+//! [`pose::INTERLACE_SPREAD_RAD`], and bent at the knuckles so both hands'
+//! proximal phalanges meet in one layer, the right hand shifted across by
+//! about half the fanned spacing: each finger passes between two of the
+//! other hand's; the seven adjacent proximal pairs of opposite hands are
+//! measured); and `walk` ([`walk`], four
 //! steps with planted feet).
 //!
 //! No wrist moves faster than 3 m/s between two frames in any take (the
@@ -176,7 +179,7 @@ pub fn measure_contacts(
         for (a, b) in pairs {
             match b {
                 Other::Region(b) => {
-                    let Some(g) = region_gap(index, *a, *b, p, 0.01) else {
+                    let Some(g) = region_gap(index, *a, *b, p) else {
                         continue;
                     };
                     if g.distance_m > CONTACT_THRESHOLD_M {
@@ -328,6 +331,11 @@ mod tests {
                 s.goals[k].aim = scripts::Aim::Surface(r, v);
             }
         }
+        if let Ok(v) = std::env::var("SW") {
+            let dir: f32 = v.parse().unwrap();
+            s.goals[0].clear =
+                (dir != 0.0).then_some((Region::ForearmR, Region::ForearmL, 0.001, dir));
+        }
         let t = run_script(&body, &index, &s).unwrap();
         let mut sk = Skinner::new(&body);
         let mut worst = vec![(f32::INFINITY, f32::NEG_INFINITY, 0usize); t.pairs.len()];
@@ -335,7 +343,7 @@ mod tests {
             let p = sk.pose(&body, pose).unwrap().positions_ws;
             for (k, (a, b)) in t.pairs.iter().enumerate() {
                 if let Other::Region(b) = b {
-                    let g = region_gap(&index, *a, *b, &p, 0.01).unwrap().signed_m();
+                    let g = region_gap(&index, *a, *b, &p).unwrap().signed_m();
                     if f >= t.hold.0 && f <= t.hold.1 {
                         worst[k].0 = worst[k].0.min(g);
                         worst[k].1 = worst[k].1.max(g);
@@ -440,7 +448,7 @@ mod tests {
                         )
                     }
                     Other::Region(b) => {
-                        let g = region_gap(&index, *a, *b, &p, 0.01).unwrap();
+                        let g = region_gap(&index, *a, *b, &p).unwrap();
                         line += &format!(
                             "  {}-{} d {:.4} pen {:.4}",
                             a.name(),

@@ -157,7 +157,49 @@ fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
         (HandShape::Pinch, Index) => [0.85, 0.9, 0.5],
         (HandShape::Pinch, _) => [0.7, 0.9, 0.6],
         (HandShape::Interlace, Thumb) => [0.15, 0.15, 0.1],
-        (HandShape::Interlace, _) => [0.16, 0.16, 0.1],
+        (HandShape::Interlace, _) => INTERLACE_FLEX,
+    }
+}
+
+/// Flexion of the fingers (not the thumb) in [`HandShape::Interlace`]:
+/// bent at the knuckles so the two hands' fingers converge into one layer
+/// between the palms by the end of the proximal phalanges, then curled.
+pub const INTERLACE_FLEX: [f32; 3] = [0.3, 0.45, 0.3];
+
+/// Abduction of the index, middle, ring and little fingers in
+/// [`HandShape::Interlace`], radians towards the index side: about 0.3 rad
+/// between neighbours (the little finger, thinner, 0.25), so the fingers
+/// fan out and a finger of the other hand fits between two of them.
+pub const INTERLACE_SPREAD_RAD: [f32; 4] = [0.45, 0.15, -0.15, -0.4];
+
+/// Extra abduction of the index, middle, ring and little fingers in
+/// [`HandShape::Interlace`], radians towards the index on the right hand
+/// and towards the little finger on the left: the two fans turned against
+/// each other so each right finger is centred between two left ones
+/// (tuned on the measured gaps of the adjacent proximal pairs, which were
+/// +6.6 … −3.6 mm without it; the little fingers, thinner and shorter, need more).
+pub const INTERLACE_TILT_RAD: [f32; 4] = [0.025, 0.025, 0.025, 0.08];
+
+/// Abduction of digit `d`'s proximal segment on `side` in `shape`, radians
+/// towards the index side (0 for the thumb and every shape but `Interlace`).
+fn shape_spread(shape: HandShape, side: Side, d: Digit) -> f32 {
+    if shape != HandShape::Interlace || d == Digit::Thumb {
+        return 0.0;
+    }
+    INTERLACE_SPREAD_RAD[d.index() - 1] - side.sign() * INTERLACE_TILT_RAD[d.index() - 1]
+}
+
+/// Local rotation of segment `seg` of digit `d` on `side`: abduction
+/// `spread` (radians towards the index, about the palm normal, proximal
+/// segment only) after flexion `flex`.
+fn digit_rotation(side: Side, d: Digit, seg: usize, flex: f32, spread: f32) -> Quat {
+    let f = Quat::from_axis_angle(flex_axis(side, d), flex);
+    if seg == 0 && spread != 0.0 {
+        // Bind: fingers along ±X (left +X), the index at +Z, palm normal Y:
+        // turning about Y by −sign·a moves the finger towards +Z.
+        Quat::from_rotation_y(-side.sign() * spread) * f
+    } else {
+        f
     }
 }
 
@@ -174,9 +216,10 @@ pub fn flex_axis(side: Side, d: Digit) -> Vec3 {
 pub fn set_hand_shape(p: &mut Pose, side: Side, shape: HandShape, w: f32) {
     for d in Digit::ALL {
         let a = shape_angles(shape, d);
+        let spread = shape_spread(shape, side, d) * w;
         for (seg, ang) in a.iter().enumerate() {
             p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] =
-                Quat::from_axis_angle(flex_axis(side, d), ang * w);
+                digit_rotation(side, d, seg, ang * w, spread);
         }
     }
 }
@@ -185,10 +228,12 @@ pub fn set_hand_shape(p: &mut Pose, side: Side, shape: HandShape, w: f32) {
 pub fn blend_hand_shape(p: &mut Pose, side: Side, a: HandShape, b: HandShape, w: f32) {
     for d in Digit::ALL {
         let (x, y) = (shape_angles(a, d), shape_angles(b, d));
+        let (sa, sb) = (shape_spread(a, side, d), shape_spread(b, side, d));
+        let spread = sa + (sb - sa) * w;
         for seg in 0..3 {
             let ang = x[seg] + (y[seg] - x[seg]) * w;
             p.local_rotations[j(HumanBone::finger_bone(side, d, seg))] =
-                Quat::from_axis_angle(flex_axis(side, d), ang);
+                digit_rotation(side, d, seg, ang, spread);
         }
     }
 }
@@ -304,6 +349,29 @@ mod tests {
                 Quat::from_axis_angle(flex_axis(side, Digit::Index), 0.5) * (Vec3::X * side.sign());
             assert!(tip.y < -0.4, "{side:?}: {tip}");
         }
+    }
+
+    #[test]
+    fn interlace_spread_fans_towards_the_index() {
+        // Rotating about the palm normal (Y) by −sign·a turns a finger's
+        // bind direction (±X) by a towards +Z (the index side): the index
+        // (0.45 rad plus the tilt) tips by its sine towards +Z, the little
+        // finger (−0.4 rad plus the tilt) towards −Z; flexion 0 keeps both in
+        // the palm plane.
+        for side in [Side::Left, Side::Right] {
+            let dir = |d| {
+                digit_rotation(side, d, 0, 0.0, shape_spread(HandShape::Interlace, side, d))
+                    * (Vec3::X * side.sign())
+            };
+            let (i, l) = (dir(Digit::Index), dir(Digit::Little));
+            // The tilt adds towards the index on the right hand and takes
+            // away on the left (sign −1 on the right).
+            let tilt = |k: usize| -side.sign() * INTERLACE_TILT_RAD[k];
+            assert!((i.z - (0.45 + tilt(0)).sin()).abs() < 1e-5, "{side:?} {i}");
+            assert!((l.z - (-0.4 + tilt(3)).sin()).abs() < 1e-5, "{side:?} {l}");
+            assert!(i.y.abs() < 1e-6 && l.y.abs() < 1e-6);
+        }
+        assert_eq!(shape_spread(HandShape::Flat, Side::Left, Digit::Index), 0.0);
     }
 
     #[test]

@@ -59,7 +59,18 @@ pub struct HandGoal {
     /// cannot jump on a curved target where the signed gap is discontinuous
     /// (the knee). `false`: iterate to convergence every frame.
     pub damped_hold: bool,
+    /// Elbow swivel against a collision of this arm: `(own region, other
+    /// region, wanted signed gap m, swivel direction ±1)`. In every frame
+    /// past the rest, when the measured signed gap of the two regions is
+    /// below the wanted one, the elbow pole is turned about the
+    /// shoulder–wrist axis (the wrist and the hand stay put) by the
+    /// smallest angle in that direction (at most [`MAX_SWIVEL_RAD`]) that
+    /// gives the wanted gap: a 1-D search on the skinned mesh. `None`: no swivel.
+    pub clear: Option<(Region, Region, f32, f32)>,
 }
+
+/// Largest elbow swivel of [`HandGoal::clear`], radians.
+pub const MAX_SWIVEL_RAD: f32 = 1.2;
 
 /// Largest change of a damped hold offset per frame, metres (0.3 mm at 90 Hz
 /// is 27 mm/s: enough to follow breathing and sway, far below a jump).
@@ -181,6 +192,7 @@ struct GoalState {
     eff_vertex: u32,
     aim_vertex: Option<u32>,
     offset_m: f32,
+    swivel_rad: f32,
 }
 
 /// Runs a reach script: one pose per frame at `frame_time_s`. `passes`
@@ -209,6 +221,7 @@ pub fn run(
                 _ => None,
             },
             offset_m: g.gap_m.unwrap_or(0.0),
+            swivel_rad: 0.0,
         })
         .collect();
     let mut pinch_offset = pinch.map_or(0.0, |g| g.gap_m);
@@ -354,14 +367,18 @@ fn frame(
             } else {
                 Vec3::ZERO
             };
-            let place = |p: &mut Pose, off: f32| {
+            let place_sw = |p: &mut Pose, off: f32, sw: f32| {
                 let p1 = aim + normal * off + jig;
                 let pre = p1 + normal * APPROACH_M;
                 let ps = eff0.lerp(pre, s1) + (normal * g.bulge_m + g.bulge_ws) * (PI * s1).sin()
                     - normal * APPROACH_M * s2;
                 let wrist = ps - rs * offset_hand;
-                place_arm(body, p, g.side, wrist, shoulder + g.pole_rel, rs)
+                let axis = (wrist - shoulder).normalize_or_zero();
+                let pole = glam::Quat::from_axis_angle(axis, sw) * g.pole_rel;
+                place_arm(body, p, g.side, wrist, shoulder + pole, rs)
             };
+            let sw = st.swivel_rad;
+            let place = |p: &mut Pose, off: f32| place_sw(p, off, sw);
             let base = p.clone();
             place(&mut p, st.offset_m);
             // In the hold the gap is driven to `want`; just before and after it
@@ -378,14 +395,15 @@ fn frame(
                 Ok(match g.aim {
                     Aim::Floor(..) => lowest_vertex(index, g.effector.0, &posed.positions_ws)
                         .map_or(0.0, |(_, y)| y),
-                    Aim::Surface(r, _) => {
-                        region_gap(index, g.effector.0, r, &posed.positions_ws, 0.01)
-                            .map_or(0.0, |x| x.signed_m())
-                    }
+                    Aim::Surface(r, _) => region_gap(index, g.effector.0, r, &posed.positions_ws)
+                        .map_or(0.0, |x| x.signed_m()),
                     Aim::Free(..) => want,
                 })
             };
-            if let (true, true, Some(want)) = (correct, hold || near, g.gap_m) {
+            'correct: {
+                let (true, true, Some(want)) = (correct, hold || near, g.gap_m) else {
+                    break 'correct;
+                };
                 if g.damped_hold && hold && !calibrate {
                     let err = measure(skinner, &p, want)? - want;
                     if err.abs() >= 0.0004 {
@@ -393,7 +411,7 @@ fn frame(
                         p = base.clone();
                         place(&mut p, st.offset_m);
                     }
-                    continue;
+                    break 'correct;
                 }
                 let mut best = (f32::INFINITY, st.offset_m);
                 for it in 0..=max_iter {
@@ -416,6 +434,18 @@ fn frame(
                     place(&mut p, st.offset_m);
                 }
             }
+            if let (Some((ra, rb, want, dir)), true) = (g.clear, correct && s > 0.0) {
+                let mut gap_at =
+                    |p: &mut Pose, sw: f32| -> Result<f32> {
+                        *p = base.clone();
+                        place_sw(p, st.offset_m, sw);
+                        let posed = skinner.pose(body, p)?;
+                        Ok(region_gap(index, ra, rb, &posed.positions_ws)
+                            .map_or(0.0, |x| x.signed_m()))
+                    };
+                let prev = st.swivel_rad;
+                st.swivel_rad = swivel_search(&mut p, &mut gap_at, want, dir, prev)?;
+            }
         }
     }
     if let Some(g) = pinch {
@@ -433,6 +463,75 @@ fn frame(
         )?;
     }
     Ok(p)
+}
+
+/// Step of the scan of [`swivel_search`], radians.
+const SWIVEL_STEP_RAD: f32 = 0.06;
+/// Resolution of the bisection of [`swivel_search`], radians.
+const SWIVEL_TOL_RAD: f32 = 0.008;
+
+/// The smallest swivel magnitude `a` in `[0, MAX_SWIVEL_RAD]` with
+/// `gap_at(a · dir) ≥ want`, searched from `prev` (the previous frame's
+/// swivel, so a frame costs a few evaluations): a scan in steps of
+/// [`SWIVEL_STEP_RAD`] down (while the gap holds) or up (until it does),
+/// then bisection to [`SWIVEL_TOL_RAD`]. Leaves `p` posed with the result
+/// and returns `a · dir`; when no angle reaches `want`, the largest angle.
+fn swivel_search(
+    p: &mut Pose,
+    gap_at: &mut dyn FnMut(&mut Pose, f32) -> Result<f32>,
+    want: f32,
+    dir: f32,
+    prev: f32,
+) -> Result<f32> {
+    let mut ok = |p: &mut Pose, a: f32| -> Result<bool> { Ok(gap_at(p, a * dir)? >= want) };
+    let start = (prev * dir).clamp(0.0, MAX_SWIVEL_RAD);
+    // Bracket: `lo` fails (or is 0), `hi` holds.
+    let (mut lo, mut hi);
+    if ok(p, start)? {
+        hi = start;
+        lo = start;
+        loop {
+            if lo <= 0.0 {
+                break;
+            }
+            let a = (lo - SWIVEL_STEP_RAD).max(0.0);
+            if ok(p, a)? {
+                hi = a;
+                lo = a;
+            } else {
+                lo = a;
+                break;
+            }
+        }
+        if hi == 0.0 {
+            ok(p, 0.0)?;
+            return Ok(0.0);
+        }
+    } else {
+        lo = start;
+        hi = f32::NAN;
+        while lo < MAX_SWIVEL_RAD {
+            let a = (lo + SWIVEL_STEP_RAD).min(MAX_SWIVEL_RAD);
+            if ok(p, a)? {
+                hi = a;
+                break;
+            }
+            lo = a;
+        }
+        if hi.is_nan() {
+            return Ok(MAX_SWIVEL_RAD * dir);
+        }
+    }
+    while hi - lo > SWIVEL_TOL_RAD {
+        let m = 0.5 * (lo + hi);
+        if ok(p, m)? {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+    ok(p, hi)?;
+    Ok(hi * dir)
 }
 
 #[cfg(test)]
@@ -503,7 +602,7 @@ fn place_thumb(
         let thumb = Region::finger_segment(side, Digit::Thumb, 2);
         for _ in 0..max_iter {
             let posed = skinner.pose(body, p)?;
-            let gap = region_gap(index, thumb, g.target.0, &posed.positions_ws, 0.01)
+            let gap = region_gap(index, thumb, g.target.0, &posed.positions_ws)
                 .map_or(0.0, |x| x.signed_m());
             let err = gap - g.gap_m;
             if err.abs() < 0.0004 {

@@ -76,6 +76,7 @@ fn goal(
         gap_m: Some(CONTACT_GAP_M),
         jiggle: (Vec3::ZERO, 0.0),
         damped_hold: false,
+        clear: None,
     }
 }
 
@@ -111,6 +112,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         gap_m: None,
         jiggle: (Vec3::ZERO, 0.0),
         damped_hold: false,
+        clear: None,
     };
     let mut v = Vec::new();
     // 1. Right palm on the belly, fingers across.
@@ -305,6 +307,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             gap_m: None,
             jiggle: (Vec3::new(0.07, 0.0, 0.0), 1.6),
             damped_hold: false,
+            clear: None,
         }],
         vec![pair(R::PalmR, R::CheekR), pair(R::PalmR, R::EarR)],
     ));
@@ -405,6 +408,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 gap_m: None,
                 jiggle: (Vec3::ZERO, 0.0),
                 damped_hold: false,
+                clear: None,
             }],
             vec![pair(R::ThumbDistalR, R::IndexDistalR)],
         )
@@ -456,6 +460,7 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 HandGoal {
                     bulge_ws: Vec3::new(0.0, 0.0, 0.2),
                     damped_hold: true,
+
                     ..goal(
                         Rt,
                         HandShape::Relaxed,
@@ -480,15 +485,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             ],
             // Not measured: the forearms, which interpenetrate where they
             // cross (the right forearm near its elbow runs through the left
-            // one near its wrist, about 2.6 cm deep at mid-hold; moving the
-            // elbow poles, the aims or protracting the right shoulder by up
-            // to 0.45 rad did not separate them).
+            // one near its wrist, 2.8 cm deep at mid-hold by the uncapped
+            // measure; a per-frame forward swivel of the right elbow up to
+            // 1.2 rad, `HandGoal::clear`, only brought it to 4–18 mm).
             vec![pair(R::PalmR, R::UpperArmL), pair(R::PalmL, R::UpperArmR)],
         )
     });
     // 18. Interlaced fingers in front of the belly: palms together, the
-    // right hand shifted by half a finger spacing so its fingers lie between
-    // the left hand's, fingers curled over the back of the other hand.
+    // fingers fanned (0.3 rad between neighbours) and bent at the knuckles so
+    // both hands' proximal phalanges meet in one layer between the palms, the
+    // right hand shifted across so each of its fingers passes between two of
+    // the left hand's.
     let belly = body.region_centroid(R::Belly).unwrap_or(uc);
     let il_pt = Vec3::new(0.012, belly.y + 0.02, belly.z + 0.2);
     let il_fingers = Vec3::new(0.0, 0.2, 1.0);
@@ -512,10 +519,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 )
             },
         ],
+        // The adjacent proximal phalanges of opposite hands, top (index) to
+        // bottom: L index, R index, L middle, R middle, L ring, R ring, L little, R little.
         vec![
             pair(R::PalmR, R::PalmL),
             pair(R::IndexProximalR, R::IndexProximalL),
+            pair(R::IndexProximalR, R::MiddleProximalL),
             pair(R::MiddleProximalR, R::MiddleProximalL),
+            pair(R::MiddleProximalR, R::RingProximalL),
+            pair(R::RingProximalR, R::RingProximalL),
+            pair(R::RingProximalR, R::LittleProximalL),
+            pair(R::LittleProximalR, R::LittleProximalL),
         ],
     ));
     v
@@ -544,10 +558,14 @@ const KNEE_PICK: Vec3 = Vec3::new(0.0, 0.02, 0.1);
 const KNEE_PALM: Vec3 = Vec3::new(0.0, -0.6, -0.8);
 
 /// Shift of the right palm's effector pick across the fingers (bind +Z,
-/// towards the index), about half a finger spacing (palm width / 8): the
-/// effector point meets the left palm's centre, so the right hand sits that
-/// much towards its little finger and its fingers face the left hand's gaps.
-const INTERLACE_SHIFT: Vec3 = Vec3::new(0.0, 0.0, 0.01);
+/// towards the index): the effector point meets the left palm's centre, so
+/// the right hand sits that much towards its little finger and, with the
+/// fingers fanned ([`super::pose::INTERLACE_SPREAD_RAD`]), each right finger
+/// lies between two left ones where the proximal phalanges meet (about half
+/// the fanned spacing there). The pick snaps to a mesh vertex, so the shift
+/// is quantised (0.0105 picks a vertex about 1 cm away); the fine centring
+/// is [`super::pose::INTERLACE_TILT_RAD`].
+const INTERLACE_SHIFT: Vec3 = Vec3::new(0.0, 0.0, 0.013);
 
 /// Runs `s`: the poses and the scripted hold (first, last frame).
 pub fn run(
