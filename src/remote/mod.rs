@@ -109,4 +109,5 @@ pub(crate) mod test_rng {
             }
         }
     }
+
 }
