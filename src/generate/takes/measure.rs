@@ -124,8 +124,8 @@ pub struct Gap {
     /// of the other (both ways), metres.
     pub distance_m: f32,
     /// Deepest vertex of one region inside the other's shells (generalised
-    /// winding number > ½), as its distance to those shells' surface, metres;
-    /// 0 when none is inside.
+    /// winding number > ½) whose closest point on those shells is on the
+    /// other region, as that distance, metres; 0 when none is inside.
     pub penetration_m: f32,
     /// The closest vertex (index in the mesh) of the region measured from.
     pub vertex: u32,
@@ -176,12 +176,16 @@ fn nearest(
     best
 }
 
-/// Deepest vertex of `from` inside the shells of `into`: every vertex of
-/// `from` inside the shells' bounding box is tested (signed distance to the
-/// shells, inside by generalised winding number), so the depth is not capped
-/// by any search radius. The shell BVH is built only once a vertex is in the box.
+/// Deepest vertex of `from` inside the shells of `into` whose closest point
+/// on those shells lies on a triangle of `into` (so a palm pressed into the
+/// nose does not count as penetrating the lips, which share the head
+/// shell): every vertex of `from` inside the shells' bounding box is tested
+/// (signed distance to the shells, inside by generalised winding number),
+/// so the depth is not capped by any search radius. The shell BVH is built
+/// only once a vertex is in the box.
 fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3]) -> f32 {
     let shell_tris = &index.shell_triangles[into.code() as usize];
+    let own = &index.vertices[into.code() as usize];
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for &v in shell_tris {
         lo = lo.min(p[v as usize]);
@@ -198,8 +202,12 @@ fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3]) -> f32 {
         if shell.winding_number_fast(q, 3.0) < 0.4 {
             continue;
         }
-        if let Some((sd, _)) = shell.signed_distance(q) {
-            deepest = deepest.max(-sd);
+        if let Some((sd, hit)) = shell.signed_distance(q) {
+            // `own` is sorted (built in vertex order).
+            let t = &shell_tris[3 * hit.triangle..3 * hit.triangle + 3];
+            if -sd > deepest && t.iter().any(|x| own.binary_search(x).is_ok()) {
+                deepest = -sd;
+            }
         }
     }
     deepest
@@ -207,7 +215,8 @@ fn depth(index: &RegionIndex, from: Region, into: Region, p: &[Vec3]) -> f32 {
 
 /// Measures the gap between regions `a` and `b` at skinned positions `p`.
 /// The penetration is the deepest vertex of either region inside the
-/// other's shells, over all their vertices (no search radius).
+/// other's shells with its closest shell point on the other region, over
+/// all their vertices (no search radius).
 /// `None` when a region has no vertex.
 pub fn region_gap(index: &RegionIndex, a: Region, b: Region, p: &[Vec3]) -> Option<Gap> {
     let (tris_a, tris_b) = (
