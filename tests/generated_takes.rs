@@ -490,8 +490,10 @@ fn print_asset_tables() {
 }
 
 /// `interlaced_fingers` really interlaces: in every 3rd hold frame of the
-/// re-read BVH, the midpoints of the eight proximal phalanges (index …
-/// little of both hands), sorted along the left hand's knuckle axis,
+/// re-read BVH, the points three quarters along the eight proximal
+/// phalanges (index … little of both hands; there the two hands' fingers,
+/// bent towards each other at the knuckles, meet), sorted along the left
+/// hand's knuckle axis,
 /// alternate between the hands (so each inner finger of one hand lies
 /// between two fingers of the other), and neighbours of opposite hands are
 /// in one layer: their offset along the left palm's normal is less than a
@@ -520,12 +522,12 @@ fn interlaced_fingers_pass_between_each_other() {
         // Bind: the index side is +Z, the palmar side −Y, on both hands.
         let knuckle_axis = hand_l.transform_vector3(Vec3::Z).normalize();
         let palm_normal = hand_l.transform_vector3(-Vec3::Y).normalize();
-        let mut mids: Vec<(f32, Side, Vec3)> = Vec::new();
+        let mut mids: Vec<(f32, Side, Vec3)> = Vec::new(); // (along the axis, hand, point)
         for side in [Side::Left, Side::Right] {
             for d in fingers {
                 let a = p[HumanBone::finger_bone(side, d, 0).index()];
                 let b = p[HumanBone::finger_bone(side, d, 1).index()];
-                let m = (a + b) * 0.5;
+                let m = a.lerp(b, 0.75);
                 mids.push((m.dot(knuckle_axis), side, m));
             }
         }
