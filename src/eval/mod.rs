@@ -80,6 +80,7 @@
 
 pub mod location;
 pub mod mesh;
+pub mod penetration;
 pub mod prepare;
 pub mod regions;
 pub mod run;
@@ -87,7 +88,7 @@ pub mod truth;
 
 pub use mesh::EvalMesh;
 pub use prepare::{PerformerSource, PreparedAvatar, PreparedTake};
-pub use run::{evaluate, EvalOptions, EvalRecord};
+pub use run::{evaluate, EvalOptions, EvalRecord, PenetrationShare};
 pub use truth::{detect_coarse, read_contacts, ContactTruth, PairSide, TruthPair, TruthSource};
 
 /// Default frame stride of the mesh metrics (see the module docs).

@@ -10,7 +10,8 @@ use crate::avatar::Avatar;
 use crate::calibrate::{calibrate_avatar, calibrate_performer};
 use crate::egocentric::{BodyModel, EgoFrame, Measurements};
 use crate::error::{Error, Result};
-use crate::generate::GeneratedBody;
+use crate::generate::{GeneratedBody, Region};
+use crate::metrics::bones_adjacent;
 use crate::skeleton::rest::{standing_height, CanonicalPose, RestScratch};
 use crate::skeleton::{map_humanoid, HumanBone, HumanoidMap, Skeleton, HUMAN_BONE_COUNT};
 use crate::solve::rig::CharacterSetup;
@@ -19,6 +20,7 @@ use crate::take::Take;
 
 use super::location::{relative_from_truth, BoneFrames, BoneRelative};
 use super::mesh::EvalMesh;
+use super::penetration::PenetrationBvhs;
 use super::truth::{detect_coarse, ContactTruth, TruthSource};
 
 /// Contacts are detected on the performer's coarse surface within this
@@ -48,6 +50,10 @@ pub struct PreparedAvatar {
     /// Region pairs `(a, b)`, `a < b`, within 1.5 cm in the bind pose:
     /// regions that border each other on the mesh, never false contacts.
     pub bind_neighbours: Vec<(u16, u16)>,
+    /// Share of hand and forearm vertices inside the rest of the body in
+    /// the bind pose (see [`super::penetration`]); `None` without such
+    /// regions.
+    pub penetration_bind: Option<f32>,
     /// Notes (fallbacks, meshes left out, regions transferred).
     pub notes: Vec<String>,
 }
@@ -79,6 +85,12 @@ impl PreparedAvatar {
         notes.extend(mesh.notes.iter().cloned());
         let frames = BoneFrames::new(&avatar.skeleton, &setup.map);
         let bind_neighbours = near_pairs(&mesh, crate::metrics::CONTACT_DISTANCE_M);
+        let penetration_bind = {
+            let mut b = PenetrationBvhs::new(&mesh);
+            b.update(&mesh.positions);
+            let r = b.arms(&mesh, &mut Default::default());
+            (r.query_vertices > 0).then_some(r.inside_share)
+        };
         Ok(Self {
             name: name.to_string(),
             avatar,
@@ -87,6 +99,7 @@ impl PreparedAvatar {
             mesh,
             frames,
             bind_neighbours,
+            penetration_bind,
             notes,
         })
     }
@@ -314,7 +327,15 @@ impl PreparedTake {
                     aw.clear();
                     aw.extend(remap.iter().map(|&k| world[k]));
                     mesh.pose(&aw).map_err(ctx)?;
-                    near_pairs(mesh, PERFORMER_NEAR_M)
+                    // Anatomically adjacent pairs are never false contacts
+                    // on any avatar (adjacency with every bone present
+                    // implies it with fewer), so they need no answer here.
+                    near_pairs_where(mesh, PERFORMER_NEAR_M, |a, b| {
+                        match (Region::from_code(a), Region::from_code(b)) {
+                            (Some(x), Some(y)) => !bones_adjacent(x.bone(), y.bone(), |_| true),
+                            _ => true,
+                        }
+                    })
                 }
                 None => coarse_near_pairs(&egos[f], PERFORMER_NEAR_M),
             };
@@ -339,14 +360,27 @@ impl PreparedTake {
 
 /// All region pairs `(a, b)`, `a < b`, within `max_m` on a posed mesh.
 pub fn near_pairs(mesh: &EvalMesh, max_m: f32) -> Vec<(u16, u16)> {
+    near_pairs_where(mesh, max_m, |_, _| true)
+}
+
+/// As [`near_pairs`], testing only the pairs `(a, b)`, `a < b`, for which
+/// `wanted(a, b)` holds.
+pub fn near_pairs_where(
+    mesh: &EvalMesh,
+    max_m: f32,
+    wanted: impl Fn(u16, u16) -> bool,
+) -> Vec<(u16, u16)> {
     let n = mesh.regions.region_count() as u16;
     let mut out = Vec::new();
     for a in 0..n {
+        if !mesh.has_region(a) {
+            continue;
+        }
         for b in a + 1..n {
-            if mesh
-                .regions
-                .distance(&mesh.positions, a, b, max_m * (1.0 + 1e-6))
-                .is_some_and(|d| d <= max_m)
+            if wanted(a, b)
+                && mesh
+                    .regions
+                    .any_within(&mesh.positions, a, b, max_m * (1.0 + 1e-6))
             {
                 out.push((a, b));
             }

@@ -11,14 +11,15 @@ use crate::error::{Error, Result};
 use crate::filter::FootLockParams;
 use crate::generate::Region;
 use crate::metrics::{
-    bones_adjacent, foot_skate, jitter_ratio, pose_distortion_deg, region_penetration,
-    PenetrationReport, CONTACT_DISTANCE_M,
+    bones_adjacent, foot_skate, jitter_ratio, pose_distortion_deg, PenetrationReport,
+    CONTACT_DISTANCE_M,
 };
 use crate::skeleton::rest::{CanonicalPose, RestScratch};
-use crate::skeleton::{HumanBone, Pose, Side, HUMAN_BONE_COUNT};
+use crate::skeleton::{HumanBone, Pose, HUMAN_BONE_COUNT};
 use crate::solve::{Method, PerformerEncoder, PerformerFrame, Retargeter, SolveOptions};
 
 use super::location::expected_vertex;
+use super::penetration::{PenetrationBreakdown, PenetrationBvhs};
 use super::prepare::{PreparedAvatar, PreparedTake};
 use super::regions::{element_regions, target_region};
 use super::truth::{coarse_floor, coarse_near, PairSide, TruthSource};
@@ -85,10 +86,34 @@ pub struct EvalRecord {
     pub distortion_deg: Option<f32>,
     /// Median solve time per frame, µs (offline: total / frames).
     pub solve_median_us: Option<f32>,
+    /// The same hand and forearm measure on the avatar's bind pose (what
+    /// its own shape puts inside itself before any motion, e.g. arms
+    /// resting in wide hips).
+    pub penetration_ratio_bind: Option<f32>,
+    /// Where the inside hand and forearm vertices are: per (query region,
+    /// nearest target region), the share of all hand and forearm query
+    /// vertices over the evaluated frames, largest first (the entries sum
+    /// to `penetration_ratio`).
+    pub penetration_by_region: Vec<PenetrationShare>,
+    /// Wall time of the solve, ms.
+    pub solve_ms: f32,
+    /// Wall time of the mesh metrics, ms.
+    pub mesh_ms: f32,
     /// Ground-truth pairs the avatar cannot show (a region it lacks).
     pub unmeasured_pairs: Vec<String>,
     /// Notes from the set-up.
     pub notes: Vec<String>,
+}
+
+/// One entry of [`EvalRecord::penetration_by_region`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PenetrationShare {
+    /// The hand or forearm region whose vertices are inside.
+    pub region: String,
+    /// The body region nearest to them (where they went in).
+    pub into: String,
+    /// Their share of all hand and forearm query vertices.
+    pub share: f32,
 }
 
 fn median(mut v: Vec<f32>) -> Option<f32> {
@@ -134,30 +159,6 @@ fn solve(
     Ok((poses, times))
 }
 
-fn arm_regions(side: Side) -> [Region; 4] {
-    let s = |r| Region::sided(r, side);
-    [
-        s(Region::ElbowL),
-        s(Region::ForearmL),
-        s(Region::PalmL),
-        s(Region::BackOfHandL),
-    ]
-}
-
-fn on_arm(r: Region, side: Side) -> bool {
-    if let Some((s, _, _)) = r.finger() {
-        return s == side;
-    }
-    arm_regions(side).contains(&r) || r == Region::sided(Region::UpperArmL, side)
-}
-
-fn is_hand(r: Region) -> bool {
-    matches!(
-        r,
-        Region::PalmL | Region::PalmR | Region::BackOfHandL | Region::BackOfHandR
-    )
-}
-
 /// Runs one job (see the module docs of [`super`] for each metric).
 ///
 /// # Errors
@@ -180,7 +181,9 @@ pub fn evaluate(
             e.to_string(),
         )
     };
+    let t_solve = Instant::now();
     let (poses, times) = solve(take, avatar, opts).map_err(ctx)?;
+    let solve_ms = t_solve.elapsed().as_secs_f32() * 1e3;
     let t = &take.take;
     let n = poses.len();
     let dt = t.frame_time_s.max(1e-4);
@@ -331,6 +334,30 @@ pub fn evaluate(
             }
         }
     }
+    // False-contact candidates: every region pair of the avatar that is
+    // not in the ground truth, not bordering in the bind pose, judged by
+    // the performer's surface, and not anatomically adjacent (fixed per
+    // job, so the per-frame work is one early-exit query per candidate).
+    let rc = mesh.regions.region_count() as u16;
+    let fc_candidates: Vec<(u16, u16)> = (0..rc)
+        .filter(|&a| mesh.has_region(a))
+        .flat_map(|a| (a + 1..rc).map(move |b| (a, b)))
+        .filter(|&(_, b)| mesh.has_region(b))
+        .filter(|pr| !gt_pairs.contains(pr))
+        .filter(|pr| avatar.bind_neighbours.binary_search(pr).is_err())
+        .filter(|pr| {
+            take.performer_judges
+                .as_ref()
+                .is_none_or(|j| j.binary_search(pr).is_ok())
+        })
+        .filter(|&(a, b)| match (region_bone(a), region_bone(b)) {
+            (Some(x), Some(y)) => !bones_adjacent(x, y, |h| bone_present[h.index()]),
+            _ => true,
+        })
+        .collect();
+    let mut pen_bvhs = PenetrationBvhs::new(&mesh);
+    let mut breakdown = PenetrationBreakdown::new();
+    let t_mesh = Instant::now();
     let mut coarse_encoder = PerformerEncoder::new(avatar.setup.clone()).map_err(ctx)?;
     let (mut gt_n, mut gt_hit, mut co_n, mut co_hit) = (0usize, 0usize, 0usize, 0usize);
     let (mut loc_sum, mut loc_n) = (0.0f64, 0usize);
@@ -404,54 +431,26 @@ pub fn evaluate(
             });
             co_hit += hit as usize;
         }
-        // False contacts.
+        // False contacts: only the candidate pairs, then the performer's.
         let near = &take.performer_near[k.min(take.performer_near.len().saturating_sub(1))];
-        let pairs = mesh.regions.contact_pairs(pos);
-        false_sum += pairs
+        false_sum += fc_candidates
             .iter()
-            .filter(|pr| !gt_pairs.contains(pr) && near.binary_search(pr).is_err())
-            .filter(|pr| avatar.bind_neighbours.binary_search(pr).is_err())
-            .filter(|pr| {
-                take.performer_judges
-                    .as_ref()
-                    .is_none_or(|j| j.binary_search(pr).is_ok())
+            .filter(|&&(a, b)| {
+                mesh.regions
+                    .any_within(pos, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
             })
-            .filter(|&&(a, b)| match (region_bone(a), region_bone(b)) {
-                (Some(x), Some(y)) => !bones_adjacent(x, y, |h| bone_present[h.index()]),
-                _ => true,
-            })
+            .filter(|pr| near.binary_search(pr).is_err())
             .count();
-        // Hand and forearm into the rest of the body.
-        for side in Side::BOTH {
-            for q in arm_regions(side) {
-                if !mesh.has_region(q.code()) {
-                    continue;
-                }
-                pen.merge(region_penetration(&mesh.regions, pos, q.code(), |r| {
-                    Region::from_code(r).is_some_and(|r| !on_arm(r, side))
-                }));
-            }
-        }
-        // Fingers into other fingers and the palms.
-        for q in Region::ALL {
-            let Some((side, digit, seg)) = q.finger() else {
-                continue;
-            };
-            if !mesh.has_region(q.code()) {
-                continue;
-            }
+        // Hand and forearm into the rest of the body; fingers into other
+        // fingers and the palms.
+        pen_bvhs.update(pos);
+        pen.merge(pen_bvhs.arms(&mesh, &mut breakdown));
+        if let Some(r) = pen_bvhs.fingers(&mesh) {
             any_fingers = true;
-            fpen.merge(region_penetration(&mesh.regions, pos, q.code(), |r| {
-                let Some(r) = Region::from_code(r) else {
-                    return false;
-                };
-                match r.finger() {
-                    Some((s, d, _)) => !(s == side && d == digit),
-                    None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
-                }
-            }));
+            fpen.merge(r);
         }
     }
+    let mesh_ms = t_mesh.elapsed().as_secs_f32() * 1e3;
     let ratio = |a: usize, b: usize| (b > 0).then(|| a as f32 / b as f32);
     let mut notes = take.notes.clone();
     notes.extend(avatar.notes.iter().cloned());
@@ -483,6 +482,23 @@ pub fn evaluate(
         foot_skate_cm_s: skate,
         distortion_deg: distortion,
         solve_median_us: median(times),
+        penetration_ratio_bind: avatar.penetration_bind,
+        penetration_by_region: {
+            let name = |c: u16| Region::from_code(c).map_or("?", Region::name).to_string();
+            let total = pen.query_vertices.max(1) as f32;
+            let mut v: Vec<PenetrationShare> = breakdown
+                .iter()
+                .map(|(&(q, i), &c)| PenetrationShare {
+                    region: name(q),
+                    into: name(i),
+                    share: c as f32 / total,
+                })
+                .collect();
+            v.sort_by(|a, b| b.share.total_cmp(&a.share));
+            v
+        },
+        solve_ms,
+        mesh_ms,
         unmeasured_pairs: unmeasured,
         notes,
     })

@@ -168,6 +168,42 @@ impl RegionMeshes {
         found.then_some(best)
     }
 
+    /// Whether regions `a` and `b` are within `max_m` (metres) by the
+    /// vertex–triangle rule of the module docs: the same answer as
+    /// `distance(positions, a, b, max_m).is_some()`, but it stops at the
+    /// first vertex closer than `max_m` and skips vertices outside the other
+    /// region's bounds grown by `max_m`, so a pair in contact (two regions
+    /// sharing a seam) costs a few queries instead of one per vertex.
+    /// Allocation-free.
+    pub fn any_within(&self, positions: &[Vec3], a: u16, b: u16, max_m: f32) -> bool {
+        let (a, b) = (a as usize, b as usize);
+        if a >= self.region_count()
+            || b >= self.region_count()
+            || positions.len() != self.vertex_count
+        {
+            return false;
+        }
+        let ((alo, ahi), (blo, bhi)) = (self.bounds[a], self.bounds[b]);
+        let gap = (blo - ahi).max(alo - bhi).max(Vec3::ZERO);
+        if !(gap.length() < max_m) {
+            return false;
+        }
+        let grow = Vec3::splat(max_m);
+        for (from, to) in [(a, b), (b, a)] {
+            let (lo, hi) = (self.bounds[to].0 - grow, self.bounds[to].1 + grow);
+            for &v in &self.vertices[from] {
+                let p = positions[v as usize];
+                if p.cmplt(lo).any() || p.cmpgt(hi).any() {
+                    continue;
+                }
+                if self.bvhs[to].closest_point_within(p, max_m).is_some() {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
     /// The closest pair of points between regions `a` and `b` (see the
     /// module docs for the vertex–triangle rule) if their distance is below
     /// `max_m`: `(distance_m, point_on_a, point_on_b)`, world metres. `None`
@@ -234,8 +270,7 @@ impl RegionMeshes {
 
     /// Whether regions `a` and `b` are within [`CONTACT_DISTANCE_M`].
     pub fn in_contact(&self, positions: &[Vec3], a: u16, b: u16) -> bool {
-        self.distance(positions, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
-            .is_some_and(|d| d <= CONTACT_DISTANCE_M)
+        self.any_within(positions, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
     }
 
     /// All region pairs `(a, b)`, `a < b`, in contact, in increasing order.
@@ -405,6 +440,29 @@ mod tests {
         assert!((qa.y - 0.01).abs() < 1e-6 && qb.y.abs() < 1e-6);
         assert!(m.closest_pair(&p, 0, 1, 0.005).is_none());
         assert_eq!(m.lowest_vertex(&p, 1).unwrap().y, 0.01);
+    }
+
+    #[test]
+    fn any_within_agrees_with_distance() {
+        // Plates `gap` apart (and a lone vertex 1 cm over the middle of
+        // region 0): within `max` exactly when the distance is below it,
+        // whichever side is queried first.
+        for gap in [0.005f32, 0.0149, 0.02, 0.3] {
+            let (mut p, i, mut l) = two_plates(gap);
+            p.push(Vec3::new(0.05, -0.01, 0.05));
+            l.push(2);
+            let mut m = RegionMeshes::new(&i, &l).unwrap();
+            m.update(&p).unwrap();
+            for (a, b) in [(0, 1), (1, 0), (0, 2), (2, 1)] {
+                for max in [0.011f32, 0.015, 0.025] {
+                    assert_eq!(
+                        m.any_within(&p, a, b, max),
+                        m.distance(&p, a, b, max).is_some(),
+                        "gap {gap} pair {a},{b} max {max}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
