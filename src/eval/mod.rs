@@ -64,11 +64,25 @@
 //!
 //! # Cost
 //! Mesh metrics run on every `mesh_stride`-th frame (the command's default
-//! is 3: 30 Hz on the 90 Hz takes); per evaluated frame the mesh is skinned
-//! once and one BVH per region rebuilt; the contact queries use region
-//! bounding boxes first; penetration queries only hand, forearm and finger
-//! vertices and reuses the region BVHs (winding numbers add over triangle
-//! sets, so no per-query BVH is built).
+//! is [`DEFAULT_MESH_STRIDE`] = 3: 30 Hz on the 90 Hz takes; `--stride`).
+//! Per evaluated frame the mesh is skinned once, one BVH per region and
+//! three union BVHs (whole body, each arm) are rebuilt. Contact queries
+//! test region bounding boxes first and stop at the first vertex within
+//! reach ([`crate::metrics::RegionMeshes::any_within`]); the false-contact
+//! candidates (pairs not in the truth, not bordering in the bind pose, not
+//! adjacent, judgeable) are fixed once per job, so only those are queried
+//! per frame. Penetration uses the additivity of winding numbers: the rest
+//! of the body is the whole body's hierarchy minus the arm's
+//! ([`penetration`]), two Barnes–Hut evaluations per vertex instead of one
+//! per region. The performer's own contacts are measured once per take
+//! (shared by every avatar and method), skipping anatomically adjacent
+//! pairs (never false on any avatar).
+//!
+//! The record also carries `penetration_ratio_bind` (the same measure on
+//! the avatar's bind pose) and `penetration_by_region` (query region ×
+//! nearest body region), to tell an avatar whose shape already holds its
+//! arms inside itself from a pose that pushes them in; and `solve_ms`,
+//! `mesh_ms` (wall time of the two halves of the job).
 //!
 //! # Ground truth
 //! A `*.contacts.json` document (version 1, see [`truth::read_contacts`])

@@ -236,3 +236,55 @@ impl PenetrationBvhs {
         rep
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Morphology};
+    use crate::metrics::region_penetration;
+    use crate::skeleton::map_humanoid;
+
+    #[test]
+    fn unions_count_what_the_per_region_sum_counts() {
+        // Winding numbers add over triangle sets, so "whole body minus the
+        // arm" must classify every vertex as the per-region sum over the
+        // same target set does (up to the fast approximation, which both
+        // refine exactly near ½). The ogre's right arm is moved so that its
+        // forearm's centroid is the belly's: part of it is inside the trunk.
+        let body = generate(&Morphology::preset("ogre").unwrap(), "ogre").unwrap();
+        let av = &body.avatar;
+        let map = map_humanoid(&av.skeleton, &av.humanoid_hints, None).unwrap();
+        let mut mesh = EvalMesh::new(av, &map).unwrap();
+        let centroid = |r: Region| {
+            let v = mesh.regions.region_vertices(r.code());
+            v.iter().map(|&i| mesh.positions[i as usize]).sum::<Vec3>() / v.len() as f32
+        };
+        let towards_mid = centroid(Region::Belly) - centroid(Region::ForearmR);
+        for (p, &l) in mesh.positions.iter_mut().zip(&mesh.labels) {
+            if Region::from_code(l).is_some_and(|r| on_arm(r, Side::Right)) {
+                *p += towards_mid;
+            }
+        }
+        mesh.regions.update(&mesh.positions).unwrap();
+        let mut u = PenetrationBvhs::new(&mesh);
+        u.update(&mesh.positions);
+        let mut bd = PenetrationBreakdown::new();
+        let got = u.arms(&mesh, &mut bd);
+        let mut want = PenetrationReport::default();
+        for side in Side::BOTH {
+            for q in arm_regions(side) {
+                want.merge(region_penetration(&mesh.regions, &mesh.positions, q.code(), |r| {
+                    Region::from_code(r).is_some_and(|r| !on_arm(r, side))
+                }));
+            }
+        }
+        assert_eq!(got.query_vertices, want.query_vertices);
+        assert!(want.inside_vertices > 20, "the shift puts the arm inside: {want:?}");
+        let diff = got.inside_vertices.abs_diff(want.inside_vertices);
+        assert!(diff * 100 <= want.inside_vertices, "{got:?} vs {want:?}");
+        assert!((got.max_depth_cm - want.max_depth_cm).abs() < 0.5, "{got:?} vs {want:?}");
+        // The breakdown accounts for every inside vertex, all on the right.
+        assert_eq!(bd.values().sum::<usize>(), got.inside_vertices);
+        assert!(bd.keys().all(|&(q, _)| Region::from_code(q).unwrap().side() == Some(Side::Right)));
+    }
+}

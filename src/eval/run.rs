@@ -535,6 +535,7 @@ pub fn coarse_candidates(a: &[u16], b: &PairSide) -> Vec<(usize, usize)> {
 mod tests {
     use super::*;
     use crate::egocentric::layout;
+    use crate::skeleton::Side;
 
     #[test]
     fn coarse_candidates_express_the_document_pairs() {
