@@ -79,8 +79,8 @@ pub struct PenetrationBvhs {
 }
 
 /// Where hand and forearm vertices went in: `(query region, nearest target
-/// region)` → inside vertex count, over the evaluated frames.
-pub type PenetrationBreakdown = BTreeMap<(u16, u16), usize>;
+/// region)` → (inside vertex count over the evaluated frames, deepest cm).
+pub type PenetrationBreakdown = BTreeMap<(u16, u16), (usize, f32)>;
 
 impl PenetrationBvhs {
     /// The triangle sets of `mesh` (whole labelled body, each arm, both
@@ -225,7 +225,9 @@ impl PenetrationBvhs {
                 rep.deepest_vertex = Some(v);
             }
             if let (Some(bd), Some(into)) = (breakdown.as_deref_mut(), into) {
-                *bd.entry((query, into)).or_default() += 1;
+                let e = bd.entry((query, into)).or_default();
+                e.0 += 1;
+                e.1 = e.1.max(depth_cm);
             }
         }
         rep.inside_share = if rep.query_vertices > 0 {
@@ -284,7 +286,9 @@ mod tests {
         assert!(diff * 100 <= want.inside_vertices, "{got:?} vs {want:?}");
         assert!((got.max_depth_cm - want.max_depth_cm).abs() < 0.5, "{got:?} vs {want:?}");
         // The breakdown accounts for every inside vertex, all on the right.
-        assert_eq!(bd.values().sum::<usize>(), got.inside_vertices);
+        assert_eq!(bd.values().map(|e| e.0).sum::<usize>(), got.inside_vertices);
+        let deepest = bd.values().map(|e| e.1).fold(0.0, f32::max);
+        assert_eq!(deepest, got.max_depth_cm);
         assert!(bd.keys().all(|&(q, _)| Region::from_code(q).unwrap().side() == Some(Side::Right)));
     }
 }

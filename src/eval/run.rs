@@ -114,6 +114,8 @@ pub struct PenetrationShare {
     pub into: String,
     /// Their share of all hand and forearm query vertices.
     pub share: f32,
+    /// The deepest of them, cm.
+    pub max_cm: f32,
 }
 
 fn median(mut v: Vec<f32>) -> Option<f32> {
@@ -488,10 +490,11 @@ pub fn evaluate(
             let total = pen.query_vertices.max(1) as f32;
             let mut v: Vec<PenetrationShare> = breakdown
                 .iter()
-                .map(|(&(q, i), &c)| PenetrationShare {
+                .map(|(&(q, i), &(c, d))| PenetrationShare {
                     region: name(q),
                     into: name(i),
                     share: c as f32 / total,
+                    max_cm: d,
                 })
                 .collect();
             v.sort_by(|a, b| b.share.total_cmp(&a.share));
