@@ -1,18 +1,20 @@
 //! The evaluation's penetration measures on an [`EvalMesh`], computed with
 //! a few union BVHs instead of one winding-number query per target region.
 //!
-//! Winding numbers add over triangle sets, so the winding number of "the
-//! rest of the body except the left arm" is that of the whole labelled body
-//! minus that of the left arm's regions, and "the other digits and the
-//! palms" is that of both hands minus the query's own digit (and own palm
-//! and back of hand for a first segment). Per posed frame three union BVHs
-//! are rebuilt (whole body, each arm); a query vertex then costs two fast
-//! winding evaluations (arms) or one plus a few small per-region ones
-//! (fingers), each Barnes–Hut over one hierarchy, instead of one per region
-//! (~60). The result is the same measure as
+//! Winding numbers add over triangle sets, so the winding number of a
+//! target set can be evaluated on one hierarchy over all of it. Per posed
+//! frame four union BVHs are rebuilt: for each arm, "the rest of the body"
+//! (every labelled region not on that arm: the hand and forearm target),
+//! and for each hand, "the other hand" (its fingers, palm and back). An arm
+//! vertex then costs one Barnes–Hut evaluation over a target it is usually
+//! far from (cheap dipole terms) instead of ~60 per-region ones; a finger
+//! vertex costs one for the other hand plus the per-region ones of its own
+//! hand's other digits (and palm). The result is the same measure as
 //! [`crate::metrics::region_penetration`] with the same target sets (to the
 //! fast winding number's error, < 0.02 away from the surface, with the
-//! exact sum taken within 0.1 of ½).
+//! exact sum taken within 0.1 of ½). Unions that contain the query point's
+//! own surface are avoided on purpose: a point on a hierarchy's surface
+//! opens its near field down to exact per-triangle solid angles.
 //!
 //! The hand and forearm measure also keeps a breakdown: for every inside
 //! vertex, the query region and the target region nearest to it (where the
@@ -70,12 +72,10 @@ fn side_index(side: Side) -> usize {
 /// construction; [`PenetrationBvhs::update`] per posed frame).
 #[derive(Clone, Debug, Default)]
 pub struct PenetrationBvhs {
-    body_tris: Vec<u32>,
-    arm_tris: [Vec<u32>; 2],
-    hand_tris: Vec<u32>,
-    body: TriangleBvh,
-    arm: [TriangleBvh; 2],
-    hands: TriangleBvh,
+    rest_tris: [Vec<u32>; 2],
+    hand_tris: [Vec<u32>; 2],
+    rest: [TriangleBvh; 2],
+    hand: [TriangleBvh; 2],
 }
 
 /// Where hand and forearm vertices went in: `(query region, nearest target
@@ -83,8 +83,8 @@ pub struct PenetrationBvhs {
 pub type PenetrationBreakdown = BTreeMap<(u16, u16), (usize, f32)>;
 
 impl PenetrationBvhs {
-    /// The triangle sets of `mesh` (whole labelled body, each arm, both
-    /// hands with their fingers), unbuilt.
+    /// The triangle sets of `mesh` (per side: the rest of the body, the
+    /// hand with its fingers), unbuilt.
     pub fn new(mesh: &EvalMesh) -> Self {
         let mut s = Self::default();
         for r in Region::ALL {
@@ -92,14 +92,18 @@ impl PenetrationBvhs {
             if tris.is_empty() {
                 continue;
             }
-            s.body_tris.extend_from_slice(tris);
             for side in Side::BOTH {
-                if on_arm(r, side) {
-                    s.arm_tris[side_index(side)].extend_from_slice(tris);
+                let k = side_index(side);
+                if !on_arm(r, side) {
+                    s.rest_tris[k].extend_from_slice(tris);
                 }
-            }
-            if r.finger().is_some() || is_hand(r) {
-                s.hand_tris.extend_from_slice(tris);
+                let of_hand = match r.finger() {
+                    Some((rs, _, _)) => rs == side,
+                    None => is_hand(r) && r.side() == Some(side),
+                };
+                if of_hand {
+                    s.hand_tris[k].extend_from_slice(tris);
+                }
             }
         }
         s
@@ -107,11 +111,10 @@ impl PenetrationBvhs {
 
     /// Rebuilds the union BVHs for `positions` (the mesh's last pose).
     pub fn update(&mut self, positions: &[Vec3]) {
-        self.body.rebuild(positions, &self.body_tris);
         for k in 0..2 {
-            self.arm[k].rebuild(positions, &self.arm_tris[k]);
+            self.rest[k].rebuild(positions, &self.rest_tris[k]);
+            self.hand[k].rebuild(positions, &self.hand_tris[k]);
         }
-        self.hands.rebuild(positions, &self.hand_tris);
     }
 
     /// Hand and forearm vertices of both arms inside the rest of the body
@@ -120,13 +123,12 @@ impl PenetrationBvhs {
     pub fn arms(&self, mesh: &EvalMesh, breakdown: &mut PenetrationBreakdown) -> PenetrationReport {
         let mut rep = PenetrationReport::default();
         for side in Side::BOTH {
-            let minus = [&self.arm[side_index(side)]];
+            let plus = [&self.rest[side_index(side)]];
             for q in arm_regions(side) {
                 rep.merge(self.query(
                     mesh,
                     q.code(),
-                    &self.body,
-                    &minus,
+                    &plus,
                     |r| !on_arm(r, side),
                     Some(breakdown),
                 ));
@@ -150,34 +152,39 @@ impl PenetrationBvhs {
                 continue;
             }
             any = true;
-            let mut minus: Vec<&TriangleBvh> = (0..3)
-                .filter_map(|k| {
-                    mesh.regions
-                        .region_bvh(Region::finger_segment(side, digit, k).code())
-                })
-                .collect();
-            if seg == 0 {
-                for h in [Region::PalmL, Region::BackOfHandL] {
-                    minus.extend(mesh.regions.region_bvh(Region::sided(h, side).code()));
-                }
-            }
             let target = |r: Region| match r.finger() {
                 Some((s, d, _)) => !(s == side && d == digit),
                 None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
             };
-            rep.merge(self.query(mesh, q.code(), &self.hands, &minus, target, None));
+            // The other hand as one hierarchy, the own hand's targets per
+            // region.
+            let other = match side {
+                Side::Left => &self.hand[1],
+                Side::Right => &self.hand[0],
+            };
+            let mut plus: Vec<&TriangleBvh> = vec![other];
+            plus.extend(
+                Region::ALL
+                    .iter()
+                    .filter(|r| target(**r))
+                    .filter(|r| match r.finger() {
+                        Some((s, _, _)) => s == side,
+                        None => r.side() == Some(side),
+                    })
+                    .filter_map(|r| mesh.regions.region_bvh(r.code())),
+            );
+            rep.merge(self.query(mesh, q.code(), &plus, target, None));
         }
         any.then_some(rep)
     }
 
-    /// Vertices of `query` inside `plus − Σ minus` (winding ≥ ½); depth to
-    /// the nearest region with `is_target`.
+    /// Vertices of `query` inside the union of `plus` (winding ≥ ½); depth
+    /// to the nearest region with `is_target`.
     fn query(
         &self,
         mesh: &EvalMesh,
         query: u16,
-        plus: &TriangleBvh,
-        minus: &[&TriangleBvh],
+        plus: &[&TriangleBvh],
         is_target: impl Fn(Region) -> bool,
         mut breakdown: Option<&mut PenetrationBreakdown>,
     ) -> PenetrationReport {
@@ -198,19 +205,14 @@ impl PenetrationBvhs {
         }
         for &v in verts {
             let p = positions[v as usize];
-            let mut w = plus.winding_number_fast(p, 3.0)
-                - minus
-                    .iter()
-                    .map(|b| b.winding_number_fast(p, 3.0))
-                    .sum::<f32>();
+            let mut w: f32 = plus.iter().map(|b| b.winding_number_fast(p, 3.0)).sum();
             if (w - 0.5).abs() < 0.1 {
-                w = plus.winding_number_exact(p)
-                    - minus.iter().map(|b| b.winding_number_exact(p)).sum::<f32>();
+                w = plus.iter().map(|b| b.winding_number_exact(p)).sum();
             }
             if !(w >= 0.5) {
                 continue;
             }
-            rep.inside_vertices += 1;
+        rep.inside_vertices += 1;
             let mut best = f32::INFINITY;
             let mut into = None;
             for &(code, b) in &targets {
@@ -257,11 +259,11 @@ mod tests {
         let av = &body.avatar;
         let map = map_humanoid(&av.skeleton, &av.humanoid_hints, None).unwrap();
         let mut mesh = EvalMesh::new(av, &map).unwrap();
-        let centroid = |r: Region| {
+        fn centroid(mesh: &EvalMesh, r: Region) -> Vec3 {
             let v = mesh.regions.region_vertices(r.code());
             v.iter().map(|&i| mesh.positions[i as usize]).sum::<Vec3>() / v.len() as f32
-        };
-        let towards_mid = centroid(Region::Belly) - centroid(Region::ForearmR);
+        }
+        let towards_mid = centroid(&mesh, Region::Belly) - centroid(&mesh, Region::ForearmR);
         for (p, &l) in mesh.positions.iter_mut().zip(&mesh.labels) {
             if Region::from_code(l).is_some_and(|r| on_arm(r, Side::Right)) {
                 *p += towards_mid;
@@ -290,5 +292,34 @@ mod tests {
         let deepest = bd.values().map(|e| e.1).fold(0.0, f32::max);
         assert_eq!(deepest, got.max_depth_cm);
         assert!(bd.keys().all(|&(q, _)| Region::from_code(q).unwrap().side() == Some(Side::Right)));
+
+        // Fingers: the right arm moved again so that the right palm's
+        // centroid is the left palm's: the two hands overlap, and the
+        // unions (other hand + own hand per region) must count what the
+        // per-region sum counts.
+        let shift = centroid(&mesh, Region::PalmL) - centroid(&mesh, Region::PalmR);
+        for (p, &l) in mesh.positions.iter_mut().zip(&mesh.labels) {
+            if Region::from_code(l).is_some_and(|r| on_arm(r, Side::Right)) {
+                *p += shift;
+            }
+        }
+        mesh.regions.update(&mesh.positions).unwrap();
+        u.update(&mesh.positions);
+        let got = u.fingers(&mesh).unwrap();
+        let mut want = PenetrationReport::default();
+        for q in Region::ALL {
+            let Some((side, digit, seg)) = q.finger() else { continue };
+            want.merge(region_penetration(&mesh.regions, &mesh.positions, q.code(), |r| {
+                let Some(r) = Region::from_code(r) else { return false };
+                match r.finger() {
+                    Some((s, d, _)) => !(s == side && d == digit),
+                    None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
+                }
+            }));
+        }
+        assert!(want.inside_vertices > 20, "the hands overlap: {want:?}");
+        let diff = got.inside_vertices.abs_diff(want.inside_vertices);
+        assert!(diff * 100 <= want.inside_vertices, "{got:?} vs {want:?}");
+        assert!((got.max_depth_cm - want.max_depth_cm).abs() < 0.5, "{got:?} vs {want:?}");
     }
 }
