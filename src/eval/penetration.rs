@@ -109,11 +109,12 @@ impl PenetrationBvhs {
         s
     }
 
-    /// Rebuilds the union BVHs for `positions` (the mesh's last pose).
+    /// Updates the union BVHs for `positions` (the mesh's last pose): built
+    /// on the first call (best in the bind pose), refitted after.
     pub fn update(&mut self, positions: &[Vec3]) {
         for k in 0..2 {
-            self.rest[k].rebuild(positions, &self.rest_tris[k]);
-            self.hand[k].rebuild(positions, &self.hand_tris[k]);
+            self.rest[k].refit(positions, &self.rest_tris[k]);
+            self.hand[k].refit(positions, &self.hand_tris[k]);
         }
     }
 

@@ -358,6 +358,8 @@ pub fn evaluate(
         })
         .collect();
     let mut pen_bvhs = PenetrationBvhs::new(&mesh);
+    // Split the union trees in the bind pose (then refitted per frame).
+    pen_bvhs.update(&mesh.bind);
     let mut breakdown = PenetrationBreakdown::new();
     let t_mesh = Instant::now();
     let mut coarse_encoder = PerformerEncoder::new(avatar.setup.clone()).map_err(ctx)?;

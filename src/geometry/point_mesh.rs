@@ -309,6 +309,47 @@ impl TriangleBvh {
         }
     }
 
+    /// Updates the hierarchy for new vertex positions of the *same*
+    /// triangle list as the last [`TriangleBvh::rebuild`] (e.g. the next
+    /// skinned frame), keeping the tree: triangle copies, boxes and dipoles
+    /// are recomputed bottom-up in O(T), no sorting. Queries stay exact
+    /// (every box still bounds its triangles); they may only visit more
+    /// nodes when the pose is far from the one the tree was split in. Falls
+    /// back to a rebuild when `indices` does not have the same triangle
+    /// count. Allocation-free.
+    ///
+    /// # Panics
+    /// As [`TriangleBvh::new`].
+    pub fn refit(&mut self, positions: &[Vec3], indices: &[u32]) {
+        if indices.len() / 3 != self.order.len() || self.nodes.is_empty() {
+            self.rebuild(positions, indices);
+            return;
+        }
+        for (slot, &t) in self.triangles.iter_mut().zip(&self.order) {
+            *slot = tri(positions, indices, t as usize);
+        }
+        for ni in (0..self.nodes.len()).rev() {
+            let n = self.nodes[ni];
+            let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            if n.count > 0 {
+                for t in &self.triangles[n.start as usize..(n.start + n.count) as usize] {
+                    for v in t {
+                        lo = lo.min(*v);
+                        hi = hi.max(*v);
+                    }
+                }
+            } else {
+                for child in [n.start as usize, n.start as usize + 1] {
+                    lo = lo.min(self.nodes[child].min);
+                    hi = hi.max(self.nodes[child].max);
+                }
+            }
+            self.nodes[ni].min = lo;
+            self.nodes[ni].max = hi;
+        }
+        self.build_dipoles();
+    }
+
     /// Number of triangles indexed.
     pub fn len(&self) -> usize {
         self.triangles.len()
@@ -616,6 +657,24 @@ pub(crate) mod tests {
                 *p = glam::Quat::from_rotation_y(0.7 + round as f32) * *p + Vec3::X * 0.1;
             }
             bvh.rebuild(&v, &idx);
+        }
+        // Refit for a further pose: the same answers as brute force (and
+        // as a fresh build) — only the tree's splits are the old pose's.
+        for p in v.iter_mut() {
+            *p = glam::Quat::from_rotation_x(1.1) * *p * 1.3 - Vec3::Y * 0.2;
+        }
+        bvh.refit(&v, &idx);
+        let fresh = TriangleBvh::new(&v, &idx);
+        for _ in 0..1000 {
+            let p = r.vec3(1.5);
+            let (a, b) = (
+                bvh.closest_point(p).unwrap(),
+                closest_point_brute_force(&v, &idx, p).unwrap(),
+            );
+            assert_eq!(a.distance_sq, b.distance_sq, "{p}");
+            let (wa, wb) = (bvh.winding_number_fast(p, 3.0), fresh.winding_number_fast(p, 3.0));
+            assert!((wa - wb).abs() < 0.05, "{p}: {wa} vs {wb}");
+            assert!((bvh.winding_number_exact(p) - fresh.winding_number_exact(p)).abs() < 1e-4);
         }
         assert!(TriangleBvh::new(&v, &[])
             .closest_point(Vec3::ZERO)

@@ -108,8 +108,9 @@ impl RegionMeshes {
             .map_or(&[], |v| v.as_slice())
     }
 
-    /// Rebuilds every region's BVH and bounds for `positions` (metres, one per
-    /// vertex). Must be called before the distance queries.
+    /// Updates every region's BVH and bounds for `positions` (metres, one
+    /// per vertex): built on the first call, refitted after
+    /// ([`TriangleBvh::refit`]). Must be called before the distance queries.
     ///
     /// # Errors
     /// When `positions` does not have one entry per label.
@@ -125,7 +126,9 @@ impl RegionMeshes {
             ));
         }
         for r in 0..self.region_count() {
-            self.bvhs[r].rebuild(positions, &self.triangles[r]);
+            // The tree of the first pose is kept and refitted (exact
+            // queries, O(T) per frame instead of a sort).
+            self.bvhs[r].refit(positions, &self.triangles[r]);
             let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
             for &v in &self.vertices[r] {
                 lo = lo.min(positions[v as usize]);
