@@ -64,7 +64,9 @@
 //!
 //! # Cost
 //! Mesh metrics run on every `mesh_stride`-th frame (the command's default
-//! is [`DEFAULT_MESH_STRIDE`] = 3: 30 Hz on the 90 Hz takes; `--stride`).
+//! is [`DEFAULT_MESH_STRIDE`] = 6: 15 Hz on the 90 Hz takes, so a contact
+//! held 0.2 s is sampled three times; `--stride 1` measures every frame at
+//! six times the mesh cost). Jitter, skate and distortion use every frame.
 //! Per evaluated frame the mesh is skinned once, one BVH per region and
 //! three union BVHs (whole body, each arm) are rebuilt. Contact queries
 //! test region bounding boxes first and stop at the first vertex within
@@ -105,5 +107,6 @@ pub use prepare::{PerformerSource, PreparedAvatar, PreparedTake};
 pub use run::{evaluate, EvalOptions, EvalRecord, PenetrationShare};
 pub use truth::{detect_coarse, read_contacts, ContactTruth, PairSide, TruthPair, TruthSource};
 
-/// Default frame stride of the mesh metrics (see the module docs).
-pub const DEFAULT_MESH_STRIDE: usize = 3;
+/// Default frame stride of the mesh metrics (see the module docs): every
+/// 6th frame.
+pub const DEFAULT_MESH_STRIDE: usize = 6;

@@ -18,7 +18,7 @@ use selftouch::solve::Method;
 use selftouch::{Avatar, Take};
 
 /// Usage lines.
-pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars)\n";
+pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame)\n";
 
 const TAKE_EXT: &[&str] = &["bvh", "vrma"];
 const AVATAR_EXT: &[&str] = &["glb", "gltf", "vrm"];
