@@ -22,9 +22,9 @@ pub mod inspect;
 pub mod io;
 pub mod live;
 pub mod metrics;
+pub mod remote;
 #[cfg(feature = "render")]
 pub mod render;
-pub mod remote;
 #[cfg(feature = "server")]
 pub mod server;
 pub mod skeleton;

@@ -126,13 +126,7 @@ impl PenetrationBvhs {
         for side in Side::BOTH {
             let plus = [&self.rest[side_index(side)]];
             for q in arm_regions(side) {
-                rep.merge(self.query(
-                    mesh,
-                    q.code(),
-                    &plus,
-                    |r| !on_arm(r, side),
-                    Some(breakdown),
-                ));
+                rep.merge(self.query(mesh, q.code(), &plus, |r| !on_arm(r, side), Some(breakdown)));
             }
         }
         rep
@@ -213,7 +207,7 @@ impl PenetrationBvhs {
             if !(w >= 0.5) {
                 continue;
             }
-        rep.inside_vertices += 1;
+            rep.inside_vertices += 1;
             let mut best = f32::INFINITY;
             let mut into = None;
             for &(code, b) in &targets {
@@ -278,21 +272,32 @@ mod tests {
         let mut want = PenetrationReport::default();
         for side in Side::BOTH {
             for q in arm_regions(side) {
-                want.merge(region_penetration(&mesh.regions, &mesh.positions, q.code(), |r| {
-                    Region::from_code(r).is_some_and(|r| !on_arm(r, side))
-                }));
+                want.merge(region_penetration(
+                    &mesh.regions,
+                    &mesh.positions,
+                    q.code(),
+                    |r| Region::from_code(r).is_some_and(|r| !on_arm(r, side)),
+                ));
             }
         }
         assert_eq!(got.query_vertices, want.query_vertices);
-        assert!(want.inside_vertices > 20, "the shift puts the arm inside: {want:?}");
+        assert!(
+            want.inside_vertices > 20,
+            "the shift puts the arm inside: {want:?}"
+        );
         let diff = got.inside_vertices.abs_diff(want.inside_vertices);
         assert!(diff * 100 <= want.inside_vertices, "{got:?} vs {want:?}");
-        assert!((got.max_depth_cm - want.max_depth_cm).abs() < 0.5, "{got:?} vs {want:?}");
+        assert!(
+            (got.max_depth_cm - want.max_depth_cm).abs() < 0.5,
+            "{got:?} vs {want:?}"
+        );
         // The breakdown accounts for every inside vertex, all on the right.
         assert_eq!(bd.values().map(|e| e.0).sum::<usize>(), got.inside_vertices);
         let deepest = bd.values().map(|e| e.1).fold(0.0, f32::max);
         assert_eq!(deepest, got.max_depth_cm);
-        assert!(bd.keys().all(|&(q, _)| Region::from_code(q).unwrap().side() == Some(Side::Right)));
+        assert!(bd
+            .keys()
+            .all(|&(q, _)| Region::from_code(q).unwrap().side() == Some(Side::Right)));
 
         // Fingers: the right arm moved again so that the right palm's
         // centroid is the left palm's: the two hands overlap, and the
@@ -309,18 +314,30 @@ mod tests {
         let got = u.fingers(&mesh).unwrap();
         let mut want = PenetrationReport::default();
         for q in Region::ALL {
-            let Some((side, digit, seg)) = q.finger() else { continue };
-            want.merge(region_penetration(&mesh.regions, &mesh.positions, q.code(), |r| {
-                let Some(r) = Region::from_code(r) else { return false };
-                match r.finger() {
-                    Some((s, d, _)) => !(s == side && d == digit),
-                    None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
-                }
-            }));
+            let Some((side, digit, seg)) = q.finger() else {
+                continue;
+            };
+            want.merge(region_penetration(
+                &mesh.regions,
+                &mesh.positions,
+                q.code(),
+                |r| {
+                    let Some(r) = Region::from_code(r) else {
+                        return false;
+                    };
+                    match r.finger() {
+                        Some((s, d, _)) => !(s == side && d == digit),
+                        None => is_hand(r) && !(seg == 0 && r.side() == Some(side)),
+                    }
+                },
+            ));
         }
         assert!(want.inside_vertices > 20, "the hands overlap: {want:?}");
         let diff = got.inside_vertices.abs_diff(want.inside_vertices);
         assert!(diff * 100 <= want.inside_vertices, "{got:?} vs {want:?}");
-        assert!((got.max_depth_cm - want.max_depth_cm).abs() < 0.5, "{got:?} vs {want:?}");
+        assert!(
+            (got.max_depth_cm - want.max_depth_cm).abs() < 0.5,
+            "{got:?} vs {want:?}"
+        );
     }
 }

@@ -672,7 +672,10 @@ pub(crate) mod tests {
                 closest_point_brute_force(&v, &idx, p).unwrap(),
             );
             assert_eq!(a.distance_sq, b.distance_sq, "{p}");
-            let (wa, wb) = (bvh.winding_number_fast(p, 3.0), fresh.winding_number_fast(p, 3.0));
+            let (wa, wb) = (
+                bvh.winding_number_fast(p, 3.0),
+                fresh.winding_number_fast(p, 3.0),
+            );
             assert!((wa - wb).abs() < 0.05, "{p}: {wa} vs {wb}");
             assert!((bvh.winding_number_exact(p) - fresh.winding_number_exact(p)).abs() < 1e-4);
         }

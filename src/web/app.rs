@@ -10,8 +10,8 @@ use wasm_bindgen::prelude::*;
 use glam::{Mat4, Vec3, Vec4};
 
 use super::demo;
-use super::session::metrics::target_name;
 use super::gpu::Gpu;
+use super::session::metrics::target_name;
 use super::session::Session;
 use crate::render::{AvatarGpuInput, AvatarId, Camera, Overlays, Renderer};
 
@@ -286,7 +286,9 @@ impl App {
     pub fn contact_probe(&self) -> Result<JsValue, JsError> {
         let bits = self.session.performer_contact_bits();
         let mut out = Vec::new();
-        let (Some((sel, _)), Some((dir, _))) = (self.session.view_targets(1), self.session.view_targets(0)) else {
+        let (Some((sel, _)), Some((dir, _))) =
+            (self.session.view_targets(1), self.session.view_targets(0))
+        else {
             return to_js(&out);
         };
         let (sx, dx) = (self.view_x(1), self.view_x(0));
@@ -386,7 +388,9 @@ impl App {
         self.session.performer_segments(&mut self.segments);
         let shift = Vec3::X * self.performer_x_m;
         for [a, b] in &self.segments {
-            self.overlays.lines.push((*a + shift, *b + shift, BONE_RGBA));
+            self.overlays
+                .lines
+                .push((*a + shift, *b + shift, BONE_RGBA));
         }
         let bits = self.session.performer_contact_bits();
         for k in [0, 1] {

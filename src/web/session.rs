@@ -628,7 +628,8 @@ impl Session {
             // crowd shares them: every member solves the same frame alike).
             if k <= 1 {
                 a.setup.body.pose(&v.world, &mut v.posed);
-                v.distances = TargetDistances::of_body(&a.setup.body, &v.posed, &mut self.ego_scratch);
+                v.distances =
+                    TargetDistances::of_body(&a.setup.body, &v.posed, &mut self.ego_scratch);
                 v.contact_error_m[f] =
                     contact_error_m(&v.distances, self.performer_contacts).unwrap_or(f32::NAN);
                 v.penetration_m[f] = v.distances.penetration_m();
@@ -642,7 +643,12 @@ impl Session {
     /// avatar (a fresh stateless solver; the views are untouched), and
     /// returns the mean solve time per frame (encoding + solve),
     /// microseconds. Errors without an avatar and a take, or for `passes = 0`.
-    pub fn time_method(&self, method: Method, passes: usize, clock_ms: &dyn Fn() -> f64) -> Result<f64> {
+    pub fn time_method(
+        &self,
+        method: Method,
+        passes: usize,
+        clock_ms: &dyn Fn() -> f64,
+    ) -> Result<f64> {
         let (Some(a), Some(t)) = (&self.avatar, &self.take) else {
             return Err(Error::invalid("timing", "load an avatar and a take first"));
         };
@@ -834,7 +840,8 @@ impl Session {
             avatars: self.crowd,
             direct_view: self.direct_view,
             contacts,
-            contact_error_m: main.and_then(|v| contact_error_m(&v.distances, self.performer_contacts)),
+            contact_error_m: main
+                .and_then(|v| contact_error_m(&v.distances, self.performer_contacts)),
             penetration_m: main.map_or(0.0, |v| v.distances.penetration_m()),
             errors: self.errors.clone(),
         }
@@ -916,7 +923,12 @@ fn prefix(name: &str, e: Error) -> Error {
     }
 }
 
-fn build_views(setup: &AvatarSetup, method: Method, crowd: usize, frames: usize) -> Result<Vec<View>> {
+fn build_views(
+    setup: &AvatarSetup,
+    method: Method,
+    crowd: usize,
+    frames: usize,
+) -> Result<Vec<View>> {
     let mut views = Vec::with_capacity(crowd + 1);
     views.push(View::new(setup, Method::Direct, frames)?);
     for _ in 0..crowd {

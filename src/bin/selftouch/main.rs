@@ -2,13 +2,13 @@
 
 mod args;
 mod cmd_bench;
+#[cfg(feature = "server")]
+mod cmd_bench_relay;
 mod cmd_calibrate;
 mod cmd_eval;
 mod cmd_generate;
 mod cmd_inspect;
 mod cmd_retarget;
-#[cfg(feature = "server")]
-mod cmd_bench_relay;
 #[cfg(feature = "server")]
 mod cmd_serve;
 #[cfg(feature = "server")]

@@ -177,8 +177,12 @@ fn exports_read_back_with_the_same_motion() {
 
 /// The repository's own assets (assets/ is part of the repository).
 fn asset(path: &str) -> Vec<u8> {
-    std::fs::read(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(path))
-        .unwrap_or_else(|e| panic!("assets/{path}: {e}"))
+    std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets")
+            .join(path),
+    )
+    .unwrap_or_else(|e| panic!("assets/{path}: {e}"))
 }
 
 fn belly_on_ogre_file() -> Session {
@@ -194,15 +198,27 @@ fn belly_on_ogre_file() -> Session {
 fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
     let mut s = belly_on_ogre_file();
     let sha = s.avatar_sha256().unwrap().to_string();
-    assert_eq!(sha, crate::calibrate::content_hash(&asset("avatars/ogre.glb")));
-    assert_eq!(s.status("none").avatar.unwrap().body, BodySource::Anthropometric);
+    assert_eq!(
+        sha,
+        crate::calibrate::content_hash(&asset("avatars/ogre.glb"))
+    );
+    assert_eq!(
+        s.status("none").avatar.unwrap().body,
+        BodySource::Anthropometric
+    );
     let json = s.calibrate().unwrap();
-    assert_eq!(s.status("none").avatar.unwrap().body, BodySource::Calibrated);
+    assert_eq!(
+        s.status("none").avatar.unwrap().body,
+        BodySource::Calibrated
+    );
     assert!(json.contains(&sha));
     // A second visit: the cached document is accepted and gives the same body.
     let mut again = belly_on_ogre_file();
     again.apply_calibration(&json).unwrap();
-    assert_eq!(again.status("none").avatar.unwrap().body, BodySource::Cached);
+    assert_eq!(
+        again.status("none").avatar.unwrap().body,
+        BodySource::Cached
+    );
     for f in [0, 60] {
         s.seek(f).unwrap();
         again.seek(f).unwrap();
@@ -214,7 +230,10 @@ fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
     let other = json.replace(&sha, &"0".repeat(64));
     let e = again.apply_calibration(&other).unwrap_err().to_string();
     assert!(e.contains("recalibrate"), "{e}");
-    assert_eq!(again.status("none").avatar.unwrap().body, BodySource::Cached);
+    assert_eq!(
+        again.status("none").avatar.unwrap().body,
+        BodySource::Cached
+    );
     assert!(again.apply_calibration("{").is_err());
 }
 
@@ -239,18 +258,30 @@ fn egocentric_keeps_the_hand_on_the_ogres_belly_better_than_direct() {
         if frames == 1 || f == n / 2 {
             eprintln!("frame {f}: {:?}", st.contacts);
         }
-        ego_sum += st.contacts.iter().map(|c| c.distance_m.abs()).fold(0.0, f32::max);
+        ego_sum += st
+            .contacts
+            .iter()
+            .map(|c| c.distance_m.abs())
+            .fold(0.0, f32::max);
         direct_sum += st
             .contacts
             .iter()
             .map(|c| c.direct_distance_m.unwrap().abs())
             .fold(0.0, f32::max);
     }
-    assert!(frames > n / 4, "the performer touches on {frames} of {n} frames");
+    assert!(
+        frames > n / 4,
+        "the performer touches on {frames} of {n} frames"
+    );
     let (ego, direct) = (ego_sum / frames as f32, direct_sum / frames as f32);
-    eprintln!("mean contact error over {frames} frames: egocentric {ego:.4} m, direct {direct:.4} m");
+    eprintln!(
+        "mean contact error over {frames} frames: egocentric {ego:.4} m, direct {direct:.4} m"
+    );
     assert!(ego < 0.02, "egocentric mean contact error {ego} m");
-    assert!(ego < 0.5 * direct, "egocentric {ego} m vs direct {direct} m");
+    assert!(
+        ego < 0.5 * direct,
+        "egocentric {ego} m vs direct {direct} m"
+    );
     let series = s.series("contact");
     assert_eq!(series.len(), n);
     assert!(s.series("solve").iter().all(|t| t.is_finite()));
