@@ -27,10 +27,11 @@ BROWSER_TEST_DIR="tests/browser"
 STRICT_FMT=0
 STRICT_CLIPPY=0
 
-# What `npm start` runs: the selftouch CLI with these arguments when none are
-# given on the command line (empty for now: it prints its banner and usage;
-# point it at the built-in demo once the CLI has one).
-MAIN_DEFAULT_ARGS=(retarget -o target/hand_on_belly-ogre.glb)
+# What `npm start` runs when no arguments are given (`npm start -- ARGS`
+# replaces them): serve the browser app, built first, on 127.0.0.1:8080.
+# Any other subcommand (`npm start -- retarget -o out.glb`) runs the CLI
+# without building the page. See .ci/main.sh.
+MAIN_DEFAULT_ARGS=(serve --bind 127.0.0.1 --port 8080)
 
 # Where tools installed by the scripts are cached between runs.
 SELFTOUCH_CACHE="${SELFTOUCH_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/selftouch}"

@@ -1,19 +1,41 @@
 #!/usr/bin/env bash
-# The main job (`npm start`): builds the selftouch CLI and runs it, with the
-# arguments given (`npm start -- ARGS`) or else MAIN_DEFAULT_ARGS from
-# .ci/config.sh. When the browser app lands, this is where it is built and
-# served.
+# The main job (`npm start`): builds the browser app and serves it.
+#
+#   npm start                      set-up (wasm target, wasm-bindgen-cli, node_modules),
+#                                  www/pkg (npm run build:web: skipped when up to date),
+#                                  `selftouch serve` (feature server), then serves www/
+#                                  on http://127.0.0.1:8080/ with the default avatar
+#                                  (ogre) and take (hand_on_belly); Ctrl-C stops it.
+#   npm start -- serve --port 9000 the same with other `serve` options
+#   npm start -- retarget ...      any other CLI subcommand: built and run as is
+#                                  (no wasm build), e.g.
+#                                  npm start -- retarget -o target/hand_on_belly-ogre.glb
+#
+# Defaults are MAIN_DEFAULT_ARGS in .ci/config.sh.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 source .ci/lib.sh
 
-# Set-up the main job will need once the browser app exists (each step is
-# skipped when already done). Chromium is only for tests, so not here.
-ensure_wasm_target
-ensure_wasm_bindgen
-ensure_node_modules
-
 if [ "$#" -gt 0 ]; then args=("$@"); else args=("${MAIN_DEFAULT_ARGS[@]}"); fi
-say "building and running: selftouch ${args[*]}"
-cargo build --bin selftouch
-exec cargo run --quiet --bin selftouch -- "${args[@]}"
+
+# One feature set for every use of the binary (the same as .ci/test.sh
+# builds), so switching between serving and the CLI never rebuilds it.
+build_cli() {
+    say "building the selftouch CLI (cargo build --features server --bin selftouch)"
+    cargo build --features server --bin selftouch
+}
+
+if [ "${args[0]}" = serve ]; then
+    # Set-up the page's build needs (each step is skipped when already done).
+    ensure_wasm_target
+    ensure_wasm_bindgen
+    ensure_node_modules
+    say "building the page (npm run build:web; skipped when www/pkg is up to date)"
+    bash www/scripts/build-web.sh
+    build_cli
+    say "serving www/ (default avatar: ogre, take: hand_on_belly); open the URL below, Ctrl-C stops"
+else
+    build_cli
+fi
+say "running: selftouch ${args[*]}"
+exec cargo run --quiet --features server --bin selftouch -- "${args[@]}"

@@ -161,6 +161,7 @@ async function start() {
   document.getElementById('crowd').addEventListener('change', layout);
   document.getElementById('show-direct').addEventListener('change', layout);
   document.getElementById('show-overlays').addEventListener('change', (e) => app.set_overlays(e.target.checked));
+  document.getElementById('show-elements').addEventListener('change', (e) => app.set_element_overlays(e.target.checked));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
 
   let last = performance.now();

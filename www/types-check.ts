@@ -16,6 +16,7 @@ export async function useApi(canvas: HTMLCanvasElement): Promise<string> {
   app.set_method('egocentric');
   app.set_layout(8, false);
   app.set_overlays(false);
+  app.set_element_overlays(true);
   app.seek(0);
   app.step(1 / 60);
   app.orbit(0.1, 0.0);

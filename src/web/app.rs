@@ -10,10 +10,11 @@ use wasm_bindgen::prelude::*;
 use glam::{Mat4, Vec3, Vec4};
 
 use super::demo;
-use super::session::metrics::target_name;
 use super::gpu::Gpu;
+use super::overlays::add_body_overlays;
+use super::session::metrics::target_name;
 use super::session::Session;
-use crate::render::{AvatarGpuInput, AvatarId, Camera, Overlays, Renderer};
+use crate::render::{decode_image, AvatarGpuInput, AvatarId, Camera, Overlays, Renderer, Rgba8Image};
 
 /// Colours of the overlays (linear RGBA): performer bones, contacts within
 /// 1 cm, contacts farther, targets inside the body by more than 5 mm.
@@ -72,7 +73,12 @@ pub struct App {
     camera: Camera,
     overlays: Overlays,
     show_overlays: bool,
+    /// Draw the body elements, targets and retro-projection vectors.
+    show_elements: bool,
     segments: Vec<[Vec3; 2]>,
+    /// The loaded avatar's base-colour images, decoded once per load
+    /// (`None`: unused by any material or undecodable), uploaded to every view.
+    textures: Vec<Option<Rgba8Image>>,
 }
 
 #[wasm_bindgen]
@@ -95,7 +101,9 @@ impl App {
             camera: Camera::default(),
             overlays: Overlays::default(),
             show_overlays: true,
+            show_elements: false,
             segments: Vec::new(),
+            textures: Vec::new(),
         })
     }
 
@@ -118,17 +126,19 @@ impl App {
     /// anthropometric body model; resolves to its info (with `sha256`, the
     /// calibration cache key). `name` (the file name) appears in errors.
     pub fn load_avatar(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
-        let info = self
+        let mut info = self
             .session
             .load_avatar_bytes(bytes, name)
             .map_err(js_err)?;
+        info.warnings.extend(self.decode_textures());
         self.sync_views().map_err(js_err)?;
         to_js(&info)
     }
 
     /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`, `performer`).
     pub fn load_preset_avatar(&mut self, name: &str) -> Result<JsValue, JsError> {
-        let info = self.session.load_preset_avatar(name).map_err(js_err)?;
+        let mut info = self.session.load_preset_avatar(name).map_err(js_err)?;
+        info.warnings.extend(self.decode_textures());
         self.sync_views().map_err(js_err)?;
         to_js(&info)
     }
@@ -177,6 +187,14 @@ impl App {
     /// Draws the overlays (performer bones, contact points) or not.
     pub fn set_overlays(&mut self, on: bool) {
         self.show_overlays = on;
+    }
+
+    /// Draws the coarse body elements of the direct and first selected view
+    /// (translucent triangles, capsules, head sphere; green where a target
+    /// touches within 1 cm, red where one is inside), all their targets and
+    /// the egocentric retro-projection vectors — or not (default: off).
+    pub fn set_element_overlays(&mut self, on: bool) {
+        self.show_elements = on;
     }
 
     /// Moves to `frame` (0-based). Throws when out of range.
@@ -320,11 +338,46 @@ impl App {
                 let id = self.renderer.add_avatar(&input);
                 self.renderer
                     .set_avatar_visible(id, self.session.view_visible(k))?;
+                for (i, img) in self.textures.iter().enumerate() {
+                    if let Some(img) = img {
+                        self.renderer
+                            .set_texture_rgba(id, i, img.width, img.height, &img.pixels)?;
+                    }
+                }
                 self.view_ids.push(id);
             }
         }
         self.layout();
         Ok(())
+    }
+
+    /// Decodes the loaded avatar's base-colour images that a material uses
+    /// (PNG, JPEG) into `self.textures`; returns one warning text per image
+    /// that does not decode (drawn white).
+    fn decode_textures(&mut self) -> Vec<String> {
+        self.textures.clear();
+        let mut warnings = Vec::new();
+        let Some(avatar) = self.session.avatar() else {
+            return warnings;
+        };
+        let used: Vec<bool> = (0..avatar.images.len())
+            .map(|i| avatar.materials.iter().any(|m| m.base_color_image == Some(i)))
+            .collect();
+        for (i, image) in avatar.images.iter().enumerate() {
+            if !used[i] {
+                self.textures.push(None);
+                continue;
+            }
+            let context = format!("avatar image {i}");
+            match decode_image(image, &context) {
+                Ok(img) => self.textures.push(Some(img)),
+                Err(e) => {
+                    warnings.push(format!("{e}; drawn untextured"));
+                    self.textures.push(None);
+                }
+            }
+        }
+        warnings
     }
 
     fn view_x(&self, k: usize) -> f32 {
@@ -380,6 +433,18 @@ impl App {
 
     fn build_overlays(&mut self) {
         self.overlays.clear();
+        if self.show_elements {
+            for k in [0, 1] {
+                if !self.session.view_visible(k) {
+                    continue;
+                }
+                let (Some(posed), Some(d)) = (self.session.view_posed(k), self.session.view_distances(k)) else {
+                    continue;
+                };
+                let shift = Vec3::X * self.view_x(k);
+                add_body_overlays(&mut self.overlays, posed, d, self.session.view_retargeted(k), shift);
+            }
+        }
         if !self.show_overlays {
             return;
         }

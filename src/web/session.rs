@@ -717,6 +717,36 @@ impl Session {
             .map(|v| (&v.posed.targets_ws[..], &v.distances.distance_m[..]))
     }
 
+    /// View `k`'s posed coarse body (elements and targets, world, metres,
+    /// before the view's offset) after the last solve. Kept up to date for
+    /// the direct view (0) and the first selected view (1) only (a crowd
+    /// shares them); `None` for other views or out of range.
+    pub fn view_posed(&self, k: usize) -> Option<&PosedBody> {
+        if k > 1 {
+            return None;
+        }
+        self.views.get(k).map(|v| &v.posed)
+    }
+
+    /// View `k`'s per-target distances (see [`TargetDistances`]) after the
+    /// last solve; views 0 and 1 only, like [`Session::view_posed`].
+    pub fn view_distances(&self, k: usize) -> Option<&TargetDistances> {
+        if k > 1 {
+            return None;
+        }
+        self.views.get(k).map(|v| &v.distances)
+    }
+
+    /// View `k`'s last retro-projection (Equation 1) of the performer's
+    /// targets onto the avatar, when its method is `egocentric` (the only one
+    /// that retro-projects); `None` otherwise or out of range.
+    pub fn view_retargeted(&self, k: usize) -> Option<&crate::egocentric::Retargeted> {
+        self.views
+            .get(k)
+            .filter(|v| v.method() == Method::Egocentric)
+            .map(|v| v.solver.retargeted())
+    }
+
     /// The performer's contacts on the last solved frame (bit `j`: target `j`).
     pub fn performer_contact_bits(&self) -> u32 {
         self.performer_contacts

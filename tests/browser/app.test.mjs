@@ -21,9 +21,16 @@ before(async () => {
 after(() => server?.close());
 
 const status = (page) => page.evaluate(() => window.selftouch.status());
+// Waits (bounded, generous: the machine may be loaded) until the page has
+// solved more than `n` frames; resolves to the new count. No fixed sleeps:
+// a blocked main thread (a calibration, a slow software-GPU frame) only delays it.
+const solvedBeyond = async (page, n, timeout = 60_000) => {
+  await page.waitForFunction((n) => window.selftouch.status().solvedFrames > n, n, { timeout, polling: 50 });
+  return (await status(page)).solvedFrames;
+};
 
 for (const [backend, args] of Object.entries(BACKENDS)) {
-  describe(`page on ${backend}`, { skip: skip ?? false, timeout: 240_000 }, () => {
+  describe(`page on ${backend}`, { skip: skip ?? false, timeout: 600_000 }, () => {
     let browser, page;
     const consoleErrors = [];
     const guard = (name, fn) => async (t) => {
@@ -62,9 +69,8 @@ for (const [backend, args] of Object.entries(BACKENDS)) {
 
     test('plays the default take and the canvas is not blank', guard('render', async () => {
       const f0 = (await status(page)).solvedFrames;
-      await page.waitForTimeout(1500);
-      const s = await status(page);
-      assert.ok(s.solvedFrames > f0, 'frames are solved while playing');
+      // Several frames solved while playing (the condition, not a sleep).
+      await solvedBeyond(page, f0 + 3);
       const st = await canvasStats(page);
       console.log(`# ${backend}: canvas ${st.width}x${st.height}, ${(st.foreground * 100).toFixed(1)} % non-background, luma std ${st.lumaStd.toFixed(1)}`);
       // Three bodies cover well over 1 % of the view; a white or cleared-only canvas has no foreground at all.
@@ -102,6 +108,34 @@ for (const [backend, args] of Object.entries(BACKENDS)) {
       assert.ok(ego.mean > 6 && ego.mean > 2 * control.mean, `views do not differ at the contact: ${ego.mean} vs control ${control.mean}`);
     }));
 
+    test('the body-element overlays draw over the avatar views when switched on', guard('elements', async () => {
+      await page.evaluate(() => { document.getElementById('play').click(); }); // pause
+      const shot = async (on) => {
+        await page.evaluate((on) => { const app = window.selftouch.app; app.set_element_overlays(on); app.seek(0); app.frame(); }, on);
+        return canvasPixels(page);
+      };
+      let off, on;
+      try {
+        off = await shot(false);
+        on = await shot(true);
+      } finally {
+        await page.evaluate(() => { window.selftouch.app.set_element_overlays(false); document.getElementById('play').click(); });
+      }
+      // Pixels that change by more than 24 (sum over RGB) with the overlays on:
+      // the translucent capsules, triangles and head spheres of two bodies cover
+      // well over 1 % of the canvas; the same frame drawn twice changes none.
+      let changed = 0;
+      for (let k = 0; k < off.data.length; k += 4) {
+        const d = Math.abs(off.data[k] - on.data[k]) + Math.abs(off.data[k + 1] - on.data[k + 1]) + Math.abs(off.data[k + 2] - on.data[k + 2]);
+        if (d > 24) changed++;
+      }
+      const fraction = changed / (off.data.length / 4);
+      console.log(`# ${backend}: body elements change ${(fraction * 100).toFixed(1)} % of the canvas`);
+      assert.ok(fraction > 0.01, `element overlays not visible: ${fraction}`);
+      const s = await status(page);
+      assert.deepEqual(s.errors, []);
+    }));
+
     test('keyboard: space pauses, arrows step one frame', guard('keyboard', async () => {
       await page.locator('#canvas').focus();
       await page.keyboard.press('Space');
@@ -122,9 +156,8 @@ for (const [backend, args] of Object.entries(BACKENDS)) {
       await page.waitForFunction(() => /unsupported file type/.test(document.getElementById('message').textContent), null, { timeout: 10_000 });
       const s0 = await status(page);
       assert.equal(s0.avatar.name, 'ogre', 'the previous avatar stays');
-      await page.waitForTimeout(400);
+      await solvedBeyond(page, s0.solvedFrames); // status still advances
       const s1 = await status(page);
-      assert.ok(s1.solvedFrames > s0.solvedFrames, 'status still advances');
       assert.deepEqual(s1.errors, []);
       assert.deepEqual(consoleErrors, []);
     }));
@@ -134,14 +167,20 @@ for (const [backend, args] of Object.entries(BACKENDS)) {
       if (!existsSync(file)) { console.log(`skipped: no shared data at ${file}`); t.skip(`no ${file}`); return; }
       await page.evaluate(() => { document.getElementById('message').className = ''; });
       await page.setInputFiles('#file', file);
-      await page.waitForFunction(() => window.selftouch.status().avatar.name !== 'ogre' || document.getElementById('message').classList.contains('error'), null, { timeout: 120_000 });
+      // The name changes as soon as the file is parsed, but the page then
+      // calibrates (a synchronous fit of several hundred ms that blocks the
+      // main thread, frames included): wait until the body is fitted.
+      await page.waitForFunction(() => {
+        const s = window.selftouch.status();
+        return (s.avatar.name !== 'ogre' && (s.avatar.body === 'calibrated' || s.avatar.body === 'cached')) || document.getElementById('message').classList.contains('error');
+      }, null, { timeout: 180_000, polling: 100 });
       const msg = await page.textContent('#message');
       const s = await status(page);
       assert.notEqual(s.avatar.name, 'ogre', `upload failed: ${msg}`);
       assert.ok(s.avatar.mappedBones >= 15, `humanoid mapped: ${s.avatar.mappedBones}`);
-      const f = s.solvedFrames;
-      await page.waitForTimeout(300);
-      assert.ok((await status(page)).solvedFrames > f);
+      assert.ok(!s.avatar.warnings.some((w) => /image/.test(w)), `textures decode: ${s.avatar.warnings}`);
+      // Frames go on being solved with the new avatar.
+      await solvedBeyond(page, s.solvedFrames);
       const st = await canvasStats(page);
       assert.ok(st.foreground > 0.01, `canvas blank after the upload: ${JSON.stringify(st)}`);
       assert.deepEqual(consoleErrors, []);
