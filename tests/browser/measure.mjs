@@ -13,7 +13,7 @@ import { chromium } from 'playwright-core';
 import { BACKENDS, CHROMIUM, REPO, WWW, startServer, requirePkg, skipReason } from './harness.mjs';
 
 const METHODS = ['egocentric', 'direct', 'scaled-ik'];
-const FRAME_SAMPLES = 120;
+const FRAME_SAMPLES = 60;
 
 const median = (xs) => {
   const s = xs.filter(Number.isFinite).sort((a, b) => a - b);
@@ -43,14 +43,20 @@ async function measureBackend(url, backend, args) {
     const solve = await page.evaluate((methods) => {
       const app = window.selftouch.app;
       document.getElementById('play').click(); // pause
+      // The solve timer does not depend on the canvas size; a tiny canvas keeps
+      // the software rasteriser from dominating the pass (restored below).
+      const canvas = document.getElementById('canvas');
+      const [w, h] = [canvas.width, canvas.height];
+      app.resize(64, 36);
       const out = {};
       for (const m of methods) {
         app.set_method(m);
         const n = app.status().frameCount;
         for (let f = 0; f < n; f++) { app.seek(f); app.frame(); }
-        out[m] = { perFrame: Array.from(app.series('solve')), batchMeanUs: app.time_method(m, 3) };
+        out[m] = { perFrame: Array.from(app.series('solve')), batchMeanUs: app.time_method(m, 1) };
       }
       app.set_method('egocentric');
+      app.resize(w, h);
       document.getElementById('play').click(); // play
       return out;
     }, METHODS);
