@@ -21,7 +21,9 @@
 use glam::Vec3;
 
 use super::session::metrics::TargetDistances;
-use crate::egocentric::layout::{CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, HEAD, TARGET_COUNT, TRIANGLE_COUNT};
+use crate::egocentric::layout::{
+    CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, HEAD, TARGET_COUNT, TRIANGLE_COUNT,
+};
 use crate::egocentric::{PosedBody, Retargeted, NO_ELEMENT};
 use crate::render::overlay::{
     contact_color, CONTACT_FAR_M, CONTACT_LIT_M, CONTACT_RGBA, PENETRATION_RGBA,
@@ -46,7 +48,11 @@ fn element_state(distances: &TargetDistances, posed: &PosedBody, i: usize) -> Op
     let mut best: Option<f32> = None;
     for j in 0..TARGET_COUNT {
         let d = distances.distance_m[j];
-        if posed.has_target(j) && d.is_finite() && distances.element[j] as usize == i && d <= CONTACT_LIT_M {
+        if posed.has_target(j)
+            && d.is_finite()
+            && distances.element[j] as usize == i
+            && d <= CONTACT_LIT_M
+        {
             best = Some(best.map_or(d, |b: f32| b.min(d)));
         }
     }
@@ -98,11 +104,22 @@ pub fn add_body_overlays(
             let t = &posed.triangles[i];
             out.add_triangle_surface(t.a + shift_ws, t.b + shift_ws, t.c + shift_ws, rgba);
         } else if i == HEAD {
-            out.add_sphere_surface(posed.head.center() + shift_ws, posed.head.radius(), rgba, SEGMENTS);
+            out.add_sphere_surface(
+                posed.head.center() + shift_ws,
+                posed.head.radius(),
+                rgba,
+                SEGMENTS,
+            );
         } else {
             debug_assert!(i - CAPSULE_BASE < CAPSULE_COUNT);
             let c = &posed.capsules[i - CAPSULE_BASE];
-            out.add_capsule_surface(c.a() + shift_ws, c.b() + shift_ws, c.radius(), rgba, SEGMENTS);
+            out.add_capsule_surface(
+                c.a() + shift_ws,
+                c.b() + shift_ws,
+                c.radius(),
+                rgba,
+                SEGMENTS,
+            );
         }
     }
     for j in 0..TARGET_COUNT {
@@ -110,8 +127,13 @@ pub fn add_body_overlays(
             continue;
         }
         let d = distances.distance_m[j];
-        let radius = if d < 0.0 { PENETRATING_RADIUS_M } else { TARGET_RADIUS_M };
-        out.points.push((posed.targets_ws[j] + shift_ws, radius, contact_color(d)));
+        let radius = if d < 0.0 {
+            PENETRATING_RADIUS_M
+        } else {
+            TARGET_RADIUS_M
+        };
+        out.points
+            .push((posed.targets_ws[j] + shift_ws, radius, contact_color(d)));
     }
     let Some(r) = retargeted else {
         return;
@@ -119,7 +141,11 @@ pub fn add_body_overlays(
     for j in 0..TARGET_COUNT {
         let i = r.dominant[j];
         let near = r.nearest_distance[j];
-        if !r.is_valid(j) || i == NO_ELEMENT || !posed.has_element(i as usize) || !(near < CONTACT_FAR_M) {
+        if !r.is_valid(j)
+            || i == NO_ELEMENT
+            || !posed.has_element(i as usize)
+            || !(near < CONTACT_FAR_M)
+        {
             continue;
         }
         let to = r.position_ws[j];
@@ -183,7 +209,10 @@ mod tests {
         d.element[j] = 3;
         let mut o = Overlays::default();
         add_body_overlays(&mut o, posed, &d, None, Vec3::ZERO);
-        assert_eq!(o.surfaces[3].1, with_alpha(PENETRATION_RGBA, ELEMENT_HIT_ALPHA));
+        assert_eq!(
+            o.surfaces[3].1,
+            with_alpha(PENETRATION_RGBA, ELEMENT_HIT_ALPHA)
+        );
         assert_eq!(o.surfaces[4].1, ELEMENT_RGBA);
         assert_eq!(o.points[0].1, PENETRATING_RADIUS_M);
         assert_eq!(o.points[0].2, PENETRATION_RGBA);
@@ -204,20 +233,31 @@ mod tests {
         let s = solved("egocentric");
         let posed = s.view_posed(1).unwrap();
         let d = *s.view_distances(1).unwrap();
-        let r = s.view_retargeted(1).expect("egocentric view retro-projects");
+        let r = s
+            .view_retargeted(1)
+            .expect("egocentric view retro-projects");
         assert!(s.view_retargeted(0).is_none(), "the direct view does not");
         let mut o = Overlays::default();
         add_body_overlays(&mut o, posed, &d, Some(r), Vec3::ZERO);
         let drawn: Vec<usize> = (0..TARGET_COUNT)
-            .filter(|&j| r.is_valid(j) && r.dominant[j] != NO_ELEMENT && r.nearest_distance[j] < CONTACT_FAR_M)
+            .filter(|&j| {
+                r.is_valid(j)
+                    && r.dominant[j] != NO_ELEMENT
+                    && r.nearest_distance[j] < CONTACT_FAR_M
+            })
             .collect();
-        assert!(!drawn.is_empty(), "the arm-raise take has targets near the body");
+        assert!(
+            !drawn.is_empty(),
+            "the arm-raise take has targets near the body"
+        );
         // Each arrow is a shaft (from the element's surface to p'_j) and four head strokes
         // starting at p'_j; zero-length shafts add nothing.
         let shafts: Vec<_> = o.lines.iter().step_by(5).collect();
         assert!(shafts.len() <= drawn.len() && !shafts.is_empty());
         for (from, to, _) in shafts {
-            assert!(drawn.iter().any(|&j| (*to - r.position_ws[j]).length() < 1e-6));
+            assert!(drawn
+                .iter()
+                .any(|&j| (*to - r.position_ws[j]).length() < 1e-6));
             // The start lies on an element: at most the element's own size from the target.
             assert!((*to - *from).length() < 0.5);
         }
