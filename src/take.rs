@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Warning;
+use crate::error::{Error, Result, Warning};
 use crate::skeleton::{HumanBone, Pose, Skeleton};
 
 /// The kind of file a take or an avatar was read from.
@@ -71,5 +71,45 @@ impl Take {
     /// Duration in seconds, `frames × frame_time_s`.
     pub fn duration_s(&self) -> f32 {
         self.frames.len() as f32 * self.frame_time_s
+    }
+
+    /// Checks that the take can be played: at least one frame, a positive
+    /// finite frame time, and every frame's pose fitting the skeleton (one
+    /// rotation per joint). With `finite`, every pose must also be finite.
+    /// The error names the take and, for a pose, the frame.
+    pub fn validate(&self, finite: bool) -> Result<()> {
+        let ctx = || format!("take '{}'", self.name);
+        if self.frames.is_empty() {
+            return Err(Error::invalid(ctx(), "has no frames"));
+        }
+        if !(self.frame_time_s > 0.0 && self.frame_time_s.is_finite()) {
+            return Err(Error::invalid(
+                ctx(),
+                format!("frame time {} s is not positive", self.frame_time_s),
+            ));
+        }
+        let n = self.skeleton.len();
+        if let Some(f) = self
+            .frames
+            .iter()
+            .position(|p| p.local_rotations.len() != n || (finite && !p.is_finite()))
+        {
+            return Err(Error::invalid(
+                format!("take '{}' frame {f}", self.name),
+                "pose does not fit the skeleton or is not finite",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The first take of a file's bytes (BVH, glTF/GLB/VRM animation, VRMA;
+    /// format detected), or an error when the file holds none.
+    pub fn first_of_bytes(bytes: &[u8], name: &str) -> Result<Take> {
+        let options = crate::io::bvh::BvhOptions::default();
+        let mut takes = crate::io::read_takes_bytes(bytes, None, name, &options)?;
+        if takes.is_empty() {
+            return Err(Error::invalid(name, "the file holds no take"));
+        }
+        Ok(takes.swap_remove(0))
     }
 }

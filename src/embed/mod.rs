@@ -43,7 +43,6 @@ use crate::calibrate::{calibrate_avatar, calibrate_performer, Calibration};
 use crate::egocentric::layout::{ELEMENTS, TARGETS};
 use crate::egocentric::Measurements;
 use crate::error::{Error, Result};
-use crate::io::bvh::BvhOptions;
 use crate::skeleton::{map_humanoid, HumanBone, Pose, Skeleton};
 use crate::solve::rig::CharacterSetup;
 use crate::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
@@ -637,33 +636,11 @@ impl SolverCore {
 }
 
 fn first_take(bytes: &[u8], name: &str) -> Result<Take> {
-    let mut takes = crate::io::read_takes_bytes(bytes, None, name, &BvhOptions::default())?;
-    Ok(takes.swap_remove(0))
+    Take::first_of_bytes(bytes, name)
 }
 
 fn check_take(take: &Take) -> Result<()> {
-    let ctx = || format!("take '{}'", take.name);
-    if take.frames.is_empty() {
-        return Err(Error::invalid(ctx(), "has no frames"));
-    }
-    if !(take.frame_time_s > 0.0 && take.frame_time_s.is_finite()) {
-        return Err(Error::invalid(
-            ctx(),
-            format!("frame time {} s is not positive", take.frame_time_s),
-        ));
-    }
-    let n = take.skeleton.len();
-    if let Some(f) = take
-        .frames
-        .iter()
-        .position(|p| p.local_rotations.len() != n)
-    {
-        return Err(Error::invalid(
-            format!("take '{}' frame {f}", take.name),
-            "pose does not fit the skeleton",
-        ));
-    }
-    Ok(())
+    take.validate(false)
 }
 
 fn take_info(t: &Take) -> TakeInfo {

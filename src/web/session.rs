@@ -37,7 +37,6 @@ use crate::calibrate::{calibrate_avatar, content_hash, Calibration};
 use crate::egocentric::{BodyModel, EgoFrame, PosedBody};
 use crate::error::{Error, Result};
 use crate::geometry::skinning::inverse_rest_world;
-use crate::io::bvh::BvhOptions;
 use crate::io::gltf_write::{write_glb, write_vrma, AvatarAnimation, GlbOptions};
 use crate::skeleton::Pose;
 use crate::solve::rig::CharacterSetup;
@@ -454,37 +453,13 @@ impl Session {
     /// Loads the first take of a file (BVH, VRMA, or a glTF / GLB / VRM with
     /// an animation). On error the previous take stays.
     pub fn load_take_bytes(&mut self, bytes: &[u8], name: &str) -> Result<TakeInfo> {
-        let mut takes = crate::io::read_takes_bytes(bytes, None, name, &BvhOptions::default())?;
-        if takes.is_empty() {
-            return Err(Error::invalid(name, "the file holds no take"));
-        }
-        let take = takes.swap_remove(0);
+        let take = Take::first_of_bytes(bytes, name)?;
         self.set_take(take).map_err(|e| prefix(name, e))
     }
 
     /// Uses `take`. Errors when it has no frames or cannot be mapped.
     pub fn set_take(&mut self, take: Take) -> Result<TakeInfo> {
-        let ctx = || format!("take '{}'", take.name);
-        if take.frames.is_empty() {
-            return Err(Error::invalid(ctx(), "has no frames"));
-        }
-        if !(take.frame_time_s > 0.0 && take.frame_time_s.is_finite()) {
-            return Err(Error::invalid(
-                ctx(),
-                format!("frame time {} s is not positive", take.frame_time_s),
-            ));
-        }
-        let n = take.skeleton.len();
-        if let Some(f) = take
-            .frames
-            .iter()
-            .position(|p| p.local_rotations.len() != n || !p.is_finite())
-        {
-            return Err(Error::invalid(
-                format!("take '{}' frame {f}", take.name),
-                "pose does not fit the skeleton or is not finite",
-            ));
-        }
+        take.validate(true)?;
         let setup = performer_for(&take)?;
         let rest = setup.skeleton.rest_world_vec();
         let encoder = PerformerEncoder::new(setup)?;

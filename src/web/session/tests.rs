@@ -148,10 +148,13 @@ fn exports_read_back_with_the_same_motion() {
     let s = session("ogre");
     let retargeted = s.retargeted_take().unwrap();
     let bvh = s.export("bvh").unwrap();
-    let back = crate::io::read_takes_bytes(&bvh, None, "x", &BvhOptions::default()).unwrap();
+    let back = crate::io::read_takes_bytes(&bvh, None, "x", &crate::io::bvh::BvhOptions::default())
+        .unwrap();
     assert_eq!(back[0].frames.len(), 120);
     let glb = s.export("glb").unwrap();
-    let takes = crate::io::read_takes_bytes(&glb, None, "x.glb", &BvhOptions::default()).unwrap();
+    let takes =
+        crate::io::read_takes_bytes(&glb, None, "x.glb", &crate::io::bvh::BvhOptions::default())
+            .unwrap();
     assert_eq!(takes[0].frames.len(), 120);
     // FK of the re-read BVH's frame 60 puts the left hand where the retargeted take has it.
     let hand = |t: &Take| {
