@@ -113,3 +113,68 @@ impl Take {
         Ok(takes.swap_remove(0))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Transform;
+    use glam::{Quat, Vec3};
+
+    fn two_joint_take(frames: usize) -> Take {
+        let skeleton = Skeleton::new(
+            vec!["root".into(), "a".into()],
+            vec![None, Some(0)],
+            vec![
+                Transform::from_translation(Vec3::Y),
+                Transform::from_translation(Vec3::Y),
+            ],
+        )
+        .unwrap();
+        let pose = Pose::rest(&skeleton);
+        Take {
+            name: "t".into(),
+            format: SourceFormat::Bvh,
+            frames: vec![pose; frames],
+            skeleton,
+            frame_time_s: 1.0 / 90.0,
+            humanoid_hints: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn validate_names_what_is_wrong() {
+        assert!(two_joint_take(3).validate(true).is_ok());
+        let e = two_joint_take(0).validate(false).unwrap_err();
+        assert!(e.to_string().contains("has no frames"), "{e}");
+
+        let mut t = two_joint_take(3);
+        t.frame_time_s = 0.0;
+        assert!(t
+            .validate(false)
+            .unwrap_err()
+            .to_string()
+            .contains("frame time"));
+
+        let mut t = two_joint_take(3);
+        t.frames[2].local_rotations.pop();
+        let e = t.validate(false).unwrap_err();
+        assert!(e.to_string().contains("frame 2"), "{e}");
+
+        // A NaN rotation fails only when finiteness is asked for.
+        let mut t = two_joint_take(3);
+        t.frames[1].local_rotations[1] = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
+        assert!(t.validate(false).is_ok());
+        assert!(t
+            .validate(true)
+            .unwrap_err()
+            .to_string()
+            .contains("frame 1"));
+    }
+
+    #[test]
+    fn first_of_bytes_refuses_garbage_without_panicking() {
+        assert!(Take::first_of_bytes(b"not a take", "x.bvh").is_err());
+        assert!(Take::first_of_bytes(b"", "x.glb").is_err());
+    }
+}
