@@ -41,7 +41,8 @@
 //!   `penetration_max_cm`): elbow, forearm, palm and back-of-hand vertices
 //!   inside the rest of the body (every region not on the same arm) by
 //!   generalised winding number summed over the per-region BVHs
-//!   ([`crate::metrics::region_penetration`]; works on open meshes), pooled
+//!   (the measure of [`crate::metrics::region_penetration`], evaluated on
+//!   union BVHs by [`penetration`]; works on open meshes), pooled
 //!   over both arms and the evaluated frames; the deepest vertex's distance
 //!   to that surface. `finger_penetration_*`: each finger segment against
 //!   the other digits (both hands) and the palms, except a first segment
