@@ -119,14 +119,30 @@ fn main() {
                 // Overlays like the page's: 20 capsules, 10 targets with arrows.
                 for c in 0..20 {
                     let a = Vec3::new(x, 0.1 + 0.08 * c as f32, 0.1);
-                    overlays.add_capsule_wireframe(a, a + Vec3::X * 0.1, 0.04, contact_color(0.005 * c as f32), 12);
+                    overlays.add_capsule_wireframe(
+                        a,
+                        a + Vec3::X * 0.1,
+                        0.04,
+                        contact_color(0.005 * c as f32),
+                        12,
+                    );
                 }
                 for t in 0..10 {
                     let p = Vec3::new(x + 0.2, 0.8 + 0.05 * t as f32, 0.25);
                     overlays.points.push((p, 0.015, [1.0, 0.85, 0.1, 1.0]));
-                    overlays.add_arrow(p, p + Vec3::new(-0.1, 0.05, 0.0), [1.0, 0.85, 0.1, 1.0], 0.03);
+                    overlays.add_arrow(
+                        p,
+                        p + Vec3::new(-0.1, 0.05, 0.0),
+                        [1.0, 0.85, 0.1, 1.0],
+                        0.03,
+                    );
                 }
-                overlays.add_sphere_surface(Vec3::new(x, 1.75, 0.0), 0.12, [1.0, 0.1, 0.1, 0.3], 16);
+                overlays.add_sphere_surface(
+                    Vec3::new(x, 1.75, 0.0),
+                    0.12,
+                    [1.0, 0.1, 0.1, 0.3],
+                    16,
+                );
             }
             r.set_overlays(&overlays);
             let mut enc = device.create_command_encoder(&Default::default());

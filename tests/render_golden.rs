@@ -26,9 +26,9 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Quat, Vec3};
+use selftouch::avatar::{AlphaMode, Image, Material, Mesh, MeshBinding, Toon};
 use selftouch::generate::{build_avatar, Morphology};
 use selftouch::geometry::skinning::{inverse_rest_world, skin_matrices};
-use selftouch::avatar::{AlphaMode, Image, Material, Mesh, MeshBinding, Toon};
 use selftouch::render::overlay::{contact_color, CONTACT_RGBA, PENETRATION_RGBA};
 use selftouch::render::{
     render_to_image, wgpu, AvatarGpuInput, Camera, Overlays, RenderTarget, Renderer,
@@ -561,7 +561,12 @@ fn scene_overlays(ogre: &Avatar, s: &[Mat4], man: &Avatar) -> Overlays {
         .enumerate()
     {
         o.points.push((t, 0.025, [1.0, 0.85, 0.1, 1.0]));
-        o.add_arrow(t, head + Vec3::new(-0.1, -0.05 * i as f32, 0.1), [1.0, 0.85, 0.1, 1.0], 0.06);
+        o.add_arrow(
+            t,
+            head + Vec3::new(-0.1, -0.05 * i as f32, 0.1),
+            [1.0, 0.85, 0.1, 1.0],
+            0.06,
+        );
     }
     o.add_triangle_wireframe(e, h, e + Vec3::new(0.0, -0.3, 0.2), [1.0, 0.3, 1.0, 1.0]);
     o
@@ -630,8 +635,15 @@ fn scene_with_two_avatars_textures_alpha_and_overlays() {
     };
     let mut scene = build_scene(&device, &queue, wgpu::TextureFormat::Rgba8UnormSrgb, true);
     let t0 = std::time::Instant::now();
-    let img = render_to_image(&mut scene.renderer, &device, &queue, SW, SH, &scene_camera())
-        .expect("render");
+    let img = render_to_image(
+        &mut scene.renderer,
+        &device,
+        &queue,
+        SW,
+        SH,
+        &scene_camera(),
+    )
+    .expect("render");
     eprintln!(
         "render_golden: scene {SW}×{SH} render + read-back took {:.1} ms",
         t0.elapsed().as_secs_f64() * 1e3
@@ -679,13 +691,23 @@ fn scene_with_two_avatars_textures_alpha_and_overlays() {
     // (they are sorted), and in the overlap the nearer (blue) quad, drawn
     // last, weighs most: blue > red channel.
     let mut swapped = build_scene(&device, &queue, wgpu::TextureFormat::Rgba8UnormSrgb, false);
-    let img2 = render_to_image(&mut swapped.renderer, &device, &queue, SW, SH, &scene_camera())
-        .expect("render");
+    let img2 = render_to_image(
+        &mut swapped.renderer,
+        &device,
+        &queue,
+        SW,
+        SH,
+        &scene_camera(),
+    )
+    .expect("render");
     let err = mean_abs_error(&img, &img2);
     assert!(err < 0.01, "blend result depends on mesh order: {err:.3}");
     let overlap = scene_pixel(Vec3::new(0.85, 1.15, BLUE_Z));
     let o = scene_rgb(&img, overlap);
-    assert!(o[2] > o[0], "blend overlap {o:?}: back-to-front order broken");
+    assert!(
+        o[2] > o[0],
+        "blend overlap {o:?}: back-to-front order broken"
+    );
     // Red alone (left of the overlap, below the blue quad) is red.
     let r_only = scene_rgb(&img, scene_pixel(Vec3::new(0.4, 0.95, RED_Z)));
     assert!(r_only[0] > r_only[2] + 20.0, "red quad {r_only:?}");
@@ -696,14 +718,20 @@ fn scene_with_two_avatars_textures_alpha_and_overlays() {
     let s = skin(&ogre, 80f32.to_radians());
     let (e, h) = contact_capsule(&ogre, &s);
     // (Sampled beside the axis, off the magenta triangle's edge.)
-    let c = scene_rgb(&img, scene_pixel(0.5 * (e + h) + Vec3::new(0.05, 0.0, 0.08)));
+    let c = scene_rgb(
+        &img,
+        scene_pixel(0.5 * (e + h) + Vec3::new(0.05, 0.0, 0.08)),
+    );
     assert!(
         c[1] > c[0] + 20.0 && c[1] > c[2] + 20.0 && CONTACT_RGBA[1] > 0.9,
         "contact capsule {c:?}"
     );
     // The penetrating head sphere is red-dominant.
     let hd = scene_rgb(&img, scene_pixel(man_head(&man_mtoon()) + Vec3::Z * 0.13));
-    assert!(hd[0] > hd[1] + 30.0 && PENETRATION_RGBA[0] == 1.0, "head sphere {hd:?}");
+    assert!(
+        hd[0] > hd[1] + 30.0 && PENETRATION_RGBA[0] == 1.0,
+        "head sphere {hd:?}"
+    );
 }
 
 #[test]
@@ -715,8 +743,15 @@ fn render_view_as_draws_into_a_foreign_format() {
         return;
     };
     let mut scene = build_scene(&device, &queue, wgpu::TextureFormat::Rgba8UnormSrgb, true);
-    let want = render_to_image(&mut scene.renderer, &device, &queue, SW, SH, &scene_camera())
-        .unwrap();
+    let want = render_to_image(
+        &mut scene.renderer,
+        &device,
+        &queue,
+        SW,
+        SH,
+        &scene_camera(),
+    )
+    .unwrap();
     let format = wgpu::TextureFormat::Bgra8UnormSrgb;
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("foreign"),
@@ -800,7 +835,9 @@ fn read_back(
         },
     );
     let index = queue.submit([enc.finish()]);
-    buffer.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    buffer
+        .slice(..)
+        .map_async(wgpu::MapMode::Read, |r| r.unwrap());
     device
         .poll(wgpu::PollType::Wait {
             submission_index: Some(index),
@@ -842,7 +879,10 @@ fn real_avatar_textures_decode_and_mtoon_is_read() {
         let toons = avatar.materials.iter().filter(|m| m.toon.is_some()).count();
         assert_eq!(toons > 0, want_toon, "{file}: {toons} MToon materials");
         for m in avatar.materials.iter().filter_map(|m| m.toon) {
-            assert!((0.0..=1.0).contains(&m.shading_toony) && m.shade_color.iter().all(|c| c.is_finite()));
+            assert!(
+                (0.0..=1.0).contains(&m.shading_toony)
+                    && m.shade_color.iter().all(|c| c.is_finite())
+            );
         }
     }
     assert!(decoded_jpeg >= 1, "no JPEG among the test avatars' images");
@@ -850,8 +890,8 @@ fn real_avatar_textures_decode_and_mtoon_is_read() {
     let Some((device, queue)) = gpu_or_skip() else {
         return;
     };
-    let avatar = selftouch::io::read_avatar_path(&dir.join("avatars/godot-vrm_Godette_vrm_v4.vrm"))
-        .unwrap();
+    let avatar =
+        selftouch::io::read_avatar_path(&dir.join("avatars/godot-vrm_Godette_vrm_v4.vrm")).unwrap();
     let mut r = Renderer::new(&device, &queue, wgpu::TextureFormat::Rgba8UnormSrgb);
     let id = r.add_avatar(&AvatarGpuInput::from_avatar(&avatar).unwrap());
     let warnings = r.load_avatar_textures(id, &avatar).unwrap();

@@ -229,7 +229,12 @@ mod tests {
     fn png_rgb_and_grey_alpha_expand_to_rgba() {
         // 2×1 RGB: red, green → alpha 255 added.
         let img = decode_image(
-            &image(png_bytes(2, 1, png::ColorType::Rgb, &[255, 0, 0, 0, 255, 0])),
+            &image(png_bytes(
+                2,
+                1,
+                png::ColorType::Rgb,
+                &[255, 0, 0, 0, 255, 0],
+            )),
             "t",
         )
         .unwrap();
@@ -237,7 +242,12 @@ mod tests {
         assert_eq!(img.pixels, vec![255, 0, 0, 255, 0, 255, 0, 255]);
         // 1×2 grey + alpha: grey replicated into rgb, alpha kept.
         let img = decode_image(
-            &image(png_bytes(1, 2, png::ColorType::GrayscaleAlpha, &[10, 20, 30, 40])),
+            &image(png_bytes(
+                1,
+                2,
+                png::ColorType::GrayscaleAlpha,
+                &[10, 20, 30, 40],
+            )),
             "t",
         )
         .unwrap();

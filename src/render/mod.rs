@@ -82,10 +82,10 @@ use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
 pub use camera::{Camera, View};
+pub use decode::{decode_image, Rgba8Image};
 pub use input::{AvatarGpuInput, GpuMaterialInput, GpuMeshInput, MeshVertex, MAX_PALETTE_JOINTS};
 #[cfg(not(target_arch = "wasm32"))]
 pub use offscreen::render_to_image;
-pub use decode::{decode_image, Rgba8Image};
 pub use overlay::{
     build_overlay_vertices, build_surface_vertices, contact_color, OverlayVertex, Overlays,
 };
@@ -701,10 +701,7 @@ impl Renderer {
             let context = format!("avatar image {i}");
             match decode_image(&avatar.images[i], &context) {
                 Ok(img) => self.install_texture(id, i, &decode::mip_chain(img, max)),
-                Err(e) => warnings.push(Warning::new(
-                    context,
-                    format!("{e}; drawn untextured"),
-                )),
+                Err(e) => warnings.push(Warning::new(context, format!("{e}; drawn untextured"))),
             }
         }
         Ok(warnings)

@@ -435,7 +435,10 @@ mod tests {
         assert!(o.lines.is_empty());
         o.add_sphere_wireframe(Vec3::ZERO, 2.0, [1.0; 4], 12);
         assert_eq!(o.lines.len(), 36);
-        assert!(o.lines.iter().all(|(p, _, _)| (p.length() - 2.0).abs() < 1e-5));
+        assert!(o
+            .lines
+            .iter()
+            .all(|(p, _, _)| (p.length() - 2.0).abs() < 1e-5));
     }
 
     #[test]

@@ -183,16 +183,33 @@ impl Pipelines {
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint16x4, 4 => Float32x4];
         // Explicit offsets: `OverlayVertex` pads 4 bytes before `color` (at
         // 32), which `vertex_attr_array!` (packed offsets) would miss.
-        let attr = |location: u32, format: wgpu::VertexFormat, offset: usize| wgpu::VertexAttribute {
-            format,
-            offset: offset as u64,
-            shader_location: location,
-        };
+        let attr =
+            |location: u32, format: wgpu::VertexFormat, offset: usize| wgpu::VertexAttribute {
+                format,
+                offset: offset as u64,
+                shader_location: location,
+            };
         let overlay_attrs = [
-            attr(0, wgpu::VertexFormat::Float32x3, offset_of!(OverlayVertex, position)),
-            attr(1, wgpu::VertexFormat::Float32, offset_of!(OverlayVertex, side)),
-            attr(2, wgpu::VertexFormat::Float32x3, offset_of!(OverlayVertex, other)),
-            attr(3, wgpu::VertexFormat::Float32x4, offset_of!(OverlayVertex, color)),
+            attr(
+                0,
+                wgpu::VertexFormat::Float32x3,
+                offset_of!(OverlayVertex, position),
+            ),
+            attr(
+                1,
+                wgpu::VertexFormat::Float32,
+                offset_of!(OverlayVertex, side),
+            ),
+            attr(
+                2,
+                wgpu::VertexFormat::Float32x3,
+                offset_of!(OverlayVertex, other),
+            ),
+            attr(
+                3,
+                wgpu::VertexFormat::Float32x4,
+                offset_of!(OverlayVertex, color),
+            ),
         ];
         let depth = |write: bool, compare: wgpu::CompareFunction| {
             Some(wgpu::DepthStencilState {

@@ -227,7 +227,11 @@ pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm
             .and_then(|v| v.get("_ShadeColor"))
             .and_then(Value::as_array)
             .and_then(|a| {
-                let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
+                let c: Vec<f32> = a
+                    .iter()
+                    .filter_map(Value::as_f64)
+                    .map(|x| x as f32)
+                    .collect();
                 (c.len() >= 3 && c[..3].iter().all(|x| x.is_finite()))
                     .then(|| [c[0], c[1], c[2]].map(srgb_to_linear))
             })
@@ -266,7 +270,9 @@ pub(crate) fn migrate_toon_0x(shade_shift: f32, shade_toony: f32) -> (f32, f32) 
 /// The `VRMC_materials_mtoon` extension of a raw glTF material, as [`Toon`]
 /// (missing members take the MToon 1.0 defaults; non-finite ones too).
 pub(crate) fn vrm1_mtoon(raw_material: &Value) -> Option<Toon> {
-    let ext = raw_material.get("extensions")?.get("VRMC_materials_mtoon")?;
+    let ext = raw_material
+        .get("extensions")?
+        .get("VRMC_materials_mtoon")?;
     let d = Toon::default();
     let num = |k: &str, default: f32| {
         ext.get(k)
@@ -279,7 +285,11 @@ pub(crate) fn vrm1_mtoon(raw_material: &Value) -> Option<Toon> {
         .get("shadeColorFactor")
         .and_then(Value::as_array)
         .and_then(|a| {
-            let c: Vec<f32> = a.iter().filter_map(Value::as_f64).map(|x| x as f32).collect();
+            let c: Vec<f32> = a
+                .iter()
+                .filter_map(Value::as_f64)
+                .map(|x| x as f32)
+                .collect();
             (c.len() >= 3 && c[..3].iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2]])
         })
         .unwrap_or(d.shade_color);
@@ -308,7 +318,10 @@ mod tests {
         // Defaults (shift 0, toony 0.9): 0.x range [0, 0.1]; the 1.0 range
         // [−1 + t, 1 − t] − s must be the same: t = 0.95, s = −0.05.
         let (s, t) = migrate_toon_0x(0.0, 0.9);
-        assert!((s + 0.05).abs() < 1e-6 && (t - 0.95).abs() < 1e-6, "{s} {t}");
+        assert!(
+            (s + 0.05).abs() < 1e-6 && (t - 0.95).abs() < 1e-6,
+            "{s} {t}"
+        );
         // Toony 0: 0.x range [shift, 1]; with shift −1 that is the whole
         // −1..1 span: 1.0 shift 0, toony 0 (plain half-Lambert-like ramp).
         let (s, t) = migrate_toon_0x(-1.0, 0.0);
