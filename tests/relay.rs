@@ -17,7 +17,9 @@ const LIMIT: Duration = Duration::from_secs(30);
 
 fn pose_frame(seq: u16, joints: usize) -> Vec<u8> {
     let pose = Pose {
-        local_rotations: (0..joints).map(|j| Quat::from_rotation_z(0.01 * (seq as f32 + j as f32))).collect(),
+        local_rotations: (0..joints)
+            .map(|j| Quat::from_rotation_z(0.01 * (seq as f32 + j as f32)))
+            .collect(),
         root_translation: Vec3::new(0.0, 1.0, seq as f32 * 0.001),
     };
     Frame {
@@ -57,14 +59,21 @@ async fn next_binary(ws: &mut Socket, texts: &mut Vec<String>) -> Vec<u8> {
 }
 
 /// Polls the room's stats until `done` holds (at most 10 s).
-async fn stats_until(addr: std::net::SocketAddr, room: &str, done: impl Fn(&RoomStats) -> bool) -> RoomStats {
+async fn stats_until(
+    addr: std::net::SocketAddr,
+    room: &str,
+    done: impl Fn(&RoomStats) -> bool,
+) -> RoomStats {
     let t0 = Instant::now();
     loop {
         let s = client::room_stats(addr, room).await.unwrap();
         if done(&s) {
             return s;
         }
-        assert!(t0.elapsed() < Duration::from_secs(10), "stats never reached the condition: {s:#?}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "stats never reached the condition: {s:#?}"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
 }
@@ -87,8 +96,15 @@ async fn publish_reaches_two_viewers_in_order() {
         let (_relay, addr) = client::spawn_relay(fast()).await.unwrap();
         let t = client::create_room(addr).await.unwrap();
         assert_eq!(t.room.len(), 22);
-        assert!(t.viewer_url.ends_with(&format!("/?view={}", t.room)), "{}", t.viewer_url);
-        let mut viewers = [client::viewer(addr, &t.room).await.unwrap(), client::viewer(addr, &t.room).await.unwrap()];
+        assert!(
+            t.viewer_url.ends_with(&format!("/?view={}", t.room)),
+            "{}",
+            t.viewer_url
+        );
+        let mut viewers = [
+            client::viewer(addr, &t.room).await.unwrap(),
+            client::viewer(addr, &t.room).await.unwrap(),
+        ];
         stats_until(addr, &t.room, |s| s.viewers == 2).await;
         let mut p = client::publisher(addr, &t.room, &t.token).await.unwrap();
         bin(&mut p, hello_frame()).await;
@@ -107,7 +123,11 @@ async fn publish_reaches_two_viewers_in_order() {
                 let b = next_binary(v, &mut texts).await;
                 let h = remote::validate(&b).unwrap();
                 assert_eq!(h.kind, Kind::Performer);
-                assert!(remote::seq_delta(h.seq, last) > 0, "{} after {last}: out of order", h.seq);
+                assert!(
+                    remote::seq_delta(h.seq, last) > 0,
+                    "{} after {last}: out of order",
+                    h.seq
+                );
                 assert_eq!(b, pose_frame(h.seq, 55), "relayed unchanged");
                 last = h.seq;
                 got += 1;
@@ -117,7 +137,10 @@ async fn publish_reaches_two_viewers_in_order() {
             assert!(got > N / 2, "only {got} of {N}");
             // Status: `false` at connection (unless the publisher came first),
             // then `true`.
-            assert_eq!(texts.last().map(String::as_str), Some(r#"{"type":"status","publisher":true}"#));
+            assert_eq!(
+                texts.last().map(String::as_str),
+                Some(r#"{"type":"status","publisher":true}"#)
+            );
             assert!(texts.len() <= 2, "{texts:?}");
         }
         // A late viewer gets the hello, then the newest frame.
@@ -127,7 +150,10 @@ async fn publish_reaches_two_viewers_in_order() {
         assert_eq!(next_binary(&mut late, &mut texts).await, pose_frame(N, 55));
         assert_eq!(texts, [r#"{"type":"status","publisher":true}"#]);
         let s = client::room_stats(addr, &t.room).await.unwrap();
-        assert_eq!((s.frames_in, s.frames_accepted), (N as u64 + 1, N as u64 + 1));
+        assert_eq!(
+            (s.frames_in, s.frames_accepted),
+            (N as u64 + 1, N as u64 + 1)
+        );
         assert_eq!(s.dropped, Default::default());
     })
     .await
@@ -139,7 +165,9 @@ async fn wrong_token_and_second_publisher_are_refused() {
     tokio::time::timeout(LIMIT, async {
         let (_relay, addr) = client::spawn_relay(RelayConfig::default()).await.unwrap();
         let t = client::create_room(addr).await.unwrap();
-        let e = client::publisher(addr, &t.room, "not-the-token").await.unwrap_err();
+        let e = client::publisher(addr, &t.room, "not-the-token")
+            .await
+            .unwrap_err();
         assert_eq!(e.status, Some(403), "{}", e.message);
         let e = client::publisher(addr, &t.room, "").await.unwrap_err();
         assert_eq!(e.status, Some(403));
@@ -149,14 +177,18 @@ async fn wrong_token_and_second_publisher_are_refused() {
         let e = client::viewer(addr, "no-such-room").await.unwrap_err();
         assert_eq!(e.status, Some(404));
         let mut p = client::publisher(addr, &t.room, &t.token).await.unwrap();
-        let e = client::publisher(addr, &t.room, &t.token).await.unwrap_err();
+        let e = client::publisher(addr, &t.room, &t.token)
+            .await
+            .unwrap_err();
         assert_eq!(e.status, Some(409));
         let s = client::room_stats(addr, &t.room).await.unwrap();
         assert_eq!((s.publishers_refused, s.publish_sessions), (4, 1));
         // The refused attempts published nothing; the real publisher works.
         bin(&mut p, pose_frame(1, 3)).await;
         stats_until(addr, &t.room, |s| s.frames_accepted == 1).await;
-        let (code, _) = client::http(addr, "GET", "/api/rooms/nope/stats").await.unwrap();
+        let (code, _) = client::http(addr, "GET", "/api/rooms/nope/stats")
+            .await
+            .unwrap();
         assert_eq!(code, 404);
     })
     .await
@@ -194,9 +226,15 @@ async fn oversize_and_malformed_frames_are_dropped_and_the_connection_survives()
         bin(&mut p, pose_frame(5, 3)).await;
         let mut texts = Vec::new();
         assert_eq!(next_binary(&mut v, &mut texts).await, pose_frame(5, 3));
-        let s = stats_until(addr, &t.room, |s| s.frames_in == 7 && s.viewer_messages_ignored == 1).await;
+        let s = stats_until(addr, &t.room, |s| {
+            s.frames_in == 7 && s.viewer_messages_ignored == 1
+        })
+        .await;
         assert_eq!(s.dropped.oversize, 1);
-        assert_eq!(s.dropped.malformed, 5, "version, junk, truncated, text, NaN: {s:#?}");
+        assert_eq!(
+            s.dropped.malformed, 5,
+            "version, junk, truncated, text, NaN: {s:#?}"
+        );
         assert_eq!(s.dropped.rate, 0);
         assert_eq!(s.frames_accepted, 1);
         let last = s.last_error.unwrap();
@@ -213,7 +251,10 @@ async fn oversize_and_malformed_frames_are_dropped_and_the_connection_survives()
             }
         })
         .await;
-        assert!(closed.is_ok(), "the relay closes a connection past its message cap");
+        assert!(
+            closed.is_ok(),
+            "the relay closes a connection past its message cap"
+        );
         stats_until(addr, &t.room, |s| !s.publisher_online).await;
         let mut p = client::publisher(addr, &t.room, &t.token).await.unwrap();
         bin(&mut p, pose_frame(6, 3)).await;
@@ -245,7 +286,11 @@ async fn rate_limit_drops_the_excess() {
         // A token bucket of 10 + 50/s cannot pass more than 10 + 50·t (+1
         // for rounding) in the t seconds the frames took to arrive.
         let bound = 10.0 + 50.0 * elapsed + 1.0;
-        assert!((s.frames_accepted as f64) <= bound, "{} accepted in {elapsed:.3} s", s.frames_accepted);
+        assert!(
+            (s.frames_accepted as f64) <= bound,
+            "{} accepted in {elapsed:.3} s",
+            s.frames_accepted
+        );
         assert!(s.frames_accepted >= 10, "the burst passes");
         assert!(s.dropped.rate > 0);
     })
@@ -352,14 +397,19 @@ async fn a_stalled_viewer_is_disconnected_and_the_publisher_status_reaches_viewe
         let t0 = Instant::now();
         while !texts.iter().any(|t| t.contains("\"publisher\":false")) {
             assert!(t0.elapsed() < Duration::from_secs(10));
-            if let Ok(Some(Ok(Message::Text(t)))) = tokio::time::timeout(Duration::from_secs(1), v.next()).await {
+            if let Ok(Some(Ok(Message::Text(t)))) =
+                tokio::time::timeout(Duration::from_secs(1), v.next()).await
+            {
                 texts.push(t.as_str().to_string());
             }
         }
         let mut p = client::publisher(addr, &t.room, &t.token).await.unwrap();
         bin(&mut p, hello_frame()).await;
         assert_eq!(next_binary(&mut v, &mut texts).await, hello_frame());
-        assert_eq!(texts.last().unwrap(), r#"{"type":"status","publisher":true}"#);
+        assert_eq!(
+            texts.last().unwrap(),
+            r#"{"type":"status","publisher":true}"#
+        );
     })
     .await
     .expect("bounded");

@@ -109,5 +109,4 @@ pub(crate) mod test_rng {
             }
         }
     }
-
 }

@@ -135,7 +135,10 @@ mod tests {
     #[test]
     fn identity_and_axis_rotations_are_exact() {
         // Identity: the kept components are 0, code 16383, exact.
-        assert_eq!(decode(encode(Quat::IDENTITY).unwrap()).unwrap(), Quat::IDENTITY);
+        assert_eq!(
+            decode(encode(Quat::IDENTITY).unwrap()).unwrap(),
+            Quat::IDENTITY
+        );
         // 90° about X: (√½, 0, 0, √½): the tie keeps x (first largest) and w
         // is kept at +1/√2, code 32766, exact.
         let q = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
@@ -165,11 +168,17 @@ mod tests {
         // (ties for the largest, kept components at the range ends).
         for _ in 0..50_000 {
             let a = rng.unit().abs() * 0.05;
-            let s = [rng.unit().signum(), rng.unit().signum(), rng.unit().signum()];
+            let s = [
+                rng.unit().signum(),
+                rng.unit().signum(),
+                rng.unit().signum(),
+            ];
             add(Quat::from_xyzw(0.5 + a, s[0] * 0.5, s[1] * (0.5 - a), s[2] * 0.5).normalize());
             add(Quat::from_xyzw(RANGE, s[0] * RANGE, a, 0.0).normalize());
         }
-        println!("smallest-three 48-bit: worst angular error {worst:.3e} rad over 250 000 quaternions");
+        println!(
+            "smallest-three 48-bit: worst angular error {worst:.3e} rad over 250 000 quaternions"
+        );
         // Bound (module docs): |Δq| ≤ √12 · 2.16e-5 = 7.5e-5, θ ≈ 2|Δq| ≤
         // 1.5e-4, reached with the four components near 1/2.
         assert!(worst < 1.6e-4, "worst {worst}");

@@ -58,7 +58,10 @@ fn hello() -> Frame {
 
 fn assert_pose_close(a: &Pose, b: &Pose) {
     assert_eq!(a.local_rotations.len(), b.local_rotations.len());
-    assert_eq!(a.root_translation, b.root_translation, "root is not quantised");
+    assert_eq!(
+        a.root_translation, b.root_translation,
+        "root is not quantised"
+    );
     for (j, (qa, qb)) in a.local_rotations.iter().zip(&b.local_rotations).enumerate() {
         let e = angle_between(*qa, *qb);
         assert!(e < 1.6e-4, "joint {j}: {e} rad");
@@ -99,7 +102,10 @@ fn performer_frame_round_trips_every_field() {
             }),
         };
         let bytes = f.to_bytes().unwrap();
-        assert_eq!(bytes[14], bits, "bit i of byte 14 is the i-th part of the docs' table");
+        assert_eq!(
+            bytes[14], bits,
+            "bit i of byte 14 is the i-th part of the docs' table"
+        );
         assert_eq!(Frame::read(&bytes).unwrap(), f);
     }
 }
@@ -118,9 +124,15 @@ fn avatar_and_hello_round_trip() {
     let bytes = h.to_bytes().unwrap();
     let back = Frame::read(&bytes).unwrap();
     assert_eq!(back, h, "a hello is carried byte for byte");
-    let Message::Hello(hb) = &back.message else { panic!() };
+    let Message::Hello(hb) = &back.message else {
+        panic!()
+    };
     assert_eq!(hb.avatar_description().unwrap().joint_names[2], "é");
-    assert!(hb.calibration().unwrap_err().message.contains("avatar description"));
+    assert!(hb
+        .calibration()
+        .unwrap_err()
+        .message
+        .contains("avatar description"));
     let header = validate(&bytes).unwrap();
     assert_eq!(header.count, hb.json.len());
 }
@@ -129,7 +141,8 @@ fn avatar_and_hello_round_trip() {
 fn calibration_hello_carries_the_document() {
     // The project's own golden calibration (an avatar's; the hello carries
     // any calibration document the same way).
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/calibration_child_v1.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden/calibration_child_v1.json");
     let text = std::fs::read_to_string(&path).unwrap();
     let calibration = crate::calibrate::Calibration::from_json(&text).unwrap();
     let f = Frame {
@@ -137,9 +150,15 @@ fn calibration_hello_carries_the_document() {
         message: Message::Hello(Hello::performer(&calibration)),
     };
     let bytes = f.to_bytes().unwrap();
-    println!("calibration hello: {} bytes (document {} bytes pretty)", bytes.len(), text.len());
+    println!(
+        "calibration hello: {} bytes (document {} bytes pretty)",
+        bytes.len(),
+        text.len()
+    );
     assert!(bytes.len() < text.len(), "compact JSON is smaller");
-    let Message::Hello(h) = Frame::read(&bytes).unwrap().message else { panic!() };
+    let Message::Hello(h) = Frame::read(&bytes).unwrap().message else {
+        panic!()
+    };
     assert_eq!(h.subject, HelloSubject::PerformerCalibration);
     assert_eq!(h.calibration().unwrap(), calibration);
     assert!(h.avatar_description().is_err());
@@ -178,7 +197,10 @@ fn byte_layout_matches_the_tables() {
             json: "{}".into(),
         }),
     };
-    assert_eq!(h.to_bytes().unwrap(), [b'S', b'T', 1, 1, 7, 0, 1, 0, 2, 0, 0, 0, b'{', b'}']);
+    assert_eq!(
+        h.to_bytes().unwrap(),
+        [b'S', b'T', 1, 1, 7, 0, 1, 0, 2, 0, 0, 0, b'{', b'}']
+    );
 }
 
 #[test]
@@ -196,7 +218,11 @@ fn sequence_numbers_wrap() {
 
 fn err_of(bytes: &[u8]) -> crate::Error {
     let e = validate(bytes).expect_err("should be refused");
-    assert_eq!(Frame::read(bytes).unwrap_err(), e, "read and validate agree");
+    assert_eq!(
+        Frame::read(bytes).unwrap_err(),
+        e,
+        "read and validate agree"
+    );
     e
 }
 
@@ -212,7 +238,9 @@ fn rejects_malformed_frames() {
     // One trailing byte.
     let mut b = good.clone();
     b.push(0);
-    assert!(err_of(&b).message.contains("3 joints need 48 bytes, the frame has 49"));
+    assert!(err_of(&b)
+        .message
+        .contains("3 joints need 48 bytes, the frame has 49"));
     // Magic.
     let mut b = good.clone();
     b[0] = b'X';
@@ -222,7 +250,10 @@ fn rejects_malformed_frames() {
     b[2] = 2;
     let e = err_of(&b);
     assert_eq!(e.kind, ErrorKind::Unsupported);
-    assert_eq!(e.to_string(), "remote frame byte 2: wire version 2 (this selftouch reads version 1)");
+    assert_eq!(
+        e.to_string(),
+        "remote frame byte 2: wire version 2 (this selftouch reads version 1)"
+    );
     // Kind.
     for k in [0u8, 4, 255] {
         let mut b = good.clone();
@@ -304,12 +335,16 @@ fn writer_refuses_what_it_cannot_carry() {
     let e = f.write(&mut out).unwrap_err();
     assert_eq!(e.context, "remote pose joint 1");
     assert_eq!(out, [9], "nothing appended on error");
-    assert!(with(&|p| p.pose.local_rotations[1] = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0))
-        .to_bytes()
-        .is_err());
+    assert!(
+        with(&|p| p.pose.local_rotations[1] = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0))
+            .to_bytes()
+            .is_err()
+    );
     let e = with(&|p| p.time_s = f64::INFINITY).to_bytes().unwrap_err();
     assert!(e.message.contains("not finite"));
-    assert!(with(&|p| p.pose.root_translation.y = f32::NAN).to_bytes().is_err());
+    assert!(with(&|p| p.pose.root_translation.y = f32::NAN)
+        .to_bytes()
+        .is_err());
     let e = with(&|p| p.pose.local_rotations = vec![Quat::IDENTITY; MAX_JOINTS + 1])
         .to_bytes()
         .unwrap_err();
@@ -330,7 +365,9 @@ fn read_pose_reuses_its_buffer() {
     let (h, t) = read_pose(&bytes, &mut p).unwrap();
     assert_eq!((h.kind, h.seq, h.count, t), (Kind::Avatar, 9, 20, 0.5));
     assert_eq!(p.local_rotations.capacity(), cap);
-    let Message::Avatar(a) = &f.message else { panic!() };
+    let Message::Avatar(a) = &f.message else {
+        panic!()
+    };
     assert_pose_close(&a.pose, &p);
     assert!(read_pose(&hello().to_bytes().unwrap(), &mut p).is_err());
 }

@@ -290,7 +290,10 @@ impl Frame {
 
 fn write_pose(out: &mut Vec<u8>, pose: &Pose, time_s: f64, flags: u8) -> Result<()> {
     if !time_s.is_finite() {
-        return Err(Error::invalid("remote pose", format!("time {time_s} s is not finite")));
+        return Err(Error::invalid(
+            "remote pose",
+            format!("time {time_s} s is not finite"),
+        ));
     }
     let n = pose.local_rotations.len();
     if n > MAX_JOINTS {
@@ -300,7 +303,10 @@ fn write_pose(out: &mut Vec<u8>, pose: &Pose, time_s: f64, flags: u8) -> Result<
         ));
     }
     if !pose.root_translation.is_finite() {
-        return Err(Error::invalid("remote pose", "root translation is not finite"));
+        return Err(Error::invalid(
+            "remote pose",
+            "root translation is not finite",
+        ));
     }
     out.extend_from_slice(&time_s.to_le_bytes());
     out.push(flags);
@@ -332,7 +338,9 @@ fn read_pose_into(bytes: &[u8], n: usize, pose: &mut Pose) -> Result<f64> {
         pose.local_rotations.push(q);
     }
     pose.root_translation = Vec3::new(f32_at(bytes, 18), f32_at(bytes, 22), f32_at(bytes, 26));
-    Ok(f64::from_le_bytes(bytes[6..14].try_into().expect("8 bytes")))
+    Ok(f64::from_le_bytes(
+        bytes[6..14].try_into().expect("8 bytes"),
+    ))
 }
 
 /// Decodes a pose frame (performer or avatar) into `pose` without
@@ -360,7 +368,10 @@ pub fn validate(bytes: &[u8]) -> Result<Header> {
     if bytes.len() < HEADER_BYTES {
         return Err(at(
             bytes.len(),
-            format!("truncated: {} bytes, the header is {HEADER_BYTES}", bytes.len()),
+            format!(
+                "truncated: {} bytes, the header is {HEADER_BYTES}",
+                bytes.len()
+            ),
         ));
     }
     if bytes[0..2] != MAGIC {
@@ -376,8 +387,15 @@ pub fn validate(bytes: &[u8]) -> Result<Header> {
             ),
         ));
     }
-    let kind = Kind::from_byte(bytes[3])
-        .ok_or_else(|| at(3, format!("unknown frame kind {} (1 hello, 2 performer, 3 avatar)", bytes[3])))?;
+    let kind = Kind::from_byte(bytes[3]).ok_or_else(|| {
+        at(
+            3,
+            format!(
+                "unknown frame kind {} (1 hello, 2 performer, 3 avatar)",
+                bytes[3]
+            ),
+        )
+    })?;
     let seq = u16::from_le_bytes([bytes[4], bytes[5]]);
     let count = match kind {
         Kind::Hello => validate_hello(bytes)?,
@@ -390,11 +408,20 @@ fn validate_hello(bytes: &[u8]) -> Result<usize> {
     if bytes.len() < HELLO_FIXED_BYTES {
         return Err(at(
             bytes.len(),
-            format!("truncated hello: {} bytes, at least {HELLO_FIXED_BYTES}", bytes.len()),
+            format!(
+                "truncated hello: {} bytes, at least {HELLO_FIXED_BYTES}",
+                bytes.len()
+            ),
         ));
     }
     if !matches!(bytes[6], 1 | 2) {
-        return Err(at(6, format!("unknown hello subject {} (1 performer calibration, 2 avatar)", bytes[6])));
+        return Err(at(
+            6,
+            format!(
+                "unknown hello subject {} (1 performer calibration, 2 avatar)",
+                bytes[6]
+            ),
+        ));
     }
     if bytes[7] != 0 {
         return Err(at(7, "reserved byte is not 0"));
@@ -414,7 +441,10 @@ fn validate_pose(bytes: &[u8], kind: Kind) -> Result<usize> {
     if bytes.len() < POSE_FIXED_BYTES {
         return Err(at(
             bytes.len(),
-            format!("truncated pose: {} bytes, at least {POSE_FIXED_BYTES}", bytes.len()),
+            format!(
+                "truncated pose: {} bytes, at least {POSE_FIXED_BYTES}",
+                bytes.len()
+            ),
         ));
     }
     let time_s = f64::from_le_bytes(bytes[6..14].try_into().expect("8 bytes"));
@@ -426,7 +456,10 @@ fn validate_pose(bytes: &[u8], kind: Kind) -> Result<usize> {
         return Err(at(14, "tracking bit 7 is reserved and set"));
     }
     if kind == Kind::Avatar && flags != 0 {
-        return Err(at(14, "avatar poses carry no tracking flags (byte must be 0)"));
+        return Err(at(
+            14,
+            "avatar poses carry no tracking flags (byte must be 0)",
+        ));
     }
     if bytes[15] != 0 {
         return Err(at(15, "reserved byte is not 0"));
@@ -439,13 +472,19 @@ fn validate_pose(bytes: &[u8], kind: Kind) -> Result<usize> {
     if bytes.len() != need {
         return Err(at(
             16,
-            format!("{n} joints need {need} bytes, the frame has {}", bytes.len()),
+            format!(
+                "{n} joints need {need} bytes, the frame has {}",
+                bytes.len()
+            ),
         ));
     }
     for (i, off) in [18, 22, 26].into_iter().enumerate() {
         let v = f32_at(bytes, off);
         if !v.is_finite() {
-            return Err(at(off, format!("root translation {} is {v}", ["x", "y", "z"][i])));
+            return Err(at(
+                off,
+                format!("root translation {} is {v}", ["x", "y", "z"][i]),
+            ));
         }
     }
     for j in 0..n {
@@ -455,4 +494,3 @@ fn validate_pose(bytes: &[u8], kind: Kind) -> Result<usize> {
     }
     Ok(n)
 }
-

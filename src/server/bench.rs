@@ -105,20 +105,28 @@ pub async fn run(
     let n_frames = (opts.seconds * opts.rate_hz).ceil() as usize + 1;
     let sent_at_us: Arc<Vec<AtomicU64>> = Arc::new((0..65536).map(|_| AtomicU64::new(0)).collect());
     let stop = Arc::new(AtomicBool::new(false));
-    let latencies = Arc::new(Mutex::new(Vec::<u32>::with_capacity(n_frames * opts.viewers)));
+    let latencies = Arc::new(Mutex::new(Vec::<u32>::with_capacity(
+        n_frames * opts.viewers,
+    )));
     let received = Arc::new(Mutex::new(Vec::<u64>::new()));
 
     // Viewers, connected in batches (the accept queue is finite).
     let mut tasks = Vec::new();
     let mut stalled = Vec::new();
     for i in 0..opts.viewers + opts.stalled {
-        let ws = client::viewer(addr, &ticket.room).await.map_err(|e| e.message)?;
+        let ws = client::viewer(addr, &ticket.room)
+            .await
+            .map_err(|e| e.message)?;
         if i >= opts.viewers {
             stalled.push(ws);
             continue;
         }
-        let (sent_at_us, stop, latencies, received) =
-            (sent_at_us.clone(), stop.clone(), latencies.clone(), received.clone());
+        let (sent_at_us, stop, latencies, received) = (
+            sent_at_us.clone(),
+            stop.clone(),
+            latencies.clone(),
+            received.clone(),
+        );
         tasks.push(tokio::spawn(async move {
             let mut ws = ws;
             let mut mine = Vec::with_capacity(n_frames);
@@ -168,7 +176,9 @@ pub async fn run(
         })),
     };
     publisher
-        .send(Message::Binary(hello.to_bytes().map_err(|e| e.to_string())?.into()))
+        .send(Message::Binary(
+            hello.to_bytes().map_err(|e| e.to_string())?.into(),
+        ))
         .await
         .map_err(|e| e.to_string())?;
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
@@ -189,7 +199,7 @@ pub async fn run(
             .await
             .map_err(|e| e.to_string())?;
         sent += 1;
-        if sent == (opts.seconds * opts.rate_hz * 0.9) as u64 {
+        if rss_loaded.is_nan() && start.elapsed().as_secs_f64() >= 0.9 * opts.seconds {
             rss_loaded = server_rss_kib().map_or(f64::NAN, |r| r.0 as f64);
         }
     }

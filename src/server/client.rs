@@ -41,7 +41,9 @@ pub async fn spawn_relay(config: RelayConfig) -> std::io::Result<(Arc<Relay>, So
 
 /// An HTTP/1 request with an empty body; returns status and body text.
 pub async fn http(addr: SocketAddr, method: &str, path: &str) -> Result<(u16, String), String> {
-    let tcp = TcpStream::connect(addr).await.map_err(|e| format!("connect {addr}: {e}"))?;
+    let tcp = TcpStream::connect(addr)
+        .await
+        .map_err(|e| format!("connect {addr}: {e}"))?;
     let io = hyper_util::rt::TokioIo::new(tcp);
     let (mut sender, conn) = hyper::client::conn::http1::handshake(io)
         .await
@@ -53,7 +55,10 @@ pub async fn http(addr: SocketAddr, method: &str, path: &str) -> Result<(u16, St
         .header("host", addr.to_string())
         .body(Empty::<Bytes>::new())
         .map_err(|e| e.to_string())?;
-    let res = sender.send_request(req).await.map_err(|e| format!("{method} {path}: {e}"))?;
+    let res = sender
+        .send_request(req)
+        .await
+        .map_err(|e| format!("{method} {path}: {e}"))?;
     let status = res.status().as_u16();
     let body = res
         .into_body()

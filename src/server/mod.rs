@@ -202,7 +202,10 @@ impl Relay {
         let rooms = self.rooms.lock().expect("not poisoned");
         RelayStats {
             rooms: rooms.len(),
-            viewers: rooms.values().map(|r| r.viewers.lock().expect("not poisoned").len()).sum(),
+            viewers: rooms
+                .values()
+                .map(|r| r.viewers.lock().expect("not poisoned").len())
+                .sum(),
             publishers: rooms.values().filter(|r| r.publisher.load(Relaxed)).count(),
             rss_bytes: proc_status_kb("VmRSS").map(|k| k * 1024),
             peak_rss_bytes: proc_status_kb("VmHWM").map(|k| k * 1024),
@@ -287,11 +290,19 @@ mod tests {
             room_idle_s: 0,
             ..RelayConfig::default()
         });
-        relay.rooms.lock().unwrap().insert("a".into(), Arc::new(Room::new("a".into(), "t".into())));
+        relay
+            .rooms
+            .lock()
+            .unwrap()
+            .insert("a".into(), Arc::new(Room::new("a".into(), "t".into())));
         // Idle 0 s ≥ limit 0 s: removed.
         assert_eq!(relay.reap_idle(), 1);
         let relay = Relay::new(RelayConfig::default());
-        relay.rooms.lock().unwrap().insert("a".into(), Arc::new(Room::new("a".into(), "t".into())));
+        relay
+            .rooms
+            .lock()
+            .unwrap()
+            .insert("a".into(), Arc::new(Room::new("a".into(), "t".into())));
         assert_eq!(relay.reap_idle(), 0);
     }
 }

@@ -32,7 +32,10 @@ pub(crate) async fn create_room(State(relay): State<Arc<Relay>>, headers: Header
         if rooms.len() >= relay.config.max_rooms {
             return refuse(
                 StatusCode::SERVICE_UNAVAILABLE,
-                format!("the relay holds its maximum of {} rooms", relay.config.max_rooms),
+                format!(
+                    "the relay holds its maximum of {} rooms",
+                    relay.config.max_rooms
+                ),
             );
         }
         rooms.insert(id.clone(), Arc::new(Room::new(id.clone(), token.clone())));
@@ -47,7 +50,10 @@ pub(crate) async fn create_room(State(relay): State<Arc<Relay>>, headers: Header
 }
 
 /// `GET /api/rooms/{room}/stats`.
-pub(crate) async fn room_stats(State(relay): State<Arc<Relay>>, Path(id): Path<String>) -> Response {
+pub(crate) async fn room_stats(
+    State(relay): State<Arc<Relay>>,
+    Path(id): Path<String>,
+) -> Response {
     match relay.room(&id) {
         Some(room) => Json(room.stats()).into_response(),
         None => refuse(StatusCode::NOT_FOUND, "no such room"),
@@ -76,7 +82,10 @@ pub(crate) async fn publish(
     }
     if room.publisher.swap(true, Relaxed) {
         room.counters.publishers_refused.fetch_add(1, Relaxed);
-        return refuse(StatusCode::CONFLICT, "a publisher is already connected to this room");
+        return refuse(
+            StatusCode::CONFLICT,
+            "a publisher is already connected to this room",
+        );
     }
     let cap = relay.config.max_message_bytes();
     ws.max_message_size(cap)
@@ -162,7 +171,10 @@ pub(crate) async fn view(
         return refuse(StatusCode::NOT_FOUND, "no such room");
     };
     if room.viewers.lock().expect("not poisoned").len() >= relay.config.max_viewers_per_room {
-        return refuse(StatusCode::SERVICE_UNAVAILABLE, "this room has its maximum of viewers");
+        return refuse(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "this room has its maximum of viewers",
+        );
     }
     // Viewers only listen: small incoming messages.
     ws.max_message_size(4096)
@@ -177,7 +189,10 @@ pub fn status_message(online: bool) -> String {
 async fn viewer_loop(relay: Arc<Relay>, room: Arc<Room>, socket: WebSocket) {
     let id = room.next_viewer.fetch_add(1, Relaxed);
     let me = Arc::new(ViewerCounters::default());
-    room.viewers.lock().expect("not poisoned").insert(id, me.clone());
+    room.viewers
+        .lock()
+        .expect("not poisoned")
+        .insert(id, me.clone());
     room.touch();
     let (mut tx, mut rx) = socket.split();
     let mut sub = room.latest.subscribe();

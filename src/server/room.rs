@@ -185,7 +185,13 @@ impl Room {
         if self.publisher.load(Relaxed) || !self.viewers.lock().expect("not poisoned").is_empty() {
             return None;
         }
-        Some(self.last_active.lock().expect("not poisoned").elapsed().as_secs())
+        Some(
+            self.last_active
+                .lock()
+                .expect("not poisoned")
+                .elapsed()
+                .as_secs(),
+        )
     }
 
     /// The room's figures now.
@@ -193,7 +199,12 @@ impl Room {
         let c = &self.counters;
         let latest = self.latest.borrow().clone();
         let frame_len = latest.frame.as_ref().map_or(0, |f| f.len());
-        let hello_bytes = self.hello.lock().expect("not poisoned").as_ref().map_or(0, |h| h.len());
+        let hello_bytes = self
+            .hello
+            .lock()
+            .expect("not poisoned")
+            .as_ref()
+            .map_or(0, |h| h.len());
         let mut per_viewer: Vec<ViewerStats> = self
             .viewers
             .lock()
@@ -283,7 +294,9 @@ mod tests {
         let b = new_secret().unwrap();
         // 16 bytes = 128 bits → ceil(128 / 6) = 22 base64 characters.
         assert_eq!(a.len(), 22);
-        assert!(a.bytes().all(|c| c.is_ascii_alphanumeric() || c == b'-' || c == b'_'));
+        assert!(a
+            .bytes()
+            .all(|c| c.is_ascii_alphanumeric() || c == b'-' || c == b'_'));
         assert_ne!(a, b);
         assert!(secrets_equal(&a, &a.clone()));
         assert!(!secrets_equal(&a, &b));

@@ -19,7 +19,9 @@ const OPTS: [&str; 6] = ["viewers", "seconds", "rate", "joints", "stalled", "roo
 
 fn parse<T: std::str::FromStr>(args: &Args, name: &str, default: T) -> Result<T, String> {
     match args.value(&[name]) {
-        Some(v) => v.parse().map_err(|_| format!("--{name} '{v}' is not a number")),
+        Some(v) => v
+            .parse()
+            .map_err(|_| format!("--{name} '{v}' is not a number")),
         None => Ok(default),
     }
 }
@@ -34,14 +36,20 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .value(&["viewers"])
         .unwrap_or("50,200")
         .split(',')
-        .map(|v| v.trim().parse().map_err(|_| format!("--viewers: '{v}' is not a count")))
+        .map(|v| {
+            v.trim()
+                .parse()
+                .map_err(|_| format!("--viewers: '{v}' is not a count"))
+        })
         .collect::<Result<_, _>>()?;
     let seconds: f64 = parse(&args, "seconds", 5.0)?;
     let rate_hz: f64 = parse(&args, "rate", 90.0)?;
     let joints: usize = parse(&args, "joints", 55)?;
     let stalled: usize = parse(&args, "stalled", 0)?;
     if !(0.1..=60.0).contains(&seconds) || !(1.0..=1000.0).contains(&rate_hz) {
-        return Err("--seconds must be in 0.1–60 and --rate in 1–1000 (a bounded benchmark)".into());
+        return Err(
+            "--seconds must be in 0.1–60 and --rate in 1–1000 (a bounded benchmark)".into(),
+        );
     }
     if counts.iter().any(|&n| n == 0 || n > 2000) || joints > 1024 {
         return Err("--viewers counts must be in 1–2000 and --joints ≤ 1024".into());
@@ -83,7 +91,10 @@ pub fn run(raw: &[String]) -> Result<(), String> {
                 joints,
             };
             runtime.block_on(bench::run(addr, &opts, || {
-                Some((proc_status_kb_of(&pid, "VmRSS")?, proc_status_kb_of(&pid, "VmHWM")?))
+                Some((
+                    proc_status_kb_of(&pid, "VmRSS")?,
+                    proc_status_kb_of(&pid, "VmHWM")?,
+                ))
             }))
         });
         let _ = child.kill();
@@ -118,7 +129,10 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         reports.push(r);
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?
+        );
     }
     Ok(())
 }

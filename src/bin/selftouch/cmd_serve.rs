@@ -97,13 +97,22 @@ async fn serve(
     let local = listener.local_addr().map_err(|e| e.to_string())?;
     let scheme = if tls.is_some() { "https" } else { "http" };
     // Tests read this line to find the port.
-    println!("selftouch serve: {scheme}://{local}/ (root {})", root.display());
+    println!(
+        "selftouch serve: {scheme}://{local}/ (root {})",
+        root.display()
+    );
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
     if let Some((cert, key)) = tls {
-        let config = RustlsConfig::from_pem_file(&cert, &key).await.map_err(|e| {
-            format!("TLS: cannot load {} / {}: {e}", cert.display(), key.display())
-        })?;
+        let config = RustlsConfig::from_pem_file(&cert, &key)
+            .await
+            .map_err(|e| {
+                format!(
+                    "TLS: cannot load {} / {}: {e}",
+                    cert.display(),
+                    key.display()
+                )
+            })?;
         let handle = axum_server::Handle::new();
         let h = handle.clone();
         tokio::spawn(async move {

@@ -2,12 +2,12 @@
 
 mod args;
 mod cmd_bench;
+#[cfg(feature = "server")]
+mod cmd_bench_relay;
 mod cmd_calibrate;
 mod cmd_generate;
 mod cmd_inspect;
 mod cmd_retarget;
-#[cfg(feature = "server")]
-mod cmd_bench_relay;
 #[cfg(feature = "server")]
 mod cmd_serve;
 
