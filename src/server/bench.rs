@@ -199,7 +199,7 @@ pub async fn run(
             .await
             .map_err(|e| e.to_string())?;
         sent += 1;
-        if sent == (opts.seconds * opts.rate_hz * 0.9) as u64 {
+        if rss_loaded.is_nan() && start.elapsed().as_secs_f64() >= 0.9 * opts.seconds {
             rss_loaded = server_rss_kib().map_or(f64::NAN, |r| r.0 as f64);
         }
     }
