@@ -144,6 +144,13 @@ impl RegionMeshes {
     /// out of range. `positions` must be those given to the last
     /// [`RegionMeshes::update`]. Allocation-free.
     pub fn distance(&self, positions: &[Vec3], a: u16, b: u16, max_m: f32) -> Option<f32> {
+        self.closest_pair(positions, a, b, max_m).map(|(d, _, _)| d)
+    }
+
+    /// The regions' indices when both exist, `positions` fits the mesh and
+    /// their bounding boxes are closer than `max_m` (farther apart, no point
+    /// can be closer); `None` otherwise.
+    fn near_pair(&self, positions: &[Vec3], a: u16, b: u16, max_m: f32) -> Option<(usize, usize)> {
         let (a, b) = (a as usize, b as usize);
         if a >= self.region_count()
             || b >= self.region_count()
@@ -154,21 +161,7 @@ impl RegionMeshes {
         // Bounding boxes farther apart than max_m: no point can be closer.
         let ((alo, ahi), (blo, bhi)) = (self.bounds[a], self.bounds[b]);
         let gap = (blo - ahi).max(alo - bhi).max(Vec3::ZERO);
-        if !(gap.length() < max_m) {
-            return None;
-        }
-        let mut best = max_m;
-        let mut found = false;
-        for (from, to) in [(a, b), (b, a)] {
-            for &v in &self.vertices[from] {
-                // Only strictly closer points are returned, so `best` only shrinks.
-                if let Some(hit) = self.bvhs[to].closest_point_within(positions[v as usize], best) {
-                    best = hit.distance();
-                    found = true;
-                }
-            }
-        }
-        found.then_some(best)
+        (gap.length() < max_m).then_some((a, b))
     }
 
     /// Whether regions `a` and `b` are within `max_m` (metres) by the
@@ -179,18 +172,9 @@ impl RegionMeshes {
     /// sharing a seam) costs a few queries instead of one per vertex.
     /// Allocation-free.
     pub fn any_within(&self, positions: &[Vec3], a: u16, b: u16, max_m: f32) -> bool {
-        let (a, b) = (a as usize, b as usize);
-        if a >= self.region_count()
-            || b >= self.region_count()
-            || positions.len() != self.vertex_count
-        {
+        let Some((a, b)) = self.near_pair(positions, a, b, max_m) else {
             return false;
-        }
-        let ((alo, ahi), (blo, bhi)) = (self.bounds[a], self.bounds[b]);
-        let gap = (blo - ahi).max(alo - bhi).max(Vec3::ZERO);
-        if !(gap.length() < max_m) {
-            return false;
-        }
+        };
         let grow = Vec3::splat(max_m);
         for (from, to) in [(a, b), (b, a)] {
             let (lo, hi) = (self.bounds[to].0 - grow, self.bounds[to].1 + grow);
@@ -212,8 +196,8 @@ impl RegionMeshes {
     /// `max_m`: `(distance_m, point_on_a, point_on_b)`, world metres. `None`
     /// as [`RegionMeshes::distance`]. Allocation-free.
     ///
-    /// Identity: the distance equals [`RegionMeshes::distance`] for the same
-    /// arguments, and `|point_on_a − point_on_b|` equals it (to rounding).
+    /// Identity: [`RegionMeshes::distance`] is this pair's distance, and
+    /// `|point_on_a − point_on_b|` equals it (to rounding).
     pub fn closest_pair(
         &self,
         positions: &[Vec3],
@@ -221,18 +205,7 @@ impl RegionMeshes {
         b: u16,
         max_m: f32,
     ) -> Option<(f32, Vec3, Vec3)> {
-        let (a, b) = (a as usize, b as usize);
-        if a >= self.region_count()
-            || b >= self.region_count()
-            || positions.len() != self.vertex_count
-        {
-            return None;
-        }
-        let ((alo, ahi), (blo, bhi)) = (self.bounds[a], self.bounds[b]);
-        let gap = (blo - ahi).max(alo - bhi).max(Vec3::ZERO);
-        if !(gap.length() < max_m) {
-            return None;
-        }
+        let (a, b) = self.near_pair(positions, a, b, max_m)?;
         let mut best = max_m;
         let mut out = None;
         for (from, to, a_is_vertex) in [(a, b, true), (b, a, false)] {
