@@ -34,6 +34,31 @@ pub type PerformerSetup = CharacterSetup;
 pub type AvatarSetup = CharacterSetup;
 
 impl CharacterSetup {
+    /// The performer of `take`: the generated performer preset's body (its
+    /// measurements and mesh) on the take's skeleton when that skeleton has
+    /// exactly the preset's joints (the generated takes in `assets/`), else
+    /// an anthropometric body on the take's own skeleton. The one rule the
+    /// CLI, the page and the embed API share.
+    ///
+    /// # Errors
+    /// When the take's skeleton cannot be mapped to the humanoid.
+    pub fn performer_of_take(take: &crate::take::Take) -> Result<Self> {
+        let morphology = Morphology::preset("performer")
+            .ok_or_else(|| Error::invalid("performer preset", "missing"))?;
+        let preset = crate::generate::generate(&morphology, "performer")?;
+        let mut a = preset.avatar.skeleton.names.clone();
+        let mut b = take.skeleton.names.clone();
+        a.sort();
+        b.sort();
+        if a == b {
+            return Self::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints);
+        }
+        let map = map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
+        let body =
+            BodyModel::from_skeleton_anthropometric(&take.skeleton, &map, &Default::default())?;
+        Self::new(take.skeleton.clone(), map, body)
+    }
+
     /// Bundles a skeleton, its map and its body model, building the rest
     /// frames. Errors when the body model was not built for this skeleton
     /// (joint count differs, invalid model) or the map does not fit it.

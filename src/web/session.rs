@@ -42,8 +42,7 @@ use crate::skeleton::Pose;
 use crate::solve::rig::CharacterSetup;
 pub use crate::solve::Method;
 use crate::solve::{
-    AvatarSetup, AvatarSolver, PerformerEncoder, PerformerFrame, PerformerSetup, Retargeter,
-    SolveOptions,
+    AvatarSetup, AvatarSolver, PerformerEncoder, PerformerFrame, Retargeter, SolveOptions,
 };
 use crate::{Avatar, Take};
 use metrics::{contact_error_m, element_name, performer_contacts, target_name, TargetDistances};
@@ -253,27 +252,6 @@ fn mapped(map: &crate::HumanoidMap) -> usize {
     map.joint_of.iter().filter(|j| j.is_some()).count()
 }
 
-/// The performer of `take`: the generated performer preset's body (its
-/// measurements and mesh) on the take's skeleton when that has the preset's
-/// joints (the generated takes in `assets/`), else an anthropometric body on
-/// the take's own skeleton (the same rule as `selftouch retarget`).
-pub fn performer_for(take: &Take) -> Result<PerformerSetup> {
-    let preset = crate::generate::generate(
-        &crate::generate::Morphology::preset("performer").expect("preset exists"),
-        "performer",
-    )?;
-    let mut a = preset.avatar.skeleton.names.clone();
-    let mut b = take.skeleton.names.clone();
-    a.sort();
-    b.sort();
-    if a == b {
-        return CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints);
-    }
-    let map = crate::skeleton::map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
-    let body = BodyModel::from_skeleton_anthropometric(&take.skeleton, &map, &Default::default())?;
-    CharacterSetup::new(take.skeleton.clone(), map, body)
-}
-
 fn nan_vec(n: usize) -> Vec<f32> {
     vec![f32::NAN; n]
 }
@@ -460,7 +438,7 @@ impl Session {
     /// Uses `take`. Errors when it has no frames or cannot be mapped.
     pub fn set_take(&mut self, take: Take) -> Result<TakeInfo> {
         take.validate(true)?;
-        let setup = performer_for(&take)?;
+        let setup = CharacterSetup::performer_of_take(&take)?;
         let rest = setup.skeleton.rest_world_vec();
         let encoder = PerformerEncoder::new(setup)?;
         self.performer_world = rest;

@@ -35,33 +35,9 @@ pub fn load_take(path: &str) -> Result<Take, String> {
     Ok(takes.swap_remove(0))
 }
 
-/// The performer of `take`: the generated performer preset's body (its
-/// measurements and mesh) on the take's skeleton when that has the preset's
-/// joints (the generated takes), else an anthropometric body on the take's
-/// own skeleton.
+/// The performer of `take` (see [`CharacterSetup::performer_of_take`]).
 pub fn performer_for(take: &Take) -> Result<CharacterSetup, String> {
-    let preset = generate(
-        &Morphology::preset("performer").expect("preset"),
-        "performer",
-    )
-    .map_err(|e| e.to_string())?;
-    let mut a = preset.avatar.skeleton.names.clone();
-    let mut b = take.skeleton.names.clone();
-    a.sort();
-    b.sort();
-    if a == b {
-        return CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints)
-            .map_err(|e| e.to_string());
-    }
-    let map = selftouch::skeleton::map_humanoid(&take.skeleton, &take.humanoid_hints, None)
-        .map_err(|e| e.to_string())?;
-    let body = selftouch::egocentric::BodyModel::from_skeleton_anthropometric(
-        &take.skeleton,
-        &map,
-        &Default::default(),
-    )
-    .map_err(|e| e.to_string())?;
-    CharacterSetup::new(take.skeleton.clone(), map, body).map_err(|e| e.to_string())
+    CharacterSetup::performer_of_take(take).map_err(|e| e.to_string())
 }
 
 /// An avatar by preset name or file path: the avatar and its solver set-up.
