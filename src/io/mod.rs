@@ -38,6 +38,12 @@ pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
         }
         return Ok(FileKind::Gltf(f));
     }
+    if bytes.starts_with(b"glTF") {
+        // The GLB magic on a file the container check refused (truncated,
+        // bad chunk): a damaged GLB — let the reader say what is wrong with
+        // it rather than "not a GLB".
+        return Ok(FileKind::Gltf(SourceFormat::Glb));
+    }
     let head = String::from_utf8_lossy(&bytes[..bytes.len().min(256)]).to_string();
     let head = head.trim_start_matches('\u{feff}').trim_start();
     if head.len() >= 9 && head[..9].eq_ignore_ascii_case("HIERARCHY") {
@@ -135,6 +141,24 @@ fn with_path(mut e: Error, path: &Path) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_damaged_glb_is_reported_as_damaged_not_as_unknown() {
+        // The GLB magic, a declared length far beyond the bytes given.
+        let mut bytes = b"glTF".to_vec();
+        bytes.extend_from_slice(&2u32.to_le_bytes());
+        bytes.extend_from_slice(&100_000u32.to_le_bytes());
+        bytes.extend_from_slice(&[0; 20]);
+        let e = read_avatar_bytes(&bytes, None, "cut.glb")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("declared length"), "{e}");
+        assert!(!e.contains("not a BVH"), "{e}");
+        let e = read_avatar_bytes(b"glTF\x02", None, "tiny.glb")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("truncated header"), "{e}");
+    }
 
     #[test]
     fn detect_names_what_it_expected() {
