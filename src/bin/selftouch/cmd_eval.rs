@@ -110,8 +110,9 @@ struct TakeFile {
 fn load_takes(path: &Path) -> Result<Vec<TakeFile>, String> {
     let mut out = Vec::new();
     for p in list(path, TAKE_EXT, "takes")? {
-        let takes = selftouch::io::read_takes_path(&p, &Default::default())
-            .map_err(|e| format!("{}: {e}", p.display()))?;
+        // The reader's errors already name the file.
+        let takes =
+            selftouch::io::read_takes_path(&p, &Default::default()).map_err(|e| e.to_string())?;
         let c = p.with_file_name(format!("{}.contacts.json", stem(&p)));
         let single = takes.len() == 1;
         for mut t in takes {
@@ -300,8 +301,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .collect();
     let performer: Option<(Avatar, GeneratedBody)> = match &performer_path {
         Some(p) => {
-            let a =
-                selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let a = selftouch::io::read_avatar_path(p).map_err(|e| e.to_string())?;
             let g = generate(
                 &Morphology::preset("performer").expect("preset"),
                 "performer",
@@ -332,8 +332,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         &|i| stem(&avatar_files[i]),
         &|i| {
             let p = &avatar_files[i];
-            let a =
-                selftouch::io::read_avatar_path(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let a = selftouch::io::read_avatar_path(p).map_err(|e| e.to_string())?;
             PreparedAvatar::new(&stem(p), a).map_err(|e| format!("{}: {e}", p.display()))
         },
     );
