@@ -52,6 +52,18 @@ impl Error {
     pub fn invalid(context: impl Into<String>, message: impl Into<String>) -> Self {
         Self::new(ErrorKind::Invalid, context, message)
     }
+    /// The same error with `file` (a file name or path) at the front of its
+    /// context, unless the context already names it.
+    pub fn in_file(mut self, file: &str) -> Self {
+        if !file.is_empty() && !self.context.contains(file) {
+            self.context = if self.context.is_empty() {
+                file.to_string()
+            } else {
+                format!("{file}: {}", self.context)
+            };
+        }
+        self
+    }
     /// An [`ErrorKind::Io`] error for `path`.
     pub fn io(path: impl Into<String>, err: &std::io::Error) -> Self {
         Self::new(ErrorKind::Io, path, err.to_string())

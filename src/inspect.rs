@@ -270,32 +270,16 @@ pub fn inspect_path(path: &std::path::Path, overrides: Option<&MapOverrides>) ->
     let bytes =
         std::fs::read(path).map_err(|e| crate::Error::io(path.display().to_string(), &e))?;
     let file = path.display().to_string();
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
     let kind = io::detect(&bytes, &file)?;
     let is_take = matches!(
         kind,
         FileKind::Bvh | FileKind::Gltf(crate::SourceFormat::Vrma)
     );
-    let ctx = |mut e: crate::Error| {
-        if !e.context.contains(&file) {
-            e.context = format!("{file}: {}", e.context);
-        }
-        e
-    };
     if is_take {
-        let takes = io::read_takes_bytes(
-            &bytes,
-            path.parent(),
-            &stem,
-            &io::bvh::BvhOptions::default(),
-        )
-        .map_err(ctx)?;
+        let takes = io::read_takes_of_file(&bytes, path, &io::bvh::BvhOptions::default())?;
         Ok(takes_report(&file, &takes, overrides))
     } else {
-        let avatar = io::read_avatar_bytes(&bytes, path.parent(), &stem).map_err(ctx)?;
+        let avatar = io::read_avatar_of_file(&bytes, path)?;
         Ok(avatar_report(&file, &avatar, overrides))
     }
 }

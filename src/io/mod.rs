@@ -58,9 +58,15 @@ pub fn detect(bytes: &[u8], context: &str) -> Result<FileKind> {
     ))
 }
 
-/// Reads an avatar (glTF, GLB, VRM) from bytes. `name` is used when the file
-/// has none; `base_dir` resolves external buffers of a `.gltf`.
+/// Reads an avatar (glTF, GLB, VRM) from bytes. `name` (the file name) is
+/// the avatar's name when the file has none, and every error names it;
+/// `base_dir` resolves external buffers of a `.gltf`.
 pub fn read_avatar_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Avatar> {
+    read_avatar_unnamed(bytes, base_dir, name).map_err(|e| e.in_file(name))
+}
+
+/// [`read_avatar_bytes`] without naming the file in the error (the callers do).
+fn read_avatar_unnamed(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Avatar> {
     match detect(bytes, name)? {
         FileKind::Gltf(SourceFormat::Vrma) => Err(Error::invalid(
             name,
@@ -75,8 +81,18 @@ pub fn read_avatar_bytes(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> R
 }
 
 /// Reads the takes of a file: a BVH gives one, a VRMA one, a glTF / GLB / VRM
-/// one per animation (an error if it has none).
+/// one per animation (an error if it has none). Every error names `name`.
 pub fn read_takes_bytes(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    name: &str,
+    bvh_options: &bvh::BvhOptions,
+) -> Result<Vec<Take>> {
+    read_takes_unnamed(bytes, base_dir, name, bvh_options).map_err(|e| e.in_file(name))
+}
+
+/// [`read_takes_bytes`] without naming the file in the error.
+fn read_takes_unnamed(
     bytes: &[u8],
     base_dir: Option<&Path>,
     name: &str,
@@ -115,27 +131,32 @@ fn file_stem(path: &Path) -> String {
 
 /// Reads an avatar file; errors name the path.
 pub fn read_avatar_path(path: &Path) -> Result<Avatar> {
-    let bytes = read_file(path)?;
-    read_avatar_bytes(&bytes, path.parent(), &file_stem(path)).map_err(|e| with_path(e, path))
+    read_avatar_of_file(&read_file(path)?, path)
+}
+
+/// Reads an avatar already in memory as `bytes`, read from `path` (which
+/// names the errors, gives the avatar its name and resolves a `.gltf`'s
+/// external buffers).
+pub fn read_avatar_of_file(bytes: &[u8], path: &Path) -> Result<Avatar> {
+    read_avatar_unnamed(bytes, path.parent(), &file_stem(path))
+        .map_err(|e| e.in_file(&path.display().to_string()))
 }
 
 /// Reads the takes of a file; errors name the path.
 pub fn read_takes_path(path: &Path, bvh_options: &bvh::BvhOptions) -> Result<Vec<Take>> {
-    let bytes = read_file(path)?;
-    read_takes_bytes(&bytes, path.parent(), &file_stem(path), bvh_options)
-        .map_err(|e| with_path(e, path))
+    read_takes_of_file(&read_file(path)?, path, bvh_options)
 }
 
-fn with_path(mut e: Error, path: &Path) -> Error {
-    let p = path.display().to_string();
-    if !e.context.contains(&p) {
-        e.context = if e.context.is_empty() {
-            p
-        } else {
-            format!("{p}: {}", e.context)
-        };
-    }
-    e
+/// Reads the takes of a file already in memory as `bytes`, read from `path`
+/// (which names the errors, gives the take its name and resolves a `.gltf`'s
+/// external buffers).
+pub fn read_takes_of_file(
+    bytes: &[u8],
+    path: &Path,
+    bvh_options: &bvh::BvhOptions,
+) -> Result<Vec<Take>> {
+    read_takes_unnamed(bytes, path.parent(), &file_stem(path), bvh_options)
+        .map_err(|e| e.in_file(&path.display().to_string()))
 }
 
 #[cfg(test)]
@@ -158,6 +179,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("truncated header"), "{e}");
+        assert!(e.starts_with("tiny.glb: GLB header"), "{e}");
+        // The page's malformed upload: the reader's error names the file once.
+        let e = read_avatar_bytes(
+            b"glTF\x02\x00\x00\x00 this is not a GLB",
+            None,
+            "broken.glb",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(e.matches("broken.glb").count(), 1, "{e}");
+        let e = read_takes_bytes(b"hello", None, "notes.txt", &Default::default())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e.matches("notes.txt").count(), 1, "{e}");
     }
 
     #[test]

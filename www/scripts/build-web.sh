@@ -9,6 +9,9 @@
 #   4. copies assets/avatars/*.glb and assets/takes/*.bvh into www/pkg/assets
 #      with an index.json (the page's presets).
 # wasm-bindgen and wasm-opt are skipped when the cargo output did not change.
+# SELFTOUCH_WEB_PROFILE=profiling builds with the `profiling` cargo profile
+# (no LTO, incremental) and skips wasm-opt: several times faster, for
+# iterating on the page; figures and CI use the default (release).
 # Prints the wasm size (raw and gzip).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -41,19 +44,22 @@ if [ ! -x "$WASM_OPT" ]; then
   npm install --no-audit --no-fund
 fi
 
-cargo rustc --release --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
-SRC=target/wasm32-unknown-unknown/release/selftouch.wasm
+PROFILE="${SELFTOUCH_WEB_PROFILE:-release}"
+cargo rustc --profile "$PROFILE" --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
+SRC=target/wasm32-unknown-unknown/$PROFILE/selftouch.wasm
 SRC_SHA=$(sha256sum "$SRC" | cut -d' ' -f1)
 mkdir -p www/pkg
 if [ -f www/pkg/selftouch_bg.wasm ] && [ "$(cat www/pkg/.source-sha256 2>/dev/null)" = "$SRC_SHA" ]; then
   echo "build-web: www/pkg is up to date with $SRC"
 else
   "$WB" --target web --out-dir www/pkg "$SRC"
+  if [ "$PROFILE" = release ]; then
   "$WASM_OPT" -Oz \
     --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
     --enable-mutable-globals --enable-reference-types --enable-multivalue \
     www/pkg/selftouch_bg.wasm -o www/pkg/selftouch_bg.opt.wasm
   mv www/pkg/selftouch_bg.opt.wasm www/pkg/selftouch_bg.wasm
+  fi
   echo "$SRC_SHA" > www/pkg/.source-sha256
 fi
 

@@ -20,11 +20,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     };
     let path = std::path::Path::new(file);
     let bytes = std::fs::read(path).map_err(|e| format!("{file}: {e}"))?;
-    let stem = path
-        .file_stem()
-        .map_or("avatar".into(), |s| s.to_string_lossy().into_owned());
-    let avatar = selftouch::io::read_avatar_bytes(&bytes, path.parent(), &stem)
-        .map_err(|e| format!("{file}: {e}"))?;
+    let avatar = selftouch::io::read_avatar_of_file(&bytes, path).map_err(|e| e.to_string())?;
     let overrides = match args.value(&["map"]) {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| format!("{p}: {e}"))?;
