@@ -7,7 +7,14 @@
 #   "all"          -> cargo test --all-features
 #   anything else  -> cargo test --features "<entry>" (comma-separated list)
 # Add an entry here when a feature with its own tests lands in Cargo.toml.
-TEST_FEATURE_SETS=("default")
+# One run with `render` (wgpu renderer, its unit tests and the native golden
+# image) and `server` (relay and VMC loopback tests) covers the default set's
+# tests too, and compiles the crate once instead of three times (about 12
+# minutes saved on the 2-core CI machine); `selftouch serve` for the browser
+# tests is then built with the same features, sharing the build.
+TEST_FEATURE_SETS=("render,server")
+# The feature set of the `selftouch` binary the browser tests serve the page with.
+SERVE_FEATURES="render,server"
 
 # The core library must keep building for the browser: this runs
 #   cargo build --lib --target "$WASM_TARGET" "${WASM_BUILD_FLAGS[@]}"

@@ -21,8 +21,8 @@ if [ "$#" -gt 0 ]; then args=("$@"); else args=("${MAIN_DEFAULT_ARGS[@]}"); fi
 # One feature set for every use of the binary (the same as .ci/test.sh
 # builds), so switching between serving and the CLI never rebuilds it.
 build_cli() {
-    say "building the selftouch CLI (cargo build --features server --bin selftouch)"
-    cargo build --features server --bin selftouch
+    say "building the selftouch CLI (cargo build --features $SERVE_FEATURES --bin selftouch)"
+    cargo build --features "$SERVE_FEATURES" --bin selftouch
 }
 
 if [ "${args[0]}" = serve ]; then
@@ -38,4 +38,4 @@ else
     build_cli
 fi
 say "running: selftouch ${args[*]}"
-exec cargo run --quiet --features server --bin selftouch -- "${args[@]}"
+exec cargo run --quiet --features "$SERVE_FEATURES" --bin selftouch -- "${args[@]}"

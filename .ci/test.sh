@@ -77,26 +77,17 @@ step required "setup: chromium" ensure_chromium
 step required "setup: software vulkan" ensure_software_vulkan
 
 # ---- Rust tests, once per feature set
+# CI=1: the native golden image test (feature render) fails instead of
+# skipping when wgpu finds no software Vulkan adapter. Relay and VMC tests
+# (feature server) use loopback (127.0.0.1) only, each bounded in time.
+XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"; chmod 700 "$XDG_RUNTIME_DIR"; export XDG_RUNTIME_DIR
 for set in "${TEST_FEATURE_SETS[@]}"; do
     # shellcheck disable=SC2046
     # --show-output: the reason a data test printed when it skipped stays visible.
-    step required "cargo test (features: $set)" cargo test $(feature_flags "$set") -- --show-output
+    step required "cargo test (features: $set)" env CI=1 cargo test $(feature_flags "$set") -- --show-output
 done
-# The renderer (feature `render`, wgpu): its unit tests and the native golden
-# image on a software Vulkan adapter (CI=1 makes a missing adapter a failure).
-XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"; chmod 700 "$XDG_RUNTIME_DIR"; export XDG_RUNTIME_DIR
-step required "cargo test --features render --lib render:: (renderer unit tests)" \
-    cargo test --features render --lib render::
-step required "cargo test --features render --test render_golden (native golden image)" \
-    env CI=1 cargo test --features render --test render_golden -- --show-output
-# The relay and the VMC UDP transport (feature `server`, tokio + axum):
-# loopback tests on 127.0.0.1 only, each bounded in time.
-step required "cargo test --features server --test relay --test vmc (loopback)" \
-    cargo test --features server --test relay --test vmc
-step required "cargo test --features server --lib server:: vmc:: (loopback)" \
-    cargo test --features server --lib -- server:: vmc::
 if [ -d benches ]; then
-    step required "benches compile (cargo test --benches --no-run)" cargo test --benches --no-run
+    step required "benches compile (cargo test --benches --no-run)" cargo test $(feature_flags "${TEST_FEATURE_SETS[0]}") --benches --no-run
 fi
 
 # ---- the core library still builds for the browser
@@ -114,8 +105,8 @@ if [ -d "$BROWSER_TEST_DIR" ]; then
     # kept in target/browser-artifacts/.
     step required "build www/pkg (npm run build:web)" bash www/scripts/build-web.sh
     step required "TypeScript check of the wasm API (npm run check:types)" npx --no-install tsc --noEmit -p www/tsconfig.json
-    step required "selftouch serve (cargo build --features server --bin selftouch)" \
-        cargo build --features server --bin selftouch
+    step required "selftouch serve (cargo build --features $SERVE_FEATURES --bin selftouch)" \
+        cargo build --features "$SERVE_FEATURES" --bin selftouch
     step required "browser tests (node --test $BROWSER_TEST_DIR/)" node --test "$BROWSER_TEST_DIR/"
 else
     skip_step "browser tests" "no $BROWSER_TEST_DIR/ yet"

@@ -8,41 +8,21 @@ mod prelude {
 #[path = "../tests/common/humanoid.rs"]
 mod humanoid;
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use glam::{Affine3A, Quat};
-use selftouch::egocentric::{
-    decode, encode, BodyModel, EgoFrame, Measurements, PosedBody, Retargeted,
-};
-use selftouch::generate::{build_avatar, Morphology};
-use selftouch::{Pose, Skeleton};
+#[path = "common/ego_scene.rs"]
+mod ego_scene;
 
-fn preset(name: &str) -> (Skeleton, BodyModel) {
-    let skeleton = build_avatar(&Morphology::preset(name).unwrap(), name).skeleton;
-    let map = humanoid::map_by_name(&skeleton);
-    let model =
-        BodyModel::from_skeleton_anthropometric(&skeleton, &map, &Measurements::default()).unwrap();
-    (skeleton, model)
-}
+use criterion::{criterion_group, criterion_main, Criterion};
+use selftouch::egocentric::{decode, encode, EgoFrame, Retargeted};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    let (ps, perf) = preset("performer");
-    let (as_, avatar) = preset("ogre");
-    // Right hand towards the belly, left hand up.
-    let mut pose = Pose::rest(&ps);
-    pose.local_rotations[ps.find("rightUpperArm").unwrap()] =
-        Quat::from_rotation_z(-1.2) * Quat::from_rotation_y(-0.6);
-    pose.local_rotations[ps.find("rightLowerArm").unwrap()] = Quat::from_rotation_y(-1.6);
-    pose.local_rotations[ps.find("leftUpperArm").unwrap()] =
-        Quat::from_rotation_z(1.1) * Quat::from_rotation_y(0.9);
-    let mut wp = vec![Affine3A::IDENTITY; ps.len()];
-    ps.world_transforms(&pose, &mut wp);
-    let mut wa = vec![Affine3A::IDENTITY; as_.len()];
-    as_.world_transforms(&Pose::rest(&as_), &mut wa);
-    let mut posed_p = PosedBody::new(&perf);
-    perf.pose(&wp, &mut posed_p);
-    let mut posed_a = PosedBody::new(&avatar);
-    avatar.pose(&wa, &mut posed_a);
+    let ego_scene::EgoScene {
+        performer: perf,
+        avatar,
+        performer_world_from_joint: wp,
+        performer_posed: mut posed_p,
+        avatar_posed: posed_a,
+    } = ego_scene::ego_scene();
     let mut frame = EgoFrame::new();
     let mut out = Retargeted::new();
 

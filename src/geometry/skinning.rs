@@ -70,50 +70,14 @@ pub fn skin_positions(
     skin_from_bind: &[Affine3A],
     out_positions: &mut [Vec3],
 ) -> Result<()> {
-    let ctx = || format!("mesh '{}'", mesh.name);
-    if out_positions.len() != mesh.positions.len() {
-        return Err(Error::invalid(
-            ctx(),
-            format!(
-                "output has {} positions, mesh has {}",
-                out_positions.len(),
-                mesh.positions.len()
-            ),
-        ));
-    }
-    match &mesh.binding {
-        MeshBinding::Static => out_positions.copy_from_slice(&mesh.positions),
-        MeshBinding::Rigid { joint } => {
-            let m = skin_from_bind.get(*joint).ok_or_else(|| {
-                Error::invalid(
-                    ctx(),
-                    format!(
-                        "rigid joint {joint} out of range ({} joints)",
-                        skin_from_bind.len()
-                    ),
-                )
-            })?;
-            for (o, v) in out_positions.iter_mut().zip(&mesh.positions) {
-                *o = m.transform_point3(*v);
-            }
-        }
-        MeshBinding::Skinned { joints, weights } => {
-            if joints.len() != mesh.positions.len() || weights.len() != mesh.positions.len() {
-                return Err(Error::invalid(
-                    ctx(),
-                    "skin joints/weights do not have one entry per vertex",
-                ));
-            }
-            for (i, (o, v)) in out_positions.iter_mut().zip(&mesh.positions).enumerate() {
-                let mut acc = Vec3::ZERO;
-                for_each_influence(&joints[i], &weights[i], skin_from_bind, i, &ctx, |m, w| {
-                    acc += m.transform_point3(*v) * w
-                })?;
-                *o = acc;
-            }
-        }
-    }
-    Ok(())
+    skin_vectors(
+        mesh,
+        skin_from_bind,
+        ("positions", &mesh.positions),
+        out_positions,
+        |m, v| m.transform_point3(v),
+        |influences, v| influences.fold(Vec3::ZERO, |acc, m, w| acc + m.transform_point3(v) * w),
+    )
 }
 
 /// Skins `mesh`'s bind normals with `skin_from_bind` into `out_normals`
@@ -129,17 +93,6 @@ pub fn skin_normals(
     skin_from_bind: &[Affine3A],
     out_normals: &mut [Vec3],
 ) -> Result<()> {
-    let ctx = || format!("mesh '{}'", mesh.name);
-    if out_normals.len() != mesh.normals.len() {
-        return Err(Error::invalid(
-            ctx(),
-            format!(
-                "output has {} normals, mesh has {}",
-                out_normals.len(),
-                mesh.normals.len()
-            ),
-        ));
-    }
     let transform = |l: Mat3A, n: Vec3| {
         let cof = Mat3A::from_cols(
             l.y_axis.cross(l.z_axis),
@@ -154,8 +107,43 @@ pub fn skin_normals(
             n
         }
     };
+    skin_vectors(
+        mesh,
+        skin_from_bind,
+        ("normals", &mesh.normals),
+        out_normals,
+        |m, n| transform(m.matrix3, n),
+        |influences, n| {
+            Ok(transform(
+                influences.fold(Mat3A::ZERO, |l, m, w| l + m.matrix3 * w)?,
+                n,
+            ))
+        },
+    )
+}
+
+/// The frame [`skin_positions`] and [`skin_normals`] share: `out[i]` for
+/// each bind vector `bind[i]` (`what` names them in errors) — a copy for a
+/// static mesh, `rigid(skin_from_bind[joint], bind[i])` for a rigid one,
+/// `skinned(influences of vertex i, bind[i])` for a skinned one. Checks the
+/// lengths and every joint index; the context names the mesh.
+fn skin_vectors(
+    mesh: &Mesh,
+    skin_from_bind: &[Affine3A],
+    (what, bind): (&str, &[Vec3]),
+    out: &mut [Vec3],
+    rigid: impl Fn(&Affine3A, Vec3) -> Vec3,
+    skinned: impl Fn(&VertexInfluences<'_>, Vec3) -> Result<Vec3>,
+) -> Result<()> {
+    let ctx = || format!("mesh '{}'", mesh.name);
+    if out.len() != bind.len() {
+        return Err(Error::invalid(
+            ctx(),
+            format!("output has {} {what}, mesh has {}", out.len(), bind.len()),
+        ));
+    }
     match &mesh.binding {
-        MeshBinding::Static => out_normals.copy_from_slice(&mesh.normals),
+        MeshBinding::Static => out.copy_from_slice(bind),
         MeshBinding::Rigid { joint } => {
             let m = skin_from_bind.get(*joint).ok_or_else(|| {
                 Error::invalid(
@@ -166,23 +154,26 @@ pub fn skin_normals(
                     ),
                 )
             })?;
-            for (o, n) in out_normals.iter_mut().zip(&mesh.normals) {
-                *o = transform(m.matrix3, *n);
+            for (o, v) in out.iter_mut().zip(bind) {
+                *o = rigid(m, *v);
             }
         }
         MeshBinding::Skinned { joints, weights } => {
-            if joints.len() != mesh.normals.len() || weights.len() != mesh.normals.len() {
+            if joints.len() != bind.len() || weights.len() != bind.len() {
                 return Err(Error::invalid(
                     ctx(),
                     "skin joints/weights do not have one entry per vertex",
                 ));
             }
-            for (i, (o, n)) in out_normals.iter_mut().zip(&mesh.normals).enumerate() {
-                let mut l = Mat3A::ZERO;
-                for_each_influence(&joints[i], &weights[i], skin_from_bind, i, &ctx, |m, w| {
-                    l += m.matrix3 * w
-                })?;
-                *o = transform(l, *n);
+            for (i, (o, v)) in out.iter_mut().zip(bind).enumerate() {
+                let influences = VertexInfluences {
+                    joints: &joints[i],
+                    weights: &weights[i],
+                    skin_from_bind,
+                    vertex: i,
+                    mesh: &mesh.name,
+                };
+                *o = skinned(&influences, *v)?;
             }
         }
     }
@@ -227,34 +218,40 @@ pub fn skin_mesh(
     skin_positions(mesh, &skin, out_positions)
 }
 
-/// Calls `f(skin_from_bind[joint], weight)` for each non-zero influence of
-/// vertex `i`; errors (naming the vertex and joint) when a joint index is out
-/// of range. Shared by [`skin_positions`] and [`skin_normals`].
-fn for_each_influence(
-    joints: &[u16; 4],
-    weights: &[f32; 4],
-    skin_from_bind: &[Affine3A],
-    i: usize,
-    ctx: &dyn Fn() -> String,
-    mut f: impl FnMut(&Affine3A, f32),
-) -> Result<()> {
-    for (&j, &w) in joints.iter().zip(weights) {
-        if w == 0.0 {
-            continue;
+/// The (up to four) joint influences of one skinned vertex.
+struct VertexInfluences<'a> {
+    joints: &'a [u16; 4],
+    weights: &'a [f32; 4],
+    skin_from_bind: &'a [Affine3A],
+    vertex: usize,
+    mesh: &'a str,
+}
+
+impl VertexInfluences<'_> {
+    /// Folds `f(acc, skin_from_bind[joint], weight)` over the non-zero
+    /// influences; errors (naming the mesh, vertex and joint) when a joint
+    /// index is out of range.
+    fn fold<T>(&self, init: T, mut f: impl FnMut(T, &Affine3A, f32) -> T) -> Result<T> {
+        let mut acc = init;
+        for (&j, &w) in self.joints.iter().zip(self.weights) {
+            if w == 0.0 {
+                continue;
+            }
+            let j = j as usize;
+            let m = self.skin_from_bind.get(j).ok_or_else(|| {
+                Error::invalid(
+                    format!("mesh '{}'", self.mesh),
+                    format!(
+                        "vertex {} uses joint {j}, out of range ({} joints)",
+                        self.vertex,
+                        self.skin_from_bind.len()
+                    ),
+                )
+            })?;
+            acc = f(acc, m, w);
         }
-        let j = j as usize;
-        let m = skin_from_bind.get(j).ok_or_else(|| {
-            Error::invalid(
-                ctx(),
-                format!(
-                    "vertex {i} uses joint {j}, out of range ({} joints)",
-                    skin_from_bind.len()
-                ),
-            )
-        })?;
-        f(m, w);
+        Ok(acc)
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -347,6 +347,39 @@ impl RestFrames {
         self.t[bone.index()]
     }
 
+    /// The size preconditions of [`Self::to_canonical`] and
+    /// [`Self::apply_canonical`]: `pose` and `scratch` for a skeleton of
+    /// `joint_count` joints (the one these frames were built for), and
+    /// `canonical` with one entry per human bone.
+    fn assert_sized(
+        &self,
+        joint_count: usize,
+        pose: &Pose,
+        scratch: &RestScratch,
+        canonical: &CanonicalPose,
+    ) {
+        assert_eq!(
+            pose.local_rotations.len(),
+            joint_count,
+            "pose has one rotation per joint"
+        );
+        assert_eq!(
+            scratch.world_rot.len(),
+            joint_count,
+            "scratch sized for the skeleton"
+        );
+        assert_eq!(
+            self.bone_of_joint.len(),
+            joint_count,
+            "rest frames built for this skeleton"
+        );
+        assert_eq!(
+            canonical.local.len(),
+            HUMAN_BONE_COUNT,
+            "canonical pose has one entry per human bone"
+        );
+    }
+
     /// Expresses `pose` of `skeleton` (the skeleton these frames were built
     /// for) on the canonical humanoid, into `out`. Allocation-free.
     ///
@@ -365,22 +398,7 @@ impl RestFrames {
         out: &mut CanonicalPose,
     ) {
         let n = skeleton.len();
-        assert_eq!(
-            pose.local_rotations.len(),
-            n,
-            "pose has one rotation per joint"
-        );
-        assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
-        assert_eq!(
-            self.bone_of_joint.len(),
-            n,
-            "rest frames built for this skeleton"
-        );
-        assert_eq!(
-            out.local.len(),
-            HUMAN_BONE_COUNT,
-            "canonical pose has one entry per human bone"
-        );
+        self.assert_sized(n, pose, scratch, out);
         for i in 0..n {
             let q = pose.local_rotations[i];
             scratch.world_rot[i] = match skeleton.parents[i] {
@@ -430,22 +448,7 @@ impl RestFrames {
         out: &mut Pose,
     ) {
         let n = skeleton.len();
-        assert_eq!(
-            out.local_rotations.len(),
-            n,
-            "pose has one rotation per joint"
-        );
-        assert_eq!(scratch.world_rot.len(), n, "scratch sized for the skeleton");
-        assert_eq!(
-            self.bone_of_joint.len(),
-            n,
-            "rest frames built for this skeleton"
-        );
-        assert_eq!(
-            canonical.local.len(),
-            HUMAN_BONE_COUNT,
-            "canonical pose has one entry per human bone"
-        );
+        self.assert_sized(n, out, scratch, canonical);
         for b in HumanBone::ALL {
             let k = b.index();
             let parent_n = b
