@@ -28,6 +28,7 @@
 //! performer's contacts (targets within 1.5 cm on the performer) are the
 //! ones compared.
 
+pub mod live;
 pub mod metrics;
 
 use glam::{Affine3A, Mat4, Vec3};
@@ -38,6 +39,7 @@ use crate::egocentric::{BodyModel, EgoFrame, PosedBody};
 use crate::error::{Error, Result};
 use crate::geometry::skinning::inverse_rest_world;
 use crate::io::gltf_write::{write_glb, write_vrma, AvatarAnimation, GlbOptions};
+use crate::live::PerformerCalibration;
 use crate::skeleton::Pose;
 use crate::solve::rig::CharacterSetup;
 pub use crate::solve::Method;
@@ -45,6 +47,7 @@ use crate::solve::{
     AvatarSetup, AvatarSolver, PerformerEncoder, PerformerFrame, Retargeter, SolveOptions,
 };
 use crate::{Avatar, Take};
+use live::{LiveSlot, XrStatus};
 use metrics::{contact_error_m, element_name, performer_contacts, target_name, TargetDistances};
 
 /// Most avatars the selected method can be shown on at once.
@@ -210,6 +213,8 @@ pub struct Status {
     pub penetration_m: f32,
     /// Errors since start (failed solves, panics reported by the web layer), newest last.
     pub errors: Vec<String>,
+    /// The live (WebXR) source: see [`live`].
+    pub xr: XrStatus,
 }
 
 /// Keeps at most this many error messages.
@@ -233,6 +238,11 @@ pub struct Session {
     performer_distances: TargetDistances,
     performer_contacts: u32,
     ego_scratch: Box<EgoFrame>,
+    /// The live source while one is active.
+    live: Option<LiveSlot>,
+    /// The performer calibration the next live source uses, and whether it
+    /// was measured (else the preset's).
+    live_calibration: (PerformerCalibration, bool),
 }
 
 impl Default for Session {
@@ -299,6 +309,8 @@ impl Session {
             performer_distances: TargetDistances::default(),
             performer_contacts: 0,
             ego_scratch: Box::new(EgoFrame::new()),
+            live: None,
+            live_calibration: (PerformerCalibration::preset(), false),
         }
     }
 
@@ -543,8 +555,13 @@ impl Session {
     /// matrices ([`Session::skin_matrices`]), its metrics, and the
     /// performer's joint transforms. `clock_ms` reads a monotonic clock in
     /// milliseconds (the page passes `performance.now`). Without a take the
-    /// avatars stay in their rest pose. Allocation-free.
+    /// avatars stay in their rest pose. While a live source is active
+    /// ([`Session::xr_begin`]) it does nothing: live frames are solved by
+    /// [`Session::xr_frame`]. Allocation-free.
     pub fn solve(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
+        if self.live.is_some() {
+            return Ok(());
+        }
         let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
             return Ok(());
         };
@@ -553,41 +570,35 @@ impl Session {
         let t0 = clock_ms();
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
-        let encoder = &t.encoder;
-        let state = encoder.state();
-        // The performer's own contacts, from its egocentric encoding.
-        encoder
-            .setup()
-            .skeleton
-            .world_transforms(encoder.clean_pose(), &mut self.performer_world);
-        self.performer_distances = TargetDistances::from_ego(&state.ego);
-        self.performer_contacts = performer_contacts(&self.performer_distances);
-        let Some(a) = &self.avatar else {
-            return Ok(());
-        };
         let f = self.frame;
-        for (k, v) in self.views.iter_mut().enumerate() {
-            if k == 0 && !self.direct_view {
-                continue;
-            }
-            let t1 = clock_ms();
-            let out = v.solver.solve(state);
-            let micros = (encode_ms + clock_ms() - t1) * 1000.0;
-            a.setup.skeleton.world_transforms(&out.pose, &mut v.world);
-            fill_skin(&v.world, &a.inverse_rest_world, &mut v.skin_from_bind);
-            v.last_micros = micros;
-            v.solve_micros[f] = micros as f32;
-            // Metrics for the direct view and the first selected one only (a
-            // crowd shares them: every member solves the same frame alike).
-            if k <= 1 {
-                a.setup.body.pose(&v.world, &mut v.posed);
-                v.distances =
-                    TargetDistances::of_body(&a.setup.body, &v.posed, &mut self.ego_scratch);
-                v.contact_error_m[f] =
-                    contact_error_m(&v.distances, self.performer_contacts).unwrap_or(f32::NAN);
-                v.penetration_m[f] = v.distances.penetration_m();
-            }
-        }
+        let Session {
+            take,
+            avatar,
+            views,
+            direct_view,
+            performer_world,
+            performer_distances,
+            performer_contacts,
+            ego_scratch,
+            ..
+        } = self;
+        let encoder = &take.as_ref().expect("checked above").encoder;
+        let mut out = SolveOut {
+            views,
+            direct_view: *direct_view,
+            performer_world,
+            performer_distances,
+            performer_contacts,
+            ego_scratch,
+        };
+        solve_encoded(
+            encoder,
+            encode_ms,
+            avatar.as_ref(),
+            Some(f),
+            &mut out,
+            clock_ms,
+        );
         self.solved_frames += 1;
         Ok(())
     }
@@ -720,8 +731,13 @@ impl Session {
     /// `(parent joint, joint)` in world space, metres, into `out` (cleared first).
     pub fn performer_segments(&self, out: &mut Vec<[Vec3; 2]>) {
         out.clear();
-        if let Some(t) = &self.take {
-            for (j, p) in t.take.skeleton.parents.iter().enumerate() {
+        let skeleton = match (&self.live, &self.take) {
+            (Some(l), _) => Some(&l.encoder.setup().skeleton),
+            (None, Some(t)) => Some(&t.take.skeleton),
+            _ => None,
+        };
+        if let Some(sk) = skeleton.filter(|sk| sk.len() == self.performer_world.len()) {
+            for (j, p) in sk.parents.iter().enumerate() {
                 if let Some(p) = *p {
                     out.push([
                         self.performer_world[p].translation.into(),
@@ -735,8 +751,13 @@ impl Session {
     /// Per take frame, series of the first selected view (NaN where not
     /// solved yet): `"solve"` (µs), `"contact"` (contact error, m),
     /// `"penetration"` (m); `"direct-…"` the same for the direct view.
-    /// Empty for an unknown name or without views.
+    /// `"xr-solve"`: the live solve times (µs, the first
+    /// [`live::LIVE_SERIES_LEN`] live frames, then a ring; empty when no
+    /// live source is active). Empty for an unknown name or without views.
     pub fn series(&self, name: &str) -> &[f32] {
+        if name == "xr-solve" {
+            return self.live.as_ref().map_or(&[], |l| &l.solve_micros);
+        }
         let (k, what) = match name.strip_prefix("direct-") {
             Some(w) => (0, w),
             None => (1, name),
@@ -827,6 +848,7 @@ impl Session {
                 .and_then(|v| contact_error_m(&v.distances, self.performer_contacts)),
             penetration_m: main.map_or(0.0, |v| v.distances.penetration_m()),
             errors: self.errors.clone(),
+            xr: self.xr_status(),
         }
     }
 
@@ -904,6 +926,75 @@ fn prefix(name: &str, e: Error) -> Error {
     } else {
         Error::invalid(name, text)
     }
+}
+
+/// The parts of a [`Session`] a solve writes.
+struct SolveOut<'a> {
+    views: &'a mut [View],
+    direct_view: bool,
+    performer_world: &'a mut Vec<Affine3A>,
+    performer_distances: &'a mut TargetDistances,
+    performer_contacts: &'a mut u32,
+    ego_scratch: &'a mut EgoFrame,
+}
+
+/// The one solve path after encoding (takes and live frames alike): the
+/// performer's world transforms and contacts from `encoder`'s last state,
+/// then every shown view's solve, skinning and (views 0, 1) metrics.
+/// `series_frame` is the take frame whose series entries are written
+/// (`None` for live frames). Returns the first selected view's time
+/// (encoding + its solve), microseconds (0 without an avatar).
+fn solve_encoded(
+    encoder: &PerformerEncoder,
+    encode_ms: f64,
+    avatar: Option<&AvatarSlot>,
+    series_frame: Option<usize>,
+    out: &mut SolveOut<'_>,
+    clock_ms: &dyn Fn() -> f64,
+) -> f64 {
+    let state = encoder.state();
+    // The performer's own contacts, from its egocentric encoding.
+    encoder
+        .setup()
+        .skeleton
+        .world_transforms(encoder.clean_pose(), out.performer_world);
+    *out.performer_distances = TargetDistances::from_ego(&state.ego);
+    *out.performer_contacts = performer_contacts(out.performer_distances);
+    let Some(a) = avatar else {
+        return 0.0;
+    };
+    let mut main_micros = 0.0;
+    for (k, v) in out.views.iter_mut().enumerate() {
+        if k == 0 && !out.direct_view {
+            continue;
+        }
+        let t1 = clock_ms();
+        let solved = v.solver.solve(state);
+        let micros = (encode_ms + clock_ms() - t1) * 1000.0;
+        a.setup
+            .skeleton
+            .world_transforms(&solved.pose, &mut v.world);
+        fill_skin(&v.world, &a.inverse_rest_world, &mut v.skin_from_bind);
+        v.last_micros = micros;
+        if k == 1 {
+            main_micros = micros;
+        }
+        if let Some(f) = series_frame {
+            v.solve_micros[f] = micros as f32;
+        }
+        // Metrics for the direct view and the first selected one only (a
+        // crowd shares them: every member solves the same frame alike).
+        if k <= 1 {
+            a.setup.body.pose(&v.world, &mut v.posed);
+            v.distances = TargetDistances::of_body(&a.setup.body, &v.posed, out.ego_scratch);
+            if let Some(f) = series_frame {
+                v.contact_error_m[f] =
+                    contact_error_m(&v.distances, *out.performer_contacts).unwrap_or(f32::NAN);
+                v.penetration_m[f] = v.distances.penetration_m();
+            }
+        }
+    }
+    main_micros
 }
 
 fn build_views(
