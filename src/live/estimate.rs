@@ -43,7 +43,9 @@
 //!
 //! The frame's [`Tracking`] says `hands[h]` (and `fingers[h]`) are
 //! tracked unless the hand is fully faded out (then it holds the relaxed
-//! pose, which the performer encoder's "hold last good" keeps); fingers
+//! pose, which the performer encoder's "hold last good" keeps: the frame
+//! on which the fade completes is still flagged tracked, so the last good
+//! pose is the relaxed one even when a slow frame finishes the fade); fingers
 //! driven by a grip only (no hand joints) are reported untracked. Feet are
 //! never tracked (procedural); the head follows the headset's validity.
 
@@ -611,10 +613,16 @@ impl Estimator {
         status.repaired = repaired;
         self.prev_locals_store();
         self.out.frame.time_s = time_s;
+        // A hand stays flagged tracked on the frame its fade-out completes
+        // (weight 0 now, > 0 before): the encoder's "hold last good" then
+        // holds the relaxed pose. Without it, a fade finished within one
+        // frame (dt ≥ FADE_S, a slow page) would hold the last live pose.
+        let prev_w = self.out.status.hand_weight;
+        let shown = [0, 1].map(|h| status.hand_weight[h] > 0.0 || prev_w[h] > 0.0);
         self.out.frame.tracking = Tracking {
-            hands: [0, 1].map(|h| live[h] || status.hand_weight[h] > 0.0),
+            hands: [0, 1].map(|h| live[h] || shown[h]),
             // Grip-only hands leave the fingers untracked; a fading hand keeps them.
-            fingers: [0, 1].map(|h| fingers_live[h] || (!live[h] && status.hand_weight[h] > 0.0)),
+            fingers: [0, 1].map(|h| fingers_live[h] || (!live[h] && shown[h])),
             feet: [false; 2],
             head: head_status == PartStatus::Ok,
         };

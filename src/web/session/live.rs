@@ -24,7 +24,7 @@
 use glam::{Affine3A, Quat, Vec3};
 use serde::Serialize;
 
-use crate::egocentric::layout;
+use crate::egocentric::{layout, PosedBody};
 use crate::error::{Error, Result};
 use crate::live::{
     CalibrationFlow, CalibrationStep, Estimator, PartStatus, PerformerCalibration, StepState,
@@ -232,6 +232,9 @@ pub struct XrStatus {
     /// `mouth` (centre of the face's bottom element), `leftIndexTip`,
     /// `rightIndexTip` (fingertip targets).
     pub performer_points: XrPoints,
+    /// The same points on the first selected avatar view's posed body
+    /// (before the view's display offset).
+    pub avatar_points: XrPoints,
 }
 
 /// Left and right hand status.
@@ -253,6 +256,18 @@ pub struct XrPoints {
     pub left_index_tip: [f32; 3],
     /// Right index fingertip target.
     pub right_index_tip: [f32; 3],
+}
+
+/// The named points of a posed body.
+fn points_of(posed: &PosedBody) -> XrPoints {
+    // FACE[3] is the bottom (mouth / chin) triangle.
+    let t = posed.triangles[layout::FACE[3]];
+    let tip = |side: Side| posed.targets_ws[layout::fingertip(side, Digit::Index)].to_array();
+    XrPoints {
+        mouth: ((t.a + t.b + t.c) / 3.0).to_array(),
+        left_index_tip: tip(Side::Left),
+        right_index_tip: tip(Side::Right),
+    }
 }
 
 /// Status name of a part status.
@@ -523,22 +538,16 @@ impl super::Session {
                 let setup = l.encoder.setup();
                 let fingers = digit_angles(&setup.skeleton, &setup.map, &self.performer_world);
                 let posed = setup.body.posed(&self.performer_world);
-                // FACE[3] is the bottom (mouth / chin) triangle.
-                let t = posed.triangles[layout::FACE[3]];
-                let tip =
-                    |side: Side| posed.targets_ws[layout::fingertip(side, Digit::Index)].to_array();
-                let points = XrPoints {
-                    mouth: ((t.a + t.b + t.c) / 3.0).to_array(),
-                    left_index_tip: tip(Side::Left),
-                    right_index_tip: tip(Side::Right),
-                };
-                (fingers, points)
+                (fingers, points_of(&posed))
             }
             _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
-        let avatar_fingers = match (&self.avatar, self.views.get(1)) {
-            (Some(a), Some(v)) => digit_angles(&a.avatar.skeleton, &a.setup.map, &v.world),
-            _ => [[0.0; 5]; 2],
+        let (avatar_fingers, avatar_points) = match (&self.avatar, self.views.get(1)) {
+            (Some(a), Some(v)) => (
+                digit_angles(&a.avatar.skeleton, &a.setup.map, &v.world),
+                points_of(&v.posed),
+            ),
+            _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
         XrStatus {
             active: self.live.is_some(),
@@ -561,6 +570,7 @@ impl super::Session {
             performer_fingers,
             avatar_fingers,
             performer_points: points,
+            avatar_points,
         }
     }
 }

@@ -162,6 +162,35 @@ fn lost_hand_fades_to_rest() {
     }
 }
 
+/// A slow page (frames 0.4 s apart, longer than `FADE_S`) finishes the fade
+/// within one frame; the avatar's hand must still end at rest, not frozen
+/// in the last live pose (the estimator flags the frame that completes the
+/// fade tracked, so the encoder's "hold last good" keeps the relaxed pose).
+#[test]
+fn lost_hand_fades_to_rest_at_a_low_frame_rate() {
+    let (mut s, body) = live_session();
+    let fist = right_fist_pose(&body, 50f32.to_radians());
+    let mut t = 0.0;
+    for _ in 0..3 {
+        feed(&mut s, &sample_from_pose(&body, &fist, t));
+        t += 0.4;
+    }
+    let a0 = s.status("none").xr.avatar_fingers[RIGHT][INDEX];
+    for _ in 0..3 {
+        let mut sample = sample_from_pose(&body, &fist, t);
+        sample.hands[RIGHT].tracked = false;
+        feed(&mut s, &sample);
+        t += 0.4;
+    }
+    let a = s.status("none").xr.avatar_fingers[RIGHT][INDEX];
+    eprintln!(
+        "slow fade: {:.0}° → {:.0}°",
+        a0.to_degrees(),
+        a.to_degrees()
+    );
+    assert!(a0 > 1.5 && a < 0.3, "{a0} → {a}");
+}
+
 /// Bad input: wrong lengths are errors naming the array; NaN joints
 /// reject that hand (reported, untracked, no panic) and NaN head means
 /// untracked; without a live source `xr_frame` errors.
