@@ -8,6 +8,7 @@
 //   ready         a promise resolved once the defaults are loaded
 //   frameTimes()  the last 240 frame times (wall time in app.frame(), ms)
 //   app           the wasm App (for tests and debugging)
+//   xr            the live path (www/xr.js): enter(), end(), active, setPose()… (`/?xr=emulate` emulates a Quest 3)
 import { showError, showInfo, errorText } from './ui/messages.js';
 import { setupFiles, fetchWithProgress } from './ui/files.js';
 import { Timeline } from './ui/timeline.js';
@@ -15,6 +16,8 @@ import { setupOrbit } from './ui/orbit.js';
 import { Metrics } from './ui/metrics.js';
 import { setupExport } from './ui/export.js';
 import { calibrateWithCache } from './ui/calibration.js';
+import { setupXr } from './xr.js';
+import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibration.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -164,21 +167,31 @@ async function start() {
   document.getElementById('show-elements').addEventListener('change', (e) => app.set_element_overlays(e.target.checked));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
 
+  // The live path: WebXR (or the iwer emulator with /?xr=emulate) and the performer calibration.
+  await restorePerformerCalibration(app);
+  const calibrationPanel = new CalibrationPanel(app);
+  const xr = await setupXr(app, { emulate: new URLSearchParams(location.search).get('xr') === 'emulate' });
+  selftouch.xr = xr;
+
   let last = performance.now();
   let failed = false;
   const loop = (t) => {
     const dt = Math.min(0.1, (t - last) / 1000);
     last = t;
     try {
-      timeline.tick(dt);
-      const f0 = performance.now();
-      app.frame();
-      frameTimes.push(performance.now() - f0);
+      // In XR the session's own frames solve and draw (www/xr.js).
+      if (!xr.active) {
+        timeline.tick(dt);
+        const f0 = performance.now();
+        app.frame();
+        frameTimes.push(performance.now() - f0);
+      }
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();
       timeline.show(s);
       metrics.show(s, t);
+      calibrationPanel.show(s);
       failed = false;
     } catch (e) {
       if (!failed) showError(errorText(e)); // once per failure streak

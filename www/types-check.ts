@@ -32,5 +32,18 @@ export async function useApi(canvas: HTMLCanvasElement): Promise<string> {
   const bvh: Uint8Array = app.export('bvh');
   const status: unknown = app.status();
   const presets: unknown = App.presets();
-  return `${backend} ${String(info)} ${times.length} ${contact.length} ${mean} ${JSON.stringify(probe)} ${bvh.length} ${JSON.stringify(status)} ${JSON.stringify(presets)}`;
+  // The live path (www/xr.js): flat typed arrays, no per-joint objects.
+  app.xr_begin();
+  const hand = new Float32Array(25 * 8);
+  app.xr_frame(0, new Float32Array([0, 1.6, 0, 0, 0, 0, 1]), hand, new Float32Array(0), new Float32Array(0));
+  app.xr_calibration_start();
+  const step: unknown = app.xr_calibration_status();
+  app.xr_calibration_skip();
+  try { app.set_performer_calibration(app.xr_calibration_accept()); } catch (e) { console.log((e as Error).message); }
+  app.xr_calibration_cancel();
+  const doc: string = app.performer_calibration_document();
+  const live: boolean = app.xr_active();
+  const xrTimes: Float32Array = app.xr_solve_times();
+  app.xr_end();
+  return `${backend} ${String(info)} ${times.length} ${contact.length} ${mean} ${JSON.stringify(probe)} ${bvh.length} ${JSON.stringify(status)} ${JSON.stringify(presets)} ${JSON.stringify(step)} ${doc.length} ${live} ${xrTimes.length}`;
 }

@@ -271,7 +271,10 @@ impl App {
     /// `timeS`, `solvedFrames`, `method`, `methods`, `solveMicros`,
     /// `directSolveMicros`, `avatars`, `directView`, `contacts` (`target`,
     /// `element`, `distance_m`, `direct_distance_m`), `contactErrorM`,
-    /// `penetrationM`, `errors`.
+    /// `penetrationM`, `errors`, `xr` (the live source: `active`, `frames`,
+    /// `head`, `hands.left/right` with `tracked`, `input`, `weight` and the
+    /// 25 `joints`, `calibration`, `performerFingers`, `avatarFingers`,
+    /// `performerPoints`; see `Session::status`).
     pub fn status(&self) -> Result<JsValue, JsError> {
         let mut s = self.session.status(self.gpu.backend.name());
         PANICS.with(|p| s.errors.extend(p.borrow().iter().cloned()));
@@ -322,6 +325,95 @@ impl App {
             }
         }
         to_js(&out)
+    }
+
+    /// Starts the live (WebXR) source: from now on `xr_frame` drives the
+    /// performer instead of the take (see `Session::xr_begin`).
+    pub fn xr_begin(&mut self) -> Result<(), JsError> {
+        self.session.xr_begin().map_err(js_err)?;
+        self.layout();
+        Ok(())
+    }
+
+    /// Ends the live source; the take plays again.
+    pub fn xr_end(&mut self) {
+        self.session.xr_end();
+        self.layout();
+    }
+
+    /// Whether the live source is active.
+    pub fn xr_active(&self) -> bool {
+        self.session.xr_active()
+    }
+
+    /// One XR frame in flat typed arrays (no per-joint objects): `time_s`
+    /// seconds; `head` 7 floats (position m, quaternion x y z w; all NaN
+    /// when the viewer pose is null); `left`, `right` 200 floats (25 joints ×
+    /// position, quaternion, radius; empty when the hand is not tracked);
+    /// `grips` empty or 14 floats (left, right; NaN position when absent).
+    /// Estimates the performer, feeds a running calibration and solves
+    /// every view (draw with `frame()`). Throws an `Error` for wrong
+    /// lengths or without `xr_begin`; NaN joints only mark that hand
+    /// rejected (`status().xr.hands.left.input`).
+    pub fn xr_frame(
+        &mut self,
+        time_s: f64,
+        head: &[f32],
+        left: &[f32],
+        right: &[f32],
+        grips: &[f32],
+    ) -> Result<(), JsError> {
+        self.session
+            .xr_frame(time_s, head, left, right, grips, &now_ms)
+            .map_err(|e| {
+                self.session.push_error(e.to_string());
+                js_err(e)
+            })
+    }
+
+    /// Starts the guided performer calibration (needs `xr_begin`).
+    pub fn xr_calibration_start(&mut self) -> Result<(), JsError> {
+        self.session.xr_calibration_start().map_err(js_err)
+    }
+
+    /// The running calibration: `{ step, index, count, instruction,
+    /// progress, holding, need, done }`, or `null` when none runs.
+    pub fn xr_calibration_status(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.status("").xr.calibration)
+    }
+
+    /// Skips the current calibration step.
+    pub fn xr_calibration_skip(&mut self) -> Result<(), JsError> {
+        self.session.xr_calibration_skip().map_err(js_err)
+    }
+
+    /// Stops the running calibration without using it.
+    pub fn xr_calibration_cancel(&mut self) {
+        self.session.xr_calibration_cancel();
+    }
+
+    /// Uses the finished calibration for the live performer; returns its
+    /// JSON (to store in IndexedDB). Throws while a step is still open.
+    pub fn xr_calibration_accept(&mut self) -> Result<String, JsError> {
+        self.session.xr_calibration_accept().map_err(js_err)
+    }
+
+    /// Uses a stored performer calibration JSON (from `xr_calibration_accept`).
+    pub fn set_performer_calibration(&mut self, json: &str) -> Result<(), JsError> {
+        self.session.set_performer_calibration(json).map_err(js_err)
+    }
+
+    /// The live performer's calibration as the shared versioned calibration
+    /// document (the avatars' format), for download.
+    pub fn performer_calibration_document(&self) -> Result<String, JsError> {
+        self.session
+            .performer_calibration_document()
+            .map_err(js_err)
+    }
+
+    /// Live solve times per frame (encoding + first selected view), microseconds.
+    pub fn xr_solve_times(&self) -> Vec<f32> {
+        self.session.series("xr-solve").to_vec()
     }
 
     /// The retargeted take as a file: `bvh`, `glb` or `vrma`.

@@ -7,7 +7,8 @@
 #   3. wasm-bindgen --target web, then wasm-opt -Oz from npm binaryen (Debian's
 #      binaryen 108 produces modules that fail to load).
 #   4. copies assets/avatars/*.glb and assets/takes/*.bvh into www/pkg/assets
-#      with an index.json (the page's presets).
+#      with an index.json (the page's presets), and the iwer WebXR emulator
+#      (node_modules/iwer/build/iwer.module.js) into www/pkg/iwer/.
 # wasm-bindgen and wasm-opt are skipped when the cargo output did not change.
 # SELFTOUCH_WEB_PROFILE=profiling builds with the `profiling` cargo profile
 # (no LTO, incremental) and skips wasm-opt: several times faster, for
@@ -40,7 +41,7 @@ mkdir -p "$WB_ROOT"
 ) 9>"$CACHE/wasm-bindgen-$WB_VERSION.lock"
 
 WASM_OPT="$ROOT_DIR/node_modules/.bin/wasm-opt"
-if [ ! -x "$WASM_OPT" ]; then
+if [ ! -x "$WASM_OPT" ] || [ ! -f node_modules/iwer/build/iwer.module.js ]; then
   npm install --no-audit --no-fund
 fi
 
@@ -78,6 +79,12 @@ node -e '
     takes: list("www/pkg/assets/takes", ".bvh"),
   }, null, 1) + "\n");
 '
+# The WebXR emulator for /?xr=emulate (npm iwer, a self-contained ES module):
+# served from www/pkg/iwer/ like the rest, so any static host has it.
+rm -rf www/pkg/iwer
+mkdir -p www/pkg/iwer
+cp node_modules/iwer/build/iwer.module.js node_modules/iwer/LICENSE www/pkg/iwer/
+
 RAW=$(stat -c %s www/pkg/selftouch_bg.wasm)
 GZ=$(gzip -9 -c www/pkg/selftouch_bg.wasm | wc -c)
 echo "build-web: www/pkg/selftouch_bg.wasm $RAW bytes, $GZ bytes gzip -9"
