@@ -11,7 +11,7 @@
 //
 // `window.selftouch.xr`: { supported, active, enter(), end(), device (emulate
 // only), setPose(side, name), placeHand(side, [x,y,z]), moveHead([x,y,z]),
-// solveTimes(), onFrame: null | (xrFrame, timeMs) => void, called after each
+// solveTimes(), paused, onFrame: null | (xrFrame, timeMs) => void, called after each
 // solved XR frame }.
 import { showError, showInfo, errorText } from './ui/messages.js';
 
@@ -100,7 +100,16 @@ const deg = (d) => (d * Math.PI) / 180;
 /** Loads iwer and installs an emulated Quest 3 with hands; returns the device. */
 async function installEmulator() {
   const iwer = await import('./pkg/iwer/iwer.module.js');
-  const device = new iwer.XRDevice(iwer.metaQuest3);
+  // iwer shows the session's layer canvas in a container it makes full
+  // screen; give it a small box instead so the page (mirror, panels) stays
+  // visible: the emulated headset's own view, bottom right.
+  const box = document.createElement('div');
+  box.id = 'xr-headset-view';
+  const device = new iwer.XRDevice(iwer.metaQuest3, { canvasContainer: box, visibilityMask: null });
+  // Hidden until the layer renderer draws into it (see renderXrLayer): a
+  // cleared layer shows nothing worth the space.
+  Object.assign(box.style, { position: 'fixed', width: '', height: '', top: '', left: '', zIndex: '20', display: 'none' });
+  box.title = 'emulated headset view (the XR layer)';
   device.installRuntime({ forceInstall: true });
   device.primaryInputMode = 'hand';
   for (const side of ['left', 'right']) {
@@ -130,6 +139,8 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     device: null,
     session: null,
     lastError: null,
+    /** While true, XR frames keep coming but are not solved (the page holds its last state). */
+    paused: false,
     enter: () => enter(),
     end: () => state.session?.end(),
     setPose: (side, name) => setPose(side, name),
@@ -149,8 +160,12 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     }
   }
   try {
-    state.supported = !!(navigator.xr && (await navigator.xr.isSessionSupported('immersive-vr')));
+    // Bounded: a runtime that never answers must not hold up the page.
+    const answer = navigator.xr ? navigator.xr.isSessionSupported('immersive-vr') : Promise.resolve(false);
+    state.supported = !!(await Promise.race([answer, new Promise((r) => setTimeout(() => r(false), 3000))]));
   } catch { state.supported = false; }
+  const calibration = document.getElementById('xr-calibration');
+  if (calibration) calibration.hidden = !state.supported;
   if (button) {
     button.hidden = !state.supported;
     button.addEventListener('click', () => (state.active ? state.end() : enter()));
@@ -256,6 +271,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       showInfo(state.emulate ? 'In XR (emulated Quest 3 with hands)' : 'In XR');
       const onXrFrame = (t, frame) => {
         session.requestAnimationFrame(onXrFrame);
+        if (state.paused) return;
         try {
           const pose = frame.getViewerPose(ref);
           if (pose) {

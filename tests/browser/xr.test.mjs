@@ -162,6 +162,7 @@ describe('live path on webgl2 with the iwer emulator', { skip: skip ?? false, ti
       const xr = window.selftouch.xr;
       for (const s of ['left', 'right']) { xr.setPose(s, 'relaxed'); xr.device.hands[s].connected = true; }
       xr.moveHead([0, 1.6, 0], [0, 0, 0, 1]);
+      window.selftouch.app.zoom(5); // closer, for the screenshots
     });
     const joints = async (side) => (await status()).xr.hands[side].joints;
     const PICK = { palm: (j) => j[10].map((v, i) => 0.5 * (v + j[11][i])), wrist: (j) => j[0], indexTip: (j) => j[9] };
@@ -212,10 +213,18 @@ describe('live path on webgl2 with the iwer emulator', { skip: skip ?? false, ti
       assert.equal(c0.step, id, `step ${i}: ${JSON.stringify(c0)}`);
       // Screenshot while the step holds (its bar filling), then wait for the flow to move on.
       // Checked on every animation frame (after the XR frame): the first held frame leaves most of the hold for the screenshot.
-      await page.waitForFunction((k) => { const c = window.selftouch.status().xr.calibration; return !c || c.index > k || (c.holding && c.progress > 0.05); }, i, { timeout: 20_000, polling: 'raf' }).catch(() => {});
+      // The live solve is paused for the screenshot (the page is slow here: the flow would move on while it is taken).
+      await page.waitForFunction((k) => {
+        const c = window.selftouch.status().xr.calibration;
+        const hit = !c || c.index > k || (c.holding && c.progress > 0.05);
+        if (hit) window.selftouch.xr.paused = true;
+        return hit;
+      }, i, { timeout: 20_000, polling: 'raf' }).catch(() => {});
       const c = (await status()).xr.calibration;
       const file = join(ARTIFACTS, `calibration-${id}.png`);
+      await page.waitForTimeout(300); // let the panel repaint (the main loop keeps running)
       await page.screenshot({ path: file });
+      await page.evaluate(() => { window.selftouch.xr.paused = false; });
       seen.push(`${id}: ${c.holding ? `holding ${(100 * c.progress).toFixed(0)} %` : `waiting (${c.need})`}`);
       await page.waitForFunction((k) => { const c = window.selftouch.status().xr.calibration; return !c || c.index > k || c.done; }, i, { timeout: 20_000, polling: 30 })
         .catch(async () => { throw new Error(`step ${id} did not finish: ${JSON.stringify((await status()).xr.calibration)}`); });
