@@ -186,6 +186,8 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     if (!hand) throw new Error('hand poses need /?xr=emulate');
     if (!HAND_POSES.includes(name)) throw new Error(`unknown hand pose '${name}' (known: ${HAND_POSES.join(', ')})`);
     hand.poseId = name === 'relaxed' ? 'default' : name;
+    const sel = posePanel?.querySelector(`select[data-side="${side}"]`);
+    if (sel) sel.value = name;
     hand.updatePinchValue?.(0);
     // Index to lips: the hand is moved (over the next frames) until the
     // performer's index tip is on its mouth, as a user would feel for it.
