@@ -166,4 +166,63 @@ pub struct Avatar {
     pub animations: Vec<Take>,
     /// Repairs and oddities found while reading.
     pub warnings: Vec<Warning>,
+    /// First-person settings (VRM `firstPerson` / `lookAt`); the default
+    /// (every mesh [`FirstPersonFlag::Auto`], no eye point) for files that
+    /// declare none.
+    #[serde(default)]
+    pub first_person: FirstPerson,
+}
+
+/// How a mesh shows in first and third person (VRM 1.0
+/// `firstPerson.meshAnnotations[].type`, VRM 0.x `firstPersonFlag`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FirstPersonFlag {
+    /// Drawn in both views, but in first person without the triangles
+    /// skinned mainly to the head (what VRM calls `auto`; the default for a
+    /// mesh with no annotation).
+    #[default]
+    Auto,
+    /// Drawn whole in both views.
+    Both,
+    /// Only in third person (a mirror, the page): hidden in first person.
+    ThirdPersonOnly,
+    /// Only in first person: hidden in third person.
+    FirstPersonOnly,
+}
+
+impl FirstPersonFlag {
+    /// Parses a VRM 1.0 type (`auto`, `both`, `thirdPersonOnly`,
+    /// `firstPersonOnly`) or a VRM 0.x flag (`Auto`, `Both`,
+    /// `ThirdPersonOnly`, `FirstPersonOnly`); `None` for anything else.
+    pub fn from_vrm(name: &str) -> Option<Self> {
+        match name {
+            "auto" | "Auto" => Some(Self::Auto),
+            "both" | "Both" => Some(Self::Both),
+            "thirdPersonOnly" | "ThirdPersonOnly" => Some(Self::ThirdPersonOnly),
+            "firstPersonOnly" | "FirstPersonOnly" => Some(Self::FirstPersonOnly),
+            _ => None,
+        }
+    }
+}
+
+/// What a first-person view of an avatar needs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FirstPerson {
+    /// One flag per entry of [`Avatar::meshes`]; empty means every mesh is
+    /// [`FirstPersonFlag::Auto`]. Use [`FirstPerson::flag`].
+    pub mesh_flags: Vec<FirstPersonFlag>,
+    /// The point between the eyes in the bind pose, as the skeleton joint
+    /// it moves with and its model-space position (metres): VRM 1.0
+    /// `lookAt.offsetFromHeadBone` on the head bone, VRM 0.x
+    /// `firstPerson.firstPersonBone` + `firstPersonBoneOffset` (z negated:
+    /// 0.x offsets are stored in Unity axes). `None` when the file declares
+    /// neither (see `geometry::first_person::eye_point`).
+    pub eye: Option<(usize, Vec3)>,
+}
+
+impl FirstPerson {
+    /// The flag of mesh `i` ([`FirstPersonFlag::Auto`] when not annotated).
+    pub fn flag(&self, i: usize) -> FirstPersonFlag {
+        self.mesh_flags.get(i).copied().unwrap_or_default()
+    }
 }

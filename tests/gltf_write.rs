@@ -267,6 +267,7 @@ fn avatar3() -> Avatar {
         humanoid_hints: vec![],
         animations: vec![],
         warnings: vec![],
+        first_person: Default::default(),
     }
 }
 

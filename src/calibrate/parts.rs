@@ -340,6 +340,7 @@ mod tests {
             humanoid_hints: Vec::new(),
             animations: Vec::new(),
             warnings: Vec::new(),
+            first_person: Default::default(),
         };
         let world = avatar.skeleton.rest_world_vec();
         let got = bone_of_joints(&avatar, &map, &world);

@@ -170,6 +170,7 @@ pub fn generate(m: &Morphology, name: &str) -> Result<GeneratedBody> {
         humanoid_hints: hints,
         animations: Vec::new(),
         warnings: Vec::new(),
+        first_person: Default::default(),
     };
     Ok(GeneratedBody {
         morphology: m.clone(),

@@ -4,13 +4,15 @@
 //! analytic two-bone IK ([`ik_two_bone`]), limited finger IK
 //! ([`ik_finger`]), linear blend skinning ([`skinning`]), point–triangle and
 //! point–mesh distance with a BVH ([`point_mesh`]) and generalised winding
-//! numbers ([`winding`]).
+//! numbers ([`winding`]), and the first-person / mirror views of an avatar
+//! in a WebXR session ([`first_person`]).
 //!
 //! Everything here is allocation-free in its per-frame entry points (set-up
 //! functions that allocate say so), never panics on degenerate geometry
 //! (zero-length vectors, coincident points) and returns finite values for
 //! finite inputs. Conventions: metres, radians, right-handed, +Y up.
 
+pub mod first_person;
 pub mod ik_finger;
 pub mod ik_two_bone;
 pub mod point_mesh;

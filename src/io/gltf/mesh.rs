@@ -99,9 +99,14 @@ pub(crate) struct MeshCtx<'a> {
     pub info: &'a SkeletonInfo,
 }
 
-/// Reads every primitive of every mesh node.
-pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Vec<Mesh>> {
+/// Reads every primitive of every mesh node; also returns, per mesh read,
+/// the glTF node it came from (for the VRM first-person annotations).
+pub(crate) fn read_meshes(
+    c: &MeshCtx,
+    warnings: &mut Vec<Warning>,
+) -> Result<(Vec<Mesh>, Vec<usize>)> {
     let mut out = Vec::new();
+    let mut nodes = Vec::new();
     let mut nan_total = 0usize;
     let mut nan_meshes = 0usize;
     for &node in &c.h.order {
@@ -148,6 +153,7 @@ pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Ve
                     ));
                 }
                 out.push(m);
+                nodes.push(node);
             }
         }
     }
@@ -157,7 +163,7 @@ pub(crate) fn read_meshes(c: &MeshCtx, warnings: &mut Vec<Warning>) -> Result<Ve
             format!("{nan_total} vertices in all had invalid skin weights repaired"),
         ));
     }
-    Ok(out)
+    Ok((out, nodes))
 }
 
 fn attribute(prim: &json::mesh::Primitive, want: Semantic) -> Option<usize> {

@@ -203,7 +203,16 @@ pub fn read_avatar(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<
         h: &hier,
         info: &info,
     };
-    let meshes = mesh::read_meshes(&mctx, &mut warnings)?;
+    let (meshes, mesh_nodes) = mesh::read_meshes(&mctx, &mut warnings)?;
+    let first_person = vrm::first_person(
+        &d.raw,
+        &d.root,
+        &mesh_nodes,
+        &info.joint_of_node,
+        &info.skeleton,
+        &humanoid_hints,
+        &mut warnings,
+    );
     let materials = mesh::read_materials(&d.root, &d.raw, &mut warnings);
     let images = read::read_images(&d.root, &d.buffers, base_dir, &mut warnings);
     let actx = anim::AnimCtx {
@@ -226,6 +235,7 @@ pub fn read_avatar(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<
         humanoid_hints,
         animations,
         warnings,
+        first_person,
     })
 }
 

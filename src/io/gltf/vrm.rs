@@ -4,9 +4,13 @@
 
 use serde_json::Value;
 
-use crate::avatar::Toon;
+use glam::Vec3;
+use gltf::json;
+
+use crate::avatar::{FirstPerson, FirstPersonFlag, Toon};
 use crate::error::{Error, Result, Warning};
 use crate::skeleton::HumanBone;
+use crate::skeleton::Skeleton;
 use crate::take::SourceFormat;
 
 /// The VRM flavour of a document from its root `extensions` object (VRMA
@@ -307,6 +311,149 @@ pub(crate) fn srgb_to_linear(c: f32) -> f32 {
     } else {
         ((c + 0.055) / 1.055).powf(2.4)
     }
+}
+
+/// Reads a number triple from `[x, y, z]` (VRM 1.0) or `{x, y, z}` (VRM 0.x).
+fn vec3_of(v: &Value) -> Option<Vec3> {
+    let get = |k: &str, i: usize| {
+        v.get(k)
+            .or_else(|| v.get(i))
+            .and_then(Value::as_f64)
+            .map(|x| x as f32)
+    };
+    let p = Vec3::new(get("x", 0)?, get("y", 1)?, get("z", 2)?);
+    p.is_finite().then_some(p)
+}
+
+/// The first-person settings of a VRM file (see [`FirstPerson`]):
+/// `mesh_nodes[i]` is the glTF node avatar mesh `i` came from. VRM 1.0
+/// annotates nodes (`VRMC_vrm.firstPerson.meshAnnotations[].node`), VRM 0.x
+/// glTF meshes (`VRM.firstPerson.meshAnnotations[].mesh`). The eye point is
+/// VRM 1.0 `lookAt.offsetFromHeadBone` in the head joint's bind-pose frame,
+/// or VRM 0.x `firstPersonBone` + `firstPersonBoneOffset` with z negated
+/// (0.x stores Unity axes; three-vrm reads it the same way).
+///
+/// First-person data is optional: malformed entries become warnings naming
+/// the entry and are skipped, never errors.
+pub(crate) fn first_person(
+    raw: &Value,
+    root: &json::Root,
+    mesh_nodes: &[usize],
+    joint_of_node: &[Option<usize>],
+    skeleton: &Skeleton,
+    hints: &[(HumanBone, usize)],
+    warnings: &mut Vec<Warning>,
+) -> FirstPerson {
+    let mut fp = FirstPerson::default();
+    let Some(ext) = raw.get("extensions") else {
+        return fp;
+    };
+    let (key, fp_json, v1) = if let Some(v) = ext.get("VRMC_vrm") {
+        ("VRMC_vrm", v, true)
+    } else if let Some(v) = ext.get("VRM") {
+        ("VRM", v, false)
+    } else {
+        return fp;
+    };
+    let rest = skeleton.rest_world_vec();
+    let annotations = fp_json
+        .get("firstPerson")
+        .and_then(|f| f.get("meshAnnotations"));
+    if let Some(list) = annotations {
+        let ctx = format!("{key}.firstPerson.meshAnnotations");
+        match list.as_array() {
+            None => warnings.push(Warning::new(&ctx, "is not an array; ignored")),
+            Some(list) => {
+                let mut flags = vec![FirstPersonFlag::Auto; mesh_nodes.len()];
+                for (i, a) in list.iter().enumerate() {
+                    let ctx = format!("{ctx}[{i}]");
+                    let (target_key, flag_key) = if v1 {
+                        ("node", "type")
+                    } else {
+                        ("mesh", "firstPersonFlag")
+                    };
+                    let target = a.get(target_key).and_then(Value::as_u64);
+                    let flag = a
+                        .get(flag_key)
+                        .and_then(Value::as_str)
+                        .and_then(FirstPersonFlag::from_vrm);
+                    let (Some(target), Some(flag)) = (target, flag) else {
+                        warnings.push(Warning::new(
+                            &ctx,
+                            format!(
+                                "needs '{target_key}' (an index) and a known '{flag_key}'; ignored"
+                            ),
+                        ));
+                        continue;
+                    };
+                    let mut hit = false;
+                    for (m, &node) in mesh_nodes.iter().enumerate() {
+                        let matches = if v1 {
+                            node as u64 == target
+                        } else {
+                            root.nodes[node].mesh.map(|x| x.value() as u64) == Some(target)
+                        };
+                        if matches {
+                            flags[m] = flag;
+                            hit = true;
+                        }
+                    }
+                    if !hit {
+                        warnings.push(Warning::new(
+                            &ctx,
+                            format!(
+                                "{target_key} {target} carries no mesh the avatar kept; ignored"
+                            ),
+                        ));
+                    }
+                }
+                if flags.iter().any(|&f| f != FirstPersonFlag::Auto) {
+                    fp.mesh_flags = flags;
+                }
+            }
+        }
+    }
+    let head = hints
+        .iter()
+        .find(|&&(b, _)| b == HumanBone::Head)
+        .map(|&(_, j)| j);
+    let eye = if v1 {
+        let offset = fp_json
+            .get("lookAt")
+            .and_then(|l| l.get("offsetFromHeadBone"));
+        match (offset, head) {
+            (Some(o), Some(j)) => match vec3_of(o) {
+                Some(o) => Some((j, o)),
+                None => {
+                    warnings.push(Warning::new(
+                        "VRMC_vrm.lookAt.offsetFromHeadBone",
+                        "is not three finite numbers; ignored",
+                    ));
+                    None
+                }
+            },
+            _ => None,
+        }
+    } else {
+        let f = fp_json.get("firstPerson");
+        let bone = f
+            .and_then(|f| f.get("firstPersonBone"))
+            .and_then(Value::as_u64)
+            .and_then(|n| joint_of_node.get(n as usize).copied().flatten())
+            .or(head);
+        let offset = f
+            .and_then(|f| f.get("firstPersonBoneOffset"))
+            .and_then(vec3_of)
+            .map(|o| Vec3::new(o.x, o.y, -o.z));
+        match (bone, offset) {
+            (Some(j), Some(o)) => Some((j, o)),
+            _ => None,
+        }
+    };
+    fp.eye = eye
+        .filter(|&(j, _)| j < rest.len())
+        .map(|(j, offset_ls)| (j, rest[j].transform_point3(offset_ls)));
+    fp
 }
 
 #[cfg(test)]

@@ -461,6 +461,7 @@ mod tests {
             humanoid_hints: vec![],
             animations: vec![],
             warnings: vec![],
+            first_person: Default::default(),
         }
     }
 
