@@ -86,7 +86,9 @@ async function start() {
     return [Math.max(1, Math.round(r.width * dpr)), Math.max(1, Math.round(r.height * dpr))];
   };
   [canvas.width, canvas.height] = fit();
-  const app = await mod.App.new(canvas);
+  // `?backend=webgl2` (what the WebXR path needs) or `?backend=webgpu`; default: WebGPU when available.
+  const wantBackend = new URLSearchParams(location.search).get('backend');
+  const app = await (wantBackend ? mod.App.new_with_backend(canvas, wantBackend) : mod.App.new(canvas));
   selftouch.app = app;
   selftouch.status = () => {
     const s = app.status();

@@ -59,10 +59,13 @@
 //! queue.submit([enc.finish()]);
 //! frame.present();
 //! ```
-//! For WebXR (or any texture the caller owns, in any supported format), wrap
-//! the framebuffer as a `TextureView` and call [`Renderer::render_view_as`]
-//! with its format once per eye, with [`View::from_pose`], the eye's
-//! viewport, and `clear: false` for the second eye. Several avatars side by
+//! For a texture the caller owns (any supported format), call
+//! [`Renderer::render_view_as`] with its format. For WebXR, the page wraps the
+//! `XRWebGLLayer`'s WebGL framebuffer as a wgpu texture (wgpu-hal's gles
+//! external framebuffer; wgpu has no WebXR API and XR layers are WebGL-only,
+//! see `web/xr_render.rs`) and calls [`Renderer::render_view_bottom_up_as`]
+//! once per eye, with [`View::from_pose`], the eye's viewport, and
+//! `clear: false` for the second eye. Several avatars side by
 //! side: one [`Renderer::add_avatar`] each, each posed with its own
 //! `world_from_model` (e.g. translations of ±1 m in x).
 
@@ -190,6 +193,9 @@ struct GpuAvatar {
     textures: Vec<Option<wgpu::TextureView>>,
     visible: bool,
     world_from_model: Mat4,
+    /// `world_from_model` reflects (negative determinant, e.g. a mirror):
+    /// its triangles wind the other way on screen.
+    mirrored: bool,
     tint: [f32; 4],
     shadow_joints: Vec<(usize, Vec3, f32)>,
     /// Current world positions of the shadow joints.
@@ -506,6 +512,7 @@ impl Renderer {
             textures: vec![None; input.image_count],
             visible: true,
             world_from_model: Mat4::IDENTITY,
+            mirrored: false,
             tint: [1.0, 1.0, 1.0, 0.0],
             shadow_joints: input.shadow_joints.clone(),
             shadow_ws: input.shadow_joints.iter().map(|s| s.1).collect(),
@@ -542,7 +549,9 @@ impl Renderer {
     /// (side by side avatars: different translations), and `skin[j] =
     /// world_from_joint[j] · rest_world[j]⁻¹` (model space, affine) for every
     /// skeleton joint `j`. Rigid meshes use their joint's matrix, static
-    /// meshes the identity.
+    /// meshes the identity. A reflecting `world_from_model` (negative
+    /// determinant, e.g. [`crate::geometry::first_person::mirror_reflection`]
+    /// applied on the left) is drawn with its front faces kept.
     ///
     /// Errors if the id is unknown, `skin.len()` differs from the avatar's
     /// joint count, or a matrix is not finite (the previous pose stays).
@@ -572,6 +581,7 @@ impl Renderer {
                 ));
             }
             a.world_from_model = world_from_model;
+            a.mirrored = world_from_model.determinant() < 0.0;
             for (palette, buffer) in &a.palettes {
                 pack_palette(skin, palette, &mut scratch);
                 let bytes = 48 * palette.len().max(1);
@@ -844,7 +854,7 @@ impl Renderer {
         view: &View,
     ) {
         let set = self.pipelines.index_for(&self.device, self.format);
-        self.draw(encoder, target, set, self.format.is_srgb(), view);
+        self.draw(encoder, target, set, self.format.is_srgb(), view, false);
     }
 
     /// Like [`Renderer::render_view`] for a colour view of another
@@ -861,6 +871,40 @@ impl Renderer {
         target: &RenderTarget,
         format: wgpu::TextureFormat,
         view: &View,
+    ) -> Result<()> {
+        self.render_view_oriented(encoder, target, format, view, false)
+    }
+
+    /// Like [`Renderer::render_view_as`] for a target whose rows run bottom
+    /// up as OpenGL's do, and which is read by someone expecting that: a
+    /// WebGL framebuffer wrapped as a wgpu texture (wgpu-hal's gles
+    /// `TextureInner::ExternalFramebuffer`, the WebXR layer's framebuffer).
+    ///
+    /// Why: wgpu's GL backend stores every image top row first (naga flips
+    /// clip-space y in the vertex shaders it emits and swaps the front-face
+    /// winding to match), which is right for wgpu's own textures but leaves
+    /// an external framebuffer upside down for the compositor. This draws
+    /// with clip y negated and the winding swapped back, so the image lands
+    /// upright in GL's convention; `target.viewport` is then in GL's window
+    /// coordinates (origin bottom left), exactly what
+    /// `XRWebGLLayer.getViewport()` gives.
+    pub fn render_view_bottom_up_as(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        format: wgpu::TextureFormat,
+        view: &View,
+    ) -> Result<()> {
+        self.render_view_oriented(encoder, target, format, view, true)
+    }
+
+    fn render_view_oriented(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        format: wgpu::TextureFormat,
+        view: &View,
+        bottom_up: bool,
     ) -> Result<()> {
         let ctx = "render: render_view_as";
         if !is_supported_target(format) {
@@ -889,7 +933,7 @@ impl Renderer {
         let set = self.pipelines.index_for(&self.device, format);
         // Float targets hold linear values, like sRGB ones after decoding.
         let linear_target = format.is_srgb() || format == wgpu::TextureFormat::Rgba16Float;
-        self.draw(encoder, target, set, linear_target, view);
+        self.draw(encoder, target, set, linear_target, view, bottom_up);
         Ok(())
     }
 
@@ -900,10 +944,21 @@ impl Renderer {
         set: usize,
         linear_target: bool,
         view: &View,
+        bottom_up: bool,
     ) {
         if target.width == 0 || target.height == 0 {
             return;
         }
+        let flipped;
+        let view = if bottom_up {
+            flipped = View {
+                clip_from_view: Mat4::from_scale(Vec3::new(1.0, -1.0, 1.0)) * view.clip_from_view,
+                ..*view
+            };
+            &flipped
+        } else {
+            view
+        };
         let [vx, vy, vw, vh] =
             target
                 .viewport
@@ -992,7 +1047,11 @@ impl Renderer {
         let draw_mesh = |pass: &mut wgpu::RenderPass, a: &GpuAvatar, m: &GpuMesh| {
             let mat = &a.materials[m.material];
             let blend = mat.input.alpha_mode == AlphaMode::Blend;
-            pass.set_pipeline(&p.mesh[mat.input.double_sided as usize | (blend as usize) << 1]);
+            let cw = a.mirrored != bottom_up;
+            pass.set_pipeline(
+                &p.mesh
+                    [mat.input.double_sided as usize | (blend as usize) << 1 | (cw as usize) << 2],
+            );
             pass.set_bind_group(1, &a.bind_groups[m.palette], &[]);
             pass.set_bind_group(2, &mat.bind_group, &[]);
             pass.set_vertex_buffer(0, m.vertices.slice(..));

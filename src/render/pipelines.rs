@@ -29,7 +29,9 @@ pub(crate) struct Pipelines {
 pub(crate) struct TargetPipelines {
     pub format: wgpu::TextureFormat,
     /// Indexed by `double_sided as usize | (blend as usize) << 1`.
-    pub mesh: [wgpu::RenderPipeline; 4],
+    /// Bit 2: front faces wind clockwise (a mirrored avatar, or a
+    /// bottom-up GL target; both together cancel).
+    pub mesh: [wgpu::RenderPipeline; 8],
     pub floor: wgpu::RenderPipeline,
     /// Points and lines, over everything.
     pub overlay: wgpu::RenderPipeline,
@@ -225,6 +227,7 @@ impl Pipelines {
                     module: &wgpu::ShaderModule,
                     buffers: &[Option<wgpu::VertexBufferLayout>],
                     cull: Option<wgpu::Face>,
+                    front_face: wgpu::FrontFace,
                     blend: Option<wgpu::BlendState>,
                     depth_stencil: Option<wgpu::DepthStencilState>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -238,6 +241,7 @@ impl Pipelines {
                 },
                 primitive: wgpu::PrimitiveState {
                     cull_mode: cull,
+                    front_face,
                     ..Default::default()
                 },
                 depth_stencil,
@@ -261,14 +265,19 @@ impl Pipelines {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &mesh_attrs,
         })];
-        let mesh = [0usize, 1, 2, 3].map(|k| {
-            let (double_sided, blend) = (k & 1 == 1, k & 2 == 2);
+        let mesh = [0usize, 1, 2, 3, 4, 5, 6, 7].map(|k| {
+            let (double_sided, blend, cw) = (k & 1 == 1, k & 2 == 2, k & 4 == 4);
             make(
                 "selftouch mesh",
                 &self.mesh_layout,
                 &self.mesh_module,
                 &mesh_buffers,
                 (!double_sided).then_some(wgpu::Face::Back),
+                if cw {
+                    wgpu::FrontFace::Cw
+                } else {
+                    wgpu::FrontFace::Ccw
+                },
                 blend.then(alpha_blend),
                 depth(!blend, wgpu::CompareFunction::Less),
             )
@@ -279,6 +288,7 @@ impl Pipelines {
             &self.floor_module,
             &[],
             None,
+            wgpu::FrontFace::Ccw,
             None,
             depth(true, wgpu::CompareFunction::Less),
         );
@@ -293,6 +303,7 @@ impl Pipelines {
             &self.overlay_module,
             &overlay_buffers,
             None,
+            wgpu::FrontFace::Ccw,
             Some(alpha_blend()),
             depth(false, wgpu::CompareFunction::Always),
         );
@@ -307,6 +318,7 @@ impl Pipelines {
                 &self.overlay_module,
                 &overlay_buffers,
                 None,
+                wgpu::FrontFace::Ccw,
                 Some(alpha_blend()),
                 depth(false, compare),
             )

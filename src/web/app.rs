@@ -9,6 +9,9 @@ use wasm_bindgen::prelude::*;
 
 use glam::{Mat4, Vec3, Vec4};
 
+#[path = "xr_render.rs"]
+mod xr_render;
+
 use super::demo;
 use super::gpu::Gpu;
 use super::overlays::add_body_overlays;
@@ -81,6 +84,8 @@ pub struct App {
     /// The loaded avatar's base-colour images, decoded once per load
     /// (`None`: unused by any material or undecodable), uploaded to every view.
     textures: Vec<Option<Rgba8Image>>,
+    /// The in-headset render path's state (`xr_render.rs`).
+    xr: xr_render::XrState,
 }
 
 #[wasm_bindgen]
@@ -90,8 +95,20 @@ impl App {
     /// `pkg/assets/`). Rejects with an `Error` when no graphics backend works.
     #[wasm_bindgen(js_name = new)]
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsError> {
+        App::create_on(canvas, false).await
+    }
+}
+
+impl App {
+    /// [`App::create`], on WebGL2 whatever the browser offers when `force_webgl2`.
+    async fn create_on(
+        canvas: web_sys::HtmlCanvasElement,
+        force_webgl2: bool,
+    ) -> Result<App, JsError> {
         install_panic_hook();
-        let gpu = Gpu::new(canvas).await.map_err(|e| JsError::new(&e))?;
+        let gpu = Gpu::new(canvas, force_webgl2)
+            .await
+            .map_err(|e| JsError::new(&e))?;
         let renderer = Renderer::new(&gpu.device, &gpu.queue, gpu.format());
         Ok(App {
             session: Session::new(),
@@ -106,9 +123,13 @@ impl App {
             show_elements: false,
             segments: Vec::new(),
             textures: Vec::new(),
+            xr: Default::default(),
         })
     }
+}
 
+#[wasm_bindgen]
+impl App {
     /// `"webgpu"` or `"webgl2"`.
     pub fn backend(&self) -> String {
         self.gpu.backend.name().into()

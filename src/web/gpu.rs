@@ -40,16 +40,26 @@ pub struct Gpu {
 }
 
 impl Gpu {
-    /// Creates the surface on `canvas`. Errors (as text) when neither WebGPU
-    /// nor WebGL2 gives an adapter and device.
-    pub async fn new(canvas: web_sys::HtmlCanvasElement) -> Result<Self, String> {
+    /// Creates the surface on `canvas` (WebGL2 only when `force_webgl2`: the
+    /// WebXR path needs it). Errors (as text) when neither WebGPU nor WebGL2
+    /// gives an adapter and device.
+    pub async fn new(
+        canvas: web_sys::HtmlCanvasElement,
+        force_webgl2: bool,
+    ) -> Result<Self, String> {
         let (w, h) = (canvas.width().max(1), canvas.height().max(1));
-        // Drops BROWSER_WEBGPU unless navigator.gpu really returns an adapter, so the
-        // canvas gets only one kind of context.
-        let instance = new_instance_with_webgpu_detection(
-            wgpu::InstanceDescriptor::new_without_display_handle(),
-        )
-        .await;
+        let instance = if force_webgl2 {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+            desc.backends = wgpu::Backends::GL;
+            wgpu::Instance::new(desc)
+        } else {
+            // Drops BROWSER_WEBGPU unless navigator.gpu really returns an adapter, so the
+            // canvas gets only one kind of context.
+            new_instance_with_webgpu_detection(
+                wgpu::InstanceDescriptor::new_without_display_handle(),
+            )
+            .await
+        };
         let surface = instance
             .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
             .map_err(|e| format!("cannot create a WebGPU or WebGL2 surface on the canvas: {e}"))?;
