@@ -253,8 +253,22 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       if (!navigator.xr) throw new Error('this browser has no WebXR (navigator.xr)');
       // The session's WebGL2 context (iwer supports WebGL layers only; the
       // headset render path is WebGL2-based).
-      const canvas = document.createElement('canvas');
-      const gl = canvas.getContext('webgl2', { xrCompatible: true });
+      // In a real headset on wgpu's WebGL2 backend the layer is made on the
+      // app's own context, so the renderer draws each eye straight into the
+      // layer's framebuffer (renderXrLayer). Under the emulator (iwer moves the
+      // layer context's canvas into its own container, which would take the
+      // page's canvas away) and on WebGPU (no WebXR binding), a separate
+      // context only clears the layer and the page canvas stays the mirror;
+      // the eye path itself is tested by tests/browser/xrgl.test.mjs on a
+      // real WebGL2 framebuffer.
+      let gl = state.emulate ? null : (app.webgl_context?.() ?? null);
+      const appGl = !!gl;
+      if (gl) {
+        await gl.makeXRCompatible();
+      } else {
+        const canvas = document.createElement('canvas');
+        gl = canvas.getContext('webgl2', { xrCompatible: true });
+      }
       if (!gl) throw new Error('no WebGL2 context for the XR layer');
       const session = await navigator.xr.requestSession('immersive-vr', { optionalFeatures: ['local-floor', 'hand-tracking'] });
       const layer = new XRWebGLLayer(session, gl);
@@ -262,7 +276,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       let ref;
       try { ref = await session.requestReferenceSpace('local-floor'); } catch { ref = await session.requestReferenceSpace('local'); }
       app.xr_begin();
-      Object.assign(state, { session, gl, layer, ref, active: true });
+      Object.assign(state, { session, gl, layer, ref, appGl, active: true });
       if (button) button.textContent = 'Exit XR';
       session.addEventListener('end', () => {
         app.xr_end();
@@ -315,14 +329,29 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
 
 /**
  * The in-headset render hook: the one place where the frame is drawn into
- * the XR layer. Until the WebGL2 layer renderer lands (the `xrgl` work:
- * `App` calls drawing into a handed WebGL framebuffer, per view of
- * `frame.getViewerPose`), this draws the page canvas (the mirror on the
- * desktop) and clears the layer's framebuffer (null under iwer: the
- * emulator's canvas) so a headset shows a defined image.
+ * the XR layer. On the WebGL2 backend (`state.appGl`) the app solves the
+ * frame and draws every view of `frame.getViewerPose` into the layer's
+ * framebuffer (`App.render_xr_view`, the mirror or first-person mode); when
+ * that framebuffer is null (iwer, inline sessions) it is the page canvas
+ * itself, so the page shows the headset's image. Otherwise (WebGPU) the
+ * layer is cleared and the page canvas draws the desktop mirror.
  */
 export function renderXrLayer(app, frame, state) {
-  const { gl, layer } = state;
+  const { gl, layer, ref } = state;
+  if (state.appGl) {
+    const pose = frame.getViewerPose(ref);
+    if (pose) {
+      app.set_xr_viewer(pose.transform.matrix);
+      app.solve_xr_frame();
+      pose.views.forEach((view, i) => {
+        const vp = layer.getViewport(view);
+        app.render_xr_view(layer.framebuffer, layer.framebufferWidth, layer.framebufferHeight,
+          vp.x, vp.y, vp.width, vp.height, view.transform.inverse.matrix, view.projectionMatrix, i === 0);
+      });
+      state.layerViews = (state.layerViews ?? 0) + pose.views.length;
+      return;
+    }
+  }
   gl.bindFramebuffer(gl.FRAMEBUFFER, layer.framebuffer);
   gl.clearColor(0.09, 0.1, 0.12, 1);
   gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
