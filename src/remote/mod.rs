@@ -27,10 +27,10 @@
 //!
 //! | byte | size | field                                                    |
 //! |------|------|----------------------------------------------------------|
-//! | 6    | 1    | subject: 1 performer calibration JSON, 2 avatar description JSON |
+//! | 6    | 1    | subject: 1 performer calibration JSON, 2 avatar description JSON, 3 performer skeleton + calibration JSON ([`PerformerDescription`]) |
 //! | 7    | 1    | reserved, 0                                              |
 //! | 8    | 4    | `n`, JSON length in bytes, u32 (must equal what follows) |
-//! | 12   | n    | UTF-8 JSON: a `selftouch-calibration` document (subject performer) or `{"asset": "...", "joint_names": [...]}` |
+//! | 12   | n    | UTF-8 JSON: a `selftouch-calibration` document (subject 1), `{"asset": "...", "joint_names": [...]}` (subject 2) or `{"skeleton": {...}, "calibration": {...}, "epoch_unix_ms": ...}` (subject 3) |
 //!
 //! Performer frame (kind 2) and avatar pose (kind 3), `30 + 6·N` bytes:
 //!
@@ -69,12 +69,13 @@
 //! time or root, an invalid rotation code, JSON that is not UTF-8.
 
 pub mod quat;
+pub mod stream;
 mod wire;
 
 pub use wire::{
     read_pose, seq_delta, validate, AvatarDescription, AvatarFrame, Frame, Header, Hello,
-    HelloSubject, Kind, Message, HEADER_BYTES, HELLO_FIXED_BYTES, MAGIC, MAX_JOINTS,
-    POSE_FIXED_BYTES, WIRE_VERSION,
+    HelloSubject, Kind, Message, PerformerDescription, HEADER_BYTES, HELLO_FIXED_BYTES, MAGIC,
+    MAX_JOINTS, POSE_FIXED_BYTES, WIRE_VERSION,
 };
 
 #[cfg(test)]

@@ -302,7 +302,7 @@ fn rejects_malformed_frames() {
 fn rejects_malformed_hellos() {
     let good = hello().to_bytes().unwrap();
     let mut b = good.clone();
-    b[6] = 3;
+    b[6] = 4;
     assert!(err_of(&b).message.contains("hello subject"));
     let mut b = good.clone();
     b[7] = 1;

@@ -5,7 +5,7 @@ use glam::Vec3;
 use super::quat::{self, QUAT_BYTES};
 use crate::calibrate::Calibration;
 use crate::error::{Error, ErrorKind, Result};
-use crate::skeleton::Pose;
+use crate::skeleton::{Pose, Skeleton};
 use crate::solve::{PerformerFrame, Tracking};
 
 /// The first two bytes of every frame.
@@ -54,6 +54,25 @@ pub enum HelloSubject {
     /// An [`AvatarDescription`]: the avatar poses that follow are poses of
     /// its joints.
     Avatar = 2,
+    /// A [`PerformerDescription`]: the performer's skeleton and its
+    /// calibration document, so a viewer that has neither (the page's
+    /// remote view) can rebuild the performer and retarget it onto an
+    /// avatar of its own choice.
+    Performer = 3,
+}
+
+/// The JSON of a [`HelloSubject::Performer`] hello:
+/// `{"skeleton": {"names", "parents", "rest_local"}, "calibration": {<calibration document>}, "epoch_unix_ms": 1.7e12}`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PerformerDescription {
+    /// The performer skeleton (joint order of the poses that follow).
+    pub skeleton: Skeleton,
+    /// Its calibration (joint names equal to the skeleton's).
+    pub calibration: Calibration,
+    /// The sender's wall clock (milliseconds since the Unix epoch) at
+    /// stream time 0, when it has one: a receiver on a synchronised clock
+    /// derives the one-way latency `arrival − (epoch + time)` from it.
+    pub epoch_unix_ms: Option<f64>,
 }
 
 /// The JSON of an [`HelloSubject::Avatar`] hello: which avatar the poses
@@ -99,6 +118,60 @@ impl Hello {
             json: serde_json::to_string(description)
                 .expect("strings and vectors of strings always serialise"),
         }
+    }
+
+    /// A hello carrying a performer's skeleton and calibration (compact
+    /// JSON, see [`PerformerDescription`]).
+    pub fn performer_description(d: &PerformerDescription) -> Hello {
+        let calibration: serde_json::Value = serde_json::from_str(&d.calibration.to_json())
+            .expect("the calibration document is JSON");
+        let mut v = serde_json::json!({ "skeleton": d.skeleton, "calibration": calibration });
+        if let Some(e) = d.epoch_unix_ms.filter(|e| e.is_finite()) {
+            v["epoch_unix_ms"] = serde_json::json!(e);
+        }
+        Hello {
+            subject: HelloSubject::Performer,
+            json: serde_json::to_string(&v).expect("a JSON value always serialises"),
+        }
+    }
+
+    /// The performer description of a [`HelloSubject::Performer`] hello
+    /// (written by [`Hello::performer_description`]):
+    /// the skeleton checked by [`Skeleton::new`], the calibration by
+    /// [`Calibration::from_json`] and against the skeleton's joint names.
+    /// Errors name the part (`remote hello skeleton`, `calibration.…`).
+    pub fn performer_of(&self) -> Result<PerformerDescription> {
+        if self.subject != HelloSubject::Performer {
+            return Err(Error::invalid(
+                "remote hello",
+                "does not carry a performer skeleton and calibration",
+            ));
+        }
+        let v: serde_json::Value = serde_json::from_str(&self.json)
+            .map_err(|e| Error::parse("remote hello", format!("not JSON: {e}")))?;
+        let sk = v
+            .get("skeleton")
+            .ok_or_else(|| Error::invalid("remote hello skeleton", "missing"))?;
+        let sk: Skeleton = serde_json::from_value(sk.clone())
+            .map_err(|e| Error::invalid("remote hello skeleton", e.to_string()))?;
+        let skeleton = Skeleton::new(sk.names, sk.parents, sk.rest_local)
+            .map_err(|e| Error::invalid("remote hello skeleton", e.to_string()))?;
+        let cal = v
+            .get("calibration")
+            .ok_or_else(|| Error::invalid("remote hello calibration", "missing"))?;
+        let calibration = Calibration::from_json(&cal.to_string())?;
+        calibration.check_skeleton(&skeleton)?;
+        let epoch_unix_ms = match v.get("epoch_unix_ms") {
+            None => None,
+            Some(e) => Some(e.as_f64().filter(|e| e.is_finite()).ok_or_else(|| {
+                Error::invalid("remote hello epoch_unix_ms", "not a finite number")
+            })?),
+        };
+        Ok(PerformerDescription {
+            skeleton,
+            calibration,
+            epoch_unix_ms,
+        })
     }
 
     /// The performer calibration (validated by [`Calibration::from_json`]).
@@ -256,7 +329,8 @@ impl Frame {
             Kind::Hello => {
                 let subject = match bytes[6] {
                     1 => HelloSubject::PerformerCalibration,
-                    _ => HelloSubject::Avatar,
+                    2 => HelloSubject::Avatar,
+                    _ => HelloSubject::Performer,
                 };
                 let json = std::str::from_utf8(&bytes[HELLO_FIXED_BYTES..])
                     .expect("validated")
@@ -414,11 +488,11 @@ fn validate_hello(bytes: &[u8]) -> Result<usize> {
             ),
         ));
     }
-    if !matches!(bytes[6], 1 | 2) {
+    if !matches!(bytes[6], 1..=3) {
         return Err(at(
             6,
             format!(
-                "unknown hello subject {} (1 performer calibration, 2 avatar)",
+                "unknown hello subject {} (1 performer calibration, 2 avatar, 3 performer)",
                 bytes[6]
             ),
         ));

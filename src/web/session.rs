@@ -29,6 +29,7 @@
 //! ones compared.
 
 pub mod metrics;
+pub mod remote;
 
 use glam::{Affine3A, Mat4, Vec3};
 use serde::Serialize;
@@ -233,6 +234,10 @@ pub struct Session {
     performer_distances: TargetDistances,
     performer_contacts: u32,
     ego_scratch: Box<EgoFrame>,
+    /// Performer page: the sending end of the remote view.
+    remote_tx: Option<crate::remote::stream::Sender>,
+    /// Viewer page: the receiving end.
+    remote_rx: Option<Box<remote::Receiver>>,
 }
 
 impl Default for Session {
@@ -299,6 +304,8 @@ impl Session {
             performer_distances: TargetDistances::default(),
             performer_contacts: 0,
             ego_scratch: Box::new(EgoFrame::new()),
+            remote_tx: None,
+            remote_rx: None,
         }
     }
 
@@ -439,6 +446,12 @@ impl Session {
     pub fn set_take(&mut self, take: Take) -> Result<TakeInfo> {
         take.validate(true)?;
         let setup = CharacterSetup::performer_of_take(&take)?;
+        self.install_take(take, setup)
+    }
+
+    /// Uses `take` with the performer `setup` (built for its skeleton).
+    fn install_take(&mut self, take: Take, setup: CharacterSetup) -> Result<TakeInfo> {
+        take.validate(true)?;
         let rest = setup.skeleton.rest_world_vec();
         let encoder = PerformerEncoder::new(setup)?;
         self.performer_world = rest;
@@ -542,14 +555,23 @@ impl Session {
     /// Solves the current frame on every view: fills each view's skinning
     /// matrices ([`Session::skin_matrices`]), its metrics, and the
     /// performer's joint transforms. `clock_ms` reads a monotonic clock in
-    /// milliseconds (the page passes `performance.now`). Without a take the
-    /// avatars stay in their rest pose. Allocation-free.
+    /// milliseconds (the page passes `performance.now`). On a viewer page
+    /// the performer pose is the remote stream's, played out at `clock_ms()`
+    /// ([`remote`]). Without a take the avatars stay in their rest pose.
+    /// Allocation-free for takes.
     pub fn solve(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
+        // A viewer page plays the remote performer out of its jitter buffer.
+        let remote = self.remote_playout(clock_ms());
+        if remote == Some(false) {
+            return Ok(());
+        }
         let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
             return Ok(());
         };
-        frame_in.pose.clone_from(&t.take.frames[self.frame]);
-        frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
+        if remote.is_none() {
+            frame_in.pose.clone_from(&t.take.frames[self.frame]);
+            frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
+        }
         let t0 = clock_ms();
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
