@@ -8,6 +8,11 @@
 //   ready         a promise resolved once the defaults are loaded
 //   frameTimes()  the last 240 frame times (wall time in app.frame(), ms)
 //   app           the wasm App (for tests and debugging)
+//   remote        the remote view's Performer / Viewer (remote.js), or null
+//
+// Remote view (remote.js): `/?share` publishes the playing take to a new
+// room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
+// is `{ role, room, viewerUrl, framesSent, framesReceived, latencyMs, state, … }`.
 import { showError, showInfo, errorText } from './ui/messages.js';
 import { setupFiles, fetchWithProgress } from './ui/files.js';
 import { Timeline } from './ui/timeline.js';
@@ -15,6 +20,7 @@ import { setupOrbit } from './ui/orbit.js';
 import { Metrics } from './ui/metrics.js';
 import { setupExport } from './ui/export.js';
 import { calibrateWithCache } from './ui/calibration.js';
+import { remoteRequest, startRemote } from './remote.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -32,6 +38,7 @@ const selftouch = {
   ready: new Promise((r) => { resolveReady = r; }),
   frameTimes: () => frameTimes.slice(),
   timings,
+  remote: null,
 };
 window.selftouch = selftouch;
 
@@ -92,8 +99,17 @@ async function start() {
     const s = app.status();
     s.errors = [...s.errors, ...pageErrors];
     s.calibration = timings.calibration;
+    s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
     return s;
   };
+  const remoteReq = remoteRequest();
+  const viewer = remoteReq?.role === 'viewer';
+  if (viewer) {
+    // The stream carries the performer: no take picker, no timeline.
+    document.getElementById('take-preset').closest('label').hidden = true;
+    document.getElementById('timeline').hidden = true;
+    document.getElementById('share').hidden = true;
+  }
   document.getElementById('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
 
   // Presets: the bundled asset files, then the generated avatars and synthesised takes.
@@ -143,7 +159,7 @@ async function start() {
   };
 
   await loadPreset('avatar', document.getElementById('avatar-preset').value);
-  await loadPreset('take', document.getElementById('take-preset').value);
+  if (!viewer) await loadPreset('take', document.getElementById('take-preset').value);
   app.set_method('egocentric');
   timings.defaultsMs = performance.now() - t0;
 
@@ -162,6 +178,12 @@ async function start() {
   document.getElementById('show-direct').addEventListener('change', layout);
   document.getElementById('show-overlays').addEventListener('change', (e) => app.set_overlays(e.target.checked));
   document.getElementById('show-elements').addEventListener('change', (e) => app.set_element_overlays(e.target.checked));
+  const share = async (req) => {
+    if (selftouch.remote) return;
+    selftouch.remote = await startRemote(app, showInfo, req);
+  };
+  document.getElementById('share').addEventListener('click', () => guard(() => share({ role: 'performer', room: null, local: false, fresh: true })));
+  if (remoteReq) await share(remoteReq).catch((e) => showError(`remote view: ${errorText(e)}`));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
 
   let last = performance.now();
@@ -174,6 +196,7 @@ async function start() {
       const f0 = performance.now();
       app.frame();
       frameTimes.push(performance.now() - f0);
+      selftouch.remote?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();

@@ -9,8 +9,11 @@
 //! One WebSocket binary message is one frame. A publisher sends a
 //! [`Kind::Hello`] frame first (the performer calibration, so each viewer
 //! retargets onto an avatar of its own choice — the egocentric
-//! representation is morphology-independent — or an [`AvatarDescription`]
-//! for avatar poses), then pose frames. The relay keeps the latest hello per
+//! representation is morphology-independent; with the performer skeleton
+//! too ([`PerformerDescription`]) for viewers that have no copy of it, as
+//! the page's remote view — or an [`AvatarDescription`] for avatar poses),
+//! then pose frames. [`stream`] has both ends: the sender's numbering and
+//! the viewer's jitter buffer. The relay keeps the latest hello per
 //! room and sends it to each new viewer before any pose.
 //!
 //! # Layout (all integers and floats little-endian)

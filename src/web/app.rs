@@ -55,6 +55,13 @@ fn now_ms() -> f64 {
         .map_or(0.0, |p| p.now())
 }
 
+/// What to add to `performance.now()` for milliseconds since the Unix epoch.
+fn unix_from_clock_ms() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.time_origin())
+}
+
 fn to_js<T: serde::Serialize>(value: &T) -> Result<JsValue, JsError> {
     value
         .serialize(&serde_wasm_bindgen::Serializer::json_compatible())
@@ -327,6 +334,73 @@ impl App {
     /// The retargeted take as a file: `bvh`, `glb` or `vrma`.
     pub fn export(&self, format: &str) -> Result<Vec<u8>, JsError> {
         self.session.export(format).map_err(js_err)
+    }
+
+    /// Performer: the hello frame (a `Uint8Array`) to send first on each
+    /// new connection: the take's performer skeleton and calibration and
+    /// the stream epoch (the stream clock starts at the first call).
+    /// Throws without a take.
+    pub fn remote_hello(&mut self) -> Result<Vec<u8>, JsError> {
+        self.session
+            .remote_hello(now_ms(), unix_from_clock_ms())
+            .map_err(js_err)
+    }
+
+    /// Performer: the wire frame (a `Uint8Array`) of the last solved
+    /// performer pose, stamped now. Throws before `remote_hello`.
+    pub fn remote_frame(&mut self) -> Result<Vec<u8>, JsError> {
+        self.session.remote_frame(now_ms()).map_err(js_err)
+    }
+
+    /// Viewer: takes one received binary message that arrived at
+    /// `arrival_ms` (`performance.now()`): a performer hello (the viewer's
+    /// performer becomes the stream's) or a performer frame (into the
+    /// jitter buffer). Throws an `Error` on a malformed frame (counted in
+    /// `remote_status().malformed`; keep going).
+    pub fn remote_receive(&mut self, bytes: &[u8], arrival_ms: f64) -> Result<(), JsError> {
+        let hellos = self.session.remote_status().hellos;
+        let r = self
+            .session
+            .remote_receive(bytes, arrival_ms, unix_from_clock_ms())
+            .map_err(js_err);
+        if self.session.remote_status().hellos != hellos {
+            self.layout();
+        }
+        r
+    }
+
+    /// The remote counters: `{ role, framesSent, framesReceived, malformed,
+    /// beforeHello, hellos, performer, latencyMs, playout
+    /// ('empty'|'buffering'|'live'|'stalled'), jitter: { accepted,
+    /// reordered, duplicate, late, overflow, buffered, delayMs, jitterMs,
+    /// intervalMs } }`.
+    pub fn remote_status(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.remote_status())
+    }
+
+    /// Viewer: `{ timeS, rotations }` of the performer pose the last frame
+    /// solved (stream time, seconds; `x, y, z, w` per joint), or `null`
+    /// before the first played-out frame.
+    pub fn remote_pose(&self) -> Result<JsValue, JsError> {
+        match self.session.remote_pose() {
+            None => Ok(JsValue::NULL),
+            Some((t, pose)) => to_js(&serde_json::json!({
+                "timeS": t,
+                "rotations": pose.local_rotations.iter().flat_map(|q| q.to_array()).collect::<Vec<f32>>(),
+            })),
+        }
+    }
+
+    /// Performer: the rotations (`x, y, z, w` per joint) it sent at stream
+    /// time `time_s`, interpolated as a viewer does, or `undefined` outside
+    /// the last 512 frames.
+    pub fn remote_sent_pose(&self, time_s: f64) -> Option<Vec<f32>> {
+        self.session.remote_sent_pose(time_s).map(|p| {
+            p.local_rotations
+                .iter()
+                .flat_map(|q| q.to_array())
+                .collect()
+        })
     }
 }
 

@@ -361,6 +361,7 @@ mod tests {
         v.load_preset_avatar("child").unwrap();
         // Performer clock 0 = Unix 1000 s; viewer clock 0 = Unix 999.5 s.
         let hello = p.remote_hello(0.0, 1_000_000.0).unwrap();
+        println!("performer hello (skeleton + calibration): {} bytes", hello.len());
         v.remote_receive(&hello, 3.0, 999_500.0).unwrap();
         assert_eq!(v.take().unwrap().name, REMOTE_TAKE_NAME);
         assert!(v.remote_status().performer);
