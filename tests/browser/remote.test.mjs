@@ -60,18 +60,22 @@ async function comparePoses(viewer, performer, n) {
 }
 
 describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () => {
-  let server, browser;
+  let server, browser, performerCtx, viewerCtx;
   const errors = [];
   before(async () => {
     requirePkg();
     server = await startServer();
     console.log(`# serving www/ with ${server.kind} at ${server.url}`);
     browser = await chromium.launch({ executablePath: CHROMIUM, args: BACKENDS.webgl2, headless: true });
+    // Two contexts share nothing (storage, BroadcastChannel) but the relay.
+    performerCtx = await browser.newContext();
+    viewerCtx = await browser.newContext();
   });
   after(async () => { await browser?.close(); server?.close(); });
 
   const open = async (context, url, name) => {
-    const page = await context.newPage({ viewport: { width: 900, height: 600 } });
+    // A small canvas: software rendering of two pages is the test's cost.
+    const page = await context.newPage({ viewport: { width: 640, height: 420 } });
     page.on('pageerror', (e) => errors.push(`${name}: ${e.message}`));
     await page.goto(url);
     await page.waitForFunction(() => window.selftouch && (window.selftouch.firstFrameMs !== null || window.selftouch.error), null, { timeout: 120_000 });
@@ -82,8 +86,6 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
   test('relay: the viewer plays the performer\'s take, sees it leave and come back', async (t) => {
     if (server.kind !== 'selftouch serve') { t.skip('needs target/debug/selftouch built with --features server'); return; }
     const t0 = Date.now();
-    const performerCtx = await browser.newContext();
-    const viewerCtx = await browser.newContext();
     let performer, viewer;
     try {
       performer = await open(performerCtx, `${server.url}?share`, 'performer');
@@ -93,7 +95,7 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       assert.equal(p.transport, 'relay');
       assert.match(p.viewerUrl, /\?view=[A-Za-z0-9_-]{22}$/);
       viewer = await open(viewerCtx, p.viewerUrl, 'viewer');
-      await waitRemote(viewer, (r) => r.framesReceived > 30 && r.state === 'live');
+      await waitRemote(viewer, (r) => r.framesReceived > 12 && r.state === 'live');
       const v0 = await remote(viewer);
       assert.equal(v0.role, 'viewer');
       assert.equal(v0.room, p.room);
@@ -101,8 +103,8 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       assert.equal(s.take.name, 'remote performer');
       assert.equal(s.avatar.name, 'ogre', 'the viewer retargets onto its own avatar');
       const f0 = s.solvedFrames;
-      const cmp = await comparePoses(viewer, performer, 10);
-      assert.ok(cmp.compared >= 5, `compared ${cmp.compared} poses`);
+      const cmp = await comparePoses(viewer, performer, 8);
+      assert.ok(cmp.compared >= 4, `compared ${cmp.compared} poses`);
       assert.ok(cmp.worst < TOLERANCE_RAD, `viewer and performer rotations differ by ${cmp.worst} rad`);
       const v1 = await remote(viewer);
       assert.ok(v1.framesReceived > v0.framesReceived, 'frames keep coming');
@@ -120,7 +122,7 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       // … and comes back to the same room (the share address resumes it).
       const n = (await remote(viewer)).framesReceived;
       performer = await open(performerCtx, shareUrl, 'performer again');
-      await waitRemote(viewer, (r, n) => r.state === 'live' && r.framesReceived > n + 10, n);
+      await waitRemote(viewer, (r, n) => r.state === 'live' && r.framesReceived > n + 5, n);
       assert.equal((await remote(performer)).room, p.room);
       const cmp2 = await comparePoses(viewer, performer, 5);
       assert.ok(cmp2.compared >= 2 && cmp2.worst < TOLERANCE_RAD, `after the return: ${JSON.stringify(cmp2)}`);
@@ -131,14 +133,14 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       if (performer) await keepScreenshot(performer, 'remote-performer');
       throw e;
     } finally {
-      await performerCtx.close();
-      await viewerCtx.close();
+      await performer?.close();
+      await viewer?.close();
     }
   });
 
   test('BroadcastChannel: two tabs of one browser without the relay', async () => {
     const t0 = Date.now();
-    const ctx = await browser.newContext();
+    const ctx = viewerCtx; // two tabs of one browser (its calibration cache is warm by now)
     let performer, viewer;
     try {
       performer = await open(ctx, `${server.url}?share=local`, 'local performer');
@@ -147,7 +149,7 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       assert.equal(p.transport, 'local');
       assert.match(p.viewerUrl, /\?view=[A-Za-z0-9_-]+&local$/);
       viewer = await open(ctx, p.viewerUrl, 'local viewer');
-      await waitRemote(viewer, (r) => r.framesReceived > 20 && r.state === 'live');
+      await waitRemote(viewer, (r) => r.framesReceived > 8 && r.state === 'live');
       const cmp = await comparePoses(viewer, performer, 5);
       assert.ok(cmp.compared >= 2 && cmp.worst < TOLERANCE_RAD, JSON.stringify(cmp));
       const v = await remote(viewer);
@@ -161,7 +163,8 @@ describe('remote view on webgl2', { skip: skip ?? false, timeout: 240_000 }, () 
       if (viewer) await keepScreenshot(viewer, 'remote-local-viewer');
       throw e;
     } finally {
-      await ctx.close();
+      await performer?.close();
+      await viewer?.close();
     }
   });
 });

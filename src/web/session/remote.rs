@@ -346,11 +346,17 @@ mod tests {
         s
     }
 
+    /// Largest angle between the two poses' rotations, radians, as
+    /// `2·atan2(|vec(p⁻¹q)|, |w(p⁻¹q)|)` (well conditioned near 0, unlike
+    /// the `acos` of the dot product).
     fn max_angle(a: &Pose, b: &Pose) -> f32 {
         a.local_rotations
             .iter()
             .zip(&b.local_rotations)
-            .map(|(p, q)| 2.0 * p.dot(*q).abs().min(1.0).acos())
+            .map(|(p, q)| {
+                let r = p.conjugate() * *q;
+                2.0 * r.xyz().length().atan2(r.w.abs())
+            })
             .fold(0.0, f32::max)
     }
 
@@ -388,6 +394,7 @@ mod tests {
         // The viewer's pose matches the sent one within the quantisation
         // bound (1.6·10⁻⁴ rad, wire docs) plus float rounding of the slerp.
         let e = max_angle(pose, &sent);
+        println!("viewer vs sent: worst rotation difference {e:.2e} rad");
         assert!(e < 2e-4, "{e} rad");
         assert_eq!(v.remote_status().playout, Playout::Live);
         // The viewer solved its own avatar (the child) from that pose.
