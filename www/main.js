@@ -188,6 +188,7 @@ async function start() {
 
   let last = performance.now();
   let failed = false;
+  let shownTake = null;
   const loop = (t) => {
     const dt = Math.min(0.1, (t - last) / 1000);
     last = t;
@@ -200,6 +201,8 @@ async function start() {
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();
+      // A viewer's performer arrives with the stream: show it when it does.
+      if ((s.take?.name ?? null) !== shownTake) { shownTake = s.take?.name ?? null; refresh(); }
       timeline.show(s);
       metrics.show(s, t);
       failed = false;
