@@ -9,6 +9,11 @@
 //   frameTimes()  the last 240 frame times (wall time in app.frame(), ms)
 //   app           the wasm App (for tests and debugging)
 //   xr            the live path (www/xr.js): enter(), end(), active, setPose()… (`/?xr=emulate` emulates a Quest 3)
+//   remote        the remote view's Performer / Viewer (remote.js), or null
+//
+// Remote view (remote.js): `/?share` publishes the playing take to a new
+// room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
+// is `{ role, room, viewerUrl, framesSent, framesReceived, latencyMs, state, … }`.
 import { showError, showInfo, errorText } from './ui/messages.js';
 import { setupFiles, fetchWithProgress } from './ui/files.js';
 import { Timeline } from './ui/timeline.js';
@@ -18,6 +23,7 @@ import { setupExport } from './ui/export.js';
 import { calibrateWithCache } from './ui/calibration.js';
 import { setupXr } from './xr.js';
 import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibration.js';
+import { remoteRequest, startRemote } from './remote.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -35,6 +41,7 @@ const selftouch = {
   ready: new Promise((r) => { resolveReady = r; }),
   frameTimes: () => frameTimes.slice(),
   timings,
+  remote: null,
 };
 window.selftouch = selftouch;
 
@@ -97,8 +104,17 @@ async function start() {
     const s = app.status();
     s.errors = [...s.errors, ...pageErrors];
     s.calibration = timings.calibration;
+    s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
     return s;
   };
+  const remoteReq = remoteRequest();
+  const viewer = remoteReq?.role === 'viewer';
+  if (viewer) {
+    // The stream carries the performer: no take picker, no timeline.
+    document.getElementById('take-preset').closest('label').hidden = true;
+    document.getElementById('timeline').hidden = true;
+    document.getElementById('share').hidden = true;
+  }
   document.getElementById('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
 
   // Presets: the bundled asset files, then the generated avatars and synthesised takes.
@@ -148,7 +164,7 @@ async function start() {
   };
 
   await loadPreset('avatar', document.getElementById('avatar-preset').value);
-  await loadPreset('take', document.getElementById('take-preset').value);
+  if (!viewer) await loadPreset('take', document.getElementById('take-preset').value);
   app.set_method('egocentric');
   timings.defaultsMs = performance.now() - t0;
 
@@ -167,6 +183,12 @@ async function start() {
   document.getElementById('show-direct').addEventListener('change', layout);
   document.getElementById('show-overlays').addEventListener('change', (e) => app.set_overlays(e.target.checked));
   document.getElementById('show-elements').addEventListener('change', (e) => app.set_element_overlays(e.target.checked));
+  const share = async (req) => {
+    if (selftouch.remote) return;
+    selftouch.remote = await startRemote(app, showInfo, req);
+  };
+  document.getElementById('share').addEventListener('click', () => guard(() => share({ role: 'performer', room: null, local: false, fresh: true })));
+  if (remoteReq) await share(remoteReq).catch((e) => showError(`remote view: ${errorText(e)}`));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
 
   // The live path: WebXR (or the iwer emulator with /?xr=emulate) and the performer calibration.
@@ -177,6 +199,7 @@ async function start() {
 
   let last = performance.now();
   let failed = false;
+  let shownTake = null;
   const loop = (t) => {
     const dt = Math.min(0.1, (t - last) / 1000);
     last = t;
@@ -188,9 +211,12 @@ async function start() {
         app.frame();
         frameTimes.push(performance.now() - f0);
       }
+      selftouch.remote?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();
+      // A viewer's performer arrives with the stream: show it when it does.
+      if ((s.take?.name ?? null) !== shownTake) { shownTake = s.take?.name ?? null; refresh(); }
       timeline.show(s);
       metrics.show(s, t);
       calibrationPanel.show(s);

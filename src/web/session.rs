@@ -30,6 +30,7 @@
 
 pub mod live;
 pub mod metrics;
+pub mod remote;
 
 use glam::{Affine3A, Mat4, Vec3};
 use serde::Serialize;
@@ -243,6 +244,10 @@ pub struct Session {
     /// The performer calibration the next live source uses, and whether it
     /// was measured (else the preset's).
     live_calibration: (PerformerCalibration, bool),
+    /// Performer page: the sending end of the remote view.
+    remote_tx: Option<crate::remote::stream::Sender>,
+    /// Viewer page: the receiving end.
+    remote_rx: Option<Box<remote::Receiver>>,
 }
 
 impl Default for Session {
@@ -311,6 +316,8 @@ impl Session {
             ego_scratch: Box::new(EgoFrame::new()),
             live: None,
             live_calibration: (PerformerCalibration::preset(), false),
+            remote_tx: None,
+            remote_rx: None,
         }
     }
 
@@ -451,6 +458,12 @@ impl Session {
     pub fn set_take(&mut self, take: Take) -> Result<TakeInfo> {
         take.validate(true)?;
         let setup = CharacterSetup::performer_of_take(&take)?;
+        self.install_take(take, setup)
+    }
+
+    /// Uses `take` with the performer `setup` (built for its skeleton).
+    fn install_take(&mut self, take: Take, setup: CharacterSetup) -> Result<TakeInfo> {
+        take.validate(true)?;
         let rest = setup.skeleton.rest_world_vec();
         let encoder = PerformerEncoder::new(setup)?;
         self.performer_world = rest;
@@ -557,16 +570,25 @@ impl Session {
     /// milliseconds (the page passes `performance.now`). Without a take the
     /// avatars stay in their rest pose. While a live source is active
     /// ([`Session::xr_begin`]) it does nothing: live frames are solved by
-    /// [`Session::xr_frame`]. Allocation-free.
+    /// [`Session::xr_frame`]. On a viewer page the performer pose is the
+    /// remote stream's, played out at `clock_ms()` ([`remote`]).
+    /// Allocation-free for takes.
     pub fn solve(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
         if self.live.is_some() {
+            return Ok(());
+        }
+        // A viewer page plays the remote performer out of its jitter buffer.
+        let remote = self.remote_playout(clock_ms());
+        if remote == Some(false) {
             return Ok(());
         }
         let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
             return Ok(());
         };
-        frame_in.pose.clone_from(&t.take.frames[self.frame]);
-        frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
+        if remote.is_none() {
+            frame_in.pose.clone_from(&t.take.frames[self.frame]);
+            frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
+        }
         let t0 = clock_ms();
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
