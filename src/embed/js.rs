@@ -140,6 +140,15 @@ impl Solver {
             .map_err(js_err)
     }
 
+    /// Solves one live frame received as remote-view wire bytes (a
+    /// performer frame, `selftouch::remote`; tracking bits honoured).
+    #[wasm_bindgen(js_name = solveWireFrame)]
+    pub fn solve_wire_frame(&mut self, bytes: &[u8]) -> Result<(), JsValue> {
+        self.core
+            .solve_wire_frame(bytes, &clock())
+            .map_err(js_err)
+    }
+
     /// Solves frame `index` of the loaded take (live; play in order).
     #[wasm_bindgen(js_name = solveTakeFrame)]
     pub fn solve_take_frame(&mut self, index: usize) -> Result<(), JsValue> {
@@ -180,6 +189,19 @@ impl Solver {
     #[wasm_bindgen(js_name = avatarJointNames)]
     pub fn avatar_joint_names(&self) -> Array {
         names(self.core.avatar_joint_names())
+    }
+
+    /// The glTF node index of each avatar joint, in output order (for
+    /// loaders that rename nodes: three.js `gltf.parser.associations`).
+    #[wasm_bindgen(js_name = avatarJointNodes)]
+    pub fn avatar_joint_nodes(&self) -> js_sys::Uint32Array {
+        let v: Vec<u32> = self
+            .core
+            .avatar_joint_nodes()
+            .iter()
+            .map(|&n| n as u32)
+            .collect();
+        js_sys::Uint32Array::from(&v[..])
     }
 
     /// The performer's joint names, in input order.

@@ -45,7 +45,7 @@ use crate::egocentric::Measurements;
 use crate::error::{Error, Result};
 use crate::skeleton::{map_humanoid, HumanBone, Pose, Skeleton};
 use crate::solve::rig::CharacterSetup;
-use crate::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
+use crate::solve::{Method, PerformerFrame, Retargeter, SolveOptions, Tracking};
 use crate::take::Take;
 
 /// What was loaded, for the caller (serialised to JS as a plain object with
@@ -143,6 +143,8 @@ struct Character {
     name: String,
     setup: CharacterSetup,
     body_source: &'static str,
+    /// glTF node index of each joint (empty when not read from a glTF).
+    nodes: Vec<usize>,
 }
 
 impl Character {
@@ -174,6 +176,8 @@ pub struct SolverCore {
     root: [f32; 3],
     offline: Vec<Pose>,
     status: StatusInfo,
+    /// Scratch of [`SolverCore::solve_wire_frame`].
+    wire_pose: Pose,
 }
 
 impl Default for SolverCore {
@@ -211,6 +215,10 @@ impl SolverCore {
             root: [0.0; 3],
             offline: Vec::new(),
             status: StatusInfo::default(),
+            wire_pose: Pose {
+                local_rotations: Vec::new(),
+                root_translation: Vec3::ZERO,
+            },
         }
     }
 
@@ -243,6 +251,7 @@ impl SolverCore {
         };
         Ok(Character {
             name: name.to_string(),
+            nodes: avatar.map_or_else(Vec::new, |a| a.node_of_joint.clone()),
             setup: CharacterSetup::new(skeleton, map, body)?,
             body_source: source,
         })
@@ -442,6 +451,14 @@ impl SolverCore {
             .map_or(&[], |a| &a.setup.skeleton.names)
     }
 
+    /// The glTF node index of each avatar joint, in output order (what a
+    /// host's glTF loader keys its objects by: three.js
+    /// `gltf.parser.associations`, Babylon `gltf.nodes[i]`), for files whose
+    /// node names are missing or not unique. Empty before an avatar is loaded.
+    pub fn avatar_joint_nodes(&self) -> &[usize] {
+        self.avatar.as_ref().map_or(&[], |a| &a.nodes)
+    }
+
     /// The current take, if any.
     pub fn take_info(&self) -> Option<TakeInfo> {
         self.take.as_ref().map(take_info)
@@ -495,6 +512,44 @@ impl SolverCore {
         self.frame.pose.root_translation = Vec3::new(root[0], root[1], root[2]);
         self.frame.time_s = time_s;
         self.solve_current(clock_ms)
+    }
+
+    /// Solves one live frame received as a remote-view wire frame
+    /// ([`crate::remote`], kind 2 "performer frame": quantised rotations in
+    /// the performer skeleton's joint order, root translation, time). A
+    /// frame with fewer joints than the performer has its trailing joints
+    /// missing (the solver's rule for short poses). Malformed
+    /// frames, hello frames, avatar poses and frames with more joints than
+    /// the performer are errors (context `remote frame byte N`); the solver
+    /// state is then unchanged. The frame's tracking bits are honoured
+    /// (untracked parts are held by the solver).
+    pub fn solve_wire_frame(&mut self, bytes: &[u8], clock_ms: &dyn Fn() -> f64) -> Result<()> {
+        self.ready()?;
+        let (header, time_s) = crate::remote::read_pose(bytes, &mut self.wire_pose)?;
+        if header.kind != crate::remote::Kind::Performer {
+            return Err(Error::invalid(
+                "remote frame byte 3",
+                "an avatar pose, not a performer frame (the embedding retargets performer frames)",
+            ));
+        }
+        let n = self.frame.pose.local_rotations.len();
+        let got = self.wire_pose.local_rotations.len();
+        if got > n {
+            return Err(Error::invalid(
+                "remote frame byte 16",
+                format!("{got} joints, the performer has {n}"),
+            ));
+        }
+        // The solver reads a shorter pose as "trailing joints missing"; the
+        // frame's own pose buffer keeps its full length for the other entry
+        // points, so the decoded pose is swapped in for this solve only.
+        std::mem::swap(&mut self.frame.pose, &mut self.wire_pose);
+        self.frame.tracking = crate::remote::tracking_of_frame(bytes);
+        self.frame.time_s = time_s;
+        let r = self.solve_current(clock_ms);
+        std::mem::swap(&mut self.frame.pose, &mut self.wire_pose);
+        self.frame.tracking = Tracking::ALL;
+        r
     }
 
     /// Solves frame `index` of the current take live (time `index ×

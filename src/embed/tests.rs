@@ -194,3 +194,103 @@ fn bad_inputs_are_errors() {
     };
     assert!(core.load_take(&other, "ogre.glb").is_err());
 }
+
+/// `avatar_joint_nodes` names the glTF node of each output joint: the
+/// node at that index in the file's own JSON carries the joint's name (read
+/// here straight from the GLB's JSON chunk, independently of the reader), and
+/// the rest rotation the solver starts from is that node's `rotation` (the
+/// outputs are in raw node space; VRM files are authored in their bind pose).
+#[test]
+fn joint_nodes_are_the_files_nodes() {
+    let Some(glb) = asset("assets/avatars/child.glb") else {
+        return;
+    };
+    // GLB: 12-byte header, then chunk 0 = (length u32, type u32, JSON).
+    let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
+    let nodes = doc["nodes"].as_array().unwrap();
+    let mut core = SolverCore::new();
+    assert!(core.avatar_joint_nodes().is_empty());
+    core.load_avatar(&glb, "child.glb", None).unwrap();
+    let names = core.avatar_joint_names().to_vec();
+    let idx = core.avatar_joint_nodes().to_vec();
+    assert_eq!(idx.len(), names.len());
+    let rest = &core.avatar.as_ref().unwrap().setup.skeleton.rest_local;
+    for (j, (&n, name)) in idx.iter().zip(&names).enumerate() {
+        assert_eq!(nodes[n]["name"].as_str(), Some(name.as_str()), "joint {j}");
+        let r = nodes[n].get("rotation").map_or([0.0, 0.0, 0.0, 1.0], |r| {
+            let v: Vec<f32> = r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+            [v[0], v[1], v[2], v[3]]
+        });
+        let q = Quat::from_array(r);
+        assert!(rest[j].rotation.dot(q).abs() > 1.0 - 1e-5, "joint {j} '{name}': rest {:?} vs node {:?}", rest[j].rotation, q);
+    }
+}
+
+/// A wire frame (the remote view's performer frame) solves to exactly what
+/// the same rotations fed as arrays give, once quantised: the wire decoder
+/// is the only difference. Avatar poses, hellos, truncated frames and frames
+/// with too many joints are errors that leave the output as it was.
+#[test]
+fn wire_frames_solve_like_arrays() {
+    use crate::remote::{Frame, Message};
+    let (Some(take_bytes), Some(glb)) = (
+        asset("assets/takes/hand_on_belly.bvh"),
+        asset("assets/avatars/child.glb"),
+    ) else {
+        return;
+    };
+    let take = first_take(&take_bytes, "hand_on_belly.bvh").unwrap();
+    let mut core = SolverCore::new();
+    core.load_performer(&take_bytes, "t.bvh", None).unwrap();
+    core.load_avatar(&glb, "child.glb", None).unwrap();
+    let frame = PerformerFrame::tracked(take.frames[5].clone(), 0.5);
+    let bytes = Frame {
+        seq: 7,
+        message: Message::Performer(frame),
+    }
+    .to_bytes()
+    .unwrap();
+    // What the viewer receives: the quantised rotations.
+    let mut decoded = Pose::rest(&take.skeleton);
+    crate::remote::read_pose(&bytes, &mut decoded).unwrap();
+    let rot: Vec<f32> = decoded
+        .local_rotations
+        .iter()
+        .flat_map(|q| q.to_array())
+        .collect();
+    core.solve_frame(&rot, &decoded.root_translation.to_array(), 0.5, &no_clock)
+        .unwrap();
+    let from_arrays = core.avatar_rotations().to_vec();
+    core.reset();
+    core.solve_wire_frame(&bytes, &no_clock).unwrap();
+    assert_eq!(core.avatar_rotations(), &from_arrays[..]);
+    // The array entry point still works at full length afterwards.
+    core.solve_frame(&rot, &decoded.root_translation.to_array(), 0.6, &no_clock)
+        .unwrap();
+    let before = core.avatar_rotations().to_vec();
+    let e = core.solve_wire_frame(&bytes[..bytes.len() - 1], &no_clock).unwrap_err();
+    assert!(e.to_string().contains("remote frame byte"), "{e}");
+    let avatar_pose = Frame {
+        seq: 8,
+        message: Message::Avatar(crate::remote::AvatarFrame {
+            pose: decoded.clone(),
+            time_s: 0.7,
+        }),
+    }
+    .to_bytes()
+    .unwrap();
+    let e = core.solve_wire_frame(&avatar_pose, &no_clock).unwrap_err();
+    assert!(e.to_string().contains("not a performer frame"), "{e}");
+    let mut long = decoded.clone();
+    long.local_rotations.push(glam::Quat::IDENTITY);
+    let too_many = Frame {
+        seq: 9,
+        message: Message::Performer(PerformerFrame::tracked(long, 0.8)),
+    }
+    .to_bytes()
+    .unwrap();
+    let e = core.solve_wire_frame(&too_many, &no_clock).unwrap_err();
+    assert!(e.to_string().contains("the performer has"), "{e}");
+    assert_eq!(core.avatar_rotations(), &before[..]);
+}

@@ -72,7 +72,7 @@ pub mod quat;
 mod wire;
 
 pub use wire::{
-    read_pose, seq_delta, validate, AvatarDescription, AvatarFrame, Frame, Header, Hello,
+    read_pose, seq_delta, tracking_of_frame, validate, AvatarDescription, AvatarFrame, Frame, Header, Hello,
     HelloSubject, Kind, Message, HEADER_BYTES, HELLO_FIXED_BYTES, MAGIC, MAX_JOINTS,
     POSE_FIXED_BYTES, WIRE_VERSION,
 };

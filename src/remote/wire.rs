@@ -343,6 +343,12 @@ fn read_pose_into(bytes: &[u8], n: usize, pose: &mut Pose) -> Result<f64> {
     ))
 }
 
+/// The tracking bits of a validated performer frame (byte 14); all
+/// tracked for a frame too short to have them.
+pub fn tracking_of_frame(bytes: &[u8]) -> Tracking {
+    bytes.get(14).map_or(Tracking::ALL, |&b| tracking_from_bits(b))
+}
+
 /// Decodes a pose frame (performer or avatar) into `pose` without
 /// allocating once its buffer has grown; returns the header and the time,
 /// seconds. Errors as [`validate`], and on a hello frame.
