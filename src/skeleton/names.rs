@@ -80,7 +80,7 @@ pub struct NameHint {
     pub helper: bool,
 }
 
-/// Splits a name into lower-case tokens: separators (`_ . : - space |`),
+/// Splits a name into (ASCII) lower-case tokens: separators (`_ . : - space |`),
 /// camelCase boundaries, letter/digit boundaries; known prefixes
 /// (`mixamorig`, `DEF`, `ORG`, `Bip01`, …) are removed.
 ///
@@ -92,7 +92,9 @@ pub fn tokens(name: &str) -> Vec<String> {
     let mut cur = String::new();
     let flush = |cur: &mut String, out: &mut Vec<String>| {
         if !cur.is_empty() {
-            out.push(cur.to_lowercase());
+            // ASCII lower-casing: every keyword matched against is ASCII,
+            // and it keeps the Unicode case tables out of the wasm builds.
+            out.push(cur.to_ascii_lowercase());
             cur.clear();
         }
     };

@@ -126,6 +126,7 @@ pub(crate) fn decode_data_uri(uri: &str) -> Option<std::result::Result<(String, 
 }
 
 /// Percent-decodes a relative URI (`%20` → space).
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 fn percent_decode(uri: &str) -> String {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());
@@ -169,10 +170,23 @@ pub(crate) fn read_uri(
             format!("refers to the external file '{uri}' but no base directory was given"),
         ));
     };
-    let path = dir.join(percent_decode(uri));
-    let bytes =
-        std::fs::read(&path).map_err(|e| Error::io(format!("{what} ({})", path.display()), &e))?;
-    Ok((None, bytes))
+    // wasm32 has no file system: only GLB and data-URI buffers (keeps the
+    // std::fs error machinery out of the wasm builds).
+    #[cfg(target_arch = "wasm32")]
+    {
+        let _ = dir;
+        Err(Error::unsupported(
+            what,
+            format!("refers to the external file '{uri}'; in the browser only GLB and data-URI buffers are read"),
+        ))
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let path = dir.join(percent_decode(uri));
+        let bytes = std::fs::read(&path)
+            .map_err(|e| Error::io(format!("{what} ({})", path.display()), &e))?;
+        Ok((None, bytes))
+    }
 }
 
 /// Every buffer of the document, resolved to bytes (at least `byteLength` long).
