@@ -13,10 +13,10 @@
 //! const st = s.status();                          // {solveMicros, contacts, degraded, …}
 //! ```
 
-use js_sys::{Array, Float32Array, Function, Reflect};
+use js_sys::{Array, Float32Array, Function, Object, Reflect};
 use wasm_bindgen::prelude::*;
 
-use super::{Options, SolverCore};
+use super::{CharacterInfo, Options, SolverCore, StatusInfo, TakeInfo};
 
 fn js_err(e: impl std::fmt::Display) -> JsValue {
     js_sys::Error::new(&e.to_string()).into()
@@ -43,8 +43,92 @@ fn names(list: &[String]) -> Array {
     list.iter().map(|s| JsValue::from_str(s)).collect()
 }
 
-fn to_js<T: serde::Serialize>(v: &T) -> Result<JsValue, JsValue> {
-    serde_wasm_bindgen::to_value(v).map_err(js_err)
+// Plain JS objects built by hand (no serde at the JS boundary: it keeps
+// serde-wasm-bindgen's serializer and deserializer out of the package).
+
+fn object(fields: &[(&str, JsValue)]) -> JsValue {
+    let o = Object::new();
+    for (k, v) in fields {
+        // Setting a data property on a fresh plain object cannot fail.
+        let _ = Reflect::set(&o, &JsValue::from_str(k), v);
+    }
+    o.into()
+}
+
+fn character_js(c: &CharacterInfo) -> JsValue {
+    object(&[
+        ("name", c.name.as_str().into()),
+        ("joints", (c.joints as f64).into()),
+        ("bodySource", c.body_source.as_str().into()),
+        ("standingHeightM", c.standing_height_m.into()),
+    ])
+}
+
+fn take_js(t: &TakeInfo) -> JsValue {
+    object(&[
+        ("name", t.name.as_str().into()),
+        ("frames", (t.frames as f64).into()),
+        ("frameTimeS", t.frame_time_s.into()),
+    ])
+}
+
+fn status_js(s: &StatusInfo) -> JsValue {
+    let contacts: Array = s
+        .contacts
+        .iter()
+        .map(|c| {
+            object(&[
+                ("target", c.target.as_str().into()),
+                ("element", c.element.as_str().into()),
+                ("distanceM", c.distance_m.into()),
+            ])
+        })
+        .collect();
+    object(&[
+        ("method", s.method.as_str().into()),
+        ("solveMicros", s.solve_micros.into()),
+        ("encodeMicros", s.encode_micros.into()),
+        ("iterations", s.iterations.into()),
+        ("fingerIterations", s.finger_iterations.into()),
+        ("contacts", contacts.into()),
+        ("degraded", names(&s.degraded).into()),
+    ])
+}
+
+/// `{fingers, filter, footLock, warmStart}`: booleans, missing or
+/// `undefined` ones keep their default (true); anything else is an error.
+fn options_of_js(v: &JsValue) -> Result<Options, JsValue> {
+    const FIELDS: [&str; 4] = ["fingers", "filter", "footLock", "warmStart"];
+    if v.is_undefined() || v.is_null() {
+        return Ok(Options::default());
+    }
+    if !v.is_object() || Array::is_array(v) {
+        return Err(js_err("options: expected an object {fingers, filter, footLock, warmStart}"));
+    }
+    for k in Object::keys(v.unchecked_ref::<Object>()).iter() {
+        let k = k.as_string().unwrap_or_default();
+        if !FIELDS.contains(&k.as_str()) {
+            return Err(js_err(format!(
+                "options: unknown field `{k}`, expected one of `fingers`, `filter`, `footLock`, `warmStart`"
+            )));
+        }
+    }
+    let mut flags = [true; 4];
+    for (flag, k) in flags.iter_mut().zip(FIELDS) {
+        let x = Reflect::get(v, &JsValue::from_str(k)).unwrap_or(JsValue::UNDEFINED);
+        if x.is_undefined() {
+            continue;
+        }
+        *flag = x
+            .as_bool()
+            .ok_or_else(|| js_err(format!("options.{k}: expected a boolean")))?;
+    }
+    Ok(Options {
+        fingers: flags[0],
+        filter: flags[1],
+        foot_lock: flags[2],
+        warm_start: flags[3],
+    })
 }
 
 /// The selftouch solver: one performer retargeted onto one avatar.
@@ -83,7 +167,7 @@ impl Solver {
             .core
             .load_performer(bytes, name, calibration_json.as_deref())
             .map_err(js_err)?;
-        to_js(&info)
+        Ok(character_js(&info))
     }
 
     /// Loads the avatar (GLB/VRM/glTF bytes), calibrated from its mesh unless
@@ -100,14 +184,14 @@ impl Solver {
             .core
             .load_avatar(bytes, name, calibration_json.as_deref())
             .map_err(js_err)?;
-        to_js(&info)
+        Ok(character_js(&info))
     }
 
     /// Loads a take for the performer. Returns `{name, frames, frameTimeS}`.
     #[wasm_bindgen(js_name = loadTake)]
     pub fn load_take(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsValue> {
         let info = self.core.load_take(bytes, name).map_err(js_err)?;
-        to_js(&info)
+        Ok(take_js(&info))
     }
 
     /// `"egocentric"`, `"direct"` or `"scaled-ik"`.
@@ -120,8 +204,7 @@ impl Solver {
     /// missing ones default to true; unknown fields are an error).
     #[wasm_bindgen(js_name = setOptions)]
     pub fn set_options(&mut self, options: JsValue) -> Result<(), JsValue> {
-        let o: Options =
-            serde_wasm_bindgen::from_value(options).map_err(|e| js_err(format!("options: {e}")))?;
+        let o = options_of_js(&options)?;
         self.core.set_options(o);
         Ok(())
     }
@@ -212,16 +295,13 @@ impl Solver {
 
     /// The loaded take `{name, frames, frameTimeS}`, or `undefined`.
     #[wasm_bindgen(js_name = takeInfo)]
-    pub fn take_info(&self) -> Result<JsValue, JsValue> {
-        match self.core.take_info() {
-            Some(t) => to_js(&t),
-            None => Ok(JsValue::UNDEFINED),
-        }
+    pub fn take_info(&self) -> JsValue {
+        self.core.take_info().map_or(JsValue::UNDEFINED, |t| take_js(&t))
     }
 
     /// The last solve: `{method, solveMicros, encodeMicros, iterations, fingerIterations,
     /// contacts: [{target, element, distanceM}], degraded: [names]}`.
-    pub fn status(&self) -> Result<JsValue, JsValue> {
-        to_js(self.core.status())
+    pub fn status(&self) -> JsValue {
+        status_js(self.core.status())
     }
 }

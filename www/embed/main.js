@@ -1,7 +1,7 @@
 // The selftouch-solver package driving a three.js + three-vrm avatar: the
 // integrator's side of the embedding (see the README section "Embedding in
 // three.js / Babylon"). Query: ?avatar=<GLB/VRM URL>&take=<BVH URL>&worker=1
-// (solve in a Web Worker). `window.embedExample` is for tests and the console.
+// (solve in a Web Worker), &idle (load, draw once, do not animate). `window.embedExample` is for tests and the console.
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { VRMLoaderPlugin, VRMUtils } from '@pixiv/three-vrm';
@@ -12,6 +12,7 @@ const params = new URLSearchParams(location.search);
 const avatarUrl = new URL(params.get('avatar') ?? 'avatars/ogre.glb', ASSETS);
 const takeUrl = new URL(params.get('take') ?? 'takes/hand_on_belly.bvh', ASSETS);
 const useWorker = params.get('worker') === '1';
+const idle = params.has('idle'); // load and draw once, do not animate (measurements)
 const info = document.getElementById('info');
 
 const state = { ready: false, error: null, mode: useWorker ? 'worker' : 'main', avatar: null, take: null, joints: 0, bound: 0, frame: -1, solved: 0, solveMs: null, contacts: 0 };
@@ -123,6 +124,7 @@ async function start() {
   let last = performance.now();
   let busy = false;
   let next = 0;
+  if (idle) { renderer.render(scene, camera); info.textContent = `${state.avatar} loaded (idle)`; return; }
   renderer.setAnimationLoop(async () => {
     const now = performance.now();
     const dt = (now - last) / 1000;

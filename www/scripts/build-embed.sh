@@ -48,7 +48,7 @@ if [ -f "$BUILD/selftouch_solver_bg.wasm" ] && [ "$(cat "$BUILD/.source-sha256" 
 else
   rm -f "$BUILD"/selftouch_solver*
   "$WB" --target web --out-name selftouch_solver --out-dir "$BUILD" "$SRC"
-  "$WASM_OPT" -Oz \
+  "$WASM_OPT" -Oz --strip-producers --strip-target-features \
     --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
     --enable-mutable-globals --enable-reference-types --enable-multivalue \
     "$BUILD/selftouch_solver_bg.wasm" -o "$BUILD/selftouch_solver_bg.opt.wasm"
