@@ -105,10 +105,7 @@ impl Calibration {
     /// negative`, `calibration.version: calibration version 2 is newer than
     /// this selftouch (reads 1)`.
     pub fn from_json(text: &str) -> Result<Calibration> {
-        // from_slice, not from_str: the glTF reader parses with the slice
-        // reader too, so wasm builds carry one JSON parser, not two
-        // (same errors: serde_json checks UTF-8 either way).
-        let v: serde_json::Value = serde_json::from_slice(text.as_bytes())
+        let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| Error::parse("calibration", format!("not JSON: {e}")))?;
         let obj = v
             .as_object()

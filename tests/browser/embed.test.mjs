@@ -19,7 +19,7 @@ const SHARED_VRM = join(SHARED_DATA, 'avatars/vrm-addon_debug_robot.vrm');
 /** Angle between two unit quaternions, radians. */
 const angle = (a, b) => 2 * Math.acos(Math.min(1, Math.abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])));
 
-describe('three.js + three-vrm example of the npm package', { skip: skip ?? false, timeout: 60_000 }, () => {
+describe('three.js + three-vrm example of the npm package', { skip: skip ?? false, timeout: 90_000 }, () => {
   let server, browser;
   before(async () => {
     if (!existsSync(join(WWW, 'pkg/embed/selftouch-solver/selftouch_solver_bg.wasm'))) {

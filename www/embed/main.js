@@ -202,7 +202,8 @@ async function compareWorker(frames = 30) {
 /**
  * Cost per avatar: for each count, `count` avatars (the project's five,
  * cycled) solved over `frames` take frames in this thread and in one worker.
- * Medians over the frames (after `warmup`), ms.
+ * Medians over the frames (after `warmup`), ms, and the fastest frame of
+ * each (the floor when the machine is shared).
  */
 async function measure({ counts = [1, 4, 8], frames = 60, warmup = 5 } = {}) {
   const list = ['child', 'man', 'ogre', 'performer', 'woman'];
@@ -247,6 +248,10 @@ async function measure({ counts = [1, 4, 8], frames = 60, warmup = 5 } = {}) {
       roundTripMs: median(round),
       mainThreadMsWithWorker: median(mainSide),
       mainThreadMsSaved: median(main) - median(mainSide),
+      // Fastest frames: the floor when no other process takes the cores.
+      minMainThreadMsPerFrame: Math.min(...main),
+      minWorkerMsPerFrame: Math.min(...inWorker),
+      minMainThreadMsWithWorker: Math.min(...mainSide),
     });
   }
   solvers.forEach((s) => s.free());
