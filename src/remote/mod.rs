@@ -76,9 +76,9 @@ pub mod stream;
 mod wire;
 
 pub use wire::{
-    read_pose, seq_delta, validate, AvatarDescription, AvatarFrame, Frame, Header, Hello,
-    HelloSubject, Kind, Message, PerformerDescription, HEADER_BYTES, HELLO_FIXED_BYTES, MAGIC,
-    MAX_JOINTS, POSE_FIXED_BYTES, WIRE_VERSION,
+    read_pose, seq_delta, tracking_of_frame, validate, AvatarDescription, AvatarFrame, Frame,
+    Header, Hello, HelloSubject, Kind, Message, PerformerDescription, HEADER_BYTES,
+    HELLO_FIXED_BYTES, MAGIC, MAX_JOINTS, POSE_FIXED_BYTES, WIRE_VERSION,
 };
 
 #[cfg(test)]
