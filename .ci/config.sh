@@ -16,15 +16,9 @@ TEST_FEATURE_SETS=("render,server")
 # The feature set of the `selftouch` binary the browser tests serve the page with.
 SERVE_FEATURES="render,server"
 
-# The core library must keep building for the browser: this runs
-#   cargo build --lib --target "$WASM_TARGET" "${WASM_BUILD_FLAGS[@]}"
-# With feature `embed` (the solver-only wasm API of the npm package and
-# `npm run bench:wasm`), so its bindings are checked too. It only proves the library compiles, so dependencies are built unoptimised
-# here (measured on a clean build: 46 CPU-s instead of about 180 CPU-s with the
-# opt-level = 2 that Cargo.toml's dev profile gives them). Drop the --config
-# pair once a wasm build that is run (tests in a browser, the app) shares it.
+# The browser target; the solver-only wasm (feature `embed`) is built for it
+# as the npm package by www/scripts/build-embed.sh, the page by build-web.sh.
 WASM_TARGET="wasm32-unknown-unknown"
-WASM_BUILD_FLAGS=(--no-default-features --features embed --config 'profile.dev.package."*".opt-level=0')
 
 # Browser tests run (and Debian's chromium + chromium-driver are installed)
 # only when this folder exists in the repository.

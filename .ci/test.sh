@@ -90,9 +90,12 @@ if [ -d benches ]; then
     step required "benches compile (cargo test --benches --no-run)" cargo test $(feature_flags "${TEST_FEATURE_SETS[0]}") --benches --no-run
 fi
 
-# ---- the core library still builds for the browser
-step required "cargo build --lib --target $WASM_TARGET ${WASM_BUILD_FLAGS[*]}" \
-    cargo build --lib --target "$WASM_TARGET" "${WASM_BUILD_FLAGS[@]}"
+# ---- the solver-only wasm (feature embed) as the npm package
+# target/npm/selftouch-solver/ (profile `embed`, wasm-bindgen, wasm-opt; prints
+# its gzip size) and the check of its typed API; the package's browser test
+# (tests/browser/embed.test.mjs) loads it.
+step required "npm package selftouch-solver (npm run build:embed)" bash www/scripts/build-embed.sh
+step required "TypeScript check of the package API (npm run check:types:embed)" npx --no-install tsc --noEmit -p www/embed/tsconfig.json
 
 # ---- BROWSER TESTS: run when tests/browser/ exists (see BROWSER_TEST_DIR).
 # Tests there use playwright-core (node_modules) with executablePath
