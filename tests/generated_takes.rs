@@ -114,6 +114,14 @@ fn contacts(name: &str) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// The scripted hold of a contacts document, first and last frame.
+fn hold(doc: &Value) -> (usize, usize) {
+    (
+        doc["hold"]["first"].as_u64().unwrap() as usize,
+        doc["hold"]["last"].as_u64().unwrap() as usize,
+    )
+}
+
 fn marked(doc: &Value, frame: usize, a: &str, b: &str) -> bool {
     doc["frames"][frame]["contacts"]
         .as_array()
@@ -507,10 +515,7 @@ fn interlaced_fingers_pass_between_each_other() {
     let body = performer();
     let (_, frames) = reread("interlaced_fingers", &body);
     let doc = contacts("interlaced_fingers");
-    let (first, last) = (
-        doc["hold"]["first"].as_u64().unwrap() as usize,
-        doc["hold"]["last"].as_u64().unwrap() as usize,
-    );
+    let (first, last) = hold(&doc);
     let sk = &body.avatar.skeleton;
     let fingers = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little];
     let diameter = 2.0 * body.morphology.finger_radius_m[2];
@@ -565,4 +570,76 @@ fn interlaced_fingers_pass_between_each_other() {
             "frame {mid}: {a}–{b} not in contact"
         );
     }
+}
+
+/// `arms_crossed` crosses the arms without passing one through the other:
+/// in every 3rd hold frame of the re-read BVH, no vertex of one arm (upper
+/// arm, forearm, hand, digits) is more than 3 mm inside the other arm's
+/// closed shells, and no vertex of a forearm, hand or digit is more than
+/// 3 mm inside the trunk (whole segments, so a crossing anywhere along the
+/// limbs counts, not only the measured region pairs). The crossing itself
+/// is ground truth: the forearm pair and both hands on the opposite upper
+/// arms are marked in contact in every hold frame (the contact test above
+/// checks those marks are within 3 mm). The asset before the re-script had
+/// the right forearm 27.9 mm deep in the left one and no forearm pair.
+#[test]
+fn arms_crossed_arms_do_not_interpenetrate() {
+    use selftouch::generate::takes::measure::{limb_shells, shell_group_depth, shells_named};
+    use selftouch::skeleton::Side;
+    let body = performer();
+    let (_, frames) = reread("arms_crossed", &body);
+    let doc = contacts("arms_crossed");
+    let (first, last) = hold(&doc);
+    let limb = |side, upper| {
+        let shells = limb_shells(&body, side, upper);
+        assert_eq!(shells.len(), if upper { 8 } else { 7 });
+        shells
+    };
+    let trunk = shells_named(&body, &["trunk"]);
+    let groups = [
+        (
+            "left arm",
+            limb(Side::Left, true),
+            "right arm",
+            limb(Side::Right, true),
+        ),
+        (
+            "left forearm and hand",
+            limb(Side::Left, false),
+            "trunk",
+            trunk.clone(),
+        ),
+        (
+            "right forearm and hand",
+            limb(Side::Right, false),
+            "trunk",
+            trunk,
+        ),
+    ];
+    let mut skinner = Skinner::new(&body);
+    // BVH stores 6-decimal degrees: allow 0.1 mm for the round trip.
+    let tol = 1e-4;
+    let mut worst = [0.0f32; 3];
+    for f in (first..=last).step_by(3) {
+        let p = skinner.pose(&body, &frames[f]).unwrap().positions_ws;
+        for (k, (a, ga, b, gb)) in groups.iter().enumerate() {
+            let (depth, _) = shell_group_depth(&body, &p, ga, gb);
+            worst[k] = worst[k].max(depth);
+            assert!(
+                depth <= 0.003 + tol,
+                "arms_crossed frame {f}: {a} and {b} interpenetrate by {depth} m"
+            );
+        }
+        for (a, b) in [
+            ("forearm_r", "forearm_l"),
+            ("palm_r", "upper_arm_l"),
+            ("palm_l", "upper_arm_r"),
+        ] {
+            assert!(
+                marked(&doc, f, a, b),
+                "arms_crossed hold frame {f}: {a}–{b} not in contact"
+            );
+        }
+    }
+    println!("arms_crossed hold: deepest arm–arm, left–trunk, right–trunk {worst:?} m");
 }

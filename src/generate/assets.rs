@@ -74,11 +74,14 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
          (format `selftouch-contacts` version 1, documented in `selftouch::generate::takes`): the contacts measured on \
          the skinned performer mesh per frame (distance ≤ 3 mm). Only the scripted region pairs are measured. \
          For `walk` the \"hold\" is the walking phase (soles on the floor while planted). \
-         Penetration is the deepest vertex of one region inside the other's closed shells (winding number), over \
-         all vertices. In `interlaced_fingers` each finger passes between two of the other hand's (the adjacent proximal phalanges \
-         of opposite hands are measured pairs). \
-         Known defect (see `selftouch::generate::takes`): in `arms_crossed` the forearms interpenetrate where they \
-         cross, about 2.8 cm deep (not a measured pair).\n\n\
+         Penetration is the deepest vertex of one region inside the other's closed shells (winding number) whose \
+         closest shell point lies on the other region, over all vertices. In `interlaced_fingers` each finger passes \
+         between two of the other hand's (the adjacent proximal phalanges of opposite hands are measured pairs). \
+         In `arms_crossed` (right over left) the right forearm rests on the left one (a measured pair), the right palm \
+         on the front of the left upper arm, the left hand tucked under the right upper arm; in the hold no vertex of \
+         one arm is more than 3 mm inside the other arm's shells, nor of a forearm or hand inside the trunk's. \
+         Known limitation (see `selftouch::generate::takes`): in its reach the left elbow passes up to about 2 cm \
+         into the side of the trunk.\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {

@@ -250,3 +250,147 @@ pub fn lowest_vertex(index: &RegionIndex, r: Region, p: &[Vec3]) -> Option<(u32,
         .map(|&v| (v, p[v as usize].y))
         .min_by(|x, y| x.1.total_cmp(&y.1))
 }
+
+/// Indices in `body.shells` of the shells called `names` (unknown names are skipped).
+pub fn shells_named(body: &GeneratedBody, names: &[&str]) -> Vec<usize> {
+    names
+        .iter()
+        .filter_map(|n| body.shells.iter().position(|s| s.name == *n))
+        .collect()
+}
+
+/// Indices in `body.shells` of the arm of `side` from the forearm down
+/// (forearm, palm, the five digits), with the upper arm first when
+/// `upper_arm` (the shells of one arm that share no joint with the trunk
+/// are those without it).
+pub fn limb_shells(
+    body: &GeneratedBody,
+    side: crate::skeleton::Side,
+    upper_arm: bool,
+) -> Vec<usize> {
+    let sfx = if side == crate::skeleton::Side::Left {
+        "l"
+    } else {
+        "r"
+    };
+    let parts: &[&str] = if upper_arm {
+        &[
+            "upper_arm",
+            "forearm",
+            "palm",
+            "thumb",
+            "index",
+            "middle",
+            "ring",
+            "little",
+        ]
+    } else {
+        &[
+            "forearm", "palm", "thumb", "index", "middle", "ring", "little",
+        ]
+    };
+    let names: Vec<String> = parts.iter().map(|p| format!("{p}_{sfx}")).collect();
+    let refs: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
+    shells_named(body, &refs)
+}
+
+/// Deepest interpenetration between two groups of closed shells (indices
+/// in `body.shells`) at skinned positions `p`: the deepest vertex of a
+/// shell of either group inside the union of the other group's shells
+/// (generalised winding number > ½), as `(depth m, vertex)`; `(0, None)`
+/// when no vertex is inside. Unlike [`region_gap`] this looks at whole
+/// segments (every region of them) and needs no closest point on a given
+/// region, so it catches a crossing anywhere along two limbs. The groups
+/// should not share a joint (neighbouring shells overlap there by
+/// construction).
+pub fn shell_group_depth(
+    body: &GeneratedBody,
+    p: &[Vec3],
+    a: &[usize],
+    b: &[usize],
+) -> (f32, Option<u32>) {
+    let tris = |group: &[usize]| -> Vec<u32> {
+        let mesh = body.mesh();
+        group
+            .iter()
+            .flat_map(|&s| {
+                let t = body.shells[s].triangles.clone();
+                mesh.indices[3 * t.start..3 * t.end].iter().copied()
+            })
+            .collect()
+    };
+    let mut deepest = (0.0f32, None);
+    for (from, into) in [(a, b), (b, a)] {
+        let shell_tris = tris(into);
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for &v in &shell_tris {
+            lo = lo.min(p[v as usize]);
+            hi = hi.max(p[v as usize]);
+        }
+        let mut bvh: Option<TriangleBvh> = None;
+        for &s in from {
+            for v in body.shells[s].vertices.clone() {
+                let q = p[v];
+                if q.cmplt(lo).any() || q.cmpgt(hi).any() {
+                    continue;
+                }
+                let shell = bvh.get_or_insert_with(|| TriangleBvh::new(p, &shell_tris));
+                if shell.winding_number_fast(q, 3.0) < 0.4 {
+                    continue;
+                }
+                if let Some((sd, _)) = shell.signed_distance(q) {
+                    if -sd > deepest.0 {
+                        deepest = (-sd, Some(v as u32));
+                    }
+                }
+            }
+        }
+    }
+    deepest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Side;
+
+    #[test]
+    fn limb_shells_name_eight_and_seven_shells() {
+        // Upper arm, forearm, palm and five digits; without the upper arm, seven.
+        let body = super::super::test_performer();
+        let with = limb_shells(&body, Side::Left, true);
+        assert_eq!(with.len(), 8);
+        assert_eq!(body.shells[with[0]].name, "upper_arm_l");
+        assert_eq!(limb_shells(&body, Side::Right, false).len(), 7);
+    }
+
+    #[test]
+    fn shell_group_depth_is_zero_apart_and_positive_when_pushed_in() {
+        // In the bind pose (T-pose) the arms are 0.35 m apart: nothing inside.
+        // Moving every right-arm vertex onto the left forearm's axis point
+        // puts them inside the left forearm's tube: the depth is positive
+        // and at most its largest radius (1.12 · mean radius).
+        let body = super::super::test_performer();
+        let (l, r) = (
+            limb_shells(&body, Side::Left, true),
+            limb_shells(&body, Side::Right, true),
+        );
+        let mut p = body.mesh().positions.clone();
+        assert_eq!(shell_group_depth(&body, &p, &l, &r), (0.0, None));
+        let centre = 0.5
+            * (body.layout.joint(crate::skeleton::HumanBone::LeftLowerArm)
+                + body.layout.joint(crate::skeleton::HumanBone::LeftHand));
+        for &s in &r {
+            for v in body.shells[s].vertices.clone() {
+                p[v] = centre;
+            }
+        }
+        let (d, v) = shell_group_depth(&body, &p, &l, &r);
+        let r_max = body.morphology.forearm_radius_m * 1.12;
+        assert!(
+            d > 0.5 * body.morphology.forearm_radius_m && d <= r_max + 1e-3,
+            "{d}"
+        );
+        assert!(v.is_some());
+    }
+}

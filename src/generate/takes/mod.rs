@@ -15,14 +15,20 @@
 //! `hand_on_knee` (the trunk bent forward at the hips and the spine, knees
 //! soft, the left palm on the front of the left knee; see
 //! [`reach::BodyMotion::hinge_rad`]),
-//! `arms_crossed` (each palm on the other upper arm, forearms across the
-//! chest; three placement passes per frame as each hand aims at the other
-//! arm, and a damped hold correction, see [`reach::HandGoal::damped_hold`];
-//! known defect: the forearms interpenetrate where they cross, the right
-//! forearm near its elbow through the left one near its wrist, about 2.8 cm
-//! deep, so they are not a measured pair; [`reach::HandGoal::clear`], a
-//! per-frame elbow swivel against such a collision, exists but reduced
-//! the depth only to 4–18 mm at its 1.2 rad limit and is not used),
+//! `arms_crossed` (right over left: the right forearm across the front
+//! resting on the left one, the right palm on the front of the left upper
+//! arm above the elbow, the left hand tucked under the right upper arm,
+//! palm up against it, slid in from the side, see
+//! [`reach::HandGoal::approach_ws`]; both hands in [`pose::HandShape::Grip`]
+//! so the thumbs do not press into the arms; three placement passes per
+//! frame as each hand aims at the other arm, and a damped hold correction,
+//! see [`reach::HandGoal::damped_hold`]; the forearm pair is measured, and
+//! in the hold no vertex of one arm is more than 3 mm inside the other
+//! arm's shells or a forearm or hand inside the trunk's, see
+//! [`measure::shell_group_depth`]; known limitation: during the reach the
+//! left elbow passes up to about 2 cm into the side of the trunk;
+//! [`reach::HandGoal::clear`], a per-frame elbow swivel against a
+//! collision, is not used by any take),
 //! `interlaced_fingers` (palms together in front of the belly, the fingers
 //! fanned about 0.3 rad between neighbours, see
 //! [`pose::INTERLACE_SPREAD_RAD`], and bent at the knuckles so both hands'
@@ -291,9 +297,28 @@ pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
         .collect()
 }
 
+/// The performer's body, for the tests of this module and its children.
+#[cfg(test)]
+pub(crate) fn test_performer() -> GeneratedBody {
+    crate::generate::generate(
+        &crate::generate::Morphology::preset("performer").unwrap(),
+        "performer",
+    )
+    .unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The script of the take named by `TAKE` (default `default`).
+    fn script_from_env(body: &GeneratedBody, default: &str) -> scripts::Script {
+        let name = std::env::var("TAKE").unwrap_or(default.into());
+        scripts::all(body)
+            .into_iter()
+            .find(|s| s.name == name)
+            .unwrap()
+    }
 
     fn env_vec(name: &str) -> Option<Vec3> {
         let v: Vec<f32> = std::env::var(name)
@@ -304,23 +329,16 @@ mod tests {
         Some(Vec3::new(v[0], v[1], v[2]))
     }
 
-    /// Debug aid: runs `arms_crossed` with the elbow poles from `RP` / `LP`
-    /// (`x,y,z`, relative to the shoulder) and prints the worst signed gap
-    /// of every pair during the hold.
+    /// Debug aid: runs the take `TAKE` (default `arms_crossed`) with the
+    /// elbow poles of its goals from `G0P` / `G1P` and the aim picks from
+    /// `G0A` / `G1A` (`x,y,z`) and prints the worst signed gap of every pair
+    /// during the hold.
     #[test]
     #[ignore]
     fn tune_take() {
-        let body = crate::generate::generate(
-            &crate::generate::Morphology::preset("performer").unwrap(),
-            "performer",
-        )
-        .unwrap();
+        let body = test_performer();
         let index = RegionIndex::new(&body);
-        let name = std::env::var("TAKE").unwrap_or("arms_crossed".into());
-        let mut s = scripts::all(&body)
-            .into_iter()
-            .find(|s| s.name == name)
-            .unwrap();
+        let mut s = script_from_env(&body, "arms_crossed");
         for (k, var) in ["G0P", "G1P"].iter().enumerate() {
             if let Some(v) = env_vec(var) {
                 s.goals[k].pole_rel = v;
@@ -394,15 +412,163 @@ mod tests {
         }
     }
 
+    /// Debug aid for `arms_crossed`: runs it at frame time `FT` (seconds,
+    /// default 1/90; coarser is faster) and prints each pair's signed-gap
+    /// range in the hold, the deepest interpenetration of the arms (and of
+    /// the forearms and hands into the trunk) and the arm joints at mid-hold.
+    #[test]
+    #[ignore]
+    fn tune_arms() {
+        use crate::skeleton::HumanBone as H;
+        let body = test_performer();
+        let index = RegionIndex::new(&body);
+        let s = script_from_env(&body, "arms_crossed");
+        let ft: f32 = std::env::var("FT").map_or(1.0 / 90.0, |v| v.parse().unwrap());
+        let (frames, hold) = scripts::run(&body, &index, &s, ft).unwrap();
+        let mut sk = Skinner::new(&body);
+        use crate::skeleton::Side;
+        let arm = |side, upper| measure::limb_shells(&body, side, upper);
+        let trunk = measure::shells_named(&body, &["trunk"]);
+        let groups = [
+            ("arm_l–arm_r", arm(Side::Left, true), arm(Side::Right, true)),
+            ("distal_l–trunk", arm(Side::Left, false), trunk.clone()),
+            ("distal_r–trunk", arm(Side::Right, false), trunk),
+        ];
+        let mut worst = vec![(f32::INFINITY, f32::NEG_INFINITY); s.pairs.len()];
+        let mut deep = vec![(0.0f32, None, 0usize); 2 * groups.len()];
+        let mut contact_frames = vec![Vec::new(); s.pairs.len()];
+        for (f, pose) in frames.iter().enumerate() {
+            let p = sk.pose(&body, pose).unwrap().positions_ws;
+            for (k, (a, b)) in s.pairs.iter().enumerate() {
+                if let Other::Region(b) = b {
+                    let g = region_gap(&index, *a, *b, &p).unwrap();
+                    if g.distance_m <= CONTACT_THRESHOLD_M {
+                        contact_frames[k].push(f);
+                    }
+                    if f >= hold.0 && f <= hold.1 {
+                        worst[k].0 = worst[k].0.min(g.signed_m());
+                        worst[k].1 = worst[k].1.max(g.signed_m());
+                    }
+                }
+            }
+            for (k, (_, a, b)) in groups.iter().enumerate() {
+                let (d, v) = measure::shell_group_depth(&body, &p, a, b);
+                if d > 0.003 && std::env::var("PERFRAME").is_ok() {
+                    println!("frame {f}: {} {d:.4}", groups[k].0);
+                }
+                let k = if f >= hold.0 && f <= hold.1 {
+                    k
+                } else {
+                    k + groups.len()
+                };
+                if d > deep[k].0 {
+                    deep[k] = (d, v, f);
+                }
+            }
+        }
+        println!("hold {hold:?} of {} frames", frames.len());
+        let mut fastest = (0.0f32, 0usize);
+        for f in 1..frames.len() {
+            let (a, b) = (pose::fk(&body, &frames[f - 1]), pose::fk(&body, &frames[f]));
+            for h in [H::LeftHand, H::RightHand] {
+                let v = glam::Vec3::from(a[h.index()].translation)
+                    .distance(glam::Vec3::from(b[h.index()].translation))
+                    / ft;
+                if v > fastest.0 {
+                    fastest = (v, f);
+                }
+            }
+        }
+        println!(
+            "fastest wrist {:.3} m/s into frame {}",
+            fastest.0, fastest.1
+        );
+        for (k, (a, b)) in s.pairs.iter().enumerate() {
+            let b = match b {
+                Other::Region(r) => r.name(),
+                Other::Floor => "floor",
+            };
+            let c = &contact_frames[k];
+            println!(
+                "{} – {b}: hold signed gap {:.4} … {:.4}; contact frames {:?}–{:?} ({})",
+                a.name(),
+                worst[k].0,
+                worst[k].1,
+                c.first(),
+                c.last(),
+                c.len()
+            );
+        }
+        for (k, (name, ..)) in groups.iter().chain(groups.iter()).enumerate() {
+            let (d, v, f) = deep[k];
+            let name = if k < groups.len() {
+                format!("{name} hold")
+            } else {
+                format!("{name} outside")
+            };
+            let at = v.map(|v| {
+                let l = body.vertex_location(v as usize);
+                format!(
+                    "{} {} along {:.2}",
+                    Region::ALL[body.mesh().regions[v as usize] as usize].name(),
+                    l.bone.name(),
+                    l.fraction_along
+                )
+            });
+            println!("{name}: deepest {d:.4} m at frame {f}: {at:?}");
+        }
+        let mid = (hold.0 + hold.1) / 2;
+        let p = sk.pose(&body, &frames[mid]).unwrap().positions_ws;
+        for (a, b) in &s.pairs {
+            if let Other::Region(b) = b {
+                let g = region_gap(&index, *a, *b, &p).unwrap();
+                let l = body.vertex_location(g.vertex as usize);
+                println!(
+                    "mid-hold {}–{}: {:.4} m, vertex {:.3} ({} along {:.2} angle {:.2}) to {:.3}",
+                    a.name(),
+                    b.name(),
+                    g.signed_m(),
+                    p[g.vertex as usize],
+                    l.bone.name(),
+                    l.fraction_along,
+                    l.angle_rad,
+                    g.point_ws
+                );
+            }
+        }
+        if let Ok(path) = std::env::var("DUMP") {
+            use std::fmt::Write;
+            let f: usize = std::env::var("DUMPF").map_or(mid, |v| v.parse().unwrap());
+            let p = sk.pose(&body, &frames[f]).unwrap().positions_ws;
+            let mut out = String::new();
+            for (q, r) in p.iter().zip(&body.mesh().regions) {
+                writeln!(out, "v {} {} {} {r}", q.x, q.y, q.z).unwrap();
+            }
+            for t in body.mesh().indices.chunks_exact(3) {
+                writeln!(out, "f {} {} {}", t[0], t[1], t[2]).unwrap();
+            }
+            std::fs::write(path, out).unwrap();
+        }
+        let w = pose::fk(&body, &frames[mid]);
+        for b in [
+            H::RightUpperArm,
+            H::RightLowerArm,
+            H::RightHand,
+            H::LeftUpperArm,
+            H::LeftLowerArm,
+            H::LeftHand,
+            H::LeftMiddleProximal,
+            H::RightMiddleProximal,
+        ] {
+            println!("{b:?}: {:.3}", glam::Vec3::from(w[b.index()].translation));
+        }
+    }
+
     /// Debug aid: `TAKE=name cargo test --lib takes::tests::print_take -- --ignored --nocapture`.
     #[test]
     #[ignore]
     fn print_take() {
-        let body = crate::generate::generate(
-            &crate::generate::Morphology::preset("performer").unwrap(),
-            "performer",
-        )
-        .unwrap();
+        let body = test_performer();
         let name = std::env::var("TAKE").unwrap_or("hand_on_belly".into());
         let t = generate_take(&body, &name).unwrap().unwrap();
         let index = RegionIndex::new(&body);

@@ -140,7 +140,19 @@ pub enum HandShape {
     /// Fingers bent at the knuckles to close over the back of the other hand
     /// (interlaced fingers), thumb relaxed.
     Interlace,
+    /// Fingers loosely curled round a limb, the thumb lifted away from the
+    /// palm (extended by [`GRIP_THUMB_RAD`]) so that it rests beside a
+    /// convex surface the palm lies on instead of pressing into it (a hand
+    /// on the other upper arm, arms crossed).
+    Grip,
 }
+
+/// Thumb segment flexions of [`HandShape::Grip`], radians (negative lifts
+/// the thumb off the palmar side).
+pub const GRIP_THUMB_RAD: [f32; 3] = [-0.4, 0.0, 0.0];
+
+/// Finger segment flexions (not the thumb) of [`HandShape::Grip`], radians.
+pub const GRIP_FINGERS_RAD: [f32; 3] = [0.1, 0.15, 0.1];
 
 fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
     use Digit::*;
@@ -158,6 +170,8 @@ fn shape_angles(shape: HandShape, d: Digit) -> [f32; 3] {
         (HandShape::Pinch, _) => [0.7, 0.9, 0.6],
         (HandShape::Interlace, Thumb) => [0.15, 0.15, 0.1],
         (HandShape::Interlace, _) => INTERLACE_FLEX,
+        (HandShape::Grip, Thumb) => GRIP_THUMB_RAD,
+        (HandShape::Grip, _) => GRIP_FINGERS_RAD,
     }
 }
 
@@ -376,11 +390,7 @@ mod tests {
 
     #[test]
     fn place_arm_reaches_a_reachable_wrist_target() {
-        let body = crate::generate::generate(
-            &crate::generate::Morphology::preset("performer").unwrap(),
-            "performer",
-        )
-        .unwrap();
+        let body = super::super::test_performer();
         let mut p = relaxed(&body);
         let shoulder = body.layout.joint(HumanBone::RightUpperArm);
         let target = shoulder + Vec3::new(0.1, -0.3, 0.25);

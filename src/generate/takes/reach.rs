@@ -67,6 +67,16 @@ pub struct HandGoal {
     /// smallest angle in that direction (at most [`MAX_SWIVEL_RAD`]) that
     /// gives the wanted gap: a 1-D search on the skinned mesh. `None`: no swivel.
     pub clear: Option<(Region, Region, f32, f32)>,
+    /// Offset of the pre-contact point from the contact point, world
+    /// metres: the hand gets there first, then moves straight in. `None`:
+    /// [`APPROACH_M`] out along the target normal. For a hand that slides
+    /// in sideways (tucked between an arm and the chest).
+    pub approach_ws: Option<Vec3>,
+    /// Elbow pole (relative to the shoulder, world) at rest, blended into
+    /// [`HandGoal::pole_rel`] over the reach (and back over the release),
+    /// so the elbow plane never turns through the shoulder–wrist line on
+    /// the way (an elbow flip). `None`: `pole_rel` throughout.
+    pub pole_rest_rel: Option<Vec3>,
 }
 
 /// Largest elbow swivel of [`HandGoal::clear`], radians.
@@ -186,7 +196,7 @@ fn vertex_ws(
 const JIGGLE_FADE_S: f32 = 0.2;
 
 /// Distance of the pre-contact point from the target along its normal, metres.
-const APPROACH_M: f32 = 0.08;
+pub const APPROACH_M: f32 = 0.08;
 
 struct GoalState {
     eff_vertex: u32,
@@ -369,12 +379,16 @@ fn frame(
             };
             let place_sw = |p: &mut Pose, off: f32, sw: f32| {
                 let p1 = aim + normal * off + jig;
-                let pre = p1 + normal * APPROACH_M;
+                let approach = g.approach_ws.unwrap_or(normal * APPROACH_M);
+                let pre = p1 + approach;
                 let ps = eff0.lerp(pre, s1) + (normal * g.bulge_m + g.bulge_ws) * (PI * s1).sin()
-                    - normal * APPROACH_M * s2;
+                    - approach * s2;
                 let wrist = ps - rs * offset_hand;
                 let axis = (wrist - shoulder).normalize_or_zero();
-                let pole = glam::Quat::from_axis_angle(axis, sw) * g.pole_rel;
+                let pole_rel = g
+                    .pole_rest_rel
+                    .map_or(g.pole_rel, |r| r.lerp(g.pole_rel, s1));
+                let pole = glam::Quat::from_axis_angle(axis, sw) * pole_rel;
                 place_arm(body, p, g.side, wrist, shoulder + pole, rs)
             };
             let sw = st.swivel_rad;

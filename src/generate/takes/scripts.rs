@@ -77,8 +77,60 @@ fn goal(
         jiggle: (Vec3::ZERO, 0.0),
         damped_hold: false,
         clear: None,
+        approach_ws: None,
+        pole_rest_rel: None,
     }
 }
+
+/// `g` for a hand placed at a free aim: no contact correction, no bulge
+/// of the reach path.
+fn free(g: HandGoal) -> HandGoal {
+    HandGoal {
+        bulge_m: 0.0,
+        gap_m: None,
+        ..g
+    }
+}
+
+/// Both palms meeting in front of the body: the left palm held at
+/// `left_pt` (moving with the upper chest, facing −X), its elbow towards
+/// `left_pole`; then the right palm (its pick shifted by `right_shift`)
+/// brought onto the left palm's centre, elbow towards `right_pole`; both
+/// hands in `shape` with their fingers along `fingers_ws` (clap, prayer,
+/// interlaced fingers).
+fn palms_meet(
+    left_pt: Vec3,
+    fingers_ws: Vec3,
+    shape: HandShape,
+    left_pole: Vec3,
+    right_shift: Vec3,
+    right_pole: Vec3,
+) -> Vec<HandGoal> {
+    vec![
+        free(goal(
+            Side::Left,
+            shape,
+            (Region::PalmL, PALM_PICK),
+            Aim::Free(left_pt, Vec3::X),
+            fingers_ws,
+            left_pole,
+        )),
+        HandGoal {
+            bulge_m: 0.08,
+            ..goal(
+                Side::Right,
+                shape,
+                (Region::PalmR, PALM_PICK + right_shift),
+                Aim::Surface(Region::PalmL, PALM_PICK),
+                fingers_ws,
+                right_pole,
+            )
+        },
+    ]
+}
+
+/// Elbow pole of the left hand held free in front of the chest.
+const FREE_LEFT_POLE: Vec3 = Vec3::new(0.3, -0.35, -0.2);
 
 const PALM_PICK: Vec3 = Vec3::new(0.0, -0.03, 0.0);
 
@@ -99,20 +151,21 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         passes: 1,
     };
     let pair = |a: Region, b: Region| (a, Other::Region(b));
-    let free_left = |pt: Vec3, palm: Vec3, fingers: Vec3, shape| HandGoal {
-        side: L,
-        shape,
-        effector: (R::PalmL, PALM_PICK),
-        aim: Aim::Free(pt, -palm),
-        fingers_ws: fingers,
-        palm_ws: None,
-        pole_rel: Vec3::new(0.3, -0.35, -0.2),
-        bulge_m: 0.0,
-        bulge_ws: Vec3::ZERO,
-        gap_m: None,
-        jiggle: (Vec3::ZERO, 0.0),
-        damped_hold: false,
-        clear: None,
+    // Flat palms meeting at `pt` (clap, prayer).
+    let palms_take = |name, pt, fingers, right_pole| {
+        sc(
+            name,
+            TakeKind::SelfContact,
+            palms_meet(
+                pt,
+                fingers,
+                HandShape::Flat,
+                FREE_LEFT_POLE,
+                Vec3::ZERO,
+                right_pole,
+            ),
+            vec![pair(R::PalmR, R::PalmL)],
+        )
     };
     let mut v = Vec::new();
     // 1. Right palm on the belly, fingers across.
@@ -132,24 +185,11 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     // 2. Clap: the left hand in front of the chest, the right palm onto it.
     let clap_pt = uc + Vec3::new(0.012, -0.08, 0.33);
     let clap_fingers = Vec3::new(0.0, 0.35, 1.0);
-    v.push(sc(
+    v.push(palms_take(
         "clap",
-        TakeKind::SelfContact,
-        vec![
-            free_left(clap_pt, -Vec3::X, clap_fingers, HandShape::Flat),
-            HandGoal {
-                bulge_m: 0.08,
-                ..goal(
-                    Rt,
-                    HandShape::Flat,
-                    (R::PalmR, PALM_PICK),
-                    Aim::Surface(R::PalmL, PALM_PICK),
-                    clap_fingers,
-                    Vec3::new(-0.3, -0.35, -0.2),
-                )
-            },
-        ],
-        vec![pair(R::PalmR, R::PalmL)],
+        clap_pt,
+        clap_fingers,
+        Vec3::new(-0.3, -0.35, -0.2),
     ));
     // 3. Shush: right index pad on the lips, finger up.
     v.push(sc(
@@ -168,24 +208,11 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     // 4. Palms pressed (prayer) in front of the chest, fingers up.
     let pray_pt = uc + Vec3::new(0.012, -0.05, 0.24);
     let pray_fingers = Vec3::new(0.0, 1.0, 0.3);
-    v.push(sc(
+    v.push(palms_take(
         "palms_pressed",
-        TakeKind::SelfContact,
-        vec![
-            free_left(pray_pt, -Vec3::X, pray_fingers, HandShape::Flat),
-            HandGoal {
-                bulge_m: 0.08,
-                ..goal(
-                    Rt,
-                    HandShape::Flat,
-                    (R::PalmR, PALM_PICK),
-                    Aim::Surface(R::PalmL, PALM_PICK),
-                    pray_fingers,
-                    Vec3::new(-0.3, -0.4, -0.1),
-                )
-            },
-        ],
-        vec![pair(R::PalmR, R::PalmL)],
+        pray_pt,
+        pray_fingers,
+        Vec3::new(-0.3, -0.4, -0.1),
     ));
     // 5. Hands on hips: palms on the sides of the pelvis, fingers forward and down, elbows out.
     let hip_fingers = Vec3::new(0.0, -0.35, 1.0);
@@ -219,9 +246,15 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         TakeKind::SelfContact,
         vec![
             HandGoal {
-                effector: (R::IndexDistalL, Vec3::X * 0.03),
                 palm_ws: Some(-Vec3::Z),
-                ..free_left(ftf_pt, -Vec3::Z, -Vec3::X, HandShape::Point)
+                ..free(goal(
+                    L,
+                    HandShape::Point,
+                    (R::IndexDistalL, Vec3::X * 0.03),
+                    Aim::Free(ftf_pt, Vec3::Z),
+                    -Vec3::X,
+                    FREE_LEFT_POLE,
+                ))
             },
             HandGoal {
                 palm_ws: Some(-Vec3::Z),
@@ -295,19 +328,16 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         "wave",
         TakeKind::Control,
         vec![HandGoal {
-            side: Rt,
-            shape: HandShape::Flat,
-            effector: (R::PalmR, PALM_PICK),
-            aim: Aim::Free(uc + Vec3::new(-0.42, 0.3, 0.1), -Vec3::Z),
-            fingers_ws: Vec3::Y,
             palm_ws: Some(Vec3::Z),
-            pole_rel: Vec3::new(-0.4, -0.4, 0.0),
-            bulge_m: 0.0,
-            bulge_ws: Vec3::ZERO,
-            gap_m: None,
             jiggle: (Vec3::new(0.07, 0.0, 0.0), 1.6),
-            damped_hold: false,
-            clear: None,
+            ..free(goal(
+                Rt,
+                HandShape::Flat,
+                (R::PalmR, PALM_PICK),
+                Aim::Free(uc + Vec3::new(-0.42, 0.3, 0.1), -Vec3::Z),
+                Vec3::Y,
+                Vec3::new(-0.4, -0.4, 0.0),
+            ))
         }],
         vec![pair(R::PalmR, R::CheekR), pair(R::PalmR, R::EarR)],
     ));
@@ -351,19 +381,17 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
         )
     });
     // 13. Crouch with the right palm flat on the floor in front.
-    let hips_y = body.layout.joint(HumanBone::Hips).y;
+    // The hips 0.30 m above the floor (the relaxed drop included), back
+    // 0.15 m, the trunk leaning 1.8 rad: reaching the floor or the foot.
+    let crouch = BodyMotion {
+        crouch_m: body.layout.joint(HumanBone::Hips).y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
+        back_m: 0.15,
+        lean_rad: 1.8,
+        hinge_rad: 0.0,
+    };
     v.push(Script {
-        motion: BodyMotion {
-            crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
-            back_m: 0.15,
-            lean_rad: 1.8,
-            hinge_rad: 0.0,
-        },
-        timeline: Timeline {
-            reach_s: 1.2,
-            release_s: 1.2,
-            ..tl
-        },
+        motion: crouch,
+        timeline: CROUCH_REACH,
         ..sc(
             "crouch_hand_on_floor",
             TakeKind::Ground,
@@ -396,19 +424,15 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             "pinch",
             TakeKind::SelfContact,
             vec![HandGoal {
-                side: Rt,
-                shape: HandShape::Pinch,
-                effector: (R::PalmR, PALM_PICK),
-                aim: Aim::Free(uc + Vec3::new(-0.12, -0.1, 0.3), Vec3::new(-0.3, 0.0, 0.0)),
-                fingers_ws: Vec3::new(0.3, 0.2, 1.0),
                 palm_ws: Some(Vec3::new(0.7, -0.7, 0.0)),
-                pole_rel: Vec3::new(-0.3, -0.4, -0.2),
-                bulge_m: 0.0,
-                bulge_ws: Vec3::ZERO,
-                gap_m: None,
-                jiggle: (Vec3::ZERO, 0.0),
-                damped_hold: false,
-                clear: None,
+                ..free(goal(
+                    Rt,
+                    HandShape::Pinch,
+                    (R::PalmR, PALM_PICK),
+                    Aim::Free(uc + Vec3::new(-0.12, -0.1, 0.3), Vec3::new(-0.3, 0.0, 0.0)),
+                    Vec3::new(0.3, 0.2, 1.0),
+                    Vec3::new(-0.3, -0.4, -0.2),
+                ))
             }],
             vec![pair(R::ThumbDistalR, R::IndexDistalR)],
         )
@@ -422,17 +446,8 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     ));
     // 16. Crouch and touch the top of the right foot with the right palm.
     v.push(Script {
-        motion: BodyMotion {
-            crouch_m: hips_y - 0.30 - super::pose::RELAXED_HIP_DROP_M,
-            back_m: 0.15,
-            lean_rad: 1.8,
-            hinge_rad: 0.0,
-        },
-        timeline: Timeline {
-            reach_s: 1.2,
-            release_s: 1.2,
-            ..tl
-        },
+        motion: crouch,
+        timeline: CROUCH_REACH,
         ..sc(
             "hand_touches_foot",
             TakeKind::SelfContact,
@@ -447,9 +462,11 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
             vec![pair(R::PalmR, R::FootR)],
         )
     });
-    // 17. Arms crossed: forearms across the chest (the right one in front),
-    // each palm on the outer front of the other upper arm. Each hand aims
-    // at the other's arm: two placement passes per frame.
+    // 17. Arms crossed, right over left: the right forearm across the front,
+    // in front of the left one, the right palm on the front of the left
+    // upper arm above the elbow; the left hand tucked under the right upper
+    // arm (palm forward on its back, slid in from the left). Each hand aims
+    // at the other's arm: several placement passes per frame.
     v.push(Script {
         passes: 3,
         timeline: SLOW_REACH,
@@ -460,35 +477,36 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
                 HandGoal {
                     bulge_ws: Vec3::new(0.0, 0.0, 0.2),
                     damped_hold: true,
-
+                    pole_rest_rel: Some(Vec3::new(-0.3, -0.3, -0.3)),
                     ..goal(
                         Rt,
-                        HandShape::Relaxed,
+                        HandShape::Grip,
                         (R::PalmR, PALM_PICK),
-                        Aim::Surface(R::UpperArmL, Vec3::new(-0.09, 0.03, 0.12)),
-                        Vec3::new(1.0, -0.2, 0.0),
-                        Vec3::new(-0.1, -0.45, 0.45),
+                        Aim::Surface(R::UpperArmL, Vec3::new(0.09, 0.1, 0.0)),
+                        Vec3::new(1.0, -0.3, 0.0),
+                        Vec3::new(0.105, -0.325, 0.475),
                     )
                 },
                 HandGoal {
-                    bulge_ws: Vec3::new(0.0, 0.0, 0.15),
+                    bulge_ws: Vec3::new(0.0, 0.0, 0.1),
                     damped_hold: true,
+                    pole_rest_rel: Some(Vec3::new(0.3, -0.3, -0.3)),
+                    approach_ws: Some(Vec3::new(0.1, 0.0, 0.0)),
                     ..goal(
                         L,
-                        HandShape::Relaxed,
+                        HandShape::Grip,
                         (R::PalmL, PALM_PICK),
-                        Aim::Surface(R::UpperArmR, Vec3::new(-0.1, 0.12, -0.03)),
-                        Vec3::new(-1.0, -0.2, 0.0),
-                        Vec3::new(0.1, -0.5, -0.05),
+                        Aim::Surface(R::UpperArmR, Vec3::new(-0.1, -0.1, 0.0)),
+                        -Vec3::X,
+                        Vec3::new(0.0, -0.45, 0.35),
                     )
                 },
             ],
-            // Not measured: the forearms, which interpenetrate where they
-            // cross (the right forearm near its elbow runs through the left
-            // one near its wrist, 2.8 cm deep at mid-hold by the uncapped
-            // measure; a per-frame forward swivel of the right elbow up to
-            // 1.2 rad, `HandGoal::clear`, only brought it to 4–18 mm).
-            vec![pair(R::PalmR, R::UpperArmL), pair(R::PalmL, R::UpperArmR)],
+            vec![
+                pair(R::ForearmR, R::ForearmL),
+                pair(R::PalmR, R::UpperArmL),
+                pair(R::PalmL, R::UpperArmR),
+            ],
         )
     });
     // 18. Interlaced fingers in front of the belly: palms together, the
@@ -502,23 +520,14 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
     v.push(sc(
         "interlaced_fingers",
         TakeKind::SelfContact,
-        vec![
-            HandGoal {
-                pole_rel: Vec3::new(0.35, -0.3, -0.25),
-                ..free_left(il_pt, -Vec3::X, il_fingers, HandShape::Interlace)
-            },
-            HandGoal {
-                bulge_m: 0.08,
-                ..goal(
-                    Rt,
-                    HandShape::Interlace,
-                    (R::PalmR, PALM_PICK + INTERLACE_SHIFT),
-                    Aim::Surface(R::PalmL, PALM_PICK),
-                    il_fingers,
-                    Vec3::new(-0.35, -0.3, -0.25),
-                )
-            },
-        ],
+        palms_meet(
+            il_pt,
+            il_fingers,
+            HandShape::Interlace,
+            Vec3::new(0.35, -0.3, -0.25),
+            INTERLACE_SHIFT,
+            Vec3::new(-0.35, -0.3, -0.25),
+        ),
         // The adjacent proximal phalanges of opposite hands, top (index) to
         // bottom: L index, R index, L middle, R middle, L ring, R ring, L little, R little.
         vec![
@@ -540,6 +549,13 @@ pub fn all(body: &GeneratedBody) -> Vec<Script> {
 const SLOW_REACH: Timeline = Timeline {
     reach_s: 1.3,
     release_s: 1.3,
+    ..Timeline::DEFAULT
+};
+
+/// Timeline of the crouching takes: 1.2 s reach and release.
+const CROUCH_REACH: Timeline = Timeline {
+    reach_s: 1.2,
+    release_s: 1.2,
     ..Timeline::DEFAULT
 };
 
@@ -603,11 +619,7 @@ mod tests {
 
     #[test]
     fn take_names_match_the_scripts() {
-        let body = crate::generate::generate(
-            &crate::generate::Morphology::preset("performer").unwrap(),
-            "performer",
-        )
-        .unwrap();
+        let body = super::super::test_performer();
         let names: Vec<&str> = all(&body).iter().map(|s| s.name).collect();
         assert_eq!(names, TAKE_NAMES);
     }
