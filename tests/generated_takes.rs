@@ -573,15 +573,17 @@ fn interlaced_fingers_pass_between_each_other() {
 }
 
 /// `arms_crossed` crosses the arms without passing one through the other:
-/// in every 3rd hold frame of the re-read BVH, no vertex of one arm (upper
-/// arm, forearm, hand, digits) is more than 3 mm inside the other arm's
-/// closed shells, and no vertex of a forearm, hand or digit is more than
-/// 3 mm inside the trunk (whole segments, so a crossing anywhere along the
-/// limbs counts, not only the measured region pairs). The crossing itself
-/// is ground truth: the forearm pair and both hands on the opposite upper
-/// arms are marked in contact in every hold frame (the contact test above
-/// checks those marks are within 3 mm). The asset before the re-script had
-/// the right forearm 27.9 mm deep in the left one and no forearm pair.
+/// in every frame of the re-read BVH (rest, reach, hold, release), no
+/// vertex of one arm (upper arm, forearm, hand, digits) is more than 3 mm
+/// inside the other arm's closed shells, and no vertex of a forearm, hand
+/// or digit is more than 3 mm inside the trunk (whole segments, so a
+/// crossing anywhere along the limbs counts, not only the measured region
+/// pairs). The crossing itself is ground truth: the forearm pair and both
+/// hands on the opposite upper arms are marked in contact in every hold
+/// frame (the contact test above checks those marks are within 3 mm). The
+/// asset before the re-script had the right forearm 27.9 mm deep in the
+/// left one and no forearm pair; the first re-script had the back of the
+/// left hand 21.5 mm inside the trunk while it slid in sideways.
 #[test]
 fn arms_crossed_arms_do_not_interpenetrate() {
     use selftouch::generate::takes::measure::{limb_shells, shell_group_depth, shells_named};
@@ -619,16 +621,21 @@ fn arms_crossed_arms_do_not_interpenetrate() {
     let mut skinner = Skinner::new(&body);
     // BVH stores 6-decimal degrees: allow 0.1 mm for the round trip.
     let tol = 1e-4;
-    let mut worst = [0.0f32; 3];
-    for f in (first..=last).step_by(3) {
-        let p = skinner.pose(&body, &frames[f]).unwrap().positions_ws;
+    let mut worst = [(0.0f32, 0usize); 3];
+    for (f, frame) in frames.iter().enumerate() {
+        let p = skinner.pose(&body, frame).unwrap().positions_ws;
         for (k, (a, ga, b, gb)) in groups.iter().enumerate() {
             let (depth, _) = shell_group_depth(&body, &p, ga, gb);
-            worst[k] = worst[k].max(depth);
+            if depth > worst[k].0 {
+                worst[k] = (depth, f);
+            }
             assert!(
                 depth <= 0.003 + tol,
-                "arms_crossed frame {f}: {a} and {b} interpenetrate by {depth} m"
+                "arms_crossed frame {f} (hold {first}–{last}): {a} and {b} interpenetrate by {depth} m"
             );
+        }
+        if f < first || f > last {
+            continue;
         }
         for (a, b) in [
             ("forearm_r", "forearm_l"),
@@ -641,5 +648,8 @@ fn arms_crossed_arms_do_not_interpenetrate() {
             );
         }
     }
-    println!("arms_crossed hold: deepest arm–arm, left–trunk, right–trunk {worst:?} m");
+    println!(
+        "arms_crossed, all {} frames: deepest (m, frame) arm–arm, left–trunk, right–trunk {worst:?}",
+        frames.len()
+    );
 }

@@ -78,10 +78,9 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
          closest shell point lies on the other region, over all vertices. In `interlaced_fingers` each finger passes \
          between two of the other hand's (the adjacent proximal phalanges of opposite hands are measured pairs). \
          In `arms_crossed` (right over left) the right forearm rests on the left one (a measured pair), the right palm \
-         on the front of the left upper arm, the left hand tucked under the right upper arm; in the hold no vertex of \
-         one arm is more than 3 mm inside the other arm's shells, nor of a forearm or hand inside the trunk's. \
-         Known limitation (see `selftouch::generate::takes`): in its reach the left elbow passes up to about 2 cm \
-         into the side of the trunk.\n\n\
+         on the front of the left upper arm, the left hand tucked under the right upper arm (moved in from the front, \
+         below and medial of the tuck); in no frame is a vertex of one arm more than 3 mm inside the other arm's \
+         shells, nor of a forearm or hand inside the trunk's.\n\n\
          | take | kind | frames | seconds | hold frames | contact frames | contact range |\n|---|---|---|---|---|---|---|\n",
     );
     for t in generate_takes(&performer)? {

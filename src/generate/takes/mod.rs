@@ -18,15 +18,15 @@
 //! `arms_crossed` (right over left: the right forearm across the front
 //! resting on the left one, the right palm on the front of the left upper
 //! arm above the elbow, the left hand tucked under the right upper arm,
-//! palm up against it, slid in from the side, see
+//! palm up against it, moved in from a point in front of the chest below
+//! and medial of the tuck, see
 //! [`reach::HandGoal::approach_ws`]; both hands in [`pose::HandShape::Grip`]
 //! so the thumbs do not press into the arms; three placement passes per
 //! frame as each hand aims at the other arm, and a damped hold correction,
 //! see [`reach::HandGoal::damped_hold`]; the forearm pair is measured, and
 //! in the hold no vertex of one arm is more than 3 mm inside the other
-//! arm's shells or a forearm or hand inside the trunk's, see
-//! [`measure::shell_group_depth`]; known limitation: during the reach the
-//! left elbow passes up to about 2 cm into the side of the trunk;
+//! arm's shells or a forearm or hand inside the trunk's, in any frame
+//! (reach and release included), see [`measure::shell_group_depth`];
 //! [`reach::HandGoal::clear`], a per-frame elbow swivel against a
 //! collision, is not used by any take),
 //! `interlaced_fingers` (palms together in front of the belly, the fingers
@@ -416,13 +416,31 @@ mod tests {
     /// default 1/90; coarser is faster) and prints each pair's signed-gap
     /// range in the hold, the deepest interpenetration of the arms (and of
     /// the forearms and hands into the trunk) and the arm joints at mid-hold.
+    /// Goal `k`'s `approach_ws`, `bulge_ws`, `pole_rest_rel` and `pole_rel`
+    /// can be overridden with `G{k}W`, `G{k}B`, `G{k}R`, `G{k}P` (`x,y,z`);
+    /// `PERFRAME` prints every frame with a depth over 3 mm or a pair
+    /// within 1 cm but not in contact.
     #[test]
     #[ignore]
     fn tune_arms() {
         use crate::skeleton::HumanBone as H;
         let body = test_performer();
         let index = RegionIndex::new(&body);
-        let s = script_from_env(&body, "arms_crossed");
+        let mut s = script_from_env(&body, "arms_crossed");
+        for (k, g) in s.goals.iter_mut().enumerate() {
+            if let Some(v) = env_vec(&format!("G{k}W")) {
+                g.approach_ws = Some(v);
+            }
+            if let Some(v) = env_vec(&format!("G{k}B")) {
+                g.bulge_ws = v;
+            }
+            if let Some(v) = env_vec(&format!("G{k}R")) {
+                g.pole_rest_rel = Some(v);
+            }
+            if let Some(v) = env_vec(&format!("G{k}P")) {
+                g.pole_rel = v;
+            }
+        }
         let ft: f32 = std::env::var("FT").map_or(1.0 / 90.0, |v| v.parse().unwrap());
         let (frames, hold) = scripts::run(&body, &index, &s, ft).unwrap();
         let mut sk = Skinner::new(&body);
@@ -444,6 +462,13 @@ mod tests {
                     let g = region_gap(&index, *a, *b, &p).unwrap();
                     if g.distance_m <= CONTACT_THRESHOLD_M {
                         contact_frames[k].push(f);
+                    } else if g.distance_m < 0.01 && std::env::var("PERFRAME").is_ok() {
+                        println!(
+                            "frame {f}: {}–{} {:.4} m apart",
+                            a.name(),
+                            b.name(),
+                            g.distance_m
+                        );
                     }
                     if f >= hold.0 && f <= hold.1 {
                         worst[k].0 = worst[k].0.min(g.signed_m());

@@ -70,7 +70,7 @@ pub struct HandGoal {
     /// Offset of the pre-contact point from the contact point, world
     /// metres: the hand gets there first, then moves straight in. `None`:
     /// [`APPROACH_M`] out along the target normal. For a hand that slides
-    /// in sideways (tucked between an arm and the chest).
+    /// in between an arm and the chest from the front (a tucked hand).
     pub approach_ws: Option<Vec3>,
     /// Elbow pole (relative to the shoulder, world) at rest, blended into
     /// [`HandGoal::pole_rel`] over the reach (and back over the release),
