@@ -103,7 +103,9 @@ fn options_of_js(v: &JsValue) -> Result<Options, JsValue> {
         return Ok(Options::default());
     }
     if !v.is_object() || Array::is_array(v) {
-        return Err(js_err("options: expected an object {fingers, filter, footLock, warmStart}"));
+        return Err(js_err(
+            "options: expected an object {fingers, filter, footLock, warmStart}",
+        ));
     }
     for k in Object::keys(v.unchecked_ref::<Object>()).iter() {
         let k = k.as_string().unwrap_or_default();
@@ -227,9 +229,7 @@ impl Solver {
     /// performer frame, `selftouch::remote`; tracking bits honoured).
     #[wasm_bindgen(js_name = solveWireFrame)]
     pub fn solve_wire_frame(&mut self, bytes: &[u8]) -> Result<(), JsValue> {
-        self.core
-            .solve_wire_frame(bytes, &clock())
-            .map_err(js_err)
+        self.core.solve_wire_frame(bytes, &clock()).map_err(js_err)
     }
 
     /// Solves frame `index` of the loaded take (live; play in order).
@@ -296,7 +296,9 @@ impl Solver {
     /// The loaded take `{name, frames, frameTimeS}`, or `undefined`.
     #[wasm_bindgen(js_name = takeInfo)]
     pub fn take_info(&self) -> JsValue {
-        self.core.take_info().map_or(JsValue::UNDEFINED, |t| take_js(&t))
+        self.core
+            .take_info()
+            .map_or(JsValue::UNDEFINED, |t| take_js(&t))
     }
 
     /// The last solve: `{method, solveMicros, encodeMicros, iterations, fingerIterations,

@@ -219,11 +219,21 @@ fn joint_nodes_are_the_files_nodes() {
     for (j, (&n, name)) in idx.iter().zip(&names).enumerate() {
         assert_eq!(nodes[n]["name"].as_str(), Some(name.as_str()), "joint {j}");
         let r = nodes[n].get("rotation").map_or([0.0, 0.0, 0.0, 1.0], |r| {
-            let v: Vec<f32> = r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+            let v: Vec<f32> = r
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap() as f32)
+                .collect();
             [v[0], v[1], v[2], v[3]]
         });
         let q = Quat::from_array(r);
-        assert!(rest[j].rotation.dot(q).abs() > 1.0 - 1e-5, "joint {j} '{name}': rest {:?} vs node {:?}", rest[j].rotation, q);
+        assert!(
+            rest[j].rotation.dot(q).abs() > 1.0 - 1e-5,
+            "joint {j} '{name}': rest {:?} vs node {:?}",
+            rest[j].rotation,
+            q
+        );
     }
 }
 
@@ -269,7 +279,9 @@ fn wire_frames_solve_like_arrays() {
     core.solve_frame(&rot, &decoded.root_translation.to_array(), 0.6, &no_clock)
         .unwrap();
     let before = core.avatar_rotations().to_vec();
-    let e = core.solve_wire_frame(&bytes[..bytes.len() - 1], &no_clock).unwrap_err();
+    let e = core
+        .solve_wire_frame(&bytes[..bytes.len() - 1], &no_clock)
+        .unwrap_err();
     assert!(e.to_string().contains("remote frame byte"), "{e}");
     let avatar_pose = Frame {
         seq: 8,

@@ -451,7 +451,10 @@ mod tests {
         let mut b = JitterBuffer::new();
         for k in 0..n {
             let t = k as f64 / 60.0;
-            assert_eq!(b.push(k, &frame(0.1 * k as f32, t), 10.0 + t + 0.005), Push::Accepted);
+            assert_eq!(
+                b.push(k, &frame(0.1 * k as f32, t), 10.0 + t + 0.005),
+                Push::Accepted
+            );
         }
         b
     }
@@ -522,7 +525,10 @@ mod tests {
         let mut out = frame(0.0, 0.0);
         for k in [0u16, 1, 2, 4] {
             let t = k as f64 / 60.0;
-            assert_eq!(b.push(k, &frame(0.1 * k as f32, t), 10.0 + t), Push::Accepted);
+            assert_eq!(
+                b.push(k, &frame(0.1 * k as f32, t), 10.0 + t),
+                Push::Accepted
+            );
         }
         // The newest again, and a buffered one again: duplicates.
         assert_eq!(b.push(4, &frame(0.4, 4.0 / 60.0), 10.1), Push::Duplicate);
@@ -548,7 +554,10 @@ mod tests {
         let mut b = JitterBuffer::new();
         for (i, seq) in [65534u16, 65535, 0, 1].into_iter().enumerate() {
             let t = i as f64 / 60.0;
-            assert_eq!(b.push(seq, &frame(0.1 * i as f32, t), 5.0 + t), Push::Accepted);
+            assert_eq!(
+                b.push(seq, &frame(0.1 * i as f32, t), 5.0 + t),
+                Push::Accepted
+            );
         }
         assert_eq!(b.stats().reordered, 0);
         // 65535 again after the wrap is a duplicate (still buffered).
@@ -556,7 +565,10 @@ mod tests {
         // A genuinely old one from before the wrap, not buffered: counted
         // reordered if ahead of the playout (nothing sampled yet), so it is
         // inserted at its time.
-        assert_eq!(b.push(65533, &frame(-0.1, -1.0 / 60.0), 5.1), Push::Accepted);
+        assert_eq!(
+            b.push(65533, &frame(-0.1, -1.0 / 60.0), 5.1),
+            Push::Accepted
+        );
         assert_eq!(b.stats().reordered, 1);
     }
 
@@ -608,17 +620,23 @@ mod tests {
     fn sender_numbers_stamps_and_remembers() {
         let mut s = Sender::new();
         s.start(1000.0);
-        let h = s.hello(&Hello::avatar(&crate::remote::AvatarDescription {
-            asset: "a".into(),
-            joint_names: vec![],
-        }))
-        .unwrap()
-        .to_vec();
+        let h = s
+            .hello(&Hello::avatar(&crate::remote::AvatarDescription {
+                asset: "a".into(),
+                joint_names: vec![],
+            }))
+            .unwrap()
+            .to_vec();
         assert_eq!(Frame::read(&h).unwrap().seq, 0);
-        let f = s.frame(&pose(0.2, 0.0), Tracking::ALL, 1500.0).unwrap().to_vec();
+        let f = s
+            .frame(&pose(0.2, 0.0), Tracking::ALL, 1500.0)
+            .unwrap()
+            .to_vec();
         let f = Frame::read(&f).unwrap();
         assert_eq!(f.seq, 1);
-        let Message::Performer(p) = f.message else { panic!() };
+        let Message::Performer(p) = f.message else {
+            panic!()
+        };
         assert_eq!(p.time_s, 0.5, "(1500 − 1000) ms after the start");
         s.frame(&pose(1.0, 2.0), Tracking::ALL, 2500.0).unwrap();
         assert_eq!(s.sent(), 3);

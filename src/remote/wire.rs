@@ -420,7 +420,9 @@ fn read_pose_into(bytes: &[u8], n: usize, pose: &mut Pose) -> Result<f64> {
 /// The tracking bits of a validated performer frame (byte 14); all
 /// tracked for a frame too short to have them.
 pub fn tracking_of_frame(bytes: &[u8]) -> Tracking {
-    bytes.get(14).map_or(Tracking::ALL, |&b| tracking_from_bits(b))
+    bytes
+        .get(14)
+        .map_or(Tracking::ALL, |&b| tracking_from_bits(b))
 }
 
 /// Decodes a pose frame (performer or avatar) into `pose` without

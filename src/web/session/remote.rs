@@ -162,7 +162,10 @@ impl Session {
             local_rotations: Vec::new(),
             root_translation: glam::Vec3::ZERO,
         };
-        self.remote_tx.as_ref()?.pose_at(time_s, &mut out).then_some(out)
+        self.remote_tx
+            .as_ref()?
+            .pose_at(time_s, &mut out)
+            .then_some(out)
     }
 
     /// Viewer page: the performer pose of the last solve and the stream
@@ -190,7 +193,9 @@ impl Session {
         arrival_ms: f64,
         unix_from_clock_ms: f64,
     ) -> Result<()> {
-        let rx = self.remote_rx.get_or_insert_with(|| Box::new(Receiver::new()));
+        let rx = self
+            .remote_rx
+            .get_or_insert_with(|| Box::new(Receiver::new()));
         rx.frames_received += 1;
         let r = self.receive_inner(bytes, arrival_ms, unix_from_clock_ms);
         if r.is_err() {
@@ -288,7 +293,9 @@ impl Session {
             warnings: Vec::new(),
         };
         let info = self.install_take(take, setup)?;
-        let rx = self.remote_rx.get_or_insert_with(|| Box::new(Receiver::new()));
+        let rx = self
+            .remote_rx
+            .get_or_insert_with(|| Box::new(Receiver::new()));
         rx.buffer.reset();
         rx.epoch_unix_ms = d.epoch_unix_ms;
         rx.playout = Playout::Empty;
@@ -367,7 +374,10 @@ mod tests {
         v.load_preset_avatar("child").unwrap();
         // Performer clock 0 = Unix 1000 s; viewer clock 0 = Unix 999.5 s.
         let hello = p.remote_hello(0.0, 1_000_000.0).unwrap();
-        println!("performer hello (skeleton + calibration): {} bytes", hello.len());
+        println!(
+            "performer hello (skeleton + calibration): {} bytes",
+            hello.len()
+        );
         v.remote_receive(&hello, 3.0, 999_500.0).unwrap();
         assert_eq!(v.take().unwrap().name, REMOTE_TAKE_NAME);
         assert!(v.remote_status().performer);
@@ -379,7 +389,8 @@ mod tests {
             let now = k as f64 * fps_ms;
             let bytes = p.remote_frame(now).unwrap();
             // Viewer clock = performer clock + 500 ms; +12 ms in transit.
-            v.remote_receive(&bytes, now + 500.0 + 12.0, 999_500.0).unwrap();
+            v.remote_receive(&bytes, now + 500.0 + 12.0, 999_500.0)
+                .unwrap();
         }
         let st = v.remote_status();
         assert_eq!((st.frames_received, st.malformed, st.hellos), (41, 0, 1));
