@@ -421,7 +421,11 @@ impl SolverCore {
         self.frame = PerformerFrame::tracked(Pose::rest(&p.setup.skeleton), 0.0);
         self.rotations = vec![0.0; 4 * a.setup.skeleton.len()];
         self.retargeter = Some(r);
-        self.write_output(&Pose::rest(&a.setup.skeleton));
+        write_pose(
+            &Pose::rest(&a.setup.skeleton),
+            &mut self.rotations,
+            &mut self.root,
+        );
         Ok(())
     }
 
@@ -603,15 +607,11 @@ impl SolverCore {
             });
         }
         st.degraded.extend(s.degraded.names().map(String::from));
-        let pose = &r.solver().output().pose;
-        for (o, q) in self
-            .rotations
-            .chunks_exact_mut(4)
-            .zip(&pose.local_rotations)
-        {
-            o.copy_from_slice(&q.to_array());
-        }
-        self.root = pose.root_translation.to_array();
+        write_pose(
+            &r.solver().output().pose,
+            &mut self.rotations,
+            &mut self.root,
+        );
         Ok(())
     }
 
@@ -650,21 +650,8 @@ impl SolverCore {
                 ),
             ));
         };
-        let p = p.clone();
-        self.write_output(&p);
+        write_pose(p, &mut self.rotations, &mut self.root);
         Ok(())
-    }
-
-    fn write_output(&mut self, pose: &Pose) {
-        self.rotations.resize(4 * pose.local_rotations.len(), 0.0);
-        for (o, q) in self
-            .rotations
-            .chunks_exact_mut(4)
-            .zip(&pose.local_rotations)
-        {
-            o.copy_from_slice(&q.to_array());
-        }
-        self.root = pose.root_translation.to_array();
     }
 
     /// Forgets the temporal history (filters, foot locks, warm start).
@@ -704,6 +691,17 @@ fn take_info(t: &Take) -> TakeInfo {
         frames: t.frames.len(),
         frame_time_s: t.frame_time_s,
     }
+}
+
+/// Writes `pose` as the output arrays: 4 floats (x, y, z, w) per joint into
+/// `rotations` (resized to the pose; no allocation once it has that size)
+/// and the root translation into `root`.
+fn write_pose(pose: &Pose, rotations: &mut Vec<f32>, root: &mut [f32; 3]) {
+    rotations.resize(4 * pose.local_rotations.len(), 0.0);
+    for (o, q) in rotations.chunks_exact_mut(4).zip(&pose.local_rotations) {
+        o.copy_from_slice(&q.to_array());
+    }
+    *root = pose.root_translation.to_array();
 }
 
 #[cfg(test)]

@@ -15,6 +15,15 @@ fn asset(path: &str) -> Option<Vec<u8>> {
     }
 }
 
+/// The default take's bytes and first take, and the child avatar's bytes
+/// (the inputs of the bit-for-bit tests), or `None` when the assets are absent.
+fn default_take_and_child() -> Option<(Vec<u8>, Vec<u8>, Take)> {
+    let take_bytes = asset("assets/takes/hand_on_belly.bvh")?;
+    let glb = asset("assets/avatars/child.glb")?;
+    let take = first_take(&take_bytes, "hand_on_belly.bvh").unwrap();
+    Some((take_bytes, glb, take))
+}
+
 fn no_clock() -> f64 {
     0.0
 }
@@ -38,13 +47,9 @@ fn calibration_json(setup: &CharacterSetup, subject: Subject) -> String {
 /// on the first frames of the default take onto the child, egocentric.
 #[test]
 fn same_output_as_the_native_solver() {
-    let (Some(take_bytes), Some(glb)) = (
-        asset("assets/takes/hand_on_belly.bvh"),
-        asset("assets/avatars/child.glb"),
-    ) else {
+    let Some((take_bytes, glb, take)) = default_take_and_child() else {
         return;
     };
-    let take = first_take(&take_bytes, "hand_on_belly.bvh").unwrap();
     let avatar = crate::io::read_avatar_bytes(&glb, None, "child.glb").unwrap();
     let p = CharacterSetup::new(
         take.skeleton.clone(),
@@ -244,13 +249,9 @@ fn joint_nodes_are_the_files_nodes() {
 #[test]
 fn wire_frames_solve_like_arrays() {
     use crate::remote::{Frame, Message};
-    let (Some(take_bytes), Some(glb)) = (
-        asset("assets/takes/hand_on_belly.bvh"),
-        asset("assets/avatars/child.glb"),
-    ) else {
+    let Some((take_bytes, glb, take)) = default_take_and_child() else {
         return;
     };
-    let take = first_take(&take_bytes, "hand_on_belly.bvh").unwrap();
     let mut core = SolverCore::new();
     core.load_performer(&take_bytes, "t.bvh", None).unwrap();
     core.load_avatar(&glb, "child.glb", None).unwrap();

@@ -83,27 +83,17 @@ export async function keepScreenshot(page, name) {
  * (background) colour, and the luminance standard deviation.
  */
 export async function canvasStats(page) {
-  const png = await page.locator('#canvas').screenshot();
-  return page.evaluate(async (b64) => {
-    const img = new Image();
-    img.src = `data:image/png;base64,${b64}`;
-    await img.decode();
-    const c = document.createElement('canvas');
-    c.width = img.width; c.height = img.height;
-    const ctx = c.getContext('2d');
-    ctx.drawImage(img, 0, 0);
-    const d = ctx.getImageData(0, 0, c.width, c.height).data;
-    const bg = [d[0], d[1], d[2]];
-    let far = 0, sum = 0, sum2 = 0;
-    const n = d.length / 4;
-    for (let i = 0; i < d.length; i += 4) {
-      if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 30) far++;
-      const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
-      sum += y; sum2 += y * y;
-    }
-    const mean = sum / n;
-    return { width: c.width, height: c.height, background: bg, foreground: far / n, lumaStd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
-  }, png.toString('base64'));
+  const { width, height, data: d } = await decode(page, await page.locator('#canvas').screenshot());
+  const bg = [d[0], d[1], d[2]];
+  let far = 0, sum = 0, sum2 = 0;
+  const n = d.length / 4;
+  for (let i = 0; i < d.length; i += 4) {
+    if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 30) far++;
+    const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
+    sum += y; sum2 += y * y;
+  }
+  const mean = sum / n;
+  return { width, height, background: bg, foreground: far / n, lumaStd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)) };
 }
 
 /** Decodes a PNG screenshot in the page: `{ width, height, data }` (RGBA bytes as an array). */
