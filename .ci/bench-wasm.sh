@@ -18,26 +18,13 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 OUT=target/bench-wasm
 mkdir -p "$OUT"
 
-WB_VERSION=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
-CACHE="${SELFTOUCH_CACHE:-$HOME/.cache/selftouch}"
-WB="$CACHE/wasm-bindgen-$WB_VERSION/bin/wasm-bindgen"
-WASM_OPT="node_modules/.bin/wasm-opt"
 if [ "${SELFTOUCH_BENCH_SKIP_BUILD:-0}" != 1 ]; then
-  if [ ! -x "$WB" ]; then
-    echo "bench:wasm: $WB missing (run npm run build:web once to install wasm-bindgen-cli $WB_VERSION)" >&2
-    exit 1
-  fi
-  if [ ! -x "$WASM_OPT" ]; then
-    npm install --no-audit --no-fund >&2
-  fi
+  . www/scripts/wasm-tools.sh
+  wasm_tools_setup bench:wasm
   cargo run --quiet --bin selftouch -- bench --export-setups "$OUT/setups" >&2
   cargo rustc --release --target wasm32-unknown-unknown --lib --crate-type cdylib --features embed >&2
   "$WB" --target nodejs --out-dir "$OUT/pkg" target/wasm32-unknown-unknown/release/selftouch.wasm
-  "$WASM_OPT" -Oz \
-    --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-    --enable-mutable-globals --enable-reference-types --enable-multivalue \
-    "$OUT/pkg/selftouch_bg.wasm" -o "$OUT/pkg/selftouch_bg.opt.wasm"
-  mv "$OUT/pkg/selftouch_bg.opt.wasm" "$OUT/pkg/selftouch_bg.wasm"
+  wasm_opt_oz "$OUT/pkg/selftouch_bg.wasm"
 fi
 RAW=$(stat -c %s "$OUT/pkg/selftouch_bg.wasm")
 GZ=$(gzip -9 -c "$OUT/pkg/selftouch_bg.wasm" | wc -c)

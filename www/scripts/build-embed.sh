@@ -6,8 +6,8 @@
 #   1. cargo rustc --profile embed (opt-level "z", LTO; see Cargo.toml)
 #      --target wasm32-unknown-unknown --lib --crate-type cdylib
 #      --no-default-features --features embed;
-#   2. wasm-bindgen --target web (the CLI pinned to Cargo.lock, installed by
-#      build-web.sh), wasm-opt -Oz (npm binaryen);
+#   2. wasm-bindgen --target web (the CLI pinned to Cargo.lock, set up by
+#      wasm-tools.sh), wasm-opt -Oz (npm binaryen);
 #   3. the package: package.json (version from Cargo.toml), the wasm, the
 #      glue, index.js/index.d.ts/worker.js/README.md from www/embed/package/;
 #   4. `npm pack --dry-run` checks the package.
@@ -15,27 +15,9 @@
 # Prints the wasm size (raw and gzip -9).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-ROOT_DIR=$(pwd)
 
-if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
-  rustup target add wasm32-unknown-unknown
-fi
-WB_VERSION=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
-CACHE="${SELFTOUCH_CACHE:-$HOME/.cache/selftouch}"
-WB="$CACHE/wasm-bindgen-$WB_VERSION/bin/wasm-bindgen"
-if ! "$WB" --version 2>/dev/null | grep -q " $WB_VERSION\$"; then
-  echo "build-embed: installing wasm-bindgen-cli $WB_VERSION into $CACHE/wasm-bindgen-$WB_VERSION (once)"
-  mkdir -p "$CACHE/wasm-bindgen-$WB_VERSION"
-  (
-    flock 9
-    "$WB" --version 2>/dev/null | grep -q " $WB_VERSION\$" ||
-      cargo install wasm-bindgen-cli --version "=$WB_VERSION" --root "$CACHE/wasm-bindgen-$WB_VERSION"
-  ) 9>"$CACHE/wasm-bindgen-$WB_VERSION.lock"
-fi
-WASM_OPT="$ROOT_DIR/node_modules/.bin/wasm-opt"
-if [ ! -x "$WASM_OPT" ] || [ ! -d node_modules/three ] || [ ! -d node_modules/@pixiv/three-vrm ]; then
-  npm install --no-audit --no-fund
-fi
+. www/scripts/wasm-tools.sh
+wasm_tools_setup build-embed node_modules/three node_modules/@pixiv/three-vrm
 
 cargo rustc --profile embed --target wasm32-unknown-unknown --lib --crate-type cdylib \
   --no-default-features --features embed
@@ -48,11 +30,7 @@ if [ -f "$BUILD/selftouch_solver_bg.wasm" ] && [ "$(cat "$BUILD/.source-sha256" 
 else
   rm -f "$BUILD"/selftouch_solver*
   "$WB" --target web --out-name selftouch_solver --out-dir "$BUILD" "$SRC"
-  "$WASM_OPT" -Oz --strip-producers --strip-target-features \
-    --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-    --enable-mutable-globals --enable-reference-types --enable-multivalue \
-    "$BUILD/selftouch_solver_bg.wasm" -o "$BUILD/selftouch_solver_bg.opt.wasm"
-  mv "$BUILD/selftouch_solver_bg.opt.wasm" "$BUILD/selftouch_solver_bg.wasm"
+  wasm_opt_oz "$BUILD/selftouch_solver_bg.wasm" --strip-producers --strip-target-features
   echo "$SRC_SHA" > "$BUILD/.source-sha256"
 fi
 

@@ -16,34 +16,9 @@
 # Prints the wasm size (raw and gzip).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-ROOT_DIR=$(pwd)
 
-if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
-  rustup target add wasm32-unknown-unknown
-fi
-
-WB_VERSION=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
-if [ -z "$WB_VERSION" ]; then
-  echo "build-web: no wasm-bindgen in Cargo.lock (run: cargo generate-lockfile)" >&2
-  exit 1
-fi
-CACHE="${SELFTOUCH_CACHE:-$HOME/.cache/selftouch}"
-WB_ROOT="$CACHE/wasm-bindgen-$WB_VERSION"
-WB="$WB_ROOT/bin/wasm-bindgen"
-mkdir -p "$WB_ROOT"
-(
-  flock 9 # one installer at a time (other engineers' scripts share this root)
-  if ! "$WB" --version 2>/dev/null | grep -q " $WB_VERSION\$"; then
-    echo "build-web: installing wasm-bindgen-cli $WB_VERSION into $WB_ROOT (about 2 minutes, once)"
-    # Not --locked: a locked webpki-roots version is missing from the registry.
-    cargo install wasm-bindgen-cli --version "=$WB_VERSION" --root "$WB_ROOT"
-  fi
-) 9>"$CACHE/wasm-bindgen-$WB_VERSION.lock"
-
-WASM_OPT="$ROOT_DIR/node_modules/.bin/wasm-opt"
-if [ ! -x "$WASM_OPT" ] || [ ! -f node_modules/iwer/build/iwer.module.js ]; then
-  npm install --no-audit --no-fund
-fi
+. www/scripts/wasm-tools.sh
+wasm_tools_setup build-web node_modules/iwer/build/iwer.module.js
 
 PROFILE="${SELFTOUCH_WEB_PROFILE:-release}"
 cargo rustc --profile "$PROFILE" --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
@@ -55,11 +30,7 @@ if [ -f www/pkg/selftouch_bg.wasm ] && [ "$(cat www/pkg/.source-sha256 2>/dev/nu
 else
   "$WB" --target web --out-dir www/pkg "$SRC"
   if [ "$PROFILE" = release ]; then
-  "$WASM_OPT" -Oz \
-    --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
-    --enable-mutable-globals --enable-reference-types --enable-multivalue \
-    www/pkg/selftouch_bg.wasm -o www/pkg/selftouch_bg.opt.wasm
-  mv www/pkg/selftouch_bg.opt.wasm www/pkg/selftouch_bg.wasm
+    wasm_opt_oz www/pkg/selftouch_bg.wasm
   fi
   echo "$SRC_SHA" > www/pkg/.source-sha256
 fi

@@ -1,0 +1,61 @@
+# Sourced by build-web.sh, build-embed.sh and .ci/bench-wasm.sh (from the
+# repository root): the tools every wasm build here needs, set up once and
+# idempotently.
+#
+#   wasm_tools_setup NAME [PATH...]
+#     - the wasm32-unknown-unknown rustup target;
+#     - wasm-bindgen-cli at exactly Cargo.lock's wasm-bindgen version, in
+#       ${SELFTOUCH_CACHE:-~/.cache/selftouch}/wasm-bindgen-<v> (one installer
+#       at a time: a flock, because concurrent builds share that root);
+#     - node_modules (npm install) when wasm-opt or any PATH is missing.
+#     Sets WB (the wasm-bindgen binary) and WASM_OPT (npm binaryen's wasm-opt;
+#     Debian's binaryen 108 produces modules that fail to load). NAME prefixes
+#     the messages.
+#   wasm_opt_oz IN.wasm [FLAG...]
+#     wasm-opt -Oz in place with the wasm features rustc's wasm32 target emits,
+#     plus FLAGs (e.g. --strip-producers).
+
+wasm_tools_setup() {
+  local name=$1
+  shift
+  if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+    rustup target add wasm32-unknown-unknown
+  fi
+  local version
+  version=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
+  if [ -z "$version" ]; then
+    echo "$name: no wasm-bindgen in Cargo.lock (run: cargo generate-lockfile)" >&2
+    return 1
+  fi
+  local cache="${SELFTOUCH_CACHE:-$HOME/.cache/selftouch}"
+  local root="$cache/wasm-bindgen-$version"
+  WB="$root/bin/wasm-bindgen"
+  mkdir -p "$root"
+  (
+    flock 9
+    if ! "$WB" --version 2>/dev/null | grep -q " $version\$"; then
+      echo "$name: installing wasm-bindgen-cli $version into $root (about 2 minutes, once)" >&2
+      # Not --locked: a locked webpki-roots version is missing from the registry.
+      env -u CARGO_TARGET_DIR cargo install wasm-bindgen-cli --version "=$version" --root "$root"
+    fi
+  ) 9>"$cache/wasm-bindgen-$version.lock"
+  WASM_OPT="$(pwd)/node_modules/.bin/wasm-opt"
+  local missing=0 p
+  [ -x "$WASM_OPT" ] || missing=1
+  for p in "$@"; do
+    [ -e "$p" ] || missing=1
+  done
+  if [ "$missing" = 1 ]; then
+    npm install --no-audit --no-fund >&2
+  fi
+}
+
+wasm_opt_oz() {
+  local wasm=$1
+  shift
+  "$WASM_OPT" -Oz "$@" \
+    --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+    --enable-mutable-globals --enable-reference-types --enable-multivalue \
+    "$wasm" -o "$wasm.opt"
+  mv "$wasm.opt" "$wasm"
+}
