@@ -248,37 +248,7 @@ fn ogre_with_bent_elbow_matches_golden() {
         "render_golden: {W}×{H} render + read-back took {:.1} ms",
         took.as_secs_f64() * 1e3
     );
-    let golden = root().join("tests/golden/render_ogre.png");
-    if std::env::var_os("SELFTOUCH_UPDATE_GOLDEN").is_some() {
-        write_png(&golden, &img, W, H);
-        eprintln!("render_golden: wrote {}", golden.display());
-        return;
-    }
-    let Some((want, gw, gh)) = read_png(&golden) else {
-        panic!(
-            "{} missing or unreadable; run with SELFTOUCH_UPDATE_GOLDEN=1 to create it",
-            golden.display()
-        )
-    };
-    assert_eq!((gw, gh), (W, H), "golden image size");
-    let err = mean_abs_error(&img, &want);
-    if err > MAX_MEAN_ABS_ERROR {
-        let dir = root().join("test-artifacts");
-        write_png(&dir.join("render_ogre.actual.png"), &img, W, H);
-        let diff: Vec<u8> = img
-            .chunks(4)
-            .zip(want.chunks(4))
-            .flat_map(|(p, q)| {
-                let d = |k: usize| (p[k].abs_diff(q[k]) as u32 * 4).min(255) as u8;
-                [d(0), d(1), d(2), 255]
-            })
-            .collect();
-        write_png(&dir.join("render_ogre.diff.png"), &diff, W, H);
-        panic!(
-            "mean absolute error {err:.2} > {MAX_MEAN_ABS_ERROR} (actual and diff in {})",
-            dir.display()
-        );
-    }
+    compare_golden("render_ogre", &img, W, H);
 }
 
 #[test]
@@ -621,8 +591,18 @@ fn compare_golden(name: &str, img: &[u8], w: u32, h: u32) {
     if err > MAX_MEAN_ABS_ERROR {
         let dir = root().join("test-artifacts");
         write_png(&dir.join(format!("{name}.actual.png")), img, w, h);
+        // Per-channel |Δ| × 4, to see where the images part.
+        let diff: Vec<u8> = img
+            .chunks(4)
+            .zip(want.chunks(4))
+            .flat_map(|(p, q)| {
+                let d = |k: usize| (p[k].abs_diff(q[k]) as u32 * 4).min(255) as u8;
+                [d(0), d(1), d(2), 255]
+            })
+            .collect();
+        write_png(&dir.join(format!("{name}.diff.png")), &diff, w, h);
         panic!(
-            "{name}: mean absolute error {err:.2} > {MAX_MEAN_ABS_ERROR} (actual in {})",
+            "{name}: mean absolute error {err:.2} > {MAX_MEAN_ABS_ERROR} (actual and diff in {})",
             dir.display()
         );
     }

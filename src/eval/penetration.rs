@@ -217,21 +217,14 @@ impl PenetrationBvhs {
                 }
             }
             let depth_cm = if best.is_finite() { best * 100.0 } else { 0.0 };
-            if rep.deepest_vertex.is_none() || depth_cm > rep.max_depth_cm {
-                rep.max_depth_cm = depth_cm;
-                rep.deepest_vertex = Some(v);
-            }
+            rep.note_inside_depth(v, depth_cm);
             if let (Some(bd), Some(into)) = (breakdown.as_deref_mut(), into) {
                 let e = bd.entry((query, into)).or_default();
                 e.0 += 1;
                 e.1 = e.1.max(depth_cm);
             }
         }
-        rep.inside_share = if rep.query_vertices > 0 {
-            rep.inside_vertices as f32 / rep.query_vertices as f32
-        } else {
-            0.0
-        };
+        rep.update_share();
         rep
     }
 }

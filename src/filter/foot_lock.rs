@@ -548,6 +548,13 @@ mod tests {
         assert!(max_ratio < 0.03, "largest per-frame step {max_ratio} m");
     }
 
+    /// How many times the planted state changes along `out`.
+    fn toggles(out: &[FootLockOutput]) -> usize {
+        out.windows(2)
+            .filter(|w| w[0].planted != w[1].planted)
+            .count()
+    }
+
     #[test]
     fn hysteresis_does_not_chatter() {
         // Height noise ±1 cm around h_on (3 cm), well inside [h_on − 1 cm,
@@ -559,11 +566,8 @@ mod tests {
             .map(|_| Vec3::new(0.0, p.contact_y_m + p.h_on_m + r.range(-0.01, 0.01), 0.0))
             .collect();
         let out = run(&mut FootLock::new(p), &xs);
-        let toggles = out
-            .windows(2)
-            .filter(|w| w[0].planted != w[1].planted)
-            .count();
-        assert!(toggles <= 1, "{toggles} toggles");
+        let n = toggles(&out);
+        assert!(n <= 1, "{n} toggles");
         assert!(out.last().unwrap().planted);
         // A rule without hysteresis (h_off = h_on) would toggle many times.
         let q = FootLockParams {
@@ -571,12 +575,7 @@ mod tests {
             ..p
         };
         let out = run(&mut FootLock::new(q), &xs);
-        assert!(
-            out.windows(2)
-                .filter(|w| w[0].planted != w[1].planted)
-                .count()
-                > 10
-        );
+        assert!(toggles(&out) > 10);
     }
 
     #[test]
@@ -594,11 +593,8 @@ mod tests {
             xs.push(x);
         }
         let out = run(&mut FootLock::new(p), &xs);
-        let toggles = out
-            .windows(2)
-            .filter(|w| w[0].planted != w[1].planted)
-            .count();
-        assert!(toggles <= 1, "{toggles} toggles");
+        let n = toggles(&out);
+        assert!(n <= 1, "{n} toggles");
         assert!(out.last().unwrap().planted);
         // Control: without speed hysteresis (v_off = v_on) it chatters.
         let q = FootLockParams {
@@ -606,12 +602,7 @@ mod tests {
             ..p
         };
         let out = run(&mut FootLock::new(q), &xs);
-        assert!(
-            out.windows(2)
-                .filter(|w| w[0].planted != w[1].planted)
-                .count()
-                > 3
-        );
+        assert!(toggles(&out) > 3);
     }
 
     #[test]

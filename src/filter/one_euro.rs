@@ -162,53 +162,39 @@ mod sealed {
     impl Sealed for glam::Quat {}
 }
 
-impl OneEuroSignal for f32 {
-    type Deriv = f32;
-    const NEUTRAL: f32 = 0.0;
-    const ZERO_DERIV: f32 = 0.0;
-    fn is_valid(self) -> bool {
-        self.is_finite()
-    }
-    fn prepare(self, _: f32) -> f32 {
-        self
-    }
-    fn derivative(self, prev: f32, dt_s: f32) -> f32 {
-        (self - prev) / dt_s
-    }
-    fn lerp_deriv(a: f32, b: f32, alpha: f32) -> f32 {
-        a + alpha * (b - a)
-    }
-    fn deriv_norm(d: f32) -> f32 {
-        d.abs()
-    }
-    fn lerp_value(a: f32, b: f32, alpha: f32) -> f32 {
-        a + alpha * (b - a)
-    }
+/// The linear signals (a scalar, a vector): the derivative is the difference
+/// quotient, both lerps are plain, and the speed is the derivative's
+/// magnitude (`$norm`).
+macro_rules! linear_signal {
+    ($t:ty, $zero:expr, $norm:expr) => {
+        impl OneEuroSignal for $t {
+            type Deriv = $t;
+            const NEUTRAL: $t = $zero;
+            const ZERO_DERIV: $t = $zero;
+            fn is_valid(self) -> bool {
+                self.is_finite()
+            }
+            fn prepare(self, _: $t) -> $t {
+                self
+            }
+            fn derivative(self, prev: $t, dt_s: f32) -> $t {
+                (self - prev) / dt_s
+            }
+            fn lerp_deriv(a: $t, b: $t, alpha: f32) -> $t {
+                a + alpha * (b - a)
+            }
+            fn deriv_norm(d: $t) -> f32 {
+                $norm(d)
+            }
+            fn lerp_value(a: $t, b: $t, alpha: f32) -> $t {
+                a + alpha * (b - a)
+            }
+        }
+    };
 }
 
-impl OneEuroSignal for Vec3 {
-    type Deriv = Vec3;
-    const NEUTRAL: Vec3 = Vec3::ZERO;
-    const ZERO_DERIV: Vec3 = Vec3::ZERO;
-    fn is_valid(self) -> bool {
-        self.is_finite()
-    }
-    fn prepare(self, _: Vec3) -> Vec3 {
-        self
-    }
-    fn derivative(self, prev: Vec3, dt_s: f32) -> Vec3 {
-        (self - prev) / dt_s
-    }
-    fn lerp_deriv(a: Vec3, b: Vec3, alpha: f32) -> Vec3 {
-        a + alpha * (b - a)
-    }
-    fn deriv_norm(d: Vec3) -> f32 {
-        d.length()
-    }
-    fn lerp_value(a: Vec3, b: Vec3, alpha: f32) -> Vec3 {
-        a + alpha * (b - a)
-    }
-}
+linear_signal!(f32, 0.0, f32::abs);
+linear_signal!(Vec3, Vec3::ZERO, Vec3::length);
 
 impl OneEuroSignal for Quat {
     type Deriv = Vec3;

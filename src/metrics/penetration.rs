@@ -49,6 +49,21 @@ impl PenetrationReport {
             self.max_depth_cm = o.max_depth_cm;
             self.deepest_vertex = o.deepest_vertex;
         }
+        self.update_share();
+    }
+
+    /// Notes that query vertex `vertex` is inside at `depth_cm` (counted by
+    /// the caller in `inside_vertices`): it becomes the deepest vertex when
+    /// it is the first or deeper than the deepest so far.
+    pub fn note_inside_depth(&mut self, vertex: u32, depth_cm: f32) {
+        if self.deepest_vertex.is_none() || depth_cm > self.max_depth_cm {
+            self.max_depth_cm = depth_cm;
+            self.deepest_vertex = Some(vertex);
+        }
+    }
+
+    /// Sets `inside_share` from the counts (0 without query vertices).
+    pub fn update_share(&mut self) {
         self.inside_share = if self.query_vertices > 0 {
             self.inside_vertices as f32 / self.query_vertices as f32
         } else {
@@ -125,16 +140,9 @@ fn run(
         }
         r.inside_vertices += 1;
         let depth_cm = bvh.closest_point(p).map_or(0.0, |h| h.distance() * 100.0);
-        if r.deepest_vertex.is_none() || depth_cm > r.max_depth_cm {
-            r.max_depth_cm = depth_cm;
-            r.deepest_vertex = Some(v as u32);
-        }
+        r.note_inside_depth(v as u32, depth_cm);
     }
-    r.inside_share = if r.query_vertices > 0 {
-        r.inside_vertices as f32 / r.query_vertices as f32
-    } else {
-        0.0
-    };
+    r.update_share();
     r
 }
 
@@ -257,16 +265,9 @@ pub fn region_penetration(
             .map(|h| h.distance() * 100.0)
             .fold(f32::INFINITY, f32::min);
         let depth_cm = if depth_cm.is_finite() { depth_cm } else { 0.0 };
-        if rep.deepest_vertex.is_none() || depth_cm > rep.max_depth_cm {
-            rep.max_depth_cm = depth_cm;
-            rep.deepest_vertex = Some(v);
-        }
+        rep.note_inside_depth(v, depth_cm);
     }
-    rep.inside_share = if rep.query_vertices > 0 {
-        rep.inside_vertices as f32 / rep.query_vertices as f32
-    } else {
-        0.0
-    };
+    rep.update_share();
     rep
 }
 

@@ -186,6 +186,21 @@ pub(crate) struct Vrm0Material {
     pub toon: Option<Toon>,
 }
 
+/// A VRM 0.x `materialProperties[].vectorProperties[key]` as floats, when it
+/// has at least `min_len` numbers and the first `min_len` are finite (a
+/// non-number entry is skipped).
+fn vector_property(entry: &Value, key: &str, min_len: usize) -> Option<Vec<f32>> {
+    let c: Vec<f32> = entry
+        .get("vectorProperties")?
+        .get(key)?
+        .as_array()?
+        .iter()
+        .filter_map(Value::as_f64)
+        .map(|x| x as f32)
+        .collect();
+    (c.len() >= min_len && c[..min_len].iter().all(|x| x.is_finite())).then_some(c)
+}
+
 /// The `VRM.materialProperties` entry for glTF material `index` named `name`:
 /// matched by name, else by position.
 pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm0Material> {
@@ -198,18 +213,9 @@ pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm
         .iter()
         .find(|p| !name.is_empty() && p.get("name").and_then(Value::as_str) == Some(name))
         .or_else(|| props.get(index))?;
-    let color = entry
-        .get("vectorProperties")
-        .and_then(|v| v.get("_Color"))
-        .and_then(Value::as_array)
-        .and_then(|a| {
-            let c: Vec<f32> = a
-                .iter()
-                .filter_map(Value::as_f64)
-                .map(|x| x as f32)
-                .collect();
-            (c.len() == 4 && c.iter().all(|x| x.is_finite())).then(|| [c[0], c[1], c[2], c[3]])
-        });
+    let color = vector_property(entry, "_Color", 4)
+        .filter(|c| c.len() == 4)
+        .map(|c| [c[0], c[1], c[2], c[3]]);
     let main_tex = entry
         .get("textureProperties")
         .and_then(|t| t.get("_MainTex"))
@@ -226,19 +232,8 @@ pub(crate) fn vrm0_material(raw: &Value, index: usize, name: &str) -> Option<Vrm
                 .filter(|x| x.is_finite())
                 .unwrap_or(default)
         };
-        let shade = entry
-            .get("vectorProperties")
-            .and_then(|v| v.get("_ShadeColor"))
-            .and_then(Value::as_array)
-            .and_then(|a| {
-                let c: Vec<f32> = a
-                    .iter()
-                    .filter_map(Value::as_f64)
-                    .map(|x| x as f32)
-                    .collect();
-                (c.len() >= 3 && c[..3].iter().all(|x| x.is_finite()))
-                    .then(|| [c[0], c[1], c[2]].map(srgb_to_linear))
-            })
+        let shade = vector_property(entry, "_ShadeColor", 3)
+            .map(|c| [c[0], c[1], c[2]].map(srgb_to_linear))
             .unwrap_or([0.97, 0.81, 0.86].map(srgb_to_linear));
         let (shading_shift, shading_toony) =
             migrate_toon_0x(float("_ShadeShift", 0.0), float("_ShadeToony", 0.9));
