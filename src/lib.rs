@@ -7,6 +7,9 @@
 //! `world_from_joint` names a transform from a joint's frame to the world
 //! (model space); `_ws` / `_ls` suffixes mark world- and local-space values.
 #![warn(missing_docs)]
+// `!(x >= a)` is how this crate rejects NaN together with out-of-range
+// values (a NaN fails every comparison); clippy would have `partial_cmp`.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod avatar;
 pub mod calibrate;

@@ -277,7 +277,7 @@ pub fn build_overlay_vertices(overlays: &Overlays, out: &mut Vec<OverlayVertex>)
         Vec3::NEG_Z,
     ];
     for &(c, r, rgba) in &overlays.points {
-        if !c.is_finite() || !(r > 0.0 && r.is_finite()) {
+        if !(c.is_finite() && r > 0.0 && r.is_finite()) {
             continue;
         }
         for &sx in &[0usize, 1] {

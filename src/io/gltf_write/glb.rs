@@ -85,7 +85,7 @@ pub fn write_glb(
                 let joint_from_world = rest_world[joint].inverse();
                 // Normals go by the inverse transpose of joint_from_world, i.e. the
                 // transpose of world_from_joint's linear part.
-                let normal_m = glam::Mat3A::from(rest_world[joint].matrix3).transpose();
+                let normal_m = rest_world[joint].matrix3.transpose();
                 (
                     mesh.positions
                         .iter()
