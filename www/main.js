@@ -10,6 +10,8 @@
 //   app           the wasm App (for tests and debugging)
 //   xr            the live path (www/xr.js): enter(), end(), active, setPose()… (`/?xr=emulate` emulates a Quest 3)
 //   remote        the remote view's Performer / Viewer (remote.js), or null
+//   vmc           the VMC stream link (vmc.js; `/?vmc`, shown when serve has --vmc-port)
+//   hid           the WebHID Trackers panel (hid.js)
 //
 // Remote view (remote.js): `/?share` publishes the playing take to a new
 // room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
@@ -24,6 +26,8 @@ import { calibrateWithCache } from './ui/calibration.js';
 import { setupXr } from './xr.js';
 import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibration.js';
 import { remoteRequest, startRemote } from './remote.js';
+import { setupVmc } from './vmc.js';
+import { setupHid } from './hid.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -42,6 +46,8 @@ const selftouch = {
   frameTimes: () => frameTimes.slice(),
   timings,
   remote: null,
+  vmc: null,
+  hid: null,
 };
 window.selftouch = selftouch;
 
@@ -105,6 +111,8 @@ async function start() {
     s.errors = [...s.errors, ...pageErrors];
     s.calibration = timings.calibration;
     s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
+    s.vmc = selftouch.vmc ? selftouch.vmc.status(app.remote_status()) : null;
+    s.hid = selftouch.hid ? selftouch.hid.status() : null;
     return s;
   };
   const remoteReq = remoteRequest();
@@ -196,6 +204,9 @@ async function start() {
   const calibrationPanel = new CalibrationPanel(app);
   const xr = await setupXr(app, { emulate: new URLSearchParams(location.search).get('xr') === 'emulate' });
   selftouch.xr = xr;
+  // VMC in (and out) and WebHID trackers (www/vmc.js, www/hid.js).
+  selftouch.hid = setupHid(app, showInfo);
+  selftouch.vmc = await setupVmc(app, showInfo);
 
   let last = performance.now();
   let failed = false;
@@ -212,6 +223,7 @@ async function start() {
         frameTimes.push(performance.now() - f0);
       }
       selftouch.remote?.afterFrame();
+      selftouch.vmc?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();

@@ -517,6 +517,66 @@ impl App {
     }
 }
 
+/// WebHID trackers and VMC out (`www/hid.js`, `www/vmc.js`; pure side in
+/// `session::hid` and `session::vmc`).
+#[wasm_bindgen]
+impl App {
+    /// The `navigator.hid.requestDevice` filters of every device a decoder
+    /// exists for (JSON array text, e.g. `[{"vendorId":1356,"productId":1476},…]`).
+    pub fn hid_filters() -> String {
+        crate::web::session::hid::hid_filters_json()
+    }
+
+    /// Decodes one `inputreport` of tracker `device` (the page's key for
+    /// it; USB ids `vendor_id:product_id`; `data` without the report id):
+    /// `{ device, orientation: [x,y,z,w], positionM, timeS, buttons, battery }`.
+    /// Throws (counted in `hid_status().errors`) on a report the decoder
+    /// refuses or a device it does not know.
+    pub fn hid_report(
+        &mut self,
+        device: &str,
+        vendor_id: u16,
+        product_id: u16,
+        report_id: u8,
+        data: &[u8],
+    ) -> Result<JsValue, JsError> {
+        let r = self
+            .session
+            .hid_report(device, vendor_id, product_id, report_id, data)
+            .map_err(js_err)?;
+        to_js(&r)
+    }
+
+    /// Assigns tracker `device` to the VRM 1.0 bone `bone` (`"head"`,
+    /// `"leftLowerArm"`…); from the next solve it sets that bone.
+    pub fn hid_assign(&mut self, device: &str, bone: &str) -> Result<(), JsError> {
+        self.session.hid_assign(device, bone).map_err(js_err)
+    }
+
+    /// Removes `device`'s assignment; whether it had one.
+    pub fn hid_unassign(&mut self, device: &str) -> bool {
+        self.session.hid_unassign(device)
+    }
+
+    /// Takes `device`'s current reading as its bone's T-pose (the mounting).
+    pub fn hid_calibrate(&mut self, device: &str) -> Result<(), JsError> {
+        self.session.hid_calibrate(device).map_err(js_err)
+    }
+
+    /// `{ devices: [{ device, reports, errors, orientation, bone, lastError }],
+    /// errors, lastError, appliedFrames }`.
+    pub fn hid_status(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.hid_status())
+    }
+
+    /// The retargeted avatar on the canonical humanoid: `{ time_s,
+    /// hips_position_m, rotations: { vrmBone: [x,y,z,w] }, world_rotations }`
+    /// (the body of `POST /vmc/pose`). Throws without an avatar.
+    pub fn vmc_avatar_pose(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.vmc_avatar_pose().map_err(js_err)?)
+    }
+}
+
 impl App {
     /// Replaces the renderer's avatars by one per session view and lays them out.
     fn sync_views(&mut self) -> crate::Result<()> {

@@ -28,9 +28,11 @@
 //! performer's contacts (targets within 1.5 cm on the performer) are the
 //! ones compared.
 
+pub mod hid;
 pub mod live;
 pub mod metrics;
 pub mod remote;
+pub mod vmc;
 
 use glam::{Affine3A, Mat4, Vec3};
 use serde::Serialize;
@@ -248,6 +250,8 @@ pub struct Session {
     remote_tx: Option<crate::remote::stream::Sender>,
     /// Viewer page: the receiving end.
     remote_rx: Option<Box<remote::Receiver>>,
+    /// WebHID trackers ([`hid`]), once a report came.
+    hid: Option<Box<hid::HidSlot>>,
 }
 
 impl Default for Session {
@@ -318,6 +322,7 @@ impl Session {
             live_calibration: (PerformerCalibration::preset(), false),
             remote_tx: None,
             remote_rx: None,
+            hid: None,
         }
     }
 
@@ -588,6 +593,10 @@ impl Session {
         if remote.is_none() {
             frame_in.pose.clone_from(&t.take.frames[self.frame]);
             frame_in.time_s = self.frame as f64 * t.take.frame_time_s as f64;
+        }
+        // Assigned WebHID trackers set their bones ([`hid`]).
+        if let Some(h) = &mut self.hid {
+            h.apply(t.encoder.setup(), frame_in);
         }
         let t0 = clock_ms();
         t.encoder.encode(frame_in);
