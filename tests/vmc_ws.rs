@@ -8,8 +8,9 @@
 //!   one [`VmcPerformer`] computes from the same datagrams;
 //! - a hostile client (sends data on the receive-only socket) is closed
 //!   with 1008 and counted;
-//! - a slow client (tiny receive buffer, never reads) is dropped while the
-//!   good client keeps receiving every frame the server broadcast.
+//! - a slow client (tiny receive buffer, never reads, so never answers the
+//!   server's pings) is dropped while the good client keeps receiving
+//!   every frame the server broadcast.
 //!
 //! Every wait is bounded; the server is killed at the end (also on panic).
 #![cfg(feature = "server")]
@@ -221,6 +222,8 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
     let frame = fixture_datagrams().swap_remove(0); // a whole frame (ends with OK)
     runtime().block_on(async {
         let url = format!("ws://{}/vmc/ws", server.http);
+        // Clients are numbered by the server in connection order: 1 hostile,
+        // 2 slow, 3 good.
         // Hostile: sends a binary message on the receive-only socket.
         let (mut bad, _) = tokio_tungstenite::connect_async(url.clone()).await.unwrap();
         next_binary(&mut bad).await; // the hello
@@ -268,14 +271,14 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         let t0 = Instant::now();
         let mut sent = 0u32;
         let dropped = loop {
+            // About 250 frames a second (VMC senders send 30–120): the
+            // good client must keep within the queue on a busy machine.
             for _ in 0..10 {
-                for _ in 0..100 {
+                for _ in 0..5 {
                     udp.send_to(&frame, server.udp).await.unwrap();
                     sent += 1;
                 }
-                // Paced: the UDP receive buffer should not overflow (if
-                // it does, fewer frames are broadcast; nothing else changes).
-                tokio::time::sleep(Duration::from_millis(5)).await;
+                tokio::time::sleep(Duration::from_millis(20)).await;
             }
             let l = latest(server.http).await;
             if l["ws"]["dropped"].as_u64().unwrap() >= 2 {
@@ -293,7 +296,7 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         );
         assert!(dropped["ws"]["last_drop"]
             .as_str()
-            .is_some_and(|r| r.contains("slow client") || r.contains("stalled")));
+            .is_some_and(|r| r.starts_with("client 2: ")), "the slow client (the second) was dropped");
         // A few more frames, then the good client's view: every frame
         // broadcast, consecutive numbers.
         for _ in 0..20 {
@@ -303,7 +306,8 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         tokio::time::sleep(Duration::from_millis(500)).await;
         let l = latest(server.http).await;
         let broadcast = l["ws"]["frames"].as_u64().unwrap();
-        stop_tx.send(()).unwrap();
+        // Fails if the reader ended early (the good client was dropped).
+        stop_tx.send(()).expect("the good client is still connected");
         let seqs = reader.await.unwrap();
         println!(
             "{sent} datagrams sent, {broadcast} frames broadcast, {} received by the good client",

@@ -132,3 +132,34 @@ export function patchDiff(img, a, b, r) {
   }
   return n ? sum / n : NaN;
 }
+
+/**
+ * Starts `target/debug/selftouch serve --port 0 --root www ...extraArgs`
+ * (built with --features server) and waits for its address lines:
+ * `{ url, lines, close }`, `lines` every stdout line so far (a test reads
+ * e.g. the VMC UDP port from them). Rejects after 30 s or if it exits.
+ */
+export async function startSelftouchServe(extraArgs, waitFor = /VMC in on udp:\/\//) {
+  const bin = process.env.SELFTOUCH_BIN || join(REPO, 'target/debug/selftouch');
+  if (!existsSync(bin)) throw new Error(`${bin} missing: cargo build --features server --bin selftouch`);
+  const child = spawn(bin, ['serve', '--port', '0', '--root', WWW, ...extraArgs], { stdio: ['ignore', 'pipe', 'inherit'] });
+  const lines = [];
+  const url = await new Promise((ok, fail) => {
+    let out = '';
+    let url = null;
+    child.stdout.on('data', (d) => {
+      out += d;
+      const parts = out.split('\n');
+      out = parts.pop();
+      for (const l of parts) {
+        lines.push(l);
+        const m = l.match(/http:\/\/127\.0\.0\.1:\d+\//);
+        if (m) url = m[0];
+      }
+      if (url && lines.some((l) => waitFor.test(l))) ok(url);
+    });
+    child.on('exit', (code) => fail(new Error(`selftouch serve exited (${code}): ${lines.join(' | ')}`)));
+    setTimeout(() => fail(new Error(`selftouch serve: no address in 30 s: ${lines.join(' | ')}`)), 30_000);
+  });
+  return { url, lines, close: () => child.kill() };
+}

@@ -16,8 +16,9 @@
 //!   feeds them to the same path as a remote performer
 //!   (`Session::remote_receive`). Each client reads from a bounded
 //!   broadcast queue ([`CLIENT_QUEUE`] frames): the UDP loop never waits for
-//!   a client; a client that falls that far behind, whose send does not
-//!   complete in [`SEND_TIMEOUT`], or that sends data on this
+//!   a client; a client that falls that far behind, that does not answer
+//!   a ping (sent every [`PING_EVERY`]) within [`PONG_TIMEOUT`], whose send
+//!   does not complete in [`SEND_TIMEOUT`], or that sends data on this
 //!   receive-only socket is dropped (counted in `ws.dropped`, the reason in
 //!   `ws.last_drop`). At most [`MAX_CLIENTS`] at once.
 //! - `GET /vmc/latest` returns the latest performer frame as JSON (below),
@@ -76,6 +77,13 @@ pub const CLIENT_QUEUE: usize = 64;
 pub const SEND_TIMEOUT: Duration = Duration::from_secs(2);
 /// Most `/vmc/ws` clients at once (more get 503).
 pub const MAX_CLIENTS: u64 = 32;
+/// How often a client is pinged.
+pub const PING_EVERY: Duration = Duration::from_secs(1);
+/// A client that has not answered a ping for this long is not reading
+/// (browsers answer pings in their network stack, whatever the page does):
+/// it is dropped. This finds a stuck reader long before the kernel's
+/// socket buffers (megabytes on loopback) would make a send stall.
+pub const PONG_TIMEOUT: Duration = Duration::from_secs(3);
 
 /// Parsed VMC options.
 #[derive(Clone, Debug, Default)]
@@ -359,7 +367,8 @@ async fn ws(State(s): State<VmcState>, upgrade: WebSocketUpgrade) -> Response {
 }
 
 /// Drops a client: counts it, keeps the reason, tries to say it (bounded).
-async fn drop_client(socket: &mut WebSocket, st: &Stream, code: u16, reason: String) {
+async fn drop_client(socket: &mut WebSocket, st: &Stream, id: u64, code: u16, reason: String) {
+    let reason = format!("client {id}: {reason}");
     st.dropped.fetch_add(1, Ordering::Relaxed);
     eprintln!("selftouch serve: VMC page client dropped: {reason}");
     if let Ok(mut d) = st.last_drop.lock() {
@@ -374,35 +383,56 @@ async fn drop_client(socket: &mut WebSocket, st: &Stream, code: u16, reason: Str
 
 async fn client(mut socket: WebSocket, st: Arc<Stream>) {
     st.connected.fetch_add(1, Ordering::Relaxed);
-    st.clients.fetch_add(1, Ordering::Relaxed);
+    // Clients are numbered from 1 in the order they connected.
+    let id = st.clients.fetch_add(1, Ordering::Relaxed) + 1;
     let mut rx = st.tx.subscribe();
     let hello = tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Binary(st.hello.clone())));
+    let mut ping = tokio::time::interval(PING_EVERY);
+    ping.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    // When the unanswered ping was sent.
+    let mut waiting_since: Option<Instant> = None;
     if matches!(hello.await, Ok(Ok(()))) {
         loop {
             tokio::select! {
+                _ = ping.tick() => match waiting_since {
+                    Some(t) if t.elapsed() >= PONG_TIMEOUT => {
+                        let r = format!("no pong in {} s: not reading", PONG_TIMEOUT.as_secs());
+                        drop_client(&mut socket, &st, id, 1008, r).await;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => {
+                        let sent = tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Ping(Bytes::from_static(b"vmc")))).await;
+                        if !matches!(sent, Ok(Ok(()))) {
+                            break;
+                        }
+                        waiting_since = Some(Instant::now());
+                    }
+                },
                 m = rx.recv() => match m {
                     Ok(b) => match tokio::time::timeout(SEND_TIMEOUT, socket.send(Message::Binary(b))).await {
                         Ok(Ok(())) => {}
                         Ok(Err(_)) => break,
                         Err(_) => {
                             let r = format!("send stalled over {} s", SEND_TIMEOUT.as_secs_f32());
-                            drop_client(&mut socket, &st, 1008, r).await;
+                            drop_client(&mut socket, &st, id, 1008, r).await;
                             break;
                         }
                     },
                     Err(broadcast::error::RecvError::Lagged(n)) => {
                         let r = format!("slow client: {n} frames behind (queue {CLIENT_QUEUE})");
-                        drop_client(&mut socket, &st, 1008, r).await;
+                        drop_client(&mut socket, &st, id, 1008, r).await;
                         break;
                     }
                     Err(broadcast::error::RecvError::Closed) => break,
                 },
                 m = socket.recv() => match m {
                     None | Some(Err(_)) | Some(Ok(Message::Close(_))) => break,
-                    Some(Ok(Message::Ping(_) | Message::Pong(_))) => {}
+                    Some(Ok(Message::Pong(_))) => waiting_since = None,
+                    Some(Ok(Message::Ping(_))) => {}
                     Some(Ok(_)) => {
                         let r = "sent data on the receive-only /vmc/ws".to_string();
-                        drop_client(&mut socket, &st, 1008, r).await;
+                        drop_client(&mut socket, &st, id, 1008, r).await;
                         break;
                     }
                 },
