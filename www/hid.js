@@ -39,17 +39,29 @@ export class Trackers {
     this.filters = JSON.parse(app.constructor.hid_filters());
     this.devices = new Map(); // key → HIDDevice (real devices only)
     this.rows = new Map(); // key → panel row
+    this.keys = new WeakMap(); // HIDDevice → key
     this.lastError = null;
     this.panel = this.buildPanel();
   }
 
-  /** The key of a device: `vvvv:pppp#n`, n counting devices of that id. */
+  /**
+   * The key of a device: `vvvv:pppp#n`, n counting the HIDDevices of that
+   * id in the order they first reported. A plain `{ vendorId, productId }`
+   * description (tests, tools) is device `#0` of its id unless it has `key`.
+   */
   keyOf(info) {
     if (info.key) return info.key;
+    const known = this.keys.get(info);
+    if (known) return known;
     const base = `${hex4(info.vendorId)}:${hex4(info.productId)}`;
-    let n = 0;
-    while (this.rows.has(`${base}#${n}`) && this.rows.get(`${base}#${n}`).device !== info) n++;
-    return `${base}#${n}`;
+    let key = `${base}#0`;
+    if (typeof HIDDevice !== 'undefined' && info instanceof HIDDevice) {
+      let n = 0;
+      while (this.rows.has(`${base}#${n}`)) n++;
+      key = `${base}#${n}`;
+      this.keys.set(info, key);
+    }
+    return key;
   }
 
   /**

@@ -75,3 +75,44 @@ impl Session {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn with_the_direct_method_the_avatar_pose_is_the_performers_canonical_pose() {
+        // The direct method copies normalised rotations (the paper's
+        // baseline), so the first view's canonical locals are the
+        // performer's, whatever the two rigs' rest poses and axes.
+        let mut s = Session::new();
+        s.load_preset_avatar("child").unwrap();
+        s.set_take(crate::web::demo::demo_take("arm-raise").unwrap())
+            .unwrap();
+        s.set_method("direct").unwrap();
+        s.seek(s.frame_count() / 2).unwrap();
+        s.solve(&|| 0.0).unwrap();
+        let got = s.vmc_avatar_pose().unwrap();
+        let setup = s.take.as_ref().unwrap().encoder.setup();
+        let mut c = CanonicalPose::t_pose(1.0);
+        let mut scratch = RestScratch::new(setup.skeleton.len());
+        let pose = &s.frame_in.as_ref().unwrap().pose;
+        setup
+            .rest
+            .to_canonical(&setup.skeleton, pose, &mut scratch, &mut c);
+        let mut compared = 0;
+        for b in HumanBone::ALL {
+            let (Some(q), true) = (got.rotations.get(b.name()), c.present[b.index()]) else {
+                continue;
+            };
+            let e = Quat::from_array(*q).angle_between(c.local[b.index()]);
+            assert!(e < 1e-3, "{b}: {e} rad");
+            compared += 1;
+        }
+        assert!(compared > 40, "{compared} bones compared");
+        // The raised arm is not the T-pose: the pose is not trivially identity.
+        let arm = Quat::from_array(got.world_rotations["leftUpperArm"]);
+        assert!(arm.angle_between(Quat::IDENTITY) > 0.3, "{arm}");
+        assert!(Session::new().vmc_avatar_pose().is_err());
+    }
+}
