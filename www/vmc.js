@@ -20,7 +20,11 @@
 // tracking: { hands, fingers, feet, head }, malformed, lastError,
 // latencyMs, sendTo, sent, sendErrors }` (`frames` = performer frames
 // received; `lastSequence` = their wire sequence number; `latencyMs` =
-// median UDP receipt at the server → arrival here, from the hello's epoch).
+// median UDP receipt at the server → arrival here, from the hello's epoch;
+// `server`: what the server counted, polled from `/vmc/latest` once a
+// second while connected: `{ packets, badPackets, unknownBones, badValues,
+// lastError, warnings, dropped }` — malformed OSC is named there with the
+// sender and byte offset, bad values with the message and bone).
 
 /** Most pose posts per second. */
 export const SEND_HZ = 30;
@@ -54,6 +58,33 @@ export class VmcLink {
     this.inFlight = false;
     this.retry = 500;
     this.closed = false;
+    this.server = null;
+    this.polling = false;
+    this.lastPollMs = -Infinity;
+  }
+
+  /** Reads the server's counters (at most once a second, one at a time). */
+  poll() {
+    const now = performance.now();
+    if (this.polling || now - this.lastPollMs < 1000) return;
+    this.polling = true;
+    this.lastPollMs = now;
+    fetch('/vmc/latest', { cache: 'no-store' })
+      .then((r) => r.json())
+      .then((l) => {
+        this.server = {
+          packets: l.stats?.packets ?? 0,
+          badPackets: l.stats?.bad_packets ?? 0,
+          unknownBones: l.stats?.unknown_bones ?? 0,
+          badValues: l.stats?.bad_values ?? 0,
+          lastError: l.last_error ?? null,
+          warnings: (l.warnings || []).slice(-3),
+          dropped: l.ws?.dropped ?? 0,
+          frames: l.ws?.frames ?? 0,
+        };
+      })
+      .catch(() => { /* the stream's own state says whether the server is there */ })
+      .finally(() => { this.polling = false; });
   }
 
   /** Opens the stream (again after a drop, backing off up to 5 s). */
@@ -100,6 +131,7 @@ export class VmcLink {
 
   /** After each page frame: post the retargeted pose when due. */
   afterFrame() {
+    if (this.connected) this.poll();
     if (!this.sendTo || !this.connected || this.inFlight) return;
     const now = performance.now();
     if (now - this.lastSendMs < 1000 / SEND_HZ) return;
@@ -136,6 +168,7 @@ export class VmcLink {
       sendTo: this.sendTo,
       sent: this.sent,
       sendErrors: this.sendErrors,
+      server: this.server,
     };
   }
 }

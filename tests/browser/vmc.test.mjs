@@ -9,12 +9,15 @@
 //   +90° about Unity Z (arm down from the T-pose), then −90° (arm up); in
 //   selftouch's right-handed frame those are −90° and +90° about +Z
 //   (src/vmc/bones.rs: (x, y, z, w) → (x, −y, −z, w)), every other bone at
-//   rest, so the retargeted avatar's left upper arm, on the canonical
-//   humanoid, turns from Rz(−90°) to Rz(+90°) (within the solver's own
-//   changes: no self-contact is near, 0.25 rad allowed);
+//   rest. The left upper arm points along +X in the canonical T-pose, so
+//   on the egocentric avatar (the solver may move the arm: only its
+//   direction is checked) it points down (y < −0.9), then up (y > 0.7);
+//   with the direct method (normalised rotations copied) the avatar's
+//   canonical left upper arm is Rz(+90°) within 2·10⁻³ rad (the wire's
+//   1.6·10⁻⁴ rad quantisation, float rounding through two rigs);
 // - the listener receives valid VMC bundles (root, bones, time, OK) whose
-//   LeftUpperArm rotation is, back in Unity's frame, the raised arm's
-//   (0, 0, −sin 45°, cos 45°) within the same tolerance.
+//   LeftUpperArm rotation (direct method) is, back in Unity's frame, the
+//   raised arm's (0, 0, −sin 45°, cos 45°) within the same 2·10⁻³ rad.
 // Run: npm run build:web && cargo build --features server --bin selftouch &&
 //      node --test tests/browser/vmc.test.mjs
 import { test, describe, before, after } from 'node:test';
@@ -27,7 +30,13 @@ const skip = skipReason();
 if (skip) console.log(`skipped: browser tests: ${skip}`);
 
 const S45 = Math.SQRT1_2;
-const TOLERANCE_RAD = 0.25;
+const TOLERANCE_RAD = 2e-3;
+
+/** `q · (1, 0, 0)` for a unit quaternion q = (x, y, z, w). */
+function rotateX(q) {
+  const [x, y, z, w] = q;
+  return [1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)];
+}
 
 /** Angle between unit quaternions a and b (x, y, z, w), radians. */
 function angleBetween(a, b) {
@@ -133,25 +142,29 @@ describe('VMC in and out on webgl2', { skip: skip ?? false, timeout: 120_000 }, 
       assert.deepEqual(s.vmc.tracking.hands, [true, false], 'the left arm was sent, the right was not');
       await page.waitForTimeout(400); // past the jitter buffer's delay
       const armOf = () => page.evaluate(() => window.selftouch.app.vmc_avatar_pose().world_rotations.leftUpperArm);
-      const down = await armOf();
-      const eDown = angleBetween(down, [0, 0, -S45, S45]);
-      assert.ok(eDown < TOLERANCE_RAD, `arm down: avatar left upper arm ${down} is ${eDown} rad from Rz(−90°)`);
+      const down = rotateX(await armOf());
+      assert.ok(down[1] < -0.9, `arm down: the egocentric avatar's left upper arm points ${down}`);
 
       // Raise the arm.
       const n = (await page.evaluate(() => window.selftouch.status().vmc.frames));
       arm = [0, 0, -S45, S45];
       await waitVmc((v, n) => v.frames > n + 30, n);
       await page.waitForTimeout(400);
-      const up = await armOf();
-      const eUp = angleBetween(up, [0, 0, S45, S45]);
-      assert.ok(eUp < TOLERANCE_RAD, `arm up: avatar left upper arm ${up} is ${eUp} rad from Rz(+90°)`);
-      assert.ok(angleBetween(up, down) > Math.PI - 2 * TOLERANCE_RAD, 'the arm turned by about 180°');
+      const up = rotateX(await armOf());
+      assert.ok(up[1] > 0.7, `arm up: the egocentric avatar's left upper arm points ${up}`);
+      // The direct method copies the normalised rotations: exact.
+      await page.evaluate(() => window.selftouch.app.set_method('direct'));
+      await page.waitForTimeout(300);
+      const upDirect = await armOf();
+      const eUp = angleBetween(upDirect, [0, 0, S45, S45]);
+      assert.ok(eUp < TOLERANCE_RAD, `arm up, direct: avatar left upper arm ${upDirect} is ${eUp} rad from Rz(+90°)`);
 
       // Out: the listener got VMC bundles of the raised arm.
       await waitVmc((v) => v.sent > 10);
+      await new Promise((r) => setTimeout(r, 300)); // posts made before the switch are out
       const k0 = received.length;
       await new Promise((r) => setTimeout(r, 300));
-      const recent = received.slice(Math.max(0, k0 - 20));
+      const recent = received.slice(k0);
       assert.ok(recent.length > 0, 'VMC datagrams arrive');
       const msgs = recent.flatMap(oscRead);
       for (const a of ['/VMC/Ext/Root/Pos', '/VMC/Ext/Bone/Pos', '/VMC/Ext/T', '/VMC/Ext/OK']) assert.ok(msgs.some((m) => m.address === a), `has ${a}`);
@@ -162,13 +175,23 @@ describe('VMC in and out on webgl2', { skip: skip ?? false, timeout: 120_000 }, 
       const eOut = angleBetween(qOut, [0, 0, -S45, S45]);
       assert.ok(eOut < TOLERANCE_RAD, `sent LeftUpperArm ${qOut} is ${eOut} rad from the raised arm`);
 
+      // A malformed datagram (an address without its NUL, a type tag
+      // promising a float that is not there): counted and named, the
+      // stream goes on.
+      sender.send(Buffer.from('/VMC/Ext/Bone/Pos,f'), udpPort, '127.0.0.1');
+      await waitVmc((v) => v.server && v.server.badPackets >= 1);
+      const n2 = (await page.evaluate(() => window.selftouch.status().vmc.frames));
+      await waitVmc((v, n) => v.frames > n + 10, n2);
       const v = (await page.evaluate(() => window.selftouch.status())).vmc;
+      assert.match(v.server.lastError, /VMC datagram from 127\.0\.0\.1:\d+, OSC/);
       const latest = await page.evaluate(() => fetch('/vmc/latest').then((r) => r.json()));
       assert.equal(v.malformed, 0);
       assert.equal(latest.ws.dropped, 0);
       assert.deepEqual(errors, []);
-      console.log(`# VMC in: server broadcast ${latest.ws.frames} frames, page received ${v.frames} (last sequence ${v.lastSequence}); latency UDP receipt → page median ${v.latencyMs?.toFixed(2)} ms; arm down error ${eDown.toFixed(3)} rad, arm up ${eUp.toFixed(3)} rad`);
-      console.log(`# VMC out: page posted ${v.sent} poses (${v.sendErrors} errors); listener got ${received.length} datagrams; sent LeftUpperArm error ${eOut.toFixed(3)} rad; test ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+      console.log(`# VMC in: server broadcast ${latest.ws.frames} frames, page received ${v.frames} (last sequence ${v.lastSequence}); latency UDP receipt → page median ${v.latencyMs?.toFixed(2)} ms; bad datagram: ${v.server.lastError}; egocentric avatar's arm direction down ${down.map((v) => v.toFixed(2))}, up ${up.map((v) => v.toFixed(2))}; direct: ${eUp.toExponential(2)} rad from Rz(+90°)`);
+      const ft = (await page.evaluate(() => window.selftouch.frameTimes())).sort((a, b) => a - b);
+      console.log(`# page frame time (app.frame, software WebGL2) median ${ft[ft.length >> 1]?.toFixed(1)} ms over ${ft.length} frames: the WebSocket messages wait for the main thread`);
+      console.log(`# VMC out: page posted ${v.sent} poses (${v.sendErrors} errors); listener got ${received.length} datagrams; sent LeftUpperArm error ${eOut.toExponential(2)} rad; test ${((Date.now() - t0) / 1000).toFixed(1)} s`);
     } catch (e) {
       await keepScreenshot(page, 'vmc');
       throw e;
