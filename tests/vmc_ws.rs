@@ -227,7 +227,9 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         // Hostile: sends a binary message on the receive-only socket.
         let (mut bad, _) = tokio_tungstenite::connect_async(url.clone()).await.unwrap();
         next_binary(&mut bad).await; // the hello
-        bad.send(Message::Binary(vec![0u8; 64].into())).await.unwrap();
+        bad.send(Message::Binary(vec![0u8; 64].into()))
+            .await
+            .unwrap();
         let closed = tokio::time::timeout(LIMIT, async {
             while let Some(m) = bad.next().await {
                 match m {
@@ -294,9 +296,12 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
             t0.elapsed().as_secs_f64(),
             dropped["ws"]["last_drop"]
         );
-        assert!(dropped["ws"]["last_drop"]
-            .as_str()
-            .is_some_and(|r| r.starts_with("client 2: ")), "the slow client (the second) was dropped");
+        assert!(
+            dropped["ws"]["last_drop"]
+                .as_str()
+                .is_some_and(|r| r.starts_with("client 2: ")),
+            "the slow client (the second) was dropped"
+        );
         // A few more frames, then the good client's view: every frame
         // broadcast, consecutive numbers.
         for _ in 0..20 {
@@ -307,7 +312,9 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         let l = latest(server.http).await;
         let broadcast = l["ws"]["frames"].as_u64().unwrap();
         // Fails if the reader ended early (the good client was dropped).
-        stop_tx.send(()).expect("the good client is still connected");
+        stop_tx
+            .send(())
+            .expect("the good client is still connected");
         let seqs = reader.await.unwrap();
         println!(
             "{sent} datagrams sent, {broadcast} frames broadcast, {} received by the good client",

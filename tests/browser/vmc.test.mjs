@@ -190,6 +190,12 @@ describe('VMC in and out on webgl2', { skip: skip ?? false, timeout: 120_000 }, 
       assert.deepEqual(errors, []);
       console.log(`# VMC in: server broadcast ${latest.ws.frames} frames, page received ${v.frames} (last sequence ${v.lastSequence}); latency UDP receipt → page median ${v.latencyMs?.toFixed(2)} ms; bad datagram: ${v.server.lastError}; egocentric avatar's arm direction down ${down.map((v) => v.toFixed(2))}, up ${up.map((v) => v.toFixed(2))}; direct: ${eUp.toExponential(2)} rad from Rz(+90°)`);
       const ft = (await page.evaluate(() => window.selftouch.frameTimes())).sort((a, b) => a - b);
+      const rs = await page.evaluate(() => window.selftouch.app.remote_status());
+      // The latency uses the page's timeOrigin + now() against the server's
+      // wall clock: their offset here, for reading the figure.
+      const skewMs = await page.evaluate(() => Date.now() - (performance.timeOrigin + performance.now()));
+      console.log(`# page clock: Date.now() − (timeOrigin + now()) = ${skewMs.toFixed(1)} ms`);
+      console.log(`# jitter buffer: delay ${rs.jitter.delayMs.toFixed(0)} ms, interval ${rs.jitter.intervalMs.toFixed(1)} ms, jitter ${rs.jitter.jitterMs.toFixed(1)} ms, late ${rs.jitter.late}, overflow ${rs.jitter.overflow}`);
       console.log(`# page frame time (app.frame, software WebGL2) median ${ft[ft.length >> 1]?.toFixed(1)} ms over ${ft.length} frames: the WebSocket messages wait for the main thread`);
       console.log(`# VMC out: page posted ${v.sent} poses (${v.sendErrors} errors); listener got ${received.length} datagrams; sent LeftUpperArm error ${eOut.toExponential(2)} rad; test ${((Date.now() - t0) / 1000).toFixed(1)} s`);
     } catch (e) {

@@ -112,7 +112,9 @@ impl HidSlot {
         // Parents come before children in HumanBone::ALL.
         for b in HumanBone::ALL {
             let k = b.index();
-            let parent = b.parent().map_or(Quat::IDENTITY, |p| self.world_n[p.index()]);
+            let parent = b
+                .parent()
+                .map_or(Quat::IDENTITY, |p| self.world_n[p.index()]);
             let target = self
                 .assignments
                 .of_bone(b)
@@ -375,7 +377,10 @@ mod tests {
     use super::*;
 
     fn fixture() -> Vec<Vec<u8>> {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/hid/ds4_usb.bin");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/hid/ds4_usb.bin"
+        );
         std::fs::read(path)
             .expect("tests/fixtures/hid/ds4_usb.bin")
             .chunks(64)
@@ -425,14 +430,16 @@ mod tests {
         assert_eq!(st.devices[0].reports, 252);
         assert_eq!(st.applied_frames, 1);
         // Bad input: counted, named, the orientation kept.
-        let e = s.hid_report("pad", 0x054c, 0x09cc, 0x01, &[0; 10]).unwrap_err();
+        let e = s
+            .hid_report("pad", 0x054c, 0x09cc, 0x01, &[0; 10])
+            .unwrap_err();
         assert!(e.to_string().contains("HID device 'pad'"), "{e}");
         assert!(s.hid_report("kbd", 0x046d, 0xc31c, 0x01, &[0; 63]).is_err());
         let st = s.hid_status();
-        assert_eq!((st.errors, st.devices[0].errors, st.devices.len()), (2, 1, 1));
         assert_eq!(
-            st.devices[0].orientation.map(Quat::from_array),
-            Some(q)
+            (st.errors, st.devices[0].errors, st.devices.len()),
+            (2, 1, 1)
         );
+        assert_eq!(st.devices[0].orientation.map(Quat::from_array), Some(q));
     }
 }
