@@ -159,11 +159,14 @@ describe('VMC in and out on webgl2', { skip: skip ?? false, timeout: 120_000 }, 
       const eUp = angleBetween(upDirect, [0, 0, S45, S45]);
       assert.ok(eUp < TOLERANCE_RAD, `arm up, direct: avatar left upper arm ${upDirect} is ${eUp} rad from Rz(+90°)`);
 
-      // Out: the listener got VMC bundles of the raised arm.
-      await waitVmc((v) => v.sent > 10);
-      await new Promise((r) => setTimeout(r, 300)); // posts made before the switch are out
+      // Out: the listener got VMC bundles of the raised arm. Posts made
+      // after the switch to direct (counted by the page) are what it checks.
+      const s0 = (await page.evaluate(() => window.selftouch.status().vmc.sent));
+      await waitVmc((v, s0) => v.sent > s0 + 1, s0);
       const k0 = received.length;
-      await new Promise((r) => setTimeout(r, 300));
+      await waitVmc((v, s0) => v.sent > s0 + 4, s0);
+      const until = Date.now() + 5000;
+      while (received.length === k0 && Date.now() < until) await new Promise((r) => setTimeout(r, 50));
       const recent = received.slice(k0);
       assert.ok(recent.length > 0, 'VMC datagrams arrive');
       const msgs = recent.flatMap(oscRead);
