@@ -35,7 +35,7 @@ use crate::args::Args;
 /// Usage line for `selftouch help`.
 pub const USAGE: &str = concat!(
     "  serve [--port P] [--bind ADDR] [--root DIR] [--tls-cert PEM --tls-key PEM]\n                            serve the browser app and the remote-view relay (default 127.0.0.1:8080, root www/;\n                            --port 0 picks a free port; with a certificate and key, HTTPS/WSS)\n",
-    "        [--vmc-port P [--vmc-bind ADDR]] [--vmc-send HOST:PORT]\n                            receive VMC on UDP P (latest frame at GET /vmc/latest); send POST /vmc/pose as VMC\n"
+    "        [--vmc-port P [--vmc-bind ADDR]] [--vmc-send HOST:PORT]\n                            receive VMC on UDP P, stream it to pages (WebSocket /vmc/ws; /?vmc), latest at GET /vmc/latest;\n                            with --vmc-send, POST /vmc/pose (the page's retargeted avatar) goes out as VMC\n"
 );
 
 /// Runs the subcommand.
