@@ -10,6 +10,12 @@
 //   app           the wasm App (for tests and debugging)
 //   xr            the live path (www/xr.js): enter(), end(), active, setPose()… (`/?xr=emulate` emulates a Quest 3)
 //   remote        the remote view's Performer / Viewer (remote.js), or null
+//   worker        the solve worker's bridge (ui/solve-bridge.js): status(), post(msg)
+//
+// Solve worker (ui/solve-bridge.js, solve-worker.js): the crowd (avatars after
+// the first selected one) is solved in a Web Worker, drawn one frame behind;
+// `/?worker=0` solves it on the main thread. `status().worker` is
+// `{ enabled, avatars, solveMicros, perAvatarMicros, latencyFrames, … }`.
 //
 // Remote view (remote.js): `/?share` publishes the playing take to a new
 // room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
@@ -24,6 +30,7 @@ import { calibrateWithCache } from './ui/calibration.js';
 import { setupXr } from './xr.js';
 import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibration.js';
 import { remoteRequest, startRemote } from './remote.js';
+import { SolveBridge } from './ui/solve-bridge.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -74,6 +81,7 @@ function showLegend(status) {
   const parts = ['performer'];
   if (status.directView) parts.push('direct');
   parts.push(status.avatars > 1 ? `${status.method} ×${status.avatars}` : status.method);
+  if (status.worker?.avatars) parts.push(`${status.worker.avatars} in the worker, ≥ 1 frame behind`);
   document.getElementById('legend').textContent = parts.join(' · ');
 }
 
@@ -100,11 +108,19 @@ async function start() {
   const wantBackend = new URLSearchParams(location.search).get('backend');
   const app = await (wantBackend ? mod.App.new_with_backend(canvas, wantBackend) : mod.App.new(canvas));
   selftouch.app = app;
+  // --- solve worker (ui/solve-bridge.js) ---
+  const bridge = new SolveBridge(app, {
+    enabled: new URLSearchParams(location.search).get('worker') !== '0',
+    onError: (text) => { pageErrors.push(text); showError(text); },
+  });
+  selftouch.worker = bridge;
+  // --- end solve worker ---
   selftouch.status = () => {
     const s = app.status();
     s.errors = [...s.errors, ...pageErrors];
     s.calibration = timings.calibration;
     s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
+    s.worker = bridge.status();
     return s;
   };
   const remoteReq = remoteRequest();
@@ -210,10 +226,11 @@ async function start() {
         const f0 = performance.now();
         app.frame();
         frameTimes.push(performance.now() - f0);
+        bridge.afterFrame();
       }
       selftouch.remote?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
-      if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
+      if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); bridge.start(); }
       const s = app.status();
       // A viewer's performer arrives with the stream: show it when it does.
       if ((s.take?.name ?? null) !== shownTake) { shownTake = s.take?.name ?? null; refresh(); }

@@ -35,7 +35,7 @@ thread_local! {
 
 /// Installs (once) a panic hook that logs to the console and records the
 /// message for `status().errors`. Nothing is meant to panic: this is a net.
-fn install_panic_hook() {
+pub(super) fn install_panic_hook() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         std::panic::set_hook(Box::new(|info| {
@@ -307,6 +307,62 @@ impl App {
         let mut s = self.session.status(self.gpu.backend.name());
         PANICS.with(|p| s.errors.extend(p.borrow().iter().cloned()));
         to_js(&s)
+    }
+
+    /// Solves the crowd (views after the first selected one) in the page's
+    /// worker (`true`) or here in `frame()` (`false`, the default); see
+    /// `crowd_plan`, `crowd_input`, `set_crowd_skins`.
+    pub fn set_worker(&mut self, on: bool) {
+        self.session.set_offload(on);
+    }
+
+    /// Views the worker solves (0 when it is off or the crowd is one avatar).
+    pub fn offloaded_views(&self) -> u32 {
+        self.session.offloaded_views() as u32
+    }
+
+    /// Changes whenever the crowd's plan changes (send `crowd_plan()` again).
+    pub fn crowd_generation(&self) -> f64 {
+        self.session.crowd_generation() as f64
+    }
+
+    /// The crowd's set-up for the worker (JSON), or `undefined` when nothing is offloaded.
+    pub fn crowd_plan(&self) -> Option<String> {
+        self.session.crowd_plan_json()
+    }
+
+    /// The performer frame of the last `frame()` for the worker (a
+    /// `Float64Array`: generation, sequence, time, tracking, root, joints,
+    /// rotations); empty when nothing is offloaded.
+    pub fn crowd_input(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.session.crowd_input(&mut out);
+        out
+    }
+
+    /// Uses the worker's skinning matrices for the crowd from the next
+    /// `frame()`; `false` when they belong to an older plan (dropped).
+    /// Throws when the length does not fit.
+    pub fn set_crowd_skins(&mut self, generation: f64, skins: &[f32]) -> Result<bool, JsError> {
+        self.session
+            .set_crowd_skins(generation as u64, skins)
+            .map_err(js_err)
+    }
+
+    /// Frames solved since start (`status().solvedFrames`, without building the status).
+    pub fn solved_frames(&self) -> f64 {
+        self.session.status_solved_frames() as f64
+    }
+
+    /// View `k`'s skinning matrices as drawn (column-major 4×4 per joint;
+    /// empty out of range): for tests comparing the worker's crowd with the
+    /// main thread's.
+    pub fn view_skin(&self, k: u32) -> Vec<f32> {
+        self.session
+            .skin_matrices(k as usize)
+            .iter()
+            .flat_map(|m| m.to_cols_array())
+            .collect()
     }
 
     /// Per take frame, the last solve time of the selected method in

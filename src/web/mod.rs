@@ -7,7 +7,8 @@
 //! - [`overlays`] (feature `render`): the coarse surface elements, targets,
 //!   retro-projection vectors and contacts of a view as plain overlays.
 //! - `app` / `gpu` (only with feature `web` on `wasm32`): the thin
-//!   `#[wasm_bindgen]` layer (`App`) and the wgpu surface on the canvas. Every
+//!   `#[wasm_bindgen]` layer (`App`) and the wgpu surface on the canvas;
+//!   `worker`: the class the page's solve worker hosts (`CrowdWorker`). Every
 //!   `cfg(target_arch = "wasm32")` of the crate lives in this module.
 
 pub mod demo;
@@ -19,3 +20,5 @@ pub mod session;
 mod app;
 #[cfg(all(feature = "web", target_arch = "wasm32"))]
 mod gpu;
+#[cfg(all(feature = "web", target_arch = "wasm32"))]
+mod worker;

@@ -28,6 +28,7 @@
 //! performer's contacts (targets within 1.5 cm on the performer) are the
 //! ones compared.
 
+pub mod crowd;
 pub mod live;
 pub mod metrics;
 pub mod remote;
@@ -248,6 +249,10 @@ pub struct Session {
     remote_tx: Option<crate::remote::stream::Sender>,
     /// Viewer page: the receiving end.
     remote_rx: Option<Box<remote::Receiver>>,
+    /// Views `2..` are solved elsewhere (the page's worker, [`crowd`]).
+    offload: bool,
+    /// Bumped whenever what the crowd solves changes ([`crowd`]).
+    crowd_generation: u64,
 }
 
 impl Default for Session {
@@ -318,6 +323,8 @@ impl Session {
             live_calibration: (PerformerCalibration::preset(), false),
             remote_tx: None,
             remote_rx: None,
+            offload: false,
+            crowd_generation: 0,
         }
     }
 
@@ -384,6 +391,7 @@ impl Session {
             sha256,
         });
         self.views = views;
+        self.crowd_generation += 1;
         Ok(self.avatar_info().expect("just set"))
     }
 
@@ -444,6 +452,7 @@ impl Session {
         a.setup = setup;
         a.body_source = source;
         self.views = views;
+        self.crowd_generation += 1;
         Ok(())
     }
 
@@ -472,6 +481,7 @@ impl Session {
         self.time_s = 0.0;
         self.frame = 0;
         self.reset_series();
+        self.crowd_generation += 1;
         Ok(self.take_info().expect("just set"))
     }
 
@@ -510,6 +520,7 @@ impl Session {
         if let Some(a) = &self.avatar {
             self.views = build_views(&a.setup, self.method, self.crowd, self.frame_count())?;
         }
+        self.crowd_generation += 1;
         Ok(())
     }
 
@@ -593,6 +604,12 @@ impl Session {
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
         let f = self.frame;
+        // Offloaded: only the views the page reads on this frame (see [`crowd`]).
+        let keep = if self.offload {
+            crowd::MAIN_VIEWS
+        } else {
+            usize::MAX
+        };
         let Session {
             take,
             avatar,
@@ -605,8 +622,9 @@ impl Session {
             ..
         } = self;
         let encoder = &take.as_ref().expect("checked above").encoder;
+        let keep = keep.min(views.len());
         let mut out = SolveOut {
-            views,
+            views: &mut views[..keep],
             direct_view: *direct_view,
             performer_world,
             performer_distances,
