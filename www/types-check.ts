@@ -47,3 +47,27 @@ export async function useApi(canvas: HTMLCanvasElement): Promise<string> {
   app.xr_end();
   return `${backend} ${String(info)} ${times.length} ${contact.length} ${mean} ${JSON.stringify(probe)} ${bvh.length} ${JSON.stringify(status)} ${JSON.stringify(presets)} ${JSON.stringify(step)} ${doc.length} ${live} ${xrTimes.length}`;
 }
+
+// The solve worker (www/solve-worker.js, www/ui/solve-bridge.js): the App's
+// side of the crowd and the worker's CrowdWorker.
+import { CrowdWorker } from './pkg/selftouch.js';
+
+export function useCrowd(app: App): number {
+  app.set_worker(true);
+  const views: number = app.offloaded_views();
+  const generation: number = app.crowd_generation();
+  const plan: string | undefined = app.crowd_plan();
+  const input: Float64Array = app.crowd_input();
+  const worker = new CrowdWorker();
+  if (plan !== undefined) worker.set_plan(plan);
+  const encodeUs: number = worker.solve(input);
+  const skins: Float32Array = worker.skins();
+  const micros: Float32Array = worker.micros();
+  const applied: boolean = app.set_crowd_skins(worker.generation(), skins);
+  const drawn: Float32Array = app.view_skin(2);
+  const place: Float32Array = app.view_screen(1);
+  const solved: number = app.solved_frames();
+  const crowd: number = worker.views();
+  worker.free();
+  return views + generation + encodeUs + micros.length + drawn.length + place.length + solved + crowd + (applied ? 1 : 0);
+}

@@ -365,6 +365,24 @@ impl App {
             .collect()
     }
 
+    /// Where view `k` stands on screen: `[x, y]` canvas pixels (origin top
+    /// left) of the point at its place on the floor row, at 60 % of the
+    /// avatar's mesh height (the chest); `[NaN, NaN]` out of range or hidden.
+    pub fn view_screen(&self, k: u32) -> Vec<f32> {
+        let k = k as usize;
+        if !self.session.view_visible(k) {
+            return vec![f32::NAN, f32::NAN];
+        }
+        let top = self.session.avatar().map_or(1.8, |a| {
+            a.meshes
+                .iter()
+                .flat_map(|m| &m.positions)
+                .fold(f32::MIN, |h, p| h.max(p.y))
+        });
+        self.to_screen(Vec3::new(self.view_x(k), 0.6 * top, 0.0))
+            .to_vec()
+    }
+
     /// Per take frame, the last solve time of the selected method in
     /// microseconds (NaN: not solved yet).
     pub fn solve_times(&self) -> Vec<f32> {

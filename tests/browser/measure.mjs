@@ -1,9 +1,12 @@
 // Measures the browser app (`npm run measure:web`, after `npm run build:web`):
 // wasm size (raw, gzip -9), solve time per frame inside the page (median of
 // the app's own per-frame timer over the default take, per method, plus the
-// mean of a timed batch pass), frame time with one and with eight avatars,
-// and the time from navigation to the first rendered frame (fresh profile,
-// then a second visit with the calibration cached), on both backends.
+// mean of a timed batch pass), frame time with one and with eight avatars
+// with the solve worker off and on (the page's own frame loop observed:
+// app.frame() wall time, the bridge's main-thread cost, the rAF interval;
+// the worker's solve time per avatar and its lag), and the time from
+// navigation to the first rendered frame (fresh profile, then a second
+// visit with the calibration cached), on both backends.
 // Prints a Markdown report and writes it with the raw figures to
 // target/web-measure.{md,json}.
 import { readFileSync, writeFileSync, mkdirSync } from 'node:fs';
@@ -13,7 +16,7 @@ import { chromium } from 'playwright-core';
 import { BACKENDS, CHROMIUM, REPO, WWW, startServer, requirePkg, skipReason } from './harness.mjs';
 
 const METHODS = ['egocentric', 'direct', 'scaled-ik'];
-const FRAME_SAMPLES = 60;
+const FRAME_SAMPLES = Number(process.env.FRAME_SAMPLES || 90);
 
 const median = (xs) => {
   const s = xs.filter(Number.isFinite).sort((a, b) => a - b);
@@ -60,32 +63,39 @@ async function measureBackend(url, backend, args) {
       document.getElementById('play').click(); // play
       return out;
     }, METHODS);
-    // Frame time: wall time inside app.frame() (solve + draw submission) and
-    // the requestAnimationFrame interval, with 1 and 8 egocentric avatars.
+    // Frame time, observed on the page's own loop (playing the take): wall
+    // time inside app.frame() (main-thread solve + skinning + draw
+    // submission), the solve bridge's main-thread cost (posting the input,
+    // applying the worker's result), the requestAnimationFrame interval, and
+    // the worker's figures; 1 and 8 egocentric avatars (direct view hidden),
+    // worker off and on.
     const frames = {};
-    for (const count of [1, 8]) {
-      frames[count] = await page.evaluate(async ({ count, samples }) => {
-        const app = window.selftouch.app;
-        app.set_layout(count, false);
-        await new Promise((r) => setTimeout(r, 500));
-        const inFrame = [];
-        const intervals = [];
-        let last = performance.now();
-        await new Promise((resolve) => {
-          const tick = () => {
-            const now = performance.now();
-            intervals.push(now - last);
-            last = now;
-            const t0 = performance.now();
-            app.frame();
-            inFrame.push(performance.now() - t0);
-            if (inFrame.length >= samples) resolve(); else requestAnimationFrame(tick);
-          };
-          requestAnimationFrame(tick);
-        });
-        app.set_layout(1, true);
-        return { inFrame, intervals: intervals.slice(1) };
-      }, { count, samples: FRAME_SAMPLES });
+    for (const worker of [false, true]) {
+      for (const count of [1, 8]) {
+        frames[`${count}${worker ? 'w' : ''}`] = await page.evaluate(async ({ count, samples, worker }) => {
+          const { app, worker: bridge } = window.selftouch;
+          bridge.setEnabled(worker);
+          app.set_layout(count, false);
+          await new Promise((r) => setTimeout(r, 700));
+          bridge.clearSamples();
+          const intervals = [];
+          let last = performance.now();
+          await new Promise((resolve) => {
+            const tick = () => {
+              const now = performance.now();
+              intervals.push(now - last);
+              last = now;
+              if (intervals.length > samples) resolve(); else requestAnimationFrame(tick);
+            };
+            requestAnimationFrame(tick);
+          });
+          const inFrame = window.selftouch.frameTimes().slice(-samples);
+          const w = bridge.status();
+          app.set_layout(1, true);
+          bridge.setEnabled(true);
+          return { inFrame, intervals: intervals.slice(1), worker: w };
+        }, { count, samples: FRAME_SAMPLES, worker });
+      }
     }
     return { backend, isolated, fresh, cached, solve, frames, consoleErrors: errors };
   } finally {
@@ -119,11 +129,14 @@ async function main() {
       lines.push(`| ${r.backend} | ${m} | ${median(s.perFrame).toFixed(1)} | ${s.batchMeanUs.toFixed(1)} | ${s.perFrame.filter(Number.isFinite).length} |`);
     }
   }
-  lines.push('', '| backend | avatars | app.frame() median ms | rAF interval median ms |', '|---|---|---|---|');
+  const fx = (v, d = 2) => (v === null || v === undefined || !Number.isFinite(v) ? '–' : v.toFixed(d));
+  lines.push('', '| backend | avatars | worker | views in worker | app.frame() median ms | bridge main-thread median ms | rAF interval median ms | worker solve median µs (encode + views) | worker µs per avatar | round trip median ms | lag median frames |', '|---|---|---|---|---|---|---|---|---|---|---|');
   for (const r of results) {
-    for (const count of [1, 8]) {
-      const f = r.frames[count];
-      lines.push(`| ${r.backend} | ${count} | ${median(f.inFrame).toFixed(2)} | ${median(f.intervals).toFixed(2)} |`);
+    for (const key of ['1', '8', '1w', '8w']) {
+      const f = r.frames[key];
+      const w = f.worker;
+      const on = key.endsWith('w');
+      lines.push(`| ${r.backend} | ${parseInt(key)} | ${on ? 'on' : 'off'} | ${w.avatars} | ${fx(median(f.inFrame))} | ${on ? fx(w.mainMs, 3) : '–'} | ${fx(median(f.intervals))} | ${on ? fx(w.solveMicros, 0) : '–'} | ${on ? fx(w.perAvatarMicros, 0) : '–'} | ${on ? fx(w.roundTripMs) : '–'} | ${on ? fx(w.latencyFrames, 1) : '–'} |`);
     }
   }
   lines.push('', '| backend | first frame, fresh profile (calibrates) ms | calibration ms | first frame, second visit (cached) ms |', '|---|---|---|---|');

@@ -65,6 +65,18 @@ export class SolveBridge {
     this.worker.onmessageerror = () => this.report('solve worker: a message could not be read');
   }
 
+  /**
+   * Switches the worker on or off without reloading (tests, measurements):
+   * off, the main thread solves the crowd in app.frame().
+   */
+  setEnabled(on) {
+    this.enabled = on && typeof Worker !== 'undefined';
+    this.app.set_worker(this.enabled);
+    this.inFlight = false;
+    this.appliedSeq = null;
+    if (this.enabled) this.start();
+  }
+
   /** Gives up on the worker: the main thread solves the crowd again. */
   fail(text) {
     this.report(text);
