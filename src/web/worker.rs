@@ -71,11 +71,15 @@ impl CrowdWorker {
     /// The skinning matrices of the last solve (a fresh `Float32Array`,
     /// transferable): view-major, a column-major 4×4 per avatar joint.
     pub fn skins(&self) -> Vec<f32> {
-        self.crowd.as_ref().map_or(Vec::new(), |c| c.skins().to_vec())
+        self.crowd
+            .as_ref()
+            .map_or(Vec::new(), |c| c.skins().to_vec())
     }
 
     /// Per view, the last solve + skinning time, microseconds.
     pub fn micros(&self) -> Vec<f32> {
-        self.crowd.as_ref().map_or(Vec::new(), |c| c.micros().to_vec())
+        self.crowd
+            .as_ref()
+            .map_or(Vec::new(), |c| c.micros().to_vec())
     }
 }

@@ -45,6 +45,8 @@ export class SolveBridge {
     this.mainMs = []; // main thread: posting and applying, per frame
     this.latency = [];
     this.sentAt = 0;
+    this.sentSeq = null;
+    this.sentGeneration = null;
     app.set_worker(this.enabled);
   }
 
@@ -115,7 +117,10 @@ export class SolveBridge {
       this.appliedSeq = null;
     }
     const input = app.crowd_input();
-    if (!input.length) return;
+    // Nothing new solved (a viewer waiting for the stream): nothing to send.
+    if (!input.length || (input[1] === this.sentSeq && input[0] === this.sentGeneration)) return;
+    this.sentSeq = input[1];
+    this.sentGeneration = input[0];
     this.inFlight = true;
     this.sentAt = performance.now();
     this.worker.postMessage({ op: 'solve', input }, [input.buffer]);

@@ -86,7 +86,12 @@ impl CharacterOwned {
         let skeleton = Skeleton::new(sk.names, sk.parents, sk.rest_local)
             .map_err(|e| Error::invalid(format!("crowd plan {what}.skeleton"), e.to_string()))?;
         if self.map.joint_of.len() != crate::skeleton::humanoid::HUMAN_BONE_COUNT
-            || self.map.joint_of.iter().flatten().any(|&j| j >= skeleton.len())
+            || self
+                .map
+                .joint_of
+                .iter()
+                .flatten()
+                .any(|&j| j >= skeleton.len())
         {
             return Err(Error::invalid(
                 format!("crowd plan {what}.map"),
@@ -126,7 +131,13 @@ fn character(s: &CharacterSetup) -> CharacterRef<'_> {
 
 fn tracking_bits(t: Tracking) -> u32 {
     let b = [
-        t.hands[0], t.hands[1], t.fingers[0], t.fingers[1], t.feet[0], t.feet[1], t.head,
+        t.hands[0],
+        t.hands[1],
+        t.fingers[0],
+        t.fingers[1],
+        t.feet[0],
+        t.feet[1],
+        t.head,
     ];
     b.iter()
         .enumerate()
@@ -207,7 +218,11 @@ impl Session {
     /// joint]`. Empty when nothing is offloaded or nothing was solved.
     pub fn crowd_input(&self, out: &mut Vec<f64>) {
         out.clear();
-        let Some(f) = self.frame_in.as_ref().filter(|_| self.offloaded_views() > 0) else {
+        let Some(f) = self
+            .frame_in
+            .as_ref()
+            .filter(|_| self.offloaded_views() > 0)
+        else {
             return;
         };
         let r = f.pose.root_translation;
@@ -250,7 +265,11 @@ impl Session {
             .iter_mut()
             .zip(skins.chunks_exact((joints * SKIN_FLOATS).max(1)))
         {
-            for (m, c) in v.skin_from_bind.iter_mut().zip(chunk.chunks_exact(SKIN_FLOATS)) {
+            for (m, c) in v
+                .skin_from_bind
+                .iter_mut()
+                .zip(chunk.chunks_exact(SKIN_FLOATS))
+            {
                 *m = Mat4::from_cols_slice(c);
             }
         }
@@ -277,8 +296,8 @@ impl Crowd {
     /// Builds the crowd of a [`Session::crowd_plan_json`] document. Errors
     /// name the part that does not parse or fit.
     pub fn from_plan_json(json: &str) -> Result<Self> {
-        let plan: PlanOwned = serde_json::from_str(json)
-            .map_err(|e| Error::parse("crowd plan", e.to_string()))?;
+        let plan: PlanOwned =
+            serde_json::from_str(json).map_err(|e| Error::parse("crowd plan", e.to_string()))?;
         if !(1..=super::MAX_CROWD).contains(&plan.views) {
             return Err(Error::invalid(
                 "crowd plan views",
@@ -456,7 +475,10 @@ mod tests {
         main.set_offload(true);
         assert_eq!(main.offloaded_views(), 3);
         let mut crowd = Crowd::from_plan_json(&main.crowd_plan_json().unwrap()).unwrap();
-        assert_eq!((crowd.views(), crowd.generation()), (3, main.crowd_generation()));
+        assert_eq!(
+            (crowd.views(), crowd.generation()),
+            (3, main.crowd_generation())
+        );
         let mut input = Vec::new();
         for f in [0, 40, 75, 119] {
             for s in [&mut main, &mut reference] {
@@ -466,9 +488,15 @@ mod tests {
             main.crowd_input(&mut input);
             crowd.solve(&input, &clock).unwrap();
             assert_eq!(crowd.sequence(), main.status("").solved_frames as f64);
-            assert!(main.set_crowd_skins(main.crowd_generation(), crowd.skins()).unwrap());
+            assert!(main
+                .set_crowd_skins(main.crowd_generation(), crowd.skins())
+                .unwrap());
             for k in 0..main.view_count() {
-                assert_eq!(skins_of(&main, k), skins_of(&reference, k), "frame {f} view {k}");
+                assert_eq!(
+                    skins_of(&main, k),
+                    skins_of(&reference, k),
+                    "frame {f} view {k}"
+                );
             }
             // And the crowd is not in its rest pose (identity skins): something moved.
             let identity = Mat4::IDENTITY.to_cols_array();
