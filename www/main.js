@@ -12,6 +12,12 @@
 //   remote        the remote view's Performer / Viewer (remote.js), or null
 //   vmc           the VMC stream link (vmc.js; `/?vmc`, shown when serve has --vmc-port)
 //   hid           the WebHID Trackers panel (hid.js)
+//   worker        the solve worker's bridge (ui/solve-bridge.js): status(), post(msg)
+//
+// Solve worker (ui/solve-bridge.js, solve-worker.js): the crowd (avatars after
+// the first selected one) is solved in a Web Worker, drawn one frame behind;
+// `/?worker=0` solves it on the main thread. `status().worker` is
+// `{ enabled, avatars, solveMicros, perAvatarMicros, latencyFrames, … }`.
 //
 // Remote view (remote.js): `/?share` publishes the playing take to a new
 // room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
@@ -28,6 +34,7 @@ import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibrati
 import { remoteRequest, startRemote } from './remote.js';
 import { setupVmc } from './vmc.js';
 import { setupHid } from './hid.js';
+import { SolveBridge } from './ui/solve-bridge.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -80,6 +87,7 @@ function showLegend(status) {
   const parts = ['performer'];
   if (status.directView) parts.push('direct');
   parts.push(status.avatars > 1 ? `${status.method} ×${status.avatars}` : status.method);
+  if (status.worker?.avatars) parts.push(`${status.worker.avatars} in the worker, ≥ 1 frame behind`);
   document.getElementById('legend').textContent = parts.join(' · ');
 }
 
@@ -106,6 +114,13 @@ async function start() {
   const wantBackend = new URLSearchParams(location.search).get('backend');
   const app = await (wantBackend ? mod.App.new_with_backend(canvas, wantBackend) : mod.App.new(canvas));
   selftouch.app = app;
+  // --- solve worker (ui/solve-bridge.js) ---
+  const bridge = new SolveBridge(app, {
+    enabled: new URLSearchParams(location.search).get('worker') !== '0',
+    onError: (text) => { pageErrors.push(text); showError(text); },
+  });
+  selftouch.worker = bridge;
+  // --- end solve worker ---
   selftouch.status = () => {
     const s = app.status();
     s.errors = [...s.errors, ...pageErrors];
@@ -113,6 +128,7 @@ async function start() {
     s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
     s.vmc = selftouch.vmc ? selftouch.vmc.status(app.remote_status()) : null;
     s.hid = selftouch.hid ? selftouch.hid.status() : null;
+    s.worker = bridge.status();
     return s;
   };
   const remoteReq = remoteRequest();
@@ -221,11 +237,12 @@ async function start() {
         const f0 = performance.now();
         app.frame();
         frameTimes.push(performance.now() - f0);
+        bridge.afterFrame();
       }
       selftouch.remote?.afterFrame();
       selftouch.vmc?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
-      if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
+      if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); bridge.start(); }
       const s = app.status();
       // A viewer's performer arrives with the stream: show it when it does.
       if ((s.take?.name ?? null) !== shownTake) { shownTake = s.take?.name ?? null; refresh(); }

@@ -28,6 +28,7 @@
 //! performer's contacts (targets within 1.5 cm on the performer) are the
 //! ones compared.
 
+pub mod crowd;
 pub mod hid;
 pub mod live;
 pub mod metrics;
@@ -252,6 +253,10 @@ pub struct Session {
     remote_rx: Option<Box<remote::Receiver>>,
     /// WebHID trackers ([`hid`]), once a report came.
     hid: Option<Box<hid::HidSlot>>,
+    /// Views `2..` are solved elsewhere (the page's worker, [`crowd`]).
+    offload: bool,
+    /// Bumped whenever what the crowd solves changes ([`crowd`]).
+    crowd_generation: u64,
 }
 
 impl Default for Session {
@@ -323,6 +328,8 @@ impl Session {
             remote_tx: None,
             remote_rx: None,
             hid: None,
+            offload: false,
+            crowd_generation: 0,
         }
     }
 
@@ -389,6 +396,7 @@ impl Session {
             sha256,
         });
         self.views = views;
+        self.crowd_generation += 1;
         Ok(self.avatar_info().expect("just set"))
     }
 
@@ -449,6 +457,7 @@ impl Session {
         a.setup = setup;
         a.body_source = source;
         self.views = views;
+        self.crowd_generation += 1;
         Ok(())
     }
 
@@ -477,6 +486,7 @@ impl Session {
         self.time_s = 0.0;
         self.frame = 0;
         self.reset_series();
+        self.crowd_generation += 1;
         Ok(self.take_info().expect("just set"))
     }
 
@@ -515,6 +525,7 @@ impl Session {
         if let Some(a) = &self.avatar {
             self.views = build_views(&a.setup, self.method, self.crowd, self.frame_count())?;
         }
+        self.crowd_generation += 1;
         Ok(())
     }
 
@@ -602,6 +613,12 @@ impl Session {
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
         let f = self.frame;
+        // Offloaded: only the views the page reads on this frame (see [`crowd`]).
+        let keep = if self.offload {
+            crowd::MAIN_VIEWS
+        } else {
+            usize::MAX
+        };
         let Session {
             take,
             avatar,
@@ -614,8 +631,9 @@ impl Session {
             ..
         } = self;
         let encoder = &take.as_ref().expect("checked above").encoder;
+        let keep = keep.min(views.len());
         let mut out = SolveOut {
-            views,
+            views: &mut views[..keep],
             direct_view: *direct_view,
             performer_world,
             performer_distances,
