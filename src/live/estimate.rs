@@ -22,12 +22,16 @@
 //! 4. **Clavicles** swing towards the wrist target by 30 % of the angle,
 //!    at most 0.35 rad (≈ 20°).
 //! 5. **Arms**: two-bone IK ([`solve_two_bone`]) from the upper-arm joint
-//!    to the wrist target (the XR `wrist` joint, else the controller grip
-//!    moved by [`GRIP_TO_WRIST`]). Elbow **swivel**: the pole is the mean
+//!    to the wrist target (the XR `wrist` joint, else the wrist a controller
+//!    grip implies, [`grip_hand_frame`]). Elbow **swivel**: the pole is the mean
 //!    of a default (out, down and back from the shoulder–wrist midpoint)
 //!    and the elbow the hand's orientation implies (one forearm length
 //!    back from the wrist along the hand's direction).
-//! 6. **Hands and fingers** from the XR joints ([`super::hand`]).
+//! 6. **Hands and fingers** from the XR joints ([`super::hand`]); a hand
+//!    driven by a controller grip only holds the controller: every finger
+//!    but the thumb curls about the hand's flexion axis by
+//!    [`CONTROLLER_CURL`] (a power grip round the handle), the thumb stays
+//!    at rest (on the thumbstick).
 //! 7. **Legs**: each foot stays planted until the pelvis' standing foot
 //!    place moves more than [`STEP_TRIGGER`] × height away from it (or its
 //!    heading differs by more than 40°); then it steps there in
@@ -45,8 +49,8 @@
 //! tracked unless the hand is fully faded out (then it holds the relaxed
 //! pose, which the performer encoder's "hold last good" keeps: the frame
 //! on which the fade completes is still flagged tracked, so the last good
-//! pose is the relaxed one even when a slow frame finishes the fade); fingers
-//! driven by a grip only (no hand joints) are reported untracked. Feet are
+//! pose is the relaxed one even when a slow frame finishes the fade); the
+//! fingers of a grip-only hand (the controller hold) are reported tracked. Feet are
 //! never tracked (procedural); the head follows the headset's validity.
 
 use glam::{Quat, Vec3};
@@ -54,7 +58,7 @@ use glam::{Quat, Vec3};
 use super::body::PerformerBody;
 use super::hand::{digit_world_rotations, hand_frame, HandFrame};
 use super::xr::{hand_status, side_index, PartStatus, XrPose, XrSample, HAND_JOINT_COUNT};
-use crate::geometry::{rotation_between, rotation_from_frames, solve_two_bone, try_unit};
+use crate::geometry::{rotation_between, rotation_from_frames, solve_two_bone};
 use crate::geometry::{TwoBoneInput, TwoBoneOptions};
 use crate::skeleton::{Digit, HumanBone, Pose, Side};
 use crate::solve::{PerformerFrame, Tracking};
@@ -66,10 +70,58 @@ pub const STEP_TIME_S: f32 = 0.35;
 /// A foot steps when its standing place moved this fraction of the body
 /// height away (≈ 0.17 m for 1.72 m).
 pub const STEP_TRIGGER: f32 = 0.1;
-/// The wrist in the grip space (metres): behind the grip point along +Z.
-/// An approximation for common controllers (the WebXR grip space puts the
-/// origin in the closed hand with −Z along the handle).
-pub const GRIP_TO_WRIST: Vec3 = Vec3::new(0.0, 0.01, 0.07);
+/// The wrist in the grip space of a **right**-hand controller, metres
+/// (the left hand's is mirrored: x negated).
+///
+/// The WebXR grip space (`XRInputSource.gripSpace`) has its origin at the
+/// centroid of the closed fist, −Z along the handle towards the thumb, +X
+/// perpendicular to the palm out of the back of the right hand (out of the
+/// palm of the left), +Y = Z × X. For a fist round a handle the
+/// metacarpals run across the handle in the palm plane, so the wrist lies
+/// along +Y from the fist (and towards the back of the hand, where the
+/// wrist joint sits mid-thickness) and the hand's direction (wrist →
+/// middle knuckle) is −Y. The figures are those of the Meta Quest hand
+/// data the `iwer` emulator ships, whose hand poses carry both the grip
+/// pose and the 25 joints: the wrist joint at (±0.036, 0.065, 0.003) and
+/// the middle knuckle at (±0.034, −0.031, 0.001) in the grip space (same
+/// for its relaxed, pinch and point poses), rounded.
+pub const GRIP_TO_WRIST_RIGHT: Vec3 = Vec3::new(0.035, 0.065, 0.0);
+
+/// Finger curl of a hand holding a controller, radians: proximal,
+/// intermediate and distal joint of the index, middle, ring and little
+/// finger, about the hand's flexion axis (a power grip round a handle
+/// about 4 cm thick; the index a little more open, on the trigger).
+pub const CONTROLLER_CURL: [[f32; 3]; 4] = [
+    [0.79, 0.96, 0.44],
+    [1.05, 1.31, 0.61],
+    [1.05, 1.31, 0.61],
+    [1.05, 1.31, 0.61],
+];
+
+/// The hand frame a controller grip pose implies (see
+/// [`GRIP_TO_WRIST_RIGHT`]): origin the wrist, `dir` = grip −Y, `dorsal` =
+/// grip +X on the right hand, −X on the left. `None` for a grip that is
+/// not finite or whose orientation is not (close to) unit.
+///
+/// Identity: the identity grip at the origin gives, on the right hand,
+/// the wrist at (0.035, 0.065, 0), `dir` −Y, `dorsal` +X.
+pub fn grip_hand_frame(side: Side, grip: &XrPose) -> Option<HandFrame> {
+    if !grip.is_valid() {
+        return None;
+    }
+    let q = grip.orientation.normalize();
+    let back = -side.sign(); // +1 right, −1 left: the back of the hand along ±X
+    let wrist_gs = Vec3::new(
+        back * GRIP_TO_WRIST_RIGHT.x,
+        GRIP_TO_WRIST_RIGHT.y,
+        GRIP_TO_WRIST_RIGHT.z,
+    );
+    Some(HandFrame {
+        origin: grip.position + q * wrist_gs,
+        dir: q * -Vec3::Y,
+        dorsal: q * (back * Vec3::X),
+    })
+}
 
 const TRUNK: [HumanBone; 4] = [
     HumanBone::Hips,
@@ -500,6 +552,7 @@ impl Estimator {
         };
         let mut live = [false; 2];
         let mut fingers_live = [false; 2];
+        let mut fingers_held = [false; 2];
         for side in Side::BOTH {
             let h = side_index(side);
             let hand = &sample.hands[h];
@@ -528,23 +581,16 @@ impl Estimator {
                     fingers_live[h] = true;
                     Some(f)
                 }
-                (None, Some(g)) if g.is_valid() => {
-                    let q = g.orientation.normalize();
-                    let dir = q * -Vec3::Z;
-                    let x = q * Vec3::X * -side.sign();
-                    let dorsal = try_unit(x - dir * x.dot(dir)).unwrap_or(Vec3::Y);
-                    Some(HandFrame {
-                        origin: g.position + q * GRIP_TO_WRIST,
-                        dir,
-                        dorsal,
-                    })
-                }
+                (None, Some(g)) => grip_hand_frame(side, &g),
                 _ => None,
             };
             let Some(f) = target else { continue };
             live[h] = true;
             self.arm_to(side, &f, psi);
-            if fingers_live[h] {
+            if !fingers_live[h] {
+                self.hold_controller(side, &f);
+                fingers_held[h] = true;
+            } else {
                 let hd = self.bone(HumanBone::LeftHand, side);
                 let w_hd = self.w[hd];
                 for digit in Digit::ALL {
@@ -621,8 +667,8 @@ impl Estimator {
         let shown = [0, 1].map(|h| status.hand_weight[h] > 0.0 || prev_w[h] > 0.0);
         self.out.frame.tracking = Tracking {
             hands: [0, 1].map(|h| live[h] || shown[h]),
-            // Grip-only hands leave the fingers untracked; a fading hand keeps them.
-            fingers: [0, 1].map(|h| fingers_live[h] || (!live[h] && shown[h])),
+            // A controller's hold counts as tracked fingers; a fading hand keeps them.
+            fingers: [0, 1].map(|h| fingers_live[h] || fingers_held[h] || (!live[h] && shown[h])),
             feet: [false; 2],
             head: head_status == PartStatus::Ok,
         };
@@ -633,6 +679,30 @@ impl Estimator {
     fn prev_locals_store(&mut self) {
         self.prev_out
             .copy_from_slice(&self.out.frame.pose.local_rotations);
+    }
+
+    /// Fingers of `side` (hand frame `f`, the hand already posed) curled
+    /// round a controller: [`CONTROLLER_CURL`] about the flexion axis
+    /// `dir × −dorsal` (turning a finger from `dir` towards the palm), each
+    /// joint's angle added to its parent's; the thumb at rest.
+    fn hold_controller(&mut self, side: Side, f: &HandFrame) {
+        let h = side_index(side);
+        let hd = self.bone(HumanBone::LeftHand, side);
+        let axis = f.dir.cross(-f.dorsal).normalize_or(Vec3::X);
+        let d_hand = self.w[hd] * self.body.rest_rot_ws[hd].inverse();
+        for (k, digit) in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
+            .into_iter()
+            .enumerate()
+        {
+            let bones = self.body.fingers[h][digit.index()];
+            let mut angle = 0.0;
+            for s in 0..3 {
+                angle += CONTROLLER_CURL[k][s];
+                let j = bones[s].joint;
+                let q = Quat::from_axis_angle(axis, angle) * d_hand * self.body.rest_rot_ws[j];
+                self.put(j, q);
+            }
+        }
     }
 
     /// Clavicle, arm and hand of `side` onto the hand frame `f` (its origin

@@ -5,7 +5,7 @@
 use glam::{Affine3A, Mat4, Quat, Vec3};
 
 use super::calibration::{CalibrationFlow, CalibrationStep, PerformerCalibration};
-use super::estimate::Estimator;
+use super::estimate::{grip_hand_frame, Estimator, CONTROLLER_CURL, GRIP_TO_WRIST_RIGHT};
 use super::hand::{hand_frame, HandFrame, HandGeometry, MIDDLE_KNUCKLE};
 use super::synth::{sample_from_pose, typical_radii, xr_hand_from_geometry};
 use super::xr::{digit_tip, PartStatus, XrHand, XrPose, XrSample, HAND_JOINT_NAMES};
@@ -388,7 +388,7 @@ fn nan_input_rejected_per_part() {
     assert!(!f.frame.tracking.head);
     // The right grip was rejected but its hand is tracked: fingers follow the hand.
     assert!(f.frame.tracking.fingers[1]);
-    // Grip only (no hand joints): the arm is tracked, the fingers are not.
+    // Grip only (no hand joints): the arm is tracked, the fingers hold the controller.
     let mut g = seq[2].clone();
     g.hands[1] = XrHand::untracked();
     g.grips[1] = Some(XrPose {
@@ -397,7 +397,7 @@ fn nan_input_rejected_per_part() {
     });
     let f = e.estimate(&g).clone();
     assert_eq!(f.status.grips[1], PartStatus::Ok);
-    assert!(f.frame.tracking.hands[1] && !f.frame.tracking.fingers[1]);
+    assert!(f.frame.tracking.hands[1] && f.frame.tracking.fingers[1]);
     let mut t = seq[2].clone();
     t.time_s = f64::NAN;
     let f = e.estimate(&t);
@@ -837,4 +837,145 @@ fn bench_estimate_per_frame() {
     }
     let per = t.elapsed().as_secs_f64() / n as f64;
     eprintln!("estimate: {n} frames, {:.1} µs per frame", per * 1e6);
+}
+
+/// The grip → wrist mapping in closed form: the identity grip gives the
+/// constant itself (right hand) and its mirror (left); a grip turned and
+/// moved carries the wrist rigidly (wrist = p + q·offset, axes turned by q).
+#[test]
+fn grip_to_wrist_closed_form() {
+    let id = XrPose {
+        position: Vec3::ZERO,
+        orientation: Quat::IDENTITY,
+    };
+    let r = grip_hand_frame(Side::Right, &id).unwrap();
+    assert!(r.origin.abs_diff_eq(GRIP_TO_WRIST_RIGHT, 1e-6), "{r:?}");
+    assert!(r.dir.abs_diff_eq(Vec3::NEG_Y, 1e-6) && r.dorsal.abs_diff_eq(Vec3::X, 1e-6));
+    let l = grip_hand_frame(Side::Left, &id).unwrap();
+    let mirrored = GRIP_TO_WRIST_RIGHT * Vec3::new(-1.0, 1.0, 1.0);
+    assert!(l.origin.abs_diff_eq(mirrored, 1e-6), "{l:?}");
+    assert!(l.dir.abs_diff_eq(Vec3::NEG_Y, 1e-6) && l.dorsal.abs_diff_eq(Vec3::NEG_X, 1e-6));
+    // A controller held level, pointing ahead (−Z world): the grip is the
+    // target ray turned 45° about X (thumb up and forward, as on the Quest),
+    // so the wrist is behind (+Z) and above the fist, the hand pointing
+    // forward and down by 45°: q·(0, 0.065, 0) with q = R_x(45°) (which
+    // turns the grip's −Z to (0, sin 45°, −cos 45°), forward and up).
+    let q = Quat::from_rotation_x(std::f32::consts::FRAC_PI_4);
+    let g = XrPose {
+        position: Vec3::new(0.2, 1.1, -0.4),
+        orientation: q,
+    };
+    let f = grip_hand_frame(Side::Right, &g).unwrap();
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    let expect = g.position + Vec3::new(0.035, 0.065 * s, 0.065 * s);
+    assert!(
+        f.origin.abs_diff_eq(expect, 1e-5),
+        "{:?} vs {expect:?}",
+        f.origin
+    );
+    assert!(
+        f.dir.abs_diff_eq(Vec3::new(0.0, -s, -s), 1e-5),
+        "{:?}",
+        f.dir
+    );
+    assert!(f.dorsal.abs_diff_eq(Vec3::X, 1e-5));
+    // Not a pose: refused.
+    let bad = XrPose {
+        position: Vec3::new(f32::NAN, 0.0, 0.0),
+        orientation: Quat::IDENTITY,
+    };
+    assert!(grip_hand_frame(Side::Left, &bad).is_none());
+}
+
+/// On the emulator's data (iwer's relaxed left hand, Meta Quest hand
+/// tracking: its grip pose and its joints in one parent space) the wrist
+/// the grip implies is within 1.5 cm of the tracked wrist joint, and the
+/// hand direction and back-of-hand normal within 15° / 25° of the ones the
+/// joints give. The numbers are iwer 2.5.0's `oculusHandConfig` left
+/// `default` pose (gripOffsetMatrix, column-major; joint translations).
+#[test]
+fn grip_to_wrist_matches_emulated_hand_data() {
+    let grip = Mat4::from_cols_slice(&[
+        -0.0005, -0.8649, -0.502, 0.0, -0.2741, -0.4827, 0.8318, 0.0, -0.9617, 0.1381, -0.2368,
+        0.0, -0.0288, 0.0017, 0.0454, 1.0,
+    ]);
+    let (_, q, t) = grip.to_scale_rotation_translation();
+    let wrist = Vec3::new(-0.0491, 0.0021, 0.117);
+    let knuckle = Vec3::new(-0.0213, 0.0459, 0.0366);
+    let index = Vec3::new(-0.0002, 0.0389, 0.0391);
+    let pinky = Vec3::new(-0.0615, 0.0327, 0.0371);
+    let f = grip_hand_frame(
+        Side::Left,
+        &XrPose {
+            position: t,
+            orientation: q,
+        },
+    )
+    .unwrap();
+    let dir = (knuckle - wrist).normalize();
+    let dorsal = (index - wrist).cross(pinky - wrist); // side sign +1 (left), see hand_frame
+    let dorsal = (dorsal - dir * dorsal.dot(dir)).normalize();
+    let (d_mm, a_dir, a_dorsal) = (
+        1000.0 * f.origin.distance(wrist),
+        f.dir.angle_between(dir).to_degrees(),
+        f.dorsal.angle_between(dorsal).to_degrees(),
+    );
+    eprintln!("grip → wrist on iwer's relaxed left hand: {d_mm:.1} mm, dir {a_dir:.1}°, dorsal {a_dorsal:.1}°");
+    assert!(
+        d_mm < 15.0 && a_dir < 15.0 && a_dorsal < 25.0,
+        "{d_mm} mm {a_dir}° {a_dorsal}°"
+    );
+}
+
+/// A controller alone drives the arm: the performer's wrist lands on the
+/// wrist the grip implies, follows the grip when it moves (10 cm right →
+/// 10 cm right), and the fingers hold the controller (bent by about the
+/// curl's sum), reported as tracked fingers.
+#[test]
+fn controller_grip_drives_the_wrist_and_curls_the_fingers() {
+    let body = PerformerBody::preset();
+    let head = standing_head(&body);
+    let mut e = Estimator::new(body.clone());
+    let grip_at = |x: f32| XrPose {
+        position: body.rest_pos_ws[HumanBone::RightUpperArm.index()] + Vec3::new(x, -0.3, 0.3),
+        orientation: Quat::from_rotation_y(std::f32::consts::PI) * Quat::from_rotation_x(-0.8),
+    };
+    let mut frames = Vec::new();
+    for (i, x) in [0.0, 0.0, 0.1, 0.1].into_iter().enumerate() {
+        let mut s = XrSample::head_only(i as f64 / 72.0, head);
+        s.grips[1] = Some(grip_at(x));
+        frames.push(e.estimate(&s).clone());
+    }
+    for (k, f) in [(1, &frames[1]), (3, &frames[3])] {
+        assert_eq!(f.status.grips[1], PartStatus::Ok);
+        assert!(
+            f.frame.tracking.hands[1] && f.frame.tracking.fingers[1],
+            "frame {k}"
+        );
+        let w = world(&body, &f.frame.pose);
+        let target =
+            grip_hand_frame(Side::Right, &grip_at(if k == 1 { 0.0 } else { 0.1 })).unwrap();
+        let d = pos(&w, HumanBone::RightHand).distance(target.origin);
+        assert!(d < 0.01, "frame {k}: wrist {d} m from the grip's wrist");
+    }
+    let w1 = pos(&world(&body, &frames[1].frame.pose), HumanBone::RightHand);
+    let w3 = pos(&world(&body, &frames[3].frame.pose), HumanBone::RightHand);
+    let moved = w3 - w1;
+    assert!(
+        (moved.x - 0.1).abs() < 0.01 && moved.y.abs() < 0.01 && moved.z.abs() < 0.01,
+        "{moved:?}"
+    );
+    let rest = Pose::rest(&body.skeleton);
+    for (k, digit) in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
+        .into_iter()
+        .enumerate()
+    {
+        let bend = digit_bend(&frames[3].frame.pose, Side::Right, digit)
+            - digit_bend(&rest, Side::Right, digit);
+        let sum: f32 = CONTROLLER_CURL[k].iter().sum();
+        assert!(
+            (bend - sum).abs() < 0.2,
+            "{digit:?}: bent {bend} rad, curl {sum} rad"
+        );
+    }
 }

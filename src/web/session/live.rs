@@ -169,14 +169,16 @@ impl LiveSlot {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 #[serde(rename_all = "camelCase")]
 pub struct XrHandStatus {
-    /// Whether the runtime tracked the hand on the last frame and its values were usable.
+    /// Whether the runtime tracked the hand (its joints, or the grip of the
+    /// controller it holds) on the last frame and its values were usable.
     pub tracked: bool,
-    /// `"ok"`, `"untracked"` or `"rejected"` (non-finite values).
+    /// `"ok"` (hand joints), `"controller"` (no hand joints, a controller
+    /// grip drives the hand), `"untracked"` or `"rejected"` (non-finite values).
     pub input: &'static str,
     /// How much of the live estimate is shown: 1 live, 0 the relaxed pose
     /// (fades over [`crate::live::estimate::FADE_S`]).
     pub weight: f32,
-    /// The 25 joint positions of the last frame (local-floor space, metres; zeros untracked).
+    /// The 25 joint positions of the last frame (local-floor space, metres; zeros untracked or controller).
     pub joints: Vec<[f32; 3]>,
 }
 
@@ -256,17 +258,29 @@ pub struct XrPoints {
     pub left_index_tip: [f32; 3],
     /// Right index fingertip target.
     pub right_index_tip: [f32; 3],
+    /// Left wrist (the `leftHand` joint), metres.
+    pub left_wrist: [f32; 3],
+    /// Right wrist (the `rightHand` joint), metres.
+    pub right_wrist: [f32; 3],
 }
 
-/// The named points of a posed body.
-fn points_of(posed: &PosedBody) -> XrPoints {
+/// The named points of a posed body (`world`: its joints' world
+/// transforms, `map` its humanoid map; a wrist missing from either is zeros).
+fn points_of(posed: &PosedBody, map: &HumanoidMap, world: &[Affine3A]) -> XrPoints {
     // FACE[3] is the bottom (mouth / chin) triangle.
     let t = posed.triangles[layout::FACE[3]];
     let tip = |side: Side| posed.targets_ws[layout::fingertip(side, Digit::Index)].to_array();
+    let wrist = |bone: HumanBone| {
+        map.joint(bone)
+            .and_then(|j| world.get(j))
+            .map_or([0.0; 3], |w| w.translation.to_array())
+    };
     XrPoints {
         mouth: ((t.a + t.b + t.c) / 3.0).to_array(),
         left_index_tip: tip(Side::Left),
         right_index_tip: tip(Side::Right),
+        left_wrist: wrist(HumanBone::LeftHand),
+        right_wrist: wrist(HumanBone::RightHand),
     }
 }
 
@@ -522,7 +536,15 @@ impl super::Session {
                     } else {
                         vec![[0.0; 3]; HAND_JOINT_COUNT]
                     };
-                    (ok, part_name(st.hands[h]), st.hand_weight[h], joints)
+                    // No usable hand joints but a controller grip: the
+                    // estimator drives the hand from the grip.
+                    let controller = !ok && st.grips[h] == PartStatus::Ok;
+                    let input = if controller {
+                        "controller"
+                    } else {
+                        part_name(st.hands[h])
+                    };
+                    (ok || controller, input, st.hand_weight[h], joints)
                 }
                 None => (false, "untracked", 0.0, vec![[0.0; 3]; HAND_JOINT_COUNT]),
             };
@@ -538,14 +560,17 @@ impl super::Session {
                 let setup = l.encoder.setup();
                 let fingers = digit_angles(&setup.skeleton, &setup.map, &self.performer_world);
                 let posed = setup.body.posed(&self.performer_world);
-                (fingers, points_of(&posed))
+                (
+                    fingers,
+                    points_of(&posed, &setup.map, &self.performer_world),
+                )
             }
             _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
         let (avatar_fingers, avatar_points) = match (&self.avatar, self.views.get(1)) {
             (Some(a), Some(v)) => (
                 digit_angles(&a.avatar.skeleton, &a.setup.map, &v.world),
-                points_of(&v.posed),
+                points_of(&v.posed, &a.setup.map, &v.world),
             ),
             _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
