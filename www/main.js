@@ -96,8 +96,10 @@ async function start() {
     return [Math.max(1, Math.round(r.width * dpr)), Math.max(1, Math.round(r.height * dpr))];
   };
   [canvas.width, canvas.height] = fit();
-  // `?backend=webgl2` (what the WebXR path needs) or `?backend=webgpu`; default: WebGPU when available.
-  const wantBackend = new URLSearchParams(location.search).get('backend');
+  // `?backend=webgl2` (what the WebXR path needs) or `?backend=webgpu`; default: WebGPU when
+  // available, WebGL2 with `?xr=emulate` (the headset draw needs the layer on the app's WebGL2 context).
+  const query = new URLSearchParams(location.search);
+  const wantBackend = query.get('backend') ?? (query.get('xr') === 'emulate' ? 'webgl2' : null);
   const app = await (wantBackend ? mod.App.new_with_backend(canvas, wantBackend) : mod.App.new(canvas));
   selftouch.app = app;
   selftouch.status = () => {

@@ -9,10 +9,26 @@
 // Meta Quest 3 with tracked hands, and offers hand poses: iwer's relaxed,
 // pinch and point, plus fist and index-to-lips built here.
 //
+// In the session the headset image is drawn exactly as a headset would:
+// the XRWebGLLayer is made on the app's own WebGL2 context (`?backend=webgl2`;
+// `?xr=emulate` picks WebGL2), and every view of `getViewerPose` is drawn by
+// `App.render_xr_view` into `layer.framebuffer` (null under iwer: the
+// canvas's default framebuffer) at the layer's viewport, in the mirror
+// (default) or first person (`setMode`). iwer shows the layer's canvas — the
+// page canvas — in its own container while the session runs (here placed
+// over the page's view area, so the panels stay usable) and gives it back
+// on `end`, when the page draws the desktop view again.
+// Controllers: each input source with a `gripSpace` and no hand gives its
+// grip pose (`app.xr_frame`'s `grips`); the Rust estimator turns it into
+// the wrist (src/live/estimate.rs, `grip_hand_frame`).
+//
 // `window.selftouch.xr`: { supported, active, enter(), end(), device (emulate
 // only), setPose(side, name), placeHand(side, [x,y,z]), moveHead([x,y,z]),
-// solveTimes(), paused, onFrame: null | (xrFrame, timeMs) => void, called after each
-// solved XR frame }.
+// setMode('mirror' | 'first-person'), mode, setInputMode('hand' | 'controller')
+// (emulate), placeController(side, p, q) (emulate), solveTimes(),
+// frameTimes() (ms of each session frame callback: input + solve + draw),
+// drawTimes() (ms of its draw part), paused, onFrame: null | (xrFrame, timeMs)
+// => void, called after each solved and drawn XR frame }.
 import { showError, showInfo, errorText } from './ui/messages.js';
 
 const JOINTS = 25;
@@ -100,16 +116,15 @@ const deg = (d) => (d * Math.PI) / 180;
 /** Loads iwer and installs an emulated Quest 3 with hands; returns the device. */
 async function installEmulator() {
   const iwer = await import('./pkg/iwer/iwer.module.js');
-  // iwer shows the session's layer canvas in a container it makes full
-  // screen; give it a small box instead so the page (mirror, panels) stays
-  // visible: the emulated headset's own view, bottom right.
+  // iwer moves the layer context's canvas (the page canvas: the layer is on
+  // the app's context) into a container it makes full screen above
+  // everything; the container is ours and is placed over the page's view
+  // area during the session (placeHeadsetView), so the panels stay usable.
   const box = document.createElement('div');
-  box.id = 'xr-headset-view';
-  const device = new iwer.XRDevice(iwer.metaQuest3, { canvasContainer: box, visibilityMask: null });
-  // Hidden until the layer renderer draws into it (see renderXrLayer): a
-  // cleared layer shows nothing worth the space.
-  Object.assign(box.style, { position: 'fixed', width: '', height: '', top: '', left: '', zIndex: '20', display: 'none' });
-  box.title = 'emulated headset view (the XR layer)';
+  box.id = 'xr-session-view';
+  // Stereo, as a headset: both eyes side by side in the layer (iwer's default is mono).
+  const device = new iwer.XRDevice(iwer.metaQuest3, { canvasContainer: box, visibilityMask: null, stereoEnabled: true });
+  box.title = 'emulated headset: both eyes of the XR layer';
   device.installRuntime({ forceInstall: true });
   device.primaryInputMode = 'hand';
   for (const side of ['left', 'right']) {
@@ -147,7 +162,27 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     placeHand: (side, p, q) => placeHand(side, p, q),
     moveHead: (p, q) => moveHead(p, q),
     solveTimes: () => Array.from(app.xr_solve_times()),
+    mode: 'mirror',
+    setMode: (mode) => { app.set_xr_mode(mode); state.mode = mode; const sel = document.getElementById('xr-mode'); if (sel) sel.value = mode; },
+    setInputMode: (mode) => {
+      if (!state.device) throw new Error('input modes need /?xr=emulate');
+      if (mode !== 'hand' && mode !== 'controller') throw new Error(`unknown input mode '${mode}' (hand or controller)`);
+      state.device.primaryInputMode = mode;
+    },
+    placeController: (side, p, q) => {
+      const c = state.device?.controllers[side];
+      if (!c) throw new Error('controllers need /?xr=emulate');
+      c.position.set(p[0], p[1], p[2]);
+      if (q) c.quaternion.set(q[0], q[1], q[2], q[3]);
+    },
+    frameTimes: () => Array.from(frameMs),
+    drawTimes: () => Array.from(drawMs),
   };
+  // Per-frame costs of the session's callback (ms), the last TIMES frames.
+  const TIMES = 600;
+  const frameMs = [];
+  const drawMs = [];
+  const keep = (list, v) => { list.push(v); if (list.length > TIMES) list.shift(); };
   const button = document.getElementById('enter-xr');
   const posePanel = document.getElementById('xr-poses');
   let lipsServo = { left: 0, right: 0 };
@@ -169,6 +204,17 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
   if (button) {
     button.hidden = !state.supported;
     button.addEventListener('click', () => (state.active ? state.end() : enter()));
+    if (state.supported && !document.getElementById('xr-mode')) {
+      // Mirror (default) or first person, switchable before or during the session.
+      const sel = document.createElement('select');
+      sel.id = 'xr-mode';
+      sel.title = 'what the headset shows: the avatar in a mirror, or the avatar\'s body from its own eyes';
+      for (const [v, t] of [['mirror', 'XR: mirror'], ['first-person', 'XR: first person']]) {
+        const o = document.createElement('option'); o.value = v; o.textContent = t; sel.append(o);
+      }
+      sel.addEventListener('change', () => { try { state.setMode(sel.value); } catch (e) { showError(errorText(e)); } });
+      button.after(sel);
+    }
   }
   if (posePanel && state.device) {
     posePanel.hidden = false;
@@ -215,6 +261,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
   const head = new Float32Array(7);
   const hands = { left: new Float32Array(JOINTS * JOINT_FLOATS), right: new Float32Array(JOINTS * JOINT_FLOATS) };
   const none = new Float32Array(0);
+  const grips = new Float32Array(14); // left then right grip pose; NaN = absent (src/web/session/live.rs)
   const mats = new Float32Array(16 * JOINTS);
   const radii = new Float32Array(JOINTS);
   const jointSpaces = new WeakMap();
@@ -231,6 +278,16 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       quatFromMatrix(mats, o, out, k + 3);
       out[k + 7] = radii[j];
     }
+    return true;
+  }
+
+  /** Writes the grip pose of `src` (a controller: gripSpace, no hand) at `k`; false without one. */
+  function readGrip(frame, src, ref, k) {
+    const pose = src.gripSpace ? frame.getPose(src.gripSpace, ref) : null;
+    if (!pose) return false;
+    const p = pose.transform.position, o = pose.transform.orientation;
+    grips[k] = p.x; grips[k + 1] = p.y; grips[k + 2] = p.z;
+    grips[k + 3] = o.x; grips[k + 4] = o.y; grips[k + 5] = o.z; grips[k + 6] = o.w;
     return true;
   }
 
@@ -251,21 +308,18 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
   async function enter() {
     try {
       if (!navigator.xr) throw new Error('this browser has no WebXR (navigator.xr)');
-      // The session's WebGL2 context (iwer supports WebGL layers only; the
-      // headset render path is WebGL2-based).
-      // In a real headset on wgpu's WebGL2 backend the layer is made on the
-      // app's own context, so the renderer draws each eye straight into the
-      // layer's framebuffer (renderXrLayer). Under the emulator (iwer moves the
-      // layer context's canvas into its own container, which would take the
-      // page's canvas away) and on WebGPU (no WebXR binding), a separate
-      // context only clears the layer and the page canvas stays the mirror;
-      // the eye path itself is tested by tests/browser/xrgl.test.mjs on a
-      // real WebGL2 framebuffer.
-      let gl = state.emulate ? null : (app.webgl_context?.() ?? null);
+      // The layer is made on the app's own WebGL2 context (the one wgpu draws
+      // with), so every eye is drawn straight into the layer's framebuffer
+      // (renderXrLayer); iwer (WebGL layers only) then shows that context's
+      // canvas — the page canvas — as the headset image and gives it back on
+      // end. On WebGPU there is no WebXR binding: a separate context only
+      // clears the layer and the page canvas stays the desktop mirror.
+      let gl = app.webgl_context?.() ?? null;
       const appGl = !!gl;
       if (gl) {
         await gl.makeXRCompatible();
       } else {
+        showInfo('XR on WebGPU: the headset shows an empty layer (open with ?backend=webgl2 to draw the avatar in it)');
         const canvas = document.createElement('canvas');
         gl = canvas.getContext('webgl2', { xrCompatible: true });
       }
@@ -276,11 +330,18 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       let ref;
       try { ref = await session.requestReferenceSpace('local-floor'); } catch { ref = await session.requestReferenceSpace('local'); }
       app.xr_begin();
+      app.recentre_xr_mirror?.();
       Object.assign(state, { session, gl, layer, ref, appGl, active: true });
+      placeHeadsetView(state);
+      const onResize = () => placeHeadsetView(state);
+      window.addEventListener('resize', onResize);
       if (button) button.textContent = 'Exit XR';
       session.addEventListener('end', () => {
+        window.removeEventListener('resize', onResize);
         app.xr_end();
         Object.assign(state, { session: null, active: false });
+        // iwer has put the page canvas back (size, parent, and removed its
+        // container); the main loop draws the desktop view again.
         if (button) button.textContent = 'Enter XR';
         showInfo('Left XR: the take plays again');
       });
@@ -288,6 +349,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       const onXrFrame = (t, frame) => {
         session.requestAnimationFrame(onXrFrame);
         if (state.paused) return;
+        const t0 = performance.now();
         try {
           const pose = frame.getViewerPose(ref);
           if (pose) {
@@ -296,20 +358,28 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
           } else {
             head.fill(NaN);
           }
-          let left = none, right = none;
+          let left = none, right = none, anyGrip = false;
+          grips.fill(NaN);
           for (const src of session.inputSources) {
-            if (!src.hand || (src.handedness !== 'left' && src.handedness !== 'right')) continue;
-            const buf = hands[src.handedness];
-            if (readHand(frame, src.hand, ref, buf)) {
-              if (src.handedness === 'left') left = buf; else right = buf;
+            if (src.handedness !== 'left' && src.handedness !== 'right') continue;
+            if (src.hand) {
+              const buf = hands[src.handedness];
+              if (readHand(frame, src.hand, ref, buf)) {
+                if (src.handedness === 'left') left = buf; else right = buf;
+              }
+            } else if (readGrip(frame, src, ref, src.handedness === 'left' ? 0 : 7)) {
+              anyGrip = true;
             }
           }
-          app.xr_frame(t / 1000, head, left, right, none);
-          renderXrLayer(app, frame, state);
+          app.xr_frame(t / 1000, head, left, right, anyGrip ? grips : none);
+          const t1 = performance.now();
+          renderXrLayer(app, frame, state, pose);
+          keep(drawMs, performance.now() - t1);
           if (state.device && (lipsServo.left > 0 || lipsServo.right > 0)) {
             const s = app.status();
             for (const side of ['left', 'right']) if (lipsServo[side] > 0) servoLips(side, s);
           }
+          keep(frameMs, performance.now() - t0);
           onFrame?.(frame, t);
           state.onFrame?.(frame, t);
         } catch (e) {
@@ -328,29 +398,46 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
 }
 
 /**
- * The in-headset render hook: the one place where the frame is drawn into
- * the XR layer. On the WebGL2 backend (`state.appGl`) the app solves the
- * frame and draws every view of `frame.getViewerPose` into the layer's
- * framebuffer (`App.render_xr_view`, the mirror or first-person mode); when
- * that framebuffer is null (iwer, inline sessions) it is the page canvas
- * itself, so the page shows the headset's image. Otherwise (WebGPU) the
- * layer is cleared and the page canvas draws the desktop mirror.
+ * Places iwer's session container (holding the page canvas during the
+ * session) over the page's view area instead of the whole window, so the
+ * panels stay visible and usable. No-op outside the emulator.
  */
-export function renderXrLayer(app, frame, state) {
-  const { gl, layer, ref } = state;
+function placeHeadsetView(state) {
+  const box = state.device?.canvasContainer;
+  if (!box) return;
+  state.box = box;
+  const area = document.getElementById('view') ?? document.body;
+  const r = area.getBoundingClientRect();
+  Object.assign(box.style, { left: `${r.left}px`, top: `${r.top}px`, width: `${r.width}px`, height: `${r.height}px`, zIndex: '5' });
+}
+
+/**
+ * The in-headset render hook: the one place where the frame is drawn into
+ * the XR layer. On the WebGL2 backend (`state.appGl`, the layer on the
+ * app's context) every view of the viewer pose is drawn into the layer's
+ * framebuffer (`App.render_xr_view` at `layer.getViewport(view)`, the
+ * mirror or first-person mode; the first eye clears); when that
+ * framebuffer is null (iwer, inline sessions) it is the page canvas's
+ * default framebuffer, i.e. what iwer shows as the headset image. The
+ * live solve already ran in `app.xr_frame`; `solve_xr_frame` is the
+ * (cheap, while live) rest of the page's per-frame work without drawing
+ * the canvas. Otherwise (WebGPU) the layer is cleared and the page canvas
+ * draws the desktop mirror.
+ */
+export function renderXrLayer(app, frame, state, pose = frame.getViewerPose(state.ref)) {
+  const { gl, layer } = state;
   if (state.appGl) {
-    const pose = frame.getViewerPose(ref);
-    if (pose) {
-      app.set_xr_viewer(pose.transform.matrix);
-      app.solve_xr_frame();
-      pose.views.forEach((view, i) => {
-        const vp = layer.getViewport(view);
-        app.render_xr_view(layer.framebuffer, layer.framebufferWidth, layer.framebufferHeight,
-          vp.x, vp.y, vp.width, vp.height, view.transform.inverse.matrix, view.projectionMatrix, i === 0);
-      });
-      state.layerViews = (state.layerViews ?? 0) + pose.views.length;
-      return;
-    }
+    if (!pose) return;
+    app.set_xr_viewer(pose.transform.matrix);
+    app.solve_xr_frame();
+    const fb = layer.framebuffer, w = layer.framebufferWidth, h = layer.framebufferHeight;
+    pose.views.forEach((view, i) => {
+      const vp = layer.getViewport(view);
+      if (!vp || vp.width <= 0 || vp.height <= 0) return; // mono: iwer's zero-width right eye
+      app.render_xr_view(fb, w, h, vp.x, vp.y, vp.width, vp.height, view.transform.inverse.matrix, view.projectionMatrix, i === 0);
+    });
+    state.layerViews = (state.layerViews ?? 0) + pose.views.length;
+    return;
   }
   gl.bindFramebuffer(gl.FRAMEBUFFER, layer.framebuffer);
   gl.clearColor(0.09, 0.1, 0.12, 1);
