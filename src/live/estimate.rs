@@ -30,8 +30,9 @@
 //! 6. **Hands and fingers** from the XR joints ([`super::hand`]); a hand
 //!    driven by a controller grip only holds the controller: every finger
 //!    but the thumb curls about the hand's flexion axis by
-//!    [`CONTROLLER_CURL`] (a power grip round the handle), the thumb stays
-//!    at rest (on the thumbstick).
+//!    [`controller_curl`] (from [`CONTROLLER_CURL`], released, to
+//!    [`CONTROLLER_CURL_PRESSED`] with the trigger for the index and the
+//!    squeeze for the others), the thumb stays at rest (on the thumbstick).
 //! 7. **Legs**: each foot stays planted until the pelvis' standing foot
 //!    place moves more than [`STEP_TRIGGER`] × height away from it (or its
 //!    heading differs by more than 40°); then it steps there in
@@ -87,16 +88,39 @@ pub const STEP_TRIGGER: f32 = 0.1;
 /// for its relaxed, pinch and point poses), rounded.
 pub const GRIP_TO_WRIST_RIGHT: Vec3 = Vec3::new(0.035, 0.065, 0.0);
 
-/// Finger curl of a hand holding a controller, radians: proximal,
-/// intermediate and distal joint of the index, middle, ring and little
-/// finger, about the hand's flexion axis (a power grip round a handle
-/// about 4 cm thick; the index a little more open, on the trigger).
+/// Finger curl of a hand holding a controller with the trigger and the
+/// squeeze button released, radians: proximal, intermediate and distal
+/// joint of the index, middle, ring and little finger, about the hand's
+/// flexion axis (resting on the handle, about 4 cm thick: the index on the
+/// trigger, the others loosely round the grip).
 pub const CONTROLLER_CURL: [[f32; 3]; 4] = [
+    [0.52, 0.61, 0.26],
     [0.79, 0.96, 0.44],
-    [1.05, 1.31, 0.61],
-    [1.05, 1.31, 0.61],
-    [1.05, 1.31, 0.61],
+    [0.79, 0.96, 0.44],
+    [0.79, 0.96, 0.44],
 ];
+
+/// Finger curl with the button fully pressed (trigger for the index,
+/// squeeze for the other three), radians, as [`CONTROLLER_CURL`]: a firm
+/// power grip. Between the two the curl is linear in the button value.
+pub const CONTROLLER_CURL_PRESSED: [[f32; 3]; 4] = [
+    [0.87, 1.13, 0.61],
+    [1.13, 1.40, 0.70],
+    [1.13, 1.40, 0.70],
+    [1.13, 1.40, 0.70],
+];
+
+/// The curl of finger `k` (0 index … 3 little) at joint `s` for the button
+/// values `(trigger, squeeze)` (clamped to 0..1; not finite counts as 0).
+pub fn controller_curl(k: usize, s: usize, buttons: [f32; 2]) -> f32 {
+    let v = if k == 0 { buttons[0] } else { buttons[1] };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    CONTROLLER_CURL[k][s] + v * (CONTROLLER_CURL_PRESSED[k][s] - CONTROLLER_CURL[k][s])
+}
 
 /// The hand frame a controller grip pose implies (see
 /// [`GRIP_TO_WRIST_RIGHT`]): origin the wrist, `dir` = grip −Y, `dorsal` =
@@ -588,7 +612,7 @@ impl Estimator {
             live[h] = true;
             self.arm_to(side, &f, psi);
             if !fingers_live[h] {
-                self.hold_controller(side, &f);
+                self.hold_controller(side, &f, sample.buttons[h]);
                 fingers_held[h] = true;
             } else {
                 let hd = self.bone(HumanBone::LeftHand, side);
@@ -682,10 +706,10 @@ impl Estimator {
     }
 
     /// Fingers of `side` (hand frame `f`, the hand already posed) curled
-    /// round a controller: [`CONTROLLER_CURL`] about the flexion axis
+    /// round a controller: [`controller_curl`] about the flexion axis
     /// `dir × −dorsal` (turning a finger from `dir` towards the palm), each
     /// joint's angle added to its parent's; the thumb at rest.
-    fn hold_controller(&mut self, side: Side, f: &HandFrame) {
+    fn hold_controller(&mut self, side: Side, f: &HandFrame, buttons: [f32; 2]) {
         let h = side_index(side);
         let hd = self.bone(HumanBone::LeftHand, side);
         let axis = f.dir.cross(-f.dorsal).normalize_or(Vec3::X);
@@ -697,7 +721,7 @@ impl Estimator {
             let bones = self.body.fingers[h][digit.index()];
             let mut angle = 0.0;
             for s in 0..3 {
-                angle += CONTROLLER_CURL[k][s];
+                angle += controller_curl(k, s, buttons);
                 let j = bones[s].joint;
                 let q = Quat::from_axis_angle(axis, angle) * d_hand * self.body.rest_rot_ws[j];
                 self.put(j, q);

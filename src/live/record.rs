@@ -2,21 +2,23 @@
 //! the performer calibration, in a versioned binary take file; replay
 //! (bit-identical performer frames) and export to BVH and VRMA.
 //!
-//! # Format `selftouch-live-take`, version 1 (all numbers little-endian)
+//! # Format `selftouch-live-take`, version 2 (all numbers little-endian)
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `STLIVE\0\0` |
-//! | 4 | `u32` version = 1 |
+//! | 4 | `u32` version = 2 (version 1 is read too) |
 //! | 4 | `u32` length `L` of the calibration JSON |
 //! | L | [`PerformerCalibration`] as UTF-8 JSON ([`PerformerCalibration::to_json`]) |
 //! | 4 | `u32` sample count `N` |
-//! | N × 1696 | samples |
+//! | N × 1712 | samples (1696 in version 1) |
 //!
-//! One sample, 1696 bytes: `f64` time (s); `u8` flags (bit 0 head tracked,
+//! One sample, 1712 bytes: `f64` time (s); `u8` flags (bit 0 head tracked,
 //! bit 1 left grip present, bit 2 right grip present, bit 3 left hand
 //! tracked, bit 4 right hand tracked; other bits must be 0); 3 zero bytes;
 //! head pose, left grip, right grip (each 7 `f32`: position x y z,
-//! orientation x y z w; an absent grip is written as zeros); then per hand,
+//! orientation x y z w; an absent grip is written as zeros); the
+//! controller buttons, 4 `f32`: left trigger, left squeeze, right trigger,
+//! right squeeze (not in version 1, where they read as 0); then per hand,
 //! left then right, 25 × (position x y z, orientation x y z w, radius) `f32`
 //! in `XRHandJoint` order. Floats are stored bit for bit (NaN included:
 //! replay must see exactly what the runtime gave). The file ends after the
@@ -35,10 +37,12 @@ use crate::{SourceFormat, Take};
 
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"STLIVE\0\0";
-/// Format version written and read.
-pub const VERSION: u32 = 1;
-/// Bytes per sample.
-pub const SAMPLE_BYTES: usize = 8 + 4 + 3 * 7 * 4 + 2 * HAND_JOINT_COUNT * 8 * 4;
+/// Format version written (versions 1 and 2 are read).
+pub const VERSION: u32 = 2;
+/// Bytes per sample of a version-1 file (no controller buttons).
+pub const SAMPLE_BYTES_V1: usize = 8 + 4 + 3 * 7 * 4 + 2 * HAND_JOINT_COUNT * 8 * 4;
+/// Bytes per sample (version 2: the four button values added).
+pub const SAMPLE_BYTES: usize = SAMPLE_BYTES_V1 + 4 * 4;
 
 /// A recorded live session.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,6 +132,15 @@ impl LiveTake {
             for g in &s.grips {
                 put_f32s(&mut out, &g.map_or([0.0; 7], |g| pose_f32(&g)));
             }
+            put_f32s(
+                &mut out,
+                &[
+                    s.buttons[0][0],
+                    s.buttons[0][1],
+                    s.buttons[1][0],
+                    s.buttons[1][1],
+                ],
+            );
             for h in &s.hands {
                 for j in 0..HAND_JOINT_COUNT {
                     let (p, q) = (h.positions[j], h.orientations[j]);
@@ -159,12 +172,17 @@ impl LiveTake {
             ));
         }
         let version = r.u32("the version")?;
-        if version != VERSION {
+        if version != 1 && version != VERSION {
             return Err(Error::unsupported(
                 "live take byte 8",
-                format!("format version {version} (this build reads version {VERSION})"),
+                format!("format version {version} (this build reads versions 1 and {VERSION})"),
             ));
         }
+        let sample_bytes = if version == 1 {
+            SAMPLE_BYTES_V1
+        } else {
+            SAMPLE_BYTES
+        };
         let len = r.u32("the calibration length")? as usize;
         let at = r.at;
         let json = r.take(len, "the calibration")?;
@@ -179,12 +197,12 @@ impl LiveTake {
         })?;
         let n = r.u32("the sample count")? as usize;
         let left = bytes.len() - r.at;
-        if left != n.saturating_mul(SAMPLE_BYTES) {
+        if left != n.saturating_mul(sample_bytes) {
             return Err(Error::parse(
                 r.where_(),
                 format!(
                     "{n} samples need {} bytes, {left} remain",
-                    n.saturating_mul(SAMPLE_BYTES)
+                    n.saturating_mul(sample_bytes)
                 ),
             ));
         }
@@ -205,6 +223,12 @@ impl LiveTake {
             let head = r.pose("the head pose")?;
             let gl = r.pose("the left grip")?;
             let gr = r.pose("the right grip")?;
+            let mut buttons = [[0.0; 2]; 2];
+            if version >= 2 {
+                for b in buttons.iter_mut().flatten() {
+                    *b = r.f32("the controller buttons")?;
+                }
+            }
             let mut hands = [XrHand::untracked(), XrHand::untracked()];
             for (k, h) in hands.iter_mut().enumerate() {
                 h.tracked = flags & (1 << (3 + k)) != 0;
@@ -226,6 +250,7 @@ impl LiveTake {
                     (flags & 2 != 0).then_some(gl),
                     (flags & 4 != 0).then_some(gr),
                 ],
+                buttons,
                 hands,
             });
         }

@@ -133,6 +133,7 @@ pub fn sample_from_pose(body: &PerformerBody, pose: &Pose, time_s: f64) -> XrSam
         },
         head_tracked: true,
         grips: [None, None],
+        buttons: [[0.0; 2]; 2],
         hands: Side::BOTH.map(|s| xr_hand_from_world(body, &world, s, typical_radii())),
     }
 }

@@ -5,7 +5,9 @@
 use glam::{Affine3A, Mat4, Quat, Vec3};
 
 use super::calibration::{CalibrationFlow, CalibrationStep, PerformerCalibration};
-use super::estimate::{grip_hand_frame, Estimator, CONTROLLER_CURL, GRIP_TO_WRIST_RIGHT};
+use super::estimate::{
+    grip_hand_frame, Estimator, CONTROLLER_CURL, CONTROLLER_CURL_PRESSED, GRIP_TO_WRIST_RIGHT,
+};
 use super::hand::{hand_frame, HandFrame, HandGeometry, MIDDLE_KNUCKLE};
 use super::synth::{sample_from_pose, typical_radii, xr_hand_from_geometry};
 use super::xr::{digit_tip, PartStatus, XrHand, XrPose, XrSample, HAND_JOINT_NAMES};
@@ -720,10 +722,38 @@ fn take_for_test() -> LiveTake {
         position: Vec3::new(0.1, 1.0, 0.3),
         orientation: Quat::from_rotation_x(0.3),
     });
+    samples[7].buttons[0] = [0.25, 0.75];
     LiveTake {
         calibration: PerformerCalibration::preset(),
         samples,
     }
+}
+
+/// A version-1 file (no button values: the version-2 file with each
+/// sample's 16 button bytes cut and the version set to 1) reads as the
+/// same take with the buttons at 0.
+#[test]
+fn live_take_version_1_still_reads() {
+    use super::record::{SAMPLE_BYTES, SAMPLE_BYTES_V1};
+    let take = take_for_test();
+    let v2 = take.to_bytes();
+    let json_len = u32::from_le_bytes(v2[12..16].try_into().unwrap()) as usize;
+    let head = 16 + json_len + 4;
+    let mut v1 = v2[..head].to_vec();
+    v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+    let buttons_at = 8 + 4 + 3 * 7 * 4; // after time, flags, head and grips
+    for s in v2[head..].chunks_exact(SAMPLE_BYTES) {
+        v1.extend_from_slice(&s[..buttons_at]);
+        v1.extend_from_slice(&s[buttons_at + 16..]);
+    }
+    assert_eq!(v1.len(), head + take.samples.len() * SAMPLE_BYTES_V1);
+    let back = LiveTake::read(&v1).unwrap();
+    let mut expect = take.clone();
+    expect
+        .samples
+        .iter_mut()
+        .for_each(|s| s.buttons = [[0.0; 2]; 2]);
+    assert_eq!(back.to_bytes(), expect.to_bytes());
 }
 
 /// Write → read is exact (NaN payloads included: compared bit for bit);
@@ -761,9 +791,9 @@ fn live_take_malformed_rejected() {
         .to_string()
         .contains("magic"));
     let mut b = bytes.clone();
-    b[8] = 2;
+    b[8] = 3;
     let e = LiveTake::read(&b).unwrap_err().to_string();
-    assert!(e.contains("version 2"), "{e}");
+    assert!(e.contains("version 3"), "{e}");
     let mut b = bytes.clone();
     let json_len = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
     let first = 16 + json_len + 4;
@@ -966,16 +996,44 @@ fn controller_grip_drives_the_wrist_and_curls_the_fingers() {
         "{moved:?}"
     );
     let rest = Pose::rest(&body.skeleton);
-    for (k, digit) in [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little]
-        .into_iter()
-        .enumerate()
-    {
-        let bend = digit_bend(&frames[3].frame.pose, Side::Right, digit)
-            - digit_bend(&rest, Side::Right, digit);
+    let fingers = [Digit::Index, Digit::Middle, Digit::Ring, Digit::Little];
+    let bends = |pose: &Pose| {
+        fingers.map(|d| digit_bend(pose, Side::Right, d) - digit_bend(&rest, Side::Right, d))
+    };
+    let released = bends(&frames[3].frame.pose);
+    for k in 0..4 {
         let sum: f32 = CONTROLLER_CURL[k].iter().sum();
         assert!(
-            (bend - sum).abs() < 0.2,
-            "{digit:?}: bent {bend} rad, curl {sum} rad"
+            (released[k] - sum).abs() < 0.2,
+            "{:?}: bent {} rad, curl {sum} rad",
+            fingers[k],
+            released[k]
+        );
+    }
+    // The trigger closes the index only; the squeeze the other three: each
+    // to the pressed curl's sum (the difference of the sums: the same
+    // swing-about-one-axis composition).
+    let mut s = XrSample::head_only(4.0 / 72.0, head);
+    s.grips[1] = Some(grip_at(0.1));
+    s.buttons[1] = [1.0, 0.0];
+    let trigger = bends(&e.estimate(&s).frame.pose);
+    s.time_s = 5.0 / 72.0;
+    s.buttons[1] = [0.0, 1.0];
+    let squeeze = bends(&e.estimate(&s).frame.pose);
+    let more = |k: usize| -> f32 {
+        CONTROLLER_CURL_PRESSED[k].iter().sum::<f32>() - CONTROLLER_CURL[k].iter().sum::<f32>()
+    };
+    eprintln!("controller curl (rad, index/middle/ring/little): released {released:?}, trigger {trigger:?}, squeeze {squeeze:?}");
+    assert!(
+        (trigger[0] - released[0] - more(0)).abs() < 0.1 && (trigger[1] - released[1]).abs() < 0.02
+    );
+    assert!((squeeze[0] - released[0]).abs() < 0.02);
+    for k in 1..4 {
+        assert!(
+            (squeeze[k] - released[k] - more(k)).abs() < 0.1,
+            "{k}: {} vs {}",
+            squeeze[k],
+            released[k]
         );
     }
 }

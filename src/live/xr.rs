@@ -146,6 +146,10 @@ pub struct XrSample {
     /// Controller grip poses, left then right (`gripSpace`); `None` when
     /// that controller is absent or untracked.
     pub grips: [Option<XrPose>; 2],
+    /// Controller buttons, left then right: `(trigger, squeeze)` values
+    /// 0..1 (`gamepad.buttons[0]` and `[1]` of the `xr-standard` mapping);
+    /// 0 when absent. They close the fingers of a hand driven by a grip.
+    pub buttons: [[f32; 2]; 2],
     /// Hands, left then right.
     pub hands: [XrHand; 2],
 }
@@ -158,6 +162,7 @@ impl XrSample {
             head,
             head_tracked: true,
             grips: [None, None],
+            buttons: [[0.0; 2]; 2],
             hands: [XrHand::untracked(), XrHand::untracked()],
         }
     }

@@ -14,7 +14,9 @@
 //!   `XRHandJoint` order, each `px py pz qx qy qz qw radius`), or an empty
 //!   array when the hand is not tracked;
 //! - `grips`: empty, or 14 floats (left then right grip pose as for the
-//!   head; NaN position = that controller is absent).
+//!   head; NaN position = that controller is absent), or 18: those plus
+//!   the buttons, left trigger, left squeeze, right trigger, right squeeze
+//!   (0..1, `gamepad.buttons[0]` and `[1]`).
 //!
 //! Values that are not finite do not fail the frame: the part is reported
 //! [`PartStatus::Rejected`] and treated as untracked (the estimator's
@@ -99,11 +101,11 @@ pub fn parse_sample(
             ),
         ));
     }
-    if !(grips.is_empty() || grips.len() == 2 * POSE_FLOATS) {
+    if !(grips.is_empty() || grips.len() == 2 * POSE_FLOATS || grips.len() == 2 * POSE_FLOATS + 4) {
         return Err(Error::invalid(
             "xr_frame grips",
             format!(
-                "{} floats: give none or 14 (left then right pose)",
+                "{} floats: give none, 14 (left then right pose) or 18 (and the trigger and squeeze of each)",
                 grips.len()
             ),
         ));
@@ -115,6 +117,12 @@ pub fn parse_sample(
     // A NaN viewer pose is "not tracked" (the page passes NaN when
     // getViewerPose returns null); other garbage is rejected by the estimator.
     out.head_tracked = !head.iter().all(|v| v.is_nan());
+    for c in 0..2 {
+        out.buttons[c] = match grips.get(2 * POSE_FLOATS + 2 * c..2 * POSE_FLOATS + 2 * c + 2) {
+            Some(b) => [b[0], b[1]],
+            None => [0.0; 2],
+        };
+    }
     for (g, c) in out.grips.iter_mut().zip(0..2) {
         *g = if grips.is_empty() || grips[c * POSE_FLOATS].is_nan() {
             None
