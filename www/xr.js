@@ -25,7 +25,8 @@
 // `window.selftouch.xr`: { supported, active, enter(), end(), device (emulate
 // only), setPose(side, name), placeHand(side, [x,y,z]), moveHead([x,y,z]),
 // setMode('mirror' | 'first-person'), mode, setInputMode('hand' | 'controller')
-// (emulate), placeController(side, p, q) (emulate), solveTimes(),
+// (emulate), placeController(side, p, q), pressController(side, trigger, squeeze)
+// (emulate, values 0..1), solveTimes(),
 // frameTimes() (ms of each session frame callback: input + solve + draw),
 // drawTimes() (ms of its draw part), paused, onFrame: null | (xrFrame, timeMs)
 // => void, called after each solved and drawn XR frame }.
@@ -175,6 +176,12 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       c.position.set(p[0], p[1], p[2]);
       if (q) c.quaternion.set(q[0], q[1], q[2], q[3]);
     },
+    pressController: (side, trigger, squeeze) => {
+      const c = state.device?.controllers[side];
+      if (!c) throw new Error('controllers need /?xr=emulate');
+      c.updateButtonValue('trigger', trigger);
+      c.updateButtonValue('squeeze', squeeze);
+    },
     frameTimes: () => Array.from(frameMs),
     drawTimes: () => Array.from(drawMs),
   };
@@ -261,7 +268,9 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
   const head = new Float32Array(7);
   const hands = { left: new Float32Array(JOINTS * JOINT_FLOATS), right: new Float32Array(JOINTS * JOINT_FLOATS) };
   const none = new Float32Array(0);
-  const grips = new Float32Array(14); // left then right grip pose; NaN = absent (src/web/session/live.rs)
+  // Left then right grip pose (NaN = absent), then left trigger, left squeeze,
+  // right trigger, right squeeze (src/web/session/live.rs).
+  const grips = new Float32Array(18);
   const mats = new Float32Array(16 * JOINTS);
   const radii = new Float32Array(JOINTS);
   const jointSpaces = new WeakMap();
@@ -281,13 +290,20 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     return true;
   }
 
-  /** Writes the grip pose of `src` (a controller: gripSpace, no hand) at `k`; false without one. */
-  function readGrip(frame, src, ref, k) {
+  /**
+   * Writes the grip pose of controller `src` (gripSpace, no hand) of side
+   * `c` (0 left, 1 right) and its trigger and squeeze values
+   * (`xr-standard` buttons 0 and 1); false without a grip pose.
+   */
+  function readGrip(frame, src, ref, c) {
     const pose = src.gripSpace ? frame.getPose(src.gripSpace, ref) : null;
     if (!pose) return false;
-    const p = pose.transform.position, o = pose.transform.orientation;
+    const k = 7 * c, p = pose.transform.position, o = pose.transform.orientation;
     grips[k] = p.x; grips[k + 1] = p.y; grips[k + 2] = p.z;
     grips[k + 3] = o.x; grips[k + 4] = o.y; grips[k + 5] = o.z; grips[k + 6] = o.w;
+    const b = src.gamepad?.buttons;
+    grips[14 + 2 * c] = b?.[0]?.value ?? 0;
+    grips[15 + 2 * c] = b?.[1]?.value ?? 0;
     return true;
   }
 
@@ -359,7 +375,8 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
             head.fill(NaN);
           }
           let left = none, right = none, anyGrip = false;
-          grips.fill(NaN);
+          grips.fill(NaN, 0, 14);
+          grips.fill(0, 14);
           for (const src of session.inputSources) {
             if (src.handedness !== 'left' && src.handedness !== 'right') continue;
             if (src.hand) {
@@ -367,7 +384,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
               if (readHand(frame, src.hand, ref, buf)) {
                 if (src.handedness === 'left') left = buf; else right = buf;
               }
-            } else if (readGrip(frame, src, ref, src.handedness === 'left' ? 0 : 7)) {
+            } else if (readGrip(frame, src, ref, src.handedness === 'left' ? 0 : 1)) {
               anyGrip = true;
             }
           }

@@ -224,6 +224,14 @@ describe('the headset draw in the emulated session', { skip: skip ?? false, time
     assert.ok(dw[0] > 0.07 && dw[1] > 0.04, `avatar wrist moved ${dw}`);
     const cos = (dw[0] * 0.15 + dw[1] * 0.1) / (Math.hypot(...dw) * Math.hypot(0.15, 0.1));
     assert.ok(cos > 0.8, `direction cosine ${cos}`);
+    // Trigger and squeeze close the held fingers (index by the trigger, the others by the squeeze).
+    const f0 = s1.xr.avatarFingers[1];
+    await page.evaluate(() => window.selftouch.xr.pressController('right', 1, 1));
+    await frames(4);
+    const f1 = (await status()).xr.avatarFingers[1];
+    const deg = (a) => a.map((x) => ((x * 180) / Math.PI).toFixed(0)).join('/');
+    console.log(`# avatar right digit bends (thumb/index/middle/ring/little, °): controller released ${deg(f0)}, trigger + squeeze pressed ${deg(f1)}`);
+    for (let d = 1; d < 5; d++) assert.ok(f1[d] > f0[d] + 0.3, `digit ${d}: ${f1[d]} vs ${f0[d]} rad`);
     await page.evaluate(async () => { await window.selftouch.xr.end(); window.selftouch.xr.setInputMode('hand'); });
     await page.waitForFunction(() => !window.selftouch.xr.active, null, { timeout: 15_000 });
     assert.deepEqual((await status()).errors, []);

@@ -286,3 +286,53 @@ fn calibration_flow_advances_on_live_frames() {
     fresh.set_performer_calibration(&json).unwrap();
     assert!(fresh.set_performer_calibration("{\"version\":99}").is_err());
 }
+
+/// A controller alone (no hand joints) through the flat form: the status
+/// says `input: "controller"` and tracked for that hand, the performer's
+/// wrist is where the grip puts it (`grip_hand_frame`), and the 18-float
+/// form carries the trigger: pressing it bends the avatar's index more.
+/// A 15-float grips array is refused, naming the array.
+#[test]
+fn controller_grip_in_the_flat_form() {
+    let (mut s, body) = live_session();
+    let sample = sample_from_pose(&body, &Pose::rest(&body.skeleton), 0.0);
+    let (head, left, _) = flat(&sample);
+    let grip = XrPose {
+        position: glam::Vec3::new(-0.25, 1.15, 0.35),
+        orientation: Quat::from_rotation_y(std::f32::consts::PI) * Quat::from_rotation_x(-0.8),
+    };
+    let mut grips = vec![f32::NAN; 7];
+    grips.extend(grip.position.to_array());
+    grips.extend(grip.orientation.to_array());
+    let mut with_buttons = grips.clone();
+    with_buttons.extend([0.0, 0.0, 1.0, 0.0]); // right trigger pressed
+    for i in 0..6 {
+        s.xr_frame(i as f64 * DT, &head, &left, &[], &grips, &clock)
+            .unwrap();
+    }
+    let st = s.status("none");
+    let right = &st.xr.hands.right;
+    assert_eq!((right.input, right.tracked), ("controller", true));
+    assert_eq!(st.xr.hands.left.input, "ok");
+    let wrist = glam::Vec3::from(st.xr.performer_points.right_wrist);
+    let expect = crate::live::estimate::grip_hand_frame(Side::Right, &grip)
+        .unwrap()
+        .origin;
+    assert!(wrist.distance(expect) < 0.01, "wrist {wrist} vs {expect}");
+    let released = st.xr.avatar_fingers[RIGHT][INDEX];
+    for i in 6..12 {
+        s.xr_frame(i as f64 * DT, &head, &left, &[], &with_buttons, &clock)
+            .unwrap();
+    }
+    let pressed = s.status("none").xr.avatar_fingers[RIGHT][INDEX];
+    eprintln!(
+        "controller: avatar right index {:.0}° released, {:.0}° with the trigger",
+        released.to_degrees(),
+        pressed.to_degrees()
+    );
+    assert!(pressed > released + 0.3, "{pressed} vs {released}");
+    let e = s
+        .xr_frame(1.0, &head, &left, &[], &with_buttons[..15], &clock)
+        .unwrap_err();
+    assert!(e.to_string().contains("grips"), "{e}");
+}
