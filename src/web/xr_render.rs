@@ -31,7 +31,11 @@
 //! layer.framebufferHeight, vp.x, vp.y, vp.width, vp.height,
 //! view.transform.inverse.matrix, view.projectionMatrix, i === 0)`.
 //! `framebuffer` may be `null` (IWER, or an inline session): then wgpu-hal
-//! draws into the canvas's default framebuffer.
+//! draws into the canvas's default framebuffer. That is how the emulated
+//! session (`/?xr=emulate`, WebGL2) draws: iwer shows the layer context's
+//! canvas — the page canvas — as the headset image, each eye in its half
+//! (`tests/browser/xrsession.test.mjs` reads those pixels back inside the
+//! session's frame callback).
 //!
 //! **What is drawn:** the first selected view's avatar (the method's
 //! result; the direct view when it is the only one), placed by the mode
