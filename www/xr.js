@@ -155,7 +155,7 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
     device: null,
     session: null,
     lastError: null,
-    /** While true, XR frames keep coming but are not solved (the page holds its last state). */
+    /** While true, XR frames keep coming but are not solved (the page holds its last state; the layer still shows it). */
     paused: false,
     enter: () => enter(),
     end: () => state.session?.end(),
@@ -364,7 +364,12 @@ export async function setupXr(app, { emulate, onFrame } = {}) {
       showInfo(state.emulate ? 'In XR (emulated Quest 3 with hands)' : 'In XR');
       const onXrFrame = (t, frame) => {
         session.requestAnimationFrame(onXrFrame);
-        if (state.paused) return;
+        if (state.paused) {
+          // Not solved, but still drawn (the last solve): a headset needs every
+          // frame's image, and iwer clears the canvas at each frame's start.
+          try { renderXrLayer(app, frame, state); } catch (e) { state.lastError = errorText(e); }
+          return;
+        }
         const t0 = performance.now();
         try {
           const pose = frame.getViewerPose(ref);
