@@ -14,7 +14,9 @@
 //!   `XRHandJoint` order, each `px py pz qx qy qz qw radius`), or an empty
 //!   array when the hand is not tracked;
 //! - `grips`: empty, or 14 floats (left then right grip pose as for the
-//!   head; NaN position = that controller is absent).
+//!   head; NaN position = that controller is absent), or 18: those plus
+//!   the buttons, left trigger, left squeeze, right trigger, right squeeze
+//!   (0..1, `gamepad.buttons[0]` and `[1]`).
 //!
 //! Values that are not finite do not fail the frame: the part is reported
 //! [`PartStatus::Rejected`] and treated as untracked (the estimator's
@@ -99,11 +101,11 @@ pub fn parse_sample(
             ),
         ));
     }
-    if !(grips.is_empty() || grips.len() == 2 * POSE_FLOATS) {
+    if !(grips.is_empty() || grips.len() == 2 * POSE_FLOATS || grips.len() == 2 * POSE_FLOATS + 4) {
         return Err(Error::invalid(
             "xr_frame grips",
             format!(
-                "{} floats: give none or 14 (left then right pose)",
+                "{} floats: give none, 14 (left then right pose) or 18 (and the trigger and squeeze of each)",
                 grips.len()
             ),
         ));
@@ -115,6 +117,12 @@ pub fn parse_sample(
     // A NaN viewer pose is "not tracked" (the page passes NaN when
     // getViewerPose returns null); other garbage is rejected by the estimator.
     out.head_tracked = !head.iter().all(|v| v.is_nan());
+    for c in 0..2 {
+        out.buttons[c] = match grips.get(2 * POSE_FLOATS + 2 * c..2 * POSE_FLOATS + 2 * c + 2) {
+            Some(b) => [b[0], b[1]],
+            None => [0.0; 2],
+        };
+    }
     for (g, c) in out.grips.iter_mut().zip(0..2) {
         *g = if grips.is_empty() || grips[c * POSE_FLOATS].is_nan() {
             None
@@ -169,14 +177,16 @@ impl LiveSlot {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 #[serde(rename_all = "camelCase")]
 pub struct XrHandStatus {
-    /// Whether the runtime tracked the hand on the last frame and its values were usable.
+    /// Whether the runtime tracked the hand (its joints, or the grip of the
+    /// controller it holds) on the last frame and its values were usable.
     pub tracked: bool,
-    /// `"ok"`, `"untracked"` or `"rejected"` (non-finite values).
+    /// `"ok"` (hand joints), `"controller"` (no hand joints, a controller
+    /// grip drives the hand), `"untracked"` or `"rejected"` (non-finite values).
     pub input: &'static str,
     /// How much of the live estimate is shown: 1 live, 0 the relaxed pose
     /// (fades over [`crate::live::estimate::FADE_S`]).
     pub weight: f32,
-    /// The 25 joint positions of the last frame (local-floor space, metres; zeros untracked).
+    /// The 25 joint positions of the last frame (local-floor space, metres; zeros untracked or controller).
     pub joints: Vec<[f32; 3]>,
 }
 
@@ -256,17 +266,29 @@ pub struct XrPoints {
     pub left_index_tip: [f32; 3],
     /// Right index fingertip target.
     pub right_index_tip: [f32; 3],
+    /// Left wrist (the `leftHand` joint), metres.
+    pub left_wrist: [f32; 3],
+    /// Right wrist (the `rightHand` joint), metres.
+    pub right_wrist: [f32; 3],
 }
 
-/// The named points of a posed body.
-fn points_of(posed: &PosedBody) -> XrPoints {
+/// The named points of a posed body (`world`: its joints' world
+/// transforms, `map` its humanoid map; a wrist missing from either is zeros).
+fn points_of(posed: &PosedBody, map: &HumanoidMap, world: &[Affine3A]) -> XrPoints {
     // FACE[3] is the bottom (mouth / chin) triangle.
     let t = posed.triangles[layout::FACE[3]];
     let tip = |side: Side| posed.targets_ws[layout::fingertip(side, Digit::Index)].to_array();
+    let wrist = |bone: HumanBone| {
+        map.joint(bone)
+            .and_then(|j| world.get(j))
+            .map_or([0.0; 3], |w| w.translation.to_array())
+    };
     XrPoints {
         mouth: ((t.a + t.b + t.c) / 3.0).to_array(),
         left_index_tip: tip(Side::Left),
         right_index_tip: tip(Side::Right),
+        left_wrist: wrist(HumanBone::LeftHand),
+        right_wrist: wrist(HumanBone::RightHand),
     }
 }
 
@@ -522,7 +544,15 @@ impl super::Session {
                     } else {
                         vec![[0.0; 3]; HAND_JOINT_COUNT]
                     };
-                    (ok, part_name(st.hands[h]), st.hand_weight[h], joints)
+                    // No usable hand joints but a controller grip: the
+                    // estimator drives the hand from the grip.
+                    let controller = !ok && st.grips[h] == PartStatus::Ok;
+                    let input = if controller {
+                        "controller"
+                    } else {
+                        part_name(st.hands[h])
+                    };
+                    (ok || controller, input, st.hand_weight[h], joints)
                 }
                 None => (false, "untracked", 0.0, vec![[0.0; 3]; HAND_JOINT_COUNT]),
             };
@@ -538,14 +568,17 @@ impl super::Session {
                 let setup = l.encoder.setup();
                 let fingers = digit_angles(&setup.skeleton, &setup.map, &self.performer_world);
                 let posed = setup.body.posed(&self.performer_world);
-                (fingers, points_of(&posed))
+                (
+                    fingers,
+                    points_of(&posed, &setup.map, &self.performer_world),
+                )
             }
             _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
         let (avatar_fingers, avatar_points) = match (&self.avatar, self.views.get(1)) {
             (Some(a), Some(v)) => (
                 digit_angles(&a.avatar.skeleton, &a.setup.map, &v.world),
-                points_of(&v.posed),
+                points_of(&v.posed, &a.setup.map, &v.world),
             ),
             _ => ([[0.0; 5]; 2], XrPoints::default()),
         };
