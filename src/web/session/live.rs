@@ -33,7 +33,7 @@ use crate::live::{
     XrHand, XrPose, XrSample, HAND_JOINT_COUNT,
 };
 use crate::skeleton::{Digit, HumanBone, HumanoidMap, Side, Skeleton};
-use crate::solve::PerformerEncoder;
+use crate::solve::{PerformerEncoder, PerformerFrame};
 
 /// Floats per hand joint in the flat form: position, quaternion, radius.
 pub const JOINT_FLOATS: usize = 8;
@@ -141,6 +141,8 @@ pub(super) struct LiveSlot {
     pub sample: XrSample,
     pub flow: Option<CalibrationFlow>,
     pub flow_state: Option<StepState>,
+    /// The estimate with the WebHID trackers applied (only with trackers).
+    pub tracked_frame: Option<PerformerFrame>,
     /// Live solve times, microseconds (first [`LIVE_SERIES_LEN`] frames, then a ring).
     pub solve_micros: Vec<f32>,
     pub frames: u64,
@@ -158,6 +160,7 @@ impl LiveSlot {
             sample: XrSample::head_only(0.0, XrPose::IDENTITY),
             flow: None,
             flow_state: None,
+            tracked_frame: None,
             solve_micros: Vec::with_capacity(LIVE_SERIES_LEN),
             frames: 0,
         })
@@ -402,6 +405,22 @@ impl super::Session {
         parse_sample(time_s, head, left, right, grips, &mut live.sample)?;
         let t0 = clock_ms();
         let frame = &live.estimator.estimate(&live.sample).frame;
+        // Assigned WebHID trackers set their bones on live frames too (a
+        // copy of the estimate, reused: allocation-free after the first).
+        let frame = match &mut self.hid {
+            Some(h) => {
+                let f = live.tracked_frame.get_or_insert_with(|| frame.clone());
+                f.pose
+                    .local_rotations
+                    .clone_from(&frame.pose.local_rotations);
+                f.pose.root_translation = frame.pose.root_translation;
+                f.tracking = frame.tracking;
+                f.time_s = frame.time_s;
+                h.apply(live.encoder.setup(), f);
+                &*f
+            }
+            None => frame,
+        };
         live.encoder.encode(frame);
         let encode_ms = clock_ms() - t0;
         if let Some(flow) = &mut live.flow {

@@ -336,3 +336,33 @@ fn controller_grip_in_the_flat_form() {
         .unwrap_err();
     assert!(e.to_string().contains("grips"), "{e}");
 }
+
+/// A WebHID tracker assigned to a bone the headset does not give (the
+/// left thigh) sets it on live frames as it does on takes: the recorded
+/// DualShock 4 fixture turns 90° about +Y (tests/hid.rs), so the live
+/// performer's left upper leg, at rest before, ends turned by about 90°,
+/// and the tracker counts one applied frame per live frame.
+#[test]
+fn hid_trackers_apply_to_live_frames() {
+    let (mut s, body) = live_session();
+    let rest = Pose::rest(&body.skeleton);
+    feed(&mut s, &sample_from_pose(&body, &rest, 0.0));
+    let j = body.joint(HumanBone::LeftUpperLeg);
+    let thigh = |s: &Session| s.live.as_ref().unwrap().encoder.clean_pose().local_rotations[j];
+    let before = thigh(&s);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/hid/ds4_usb.bin");
+    let bytes = std::fs::read(path).expect("tests/fixtures/hid/ds4_usb.bin");
+    for r in bytes.chunks(64) {
+        s.hid_report("pad", 0x054c, 0x09cc, r[0], &r[1..]).unwrap();
+    }
+    s.hid_assign("pad", "leftUpperLeg").unwrap();
+    feed(&mut s, &sample_from_pose(&body, &rest, DT));
+    feed(&mut s, &sample_from_pose(&body, &rest, 2.0 * DT));
+    let turned = before.angle_between(thigh(&s));
+    assert!(
+        (turned - std::f32::consts::FRAC_PI_2).abs() < 0.05,
+        "left thigh turned {:.1}°",
+        turned.to_degrees()
+    );
+    assert_eq!(s.hid_status().applied_frames, 2);
+}
