@@ -19,8 +19,8 @@
 use glam::Vec3;
 
 use super::body::{BodyModel, PosedBody};
-use super::encode::{entry_point_frame, EgoFrame};
-use super::kernel::ElementCache;
+use super::encode::EgoFrame;
+use super::plan::DecodePlan;
 use super::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
 
 /// Marks "no element" in [`Retargeted::dominant`].
@@ -41,8 +41,8 @@ pub struct Retargeted {
     pub nearest_distance: [f32; TARGET_COUNT],
     /// Layout id of the element with the largest λ_ij ([`NO_ELEMENT`] if none).
     pub dominant: [u8; TARGET_COUNT],
-    /// Scratch: per-element data of the avatar's current pose.
-    cache: ElementCache,
+    /// The per-(frame, avatar) decode plan and its per-pose scratch.
+    plan: DecodePlan,
 }
 
 impl Default for Retargeted {
@@ -60,8 +60,15 @@ impl Retargeted {
             max_weight: [0.0; TARGET_COUNT],
             nearest_distance: [f32::INFINITY; TARGET_COUNT],
             dominant: [NO_ELEMENT; TARGET_COUNT],
-            cache: ElementCache::new(),
+            plan: DecodePlan::new(),
         }
+    }
+
+    /// Forgets the cached decode plan. Needed only after editing, in place,
+    /// an avatar [`BodyModel`] that was already decoded onto with this
+    /// output for the same encoded frame (see [`decode_targets`]).
+    pub fn invalidate(&mut self) {
+        self.plan.invalidate();
     }
 
     /// Whether target `j` was retro-projected.
@@ -100,48 +107,23 @@ pub fn decode_targets(
     targets: u32,
     out: &mut Retargeted,
 ) {
-    out.cache.fill(posed);
-    let leg_ratio = avatar.leg_length / frame.leg_length;
+    let plan = &mut out.plan;
+    plan.prepare(frame, avatar, posed);
+    plan.fill_geometry(posed);
     out.valid &= !targets;
-    for j in 0..TARGET_COUNT {
-        if targets >> j & 1 == 0 {
+    let mut bits = targets & ALL_TARGETS;
+    while bits != 0 {
+        let j = bits.trailing_zeros() as usize;
+        bits &= bits - 1;
+        let t = &plan.targets[j];
+        out.max_weight[j] = t.max_weight;
+        out.nearest_distance[j] = t.nearest_distance;
+        out.dominant[j] = t.dominant;
+        if !t.valid {
             continue;
         }
-        out.max_weight[j] = 0.0;
-        out.nearest_distance[j] = f32::INFINITY;
-        out.dominant[j] = NO_ELEMENT;
-        if !frame.has_target(j) || !posed.has_target(j) {
-            continue;
-        }
-        let mut bits = frame.active[j] & posed.element_present;
-        let mut acc = Vec3::ZERO;
-        let mut wsum = 0.0f32;
-        while bits != 0 {
-            let i = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            let k = EgoFrame::at(j, i);
-            let w = frame.weight[k];
-            let (x, r) = entry_point_frame(frame, posed, &out.cache, i, k);
-            let tau = frame.tau[k];
-            let ratio = if tau > 1e-6 {
-                avatar.tau[k] / tau
-            } else {
-                leg_ratio
-            };
-            acc += (x + r * frame.vector_ls[k] * ratio) * w;
-            wsum += w;
-            if w > out.max_weight[j] {
-                out.max_weight[j] = w;
-                out.dominant[j] = i as u8;
-            }
-            out.nearest_distance[j] = out.nearest_distance[j].min(frame.distance[k] * ratio);
-        }
-        if wsum <= 0.0 {
-            continue;
-        }
-        let p = acc / wsum;
-        let lf = frame.floor_weight[j];
-        let y = (1.0 - lf) * p.y + lf * frame.floor_height[j] * leg_ratio;
+        let p = plan.weighted_sum(j) / t.wsum;
+        let y = (1.0 - t.floor_weight) * p.y + t.floor_term;
         out.position_ws[j] = Vec3::new(p.x, y, p.z);
         out.valid |= 1 << j;
     }

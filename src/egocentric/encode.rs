@@ -99,7 +99,13 @@ pub struct EgoFrame {
     unit: Vec<Unit>,
     /// Scratch: per-element data of the current pose.
     cache: ElementCache,
+    /// Identifies the [`encode()`] call that wrote this frame (0: never
+    /// encoded); decode caches its per-frame work on it.
+    stamp: u64,
 }
+
+/// Source of [`EgoFrame`] encode stamps (unique per process, never 0).
+static NEXT_STAMP: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl Default for EgoFrame {
     fn default() -> Self {
@@ -126,6 +132,7 @@ impl EgoFrame {
             leg_length: 1.0,
             unit: vec![[1.0, 0.0, 1.0, 0.0]; n],
             cache: ElementCache::new(),
+            stamp: 0,
         }
     }
 
@@ -139,6 +146,18 @@ impl EgoFrame {
     #[inline]
     pub fn has_target(&self, j: usize) -> bool {
         j < TARGET_COUNT && self.target_present >> j & 1 == 1
+    }
+
+    /// The encode stamp (see the field).
+    #[inline]
+    pub(crate) fn stamp(&self) -> u64 {
+        self.stamp
+    }
+
+    /// The unit cosines and sines of entry `k` (active capsule/sphere entries).
+    #[inline]
+    pub(crate) fn unit_at(&self, k: usize) -> Unit {
+        self.unit[k]
     }
 }
 
@@ -200,6 +219,7 @@ fn cos_alpha_round(vz: f32) -> f32 {
 pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
     debug_assert_eq!(model.tau.len(), TARGET_COUNT * ELEMENT_COUNT);
     out.cache.fill(posed);
+    out.stamp = NEXT_STAMP.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     out.target_present = posed.target_present;
     out.leg_length = model.leg_length;
     for j in 0..TARGET_COUNT {
@@ -293,8 +313,10 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
 
 /// The point of element `i` of `posed` (whose cache is `cache`) at entry
 /// `k` of `frame` (the transposition `x̂ → x'`) and the local frame `R'`
-/// there; the same as `point_at` and `*_frame` of the coordinates.
-#[inline]
+/// there; the same as `point_at` and `*_frame` of the coordinates. The
+/// frame-by-frame form of Equation 1 that `super::plan` replaces, kept as
+/// its test reference.
+#[cfg(test)]
 pub(crate) fn entry_point_frame(
     frame: &EgoFrame,
     posed: &PosedBody,

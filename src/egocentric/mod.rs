@@ -16,6 +16,7 @@ pub mod decode;
 pub mod encode;
 mod kernel;
 pub mod layout;
+mod plan;
 
 #[cfg(test)]
 mod prelude {
