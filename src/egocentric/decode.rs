@@ -115,7 +115,7 @@ pub fn decode_targets(
     while bits != 0 {
         let j = bits.trailing_zeros() as usize;
         bits &= bits - 1;
-        let t = &plan.targets[j];
+        let t = plan.targets[j];
         out.max_weight[j] = t.max_weight;
         out.nearest_distance[j] = t.nearest_distance;
         out.dominant[j] = t.dominant;

@@ -46,7 +46,7 @@
 //! edited in place between two decodes into the same `Retargeted` (call
 //! [`super::Retargeted::invalidate`] if it is).
 
-use glam::{Mat3, Vec3A};
+use glam::{Vec3, Vec3A};
 
 use super::body::{BodyModel, PosedBody};
 use super::encode::EgoFrame;
@@ -149,8 +149,22 @@ pub(crate) struct DecodePlan {
     round: Vec<RoundEntry>,
     /// Posed triangle vertices and frames of the current decode.
     tri_vertices: [[Vec3A; 3]; TRIANGLE_COUNT],
-    tri_frames: [Mat3; TRIANGLE_COUNT],
+    tri_frames: [[Vec3A; 3]; TRIANGLE_COUNT],
     round_geom: [RoundGeom; ROUND_COUNT],
+    /// The raw posed data each element's derived data was made from (bits),
+    /// to detect unchanged elements (meaningless before the first decode).
+    seen: [[u32; 16]; ELEMENT_COUNT],
+    /// Decode counter (1 at the first decode).
+    generation: u64,
+    /// Per element: the last decode whose posed data differed from the
+    /// decode before.
+    changed_at: [u64; ELEMENT_COUNT],
+    /// Per target: the decode its entry terms were last computed at (0:
+    /// never since the plan was built).
+    computed_at: [u64; TARGET_COUNT],
+    /// Per entry: its last computed term `λ (x' + R' v')`.
+    tri_terms: Vec<Vec3A>,
+    round_terms: Vec<Vec3A>,
 }
 
 impl std::fmt::Debug for DecodePlan {
@@ -180,8 +194,14 @@ impl DecodePlan {
             tri: Vec::with_capacity(TARGET_COUNT * TRIANGLE_COUNT),
             round: Vec::with_capacity(MAX_ENTRIES),
             tri_vertices: [[Vec3A::ZERO; 3]; TRIANGLE_COUNT],
-            tri_frames: [Mat3::IDENTITY; TRIANGLE_COUNT],
+            tri_frames: [[Vec3A::X, Vec3A::Y, Vec3A::Z]; TRIANGLE_COUNT],
             round_geom: [g; ROUND_COUNT],
+            seen: [[0; 16]; ELEMENT_COUNT],
+            generation: 0,
+            changed_at: [0; ELEMENT_COUNT],
+            computed_at: [0; TARGET_COUNT],
+            tri_terms: vec![Vec3A::ZERO; TARGET_COUNT * TRIANGLE_COUNT],
+            round_terms: vec![Vec3A::ZERO; MAX_ENTRIES],
         }
     }
 
@@ -212,6 +232,7 @@ impl DecodePlan {
     fn build(&mut self, frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody) {
         self.tri.clear();
         self.round.clear();
+        self.computed_at = [0; TARGET_COUNT];
         let leg_ratio = avatar.leg_length / frame.leg_length;
         for j in 0..TARGET_COUNT {
             let mut t = EMPTY_TARGET;
@@ -284,16 +305,38 @@ impl DecodePlan {
         }
     }
 
-    /// Reads the posed avatar's element data for this decode.
+    /// Reads the posed avatar's element data for this decode; the derived
+    /// data of an element whose posed data is bit for bit the previous
+    /// decode's is kept (and its entries' terms reused by
+    /// [`DecodePlan::weighted_sum`]: the limb loop moves the limbs only, the
+    /// finger loop the fingers only).
     pub fn fill_geometry(&mut self, posed: &PosedBody) {
+        self.generation += 1;
+        let generation = self.generation;
+        let first = self.generation == 1;
+        let seen = &mut self.seen;
         for (t, tri) in posed.triangles.iter().enumerate() {
+            let raw = raw_bits(&[tri.a, tri.b, tri.c], &[]);
+            if !first && seen[t] == raw {
+                continue;
+            }
+            seen[t] = raw;
+            self.changed_at[t] = generation;
             self.tri_vertices[t] = [tri.a.into(), tri.b.into(), tri.c.into()];
-            self.tri_frames[t] = super::encode::triangle_frame(tri);
+            let f = super::encode::triangle_frame(tri);
+            self.tri_frames[t] = [f.x_axis.into(), f.y_axis.into(), f.z_axis.into()];
         }
-        for (g, c) in self.round_geom.iter_mut().zip(posed.capsules.iter()) {
+        for (slot, c) in posed.capsules.iter().enumerate() {
+            let i = CAPSULE_BASE + slot;
+            let raw = raw_bits(&[c.a(), c.b(), c.axis(), c.ref_dir()], &[c.radius()]);
+            if !first && seen[i] == raw {
+                continue;
+            }
+            seen[i] = raw;
+            self.changed_at[i] = generation;
             let axis = c.axis();
             let ref_dir = c.ref_dir();
-            *g = RoundGeom {
+            self.round_geom[slot] = RoundGeom {
                 origin: c.a().into(),
                 e1: ref_dir.into(),
                 e2: axis.cross(ref_dir).into(),
@@ -303,40 +346,68 @@ impl DecodePlan {
             };
         }
         let h = &posed.head;
-        self.round_geom[CAPSULE_COUNT] = RoundGeom {
-            origin: h.center().into(),
-            e1: h.ref_dir().into(),
-            e2: h.side().into(),
-            e3: h.pole().into(),
-            radius: h.radius(),
-            length: 0.0,
-        };
+        let raw = raw_bits(&[h.center(), h.pole(), h.ref_dir()], &[h.radius()]);
+        if first || seen[HEAD] != raw {
+            seen[HEAD] = raw;
+            self.changed_at[HEAD] = generation;
+            self.round_geom[CAPSULE_COUNT] = RoundGeom {
+                origin: h.center().into(),
+                e1: h.ref_dir().into(),
+                e2: h.side().into(),
+                e3: h.pole().into(),
+                radius: h.radius(),
+                length: 0.0,
+            };
+        }
     }
 
     /// `Σ λ (x' + R' v')` over target `j`'s active entries, world, metres
     /// (after [`DecodePlan::prepare`] and [`DecodePlan::fill_geometry`]).
+    /// An entry whose element has not changed since this target was last
+    /// summed adds its stored term: the same inputs give the same term, so
+    /// the sum is bit for bit the one recomputed from scratch.
     #[inline]
-    pub fn weighted_sum(&self, j: usize) -> Vec3A {
+    pub fn weighted_sum(&mut self, j: usize) -> Vec3A {
         let t = &self.targets[j];
+        let since = self.computed_at[j];
         let mut acc = Vec3A::ZERO;
-        for e in &self.tri[t.tri.0 as usize..t.tri.1 as usize] {
-            let [a, b, c] = self.tri_vertices[e.triangle as usize];
-            let f = &self.tri_frames[e.triangle as usize];
-            let [u, v, w] = e.uvw_w;
-            let r = Vec3A::from(f.x_axis) * e.v_w[0]
-                + Vec3A::from(f.y_axis) * e.v_w[1]
-                + Vec3A::from(f.z_axis) * e.v_w[2];
-            acc += a * u + b * v + c * w + r;
+        let (lo, hi) = (t.tri.0 as usize, t.tri.1 as usize);
+        for (e, term) in self.tri[lo..hi].iter().zip(&mut self.tri_terms[lo..hi]) {
+            let tri = e.triangle as usize;
+            if since == 0 || self.changed_at[tri] > since {
+                let [a, b, c] = self.tri_vertices[tri];
+                let [f1, f2, f3] = self.tri_frames[tri];
+                let [u, v, w] = e.uvw_w;
+                *term = a * u + b * v + c * w + (f1 * e.v_w[0] + f2 * e.v_w[1] + f3 * e.v_w[2]);
+            }
+            acc += *term;
         }
-        for e in &self.round[t.round.0 as usize..t.round.1 as usize] {
-            let g = &self.round_geom[e.slot as usize];
-            let c1 = e.k_w[0] + g.radius * e.p_w[0];
-            let c2 = e.k_w[1] + g.radius * e.p_w[1];
-            let c3 = e.k_w[2] + g.radius * e.p_w[2] + g.length * e.tau_w;
-            acc += g.origin * e.w + g.e1 * c1 + g.e2 * c2 + g.e3 * c3;
+        let (lo, hi) = (t.round.0 as usize, t.round.1 as usize);
+        for (e, term) in self.round[lo..hi].iter().zip(&mut self.round_terms[lo..hi]) {
+            let slot = e.slot as usize;
+            let i = if slot == CAPSULE_COUNT { HEAD } else { CAPSULE_BASE + slot };
+            if since == 0 || self.changed_at[i] > since {
+                let g = &self.round_geom[slot];
+                let c1 = e.k_w[0] + g.radius * e.p_w[0];
+                let c2 = e.k_w[1] + g.radius * e.p_w[1];
+                let c3 = e.k_w[2] + g.radius * e.p_w[2] + g.length * e.tau_w;
+                *term = g.origin * e.w + g.e1 * c1 + g.e2 * c2 + g.e3 * c3;
+            }
+            acc += *term;
         }
+        self.computed_at[j] = self.generation;
         acc
     }
+}
+
+/// The bits of `v` then `s`, zero-padded (to compare posed data exactly).
+#[inline]
+fn raw_bits(v: &[Vec3], s: &[f32]) -> [u32; 16] {
+    let mut out = [0u32; 16];
+    for (k, x) in v.iter().flat_map(|v| v.to_array()).chain(s.iter().copied()).enumerate() {
+        out[k] = x.to_bits();
+    }
+    out
 }
 
 #[cfg(test)]
@@ -346,7 +417,7 @@ mod tests {
     use super::super::test_humanoid::test_humanoid;
     use super::super::{decode, encode, BodyModel, Measurements, Retargeted};
     use super::*;
-    use glam::{Affine3A, Quat, Vec3};
+    use glam::{Affine3A, Quat};
 
     /// The frame-by-frame Equation 1 the plan replaces (the decode before
     /// the plan): per entry the element's point and frame from the kernel,
@@ -447,24 +518,58 @@ mod tests {
         assert!(worst > 0.0 && worst < 1e-6, "{worst}");
     }
 
-    /// Reusing the plan across poses gives bit for bit what a fresh output
-    /// gives; a new encode into the same frame rebuilds it (the stamp).
+    /// Reusing the plan and the stored terms of unchanged elements gives
+    /// bit for bit what a fresh output gives: across whole new poses, poses
+    /// where only one limb or one finger moved (most terms reused), and
+    /// target masks that skip targets on some decodes (their terms must not
+    /// be taken as current later); a new encode into the same frame
+    /// rebuilds the plan (the stamp).
     #[test]
     fn cached_plan_is_bit_identical_and_follows_the_encode() {
+        use super::super::{decode_targets, ALL_TARGETS, BODY_TARGETS, FINGERTIP_TARGETS};
         let (ps, pm) = test_humanoid(1.0, &[]);
         let perf = BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default())
             .unwrap();
+        let moved = |w: &[Affine3A], joint: &str, angle: f32| -> Vec<Affine3A> {
+            let mut w2 = w.to_vec();
+            // Rotate the joint's subtree about the joint in world space.
+            let j = ps.find(joint).unwrap();
+            let pivot = Affine3A::from_translation(w[j].translation.into());
+            let r = pivot * Affine3A::from_rotation_y(angle) * pivot.inverse();
+            for k in 0..ps.len() {
+                let mut a = Some(k);
+                while let Some(x) = a {
+                    if x == j {
+                        w2[k] = r * w[k];
+                        break;
+                    }
+                    a = ps.parents[x];
+                }
+            }
+            w2
+        };
         let mut frame = EgoFrame::new();
         let mut reused = Retargeted::new();
+        let mut checks = 0;
         for seed in 0..3 {
             encode(&perf, &perf.posed(&random_world(&ps, seed, 0.9)), &mut frame);
-            for k in 0..3 {
-                let posed = perf.posed(&random_world(&ps, 100 + seed * 3 + k, 0.5));
-                decode(&frame, &perf, &posed, &mut reused);
+            let base = random_world(&ps, 100 + seed, 0.5);
+            let worlds = [
+                base.clone(),
+                moved(&base, "rightLowerArm", 0.3),
+                moved(&base, "rightLowerArm", 0.3),
+                moved(&base, "leftIndexIntermediate", 0.4),
+                moved(&base, "rightUpperLeg", -0.2),
+                random_world(&ps, 200 + seed, 0.5),
+            ];
+            for (k, w) in worlds.iter().enumerate() {
+                let posed = perf.posed(w);
+                let mask = [BODY_TARGETS, ALL_TARGETS, FINGERTIP_TARGETS][k % 3];
+                decode_targets(&frame, &perf, &posed, mask, &mut reused);
                 let mut fresh = Retargeted::new();
                 decode(&frame, &perf, &posed, &mut fresh);
-                assert_eq!(reused.valid, fresh.valid);
-                for j in 0..TARGET_COUNT {
+                for j in (0..TARGET_COUNT).filter(|j| mask >> j & 1 == 1) {
+                    assert_eq!(reused.is_valid(j), fresh.is_valid(j));
                     assert_eq!(
                         reused.position_ws[j].to_array().map(f32::to_bits),
                         fresh.position_ws[j].to_array().map(f32::to_bits),
@@ -476,8 +581,10 @@ mod tests {
                         reused.nearest_distance[j].to_bits(),
                         fresh.nearest_distance[j].to_bits()
                     );
+                    checks += 1;
                 }
             }
         }
+        assert!(checks > 200, "{checks}");
     }
 }
