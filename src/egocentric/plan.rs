@@ -316,7 +316,7 @@ impl DecodePlan {
         let first = self.generation == 1;
         let seen = &mut self.seen;
         for (t, tri) in posed.triangles.iter().enumerate() {
-            let raw = raw_bits(&[tri.a, tri.b, tri.c], &[]);
+            let raw = raw_bits([tri.a, tri.b, tri.c], []);
             if !first && seen[t] == raw {
                 continue;
             }
@@ -328,7 +328,7 @@ impl DecodePlan {
         }
         for (slot, c) in posed.capsules.iter().enumerate() {
             let i = CAPSULE_BASE + slot;
-            let raw = raw_bits(&[c.a(), c.b(), c.axis(), c.ref_dir()], &[c.radius()]);
+            let raw = raw_bits([c.a(), c.b(), c.axis(), c.ref_dir()], [c.radius()]);
             if !first && seen[i] == raw {
                 continue;
             }
@@ -346,7 +346,7 @@ impl DecodePlan {
             };
         }
         let h = &posed.head;
-        let raw = raw_bits(&[h.center(), h.pole(), h.ref_dir()], &[h.radius()]);
+        let raw = raw_bits([h.center(), h.pole(), h.ref_dir()], [h.radius()]);
         if first || seen[HEAD] != raw {
             seen[HEAD] = raw;
             self.changed_at[HEAD] = generation;
@@ -400,12 +400,18 @@ impl DecodePlan {
     }
 }
 
-/// The bits of `v` then `s`, zero-padded (to compare posed data exactly).
-#[inline]
-fn raw_bits(v: &[Vec3], s: &[f32]) -> [u32; 16] {
+/// The bits of `v` then `s`, zero-padded (to compare posed data exactly:
+/// `==` on floats would take −0 for +0 and never match a NaN).
+#[inline(always)]
+fn raw_bits<const N: usize, const M: usize>(v: [Vec3; N], s: [f32; M]) -> [u32; 16] {
     let mut out = [0u32; 16];
-    for (k, x) in v.iter().flat_map(|v| v.to_array()).chain(s.iter().copied()).enumerate() {
-        out[k] = x.to_bits();
+    for k in 0..N {
+        out[3 * k] = v[k].x.to_bits();
+        out[3 * k + 1] = v[k].y.to_bits();
+        out[3 * k + 2] = v[k].z.to_bits();
+    }
+    for k in 0..M {
+        out[3 * N + k] = s[k].to_bits();
     }
     out
 }
