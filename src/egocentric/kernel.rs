@@ -26,6 +26,49 @@ use super::encode::triangle_frame;
 use super::layout::{CAPSULE_COUNT, TRIANGLE_COUNT};
 use crate::surface::TINY_LENGTH_SQUARED;
 
+/// `atan2(y, x)` in radians, `(−π, π]`, to within 3·10⁻⁷ rad of the exact
+/// value (about one f32 ulp at π; libm's `atan2f` is within one half) (Cephes `atanf`: octant reduction, degree-9 odd
+/// polynomial). Used for the angular coordinates of
+/// [`super::EgoFrame::coords`], which are for inspection only (decode
+/// reads the unit cosines and sines), so it changes no decode; about a
+/// third of libm's cost. `atan2(0, 0) = 0`; NaN in, NaN out.
+#[inline]
+pub(crate) fn fast_atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    if !(ax > 0.0 || ay > 0.0) {
+        // Both zero (or NaN): libm's convention for ±0 is not needed here.
+        return if x.is_nan() || y.is_nan() { f32::NAN } else { 0.0 };
+    }
+    // atan(ay / ax) in [0, π/2] by the octant reduction of Cephes.
+    let (t, base) = if ay > ax {
+        (-ax / ay, FRAC_PI_2)
+    } else {
+        (ay / ax, 0.0)
+    };
+    // t in [−1, 1]; reduce once more about tan(π/8).
+    let (u, base) = if t > 0.414_213_57 {
+        ((t - 1.0) / (t + 1.0), base + FRAC_PI_4)
+    } else if t < -0.414_213_57 {
+        ((t + 1.0) / (1.0 - t), base - FRAC_PI_4)
+    } else {
+        (t, base)
+    };
+    let z = u * u;
+    let poly = (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z
+        - 3.333_294_9e-1)
+        * z
+        * u
+        + u;
+    let a = base + poly;
+    let a = if x < 0.0 { PI - a } else { a };
+    if y < 0.0 {
+        -a
+    } else {
+        a
+    }
+}
+
 /// Unit cosines and sines of a pair's angular coordinates: capsule
 /// `[cos θ, sin θ, cos φ, sin φ]` (φ the cap elevation), sphere
 /// `[cos azimuth, sin azimuth, cos elevation, sin elevation]`; unused for
@@ -178,13 +221,13 @@ impl ElementCache {
         if len2 > TINY_LENGTH_SQUARED {
             let radial_len = r2.sqrt();
             if r2 > TINY_LENGTH_SQUARED {
-                coords[1] = y.atan2(x);
+                coords[1] = fast_atan2(y, x);
                 unit[0] = x / radial_len;
                 unit[1] = y / radial_len;
             }
             if cap {
                 let up = (if t == 0.0 { -h } else { h }).max(0.0);
-                coords[2] = up.atan2(radial_len);
+                coords[2] = fast_atan2(up, radial_len);
                 let hyp = (up * up + r2).sqrt();
                 if hyp > 0.0 {
                     unit[2] = radial_len / hyp;
@@ -240,11 +283,11 @@ impl ElementCache {
             let h2 = x * x + z * z;
             let h = h2.sqrt();
             if h2 > TINY_LENGTH_SQUARED {
-                coords[0] = z.atan2(x);
+                coords[0] = fast_atan2(z, x);
                 unit[0] = x / h;
                 unit[1] = z / h;
             }
-            coords[1] = y.atan2(h);
+            coords[1] = fast_atan2(y, h);
             unit[2] = h / len;
             unit[3] = y / len;
         }
@@ -261,5 +304,39 @@ impl ElementCache {
         let n = (g.ref_dir * ca + g.side * sa) * ce + g.pole * se;
         let t1 = g.side * ca - g.ref_dir * sa;
         (g.center + n * g.radius, Mat3::from_cols(t1, n.cross(t1), n))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fast_atan2;
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
+    /// Closed-form angles (axes, diagonals, 30°), the sign conventions of
+    /// `atan2` in every quadrant, and a dense sweep of directions and
+    /// magnitudes against the f64 libm value: within 3·10⁻⁷ rad (one f32
+    /// ulp at π is 2.4·10⁻⁷).
+    #[test]
+    fn fast_atan2_matches_libm() {
+        assert_eq!(fast_atan2(0.0, 1.0), 0.0);
+        assert!((fast_atan2(1.0, 0.0) - FRAC_PI_2).abs() < 1e-7);
+        assert!((fast_atan2(-1.0, 0.0) + FRAC_PI_2).abs() < 1e-7);
+        assert!((fast_atan2(0.0, -1.0) - PI).abs() < 1e-7);
+        assert!((fast_atan2(1.0, 1.0) - FRAC_PI_4).abs() < 1e-7);
+        assert!((fast_atan2(-1.0, -1.0) + 3.0 * FRAC_PI_4).abs() < 2e-7);
+        // tan 30° = 1/√3.
+        assert!((fast_atan2(1.0, 3f32.sqrt()) - PI / 6.0).abs() < 1e-7);
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+        assert!(fast_atan2(f32::NAN, 1.0).is_nan());
+        let mut worst = 0.0f64;
+        for k in 0..200_000 {
+            let a = -PI + 2.0 * PI * (k as f32 + 0.5) / 200_000.0;
+            for r in [1e-6f32, 0.03, 1.0, 250.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                let want = (y as f64).atan2(x as f64);
+                worst = worst.max((fast_atan2(y, x) as f64 - want).abs());
+            }
+        }
+        assert!(worst < 3e-7, "{worst}");
     }
 }
