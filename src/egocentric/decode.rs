@@ -27,6 +27,20 @@ use super::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
 pub const NO_ELEMENT: u8 = u8::MAX;
 
 /// The retro-projected targets of one frame on the avatar, layout order.
+///
+/// It also caches work between decodes (allocated once in
+/// [`Retargeted::new`]):
+/// - the pose-independent part of Equation 1 for one (encoded frame,
+///   avatar) pair, rebuilt when the frame is encoded again or another
+///   avatar model is passed;
+/// - the terms of elements whose posed data did not change since the last
+///   decode (the limb loop moves only the limbs, the finger loop only the
+///   fingers).
+///
+/// Results are bit for bit those of a fresh `Retargeted`. The contract: an
+/// [`EgoFrame`] changes only by encoding into it, and an avatar
+/// [`BodyModel`] is not edited in place between decodes into the same
+/// output (call [`Retargeted::invalidate`] if it is).
 #[derive(Clone, Debug)]
 pub struct Retargeted {
     /// `p'_j`, world, metres (unchanged where not valid).
