@@ -133,7 +133,7 @@ impl Default for Options {
             fingers: true,
             filter: true,
             foot_lock: true,
-            warm_start: true,
+            warm_start: false,
         }
     }
 }

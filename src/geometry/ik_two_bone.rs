@@ -146,14 +146,21 @@ pub fn solve_two_bone(input: &TwoBoneInput, options: &TwoBoneOptions) -> TwoBone
         .unwrap_or_else(|| u.any_orthonormal_vector());
 
     // New positions.
-    let cos_alpha = if l1 > EPS_M && d_eff > EPS_M {
-        ((l1 * l1 + d_eff * d_eff - l2 * l2) / (2.0 * l1 * d_eff)).clamp(-1.0, 1.0)
+    let (cos_alpha, sin_alpha) = if l1 > EPS_M && d_eff > EPS_M {
+        let cos = ((l1 * l1 + d_eff * d_eff - l2 * l2) / (2.0 * l1 * d_eff)).clamp(-1.0, 1.0);
+        // sin α from Heron's formula, not √(1 − cos²): near full extension
+        // cos α rounds to within an ulp of 1, and √(1 − cos²) then swings
+        // by up to √(2·6e-8) ≈ 3.5e-4 (a 0.15 mm bend on a 0.45 m thigh)
+        // from one frame to the next: a straight leg trembles. Heron's
+        // factor (l1 + l2 − d) is exactly 0 at full reach and smooth near it.
+        let heron = (l1 + l2 + d_eff) * (l2 - l1 + d_eff) * (l1 - l2 + d_eff) * (l1 + l2 - d_eff);
+        let sin = (heron.max(0.0).sqrt() / (2.0 * l1 * d_eff)).min(1.0);
+        (cos, sin)
     } else {
         // d_eff = 0 only when l1 = l2: folded flat, upper bone ⟂ u.
-        0.0
+        (0.0, 1.0)
     };
-    let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
-    let upper_dir_new = u * cos_alpha + v * sin_alpha;
+    let upper_dir_new = (u * cos_alpha + v * sin_alpha).normalize_or(u);
     let mid_new = a + upper_dir_new * l1;
     let end_new = a + u * d_eff;
 
@@ -253,6 +260,28 @@ mod tests {
         let mid = i.root_ws + s.root_delta_ws * (i.mid_ws - i.root_ws);
         let end = mid + s.mid_delta_ws * (s.root_delta_ws * (i.end_ws - i.mid_ws));
         (mid, end)
+    }
+
+    #[test]
+    fn a_chain_at_full_reach_is_exactly_straight() {
+        // At |target − root| ≥ l1 + l2 the chain is fully extended: the
+        // mid joint lies on the root–target line. sin α = √(1 − cos²α)
+        // turned cos α's last-ulp rounding into a bend of up to ~0.15 mm on
+        // a leg (a straight leg trembled from frame to frame); Heron's
+        // factor (l1 + l2 − d) is exactly 0 at the clamp.
+        let mut rng = Rng(7);
+        for _ in 0..500 {
+            let (l1, l2) = (rng.range(0.2, 0.5), rng.range(0.2, 0.5));
+            let a = rng.vec3(1.0);
+            let dir = rng.unit();
+            let b = a + rng.unit() * l1;
+            let c = b + rng.unit() * l2;
+            let reach = a.distance(b) + b.distance(c);
+            let t = a + dir * reach * rng.range(1.0, 1.2);
+            let s = solve_two_bone(&input(a, b, c, t, a + rng.vec3(1.0)), &TwoBoneOptions::default());
+            let off_line = (s.mid_ws - a).cross(dir).length();
+            assert!(off_line < 2e-6, "mid {off_line} m off the line (l1 {l1}, l2 {l2})");
+        }
     }
 
     #[test]

@@ -6,7 +6,7 @@
 use glam::Vec3;
 
 use super::fingers::{self, FingerScratch};
-use super::limbs::{self, apply_goals, effector_goal, AvatarScratch};
+use super::limbs::{self, effector_goal, AvatarScratch};
 use super::performer::PerformerState;
 use super::retargeter::{Method, SolveOptions};
 use super::rig::{AvatarSetup, SolverRig, LIMB_COUNT};
@@ -163,7 +163,7 @@ impl AvatarSolver {
                 );
                 status.iterations = r.iterations;
                 status.converged = r.converged;
-                self.temporal.remember(&s.attracted);
+                self.temporal.remember(limbs::WarmStart::of(s));
                 if self.opts.filter_targets || self.opts.foot_lock {
                     if self.opts.filter_targets {
                         self.temporal.filter_targets(&mut s.attracted, t);
@@ -184,7 +184,7 @@ impl AvatarSolver {
                     if self.opts.foot_lock {
                         self.temporal.lock_feet(&mut s.goals, t);
                     }
-                    apply_goals(&self.setup, &self.rig, &s.goals, &mut s.world, pose);
+                    limbs::apply_goals_from_initial(&self.setup, &self.rig, s, pose);
                 }
                 if self.opts.fingers {
                     status.finger_iterations = fingers::converge(

@@ -2,23 +2,45 @@
 //! 1. pose the avatar's coarse body from its current forward kinematics and
 //!    retro-project every target (Equation 1, [`decode`]);
 //! 2. attract the avatar's targets towards the retro-projections,
-//!    `a_j ← a_j + α (p'_j − a_j)`;
+//!    `a_j ← a_j + α (p'_j − a_j)`, accelerated by a secant step
+//!    (`attract_limb`);
 //! 3. per arm and leg: fit the rigid body of the effector's targets
 //!    (rest-pose calibrated, [`fit_rigid`]), blend its orientation with the
 //!    performer's by the selection ratio (Markley average), place the
 //!    effector so the targets' centroid lands on the attracted centroid, and
-//!    solve the two-bone IK with the elbow/knee target as the swivel hint;
+//!    solve the two-bone IK with the elbow/knee target as the swivel hint,
+//!    always from the frame's initial pose ([`apply_goals_from_initial`]);
 //!
-//! until the largest target displacement falls below the tolerance or the
-//! iteration cap is reached.
+//! **Convergence criterion and cap**: the loop stops when no target moved
+//! more than `tolerance_m` (1 mm) in the last iteration, or after
+//! `max_iterations` (6) iterations (`cold_max_iterations`, also 6, when
+//! there is no warm start). [`LoopResult::converged`] says whether the
+//! criterion was met. **On the project's avatars it is usually not met by
+//! the default (stateless, plain) loop, and that is deliberate for now**:
+//! a sole's retro-projection is placed from the *other* leg (shin, sole and
+//! thigh carry ≈ 0.9 of its weight, the trunk almost none), so the common
+//! horizontal motion of both legs is a near-null mode of the fixed point
+//! (it shrinks by only ≈ 0.93 per plain step, measured on the ogre). Run to
+//! convergence — more iterations, the secant acceleration, or a warm start
+//! that carries the state across frames — the feet drift along that mode
+//! (19–56 cm/s of foot skate on a standing ogre) and the output jitters;
+//! capped at 6 iterations from the direct pose every frame, the cap is what
+//! anchors the legs to the performer's. Making the fixed point well posed
+//! (a floor or trunk anchor for the soles' horizontal placement) is the
+//! open fix; [`LimbParams::accelerate`] and the warm start are kept, off by
+//! default, for that work.
+//!
+//! What did make the loop's output a smooth function of its input: the IK
+//! is applied from the frame's initial pose ([`apply_goals_from_initial`];
+//! applied on top of the previous iteration, the bones' free twist depended
+//! on the path and turned the capsules the other limbs decode from), and
+//! the two-bone IK's bend at full reach is exact (Heron's formula, see
+//! [`crate::geometry::solve_two_bone`]; a straight limb trembled by
+//! ~0.15 mm per frame).
 //!
 //! **Attraction** `α` ([`LimbParams::DEFAULT`] = 0.6): the loop re-decodes
 //! after every step, so each target sees the other limbs move (a hand
-//! resting on the other forearm follows it), which an α of 1 would skip;
-//! 0.6 still closes `1 − 0.4⁶ = 99.6 %` of a constant gap within the
-//! 6-iteration cap (a 10 cm initial gap ends under 0.5 mm), and the
-//! 1 mm displacement criterion stops it after 2–4 iterations on typical
-//! frames.
+//! resting on the other forearm follows it), which an α of 1 would skip.
 //!
 //! **Selection ratio** (§3.3.2.2): `r = max_λ · ramp(d)`, `max_λ` the
 //! largest normalised weight over the effector's targets and `d` their
@@ -46,14 +68,25 @@ pub struct LimbParams {
     pub tolerance_m: f32,
     /// Iteration cap (≥ 1).
     pub max_iterations: u8,
+    /// Secant (Anderson) acceleration of the attraction (`attract_limb`;
+    /// off by default, see the module docs).
+    pub accelerate: bool,
+    /// Iteration cap of a cold start (no warm start: the first frame, after
+    /// a reset, or with warm start off), where the loop starts from the
+    /// direct pose, centimetres from its fixed point.
+    pub cold_max_iterations: u8,
 }
 
 impl LimbParams {
-    /// α = 0.6, 1 mm, 6 iterations (see the module docs).
+    /// α = 0.6, 1 mm, 6 iterations (also from a cold start), not
+    /// accelerated (see the module docs: the cap is what keeps the legs'
+    /// near-null mode from drifting).
     pub const DEFAULT: LimbParams = LimbParams {
         attraction: 0.6,
         tolerance_m: 1e-3,
         max_iterations: 6,
+        accelerate: false,
+        cold_max_iterations: 6,
     };
 }
 
@@ -104,6 +137,47 @@ pub struct AvatarScratch {
     pub ratio: [f32; LIMB_COUNT],
     /// The goals last applied.
     pub goals: [EffectorGoal; LIMB_COUNT],
+    /// Targets of the initial (direct) pose of this frame, world, metres.
+    pub initial: [Vec3; TARGET_COUNT],
+    /// Hips world rotation of the initial pose (the warm start's frame).
+    pub world_from_hips: Quat,
+    /// Local rotations of each limb's root and mid joints in the initial
+    /// pose: every IK pass starts from them ([`apply_goals_from_initial`]).
+    pub initial_limb_rotations: [[Quat; 2]; LIMB_COUNT],
+}
+
+/// Where the limb loop starts, carried from the previous frame (the warm
+/// start of [`super::temporal`]). The retargeting offset (a bigger belly,
+/// shorter arms) persists from frame to frame while the motion between
+/// frames is millimetres, so the converged targets are carried as offsets
+/// from the frame's initial-pose targets, in the hips frame: they follow the
+/// performer's motion of this frame, and the loop starts near its fixed
+/// point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmStart {
+    /// Converged target minus initial-pose target, hips frame, metres.
+    pub offset_hs: [Vec3; TARGET_COUNT],
+    /// Selection ratio per limb at convergence.
+    pub ratio: [f32; LIMB_COUNT],
+}
+
+impl WarmStart {
+    /// The warm start of the converged state `s` (after [`converge`]);
+    /// `None` when a body-level offset is not finite.
+    pub fn of(s: &AvatarScratch) -> Option<WarmStart> {
+        let hips_from_world = s.world_from_hips.inverse();
+        let mut offset_hs = [Vec3::ZERO; TARGET_COUNT];
+        for j in 0..BODY_TARGET_COUNT {
+            offset_hs[j] = hips_from_world * (s.attracted[j] - s.initial[j]);
+            if !offset_hs[j].is_finite() {
+                return None;
+            }
+        }
+        Some(WarmStart {
+            offset_hs,
+            ratio: s.ratio,
+        })
+    }
 }
 
 impl AvatarScratch {
@@ -117,6 +191,9 @@ impl AvatarScratch {
             performer_rotation: [Quat::IDENTITY; LIMB_COUNT],
             ratio: [0.0; LIMB_COUNT],
             goals: [EffectorGoal::default(); LIMB_COUNT],
+            initial: [Vec3::ZERO; TARGET_COUNT],
+            world_from_hips: Quat::IDENTITY,
+            initial_limb_rotations: [[Quat::IDENTITY; 2]; LIMB_COUNT],
         }
     }
 }
@@ -175,6 +252,99 @@ pub fn effector_goal(
     }
 }
 
+/// The previous iterate of one limb's targets, for the accelerated step.
+#[derive(Clone, Copy, Debug)]
+struct AttractionHistory {
+    /// Targets `a` and residuals `f = p' − a` of the previous iteration,
+    /// in the limb's target order (palm/sole targets, then the mid target).
+    a: [Vec3; 5],
+    f: [Vec3; 5],
+    /// `Σ |f|²` of the previous iteration (∞: no history).
+    norm2: f32,
+}
+
+impl AttractionHistory {
+    const EMPTY: AttractionHistory = AttractionHistory {
+        a: [Vec3::ZERO; 5],
+        f: [Vec3::ZERO; 5],
+        norm2: f32::INFINITY,
+    };
+}
+
+/// Largest secant coefficient |γ| of the accelerated step (see
+/// [`attract_limb`]): a mode that shrinks by `ρ` per plain step is
+/// extrapolated by `γ ≈ ρ / (1 − ρ)`; 20 covers `ρ ≤ 0.95`.
+const MAX_SECANT: f32 = 20.0;
+
+/// Attracts the targets of `limb` (effector targets and mid target)
+/// towards their retro-projections and returns the largest displacement,
+/// metres. Plain step `a ← a + α f`, `f = p' − a`. With `accelerate`, the
+/// step is Anderson's (type II, depth 1, one coefficient per limb):
+/// `a ← a + α f − γ (Δa + α Δf)`, `γ = ⟨Δf, f⟩ / ⟨Δf, Δf⟩`, Δ = change
+/// since the previous iteration — the secant step along the direction the
+/// last two iterations moved in. It matters because a target's
+/// retro-projection follows the *other* limbs (a sole is placed mostly from
+/// the other leg): the common motion of two coupled limbs shrinks by only
+/// ≈ 0.93 per plain step, which the secant step removes in one. Where the
+/// residual grew (a nonlinearity: a new dominant element, the IK at reach)
+/// the history is dropped and the plain step taken. Identity: for a
+/// constant `p'` (no coupling) the first step is the plain one and the
+/// second lands on `p'` exactly.
+fn attract_limb(
+    limb: &LimbRig,
+    ret: &Retargeted,
+    alpha: f32,
+    accelerate: bool,
+    attracted: &mut [Vec3; TARGET_COUNT],
+    h: &mut AttractionHistory,
+) -> f32 {
+    let n = limb.target_count;
+    let index = |k: usize| if k < n { limb.targets[k] } else { limb.mid_target };
+    let mut f = [Vec3::ZERO; 5];
+    let mut norm2 = 0.0f32;
+    for (k, fk) in f.iter_mut().enumerate().take(n + 1) {
+        let j = index(k);
+        if ret.is_valid(j) {
+            let r = ret.position_ws[j] - attracted[j];
+            if r.is_finite() {
+                *fk = r;
+                norm2 += r.length_squared();
+            }
+        }
+    }
+    let mut gamma = 0.0f32;
+    if accelerate && norm2 <= h.norm2 && h.norm2.is_finite() {
+        let (mut num, mut den) = (0.0f32, 0.0f32);
+        for k in 0..=n {
+            let df = f[k] - h.f[k];
+            num += df.dot(f[k]);
+            den += df.length_squared();
+        }
+        if den > 1e-14 {
+            gamma = (num / den).clamp(-MAX_SECANT, MAX_SECANT);
+        }
+    }
+    let mut displacement = 0.0f32;
+    for k in 0..=n {
+        let j = index(k);
+        let a = attracted[j];
+        let step = alpha * f[k] - gamma * ((a - h.a[k]) + alpha * (f[k] - h.f[k]));
+        h.a[k] = a;
+        h.f[k] = f[k];
+        if step.is_finite() {
+            attracted[j] = a + step;
+            displacement = displacement.max(step.length());
+        }
+    }
+    h.norm2 = if accelerate && norm2 > h.norm2 {
+        // Residual grew: restart the secant from this iterate.
+        f32::INFINITY
+    } else {
+        norm2
+    };
+    displacement
+}
+
 /// Solves every active goal's two-bone IK and sets its effector's world
 /// rotation, writing `pose` and leaving `world` as its forward kinematics.
 /// Limbs are independent subtrees, so one FK pass serves all four IK solves.
@@ -218,6 +388,49 @@ pub fn apply_goals(
     sk.world_transforms(pose, world);
 }
 
+/// Saves the initial local rotations of every limb's root and mid joints
+/// into `s` (see [`apply_goals_from_initial`]).
+pub fn save_initial_limbs(rig: &SolverRig, pose: &Pose, s: &mut AvatarScratch) {
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        if let Some(limb) = limb {
+            let c = limb.chain;
+            s.initial_limb_rotations[l] = [pose.local_rotations[c.root], pose.local_rotations[c.mid]];
+        }
+    }
+}
+
+/// [`apply_goals`] from the initial pose: every active limb's root and mid
+/// joints are first reset to `s.initial_limb_rotations` (saved by
+/// [`save_initial_limbs`]), so the limbs' pose is a function of the goals
+/// and the frame's initial pose only. Applying the two-bone IK's deltas on
+/// top of the previous iteration instead makes the bones' twist (which the
+/// IK leaves free: a shortest-arc delta) depend on how many passes ran and
+/// on the path, and the twist turns the thigh, shin and arm capsules that
+/// the other limbs' retro-projections read: the loop then does not settle
+/// below ~0.1 mm and the output trembles.
+pub fn apply_goals_from_initial(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    s: &mut AvatarScratch,
+    pose: &mut Pose,
+) {
+    let mut any = false;
+    for (l, (limb, goal)) in rig.limbs.iter().zip(&s.goals).enumerate() {
+        let (Some(limb), true) = (limb, goal.active) else {
+            continue;
+        };
+        let c = limb.chain;
+        let [root, mid] = s.initial_limb_rotations[l];
+        pose.local_rotations[c.root] = root;
+        pose.local_rotations[c.mid] = mid;
+        any = true;
+    }
+    if any {
+        avatar.skeleton.world_transforms(pose, &mut s.world);
+    }
+    apply_goals(avatar, rig, &s.goals, &mut s.world, pose);
+}
+
 /// Result of [`converge`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoopResult {
@@ -229,8 +442,10 @@ pub struct LoopResult {
 
 /// Runs the limb loop from `pose` (the initial pose, updated in place) for
 /// the performer frame `frame`. `active[l]` switches limbs (a degraded limb
-/// keeps its initial pose). With `warm` the attraction starts from those
-/// targets (the previous frame's) instead of the initial pose's.
+/// keeps its initial pose). With `warm` (the previous frame's
+/// [`WarmStart`]) the attraction starts from its targets and the limbs are
+/// posed on them before the first retro-projection, instead of starting
+/// from the initial pose.
 /// Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub fn converge(
@@ -239,34 +454,67 @@ pub fn converge(
     frame: &EgoFrame,
     params: &LimbParams,
     active: [bool; LIMB_COUNT],
-    warm: Option<&[Vec3; TARGET_COUNT]>,
+    warm: Option<&WarmStart>,
     s: &mut AvatarScratch,
     pose: &mut Pose,
 ) -> LoopResult {
     avatar.skeleton.world_transforms(pose, &mut s.world);
+    save_initial_limbs(rig, pose, s);
     for (l, limb) in rig.limbs.iter().enumerate() {
         if let Some(limb) = limb {
             s.performer_rotation[l] = rotation_of(&s.world[limb.chain.end]);
         }
     }
     avatar.body.pose(&s.world, &mut s.posed);
+    s.initial = s.posed.targets_ws;
     s.attracted = s.posed.targets_ws;
+    s.world_from_hips = rotation_of(&s.world[rig.hips]);
+    let mut posed_is_current = true;
     if let Some(w) = warm {
         for j in 0..BODY_TARGET_COUNT {
-            if w[j].is_finite() {
-                s.attracted[j] = w[j];
+            let p = s.initial[j] + s.world_from_hips * w.offset_hs[j];
+            if p.is_finite() {
+                s.attracted[j] = p;
             }
         }
+        // Pose the limbs on the carried targets before the first decode, so
+        // that it sees every other limb where it converged last frame (the
+        // decode of a hand depends on the other arm and the legs): the loop
+        // then starts at last frame's fixed point moved by this frame's
+        // motion instead of at the direct pose.
+        for (l, limb) in rig.limbs.iter().enumerate() {
+            let Some(limb) = limb else { continue };
+            s.ratio[l] = w.ratio[l].clamp(0.0, 1.0);
+            let mid_ws = s.world[limb.chain.mid].translation.into();
+            let mut g = effector_goal(
+                limb,
+                &s.attracted,
+                s.performer_rotation[l],
+                s.ratio[l],
+                mid_ws,
+            );
+            g.active &= active[l];
+            s.goals[l] = g;
+        }
+        apply_goals_from_initial(avatar, rig, s, pose);
+        posed_is_current = false;
     }
     let alpha = params.attraction.clamp(1e-3, 1.0);
+    let mut history = [AttractionHistory::EMPTY; LIMB_COUNT];
     let mut result = LoopResult {
         iterations: 0,
         converged: false,
     };
-    for it in 0..params.max_iterations.max(1) {
-        if it > 0 {
+    let cap = if warm.is_some() {
+        params.max_iterations
+    } else {
+        params.max_iterations.max(params.cold_max_iterations)
+    };
+    for it in 0..cap.max(1) {
+        if !posed_is_current {
             avatar.body.pose(&s.world, &mut s.posed);
         }
+        posed_is_current = false;
         // The limb loop reads the body-level targets only (the fingertips,
         // decoded by the finger loop, are most of the cost: they weigh all
         // 65 elements).
@@ -282,18 +530,14 @@ pub fn converge(
             let (Some(limb), true) = (limb, active[l]) else {
                 continue;
             };
-            for &j in limb.targets[..limb.target_count]
-                .iter()
-                .chain(std::iter::once(&limb.mid_target))
-            {
-                if s.retargeted.is_valid(j) {
-                    let step = (s.retargeted.position_ws[j] - s.attracted[j]) * alpha;
-                    if step.is_finite() {
-                        s.attracted[j] += step;
-                        displacement = displacement.max(step.length());
-                    }
-                }
-            }
+            displacement = displacement.max(attract_limb(
+                limb,
+                &s.retargeted,
+                alpha,
+                params.accelerate,
+                &mut s.attracted,
+                &mut history[l],
+            ));
         }
         for (l, limb) in rig.limbs.iter().enumerate() {
             let Some(limb) = limb else { continue };
@@ -309,7 +553,7 @@ pub fn converge(
             g.active &= active[l];
             s.goals[l] = g;
         }
-        apply_goals(avatar, rig, &s.goals, &mut s.world, pose);
+        apply_goals_from_initial(avatar, rig, s, pose);
         result.iterations = it + 1;
         if displacement < params.tolerance_m {
             result.converged = true;
@@ -371,6 +615,50 @@ mod tests {
         let g1 = effector_goal(&l, &a, perf, 1.0, Vec3::ZERO);
         assert!(g1.rotation_ws.dot(q_rb).abs() > 1.0 - 1e-5);
         assert!(g1.position_ws.distance(t) < 1e-5);
+    }
+
+    /// Runs two attraction steps of `limb()` with `p' = c + k a` per target.
+    fn two_steps(k: f32, accelerate: bool) -> ([Vec3; TARGET_COUNT], [Vec3; 4]) {
+        let l = limb();
+        let mut ret = Retargeted::new();
+        let ids = [0usize, 1, 2, 14];
+        for &j in &ids {
+            ret.valid |= 1 << j;
+        }
+        let c = [
+            Vec3::new(0.1, 0.9, 0.2),
+            Vec3::new(0.2, 0.9, 0.2),
+            Vec3::new(0.2, 0.9, 0.1),
+            Vec3::new(0.0, 1.2, 0.0),
+        ];
+        let mut a = [Vec3::ZERO; TARGET_COUNT];
+        let mut h = AttractionHistory::EMPTY;
+        for _ in 0..2 {
+            for (n, &j) in ids.iter().enumerate() {
+                ret.position_ws[j] = c[n] + a[j] * k;
+            }
+            attract_limb(&l, &ret, 0.6, accelerate, &mut a, &mut h);
+        }
+        let fixed = c.map(|c| c / (1.0 - k));
+        (a, fixed)
+    }
+
+    #[test]
+    fn the_secant_step_lands_on_a_linear_fixed_point_in_two_steps() {
+        // p' = c + k a has the fixed point a* = c / (1 − k). The first step
+        // is the plain one; the second is the secant through the two
+        // residuals of an affine map, which is exact (see attract_limb's
+        // docs). With k = 0.9 (a sole placed from the other leg) plain
+        // steps close only 1 − 0.94² ≈ 12 % of the gap in two steps.
+        let (a, fixed) = two_steps(0.9, true);
+        for (n, &j) in [0usize, 1, 2, 14].iter().enumerate() {
+            assert!(a[j].distance(fixed[n]) < 1e-4, "{j}: {} vs {}", a[j], fixed[n]);
+        }
+        let (plain, fixed) = two_steps(0.9, false);
+        assert!(plain[0].distance(fixed[0]) > 0.5 * fixed[0].length());
+        // No coupling (k = 0): the second step lands on p' = c exactly.
+        let (a, fixed) = two_steps(0.0, true);
+        assert!(a[1].distance(fixed[1]) < 1e-6);
     }
 
     #[test]

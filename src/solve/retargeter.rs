@@ -94,8 +94,9 @@ pub struct SolveOptions {
 }
 
 impl Default for SolveOptions {
-    /// Egocentric, fingers, live filtering, foot lock and warm start on;
-    /// contacts within 1 cm.
+    /// Egocentric, fingers, live filtering and foot lock on, warm start off
+    /// (see [`super::temporal`]: carrying the loop's state from frame to
+    /// frame lets the legs' near-null mode drift); contacts within 1 cm.
     fn default() -> Self {
         Self {
             method: Method::Egocentric,
@@ -104,7 +105,7 @@ impl Default for SolveOptions {
             fingers: true,
             filter_targets: true,
             foot_lock: true,
-            warm_start: true,
+            warm_start: false,
             offline: false,
             offline_cutoff_hz: DEFAULT_CUTOFF_HZ,
             contact_distance_m: 0.01,

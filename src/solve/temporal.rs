@@ -3,12 +3,17 @@
 //! causal stabilisation for live mode, each switch in
 //! [`super::SolveOptions`].
 //!
-//! - **Warm start** (`warm_start`): the limb loop's attraction starts from
-//!   the previous frame's converged targets instead of the initial pose's.
-//!   The retargeting offset (a bigger belly, shorter arms) persists from
-//!   frame to frame while the motion between frames is millimetres, so the
-//!   loop starts near its fixed point and meets the 1 mm criterion in one or
-//!   two iterations instead of four or five.
+//! - **Warm start** (`warm_start`): the limb loop starts from the previous
+//!   frame's converged state ([`WarmStart`]): its targets, carried as
+//!   offsets from the initial-pose targets in the hips frame (so they follow
+//!   this frame's motion), and the limbs posed on them before the first
+//!   retro-projection. The retargeting offset (a bigger belly, shorter arms)
+//!   persists from frame to frame while the motion between frames is
+//!   millimetres, so the loop starts near its fixed point and meets the
+//!   1 mm criterion in one to three iterations. **Off by default**: the
+//!   carried state also carries the legs' near-null mode (see
+//!   [`super::limbs`]), which then drifts from frame to frame (feet
+//!   skating 19–56 cm/s on a standing ogre, jitter ×10).
 //! - **Target filtering** (`filter_targets`): a One Euro filter per target on
 //!   the converged attracted targets, once per frame (the filter is a
 //!   function of time: running it inside the iteration loop would count
@@ -28,7 +33,7 @@
 
 use glam::Vec3;
 
-use super::limbs::EffectorGoal;
+use super::limbs::{EffectorGoal, WarmStart};
 use super::rig::{limb_index, SolverRig, LIMB_COUNT};
 use crate::egocentric::layout::TARGET_COUNT;
 use crate::filter::{FootLock, FootLockParams, OneEuroBank, OneEuroParams};
@@ -39,8 +44,7 @@ use crate::skeleton::Side;
 pub struct Temporal {
     bank: OneEuroBank<Vec3>,
     feet: [FootLock; 2],
-    warm: [Vec3; TARGET_COUNT],
-    has_warm: bool,
+    warm: Option<WarmStart>,
 }
 
 impl Temporal {
@@ -55,8 +59,7 @@ impl Temporal {
         Self {
             bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ),
             feet,
-            warm: [Vec3::ZERO; TARGET_COUNT],
-            has_warm: false,
+            warm: None,
         }
     }
 
@@ -64,7 +67,7 @@ impl Temporal {
     pub fn reset(&mut self) {
         self.bank.reset();
         self.feet.iter_mut().for_each(FootLock::reset);
-        self.has_warm = false;
+        self.warm = None;
     }
 
     /// Filters `targets` in place at time `t_s` (seconds, increasing);
@@ -88,14 +91,14 @@ impl Temporal {
         }
     }
 
-    /// Stores this frame's converged targets for the next warm start.
-    pub fn remember(&mut self, targets: &[Vec3; TARGET_COUNT]) {
-        self.warm = *targets;
-        self.has_warm = targets.iter().all(|p| p.is_finite());
+    /// Stores this frame's converged state for the next warm start
+    /// (`None`: nothing usable, the next frame starts cold).
+    pub fn remember(&mut self, warm: Option<WarmStart>) {
+        self.warm = warm;
     }
 
-    /// The previous frame's targets, if any.
-    pub fn warm(&self) -> Option<&[Vec3; TARGET_COUNT]> {
-        self.has_warm.then_some(&self.warm)
+    /// The previous frame's converged state, if any.
+    pub fn warm(&self) -> Option<&WarmStart> {
+        self.warm.as_ref()
     }
 }
