@@ -8,6 +8,12 @@
 //   ready         a promise resolved once the defaults are loaded
 //   frameTimes()  the last 240 frame times (wall time in app.frame(), ms)
 //   app           the wasm App (for tests and debugging)
+//   xr            the live path (www/xr.js): enter(), end(), active, setPose()… (`/?xr=emulate` emulates a Quest 3)
+//   remote        the remote view's Performer / Viewer (remote.js), or null
+//
+// Remote view (remote.js): `/?share` publishes the playing take to a new
+// room and shows the viewer link; `/?view=ROOM` watches one; `status().remote`
+// is `{ role, room, viewerUrl, framesSent, framesReceived, latencyMs, state, … }`.
 import { showError, showInfo, errorText } from './ui/messages.js';
 import { setupFiles, fetchWithProgress } from './ui/files.js';
 import { Timeline } from './ui/timeline.js';
@@ -15,6 +21,9 @@ import { setupOrbit } from './ui/orbit.js';
 import { Metrics } from './ui/metrics.js';
 import { setupExport } from './ui/export.js';
 import { calibrateWithCache } from './ui/calibration.js';
+import { setupXr } from './xr.js';
+import { CalibrationPanel, restorePerformerCalibration } from './ui/xr-calibration.js';
+import { remoteRequest, startRemote } from './remote.js';
 
 const DEFAULT_AVATAR = 'ogre.glb';
 const DEFAULT_TAKE = 'hand_on_belly.bvh';
@@ -32,6 +41,7 @@ const selftouch = {
   ready: new Promise((r) => { resolveReady = r; }),
   frameTimes: () => frameTimes.slice(),
   timings,
+  remote: null,
 };
 window.selftouch = selftouch;
 
@@ -86,14 +96,25 @@ async function start() {
     return [Math.max(1, Math.round(r.width * dpr)), Math.max(1, Math.round(r.height * dpr))];
   };
   [canvas.width, canvas.height] = fit();
-  const app = await mod.App.new(canvas);
+  // `?backend=webgl2` (what the WebXR path needs) or `?backend=webgpu`; default: WebGPU when available.
+  const wantBackend = new URLSearchParams(location.search).get('backend');
+  const app = await (wantBackend ? mod.App.new_with_backend(canvas, wantBackend) : mod.App.new(canvas));
   selftouch.app = app;
   selftouch.status = () => {
     const s = app.status();
     s.errors = [...s.errors, ...pageErrors];
     s.calibration = timings.calibration;
+    s.remote = selftouch.remote ? selftouch.remote.status(app.remote_status()) : null;
     return s;
   };
+  const remoteReq = remoteRequest();
+  const viewer = remoteReq?.role === 'viewer';
+  if (viewer) {
+    // The stream carries the performer: no take picker, no timeline.
+    document.getElementById('take-preset').closest('label').hidden = true;
+    document.getElementById('timeline').hidden = true;
+    document.getElementById('share').hidden = true;
+  }
   document.getElementById('backend').textContent = app.backend() === 'webgpu' ? 'WebGPU' : 'WebGL2';
 
   // Presets: the bundled asset files, then the generated avatars and synthesised takes.
@@ -143,7 +164,7 @@ async function start() {
   };
 
   await loadPreset('avatar', document.getElementById('avatar-preset').value);
-  await loadPreset('take', document.getElementById('take-preset').value);
+  if (!viewer) await loadPreset('take', document.getElementById('take-preset').value);
   app.set_method('egocentric');
   timings.defaultsMs = performance.now() - t0;
 
@@ -162,23 +183,43 @@ async function start() {
   document.getElementById('show-direct').addEventListener('change', layout);
   document.getElementById('show-overlays').addEventListener('change', (e) => app.set_overlays(e.target.checked));
   document.getElementById('show-elements').addEventListener('change', (e) => app.set_element_overlays(e.target.checked));
+  const share = async (req) => {
+    if (selftouch.remote) return;
+    selftouch.remote = await startRemote(app, showInfo, req);
+  };
+  document.getElementById('share').addEventListener('click', () => guard(() => share({ role: 'performer', room: null, local: false, fresh: true })));
+  if (remoteReq) await share(remoteReq).catch((e) => showError(`remote view: ${errorText(e)}`));
   new ResizeObserver(() => { const [w, h] = fit(); app.resize(w, h); }).observe(canvas);
+
+  // The live path: WebXR (or the iwer emulator with /?xr=emulate) and the performer calibration.
+  await restorePerformerCalibration(app);
+  const calibrationPanel = new CalibrationPanel(app);
+  const xr = await setupXr(app, { emulate: new URLSearchParams(location.search).get('xr') === 'emulate' });
+  selftouch.xr = xr;
 
   let last = performance.now();
   let failed = false;
+  let shownTake = null;
   const loop = (t) => {
     const dt = Math.min(0.1, (t - last) / 1000);
     last = t;
     try {
-      timeline.tick(dt);
-      const f0 = performance.now();
-      app.frame();
-      frameTimes.push(performance.now() - f0);
+      // In XR the session's own frames solve and draw (www/xr.js).
+      if (!xr.active) {
+        timeline.tick(dt);
+        const f0 = performance.now();
+        app.frame();
+        frameTimes.push(performance.now() - f0);
+      }
+      selftouch.remote?.afterFrame();
       if (frameTimes.length > 240) frameTimes.shift();
       if (selftouch.firstFrameMs === null) { selftouch.firstFrameMs = performance.now(); resolveReady(); }
       const s = app.status();
+      // A viewer's performer arrives with the stream: show it when it does.
+      if ((s.take?.name ?? null) !== shownTake) { shownTake = s.take?.name ?? null; refresh(); }
       timeline.show(s);
       metrics.show(s, t);
+      calibrationPanel.show(s);
       failed = false;
     } catch (e) {
       if (!failed) showError(errorText(e)); // once per failure streak

@@ -9,6 +9,9 @@ use wasm_bindgen::prelude::*;
 
 use glam::{Mat4, Vec3, Vec4};
 
+#[path = "xr_render.rs"]
+mod xr_render;
+
 use super::demo;
 use super::gpu::Gpu;
 use super::overlays::add_body_overlays;
@@ -55,6 +58,13 @@ fn now_ms() -> f64 {
         .map_or(0.0, |p| p.now())
 }
 
+/// What to add to `performance.now()` for milliseconds since the Unix epoch.
+fn unix_from_clock_ms() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.time_origin())
+}
+
 fn to_js<T: serde::Serialize>(value: &T) -> Result<JsValue, JsError> {
     value
         .serialize(&serde_wasm_bindgen::Serializer::json_compatible())
@@ -81,6 +91,8 @@ pub struct App {
     /// The loaded avatar's base-colour images, decoded once per load
     /// (`None`: unused by any material or undecodable), uploaded to every view.
     textures: Vec<Option<Rgba8Image>>,
+    /// The in-headset render path's state (`xr_render.rs`).
+    xr: xr_render::XrState,
 }
 
 #[wasm_bindgen]
@@ -90,8 +102,20 @@ impl App {
     /// `pkg/assets/`). Rejects with an `Error` when no graphics backend works.
     #[wasm_bindgen(js_name = new)]
     pub async fn create(canvas: web_sys::HtmlCanvasElement) -> Result<App, JsError> {
+        App::create_on(canvas, false).await
+    }
+}
+
+impl App {
+    /// [`App::create`], on WebGL2 whatever the browser offers when `force_webgl2`.
+    async fn create_on(
+        canvas: web_sys::HtmlCanvasElement,
+        force_webgl2: bool,
+    ) -> Result<App, JsError> {
         install_panic_hook();
-        let gpu = Gpu::new(canvas).await.map_err(|e| JsError::new(&e))?;
+        let gpu = Gpu::new(canvas, force_webgl2)
+            .await
+            .map_err(|e| JsError::new(&e))?;
         let renderer = Renderer::new(&gpu.device, &gpu.queue, gpu.format());
         Ok(App {
             session: Session::new(),
@@ -106,9 +130,13 @@ impl App {
             show_elements: false,
             segments: Vec::new(),
             textures: Vec::new(),
+            xr: Default::default(),
         })
     }
+}
 
+#[wasm_bindgen]
+impl App {
     /// `"webgpu"` or `"webgl2"`.
     pub fn backend(&self) -> String {
         self.gpu.backend.name().into()
@@ -271,7 +299,10 @@ impl App {
     /// `timeS`, `solvedFrames`, `method`, `methods`, `solveMicros`,
     /// `directSolveMicros`, `avatars`, `directView`, `contacts` (`target`,
     /// `element`, `distance_m`, `direct_distance_m`), `contactErrorM`,
-    /// `penetrationM`, `errors`.
+    /// `penetrationM`, `errors`, `xr` (the live source: `active`, `frames`,
+    /// `head`, `hands.left/right` with `tracked`, `input`, `weight` and the
+    /// 25 `joints`, `calibration`, `performerFingers`, `avatarFingers`,
+    /// `performerPoints`; see `Session::status`).
     pub fn status(&self) -> Result<JsValue, JsError> {
         let mut s = self.session.status(self.gpu.backend.name());
         PANICS.with(|p| s.errors.extend(p.borrow().iter().cloned()));
@@ -324,9 +355,165 @@ impl App {
         to_js(&out)
     }
 
+    /// Starts the live (WebXR) source: from now on `xr_frame` drives the
+    /// performer instead of the take (see `Session::xr_begin`).
+    pub fn xr_begin(&mut self) -> Result<(), JsError> {
+        self.session.xr_begin().map_err(js_err)?;
+        self.layout();
+        Ok(())
+    }
+
+    /// Ends the live source; the take plays again.
+    pub fn xr_end(&mut self) {
+        self.session.xr_end();
+        self.layout();
+    }
+
+    /// Whether the live source is active.
+    pub fn xr_active(&self) -> bool {
+        self.session.xr_active()
+    }
+
+    /// One XR frame in flat typed arrays (no per-joint objects): `time_s`
+    /// seconds; `head` 7 floats (position m, quaternion x y z w; all NaN
+    /// when the viewer pose is null); `left`, `right` 200 floats (25 joints ×
+    /// position, quaternion, radius; empty when the hand is not tracked);
+    /// `grips` empty or 14 floats (left, right; NaN position when absent).
+    /// Estimates the performer, feeds a running calibration and solves
+    /// every view (draw with `frame()`). Throws an `Error` for wrong
+    /// lengths or without `xr_begin`; NaN joints only mark that hand
+    /// rejected (`status().xr.hands.left.input`).
+    pub fn xr_frame(
+        &mut self,
+        time_s: f64,
+        head: &[f32],
+        left: &[f32],
+        right: &[f32],
+        grips: &[f32],
+    ) -> Result<(), JsError> {
+        self.session
+            .xr_frame(time_s, head, left, right, grips, &now_ms)
+            .map_err(|e| {
+                self.session.push_error(e.to_string());
+                js_err(e)
+            })
+    }
+
+    /// Starts the guided performer calibration (needs `xr_begin`).
+    pub fn xr_calibration_start(&mut self) -> Result<(), JsError> {
+        self.session.xr_calibration_start().map_err(js_err)
+    }
+
+    /// The running calibration: `{ step, index, count, instruction,
+    /// progress, holding, need, done }`, or `null` when none runs.
+    pub fn xr_calibration_status(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.status("").xr.calibration)
+    }
+
+    /// Skips the current calibration step.
+    pub fn xr_calibration_skip(&mut self) -> Result<(), JsError> {
+        self.session.xr_calibration_skip().map_err(js_err)
+    }
+
+    /// Stops the running calibration without using it.
+    pub fn xr_calibration_cancel(&mut self) {
+        self.session.xr_calibration_cancel();
+    }
+
+    /// Uses the finished calibration for the live performer; returns its
+    /// JSON (to store in IndexedDB). Throws while a step is still open.
+    pub fn xr_calibration_accept(&mut self) -> Result<String, JsError> {
+        self.session.xr_calibration_accept().map_err(js_err)
+    }
+
+    /// Uses a stored performer calibration JSON (from `xr_calibration_accept`).
+    pub fn set_performer_calibration(&mut self, json: &str) -> Result<(), JsError> {
+        self.session.set_performer_calibration(json).map_err(js_err)
+    }
+
+    /// The live performer's calibration as the shared versioned calibration
+    /// document (the avatars' format), for download.
+    pub fn performer_calibration_document(&self) -> Result<String, JsError> {
+        self.session
+            .performer_calibration_document()
+            .map_err(js_err)
+    }
+
+    /// Live solve times per frame (encoding + first selected view), microseconds.
+    pub fn xr_solve_times(&self) -> Vec<f32> {
+        self.session.series("xr-solve").to_vec()
+    }
+
     /// The retargeted take as a file: `bvh`, `glb` or `vrma`.
     pub fn export(&self, format: &str) -> Result<Vec<u8>, JsError> {
         self.session.export(format).map_err(js_err)
+    }
+
+    /// Performer: the hello frame (a `Uint8Array`) to send first on each
+    /// new connection: the take's performer skeleton and calibration and
+    /// the stream epoch (the stream clock starts at the first call).
+    /// Throws without a take.
+    pub fn remote_hello(&mut self) -> Result<Vec<u8>, JsError> {
+        self.session
+            .remote_hello(now_ms(), unix_from_clock_ms())
+            .map_err(js_err)
+    }
+
+    /// Performer: the wire frame (a `Uint8Array`) of the last solved
+    /// performer pose, stamped now. Throws before `remote_hello`.
+    pub fn remote_frame(&mut self) -> Result<Vec<u8>, JsError> {
+        self.session.remote_frame(now_ms()).map_err(js_err)
+    }
+
+    /// Viewer: takes one received binary message that arrived at
+    /// `arrival_ms` (`performance.now()`): a performer hello (the viewer's
+    /// performer becomes the stream's) or a performer frame (into the
+    /// jitter buffer). Throws an `Error` on a malformed frame (counted in
+    /// `remote_status().malformed`; keep going).
+    pub fn remote_receive(&mut self, bytes: &[u8], arrival_ms: f64) -> Result<(), JsError> {
+        let hellos = self.session.remote_status().hellos;
+        let r = self
+            .session
+            .remote_receive(bytes, arrival_ms, unix_from_clock_ms())
+            .map_err(js_err);
+        if self.session.remote_status().hellos != hellos {
+            self.layout();
+        }
+        r
+    }
+
+    /// The remote counters: `{ role, framesSent, framesReceived, malformed,
+    /// beforeHello, hellos, performer, latencyMs, playout
+    /// ('empty'|'buffering'|'live'|'stalled'), jitter: { accepted,
+    /// reordered, duplicate, late, overflow, buffered, delayMs, jitterMs,
+    /// intervalMs } }`.
+    pub fn remote_status(&self) -> Result<JsValue, JsError> {
+        to_js(&self.session.remote_status())
+    }
+
+    /// Viewer: `{ timeS, rotations }` of the performer pose the last frame
+    /// solved (stream time, seconds; `x, y, z, w` per joint), or `null`
+    /// before the first played-out frame.
+    pub fn remote_pose(&self) -> Result<JsValue, JsError> {
+        match self.session.remote_pose() {
+            None => Ok(JsValue::NULL),
+            Some((t, pose)) => to_js(&serde_json::json!({
+                "timeS": t,
+                "rotations": pose.local_rotations.iter().flat_map(|q| q.to_array()).collect::<Vec<f32>>(),
+            })),
+        }
+    }
+
+    /// Performer: the rotations (`x, y, z, w` per joint) it sent at stream
+    /// time `time_s`, interpolated as a viewer does, or `undefined` outside
+    /// the last 512 frames.
+    pub fn remote_sent_pose(&self, time_s: f64) -> Option<Vec<f32>> {
+        self.session.remote_sent_pose(time_s).map(|p| {
+            p.local_rotations
+                .iter()
+                .flat_map(|q| q.to_array())
+                .collect()
+        })
     }
 }
 
