@@ -93,6 +93,72 @@ fn inside_trunk(c: &Character, pose: &Pose, name: &str) -> (usize, f32) {
     (n, deepest)
 }
 
+/// Smallest distance from a vertex of shell `name` to the trunk shell's
+/// surface at `pose`, metres.
+fn gap_to_trunk(c: &Character, pose: &Pose, name: &str) -> f32 {
+    let pos = skinned(c, pose);
+    let shell = |n: &str| c.body.shells.iter().find(|s| s.name == n).unwrap().clone();
+    let trunk = shell("trunk");
+    let idx: Vec<u32> =
+        c.body.mesh().indices[3 * trunk.triangles.start..3 * trunk.triangles.end].to_vec();
+    let bvh = TriangleBvh::new(&pos, &idx);
+    shell(name)
+        .vertices
+        .map(|v| {
+            bvh.closest_point(pos[v])
+                .map_or(f32::INFINITY, |h| h.distance())
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+#[test]
+fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_and_sinks_far_less_than_direct() {
+    // The set-up eval, the CLI and the bench use: both coarse bodies
+    // calibrated from their meshes. The palm is placed flat on the
+    // performer's coarse belly; the performer's calibrated belly band is on
+    // its skin, so the palm touches the mesh (a gap of a few mm at most).
+    // The ogre's belly sticks out far in front of the performer's: the
+    // direct transfer sinks the hand into it, the egocentric solve must
+    // land the palm on the ogre's skin (mesh distance ≤ 5 mm). With the
+    // band's depth the *mean* hit depth over the band (before), the ogre's
+    // coarse belly was ~4 cm inside the skin and the palm followed it in.
+    // Known shortfall (issue #5): the issue asks for no palm vertex inside;
+    // measured, 19 of the palm's vertices are still inside, up to 15 mm
+    // (direct: 210, up to 17 cm) — the band is a flat chord between anchor
+    // levels and the belly bulges out between them. Bounded here at 2 cm
+    // and a tenth of direct's depth so a regression fails.
+    let perf = character_calibrated("performer");
+    let ogre = character_calibrated("ogre");
+    let pose = hand_on_belly(&perf);
+    let gap_in = gap_to_trunk(&perf, &pose, "palm_r");
+    let (n_in, deep_in) = inside_trunk(&perf, &pose, "palm_r");
+    assert!(
+        gap_in <= 5e-3 || n_in > 0,
+        "input palm {gap_in} m from the performer's belly"
+    );
+    assert!(
+        deep_in < 5e-3,
+        "input palm {deep_in} m inside the performer"
+    );
+    let ego = solve_once(&perf, &ogre, Method::Egocentric, &pose);
+    let direct = solve_once(&perf, &ogre, Method::Direct, &pose);
+    let (n_ego, deep_ego) = inside_trunk(&ogre, &ego, "palm_r");
+    let (n_direct, deep_direct) = inside_trunk(&ogre, &direct, "palm_r");
+    let gap = gap_to_trunk(&ogre, &ego, "palm_r");
+    eprintln!(
+        "mesh-calibrated: input gap {gap_in} m ({n_in} inside, {deep_in} m); ogre egocentric gap {gap} m, {n_ego} inside (deepest {deep_ego} m); direct {n_direct} inside (deepest {deep_direct} m)"
+    );
+    assert!(
+        n_direct > 0 && deep_direct > 0.01,
+        "direct should sink into the ogre's belly"
+    );
+    assert!(
+        deep_ego < 0.02 && deep_ego < 0.1 * deep_direct && n_ego < n_direct / 5,
+        "egocentric palm {deep_ego} m inside the ogre ({n_ego} vertices)"
+    );
+    assert!(gap <= 5e-3, "egocentric palm {gap} m off the ogre's belly");
+}
+
 fn distance_to_front_trunk(c: &Character, pose: &Pose, p: Vec3) -> f32 {
     let posed = c.posed(pose);
     (0..4)

@@ -86,6 +86,12 @@ pub struct EvalRecord {
     pub distortion_deg: Option<f32>,
     /// Median solve time per frame, µs (offline: total / frames).
     pub solve_median_us: Option<f32>,
+    /// Live egocentric: mean limb-loop iterations per frame (`None`
+    /// offline and for the baselines).
+    pub limb_iterations_mean: Option<f32>,
+    /// Live egocentric: share of frames whose limb loop met its
+    /// convergence criterion before the cap.
+    pub limb_converged_share: Option<f32>,
     /// The same hand and forearm measure on the avatar's bind pose (what
     /// its own shape puts inside itself before any motion, e.g. arms
     /// resting in wide hips).
@@ -126,12 +132,17 @@ fn median(mut v: Vec<f32>) -> Option<f32> {
     Some(v[v.len() / 2])
 }
 
-/// Solves the take, returning the poses and the per-frame solve times (µs).
+/// Live loop statistics of [`solve`]: (mean limb iterations, converged
+/// share), egocentric live only.
+type LoopStats = Option<(f32, f32)>;
+
+/// Solves the take, returning the poses, the per-frame solve times (µs)
+/// and the live loop statistics.
 fn solve(
     take: &PreparedTake,
     avatar: &PreparedAvatar,
     opts: &EvalOptions,
-) -> Result<(Vec<Pose>, Vec<f32>)> {
+) -> Result<(Vec<Pose>, Vec<f32>, LoopStats)> {
     let so = SolveOptions {
         method: opts.method,
         offline: opts.offline,
@@ -144,11 +155,12 @@ fn solve(
         let t0 = Instant::now();
         let poses = r.solve_take(t)?;
         let us = t0.elapsed().as_secs_f32() * 1e6 / t.frames.len().max(1) as f32;
-        return Ok((poses, vec![us]));
+        return Ok((poses, vec![us], None));
     }
     let dt = t.frame_time_s.max(1e-4) as f64;
     let mut frame = PerformerFrame::tracked(t.frames[0].clone(), 0.0);
     let (mut poses, mut times) = (Vec::with_capacity(t.frames.len()), Vec::new());
+    let (mut iterations, mut converged) = (0u64, 0u64);
     for (i, p) in t.frames.iter().enumerate() {
         frame.pose.clone_from(p);
         frame.time_s = i as f64 * dt;
@@ -156,9 +168,14 @@ fn solve(
         if let Some(us) = out.status.solve_us {
             times.push(us);
         }
+        iterations += u64::from(out.status.iterations);
+        converged += u64::from(out.status.converged);
         poses.push(out.pose.clone());
     }
-    Ok((poses, times))
+    let n = t.frames.len().max(1) as f32;
+    let stats =
+        (opts.method == Method::Egocentric).then(|| (iterations as f32 / n, converged as f32 / n));
+    Ok((poses, times, stats))
 }
 
 /// Runs one job (see the module docs of [`super`] for each metric).
@@ -184,7 +201,7 @@ pub fn evaluate(
         )
     };
     let t_solve = Instant::now();
-    let (poses, times) = solve(take, avatar, opts).map_err(ctx)?;
+    let (poses, times, loop_stats) = solve(take, avatar, opts).map_err(ctx)?;
     let solve_ms = t_solve.elapsed().as_secs_f32() * 1e3;
     let t = &take.take;
     let n = poses.len();
@@ -486,6 +503,8 @@ pub fn evaluate(
         foot_skate_cm_s: skate,
         distortion_deg: distortion,
         solve_median_us: median(times),
+        limb_iterations_mean: loop_stats.map(|s| s.0),
+        limb_converged_share: loop_stats.map(|s| s.1),
         penetration_ratio_bind: avatar.penetration_bind,
         penetration_by_region: {
             let name = |c: u16| Region::from_code(c).map_or("?", Region::name).to_string();

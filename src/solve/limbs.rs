@@ -13,22 +13,47 @@
 //!
 //! **Convergence criterion and cap**: the loop stops when no target moved
 //! more than `tolerance_m` (1 mm) in the last iteration, or after
-//! `max_iterations` (6) iterations (`cold_max_iterations`, also 6, when
-//! there is no warm start). [`LoopResult::converged`] says whether the
-//! criterion was met. **On the project's avatars it is usually not met by
-//! the default (stateless, plain) loop, and that is deliberate for now**:
-//! a sole's retro-projection is placed from the *other* leg (shin, sole and
-//! thigh carry ≈ 0.9 of its weight, the trunk almost none), so the common
-//! horizontal motion of both legs is a near-null mode of the fixed point
-//! (it shrinks by only ≈ 0.93 per plain step, measured on the ogre). Run to
-//! convergence — more iterations, the secant acceleration, or a warm start
-//! that carries the state across frames — the feet drift along that mode
-//! (19–56 cm/s of foot skate on a standing ogre) and the output jitters;
-//! capped at 6 iterations from the direct pose every frame, the cap is what
-//! anchors the legs to the performer's. Making the fixed point well posed
-//! (a floor or trunk anchor for the soles' horizontal placement) is the
-//! open fix; [`LimbParams::accelerate`] and the warm start are kept, off by
-//! default, for that work.
+//! `max_iterations` iterations (`cold_max_iterations` when there is no warm
+//! start). [`LoopResult::converged`] says whether the criterion was met.
+//!
+//! **The feet anchor** ([`anchor_feet`], `LimbParams::anchor_feet`, on by
+//! default). A sole's retro-projection is placed almost only from the
+//! *other* leg (on a standing ogre the left heel weighs 0.57 on the right
+//! shin, 0.25 on the right sole, 0.06 on the right thigh, ≈ 0.05 on the
+//! arms and nothing on the trunk; the floor element gives heights only,
+//! §3.2.1). Coupled that way, the two legs' *common* horizontal motion is a
+//! near-null mode of the fixed point: with coupling `k ≈ 0.9` it shrinks by
+//! `1 − α (1 − k) ≈ 0.94` per plain step, and its fixed point `c / (1 − k)`
+//! amplifies every small change of the other contributions tenfold. Run to
+//! convergence (more iterations, secant acceleration, a warm start carrying
+//! the state across frames) the feet drifted along it (19–56 cm/s of foot
+//! skate on a standing ogre). The *differential* mode (one foot relative to
+//! the other) is well posed: it shrinks by `1 − α (1 + k) ≈ −0.14` per
+//! step. So each iteration removes the common mode from the legs'
+//! retro-projections: one horizontal shift for both legs' soles and knees,
+//! so that their weighted mean offset from the initial (direct) pose's
+//! soles is zero. The direct feet are the right anchor because nothing
+//! else in the body carries the feet's horizontal placement: the root's
+//! horizontal travel is the performer's scaled by Equation 2's ratio, and
+//! the direct legs are the performer's leg rotations on the avatar's own
+//! leg lengths. A foot in contact (`r` near 1: on the other shin, held by
+//! a hand) weighs little, so the planted foot carries the anchor and the
+//! touching foot goes where the egocentric coordinates put it relative to
+//! the planted one. Heights and the feet's relative placement are
+//! untouched.
+//!
+//! **Acceleration and warm start, measured with the anchor** (ogre, live,
+//! eval on hand_on_belly / hand_on_knee / hand_touches_foot / walk): the
+//! plain loop capped at 6 still meets the 1 mm criterion on 0–3 % of
+//! frames (other slow modes remain: a hand resting on a limb that moves
+//! under it); with [`LimbParams::accelerate`] and the warm start it meets
+//! it on 87–98 % of frames in 1.9–2.7 iterations, and the feet no longer
+//! drift (foot skate 0 on the three contact takes, walk 1.65 against 1.45
+//! cm/s), recall is the same (1.0), but the jitter ratio is higher (1.11 →
+//! 1.89, 1.90 → 2.17, 3.22 → 3.50, 3.20 → 7.16): the secant step and the
+//! carried state follow the frame-to-frame jumps of the retro-projection
+//! (a new dominant element) in one step, which the plain capped loop
+//! damps. So both stay off by default; the anchor is on.
 //!
 //! What did make the loop's output a smooth function of its input: the IK
 //! is applied from the frame's initial pose ([`apply_goals_from_initial`];
@@ -75,18 +100,23 @@ pub struct LimbParams {
     /// a reset, or with warm start off), where the loop starts from the
     /// direct pose, centimetres from its fixed point.
     pub cold_max_iterations: u8,
+    /// Anchor the legs' common horizontal mode to the initial pose's feet
+    /// ([`anchor_feet`], see the module docs).
+    pub anchor_feet: bool,
 }
 
 impl LimbParams {
-    /// α = 0.6, 1 mm, 6 iterations (also from a cold start), not
-    /// accelerated (see the module docs: the cap is what keeps the legs'
-    /// near-null mode from drifting).
+    /// α = 0.6, 1 mm, 6 iterations (also from a cold start), feet
+    /// anchored, not accelerated (see the module docs: with the anchor the
+    /// accelerated, warm-started loop converges without drifting, but its
+    /// output jitters more).
     pub const DEFAULT: LimbParams = LimbParams {
         attraction: 0.6,
         tolerance_m: 1e-3,
         max_iterations: 6,
         accelerate: false,
         cold_max_iterations: 6,
+        anchor_feet: true,
     };
 }
 
@@ -252,6 +282,75 @@ pub fn effector_goal(
     }
 }
 
+/// Weight floor of a leg in [`anchor_feet`]: with both feet in contact
+/// (`r = 1`) the common mode is still anchored, with equal weights.
+const ANCHOR_WEIGHT_FLOOR: f32 = 0.05;
+
+/// Anchors the legs' common horizontal mode of the retro-projection `ret`
+/// to the initial (direct) pose's targets `initial` (see the module docs):
+/// the legs' targets (soles and knees) are shifted horizontally by one
+/// common vector so that the weighted mean, over the active legs, of each
+/// leg's mean sole offset `p'_j − initial_j` has no horizontal component.
+/// Leg `l` weighs `1 − r_l + 0.05` (`r_l` its selection ratio on `ret`): a
+/// foot in contact (on the other shin, under a hand) leaves the anchoring
+/// to the planted one. What the egocentric coordinates say about the feet
+/// relative to each other, and every height, is kept. Returns the shift
+/// applied, metres (zero with fewer than one valid leg).
+/// Identity: on a retro-projection whose soles sit on the initial ones
+/// horizontally, nothing moves.
+pub fn anchor_feet(
+    limbs: &[Option<LimbRig>; LIMB_COUNT],
+    active: [bool; LIMB_COUNT],
+    initial: &[Vec3; TARGET_COUNT],
+    ret: &mut Retargeted,
+) -> Vec3 {
+    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
+    for (l, limb) in limbs.iter().enumerate() {
+        let (Some(limb), true) = (limb, active[l]) else {
+            continue;
+        };
+        if !limb.leg {
+            continue;
+        }
+        let (mut d, mut n) = (Vec3::ZERO, 0u32);
+        for &j in &limb.targets[..limb.target_count] {
+            let o = ret.position_ws[j] - initial[j];
+            if ret.is_valid(j) && o.is_finite() {
+                d += o;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            continue;
+        }
+        let w = 1.0 - selection_ratio(limb, ret) + ANCHOR_WEIGHT_FLOOR;
+        sum += d * (w / n as f32);
+        weight += w;
+    }
+    if weight <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let shift = Vec3::new(sum.x / weight, 0.0, sum.z / weight);
+    if !shift.is_finite() {
+        return Vec3::ZERO;
+    }
+    for (l, limb) in limbs.iter().enumerate() {
+        let (Some(limb), true) = (limb, active[l]) else {
+            continue;
+        };
+        if !limb.leg {
+            continue;
+        }
+        for &j in limb.targets[..limb.target_count]
+            .iter()
+            .chain(std::iter::once(&limb.mid_target))
+        {
+            ret.position_ws[j] -= shift;
+        }
+    }
+    shift
+}
+
 /// The previous iterate of one limb's targets, for the accelerated step.
 #[derive(Clone, Copy, Debug)]
 struct AttractionHistory {
@@ -299,7 +398,13 @@ fn attract_limb(
     h: &mut AttractionHistory,
 ) -> f32 {
     let n = limb.target_count;
-    let index = |k: usize| if k < n { limb.targets[k] } else { limb.mid_target };
+    let index = |k: usize| {
+        if k < n {
+            limb.targets[k]
+        } else {
+            limb.mid_target
+        }
+    };
     let mut f = [Vec3::ZERO; 5];
     let mut norm2 = 0.0f32;
     for (k, fk) in f.iter_mut().enumerate().take(n + 1) {
@@ -394,7 +499,8 @@ pub fn save_initial_limbs(rig: &SolverRig, pose: &Pose, s: &mut AvatarScratch) {
     for (l, limb) in rig.limbs.iter().enumerate() {
         if let Some(limb) = limb {
             let c = limb.chain;
-            s.initial_limb_rotations[l] = [pose.local_rotations[c.root], pose.local_rotations[c.mid]];
+            s.initial_limb_rotations[l] =
+                [pose.local_rotations[c.root], pose.local_rotations[c.mid]];
         }
     }
 }
@@ -525,6 +631,9 @@ pub fn converge(
             BODY_TARGETS,
             &mut s.retargeted,
         );
+        if params.anchor_feet {
+            anchor_feet(&rig.limbs, active, &s.initial, &mut s.retargeted);
+        }
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
             let (Some(limb), true) = (limb, active[l]) else {
@@ -652,13 +761,90 @@ mod tests {
         // steps close only 1 − 0.94² ≈ 12 % of the gap in two steps.
         let (a, fixed) = two_steps(0.9, true);
         for (n, &j) in [0usize, 1, 2, 14].iter().enumerate() {
-            assert!(a[j].distance(fixed[n]) < 1e-4, "{j}: {} vs {}", a[j], fixed[n]);
+            assert!(
+                a[j].distance(fixed[n]) < 1e-4,
+                "{j}: {} vs {}",
+                a[j],
+                fixed[n]
+            );
         }
         let (plain, fixed) = two_steps(0.9, false);
         assert!(plain[0].distance(fixed[0]) > 0.5 * fixed[0].length());
         // No coupling (k = 0): the second step lands on p' = c exactly.
         let (a, fixed) = two_steps(0.0, true);
         assert!(a[1].distance(fixed[1]) < 1e-6);
+    }
+
+    #[test]
+    fn the_feet_anchor_removes_the_legs_common_horizontal_mode_only() {
+        // Two legs whose retro-projections sit at the initial targets moved
+        // by (0.1, 0.02, −0.04) for the left leg and (0.3, −0.01, 0.0) for
+        // the right one, both far from every element (r = 0, equal
+        // weights): the common horizontal offset is the mean,
+        // (0.2, ·, −0.02); it is removed from both legs' soles and knees,
+        // heights untouched, so the feet keep their relative placement
+        // (0.2, ·, −0.04) and the weighted mean offset becomes 0.
+        let leg = |side: Side, targets: [usize; 4], mid: usize| LimbRig {
+            side,
+            leg: true,
+            mid_target: mid,
+            targets,
+            ..limb()
+        };
+        let mut limbs = [None; LIMB_COUNT];
+        limbs[0] = Some(limb()); // an arm: untouched
+        limbs[2] = Some(leg(Side::Left, [6, 7, 8, 0], 16));
+        limbs[3] = Some(leg(Side::Right, [9, 10, 11, 0], 17));
+        let mut initial = [Vec3::ZERO; TARGET_COUNT];
+        for (j, p) in initial.iter_mut().enumerate() {
+            *p = Vec3::new(0.01 * j as f32, 0.1, -0.02 * j as f32);
+        }
+        let mut ret = Retargeted::new();
+        let (dl, dr) = (Vec3::new(0.1, 0.02, -0.04), Vec3::new(0.3, -0.01, 0.0));
+        for j in 0..TARGET_COUNT {
+            ret.valid |= 1 << j;
+            ret.position_ws[j] = initial[j] + Vec3::splat(0.5);
+        }
+        for j in [6, 7, 8, 16] {
+            ret.position_ws[j] = initial[j] + dl;
+        }
+        for j in [9, 10, 11, 17] {
+            ret.position_ws[j] = initial[j] + dr;
+        }
+        let before = ret.position_ws;
+        let shift = anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret);
+        assert!(shift.distance(Vec3::new(0.2, 0.0, -0.02)) < 1e-6, "{shift}");
+        for j in [6, 7, 8, 16] {
+            let o = ret.position_ws[j] - initial[j];
+            assert!(o.distance(Vec3::new(-0.1, 0.02, -0.02)) < 1e-6, "{j}: {o}");
+        }
+        for j in [9, 10, 11, 17] {
+            let o = ret.position_ws[j] - initial[j];
+            assert!(o.distance(Vec3::new(0.1, -0.01, 0.02)) < 1e-6, "{j}: {o}");
+        }
+        // The arm's targets (0, 1, 2, 14) are not moved.
+        for j in [0, 1, 2, 14] {
+            assert_eq!(ret.position_ws[j], before[j]);
+        }
+        // A foot in contact (r = 1 on the right leg) leaves the anchor to
+        // the other: weights 1.05 and 0.05.
+        let mut ret2 = Retargeted::new();
+        ret2.valid = u32::MAX >> (32 - TARGET_COUNT as u32);
+        ret2.position_ws = before;
+        ret2.max_weight[9] = 1.0;
+        ret2.nearest_distance[9] = 0.0;
+        let shift = anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret2);
+        let expected = (dl * 1.05 + dr * 0.05) / 1.1;
+        assert!(shift.distance(Vec3::new(expected.x, 0.0, expected.z)) < 1e-6);
+        // Identity: retro-projections on the initial targets do not move.
+        let mut ret3 = Retargeted::new();
+        ret3.valid = u32::MAX >> (32 - TARGET_COUNT as u32);
+        ret3.position_ws = initial;
+        assert_eq!(
+            anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret3),
+            Vec3::ZERO
+        );
+        assert_eq!(ret3.position_ws, initial);
     }
 
     #[test]

@@ -10,10 +10,12 @@
 //!   retro-projection. The retargeting offset (a bigger belly, shorter arms)
 //!   persists from frame to frame while the motion between frames is
 //!   millimetres, so the loop starts near its fixed point and meets the
-//!   1 mm criterion in one to three iterations. **Off by default**: the
-//!   carried state also carries the legs' near-null mode (see
-//!   [`super::limbs`]), which then drifts from frame to frame (feet
-//!   skating 19–56 cm/s on a standing ogre, jitter ×10).
+//!   1 mm criterion in one to three iterations. **Off by default**:
+//!   without the feet anchor the carried state carried the legs' near-null
+//!   mode (see [`super::limbs`]), which drifted from frame to frame (feet
+//!   skating 19–56 cm/s on a standing ogre); with the anchor (on by
+//!   default) the feet hold, but the output still jitters more than the
+//!   capped cold loop's (measured in [`super::limbs`]).
 //! - **Target filtering** (`filter_targets`): a One Euro filter per target on
 //!   the converged attracted targets, once per frame (the filter is a
 //!   function of time: running it inside the iteration loop would count

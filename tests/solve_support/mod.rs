@@ -24,6 +24,20 @@ pub fn character(name: &str) -> Character {
     Character { body, setup, rig }
 }
 
+/// The generated `name` with the set-up that eval, the CLI and the bench
+/// use: the coarse body calibrated from its mesh
+/// ([`selftouch::calibrate::calibrate_avatar`]), not the generator's
+/// stop-gap fit.
+pub fn character_calibrated(name: &str) -> Character {
+    let body = generate(&Morphology::preset(name).unwrap(), name).unwrap();
+    let sk = &body.avatar.skeleton;
+    let map = selftouch::skeleton::map_humanoid(sk, &body.avatar.humanoid_hints, None).unwrap();
+    let cal = selftouch::calibrate::calibrate_avatar(&body.avatar, &map).unwrap();
+    let setup = CharacterSetup::new(sk.clone(), map, cal.body).unwrap();
+    let rig = SolverRig::new(&setup).unwrap();
+    Character { body, setup, rig }
+}
+
 impl Character {
     pub fn joint(&self, b: HumanBone) -> usize {
         self.setup.map.joint(b).unwrap()
