@@ -168,9 +168,11 @@ fn belly_forward(g: &GeneratedBody, c: &Calibration) -> f32 {
 /// The ogre's belly band sits ahead of the man's by about its belly size
 /// (0.16 m ± 30 %). Part of that is the ogre's deeper waist ((0.34 − 0.21)/2
 /// = 0.065 m), so the bump alone is also checked against the same ogre
-/// without a belly: the chord fit along the flank-to-flank level keeps
-/// ~75 % of the Gaussian bump (module docs of `calibrate::fit`), so the
-/// shift must be at least half the belly size and not more than it.
+/// without a belly: the band takes the outermost hit along the
+/// flank-to-flank level (module docs of `calibrate::fit`) and keeps ~88 %
+/// of the Gaussian bump (0.140 m of 0.16 m measured; the mean hit depth
+/// kept ~75 %), so the shift must be at least half the belly size and not
+/// more than it. (Measured ahead of the man's: 0.205 m.)
 #[test]
 fn ogre_belly_triangles_sit_on_the_belly() {
     let man = preset("man");
