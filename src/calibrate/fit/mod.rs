@@ -29,15 +29,19 @@
 //!   and buttocks below the hip joints), at the anchor's height through
 //!   its bone's joint: the half-width from a sideways line (anchor at 0.8 of
 //!   it; not at the shoulder levels F0/B0, where the line runs into the
-//!   shoulder), then the depth as the **outermost** of the front-most
-//!   (back-most) hits of 4 lines along ±forward spread from the centre line
-//!   to the anchor. The band is a flat chord between the left and right
-//!   anchors, so on a round belly the outermost hit (the centre line's)
-//!   keeps the chord at the skin in the middle and floats it in front of
-//!   the flanks; the coarse trunk then never lies behind the skin, and a
-//!   hand retro-projected onto it lands on the skin, not in it. (The mean
-//!   over the 4 lines, used before, put the mesh-calibrated ogre's belly
-//!   band ~4 cm inside the skin and its hands into the belly.)
+//!   shoulder), then the depth from the front-most (back-most) hits of 4
+//!   lines along ±forward spread from the centre line to the anchor: on the
+//!   **front levels below the shoulder the outermost hit**, elsewhere (the
+//!   shoulder level F0 and the back) their mean. The band is a flat chord
+//!   between the left and right anchors, so on a round belly the outermost
+//!   hit (the centre line's) keeps the chord at the skin in the middle and
+//!   floats it in front of the flanks; a hand retro-projected onto it lands
+//!   on the skin, not in it. (The mean, used before on the front too, put
+//!   the mesh-calibrated ogre's belly band ~4 cm inside the skin and its
+//!   hands into the belly.) At F0 and on the back the outermost hit was
+//!   measured to make things worse (live jitter of a hand on the opposite
+//!   shoulder 0.9 → 1.2–1.5 on every avatar; the back's fit residuals up
+//!   by 50 %) for no contact gained, so they keep the mean.
 //! - **Palms**: in the hand's canonical frame (normal = the canonical
 //!   T-pose's palm-down `−Y` carried back to the rig by
 //!   [`crate::skeleton::rest::RestFrames`]), each palm anchor is raised to

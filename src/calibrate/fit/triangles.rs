@@ -86,9 +86,15 @@ impl Fitter<'_> {
                     missed.push(ANCHORS[k].name);
                     continue;
                 }
-                // The outermost hit (see the module docs of `fit`): a mean
-                // over the band cuts a round belly behind its centre.
-                let depth = depths.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                // Front levels below the shoulder: the outermost hit (see
+                // the module docs of `fit`; a mean over the band cuts a
+                // round belly behind its centre). Shoulder level and back:
+                // the mean.
+                let depth = if out > 0.0 && !shoulder {
+                    depths.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+                } else {
+                    depths.iter().sum::<f32>() / depths.len() as f32
+                };
                 let old = (p - centre).dot(f * out);
                 if !(depth.is_finite() && depth.abs() < 4.0 * old.abs().max(0.05)) {
                     missed.push(ANCHORS[k].name);
