@@ -2,23 +2,70 @@
 //! 1. pose the avatar's coarse body from its current forward kinematics and
 //!    retro-project every target (Equation 1, [`decode`]);
 //! 2. attract the avatar's targets towards the retro-projections,
-//!    `a_j ← a_j + α (p'_j − a_j)`;
+//!    `a_j ← a_j + α (p'_j − a_j)`, accelerated by a secant step
+//!    (`attract_limb`);
 //! 3. per arm and leg: fit the rigid body of the effector's targets
 //!    (rest-pose calibrated, [`fit_rigid`]), blend its orientation with the
 //!    performer's by the selection ratio (Markley average), place the
 //!    effector so the targets' centroid lands on the attracted centroid, and
-//!    solve the two-bone IK with the elbow/knee target as the swivel hint;
+//!    solve the two-bone IK with the elbow/knee target as the swivel hint,
+//!    always from the frame's initial pose ([`apply_goals_from_initial`]);
 //!
-//! until the largest target displacement falls below the tolerance or the
-//! iteration cap is reached.
+//! **Convergence criterion and cap**: the loop stops when no target moved
+//! more than `tolerance_m` (1 mm) in the last iteration, or after
+//! `max_iterations` iterations (`cold_max_iterations` when there is no warm
+//! start). [`LoopResult::converged`] says whether the criterion was met.
+//!
+//! **The feet anchor** ([`anchor_feet`], `LimbParams::anchor_feet`, on by
+//! default). A sole's retro-projection is placed almost only from the
+//! *other* leg (on a standing ogre the left heel weighs 0.57 on the right
+//! shin, 0.25 on the right sole, 0.06 on the right thigh, ≈ 0.05 on the
+//! arms and nothing on the trunk; the floor element gives heights only,
+//! §3.2.1). Coupled that way, the two legs' *common* horizontal motion is a
+//! near-null mode of the fixed point: with coupling `k ≈ 0.9` it shrinks by
+//! `1 − α (1 − k) ≈ 0.94` per plain step, and its fixed point `c / (1 − k)`
+//! amplifies every small change of the other contributions tenfold. Run to
+//! convergence (more iterations, secant acceleration, a warm start carrying
+//! the state across frames) the feet drifted along it (19–56 cm/s of foot
+//! skate on a standing ogre). The *differential* mode (one foot relative to
+//! the other) is well posed: it shrinks by `1 − α (1 + k) ≈ −0.14` per
+//! step. So each iteration removes the common mode from the legs'
+//! retro-projections: one horizontal shift for both legs' soles and knees,
+//! so that their weighted mean offset from the initial (direct) pose's
+//! soles is zero. The direct feet are the right anchor because nothing
+//! else in the body carries the feet's horizontal placement: the root's
+//! horizontal travel is the performer's scaled by Equation 2's ratio, and
+//! the direct legs are the performer's leg rotations on the avatar's own
+//! leg lengths. A foot in contact (`r` near 1: on the other shin, held by
+//! a hand) weighs little, so the planted foot carries the anchor and the
+//! touching foot goes where the egocentric coordinates put it relative to
+//! the planted one. Heights and the feet's relative placement are
+//! untouched.
+//!
+//! **Acceleration and warm start, measured with the anchor** (ogre, live,
+//! eval on hand_on_belly / hand_on_knee / hand_touches_foot / walk): the
+//! plain loop capped at 6 still meets the 1 mm criterion on 0–3 % of
+//! frames (other slow modes remain: a hand resting on a limb that moves
+//! under it); with [`LimbParams::accelerate`] and the warm start it meets
+//! it on 87–98 % of frames in 1.9–2.7 iterations, and the feet no longer
+//! drift (foot skate 0 on the three contact takes, walk 1.65 against 1.45
+//! cm/s), recall is the same (1.0), but the jitter ratio is higher (1.11 →
+//! 1.89, 1.90 → 2.17, 3.22 → 3.50, 3.20 → 7.16): the secant step and the
+//! carried state follow the frame-to-frame jumps of the retro-projection
+//! (a new dominant element) in one step, which the plain capped loop
+//! damps. So both stay off by default; the anchor is on.
+//!
+//! What did make the loop's output a smooth function of its input: the IK
+//! is applied from the frame's initial pose ([`apply_goals_from_initial`];
+//! applied on top of the previous iteration, the bones' free twist depended
+//! on the path and turned the capsules the other limbs decode from), and
+//! the two-bone IK's bend at full reach is exact (Heron's formula, see
+//! [`crate::geometry::solve_two_bone`]; a straight limb trembled by
+//! ~0.15 mm per frame).
 //!
 //! **Attraction** `α` ([`LimbParams::DEFAULT`] = 0.6): the loop re-decodes
 //! after every step, so each target sees the other limbs move (a hand
-//! resting on the other forearm follows it), which an α of 1 would skip;
-//! 0.6 still closes `1 − 0.4⁶ = 99.6 %` of a constant gap within the
-//! 6-iteration cap (a 10 cm initial gap ends under 0.5 mm), and the
-//! 1 mm displacement criterion stops it after 2–4 iterations on typical
-//! frames.
+//! resting on the other forearm follows it), which an α of 1 would skip.
 //!
 //! **Selection ratio** (§3.3.2.2): `r = max_λ · ramp(d)`, `max_λ` the
 //! largest normalised weight over the effector's targets and `d` their
@@ -46,14 +93,30 @@ pub struct LimbParams {
     pub tolerance_m: f32,
     /// Iteration cap (≥ 1).
     pub max_iterations: u8,
+    /// Secant (Anderson) acceleration of the attraction (`attract_limb`;
+    /// off by default, see the module docs).
+    pub accelerate: bool,
+    /// Iteration cap of a cold start (no warm start: the first frame, after
+    /// a reset, or with warm start off), where the loop starts from the
+    /// direct pose, centimetres from its fixed point.
+    pub cold_max_iterations: u8,
+    /// Anchor the legs' common horizontal mode to the initial pose's feet
+    /// ([`anchor_feet`], see the module docs).
+    pub anchor_feet: bool,
 }
 
 impl LimbParams {
-    /// α = 0.6, 1 mm, 6 iterations (see the module docs).
+    /// α = 0.6, 1 mm, 6 iterations (also from a cold start), feet
+    /// anchored, not accelerated (see the module docs: with the anchor the
+    /// accelerated, warm-started loop converges without drifting, but its
+    /// output jitters more).
     pub const DEFAULT: LimbParams = LimbParams {
         attraction: 0.6,
         tolerance_m: 1e-3,
         max_iterations: 6,
+        accelerate: false,
+        cold_max_iterations: 6,
+        anchor_feet: true,
     };
 }
 
@@ -104,6 +167,47 @@ pub struct AvatarScratch {
     pub ratio: [f32; LIMB_COUNT],
     /// The goals last applied.
     pub goals: [EffectorGoal; LIMB_COUNT],
+    /// Targets of the initial (direct) pose of this frame, world, metres.
+    pub initial: [Vec3; TARGET_COUNT],
+    /// Hips world rotation of the initial pose (the warm start's frame).
+    pub world_from_hips: Quat,
+    /// Local rotations of each limb's root and mid joints in the initial
+    /// pose: every IK pass starts from them ([`apply_goals_from_initial`]).
+    pub initial_limb_rotations: [[Quat; 2]; LIMB_COUNT],
+}
+
+/// Where the limb loop starts, carried from the previous frame (the warm
+/// start of [`super::temporal`]). The retargeting offset (a bigger belly,
+/// shorter arms) persists from frame to frame while the motion between
+/// frames is millimetres, so the converged targets are carried as offsets
+/// from the frame's initial-pose targets, in the hips frame: they follow the
+/// performer's motion of this frame, and the loop starts near its fixed
+/// point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmStart {
+    /// Converged target minus initial-pose target, hips frame, metres.
+    pub offset_hs: [Vec3; TARGET_COUNT],
+    /// Selection ratio per limb at convergence.
+    pub ratio: [f32; LIMB_COUNT],
+}
+
+impl WarmStart {
+    /// The warm start of the converged state `s` (after [`converge`]);
+    /// `None` when a body-level offset is not finite.
+    pub fn of(s: &AvatarScratch) -> Option<WarmStart> {
+        let hips_from_world = s.world_from_hips.inverse();
+        let mut offset_hs = [Vec3::ZERO; TARGET_COUNT];
+        for j in 0..BODY_TARGET_COUNT {
+            offset_hs[j] = hips_from_world * (s.attracted[j] - s.initial[j]);
+            if !offset_hs[j].is_finite() {
+                return None;
+            }
+        }
+        Some(WarmStart {
+            offset_hs,
+            ratio: s.ratio,
+        })
+    }
 }
 
 impl AvatarScratch {
@@ -117,6 +221,9 @@ impl AvatarScratch {
             performer_rotation: [Quat::IDENTITY; LIMB_COUNT],
             ratio: [0.0; LIMB_COUNT],
             goals: [EffectorGoal::default(); LIMB_COUNT],
+            initial: [Vec3::ZERO; TARGET_COUNT],
+            world_from_hips: Quat::IDENTITY,
+            initial_limb_rotations: [[Quat::IDENTITY; 2]; LIMB_COUNT],
         }
     }
 }
@@ -175,6 +282,174 @@ pub fn effector_goal(
     }
 }
 
+/// Weight floor of a leg in [`anchor_feet`]: with both feet in contact
+/// (`r = 1`) the common mode is still anchored, with equal weights.
+const ANCHOR_WEIGHT_FLOOR: f32 = 0.05;
+
+/// Anchors the legs' common horizontal mode of the retro-projection `ret`
+/// to the initial (direct) pose's targets `initial` (see the module docs):
+/// the legs' targets (soles and knees) are shifted horizontally by one
+/// common vector so that the weighted mean, over the active legs, of each
+/// leg's mean sole offset `p'_j − initial_j` has no horizontal component.
+/// Leg `l` weighs `1 − r_l + 0.05` (`r_l` its selection ratio on `ret`): a
+/// foot in contact (on the other shin, under a hand) leaves the anchoring
+/// to the planted one. What the egocentric coordinates say about the feet
+/// relative to each other, and every height, is kept. Returns the shift
+/// applied, metres (zero with fewer than one valid leg).
+/// Identity: on a retro-projection whose soles sit on the initial ones
+/// horizontally, nothing moves.
+pub fn anchor_feet(
+    limbs: &[Option<LimbRig>; LIMB_COUNT],
+    active: [bool; LIMB_COUNT],
+    initial: &[Vec3; TARGET_COUNT],
+    ret: &mut Retargeted,
+) -> Vec3 {
+    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
+    for (l, limb) in limbs.iter().enumerate() {
+        let (Some(limb), true) = (limb, active[l]) else {
+            continue;
+        };
+        if !limb.leg {
+            continue;
+        }
+        let (mut d, mut n) = (Vec3::ZERO, 0u32);
+        for &j in &limb.targets[..limb.target_count] {
+            let o = ret.position_ws[j] - initial[j];
+            if ret.is_valid(j) && o.is_finite() {
+                d += o;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            continue;
+        }
+        let w = 1.0 - selection_ratio(limb, ret) + ANCHOR_WEIGHT_FLOOR;
+        sum += d * (w / n as f32);
+        weight += w;
+    }
+    if weight <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let shift = Vec3::new(sum.x / weight, 0.0, sum.z / weight);
+    if !shift.is_finite() {
+        return Vec3::ZERO;
+    }
+    for (l, limb) in limbs.iter().enumerate() {
+        let (Some(limb), true) = (limb, active[l]) else {
+            continue;
+        };
+        if !limb.leg {
+            continue;
+        }
+        for &j in limb.targets[..limb.target_count]
+            .iter()
+            .chain(std::iter::once(&limb.mid_target))
+        {
+            ret.position_ws[j] -= shift;
+        }
+    }
+    shift
+}
+
+/// The previous iterate of one limb's targets, for the accelerated step.
+#[derive(Clone, Copy, Debug)]
+struct AttractionHistory {
+    /// Targets `a` and residuals `f = p' − a` of the previous iteration,
+    /// in the limb's target order (palm/sole targets, then the mid target).
+    a: [Vec3; 5],
+    f: [Vec3; 5],
+    /// `Σ |f|²` of the previous iteration (∞: no history).
+    norm2: f32,
+}
+
+impl AttractionHistory {
+    const EMPTY: AttractionHistory = AttractionHistory {
+        a: [Vec3::ZERO; 5],
+        f: [Vec3::ZERO; 5],
+        norm2: f32::INFINITY,
+    };
+}
+
+/// Largest secant coefficient |γ| of the accelerated step (see
+/// [`attract_limb`]): a mode that shrinks by `ρ` per plain step is
+/// extrapolated by `γ ≈ ρ / (1 − ρ)`; 20 covers `ρ ≤ 0.95`.
+const MAX_SECANT: f32 = 20.0;
+
+/// Attracts the targets of `limb` (effector targets and mid target)
+/// towards their retro-projections and returns the largest displacement,
+/// metres. Plain step `a ← a + α f`, `f = p' − a`. With `accelerate`, the
+/// step is Anderson's (type II, depth 1, one coefficient per limb):
+/// `a ← a + α f − γ (Δa + α Δf)`, `γ = ⟨Δf, f⟩ / ⟨Δf, Δf⟩`, Δ = change
+/// since the previous iteration — the secant step along the direction the
+/// last two iterations moved in. It matters because a target's
+/// retro-projection follows the *other* limbs (a sole is placed mostly from
+/// the other leg): the common motion of two coupled limbs shrinks by only
+/// ≈ 0.93 per plain step, which the secant step removes in one. Where the
+/// residual grew (a nonlinearity: a new dominant element, the IK at reach)
+/// the history is dropped and the plain step taken. Identity: for a
+/// constant `p'` (no coupling) the first step is the plain one and the
+/// second lands on `p'` exactly.
+fn attract_limb(
+    limb: &LimbRig,
+    ret: &Retargeted,
+    alpha: f32,
+    accelerate: bool,
+    attracted: &mut [Vec3; TARGET_COUNT],
+    h: &mut AttractionHistory,
+) -> f32 {
+    let n = limb.target_count;
+    let index = |k: usize| {
+        if k < n {
+            limb.targets[k]
+        } else {
+            limb.mid_target
+        }
+    };
+    let mut f = [Vec3::ZERO; 5];
+    let mut norm2 = 0.0f32;
+    for (k, fk) in f.iter_mut().enumerate().take(n + 1) {
+        let j = index(k);
+        if ret.is_valid(j) {
+            let r = ret.position_ws[j] - attracted[j];
+            if r.is_finite() {
+                *fk = r;
+                norm2 += r.length_squared();
+            }
+        }
+    }
+    let mut gamma = 0.0f32;
+    if accelerate && norm2 <= h.norm2 && h.norm2.is_finite() {
+        let (mut num, mut den) = (0.0f32, 0.0f32);
+        for k in 0..=n {
+            let df = f[k] - h.f[k];
+            num += df.dot(f[k]);
+            den += df.length_squared();
+        }
+        if den > 1e-14 {
+            gamma = (num / den).clamp(-MAX_SECANT, MAX_SECANT);
+        }
+    }
+    let mut displacement = 0.0f32;
+    for k in 0..=n {
+        let j = index(k);
+        let a = attracted[j];
+        let step = alpha * f[k] - gamma * ((a - h.a[k]) + alpha * (f[k] - h.f[k]));
+        h.a[k] = a;
+        h.f[k] = f[k];
+        if step.is_finite() {
+            attracted[j] = a + step;
+            displacement = displacement.max(step.length());
+        }
+    }
+    h.norm2 = if accelerate && norm2 > h.norm2 {
+        // Residual grew: restart the secant from this iterate.
+        f32::INFINITY
+    } else {
+        norm2
+    };
+    displacement
+}
+
 /// Solves every active goal's two-bone IK and sets its effector's world
 /// rotation, writing `pose` and leaving `world` as its forward kinematics.
 /// Limbs are independent subtrees, so one FK pass serves all four IK solves.
@@ -218,6 +493,50 @@ pub fn apply_goals(
     sk.world_transforms(pose, world);
 }
 
+/// Saves the initial local rotations of every limb's root and mid joints
+/// into `s` (see [`apply_goals_from_initial`]).
+pub fn save_initial_limbs(rig: &SolverRig, pose: &Pose, s: &mut AvatarScratch) {
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        if let Some(limb) = limb {
+            let c = limb.chain;
+            s.initial_limb_rotations[l] =
+                [pose.local_rotations[c.root], pose.local_rotations[c.mid]];
+        }
+    }
+}
+
+/// [`apply_goals`] from the initial pose: every active limb's root and mid
+/// joints are first reset to `s.initial_limb_rotations` (saved by
+/// [`save_initial_limbs`]), so the limbs' pose is a function of the goals
+/// and the frame's initial pose only. Applying the two-bone IK's deltas on
+/// top of the previous iteration instead makes the bones' twist (which the
+/// IK leaves free: a shortest-arc delta) depend on how many passes ran and
+/// on the path, and the twist turns the thigh, shin and arm capsules that
+/// the other limbs' retro-projections read: the loop then does not settle
+/// below ~0.1 mm and the output trembles.
+pub fn apply_goals_from_initial(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    s: &mut AvatarScratch,
+    pose: &mut Pose,
+) {
+    let mut any = false;
+    for (l, (limb, goal)) in rig.limbs.iter().zip(&s.goals).enumerate() {
+        let (Some(limb), true) = (limb, goal.active) else {
+            continue;
+        };
+        let c = limb.chain;
+        let [root, mid] = s.initial_limb_rotations[l];
+        pose.local_rotations[c.root] = root;
+        pose.local_rotations[c.mid] = mid;
+        any = true;
+    }
+    if any {
+        avatar.skeleton.world_transforms(pose, &mut s.world);
+    }
+    apply_goals(avatar, rig, &s.goals, &mut s.world, pose);
+}
+
 /// Result of [`converge`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoopResult {
@@ -229,8 +548,10 @@ pub struct LoopResult {
 
 /// Runs the limb loop from `pose` (the initial pose, updated in place) for
 /// the performer frame `frame`. `active[l]` switches limbs (a degraded limb
-/// keeps its initial pose). With `warm` the attraction starts from those
-/// targets (the previous frame's) instead of the initial pose's.
+/// keeps its initial pose). With `warm` (the previous frame's
+/// [`WarmStart`]) the attraction starts from its targets and the limbs are
+/// posed on them before the first retro-projection, instead of starting
+/// from the initial pose.
 /// Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub fn converge(
@@ -239,34 +560,67 @@ pub fn converge(
     frame: &EgoFrame,
     params: &LimbParams,
     active: [bool; LIMB_COUNT],
-    warm: Option<&[Vec3; TARGET_COUNT]>,
+    warm: Option<&WarmStart>,
     s: &mut AvatarScratch,
     pose: &mut Pose,
 ) -> LoopResult {
     avatar.skeleton.world_transforms(pose, &mut s.world);
+    save_initial_limbs(rig, pose, s);
     for (l, limb) in rig.limbs.iter().enumerate() {
         if let Some(limb) = limb {
             s.performer_rotation[l] = rotation_of(&s.world[limb.chain.end]);
         }
     }
     avatar.body.pose(&s.world, &mut s.posed);
+    s.initial = s.posed.targets_ws;
     s.attracted = s.posed.targets_ws;
+    s.world_from_hips = rotation_of(&s.world[rig.hips]);
+    let mut posed_is_current = true;
     if let Some(w) = warm {
         for j in 0..BODY_TARGET_COUNT {
-            if w[j].is_finite() {
-                s.attracted[j] = w[j];
+            let p = s.initial[j] + s.world_from_hips * w.offset_hs[j];
+            if p.is_finite() {
+                s.attracted[j] = p;
             }
         }
+        // Pose the limbs on the carried targets before the first decode, so
+        // that it sees every other limb where it converged last frame (the
+        // decode of a hand depends on the other arm and the legs): the loop
+        // then starts at last frame's fixed point moved by this frame's
+        // motion instead of at the direct pose.
+        for (l, limb) in rig.limbs.iter().enumerate() {
+            let Some(limb) = limb else { continue };
+            s.ratio[l] = w.ratio[l].clamp(0.0, 1.0);
+            let mid_ws = s.world[limb.chain.mid].translation.into();
+            let mut g = effector_goal(
+                limb,
+                &s.attracted,
+                s.performer_rotation[l],
+                s.ratio[l],
+                mid_ws,
+            );
+            g.active &= active[l];
+            s.goals[l] = g;
+        }
+        apply_goals_from_initial(avatar, rig, s, pose);
+        posed_is_current = false;
     }
     let alpha = params.attraction.clamp(1e-3, 1.0);
+    let mut history = [AttractionHistory::EMPTY; LIMB_COUNT];
     let mut result = LoopResult {
         iterations: 0,
         converged: false,
     };
-    for it in 0..params.max_iterations.max(1) {
-        if it > 0 {
+    let cap = if warm.is_some() {
+        params.max_iterations
+    } else {
+        params.max_iterations.max(params.cold_max_iterations)
+    };
+    for it in 0..cap.max(1) {
+        if !posed_is_current {
             avatar.body.pose(&s.world, &mut s.posed);
         }
+        posed_is_current = false;
         // The limb loop reads the body-level targets only (the fingertips,
         // decoded by the finger loop, are most of the cost: they weigh all
         // 65 elements).
@@ -277,23 +631,22 @@ pub fn converge(
             BODY_TARGETS,
             &mut s.retargeted,
         );
+        if params.anchor_feet {
+            anchor_feet(&rig.limbs, active, &s.initial, &mut s.retargeted);
+        }
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
             let (Some(limb), true) = (limb, active[l]) else {
                 continue;
             };
-            for &j in limb.targets[..limb.target_count]
-                .iter()
-                .chain(std::iter::once(&limb.mid_target))
-            {
-                if s.retargeted.is_valid(j) {
-                    let step = (s.retargeted.position_ws[j] - s.attracted[j]) * alpha;
-                    if step.is_finite() {
-                        s.attracted[j] += step;
-                        displacement = displacement.max(step.length());
-                    }
-                }
-            }
+            displacement = displacement.max(attract_limb(
+                limb,
+                &s.retargeted,
+                alpha,
+                params.accelerate,
+                &mut s.attracted,
+                &mut history[l],
+            ));
         }
         for (l, limb) in rig.limbs.iter().enumerate() {
             let Some(limb) = limb else { continue };
@@ -309,7 +662,7 @@ pub fn converge(
             g.active &= active[l];
             s.goals[l] = g;
         }
-        apply_goals(avatar, rig, &s.goals, &mut s.world, pose);
+        apply_goals_from_initial(avatar, rig, s, pose);
         result.iterations = it + 1;
         if displacement < params.tolerance_m {
             result.converged = true;
@@ -371,6 +724,127 @@ mod tests {
         let g1 = effector_goal(&l, &a, perf, 1.0, Vec3::ZERO);
         assert!(g1.rotation_ws.dot(q_rb).abs() > 1.0 - 1e-5);
         assert!(g1.position_ws.distance(t) < 1e-5);
+    }
+
+    /// Runs two attraction steps of `limb()` with `p' = c + k a` per target.
+    fn two_steps(k: f32, accelerate: bool) -> ([Vec3; TARGET_COUNT], [Vec3; 4]) {
+        let l = limb();
+        let mut ret = Retargeted::new();
+        let ids = [0usize, 1, 2, 14];
+        for &j in &ids {
+            ret.valid |= 1 << j;
+        }
+        let c = [
+            Vec3::new(0.1, 0.9, 0.2),
+            Vec3::new(0.2, 0.9, 0.2),
+            Vec3::new(0.2, 0.9, 0.1),
+            Vec3::new(0.0, 1.2, 0.0),
+        ];
+        let mut a = [Vec3::ZERO; TARGET_COUNT];
+        let mut h = AttractionHistory::EMPTY;
+        for _ in 0..2 {
+            for (n, &j) in ids.iter().enumerate() {
+                ret.position_ws[j] = c[n] + a[j] * k;
+            }
+            attract_limb(&l, &ret, 0.6, accelerate, &mut a, &mut h);
+        }
+        let fixed = c.map(|c| c / (1.0 - k));
+        (a, fixed)
+    }
+
+    #[test]
+    fn the_secant_step_lands_on_a_linear_fixed_point_in_two_steps() {
+        // p' = c + k a has the fixed point a* = c / (1 − k). The first step
+        // is the plain one; the second is the secant through the two
+        // residuals of an affine map, which is exact (see attract_limb's
+        // docs). With k = 0.9 (a sole placed from the other leg) plain
+        // steps close only 1 − 0.94² ≈ 12 % of the gap in two steps.
+        let (a, fixed) = two_steps(0.9, true);
+        for (n, &j) in [0usize, 1, 2, 14].iter().enumerate() {
+            assert!(
+                a[j].distance(fixed[n]) < 1e-4,
+                "{j}: {} vs {}",
+                a[j],
+                fixed[n]
+            );
+        }
+        let (plain, fixed) = two_steps(0.9, false);
+        assert!(plain[0].distance(fixed[0]) > 0.5 * fixed[0].length());
+        // No coupling (k = 0): the second step lands on p' = c exactly.
+        let (a, fixed) = two_steps(0.0, true);
+        assert!(a[1].distance(fixed[1]) < 1e-6);
+    }
+
+    #[test]
+    fn the_feet_anchor_removes_the_legs_common_horizontal_mode_only() {
+        // Two legs whose retro-projections sit at the initial targets moved
+        // by (0.1, 0.02, −0.04) for the left leg and (0.3, −0.01, 0.0) for
+        // the right one, both far from every element (r = 0, equal
+        // weights): the common horizontal offset is the mean,
+        // (0.2, ·, −0.02); it is removed from both legs' soles and knees,
+        // heights untouched, so the feet keep their relative placement
+        // (0.2, ·, −0.04) and the weighted mean offset becomes 0.
+        let leg = |side: Side, targets: [usize; 4], mid: usize| LimbRig {
+            side,
+            leg: true,
+            mid_target: mid,
+            targets,
+            ..limb()
+        };
+        let mut limbs = [None; LIMB_COUNT];
+        limbs[0] = Some(limb()); // an arm: untouched
+        limbs[2] = Some(leg(Side::Left, [6, 7, 8, 0], 16));
+        limbs[3] = Some(leg(Side::Right, [9, 10, 11, 0], 17));
+        let mut initial = [Vec3::ZERO; TARGET_COUNT];
+        for (j, p) in initial.iter_mut().enumerate() {
+            *p = Vec3::new(0.01 * j as f32, 0.1, -0.02 * j as f32);
+        }
+        let mut ret = Retargeted::new();
+        let (dl, dr) = (Vec3::new(0.1, 0.02, -0.04), Vec3::new(0.3, -0.01, 0.0));
+        for j in 0..TARGET_COUNT {
+            ret.valid |= 1 << j;
+            ret.position_ws[j] = initial[j] + Vec3::splat(0.5);
+        }
+        for j in [6, 7, 8, 16] {
+            ret.position_ws[j] = initial[j] + dl;
+        }
+        for j in [9, 10, 11, 17] {
+            ret.position_ws[j] = initial[j] + dr;
+        }
+        let before = ret.position_ws;
+        let shift = anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret);
+        assert!(shift.distance(Vec3::new(0.2, 0.0, -0.02)) < 1e-6, "{shift}");
+        for j in [6, 7, 8, 16] {
+            let o = ret.position_ws[j] - initial[j];
+            assert!(o.distance(Vec3::new(-0.1, 0.02, -0.02)) < 1e-6, "{j}: {o}");
+        }
+        for j in [9, 10, 11, 17] {
+            let o = ret.position_ws[j] - initial[j];
+            assert!(o.distance(Vec3::new(0.1, -0.01, 0.02)) < 1e-6, "{j}: {o}");
+        }
+        // The arm's targets (0, 1, 2, 14) are not moved.
+        for j in [0, 1, 2, 14] {
+            assert_eq!(ret.position_ws[j], before[j]);
+        }
+        // A foot in contact (r = 1 on the right leg) leaves the anchor to
+        // the other: weights 1.05 and 0.05.
+        let mut ret2 = Retargeted::new();
+        ret2.valid = u32::MAX >> (32 - TARGET_COUNT as u32);
+        ret2.position_ws = before;
+        ret2.max_weight[9] = 1.0;
+        ret2.nearest_distance[9] = 0.0;
+        let shift = anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret2);
+        let expected = (dl * 1.05 + dr * 0.05) / 1.1;
+        assert!(shift.distance(Vec3::new(expected.x, 0.0, expected.z)) < 1e-6);
+        // Identity: retro-projections on the initial targets do not move.
+        let mut ret3 = Retargeted::new();
+        ret3.valid = u32::MAX >> (32 - TARGET_COUNT as u32);
+        ret3.position_ws = initial;
+        assert_eq!(
+            anchor_feet(&limbs, [true; LIMB_COUNT], &initial, &mut ret3),
+            Vec3::ZERO
+        );
+        assert_eq!(ret3.position_ws, initial);
     }
 
     #[test]
