@@ -376,19 +376,43 @@ async fn a_stalled_viewer_is_disconnected_and_the_publisher_status_reaches_viewe
         let mut p = client::publisher(addr, &t.room, &t.token).await.unwrap();
         bin(&mut p, hello_frame()).await;
         let mut frame = pose_frame(0, 1024);
+        // The good viewer reads every frame up to the last one, whose number
+        // the publisher announces before sending it.
+        let (last_tx, last_rx) = tokio::sync::watch::channel(u16::MAX);
         let drain = tokio::spawn(async move {
             let mut texts = Vec::new();
-            let mut n = 0;
-            while n < 3000 {
+            loop {
                 let b = next_binary(&mut v, &mut texts).await;
-                n = remote::validate(&b).unwrap().seq;
+                if remote::validate(&b).unwrap().seq == *last_rx.borrow() {
+                    break;
+                }
             }
             (v, texts)
         });
-        for seq in 1..=3000u16 {
-            frame[4..6].copy_from_slice(&seq.to_le_bytes());
-            bin(&mut p, frame.clone()).await;
+        // Frames go out in batches until the relay has cut the stalled
+        // viewer off: how many it takes depends on how much the loopback
+        // socket buffers absorb and on the machine's load, so the test does
+        // not guess a count (at most 100 batches, well below u16::MAX).
+        let mut seq = 0u16;
+        for _ in 0..100 {
+            for _ in 0..500 {
+                seq += 1;
+                frame[4..6].copy_from_slice(&seq.to_le_bytes());
+                bin(&mut p, frame.clone()).await;
+            }
+            if client::room_stats(addr, &t.room)
+                .await
+                .unwrap()
+                .viewers_stalled_out
+                == 1
+            {
+                break;
+            }
         }
+        seq += 1;
+        last_tx.send(seq).unwrap();
+        frame[4..6].copy_from_slice(&seq.to_le_bytes());
+        bin(&mut p, frame.clone()).await;
         let (mut v, mut texts) = drain.await.unwrap();
         let s = stats_until(addr, &t.room, |s| s.viewers_stalled_out == 1).await;
         assert_eq!(s.viewers, 1);

@@ -254,7 +254,10 @@ fn hostile_and_slow_clients_are_dropped_and_the_good_one_keeps_up() {
         // come after the next handshake: wait until it counted the slow one.
         let t = Instant::now();
         while latest(server.http).await["ws"]["clients"] != 2 {
-            assert!(t.elapsed() < LIMIT, "the server never counted the slow client");
+            assert!(
+                t.elapsed() < LIMIT,
+                "the server never counted the slow client"
+            );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         // Good: reads everything in its own task until told to stop.

@@ -20,8 +20,8 @@ use glam::Vec3;
 
 use super::body::{BodyModel, PosedBody};
 use super::encode::EgoFrame;
-use super::plan::DecodePlan;
 use super::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
+use super::plan::DecodePlan;
 
 /// Marks "no element" in [`Retargeted::dominant`].
 pub const NO_ELEMENT: u8 = u8::MAX;

@@ -38,7 +38,11 @@ pub(crate) fn fast_atan2(y: f32, x: f32) -> f32 {
     let (ax, ay) = (x.abs(), y.abs());
     if !(ax > 0.0 || ay > 0.0) {
         // Both zero (or NaN): libm's convention for ±0 is not needed here.
-        return if x.is_nan() || y.is_nan() { f32::NAN } else { 0.0 };
+        return if x.is_nan() || y.is_nan() {
+            f32::NAN
+        } else {
+            0.0
+        };
     }
     // atan(ay / ax) in [0, π/2] by the octant reduction of Cephes.
     let (t, base) = if ay > ax {
@@ -55,11 +59,9 @@ pub(crate) fn fast_atan2(y: f32, x: f32) -> f32 {
         (t, base)
     };
     let z = u * u;
-    let poly = (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z
-        - 3.333_294_9e-1)
-        * z
-        * u
-        + u;
+    let poly =
+        (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_294_9e-1) * z * u
+            + u;
     let a = base + poly;
     let a = if x < 0.0 { PI - a } else { a };
     if y < 0.0 {

@@ -50,7 +50,9 @@ use glam::{Vec3, Vec3A};
 
 use super::body::{BodyModel, PosedBody};
 use super::encode::EgoFrame;
-use super::layout::{CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, HEAD, TARGET_COUNT, TRIANGLE_COUNT};
+use super::layout::{
+    CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, HEAD, TARGET_COUNT, TRIANGLE_COUNT,
+};
 use super::NO_ELEMENT;
 
 /// Round elements: the capsules (slots `0..38`) and the head sphere (38).
@@ -385,7 +387,11 @@ impl DecodePlan {
         let (lo, hi) = (t.round.0 as usize, t.round.1 as usize);
         for (e, term) in self.round[lo..hi].iter().zip(&mut self.round_terms[lo..hi]) {
             let slot = e.slot as usize;
-            let i = if slot == CAPSULE_COUNT { HEAD } else { CAPSULE_BASE + slot };
+            let i = if slot == CAPSULE_COUNT {
+                HEAD
+            } else {
+                CAPSULE_BASE + slot
+            };
             if since == 0 || self.changed_at[i] > since {
                 let g = &self.round_geom[slot];
                 let c1 = e.k_w[0] + g.radius * e.p_w[0];
@@ -428,7 +434,12 @@ mod tests {
     /// The frame-by-frame Equation 1 the plan replaces (the decode before
     /// the plan): per entry the element's point and frame from the kernel,
     /// `x' + R'(v τ'/τ)`, weighted, divided by Σλ, then the floor term.
-    fn reference(frame: &EgoFrame, avatar: &BodyModel, posed: &PosedBody, j: usize) -> Option<Vec3> {
+    fn reference(
+        frame: &EgoFrame,
+        avatar: &BodyModel,
+        posed: &PosedBody,
+        j: usize,
+    ) -> Option<Vec3> {
         let mut cache = ElementCache::new();
         cache.fill(posed);
         let leg_ratio = avatar.leg_length / frame.leg_length;
@@ -444,14 +455,22 @@ mod tests {
             let w = frame.weight[k];
             let (x, r) = entry_point_frame(frame, posed, &cache, i, k);
             let tau = frame.tau[k];
-            let ratio = if tau > 1e-6 { avatar.tau[k] / tau } else { leg_ratio };
+            let ratio = if tau > 1e-6 {
+                avatar.tau[k] / tau
+            } else {
+                leg_ratio
+            };
             acc += (x + r * frame.vector_ls[k] * ratio) * w;
             wsum += w;
         }
         (wsum > 0.0).then(|| {
             let p = acc / wsum;
             let lf = frame.floor_weight[j];
-            Vec3::new(p.x, (1.0 - lf) * p.y + lf * frame.floor_height[j] * leg_ratio, p.z)
+            Vec3::new(
+                p.x,
+                (1.0 - lf) * p.y + lf * frame.floor_height[j] * leg_ratio,
+                p.z,
+            )
         })
     }
 
@@ -486,8 +505,8 @@ mod tests {
     #[test]
     fn plan_matches_the_frame_by_frame_formula() {
         let (ps, pm) = test_humanoid(1.0, &[]);
-        let perf = BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default())
-            .unwrap();
+        let perf =
+            BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default()).unwrap();
         let (avs, am) = test_humanoid(1.2, &["leftRing"]);
         let m = Measurements {
             waist_girth: Some(1.3),
@@ -534,8 +553,8 @@ mod tests {
     fn cached_plan_is_bit_identical_and_follows_the_encode() {
         use super::super::{decode_targets, ALL_TARGETS, BODY_TARGETS, FINGERTIP_TARGETS};
         let (ps, pm) = test_humanoid(1.0, &[]);
-        let perf = BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default())
-            .unwrap();
+        let perf =
+            BodyModel::from_skeleton_anthropometric(&ps, &pm, &Measurements::default()).unwrap();
         let moved = |w: &[Affine3A], joint: &str, angle: f32| -> Vec<Affine3A> {
             let mut w2 = w.to_vec();
             // Rotate the joint's subtree about the joint in world space.
@@ -558,7 +577,11 @@ mod tests {
         let mut reused = Retargeted::new();
         let mut checks = 0;
         for seed in 0..3 {
-            encode(&perf, &perf.posed(&random_world(&ps, seed, 0.9)), &mut frame);
+            encode(
+                &perf,
+                &perf.posed(&random_world(&ps, seed, 0.9)),
+                &mut frame,
+            );
             let base = random_world(&ps, 100 + seed, 0.5);
             let worlds = [
                 base.clone(),
@@ -581,7 +604,10 @@ mod tests {
                         fresh.position_ws[j].to_array().map(f32::to_bits),
                         "seed {seed} pose {k} target {j}"
                     );
-                    assert_eq!(reused.max_weight[j].to_bits(), fresh.max_weight[j].to_bits());
+                    assert_eq!(
+                        reused.max_weight[j].to_bits(),
+                        fresh.max_weight[j].to_bits()
+                    );
                     assert_eq!(reused.dominant[j], fresh.dominant[j]);
                     assert_eq!(
                         reused.nearest_distance[j].to_bits(),

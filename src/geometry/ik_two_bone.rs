@@ -278,9 +278,15 @@ mod tests {
             let c = b + rng.unit() * l2;
             let reach = a.distance(b) + b.distance(c);
             let t = a + dir * reach * rng.range(1.0, 1.2);
-            let s = solve_two_bone(&input(a, b, c, t, a + rng.vec3(1.0)), &TwoBoneOptions::default());
+            let s = solve_two_bone(
+                &input(a, b, c, t, a + rng.vec3(1.0)),
+                &TwoBoneOptions::default(),
+            );
             let off_line = (s.mid_ws - a).cross(dir).length();
-            assert!(off_line < 2e-6, "mid {off_line} m off the line (l1 {l1}, l2 {l2})");
+            assert!(
+                off_line < 2e-6,
+                "mid {off_line} m off the line (l1 {l1}, l2 {l2})"
+            );
         }
     }
 

@@ -248,31 +248,6 @@ pub fn seq_delta(a: u16, b: u16) -> i16 {
     a.wrapping_sub(b) as i16
 }
 
-fn tracking_bits(t: &Tracking) -> u8 {
-    let b = [
-        t.hands[0],
-        t.hands[1],
-        t.fingers[0],
-        t.fingers[1],
-        t.feet[0],
-        t.feet[1],
-        t.head,
-    ];
-    b.iter()
-        .enumerate()
-        .fold(0, |acc, (i, &on)| acc | ((on as u8) << i))
-}
-
-fn tracking_from_bits(b: u8) -> Tracking {
-    let bit = |i: u8| b & (1 << i) != 0;
-    Tracking {
-        hands: [bit(0), bit(1)],
-        fingers: [bit(2), bit(3)],
-        feet: [bit(4), bit(5)],
-        head: bit(6),
-    }
-}
-
 impl Frame {
     /// Appends the frame's bytes to `out` (which is not cleared; on error
     /// nothing is appended). Errors (kind `Invalid`) on a non-finite time,
@@ -313,9 +288,7 @@ impl Frame {
                 out.extend_from_slice(&n.to_le_bytes());
                 out.extend_from_slice(h.json.as_bytes());
             }
-            Message::Performer(f) => {
-                write_pose(out, &f.pose, f.time_s, tracking_bits(&f.tracking))?
-            }
+            Message::Performer(f) => write_pose(out, &f.pose, f.time_s, f.tracking.to_bits())?,
             Message::Avatar(a) => write_pose(out, &a.pose, a.time_s, 0)?,
         }
         Ok(())
@@ -347,7 +320,7 @@ impl Frame {
                 if header.kind == Kind::Performer {
                     Message::Performer(PerformerFrame {
                         pose,
-                        tracking: tracking_from_bits(bytes[14]),
+                        tracking: Tracking::from_bits(bytes[14]),
                         time_s,
                     })
                 } else {
@@ -422,7 +395,7 @@ fn read_pose_into(bytes: &[u8], n: usize, pose: &mut Pose) -> Result<f64> {
 pub fn tracking_of_frame(bytes: &[u8]) -> Tracking {
     bytes
         .get(14)
-        .map_or(Tracking::ALL, |&b| tracking_from_bits(b))
+        .map_or(Tracking::ALL, |&b| Tracking::from_bits(b))
 }
 
 /// Decodes a pose frame (performer or avatar) into `pose` without

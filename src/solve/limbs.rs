@@ -552,6 +552,25 @@ pub struct LoopResult {
 /// [`WarmStart`]) the attraction starts from its targets and the limbs are
 /// posed on them before the first retro-projection, instead of starting
 /// from the initial pose.
+/// Each present limb's effector goal from the attracted targets and its
+/// selection ratio `s.ratio[l]` (the elbow/knee as swivel hint), inactive
+/// where `active` says so.
+fn set_goals(rig: &SolverRig, active: [bool; LIMB_COUNT], s: &mut AvatarScratch) {
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        let Some(limb) = limb else { continue };
+        let mid_ws = s.world[limb.chain.mid].translation.into();
+        let mut g = effector_goal(
+            limb,
+            &s.attracted,
+            s.performer_rotation[l],
+            s.ratio[l],
+            mid_ws,
+        );
+        g.active &= active[l];
+        s.goals[l] = g;
+    }
+}
+
 /// Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub fn converge(
@@ -589,19 +608,11 @@ pub fn converge(
         // then starts at last frame's fixed point moved by this frame's
         // motion instead of at the direct pose.
         for (l, limb) in rig.limbs.iter().enumerate() {
-            let Some(limb) = limb else { continue };
-            s.ratio[l] = w.ratio[l].clamp(0.0, 1.0);
-            let mid_ws = s.world[limb.chain.mid].translation.into();
-            let mut g = effector_goal(
-                limb,
-                &s.attracted,
-                s.performer_rotation[l],
-                s.ratio[l],
-                mid_ws,
-            );
-            g.active &= active[l];
-            s.goals[l] = g;
+            if limb.is_some() {
+                s.ratio[l] = w.ratio[l].clamp(0.0, 1.0);
+            }
         }
+        set_goals(rig, active, s);
         apply_goals_from_initial(avatar, rig, s, pose);
         posed_is_current = false;
     }
@@ -649,19 +660,11 @@ pub fn converge(
             ));
         }
         for (l, limb) in rig.limbs.iter().enumerate() {
-            let Some(limb) = limb else { continue };
-            s.ratio[l] = selection_ratio(limb, &s.retargeted);
-            let mid_ws = s.world[limb.chain.mid].translation.into();
-            let mut g = effector_goal(
-                limb,
-                &s.attracted,
-                s.performer_rotation[l],
-                s.ratio[l],
-                mid_ws,
-            );
-            g.active &= active[l];
-            s.goals[l] = g;
+            if let Some(limb) = limb {
+                s.ratio[l] = selection_ratio(limb, &s.retargeted);
+            }
         }
+        set_goals(rig, active, s);
         apply_goals_from_initial(avatar, rig, s, pose);
         result.iterations = it + 1;
         if displacement < params.tolerance_m {

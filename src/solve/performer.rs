@@ -38,6 +38,36 @@ impl Tracking {
         feet: [true; 2],
         head: true,
     };
+
+    /// The flags as bits, in the order of the fields: bit 0 left hand,
+    /// 1 right hand, 2 left fingers, 3 right fingers, 4 left foot, 5 right
+    /// foot, 6 head (the remote wire format and the page's worker use it).
+    /// Identity: `Tracking::from_bits(t.to_bits()) == t`.
+    pub fn to_bits(self) -> u8 {
+        [
+            self.hands[0],
+            self.hands[1],
+            self.fingers[0],
+            self.fingers[1],
+            self.feet[0],
+            self.feet[1],
+            self.head,
+        ]
+        .iter()
+        .enumerate()
+        .fold(0, |acc, (i, &on)| acc | ((on as u8) << i))
+    }
+
+    /// The flags from [`Tracking::to_bits`]'s bits (bit 7 is ignored).
+    pub fn from_bits(bits: u8) -> Tracking {
+        let on = |i: u8| bits & (1 << i) != 0;
+        Tracking {
+            hands: [on(0), on(1)],
+            fingers: [on(2), on(3)],
+            feet: [on(4), on(5)],
+            head: on(6),
+        }
+    }
 }
 
 impl Default for Tracking {
@@ -306,5 +336,26 @@ impl PerformerEncoder {
             .copy_from_slice(&self.clean.local_rotations);
         self.last_good.root_translation = self.clean.root_translation;
         (repaired.min(u16::MAX as usize) as u16, degraded)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tracking_bits_round_trip() {
+        // Seven flags, each its own bit: every combination comes back, and
+        // bit 7 is ignored.
+        for bits in 0..128u8 {
+            assert_eq!(Tracking::from_bits(bits).to_bits(), bits);
+            assert_eq!(Tracking::from_bits(bits | 0x80).to_bits(), bits);
+        }
+        assert_eq!(Tracking::ALL.to_bits(), 127);
+        let t = Tracking {
+            feet: [false, true],
+            ..Tracking::ALL
+        };
+        assert_eq!(t.to_bits(), 127 & !(1 << 4));
     }
 }

@@ -129,31 +129,6 @@ fn character(s: &CharacterSetup) -> CharacterRef<'_> {
     }
 }
 
-fn tracking_bits(t: Tracking) -> u32 {
-    let b = [
-        t.hands[0],
-        t.hands[1],
-        t.fingers[0],
-        t.fingers[1],
-        t.feet[0],
-        t.feet[1],
-        t.head,
-    ];
-    b.iter()
-        .enumerate()
-        .fold(0, |acc, (i, &on)| acc | (on as u32) << i)
-}
-
-fn tracking_of(bits: u32) -> Tracking {
-    let on = |i: u32| bits >> i & 1 == 1;
-    Tracking {
-        hands: [on(0), on(1)],
-        fingers: [on(2), on(3)],
-        feet: [on(4), on(5)],
-        head: on(6),
-    }
-}
-
 impl Session {
     /// Solves views `2..` elsewhere (`true`: the page's worker) or on the
     /// calling thread (`false`, the default) in [`Session::solve`]. Offloaded
@@ -230,7 +205,7 @@ impl Session {
             self.crowd_generation as f64,
             self.solved_frames as f64,
             f.time_s,
-            tracking_bits(f.tracking) as f64,
+            f.tracking.to_bits() as f64,
             r.x as f64,
             r.y as f64,
             r.z as f64,
@@ -392,7 +367,7 @@ impl Crowd {
         }
         let f = &mut self.frame;
         f.time_s = input[2];
-        f.tracking = tracking_of(input[3] as u32);
+        f.tracking = Tracking::from_bits(input[3] as u8);
         f.pose.root_translation = Vec3::new(input[4] as f32, input[5] as f32, input[6] as f32);
         f.pose.local_rotations.clear();
         f.pose.local_rotations.extend(
@@ -541,14 +516,5 @@ mod tests {
         assert!(s.crowd_plan_json().is_none());
         s.crowd_input(&mut input);
         assert!(input.is_empty());
-    }
-
-    #[test]
-    fn tracking_bits_round_trip() {
-        // Seven flags, each its own bit: every combination comes back.
-        for bits in 0..128 {
-            assert_eq!(tracking_bits(tracking_of(bits)), bits);
-        }
-        assert_eq!(tracking_bits(Tracking::ALL), 127);
     }
 }

@@ -348,9 +348,19 @@ fn hid_trackers_apply_to_live_frames() {
     let rest = Pose::rest(&body.skeleton);
     feed(&mut s, &sample_from_pose(&body, &rest, 0.0));
     let j = body.joint(HumanBone::LeftUpperLeg);
-    let thigh = |s: &Session| s.live.as_ref().unwrap().encoder.clean_pose().local_rotations[j];
+    let thigh = |s: &Session| {
+        s.live
+            .as_ref()
+            .unwrap()
+            .encoder
+            .clean_pose()
+            .local_rotations[j]
+    };
     let before = thigh(&s);
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/hid/ds4_usb.bin");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/hid/ds4_usb.bin"
+    );
     let bytes = std::fs::read(path).expect("tests/fixtures/hid/ds4_usb.bin");
     for r in bytes.chunks(64) {
         s.hid_report("pad", 0x054c, 0x09cc, r[0], &r[1..]).unwrap();
