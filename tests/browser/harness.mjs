@@ -163,3 +163,18 @@ export async function startSelftouchServe(extraArgs, waitFor = /VMC in on udp:\/
   });
   return { url, lines, close: () => child.kill() };
 }
+
+/**
+ * Angle between unit quaternions a and b ([x, y, z, w]; q and −q alike),
+ * radians: `2·atan2(|vec(a⁻¹b)|, |w(a⁻¹b)|)`, well conditioned near 0 (an
+ * `acos` of the dot product would turn f32 rounding of 10⁻⁷ into 10⁻³ rad).
+ */
+export function angleBetween(a, b) {
+  const [ax, ay, az, aw] = a, [bx, by, bz, bw] = b;
+  // conj(a)·b
+  const w = aw * bw + ax * bx + ay * by + az * bz;
+  const x = aw * bx - ax * bw - ay * bz + az * by;
+  const y = aw * by + ax * bz - ay * bw - az * bx;
+  const z = aw * bz - ax * by + ay * bx - az * bw;
+  return 2 * Math.atan2(Math.hypot(x, y, z), Math.abs(w));
+}

@@ -16,19 +16,11 @@ import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
-import { BACKENDS, CHROMIUM, REPO, startServer, skipReason, requirePkg, keepScreenshot } from './harness.mjs';
+import { BACKENDS, CHROMIUM, REPO, startServer, skipReason, requirePkg, keepScreenshot, angleBetween } from './harness.mjs';
 
 const skip = skipReason();
 if (skip) console.log(`skipped: browser tests: ${skip}`);
 
-function angleBetween(a, b) {
-  const [ax, ay, az, aw] = a, [bx, by, bz, bw] = b;
-  const w = aw * bw + ax * bx + ay * by + az * bz;
-  const x = aw * bx - ax * bw - ay * bz + az * by;
-  const y = aw * by + ax * bz - ay * bw - az * bx;
-  const z = aw * bz - ax * by + ay * bx - az * bw;
-  return 2 * Math.atan2(Math.hypot(x, y, z), Math.abs(w));
-}
 const RY90 = [0, Math.SQRT1_2, 0, Math.SQRT1_2];
 
 describe('WebHID trackers on webgl2', { skip: skip ?? false, timeout: 120_000 }, () => {

@@ -7,7 +7,7 @@
 import { test, describe, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
-import { BACKENDS, CHROMIUM, startServer, skipReason, requirePkg, keepScreenshot } from './harness.mjs';
+import { BACKENDS, CHROMIUM, startServer, skipReason, requirePkg, keepScreenshot, angleBetween } from './harness.mjs';
 
 const skip = skipReason();
 if (skip) console.log(`skipped: browser tests: ${skip}`);
@@ -21,20 +21,6 @@ if (skip) console.log(`skipped: browser tests: ${skip}`);
  */
 const TOLERANCE_RAD = 3e-4;
 
-/**
- * Angle of the rotation between unit quaternions `a` and `b` (x, y, z, w),
- * radians: `2·atan2(|vec(a⁻¹b)|, |w(a⁻¹b)|)`, well conditioned near 0 (an
- * `acos` of the dot product would turn f32 rounding of 10⁻⁷ into 10⁻³ rad).
- */
-function angleBetween(a, b) {
-  const [ax, ay, az, aw] = a, [bx, by, bz, bw] = b;
-  // conj(a)·b
-  const w = aw * bw + ax * bx + ay * by + az * bz;
-  const x = aw * bx - ax * bw - ay * bz + az * by;
-  const y = aw * by + ax * bz - ay * bw - az * bx;
-  const z = aw * bz - ax * by + ay * bx - az * bw;
-  return 2 * Math.atan2(Math.hypot(x, y, z), Math.abs(w));
-}
 
 const remote = (page) => page.evaluate(() => window.selftouch.status()?.remote ?? null);
 const waitRemote = (page, pred, arg, timeout = 60_000) =>

@@ -24,7 +24,7 @@ import { test, describe, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import dgram from 'node:dgram';
 import { chromium } from 'playwright-core';
-import { BACKENDS, CHROMIUM, skipReason, requirePkg, keepScreenshot, startSelftouchServe } from './harness.mjs';
+import { BACKENDS, CHROMIUM, skipReason, requirePkg, keepScreenshot, startSelftouchServe, angleBetween } from './harness.mjs';
 
 const skip = skipReason();
 if (skip) console.log(`skipped: browser tests: ${skip}`);
@@ -38,15 +38,6 @@ function rotateX(q) {
   return [1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)];
 }
 
-/** Angle between unit quaternions a and b (x, y, z, w), radians. */
-function angleBetween(a, b) {
-  const [ax, ay, az, aw] = a, [bx, by, bz, bw] = b;
-  const w = aw * bw + ax * bx + ay * by + az * bz;
-  const x = aw * bx - ax * bw - ay * bz + az * by;
-  const y = aw * by + ax * bz - ay * bw - az * bx;
-  const z = aw * bz - ax * by + ay * bx - az * bw;
-  return 2 * Math.atan2(Math.hypot(x, y, z), Math.abs(w));
-}
 
 // --- a minimal OSC 1.0 writer and reader (big-endian, 4-byte padded) ---
 function oscString(s) {
