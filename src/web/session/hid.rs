@@ -40,6 +40,9 @@ pub const MAX_DEVICES: usize = 16;
 /// One connected tracker.
 struct Device {
     key: String,
+    /// USB ids `(vendor, product)`, checked against the driver table once,
+    /// on the device's first report.
+    ids: (u16, u16),
     tracker: Ds4Tracker,
     last: Option<TrackerSample>,
     reports: u64,
@@ -312,19 +315,17 @@ impl HidSlot {
         report_id: u8,
         data: &[u8],
     ) -> Result<HidReading> {
-        let info = HidDeviceInfo {
-            vendor_id,
-            product_id,
-            ..Default::default()
-        };
-        if !matches_any(&ds4_filters(), &info) {
-            return Err(Error::unsupported(
+        // The driver table is consulted for a device's first report only:
+        // reports come at up to 1 kHz, and a known device's ids are compared.
+        let unsupported = || {
+            Error::unsupported(
                 format!("HID device '{device}' ({vendor_id:04x}:{product_id:04x})"),
                 "no decoder for it: only the DualShock 4 (054c:05c4, 054c:09cc, 054c:0ba0)",
-            ));
-        }
+            )
+        };
         let k = match self.devices.iter().position(|d| d.key == device) {
-            Some(k) => k,
+            Some(k) if self.devices[k].ids == (vendor_id, product_id) => k,
+            Some(_) => return Err(unsupported()),
             None if self.devices.len() >= MAX_DEVICES => {
                 return Err(Error::invalid(
                     format!("HID device '{device}'"),
@@ -332,8 +333,17 @@ impl HidSlot {
                 ))
             }
             None => {
+                let info = HidDeviceInfo {
+                    vendor_id,
+                    product_id,
+                    ..Default::default()
+                };
+                if !matches_any(&ds4_filters(), &info) {
+                    return Err(unsupported());
+                }
                 self.devices.push(Device {
                     key: device.to_string(),
+                    ids: (vendor_id, product_id),
                     tracker: Ds4Tracker::new(),
                     last: None,
                     reports: 0,
@@ -441,5 +451,24 @@ mod tests {
             (2, 1, 1)
         );
         assert_eq!(st.devices[0].orientation.map(Quat::from_array), Some(q));
+    }
+
+    /// A known device key reporting under other USB ids is refused (the
+    /// driver table is checked on a device's first report only), and the
+    /// device keeps its state.
+    #[test]
+    fn a_known_key_with_other_ids_is_refused() {
+        let mut s = Session::new();
+        let r = &fixture()[0];
+        s.hid_report("pad", 0x054c, 0x09cc, r[0], &r[1..]).unwrap();
+        let e = s
+            .hid_report("pad", 0x046d, 0xc31c, r[0], &r[1..])
+            .unwrap_err();
+        assert!(e.to_string().contains("046d:c31c"), "{e}");
+        let st = s.hid_status();
+        assert_eq!(
+            (st.devices.len(), st.devices[0].reports, st.errors),
+            (1, 1, 1)
+        );
     }
 }
