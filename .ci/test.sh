@@ -108,8 +108,13 @@ if [ -d "$BROWSER_TEST_DIR" ]; then
     # kept in target/browser-artifacts/.
     step required "build www/pkg (npm run build:web)" bash www/scripts/build-web.sh
     step required "TypeScript check of the wasm API (npm run check:types)" npx --no-install tsc --noEmit -p www/tsconfig.json
-    step required "selftouch serve (cargo build --features $SERVE_FEATURES --bin selftouch)" \
-        cargo build --features "$SERVE_FEATURES" --bin selftouch
+    # `cargo test --no-run` leaves target/debug/selftouch as the test step
+    # built it (with the dev-dependencies' features, e.g. gltf/extensions); a
+    # `cargo build` here would compile gltf and this crate a second time with
+    # the plain features (about 3 minutes on a clean 2-core machine).
+    # shellcheck disable=SC2046
+    step required "selftouch serve (target/debug/selftouch from cargo test --no-run)" \
+        cargo test $(feature_flags "$SERVE_FEATURES") --no-run
     step required "browser tests (node --test $BROWSER_TEST_DIR/)" node --test "$BROWSER_TEST_DIR/"
 else
     skip_step "browser tests" "no $BROWSER_TEST_DIR/ yet"

@@ -103,8 +103,14 @@ describe('three.js + three-vrm example of the npm package', { skip: skip ?? fals
     const st = await page.evaluate(() => window.embedExample.status());
     console.log(`# ${st.avatar}: ${st.bound}/${st.joints} joints bound`);
     assert.equal(st.bound, st.joints);
-    const [a, b] = await twoMoments(page, 40);
-    assert.ok(Object.keys(a).filter((k) => angle(a[k], b[k]) > 2 * Math.PI / 180).length >= 2);
+    // hand_on_belly stands still for its first ~40 frames, then the right
+    // arm reaches for the belly (frames 40-90): 100 solved frames from the
+    // start span the reach whenever the test starts reading.
+    const [a, b] = await twoMoments(page, 100);
+    const moved = Object.keys(a).filter((k) => angle(a[k], b[k]) > 2 * Math.PI / 180);
+    console.log(`# ${moved.length} bones turned > 2° over 100 frames: ${moved.slice(0, 8).join(', ')}`);
+    assert.ok(moved.length >= 2, `only ${moved.length} bones moved`);
+    assert.ok(moved.some((k) => /arm/i.test(k)), `no arm bone among ${moved.join(', ')}`);
     assert.deepEqual(errors, []);
   }));
 });
