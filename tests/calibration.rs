@@ -88,7 +88,7 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
                 e.name
             );
         }
-        if i >= 26 && i < HEAD && e.source == FitSource::Mesh {
+        if (26..HEAD).contains(&i) && e.source == FitSource::Mesh {
             let cap = &posed.capsules[i - 26];
             for p in [cap.a(), cap.b()] {
                 assert!(

@@ -59,7 +59,7 @@ fn pose(s: &Skeleton, which: u32, _scale: f32) -> Pose {
     let mut p = Pose::rest(s);
     match which {
         0 => {}
-        1 | 2 | 3 => {
+        1..=3 => {
             let mut seed = 0x9E37_79B9u32.wrapping_mul(which + 7);
             let mut rnd = || {
                 seed ^= seed << 13;

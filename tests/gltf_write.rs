@@ -175,7 +175,7 @@ fn skeleton3() -> Skeleton {
         vec![None, Some(0), Some(1)],
         vec![
             Transform::from_rotation_translation(
-                Quat::from_rotation_y(0.5236),
+                Quat::from_rotation_y(std::f32::consts::FRAC_PI_6),
                 Vec3::new(0.0, 1.0, 0.0),
             ),
             Transform {
@@ -730,7 +730,7 @@ fn humanoid_take(skeleton: Skeleton) -> Take {
             let mut p = Pose::rest(&skeleton);
             for (j, q) in p.local_rotations.iter_mut().enumerate() {
                 let axis = Vec3::new(1.0, j as f32 * 0.37, 0.5 - (j % 3) as f32).normalize();
-                *q = *q * Quat::from_axis_angle(axis, 0.05 * f as f32 * (1.0 + j as f32 * 0.1));
+                *q *= Quat::from_axis_angle(axis, 0.05 * f as f32 * (1.0 + j as f32 * 0.1));
             }
             p.root_translation += Vec3::new(0.02 * f as f32, 0.01 * f as f32, -0.03 * f as f32);
             p

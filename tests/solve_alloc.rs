@@ -54,9 +54,11 @@ fn solve_does_not_allocate_after_warm_up() {
     };
     frames.push(bad);
     for method in Method::ALL {
-        let mut opts = SolveOptions::default();
-        opts.method = method;
-        opts.measure_time = true;
+        let opts = SolveOptions {
+            method,
+            measure_time: true,
+            ..SolveOptions::default()
+        };
         let mut r = Retargeter::new(perf.setup.clone(), ogre.setup.clone(), opts).unwrap();
         for (k, f) in frames.iter().enumerate() {
             let mut f = f.clone();

@@ -60,7 +60,7 @@ pub(crate) fn fast_atan2(y: f32, x: f32) -> f32 {
     };
     let z = u * u;
     let poly =
-        (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_294_9e-1) * z * u
+        (((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z * u
             + u;
     let a = base + poly;
     let a = if x < 0.0 { PI - a } else { a };

@@ -109,7 +109,8 @@ mod tests {
         // Filter thinks the device is pitched 30° while the accelerometer
         // says level: each step keeps (1 − α) of the error,
         // α = 0.004 / (0.5 + 0.004).
-        let mut f = ComplementaryFilter::new(Quat::from_rotation_x(0.5236), 0.5);
+        let mut f =
+            ComplementaryFilter::new(Quat::from_rotation_x(std::f32::consts::FRAC_PI_6), 0.5);
         let alpha = 0.004f32 / 0.504;
         let e0 = f.tilt_error(Vec3::Y);
         for n in 1..=500 {
@@ -121,8 +122,8 @@ mod tests {
         }
         // After 2 s ≈ 4τ: (1 − α)^500 = e^(500·ln(1 − α)) ≈ e^−3.98 ≈ 1.86 %
         // of 30° (the discrete step is a little slower than e^(−t/τ)).
-        assert!(f.tilt_error(Vec3::Y) < 0.0190 * 0.5236);
-        assert!(f.tilt_error(Vec3::Y) > 0.0180 * 0.5236);
+        assert!(f.tilt_error(Vec3::Y) < 0.0190 * std::f32::consts::FRAC_PI_6);
+        assert!(f.tilt_error(Vec3::Y) > 0.0180 * std::f32::consts::FRAC_PI_6);
     }
 
     #[test]

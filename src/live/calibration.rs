@@ -35,6 +35,7 @@
 //! 7. **Fingertip to fingertip** (index tips touching): the tips' distance
 //!    over the sum of their reported radii scales every XR radius
 //!    (`radius_scale`) so finger capsules touch when the fingers do.
+//!
 //! Finger lengths and the palm come from the hands seen during steps 1–2
 //! ([`HandGeometry::measure`], averaged).
 //!

@@ -137,7 +137,9 @@ impl AvatarGpuInput {
                 ));
             }
             // Skeleton joints used by the mesh, and per vertex (joints, weights) in skeleton indices.
-            let (used, per_vertex): (Vec<u32>, Vec<([u32; 4], [f32; 4])>) = match &mesh.binding {
+            /// Up to four (skeleton joint, weight) influences of one vertex.
+            type Influences = ([u32; 4], [f32; 4]);
+            let (used, per_vertex): (Vec<u32>, Vec<Influences>) = match &mesh.binding {
                 MeshBinding::Skinned { joints, weights } => {
                     if joints.len() != nv || weights.len() != nv {
                         return Err(Error::invalid(

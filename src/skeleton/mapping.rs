@@ -283,7 +283,7 @@ pub fn map_humanoid(
         let hinted = |b: HumanBone| hints.iter().any(|&(h, _)| h == b);
         let mut broken = Vec::new();
         for &(b, j) in hints {
-            if let Some(p) = b.parent_in(&hinted) {
+            if let Some(p) = b.parent_in(hinted) {
                 let pj = joint_of[p.index()].unwrap_or(j);
                 if !skeleton.is_ancestor(pj, j) || pj == j {
                     broken.push(format!("{b} is not below {p}"));

@@ -13,7 +13,7 @@
 //! - [`temporal`]: beyond the paper (§5.1.1): warm start, One Euro filtering
 //!   of the retro-projected targets, foot locking, offline smoothing.
 //! - [`retargeter`]: the per-frame API ([`Retargeter`], [`PerformerEncoder`]
-//!   + [`AvatarSolver`] to share the performer's work across avatars),
+//!   and [`AvatarSolver`] to share the performer's work across avatars),
 //!   robust input handling and the batch call for takes.
 //! - [`rig`]: the per-skeleton set-up the jobs read (limb chains, effector
 //!   rigid bodies calibrated in the rest pose, finger chains).

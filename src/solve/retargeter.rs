@@ -221,7 +221,9 @@ impl Retargeter {
             ..opts
         };
         let frames = take.frames.len();
-        let mut tracks = vec![Vec::with_capacity(frames); BODY_TARGET_COUNT];
+        let mut tracks: Vec<Vec<_>> = (0..BODY_TARGET_COUNT)
+            .map(|_| Vec::with_capacity(frames))
+            .collect();
         let mut ratios = [Vec::with_capacity(frames), Vec::with_capacity(frames)];
         for (i, p) in take.frames.iter().enumerate() {
             frame.pose.clone_from(p);

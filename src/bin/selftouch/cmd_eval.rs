@@ -201,8 +201,8 @@ fn print_table(records: &[EvalRecord]) {
     }
     // The summary, shaped like the paper's Table 1: columns all, each
     // avatar, each take kind; rows metric × method (means over records).
-    let mut groups: Vec<(String, Box<dyn Fn(&EvalRecord) -> bool>)> =
-        vec![("all".into(), Box::new(|_| true))];
+    type Group = (String, Box<dyn Fn(&EvalRecord) -> bool>);
+    let mut groups: Vec<Group> = vec![("all".into(), Box::new(|_| true))];
     let mut avatars: Vec<String> = records.iter().map(|r| r.avatar.clone()).collect();
     avatars.dedup();
     avatars.sort();

@@ -273,7 +273,10 @@ impl Fitter<'_> {
     /// Re-winds every triangle outward (as the anthropometric builder does)
     /// and reports the triangles: source, residual, vertex count.
     pub(super) fn finish_triangles(&mut self) {
-        let parts: Vec<(Vec<HumanBone>, fn(BodyPart) -> bool)> = vec![
+        /// The bones whose vertices a triangle group may own, and which body
+        /// parts of theirs count.
+        type Owners = (Vec<HumanBone>, fn(BodyPart) -> bool);
+        let parts: Vec<Owners> = vec![
             (TRUNK_FIT.to_vec(), |p| {
                 matches!(p, BodyPart::TrunkFront | BodyPart::TrunkBack)
             }),

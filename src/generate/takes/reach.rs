@@ -548,24 +548,6 @@ fn swivel_search(
     Ok(hi * dir)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn timeline_phase_closed_form() {
-        let tl = Timeline::DEFAULT;
-        // 0.3 s rest, 0.9 s reach: at 0.75 s the reach is half done, and
-        // smoothstep(½) = ½; the hold lasts 1.4 s at phase 1.
-        assert_eq!(tl.phase(0.1), 0.0);
-        assert!((tl.phase(0.75) - 0.5).abs() < 1e-6);
-        assert_eq!(tl.phase(1.5), 1.0);
-        assert!(tl.in_hold(1.2) && tl.in_hold(2.6) && !tl.in_hold(2.7));
-        assert!((tl.phase(3.05) - 0.5).abs() < 1e-5);
-        assert!((tl.total_s() - 3.8).abs() < 1e-6);
-    }
-}
-
 #[allow(clippy::too_many_arguments)]
 fn place_thumb(
     body: &GeneratedBody,
@@ -628,4 +610,22 @@ fn place_thumb(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timeline_phase_closed_form() {
+        let tl = Timeline::DEFAULT;
+        // 0.3 s rest, 0.9 s reach: at 0.75 s the reach is half done, and
+        // smoothstep(½) = ½; the hold lasts 1.4 s at phase 1.
+        assert_eq!(tl.phase(0.1), 0.0);
+        assert!((tl.phase(0.75) - 0.5).abs() < 1e-6);
+        assert_eq!(tl.phase(1.5), 1.0);
+        assert!(tl.in_hold(1.2) && tl.in_hold(2.6) && !tl.in_hold(2.7));
+        assert!((tl.phase(3.05) - 0.5).abs() < 1e-5);
+        assert!((tl.total_s() - 3.8).abs() < 1e-6);
+    }
 }
