@@ -50,11 +50,16 @@ pub fn asset_files() -> Result<Vec<(PathBuf, Vec<u8>)>> {
          | file | height (m) | vertices | triangles |\n|---|---|---|---|\n",
     );
     let mut performer = None;
-    for name in PRESETS {
+    // The presets are independent: generated one per core, used in order.
+    let bodies = super::ordered_par_map(&PRESETS, |name| -> Result<_> {
         let m = Morphology::preset(name)
             .ok_or_else(|| Error::invalid("generate", format!("unknown preset '{name}'")))?;
         let body = generate(&m, name)?;
         let glb = write_glb(&body.avatar, None, &GlbOptions::default())?;
+        Ok((m, body, glb))
+    });
+    for (&name, made) in PRESETS.iter().zip(bodies) {
+        let (m, body, glb) = made?;
         push(Path::new("avatars").join(format!("{name}.glb")), glb)?;
         let _ = writeln!(
             readme,

@@ -44,6 +44,50 @@ use crate::error::Result;
 use crate::skeleton::HumanBone;
 use crate::take::SourceFormat;
 
+/// `f` applied to every item, the results in the items' order, spread over
+/// the machine's cores (scoped threads pulling the next index). Each call of
+/// `f` is independent and pure, so the output is the sequential map's, bit
+/// for bit; on wasm (no threads) and on one core it is that map. A panic in
+/// `f` is re-raised on the caller's thread.
+pub(crate) fn ordered_par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let workers = if cfg!(target_arch = "wasm32") {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    }
+    .min(items.len());
+    if workers <= 1 {
+        return items.iter().map(f).collect();
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut slots: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(item) = items.get(k) else { break };
+                        done.push((k, f(item)));
+                    }
+                    done
+                })
+            })
+            .collect();
+        for h in handles {
+            let done = h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+            for (k, r) in done {
+                slots[k] = Some(r);
+            }
+        }
+    });
+    slots
+        .into_iter()
+        .map(|r| r.expect("every index is taken by exactly one worker"))
+        .collect()
+}
+
 /// One closed shell of the generated mesh.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShellInfo {

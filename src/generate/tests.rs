@@ -457,3 +457,27 @@ fn skinning_a_bent_elbow_moves_the_forearm_rigidly() {
     }
     assert!(moved > 300 && kept > 1000, "moved {moved} kept {kept}");
 }
+
+#[test]
+fn ordered_par_map_keeps_the_order_and_reraises_panics() {
+    // Uneven work per item (the later items finish first on another core):
+    // the results must still come back in the items' order.
+    let items: Vec<u64> = (0..37).collect();
+    let slow_square = |&x: &u64| {
+        let mut acc = 0u64;
+        for k in 0..(37 - x) * 2000 {
+            acc = acc.wrapping_add(k ^ x);
+        }
+        (x * x, acc)
+    };
+    let seq: Vec<_> = items.iter().map(slow_square).collect();
+    assert_eq!(ordered_par_map(&items, slow_square), seq);
+    assert!(ordered_par_map(&[] as &[u64], |&x| x).is_empty());
+    let r = std::panic::catch_unwind(|| {
+        ordered_par_map(&items, |&x| {
+            assert!(x != 20, "item 20 fails");
+            x
+        })
+    });
+    assert!(r.is_err(), "a worker's panic reaches the caller");
+}

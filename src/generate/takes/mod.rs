@@ -291,10 +291,12 @@ fn run_script(
 /// preset's body), in that order.
 pub fn generate_takes(performer: &GeneratedBody) -> Result<Vec<GeneratedTake>> {
     let index = RegionIndex::new(performer);
-    scripts::all(performer)
-        .iter()
-        .map(|s| run_script(performer, &index, s))
-        .collect()
+    // Independent scripts, so one per core; the order stays TAKE_NAMES'.
+    super::ordered_par_map(&scripts::all(performer), |s| {
+        run_script(performer, &index, s)
+    })
+    .into_iter()
+    .collect()
 }
 
 /// The performer's body, for the tests of this module and its children.
