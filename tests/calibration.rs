@@ -288,6 +288,8 @@ fn meshless_vrm_falls_back_to_anthropometric() {
     );
     check_common(&a, &map, &c);
     assert!(c.to_json().contains("\"source\": \"anthropometric\""));
+    // No mesh, no skin field (h = 0), and none written.
+    assert!(!c.body.has_skin() && !c.to_json().contains("skin_height"));
 }
 
 /// Round trip is exact; keying to a file's bytes is checked; a different
@@ -298,7 +300,8 @@ fn json_round_trip_and_hash() {
     let (_, mut c) = calibrate(&g.avatar);
     assert_eq!(c.asset.hash_of, HashOf::Skeleton);
     let json = c.to_json();
-    assert!(json.starts_with("{\n  \"format\": \"selftouch-calibration\",\n  \"version\": 1,"));
+    assert!(json.starts_with("{\n  \"format\": \"selftouch-calibration\",\n  \"version\": 2,"));
+    assert!(c.body.has_skin() && json.contains("\"skin_height\""));
     assert_eq!(Calibration::from_json(&json).unwrap(), c);
     let bytes = b"pretend these are the GLB's bytes".to_vec();
     c.key_to_file(&bytes);
@@ -380,39 +383,58 @@ fn malformed_json_names_the_field() {
     }
 }
 
-const GOLDEN: &str = "tests/golden/calibration_child_v1.json";
+const GOLDEN_V1: &str = "tests/golden/calibration_child_v1.json";
+const GOLDEN: &str = "tests/golden/calibration_child_v2.json";
 
-/// The committed golden file (the child preset's calibration as `selftouch`
-/// wrote it at version 1) still reads; hand-edited to version 0 or 2 it
-/// fails with a message saying which version this build reads.
+/// The committed golden files (the child preset's calibration as `selftouch`
+/// wrote it at versions 1 and 2) still read: version 2 with its skin
+/// heights, version 1 without (h = 0, as it solved then) and with a note to
+/// recalibrate; a version-1 document carrying skin heights is refused; the
+/// current golden hand-edited to version 0 or 3 fails with a message saying
+/// which versions this build reads.
 #[test]
-fn golden_file_reads_and_other_versions_fail() {
-    let text = std::fs::read_to_string(format!("{}/{GOLDEN}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+fn golden_files_read_and_other_versions_fail() {
+    let read = |p: &str| std::fs::read_to_string(format!("{}/{p}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let text = read(GOLDEN);
     let c = Calibration::from_json(&text).unwrap();
     assert_eq!(c.asset.name, "child");
     assert_eq!(c.elements.len(), 65);
-    assert!(text.contains("\"version\": 1,"));
-    let v2 = text.replacen("\"version\": 1,", "\"version\": 2,", 1);
-    let e = Calibration::from_json(&v2).unwrap_err().to_string();
+    assert!(c.body.has_skin());
+    assert!(!c.notes.iter().any(|n| n == selftouch::calibrate::V1_NOTE));
+    assert!(text.contains("\"version\": 2,"));
+    let v1_text = read(GOLDEN_V1);
+    let v1 = Calibration::from_json(&v1_text).unwrap();
+    assert_eq!(v1.asset.name, "child");
+    assert!(!v1.body.has_skin());
+    assert!(v1.notes.iter().any(|n| n == selftouch::calibrate::V1_NOTE), "{:?}", v1.notes);
+    // Read back after writing: now a version 2 document without skin
+    // heights (the note stays, once).
+    let again = Calibration::from_json(&v1.to_json()).unwrap();
+    assert_eq!(again, v1);
+    let forged = text.replacen("\"version\": 2,", "\"version\": 1,", 1);
+    let e = Calibration::from_json(&forged).unwrap_err().to_string();
+    assert_eq!(e, "calibration.body.skin_height: not part of a version 1 document");
+    let v3 = text.replacen("\"version\": 2,", "\"version\": 3,", 1);
+    let e = Calibration::from_json(&v3).unwrap_err().to_string();
     assert_eq!(
         e,
-        "calibration.version: calibration version 2 is newer than this selftouch (reads 1)"
+        "calibration.version: calibration version 3 is newer than this selftouch (reads 2)"
     );
-    let v0 = text.replacen("\"version\": 1,", "\"version\": 0,", 1);
+    let v0 = text.replacen("\"version\": 2,", "\"version\": 0,", 1);
     let e = Calibration::from_json(&v0).unwrap_err().to_string();
     assert!(
-        e.contains("calibration version 0 is older") && e.contains("reads 1"),
+        e.contains("calibration version 0 is older") && e.contains("reads 1 to 2"),
         "{e}"
     );
-    let none = text.replacen("\"version\": 1,", "", 1);
+    let none = text.replacen("\"version\": 2,", "", 1);
     assert!(Calibration::from_json(&none)
         .unwrap_err()
         .to_string()
         .starts_with("calibration.version: missing"));
 }
 
-/// Regenerates the golden file (run with `--ignored` after a deliberate
-/// format change, and bump the version).
+/// Regenerates the current golden file (run with `--ignored` after a
+/// deliberate format change, and bump the version; keep the old files).
 #[test]
 #[ignore]
 fn write_golden() {
@@ -422,6 +444,108 @@ fn write_golden() {
         c.to_json() + "\n",
     )
     .unwrap();
+}
+
+/// The skin height fields of a mesh calibration (ogre, woman): present;
+/// continuous across every edge two trunk or face triangles share (the same
+/// value from both sides, in the rest pose and a bent one, since the field
+/// rides on barycentrics); the sampled skin points of the inner lattice
+/// points (sampled once, not averaged with a neighbour) lie on the mesh
+/// (within 1 mm); the ogre's skin stands in front of the belly band's centre line
+/// and falls away behind its flank corners (what the field is for).
+#[test]
+fn skin_fields_are_continuous_and_on_the_mesh() {
+    use selftouch::egocentric::skin::{lattice_barycentrics, SKIN_SAMPLES};
+    use selftouch::geometry::TriangleBvh;
+    for name in ["ogre", "woman"] {
+        let g = preset(name);
+        let (_, c) = calibrate(&g.avatar);
+        let b = &c.body;
+        assert!(b.has_skin(), "{name}");
+        let rest = g.avatar.skeleton.rest_world_vec();
+        let mut bent_pose = selftouch::Pose::rest(&g.avatar.skeleton);
+        for q in bent_pose.local_rotations.iter_mut().skip(1).step_by(3) {
+            *q = glam::Quat::from_rotation_x(0.3) * glam::Quat::from_rotation_z(0.2);
+        }
+        let mut bent = rest.clone();
+        g.avatar.skeleton.world_transforms(&bent_pose, &mut bent);
+        let mut shared_edges = 0;
+        for t in 0..18 {
+            for u in (t + 1)..18 {
+                let (at, au) = (b.triangle_anchors[t], b.triangle_anchors[u]);
+                let common: Vec<u16> = at.iter().copied().filter(|a| au.contains(a)).collect();
+                if common.len() != 2 {
+                    continue;
+                }
+                shared_edges += 1;
+                let bary = |tri: [u16; 3], p: u16, q: u16, s: f32| {
+                    let mut c = [0.0f32; 3];
+                    for k in 0..3 {
+                        if tri[k] == p {
+                            c[k] = 1.0 - s;
+                        } else if tri[k] == q {
+                            c[k] = s;
+                        }
+                    }
+                    c
+                };
+                for k in 0..=20 {
+                    let s = k as f32 / 20.0;
+                    let ht = b.skin_height_at(t, bary(at, common[0], common[1], s));
+                    let hu = b.skin_height_at(u, bary(au, common[0], common[1], s));
+                    assert!((ht - hu).abs() < 1e-6, "{name}: triangles {t}/{u} at {s}: {ht} vs {hu}");
+                }
+                // Posed, the shared edge is the same segment on both sides.
+                for w in [&rest, &bent] {
+                    let p = b.posed(w);
+                    let e = |tri: usize, c: [f32; 3]| {
+                        let [a, bb, cc] = p.triangles[tri].vertices();
+                        a * c[0] + bb * c[1] + cc * c[2]
+                    };
+                    let x = e(t, bary(at, common[0], common[1], 0.3));
+                    let y = e(u, bary(au, common[0], common[1], 0.3));
+                    assert!(x.distance(y) < 1e-5);
+                }
+            }
+        }
+        // Front: 4 diagonals + 3 between bands; back: 3 + 2; face: 4.
+        assert_eq!(shared_edges, 16, "{name}");
+        // Skin points on the mesh: x + h n within 2 mm of the skinned-to-torso/head mesh.
+        let mesh = &g.avatar.meshes[0];
+        let bvh = TriangleBvh::new(&mesh.positions, &mesh.indices);
+        let posed = b.posed(&rest);
+        let bary = lattice_barycentrics();
+        let (mut worst_inner, mut worst_all) = (0.0f32, 0.0f32);
+        for t in 0..18 {
+            let tri = &posed.triangles[t];
+            let n = tri.face_normal();
+            for (s, c) in bary.iter().enumerate() {
+                let x = tri.a * c[0] + tri.b * c[1] + tri.c * c[2];
+                let skin = x + n * b.skin_height[t * SKIN_SAMPLES + s];
+                let d = bvh.closest_point(skin).unwrap().distance();
+                worst_all = worst_all.max(d);
+                // Inner lattice points belong to one triangle (no mean).
+                if c.iter().all(|&x| x > 0.0) {
+                    worst_inner = worst_inner.max(d);
+                }
+            }
+        }
+        println!(
+            "{name}: inner skin points at most {:.2} mm off the mesh, shared (edge/vertex means) {:.1} mm",
+            worst_inner * 1e3,
+            worst_all * 1e3
+        );
+        assert!(worst_inner < 1e-3, "{name}: an inner skin point {worst_inner} m off the mesh");
+        if name == "ogre" {
+            // Band 2 (the navel band), left half: its diagonal runs down the
+            // middle of the belly, its far corner is on the flank.
+            let t = layout::trunk_front(2, 0);
+            let centre = b.skin_height_at(t, [0.0, 0.5, 0.5]);
+            let corner = b.skin_height_at(t, [1.0, 0.0, 0.0]);
+            println!("ogre navel band: skin {:.1} mm at the diagonal's middle, {:.1} mm at the flank corner", centre * 1e3, corner * 1e3);
+            assert!(corner < -0.05, "{corner}");
+        }
+    }
 }
 
 /// A performer's calibration: anthropometric everywhere, measurements

@@ -2,7 +2,7 @@
 //! performers.
 //!
 //! ```json
-//! { "format": "selftouch-calibration", "version": 1,
+//! { "format": "selftouch-calibration", "version": 2,
 //!   "subject": "avatar" | "performer", "source": "mesh" | "anthropometric",
 //!   "asset": { "name": "...", "sha256": "<64 hex>", "hash_of": "file" | "skeleton" },
 //!   "joint_names": [...], "humanoid": { "<vrm bone>": "<joint name>", ... },
@@ -16,6 +16,15 @@
 //! format and version first (an older or newer version fails with a message
 //! saying which versions this build reads), then every field, with errors
 //! naming it as a path (`calibration.elements[30].radius: negative`).
+//!
+//! # Versions
+//! - **2**: `body.skin_height` (the skin height fields of
+//!   [`crate::egocentric::skin`], `26 × 15` metres; absent when the body
+//!   has no mesh).
+//! - **1**: no skin heights. Still read ([`OLDEST_VERSION`]): the body gets
+//!   `h = 0` everywhere — exactly how version-1 calibrations solved — and a
+//!   note says to recalibrate for skin-relative contacts. A version-1
+//!   document carrying `body.skin_height` is refused (it cannot be one).
 
 use sha2::{Digest, Sha256};
 
@@ -27,8 +36,12 @@ use crate::surface::ElementKind;
 
 /// The `"format"` value of a calibration document.
 pub const FORMAT: &str = "selftouch-calibration";
-/// The document version this build writes and reads.
-pub const VERSION: u64 = 1;
+/// The document version this build writes (and the newest it reads).
+pub const VERSION: u64 = 2;
+/// The oldest document version this build reads (see the module docs).
+pub const OLDEST_VERSION: u64 = 1;
+/// The note a version-1 document gets when read.
+pub const V1_NOTE: &str = "version 1 calibration: no skin heights (h = 0, contacts relative to the coarse triangles); recalibrate the asset for skin-relative contacts";
 
 /// SHA-256 of `bytes` as 64 lowercase hex digits (the asset key of a file).
 pub fn content_hash(bytes: &[u8]) -> String {
@@ -102,8 +115,9 @@ impl Calibration {
     /// Reads and validates a calibration document. Errors (kind `Parse` for
     /// JSON syntax, `Unsupported` for another version, `Invalid` otherwise)
     /// name the field as a path, e.g. `calibration.elements[30].radius:
-    /// negative`, `calibration.version: calibration version 2 is newer than
-    /// this selftouch (reads 1)`.
+    /// negative`, `calibration.version: calibration version 3 is newer than
+    /// this selftouch (reads 2)`. Version 1 documents are read with no skin
+    /// heights and a note ([`V1_NOTE`]; see the module docs).
     pub fn from_json(text: &str) -> Result<Calibration> {
         let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| Error::parse("calibration", format!("not JSON: {e}")))?;
@@ -139,8 +153,8 @@ impl Calibration {
                 ),
             ));
         }
-        if version < VERSION {
-            return Err(Error::unsupported("calibration.version", format!("calibration version {version} is older than this selftouch reads (reads {VERSION}); recalibrate the asset")));
+        if version < OLDEST_VERSION {
+            return Err(Error::unsupported("calibration.version", format!("calibration version {version} is older than this selftouch reads (reads {OLDEST_VERSION} to {VERSION}); recalibrate the asset")));
         }
         // Field by field, so a type error names its field.
         let field = |name: &str| {
@@ -182,6 +196,18 @@ impl Calibration {
         };
         if let Some(k) = obj.keys().find(|k| !KNOWN.contains(&k.as_str())) {
             return Err(err(format!("calibration.{k}"), "unknown field"));
+        }
+        let mut c = c;
+        if version == 1 {
+            if c.body.has_skin() {
+                return Err(err(
+                    "calibration.body.skin_height",
+                    "not part of a version 1 document",
+                ));
+            }
+            if !c.notes.iter().any(|n| n == V1_NOTE) {
+                c.notes.push(V1_NOTE.to_string());
+            }
         }
         c.validate()?;
         Ok(c)
@@ -453,15 +479,23 @@ mod tests {
     /// in it still reports the version, not a missing field.
     #[test]
     fn version_checked_first() {
-        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 2}"#)
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 3}"#)
             .unwrap_err();
         assert_eq!(e.kind, crate::ErrorKind::Unsupported);
         assert_eq!(
             e.to_string(),
-            "calibration.version: calibration version 2 is newer than this selftouch (reads 1)"
+            "calibration.version: calibration version 3 is newer than this selftouch (reads 2)"
         );
-        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 1}"#)
+        let e = Calibration::from_json(r#"{"format": "selftouch-calibration", "version": 0}"#)
             .unwrap_err();
-        assert_eq!(e.to_string(), "calibration.elements: missing");
+        assert_eq!(e.kind, crate::ErrorKind::Unsupported);
+        assert!(e.to_string().contains("reads 1 to 2"), "{e}");
+        for v in [1, 2] {
+            let e = Calibration::from_json(&format!(
+                r#"{{"format": "selftouch-calibration", "version": {v}}}"#
+            ))
+            .unwrap_err();
+            assert_eq!(e.to_string(), "calibration.elements: missing");
+        }
     }
 }

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::egocentric::BodyModel;
 
-pub use doc::{content_hash, skeleton_hash, FORMAT, VERSION};
+pub use doc::{content_hash, skeleton_hash, FORMAT, OLDEST_VERSION, V1_NOTE, VERSION};
 pub use fit::{
     calibrate_avatar, calibrate_performer, calibration_of_body, LIMB_RADIUS_QUANTILE, MIN_VERTICES,
 };
@@ -177,6 +177,18 @@ impl Calibration {
             range(FINGER_CAPSULE_BASE..HEAD),
             self.body.head_radius * 1e3
         );
+        if self.body.has_skin() {
+            let (lo, hi) = self
+                .body
+                .skin_height
+                .iter()
+                .fold((0.0f32, 0.0f32), |(lo, hi), &h| (lo.min(h), hi.max(h)));
+            s += &format!(
+                "  skin heights over the trunk and face triangles: {:.1} to {:.1} mm\n",
+                lo * 1e3,
+                hi * 1e3
+            );
+        }
         if !fell_back.is_empty() {
             s += &format!("  fell back to anthropometric: {}\n", fell_back.join(", "));
         }

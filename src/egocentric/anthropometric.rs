@@ -540,6 +540,7 @@ impl BodyModel {
             tau: Vec::new(),
             leg_length,
             standing_sacrum_height: h_y - heel,
+            skin_height: Vec::new(),
         };
         model.compute_tau(skeleton);
         model.validate()?;

@@ -15,6 +15,9 @@
 //! - τ: per (target, element) in layout space, the skeletal path length
 //!   (metres) between the element's bone(s) and the target's joint.
 //! - Leg length and standing sacrum height (metres).
+//! - Optionally, the skin height field of every triangle ([`super::skin`]):
+//!   where the mesh lies relative to the triangle's plane, sampled at
+//!   calibration (empty: no mesh, `h = 0`).
 //!
 //! Fitting a surface to an avatar's mesh only has to change anchor offsets,
 //! capsule ends/radii and the sphere: the topology is fixed by the layout.
@@ -25,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use super::layout::{
     self, ANCHOR_COUNT, CAPSULE_BASE, CAPSULE_COUNT, ELEMENT_COUNT, TARGET_COUNT, TRIANGLE_COUNT,
 };
+use super::skin::{skin_height, MAX_SKIN_HEIGHT, SKIN_SAMPLES};
 use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::surface::{Capsule, Sphere, Triangle};
@@ -34,7 +38,9 @@ use crate::surface::{Capsule, Sphere, Triangle};
 /// Invariants (checked by [`BodyModel::validate`]): per-kind arrays have
 /// equal lengths; joints are `< joint_count`; layout ids are in range,
 /// increasing and of the right kind; `tau` has `TARGET_COUNT × ELEMENT_COUNT`
-/// finite non-negative entries; lengths are finite and positive.
+/// finite non-negative entries; lengths are finite and positive; the skin
+/// field is empty or has `TRIANGLE_COUNT × SKIN_SAMPLES` finite entries
+/// within ±[`MAX_SKIN_HEIGHT`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BodyModel {
     /// Number of joints of the skeleton this model is attached to.
@@ -84,6 +90,13 @@ pub struct BodyModel {
     /// Height of the hips joint above the heel anchors in the rest pose
     /// (the paper's `h_c`, standing sacrum height), metres.
     pub standing_sacrum_height: f32,
+    /// Skin height fields ([`super::skin`]): `TRIANGLE_COUNT × SKIN_SAMPLES`
+    /// signed heights of the mesh above each triangle's plane along its
+    /// outward normal, metres, row-major `[triangle][lattice sample]`; or
+    /// empty (no mesh: `h = 0` everywhere, and documents older than the
+    /// field).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skin_height: Vec<f32>,
 }
 
 /// A [`BodyModel`] posed into world space for one frame, in layout space.
@@ -204,6 +217,35 @@ impl BodyModel {
         out
     }
 
+    /// The skin height of triangle `t` (layout id) at barycentrics `uvw`,
+    /// metres ([`super::skin::skin_height`]; 0 when the model has no field).
+    ///
+    /// # Panics
+    /// If `t ≥ 26` and the model has a field.
+    #[inline]
+    pub fn skin_height_at(&self, t: usize, uvw: [f32; 3]) -> f32 {
+        if self.skin_height.is_empty() {
+            return 0.0;
+        }
+        let lo = t * SKIN_SAMPLES;
+        skin_height(&self.skin_height[lo..lo + SKIN_SAMPLES], uvw)
+    }
+
+    /// The skin *lift* of triangle `t` at barycentrics `uvw`: the part of
+    /// the skin height standing in front of the triangle, `max(h, 0)`,
+    /// metres — what encode and decode use (see [`super::skin`], "Only the
+    /// skin in front of the chord").
+    #[inline]
+    pub fn skin_lift_at(&self, t: usize, uvw: [f32; 3]) -> f32 {
+        self.skin_height_at(t, uvw).max(0.0)
+    }
+
+    /// Whether the model has a skin height field (fitted to a mesh).
+    #[inline]
+    pub fn has_skin(&self) -> bool {
+        !self.skin_height.is_empty()
+    }
+
     /// τ of target `j` and element `i` (layout ids), metres.
     ///
     /// # Panics
@@ -301,6 +343,17 @@ impl BodyModel {
             && self.head_radius >= 0.0;
         if !finite {
             return bad("offsets and radii must be finite, radii non-negative".into());
+        }
+        if !(self.skin_height.is_empty()
+            || self.skin_height.len() == TRIANGLE_COUNT * SKIN_SAMPLES
+                && self
+                    .skin_height
+                    .iter()
+                    .all(|h| h.is_finite() && h.abs() <= MAX_SKIN_HEIGHT))
+        {
+            return bad(format!(
+                "skin_height must be empty or {TRIANGLE_COUNT} × {SKIN_SAMPLES} finite heights within ±{MAX_SKIN_HEIGHT} m"
+            ));
         }
         if !(self.leg_length.is_finite()
             && self.leg_length > 0.0

@@ -29,6 +29,11 @@
 //! `Λ_floor = 1/(h² + ε²)`, `λ_floor = Λ_floor / (Σ Λ + Λ_floor)` (it enters
 //! the vertical axis only, see [`super::decode`]). Entries with λ < 10⁻⁴
 //! are left out of [`EgoFrame::active`].
+//!
+//! # Skin
+//! Active triangle entries also get the encoding body's skin lift at the
+//! projection and its contact blend ([`EgoFrame::skin_height`], [`super::skin`]); weights and
+//! distances stay relative to the triangle.
 
 use glam::{Mat3, Vec3};
 
@@ -74,6 +79,17 @@ pub struct EgoFrame {
     pub vector_ls: Vec<Vec3>,
     /// `|v_ij|`, metres.
     pub distance: Vec<f32>,
+    /// The encoding body's skin lift `max(h(x̂_ij), 0)` above the triangle
+    /// at the projection ([`super::skin`]), metres, for active triangle
+    /// entries (0 on a body without a skin field); the target's offset from
+    /// the skin there is `vector_ls − (0, 0, lift)`. Meaningless for other
+    /// entries.
+    pub skin_height: Vec<f32>,
+    /// How much of the skin height enters decode, in `[0, 1]`, for active
+    /// triangle entries: 1 at contact, falling to 0 at
+    /// [`super::skin::SKIN_CONTACT_RANGE`] from the skin
+    /// ([`super::skin::skin_blend`]).
+    pub skin_blend: Vec<f32>,
     /// τ_ij of the encoding body, metres.
     pub tau: Vec<f32>,
     /// Raw weight Λ_ij (0 if excluded or zeroed by the weight set), 1/m².
@@ -121,6 +137,8 @@ impl EgoFrame {
             coords: vec![[0.0; 3]; n],
             vector_ls: vec![Vec3::ZERO; n],
             distance: vec![0.0; n],
+            skin_height: vec![0.0; n],
+            skin_blend: vec![0.0; n],
             tau: vec![0.0; n],
             raw_weight: vec![0.0; n],
             weight: vec![0.0; n],
@@ -296,6 +314,9 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
             active |= 1u128 << i;
             out.tau[k] = model.tau[k];
             if i < CAPSULE_BASE {
+                let h = model.skin_lift_at(i, out.coords[k]);
+                out.skin_height[k] = h;
+                out.skin_blend[k] = super::skin::skin_blend(out.vector_ls[k], h);
                 continue;
             }
             let (coords, unit, v_ls) = if i < layout::HEAD {

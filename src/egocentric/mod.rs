@@ -9,6 +9,10 @@
 //! &posed, &mut frame)` on the performer; `avatar.pose(...)`, `decode(&frame,
 //! &avatar, &avatar_posed, &mut out)` on the avatar. All three are
 //! allocation-free once their outputs exist.
+//!
+//! Large triangles (trunk, face) carry a skin height field when calibrated
+//! on a mesh ([`skin`]): targets are encoded relative to the skin, not the
+//! flat chord, and decoded onto the avatar's skin.
 
 pub mod anthropometric;
 pub mod body;
@@ -17,6 +21,7 @@ pub mod encode;
 mod kernel;
 pub mod layout;
 mod plan;
+pub mod skin;
 
 #[cfg(test)]
 mod prelude {

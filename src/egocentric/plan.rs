@@ -25,7 +25,9 @@
 //!   `R` and `L` are read from the pose at every decode (a joint transform
 //!   with a scale changes them), everything else is in the plan.
 //! - **triangle**: `x' = a u + b v + c w` and `R'` is the triangle's frame,
-//!   both from the pose; the plan keeps `(u, v, w)` and `v'`.
+//!   both from the pose; the plan keeps `(u, v, w)` and `v'`, which carries
+//!   the skin heights ([`super::skin`]): `v' = (v − h n̂) τ'/τ + h'(x̂) n̂`
+//!   (`h'` read from the avatar model once, here, not per decode).
 //!
 //! The plan stores all of this pre-multiplied by the entry's weight `λ_ij`,
 //! together with what does not depend on the pose at all: each target's
@@ -39,8 +41,8 @@
 //!
 //! # When it is rebuilt
 //! The plan is keyed on the frame's encode stamp (every [`super::encode()`]
-//! gives its output a new one), the avatar model's address and τ table
-//! address, its leg length, and the posed body's presence masks. The
+//! gives its output a new one), the avatar model's address, its τ table's
+//! and skin field's addresses, its leg length, and the posed body's presence masks. The
 //! contract is the one [`super::Retargeted`] documents: an encoded frame is
 //! changed only by encoding into it again, and an avatar model is not
 //! edited in place between two decodes into the same `Retargeted` (call
@@ -92,6 +94,7 @@ struct PlanKey {
     stamp: u64,
     avatar: usize,
     avatar_tau: usize,
+    avatar_skin: usize,
     avatar_leg_bits: u32,
     element_present: u128,
     target_present: u32,
@@ -219,6 +222,7 @@ impl DecodePlan {
             stamp: frame.stamp(),
             avatar: avatar as *const BodyModel as usize,
             avatar_tau: avatar.tau.as_ptr() as usize,
+            avatar_skin: avatar.skin_height.as_ptr() as usize,
             avatar_leg_bits: avatar.leg_length.to_bits(),
             element_present: posed.element_present,
             target_present: posed.target_present,
@@ -253,15 +257,28 @@ impl DecodePlan {
                     } else {
                         leg_ratio
                     };
-                    let v = frame.vector_ls[k] * ratio;
+                    let mut v = frame.vector_ls[k];
                     if i < CAPSULE_BASE {
                         let c = frame.coords[k];
+                        // Skin-relative (see `super::skin`): the offset from
+                        // the performer's skin, scaled, on the avatar's skin.
+                        // Without fields both heights are 0 and this is
+                        // `v · ratio` bit for bit.
+                        let blend = frame.skin_blend[k];
+                        if blend > 0.0 && (frame.skin_height[k] != 0.0 || avatar.has_skin()) {
+                            v.z -= blend * frame.skin_height[k];
+                            v *= ratio;
+                            v.z += blend * avatar.skin_lift_at(i, c);
+                        } else {
+                            v *= ratio;
+                        }
                         self.tri.push(TriangleEntry {
                             triangle: i as u32,
                             uvw_w: [c[0] * w, c[1] * w, c[2] * w],
                             v_w: (v * w).to_array(),
                         });
                     } else {
+                        v *= ratio;
                         let [ct, st, ce, se] = frame.unit_at(k);
                         let (slot, tau_axial, ce, s) = if i == HEAD {
                             (CAPSULE_COUNT, 0.0, ce, se)
@@ -433,7 +450,9 @@ mod tests {
 
     /// The frame-by-frame Equation 1 the plan replaces (the decode before
     /// the plan): per entry the element's point and frame from the kernel,
-    /// `x' + R'(v τ'/τ)`, weighted, divided by Σλ, then the floor term.
+    /// `x' + R'(v τ'/τ)` (triangles: `x' + R'((v − h n̂) τ'/τ + h' n̂)`, the
+    /// skin heights of `super::skin`), weighted, divided by Σλ, then the
+    /// floor term.
     fn reference(
         frame: &EgoFrame,
         avatar: &BodyModel,
@@ -460,7 +479,16 @@ mod tests {
             } else {
                 leg_ratio
             };
-            acc += (x + r * frame.vector_ls[k] * ratio) * w;
+            let mut v = frame.vector_ls[k];
+            if i < CAPSULE_BASE {
+                let blend = frame.skin_blend[k];
+                v.z -= blend * frame.skin_height[k];
+                v *= ratio;
+                v.z += blend * avatar.skin_lift_at(i, frame.coords[k]);
+            } else {
+                v *= ratio;
+            }
+            acc += (x + r * v) * w;
             wsum += w;
         }
         (wsum > 0.0).then(|| {

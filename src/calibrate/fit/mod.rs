@@ -57,6 +57,12 @@
 //!   band around each. Sole targets follow; leg length and sacrum height are
 //!   recomputed from the new heels.
 //!
+//! - **Skin heights** (see `skin`): the trunk and face triangles are flat
+//!   chords; along each one's normal, the mesh's outermost crossing above a
+//!   15-point lattice gives its skin height field
+//!   ([`crate::egocentric::skin`]), so contacts are carried from skin to
+//!   skin rather than chord to chord.
+//!
 //! Every fitted value is sanity-checked (finite, positive, within a factor
 //! of the anthropometric value) and falls back with a note otherwise.
 //! Triangles are re-wound outward, τ is recomputed and the model validated.
@@ -65,6 +71,7 @@ use std::collections::BTreeMap;
 
 use glam::{Affine3A, Vec3};
 
+mod skin;
 mod triangles;
 
 use super::parts::{quantile, Soup};
@@ -492,6 +499,10 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         f.palms()?;
         f.soles();
         f.finish_triangles();
+        f.skin();
+        if std::env::var("SKIN_ENVELOPE").is_ok() {
+            f.front_envelope();
+        }
         f.finish_lengths();
         if f.fits.iter().all(|e| e.source != FitSource::Mesh) {
             source = FitSource::Anthropometric;
