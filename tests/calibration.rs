@@ -394,7 +394,8 @@ const GOLDEN: &str = "tests/golden/calibration_child_v2.json";
 /// which versions this build reads.
 #[test]
 fn golden_files_read_and_other_versions_fail() {
-    let read = |p: &str| std::fs::read_to_string(format!("{}/{p}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let read =
+        |p: &str| std::fs::read_to_string(format!("{}/{p}", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let text = read(GOLDEN);
     let c = Calibration::from_json(&text).unwrap();
     assert_eq!(c.asset.name, "child");
@@ -406,14 +407,21 @@ fn golden_files_read_and_other_versions_fail() {
     let v1 = Calibration::from_json(&v1_text).unwrap();
     assert_eq!(v1.asset.name, "child");
     assert!(!v1.body.has_skin());
-    assert!(v1.notes.iter().any(|n| n == selftouch::calibrate::V1_NOTE), "{:?}", v1.notes);
+    assert!(
+        v1.notes.iter().any(|n| n == selftouch::calibrate::V1_NOTE),
+        "{:?}",
+        v1.notes
+    );
     // Read back after writing: now a version 2 document without skin
     // heights (the note stays, once).
     let again = Calibration::from_json(&v1.to_json()).unwrap();
     assert_eq!(again, v1);
     let forged = text.replacen("\"version\": 2,", "\"version\": 1,", 1);
     let e = Calibration::from_json(&forged).unwrap_err().to_string();
-    assert_eq!(e, "calibration.body.skin_height: not part of a version 1 document");
+    assert_eq!(
+        e,
+        "calibration.body.skin_height: not part of a version 1 document"
+    );
     let v3 = text.replacen("\"version\": 2,", "\"version\": 3,", 1);
     let e = Calibration::from_json(&v3).unwrap_err().to_string();
     assert_eq!(
@@ -493,7 +501,10 @@ fn skin_fields_are_continuous_and_on_the_mesh() {
                     let s = k as f32 / 20.0;
                     let ht = b.skin_height_at(t, bary(at, common[0], common[1], s));
                     let hu = b.skin_height_at(u, bary(au, common[0], common[1], s));
-                    assert!((ht - hu).abs() < 1e-6, "{name}: triangles {t}/{u} at {s}: {ht} vs {hu}");
+                    assert!(
+                        (ht - hu).abs() < 1e-6,
+                        "{name}: triangles {t}/{u} at {s}: {ht} vs {hu}"
+                    );
                 }
                 // Posed, the shared edge is the same segment on both sides.
                 for w in [&rest, &bent] {
@@ -535,7 +546,10 @@ fn skin_fields_are_continuous_and_on_the_mesh() {
             worst_inner * 1e3,
             worst_all * 1e3
         );
-        assert!(worst_inner < 1e-3, "{name}: an inner skin point {worst_inner} m off the mesh");
+        assert!(
+            worst_inner < 1e-3,
+            "{name}: an inner skin point {worst_inner} m off the mesh"
+        );
         if name == "ogre" {
             // Band 2 (the navel band), left half: its diagonal runs down the
             // middle of the belly, its far corner is on the flank.

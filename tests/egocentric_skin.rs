@@ -141,7 +141,10 @@ fn zero_or_behind(behind: bool) {
                 "target {j}"
             );
             assert_eq!(a.max_weight[j].to_bits(), b.max_weight[j].to_bits());
-            assert_eq!(a.nearest_distance[j].to_bits(), b.nearest_distance[j].to_bits());
+            assert_eq!(
+                a.nearest_distance[j].to_bits(),
+                b.nearest_distance[j].to_bits()
+            );
         }
     }
 }

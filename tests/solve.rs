@@ -122,11 +122,18 @@ fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_and_sinks_far_less_than
     // land the palm on the ogre's skin (mesh distance ≤ 5 mm). With the
     // band's depth the *mean* hit depth over the band (before), the ogre's
     // coarse belly was ~4 cm inside the skin and the palm followed it in.
-    // Known shortfall (issue #5): the issue asks for no palm vertex inside;
-    // measured, 19 of the palm's vertices are still inside, up to 15 mm
-    // (direct: 210, up to 17 cm) — the band is a flat chord between anchor
-    // levels and the belly bulges out between them. Bounded here at 2 cm
-    // and a tenth of direct's depth so a regression fails.
+    // Known shortfall (issue #5): the issue asks for no palm vertex deeper
+    // than 3 mm; measured, 19 of the palm's vertices are still inside, up
+    // to 15 mm (direct: 210, up to 17 cm). Verified cause (skin branch):
+    // the three palm targets land on the skin (within 4 mm; the skin
+    // height fields of `egocentric::skin` change them by < 1 mm here);
+    // the vertices inside are the palm's finger-side end, 1.5–3.5 cm past
+    // the MCP targets, over the belly's midline ridge, which stands 12 mm
+    // in front of the palm's plane (the palm stays parallel to the flat
+    // band). Raising the front bands to the skin's upper envelope meets
+    // 3 mm here (3 vertices, 2.8 mm) but raised the ogre's jitter and made
+    // its walk penetrate (eval), so it is not done. Bounded at 2 cm and a
+    // tenth of direct's depth so a regression fails.
     let perf = character_calibrated("performer");
     let ogre = character_calibrated("ogre");
     let pose = hand_on_belly(&perf);

@@ -231,7 +231,10 @@ mod tests {
         for s in 0..=100 {
             let u = s as f32 / 100.0;
             let p = [u, 1.0 - u, 0.0];
-            assert!((skin_height(&a, p) - skin_height(&b, p)).abs() < 1e-7, "{u}");
+            assert!(
+                (skin_height(&a, p) - skin_height(&b, p)).abs() < 1e-7,
+                "{u}"
+            );
         }
     }
 }

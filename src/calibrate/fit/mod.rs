@@ -500,9 +500,6 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         f.soles();
         f.finish_triangles();
         f.skin();
-        if std::env::var("SKIN_ENVELOPE").is_ok() {
-            f.front_envelope();
-        }
         f.finish_lengths();
         if f.fits.iter().all(|e| e.source != FitSource::Mesh) {
             source = FitSource::Anthropometric;

@@ -60,47 +60,6 @@ fn height(positions: &[Vec3], tris: &[u32], bvh: &TriangleBvh, x: Vec3, n: Vec3)
 }
 
 impl Fitter<'_> {
-    /// Experimental: raises the front anchors below the shoulder so that
-    /// the front bands 1..4 are an upper envelope of the skin, then
-    /// re-samples.
-    pub(super) fn front_envelope(&mut self) {
-        use crate::egocentric::layout::{anchor_front, trunk_front};
-        use crate::skeleton::Side;
-        for _ in 0..3 {
-            if !self.body.has_skin() {
-                return;
-            }
-            let mut raise = [0.0f32; 10];
-            for band in 1..4 {
-                for half in 0..2 {
-                    let t = trunk_front(band, half);
-                    let m = self.body.skin_height[t * SKIN_SAMPLES..(t + 1) * SKIN_SAMPLES]
-                        .iter()
-                        .fold(0.0f32, |a, &b| a.max(b));
-                    for &a in &self.body.triangle_anchors[t] {
-                        let a = a as usize;
-                        if a < 10 && a >= 2 {
-                            raise[a] = raise[a].max(m);
-                        }
-                    }
-                }
-            }
-            if raise.iter().all(|&r| r < 5e-4) {
-                break;
-            }
-            for lvl in 1..5 {
-                for side in Side::BOTH {
-                    let k = anchor_front(lvl, side);
-                    let p = self.anchor_ws(k) + self.forward * raise[k];
-                    let fitted = self.anchor_fitted[k];
-                    self.set_anchor_ws(k, p);
-                    self.anchor_fitted[k] = fitted;
-                }
-            }
-            self.skin();
-        }
-    }
-
     /// Samples the skin height fields (module docs) into the body model.
     /// Leaves the field empty when no trunk or face triangle could be
     /// sampled.
@@ -151,7 +110,6 @@ impl Fitter<'_> {
                     field[k] = sum / count as f32;
                 }
             }
-
         }
         if sampled > 0 {
             self.body.skin_height = field;
@@ -168,9 +126,21 @@ mod tests {
     /// triangle holding it; different fractions differ.
     #[test]
     fn point_keys_are_topological() {
-        assert_eq!(point_key([1, 2, 3], [2, 2, 0]), point_key([2, 1, 4], [2, 2, 0]));
-        assert_eq!(point_key([1, 2, 3], [0, 4, 0]), point_key([7, 8, 2], [0, 0, 4]));
-        assert_ne!(point_key([1, 2, 3], [1, 3, 0]), point_key([2, 1, 4], [1, 3, 0]));
-        assert_eq!(point_key([1, 2, 3], [1, 3, 0]), point_key([2, 1, 4], [3, 1, 0]));
+        assert_eq!(
+            point_key([1, 2, 3], [2, 2, 0]),
+            point_key([2, 1, 4], [2, 2, 0])
+        );
+        assert_eq!(
+            point_key([1, 2, 3], [0, 4, 0]),
+            point_key([7, 8, 2], [0, 0, 4])
+        );
+        assert_ne!(
+            point_key([1, 2, 3], [1, 3, 0]),
+            point_key([2, 1, 4], [1, 3, 0])
+        );
+        assert_eq!(
+            point_key([1, 2, 3], [1, 3, 0]),
+            point_key([2, 1, 4], [3, 1, 0])
+        );
     }
 }
