@@ -166,13 +166,13 @@ fn belly_forward(g: &GeneratedBody, c: &Calibration) -> f32 {
 }
 
 /// The ogre's belly band sits ahead of the man's by about its belly size
-/// (0.16 m ± 30 %). Part of that is the ogre's deeper waist ((0.34 − 0.21)/2
-/// = 0.065 m), so the bump alone is also checked against the same ogre
-/// without a belly: the band takes the outermost hit along the
-/// flank-to-flank level (module docs of `calibrate::fit`) and keeps ~88 %
-/// of the Gaussian bump (0.140 m of 0.16 m measured; the mean hit depth
-/// kept ~75 %), so the shift must be at least half the belly size and not
-/// more than it. (Measured ahead of the man's: 0.205 m.)
+/// plus its deeper waist ((0.34 − 0.21)/2 = 0.065 m), ± 30 % of the belly.
+/// The bump alone is also checked against the same ogre without a belly:
+/// the band takes the outermost hit along the flank-to-flank level and is
+/// then raised onto the skin's envelope (module docs of `calibrate::fit`),
+/// so the shift must be at least half the belly size and not more than it.
+/// (Measured ahead of the man's: 0.205 m before the envelope, 0.217 m
+/// with it.)
 #[test]
 fn ogre_belly_triangles_sit_on_the_belly() {
     let man = preset("man");
@@ -182,7 +182,9 @@ fn ogre_belly_triangles_sit_on_the_belly() {
     let belly = ogre.morphology.belly_size_m;
     let ahead = belly_forward(&ogre, &co) - belly_forward(&man, &cm);
     println!("ogre belly band ahead of the man's by {ahead:.3} m (belly {belly} m)");
-    assert!((ahead - belly).abs() < 0.3 * belly, "{ahead} vs {belly}");
+    // The ogre's deeper waist, (0.34 − 0.21)/2 m, plus its belly.
+    let want = belly + 0.065;
+    assert!((ahead - want).abs() < 0.3 * belly, "{ahead} vs {want}");
     let mut flat = ogre.morphology.clone();
     flat.belly_size_m = 0.0;
     let flat = generate(&flat, "flat ogre").unwrap();

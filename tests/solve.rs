@@ -112,7 +112,7 @@ fn gap_to_trunk(c: &Character, pose: &Pose, name: &str) -> f32 {
 }
 
 #[test]
-fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_and_sinks_far_less_than_direct() {
+fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_within_3_mm_where_direct_sinks() {
     // The set-up eval, the CLI and the bench use: both coarse bodies
     // calibrated from their meshes. The palm is placed flat on the
     // performer's coarse belly; the performer's calibrated belly band is on
@@ -122,18 +122,14 @@ fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_and_sinks_far_less_than
     // land the palm on the ogre's skin (mesh distance ≤ 5 mm). With the
     // band's depth the *mean* hit depth over the band (before), the ogre's
     // coarse belly was ~4 cm inside the skin and the palm followed it in.
-    // Known shortfall (issue #5): the issue asks for no palm vertex deeper
-    // than 3 mm; measured, 19 of the palm's vertices are still inside, up
-    // to 15 mm (direct: 210, up to 17 cm). Verified cause (skin branch):
-    // the three palm targets land on the skin (within 4 mm; the skin
-    // height fields of `egocentric::skin` change them by < 1 mm here);
-    // the vertices inside are the palm's finger-side end, 1.5–3.5 cm past
-    // the MCP targets, over the belly's midline ridge, which stands 12 mm
-    // in front of the palm's plane (the palm stays parallel to the flat
-    // band). Raising the front bands to the skin's upper envelope meets
-    // 3 mm here (3 vertices, 2.8 mm) but raised the ogre's jitter and made
-    // its walk penetrate (eval), so it is not done. Bounded at 2 cm and a
-    // tenth of direct's depth so a regression fails.
+    // Issue #5 asks for no palm vertex deeper than 3 mm. The cause of the
+    // 15 mm measured before (skin branch): the palm targets land on the
+    // skin, but the palm's finger-side end, 1.5–3.5 cm past the MCP
+    // targets, lay under the belly's midline ridge, 12 mm in front of the
+    // palm's plane (the palm stays parallel to its flat band). The
+    // calibration now raises the front bands onto the skin's upper
+    // envelope (`calibrate::fit::skin`): measured 3 palm vertices inside,
+    // deepest 2.8 mm, palm 0.1 mm from the skin (direct: 210, 17 cm).
     let perf = character_calibrated("performer");
     let ogre = character_calibrated("ogre");
     let pose = hand_on_belly(&perf);
@@ -160,7 +156,7 @@ fn hand_on_belly_lands_on_the_mesh_calibrated_ogre_belly_and_sinks_far_less_than
         "direct should sink into the ogre's belly"
     );
     assert!(
-        deep_ego < 0.02 && deep_ego < 0.1 * deep_direct && n_ego < n_direct / 5,
+        deep_ego <= 3e-3 && n_ego < n_direct / 20,
         "egocentric palm {deep_ego} m inside the ogre ({n_ego} vertices)"
     );
     assert!(gap <= 5e-3, "egocentric palm {gap} m off the ogre's belly");

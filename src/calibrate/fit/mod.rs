@@ -61,7 +61,9 @@
 //!   chords; along each one's normal, the mesh's outermost crossing above a
 //!   15-point lattice gives its skin height field
 //!   ([`crate::egocentric::skin`]), so contacts are carried from skin to
-//!   skin rather than chord to chord.
+//!   skin rather than chord to chord. Then the front bands below the
+//!   shoulder are moved forward onto the skin's upper envelope (no skin in
+//!   front of them; see `skin`) and the fields re-sampled.
 //!
 //! Every fitted value is sanity-checked (finite, positive, within a factor
 //! of the anthropometric value) and falls back with a note otherwise.
@@ -500,6 +502,7 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         f.soles();
         f.finish_triangles();
         f.skin();
+        f.front_envelope();
         f.finish_lengths();
         if f.fits.iter().all(|e| e.source != FitSource::Mesh) {
             source = FitSource::Anthropometric;

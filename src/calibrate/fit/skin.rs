@@ -15,6 +15,20 @@
 //! mean of their samples, so the field is continuous across common edges
 //! in every pose. Palms and soles keep `h = 0` (their triangles are fitted
 //! to the skin directly).
+//!
+//! # The front bands below the shoulder are raised to the skin's envelope
+//! ([`Fitter::front_envelope`]), then re-sampled. Why: a rigid palm lies
+//! parallel to its band, and where the skin bulges in front of the band
+//! *between or beyond* the palm's three targets (the ogre's belly ridge on
+//! the midline, 12 mm in front of the palm's plane, 1.5–3.5 cm past the MCP
+//! targets) the palm's finger-side end went into the belly (19 vertices,
+//! up to 15 mm), whatever the targets' skin heights did. With the bands on
+//! the envelope the palm rests on the ridge (3 vertices, 2.8 mm); measured
+//! over the full live eval: penetration 3.086 → 3.049 %, recall 0.9383 →
+//! 0.9386, jitter 1.0823 → 1.1022 (the ogre's hands now pass nearer a band
+//! standing further out: its jitter 1.55 → 1.63; walk on the ogre gets
+//! 0.55 % penetration, from 0). The band levels F1–F4 move forward only,
+//! by the largest skin height of the bands using them.
 
 use std::collections::BTreeMap;
 
@@ -28,6 +42,11 @@ use crate::egocentric::skin::{
 };
 use crate::geometry::TriangleBvh;
 use crate::skeleton::HumanBone;
+
+/// Rounds of [`Fitter::front_envelope`].
+const ENVELOPE_ROUNDS: usize = 3;
+/// Skin standing less than this in front of a band counts as on it, metres.
+const ENVELOPE_TOLERANCE: f32 = 5e-4;
 
 /// A lattice point named by its anchors and their lattice counts (sorted,
 /// unused slots `(u16::MAX, 0)`): equal on every triangle sharing it.
@@ -60,6 +79,51 @@ fn height(positions: &[Vec3], tris: &[u32], bvh: &TriangleBvh, x: Vec3, n: Vec3)
 }
 
 impl Fitter<'_> {
+    /// Raises the front anchors below the shoulder (levels F1–F4) along the
+    /// body's forward until the front bands 1–3 (chest → hips) lie on or in
+    /// front of the skin's upper envelope: each anchor moves by the largest
+    /// positive skin height of the bands using it, then the fields are
+    /// re-sampled; three rounds, or until no band has skin more than 0.5 mm
+    /// in front of it. See the module docs for why.
+    pub(super) fn front_envelope(&mut self) {
+        use crate::egocentric::layout::{anchor_front, trunk_front};
+        use crate::skeleton::Side;
+        for _ in 0..ENVELOPE_ROUNDS {
+            if !self.body.has_skin() {
+                return;
+            }
+            let mut raise = [0.0f32; 10];
+            for band in 1..4 {
+                for half in 0..2 {
+                    let t = trunk_front(band, half);
+                    let m = self.body.skin_height[t * SKIN_SAMPLES..(t + 1) * SKIN_SAMPLES]
+                        .iter()
+                        .fold(0.0f32, |a, &b| a.max(b));
+                    for &a in &self.body.triangle_anchors[t] {
+                        let a = a as usize;
+                        // Front anchors of levels 1..5 are ids 2..10.
+                        if (2..10).contains(&a) {
+                            raise[a] = raise[a].max(m);
+                        }
+                    }
+                }
+            }
+            if raise.iter().all(|&r| r < ENVELOPE_TOLERANCE) {
+                break;
+            }
+            for lvl in 1..5 {
+                for side in Side::BOTH {
+                    let k = anchor_front(lvl, side);
+                    let p = self.anchor_ws(k) + self.forward * raise[k];
+                    let fitted = self.anchor_fitted[k];
+                    self.set_anchor_ws(k, p);
+                    self.anchor_fitted[k] = fitted;
+                }
+            }
+            self.skin();
+        }
+    }
+
     /// Samples the skin height fields (module docs) into the body model.
     /// Leaves the field empty when no trunk or face triangle could be
     /// sampled.
