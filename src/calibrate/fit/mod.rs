@@ -503,6 +503,8 @@ pub fn calibrate_avatar(avatar: &Avatar, map: &HumanoidMap) -> Result<Calibratio
         f.finish_triangles();
         f.skin();
         f.front_envelope();
+        // The residuals of the bands the envelope moved.
+        f.finish_triangles();
         f.finish_lengths();
         if f.fits.iter().all(|e| e.source != FitSource::Mesh) {
             source = FitSource::Anthropometric;
