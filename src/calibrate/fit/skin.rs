@@ -16,8 +16,9 @@
 //! in every pose. Palms and soles keep `h = 0` (their triangles are fitted
 //! to the skin directly).
 //!
-//! # The front bands below the shoulder are raised to the skin's envelope
-//! ([`Fitter::front_envelope`]), then re-sampled. Why: a rigid palm lies
+//! # The front bands onto the skin's envelope
+//! The front bands below the shoulder are raised onto the skin's upper
+//! envelope (`Fitter::front_envelope`), then re-sampled. Why: a rigid palm lies
 //! parallel to its band, and where the skin bulges in front of the band
 //! *between or beyond* the palm's three targets (the ogre's belly ridge on
 //! the midline, 12 mm in front of the palm's plane, 1.5–3.5 cm past the MCP
