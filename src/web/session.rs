@@ -427,13 +427,23 @@ impl Session {
 
     /// Uses a calibration document made earlier by [`Session::calibrate`]
     /// for this avatar. Errors (the avatar keeps its body model) when the
-    /// document is invalid, belongs to another file (hash) or skeleton.
+    /// document is invalid, older than skin heights (version 1), or belongs
+    /// to another file (hash) or skeleton.
     pub fn apply_calibration(&mut self, json: &str) -> Result<()> {
         let a = self
             .avatar
             .as_ref()
             .ok_or_else(|| Error::invalid("calibration", "no avatar is loaded"))?;
         let cal = Calibration::from_json(json)?;
+        // The page's cache holds documents this build made; one from before
+        // skin heights (version 1: flat bands, no field) is stale, so the
+        // page recalibrates instead of solving on the older body.
+        if cal.notes.iter().any(|n| n == crate::calibrate::V1_NOTE) {
+            return Err(Error::invalid(
+                "calibration.version",
+                "a version 1 document (made before skin heights): recalibrate",
+            ));
+        }
         if let Some(h) = &a.sha256 {
             if &cal.asset.sha256 != h {
                 return Err(Error::invalid(

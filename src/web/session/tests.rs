@@ -238,6 +238,19 @@ fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
         BodySource::Cached
     );
     assert!(again.apply_calibration("{").is_err());
+    // A cached document from before skin heights is stale: refused (the
+    // page then recalibrates), before its hash is even compared.
+    let v1 = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/golden/calibration_child_v1.json"),
+    )
+    .unwrap();
+    let e = again.apply_calibration(&v1).unwrap_err().to_string();
+    assert!(e.contains("version 1") && e.contains("recalibrate"), "{e}");
+    assert_eq!(
+        again.status("none").avatar.unwrap().body,
+        BodySource::Cached
+    );
 }
 
 #[test]
