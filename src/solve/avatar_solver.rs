@@ -167,6 +167,7 @@ impl AvatarSolver {
                 if self.opts.filter_targets || self.opts.foot_lock {
                     if self.opts.filter_targets {
                         self.temporal.filter_targets(&mut s.attracted, t);
+                        self.temporal.filter_ratios(&mut s.ratio, t);
                     }
                     for (l, limb) in self.rig.limbs.iter().enumerate() {
                         let Some(limb) = limb else { continue };
@@ -179,6 +180,7 @@ impl AvatarSolver {
                             mid,
                         );
                         g.active &= limbs_on[l];
+                        g.soft_start = self.opts.limbs.soft_start(limb.leg);
                         s.goals[l] = g;
                     }
                     if self.opts.foot_lock {

@@ -57,6 +57,7 @@ pub fn scaled_ik(
             rotation_ws: rotation_of(&s.world[limb.chain.end]),
             pole_ws: s.world[limb.chain.mid].translation.into(),
             active: active[l] && target.is_finite(),
+            soft_start: 1.0,
         };
     }
     apply_goals(avatar, rig, &s.goals, &mut s.world, pose);

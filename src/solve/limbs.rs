@@ -15,6 +15,13 @@
 //! more than `tolerance_m` (1 mm) in the last iteration, or after
 //! `max_iterations` iterations (`cold_max_iterations` when there is no warm
 //! start). [`LoopResult::converged`] says whether the criterion was met.
+//! Measured (session 5, live eval, 18 takes): the cap of 6 is met with the
+//! criterion on 94–99 % of frames on man, woman and child and 14 % on the
+//! ogre. A cap of 4 lowered the jitter further (ogre 1.16 → 1.06) and
+//! saves a third of the loop, but lost contacts (hand_on_knee 1.0 → 0.95
+//! on the ogre and the child; recall 0.938 → 0.937) and met the criterion
+//! on 0–7 % of frames (81 % woman), so 6 stays (see "Is the fixed point
+//! worth converging to?" for why more iterations are no better).
 //!
 //! **The feet anchor** ([`anchor_feet`], `LimbParams::anchor_feet`, on by
 //! default). A sole's retro-projection is placed almost only from the
@@ -63,6 +70,43 @@
 //! [`crate::geometry::solve_two_bone`]; a straight limb trembled by
 //! ~0.15 mm per frame).
 //!
+//! **Soft reach of the arms** ([`LimbParams::arm_soft_reach`] = 0.95,
+//! session 5). The jitter of the live output was mostly the *elbows*: on
+//! the ogre's walk the elbow joints' jerk was 16× the input's (hands 3×,
+//! trunk 0.93×), because the two-bone IK is singular at full extension:
+//! the elbow's offset from the shoulder–wrist line is `√(l² − d²/4)` (equal
+//! bones `l`), whose derivative grows without bound as `d → 2l`, so the
+//! millimetres by which the retro-projected wrist moves from frame to frame
+//! became centimetres at the elbow of a hanging arm. Easing the distance
+//! from 95 % of the reach ([`crate::geometry::TwoBoneOptions::soft_start`])
+//! bounds that gain (below 1.5, see the tests); a target beyond 95 % of the
+//! reach is then met only approximately (at most 5 % of the reach short,
+//! ≈ 1.8 % at exactly full reach). Measured, live, ogre: walk jitter 2.60 →
+//! 1.30 (elbows 16.4 → 1.67), the ogre's mean 1.55 → 1.27, recall
+//! unchanged (0.830). The legs keep exact reach (`leg_soft_reach` = 1): a
+//! soft knee changed the legs' jitter by < 0.03 and would lift planted
+//! feet off the floor.
+//!
+//! **Is the fixed point worth converging to?** Measured on the ogre's walk
+//! (live, filters on, soft arms): run to 10⁻⁵ m within 30 iterations, the
+//! loop's output jitters 8.6× the input (elbows 30×) against 1.30 for the
+//! capped loop; accelerated and warm-started (90 % of frames meet 1 mm in
+//! 2.8 iterations) 3.7×. The fixed point itself is ill-conditioned where
+//! limbs decode from each other: a hanging hand weighs ≈ 0.22 on the thigh
+//! beside it and ≈ 0.05 on each of many other elements, the knees and soles
+//! weigh on the hands, and the slowest mode of the plain iteration shrinks
+//! by only ≈ 0.96 per step (traced per iteration on one ogre take: the
+//! largest move stays on one dorsum target whose dominant element is the
+//! thigh). Such a mode amplifies the frame-to-frame changes of the
+//! retro-projection by `1 / (1 − 0.96) ≈ 25` at convergence, and by at most
+//! `k·α` after `k` capped plain steps from the direct pose: the capped loop
+//! is an early-stopped (Landweber-regularised) solve, and that is what
+//! keeps the output smooth. Solving the legs first and the arms on them
+//! ([`LimbParams::legs_then_arms`], off) does not change this: the legs
+//! alone converge in ≈ 5 iterations, but the two arms' fixed point is as
+//! jittery (walk, run to 10⁻⁵: 6.7×), so the blocks are kept only as an
+//! option.
+//!
 //! **Attraction** `α` ([`LimbParams::DEFAULT`] = 0.6): the loop re-decodes
 //! after every step, so each target sees the other limbs move (a hand
 //! resting on the other forearm follows it), which an α of 1 would skip.
@@ -103,13 +147,23 @@ pub struct LimbParams {
     /// Anchor the legs' common horizontal mode to the initial pose's feet
     /// ([`anchor_feet`], see the module docs).
     pub anchor_feet: bool,
+    /// Soft-reach start of the arms' two-bone IK, fraction of full reach in
+    /// (0, 1] (1 = off; see the module docs, "Soft reach").
+    pub arm_soft_reach: f32,
+    /// Soft-reach start of the legs' two-bone IK (1 = off).
+    pub leg_soft_reach: f32,
+    /// Solve the legs first (arms held at the initial pose), then the arms
+    /// on the solved legs, instead of all four limbs together (see the
+    /// module docs, "Legs, then arms").
+    pub legs_then_arms: bool,
 }
 
 impl LimbParams {
     /// α = 0.6, 1 mm, 6 iterations (also from a cold start), feet
     /// anchored, not accelerated (see the module docs: with the anchor the
     /// accelerated, warm-started loop converges without drifting, but its
-    /// output jitters more).
+    /// output jitters more), arms' soft reach from 95 % of the reach, legs
+    /// exact, all limbs together.
     pub const DEFAULT: LimbParams = LimbParams {
         attraction: 0.6,
         tolerance_m: 1e-3,
@@ -117,7 +171,26 @@ impl LimbParams {
         accelerate: false,
         cold_max_iterations: 6,
         anchor_feet: true,
+        arm_soft_reach: 0.95,
+        leg_soft_reach: 1.0,
+        legs_then_arms: false,
     };
+}
+
+impl LimbParams {
+    /// The two-bone IK soft-reach start of a leg or an arm, in (0, 1].
+    pub fn soft_start(&self, leg: bool) -> f32 {
+        let s = if leg {
+            self.leg_soft_reach
+        } else {
+            self.arm_soft_reach
+        };
+        if s > 0.0 && s <= 1.0 {
+            s
+        } else {
+            1.0
+        }
+    }
 }
 
 impl Default for LimbParams {
@@ -137,6 +210,10 @@ pub struct EffectorGoal {
     pub pole_ws: Vec3,
     /// Whether to solve this limb (false: degraded or unmapped, keep direct).
     pub active: bool,
+    /// Soft-reach start of the two-bone IK as a fraction of the limb's full
+    /// reach ([`TwoBoneOptions::soft_start`]; 1 = off, the target met
+    /// exactly where reachable). See [`LimbParams::arm_soft_reach`].
+    pub soft_start: f32,
 }
 
 impl Default for EffectorGoal {
@@ -146,6 +223,7 @@ impl Default for EffectorGoal {
             rotation_ws: Quat::IDENTITY,
             pole_ws: Vec3::ZERO,
             active: false,
+            soft_start: 1.0,
         }
     }
 }
@@ -279,6 +357,7 @@ pub fn effector_goal(
         rotation_ws,
         pole_ws: if pole.is_finite() { pole } else { mid_ws },
         active: n > 0,
+        soft_start: 1.0,
     }
 }
 
@@ -474,7 +553,12 @@ pub fn apply_goals(
             target_ws: goal.position_ws,
             pole_ws: goal.pole_ws,
         };
-        let sol = solve_two_bone(&input, &TwoBoneOptions::default());
+        let sol = solve_two_bone(
+            &input,
+            &TwoBoneOptions {
+                soft_start: goal.soft_start,
+            },
+        );
         apply_two_bone(sk, world, c, &sol, pose);
         any = true;
     }
@@ -555,7 +639,12 @@ pub struct LoopResult {
 /// Each present limb's effector goal from the attracted targets and its
 /// selection ratio `s.ratio[l]` (the elbow/knee as swivel hint), inactive
 /// where `active` says so.
-fn set_goals(rig: &SolverRig, active: [bool; LIMB_COUNT], s: &mut AvatarScratch) {
+pub fn set_goals(
+    rig: &SolverRig,
+    params: &LimbParams,
+    active: [bool; LIMB_COUNT],
+    s: &mut AvatarScratch,
+) {
     for (l, limb) in rig.limbs.iter().enumerate() {
         let Some(limb) = limb else { continue };
         let mid_ws = s.world[limb.chain.mid].translation.into();
@@ -567,6 +656,7 @@ fn set_goals(rig: &SolverRig, active: [bool; LIMB_COUNT], s: &mut AvatarScratch)
             mid_ws,
         );
         g.active &= active[l];
+        g.soft_start = params.soft_start(limb.leg);
         s.goals[l] = g;
     }
 }
@@ -612,22 +702,115 @@ pub fn converge(
                 s.ratio[l] = w.ratio[l].clamp(0.0, 1.0);
             }
         }
-        set_goals(rig, active, s);
+        set_goals(rig, params, active, s);
         apply_goals_from_initial(avatar, rig, s, pose);
         posed_is_current = false;
     }
+    let cap = if warm.is_some() {
+        params.max_iterations
+    } else {
+        params.max_iterations.max(params.cold_max_iterations)
+    }
+    .max(1);
+    if !params.legs_then_arms {
+        return iterate(
+            avatar,
+            rig,
+            frame,
+            params,
+            active,
+            active,
+            true,
+            cap,
+            posed_is_current,
+            s,
+            pose,
+        );
+    }
+    let mut legs = active;
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        legs[l] &= limb.is_some_and(|limb| limb.leg);
+    }
+    let first = iterate(
+        avatar,
+        rig,
+        frame,
+        params,
+        legs,
+        legs,
+        false,
+        cap,
+        posed_is_current,
+        s,
+        pose,
+    );
+    let mut arms = active;
+    for l in 0..LIMB_COUNT {
+        arms[l] &= !legs[l];
+    }
+    let second = iterate(
+        avatar, rig, frame, params, arms, active, false, cap, false, s, pose,
+    );
+    LoopResult {
+        iterations: first.iterations.saturating_add(second.iterations),
+        converged: first.converged && second.converged,
+    }
+}
+
+/// The decode mask of the limbs in `block`: their effector and mid targets.
+fn block_targets(rig: &SolverRig, block: [bool; LIMB_COUNT]) -> u32 {
+    let mut bits = 0u32;
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        let (Some(limb), true) = (limb, block[l]) else {
+            continue;
+        };
+        for &j in &limb.targets[..limb.target_count] {
+            bits |= 1 << j;
+        }
+        bits |= 1 << limb.mid_target;
+    }
+    bits & BODY_TARGETS
+}
+
+/// Iterates the limbs of `block` (decode, attract, goals, IK) up to `cap`
+/// times; the limbs of `posed` outside the block keep their current goals
+/// (posed again from them, unchanged) or, when not in `posed`, their
+/// initial pose. `posed_is_current`: `s.posed` is the body of `s.world`.
+/// `all`: the block is every limb (decode every body-level target).
+#[allow(clippy::too_many_arguments)]
+fn iterate(
+    avatar: &CharacterSetup,
+    rig: &SolverRig,
+    frame: &EgoFrame,
+    params: &LimbParams,
+    block: [bool; LIMB_COUNT],
+    posed: [bool; LIMB_COUNT],
+    all: bool,
+    cap: u8,
+    mut posed_is_current: bool,
+    s: &mut AvatarScratch,
+    pose: &mut Pose,
+) -> LoopResult {
     let alpha = params.attraction.clamp(1e-3, 1.0);
     let mut history = [AttractionHistory::EMPTY; LIMB_COUNT];
     let mut result = LoopResult {
         iterations: 0,
         converged: false,
     };
-    let cap = if warm.is_some() {
-        params.max_iterations
+    // `all` (every limb together): every body target is decoded and every
+    // present limb's ratio refreshed; a block decodes and refreshes its own.
+    let targets = if all {
+        BODY_TARGETS
     } else {
-        params.max_iterations.max(params.cold_max_iterations)
+        block_targets(rig, block)
     };
-    for it in 0..cap.max(1) {
+    let anchor = params.anchor_feet
+        && rig
+            .limbs
+            .iter()
+            .zip(block)
+            .any(|(l, b)| b && l.is_some_and(|l| l.leg));
+    for it in 0..cap {
         if !posed_is_current {
             avatar.body.pose(&s.world, &mut s.posed);
         }
@@ -635,19 +818,13 @@ pub fn converge(
         // The limb loop reads the body-level targets only (the fingertips,
         // decoded by the finger loop, are most of the cost: they weigh all
         // 65 elements).
-        decode_targets(
-            frame,
-            &avatar.body,
-            &s.posed,
-            BODY_TARGETS,
-            &mut s.retargeted,
-        );
-        if params.anchor_feet {
-            anchor_feet(&rig.limbs, active, &s.initial, &mut s.retargeted);
+        decode_targets(frame, &avatar.body, &s.posed, targets, &mut s.retargeted);
+        if anchor {
+            anchor_feet(&rig.limbs, block, &s.initial, &mut s.retargeted);
         }
         let mut displacement = 0.0f32;
         for (l, limb) in rig.limbs.iter().enumerate() {
-            let (Some(limb), true) = (limb, active[l]) else {
+            let (Some(limb), true) = (limb, block[l]) else {
                 continue;
             };
             displacement = displacement.max(attract_limb(
@@ -660,11 +837,11 @@ pub fn converge(
             ));
         }
         for (l, limb) in rig.limbs.iter().enumerate() {
-            if let Some(limb) = limb {
+            if let (Some(limb), true) = (limb, all || block[l]) {
                 s.ratio[l] = selection_ratio(limb, &s.retargeted);
             }
         }
-        set_goals(rig, active, s);
+        set_goals(rig, params, posed, s);
         apply_goals_from_initial(avatar, rig, s, pose);
         result.iterations = it + 1;
         if displacement < params.tolerance_m {
@@ -848,6 +1025,55 @@ mod tests {
             Vec3::ZERO
         );
         assert_eq!(ret3.position_ws, initial);
+    }
+
+    /// Elbow displacement per metre of wrist-target motion along the reach
+    /// direction, for a 0.3 + 0.3 m arm with the target at `d` metres.
+    fn elbow_gain(d: f32, soft_start: f32) -> f32 {
+        let at = |d: f32| {
+            let input = TwoBoneInput {
+                root_ws: Vec3::ZERO,
+                mid_ws: Vec3::new(0.3, 0.0, 0.0),
+                end_ws: Vec3::new(0.3, 0.0, 0.3),
+                target_ws: Vec3::new(d, 0.0, 0.0),
+                pole_ws: Vec3::new(0.3, 0.0, 0.5),
+            };
+            solve_two_bone(&input, &TwoBoneOptions { soft_start }).mid_ws
+        };
+        let h = 1e-4;
+        at(d + h).distance(at(d - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn the_arms_soft_reach_bounds_the_elbow_gain_near_full_extension() {
+        // Hard reach: with both bones l, the elbow's offset from the
+        // shoulder–wrist line is √(l² − d²/4), whose derivative
+        // d / (4 √(l² − d²/4)) grows without bound as d → 2l: at d = 0.599 m
+        // (1 mm short of the 0.6 m reach) it is 0.599 / (4 · 0.0173) ≈ 8.7,
+        // so millimetres of target noise become centimetres at the elbow
+        // (the ogre's walking elbows jittered 16× the input's). The soft
+        // reach from 0.95 L eases the distance exponentially (d_eff → L),
+        // which bounds the gain: numerically ≤ 1.5 for every d.
+        let p = LimbParams::DEFAULT;
+        assert_eq!(p.soft_start(false), 0.95);
+        assert_eq!(p.soft_start(true), 1.0);
+        let hard = elbow_gain(0.599, 1.0);
+        assert!((hard - 0.599 / (4.0 * (0.09f32 - 0.599 * 0.599 / 4.0).sqrt())).abs() < 0.5, "{hard}");
+        let mut worst = 0.0f32;
+        for k in 0..200 {
+            let d = 0.45 + 0.2 * k as f32 / 200.0;
+            worst = worst.max(elbow_gain(d, p.soft_start(false)));
+        }
+        assert!(worst < 1.5, "soft gain {worst}");
+        // Below the soft start nothing changes: the target is met exactly.
+        assert!((elbow_gain(0.5, 0.95) - elbow_gain(0.5, 1.0)).abs() < 1e-3);
+        // Out-of-range settings mean "off".
+        let off = LimbParams {
+            arm_soft_reach: 0.0,
+            leg_soft_reach: 1.5,
+            ..p
+        };
+        assert_eq!((off.soft_start(false), off.soft_start(true)), (1.0, 1.0));
     }
 
     #[test]

@@ -287,6 +287,7 @@ impl Retargeter {
                     w[limb.chain.mid].translation.into(),
                 );
                 g[l].active &= limbs_on[l];
+                g[l].soft_start = sv.opts.limbs.soft_start(limb.leg);
             }
             goals.push(g);
             initial.push(sv.out.pose.clone());

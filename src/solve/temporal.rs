@@ -27,6 +27,17 @@
 //!   changes; 1 Hz at rest removes most of that (noise std ≈ 5× lower on a
 //!   still hand), while a hand moving at 2 m/s sees a 7 Hz cutoff (≈ 23 ms
 //!   lag), so reaching for a contact is not visibly late.
+//!   The limbs' selection ratios (the orientation blend of §3.3.2.2) go
+//!   through a 1 Hz first-order low-pass ([`RATIO_FILTER`]) at the same
+//!   time: a ratio is a max over weights and a distance ramp, which jumps
+//!   when the dominant element changes, and a jump turns the hand and,
+//!   through the palm-to-wrist offset, moves the wrist. Measured live on
+//!   the ogre: shush 1.71 → 1.11, hand_touches_foot 3.17 → 2.73,
+//!   hand_on_belly 0.90 → 0.83 (jitter ratio), recall unchanged.
+//!   Tuning the target filter per avatar size was measured and not kept:
+//!   β scaled by 1.75 m / height gave the ogre 1.16 → 1.13 with foot skate
+//!   0.081 → 0.087 cm/s; β = 1.5 /m gave 1.00 but recall 0.829 → 0.819 and
+//!   skate 0.149 cm/s (the filter's lag).
 //! - **Foot lock** (`foot_lock`): each ankle goal goes through a
 //!   [`FootLock`] with the reference thresholds scaled to the avatar's
 //!   standing height and its contact height set to the avatar's rest ankle
@@ -41,10 +52,20 @@ use crate::egocentric::layout::TARGET_COUNT;
 use crate::filter::{FootLock, FootLockParams, OneEuroBank, OneEuroParams};
 use crate::skeleton::Side;
 
+/// The low-pass on the limbs' selection ratios (see the module docs): a
+/// plain first-order low-pass at 1 Hz (β = 0: a ratio has no "speed" that
+/// should open the filter; the time constant is 0.16 s).
+pub const RATIO_FILTER: OneEuroParams = OneEuroParams {
+    min_cutoff_hz: 1.0,
+    beta: 0.0,
+    d_cutoff_hz: 1.0,
+};
+
 /// Causal temporal state of one avatar.
 #[derive(Clone, Debug)]
 pub struct Temporal {
     bank: OneEuroBank<Vec3>,
+    ratios: OneEuroBank<f32>,
     feet: [FootLock; 2],
     warm: Option<WarmStart>,
 }
@@ -60,6 +81,7 @@ impl Temporal {
         }
         Self {
             bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ),
+            ratios: OneEuroBank::new(LIMB_COUNT, RATIO_FILTER),
             feet,
             warm: None,
         }
@@ -68,6 +90,7 @@ impl Temporal {
     /// Forgets all history (a new take, a jump in time).
     pub fn reset(&mut self) {
         self.bank.reset();
+        self.ratios.reset();
         self.feet.iter_mut().for_each(FootLock::reset);
         self.warm = None;
     }
@@ -76,6 +99,17 @@ impl Temporal {
     /// returns how many samples were held (bad value or time).
     pub fn filter_targets(&mut self, targets: &mut [Vec3; TARGET_COUNT], t_s: f64) -> usize {
         self.bank.filter_in_place(targets, t_s)
+    }
+
+    /// Filters the limbs' selection ratios in place at time `t_s`
+    /// ([`RATIO_FILTER`]), clamped to [0, 1]; returns how many samples were
+    /// held (bad value or time).
+    pub fn filter_ratios(&mut self, ratios: &mut [f32; LIMB_COUNT], t_s: f64) -> usize {
+        let n = self.ratios.filter_in_place(ratios, t_s);
+        for r in ratios.iter_mut() {
+            *r = r.clamp(0.0, 1.0);
+        }
+        n
     }
 
     /// Passes both ankle goals through their foot locks at time `t_s`.
@@ -102,5 +136,34 @@ impl Temporal {
     /// The previous frame's converged state, if any.
     pub fn warm(&self) -> Option<&WarmStart> {
         self.warm.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::smoothing_alpha;
+
+    #[test]
+    fn the_ratio_filter_is_a_one_hertz_low_pass_clamped_to_the_unit_range() {
+        // A first-order low-pass with cutoff 1 Hz at 90 Hz moves a fraction
+        // a = 1 / (1 + τ/dt), τ = 1/(2π), dt = 1/90, i.e. a ≈ 0.066, of the
+        // way to a step per frame: after n frames 1 − (1 − a)ⁿ (0.16 s, 14
+        // frames: ≈ 62 %). β = 0, so a fast step does not open the filter.
+        let mut bank = OneEuroBank::new(LIMB_COUNT, RATIO_FILTER);
+        let dt = 1.0 / 90.0;
+        let mut r = [0.0f32, 1.0, 0.5, 0.0];
+        bank.filter_in_place(&mut r, 0.0);
+        let a = smoothing_alpha(1.0, dt as f32);
+        assert!((a - 1.0 / (1.0 + 90.0 / (2.0 * std::f32::consts::PI))).abs() < 1e-6);
+        let mut out = [0.0f32; LIMB_COUNT];
+        for n in 1..=14 {
+            out = [1.0, 1.0, 0.5, 0.0];
+            bank.filter_in_place(&mut out, n as f64 * dt);
+        }
+        let expected = 1.0 - (1.0 - a).powi(14);
+        assert!((out[0] - expected).abs() < 1e-3, "{} vs {expected}", out[0]);
+        // Constant ratios pass unchanged.
+        assert!((out[1] - 1.0).abs() < 1e-6 && (out[2] - 0.5).abs() < 1e-6 && out[3] == 0.0);
     }
 }
