@@ -79,7 +79,7 @@
 //! millimetres by which the retro-projected wrist moves from frame to frame
 //! became centimetres at the elbow of a hanging arm. Easing the distance
 //! from 95 % of the reach ([`crate::geometry::TwoBoneOptions::soft_start`])
-//! bounds that gain (below 1.5, see the tests); a target beyond 95 % of the
+//! bounds that gain (≈ 1.6 at most on a 0.6 m arm, see the tests); a target beyond 95 % of the
 //! reach is then met only approximately (at most 5 % of the reach short,
 //! ≈ 1.8 % at exactly full reach). Measured, live, ogre: walk jitter 2.60 →
 //! 1.30 (elbows 16.4 → 1.67), the ogre's mean 1.55 → 1.27, recall
@@ -1052,8 +1052,11 @@ mod tests {
         // (1 mm short of the 0.6 m reach) it is 0.599 / (4 · 0.0173) ≈ 8.7,
         // so millimetres of target noise become centimetres at the elbow
         // (the ogre's walking elbows jittered 16× the input's). The soft
-        // reach from 0.95 L eases the distance exponentially (d_eff → L),
-        // which bounds the gain: numerically ≤ 1.5 for every d.
+        // reach from 0.95 L eases the distance exponentially: with
+        // ε = L − d_eff = span·e^(−(d − 0.95 L)/span), span = 0.05 L, the
+        // offset is ≈ √(l ε) and the gain ≈ L √ε / (4 √l · span), largest
+        // at ε = span: L / (4 √(l · span)) = 0.6 / (4 √0.009) ≈ 1.58 (plus
+        // the small motion along the axis), so ≤ 1.7 for every d.
         let p = LimbParams::DEFAULT;
         assert_eq!(p.soft_start(false), 0.95);
         assert_eq!(p.soft_start(true), 1.0);
@@ -1064,7 +1067,8 @@ mod tests {
             let d = 0.45 + 0.2 * k as f32 / 200.0;
             worst = worst.max(elbow_gain(d, p.soft_start(false)));
         }
-        assert!(worst < 1.5, "soft gain {worst}");
+        assert!(worst < 1.7, "soft gain {worst}");
+        assert!(hard > 5.0 * worst);
         // Below the soft start nothing changes: the target is met exactly.
         assert!((elbow_gain(0.5, 0.95) - elbow_gain(0.5, 1.0)).abs() < 1e-3);
         // Out-of-range settings mean "off".
