@@ -48,6 +48,7 @@ fn hand_on_belly(c: &CharacterSetup) -> Pose {
         rotation_ws: r,
         pole_ws: shoulder + Vec3::new(-0.3, -0.3, -0.1),
         active: true,
+        soft_start: 1.0,
     };
     apply_goals(c, &rig, &goals, &mut w, &mut p);
     p

@@ -78,7 +78,9 @@
 //! bones `l`), whose derivative grows without bound as `d → 2l`, so the
 //! millimetres by which the retro-projected wrist moves from frame to frame
 //! became centimetres at the elbow of a hanging arm. Easing the distance
-//! from 95 % of the reach ([`crate::geometry::TwoBoneOptions::soft_start`])
+//! from 95 % of the reach ([`soft_target`], faded in over the goal's first
+//! 5 mm from the initial pose's wrist so that avatar = performer stays the
+//! identity)
 //! bounds that gain (≈ 1.6 at most on a 0.6 m arm, see the tests); a target beyond 95 % of the
 //! reach is then met only approximately (at most 5 % of the reach short,
 //! ≈ 1.8 % at exactly full reach). Measured, live, ogre: walk jitter 2.60 →
@@ -529,6 +531,48 @@ fn attract_limb(
     displacement
 }
 
+/// The soft-reach ease of a root–target distance `d` for a limb of full
+/// reach `reach`, easing from `start · reach`:
+/// `f(d) = d` below, `ds + span (1 − e^(−(d − ds)/span))` above
+/// (`ds = start · reach`, `span = reach − ds`), which approaches the reach
+/// asymptotically with slope 1 at `ds`.
+pub fn soft_distance(d: f32, reach: f32, start: f32) -> f32 {
+    let ds = start * reach;
+    let span = reach - ds;
+    if d <= ds || span <= 0.0 {
+        d
+    } else {
+        ds + span * (1.0 - (-(d - ds) / span).exp())
+    }
+}
+
+/// Goal-to-initial distance over which [`soft_target`] fades in, metres.
+pub const SOFT_FADE_M: f32 = 0.005;
+
+/// The IK target of `input` after the soft reach from `start` (fraction of
+/// the reach; ≥ 1: unchanged), faded in by the distance from the target to
+/// the end joint of the pose the IK starts from (`input.end_ws`, the
+/// frame's initial pose) over [`SOFT_FADE_M`]: a goal where the initial
+/// pose already puts the effector is met exactly (avatar = performer stays
+/// the identity: a straight T-pose arm stays straight), a goal the loop
+/// moved by 5 mm or more gets the full ease (measured: a 2 cm fade left the
+/// ogre's walk at 1.82 against 1.30, its elbows hanging within centimetres
+/// of their initial place). Within the fade the slope gains at most
+/// `(d − f(d)) / 5 mm` (≤ 1.84 % of the reach over 5 mm). Targets nearer
+/// than the soft start are exact.
+pub fn soft_target(input: &TwoBoneInput, start: f32) -> Vec3 {
+    let (a, t) = (input.root_ws, input.target_ws);
+    let reach = (input.mid_ws - a).length() + (input.end_ws - input.mid_ws).length();
+    let to = t - a;
+    let d = to.length();
+    if !(start < 1.0 && reach > 0.0 && d > start * reach && to.is_finite()) {
+        return t;
+    }
+    let fade = ((t - input.end_ws).length() / SOFT_FADE_M).clamp(0.0, 1.0);
+    let d_eff = d + fade * (soft_distance(d, reach, start) - d);
+    a + to * (d_eff / d)
+}
+
 /// Solves every active goal's two-bone IK and sets its effector's world
 /// rotation, writing `pose` and leaving `world` as its forward kinematics.
 /// Limbs are independent subtrees, so one FK pass serves all four IK solves.
@@ -553,12 +597,9 @@ pub fn apply_goals(
             target_ws: goal.position_ws,
             pole_ws: goal.pole_ws,
         };
-        let sol = solve_two_bone(
-            &input,
-            &TwoBoneOptions {
-                soft_start: goal.soft_start,
-            },
-        );
+        let mut input = input;
+        input.target_ws = soft_target(&input, goal.soft_start);
+        let sol = solve_two_bone(&input, &TwoBoneOptions::default());
         apply_two_bone(sk, world, c, &sol, pose);
         any = true;
     }

@@ -99,6 +99,7 @@ impl Character {
             rotation_ws: r,
             pole_ws,
             active: true,
+            soft_start: 1.0,
         };
         let mut w = self.world(pose);
         apply_goals(&self.setup, &self.rig, &goals, &mut w, pose);
