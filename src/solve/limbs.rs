@@ -1122,6 +1122,37 @@ mod tests {
     }
 
     #[test]
+    fn the_soft_target_is_exact_at_the_initial_wrist_and_fully_eased_beyond_the_fade() {
+        // A straight 0.3 + 0.3 m arm along x (the T-pose): a goal on its own
+        // wrist is unchanged (identity), whatever the soft start. A goal
+        // 1 cm farther out (d = 0.61 m, ≥ 5 mm from the wrist) gets the full
+        // ease: ds = 0.57, span = 0.03, f = 0.57 + 0.03 (1 − e^(−4/3)).
+        let input = TwoBoneInput {
+            root_ws: Vec3::ZERO,
+            mid_ws: Vec3::new(0.3, 0.0, 0.0),
+            end_ws: Vec3::new(0.6, 0.0, 0.0),
+            target_ws: Vec3::new(0.6, 0.0, 0.0),
+            pole_ws: Vec3::new(0.3, 0.0, -0.5),
+        };
+        assert_eq!(soft_target(&input, 0.95), input.target_ws);
+        let far = TwoBoneInput {
+            target_ws: Vec3::new(0.61, 0.0, 0.0),
+            ..input
+        };
+        let f = 0.57 + 0.03 * (1.0 - (-(0.04f32 / 0.03)).exp());
+        assert!((soft_target(&far, 0.95).x - f).abs() < 1e-5);
+        assert_eq!(soft_target(&far, 1.0), far.target_ws);
+        // Halfway through the fade (2.5 mm from the wrist): half the ease.
+        let half = TwoBoneInput {
+            target_ws: Vec3::new(0.6, 0.0025, 0.0),
+            ..input
+        };
+        let d = half.target_ws.length();
+        let expected = d + 0.5 * (soft_distance(d, 0.6, 0.95) - d);
+        assert!((soft_target(&half, 0.95).length() - expected).abs() < 1e-5);
+    }
+
+    #[test]
     fn selection_ratio_is_max_lambda_gated_by_the_ramp() {
         // λ = 0.8 at contact → 0.8; the same λ at half the ramp → 0.4
         // (smoothstep(1/2) = 1/2); beyond the ramp → 0.
