@@ -3,7 +3,7 @@
 //! instruction counting under callgrind (repeatable on a loaded machine):
 //!
 //! `cargo build --release --example solve_profile`
-//! `valgrind --tool=callgrind target/release/examples/solve_profile [FRAMES] [dump-file] [avatar]`
+//! `valgrind --tool=callgrind target/release/examples/solve_profile [FRAMES] [dump-file] [avatar] [take]`
 //!
 //! Solves the first `FRAMES` frames (default all) inside the
 //! `#[inline(never)]` wrapper `run_solve`. With a dump file, writes every
@@ -44,12 +44,13 @@ fn run_solve(r: &mut Retargeter, take: &Take, frames: usize, dump: bool, out: &m
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let take = selftouch::io::read_takes_path(
-        std::path::Path::new("assets/takes/hand_on_belly.bvh"),
-        &Default::default(),
-    )
-    .expect("assets/takes/hand_on_belly.bvh")
-    .swap_remove(0);
+    let take_path = args
+        .get(4)
+        .map(String::as_str)
+        .unwrap_or("assets/takes/hand_on_belly.bvh");
+    let take = selftouch::io::read_takes_path(std::path::Path::new(take_path), &Default::default())
+        .expect("a readable take")
+        .swap_remove(0);
     let frames: usize = args
         .get(1)
         .and_then(|s| s.parse().ok())

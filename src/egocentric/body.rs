@@ -165,35 +165,111 @@ impl BodyModel {
         );
         debug_assert!(self.validate().is_ok());
         for k in 0..ANCHOR_COUNT {
-            out.anchors_ws[k] = world_from_joint[self.anchor_joint[k] as usize]
-                .transform_point3(self.anchor_offset_ls[k]);
+            out.anchors_ws[k] = self.posed_anchor(world_from_joint, k);
         }
-        for (t, ids) in self.triangle_anchors.iter().enumerate() {
-            let [a, b, c] = ids.map(|k| out.anchors_ws[k as usize]);
-            out.triangles[t] = Triangle::new(a, b, c);
+        for t in 0..TRIANGLE_COUNT {
+            out.triangles[t] = self.posed_triangle(&out.anchors_ws, t);
         }
         for k in 0..self.capsule_layout.len() {
-            let m = &world_from_joint[self.capsule_joint[k] as usize];
-            let a = m.transform_point3(self.capsule_a_ls[k]);
-            let b = m.transform_point3(self.capsule_b_ls[k]);
-            let r = self.capsule_radius[k] * crate::surface::uniform_scale(m);
-            let axis_ws = m.transform_vector3(self.capsule_b_ls[k] - self.capsule_a_ls[k]);
-            let ref_ws = m.transform_vector3(self.capsule_ref_ls[k]);
             out.capsules[self.capsule_layout[k] as usize - CAPSULE_BASE] =
-                Capsule::from_axis(a, axis_ws, (b - a).length(), r, ref_ws);
+                self.posed_capsule(world_from_joint, k);
         }
+        out.head = self.posed_head(world_from_joint);
+        for k in 0..self.target_layout.len() {
+            out.targets_ws[self.target_layout[k] as usize] = self.posed_target(world_from_joint, k);
+        }
+    }
+
+    /// [`BodyModel::pose`] of the elements and targets attached to the
+    /// joints `j` with `moved[j]` only (triangles: those with a re-posed
+    /// anchor). Allocation-free.
+    ///
+    /// Precondition: `out` holds this model posed (by `pose` or
+    /// `pose_moved`) with transforms equal, as bits, to `world_from_joint`
+    /// on every joint with `moved[j]` false. Identity (bit for bit): `out`
+    /// then becomes exactly `pose(world_from_joint)`, since every element
+    /// is a function of its own joint's transform only, computed by the
+    /// same operations.
+    ///
+    /// # Panics
+    /// As [`BodyModel::pose`], and if `moved.len() < self.joint_count`.
+    pub fn pose_moved(&self, world_from_joint: &[Affine3A], moved: &[bool], out: &mut PosedBody) {
+        assert!(
+            world_from_joint.len() >= self.joint_count && moved.len() >= self.joint_count,
+            "one transform and one flag per joint of the model's skeleton"
+        );
+        debug_assert!(self.validate().is_ok());
+        let mut anchor_moved = 0u64;
+        for k in 0..ANCHOR_COUNT {
+            if moved[self.anchor_joint[k] as usize] {
+                out.anchors_ws[k] = self.posed_anchor(world_from_joint, k);
+                anchor_moved |= 1 << k;
+            }
+        }
+        for t in 0..TRIANGLE_COUNT {
+            let [a, b, c] = self.triangle_anchors[t];
+            if (anchor_moved >> a | anchor_moved >> b | anchor_moved >> c) & 1 == 1 {
+                out.triangles[t] = self.posed_triangle(&out.anchors_ws, t);
+            }
+        }
+        for k in 0..self.capsule_layout.len() {
+            if moved[self.capsule_joint[k] as usize] {
+                out.capsules[self.capsule_layout[k] as usize - CAPSULE_BASE] =
+                    self.posed_capsule(world_from_joint, k);
+            }
+        }
+        if moved[self.head_joint as usize] {
+            out.head = self.posed_head(world_from_joint);
+        }
+        for k in 0..self.target_layout.len() {
+            if moved[self.target_joint[k] as usize] {
+                out.targets_ws[self.target_layout[k] as usize] =
+                    self.posed_target(world_from_joint, k);
+            }
+        }
+    }
+
+    /// Anchor `k`, world.
+    #[inline(always)]
+    fn posed_anchor(&self, world_from_joint: &[Affine3A], k: usize) -> Vec3 {
+        world_from_joint[self.anchor_joint[k] as usize].transform_point3(self.anchor_offset_ls[k])
+    }
+
+    /// Triangle `t` from the posed anchors.
+    #[inline(always)]
+    fn posed_triangle(&self, anchors_ws: &[Vec3; ANCHOR_COUNT], t: usize) -> Triangle {
+        let [a, b, c] = self.triangle_anchors[t].map(|k| anchors_ws[k as usize]);
+        Triangle::new(a, b, c)
+    }
+
+    /// Capsule slot `k`, world.
+    #[inline(always)]
+    fn posed_capsule(&self, world_from_joint: &[Affine3A], k: usize) -> Capsule {
+        let m = &world_from_joint[self.capsule_joint[k] as usize];
+        let a = m.transform_point3(self.capsule_a_ls[k]);
+        let b = m.transform_point3(self.capsule_b_ls[k]);
+        let r = self.capsule_radius[k] * crate::surface::uniform_scale(m);
+        let axis_ws = m.transform_vector3(self.capsule_b_ls[k] - self.capsule_a_ls[k]);
+        let ref_ws = m.transform_vector3(self.capsule_ref_ls[k]);
+        Capsule::from_axis(a, axis_ws, (b - a).length(), r, ref_ws)
+    }
+
+    /// The head sphere, world.
+    #[inline(always)]
+    fn posed_head(&self, world_from_joint: &[Affine3A]) -> Sphere {
         let m = &world_from_joint[self.head_joint as usize];
-        out.head = Sphere::with_frame(
+        Sphere::with_frame(
             m.transform_point3(self.head_center_ls),
             self.head_radius * crate::surface::uniform_scale(m),
             m.transform_vector3(self.head_pole_ls),
             m.transform_vector3(self.head_ref_ls),
-        );
-        for k in 0..self.target_layout.len() {
-            out.targets_ws[self.target_layout[k] as usize] = world_from_joint
-                [self.target_joint[k] as usize]
-                .transform_point3(self.target_offset_ls[k]);
-        }
+        )
+    }
+
+    /// Target slot `k`, world.
+    #[inline(always)]
+    fn posed_target(&self, world_from_joint: &[Affine3A], k: usize) -> Vec3 {
+        world_from_joint[self.target_joint[k] as usize].transform_point3(self.target_offset_ls[k])
     }
 
     /// A new [`PosedBody`] posed with `world_from_joint` (allocates nothing

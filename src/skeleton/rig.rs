@@ -248,6 +248,32 @@ impl Skeleton {
         false
     }
 
+    /// Joint `root` and all its descendants, in index order (parents
+    /// first), for [`Skeleton::update_world_transforms`] (allocates; for
+    /// set-up code).
+    pub fn subtree(&self, root: usize) -> Vec<usize> {
+        (root..self.len())
+            .filter(|&j| self.is_ancestor(root, j))
+            .collect()
+    }
+
+    /// Joints from `from` down to its descendant `to`, both included, in
+    /// index order (parents first); empty when `to` does not descend from
+    /// `from` (allocates; for set-up code).
+    pub fn path(&self, from: usize, to: usize) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut j = Some(to);
+        while let Some(k) = j {
+            out.push(k);
+            if k == from {
+                out.reverse();
+                return out;
+            }
+            j = self.parents[k];
+        }
+        Vec::new()
+    }
+
     /// World (model-space) rest transforms, `world_from_joint`, into `out`.
     ///
     /// # Panics
@@ -304,18 +330,54 @@ impl Skeleton {
             "pose has one rotation per joint"
         );
         for i in 0..n {
-            let rest = &self.rest_local[i];
-            let t = if i == 0 {
-                pose.root_translation
-            } else {
-                rest.translation
-            };
-            let local =
-                Affine3A::from_scale_rotation_translation(rest.scale, pose.local_rotations[i], t);
-            out[i] = match self.parents[i] {
-                Some(p) => out[p] * local,
-                None => local,
-            };
+            out[i] = self.world_of(pose, i, out);
+        }
+    }
+
+    /// Forward kinematics of `joints` only: recomputes `out[j]` for each
+    /// `j` of `joints`, in the given order, from `out[parent(j)]` and the
+    /// pose's local rotation (as [`Skeleton::world_transforms`] does).
+    /// Allocation-free.
+    ///
+    /// Identity (bit for bit): if `out` holds the forward kinematics of a
+    /// pose that differs from `pose` only in joints of `joints`, and
+    /// `joints` is in increasing order and holds every descendant of each
+    /// of its joints (a union of [`Skeleton::subtree`]s), `out` becomes
+    /// exactly `world_transforms(pose)`: every joint is computed from the
+    /// same inputs by the same operations. With a chain ([`Skeleton::path`])
+    /// only the chain's joints are current (their descendants are not).
+    ///
+    /// # Panics
+    /// If a joint index is out of range, or `out` or the pose do not have
+    /// one entry per joint.
+    pub fn update_world_transforms(&self, pose: &Pose, joints: &[usize], out: &mut [Affine3A]) {
+        let n = self.len();
+        assert_eq!(out.len(), n, "output has one entry per joint");
+        assert_eq!(
+            pose.local_rotations.len(),
+            n,
+            "pose has one rotation per joint"
+        );
+        debug_assert!(joints.windows(2).all(|w| w[0] < w[1]), "parents first");
+        for &i in joints {
+            out[i] = self.world_of(pose, i, out);
+        }
+    }
+
+    /// `world_from_joint` of joint `i` from its parent's entry in `out`.
+    #[inline(always)]
+    fn world_of(&self, pose: &Pose, i: usize, out: &[Affine3A]) -> Affine3A {
+        let rest = &self.rest_local[i];
+        let t = if i == 0 {
+            pose.root_translation
+        } else {
+            rest.translation
+        };
+        let local =
+            Affine3A::from_scale_rotation_translation(rest.scale, pose.local_rotations[i], t);
+        match self.parents[i] {
+            Some(p) => out[p] * local,
+            None => local,
         }
     }
 
@@ -410,6 +472,73 @@ mod tests {
         s.joint_positions(&pose, &mut scratch, &mut p);
         assert!(p[1].abs_diff_eq(Vec3::new(1.0, 2.0, 0.0), 1e-6));
         assert!(p[2].abs_diff_eq(Vec3::new(0.5, 2.0, 0.0), 1e-6));
+    }
+
+    /// A root with two branches: 0 → 1 → 2 → 3 and 0 → 4 → 5, the second
+    /// branch's joints interleaved in index order (parents first, not
+    /// depth first), one scaled joint.
+    fn forked() -> Skeleton {
+        let t = |x: f32, y: f32| Transform::from_translation(Vec3::new(x, y, 0.0));
+        let mut rest = vec![
+            t(0.0, 1.0),
+            t(0.2, 0.3),
+            t(0.0, 0.4),
+            t(0.0, 0.1),
+            t(-0.2, 0.3),
+            t(0.0, 0.5),
+        ];
+        rest[2].scale = Vec3::splat(1.5);
+        Skeleton::new(
+            (0..6).map(|i| format!("j{i}")).collect(),
+            vec![None, Some(0), Some(1), Some(2), Some(0), Some(4)],
+            rest,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn subtree_and_path_follow_the_parents() {
+        let s = forked();
+        assert_eq!(s.subtree(1), vec![1, 2, 3]);
+        assert_eq!(s.subtree(4), vec![4, 5]);
+        assert_eq!(s.subtree(0), vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(s.path(1, 3), vec![1, 2, 3]);
+        assert_eq!(s.path(0, 5), vec![0, 4, 5]);
+        assert_eq!(s.path(4, 3), Vec::<usize>::new());
+    }
+
+    #[test]
+    fn updating_a_changed_subtree_is_the_full_fk_bit_for_bit() {
+        // Every joint of the subtree is computed from the same inputs by the
+        // same operations as in the full pass, and the others' inputs did
+        // not change, so the two buffers are equal as bits (== on f32
+        // would also accept −0 for +0).
+        let s = forked();
+        let mut pose = Pose::rest(&s);
+        pose.local_rotations[4] = Quat::from_rotation_x(0.3);
+        let mut out = vec![Affine3A::IDENTITY; 6];
+        s.world_transforms(&pose, &mut out);
+        pose.local_rotations[1] = Quat::from_euler(glam::EulerRot::XYZ, 0.4, -1.1, 0.2);
+        pose.local_rotations[2] = Quat::from_rotation_z(-0.7);
+        s.update_world_transforms(&pose, &s.subtree(1), &mut out);
+        let mut full = vec![Affine3A::IDENTITY; 6];
+        s.world_transforms(&pose, &mut full);
+        let bits = |m: &[Affine3A]| -> Vec<u32> {
+            m.iter()
+                .flat_map(|a| a.to_cols_array())
+                .map(f32::to_bits)
+                .collect()
+        };
+        assert_eq!(bits(&out), bits(&full));
+        // A chain only updates its own joints: joint 3 (below the chain
+        // 1 → 2) keeps its stale value until its subtree is updated.
+        pose.local_rotations[1] = Quat::from_rotation_y(0.5);
+        s.update_world_transforms(&pose, &s.path(1, 2), &mut out);
+        s.world_transforms(&pose, &mut full);
+        assert_eq!(bits(&out[..3]), bits(&full[..3]));
+        assert_ne!(bits(&out[3..4]), bits(&full[3..4]));
+        s.update_world_transforms(&pose, &s.subtree(1), &mut out);
+        assert_eq!(bits(&out), bits(&full));
     }
 
     #[test]

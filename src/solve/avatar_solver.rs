@@ -200,7 +200,7 @@ impl AvatarSolver {
                 } else {
                     // The limb loop decodes the body-level targets only;
                     // the contact report needs the fingertips too.
-                    self.setup.body.pose(&s.world, &mut s.posed);
+                    s.posing.pose(&self.setup.body, &s.world, &mut s.posed);
                     decode_targets(
                         &performer.ego,
                         &self.setup.body,

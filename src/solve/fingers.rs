@@ -13,13 +13,13 @@
 //! chain's axis: the chain is aimed at `a − R_dip · pad_ls` with the DIP
 //! rotation of the previous iteration, which the loop refines.
 
-use glam::{Quat, Vec3};
+use glam::{Affine3A, Quat, Vec3};
 
 use super::limbs::AvatarScratch;
 use super::rig::{rotation_of, CharacterSetup, SolverRig};
 use crate::egocentric::{decode_targets, EgoFrame, ALL_TARGETS, FINGERTIP_TARGETS};
 use crate::geometry::solve_finger;
-use crate::skeleton::Pose;
+use crate::skeleton::{Pose, Skeleton};
 
 /// Parameters of the finger loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,7 +81,9 @@ pub fn save_direct(rig: &SolverRig, pose: &Pose, s: &mut FingerScratch) {
 
 /// Sets each finger of a side with `active[side]` from its direct pose,
 /// attracted target and ratio (IK + blend), without updating `world`
-/// (read for the fingers' bases and DIP rotations).
+/// (read for the fingers' bases and DIP rotations). Returns the fingers
+/// whose local rotations changed (bit `f` for finger `f`, compared as
+/// bits), whose subtrees the forward kinematics must then update.
 pub fn pose_fingers(
     avatar: &CharacterSetup,
     rig: &SolverRig,
@@ -89,15 +91,23 @@ pub fn pose_fingers(
     scratch: &AvatarScratch,
     s: &FingerScratch,
     pose: &mut Pose,
-) {
+) -> u16 {
     let sk = &avatar.skeleton;
+    let mut changed = 0u16;
+    let mut set = |f: usize, joint: usize, q: Quat, pose: &mut Pose| {
+        let old = &mut pose.local_rotations[joint];
+        if old.to_array().map(f32::to_bits) != q.to_array().map(f32::to_bits) {
+            *old = q;
+            changed |= 1 << f;
+        }
+    };
     for (f, finger) in rig.fingers.iter().enumerate() {
         let Some(fr) = finger else { continue };
         let r = s.ratio[f];
         // Below 1 % the blend is invisible: keep the captured pose and skip the IK.
         if !active[f / 5] || r < 0.01 {
             for k in 0..3 {
-                pose.local_rotations[fr.joints[k]] = s.direct[f][k];
+                set(f, fr.joints[k], s.direct[f][k], pose);
             }
             continue;
         }
@@ -117,7 +127,24 @@ pub fn pose_fingers(
         for k in 0..3 {
             let d = s.direct[f][k];
             let q = if d.dot(ik[k]) < 0.0 { -ik[k] } else { ik[k] };
-            pose.local_rotations[fr.joints[k]] = d.slerp(q, r).normalize();
+            set(f, fr.joints[k], d.slerp(q, r).normalize(), pose);
+        }
+    }
+    changed
+}
+
+/// Forward kinematics of the subtrees of the fingers in `changed` (bit `f`
+/// for finger `f`), the rest of `world` being current.
+fn update_fingers_world(
+    sk: &Skeleton,
+    rig: &SolverRig,
+    changed: u16,
+    pose: &Pose,
+    world: &mut [Affine3A],
+) {
+    for (f, joints) in rig.finger_subtrees.iter().enumerate() {
+        if changed >> f & 1 == 1 {
+            sk.update_world_transforms(pose, joints, world);
         }
     }
 }
@@ -142,9 +169,19 @@ pub fn converge(
     let sk = &avatar.skeleton;
     let alpha = params.attraction.clamp(1e-3, 1.0);
     let mut iterations = 0;
+    // Fingers whose rotations changed since the last forward kinematics.
+    let mut changed = 0u16;
     for it in 0..params.max_iterations.max(1) {
-        sk.world_transforms(pose, &mut scratch.world);
-        avatar.body.pose(&scratch.world, &mut scratch.posed);
+        if it == 0 {
+            // Whatever ran before (the limb loop, the offline pass) left
+            // `world` in any state: one full pass.
+            sk.world_transforms(pose, &mut scratch.world);
+        } else {
+            update_fingers_world(sk, rig, changed, pose, &mut scratch.world);
+        }
+        scratch
+            .posing
+            .pose(&avatar.body, &scratch.world, &mut scratch.posed);
         // The first pass decodes every target (the body-level ones on the
         // limb loop's final pose, for the contact report); finger moves do
         // not change the body-level targets' decode (their weight set has
@@ -181,12 +218,12 @@ pub fn converge(
             s.ratio[f] = (ret.max_weight[j] * super::ramp(ret.nearest_distance[j], fr.length_m))
                 .clamp(0.0, 1.0);
         }
-        pose_fingers(avatar, rig, active, scratch, s, pose);
+        changed = pose_fingers(avatar, rig, active, scratch, s, pose);
         iterations = it + 1;
         if displacement < params.tolerance_m {
             break;
         }
     }
-    sk.world_transforms(pose, &mut scratch.world);
+    update_fingers_world(sk, rig, changed, pose, &mut scratch.world);
     iterations
 }

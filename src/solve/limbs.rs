@@ -77,6 +77,7 @@
 
 use glam::{Affine3A, Quat, Vec3};
 
+use super::kinematics::PoseTracker;
 use super::rig::{rotation_of, CharacterSetup, LimbRig, SolverRig, LIMB_COUNT};
 use super::rigid::fit_rigid;
 use crate::egocentric::layout::{BODY_TARGET_COUNT, TARGET_COUNT};
@@ -155,8 +156,10 @@ impl Default for EffectorGoal {
 pub struct AvatarScratch {
     /// World transforms of the current pose.
     pub world: Vec<Affine3A>,
-    /// The posed coarse body.
+    /// The posed coarse body (written through `posing` only).
     pub posed: PosedBody,
+    /// What `posed` was posed with: re-poses only what moved.
+    pub posing: PoseTracker,
     /// The retro-projected targets.
     pub retargeted: Retargeted,
     /// The attracted targets `a_j`, world, metres.
@@ -216,6 +219,7 @@ impl AvatarScratch {
         Self {
             world: vec![Affine3A::IDENTITY; avatar.skeleton.len()],
             posed: PosedBody::new(&avatar.body),
+            posing: PoseTracker::new(avatar.skeleton.len()),
             retargeted: Retargeted::new(),
             attracted: [Vec3::ZERO; TARGET_COUNT],
             performer_rotation: [Quat::IDENTITY; LIMB_COUNT],
@@ -453,6 +457,9 @@ fn attract_limb(
 /// Solves every active goal's two-bone IK and sets its effector's world
 /// rotation, writing `pose` and leaving `world` as its forward kinematics.
 /// Limbs are independent subtrees, so one FK pass serves all four IK solves.
+///
+/// Precondition: `world` is the forward kinematics of `pose` (only the
+/// active limbs' subtrees are recomputed, [`SolverRig::limb_subtrees`]).
 pub fn apply_goals(
     avatar: &CharacterSetup,
     rig: &SolverRig,
@@ -481,7 +488,15 @@ pub fn apply_goals(
     if !any {
         return;
     }
-    sk.world_transforms(pose, world);
+    // Incremental FK (bit for bit the full passes, see
+    // `Skeleton::update_world_transforms`): the IK moved the active limbs'
+    // root and mid joints only, and the end rotation reads its parent on
+    // the root → end chain.
+    for (l, goal) in goals.iter().enumerate() {
+        if rig.limbs[l].is_some() && goal.active {
+            sk.update_world_transforms(pose, &rig.limb_paths[l], world);
+        }
+    }
     for (limb, goal) in rig.limbs.iter().zip(goals) {
         let (Some(limb), true) = (limb, goal.active) else {
             continue;
@@ -490,7 +505,11 @@ pub fn apply_goals(
         let parent = sk.parents[end].map_or(Quat::IDENTITY, |p| rotation_of(&world[p]));
         pose.local_rotations[end] = (parent.inverse() * goal.rotation_ws).normalize();
     }
-    sk.world_transforms(pose, world);
+    for (l, goal) in goals.iter().enumerate() {
+        if rig.limbs[l].is_some() && goal.active {
+            sk.update_world_transforms(pose, &rig.limb_subtrees[l], world);
+        }
+    }
 }
 
 /// Saves the initial local rotations of every limb's root and mid joints
@@ -520,7 +539,6 @@ pub fn apply_goals_from_initial(
     s: &mut AvatarScratch,
     pose: &mut Pose,
 ) {
-    let mut any = false;
     for (l, (limb, goal)) in rig.limbs.iter().zip(&s.goals).enumerate() {
         let (Some(limb), true) = (limb, goal.active) else {
             continue;
@@ -529,10 +547,10 @@ pub fn apply_goals_from_initial(
         let [root, mid] = s.initial_limb_rotations[l];
         pose.local_rotations[c.root] = root;
         pose.local_rotations[c.mid] = mid;
-        any = true;
-    }
-    if any {
-        avatar.skeleton.world_transforms(pose, &mut s.world);
+        // The IK reads the chain only (its subtree is updated after it).
+        avatar
+            .skeleton
+            .update_world_transforms(pose, &rig.limb_paths[l], &mut s.world);
     }
     apply_goals(avatar, rig, &s.goals, &mut s.world, pose);
 }
@@ -590,7 +608,7 @@ pub fn converge(
             s.performer_rotation[l] = rotation_of(&s.world[limb.chain.end]);
         }
     }
-    avatar.body.pose(&s.world, &mut s.posed);
+    s.posing.pose(&avatar.body, &s.world, &mut s.posed);
     s.initial = s.posed.targets_ws;
     s.attracted = s.posed.targets_ws;
     s.world_from_hips = rotation_of(&s.world[rig.hips]);
@@ -629,7 +647,7 @@ pub fn converge(
     };
     for it in 0..cap.max(1) {
         if !posed_is_current {
-            avatar.body.pose(&s.world, &mut s.posed);
+            s.posing.pose(&avatar.body, &s.world, &mut s.posed);
         }
         posed_is_current = false;
         // The limb loop reads the body-level targets only (the fingertips,

@@ -18,6 +18,8 @@
 //! - [`rig`]: the per-skeleton set-up the jobs read (limb chains, effector
 //!   rigid bodies calibrated in the rest pose, finger chains).
 //! - [`rigid`]: the rigid transform of a few points (Horn's quaternion method).
+//! - [`kinematics`]: incremental forward kinematics and surface posing for
+//!   the loops (only the chains that changed; bit for bit the full passes).
 //!
 //! Conventions: metres, seconds, radians, +Y up, floor at y = 0.
 //! Everything called per frame is allocation-free after construction.
@@ -26,6 +28,7 @@ pub mod avatar_solver;
 pub mod baselines;
 pub mod fingers;
 pub mod init;
+pub mod kinematics;
 pub mod limbs;
 pub mod performer;
 pub mod retargeter;

@@ -359,6 +359,16 @@ pub struct SolverRig {
     pub ankle_height_m: [f32; 2],
     /// Rotation about +Y taking the rig's facing to +Z.
     pub facing_fix: Quat,
+    /// Per limb: its chain from root to end joint (parents first; empty
+    /// where the limb is absent), for
+    /// [`Skeleton::update_world_transforms`] between the IK steps.
+    pub limb_paths: [Vec<usize>; LIMB_COUNT],
+    /// Per limb: its root joint's subtree (parents first; empty where the
+    /// limb is absent): the joints an IK step on the limb moves.
+    pub limb_subtrees: [Vec<usize>; LIMB_COUNT],
+    /// Per finger: its first joint's subtree (parents first; empty where
+    /// the finger is absent): the joints the finger loop moves.
+    pub finger_subtrees: [Vec<usize>; 10],
 }
 
 impl SolverRig {
@@ -515,9 +525,33 @@ impl SolverRig {
             };
             map.joint(b).map_or(0.0, |j| pos(j).y - ground)
         });
+        // The incremental FK needs each limb's end below its root and the
+        // limbs in disjoint subtrees (true of any humanoid); otherwise every
+        // list is the whole skeleton (a full pass, as exact).
+        let well_formed = limbs.iter().flatten().all(|a: &LimbRig| {
+            sk.is_ancestor(a.chain.root, a.chain.end)
+                && limbs.iter().flatten().all(|b: &LimbRig| {
+                    a.chain.root == b.chain.root || !sk.is_ancestor(a.chain.root, b.chain.root)
+                })
+        });
+        let all: Vec<usize> = (0..sk.len()).collect();
+        let limb_list = |l: usize, subtree: bool| match limbs[l] {
+            None => Vec::new(),
+            Some(_) if !well_formed => all.clone(),
+            Some(limb) if subtree => sk.subtree(limb.chain.root),
+            Some(limb) => sk.path(limb.chain.root, limb.chain.end),
+        };
+        let limb_paths = std::array::from_fn(|l| limb_list(l, false));
+        let limb_subtrees = std::array::from_fn(|l| limb_list(l, true));
+        let finger_subtrees = std::array::from_fn(|f| {
+            fingers[f].map_or(Vec::new(), |finger: FingerRig| sk.subtree(finger.joints[0]))
+        });
         Ok(Self {
             limbs,
             fingers,
+            limb_paths,
+            limb_subtrees,
+            finger_subtrees,
             hand_length_m,
             standing_height_m: height,
             sacrum_height_m: setup.rest.rest_hips_height(),
