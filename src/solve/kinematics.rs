@@ -53,7 +53,7 @@ impl PoseTracker {
 
     /// Poses `body` with `world_from_joint` into `posed`, re-posing only the
     /// elements and targets of the joints whose transform differs, as bits,
-    /// from the last posing's. Returns the number of joints that moved.
+    /// from the last posing's. Returns the number of joints re-posed.
     /// Identity (bit for bit): `posed` equals `body.pose(world_from_joint)`
     /// under the contract above.
     ///
@@ -66,32 +66,52 @@ impl PoseTracker {
         world_from_joint: &[Affine3A],
         posed: &mut PosedBody,
     ) -> usize {
+        self.pose_except(body, world_from_joint, &[], posed)
+    }
+
+    /// [`PoseTracker::pose`] that leaves the joints `j` with `deferred[j]`
+    /// (missing entries count as false) as they were: their elements keep
+    /// their last posing, and the next [`PoseTracker::pose`] re-poses them
+    /// if they moved meanwhile. For a loop that does not read those
+    /// elements (the limb loop and the finger capsules:
+    /// [`super::rig::SolverRig::finger_only_joints`]).
+    ///
+    /// # Panics
+    /// As [`PoseTracker::pose`].
+    pub fn pose_except(
+        &mut self,
+        body: &BodyModel,
+        world_from_joint: &[Affine3A],
+        deferred: &[bool],
+        posed: &mut PosedBody,
+    ) -> usize {
         assert_eq!(
             world_from_joint.len(),
             self.posed_world.len(),
             "one transform per joint"
         );
-        if !self.valid {
-            body.pose(world_from_joint, posed);
-            self.posed_world.copy_from_slice(world_from_joint);
-            self.valid = true;
-            return world_from_joint.len();
-        }
         let mut count = 0;
-        for ((m, last), moved) in world_from_joint
+        for (j, ((m, last), moved)) in world_from_joint
             .iter()
             .zip(self.posed_world.iter_mut())
             .zip(self.moved.iter_mut())
+            .enumerate()
         {
-            *moved = !same_bits(m, last);
+            *moved =
+                !(self.valid && same_bits(m, last)) && !deferred.get(j).copied().unwrap_or(false);
             if *moved {
                 *last = *m;
                 count += 1;
             }
         }
-        if count > 0 {
+        if !self.valid && count == world_from_joint.len() {
+            body.pose(world_from_joint, posed);
+        } else if count > 0 {
             body.pose_moved(world_from_joint, &self.moved, posed);
         }
+        // Every joint's elements now match `posed_world` (the deferred ones
+        // were posed with it before, or never: then they stay invalid).
+        self.valid = self.valid || count == world_from_joint.len();
         count
     }
 }

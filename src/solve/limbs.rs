@@ -647,7 +647,14 @@ pub fn converge(
     };
     for it in 0..cap.max(1) {
         if !posed_is_current {
-            s.posing.pose(&avatar.body, &s.world, &mut s.posed);
+            // The body-level targets weigh no finger capsule: those are
+            // posed by the finger loop.
+            s.posing.pose_except(
+                &avatar.body,
+                &s.world,
+                &rig.finger_only_joints,
+                &mut s.posed,
+            );
         }
         posed_is_current = false;
         // The limb loop reads the body-level targets only (the fingertips,

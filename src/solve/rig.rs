@@ -369,6 +369,11 @@ pub struct SolverRig {
     /// Per finger: its first joint's subtree (parents first; empty where
     /// the finger is absent): the joints the finger loop moves.
     pub finger_subtrees: [Vec<usize>; 10],
+    /// Per joint: whether it lies in a finger's subtree and carries only
+    /// finger capsules and fingertip targets, which the body-level targets
+    /// give no weight (their weight set): the limb loop does not re-pose
+    /// them ([`super::kinematics::PoseTracker::pose_except`]).
+    pub finger_only_joints: Vec<bool>,
 }
 
 impl SolverRig {
@@ -546,9 +551,31 @@ impl SolverRig {
         let finger_subtrees = std::array::from_fn(|f| {
             fingers[f].map_or(Vec::new(), |finger: FingerRig| sk.subtree(finger.joints[0]))
         });
+        let mut finger_only_joints = vec![false; sk.len()];
+        for &j in finger_subtrees.iter().flatten() {
+            finger_only_joints[j] = true;
+        }
+        let mut keep = |j: u32| {
+            if let Some(f) = finger_only_joints.get_mut(j as usize) {
+                *f = false;
+            }
+        };
+        body.anchor_joint.iter().for_each(|&j| keep(j));
+        keep(body.head_joint);
+        for (&j, &id) in body.capsule_joint.iter().zip(&body.capsule_layout) {
+            if !layout::is_finger_capsule(id as usize) {
+                keep(j);
+            }
+        }
+        for (&j, &id) in body.target_joint.iter().zip(&body.target_layout) {
+            if matches!(layout::weight_set(id as usize), layout::WeightSet::Body) {
+                keep(j);
+            }
+        }
         Ok(Self {
             limbs,
             fingers,
+            finger_only_joints,
             limb_paths,
             limb_subtrees,
             finger_subtrees,
