@@ -97,8 +97,8 @@ impl PoseTracker {
             .zip(self.moved.iter_mut())
             .enumerate()
         {
-            *moved =
-                !(self.valid && same_bits(m, last)) && !deferred.get(j).copied().unwrap_or(false);
+            let deferred = deferred.get(j).copied().unwrap_or(false);
+            *moved = !(deferred || self.valid && same_bits(m, last));
             if *moved {
                 *last = *m;
                 count += 1;
@@ -165,6 +165,22 @@ mod tests {
             let full = body.posed(&world);
             assert_eq!(format!("{posed:?}"), format!("{full:?}"));
         }
+        // Deferred joints keep their elements until the next full posing,
+        // which then catches up with every move made meanwhile.
+        let before = format!("{posed:?}");
+        let mut deferred = vec![false; sk.len()];
+        for j in sk.subtree(finger) {
+            deferred[j] = true;
+        }
+        pose.local_rotations[finger] = Quat::from_rotation_z(-0.9);
+        sk.update_world_transforms(&pose, &sk.subtree(finger), &mut world);
+        assert_eq!(tracker.pose_except(&body, &world, &deferred, &mut posed), 0);
+        assert_eq!(format!("{posed:?}"), before);
+        assert_eq!(
+            tracker.pose(&body, &world, &mut posed),
+            sk.subtree(finger).len()
+        );
+        assert_eq!(format!("{posed:?}"), format!("{:?}", body.posed(&world)));
         // The forward kinematics above was incremental too: the full pass agrees.
         let mut full_world = vec![Affine3A::IDENTITY; sk.len()];
         sk.world_transforms(&pose, &mut full_world);
