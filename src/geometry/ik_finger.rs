@@ -32,6 +32,14 @@ use glam::{Affine3A, Quat, Vec3};
 
 use super::rotation::try_unit;
 
+/// PIP samples of the unreachable-target search's coarse grid (see
+/// [`solve_finger`]).
+const SEARCH_SAMPLES: usize = 17;
+
+/// The unreachable-target search stops once its bracket moves the tip by
+/// less than this, metres.
+const TIP_TOL_M: f32 = 1e-5;
+
 /// Default DIP-per-PIP coupling ratio (see the module docs).
 pub const DIP_PER_PIP: f32 = 2.0 / 3.0;
 
@@ -221,10 +229,17 @@ pub fn solve_finger(
         let (mut a, mut b) = (lo, hi);
         for _ in 0..40 {
             let m = 0.5 * (a + b);
+            // At f32 resolution `m` is `a` or `b`: once a step leaves the
+            // bracket unchanged every later step repeats it, so stopping
+            // there gives the same bits as running all 40.
+            let (a0, b0) = (a, b);
             if dist(m) > d_target {
                 a = m;
             } else {
                 b = m;
+            }
+            if a.to_bits() == a0.to_bits() && b.to_bits() == b0.to_bits() {
+                break;
             }
         }
         0.5 * (a + b)
@@ -255,6 +270,16 @@ pub fn solve_finger(
         er * er + ea * ea + en * en
     };
     let (beta1, beta2) = (tn.atan2(horiz), tn.atan2(-horiz));
+    // (sin, cos) of β₁ = atan2(tn, h) and β₂ = atan2(tn, −h), from the
+    // components (no trigonometry in the search).
+    let beta_sc = {
+        let hn = (tn * tn + horiz * horiz).sqrt();
+        if hn > 0.0 {
+            [(tn / hn, horiz / hn), (tn / hn, -horiz / hn)]
+        } else {
+            [beta1.sin_cos(), beta2.sin_cos()]
+        }
+    };
     let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
     let psi2 = if yaw_defined {
         wrap(psi1 + std::f32::consts::PI)
@@ -266,6 +291,12 @@ pub fn solve_finger(
     } else {
         [clamp(0.0, limits.mcp_abd); 2]
     };
+    // A branch whose yaw is not clamped (and whose pitch is not either, see
+    // `realign`) meets the target direction exactly.
+    let branch_psi_free = [
+        has_dir && branch_psi[0] == psi1,
+        has_dir && branch_psi[1] == psi2,
+    ];
     let branch_psi_sc = branch_psi.map(f32::sin_cos);
     let phi_bounds = [limits.mcp_flex.0, limits.mcp_flex.1];
     let psi_bounds = [limits.mcp_abd.0, limits.mcp_abd.1];
@@ -274,16 +305,44 @@ pub fn solve_finger(
     let psi_bound_vals = psi_bounds.map(|b| clamp(b, limits.mcp_abd));
     let phi_bound_sc = phi_bound_vals.map(f32::sin_cos);
     let psi_bound_sc = psi_bound_vals.map(f32::sin_cos);
+    let phi_raw_bound_sc = phi_bounds.map(f32::sin_cos);
     // The target turned by R_n(−ψ_b): its r component (a and n need no turn
     // for the best flexion about a, see `best_angle`).
     let t_local_r = psi_bounds.map(|b| {
         let (s, c) = b.sin_cos();
         tr * c - ta * s
     });
+    // Clamps `raw` into `lim`, with its (sin, cos): `free` when `raw` is
+    // inside, the precomputed bound's when clamped onto a bound.
+    let clamp_sc = |raw: f32,
+                    lim: (f32, f32),
+                    vals: &[f32; 2],
+                    scs: &[(f32, f32); 2],
+                    free: (f32, f32)|
+     -> (f32, (f32, f32), bool) {
+        let v = clamp(raw, lim);
+        if v == raw {
+            (v, free, true)
+        } else if v == vals[0] {
+            (v, scs[0], false)
+        } else if v == vals[1] {
+            (v, scs[1], false)
+        } else {
+            (v, v.sin_cos(), false)
+        }
+    };
+    // (sin, cos) of `best_angle(s, c)`.
+    let unit_sc = |s: f32, c: f32| {
+        let h = (s * s + c * c).sqrt();
+        if h > 0.0 {
+            (s / h, c / h)
+        } else {
+            (0.0, 1.0)
+        }
+    };
     let realign = |pip: f32| -> (FingerAngles, f32) {
         let dip = dip_of(pip);
         let (px, py) = planar(pip);
-        let beta0 = py.atan2(px);
         // Starts in the limits, so a NaN cost (non-finite input) still
         // yields limit-respecting angles.
         let start = FingerAngles {
@@ -306,50 +365,84 @@ pub fn solve_finger(
                 best = (angles, err);
             }
         };
-        let branch_phi = if has_dir {
-            [beta1 - beta0, beta2 - beta0]
+        if !has_dir {
+            let phi = start.mcp_flex;
+            consider(phi, phi.sin_cos(), branch_psi[0], branch_psi_sc[0]);
+            return best;
+        }
+        // β₀ = atan2(py, px) is the planar tip's direction; each branch's
+        // pitch is β_b − β₀, whose (sin, cos) follow from the components.
+        let beta0 = py.atan2(px);
+        let d0 = (px * px + py * py).sqrt();
+        let (s0, c0) = if d0 > 0.0 {
+            (py / d0, px / d0)
         } else {
-            [0.0; 2]
+            (0.0, 1.0)
         };
-        for b in 0..2 {
-            let phi = clamp(wrap(branch_phi[b]), limits.mcp_flex);
-            consider(phi, phi.sin_cos(), branch_psi[b], branch_psi_sc[b]);
+        let mut exact = false;
+        for (b, beta) in [beta1, beta2].into_iter().enumerate() {
+            let (sb, cb) = beta_sc[b];
+            let free = (sb * c0 - cb * s0, cb * c0 + sb * s0);
+            let (phi, phi_sc, inside) = clamp_sc(
+                wrap(beta - beta0),
+                limits.mcp_flex,
+                &phi_bound_vals,
+                &phi_bound_sc,
+                free,
+            );
+            consider(phi, phi_sc, branch_psi[b], branch_psi_sc[b]);
+            exact |= inside && branch_psi_free[b];
+        }
+        // A branch inside both limits points the tip at the target: its
+        // error is the distance mismatch (|D − d|)², which no other (φ, ψ)
+        // can beat (rotations keep |tip| = D), so the edges are skipped.
+        if exact {
+            return best;
         }
         // When the direction lies outside the MCP limits the constrained
         // optimum is on an edge of the (φ, ψ) box: with one angle at a bound
         // the other is a rotation about a fixed axis, whose best value is
         // closed form (then clamped: the cost is a sinusoid of the angle).
-        if has_dir {
-            // Corners (the edge optimum when the unconstrained 1D angle is
-            // outside the interval and the far endpoint is nearer on the circle).
-            for i in 0..2 {
-                for k in 0..2 {
-                    consider(
-                        phi_bound_vals[i],
-                        phi_bound_sc[i],
-                        psi_bound_vals[k],
-                        psi_bound_sc[k],
-                    );
-                }
-            }
-            for i in 0..2 {
-                // q = R_a(φ_b) p₀ = r X + n Y; the best yaw about n aligns
-                // X r with the target's (r, a) part.
-                let (s, c) = phi_bounds[i].sin_cos();
-                let x = px * c - py * s;
-                let psi = clamp(best_angle(-x * ta, x * tr), limits.mcp_abd);
-                consider(phi_bound_vals[i], phi_bound_sc[i], psi, psi.sin_cos());
-            }
+        // Corners (the edge optimum when the unconstrained 1D angle is
+        // outside the interval and the far endpoint is nearer on the circle).
+        for i in 0..2 {
             for k in 0..2 {
-                // p₀ ⟂ a: the best flexion about a aligns p₀ with the
-                // target's (r, n) part after undoing the yaw bound.
-                let tl = t_local_r[k];
-                let phi = clamp(
-                    best_angle(px * tn - py * tl, px * tl + py * tn),
-                    limits.mcp_flex,
+                consider(
+                    phi_bound_vals[i],
+                    phi_bound_sc[i],
+                    psi_bound_vals[k],
+                    psi_bound_sc[k],
                 );
-                consider(phi, phi.sin_cos(), psi_bound_vals[k], psi_bound_sc[k]);
             }
+        }
+        for i in 0..2 {
+            // q = R_a(φ_b) p₀ = r X + n Y; the best yaw about n aligns
+            // X r with the target's (r, a) part.
+            let (s, c) = phi_raw_bound_sc[i];
+            let x = px * c - py * s;
+            let (ys, yc) = (-x * ta, x * tr);
+            let (psi, psi_sc, _) = clamp_sc(
+                best_angle(ys, yc),
+                limits.mcp_abd,
+                &psi_bound_vals,
+                &psi_bound_sc,
+                unit_sc(ys, yc),
+            );
+            consider(phi_bound_vals[i], phi_bound_sc[i], psi, psi_sc);
+        }
+        for k in 0..2 {
+            // p₀ ⟂ a: the best flexion about a aligns p₀ with the
+            // target's (r, n) part after undoing the yaw bound.
+            let tl = t_local_r[k];
+            let (fs, fc) = (px * tn - py * tl, px * tl + py * tn);
+            let (phi, phi_sc, _) = clamp_sc(
+                best_angle(fs, fc),
+                limits.mcp_flex,
+                &phi_bound_vals,
+                &phi_bound_sc,
+                unit_sc(fs, fc),
+            );
+            consider(phi, phi_sc, psi_bound_vals[k], psi_bound_sc[k]);
         }
         best
     };
@@ -357,27 +450,34 @@ pub fn solve_finger(
 
     // 3. Unreachable (distance out of range or direction clamped by the MCP
     // limits): search the PIP angle for the smallest residual instead — a
-    // 33-sample grid, then golden-section refinement around the best sample.
+    // coarse grid, then golden-section refinement around the best sample,
+    // stopped once the bracket moves the tip by less than `TIP_TOL_M`.
     let tol_reached = 1e-5 + 1e-4 * (l0 + l1 + l2);
     if best.1.sqrt() > tol_reached && hi > lo {
-        const SAMPLES: usize = 33;
-        let step = (hi - lo) / (SAMPLES - 1) as f32;
+        let step = (hi - lo) / (SEARCH_SAMPLES - 1) as f32;
         let mut k_best = 0;
-        let mut e_best = f32::INFINITY;
-        for k in 0..SAMPLES {
-            let e = realign(lo + step * k as f32).1;
-            if e < e_best {
-                (k_best, e_best) = (k, e);
+        let mut grid_best = (best.0, f32::INFINITY);
+        for k in 0..SEARCH_SAMPLES {
+            let c = realign(lo + step * k as f32);
+            if c.1 < grid_best.1 {
+                (k_best, grid_best) = (k, c);
             }
         }
         let (mut x0, mut x1) = (
             lo + step * k_best.saturating_sub(1) as f32,
             (lo + step * (k_best + 1) as f32).min(hi),
         );
+        // |∂tip/∂θ| ≤ l1 + (1 + |k|)·l2 (the DIP turns with the PIP), so a
+        // bracket narrower than TIP_TOL_M / that bound changes the tip, hence
+        // the residual, by less than TIP_TOL_M.
+        let x_tol = TIP_TOL_M / (l1 + (1.0 + k.abs()) * l2).max(1e-6);
         let g = 0.618_034_f32;
         let (mut m0, mut m1) = (x1 - g * (x1 - x0), x0 + g * (x1 - x0));
         let (mut e0, mut e1) = (realign(m0).1, realign(m1).1);
         for _ in 0..24 {
+            if x1 - x0 <= x_tol {
+                break;
+            }
             if e0 <= e1 {
                 (x1, m1, e1) = (m1, m0, e0);
                 m0 = x1 - g * (x1 - x0);
@@ -388,7 +488,7 @@ pub fn solve_finger(
                 e1 = realign(m1).1;
             }
         }
-        for candidate in [realign(0.5 * (x0 + x1)), realign(lo + step * k_best as f32)] {
+        for candidate in [realign(0.5 * (x0 + x1)), grid_best] {
             if candidate.1 < best.1 {
                 best = candidate;
             }
@@ -433,6 +533,241 @@ fn wrap(x: f32) -> f32 {
 mod tests {
     use super::*;
     use crate::geometry::test_rng::Rng;
+
+    /// The solver as it was before the cheaper fallback (33-sample grid,
+    /// 24 golden steps, full realignment with sines and arctangents): the
+    /// reference the new search is compared against.
+    fn reference_solve_finger(
+        world_from_base: &Affine3A,
+        chain: &FingerChain,
+        limits: &FingerLimits,
+        target_ws: Vec3,
+    ) -> FingerSolution {
+        debug_assert!(
+            chain.flexion_axis_bs.dot(chain.rest_direction_bs).abs() < 1e-3,
+            "axis ⟂ rest direction"
+        );
+        let clamp = |x: f32, (lo, hi): (f32, f32)| x.clamp(lo, hi.max(lo));
+        let k = chain.dip_per_pip;
+        let [l0, l1, l2] = chain.segment_lengths_m;
+        let dip_of = |pip: f32| clamp(k * pip, limits.dip_flex);
+        // Planar tip (x along r, y along n) for PIP angle θ.
+        let planar = |pip: f32| {
+            let d = dip_of(pip);
+            let (s1, c1) = pip.sin_cos();
+            let (s2, c2) = (pip + d).sin_cos();
+            (l0 + l1 * c1 + l2 * c2, l1 * s1 + l2 * s2)
+        };
+        let dist = |pip: f32| {
+            let (x, y) = planar(pip);
+            (x * x + y * y).sqrt()
+        };
+
+        let base_from_world = world_from_base.inverse();
+        let t = base_from_world.transform_point3(target_ws);
+        let d_target = t.length();
+
+        // 1. Flexion from distance: bisection on the monotone interval.
+        let lo = clamp(0.0, limits.pip_flex);
+        let hi = clamp(std::f32::consts::PI / (1.0 + k.max(0.0)), limits.pip_flex).max(lo);
+        // Near full reach D'(0) = 0, so a rounding error δ in the distance would
+        // show as a spurious flexion √(2δ/c); targets within the rounding of the
+        // base-frame transform of full reach count as at full reach.
+        let tol = 4.0
+            * f32::EPSILON
+            * (target_ws.length() + Vec3::from(world_from_base.translation).length() + l0 + l1 + l2);
+        let pip = if d_target >= dist(lo) - tol {
+            lo
+        } else if d_target <= dist(hi) {
+            hi
+        } else {
+            let (mut a, mut b) = (lo, hi);
+            for _ in 0..40 {
+                let m = 0.5 * (a + b);
+                if dist(m) > d_target {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            0.5 * (a + b)
+        };
+        // 2. Yaw–pitch realignment of the tip direction with the target, for a
+        // given PIP angle; returns the clamped angles and the squared error.
+        //
+        // In the orthonormal basis (r, a, n) of the base frame the tip is closed
+        // form: the PIP and DIP keep it in the (r, n) plane at p₀ = (px, py)
+        // (`planar`); R_a(φ) turns (r, n) into (r cφ + n sφ, n cφ − r sφ)
+        // (a × r = n, a × n = −r) and R_n(ψ) turns r into r cψ − a sψ
+        // (n × r = −a), so with X = px cφ − py sφ, Y = px sφ + py cφ the tip is
+        // (X cψ, −X sψ, Y) — what `finger_tip_bs` computes with quaternions,
+        // without building them. Everything that does not depend on the PIP
+        // angle (the branches' yaw, the limits' sines and cosines, the target
+        // turned by each yaw bound) is computed once here.
+        let r = chain.rest_direction_bs;
+        let a = chain.flexion_axis_bs;
+        let n = a.cross(r);
+        let (tr, ta, tn) = (t.dot(r), t.dot(a), t.dot(n));
+        let horiz = (tr * tr + ta * ta).sqrt();
+        let has_dir = try_unit(t).is_some();
+        let yaw_defined = horiz > 1e-9 * d_target.max(1e-30);
+        let err_of = |px: f32, py: f32, (s_phi, c_phi): (f32, f32), (s_psi, c_psi): (f32, f32)| {
+            let x = px * c_phi - py * s_phi;
+            let y = px * s_phi + py * c_phi;
+            let (er, ea, en) = (x * c_psi - tr, -x * s_psi - ta, y - tn);
+            er * er + ea * ea + en * en
+        };
+        let (beta1, beta2) = (tn.atan2(horiz), tn.atan2(-horiz));
+        let psi1 = if yaw_defined { (-ta).atan2(tr) } else { 0.0 };
+        let psi2 = if yaw_defined {
+            wrap(psi1 + std::f32::consts::PI)
+        } else {
+            0.0
+        };
+        let branch_psi = if has_dir {
+            [clamp(psi1, limits.mcp_abd), clamp(psi2, limits.mcp_abd)]
+        } else {
+            [clamp(0.0, limits.mcp_abd); 2]
+        };
+        let branch_psi_sc = branch_psi.map(f32::sin_cos);
+        let phi_bounds = [limits.mcp_flex.0, limits.mcp_flex.1];
+        let psi_bounds = [limits.mcp_abd.0, limits.mcp_abd.1];
+        // Clamped like `consider` clamps (the upper bound never below the lower).
+        let phi_bound_vals = phi_bounds.map(|b| clamp(b, limits.mcp_flex));
+        let psi_bound_vals = psi_bounds.map(|b| clamp(b, limits.mcp_abd));
+        let phi_bound_sc = phi_bound_vals.map(f32::sin_cos);
+        let psi_bound_sc = psi_bound_vals.map(f32::sin_cos);
+        // The target turned by R_n(−ψ_b): its r component (a and n need no turn
+        // for the best flexion about a, see `best_angle`).
+        let t_local_r = psi_bounds.map(|b| {
+            let (s, c) = b.sin_cos();
+            tr * c - ta * s
+        });
+        let realign = |pip: f32| -> (FingerAngles, f32) {
+            let dip = dip_of(pip);
+            let (px, py) = planar(pip);
+            let beta0 = py.atan2(px);
+            // Starts in the limits, so a NaN cost (non-finite input) still
+            // yields limit-respecting angles.
+            let start = FingerAngles {
+                mcp_flex: clamp(0.0, limits.mcp_flex),
+                mcp_abd: clamp(0.0, limits.mcp_abd),
+                pip_flex: pip,
+                dip_flex: dip,
+            };
+            let mut best = (start, f32::INFINITY);
+            // `phi`, `psi` already clamped; `sc` their (sin, cos).
+            let mut consider = |phi: f32, phi_sc: (f32, f32), psi: f32, psi_sc: (f32, f32)| {
+                let err = err_of(px, py, phi_sc, psi_sc);
+                if err < best.1 {
+                    let angles = FingerAngles {
+                        mcp_flex: phi,
+                        mcp_abd: psi,
+                        pip_flex: pip,
+                        dip_flex: dip,
+                    };
+                    best = (angles, err);
+                }
+            };
+            let branch_phi = if has_dir {
+                [beta1 - beta0, beta2 - beta0]
+            } else {
+                [0.0; 2]
+            };
+            for b in 0..2 {
+                let phi = clamp(wrap(branch_phi[b]), limits.mcp_flex);
+                consider(phi, phi.sin_cos(), branch_psi[b], branch_psi_sc[b]);
+            }
+            // When the direction lies outside the MCP limits the constrained
+            // optimum is on an edge of the (φ, ψ) box: with one angle at a bound
+            // the other is a rotation about a fixed axis, whose best value is
+            // closed form (then clamped: the cost is a sinusoid of the angle).
+            if has_dir {
+                // Corners (the edge optimum when the unconstrained 1D angle is
+                // outside the interval and the far endpoint is nearer on the circle).
+                for i in 0..2 {
+                    for k in 0..2 {
+                        consider(
+                            phi_bound_vals[i],
+                            phi_bound_sc[i],
+                            psi_bound_vals[k],
+                            psi_bound_sc[k],
+                        );
+                    }
+                }
+                for i in 0..2 {
+                    // q = R_a(φ_b) p₀ = r X + n Y; the best yaw about n aligns
+                    // X r with the target's (r, a) part.
+                    let (s, c) = phi_bounds[i].sin_cos();
+                    let x = px * c - py * s;
+                    let psi = clamp(best_angle(-x * ta, x * tr), limits.mcp_abd);
+                    consider(phi_bound_vals[i], phi_bound_sc[i], psi, psi.sin_cos());
+                }
+                for k in 0..2 {
+                    // p₀ ⟂ a: the best flexion about a aligns p₀ with the
+                    // target's (r, n) part after undoing the yaw bound.
+                    let tl = t_local_r[k];
+                    let phi = clamp(
+                        best_angle(px * tn - py * tl, px * tl + py * tn),
+                        limits.mcp_flex,
+                    );
+                    consider(phi, phi.sin_cos(), psi_bound_vals[k], psi_bound_sc[k]);
+                }
+            }
+            best
+        };
+        let mut best = realign(pip);
+
+        // 3. Unreachable (distance out of range or direction clamped by the MCP
+        // limits): search the PIP angle for the smallest residual instead — a
+        // 33-sample grid, then golden-section refinement around the best sample.
+        let tol_reached = 1e-5 + 1e-4 * (l0 + l1 + l2);
+        if best.1.sqrt() > tol_reached && hi > lo {
+            const SAMPLES: usize = 33;
+            let step = (hi - lo) / (SAMPLES - 1) as f32;
+            let mut k_best = 0;
+            let mut e_best = f32::INFINITY;
+            for k in 0..SAMPLES {
+                let e = realign(lo + step * k as f32).1;
+                if e < e_best {
+                    (k_best, e_best) = (k, e);
+                }
+            }
+            let (mut x0, mut x1) = (
+                lo + step * k_best.saturating_sub(1) as f32,
+                (lo + step * (k_best + 1) as f32).min(hi),
+            );
+            let g = 0.618_034_f32;
+            let (mut m0, mut m1) = (x1 - g * (x1 - x0), x0 + g * (x1 - x0));
+            let (mut e0, mut e1) = (realign(m0).1, realign(m1).1);
+            for _ in 0..24 {
+                if e0 <= e1 {
+                    (x1, m1, e1) = (m1, m0, e0);
+                    m0 = x1 - g * (x1 - x0);
+                    e0 = realign(m0).1;
+                } else {
+                    (x0, m0, e0) = (m0, m1, e1);
+                    m1 = x0 + g * (x1 - x0);
+                    e1 = realign(m1).1;
+                }
+            }
+            for candidate in [realign(0.5 * (x0 + x1)), realign(lo + step * k_best as f32)] {
+                if candidate.1 < best.1 {
+                    best = candidate;
+                }
+            }
+        }
+        let angles = best.0;
+        let tip_ws = world_from_base.transform_point3(finger_tip_bs(chain, &angles));
+        let residual_m = tip_ws.distance(target_ws);
+        FingerSolution {
+            angles,
+            local_rotations_bs: rotations(chain, &angles),
+            tip_ws,
+            residual_m,
+            reached: residual_m <= tol_reached,
+        }
+    }
 
     fn index_chain() -> FingerChain {
         // An index finger pointing +X, flexing about −Z, so that
@@ -625,6 +960,74 @@ mod tests {
                 assert!(want.dot(world_new[j]).abs() > 1.0 - 1e-5, "joint {j}");
             }
         }
+    }
+
+    #[test]
+    fn cheap_search_matches_the_reference_on_unreachable_targets() {
+        // The fallback search was made cheaper (fewer grid samples, a
+        // golden section stopped at a 10 µm tip bracket, realignment without
+        // trigonometry); on targets the coupled model cannot reach its
+        // residual must stay within 0.1 mm (or 1 %) of the old search's,
+        // with the angles inside the limits. Targets: uniform in a box
+        // around the MCP, and reachable tips pushed 2–30 mm along a random
+        // direction (a fingertip pressing into a surface).
+        let mut r = Rng(37);
+        let chains = [
+            index_chain(),
+            // A thumb-like chain, and a large finger on another axis.
+            FingerChain {
+                segment_lengths_m: [0.04, 0.032, 0.027],
+                flexion_axis_bs: Vec3::Y,
+                rest_direction_bs: Vec3::Z,
+                dip_per_pip: DIP_PER_PIP,
+            },
+            FingerChain {
+                segment_lengths_m: [0.07, 0.045, 0.03],
+                flexion_axis_bs: Vec3::new(0.0, 0.6, 0.8),
+                rest_direction_bs: Vec3::X,
+                dip_per_pip: 0.5,
+            },
+        ];
+        let (mut tested, mut worst) = (0, 0.0_f32);
+        for c in chains {
+            for limits in [FingerLimits::default(), FingerLimits::thumb()] {
+                for i in 0..1500 {
+                    let w = base(&mut r);
+                    let t_bs = if i % 2 == 0 {
+                        r.vec3(0.15)
+                    } else {
+                        let g = sample_angles(&mut r, &c, &limits);
+                        finger_tip_bs(&c, &g) + r.unit() * r.range(0.002, 0.03)
+                    };
+                    let t = w.transform_point3(t_bs);
+                    let old = reference_solve_finger(&w, &c, &limits, t);
+                    if old.reached {
+                        continue;
+                    }
+                    tested += 1;
+                    let new = solve_finger(&w, &c, &limits, t);
+                    let g = new.angles;
+                    assert!(
+                        within(g.mcp_flex, limits.mcp_flex)
+                            && within(g.mcp_abd, limits.mcp_abd)
+                            && within(g.pip_flex, limits.pip_flex)
+                            && within(g.dip_flex, limits.dip_flex),
+                        "{g:?}"
+                    );
+                    let slack = (1e-4_f32).max(0.01 * old.residual_m);
+                    assert!(
+                        new.residual_m <= old.residual_m + slack,
+                        "new {} vs old {} ({c:?}, {limits:?}, target {t})",
+                        new.residual_m,
+                        old.residual_m
+                    );
+                    worst = worst.max(new.residual_m - old.residual_m);
+                }
+            }
+        }
+        // Enough unreachable targets for the comparison to mean something.
+        assert!(tested > 3000, "{tested}");
+        println!("{tested} unreachable targets, worst excess residual {worst} m");
     }
 
     #[test]
