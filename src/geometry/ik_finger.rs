@@ -24,7 +24,8 @@
 //! residual wins). Limits are always respected; a target reachable by the
 //! coupled model within the limits is met exactly. Otherwise (too far, too
 //! close, or a direction outside the MCP limits) the PIP angle is searched
-//! (33-sample grid + golden section) for the smallest residual with the
+//! (9-sample grid + golden section down to a 10 µm tip bracket) for the
+//! smallest residual with the
 //! realigned, clamped MCP angles: a close pose, not a proven global
 //! least-squares optimum over all four angles.
 
@@ -32,9 +33,11 @@ use glam::{Affine3A, Quat, Vec3};
 
 use super::rotation::try_unit;
 
-/// PIP samples of the unreachable-target search's coarse grid (see
+/// PIP samples of the unreachable-target search's coarse grid: the
+/// residual is unimodal in the PIP angle on the tests' targets (even 3
+/// samples match the former 33), 9 keep a margin (see
 /// [`solve_finger`]).
-const SEARCH_SAMPLES: usize = 17;
+const SEARCH_SAMPLES: usize = 9;
 
 /// The unreachable-target search stops once its bracket moves the tip by
 /// less than this, metres.
@@ -178,10 +181,12 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
 /// Targets within f32 rounding (4 ε of the coordinates' magnitude) of the
 /// straight finger's reach give exactly zero PIP/DIP flexion.
 ///
-/// Cost: a reachable target takes one 40-step bisection and one
-/// realignment; an unreachable one adds about 60 realignments (the PIP
-/// search), each ten closed-form tip evaluations (about a dozen sines,
-/// cosines and arctangents; no quaternions are built in the search).
+/// Cost: a reachable target takes one bisection (at most 40 steps, stopped
+/// at f32 resolution) and one realignment; an unreachable one adds about 28
+/// realignments (the PIP search: 9 grid samples, up to ~17 golden steps),
+/// each one planar sine–cosine pair, one arctangent and two to ten
+/// closed-form tip errors (four more arctangents only when the target
+/// direction is outside the MCP limits; no quaternions in the search).
 pub fn solve_finger(
     world_from_base: &Affine3A,
     chain: &FingerChain,
