@@ -476,27 +476,81 @@ pub fn solve_finger(
         // bracket narrower than TIP_TOL_M / that bound changes the tip, hence
         // the residual, by less than TIP_TOL_M.
         let x_tol = TIP_TOL_M / (l1 + (1.0 + k.abs()) * l2).max(1e-6);
-        let g = 0.618_034_f32;
-        let (mut m0, mut m1) = (x1 - g * (x1 - x0), x0 + g * (x1 - x0));
-        let (mut e0, mut e1) = (realign(m0).1, realign(m1).1);
-        for _ in 0..24 {
-            if x1 - x0 <= x_tol {
+        // Brent's minimisation (parabolic steps through the three best
+        // points, golden-section steps when a parabola is not trusted) on
+        // [x0, x1], started from the grid's best sample; stops once the
+        // bracket is about `x_tol` wide.
+        const GOLDEN: f32 = 0.381_966;
+        let xg = lo + step * k_best as f32;
+        let (mut x, mut fx) = (xg, grid_best.1);
+        let (mut w, mut fw, mut v, mut fv) = (x, fx, x, fx);
+        let (mut d, mut e) = (0.0_f32, 0.0_f32);
+        let mut at_x = grid_best;
+        for _ in 0..40 {
+            let m = 0.5 * (x0 + x1);
+            let tol1 = (0.25 * x_tol).max(4.0 * f32::EPSILON * x.abs());
+            let tol2 = 2.0 * tol1;
+            if (x - m).abs() <= tol2 - 0.5 * (x1 - x0) {
                 break;
             }
-            if e0 <= e1 {
-                (x1, m1, e1) = (m1, m0, e0);
-                m0 = x1 - g * (x1 - x0);
-                e0 = realign(m0).1;
+            let mut parabolic = false;
+            if e.abs() > tol1 {
+                let r = (x - w) * (fx - fv);
+                let mut q = (x - v) * (fx - fw);
+                let mut p = (x - v) * q - (x - w) * r;
+                q = 2.0 * (q - r);
+                if q > 0.0 {
+                    p = -p;
+                } else {
+                    q = -q;
+                }
+                let e_prev = e;
+                e = d;
+                if p.abs() < (0.5 * q * e_prev).abs() && p > q * (x0 - x) && p < q * (x1 - x) {
+                    d = p / q;
+                    let u = x + d;
+                    if u - x0 < tol2 || x1 - u < tol2 {
+                        d = if x < m { tol1 } else { -tol1 };
+                    }
+                    parabolic = true;
+                }
+            }
+            if !parabolic {
+                e = if x < m { x1 - x } else { x0 - x };
+                d = GOLDEN * e;
+            }
+            let u = if d.abs() >= tol1 {
+                x + d
+            } else if d > 0.0 {
+                x + tol1
             } else {
-                (x0, m0, e0) = (m0, m1, e1);
-                m1 = x0 + g * (x1 - x0);
-                e1 = realign(m1).1;
+                x - tol1
+            };
+            let at_u = realign(u);
+            let fu = at_u.1;
+            if fu <= fx {
+                if u < x {
+                    x1 = x;
+                } else {
+                    x0 = x;
+                }
+                (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+                at_x = at_u;
+            } else {
+                if u < x {
+                    x0 = u;
+                } else {
+                    x1 = u;
+                }
+                if fu <= fw || w == x {
+                    (v, fv, w, fw) = (w, fw, u, fu);
+                } else if fu <= fv || v == x || v == w {
+                    (v, fv) = (u, fu);
+                }
             }
         }
-        for candidate in [realign(0.5 * (x0 + x1)), grid_best] {
-            if candidate.1 < best.1 {
-                best = candidate;
-            }
+        if at_x.1 < best.1 {
+            best = at_x;
         }
     }
     let angles = best.0;
