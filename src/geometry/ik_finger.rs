@@ -24,10 +24,10 @@
 //! residual wins). Limits are always respected; a target reachable by the
 //! coupled model within the limits is met exactly. Otherwise (too far, too
 //! close, or a direction outside the MCP limits) the PIP angle is searched
-//! (9-sample grid + golden section down to a 10 µm tip bracket) for the
-//! smallest residual with the
-//! realigned, clamped MCP angles: a close pose, not a proven global
-//! least-squares optimum over all four angles.
+//! (9-sample grid, then Brent's minimisation down to a 10 µm tip bracket)
+//! for the smallest residual with the realigned, clamped MCP angles: a
+//! close pose, not a proven global least-squares optimum over all four
+//! angles.
 
 use glam::{Affine3A, Quat, Vec3};
 
@@ -183,7 +183,7 @@ fn rotations(chain: &FingerChain, g: &FingerAngles) -> [Quat; 3] {
 ///
 /// Cost: a reachable target takes one bisection (at most 40 steps, stopped
 /// at f32 resolution) and one realignment; an unreachable one adds about 28
-/// realignments (the PIP search: 9 grid samples, up to ~17 golden steps),
+/// realignments (the PIP search: 9 grid samples, then Brent's steps),
 /// each one planar sine–cosine pair, one arctangent and two to ten
 /// closed-form tip errors (four more arctangents only when the target
 /// direction is outside the MCP limits; no quaternions in the search).
@@ -455,7 +455,7 @@ pub fn solve_finger(
 
     // 3. Unreachable (distance out of range or direction clamped by the MCP
     // limits): search the PIP angle for the smallest residual instead — a
-    // coarse grid, then golden-section refinement around the best sample,
+    // coarse grid, then Brent's minimisation around the best sample,
     // stopped once the bracket moves the tip by less than `TIP_TOL_M`.
     let tol_reached = 1e-5 + 1e-4 * (l0 + l1 + l2);
     if best.1.sqrt() > tol_reached && hi > lo {
@@ -1023,8 +1023,8 @@ mod tests {
 
     #[test]
     fn cheap_search_matches_the_reference_on_unreachable_targets() {
-        // The fallback search was made cheaper (fewer grid samples, a
-        // golden section stopped at a 10 µm tip bracket, realignment without
+        // The fallback search was made cheaper (fewer grid samples, Brent's
+        // minimisation stopped at a 10 µm tip bracket, realignment without
         // trigonometry); on targets the coupled model cannot reach its
         // residual must stay within 0.1 mm (or 1 %) of the old search's,
         // with the angles inside the limits. Targets: uniform in a box
