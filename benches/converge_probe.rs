@@ -62,9 +62,13 @@ fn main() {
         1000,
     )
     .unwrap();
-    let stem = avatar_path.file_stem().unwrap().to_string_lossy().to_string();
-    let avatar = PreparedAvatar::new(&stem, selftouch::io::read_avatar_path(avatar_path).unwrap())
-        .unwrap();
+    let stem = avatar_path
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .to_string();
+    let avatar =
+        PreparedAvatar::new(&stem, selftouch::io::read_avatar_path(avatar_path).unwrap()).unwrap();
     let mut r = Retargeter::new(prepared.performer.clone(), avatar.setup.clone(), opts).unwrap();
     let t = &prepared.take;
     let dt = t.frame_time_s.max(1e-4);
@@ -103,25 +107,28 @@ fn main() {
                 let bn = format!("{:?}", HumanBone::ALL[b]);
                 match name {
                     "all" => true,
-                    "fingers" => {
-                        ["Thumb", "Index", "Middle", "Ring", "Little"].iter().any(|d| bn.contains(d))
-                    }
-                    "arms" => ["UpperArm", "LowerArm", "Hand"].iter().any(|d| bn.contains(d)),
-                    "elbows" => bn.contains("LowerArm"),
-                    "hands" => bn.ends_with("Hand"),
-                    "legs" => ["UpperLeg", "LowerLeg", "Foot", "Toes"].iter().any(|d| bn.contains(d)),
-                    _ => !["Thumb", "Index", "Middle", "Ring", "Little", "UpperArm", "LowerArm", "Hand", "UpperLeg", "LowerLeg", "Foot", "Toes"]
+                    "fingers" => ["Thumb", "Index", "Middle", "Ring", "Little"]
                         .iter()
                         .any(|d| bn.contains(d)),
+                    "arms" => ["UpperArm", "LowerArm", "Hand"]
+                        .iter()
+                        .any(|d| bn.contains(d)),
+                    "elbows" => bn.contains("LowerArm"),
+                    "hands" => bn.ends_with("Hand"),
+                    "legs" => ["UpperLeg", "LowerLeg", "Foot", "Toes"]
+                        .iter()
+                        .any(|d| bn.contains(d)),
+                    _ => ![
+                        "Thumb", "Index", "Middle", "Ring", "Little", "UpperArm", "LowerArm",
+                        "Hand", "UpperLeg", "LowerLeg", "Foot", "Toes",
+                    ]
+                    .iter()
+                    .any(|d| bn.contains(d)),
                 }
             })
             .collect()
     };
-    let mut line = format!(
-        "it {:.2} conv {:.3} |",
-        its as f32 / n,
-        conv as f32 / n
-    );
+    let mut line = format!("it {:.2} conv {:.3} |", its as f32 / n, conv as f32 / n);
     for g in ["all", "arms", "elbows", "hands", "fingers", "legs", "trunk"] {
         let bones = group(g);
         if bones.is_empty() {
@@ -133,7 +140,8 @@ fn main() {
                 .collect()
         };
         let jo = mean_jerk(&flat(&out_joints), bones.len(), dt).unwrap() / avatar.height_m;
-        let ji = mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
+        let ji =
+            mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
         line += &format!(" {g} {:.3}", (jo + 0.01) / (ji + 0.01));
     }
     let h: Vec<String> = hist
@@ -149,8 +157,8 @@ fn main() {
 /// per iteration, the largest target move, its target, residual and
 /// dominant element.
 fn trace_frame(r: &mut Retargeter, frame: &PerformerFrame, i: usize, opts: &SolveOptions) {
-    use selftouch::solve::limbs::{converge, AvatarScratch};
     use selftouch::egocentric::layout::BODY_TARGET_COUNT;
+    use selftouch::solve::limbs::{converge, AvatarScratch};
     const K: u8 = 24;
     let (e, s) = r.parts_mut();
     let state = e.encode(frame).clone();
@@ -159,7 +167,13 @@ fn trace_frame(r: &mut Retargeter, frame: &PerformerFrame, i: usize, opts: &Solv
     let mut scratch = AvatarScratch::new(&setup);
     let mut rs = selftouch::skeleton::rest::RestScratch::new(setup.skeleton.len());
     let mut init = selftouch::skeleton::Pose::rest(&setup.skeleton);
-    selftouch::solve::init::initialise(&setup.skeleton, &setup.rest, &state.canonical, &mut rs, &mut init);
+    selftouch::solve::init::initialise(
+        &setup.skeleton,
+        &setup.rest,
+        &state.canonical,
+        &mut rs,
+        &mut init,
+    );
     let mut prev: Option<[Vec3; 28]> = None;
     let mut line = format!("f{i}:");
     for k in 1..=K {
@@ -168,9 +182,21 @@ fn trace_frame(r: &mut Retargeter, frame: &PerformerFrame, i: usize, opts: &Solv
         params.cold_max_iterations = k;
         params.tolerance_m = 0.0;
         let mut pose = init.clone();
-        let m: u32 = std::env::var("MASK").ok().and_then(|v| v.parse().ok()).unwrap_or(15);
+        let m: u32 = std::env::var("MASK")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(15);
         let active = [m & 1 != 0, m & 2 != 0, m & 4 != 0, m & 8 != 0];
-        converge(&setup, &rig, &state.ego, &params, active, None, &mut scratch, &mut pose);
+        converge(
+            &setup,
+            &rig,
+            &state.ego,
+            &params,
+            active,
+            None,
+            &mut scratch,
+            &mut pose,
+        );
         let a = scratch.attracted;
         if let Some(p) = prev {
             let (mut best, mut bj) = (0.0f32, 0usize);

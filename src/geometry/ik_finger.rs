@@ -634,7 +634,11 @@ mod tests {
         // base-frame transform of full reach count as at full reach.
         let tol = 4.0
             * f32::EPSILON
-            * (target_ws.length() + Vec3::from(world_from_base.translation).length() + l0 + l1 + l2);
+            * (target_ws.length()
+                + Vec3::from(world_from_base.translation).length()
+                + l0
+                + l1
+                + l2);
         let pip = if d_target >= dist(lo) - tol {
             lo
         } else if d_target <= dist(hi) {

@@ -1127,7 +1127,10 @@ mod tests {
         assert_eq!(p.soft_start(false), 0.95);
         assert_eq!(p.soft_start(true), 1.0);
         let hard = elbow_gain(0.599, 1.0);
-        assert!((hard - 0.599 / (4.0 * (0.09f32 - 0.599 * 0.599 / 4.0).sqrt())).abs() < 0.5, "{hard}");
+        assert!(
+            (hard - 0.599 / (4.0 * (0.09f32 - 0.599 * 0.599 / 4.0).sqrt())).abs() < 0.5,
+            "{hard}"
+        );
         let mut worst = 0.0f32;
         for k in 0..200 {
             let d = 0.45 + 0.2 * k as f32 / 200.0;
