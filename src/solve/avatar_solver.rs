@@ -6,7 +6,7 @@
 use glam::Vec3;
 
 use super::fingers::{self, FingerScratch};
-use super::limbs::{self, effector_goal, AvatarScratch};
+use super::limbs::{self, AvatarScratch};
 use super::performer::PerformerState;
 use super::retargeter::{Method, SolveOptions};
 use super::rig::{AvatarSetup, SolverRig, LIMB_COUNT};
@@ -169,20 +169,7 @@ impl AvatarSolver {
                         self.temporal.filter_targets(&mut s.attracted, t);
                         self.temporal.filter_ratios(&mut s.ratio, t);
                     }
-                    for (l, limb) in self.rig.limbs.iter().enumerate() {
-                        let Some(limb) = limb else { continue };
-                        let mid = s.world[limb.chain.mid].translation.into();
-                        let mut g = effector_goal(
-                            limb,
-                            &s.attracted,
-                            s.performer_rotation[l],
-                            s.ratio[l],
-                            mid,
-                        );
-                        g.active &= limbs_on[l];
-                        g.soft_start = self.opts.limbs.soft_start(limb.leg);
-                        s.goals[l] = g;
-                    }
+                    limbs::set_goals(&self.rig, &self.opts.limbs, limbs_on, s);
                     if self.opts.foot_lock {
                         self.temporal.lock_feet(&mut s.goals, t);
                     }

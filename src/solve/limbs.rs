@@ -689,12 +689,6 @@ pub struct LoopResult {
     pub converged: bool,
 }
 
-/// Runs the limb loop from `pose` (the initial pose, updated in place) for
-/// the performer frame `frame`. `active[l]` switches limbs (a degraded limb
-/// keeps its initial pose). With `warm` (the previous frame's
-/// [`WarmStart`]) the attraction starts from its targets and the limbs are
-/// posed on them before the first retro-projection, instead of starting
-/// from the initial pose.
 /// Each present limb's effector goal from the attracted targets and its
 /// selection ratio `s.ratio[l]` (the elbow/knee as swivel hint), inactive
 /// where `active` says so.
@@ -720,6 +714,12 @@ pub fn set_goals(
     }
 }
 
+/// Runs the limb loop from `pose` (the initial pose, updated in place) for
+/// the performer frame `frame`. `active[l]` switches limbs (a degraded limb
+/// keeps its initial pose). With `warm` (the previous frame's
+/// [`WarmStart`]) the attraction starts from its targets and the limbs are
+/// posed on them before the first retro-projection, instead of starting
+/// from the initial pose.
 /// Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub fn converge(
