@@ -5,7 +5,8 @@
 # earlier one failed; the summary at the end lists each step, and the script
 # exits non-zero if any required step failed.
 #
-# Environment knobs: SELFTOUCH_CLIPPY=0 skips the (informational) clippy run.
+# Environment knobs: SELFTOUCH_CLIPPY=1 adds the (informational) clippy run
+# that `npm run lint` does.
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 source .ci/lib.sh
@@ -115,7 +116,11 @@ if [ -d "$BROWSER_TEST_DIR" ]; then
     # shellcheck disable=SC2046
     step required "selftouch serve (target/debug/selftouch from cargo test --no-run)" \
         cargo test $(feature_flags "$SERVE_FEATURES") --no-run
-    step required "browser tests (node --test $BROWSER_TEST_DIR/)" node --test "$BROWSER_TEST_DIR/"
+    # Two test files at a time: most of their time is spent waiting on
+    # pages playing takes in real time, not on the CPU, and every server
+    # they start listens on a port of its own (port 0).
+    step required "browser tests (node --test --test-concurrency=2 $BROWSER_TEST_DIR/)" \
+        node --test --test-concurrency=2 "$BROWSER_TEST_DIR/"
 else
     skip_step "browser tests" "no $BROWSER_TEST_DIR/ yet"
 fi
@@ -127,13 +132,11 @@ if cargo fmt --version >/dev/null 2>&1; then
 else
     skip_step "cargo fmt --check" "rustfmt not installed"
 fi
-if [ "${SELFTOUCH_CLIPPY:-1}" = 0 ]; then
-    skip_step "cargo clippy" "SELFTOUCH_CLIPPY=0"
-elif cargo clippy --version >/dev/null 2>&1; then
+# clippy is not a test: `npm run lint` (.ci/lint.sh) runs it; on a clean
+# 2-core machine it adds a check build of every dependency (minutes).
+if [ "${SELFTOUCH_CLIPPY:-0}" = 1 ]; then
     kind=info; [ "$STRICT_CLIPPY" = 1 ] && kind=required
     step "$kind" "cargo clippy --all-targets" cargo clippy --all-targets -- -D warnings
-else
-    skip_step "cargo clippy" "clippy not installed"
 fi
 
 # ---- summary
