@@ -11,13 +11,26 @@
 #     Sets WB (the wasm-bindgen binary) and WASM_OPT (npm binaryen's wasm-opt;
 #     Debian's binaryen 108 produces modules that fail to load). NAME prefixes
 #     the messages.
+#     Exports CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS with
+#     `-C target-feature=+simd128` added (wasm SIMD, so glam's Vec3A, Vec4,
+#     Quat, Mat4 and Affine3A use its simd128 paths, as native uses SSE2).
+#     Only wasm32 builds see it: native builds and build scripts do not, and
+#     the top level has no .cargo/config.toml. A RUSTFLAGS set in the
+#     environment overrides it (cargo's rule), so don't set one.
 #   wasm_opt_oz IN.wasm [FLAG...]
-#     wasm-opt -Oz in place with the wasm features rustc's wasm32 target emits,
-#     plus FLAGs (e.g. --strip-producers).
+#     wasm-opt -Oz in place with the wasm features rustc's wasm32 target emits
+#     (with +simd128 above), plus FLAGs (e.g. --strip-producers).
 
 wasm_tools_setup() {
   local name=$1
   shift
+  case " ${CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS:-} " in
+    *" target-feature=+simd128 "*) ;;
+    *) export CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS="${CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS:+$CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS }-C target-feature=+simd128" ;;
+  esac
+  if [ -n "${RUSTFLAGS:-}" ]; then
+    echo "$name: RUSTFLAGS is set, so cargo ignores the wasm32 flags (-C target-feature=+simd128)" >&2
+  fi
   if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
     rustup target add wasm32-unknown-unknown
   fi
@@ -56,6 +69,7 @@ wasm_opt_oz() {
   "$WASM_OPT" -Oz "$@" \
     --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
     --enable-mutable-globals --enable-reference-types --enable-multivalue \
+    --enable-simd \
     "$wasm" -o "$wasm.opt"
   mv "$wasm.opt" "$wasm"
 }
