@@ -15,7 +15,7 @@
 #   4. node .ci/bench-wasm.mjs.
 # Prints the wasm size (raw, gzip -9) on stderr. SELFTOUCH_BENCH_SKIP_BUILD=1
 # reuses the last build. SELFTOUCH_BENCH_PROFILE=profiling (or embed, the npm
-# package's opt-level "z") builds with that cargo profile instead of release:
+# package's profile, with build-embed.sh's flags) builds with that cargo profile instead of release:
 # profiling is several times faster to build, for iterating; figures to report
 # come from release.
 set -euo pipefail
@@ -28,7 +28,9 @@ if [ "${SELFTOUCH_BENCH_SKIP_BUILD:-0}" != 1 ]; then
   . www/scripts/wasm-tools.sh
   wasm_tools_setup bench:wasm
   cargo run --quiet --bin selftouch -- bench --export-setups "$OUT/setups" >&2
-  cargo rustc --profile "$PROFILE" --target wasm32-unknown-unknown --lib --crate-type cdylib --features embed >&2
+  flags=()
+  if [ "$PROFILE" = embed ]; then flags=("${EMBED_PROFILE_FLAGS[@]}"); fi
+  cargo rustc --profile "$PROFILE" "${flags[@]}" --target wasm32-unknown-unknown --lib --crate-type cdylib --features embed >&2
   "$WB" --target nodejs --out-dir "$OUT/pkg" "target/wasm32-unknown-unknown/$PROFILE/selftouch.wasm"
   wasm_opt_oz "$OUT/pkg/selftouch_bg.wasm"
 fi

@@ -3,9 +3,10 @@
 # wasm, feature `embed`, no renderer) into target/npm/selftouch-solver/, and a
 # copy for the example page (www/embed/) under www/pkg/embed/ together with
 # three, three-vrm and the project's avatars and default take.
-#   1. cargo rustc --profile embed (opt-level "z", LTO; see Cargo.toml)
+#   1. cargo rustc --profile embed (opt-level "z", LTO; see Cargo.toml; this
+#      crate and glam at opt-level 3, EMBED_PROFILE_FLAGS from wasm-tools.sh)
 #      --target wasm32-unknown-unknown --lib --crate-type cdylib
-#      --no-default-features --features embed;
+#      --no-default-features --features embed, wasm SIMD (simd128);
 #   2. wasm-bindgen --target web (the CLI pinned to Cargo.lock, set up by
 #      wasm-tools.sh), wasm-opt -Oz (npm binaryen);
 #   3. the package: package.json (version from Cargo.toml), the wasm, the
@@ -19,7 +20,7 @@ cd "$(dirname "$0")/../.."
 . www/scripts/wasm-tools.sh
 wasm_tools_setup build-embed node_modules/three node_modules/@pixiv/three-vrm
 
-cargo rustc --profile embed --target wasm32-unknown-unknown --lib --crate-type cdylib \
+cargo rustc --profile embed "${EMBED_PROFILE_FLAGS[@]}" --target wasm32-unknown-unknown --lib --crate-type cdylib \
   --no-default-features --features embed
 SRC=target/wasm32-unknown-unknown/embed/selftouch.wasm
 SRC_SHA=$(sha256sum "$SRC" | cut -d' ' -f1)
