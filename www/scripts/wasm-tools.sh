@@ -22,8 +22,8 @@
 #     SELFTOUCH_BENCH_PROFILE=embed; the same flags, so one build serves
 #     both): this crate and glam at opt-level 3 inside the profile's "z"
 #     (Cargo.toml's [profile.embed] is the lead's to change). All at "z" the
-#     egocentric solve ran 2.5-3x native in Node, this way 1.0-1.35x (loaded
-#     machine); the dependencies (JSON and glTF parsing, used at load time
+#     egocentric solve ran 2.6-3.0x native in Node, this way 1.35-1.45x, as
+#     the release build (loaded 2-core machine, Dec 2026); the dependencies (JSON and glTF parsing, used at load time
 #     only) stay at "z": 1,153,428 bytes raw instead of 1,255,075 with all
 #     at 3, the same gzip size (446 KB; all "z": 309 KB).
 #   wasm_opt_oz IN.wasm [FLAG...]
