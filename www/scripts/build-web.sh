@@ -3,7 +3,8 @@
 #   1. the wasm32 target (rustup) and wasm-bindgen-cli pinned to Cargo.lock's
 #      wasm-bindgen, installed once into ~/.cache/selftouch/wasm-bindgen-<v>;
 #   2. cargo rustc --release --lib --crate-type cdylib --features web (keeps LTO,
-#      which crate-type = ["cdylib", "rlib"] would silently drop);
+#      which crate-type = ["cdylib", "rlib"] would silently drop; wasm SIMD,
+#      -C target-feature=+simd128 from wasm-tools.sh);
 #   3. wasm-bindgen --target web, then wasm-opt -Oz from npm binaryen (Debian's
 #      binaryen 108 produces modules that fail to load).
 #   4. copies assets/avatars/*.glb and assets/takes/*.bvh into www/pkg/assets
