@@ -15,7 +15,7 @@
 #   4. node .ci/bench-wasm.mjs.
 # Prints the wasm size (raw, gzip -9) on stderr. SELFTOUCH_BENCH_SKIP_BUILD=1
 # reuses the last build. SELFTOUCH_BENCH_PROFILE=profiling (or embed, the npm
-# package's profile, with build-embed.sh's flags) builds with that cargo profile instead of release:
+# package's profile) builds with that cargo profile instead of release:
 # profiling is several times faster to build, for iterating; figures to report
 # come from release.
 set -euo pipefail
@@ -25,13 +25,14 @@ PROFILE="${SELFTOUCH_BENCH_PROFILE:-release}"
 mkdir -p "$OUT"
 
 if [ "${SELFTOUCH_BENCH_SKIP_BUILD:-0}" != 1 ]; then
+  # Native, release (what `selftouch bench` measures; leaves target/debug,
+  # which the browser tests serve with, alone), before wasm-tools.sh points
+  # cargo at the wasm build directory.
+  cargo run --quiet --release --bin selftouch -- bench --export-setups "$OUT/setups" >&2
   . www/scripts/wasm-tools.sh
   wasm_tools_setup bench:wasm
-  cargo run --quiet --bin selftouch -- bench --export-setups "$OUT/setups" >&2
-  flags=()
-  if [ "$PROFILE" = embed ]; then flags=("${EMBED_PROFILE_FLAGS[@]}"); fi
-  cargo rustc --profile "$PROFILE" "${flags[@]}" --target wasm32-unknown-unknown --lib --crate-type cdylib --features embed >&2
-  "$WB" --target nodejs --out-dir "$OUT/pkg" "target/wasm32-unknown-unknown/$PROFILE/selftouch.wasm"
+  cargo rustc --profile "$PROFILE" --target wasm32-unknown-unknown --lib --crate-type cdylib --features embed >&2
+  "$WB" --target nodejs --out-dir "$OUT/pkg" "$WASM_TARGET_DIR/wasm32-unknown-unknown/$PROFILE/selftouch.wasm"
   wasm_opt_oz "$OUT/pkg/selftouch_bg.wasm"
 fi
 RAW=$(stat -c %s "$OUT/pkg/selftouch_bg.wasm")

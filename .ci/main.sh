@@ -30,9 +30,17 @@ if [ "${args[0]}" = serve ]; then
     ensure_wasm_target
     ensure_wasm_bindgen
     ensure_node_modules
-    say "building the page (npm run build:web; skipped when www/pkg is up to date)"
-    bash www/scripts/build-web.sh
-    build_cli
+    # The page (wasm, its own build directory target/wasm) and the CLI
+    # (native) build side by side.
+    say "building the page (npm run build:web; skipped when www/pkg is up to date) and the CLI"
+    bash www/scripts/build-web.sh &
+    web=$!
+    cli_rc=0
+    build_cli || cli_rc=$?
+    web_rc=0
+    wait "$web" || web_rc=$?
+    [ "$web_rc" -eq 0 ] || { warn "building the page failed (exit $web_rc)"; exit "$web_rc"; }
+    [ "$cli_rc" -eq 0 ] || exit "$cli_rc"
     say "serving www/ (default avatar: ogre, take: hand_on_belly); open the URL below, Ctrl-C stops"
 else
     build_cli

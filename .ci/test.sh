@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test (`npm test`, and CI through .ci/run): set-up, cargo test for each
-# feature set in .ci/config.sh, the wasm build of the core library, and the
-# browser tests once tests/browser/ exists. Every step runs even when an
+# feature set in .ci/config.sh with the wasm builds (npm package, page) running
+# beside it, and the browser tests once tests/browser/ exists. Every step runs even when an
 # earlier one failed; the summary at the end lists each step, and the script
 # exits non-zero if any required step failed.
 #
@@ -40,6 +40,57 @@ step() {
 
 skip_step() { RESULTS+=("skip|0|$1 ($2)"); printf '\n==== %s: skipped (%s)\n' "$1" "$2"; }
 
+# Background steps: `bg_steps NAME CMD [NAME CMD ...]` runs each CMD (a
+# string for bash -c) in turn in the background, keeping its output, exit
+# status and time under $LOG_DIR/bg-*; `bg_collect` waits for them, shows
+# each one's output and records it as a required step. The wasm builds run
+# this way while the Rust tests run: they have a cargo build directory of
+# their own (target/wasm, see www/scripts/wasm-tools.sh), so neither waits on
+# the other's lock, and the two cores stay busy through the serial parts of
+# each (link-time optimisation, single-threaded tests).
+BG_NAMES=()
+BG_PID=
+bg_steps() {
+    local i=0 args=("$@")
+    while [ "$i" -lt "${#args[@]}" ]; do
+        BG_NAMES+=("${args[$i]}")
+        i=$((i + 2))
+    done
+    (
+        local k=0 n=0 start rc
+        while [ "$k" -lt "${#args[@]}" ]; do
+            start=$(date +%s)
+            bash -c "${args[$((k + 1))]}" > "$LOG_DIR/bg-$n.log" 2>&1
+            rc=$?
+            echo "$rc $(($(date +%s) - start))" > "$LOG_DIR/bg-$n.status"
+            [ "$rc" -eq 0 ] || break
+            k=$((k + 2)); n=$((n + 1))
+        done
+    ) &
+    BG_PID=$!
+}
+bg_collect() {
+    local n=0 name rc secs status
+    [ -n "$BG_PID" ] && wait "$BG_PID" 2>/dev/null
+    for name in "${BG_NAMES[@]}"; do
+        printf '\n==== %s (ran in the background)\n' "$name"
+        if [ -f "$LOG_DIR/bg-$n.status" ]; then
+            cat "$LOG_DIR/bg-$n.log"
+            read -r rc secs < "$LOG_DIR/bg-$n.status"
+            if [ "$rc" -eq 0 ]; then status=ok; else status=FAIL; FAILED=1; fi
+            RESULTS+=("$status|$secs|$name (background)")
+            count_tests "$LOG_DIR/bg-$n.log"
+        else
+            printf 'not run: an earlier background step failed\n'
+            RESULTS+=("FAIL|0|$name (not run)")
+            FAILED=1
+        fi
+        n=$((n + 1))
+    done
+    BG_NAMES=()
+    BG_PID=
+}
+
 # Adds the test counts that cargo test and node --test print to the totals.
 count_tests() {
     local p f s
@@ -77,6 +128,19 @@ step required "setup: npm ci" ensure_node_modules
 step required "setup: chromium" ensure_chromium
 step required "setup: software vulkan" ensure_software_vulkan
 
+# ---- the wasm builds, started now, collected before the browser tests:
+# the solver-only wasm (feature embed) as the npm package
+# target/npm/selftouch-solver/ (profile `embed`, wasm-bindgen, wasm-opt;
+# prints its gzip size) and the check of its typed API (the package's
+# browser test, tests/browser/embed.test.mjs, loads it); then the page's
+# wasm in www/pkg (release, LTO; build-web.sh skips what is up to date) and
+# the check of its TypeScript API.
+bg_steps \
+    "npm package selftouch-solver (npm run build:embed)" "bash www/scripts/build-embed.sh" \
+    "TypeScript check of the package API (npm run check:types:embed)" "npx --no-install tsc --noEmit -p www/embed/tsconfig.json" \
+    "build www/pkg (npm run build:web)" "bash www/scripts/build-web.sh" \
+    "TypeScript check of the wasm API (npm run check:types)" "npx --no-install tsc --noEmit -p www/tsconfig.json"
+
 # ---- Rust tests, once per feature set
 # CI=1: the native golden image test (feature render) fails instead of
 # skipping when wgpu finds no software Vulkan adapter. Relay and VMC tests
@@ -91,24 +155,17 @@ if [ -d benches ]; then
     step required "benches compile (cargo test --benches --no-run)" cargo test $(feature_flags "${TEST_FEATURE_SETS[0]}") --benches --no-run
 fi
 
-# ---- the solver-only wasm (feature embed) as the npm package
-# target/npm/selftouch-solver/ (profile `embed`, wasm-bindgen, wasm-opt; prints
-# its gzip size) and the check of its typed API; the package's browser test
-# (tests/browser/embed.test.mjs) loads it.
-step required "npm package selftouch-solver (npm run build:embed)" bash www/scripts/build-embed.sh
-step required "TypeScript check of the package API (npm run check:types:embed)" npx --no-install tsc --noEmit -p www/embed/tsconfig.json
+# ---- the wasm builds started above
+bg_collect
 
 # ---- BROWSER TESTS: run when tests/browser/ exists (see BROWSER_TEST_DIR).
 # Tests there use playwright-core (node_modules) with executablePath
 # '/usr/bin/chromium'; the wasm-bindgen runner is in $WASM_BINDGEN_BIN_DIR.
 if [ -d "$BROWSER_TEST_DIR" ]; then
-    # What the browser tests need, built idempotently (cargo and build-web.sh
-    # skip what is up to date): the page's wasm in www/pkg (release, LTO) and
-    # `selftouch serve` (feature server; the tests fall back to a node static
-    # server when the binary cannot serve). Screenshots of failing tests are
-    # kept in target/browser-artifacts/.
-    step required "build www/pkg (npm run build:web)" bash www/scripts/build-web.sh
-    step required "TypeScript check of the wasm API (npm run check:types)" npx --no-install tsc --noEmit -p www/tsconfig.json
+    # What the browser tests need: the page's wasm in www/pkg (collected
+    # above) and `selftouch serve` (feature server; the tests fall back to a
+    # node static server when the binary cannot serve). Screenshots of
+    # failing tests are kept in target/browser-artifacts/.
     # `cargo test --no-run` leaves target/debug/selftouch as the test step
     # built it (with the dev-dependencies' features, e.g. gltf/extensions); a
     # `cargo build` here would compile gltf and this crate a second time with

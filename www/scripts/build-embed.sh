@@ -4,7 +4,7 @@
 # copy for the example page (www/embed/) under www/pkg/embed/ together with
 # three, three-vrm and the project's avatars and default take.
 #   1. cargo rustc --profile embed (opt-level "z", LTO; see Cargo.toml; this
-#      crate and glam at opt-level 3, EMBED_PROFILE_FLAGS from wasm-tools.sh)
+#      crate and glam at opt-level 3) into target/wasm (wasm-tools.sh)
 #      --target wasm32-unknown-unknown --lib --crate-type cdylib
 #      --no-default-features --features embed, wasm SIMD (simd128);
 #   2. wasm-bindgen --target web (the CLI pinned to Cargo.lock, set up by
@@ -20,9 +20,9 @@ cd "$(dirname "$0")/../.."
 . www/scripts/wasm-tools.sh
 wasm_tools_setup build-embed node_modules/three node_modules/@pixiv/three-vrm
 
-cargo rustc --profile embed "${EMBED_PROFILE_FLAGS[@]}" --target wasm32-unknown-unknown --lib --crate-type cdylib \
+cargo rustc --profile embed --target wasm32-unknown-unknown --lib --crate-type cdylib \
   --no-default-features --features embed
-SRC=target/wasm32-unknown-unknown/embed/selftouch.wasm
+SRC=$WASM_TARGET_DIR/wasm32-unknown-unknown/embed/selftouch.wasm
 SRC_SHA=$(sha256sum "$SRC" | cut -d' ' -f1)
 BUILD=target/npm/build
 mkdir -p "$BUILD"

@@ -23,7 +23,7 @@ wasm_tools_setup build-web node_modules/iwer/build/iwer.module.js
 
 PROFILE="${SELFTOUCH_WEB_PROFILE:-release}"
 cargo rustc --profile "$PROFILE" --target wasm32-unknown-unknown --lib --crate-type cdylib --features web
-SRC=target/wasm32-unknown-unknown/$PROFILE/selftouch.wasm
+SRC=$WASM_TARGET_DIR/wasm32-unknown-unknown/$PROFILE/selftouch.wasm
 SRC_SHA=$(sha256sum "$SRC" | cut -d' ' -f1)
 mkdir -p www/pkg
 if [ -f www/pkg/selftouch_bg.wasm ] && [ "$(cat www/pkg/.source-sha256 2>/dev/null)" = "$SRC_SHA" ]; then

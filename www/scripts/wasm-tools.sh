@@ -17,15 +17,12 @@
 #     Only wasm32 builds see it: native builds and build scripts do not, and
 #     the top level has no .cargo/config.toml. A RUSTFLAGS set in the
 #     environment overrides it (cargo's rule), so don't set one.
-#     Sets EMBED_PROFILE_FLAGS, the cargo flags every build with the `embed`
-#     profile adds (build-embed.sh, bench-wasm.sh with
-#     SELFTOUCH_BENCH_PROFILE=embed; the same flags, so one build serves
-#     both): this crate and glam at opt-level 3 inside the profile's "z"
-#     (Cargo.toml's [profile.embed] is the lead's to change). All at "z" the
-#     egocentric solve ran 2.6-3.0x native in Node, this way 1.35-1.45x, as
-#     the release build (loaded 2-core machine, Dec 2026); the dependencies (JSON and glTF parsing, used at load time
-#     only) stay at "z": 1,153,428 bytes raw instead of 1,255,075 with all
-#     at 3, the same gzip size (446 KB; all "z": 309 KB).
+#     Exports CARGO_TARGET_DIR=$WASM_TARGET_DIR (target/wasm, or
+#     SELFTOUCH_WASM_TARGET_DIR): the wasm builds have a cargo build directory
+#     of their own, so they do not wait on the native builds' lock and
+#     `npm test` runs them while the Rust tests run. Call native cargo
+#     commands (e.g. `cargo run --bin selftouch`) with `env -u
+#     CARGO_TARGET_DIR` or before sourcing this file.
 #   wasm_opt_oz IN.wasm [FLAG...]
 #     wasm-opt -Oz in place with the wasm features rustc's wasm32 target emits
 #     (with +simd128 above), plus FLAGs (e.g. --strip-producers).
@@ -37,7 +34,8 @@ wasm_tools_setup() {
     *" target-feature=+simd128 "*) ;;
     *) export CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS="${CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS:+$CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS }-C target-feature=+simd128" ;;
   esac
-  EMBED_PROFILE_FLAGS=(--config 'profile.embed.package.selftouch.opt-level=3' --config 'profile.embed.package.glam.opt-level=3')
+  WASM_TARGET_DIR="${SELFTOUCH_WASM_TARGET_DIR:-$(pwd)/target/wasm}"
+  export CARGO_TARGET_DIR="$WASM_TARGET_DIR"
   if [ -n "${RUSTFLAGS:-}" ]; then
     echo "$name: RUSTFLAGS is set, so cargo ignores the wasm32 flags (-C target-feature=+simd128)" >&2
   fi
