@@ -78,6 +78,21 @@ fn main() {
     let mut frame = PerformerFrame::tracked(t.frames[0].clone(), 0.0);
     let (mut its, mut conv) = (0u64, 0u64);
     let mut hist = [0u32; 64];
+    let arm_targets: Vec<usize> = r
+        .solver()
+        .rig()
+        .limbs
+        .iter()
+        .flatten()
+        .filter(|l| !l.leg)
+        .flat_map(|l| {
+            l.targets[..l.target_count]
+                .iter()
+                .copied()
+                .chain([l.mid_target])
+        })
+        .collect();
+    let mut tg: Vec<Vec3> = Vec::new();
     for (i, p) in t.frames.iter().enumerate() {
         frame.pose.clone_from(p);
         frame.time_s = i as f64 * dt as f64;
@@ -86,6 +101,7 @@ fn main() {
         conv += out.status.converged as u64;
         hist[out.status.iterations.min(63) as usize] += 1;
         sk.world_transforms(&out.pose, &mut world);
+        tg.extend(arm_targets.iter().map(|&j| r.solver().targets()[j]));
         out_joints.push(
             (0..HUMAN_BONE_COUNT)
                 .map(|b| avatar.setup.map.joint_of[b].map(|j| Vec3::from(world[j].translation)))
@@ -143,6 +159,20 @@ fn main() {
         let ji =
             mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
         line += &format!(" {g} {:.3}", (jo + 0.01) / (ji + 0.01));
+    }
+    let jt = mean_jerk(&tg, arm_targets.len(), dt).unwrap() / avatar.height_m;
+    line += &format!(" armtargets_abs {jt:.1}");
+    for g in ["hands", "elbows"] {
+        let bones = group(g);
+        let flat = |js: &Vec<Vec<Option<Vec3>>>| -> Vec<Vec3> {
+            js.iter()
+                .flat_map(|f| bones.iter().map(move |&b| f[b].unwrap_or(Vec3::ZERO)))
+                .collect()
+        };
+        let jo = mean_jerk(&flat(&out_joints), bones.len(), dt).unwrap() / avatar.height_m;
+        let ji =
+            mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
+        line += &format!(" {g}_abs out {jo:.1} in {ji:.1}");
     }
     let h: Vec<String> = hist
         .iter()

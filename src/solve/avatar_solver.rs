@@ -166,7 +166,12 @@ impl AvatarSolver {
                 self.temporal.remember(limbs::WarmStart::of(s));
                 if self.opts.filter_targets || self.opts.foot_lock {
                     if self.opts.filter_targets {
-                        self.temporal.filter_targets(&mut s.attracted, t);
+                        self.temporal.filter_targets(
+                            &mut s.attracted,
+                            &s.initial,
+                            s.world_from_hips,
+                            t,
+                        );
                         self.temporal.filter_ratios(&mut s.ratio, t);
                     }
                     limbs::set_goals(&self.rig, &self.opts.limbs, limbs_on, s);

@@ -27,6 +27,35 @@
 //!   changes; 1 Hz at rest removes most of that (noise std ≈ 5× lower on a
 //!   still hand), while a hand moving at 2 m/s sees a 7 Hz cutoff (≈ 23 ms
 //!   lag), so reaching for a contact is not visibly late.
+//!   **Split filtering** (session 6): the filter above runs on the leg
+//!   targets (soles, knees) only. Every other target `a_j` is split into
+//!   the initial (direct) pose's target `i_j` — the performer's motion on
+//!   the avatar — and the loop's offset `o_j = R_hips⁻¹ (a_j − i_j)` (hips
+//!   frame, so it follows the body's turns), each filtered on its own:
+//!   `i_j` by the same One Euro, `o_j` by [`OFFSET_FILTER`] followed by a
+//!   second first-order stage at the same cut-off ([`OFFSET_STAGE`]), and
+//!   `a_j = i_j' + R_hips o_j'`. Why: measured on the ogre
+//!   (hand_touches_foot, live, per joint group, normalised jerk in s⁻³), the
+//!   unfiltered retro-projected arm targets jerk ≈ 1500 against 54 for the
+//!   input's wrists and 57 for the direct pose's (the capped loop's
+//!   unconverged residual and the decode's dominant-element switches are
+//!   noise on the offset, not on the motion); the One Euro on `a_j`
+//!   brought them to ≈ 200 and the hands to 3.6× the input: a first-order
+//!   low-pass falls as `f_c/f` while jerk weighs the noise by `f³`, so
+//!   broadband offset noise survives it. Two stages fall as `(f_c/f)²`,
+//!   and filtering the offset apart from the motion lets it have a lower
+//!   cut-off without delaying the motion (a clap is the direct motion: its
+//!   lag is the One Euro's, as before): the hands went to 1.0× and
+//!   the ogre's mean 1.24 → 0.87 (live, recall 0.831 → 0.830). The
+//!   offset's lag at rest is about two time constants, `2/(2π·2 Hz)` ≈
+//!   0.16 s, shortened by β while the offset moves (a hand reaching a
+//!   contact the avatar's shape moves: 0.3 m/s opens the first stage to
+//!   2.3 Hz); measured alternatives: 3 stages at 2 Hz (ogre 0.853, recall
+//!   0.822: palms_pressed and hand_on_knee lose a frame of contact), the
+//!   cascade on top of the One Euro on `a_j` instead of beside it (0.860,
+//!   hand_on_knee 1.0 → 0.955). The legs keep the plain filter: with
+//!   their offsets split too the foot skate rose 0.082 → 0.116 cm/s (the
+//!   foot lock reads the ankle goals, which the split delays).
 //!   The limbs' selection ratios (the orientation blend of §3.3.2.2) go
 //!   through a 1 Hz first-order low-pass ([`RATIO_FILTER`]) at the same
 //!   time: a ratio is a max over weights and a distance ramp, which jumps
@@ -44,7 +73,7 @@
 //!   height: a foot low and slow is pinned where it was planted until it
 //!   lifts or drifts, then blended back (no pop).
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use super::limbs::{EffectorGoal, WarmStart};
 use super::rig::{limb_index, SolverRig, LIMB_COUNT};
@@ -61,10 +90,36 @@ pub const RATIO_FILTER: OneEuroParams = OneEuroParams {
     d_cutoff_hz: 1.0,
 };
 
+/// The first stage of the low-pass on the limb loop's target offsets (see
+/// the module docs): One Euro, min cut-off 2 Hz (τ ≈ 80 ms), β = 1 /m (an
+/// offset moving at 0.3 m/s opens it to 2.3 Hz), derivative cut-off 1 Hz.
+pub const OFFSET_FILTER: OneEuroParams = OneEuroParams {
+    min_cutoff_hz: 2.0,
+    beta: 1.0,
+    d_cutoff_hz: 1.0,
+};
+
+/// The second stage on the target offsets: a plain first-order low-pass at
+/// [`OFFSET_FILTER`]'s min cut-off (β = 0). Two stages in series fall as
+/// `(f_c/f)²` above the cut-off, the jerk of broadband noise (weighted by
+/// `f³`) then falls too.
+pub const OFFSET_STAGE: OneEuroParams = OneEuroParams {
+    min_cutoff_hz: OFFSET_FILTER.min_cutoff_hz,
+    beta: 0.0,
+    d_cutoff_hz: 1.0,
+};
+
 /// Causal temporal state of one avatar.
 #[derive(Clone, Debug)]
 pub struct Temporal {
+    /// The leg targets (absolute).
     bank: OneEuroBank<Vec3>,
+    /// The initial (direct) targets of the split ones.
+    base: OneEuroBank<Vec3>,
+    /// The offsets of the split targets: first and second stage.
+    offsets: [OneEuroBank<Vec3>; 2],
+    /// Whether target `j` is a leg's (filtered absolute, not split).
+    leg_target: [bool; TARGET_COUNT],
     ratios: OneEuroBank<f32>,
     feet: [FootLock; 2],
     warm: Option<WarmStart>,
@@ -79,8 +134,27 @@ impl Temporal {
             params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
             feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
         }
+        let mut leg_target = [false; TARGET_COUNT];
+        for limb in rig.limbs.iter().flatten().filter(|l| l.leg) {
+            for &j in limb.targets[..limb.target_count]
+                .iter()
+                .chain([&limb.mid_target])
+            {
+                leg_target[j] = true;
+            }
+        }
+        Self::with_parts(feet, leg_target)
+    }
+
+    fn with_parts(feet: [FootLock; 2], leg_target: [bool; TARGET_COUNT]) -> Self {
         Self {
             bank: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ),
+            base: OneEuroBank::new(TARGET_COUNT, OneEuroParams::POSITION_90HZ),
+            offsets: [
+                OneEuroBank::new(TARGET_COUNT, OFFSET_FILTER),
+                OneEuroBank::new(TARGET_COUNT, OFFSET_STAGE),
+            ],
+            leg_target,
             ratios: OneEuroBank::new(LIMB_COUNT, RATIO_FILTER),
             feet,
             warm: None,
@@ -90,15 +164,48 @@ impl Temporal {
     /// Forgets all history (a new take, a jump in time).
     pub fn reset(&mut self) {
         self.bank.reset();
+        self.base.reset();
+        self.offsets.iter_mut().for_each(OneEuroBank::reset);
         self.ratios.reset();
         self.feet.iter_mut().for_each(FootLock::reset);
         self.warm = None;
     }
 
-    /// Filters `targets` in place at time `t_s` (seconds, increasing);
-    /// returns how many samples were held (bad value or time).
-    pub fn filter_targets(&mut self, targets: &mut [Vec3; TARGET_COUNT], t_s: f64) -> usize {
-        self.bank.filter_in_place(targets, t_s)
+    /// Filters the limb loop's converged `targets` in place at time `t_s`
+    /// (seconds, increasing), split as the module docs say: the leg targets
+    /// by the One Euro [`OneEuroParams::POSITION_90HZ`]; every other target
+    /// as its initial-pose target `initial[j]` (same One Euro) plus its
+    /// offset from it in the hips frame (`world_from_hips`), low-passed by
+    /// [`OFFSET_FILTER`] then [`OFFSET_STAGE`]. Returns how many samples
+    /// were held (bad value or time). Allocation-free.
+    ///
+    /// Identity: targets that sit on the initial ones (zero offsets) come
+    /// out as the filtered initial targets, and constant targets come out
+    /// unchanged.
+    pub fn filter_targets(
+        &mut self,
+        targets: &mut [Vec3; TARGET_COUNT],
+        initial: &[Vec3; TARGET_COUNT],
+        world_from_hips: Quat,
+        t_s: f64,
+    ) -> usize {
+        let hips_from_world = world_from_hips.inverse();
+        let mut offset_hs = [Vec3::ZERO; TARGET_COUNT];
+        for j in 0..TARGET_COUNT {
+            offset_hs[j] = hips_from_world * (targets[j] - initial[j]);
+        }
+        let mut base = *initial;
+        let mut held = self.bank.filter_in_place(targets, t_s);
+        held += self.base.filter_in_place(&mut base, t_s);
+        for stage in self.offsets.iter_mut() {
+            held += stage.filter_in_place(&mut offset_hs, t_s);
+        }
+        for j in 0..TARGET_COUNT {
+            if !self.leg_target[j] {
+                targets[j] = base[j] + world_from_hips * offset_hs[j];
+            }
+        }
+        held
     }
 
     /// Filters the limbs' selection ratios in place at time `t_s`
@@ -165,5 +272,92 @@ mod tests {
         assert!((out[0] - expected).abs() < 1e-3, "{} vs {expected}", out[0]);
         // Constant ratios pass unchanged.
         assert!((out[1] - 1.0).abs() < 1e-6 && (out[2] - 0.5).abs() < 1e-6 && out[3] == 0.0);
+    }
+
+    fn split_filter(leg: &[usize]) -> Temporal {
+        let mut leg_target = [false; TARGET_COUNT];
+        for &j in leg {
+            leg_target[j] = true;
+        }
+        Temporal::with_parts([FootLock::new(FootLockParams::REFERENCE); 2], leg_target)
+    }
+
+    #[test]
+    fn the_target_offsets_go_through_two_first_order_stages() {
+        // Initial targets still, the offset of target 0 steps by 1 mm after
+        // frame 0: the output offset is the step response of two identical
+        // first-order stages, y₂(n) = 1 − bⁿ − n·a·bⁿ (b = 1 − a, a the
+        // per-frame factor of 2 Hz at 90 Hz; derived from y₁(n) = 1 − bⁿ and
+        // y₂(n) = b·y₂(n−1) + a·y₁(n), y₂(0) = 0). The One Euro's β barely
+        // opens the first stage (1 mm in one frame is a filtered speed of
+        // ≈ 6 mm/s, +0.006 Hz), hence the 1 % tolerance; one stage would be
+        // 1 − bⁿ (0.48 at n = 5 against 0.16). Target 1, a leg's, goes
+        // through the plain One Euro on its absolute position instead.
+        let mut f = split_filter(&[1]);
+        let dt = 1.0 / 90.0;
+        let initial = [Vec3::new(0.1, 1.0, 0.2); TARGET_COUNT];
+        let mut t = initial;
+        f.filter_targets(&mut t, &initial, Quat::IDENTITY, 0.0);
+        assert_eq!(t, initial);
+        let a = crate::filter::smoothing_alpha(OFFSET_FILTER.min_cutoff_hz, dt as f32);
+        let b = 1.0 - a;
+        let step = 1e-3;
+        let mut leg = crate::filter::OneEuroVec3::new(OneEuroParams::POSITION_90HZ);
+        leg.filter(initial[1], 0.0);
+        for n in 1..=20 {
+            let mut t = initial;
+            t[0].x += step;
+            t[1].x += step;
+            let t_s = n as f64 * dt;
+            f.filter_targets(&mut t, &initial, Quat::IDENTITY, t_s);
+            let got = (t[0].x - initial[0].x) / step;
+            let bn = b.powi(n);
+            let expected = 1.0 - bn - n as f32 * a * bn;
+            assert!((got - expected).abs() < 0.01, "n {n}: {got} vs {expected}");
+            let leg_expected = leg.filter(initial[1] + Vec3::X * step, t_s).value;
+            assert!((t[1] - leg_expected).length() < 1e-7, "n {n}");
+            // The other targets (no offset) stay where they are.
+            assert!((t[5] - initial[5]).length() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn an_offset_fixed_to_the_hips_follows_their_turn_without_lag() {
+        // Initial targets still, every target 10 cm in front of its initial
+        // one in the hips frame while the hips turn at 2 rad/s: the offset
+        // in the hips frame is constant, so it passes both stages unchanged
+        // and the output is the input on every frame (a world-frame filter
+        // would lag the turn by ≈ 0.16 s, ≈ 3 cm here).
+        let mut f = split_filter(&[]);
+        let initial = [Vec3::new(0.0, 1.0, 0.0); TARGET_COUNT];
+        let offset_hs = Vec3::new(0.0, 0.0, 0.1);
+        for n in 0..90 {
+            let t_s = n as f64 / 90.0;
+            let hips = Quat::from_rotation_y(2.0 * t_s as f32);
+            let input = [initial[0] + hips * offset_hs; TARGET_COUNT];
+            let mut t = input;
+            f.filter_targets(&mut t, &initial, hips, t_s);
+            for j in 0..TARGET_COUNT {
+                assert!((t[j] - input[j]).length() < 1e-6, "frame {n} target {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_direct_motion_of_split_targets_sees_the_one_euro_only() {
+        // Zero offsets, the initial targets moving: the output is the plain
+        // One Euro of the initial targets (no lag added by the offset
+        // stages), e.g. a clap that the direct pose already makes.
+        let mut f = split_filter(&[]);
+        let mut reference = crate::filter::OneEuroVec3::new(OneEuroParams::POSITION_90HZ);
+        for n in 0..60 {
+            let t_s = n as f64 / 90.0;
+            let p = Vec3::new((6.0 * t_s as f32).sin() * 0.3, 1.2, 0.1);
+            let initial = [p; TARGET_COUNT];
+            let mut t = initial;
+            f.filter_targets(&mut t, &initial, Quat::from_rotation_y(0.3), t_s);
+            let expected = reference.filter(p, t_s).value;
+            assert!((t[3] - expected).length() < 1e-6, "frame {n}");
+        }
     }
 }
