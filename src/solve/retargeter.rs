@@ -180,8 +180,11 @@ impl Retargeter {
     /// [`SolveOptions::offline`] and the egocentric method:
     /// 1. every frame is solved without filters or foot lock, keeping its
     ///    converged targets and selection ratios;
-    /// 2. each body target's track and the ratios are smoothed zero-phase
-    ///    ([`smooth_vec3`], `offline_cutoff_hz`);
+    /// 2. the ratios and the leg targets' tracks are smoothed zero-phase
+    ///    ([`smooth_vec3`], `offline_cutoff_hz`); every other body target
+    ///    is split as the live filter splits it (see [`super::temporal`]):
+    ///    its initial-pose track at `offline_cutoff_hz`, its hips-frame
+    ///    offset from it at [`super::temporal::OFFLINE_OFFSET_CUTOFF_HZ`];
     /// 3. the ankles' goals are foot-locked with look-ahead
     ///    ([`plan_offline`] / [`lock_offline`]) when `foot_lock` is on;
     /// 4. every frame is re-posed from its initial pose onto the smoothed
@@ -225,6 +228,12 @@ impl Retargeter {
             .map(|_| Vec::with_capacity(frames))
             .collect();
         let mut ratios = [Vec::with_capacity(frames), Vec::with_capacity(frames)];
+        // The split of the live filter (see `super::temporal`): initial-pose
+        // targets and hips-frame offsets, smoothed apart.
+        let mut bases: Vec<Vec<_>> = (0..BODY_TARGET_COUNT)
+            .map(|_| Vec::with_capacity(frames))
+            .collect();
+        let mut hips = Vec::with_capacity(frames);
         for (i, p) in take.frames.iter().enumerate() {
             frame.pose.clone_from(p);
             frame.time_s = i as f64 * dt as f64;
@@ -232,15 +241,32 @@ impl Retargeter {
             let s = &self.solver.scratch;
             for (j, t) in tracks.iter_mut().enumerate() {
                 t.push(s.attracted[j]);
+                bases[j].push(s.initial[j]);
             }
+            hips.push(s.world_from_hips);
             ratios[0].push(Vec3::new(s.ratio[0], s.ratio[1], s.ratio[2]));
             ratios[1].push(Vec3::new(s.ratio[3], 0.0, 0.0));
         }
         self.solver.opts = opts;
         // Pass 2: smoothing.
         let cutoff = opts.offline_cutoff_hz;
-        for t in tracks.iter_mut() {
-            *t = smooth_vec3(t, dt, cutoff)?;
+        let legs = super::temporal::leg_targets(&self.solver.rig);
+        for (j, (t, b)) in tracks.iter_mut().zip(&bases).enumerate() {
+            if legs[j] {
+                *t = smooth_vec3(t, dt, cutoff)?;
+                continue;
+            }
+            let offsets: Vec<Vec3> = t
+                .iter()
+                .zip(b)
+                .zip(&hips)
+                .map(|((a, i), h)| h.inverse() * (*a - *i))
+                .collect();
+            let offsets = smooth_vec3(&offsets, dt, super::temporal::OFFLINE_OFFSET_CUTOFF_HZ)?;
+            let b = smooth_vec3(b, dt, cutoff)?;
+            for (k, a) in t.iter_mut().enumerate() {
+                *a = b[k] + hips[k] * offsets[k];
+            }
         }
         for r in ratios.iter_mut() {
             *r = smooth_vec3(r, dt, cutoff)?;

@@ -56,6 +56,9 @@
 //!   hand_on_knee 1.0 → 0.955). The legs keep the plain filter: with
 //!   their offsets split too the foot skate rose 0.082 → 0.116 cm/s (the
 //!   foot lock reads the ankle goals, which the split delays).
+//!   Offline ([`super::Retargeter::solve_take`]) the same split is made
+//!   with the zero-phase Gaussian: the initial targets at the offline
+//!   cut-off (6 Hz), the offsets at [`OFFLINE_OFFSET_CUTOFF_HZ`] (1 Hz).
 //!   The limbs' selection ratios (the orientation blend of §3.3.2.2) go
 //!   through a 1 Hz first-order low-pass ([`RATIO_FILTER`]) at the same
 //!   time: a ratio is a max over weights and a distance ramp, which jumps
@@ -109,6 +112,29 @@ pub const OFFSET_STAGE: OneEuroParams = OneEuroParams {
     d_cutoff_hz: 1.0,
 };
 
+/// The offline counterpart of [`OFFSET_FILTER`]: the zero-phase Gaussian
+/// cut-off (−3 dB, Hz) of the split targets' offsets in
+/// [`super::Retargeter::solve_take`] (the direct targets keep
+/// `offline_cutoff_hz`, 6 Hz). Zero-phase, so the lower cut-off delays
+/// nothing; a Gaussian's gain falls as `2^(−(f/f_c)²/2)`, far
+/// steeper than the live stages.
+pub const OFFLINE_OFFSET_CUTOFF_HZ: f32 = 1.0;
+
+/// Which targets are a leg's (soles, knee) on `rig`: those the split
+/// filter leaves absolute (see the module docs).
+pub fn leg_targets(rig: &SolverRig) -> [bool; TARGET_COUNT] {
+    let mut leg_target = [false; TARGET_COUNT];
+    for limb in rig.limbs.iter().flatten().filter(|l| l.leg) {
+        for &j in limb.targets[..limb.target_count]
+            .iter()
+            .chain([&limb.mid_target])
+        {
+            leg_target[j] = true;
+        }
+    }
+    leg_target
+}
+
 /// Causal temporal state of one avatar.
 #[derive(Clone, Debug)]
 pub struct Temporal {
@@ -134,16 +160,7 @@ impl Temporal {
             params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
             feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
         }
-        let mut leg_target = [false; TARGET_COUNT];
-        for limb in rig.limbs.iter().flatten().filter(|l| l.leg) {
-            for &j in limb.targets[..limb.target_count]
-                .iter()
-                .chain([&limb.mid_target])
-            {
-                leg_target[j] = true;
-            }
-        }
-        Self::with_parts(feet, leg_target)
+        Self::with_parts(feet, leg_targets(rig))
     }
 
     fn with_parts(feet: [FootLock; 2], leg_target: [bool; TARGET_COUNT]) -> Self {
