@@ -31,6 +31,9 @@ pub struct EvalOptions {
     pub method: Method,
     /// Offline (look-ahead) solving instead of live.
     pub offline: bool,
+    /// The solver's arm clearance ([`SolveOptions::clearance`]; on by
+    /// default, off to measure what it does).
+    pub clearance: bool,
 }
 
 /// The measurements of one take × avatar × method (JSON field names are
@@ -146,6 +149,7 @@ fn solve(
     let so = SolveOptions {
         method: opts.method,
         offline: opts.offline,
+        clearance: opts.clearance,
         measure_time: true,
         ..SolveOptions::default()
     };

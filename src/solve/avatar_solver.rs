@@ -1,10 +1,12 @@
 //! The avatar side of one frame: initialisation, then the method's
 //! adaptation (egocentric loops, scaled-ik or nothing), the temporal
-//! switches, contact reporting and the final finiteness guard.
+//! switches, the arm clearance, contact reporting and the final finiteness
+//! guard.
 //! Allocation-free per frame.
 
 use glam::Vec3;
 
+use super::clearance;
 use super::fingers::{self, FingerScratch};
 use super::limbs::{self, AvatarScratch};
 use super::performer::PerformerState;
@@ -41,6 +43,9 @@ pub struct AvatarSolver {
     pub(super) direct: Pose,
     pub(super) out: AvatarPose,
     pub(super) last_good: Pose,
+    /// The arm clearance's last swivels and the time they were solved at
+    /// (its continuity term, [`super::clearance`]).
+    pub(super) swivels: (clearance::Swivels, Option<f64>),
 }
 
 impl AvatarSolver {
@@ -59,6 +64,7 @@ impl AvatarSolver {
                 status: SolveStatus::default(),
             },
             last_good: rest,
+            swivels: ([0.0; 2], None),
             rig,
             opts,
             setup,
@@ -96,6 +102,7 @@ impl AvatarSolver {
     /// Forgets the temporal history (filters, foot locks, warm start).
     pub fn reset(&mut self) {
         self.temporal.reset();
+        self.swivels = ([0.0; 2], None);
     }
 
     pub(super) fn active(degraded: Degraded) -> ([bool; LIMB_COUNT], [bool; 2]) {
@@ -174,6 +181,20 @@ impl AvatarSolver {
                         self.temporal.lock_feet(&mut s.goals, t);
                     }
                     limbs::apply_goals_from_initial(&self.setup, &self.rig, s, pose);
+                }
+                if self.opts.clearance {
+                    let (prev, dt) = clearance::previous(self.swivels, t);
+                    let out = clearance::clear_arms(
+                        &self.setup,
+                        &self.rig,
+                        &self.opts.clearance_params,
+                        limbs_on,
+                        prev,
+                        dt,
+                        &mut s.world,
+                        pose,
+                    );
+                    self.swivels = (out, Some(t));
                 }
                 if self.opts.fingers {
                     status.finger_iterations = fingers::converge(

@@ -26,6 +26,7 @@
 
 pub mod avatar_solver;
 pub mod baselines;
+pub mod clearance;
 pub mod fingers;
 pub mod init;
 pub mod kinematics;

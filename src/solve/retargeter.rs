@@ -13,6 +13,7 @@ use std::str::FromStr;
 use glam::Vec3;
 
 pub use super::avatar_solver::{AvatarPose, AvatarSolver};
+use super::clearance::{self, ClearanceParams};
 use super::fingers::{self, FingerParams};
 use super::limbs::{apply_goals, effector_goal, EffectorGoal, LimbParams};
 pub use super::performer::{PerformerEncoder, PerformerFrame, PerformerState, Tracking};
@@ -75,6 +76,11 @@ pub struct SolveOptions {
     pub finger_params: FingerParams,
     /// Run the finger loop (egocentric only).
     pub fingers: bool,
+    /// Turn the arms' elbows out of the avatar's own trunk, head and legs
+    /// after the limb loop (egocentric only; [`super::clearance`]).
+    pub clearance: bool,
+    /// Parameters of the arm clearance.
+    pub clearance_params: ClearanceParams,
     /// Live: One Euro filtering of the converged targets.
     pub filter_targets: bool,
     /// Live / offline: foot locking.
@@ -94,7 +100,8 @@ pub struct SolveOptions {
 }
 
 impl Default for SolveOptions {
-    /// Egocentric, fingers, live filtering and foot lock on, warm start off
+    /// Egocentric, fingers, arm clearance, live filtering and foot lock on,
+    /// warm start off
     /// (see [`super::temporal`]: carrying the loop's state from frame to
     /// frame lets the legs' near-null mode drift); contacts within 1 cm.
     fn default() -> Self {
@@ -103,6 +110,8 @@ impl Default for SolveOptions {
             limbs: LimbParams::DEFAULT,
             finger_params: FingerParams::DEFAULT,
             fingers: true,
+            clearance: true,
+            clearance_params: ClearanceParams::DEFAULT,
             filter_targets: true,
             foot_lock: true,
             warm_start: false,
@@ -324,6 +333,21 @@ impl Retargeter {
                 .skeleton
                 .world_transforms(pose, &mut sv.scratch.world);
             apply_goals(&sv.setup, &sv.rig, &goals[i], &mut sv.scratch.world, pose);
+            if opts.clearance {
+                let limbs_on = goals[i].map(|g| g.active);
+                let (prev, dt) = clearance::previous(sv.swivels, frame.time_s);
+                let out = clearance::clear_arms(
+                    &sv.setup,
+                    &sv.rig,
+                    &opts.clearance_params,
+                    limbs_on,
+                    prev,
+                    dt,
+                    &mut sv.scratch.world,
+                    pose,
+                );
+                sv.swivels = (out, Some(frame.time_s));
+            }
             if opts.fingers {
                 fingers::converge(
                     &sv.setup,

@@ -1,5 +1,5 @@
 //! `selftouch eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods …]
-//! [--offline] [--json] [--jobs N] [--stride N]`: every take on every
+//! [--offline] [--no-clearance] [--json] [--jobs N] [--stride N]`: every take on every
 //! avatar with every method, measured by [`selftouch::eval`]; a table (or
 //! JSON records) on stdout, progress on stderr.
 
@@ -18,7 +18,7 @@ use selftouch::solve::Method;
 use selftouch::{Avatar, Take};
 
 /// Usage lines.
-pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame)\n";
+pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--no-clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --no-clearance: the solver's arm clearance off)\n";
 
 const TAKE_EXT: &[&str] = &["bvh", "vrma"];
 const AVATAR_EXT: &[&str] = &["glb", "gltf", "vrm"];
@@ -257,7 +257,14 @@ fn print_table(records: &[EvalRecord]) {
 pub fn run(raw: &[String]) -> Result<(), String> {
     let args = Args::parse(raw, &["takes", "avatars", "methods", "jobs", "stride"])?;
     args.only(&[
-        "takes", "avatars", "methods", "offline", "json", "jobs", "stride",
+        "takes",
+        "avatars",
+        "methods",
+        "offline",
+        "no-clearance",
+        "json",
+        "jobs",
+        "stride",
     ])?;
     let takes_path = PathBuf::from(args.value(&["takes"]).unwrap_or("assets/takes"));
     let avatars_path = PathBuf::from(args.value(&["avatars"]).unwrap_or("assets/avatars"));
@@ -289,6 +296,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let jobs = num("jobs", cores)?;
     let stride = num("stride", DEFAULT_MESH_STRIDE)?;
     let offline = args.flag("offline");
+    let clearance = !args.flag("no-clearance");
     let t_start = Instant::now();
 
     // Inputs.
@@ -405,8 +413,16 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     };
     let results = parallel(work.len(), jobs, "job", &label, &|i| {
         let (t, a, method) = work[i];
-        evaluate(ok_takes[t], ok_avatars[a], &EvalOptions { method, offline })
-            .map_err(|e| e.to_string())
+        evaluate(
+            ok_takes[t],
+            ok_avatars[a],
+            &EvalOptions {
+                method,
+                offline,
+                clearance,
+            },
+        )
+        .map_err(|e| e.to_string())
     });
     let mut records = Vec::new();
     for r in results {
