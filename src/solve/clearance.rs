@@ -39,22 +39,36 @@
 //! 25, 50 and 75 % from the elbow. The forearm's last quarter and the hand
 //! are left out: the hand is where the egocentric coordinates put it, in
 //! contact with an element when the performer was (a palm on the belly),
-//! and its end of the forearm lies on that element. Penetration
-//! `P(δ) = max over points and elements of (ρ + margin − signed distance)`
-//! (≤ 0: clear) is continuous in the swivel `δ` and in the pose.
+//! and its end of the forearm lies on that element. The swivel moves
+//! neither the shoulder nor the wrist, so where one of them is itself in
+//! (the ogre's hand, finger on its lips, sits at its throat; a shoulder
+//! under a widened trunk corner) a point at fraction `t` of the segment
+//! from the other end may be in by `t` times that end's depth. Penetration
+//! `P(δ) = max over points and elements of (ρ + margin − signed distance −
+//! allowance)` (≤ 0: clear) is continuous in the swivel `δ` and in the pose.
 //!
 //! # The swivel
-//! `P(0) ≤ 0` (nothing in): nothing changes, bit for bit (avatar =
-//! performer stays the identity when the input's arms are clear). Otherwise
-//! [`best_swivel`] minimises the smooth cost `max(P, 0)² + (w δ)²`
+//! `P(0) ≤ 0` (nothing in) and no swivel last frame: nothing changes, bit
+//! for bit (avatar = performer stays the identity when the input's arms
+//! are clear). Otherwise [`best_swivel`] minimises the smooth cost
+//! `max(P, 0)² + (w δ)² + (w (δ − δ_prev))² τ / dt`
 //! (`w` = [`ClearanceParams::swivel_weight_m`]: a radian of swivel costs
-//! as much as `w` of depth) over `|δ| ≤` [`ClearanceParams::max_swivel_rad`]:
-//! a scan every [`ClearanceParams::scan_step_rad`], then a golden-section
-//! search in the best bracket, then one parabolic step. The minimiser sits
-//! just short of the first clearing angle (`P ≈ w² δ / |P'|`, a few mm,
-//! which the margin covers), moves continuously with the pose (no jump at
-//! the onset: it starts from 0), and where no swivel clears it is the
-//! least-penetrating one, weighed against how far it turns.
+//! as much as `w` of depth; `τ` = [`ClearanceParams::swivel_time_constant_s`])
+//! over `|δ| ≤` [`ClearanceParams::max_swivel_rad`]: a scan every
+//! [`ClearanceParams::scan_step_rad`], then a golden-section search on each
+//! half of the best bracket, then a parabolic step. The minimiser sits just
+//! short of the first clearing angle (`P ≈ w² δ / |P'|`, a few mm, which
+//! the margin covers) and starts from 0 at the onset (no jump to the
+//! clearing angle); where no swivel clears it is the least-penetrating one,
+//! weighed against how far it turns. The last term is the continuity with
+//! the previous frame (live, and the offline re-posing pass, both in frame
+//! order): with nothing in, a swivel relaxes to 0 as a first-order low-pass
+//! of time constant `τ`; while clearing it keeps the swivel from jumping
+//! between the two ways round the body as the input moves (measured on the
+//! ogre's shush without it: the swivel flipped from −1.2 to +1.2 rad in one
+//! frame, jitter 1.46 → 5.8; with it 1.72). What it cannot do: clear a
+//! forearm whose wrist is deep in the body (the hand placement decides
+//! that), and it lags a fast sweep through the body by about `τ`.
 //!
 //! Allocation-free, deterministic; an arm with nothing near costs one
 //! evaluation of `P` (six points).
@@ -73,7 +87,7 @@ pub struct ClearanceParams {
     pub max_swivel_rad: f32,
     /// Scan step of the swivel search, radians.
     pub scan_step_rad: f32,
-    /// Golden-section iterations after the scan.
+    /// Golden-section iterations on each half of the best scan bracket.
     pub refine_iterations: u8,
     /// Gap kept between an arm capsule and the body, metres (covers the
     /// minimiser's residual depth, see the module docs).
@@ -94,15 +108,15 @@ pub struct ClearanceParams {
 }
 
 impl ClearanceParams {
-    /// 1.2 rad at most, scanned every 0.1 rad, 12 golden-section steps,
-    /// 5 mm margin, 3 cm per radian, trunk anchors widened 1.25×, neck
+    /// 1.2 rad at most, scanned every 0.1 rad, 10 golden-section steps per half-bracket,
+    /// 5 mm margin, 5 cm per radian, trunk anchors widened 1.25×, neck
     /// radius half the head's, continuity time constant 0.1 s.
     pub const DEFAULT: ClearanceParams = ClearanceParams {
         max_swivel_rad: 1.2,
         scan_step_rad: 0.1,
-        refine_iterations: 12,
+        refine_iterations: 10,
         margin_m: 0.005,
-        swivel_weight_m: 0.03,
+        swivel_weight_m: 0.05,
         trunk_widen: 1.25,
         neck_radius: 0.5,
         swivel_time_constant_s: 0.1,
@@ -462,15 +476,38 @@ pub fn best_swivel(
             }
         }
     }
-    // Golden section in the bracket around the best scan point.
-    let (mut lo, mut hi) = (
-        ((best_k - 1) as f32 * step).max(-max),
-        ((best_k + 1) as f32 * step).min(max),
-    );
+    // Golden section on each half of the bracket around the best scan
+    // point (a half holds one minimum where the whole may hold two: at the
+    // onset, the two ways round an obstacle on the swivel plane), then the
+    // better half's parabolic step.
+    let c = best_k as f32 * step;
+    let halves = [(c, (c + step).min(max)), ((c - step).max(-max), c)];
+    let mut d = c;
+    let mut best = best_c;
+    for (lo, hi) in halves {
+        let (x, cx) = golden(&cost, lo, hi, params.refine_iterations);
+        if cx < best {
+            best = cx;
+            d = x;
+        }
+    }
+    // A swivel relaxing to 0 ends on 0 (an elbow step of ~0.03 mm).
+    if !d.is_finite() || (d.abs() < 1e-4 && penetration(obs, arm, arm.elbow, margin) <= 0.0) {
+        0.0
+    } else {
+        d
+    }
+}
+
+/// The minimiser of `cost` on `[lo, hi]` by `iterations` golden-section
+/// steps and one parabolic step through the last three points (kept in
+/// the final bracket when it does not increase the cost), with its cost.
+fn golden(cost: &impl Fn(f32) -> f32, lo: f32, hi: f32, iterations: u8) -> (f32, f32) {
     const G: f32 = 0.618_034;
+    let (mut lo, mut hi) = (lo, hi);
     let (mut x1, mut x2) = (hi - G * (hi - lo), lo + G * (hi - lo));
     let (mut c1, mut c2) = (cost(x1), cost(x2));
-    for _ in 0..params.refine_iterations {
+    for _ in 0..iterations {
         if c1 <= c2 {
             hi = x2;
             x2 = x1;
@@ -485,24 +522,29 @@ pub fn best_swivel(
             c2 = cost(x2);
         }
     }
-    // One parabolic step through the last three points, kept in the bracket.
-    let (xa, xb) = (x1.min(x2), x1.max(x2));
-    let (ca, cb) = if x1 <= x2 { (c1, c2) } else { (c2, c1) };
+    let (xa, xb, ca, cb) = if x1 <= x2 {
+        (x1, x2, c1, c2)
+    } else {
+        (x2, x1, c2, c1)
+    };
     let xm = 0.5 * (xa + xb);
     let cm = cost(xm);
     let h = 0.5 * (xb - xa);
     let den = ca - 2.0 * cm + cb;
-    let mut d = xm;
+    let (mut x, mut cx) = (xm, cm);
     if h > 0.0 && den > 1e-20 {
-        d = (xm + 0.5 * h * (ca - cb) / den).clamp(lo, hi);
+        let xp = (xm + 0.5 * h * (ca - cb) / den).clamp(lo, hi);
+        let cp = cost(xp);
+        if cp <= cm {
+            (x, cx) = (xp, cp);
+        }
     }
-    let d = if cost(d) <= cm { d } else { xm };
-    // A swivel relaxing to 0 ends on 0 (an elbow step of ~0.03 mm).
-    if !d.is_finite() || (d.abs() < 1e-4 && penetration(obs, arm, arm.elbow, margin) <= 0.0) {
-        0.0
-    } else {
-        d
+    for (xe, ce) in [(xa, ca), (xb, cb)] {
+        if ce < cx {
+            (x, cx) = (xe, ce);
+        }
     }
+    (x, cx)
 }
 
 /// Turns the arm `chain` (shoulder, elbow, wrist joints) by `delta` radians
@@ -759,8 +801,9 @@ mod tests {
         // 0.0169) / 0.04 = 0.8275, δ = ±0.5963 rad. (The other test points
         // stay farther: the upper arm at 75 % is 0.16 m off at that angle.)
         // With a negligible swivel cost the minimiser is that angle; with
-        // the default 3 cm/rad it stops a little short, within the
-        // residual P ≈ w² δ / |P'| (|P'| = 0.1 · 0.2 sin δ / 0.13 ≈ 0.086 m).
+        // a real one it stops a little short, within the
+        // residual P ≈ w² δ / |P'| (|P'| = 0.1 · 0.2 sin δ / 0.13 ≈ 0.086 m)
+        // — here with w = 3 cm/rad.
         let obs = sphere(Vec3::new(0.3, -0.2, 0.0), 0.1);
         let a = arm();
         assert!(penetration(&obs, &a, a.elbow, 0.0) > 0.029);
@@ -787,17 +830,38 @@ mod tests {
     #[test]
     fn the_swivel_is_continuous_in_the_obstacle() {
         // Moving the sphere by 0.1 mm steps into the arm, the swivel grows
-        // from 0 without a jump (the onset is at 0, not at a clearing angle).
+        // from 0 without a jump to the clearing angle (≈ 0.5 rad at the
+        // end). At the onset the elbow is at the bottom of its circle, where
+        // P(δ) ≈ P₀ − a δ² (a ≈ 0.077 m/rad²): δ = 0 stays the minimum of
+        // (P₀ − a δ²)² + w² δ² until P₀ = w² / 2a, then the two minima
+        // ±δ grow like √(ΔP₀ / a): 0.1 mm past the onset, ≈ 0.036 rad. So
+        // the swivel is continuous (Hölder-½ there, Lipschitz elsewhere): no
+        // step above 0.05 rad.
         let a = arm();
         let p = ClearanceParams::DEFAULT;
         let mut last = 0.0f32;
         for k in 0..400 {
             let y = -0.26 + 1e-4 * k as f32;
             let d = best_swivel(&sphere(Vec3::new(0.3, y, 0.0), 0.1), &a, &p, 0.0, 0.0).abs();
-            assert!((d - last).abs() < 0.01, "at y = {y}: {last} → {d}");
+            assert!((d - last).abs() < 0.05, "at y = {y}: {last} → {d}");
             last = d;
         }
         assert!(last > 0.3, "{last}");
+    }
+
+    #[test]
+    fn the_continuity_term_relaxes_a_swivel_like_a_low_pass() {
+        // Nothing in (no obstacle), previous swivel 0.5 rad, dt = τ / 4:
+        // the cost w² (δ² + (τ/dt) (δ − prev)²) is least at
+        // δ = prev · (τ/dt) / (1 + τ/dt) = 0.5 · 4/5 = 0.4 — the first-order
+        // low-pass step of time constant τ. Once it is tiny it snaps to 0.
+        let p = ClearanceParams::DEFAULT;
+        let dt = p.swivel_time_constant_s / 4.0;
+        let d = best_swivel(&Obstacles::NONE, &arm(), &p, 0.5, dt);
+        assert!((d - 0.4).abs() < 2e-3, "{d}");
+        assert_eq!(best_swivel(&Obstacles::NONE, &arm(), &p, 5e-5, dt), 0.0);
+        // Without a time step the previous swivel is ignored.
+        assert_eq!(best_swivel(&Obstacles::NONE, &arm(), &p, 0.5, 0.0), 0.0);
     }
 
     #[test]
