@@ -832,13 +832,16 @@ mod tests {
         // Moving the sphere by 0.1 mm steps into the arm, the swivel grows
         // from 0 without a jump to the clearing angle (≈ 0.5 rad at the
         // end). At the onset the elbow is at the bottom of its circle, where
-        // P(δ) ≈ P₀ − a δ² (a ≈ 0.077 m/rad²): δ = 0 stays the minimum of
+        // P(δ) ≈ P₀ − a δ² (a ≈ 0.077 m/rad²): with w = 3 cm/rad, δ = 0 stays the minimum of
         // (P₀ − a δ²)² + w² δ² until P₀ = w² / 2a, then the two minima
         // ±δ grow like √(ΔP₀ / a): 0.1 mm past the onset, ≈ 0.036 rad. So
         // the swivel is continuous (Hölder-½ there, Lipschitz elsewhere): no
         // step above 0.05 rad.
         let a = arm();
-        let p = ClearanceParams::DEFAULT;
+        let p = ClearanceParams {
+            swivel_weight_m: 0.03,
+            ..ClearanceParams::DEFAULT
+        };
         let mut last = 0.0f32;
         for k in 0..400 {
             let y = -0.26 + 1e-4 * k as f32;
