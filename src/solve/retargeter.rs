@@ -125,10 +125,15 @@ impl Default for SolveOptions {
 
 impl SolveOptions {
     /// `method` with every temporal switch off: each frame solved on its
-    /// own (the paper's behaviour; what the exactness tests use).
+    /// own (the paper's behaviour; what the exactness tests use). The arm
+    /// clearance (beyond the paper) is off too: on the generated
+    /// performer's own hand-on-belly pose its coarse trunk proxy reads the
+    /// forearm as in and turns the elbow by ~5 cm, so avatar = performer
+    /// is the identity only without it.
     pub fn stateless(method: Method) -> Self {
         Self {
             method,
+            clearance: false,
             filter_targets: false,
             foot_lock: false,
             warm_start: false,
