@@ -58,7 +58,7 @@ fn egocentric_beats_direct_on_the_ogre() {
             &EvalOptions {
                 method,
                 offline: false,
-                clearance: true,
+                clearance: false,
             },
         )
         .unwrap()

@@ -31,8 +31,8 @@ pub struct EvalOptions {
     pub method: Method,
     /// Offline (look-ahead) solving instead of live.
     pub offline: bool,
-    /// The solver's arm clearance ([`SolveOptions::clearance`]; on by
-    /// default, off to measure what it does).
+    /// The solver's arm clearance ([`SolveOptions::clearance`], off by
+    /// default; `selftouch eval --clearance`).
     pub clearance: bool,
 }
 

@@ -70,6 +70,21 @@
 //! forearm whose wrist is deep in the body (the hand placement decides
 //! that), and it lags a fast sweep through the body by about `τ`.
 //!
+//! # Status (session 6): off by default
+//! Measured (profiling build, 18 takes × 4 avatars, egocentric, live; main
+//! → with the clearance): penetration 3.03 → 2.32 % overall (ogre 4.28 →
+//! 3.13; shush 24.5 → 12.2 %, max 19.5 → 9.3 cm, its elbow entirely out;
+//! hand_on_belly 8.2 → 2.6 %; palms_pressed 4.5 → 1.5 %), but recall 0.939
+//! → 0.918 and jitter 0.83 → 0.88: on `arms_crossed` (every avatar) the
+//! forearms rest on the chest, the clearance turns them off it, the
+//! forearm-on-chest contacts are lost (recall −0.33 on that take) and the
+//! crossed forearms then go through each other (ogre 6.0 → 11.9 %). Both
+//! break the session's guard-rails, so [`super::SolveOptions::clearance`]
+//! is off by default and `selftouch eval --clearance` measures it. Missing:
+//! an allowance for the elements the performer's own forearm touches (its
+//! input contacts), the wrist giving way when no swivel clears, and the
+//! other arm as an obstacle.
+//!
 //! Allocation-free, deterministic; an arm with nothing near costs one
 //! evaluation of `P` (six points).
 

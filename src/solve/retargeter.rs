@@ -77,7 +77,8 @@ pub struct SolveOptions {
     /// Run the finger loop (egocentric only).
     pub fingers: bool,
     /// Turn the arms' elbows out of the avatar's own trunk, head and legs
-    /// after the limb loop (egocentric only; [`super::clearance`]).
+    /// after the limb loop (egocentric only; [`super::clearance`]; off by
+    /// default).
     pub clearance: bool,
     /// Parameters of the arm clearance.
     pub clearance_params: ClearanceParams,
@@ -100,8 +101,9 @@ pub struct SolveOptions {
 }
 
 impl Default for SolveOptions {
-    /// Egocentric, fingers, arm clearance, live filtering and foot lock on,
-    /// warm start off
+    /// Egocentric, fingers, live filtering and foot lock on, warm start and
+    /// the arm clearance off (the clearance: measured it breaks the crossed
+    /// arms' contacts, see [`super::clearance`])
     /// (see [`super::temporal`]: carrying the loop's state from frame to
     /// frame lets the legs' near-null mode drift); contacts within 1 cm.
     fn default() -> Self {
@@ -110,7 +112,7 @@ impl Default for SolveOptions {
             limbs: LimbParams::DEFAULT,
             finger_params: FingerParams::DEFAULT,
             fingers: true,
-            clearance: true,
+            clearance: false,
             clearance_params: ClearanceParams::DEFAULT,
             filter_targets: true,
             foot_lock: true,
@@ -126,10 +128,10 @@ impl Default for SolveOptions {
 impl SolveOptions {
     /// `method` with every temporal switch off: each frame solved on its
     /// own (the paper's behaviour; what the exactness tests use). The arm
-    /// clearance (beyond the paper) is off too: on the generated
-    /// performer's own hand-on-belly pose its coarse trunk proxy reads the
-    /// forearm as in and turns the elbow by ~5 cm, so avatar = performer
-    /// is the identity only without it.
+    /// clearance (beyond the paper) is off too, whatever the default: on
+    /// the generated performer's own hand-on-belly pose its coarse trunk
+    /// proxy reads the forearm as in and turns the elbow by ~5 cm, so
+    /// avatar = performer is the identity only without it.
     pub fn stateless(method: Method) -> Self {
         Self {
             method,

@@ -1,5 +1,5 @@
 //! `selftouch eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods …]
-//! [--offline] [--no-clearance] [--json] [--jobs N] [--stride N]`: every take on every
+//! [--offline] [--clearance] [--json] [--jobs N] [--stride N]`: every take on every
 //! avatar with every method, measured by [`selftouch::eval`]; a table (or
 //! JSON records) on stdout, progress on stderr.
 
@@ -18,7 +18,7 @@ use selftouch::solve::Method;
 use selftouch::{Avatar, Take};
 
 /// Usage lines.
-pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--no-clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --no-clearance: the solver's arm clearance off)\n";
+pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --clearance: with the solver's arm clearance)\n";
 
 const TAKE_EXT: &[&str] = &["bvh", "vrma"];
 const AVATAR_EXT: &[&str] = &["glb", "gltf", "vrm"];
@@ -261,7 +261,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         "avatars",
         "methods",
         "offline",
-        "no-clearance",
+        "clearance",
         "json",
         "jobs",
         "stride",
@@ -296,7 +296,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let jobs = num("jobs", cores)?;
     let stride = num("stride", DEFAULT_MESH_STRIDE)?;
     let offline = args.flag("offline");
-    let clearance = !args.flag("no-clearance");
+    let clearance = args.flag("clearance");
     let t_start = Instant::now();
 
     // Inputs.
