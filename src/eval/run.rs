@@ -31,6 +31,9 @@ pub struct EvalOptions {
     pub method: Method,
     /// Offline (look-ahead) solving instead of live.
     pub offline: bool,
+    /// The solver's arm clearance ([`SolveOptions::clearance`], off by
+    /// default; `selftouch eval --clearance`).
+    pub clearance: bool,
 }
 
 /// The measurements of one take × avatar × method (JSON field names are
@@ -146,6 +149,7 @@ fn solve(
     let so = SolveOptions {
         method: opts.method,
         offline: opts.offline,
+        clearance: opts.clearance,
         measure_time: true,
         ..SolveOptions::default()
     };
