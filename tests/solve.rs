@@ -477,3 +477,73 @@ fn the_default_take_retargets_live_and_offline() {
     let err = off.solve_take(&bad).unwrap_err().to_string();
     assert!(err.contains("1 joints"), "{err}");
 }
+
+/// Median distance between the two index-tip pads of the avatar preset
+/// `name` over frames 120..=220 of `fingertip_to_fingertip` (the hold: the
+/// performer's index tips touch from frame ≈ 104 to ≈ 232), solved live as
+/// the evaluation does, with the wrist reach step on or off.
+fn index_pad_gap(name: &str, reach: bool) -> f32 {
+    use selftouch::eval::{PerformerSource, PreparedAvatar, PreparedTake};
+    use selftouch::generate::{generate, Morphology};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let take = selftouch::io::read_takes_path(
+        &root.join("takes/fingertip_to_fingertip.bvh"),
+        &Default::default(),
+    )
+    .unwrap()
+    .swap_remove(0);
+    let performer = selftouch::io::read_avatar_path(&root.join("avatars/performer.glb")).unwrap();
+    let generated = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap();
+    let prepared = PreparedTake::new(
+        take,
+        None,
+        PerformerSource::Avatar {
+            avatar: &performer,
+            generated: Some(&generated),
+        },
+        1000,
+    )
+    .unwrap();
+    let file = root.join(format!("avatars/{name}.glb"));
+    let avatar =
+        PreparedAvatar::new(name, selftouch::io::read_avatar_path(&file).unwrap()).unwrap();
+    let mut opts = SolveOptions::default();
+    opts.finger_params.wrist_reach.enabled = reach;
+    let mut r = Retargeter::new(prepared.performer.clone(), avatar.setup.clone(), opts).unwrap();
+    let (l, rt) = (
+        layout::fingertip(Side::Left, Digit::Index),
+        layout::fingertip(Side::Right, Digit::Index),
+    );
+    let sk = &avatar.setup.skeleton;
+    let mut world = vec![Affine3A::IDENTITY; sk.len()];
+    let mut gaps = Vec::new();
+    let t = &prepared.take;
+    for (i, p) in t.frames.iter().enumerate().take(221) {
+        let time = i as f64 * t.frame_time_s as f64;
+        let out = r.solve(&PerformerFrame::tracked(p.clone(), time));
+        if i >= 120 {
+            sk.world_transforms(&out.pose, &mut world);
+            let posed = avatar.setup.body.posed(&world);
+            gaps.push(posed.targets_ws[l].distance(posed.targets_ws[rt]));
+        }
+    }
+    gaps.sort_by(f32::total_cmp);
+    gaps[gaps.len() / 2]
+}
+
+#[test]
+fn index_tips_meet_where_the_fingers_alone_fall_short() {
+    let p = index_pad_gap("performer", true);
+    for name in ["ogre", "child"] {
+        let (on, off) = (index_pad_gap(name, true), index_pad_gap(name, false));
+        eprintln!("{name}: index pads {on} m apart with the wrist reach, {off} m without (performer {p} m)");
+        // Touching tip to tip, the pads (on the palmar side) are ≈ 2.6 cm
+        // apart on the performer: the avatar must be as close, within 1 cm,
+        // and the step must be what brings it there.
+        assert!(on < p + 0.01, "{name}: pads {on} m apart (performer {p} m)");
+        assert!(
+            off > on + 0.02,
+            "{name}: {off} m without the step, {on} m with"
+        );
+    }
+}

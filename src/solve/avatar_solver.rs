@@ -96,6 +96,7 @@ impl AvatarSolver {
     /// Forgets the temporal history (filters, foot locks, warm start).
     pub fn reset(&mut self) {
         self.temporal.reset();
+        self.fingers.reach = Default::default();
     }
 
     pub(super) fn active(degraded: Degraded) -> ([bool; LIMB_COUNT], [bool; 2]) {
@@ -180,6 +181,7 @@ impl AvatarSolver {
                         &self.setup,
                         &self.rig,
                         &performer.ego,
+                        t,
                         &self.opts.finger_params,
                         hands_on,
                         s,

@@ -16,6 +16,7 @@
 use glam::{Affine3A, Quat, Vec3};
 
 use super::limbs::AvatarScratch;
+use super::reach::{reach_with_wrists, ReachParams, ReachState};
 use super::rig::{rotation_of, CharacterSetup, SolverRig};
 use crate::egocentric::{decode_targets, EgoFrame, ALL_TARGETS, FINGERTIP_TARGETS};
 use crate::geometry::solve_finger;
@@ -30,6 +31,8 @@ pub struct FingerParams {
     pub tolerance_m: f32,
     /// Iteration cap (≥ 1).
     pub max_iterations: u8,
+    /// The wrist reach step run before the first bend (see [`super::reach`]).
+    pub wrist_reach: ReachParams,
 }
 
 impl FingerParams {
@@ -40,6 +43,7 @@ impl FingerParams {
         attraction: 0.8,
         tolerance_m: 5e-4,
         max_iterations: 3,
+        wrist_reach: ReachParams::DEFAULT,
     };
 }
 
@@ -58,6 +62,8 @@ pub struct FingerScratch {
     pub attracted: [Vec3; 10],
     /// Selection ratio per finger.
     pub ratio: [f32; 10],
+    /// The wrist reach step's memory across frames.
+    pub reach: ReachState,
 }
 
 impl Default for FingerScratch {
@@ -66,6 +72,7 @@ impl Default for FingerScratch {
             direct: [[Quat::IDENTITY; 3]; 10],
             attracted: [Vec3::ZERO; 10],
             ratio: [0.0; 10],
+            reach: ReachState::default(),
         }
     }
 }
@@ -150,13 +157,15 @@ fn update_fingers_world(
 }
 
 /// Runs the finger loop from `pose` (after the limb loop; its finger
-/// rotations must be the direct ones, saved in `s` by [`save_direct`]).
+/// rotations must be the direct ones, saved in `s` by [`save_direct`]) for
+/// the frame at time `time_s` (seconds; the wrist reach step's low-pass).
 /// Returns the iterations run. Allocation-free.
 #[allow(clippy::too_many_arguments)]
 pub fn converge(
     avatar: &CharacterSetup,
     rig: &SolverRig,
     frame: &EgoFrame,
+    time_s: f64,
     params: &FingerParams,
     active: [bool; 2],
     scratch: &mut AvatarScratch,
@@ -198,6 +207,31 @@ pub fn converge(
             targets,
             &mut scratch.retargeted,
         );
+        // Fingertip contacts beyond the fingers' reach move the wrists
+        // first (then this pose is decoded again).
+        if it == 0
+            && reach_with_wrists(
+                avatar,
+                rig,
+                &params.wrist_reach,
+                active,
+                &mut s.reach,
+                time_s,
+                scratch,
+                pose,
+            )
+        {
+            scratch
+                .posing
+                .pose(&avatar.body, &scratch.world, &mut scratch.posed);
+            decode_targets(
+                frame,
+                &avatar.body,
+                &scratch.posed,
+                ALL_TARGETS,
+                &mut scratch.retargeted,
+            );
+        }
         let ret = &scratch.retargeted;
         let mut displacement = 0.0f32;
         for (f, finger) in rig.fingers.iter().enumerate() {

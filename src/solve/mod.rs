@@ -17,6 +17,8 @@
 //!   robust input handling and the batch call for takes.
 //! - [`rig`]: the per-skeleton set-up the jobs read (limb chains, effector
 //!   rigid bodies calibrated in the rest pose, finger chains).
+//! - [`reach`]: beyond the paper: wrist goals moved so fingertip contacts
+//!   the fingers cannot reach are reached (before the finger loop).
 //! - [`rigid`]: the rigid transform of a few points (Horn's quaternion method).
 //! - [`kinematics`]: incremental forward kinematics and surface posing for
 //!   the loops (only the chains that changed; bit for bit the full passes).
@@ -31,6 +33,7 @@ pub mod init;
 pub mod kinematics;
 pub mod limbs;
 pub mod performer;
+pub mod reach;
 pub mod retargeter;
 pub mod rig;
 pub mod rigid;

@@ -329,6 +329,7 @@ impl Retargeter {
                     &sv.setup,
                     &sv.rig,
                     &state.ego,
+                    frame.time_s,
                     &opts.finger_params,
                     hands_on,
                     &mut sv.scratch,
