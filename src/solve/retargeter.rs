@@ -324,6 +324,17 @@ impl Retargeter {
                 .skeleton
                 .world_transforms(pose, &mut sv.scratch.world);
             apply_goals(&sv.setup, &sv.rig, &goals[i], &mut sv.scratch.world, pose);
+            // What the finger loop's wrist reach step re-solves the arms
+            // from: this frame's initial limbs, goals and smoothed ratios.
+            super::limbs::save_initial_limbs(&sv.rig, &initial[i], &mut sv.scratch);
+            sv.scratch.goals = goals[i];
+            sv.scratch.ratio = [
+                ratios[0][i].x,
+                ratios[0][i].y,
+                ratios[0][i].z,
+                ratios[1][i].x,
+            ]
+            .map(|r| r.clamp(0.0, 1.0));
             if opts.fingers {
                 fingers::converge(
                     &sv.setup,
