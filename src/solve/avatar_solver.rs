@@ -103,6 +103,7 @@ impl AvatarSolver {
     pub fn reset(&mut self) {
         self.temporal.reset();
         self.swivels = ([0.0; 2], None);
+        self.fingers.reach = Default::default();
     }
 
     pub(super) fn active(degraded: Degraded) -> ([bool; LIMB_COUNT], [bool; 2]) {
@@ -206,6 +207,7 @@ impl AvatarSolver {
                         &self.setup,
                         &self.rig,
                         &performer.ego,
+                        t,
                         &self.opts.finger_params,
                         hands_on,
                         s,
