@@ -8,13 +8,11 @@
 //! (what is left of it is the hand end: the ogre's hand, placed on its lips
 //! finger up, sits at its throat — the swivel leaves the wrist where it is).
 
-use std::path::Path;
+mod solve_support;
 
-use selftouch::eval::{
-    evaluate, EvalOptions, EvalRecord, PerformerSource, PreparedAvatar, PreparedTake,
-};
-use selftouch::generate::{generate, Morphology};
+use selftouch::eval::{evaluate, EvalOptions, EvalRecord};
 use selftouch::solve::Method;
+use solve_support::{project_avatar, project_take};
 
 /// (share of the region's vertices inside, deepest cm) of `region` in `r`.
 fn region(r: &EvalRecord, region: &str) -> (f32, f32) {
@@ -26,26 +24,8 @@ fn region(r: &EvalRecord, region: &str) -> (f32, f32) {
 
 #[test]
 fn the_ogre_shush_elbow_comes_out_of_the_body() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    let mut take =
-        selftouch::io::read_takes_path(&root.join("takes/shush.bvh"), &Default::default())
-            .unwrap()
-            .swap_remove(0);
-    take.frames = take.frames[100..250].to_vec();
-    let performer = selftouch::io::read_avatar_path(&root.join("avatars/performer.glb")).unwrap();
-    let generated = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap();
-    let prepared = PreparedTake::new(
-        take,
-        None,
-        PerformerSource::Avatar {
-            avatar: &performer,
-            generated: Some(&generated),
-        },
-        10,
-    )
-    .unwrap();
-    let ogre = selftouch::io::read_avatar_path(&root.join("avatars/ogre.glb")).unwrap();
-    let ogre = PreparedAvatar::new("ogre", ogre).unwrap();
+    let prepared = project_take("shush", 100..250, 10);
+    let ogre = project_avatar("ogre");
     let run = |clearance| {
         evaluate(
             &prepared,

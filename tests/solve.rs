@@ -483,30 +483,8 @@ fn the_default_take_retargets_live_and_offline() {
 /// performer's index tips touch from frame ≈ 104 to ≈ 232), solved live as
 /// the evaluation does, with the wrist reach step on or off.
 fn index_pad_gap(name: &str, reach: bool) -> f32 {
-    use selftouch::eval::{PerformerSource, PreparedAvatar, PreparedTake};
-    use selftouch::generate::{generate, Morphology};
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    let take = selftouch::io::read_takes_path(
-        &root.join("takes/fingertip_to_fingertip.bvh"),
-        &Default::default(),
-    )
-    .unwrap()
-    .swap_remove(0);
-    let performer = selftouch::io::read_avatar_path(&root.join("avatars/performer.glb")).unwrap();
-    let generated = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap();
-    let prepared = PreparedTake::new(
-        take,
-        None,
-        PerformerSource::Avatar {
-            avatar: &performer,
-            generated: Some(&generated),
-        },
-        1000,
-    )
-    .unwrap();
-    let file = root.join(format!("avatars/{name}.glb"));
-    let avatar =
-        PreparedAvatar::new(name, selftouch::io::read_avatar_path(&file).unwrap()).unwrap();
+    let prepared = project_take("fingertip_to_fingertip", 0..221, 1000);
+    let avatar = project_avatar(name);
     let mut opts = SolveOptions::default();
     opts.finger_params.wrist_reach.enabled = reach;
     let mut r = Retargeter::new(prepared.performer.clone(), avatar.setup.clone(), opts).unwrap();
@@ -518,7 +496,7 @@ fn index_pad_gap(name: &str, reach: bool) -> f32 {
     let mut world = vec![Affine3A::IDENTITY; sk.len()];
     let mut gaps = Vec::new();
     let t = &prepared.take;
-    for (i, p) in t.frames.iter().enumerate().take(221) {
+    for (i, p) in t.frames.iter().enumerate() {
         let time = i as f64 * t.frame_time_s as f64;
         let out = r.solve(&PerformerFrame::tracked(p.clone(), time));
         if i >= 120 {

@@ -267,3 +267,41 @@ pub fn crouch(c: &Character) -> Pose {
     p.local_rotations[c.joint(HumanBone::Spine)] = Quat::from_rotation_x(0.3);
     p
 }
+
+/// The project take `assets/takes/{name}.bvh` (frames `frames`) prepared as
+/// the evaluation prepares it: on the project's performer
+/// (`assets/avatars/performer.glb` with its generated body), no contact
+/// truth, mesh metrics every `stride` frames.
+pub fn project_take(
+    name: &str,
+    frames: std::ops::Range<usize>,
+    stride: usize,
+) -> selftouch::eval::PreparedTake {
+    use selftouch::eval::{PerformerSource, PreparedTake};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let path = root.join(format!("takes/{name}.bvh"));
+    let mut take = selftouch::io::read_takes_path(&path, &Default::default())
+        .unwrap()
+        .swap_remove(0);
+    take.frames = take.frames[frames].to_vec();
+    let performer = selftouch::io::read_avatar_path(&root.join("avatars/performer.glb")).unwrap();
+    let generated = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap();
+    PreparedTake::new(
+        take,
+        None,
+        PerformerSource::Avatar {
+            avatar: &performer,
+            generated: Some(&generated),
+        },
+        stride,
+    )
+    .unwrap()
+}
+
+/// The project avatar `assets/avatars/{name}.glb` prepared for the evaluation.
+pub fn project_avatar(name: &str) -> selftouch::eval::PreparedAvatar {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let file = root.join(format!("avatars/{name}.glb"));
+    selftouch::eval::PreparedAvatar::new(name, selftouch::io::read_avatar_path(&file).unwrap())
+        .unwrap()
+}
