@@ -154,13 +154,9 @@ pub const KDOP_DIRS: [Vec3; KDOP_DIRECTIONS] = {
     const S3: f32 = 0.577_350_26;
     let mut out = [Vec3::ZERO; KDOP_DIRECTIONS];
     let mut n = 0;
-    let mut c = 0;
+    let mut c: i32 = 0;
     while c < 27 {
-        let (i, j, k) = (
-            (c / 9) as i32 - 1,
-            (c / 3 % 3) as i32 - 1,
-            (c % 3) as i32 - 1,
-        );
+        let (i, j, k) = (c / 9 - 1, c / 3 % 3 - 1, c % 3 - 1);
         let nz = (i != 0) as i32 + (j != 0) as i32 + (k != 0) as i32;
         if nz > 0 {
             let s = match nz {
@@ -334,7 +330,7 @@ impl Obstacles {
                 n += 2;
             }
             // The piece's frame: its middle front level's joint.
-            let j = body.anchor_joint[anchor_front((f0 + f1 + 1) / 2, Side::Left)] as usize;
+            let j = body.anchor_joint[anchor_front((f0 + f1).div_ceil(2), Side::Left)] as usize;
             out.trunk[k] = Kdop::of_points(&pts[..n], rotation_of(&world[j]));
         }
         let head_w = &world[body.head_joint as usize];

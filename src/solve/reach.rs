@@ -116,7 +116,7 @@ impl ReachState {
             Some(dt) if dt > 0.0 && dt <= 1.0 && cutoff_hz > 0.0 => {
                 1.0 - (-std::f64::consts::TAU * cutoff_hz as f64 * dt).exp() as f32
             }
-            Some(dt) if dt == 0.0 => 0.0,
+            Some(0.0) => 0.0,
             _ => 1.0,
         };
         for h in 0..2 {
@@ -228,6 +228,7 @@ pub fn wrist_shifts(
 /// moved by the result. Returns whether an arm
 /// moved (then `s.world` is current again but `s.posed` and the decode are
 /// not). `s.goals` is left as it was. Allocation-free.
+#[allow(clippy::too_many_arguments)]
 pub fn reach_with_wrists(
     avatar: &CharacterSetup,
     rig: &SolverRig,
