@@ -25,10 +25,17 @@ step() {
     log="$LOG_DIR/step-${#RESULTS[@]}.log"
     printf '\n==== %s\n' "$name"
     start=$(date +%s)
-    # Runs in this shell (not a pipe's subshell) so set-up steps can export PATH.
-    "$@" > >(tee "$log") 2>&1
+    # Runs in this shell (not a pipe's subshell) so set-up steps can export
+    # PATH. The tee's pid is taken from `exec`: after `CMD > >(tee)` with an
+    # external CMD, `$!` can still be the last background job (the wasm
+    # builds), and waiting on it would hold this step until they end.
+    local fd tee_pid
+    exec {fd}> >(tee "$log")
+    tee_pid=$!
+    "$@" >&"$fd" 2>&1
     rc=$?
-    wait $! 2>/dev/null || true   # let tee finish writing
+    exec {fd}>&-
+    wait "$tee_pid" 2>/dev/null || true   # let tee finish writing
     if [ "$rc" -eq 0 ]; then status=ok
     elif [ "$kind" = info ]; then status=warn
     else status=FAIL; FAILED=1
