@@ -145,33 +145,30 @@ fn main() {
             .collect()
     };
     let mut line = format!("it {:.2} conv {:.3} |", its as f32 / n, conv as f32 / n);
+    // Height-normalised mean jerk of a joint group, (output, input).
+    let jerks = |bones: &[usize]| -> (f32, f32) {
+        let flat = |js: &Vec<Vec<Option<Vec3>>>| -> Vec<Vec3> {
+            js.iter()
+                .flat_map(|f| bones.iter().map(move |&b| f[b].unwrap_or(Vec3::ZERO)))
+                .collect()
+        };
+        (
+            mean_jerk(&flat(&out_joints), bones.len(), dt).unwrap() / avatar.height_m,
+            mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m,
+        )
+    };
     for g in ["all", "arms", "elbows", "hands", "fingers", "legs", "trunk"] {
         let bones = group(g);
         if bones.is_empty() {
             continue;
         }
-        let flat = |js: &Vec<Vec<Option<Vec3>>>| -> Vec<Vec3> {
-            js.iter()
-                .flat_map(|f| bones.iter().map(move |&b| f[b].unwrap_or(Vec3::ZERO)))
-                .collect()
-        };
-        let jo = mean_jerk(&flat(&out_joints), bones.len(), dt).unwrap() / avatar.height_m;
-        let ji =
-            mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
+        let (jo, ji) = jerks(&bones);
         line += &format!(" {g} {:.3}", (jo + 0.01) / (ji + 0.01));
     }
     let jt = mean_jerk(&tg, arm_targets.len(), dt).unwrap() / avatar.height_m;
     line += &format!(" armtargets_abs {jt:.1}");
     for g in ["hands", "elbows"] {
-        let bones = group(g);
-        let flat = |js: &Vec<Vec<Option<Vec3>>>| -> Vec<Vec3> {
-            js.iter()
-                .flat_map(|f| bones.iter().map(move |&b| f[b].unwrap_or(Vec3::ZERO)))
-                .collect()
-        };
-        let jo = mean_jerk(&flat(&out_joints), bones.len(), dt).unwrap() / avatar.height_m;
-        let ji =
-            mean_jerk(&flat(&prepared.input_joints), bones.len(), dt).unwrap() / prepared.height_m;
+        let (jo, ji) = jerks(&group(g));
         line += &format!(" {g}_abs out {jo:.1} in {ji:.1}");
     }
     let h: Vec<String> = hist
