@@ -41,7 +41,8 @@
 //! or when every finger can reach (`κ = 1`: a performer's straight finger
 //! has no deficit), so avatar = performer stays the identity.
 //!
-//! **Measured** (live eval, 18 takes × 4 avatars, egocentric, profiling
+//! **Measured** (before the split target filter of [`super::temporal`]; live
+//! eval, 18 takes × 4 avatars, egocentric, profiling
 //! build): contact recall 0.939 → 0.976 (fingertip_to_fingertip 0 → 1.0 on
 //! the ogre and the child, 0.91 / 0.95 → 1.0 on man / woman; hands_on_hips
 //! on the ogre 0.30 → 0.50), penetration 3.03 → 3.06 %, jitter ratio 0.830
@@ -55,6 +56,9 @@
 //! they move with it, and each hand taking its whole deficit lands near the
 //! pair's fixed point (recall 1.0; 1.3 % of the finger vertices inside the
 //! other finger).
+//!
+//! With the split target filter merged (final main, release): recall 0.976
+//! live / 0.977 offline, jitter ratio 0.744 / 0.673 (ogre 0.92 / 0.80).
 
 use glam::Vec3;
 
