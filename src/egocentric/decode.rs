@@ -6,7 +6,7 @@
 //!
 //! with `x'_ij` the point of the avatar's element `s'_i` at the encoded
 //! normalised coordinates `x̂_ij`, `R'_i` the element's local frame there
-//! (see [`super::encode`]), τ' the avatar's skeletal path lengths and
+//! (see [`super::encode()`]), τ' the avatar's skeletal path lengths and
 //! `leg'/leg` the leg-length ratio. `(1 − λ_floor) λ_ij` is λ_ij normalised
 //! over elements + floor, as the design asks.
 //!

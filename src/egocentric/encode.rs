@@ -3,7 +3,7 @@
 //! normalised coordinates `x̂_ij`, the vector `v_ij` in the element's local
 //! frame at `x_ij`, τ_ij, and the weights Λ_ij / λ_ij; plus the floor term.
 //!
-//! # The element's local frame at `x` ([`element_frame`])
+//! # The element's local frame at `x` ([`triangle_frame`], [`capsule_frame`], [`sphere_frame`])
 //! `v_ij` is stored in an orthonormal frame `R_i(x̂) = [t₁ t₂ n]` attached to
 //! the element at the projection, so that on the avatar it is re-applied as
 //! `R'_i(x̂) v` and turns with the element:
@@ -27,7 +27,7 @@
 //! the 18 body-level targets, the full set for the 10 fingertips; λ_ij =
 //! Λ_ij / Σ_i Λ_ij (Σ λ = 1 over elements). The floor: `h_j` = target height,
 //! `Λ_floor = 1/(h² + ε²)`, `λ_floor = Λ_floor / (Σ Λ + Λ_floor)` (it enters
-//! the vertical axis only, see [`super::decode`]). Entries with λ < 10⁻⁴
+//! the vertical axis only, see [`super::decode()`]). Entries with λ < 10⁻⁴
 //! are left out of [`EgoFrame::active`].
 //!
 //! # Skin

@@ -7,7 +7,7 @@
 //! - [`distortion`]: mean joint-angle deviation between two poses, degrees.
 //! - [`contact`]: region-to-region distances on skinned meshes, contact
 //!   (≤ 1.5 cm), contact recall, false contacts with an adjacency rule.
-//! - [`penetration`]: share and depth (cm) of vertices inside other body
+//! - [`penetration`](mod@penetration): share and depth (cm) of vertices inside other body
 //!   parts by generalised winding number.
 
 pub mod contact;

@@ -1,6 +1,6 @@
 //! The limb convergence loop (paper §3.3.2). Per iteration:
 //! 1. pose the avatar's coarse body from its current forward kinematics and
-//!    retro-project every target (Equation 1, [`decode`]);
+//!    retro-project every target (Equation 1, [`decode`](crate::egocentric::decode()));
 //! 2. attract the avatar's targets towards the retro-projections,
 //!    `a_j ← a_j + α (p'_j − a_j)`, accelerated by a secant step
 //!    (`attract_limb`);

@@ -11,7 +11,7 @@
 //! normalised local rotation of selftouch's canonical humanoid
 //! ([`crate::skeleton::rest`]: canonical T-pose facing +Z, +Y up) once the
 //! handedness is converted. So a VMC frame is a
-//! [`CanonicalPose`](crate::skeleton::rest::CanonicalPose), and
+//! [`CanonicalPose`], and
 //! [`RestFrames::apply_canonical`] puts it on any performer rig, whatever
 //! its own rest pose and joint axes.
 //!

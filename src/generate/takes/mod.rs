@@ -45,7 +45,7 @@
 //! posture that bends mostly at the hips and keeps the knee well inside
 //! the arm's reach (the palm reaches with the elbow bent).
 //!
-//! Each take comes with its ground truth, a [`Contacts`] document, decided
+//! Each take comes with its ground truth, a `*.contacts.json` document, decided
 //! from *measured* mesh distances (see [`measure`]): a scripted region pair
 //! is in contact in a frame when the smallest vertex–triangle distance
 //! between the two regions is ≤ [`CONTACT_THRESHOLD_M`] (3 mm); for the
