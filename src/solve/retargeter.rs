@@ -287,6 +287,19 @@ impl Retargeter {
         for r in ratios.iter_mut() {
             *r = smooth_vec3(r, dt, cutoff)?;
         }
+        // The smoothed ratios per frame, in limb order, clamped to [0, 1]
+        // (the goals of pass 3 and the wrist reach of pass 5 read them).
+        let frame_ratios: Vec<[f32; LIMB_COUNT]> = (0..frames)
+            .map(|i| {
+                [
+                    ratios[0][i].x,
+                    ratios[0][i].y,
+                    ratios[0][i].z,
+                    ratios[1][i].x,
+                ]
+                .map(|r| r.clamp(0.0, 1.0))
+            })
+            .collect();
         // Pass 3: goals per frame from the smoothed targets.
         self.reset();
         let mut goals: Vec<[EffectorGoal; LIMB_COUNT]> = Vec::with_capacity(frames);
@@ -310,12 +323,7 @@ impl Retargeter {
             for (j, t) in tracks.iter().enumerate() {
                 sv.scratch.attracted[j] = t[i];
             }
-            let r = [
-                ratios[0][i].x,
-                ratios[0][i].y,
-                ratios[0][i].z,
-                ratios[1][i].x,
-            ];
+            let r = frame_ratios[i];
             let mut g = [EffectorGoal::default(); LIMB_COUNT];
             for (l, limb) in sv.rig.limbs.iter().enumerate() {
                 let Some(limb) = limb else { continue };
@@ -325,7 +333,7 @@ impl Retargeter {
                     limb,
                     &sv.scratch.attracted,
                     perf_rot,
-                    r[l].clamp(0.0, 1.0),
+                    r[l],
                     w[limb.chain.mid].translation.into(),
                 );
                 g[l].active &= limbs_on[l];
@@ -385,13 +393,7 @@ impl Retargeter {
             // from: this frame's initial limbs, goals and smoothed ratios.
             super::limbs::save_initial_limbs(&sv.rig, &initial[i], &mut sv.scratch);
             sv.scratch.goals = goals[i];
-            sv.scratch.ratio = [
-                ratios[0][i].x,
-                ratios[0][i].y,
-                ratios[0][i].z,
-                ratios[1][i].x,
-            ]
-            .map(|r| r.clamp(0.0, 1.0));
+            sv.scratch.ratio = frame_ratios[i];
             if opts.fingers {
                 fingers::converge(
                     &sv.setup,
