@@ -4,7 +4,6 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::{Quat, Vec3};
 use selftouch::egocentric::layout;
-use selftouch::generate::{generate, Morphology};
 use selftouch::geometry::rotation_from_frames;
 use selftouch::skeleton::Side;
 use selftouch::solve::limbs::{apply_goals, EffectorGoal};
@@ -13,8 +12,7 @@ use selftouch::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
 use selftouch::{HumanBone, Pose};
 
 fn setup(name: &str) -> CharacterSetup {
-    CharacterSetup::from_generated(&generate(&Morphology::preset(name).unwrap(), name).unwrap())
-        .unwrap()
+    selftouch::build::preset(name).unwrap().1.setup
 }
 
 /// Arms down, right palm on the belly (as in tests/solve_support).

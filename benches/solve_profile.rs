@@ -10,8 +10,6 @@
 //! output joint rotation and root translation as text (for comparing
 //! results before and after an optimisation).
 
-use selftouch::generate::{generate, Morphology};
-use selftouch::solve::rig::CharacterSetup;
 use selftouch::solve::{PerformerFrame, Retargeter, SolveOptions};
 use selftouch::take::Take;
 use std::fmt::Write as _;
@@ -56,11 +54,11 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(take.frames.len());
     let avatar = args.get(3).map(String::as_str).unwrap_or("ogre");
-    let preset = generate(&Morphology::preset("performer").unwrap(), "performer").unwrap();
-    let performer =
-        CharacterSetup::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints).unwrap();
-    let a = generate(&Morphology::preset(avatar).unwrap(), avatar).unwrap();
-    let setup = CharacterSetup::from_generated(&a).unwrap();
+    // The characters every driver builds (meshes calibrated).
+    let performer = selftouch::build::performer_of_take(&take, &Default::default())
+        .unwrap()
+        .setup;
+    let setup = selftouch::build::preset(avatar).unwrap().1.setup;
     let mut r = Retargeter::new(performer, setup, SolveOptions::default()).unwrap();
     let mut out = String::new();
     run_solve(&mut r, &take, frames, args.len() > 2, &mut out);

@@ -12,6 +12,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod avatar;
+pub mod build;
 pub mod calibrate;
 pub mod egocentric;
 pub mod embed;

@@ -101,17 +101,6 @@ impl Take {
         }
         Ok(())
     }
-
-    /// The first take of a file's bytes (BVH, glTF/GLB/VRM animation, VRMA;
-    /// format detected), or an error when the file holds none.
-    pub fn first_of_bytes(bytes: &[u8], name: &str) -> Result<Take> {
-        let options = crate::io::bvh::BvhOptions::default();
-        let mut takes = crate::io::read_takes_bytes(bytes, None, name, &options)?;
-        if takes.is_empty() {
-            return Err(Error::invalid(name, "the file holds no take"));
-        }
-        Ok(takes.swap_remove(0))
-    }
 }
 
 #[cfg(test)]
@@ -170,11 +159,5 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("frame 1"));
-    }
-
-    #[test]
-    fn first_of_bytes_refuses_garbage_without_panicking() {
-        assert!(Take::first_of_bytes(b"not a take", "x.bvh").is_err());
-        assert!(Take::first_of_bytes(b"", "x.glb").is_err());
     }
 }

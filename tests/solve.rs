@@ -423,17 +423,9 @@ fn the_default_take_retargets_live_and_offline() {
     let take = selftouch::io::read_takes_path(&path, &Default::default())
         .unwrap()
         .swap_remove(0);
-    let perf_body = selftouch::generate::generate(
-        &selftouch::generate::Morphology::preset("performer").unwrap(),
-        "performer",
-    )
-    .unwrap();
-    let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(
-        &perf_body,
-        &take.skeleton,
-        &take.humanoid_hints,
-    )
-    .unwrap();
+    let setup = selftouch::build::performer_of_take(&take, &Default::default())
+        .unwrap()
+        .setup;
     let ogre = character("ogre");
     let mut live =
         Retargeter::new(setup.clone(), ogre.setup.clone(), SolveOptions::default()).unwrap();

@@ -447,7 +447,7 @@ fn avatar_pose_to_vmc_to_performer_frame_round_trips() {
 fn vmc_frames_feed_the_performer_encoder_unrepaired() {
     // One performer-frame type: a VMC frame goes into the solver's encoder
     // like any other input and needs no repair.
-    let setup = selftouch::solve::PerformerSetup::preset("performer").unwrap();
+    let setup = selftouch::build::preset("performer").unwrap().1.setup;
     let mut enc = VmcPoseEncoder::new(&setup.skeleton, &setup.map).unwrap();
     let mut asm = VmcAssembler::new();
     let mut got = None;

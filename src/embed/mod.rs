@@ -13,12 +13,14 @@
 //! # Data in and out
 //! - **Performer**: a skeleton with a body model. From a take (BVH, VRMA,
 //!   or a GLB/VRM with an animation: its skeleton), or from a rigged model
-//!   (GLB/VRM: its skeleton, for live input). Its body model is an
-//!   anthropometric one ([`calibrate_performer`]) unless a calibration JSON
+//!   (GLB/VRM: its skeleton, for live input). Its body is built as every
+//!   driver builds it ([`crate::build::performer`]: its own mesh when it
+//!   has one, else a body for the bare skeleton) unless a calibration JSON
 //!   ([`crate::calibrate::doc`]) for that skeleton is given.
-//! - **Avatar**: a GLB/VRM. Calibrated from its mesh ([`calibrate_avatar`])
-//!   unless a calibration JSON for its skeleton is given (faster to load:
-//!   calibrate once with `selftouch calibrate`, ship the JSON).
+//! - **Avatar**: a GLB/VRM, built by [`crate::build::avatar`]: calibrated
+//!   from its mesh unless a calibration JSON for its skeleton is given
+//!   (faster to load: calibrate once with `selftouch calibrate`, ship the
+//!   JSON).
 //! - **Frames**: local rotations of every performer joint as quaternions
 //!   `x, y, z, w` (4 floats per joint, the performer skeleton's joint order,
 //!   see [`SolverCore::performer_joint_names`]), the root joint's translation
@@ -39,11 +41,11 @@ use glam::{Quat, Vec3};
 use serde::Serialize;
 
 use crate::avatar::Avatar;
-use crate::calibrate::{calibrate_avatar, calibrate_performer, Calibration};
+use crate::build::{self, BodySource, BuildOptions};
+use crate::calibrate::Calibration;
 use crate::egocentric::layout::{ELEMENTS, TARGETS};
-use crate::egocentric::Measurements;
 use crate::error::{Error, Result};
-use crate::skeleton::{map_humanoid, HumanBone, Pose, Skeleton};
+use crate::skeleton::{HumanBone, Pose, Skeleton};
 use crate::solve::rig::CharacterSetup;
 use crate::solve::{Method, PerformerFrame, Retargeter, SolveOptions, Tracking};
 use crate::take::Take;
@@ -222,37 +224,40 @@ impl SolverCore {
         }
     }
 
+    /// Builds a character through the library's one builder
+    /// ([`crate::build`]): `mesh` is the avatar (role `"avatar"`) or the
+    /// performer's own rigged model when it has one.
     fn character(
         skeleton: Skeleton,
         hints: &[(HumanBone, usize)],
         name: &str,
         calibration: Option<&str>,
         what: &str,
-        avatar: Option<&Avatar>,
+        mesh: Option<&Avatar>,
     ) -> Result<Character> {
         if skeleton.is_empty() {
             return Err(Error::invalid(name, format!("the {what} has no skeleton")));
         }
-        let map = map_humanoid(&skeleton, hints, None)?;
-        let (body, source) = match (calibration, avatar) {
-            (Some(json), _) => (read_calibration(json, &skeleton, what)?.body, "calibration"),
-            (None, Some(a)) => {
-                let cal = calibrate_avatar(a, &map)?;
-                let src = match cal.source {
-                    crate::calibrate::FitSource::Mesh => "mesh",
-                    _ => "anthropometric",
-                };
-                (cal.body, src)
-            }
-            (None, None) => (
-                calibrate_performer(&skeleton, &map, &Measurements::default())?.body,
-                "anthropometric",
-            ),
+        let doc = calibration
+            .map(|json| read_calibration(json, &skeleton, what))
+            .transpose()?;
+        let opts = BuildOptions {
+            calibration: doc.as_ref(),
+            ..BuildOptions::default()
+        };
+        let built = match (what, mesh) {
+            ("avatar", Some(a)) => build::avatar(a, &opts)?,
+            _ => build::performer(&skeleton, hints, mesh, &opts)?,
+        };
+        let source = match built.source {
+            BodySource::Document => "calibration",
+            BodySource::Mesh | BodySource::GeneratedPerformer => "mesh",
+            BodySource::Skeleton => "anthropometric",
         };
         Ok(Character {
             name: name.to_string(),
-            nodes: avatar.map_or_else(Vec::new, |a| a.node_of_joint.clone()),
-            setup: CharacterSetup::new(skeleton, map, body)?,
+            nodes: mesh.map_or_else(Vec::new, |a| a.node_of_joint.clone()),
+            setup: built.setup,
             body_source: source,
         })
     }
@@ -293,7 +298,7 @@ impl SolverCore {
                 name,
                 calibration,
                 "performer",
-                None,
+                Some(&avatar),
             )?;
             (c, take)
         };
@@ -678,7 +683,7 @@ impl SolverCore {
 }
 
 fn first_take(bytes: &[u8], name: &str) -> Result<Take> {
-    Take::first_of_bytes(bytes, name)
+    crate::io::first_take_of_bytes(bytes, name)
 }
 
 fn check_take(take: &Take) -> Result<()> {

@@ -41,29 +41,29 @@ fn calibration_json(setup: &CharacterSetup, subject: Subject) -> String {
     .to_json()
 }
 
-/// With the performer and avatar body models handed over as calibration
-/// JSON, the embedding's output is the native `Retargeter`'s, bit for bit
-/// (the JSON round trip is exact and the solve is the same code): checked
-/// on the first frames of the default take onto the child, egocentric.
+/// The embedding builds what the native builder builds, and with the
+/// performer and avatar body models handed over as calibration JSON its
+/// output is the native `Retargeter`'s, bit for bit (the JSON round trip is
+/// exact and the solve is the same code): checked on the first frames of
+/// the default take onto the child, egocentric, both loaded from bytes
+/// alone and from documents.
 #[test]
 fn same_output_as_the_native_solver() {
     let Some((take_bytes, glb, take)) = default_take_and_child() else {
         return;
     };
     let avatar = crate::io::read_avatar_bytes(&glb, None, "child.glb").unwrap();
-    let p = CharacterSetup::new(
-        take.skeleton.clone(),
-        map_humanoid(&take.skeleton, &take.humanoid_hints, None).unwrap(),
-        calibrate_performer(
-            &take.skeleton,
-            &map_humanoid(&take.skeleton, &take.humanoid_hints, None).unwrap(),
-            &Measurements::default(),
-        )
+    let p = build::performer_of_take(&take, &BuildOptions::default())
         .unwrap()
-        .body,
-    )
-    .unwrap();
-    let a = CharacterSetup::from_avatar_anthropometric(&avatar, &Measurements::default()).unwrap();
+        .setup;
+    let a = build::avatar(&avatar, &BuildOptions::default())
+        .unwrap()
+        .setup;
+    // Built inside the embedding from the bytes alone: the same builder.
+    let mut bare = SolverCore::new();
+    bare.load_performer(&take_bytes, "hand_on_belly.bvh", None)
+        .unwrap();
+    bare.load_avatar(&glb, "child.glb", None).unwrap();
     let mut core = SolverCore::new();
     let pi = core
         .load_performer(
@@ -88,6 +88,12 @@ fn same_output_as_the_native_solver() {
     let mut frame = PerformerFrame::tracked(take.frames[0].clone(), 0.0);
     for i in 0..20 {
         core.solve_take_frame(i, &no_clock).unwrap();
+        bare.solve_take_frame(i, &no_clock).unwrap();
+        assert_eq!(
+            core.avatar_rotations(),
+            bare.avatar_rotations(),
+            "frame {i}"
+        );
         frame.pose.clone_from(&take.frames[i]);
         frame.time_s = i as f64 * take.frame_time_s as f64;
         let out = native.solve(&frame);
@@ -158,7 +164,9 @@ fn bad_inputs_are_errors() {
         return;
     };
     let avatar = crate::io::read_avatar_bytes(&glb, None, "child.glb").unwrap();
-    let a = CharacterSetup::from_avatar_anthropometric(&avatar, &Measurements::default()).unwrap();
+    let a = build::avatar(&avatar, &BuildOptions::default())
+        .unwrap()
+        .setup;
     let cal = calibration_json(&a, Subject::Avatar);
     // The same document with two joints swapped no longer fits the skeleton.
     let mut v: serde_json::Value = serde_json::from_str(&cal).unwrap();

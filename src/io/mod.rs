@@ -80,6 +80,17 @@ fn read_avatar_unnamed(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Res
     }
 }
 
+/// The first take of a file's bytes (BVH, glTF/GLB/VRM animation, VRMA;
+/// format detected), or an error naming `name` when the file holds none.
+pub fn first_take_of_bytes(bytes: &[u8], name: &str) -> Result<Take> {
+    let options = bvh::BvhOptions::default();
+    let mut takes = read_takes_bytes(bytes, None, name, &options)?;
+    if takes.is_empty() {
+        return Err(Error::invalid(name, "the file holds no take"));
+    }
+    Ok(takes.swap_remove(0))
+}
+
 /// Reads the takes of a file: a BVH gives one, a VRMA one, a glTF / GLB / VRM
 /// one per animation (an error if it has none). Every error names `name`.
 pub fn read_takes_bytes(
@@ -162,6 +173,12 @@ pub fn read_takes_of_file(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_first_take_of_garbage_is_an_error_not_a_panic() {
+        assert!(first_take_of_bytes(b"not a take", "x.bvh").is_err());
+        assert!(first_take_of_bytes(b"", "x.glb").is_err());
+    }
 
     #[test]
     fn a_damaged_glb_is_reported_as_damaged_not_as_unknown() {

@@ -318,8 +318,10 @@ impl PerformerCalibration {
     /// [`PerformerCalibration::calibration`].
     pub fn setup(&self) -> Result<PerformerSetup> {
         let body = self.body()?;
-        let c = calibrate_performer(&body.skeleton, &body.map, &self.measurements())?;
-        PerformerSetup::new(body.skeleton, body.map, c.body)
+        Ok(
+            crate::build::performer_measured(&body.skeleton, &body.map, &self.measurements())?
+                .setup,
+        )
     }
 }
 

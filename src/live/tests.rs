@@ -838,7 +838,7 @@ fn live_take_exports() {
 fn live_frames_reach_the_solver() {
     let take = take_for_test();
     let setup = take.calibration.setup().unwrap();
-    let avatar = crate::solve::AvatarSetup::preset("ogre").unwrap();
+    let avatar = crate::build::preset("ogre").unwrap().1.setup;
     let mut r = crate::solve::Retargeter::new(setup, avatar, Default::default()).unwrap();
     for f in take.replay().unwrap().iter().take(5) {
         let out = r.solve(f);

@@ -6,14 +6,12 @@
 
 use glam::{Affine3A, Quat, Vec3};
 
-use crate::avatar::Avatar;
 use crate::egocentric::layout::{self, TARGETS};
-use crate::egocentric::{BodyModel, Measurements};
+use crate::egocentric::BodyModel;
 use crate::error::{Error, Result};
-use crate::generate::{GeneratedBody, Morphology};
 use crate::geometry::{FingerChain, FingerLimits, TwoBoneChain, DIP_PER_PIP};
 use crate::skeleton::rest::{facing, standing_height, RestFrames};
-use crate::skeleton::{map_humanoid, Digit, HumanBone, HumanoidMap, Side, Skeleton};
+use crate::skeleton::{Digit, HumanBone, HumanoidMap, Side, Skeleton};
 
 /// One character (performer or avatar) as the solver needs it.
 #[derive(Clone, Debug)]
@@ -34,34 +32,13 @@ pub type PerformerSetup = CharacterSetup;
 pub type AvatarSetup = CharacterSetup;
 
 impl CharacterSetup {
-    /// The performer of `take`: the generated performer preset's body (its
-    /// measurements and mesh) on the take's skeleton when that skeleton has
-    /// exactly the preset's joints (the generated takes in `assets/`), else
-    /// an anthropometric body on the take's own skeleton. The one rule the
-    /// CLI, the page and the embed API share.
-    ///
-    /// # Errors
-    /// When the take's skeleton cannot be mapped to the humanoid.
-    pub fn performer_of_take(take: &crate::take::Take) -> Result<Self> {
-        let morphology = Morphology::preset("performer")
-            .ok_or_else(|| Error::invalid("performer preset", "missing"))?;
-        let preset = crate::generate::generate(&morphology, "performer")?;
-        let mut a = preset.avatar.skeleton.names.clone();
-        let mut b = take.skeleton.names.clone();
-        a.sort();
-        b.sort();
-        if a == b {
-            return Self::from_generated_on(&preset, &take.skeleton, &take.humanoid_hints);
-        }
-        let map = map_humanoid(&take.skeleton, &take.humanoid_hints, None)?;
-        let body =
-            BodyModel::from_skeleton_anthropometric(&take.skeleton, &map, &Default::default())?;
-        Self::new(take.skeleton.clone(), map, body)
-    }
-
     /// Bundles a skeleton, its map and its body model, building the rest
     /// frames. Errors when the body model was not built for this skeleton
     /// (joint count differs, invalid model) or the map does not fit it.
+    ///
+    /// Drivers do not call this: they build characters with the library's
+    /// one builder (`crate::build`), which decides where the body comes
+    /// from and calls this last.
     pub fn new(skeleton: Skeleton, map: HumanoidMap, body: BodyModel) -> Result<Self> {
         body.validate()?;
         if body.joint_count != skeleton.len() {
@@ -81,208 +58,6 @@ impl CharacterSetup {
             body,
             rest,
         })
-    }
-
-    /// Maps `avatar`'s skeleton (with its humanoid hints) and builds an
-    /// anthropometric body model with `measurements`.
-    pub fn from_avatar_anthropometric(
-        avatar: &Avatar,
-        measurements: &Measurements,
-    ) -> Result<Self> {
-        let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)?;
-        let body = BodyModel::from_skeleton_anthropometric(&avatar.skeleton, &map, measurements)?;
-        Self::new(avatar.skeleton.clone(), map, body)
-    }
-
-    /// Set-up of a generated body: anthropometric model with the
-    /// morphology's measurements ([`measurements_of`]), whose trunk anchors
-    /// and palm points are then moved onto the generated mesh
-    /// ([`fit_trunk_to_mesh`], [`fit_hand_to_mesh`]; a
-    /// stop-gap until mesh calibration lands: it gives the ogre its belly).
-    pub fn from_generated(body: &GeneratedBody) -> Result<Self> {
-        Self::from_generated_on(body, &body.avatar.skeleton, &body.avatar.humanoid_hints)
-    }
-
-    /// [`CharacterSetup::from_generated`] on another skeleton with the same
-    /// rest pose (e.g. the body's BVH export, whose joints are in file order):
-    /// the morphology's measurements and the generated mesh, `skeleton`'s
-    /// joints (mapped with `hints`).
-    pub fn from_generated_on(
-        body: &GeneratedBody,
-        skeleton: &Skeleton,
-        hints: &[(HumanBone, usize)],
-    ) -> Result<Self> {
-        let map = map_humanoid(skeleton, hints, None)?;
-        let mut model = BodyModel::from_skeleton_anthropometric(
-            skeleton,
-            &map,
-            &measurements_of(&body.morphology),
-        )?;
-        if let Some(trunk) = body.shells.iter().find(|s| s.name == "trunk") {
-            fit_trunk_to_mesh(
-                &mut model,
-                skeleton,
-                &map,
-                &body.mesh().positions[trunk.vertices.clone()],
-            );
-        }
-        for side in Side::BOTH {
-            let name = if side == Side::Left {
-                "palm_l"
-            } else {
-                "palm_r"
-            };
-            if let Some(palm) = body.shells.iter().find(|s| s.name == name) {
-                fit_hand_to_mesh(
-                    &mut model,
-                    skeleton,
-                    side,
-                    &body.mesh().positions[palm.vertices.clone()],
-                );
-            }
-        }
-        Self::new(skeleton.clone(), map, model)
-    }
-
-    /// [`CharacterSetup::from_generated`] of a preset by name (`"ogre"`,
-    /// `"child"`, `"performer"`, …); errors naming the presets when unknown.
-    pub fn preset(name: &str) -> Result<Self> {
-        let m = Morphology::preset(name).ok_or_else(|| {
-            Error::invalid(
-                "avatar preset",
-                format!(
-                    "unknown preset '{name}' (known: {})",
-                    crate::generate::PRESETS.join(", ")
-                ),
-            )
-        })?;
-        Self::from_generated(&crate::generate::generate(&m, name)?)
-    }
-}
-
-/// Body measurements of a generated morphology, for
-/// [`BodyModel::from_skeleton_anthropometric`]: stature, shoulder width,
-/// waist and hip girths (ellipses of the trunk's width with the depth ratios
-/// the anthropometric model assumes, 0.75 and 0.7) and hand length (palm +
-/// middle finger).
-pub fn measurements_of(m: &Morphology) -> Measurements {
-    let ellipse = |w: f32, ratio: f32| {
-        // Ramanujan's perimeter of semi-axes a = w/2, b = ratio·a.
-        let (a, b) = (0.5 * w, 0.5 * w * ratio);
-        std::f32::consts::PI * (3.0 * (a + b) - ((3.0 * a + b) * (a + 3.0 * b)).sqrt())
-    };
-    Measurements {
-        height: Some(m.height_m),
-        shoulder_width: Some(m.shoulder_width_m),
-        waist_girth: Some(ellipse(m.waist_width_m, 0.75)),
-        hip_girth: Some(ellipse(m.hip_width_m, 0.7)),
-        hand_length: Some(m.palm_length_m + m.finger_length_m[Digit::Middle.index()]),
-    }
-}
-
-/// Moves each trunk anchor of `body` forward (front grid) or backward (back
-/// grid) onto the outermost of `positions_bind` (bind-pose mesh vertices,
-/// world) found inside the anchor's lateral extent and within half the gap
-/// to the neighbouring levels, so that the coarse trunk envelops the mesh's
-/// front and back, bumps between levels included (the coarse surface may
-/// then float a little in front of the mesh, never behind it). Anchors with
-/// no vertex nearby are left alone. Set-up code (allocates).
-pub fn fit_trunk_to_mesh(
-    body: &mut BodyModel,
-    skeleton: &Skeleton,
-    map: &HumanoidMap,
-    positions_bind: &[Vec3],
-) {
-    let forward = facing(skeleton, map);
-    let lateral = Vec3::Y.cross(forward).normalize_or(Vec3::X);
-    let world = skeleton.rest_world_vec();
-    let anchor_ws = |body: &BodyModel, k: usize| {
-        world[body.anchor_joint[k] as usize].transform_point3(body.anchor_offset_ls[k])
-    };
-    for side in Side::BOTH {
-        for (levels, sign) in [
-            (
-                (0..5)
-                    .map(|l| layout::anchor_front(l, side))
-                    .collect::<Vec<_>>(),
-                1.0f32,
-            ),
-            ((0..4).map(|l| layout::anchor_back(l, side)).collect(), -1.0),
-        ] {
-            let ys: Vec<f32> = levels.iter().map(|&k| anchor_ws(body, k).y).collect();
-            for (i, &k) in levels.iter().enumerate() {
-                let p = anchor_ws(body, k);
-                let up_gap = if i > 0 {
-                    (ys[i - 1] - ys[i]).abs()
-                } else {
-                    f32::INFINITY
-                };
-                let down_gap = if i + 1 < ys.len() {
-                    (ys[i] - ys[i + 1]).abs()
-                } else {
-                    f32::INFINITY
-                };
-                let window = (0.5 * up_gap.min(down_gap)).clamp(0.01, 0.06);
-                let half = p.dot(lateral).abs();
-                let best = positions_bind
-                    .iter()
-                    .filter(|v| (v.y - p.y).abs() <= window && v.dot(lateral).abs() <= half)
-                    .map(|v| sign * v.dot(forward))
-                    .fold(None, |b: Option<f32>, f| Some(b.map_or(f, |b| b.max(f))));
-                if let Some(b) = best {
-                    let j = body.anchor_joint[k] as usize;
-                    let q = p + forward * (sign * b - p.dot(forward));
-                    body.anchor_offset_ls[k] = world[j].inverse().transform_point3(q);
-                }
-            }
-        }
-    }
-}
-
-/// Moves the palm targets and palm anchors of `side` along the palm normal
-/// onto the outermost of `palm_vertices_bind` (the palm shell, bind pose,
-/// world) within 2 cm of them across the palm, and the dorsum target onto the
-/// back likewise, so that a palm target on a surface means the palm skin is
-/// on it. Set-up code.
-pub fn fit_hand_to_mesh(
-    body: &mut BodyModel,
-    skeleton: &Skeleton,
-    side: Side,
-    palm_vertices_bind: &[Vec3],
-) {
-    let world = skeleton.rest_world_vec();
-    let posed = body.posed(&world);
-    let normal = posed.triangles[layout::palm(side)[0]].face_normal();
-    let outermost = |p: Vec3, n: Vec3| {
-        palm_vertices_bind
-            .iter()
-            .filter(|v| {
-                let d = **v - p;
-                (d - n * d.dot(n)).length() <= 0.02
-            })
-            .map(|v| (*v - p).dot(n))
-            .fold(None, |b: Option<f32>, f| Some(b.map_or(f, |b| b.max(f))))
-    };
-    let move_target = |body: &mut BodyModel, j: usize, n: Vec3| {
-        let Some(slot) = body.target_slot(j) else {
-            return;
-        };
-        let joint = body.target_joint[slot] as usize;
-        let p = world[joint].transform_point3(body.target_offset_ls[slot]);
-        if let Some(h) = outermost(p, n) {
-            body.target_offset_ls[slot] = world[joint].inverse().transform_point3(p + n * h);
-        }
-    };
-    for j in layout::palm_targets(side) {
-        move_target(body, j, normal);
-    }
-    move_target(body, layout::dorsum_target(side), -normal);
-    for k in layout::anchors_palm(side) {
-        let joint = body.anchor_joint[k] as usize;
-        let p = world[joint].transform_point3(body.anchor_offset_ls[k]);
-        if let Some(h) = outermost(p, normal) {
-            body.anchor_offset_ls[k] = world[joint].inverse().transform_point3(p + normal * h);
-        }
     }
 }
 

@@ -158,7 +158,7 @@ impl App {
     pub fn load_avatar(&mut self, bytes: &[u8], name: &str) -> Result<JsValue, JsError> {
         let mut info = self
             .session
-            .load_avatar_bytes(bytes, name)
+            .load_avatar_bytes(bytes, name, None)
             .map_err(js_err)?;
         info.warnings.extend(self.decode_textures());
         self.sync_views().map_err(js_err)?;

@@ -11,17 +11,24 @@
 //! when the page asks for a crowd, to measure the cost per avatar). Every
 //! view has its own [`AvatarSolver`] on the same [`AvatarSetup`].
 //!
-//! **Solving.** Frames are solved stateless
-//! ([`SolveOptions::stateless`]): a frame's result does not depend on
-//! where the playhead came from, so scrubbing, looping and tests see the
-//! same pose for the same frame. The solve time of a view is the shared
-//! encoding plus that view's solve, read from the clock the caller passes.
+//! **Solving.** Takes are solved with the options the CLI and the
+//! evaluation use ([`SolveMode`]): live (filters, foot lock; each frame
+//! after the ones before it) or offline (look-ahead over the whole take).
+//! Every frame is solved once, in order, and kept per view, so scrubbing,
+//! looping and exports see the same pose for the same frame wherever the
+//! playhead came from: seeking forward solves the frames in between,
+//! seeking back reads what was solved. Live sources (WebXR, WebHID, a
+//! remote performer) are solved as they come, with the live options. The
+//! solve time of a view is the shared encoding plus that view's solve, read
+//! from the clock the caller passes.
 //!
-//! **Calibration.** An avatar read from a file starts on an
-//! anthropometric body model; [`Session::calibrate`] fits the coarse
-//! surface to its mesh ([`calibrate_avatar`]) and returns the versioned
-//! JSON document, which the page caches by the file's SHA-256 and gives
-//! back on the next visit through [`Session::apply_calibration`].
+//! **Characters.** Avatars and performers are built by the library's one
+//! builder ([`crate::build`]), as the CLI and the evaluation build them: an
+//! avatar read from a file is fitted to its mesh as it loads;
+//! [`Session::calibrate`] returns that versioned JSON document, which the
+//! page caches by the file's SHA-256 and gives back on the next visit
+//! through [`Session::apply_calibration`] (or to
+//! [`Session::load_avatar_bytes`], which then skips the fit).
 //!
 //! **Metrics** ([`metrics`]): per frame and view, the signed distance of
 //! every target to the nearest body element of the posed avatar; the
@@ -38,14 +45,14 @@ pub mod vmc;
 use glam::{Affine3A, Mat4, Vec3};
 use serde::Serialize;
 
-use crate::calibrate::{calibrate_avatar, content_hash, Calibration};
-use crate::egocentric::{BodyModel, EgoFrame, PosedBody};
+use crate::build::{self, BuildOptions};
+use crate::calibrate::{content_hash, Calibration, FitSource};
+use crate::egocentric::{EgoFrame, PosedBody};
 use crate::error::{Error, Result};
 use crate::geometry::skinning::inverse_rest_world;
 use crate::io::gltf_write::{write_glb, write_vrma, AvatarAnimation, GlbOptions};
 use crate::live::PerformerCalibration;
 use crate::skeleton::Pose;
-use crate::solve::rig::CharacterSetup;
 pub use crate::solve::Method;
 use crate::solve::{
     AvatarSetup, AvatarSolver, PerformerEncoder, PerformerFrame, Retargeter, SolveOptions,
@@ -61,11 +68,11 @@ pub const MAX_CROWD: usize = 16;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BodySource {
-    /// Anthropometric ratios on the skeleton (before calibration).
+    /// Anthropometric ratios on the skeleton (no mesh follows it).
     Anthropometric,
-    /// The generator's own measurements and mesh (generated presets).
+    /// A generated preset, fitted to its generated mesh.
     Generated,
-    /// Fitted to the mesh in this session.
+    /// Fitted to the file's mesh in this session.
     Calibrated,
     /// A calibration document given back (the page's cache).
     Cached,
@@ -75,10 +82,58 @@ pub enum BodySource {
 struct AvatarSlot {
     avatar: Avatar,
     setup: AvatarSetup,
+    /// The calibration document of `setup.body`.
+    calibration: Calibration,
     inverse_rest_world: Vec<Affine3A>,
     body_source: BodySource,
     /// SHA-256 of the file it was read from (`None` for generated avatars).
     sha256: Option<String>,
+}
+
+/// How takes are solved: the two option sets users run everywhere (the
+/// CLI's `--offline`, the evaluation's `--offline`, the npm package's
+/// offline solve).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolveMode {
+    /// Causal: each frame from the ones before it ([`SolveOptions::default`]).
+    #[default]
+    Live,
+    /// Look-ahead over the whole take (`SolveOptions::offline`).
+    Offline,
+}
+
+impl SolveMode {
+    /// The solver options of `method` in this mode.
+    pub fn options(self, method: Method) -> SolveOptions {
+        SolveOptions {
+            method,
+            offline: self == SolveMode::Offline,
+            ..SolveOptions::default()
+        }
+    }
+
+    /// `"live"` or `"offline"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolveMode::Live => "live",
+            SolveMode::Offline => "offline",
+        }
+    }
+}
+
+impl std::str::FromStr for SolveMode {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "live" => Ok(SolveMode::Live),
+            "offline" => Ok(SolveMode::Offline),
+            other => Err(Error::invalid(
+                format!("solve mode '{other}'"),
+                "unknown (known: live, offline)",
+            )),
+        }
+    }
 }
 
 /// The loaded take with its performer.
@@ -100,6 +155,8 @@ struct View {
     contact_error_m: Vec<f32>,
     /// Per take frame: deepest penetration, metres (NaN: not solved).
     penetration_m: Vec<f32>,
+    /// Per take frame: the pose solved for it (`None`: not solved yet).
+    solved: Vec<Option<Pose>>,
     last_micros: f64,
 }
 
@@ -255,6 +312,11 @@ pub struct Session {
     hid: Option<Box<hid::HidSlot>>,
     /// Views `2..` are solved elsewhere (the page's worker, [`crowd`]).
     offload: bool,
+    /// Live or offline solving of takes.
+    mode: SolveMode,
+    /// The next take frame the views' live solvers expect (frames before it
+    /// are solved and kept).
+    next_frame: usize,
     /// Bumped whenever what the crowd solves changes ([`crowd`]).
     crowd_generation: u64,
 }
@@ -281,9 +343,9 @@ fn nan_vec(n: usize) -> Vec<f32> {
 }
 
 impl View {
-    fn new(setup: &AvatarSetup, method: Method, frames: usize) -> Result<Self> {
+    fn new(setup: &AvatarSetup, options: SolveOptions, frames: usize) -> Result<Self> {
         let n = setup.skeleton.len();
-        let solver = AvatarSolver::new(setup.clone(), SolveOptions::stateless(method))?;
+        let solver = AvatarSolver::new(setup.clone(), options)?;
         let rest = setup.skeleton.rest_world_vec();
         Ok(Self {
             posed: setup.body.posed(&rest),
@@ -294,6 +356,7 @@ impl View {
             solve_micros: nan_vec(frames),
             contact_error_m: nan_vec(frames),
             penetration_m: nan_vec(frames),
+            solved: vec![None; frames],
             last_micros: 0.0,
         })
     }
@@ -329,73 +392,73 @@ impl Session {
             remote_rx: None,
             hid: None,
             offload: false,
+            mode: SolveMode::Live,
+            next_frame: 0,
             crowd_generation: 0,
         }
     }
 
     /// Loads an avatar from file bytes (glTF, GLB, VRM; the kind is read from
-    /// the bytes) on an anthropometric body model until [`Session::calibrate`]
-    /// or [`Session::apply_calibration`]. `name` names the file in errors.
-    /// On error the previous avatar stays.
-    pub fn load_avatar_bytes(&mut self, bytes: &[u8], name: &str) -> Result<AvatarInfo> {
+    /// the bytes), built by [`build::avatar`]: with `calibration` (a document
+    /// made earlier for this file) when given, else fitted to its mesh.
+    /// `name` names the file in errors. On error the previous avatar stays.
+    pub fn load_avatar_bytes(
+        &mut self,
+        bytes: &[u8],
+        name: &str,
+        calibration: Option<&str>,
+    ) -> Result<AvatarInfo> {
         let avatar = crate::io::read_avatar_bytes(bytes, None, name)?;
-        let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default())
+        let doc = calibration
+            .map(Calibration::from_json)
+            .transpose()
             .map_err(|e| prefix(name, e))?;
-        self.install_avatar(
-            avatar,
-            setup,
-            BodySource::Anthropometric,
-            Some(content_hash(bytes)),
-        )
+        let sha = content_hash(bytes);
+        let opts = BuildOptions {
+            calibration: doc.as_ref(),
+            file_sha256: Some(&sha),
+            ..BuildOptions::default()
+        };
+        let c = build::avatar(&avatar, &opts).map_err(|e| prefix(name, e))?;
+        let source = source_of(&c);
+        self.install_avatar(avatar, c, source, Some(sha))
     }
 
     /// Uses a generated avatar preset (`man`, `woman`, `child`, `ogre`,
-    /// `performer`) with the generator's own body model.
+    /// `performer`), built by [`build::preset`] (its generated mesh fitted).
     pub fn load_preset_avatar(&mut self, name: &str) -> Result<AvatarInfo> {
-        let m = crate::generate::Morphology::preset(name).ok_or_else(|| {
-            Error::invalid(
-                format!("avatar preset '{name}'"),
-                format!(
-                    "unknown preset (known: {})",
-                    crate::generate::PRESETS.join(", ")
-                ),
-            )
-        })?;
-        let body = crate::generate::generate(&m, name)?;
-        let setup = CharacterSetup::from_generated(&body)?;
-        self.install_avatar(body.avatar, setup, BodySource::Generated, None)
+        let (avatar, c) = build::preset(name)?;
+        self.install_avatar(avatar, c, BodySource::Generated, None)
     }
 
-    /// Uses an already read `avatar` on an anthropometric body model.
+    /// Uses an already read `avatar`, built by [`build::avatar`].
     pub fn set_avatar(&mut self, avatar: Avatar) -> Result<AvatarInfo> {
-        if avatar.skeleton.is_empty() {
-            return Err(Error::invalid(
-                format!("avatar '{}'", avatar.name),
-                "has no skeleton to retarget onto",
-            ));
-        }
-        let setup = CharacterSetup::from_avatar_anthropometric(&avatar, &Default::default())?;
-        self.install_avatar(avatar, setup, BodySource::Anthropometric, None)
+        let c = build::avatar(&avatar, &BuildOptions::default())?;
+        let source = source_of(&c);
+        self.install_avatar(avatar, c, source, None)
     }
 
     fn install_avatar(
         &mut self,
         avatar: Avatar,
-        setup: AvatarSetup,
+        character: build::Character,
         body_source: BodySource,
         sha256: Option<String>,
     ) -> Result<AvatarInfo> {
+        let setup = character.setup;
         let frames = self.frame_count();
         // Build every view before replacing anything, so an error keeps the old state.
-        let views = build_views(&setup, self.method, self.crowd, frames)?;
+        let views = build_views(&setup, self.mode, self.method, self.crowd, frames)?;
         self.avatar = Some(AvatarSlot {
             inverse_rest_world: inverse_rest_world(&avatar.skeleton),
             avatar,
             setup,
+            calibration: character.calibration,
             body_source,
             sha256,
         });
         self.views = views;
+        self.next_frame = 0;
         self.crowd_generation += 1;
         Ok(self.avatar_info().expect("just set"))
     }
@@ -406,22 +469,27 @@ impl Session {
         self.avatar.as_ref()?.sha256.as_deref()
     }
 
-    /// Fits the coarse body surface to the loaded avatar's mesh, uses it, and
-    /// returns the calibration document (JSON, keyed to the file's hash when
-    /// the avatar came from a file). Errors without an avatar or when the
-    /// fit fails (the avatar keeps its current body model).
+    /// The loaded avatar's calibration document (JSON, keyed to the file's
+    /// hash when the avatar came from a file), for the page's cache. When
+    /// the body came from a document, the avatar is fitted to its mesh
+    /// again first (the page's "recalibrate"). Errors without an avatar or
+    /// when the fit fails (the avatar keeps its current body model).
     pub fn calibrate(&mut self) -> Result<String> {
         let a = self
             .avatar
             .as_ref()
             .ok_or_else(|| Error::invalid("calibrate", "no avatar is loaded"))?;
-        let mut cal = calibrate_avatar(&a.avatar, &a.setup.map)?;
-        if let Some(h) = &a.sha256 {
-            cal.asset.sha256 = h.clone();
-            cal.asset.hash_of = crate::calibrate::HashOf::File;
+        if a.body_source != BodySource::Cached {
+            return Ok(a.calibration.to_json());
         }
-        let json = cal.to_json();
-        self.use_body(cal.body, BodySource::Calibrated)?;
+        let opts = BuildOptions {
+            file_sha256: a.sha256.as_deref(),
+            ..BuildOptions::default()
+        };
+        let c = build::avatar(&a.avatar, &opts)?;
+        let json = c.calibration.to_json();
+        let source = source_of(&c);
+        self.use_character(c, source)?;
         Ok(json)
     }
 
@@ -455,18 +523,29 @@ impl Session {
                 ));
             }
         }
-        cal.check_skeleton(&a.avatar.skeleton)?;
-        self.use_body(cal.body, BodySource::Cached)
+        let opts = BuildOptions {
+            calibration: Some(&cal),
+            file_sha256: a.sha256.as_deref(),
+            ..BuildOptions::default()
+        };
+        let c = build::avatar(&a.avatar, &opts)?;
+        self.use_character(c, BodySource::Cached)
     }
 
-    fn use_body(&mut self, body: BodyModel, source: BodySource) -> Result<()> {
-        let a = self.avatar.as_ref().expect("checked by the callers");
-        let setup = CharacterSetup::new(a.avatar.skeleton.clone(), a.setup.map.clone(), body)?;
-        let views = build_views(&setup, self.method, self.crowd, self.frame_count())?;
+    fn use_character(&mut self, c: build::Character, source: BodySource) -> Result<()> {
+        let views = build_views(
+            &c.setup,
+            self.mode,
+            self.method,
+            self.crowd,
+            self.frame_count(),
+        )?;
         let a = self.avatar.as_mut().expect("checked by the callers");
-        a.setup = setup;
+        a.setup = c.setup;
+        a.calibration = c.calibration;
         a.body_source = source;
         self.views = views;
+        self.next_frame = 0;
         self.crowd_generation += 1;
         Ok(())
     }
@@ -474,19 +553,23 @@ impl Session {
     /// Loads the first take of a file (BVH, VRMA, or a glTF / GLB / VRM with
     /// an animation). On error the previous take stays.
     pub fn load_take_bytes(&mut self, bytes: &[u8], name: &str) -> Result<TakeInfo> {
-        let take = Take::first_of_bytes(bytes, name)?;
+        let take = crate::io::first_take_of_bytes(bytes, name)?;
         self.set_take(take).map_err(|e| prefix(name, e))
     }
 
     /// Uses `take`. Errors when it has no frames or cannot be mapped.
     pub fn set_take(&mut self, take: Take) -> Result<TakeInfo> {
         take.validate(true)?;
-        let setup = CharacterSetup::performer_of_take(&take)?;
+        let setup = build::performer_of_take(&take, &BuildOptions::default())?.setup;
         self.install_take(take, setup)
     }
 
     /// Uses `take` with the performer `setup` (built for its skeleton).
-    fn install_take(&mut self, take: Take, setup: CharacterSetup) -> Result<TakeInfo> {
+    fn install_take(
+        &mut self,
+        take: Take,
+        setup: crate::solve::PerformerSetup,
+    ) -> Result<TakeInfo> {
         take.validate(true)?;
         let rest = setup.skeleton.rest_world_vec();
         let encoder = PerformerEncoder::new(setup)?;
@@ -500,13 +583,31 @@ impl Session {
         Ok(self.take_info().expect("just set"))
     }
 
+    /// Forgets every solved frame: the views' solvers start over from the
+    /// take's first frame (after a change of avatar, take, method, layout or
+    /// mode).
     fn reset_series(&mut self) {
         let n = self.frame_count();
         for v in &mut self.views {
+            v.solver.reset();
             v.solve_micros = nan_vec(n);
             v.contact_error_m = nan_vec(n);
             v.penetration_m = nan_vec(n);
+            v.solved = vec![None; n];
         }
+        self.next_frame = 0;
+    }
+
+    /// Selects how takes are solved: `"live"` or `"offline"`. Errors name
+    /// the known modes; the solved frames are forgotten.
+    pub fn set_solve_mode(&mut self, name: &str) -> Result<()> {
+        self.mode = name.parse()?;
+        self.rebuild_views()
+    }
+
+    /// How takes are solved.
+    pub fn solve_mode(&self) -> SolveMode {
+        self.mode
     }
 
     /// Selects the method of views `1..` by name (`egocentric`, `direct`,
@@ -533,8 +634,15 @@ impl Session {
 
     fn rebuild_views(&mut self) -> Result<()> {
         if let Some(a) = &self.avatar {
-            self.views = build_views(&a.setup, self.method, self.crowd, self.frame_count())?;
+            self.views = build_views(
+                &a.setup,
+                self.mode,
+                self.method,
+                self.crowd,
+                self.frame_count(),
+            )?;
         }
+        self.next_frame = 0;
         self.crowd_generation += 1;
         Ok(())
     }
@@ -608,6 +716,10 @@ impl Session {
         if remote == Some(false) {
             return Ok(());
         }
+        if remote.is_none() && self.hid.is_none() && self.take.is_some() && self.frame_in.is_some()
+        {
+            return self.solve_take_frame(clock_ms);
+        }
         let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
             return Ok(());
         };
@@ -662,6 +774,173 @@ impl Session {
         Ok(())
     }
 
+    /// Shows take frame `self.frame` on every view: live, the frames up to it
+    /// not solved yet are solved first, in order (the filters need them);
+    /// offline, the whole take is solved once with look-ahead. A frame
+    /// solved before is read back, not solved again.
+    fn solve_take_frame(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
+        let f = self.frame;
+        if self.avatar.is_some() && self.mode == SolveMode::Offline {
+            self.solve_offline(clock_ms)?;
+        }
+        let live = self.mode == SolveMode::Live && self.avatar.is_some();
+        let mut shown = false;
+        while live && self.next_frame <= f {
+            let k = self.next_frame;
+            self.solve_in_order(k, clock_ms);
+            self.next_frame = k + 1;
+            shown = k == f;
+        }
+        if !shown {
+            self.show_kept(f, clock_ms);
+        }
+        self.solved_frames += 1;
+        Ok(())
+    }
+
+    /// Encodes take frame `k` and solves it on every view, keeping each
+    /// view's pose (live mode, frames in order).
+    fn solve_in_order(&mut self, k: usize, clock_ms: &dyn Fn() -> f64) {
+        let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
+            return;
+        };
+        frame_in.pose.clone_from(&t.take.frames[k]);
+        frame_in.time_s = k as f64 * t.take.frame_time_s as f64;
+        let t0 = clock_ms();
+        t.encoder.encode(frame_in);
+        let encode_ms = clock_ms() - t0;
+        let keep = if self.offload {
+            crowd::MAIN_VIEWS
+        } else {
+            usize::MAX
+        };
+        let Session {
+            take,
+            avatar,
+            views,
+            direct_view,
+            performer_world,
+            performer_distances,
+            performer_contacts,
+            ego_scratch,
+            ..
+        } = self;
+        let encoder = &take.as_ref().expect("checked above").encoder;
+        let keep = keep.min(views.len());
+        let mut out = SolveOut {
+            views: &mut views[..keep],
+            direct_view: *direct_view,
+            performer_world,
+            performer_distances,
+            performer_contacts,
+            ego_scratch,
+        };
+        solve_encoded(
+            encoder,
+            encode_ms,
+            avatar.as_ref(),
+            Some(k),
+            &mut out,
+            clock_ms,
+        );
+        for (i, v) in out.views.iter_mut().enumerate() {
+            // A hidden direct view is not solved (showing it again rebuilds
+            // the views, which starts the solves over).
+            if i == 0 && !out.direct_view {
+                continue;
+            }
+            let pose = &v.solver.output().pose;
+            match &mut v.solved[k] {
+                Some(p) => p.clone_from(pose),
+                slot => *slot = Some(pose.clone()),
+            }
+        }
+    }
+
+    /// Solves the whole take offline on every view that has not been yet
+    /// (views of one method share one solve: same set-up, same options,
+    /// same input), keeping every frame's pose; the solve time per frame is
+    /// the take's total over its frames.
+    fn solve_offline(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
+        let (Some(a), Some(t)) = (&self.avatar, &self.take) else {
+            return Ok(());
+        };
+        let n = t.take.frames.len();
+        let mut done: Vec<(Method, Vec<Pose>, f32)> = Vec::new();
+        for v in &mut self.views {
+            if v.solved.first().is_some_and(Option::is_some) {
+                continue;
+            }
+            let method = v.method();
+            if !done.iter().any(|(m, _, _)| *m == method) {
+                let mut r = Retargeter::new(
+                    t.encoder.setup().clone(),
+                    a.setup.clone(),
+                    v.solver.options().clone(),
+                )?;
+                let t0 = clock_ms();
+                let poses = r.solve_take(&t.take)?;
+                let us = ((clock_ms() - t0) * 1000.0 / n.max(1) as f64) as f32;
+                done.push((method, poses, us));
+            }
+            let (_, poses, us) = done
+                .iter()
+                .find(|(m, _, _)| *m == method)
+                .expect("just solved");
+            for (slot, p) in v.solved.iter_mut().zip(poses) {
+                *slot = Some(p.clone());
+            }
+            v.solve_micros.fill(*us);
+        }
+        Ok(())
+    }
+
+    /// Shows the kept poses of take frame `f` on every view (skinning and,
+    /// views 0 and 1, metrics), with the performer's frame `f` encoded for
+    /// its own contacts.
+    fn show_kept(&mut self, f: usize, clock_ms: &dyn Fn() -> f64) {
+        let (Some(t), Some(frame_in)) = (&mut self.take, &mut self.frame_in) else {
+            return;
+        };
+        frame_in.pose.clone_from(&t.take.frames[f]);
+        frame_in.time_s = f as f64 * t.take.frame_time_s as f64;
+        let _ = clock_ms;
+        t.encoder.encode(frame_in);
+        let encoder = &t.encoder;
+        let state = encoder.state();
+        encoder
+            .setup()
+            .skeleton
+            .world_transforms(encoder.clean_pose(), &mut self.performer_world);
+        self.performer_distances = TargetDistances::from_ego(&state.ego);
+        self.performer_contacts = performer_contacts(&self.performer_distances);
+        let Some(a) = &self.avatar else { return };
+        let keep = if self.offload {
+            crowd::MAIN_VIEWS
+        } else {
+            usize::MAX
+        };
+        for (k, v) in self.views.iter_mut().enumerate().take(keep) {
+            if k == 0 && !self.direct_view {
+                continue;
+            }
+            let Some(pose) = v.solved.get(f).and_then(Option::as_ref) else {
+                continue;
+            };
+            a.setup.skeleton.world_transforms(pose, &mut v.world);
+            fill_skin(&v.world, &a.inverse_rest_world, &mut v.skin_from_bind);
+            v.last_micros = f64::from(v.solve_micros[f]);
+            if k <= 1 {
+                a.setup.body.pose(&v.world, &mut v.posed);
+                v.distances =
+                    TargetDistances::of_body(&a.setup.body, &v.posed, &mut self.ego_scratch);
+                v.contact_error_m[f] =
+                    contact_error_m(&v.distances, self.performer_contacts).unwrap_or(f32::NAN);
+                v.penetration_m[f] = v.distances.penetration_m();
+            }
+        }
+    }
+
     /// Times `passes` passes over the whole take with `method` on the loaded
     /// avatar (a fresh stateless solver; the views are untouched), and
     /// returns the mean solve time per frame (encoding + solve),
@@ -679,7 +958,7 @@ impl Session {
             return Err(Error::invalid("timing", "give at least one pass"));
         }
         let mut encoder = t.encoder.clone();
-        let mut solver = AvatarSolver::new(a.setup.clone(), SolveOptions::stateless(method))?;
+        let mut solver = AvatarSolver::new(a.setup.clone(), SolveMode::Live.options(method))?;
         let mut frame = PerformerFrame::tracked(Pose::rest(&t.take.skeleton), 0.0);
         let t0 = clock_ms();
         for _ in 0..passes {
@@ -912,8 +1191,10 @@ impl Session {
     }
 
     /// The whole take retargeted onto the avatar with the selected method
-    /// (a fresh stateless retargeter), as a take on the avatar's skeleton.
-    /// Allocates (export only).
+    /// and mode (a fresh retargeter with the options the views solve with:
+    /// the frames the page shows, and those `selftouch retarget` and the
+    /// evaluation give), as a take on the avatar's skeleton. Allocates
+    /// (export only).
     pub fn retargeted_take(&self) -> Result<Take> {
         let (Some(a), Some(t)) = (&self.avatar, &self.take) else {
             return Err(Error::invalid("export", "load an avatar and a take first"));
@@ -921,7 +1202,7 @@ impl Session {
         let mut r = Retargeter::new(
             t.encoder.setup().clone(),
             a.setup.clone(),
-            SolveOptions::stateless(self.method),
+            self.mode.options(self.method),
         )?;
         let frames = r.solve_take(&t.take)?;
         Ok(Take {
@@ -974,6 +1255,15 @@ impl Session {
             }
             _ => write_vrma(&take, &a.setup.map),
         }
+    }
+}
+
+/// The page's label of a built avatar's body.
+fn source_of(c: &build::Character) -> BodySource {
+    match c.source {
+        build::BodySource::Document => BodySource::Cached,
+        _ if c.calibration.source == FitSource::Anthropometric => BodySource::Anthropometric,
+        _ => BodySource::Calibrated,
     }
 }
 
@@ -1058,14 +1348,15 @@ fn solve_encoded(
 
 fn build_views(
     setup: &AvatarSetup,
+    mode: SolveMode,
     method: Method,
     crowd: usize,
     frames: usize,
 ) -> Result<Vec<View>> {
     let mut views = Vec::with_capacity(crowd + 1);
-    views.push(View::new(setup, Method::Direct, frames)?);
+    views.push(View::new(setup, mode.options(Method::Direct), frames)?);
     for _ in 0..crowd {
-        views.push(View::new(setup, method, frames)?);
+        views.push(View::new(setup, mode.options(method), frames)?);
     }
     Ok(views)
 }

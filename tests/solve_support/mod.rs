@@ -17,25 +17,20 @@ pub struct Character {
     pub rig: SolverRig,
 }
 
+/// The generated `name` as every driver builds it
+/// ([`selftouch::build::avatar`]: the coarse body calibrated from its mesh).
 pub fn character(name: &str) -> Character {
     let body = generate(&Morphology::preset(name).unwrap(), name).unwrap();
-    let setup = CharacterSetup::from_generated(&body).unwrap();
+    let setup = selftouch::build::avatar(&body.avatar, &Default::default())
+        .unwrap()
+        .setup;
     let rig = SolverRig::new(&setup).unwrap();
     Character { body, setup, rig }
 }
 
-/// The generated `name` with the set-up that eval, the CLI and the bench
-/// use: the coarse body calibrated from its mesh
-/// ([`selftouch::calibrate::calibrate_avatar`]), not the generator's
-/// stop-gap fit.
+/// [`character`] (kept for the tests that name the calibrated set-up).
 pub fn character_calibrated(name: &str) -> Character {
-    let body = generate(&Morphology::preset(name).unwrap(), name).unwrap();
-    let sk = &body.avatar.skeleton;
-    let map = selftouch::skeleton::map_humanoid(sk, &body.avatar.humanoid_hints, None).unwrap();
-    let cal = selftouch::calibrate::calibrate_avatar(&body.avatar, &map).unwrap();
-    let setup = CharacterSetup::new(sk.clone(), map, cal.body).unwrap();
-    let rig = SolverRig::new(&setup).unwrap();
-    Character { body, setup, rig }
+    character(name)
 }
 
 impl Character {

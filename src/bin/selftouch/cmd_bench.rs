@@ -1,13 +1,15 @@
-//! `selftouch bench [--json] [--take T]`: per method × avatar preset, the
-//! median and 95th percentile solve time per frame (live options), µs.
+//! `selftouch bench [--json] [--take T] [--avatars DIR|FILE…]`: per method ×
+//! avatar, the median and 95th percentile solve time per frame, µs, of the
+//! solver users run: characters from the library's builder (meshes
+//! calibrated), live options as `eval` and `retarget` solve with.
 
-use crate::args::Args;
-use crate::cmd_retarget::{load_avatar, load_take, performer_for, DEFAULT_TAKE};
+use crate::args::{Args, Failure};
+use crate::load::{load_avatar, load_take, performer_for, DEFAULT_TAKE};
 use selftouch::generate::PRESETS;
 use selftouch::solve::{Method, PerformerFrame, Retargeter, SolveOptions};
 
 /// Usage line.
-pub const USAGE: &str = "  bench [--json] [--take T.bvh] [--export-setups DIR]\n                            solve time per frame for each method on every avatar preset (build with --release);\n                            --export-setups writes the performer's and presets' body models as calibration JSON\n                            into DIR instead (what `npm run bench:wasm` loads, to solve the same problem)\n";
+pub const USAGE: &str = "  bench [--json] [--take T.bvh] [--avatars DIR|FILE[,FILE…]] [--export-setups DIR]\n                            solve time per frame for each method on every avatar preset and on the avatar files\n                            given (build with --release); --export-setups writes the performer's and presets'\n                            calibrations into DIR instead (what `npm run bench:wasm` loads, to solve the same problem)\n";
 
 fn percentile(sorted: &[f32], q: f32) -> f32 {
     if sorted.is_empty() {
@@ -17,38 +19,21 @@ fn percentile(sorted: &[f32], q: f32) -> f32 {
     sorted[k.min(sorted.len() - 1)]
 }
 
-/// Writes `take-performer.calibration.json` (the take's performer) and
-/// `<preset>.calibration.json` for every preset: the body models the bench
-/// solves with (the presets' on the joint order of their GLB in assets/),
-/// for the wasm bench to load.
+/// Writes `take-performer.calibration.json` (the take's performer, as the
+/// builder makes it) and `<preset>.calibration.json` for every preset (the
+/// builder's calibration of `assets/avatars/<preset>.glb`, the file the
+/// wasm bench loads), for the wasm bench to solve with the same bodies.
 fn export_setups(take: &selftouch::take::Take, dir: &std::path::Path) -> Result<(), String> {
-    use selftouch::calibrate::{calibration_of_body, Subject};
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let performer = performer_for(take)?;
-    let mut all = vec![("take-performer".to_string(), Subject::Performer, performer)];
+    let mut all = vec![(
+        "take-performer".to_string(),
+        performer_for(take)?.calibration,
+    )];
     for preset in PRESETS {
-        // On the skeleton of assets/avatars/<preset>.glb (what the wasm
-        // bench loads: the same rest pose, joints in the file's order).
-        let path = format!("assets/avatars/{preset}.glb");
-        let glb = selftouch::io::read_avatar_path(std::path::Path::new(&path))
-            .map_err(|e| e.to_string())?;
-        let body = selftouch::generate::generate(
-            &selftouch::generate::Morphology::preset(preset).ok_or("preset")?,
-            preset,
-        )
-        .map_err(|e| e.to_string())?;
-        let setup = selftouch::solve::rig::CharacterSetup::from_generated_on(
-            &body,
-            &glb.skeleton,
-            &glb.humanoid_hints,
-        )
-        .map_err(|e| e.to_string())?;
-        all.push((preset.to_string(), Subject::Avatar, setup));
+        let (_, c) = load_avatar(&format!("assets/avatars/{preset}.glb"), None, None)?;
+        all.push((preset.to_string(), c.calibration));
     }
-    for (name, subject, s) in all {
-        let h = selftouch::skeleton::rest::standing_height(&s.skeleton, &s.map);
-        let cal = calibration_of_body(subject, &name, &s.skeleton, &s.map, &s.body, h)
-            .map_err(|e| e.to_string())?;
+    for (name, cal) in all {
         let path = dir.join(format!("{name}.calibration.json"));
         std::fs::write(&path, cal.to_json()).map_err(|e| format!("{}: {e}", path.display()))?;
         println!("{}", path.display());
@@ -56,25 +41,61 @@ fn export_setups(take: &selftouch::take::Take, dir: &std::path::Path) -> Result<
     Ok(())
 }
 
+/// The avatar specs to time: every preset, then the files of `--avatars`
+/// (a folder's `.glb`, `.gltf` and `.vrm` files, or a comma-separated list).
+fn avatar_specs(arg: Option<&str>) -> Result<Vec<String>, String> {
+    let mut specs: Vec<String> = PRESETS.iter().map(|p| p.to_string()).collect();
+    let Some(arg) = arg else { return Ok(specs) };
+    for part in arg.split(',').filter(|p| !p.is_empty()) {
+        let p = std::path::Path::new(part);
+        if p.is_dir() {
+            let mut files: Vec<String> = std::fs::read_dir(p)
+                .map_err(|e| format!("{part}: {e}"))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.extension().and_then(|x| x.to_str()).is_some_and(|x| {
+                        matches!(x.to_ascii_lowercase().as_str(), "glb" | "gltf" | "vrm")
+                    })
+                })
+                .map(|f| f.display().to_string())
+                .collect();
+            files.sort();
+            specs.extend(files);
+        } else {
+            specs.push(part.to_string());
+        }
+    }
+    Ok(specs)
+}
+
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
-    let args = Args::parse(raw, &["take", "export-setups"])?;
-    args.only(&["json", "take", "export-setups"])?;
+pub fn run(raw: &[String]) -> Result<(), Failure> {
+    let args = Args::parse(raw, &["take", "export-setups", "avatars"])?;
+    args.only(&["json", "take", "export-setups", "avatars"])?;
     let take = load_take(args.value(&["take"]).unwrap_or(DEFAULT_TAKE))?;
     if let Some(dir) = args.value(&["export-setups"]) {
-        return export_setups(&take, std::path::Path::new(dir));
+        return Ok(export_setups(&take, std::path::Path::new(dir))?);
     }
+    let performer = performer_for(&take)?;
     let mut records = Vec::new();
-    for method in Method::ALL {
-        for preset in PRESETS {
-            let performer = performer_for(&take)?;
-            let (_, setup) = load_avatar(preset)?;
+    let mut skipped = Vec::new();
+    for spec in avatar_specs(args.value(&["avatars"]))? {
+        // A file that cannot be built is reported and skipped, as eval does.
+        let (avatar, character) = match load_avatar(&spec, None, None) {
+            Ok(a) => a,
+            Err(e) => {
+                skipped.push(e);
+                continue;
+            }
+        };
+        for method in Method::ALL {
             let opts = SolveOptions {
                 method,
                 measure_time: true,
                 ..SolveOptions::default()
             };
-            let mut r = Retargeter::new(performer, setup, opts).map_err(|e| e.to_string())?;
+            let mut r = Retargeter::new(performer.setup.clone(), character.setup.clone(), opts)
+                .map_err(|e| e.to_string())?;
             let mut frame = PerformerFrame::tracked(take.frames[0].clone(), 0.0);
             let mut times = Vec::with_capacity(take.frames.len());
             // One warm-up pass, then the measured one.
@@ -92,12 +113,17 @@ pub fn run(raw: &[String]) -> Result<(), String> {
             times.sort_by(f32::total_cmp);
             records.push(serde_json::json!({
                 "method": method.name(),
-                "avatar": preset,
+                "avatar": avatar.name,
+                "avatar_file": if PRESETS.contains(&spec.as_str()) { format!("preset:{spec}") } else { spec.clone() },
+                "body": character.source,
                 "frames": times.len(),
                 "median_us": percentile(&times, 0.5),
                 "p95_us": percentile(&times, 0.95),
             }));
         }
+    }
+    for s in &skipped {
+        eprintln!("bench: skipped {s}");
     }
     if args.flag("json") {
         println!(
@@ -105,30 +131,34 @@ pub fn run(raw: &[String]) -> Result<(), String> {
             serde_json::to_string_pretty(&records).map_err(|e| e.to_string())?
         );
     } else {
-        println!(
-            "take '{}' ({} frames){}",
-            take.name,
-            take.frames.len(),
-            if cfg!(debug_assertions) {
-                " — debug build: figures are not representative"
-            } else {
-                ""
-            }
-        );
-        println!(
-            "{:<12} {:<10} {:>7} {:>10} {:>10}",
-            "method", "avatar", "frames", "median µs", "p95 µs"
-        );
-        for r in &records {
-            println!(
-                "{:<12} {:<10} {:>7} {:>10.1} {:>10.1}",
-                r["method"].as_str().unwrap_or(""),
-                r["avatar"].as_str().unwrap_or(""),
-                r["frames"],
-                r["median_us"].as_f64().unwrap_or(0.0),
-                r["p95_us"].as_f64().unwrap_or(0.0)
-            );
-        }
+        print_table(&take, &records);
     }
     Ok(())
+}
+
+fn print_table(take: &selftouch::take::Take, records: &[serde_json::Value]) {
+    println!(
+        "take '{}' ({} frames){}",
+        take.name,
+        take.frames.len(),
+        if cfg!(debug_assertions) {
+            " — debug build: figures are not representative"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "{:<12} {:<32} {:>7} {:>10} {:>10}",
+        "method", "avatar", "frames", "median µs", "p95 µs"
+    );
+    for r in records {
+        println!(
+            "{:<12} {:<32} {:>7} {:>10.1} {:>10.1}",
+            r["method"].as_str().unwrap_or(""),
+            r["avatar"].as_str().unwrap_or(""),
+            r["frames"],
+            r["median_us"].as_f64().unwrap_or(0.0),
+            r["p95_us"].as_f64().unwrap_or(0.0)
+        );
+    }
 }

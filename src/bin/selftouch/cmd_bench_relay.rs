@@ -8,7 +8,7 @@ use std::io::{BufRead as _, BufReader};
 use std::net::SocketAddr;
 use std::process::{Command, Stdio};
 
-use crate::args::Args;
+use crate::args::{Args, Failure};
 use selftouch::server::bench::{self, BenchOptions};
 use selftouch::server::proc_status_kb_of;
 
@@ -17,17 +17,17 @@ pub const USAGE: &str = "  bench-relay [--viewers 50,200] [--seconds 5] [--rate 
 
 const OPTS: [&str; 6] = ["viewers", "seconds", "rate", "joints", "stalled", "root"];
 
-fn parse<T: std::str::FromStr>(args: &Args, name: &str, default: T) -> Result<T, String> {
+fn parse<T: std::str::FromStr>(args: &Args, name: &str, default: T) -> Result<T, Failure> {
     match args.value(&[name]) {
         Some(v) => v
             .parse()
-            .map_err(|_| format!("--{name} '{v}' is not a number")),
+            .map_err(|_| Failure::Usage(format!("--{name} '{v}' is not a number"))),
         None => Ok(default),
     }
 }
 
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
+pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let args = Args::parse(raw, &OPTS)?;
     let mut known = OPTS.to_vec();
     known.push("json");
@@ -39,7 +39,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .map(|v| {
             v.trim()
                 .parse()
-                .map_err(|_| format!("--viewers: '{v}' is not a count"))
+                .map_err(|_| Failure::Usage(format!("--viewers: '{v}' is not a count")))
         })
         .collect::<Result<_, _>>()?;
     let seconds: f64 = parse(&args, "seconds", 5.0)?;
@@ -47,12 +47,14 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let joints: usize = parse(&args, "joints", 55)?;
     let stalled: usize = parse(&args, "stalled", 0)?;
     if !(0.1..=60.0).contains(&seconds) || !(1.0..=1000.0).contains(&rate_hz) {
-        return Err(
+        return Err(Failure::Usage(
             "--seconds must be in 0.1–60 and --rate in 1–1000 (a bounded benchmark)".into(),
-        );
+        ));
     }
     if counts.iter().any(|&n| n == 0 || n > 2000) || joints > 1024 {
-        return Err("--viewers counts must be in 1–2000 and --joints ≤ 1024".into());
+        return Err(Failure::Usage(
+            "--viewers counts must be in 1–2000 and --joints ≤ 1024".into(),
+        ));
     }
     let root = args.value(&["root"]).unwrap_or("www").to_string();
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -9,14 +9,17 @@ use selftouch::skeleton::{map_humanoid, MapOverrides};
 pub const USAGE: &str = "  calibrate FILE [-o OUT.json] [--map MAP.json]\n                            fit the coarse body surface to an avatar (JSON to stdout or OUT, summary to stderr)\n  calibrate --check OUT.json [FILE]\n                            re-read and validate a calibration (with FILE: check it is that file's)\n";
 
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
+pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let args = Args::parse(raw, &["o", "out", "map"])?;
     args.only(&["o", "out", "map", "check"])?;
     if args.flag("check") {
-        return check(&args);
+        return Ok(check(&args)?);
     }
     let [file] = args.positional() else {
-        return Err(format!("calibrate needs exactly one avatar file\n{USAGE}"));
+        return Err(crate::args::Failure::usage(
+            "calibrate needs exactly one avatar file",
+            USAGE,
+        ));
     };
     let path = std::path::Path::new(file);
     let bytes = std::fs::read(path).map_err(|e| format!("{file}: {e}"))?;
@@ -41,13 +44,14 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-fn check(args: &Args) -> Result<(), String> {
+fn check(args: &Args) -> Result<(), crate::args::Failure> {
     let (cal_path, file) = match args.positional() {
         [c] => (c, None),
         [c, f] => (c, Some(f)),
         _ => {
-            return Err(format!(
-                "calibrate --check needs the calibration and optionally the asset file\n{USAGE}"
+            return Err(crate::args::Failure::usage(
+                "calibrate --check needs the calibration and optionally the asset file",
+                USAGE,
             ))
         }
     };

@@ -254,7 +254,7 @@ fn print_table(records: &[EvalRecord]) {
 }
 
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
+pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let args = Args::parse(raw, &["takes", "avatars", "methods", "jobs", "stride"])?;
     args.only(&[
         "takes",
@@ -280,7 +280,9 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         })
         .collect::<Result<_, _>>()?;
     if methods.is_empty() {
-        return Err("--methods names no method".into());
+        return Err(crate::args::Failure::Usage(
+            "--methods names no method".into(),
+        ));
     }
     let num = |k: &str, d: usize| -> Result<usize, String> {
         match args.value(&[k]) {
@@ -454,7 +456,8 @@ pub fn run(raw: &[String]) -> Result<(), String> {
             failures
                 .first()
                 .map_or(String::new(), |f| format!(" (first failure: {f})"))
-        ));
+        )
+        .into());
     }
     Ok(())
 }

@@ -7,11 +7,14 @@ use selftouch::skeleton::MapOverrides;
 pub const USAGE: &str = "  inspect FILE… [--json] [--map MAP.json]\n                            format, bones, humanoid mapping, digits, rest pose, facing, height, frames\n";
 
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
+pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let args = Args::parse(raw, &["map"])?;
     args.only(&["json", "map"])?;
     if args.positional().is_empty() {
-        return Err(format!("inspect needs at least one file\n{USAGE}"));
+        return Err(crate::args::Failure::usage(
+            "inspect needs at least one file",
+            USAGE,
+        ));
     }
     let overrides = match args.value(&["map"]) {
         Some(p) => {
@@ -46,6 +49,6 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     if failed.is_empty() {
         Ok(())
     } else {
-        Err(failed.join("\n"))
+        Err(failed.join("\n").into())
     }
 }

@@ -30,7 +30,7 @@ use axum_server::tls_rustls::RustlsConfig;
 use selftouch::server::{self, Relay, RelayConfig};
 use tower_http::services::ServeDir;
 
-use crate::args::Args;
+use crate::args::{Args, Failure};
 
 /// Usage line for `selftouch help`.
 pub const USAGE: &str = concat!(
@@ -39,7 +39,7 @@ pub const USAGE: &str = concat!(
 );
 
 /// Runs the subcommand.
-pub fn run(raw: &[String]) -> Result<(), String> {
+pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let known = [
         &["port", "bind", "root", "tls-cert", "tls-key"][..],
         &crate::vmc_glue::OPTIONS,
@@ -47,33 +47,39 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     .concat();
     let args = Args::parse(raw, &known)?;
     args.only(&known)?;
-    let vmc = crate::vmc_glue::VmcOptions::parse(&args)?;
+    let vmc = crate::vmc_glue::VmcOptions::parse(&args).map_err(Failure::Usage)?;
     if let Some(p) = args.positional().first() {
-        return Err(format!(
-            "serve takes no positional argument (got '{p}')\n{USAGE}"
+        return Err(Failure::usage(
+            format!("serve takes no positional argument (got '{p}')"),
+            USAGE,
         ));
     }
     let port: u16 = match args.value(&["port"]) {
         Some(p) => p
             .parse()
-            .map_err(|_| format!("--port '{p}' is not a port number (0–65535)"))?,
+            .map_err(|_| Failure::Usage(format!("--port '{p}' is not a port number (0–65535)")))?,
         None => 8080,
     };
     let bind = args.value(&["bind"]).unwrap_or("127.0.0.1");
     let ip: std::net::IpAddr = bind
         .parse()
-        .map_err(|_| format!("--bind '{bind}' is not an IP address"))?;
+        .map_err(|_| Failure::Usage(format!("--bind '{bind}' is not an IP address")))?;
     let root = PathBuf::from(args.value(&["root"]).unwrap_or("www"));
     if !root.join("index.html").is_file() {
         return Err(format!(
             "{}: no index.html here (give the page's folder with --root)",
             root.display()
-        ));
+        )
+        .into());
     }
     let tls = match (args.value(&["tls-cert"]), args.value(&["tls-key"])) {
         (Some(c), Some(k)) => Some((PathBuf::from(c), PathBuf::from(k))),
         (None, None) => None,
-        _ => return Err("--tls-cert and --tls-key go together".into()),
+        _ => {
+            return Err(Failure::Usage(
+                "--tls-cert and --tls-key go together".into(),
+            ))
+        }
     };
     let pkg_built = root.join("pkg/selftouch_bg.wasm").is_file();
     if !pkg_built {
@@ -84,7 +90,7 @@ pub fn run(raw: &[String]) -> Result<(), String> {
         .enable_all()
         .build()
         .map_err(|e| format!("cannot start the async runtime: {e}"))?;
-    runtime.block_on(serve(SocketAddr::new(ip, port), root, tls, vmc))
+    Ok(runtime.block_on(serve(SocketAddr::new(ip, port), root, tls, vmc))?)
 }
 
 async fn serve(

@@ -11,10 +11,13 @@ mod cmd_inspect;
 mod cmd_retarget;
 #[cfg(feature = "server")]
 mod cmd_serve;
+mod load;
 #[cfg(feature = "server")]
 mod vmc_glue;
 
 use std::process::ExitCode;
+
+use args::{wants_help, Failure};
 
 const USAGE: &str = "\
 selftouch: self-contact retargeting of avatars (Delahaye, Herbelin & Boulic)
@@ -25,6 +28,9 @@ commands:
   --version                 print the version
   generate [--out assets/]  write the generated avatars, takes and ground truth
   help                      this text
+  COMMAND --help            that command's usage
+
+exit codes: 0 done, 1 the work failed (a file that cannot be read, mapped or solved), 2 a usage error
 ";
 
 #[cfg(feature = "server")]
@@ -38,7 +44,19 @@ fn main() -> ExitCode {
         Some((c, r)) => (c.as_str(), r),
         None => ("help", &[][..]),
     };
-    let result: Result<(), String> = match cmd {
+    if cmd != "help" && !cmd.starts_with('-') && wants_help(rest) {
+        return match usage_of(cmd) {
+            Some(u) => {
+                print!("{u}");
+                ExitCode::SUCCESS
+            }
+            None => {
+                eprintln!("selftouch: unknown command '{cmd}'\n\n{USAGE}");
+                ExitCode::from(2)
+            }
+        };
+    }
+    let result: Result<(), Failure> = match cmd {
         "--version" | "-V" | "version" => {
             println!("selftouch {}", env!("CARGO_PKG_VERSION"));
             Ok(())
@@ -66,16 +84,34 @@ fn main() -> ExitCode {
         #[cfg(feature = "server")]
         "bench-relay" => cmd_bench_relay::run(rest),
         #[cfg(not(feature = "server"))]
-        "bench-relay" => Err("bench-relay needs a build with --features server".into()),
+        "bench-relay" => Err(Failure::Usage("bench-relay needs a build with --features server".into())),
         #[cfg(not(feature = "server"))]
-        "serve" => Err("this selftouch was built without the web server: build it with `cargo build --features server` (or run `npm run serve:web`)".into()),
-        other => Err(format!("unknown command '{other}'\n\n{USAGE}")),
+        "serve" => Err(Failure::Usage("this selftouch was built without the web server: build it with `cargo build --features server` (or run `npm run serve:web`)".into())),
+        other => Err(Failure::Usage(format!("unknown command '{other}'\n\n{USAGE}"))),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
-            eprintln!("selftouch: {msg}");
-            ExitCode::from(2)
+        Err(f) => {
+            eprintln!("selftouch: {}", f.message());
+            ExitCode::from(f.exit_code())
         }
     }
+}
+
+/// The usage lines of subcommand `cmd`, `None` when unknown.
+fn usage_of(cmd: &str) -> Option<&'static str> {
+    Some(match cmd {
+        "inspect" => cmd_inspect::USAGE,
+        "calibrate" => cmd_calibrate::USAGE,
+        "retarget" => cmd_retarget::USAGE,
+        "bench" => cmd_bench::USAGE,
+        "eval" => cmd_eval::USAGE,
+        "generate" => {
+            "  generate [--out assets/]  write the generated avatars, takes and ground truth\n"
+        }
+        "serve" => SERVE_USAGE,
+        #[cfg(feature = "server")]
+        "bench-relay" => cmd_bench_relay::USAGE,
+        _ => return None,
+    })
 }

@@ -53,16 +53,13 @@ use axum::{Json, Router};
 use serde_json::{json, Value};
 use tokio::sync::broadcast;
 
-use selftouch::calibrate::{calibration_of_body, Subject};
 use selftouch::generate::morphology::Morphology;
 use selftouch::generate::skeleton::BodyLayout;
 use selftouch::remote::stream::Sender;
 use selftouch::remote::{Hello, PerformerDescription};
-use selftouch::skeleton::rest::{standing_height, CanonicalPose};
+use selftouch::skeleton::rest::CanonicalPose;
 use selftouch::skeleton::{map_humanoid, HumanBone, Pose, Skeleton, HUMAN_BONE_COUNT};
-use selftouch::solve::rig::CharacterSetup;
 use selftouch::solve::PerformerFrame;
-use selftouch::take::{SourceFormat, Take};
 use selftouch::vmc::udp::{VmcReceiver, VmcSender};
 use selftouch::vmc::{VmcFrame, VmcPerformer, VmcPoseEncoder, VmcStats};
 
@@ -203,26 +200,10 @@ fn performer_hello(
     sender: &mut Sender,
     epoch_unix_ms: f64,
 ) -> Result<Bytes, String> {
-    let take = Take {
-        name: "vmc".into(),
-        format: SourceFormat::Generated,
-        frames: vec![Pose::rest(skeleton)],
-        skeleton: skeleton.clone(),
-        frame_time_s: 1.0 / 60.0,
-        humanoid_hints: hints.to_vec(),
-        warnings: Vec::new(),
-    };
-    let setup = CharacterSetup::performer_of_take(&take).map_err(|e| e.to_string())?;
-    let height = standing_height(&setup.skeleton, &setup.map);
-    let calibration = calibration_of_body(
-        Subject::Performer,
-        "vmc performer",
-        &setup.skeleton,
-        &setup.map,
-        &setup.body,
-        height,
-    )
-    .map_err(|e| e.to_string())?;
+    // The performer body every driver builds for this skeleton.
+    let calibration = selftouch::build::performer(skeleton, hints, None, &Default::default())
+        .map_err(|e| e.to_string())?
+        .calibration;
     let hello = Hello::performer_description(&PerformerDescription {
         skeleton: skeleton.clone(),
         calibration,

@@ -18,7 +18,7 @@
 //!    [`Session::crowd_generation`] changes (avatar, calibration, take,
 //!    method or layout): the performer's and the avatar's skeleton, humanoid
 //!    map and body model, the method and the number of views. The worker
-//!    rebuilds the same [`CharacterSetup`]s with [`CharacterSetup::new`] (the
+//!    rebuilds the same [`CharacterSetup`]s with [`crate::build::from_body`] (the
 //!    constructor every set-up goes through), so its solvers are the main
 //!    thread's, bit for bit (f32 values survive JSON exactly: shortest
 //!    round-trip text).
@@ -50,9 +50,7 @@ use crate::error::{Error, Result};
 use crate::geometry::skinning::inverse_rest_world;
 use crate::skeleton::{HumanoidMap, Pose, Skeleton};
 use crate::solve::rig::CharacterSetup;
-use crate::solve::{
-    AvatarSetup, AvatarSolver, Method, PerformerEncoder, PerformerFrame, SolveOptions, Tracking,
-};
+use crate::solve::{AvatarSetup, AvatarSolver, Method, PerformerEncoder, PerformerFrame, Tracking};
 
 /// Views the main thread keeps when the crowd is offloaded: 0 (direct) and 1.
 pub const MAIN_VIEWS: usize = 2;
@@ -98,7 +96,8 @@ impl CharacterOwned {
                 "does not fit the skeleton",
             ));
         }
-        CharacterSetup::new(skeleton, self.map, self.body)
+        crate::build::from_body(what, &skeleton, self.map, self.body)
+            .map(|c| c.setup)
             .map_err(|e| Error::invalid(format!("crowd plan {what}"), e.to_string()))
     }
 }
@@ -284,7 +283,7 @@ impl Crowd {
         let avatar: AvatarSetup = plan.avatar.setup("avatar")?;
         let encoder = PerformerEncoder::new(performer)?;
         let solvers = (0..plan.views)
-            .map(|_| AvatarSolver::new(avatar.clone(), SolveOptions::stateless(method)))
+            .map(|_| AvatarSolver::new(avatar.clone(), super::SolveMode::Live.options(method)))
             .collect::<Result<Vec<_>>>()?;
         let n = avatar.skeleton.len();
         let rest = Pose::rest(&encoder.setup().skeleton);
@@ -425,7 +424,7 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
         let mut s = Session::new();
         let glb = std::fs::read(dir.join("avatars/ogre.glb")).unwrap();
-        s.load_avatar_bytes(&glb, "ogre.glb").unwrap();
+        s.load_avatar_bytes(&glb, "ogre.glb", None).unwrap();
         let bvh = std::fs::read(dir.join("takes/hand_on_belly.bvh")).unwrap();
         s.load_take_bytes(&bvh, "hand_on_belly.bvh").unwrap();
         s
@@ -440,7 +439,7 @@ mod tests {
 
     #[test]
     fn the_worker_crowd_solves_bit_for_bit_like_the_main_thread() {
-        // The worker rebuilds the same set-ups through CharacterSetup::new
+        // The worker rebuilds the same set-ups through build::from_body
         // and encodes the same frame with the same code: every offloaded view
         // must equal what the same session solves for it on one thread.
         let mut main = default_session();
@@ -455,13 +454,18 @@ mod tests {
             (3, main.crowd_generation())
         );
         let mut input = Vec::new();
-        for f in [0, 40, 75, 119] {
+        // Played in order, as the page plays a take: the worker's live
+        // solvers see every frame the main thread's do.
+        for f in 0..120 {
             for s in [&mut main, &mut reference] {
                 s.seek(f.min(s.frame_count() - 1)).unwrap();
                 s.solve(&clock).unwrap();
             }
             main.crowd_input(&mut input);
             crowd.solve(&input, &clock).unwrap();
+            if ![0, 40, 75, 119].contains(&f) {
+                continue;
+            }
             assert_eq!(crowd.sequence(), main.status("").solved_frames as f64);
             assert!(main
                 .set_crowd_skins(main.crowd_generation(), crowd.skins())

@@ -21,8 +21,7 @@ use crate::calibrate::{calibration_of_body, Subject};
 use crate::error::{Error, Result};
 use crate::remote::stream::{JitterBuffer, JitterStats, Playout, Sender};
 use crate::remote::{Frame, Hello, HelloSubject, Message, PerformerDescription};
-use crate::skeleton::{map_humanoid, HumanBone, Pose};
-use crate::solve::rig::CharacterSetup;
+use crate::skeleton::{HumanBone, Pose};
 use crate::solve::PerformerFrame;
 use crate::take::{SourceFormat, Take};
 
@@ -281,8 +280,12 @@ impl Session {
                 hints.push((b, j));
             }
         }
-        let map = map_humanoid(&d.skeleton, &hints, None)?;
-        let setup = CharacterSetup::new(d.skeleton.clone(), map, cal.body.clone())?;
+        // The hello's document is the performer's body as its sender built it.
+        let opts = crate::build::BuildOptions {
+            calibration: Some(cal),
+            ..Default::default()
+        };
+        let setup = crate::build::performer(&d.skeleton, &hints, None, &opts)?.setup;
         let take = Take {
             name: REMOTE_TAKE_NAME.into(),
             format: SourceFormat::Generated,

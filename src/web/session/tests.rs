@@ -130,7 +130,7 @@ fn status_is_plain_json_with_the_documented_keys() {
 fn bad_files_are_errors_and_keep_the_previous_state() {
     let mut s = session("ogre");
     let e = s
-        .load_avatar_bytes(b"not a model", "junk.glb")
+        .load_avatar_bytes(b"not a model", "junk.glb", None)
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("junk.glb"), "{e}");
@@ -190,7 +190,7 @@ fn asset(path: &str) -> Vec<u8> {
 
 fn belly_on_ogre_file() -> Session {
     let mut s = Session::new();
-    s.load_avatar_bytes(&asset("avatars/ogre.glb"), "ogre.glb")
+    s.load_avatar_bytes(&asset("avatars/ogre.glb"), "ogre.glb", None)
         .unwrap();
     s.load_take_bytes(&asset("takes/hand_on_belly.bvh"), "hand_on_belly.bvh")
         .unwrap();
@@ -205,9 +205,10 @@ fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
         sha,
         crate::calibrate::content_hash(&asset("avatars/ogre.glb"))
     );
+    // Loaded as every driver builds it: already fitted to its mesh.
     assert_eq!(
         s.status("none").avatar.unwrap().body,
-        BodySource::Anthropometric
+        BodySource::Calibrated
     );
     let json = s.calibrate().unwrap();
     assert_eq!(
@@ -215,6 +216,20 @@ fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
         BodySource::Calibrated
     );
     assert!(json.contains(&sha));
+    // The document is the load's own fit: building the avatar from it
+    // gives the body the CLI builds for the same file.
+    let (_, cli) = {
+        let bytes = asset("avatars/ogre.glb");
+        let a = crate::io::read_avatar_bytes(&bytes, None, "ogre.glb").unwrap();
+        let c = crate::build::avatar(&a, &Default::default()).unwrap();
+        (a, c)
+    };
+    assert_eq!(
+        crate::calibrate::Calibration::from_json(&json)
+            .unwrap()
+            .body,
+        cli.setup.body
+    );
     // A second visit: the cached document is accepted and gives the same body.
     let mut again = belly_on_ogre_file();
     again.apply_calibration(&json).unwrap();
@@ -250,6 +265,12 @@ fn calibration_round_trips_through_its_json_and_is_keyed_to_the_file() {
     assert_eq!(
         again.status("none").avatar.unwrap().body,
         BodySource::Cached
+    );
+    // "Recalibrate" on a cached body fits the mesh again.
+    assert_eq!(again.calibrate().unwrap(), json);
+    assert_eq!(
+        again.status("none").avatar.unwrap().body,
+        BodySource::Calibrated
     );
 }
 
