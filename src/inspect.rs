@@ -35,6 +35,10 @@ pub struct MappingReport {
     pub digits_left: Vec<String>,
     /// Digits present on the right hand.
     pub digits_right: Vec<String>,
+    /// Bones the file lacks that retargeting adds at rest (a partial-body
+    /// take: [`crate::Take::complete_partial_body`]); the avatar holds its
+    /// rest pose there. Also listed in `missing`.
+    pub added_at_rest: Vec<String>,
     /// Notes from the mapper.
     pub notes: Vec<String>,
 }
@@ -147,6 +151,7 @@ fn mapping_report(skeleton: &Skeleton, map: &HumanoidMap, declared: bool) -> Map
             .collect(),
         digits_left: digits(Side::Left),
         digits_right: digits(Side::Right),
+        added_at_rest: Vec::new(),
         notes: map.notes.clone(),
     }
 }
@@ -255,7 +260,21 @@ pub fn avatar_report(file: &str, avatar: &Avatar, overrides: Option<&MapOverride
 pub fn takes_report(file: &str, takes: &[Take], overrides: Option<&MapOverrides>) -> Report {
     let first = &takes[0];
     let mut r = empty(file, "take", first.format.label().to_string());
-    skeleton_part(&mut r, &first.skeleton, &first.humanoid_hints, overrides);
+    // Report the file's own skeleton, not the joints added at rest.
+    let added: Vec<String> = first
+        .skeleton
+        .names
+        .iter()
+        .filter_map(|n| n.strip_prefix(crate::skeleton::complete::SYNTHESIZED_PREFIX))
+        .map(str::to_string)
+        .collect();
+    match first.without_added_joints() {
+        Ok(own) => skeleton_part(&mut r, &own.skeleton, &own.humanoid_hints, overrides),
+        Err(_) => skeleton_part(&mut r, &first.skeleton, &first.humanoid_hints, overrides),
+    }
+    if let Some(m) = r.mapping.as_mut() {
+        m.added_at_rest = added;
+    }
     r.takes = takes.iter().map(take_report).collect();
     r.warnings = takes
         .iter()
@@ -314,6 +333,13 @@ impl Report {
                 );
                 if !m.missing.is_empty() {
                     let _ = writeln!(s, "missing bones:   {}", m.missing.join(", "));
+                }
+                if !m.added_at_rest.is_empty() {
+                    let _ = writeln!(
+                        s,
+                        "added at rest:   {} (a partial body: the avatar holds its rest pose there)",
+                        m.added_at_rest.join(", ")
+                    );
                 }
                 let _ = writeln!(s, "unmapped joints: {}", m.unmapped_joints);
                 if !m.detached.is_empty() {

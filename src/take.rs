@@ -102,6 +102,77 @@ impl Take {
         Ok(())
     }
 
+    /// Completes a partial-body take (upper body only, legs only, arms
+    /// without hands) with the chains it lacks, at rest
+    /// ([`crate::skeleton::complete`]): the joints are appended, every frame
+    /// gives them their rest rotation, and hints declare them. The performer
+    /// encoder then treats a part made only of added joints as not tracked,
+    /// so the avatar holds its rest pose there. Returns the bones added
+    /// (empty for a full body, or when the skeleton does not map at all: the
+    /// mapping error is left to the consumer). A warning says what was added.
+    ///
+    /// # Errors
+    /// Only if the completed skeleton is invalid (not expected).
+    pub fn complete_partial_body(&mut self) -> Result<Vec<HumanBone>> {
+        use crate::skeleton::{complete, map_humanoid};
+        let Ok(map) = map_humanoid(&self.skeleton, &self.humanoid_hints, None) else {
+            return Ok(Vec::new());
+        };
+        if map.is_full_body() {
+            return Ok(Vec::new());
+        }
+        let stature = crate::io::bvh::stature_from_chains(&self.skeleton, &map).unwrap_or(1.7);
+        let Some(done) = complete::complete(&self.skeleton, &map, stature)? else {
+            return Ok(Vec::new());
+        };
+        let n0 = self.skeleton.len();
+        let extra = done.skeleton.len() - n0;
+        for f in &mut self.frames {
+            f.local_rotations
+                .extend(std::iter::repeat_n(glam::Quat::IDENTITY, extra));
+        }
+        self.skeleton = done.skeleton;
+        self.humanoid_hints.extend(done.hints);
+        let names: Vec<&str> = done.added.iter().map(|b| b.name()).collect();
+        self.warnings.push(Warning::new(
+            format!("take '{}'", self.name),
+            format!(
+                "a partial body: {} added at rest ({stature:.2} m stature) as joints '{}…'; the avatar holds its rest pose there",
+                names.join(", "),
+                complete::SYNTHESIZED_PREFIX
+            ),
+        ));
+        Ok(done.added)
+    }
+
+    /// The take as the file has it: without the joints
+    /// [`Take::complete_partial_body`] added (and the hints declaring them).
+    pub fn without_added_joints(&self) -> Result<Take> {
+        use crate::skeleton::complete::is_synthesized;
+        let k = self
+            .skeleton
+            .names
+            .iter()
+            .position(|n| is_synthesized(n))
+            .unwrap_or(self.skeleton.len());
+        if k == self.skeleton.len() {
+            return Ok(self.clone());
+        }
+        let s = &self.skeleton;
+        let skeleton = Skeleton::new(
+            s.names[..k].to_vec(),
+            s.parents[..k].to_vec(),
+            s.rest_local[..k].to_vec(),
+        )?;
+        let mut t = self.clone();
+        t.skeleton = skeleton;
+        t.humanoid_hints.retain(|&(_, j)| j < k);
+        for f in &mut t.frames {
+            f.local_rotations.truncate(k);
+        }
+        Ok(t)
+    }
+
     /// The first take of a file's bytes (BVH, glTF/GLB/VRM animation, VRMA;
     /// format detected), or an error when the file holds none.
     pub fn first_of_bytes(bytes: &[u8], name: &str) -> Result<Take> {

@@ -82,6 +82,7 @@ fn read_avatar_unnamed(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Res
 
 /// Reads the takes of a file: a BVH gives one, a VRMA one, a glTF / GLB / VRM
 /// one per animation (an error if it has none). Every error names `name`.
+/// A partial-body take is completed at rest ([`Take::complete_partial_body`]).
 pub fn read_takes_bytes(
     bytes: &[u8],
     base_dir: Option<&Path>,
@@ -91,8 +92,24 @@ pub fn read_takes_bytes(
     read_takes_unnamed(bytes, base_dir, name, bvh_options).map_err(|e| e.in_file(name))
 }
 
-/// [`read_takes_bytes`] without naming the file in the error.
+/// [`read_takes_bytes`] without naming the file in the error. A
+/// partial-body take (upper body, legs only) is completed at rest, so that
+/// every consumer retargets what it carries and holds the rest.
 fn read_takes_unnamed(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    name: &str,
+    bvh_options: &bvh::BvhOptions,
+) -> Result<Vec<Take>> {
+    let mut takes = read_takes_as_stored(bytes, base_dir, name, bvh_options)?;
+    for t in &mut takes {
+        t.complete_partial_body()?;
+    }
+    Ok(takes)
+}
+
+/// The takes as the file stores them (no completion).
+fn read_takes_as_stored(
     bytes: &[u8],
     base_dir: Option<&Path>,
     name: &str,

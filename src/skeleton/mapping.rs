@@ -4,6 +4,8 @@
 //! first, names as hints (rules in [`topology`]'s documentation), then file
 //! hints (VRM declarations) and user [`MapOverrides`].
 
+mod by_name;
+pub mod chains;
 mod overrides;
 pub mod topology;
 
@@ -76,6 +78,13 @@ impl HumanoidMap {
             .collect()
     }
 
+    /// Whether every bone of [`super::REQUIRED_BONES`] is mapped: a full
+    /// body. A map may lack some ([`chains`]: partial-body takes, rigs
+    /// without a head); an avatar needs a full body.
+    pub fn is_full_body(&self) -> bool {
+        required_found(&self.joint_of)
+    }
+
     /// Digits present on `side` (a digit counts when at least its first two
     /// segments are mapped; a merged-finger rig maps one digit).
     pub fn digits(&self, side: Side) -> Vec<super::humanoid::Digit> {
@@ -111,7 +120,13 @@ impl HumanoidMap {
 /// (see [`topology`]'s fallbacks) is still mapped, with a note and a lower
 /// confidence; [`HumanoidMap::detached_bones`] lists such bones.
 ///
-/// Errors (kind `Invalid`) when a required bone ([`super::REQUIRED_BONES`])
+/// Required bones are judged per present chain ([`chains`]): a partial-body
+/// take (upper body, legs only, arms without hands) or a rig without a head
+/// maps what it carries. When the joint names follow one convention
+/// completely and consistently ([`by_name`]), they are trusted over the
+/// topology.
+///
+/// Errors (kind `Invalid`) when a required bone ([`chains::missing_required`])
 /// cannot be found, naming every missing one, or when a hint or override is
 /// inconsistent with the skeleton (naming the bone or joint).
 pub fn map_humanoid(
@@ -145,25 +160,72 @@ pub fn map_humanoid(
             notes.push(format!("joint '{name}' and its subtree ignored (override)"));
         }
     }
+    let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
+    // Joints added at rest to complete a partial body are declared by hints
+    // (see `complete`): the search leaves them out, so the file's joints map
+    // as they do without them.
+    for (j, name) in skeleton.names.iter().enumerate() {
+        if super::complete::is_synthesized(name) {
+            active[j] = false;
+        }
+    }
+    // Control and IK nodes (IK targets, poles, controls) are left out with
+    // their subtree, unless a body bone hangs below one (a `Root_ctrl` above
+    // the hips is looked through, as a helper).
+    let mut controls = 0;
+    for j in 0..n {
+        if !hints_n[j].control || !active[j] {
+            continue;
+        }
+        let body_below = (0..n).any(|k| {
+            k != j
+                && skeleton.is_ancestor(j, k)
+                && !hints_n[k].control
+                && !hints_n[k].nub
+                && hints_n[k].part.is_some()
+        });
+        if !body_below {
+            for k in 0..n {
+                if skeleton.is_ancestor(j, k) {
+                    active[k] = false;
+                }
+            }
+            controls += 1;
+        }
+    }
+    if controls > 0 {
+        notes.push(format!(
+            "{controls} control or IK joints (IK targets, poles, controls) left out with their subtrees"
+        ));
+    }
     let (lo, hi) = (0..n)
         .filter(|&i| active[i])
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| {
             (lo.min(pos[i].y), hi.max(pos[i].y))
         });
     let h = if hi > lo { hi - lo } else { 1.0 };
-    let hints_n: Vec<names::NameHint> = skeleton.names.iter().map(|s| names::hint(s)).collect();
-    let mut geo = topology::Geo {
+    let geo = topology::Geo {
         pos: pos.clone(),
         children,
         active: active.clone(),
         hints: hints_n.clone(),
         h,
     };
-    let mut found = topology::search(&geo);
+    let mut up = Vec3::Y;
+    let mut name_why = None;
+    let mut found = match by_name::search(&geo, &skeleton.parents) {
+        by_name::ByName::Complete(named) => {
+            let topo = topology::search(&geo);
+            trust_names(named, &topo, skeleton)
+        }
+        by_name::ByName::Incomplete(why) => {
+            name_why = Some(why);
+            topology::search(&geo)
+        }
+    };
     // Up-axis safety net: a rig left Z-up (or lying on another axis) has no
     // downward leg chains with +Y up. Retry with each other axis as up; the
     // first that finds every required bone is kept, with a note.
-    let mut up = Vec3::Y;
     if !required_found(&found.joint_of) {
         for (axis, label) in [
             (Vec3::Z, "+Z"),
@@ -173,8 +235,14 @@ pub fn map_humanoid(
             (Vec3::NEG_Y, "-Y"),
         ] {
             let up_from = glam::Quat::from_rotation_arc(axis, Vec3::Y);
-            geo.pos = pos.iter().map(|&p| up_from * p).collect();
-            let (lo, hi) = geo
+            let mut alt_geo = topology::Geo {
+                pos: pos.iter().map(|&p| up_from * p).collect(),
+                children: geo.children.clone(),
+                active: active.clone(),
+                hints: hints_n.clone(),
+                h: 1.0,
+            };
+            let (lo, hi) = alt_geo
                 .pos
                 .iter()
                 .zip(&active)
@@ -182,8 +250,8 @@ pub fn map_humanoid(
                 .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (p, _)| {
                     (lo.min(p.y), hi.max(p.y))
                 });
-            geo.h = if hi > lo { hi - lo } else { 1.0 };
-            let alt = topology::search(&geo);
+            alt_geo.h = if hi > lo { hi - lo } else { 1.0 };
+            let alt = topology::search(&alt_geo);
             if required_found(&alt.joint_of) {
                 found = alt;
                 found.facing = up_from.inverse() * found.facing;
@@ -349,16 +417,19 @@ pub fn map_humanoid(
         .copied()
         .filter(|b| joint_of[b.index()].is_none())
         .collect();
-    let required_missing: Vec<&str> = missing
-        .iter()
-        .filter(|b| b.is_required())
-        .map(|b| b.name())
-        .collect();
+    let required_missing: Vec<&str> =
+        chains::missing_required(&joint_of, |j| by_name::has_limb_below(&geo, j))
+            .iter()
+            .map(|b| b.name())
+            .collect();
     if !required_missing.is_empty() {
         let mut msg = format!(
             "required humanoid bones not found: {}",
             required_missing.join(", ")
         );
+        if let Some(why) = name_why {
+            notes.push(format!("names not used as the authority: {why}"));
+        }
         if !notes.is_empty() {
             msg.push_str(&format!(" ({})", notes.join("; ")));
         }
@@ -400,6 +471,64 @@ fn name_joints(note: &str, skeleton: &Skeleton) -> String {
     }
     out.push_str(rest);
     out
+}
+
+/// The name map `named` (complete, see [`by_name`]) merged with the
+/// topology's `topo`: bones the names leave out (unnamed toes, digits,
+/// eyes) are taken from the topology when their joint is free and lies
+/// below the bone's mapped humanoid parent. A note counts the body bones
+/// where names overrode the topology.
+fn trust_names(
+    mut named: topology::Found,
+    topo: &topology::Found,
+    skeleton: &Skeleton,
+) -> topology::Found {
+    let mut differ = Vec::new();
+    for b in HumanBone::ALL {
+        let (n, t) = (named.joint_of[b.index()], topo.joint_of[b.index()]);
+        if n.is_some() && t.is_some() && n != t && b.finger().is_none() {
+            differ.push(b.name());
+        }
+    }
+    // Body bones first (a hand the names left open included), then the
+    // digits of a hand both agree on.
+    for fingers in [false, true] {
+        for b in HumanBone::ALL {
+            let i = b.index();
+            let Some(t) = topo.joint_of[i] else { continue };
+            if b.finger().is_some() != fingers
+                || named.joint_of[i].is_some()
+                || named.joint_of.contains(&Some(t))
+            {
+                continue;
+            }
+            let ok = match b.finger() {
+                Some((side, _, _)) => {
+                    let hand = if side == Side::Left {
+                        HumanBone::LeftHand
+                    } else {
+                        HumanBone::RightHand
+                    }
+                    .index();
+                    named.joint_of[hand].is_some() && named.joint_of[hand] == topo.joint_of[hand]
+                }
+                None => b
+                    .parent_in(|x| named.joint_of[x.index()].is_some())
+                    .and_then(|p| named.joint_of[p.index()])
+                    .is_some_and(|pj| pj != t && skeleton.is_ancestor(pj, t)),
+            };
+            if ok {
+                named.joint_of[i] = Some(t);
+            }
+        }
+    }
+    if !differ.is_empty() {
+        named.notes.push(format!(
+            "the joint names follow one convention completely: taken over the topology for {}",
+            differ.join(", ")
+        ));
+    }
+    named
 }
 
 /// Whether every required bone ([`super::REQUIRED_BONES`]) has a joint.

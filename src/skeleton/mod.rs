@@ -1,6 +1,7 @@
 //! The skeleton model: the humanoid bone table, [`Skeleton`], [`Pose`],
 //! forward kinematics, mapping onto the humanoid, rest-pose normalisation.
 
+pub mod complete;
 pub mod humanoid;
 pub mod mapping;
 pub mod names;

@@ -76,8 +76,12 @@ pub struct NameHint {
     pub number: Option<u32>,
     /// The name marks an end site or nub (`_End`, `end`, `nub`, `top`, `tip`).
     pub nub: bool,
-    /// The name marks a twist/roll/helper bone (`twist`, `roll`, `share`).
+    /// The name marks a twist/roll/helper bone (`twist`, `roll`, `share`),
+    /// or a control (below).
     pub helper: bool,
+    /// The name marks a control or IK node (`ik`, `pole`, `target`, `ctrl`,
+    /// `control`, `goal`, `locator`): not a body bone. Also `helper`.
+    pub control: bool,
 }
 
 /// Splits a name into (ASCII) lower-case tokens: separators (`_ . : - space |`),
@@ -170,7 +174,11 @@ pub fn hint(name: &str) -> NameHint {
         }
         match s {
             "end" | "nub" | "top" | "tip" | "site" => h.nub = true,
-            "twist" | "roll" | "share" | "helper" | "ik" | "pole" | "target" => h.helper = true,
+            "twist" | "roll" | "share" | "helper" => h.helper = true,
+            "ik" | "pole" | "target" | "ctrl" | "control" | "controller" | "goal" | "locator" => {
+                h.helper = true;
+                h.control = true;
+            }
             _ => words.push(s),
         }
     }
@@ -313,6 +321,17 @@ mod tests {
             Some(Part::Digit(Digit::Middle))
         );
         assert!(hint("upperarm_twist_01_l").helper);
+        assert!(!hint("upperarm_twist_01_l").control);
+        for c in [
+            "PoleTarget.L",
+            "ik_foot_l",
+            "CTRL_Hand.R",
+            "leg-goal-left",
+            "IKTarget_R",
+        ] {
+            let h = hint(c);
+            assert!(h.control && h.helper, "{c}");
+        }
         assert_eq!(hint("Index1.L").side, Some(Side::Left));
         assert_eq!(
             hint("j17"),

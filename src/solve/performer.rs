@@ -134,6 +134,8 @@ pub struct PerformerEncoder {
     state: PerformerState,
     /// Joints held when a part is lost: per hand, per fingers, per foot, head.
     part_joints: [Vec<usize>; 7],
+    /// Parts the take does not carry (only added joints): never tracked.
+    absent: [bool; 7],
 }
 
 fn to_left(b: HumanBone) -> HumanBone {
@@ -194,6 +196,15 @@ impl PerformerEncoder {
                 .filter(|&j| j < n)
                 .collect()
         });
+        // A part whose joints were all added at rest to complete a
+        // partial-body take (`skeleton::complete`) is never tracked.
+        let absent = std::array::from_fn(|p| {
+            let js: &Vec<usize> = &part_joints[p];
+            !js.is_empty()
+                && js
+                    .iter()
+                    .all(|&j| crate::skeleton::complete::is_synthesized(&setup.skeleton.names[j]))
+        });
         let state = PerformerState {
             ego: EgoFrame::new(),
             canonical: CanonicalPose::t_pose(1.0),
@@ -214,6 +225,7 @@ impl PerformerEncoder {
             setup,
             state,
             part_joints,
+            absent,
         })
     }
 
@@ -296,7 +308,7 @@ impl PerformerEncoder {
             Degraded::NONE
         };
         let tr = &frame.tracking;
-        let lost = [
+        let mut lost = [
             !tr.hands[0],
             !tr.hands[1],
             !tr.fingers[0],
@@ -305,6 +317,9 @@ impl PerformerEncoder {
             !tr.feet[1],
             !tr.head,
         ];
+        for (l, a) in lost.iter_mut().zip(self.absent) {
+            *l |= a;
+        }
         let flags = [
             Degraded::LEFT_HAND,
             Degraded::RIGHT_HAND,

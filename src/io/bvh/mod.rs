@@ -50,8 +50,8 @@ use glam::DVec3;
 
 pub use hierarchy::MAX_JOINTS;
 pub use units::{
-    detect as detect_units, metres_per_unit, unit_label, UnitDecision, CMU_METRES_PER_UNIT,
-    PLAUSIBLE_HEIGHT_M,
+    detect as detect_units, metres_per_unit, stature_from_chains, unit_label, UnitDecision,
+    CMU_METRES_PER_UNIT, PLAUSIBLE_HEIGHT_M,
 };
 pub use write::{write, write_with_units, zxy_from_quat};
 
@@ -246,7 +246,11 @@ fn rest_height(joints: &[hierarchy::RawJoint]) -> f64 {
 fn decide_units(joints: &[hierarchy::RawJoint], units: BvhUnits) -> Result<UnitDecision> {
     let h = rest_height(joints) as f32;
     if units == BvhUnits::Auto {
-        return Ok(units::detect(h));
+        let stature = partial_stature(joints);
+        let mut d = units::detect(stature.unwrap_or(h));
+        d.rest_height_file_units = h;
+        d.stature_file_units = stature;
+        return Ok(d);
     }
     let m = units::metres_per_unit(units).ok_or_else(|| {
         Error::invalid(
@@ -260,7 +264,23 @@ fn decide_units(joints: &[hierarchy::RawJoint], units: BvhUnits) -> Result<UnitD
         rest_height_file_units: h,
         confident: true,
         detected: false,
+        stature_file_units: None,
     })
+}
+
+/// For a partial-body rest pose, the stature estimated from its chains
+/// ([`units::stature_from_chains`]) in file units; `None` for a full body
+/// or a hierarchy that does not map.
+fn partial_stature(joints: &[hierarchy::RawJoint]) -> Option<f32> {
+    let names = joints.iter().map(|j| j.name.clone()).collect();
+    let parents = joints.iter().map(|j| j.parent).collect();
+    let rest = joints
+        .iter()
+        .map(|j| Transform::from_translation(j.offset.as_vec3()))
+        .collect();
+    let sk = Skeleton::new(names, parents, rest).ok()?;
+    let map = crate::skeleton::map_humanoid(&sk, &[], None).ok()?;
+    units::stature_from_chains(&sk, &map)
 }
 
 /// Whether frame 0 looks like a reference T-pose prepended to the motion (the

@@ -2,6 +2,7 @@
 //! pose's standing height.
 
 use super::BvhUnits;
+use crate::skeleton::{HumanBone, HumanoidMap, Skeleton};
 
 /// Metres per file unit of the CMU ASF convention (`length 0.45`: one unit
 /// is 1/0.45 inch), common in CMU-derived BVH files.
@@ -23,6 +24,10 @@ pub struct UnitDecision {
     pub confident: bool,
     /// Whether the units were detected (`BvhUnits::Auto`) rather than given.
     pub detected: bool,
+    /// For a partial-body rest pose (no head, or no foot: its height is not a
+    /// stature), the stature estimated from the chains it carries
+    /// ([`stature_from_chains`]), in file units; detection used it.
+    pub stature_file_units: Option<f32>,
 }
 
 impl UnitDecision {
@@ -41,13 +46,20 @@ impl UnitDecision {
             }
             (true, false) => "guessed (height outside every plausible human range; nearest chosen)",
         };
-        format!(
+        let mut s = format!(
             "units {how}: {} ({} m per unit); rest height {:.3} file units = {:.3} m",
             unit_label(self.units),
             self.metres_per_unit,
             self.rest_height_file_units,
             self.rest_height_m()
-        )
+        );
+        if let Some(st) = self.stature_file_units {
+            s.push_str(&format!(
+                "; a partial body (no head or no feet): stature estimated from its chains, {st:.3} file units = {:.3} m",
+                st * self.metres_per_unit
+            ));
+        }
+        s
     }
 }
 
@@ -133,7 +145,55 @@ pub fn detect(rest_height_file_units: f32) -> UnitDecision {
         rest_height_file_units: h,
         confident,
         detected: true,
+        stature_file_units: None,
     }
+}
+
+/// Segment lengths as fractions of stature (Drillis & Contini 1966, as
+/// tabulated by Winter, *Biomechanics and Motor Control of Human Movement*):
+/// upper arm 0.186, forearm 0.146, thigh 0.245, shank 0.246; and the head
+/// joint's height above the hip joints, 0.861 − 0.530 = 0.331 (the head
+/// joint at 0.861 of stature, as [`crate::egocentric`]'s anthropometric
+/// model assumes).
+const SEGMENT_FRACTIONS: [(HumanBone, HumanBone, f32); 8] = [
+    (HumanBone::LeftUpperArm, HumanBone::LeftLowerArm, 0.186),
+    (HumanBone::RightUpperArm, HumanBone::RightLowerArm, 0.186),
+    (HumanBone::LeftLowerArm, HumanBone::LeftHand, 0.146),
+    (HumanBone::RightLowerArm, HumanBone::RightHand, 0.146),
+    (HumanBone::LeftUpperLeg, HumanBone::LeftLowerLeg, 0.245),
+    (HumanBone::RightUpperLeg, HumanBone::RightLowerLeg, 0.245),
+    (HumanBone::LeftLowerLeg, HumanBone::LeftFoot, 0.246),
+    (HumanBone::RightLowerLeg, HumanBone::RightFoot, 0.246),
+];
+
+/// The stature of a partial-body rig (no head, or no foot), in its own
+/// units, estimated from the chains it carries: the median over its limb
+/// segments of length / fraction of stature ([`SEGMENT_FRACTIONS`]), and,
+/// without limbs, the head's height above the upper legs (or hips) / 0.331.
+/// `None` for a full body (head and a foot: its height is the stature) or
+/// when no segment is mapped. Scale-free: the same rig in another unit gives
+/// the same estimate in that unit.
+pub fn stature_from_chains(skeleton: &Skeleton, map: &HumanoidMap) -> Option<f32> {
+    let full =
+        map.has(HumanBone::Head) && (map.has(HumanBone::LeftFoot) || map.has(HumanBone::RightFoot));
+    if full {
+        return None;
+    }
+    let pos = skeleton.rest_positions();
+    let at = |b: HumanBone| map.joint(b).map(|j| pos[j]);
+    let mut est: Vec<f32> = SEGMENT_FRACTIONS
+        .iter()
+        .filter_map(|&(a, b, f)| Some(at(a)?.distance(at(b)?) / f))
+        .filter(|h| h.is_finite() && *h > 0.0)
+        .collect();
+    if est.is_empty() {
+        let base = at(HumanBone::Hips)?;
+        let head = at(HumanBone::Head)?;
+        est.push((head.y - base.y) / 0.331);
+    }
+    est.retain(|h| h.is_finite() && *h > 0.0);
+    est.sort_by(f32::total_cmp);
+    est.get(est.len() / 2).copied()
 }
 
 #[cfg(test)]

@@ -87,6 +87,19 @@ struct Doc {
     format: SourceFormat,
 }
 
+/// Fills in fields the glTF 2.0 schema makes optional but gltf-json 1.4
+/// requires, before parsing: `scenes[i].nodes` (a scene without nodes is
+/// valid glTF: `{"asset":{"version":"2.0"},"scenes":[{}]}`) becomes `[]`.
+fn fill_optional_fields(raw: &mut Value) {
+    if let Some(scenes) = raw.get_mut("scenes").and_then(Value::as_array_mut) {
+        for scene in scenes.iter_mut().filter_map(Value::as_object_mut) {
+            scene
+                .entry("nodes")
+                .or_insert_with(|| Value::Array(Vec::new()));
+        }
+    }
+}
+
 fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> Result<Doc> {
     let c = read::split_container(bytes)?;
     let raw: Value =
@@ -97,6 +110,8 @@ fn parse(bytes: &[u8], base_dir: Option<&Path>, warnings: &mut Vec<Warning>) -> 
             "the document is not a JSON object",
         ));
     }
+    let mut raw = raw;
+    fill_optional_fields(&mut raw);
     let mut root: json::Root = serde_json::from_value(raw.clone())
         .map_err(|e| Error::parse("glTF JSON", e.to_string()))?;
     for (i, ext) in root.extensions_required.iter().enumerate() {
@@ -351,6 +366,26 @@ mod tests {
         assert_eq!(t.frames[29].local_rotations[1], Quat::IDENTITY);
         assert!(t.frames[30].local_rotations[1]
             .abs_diff_eq(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2), 1e-6));
+    }
+
+    #[test]
+    fn a_scene_without_nodes_is_read() {
+        // The schema makes `scenes[i].nodes` optional; gltf-json requires it.
+        let e = read_avatar(
+            br#"{"asset":{"version":"2.0"},"scenes":[{}]}"#,
+            None,
+            "empty",
+        )
+        .unwrap_err();
+        assert!(!e.to_string().contains("missing field"), "{e}");
+        // With nodes in the file but none listed by the scene, the nodes are
+        // read as when the scene lists them.
+        let mut j = tiny_gltf();
+        j["scenes"] = serde_json::json!([{}]);
+        let a = read_avatar(&serde_json::to_vec(&j).unwrap(), None, "tiny").unwrap();
+        let b = read_avatar(&serde_json::to_vec(&tiny_gltf()).unwrap(), None, "tiny").unwrap();
+        assert_eq!(a.skeleton, b.skeleton);
+        assert_eq!(a.meshes[0].positions, b.meshes[0].positions);
     }
 
     #[test]

@@ -177,6 +177,43 @@ impl Geo {
     }
 }
 
+/// The hips of a rig without legs: the active root with the largest subtree,
+/// when that subtree rises at least `0.2 H` above it (a spine). `None` for a
+/// rig with no such chain, or with legs the search missed (joints named as
+/// legs, or two chains reaching `0.1 H` below one joint).
+fn upper_body_root(geo: &Geo) -> Option<usize> {
+    let n = geo.pos.len();
+    let mut is_child = vec![false; n];
+    for c in geo.children.iter().flatten() {
+        is_child[*c] = true;
+    }
+    // Not when the rig has legs the search missed: joints named as legs, or
+    // a joint with two chains reaching 0.1 H below it.
+    let named_legs = (0..n).any(|j| {
+        geo.active[j]
+            && matches!(
+                geo.hints[j].part,
+                Some(Part::UpperLeg | Part::LowerLeg | Part::Foot)
+            )
+    });
+    let low_pair = (0..n).any(|j| {
+        geo.active[j]
+            && geo
+                .kids(j)
+                .into_iter()
+                .filter(|&c| geo.min_y(c) < geo.pos[j].y - 0.1 * geo.h)
+                .count()
+                >= 2
+    });
+    if named_legs || low_pair {
+        return None;
+    }
+    (0..n)
+        .filter(|&j| geo.active[j] && !is_child[j])
+        .max_by_key(|&j| geo.subtree(j).len())
+        .filter(|&j| geo.max_y(j) > geo.pos[j].y + 0.2 * geo.h)
+}
+
 /// Picks three consecutive joints `(i, i+1, i+2)` of `chain` maximising the
 /// two bone lengths times `bonus(i)`. `None` when the chain is shorter than 3.
 fn best_triple(geo: &Geo, chain: &[usize], bonus: impl Fn(usize) -> f32) -> Option<usize> {
@@ -238,12 +275,23 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 f.confidence *= 0.9;
                 (pelvis, legs)
             }
-            None => {
-                f.notes
-                    .push("no joint with two downward leg chains: hips and legs not found".into());
-                f.confidence = 0.0;
-                return f;
-            }
+            None => match upper_body_root(geo) {
+                // A partial-body take (upper body only): the root is the hips.
+                Some(root) => {
+                    f.notes.push(format!(
+                        "no joint with two downward leg chains: no legs; the root (joint {root}) is taken as the hips"
+                    ));
+                    (root, Vec::new())
+                }
+                None => {
+                    f.notes.push(
+                        "no joint with two downward leg chains and no root chain: hips and legs not found"
+                            .into(),
+                    );
+                    f.confidence = 0.0;
+                    return f;
+                }
+            },
         },
     };
     set(&mut f, HumanBone::Hips, hips);
@@ -322,9 +370,14 @@ pub(crate) fn search(geo: &Geo) -> Found {
     // --- facing
     let lateral = if arms.len() == 2 {
         arms[0].2.normalize_or_zero() - arms[1].2.normalize_or_zero()
-    } else {
+    } else if legs.len() == 2 {
         let d = geo.pos[legs[0]] - geo.pos[legs[1]];
         Vec3::new(d.x, 0.0, d.z)
+    } else if let Some(&(_, _, d)) = arms.first() {
+        // One arm (or none) and no legs: its direction is lateral.
+        d
+    } else {
+        Vec3::ZERO
     };
     let perp = Vec3::Y.cross(lateral).normalize_or_zero(); // one of the two horizontal normals
                                                            // Leg chains first (toes give the front).
@@ -494,7 +547,10 @@ pub(crate) fn search(geo: &Geo) -> Found {
         } else {
             Side::Right
         };
-        let a = geo.path_by_reach(c);
+        // End sites are not arm bones (a forearm ending in `lForeArm_end`
+        // has no hand).
+        let mut a = geo.path_by_reach(c);
+        a.retain(|&j| !geo.hints[j].nub || j == c);
         let branches = |j: usize| geo.kids(j).len() >= 2;
         let bonus = |i: usize| {
             let mut b = if branches(a[i + 2]) { 1.25 } else { 1.0 };
@@ -554,52 +610,19 @@ pub(crate) fn search(geo: &Geo) -> Found {
 
     // --- spine bones, neck, head
     if let Some(bk) = branch_k {
-        let mut spine: Vec<usize> = Vec::new();
-        let mut dropped = 0;
-        for (k, &j) in chain[..=bk].iter().enumerate() {
-            let p = geo.pos[j];
-            let below_hips = p.y < hips_p.y - 0.02 * h;
-            // A fold: the chain's next bone points down (Second Life mSpine1 → mSpine2).
-            // and its return (mSpine2, lower than mSpine1).
-            let prev_y = if k == 0 {
-                hips_p.y
-            } else {
-                geo.pos[chain[k - 1]].y
-            };
-            let fold =
-                k < bk && (geo.pos[chain[k + 1]].y < p.y - 0.01 * h || p.y < prev_y - 0.01 * h);
-            let coincident = spine.iter().any(|&q| geo.pos[q].distance(p) < 1e-3 * h);
-            if below_hips || (fold || coincident) && k < bk {
-                dropped += 1;
-            } else {
-                spine.push(j);
-            }
-        }
+        let (spine, dropped) = spine_bones(geo, &chain[..=bk], hips_p);
         if dropped > 0 {
             f.notes.push(format!(
                 "{dropped} spine joints left unmapped (below the hips, folding back, or coincident with another)"
             ));
         }
-        match spine.len() {
-            0 => {}
-            1 => set(&mut f, HumanBone::Spine, spine[0]),
-            2 => {
-                set(&mut f, HumanBone::Spine, spine[0]);
-                set(&mut f, HumanBone::Chest, spine[1]);
-            }
-            m => {
-                set(&mut f, HumanBone::Spine, spine[0]);
-                set(&mut f, HumanBone::Chest, spine[m - 2]);
-                set(&mut f, HumanBone::UpperChest, spine[m - 1]);
-                if m > 3 {
-                    f.notes.push(format!(
-                        "{m} spine joints: the middle {} stay unmapped",
-                        m - 3
-                    ));
-                }
-            }
-        }
-        let above = &chain[bk + 1..];
+        assign_spine(&mut f, &spine);
+        let above: Vec<usize> = chain[bk + 1..]
+            .iter()
+            .copied()
+            .filter(|&j| !geo.hints[j].nub)
+            .collect();
+        let above = above.as_slice();
         let y_sh = if shoulder_y.is_empty() {
             geo.pos[chain[bk]].y
         } else {
@@ -618,6 +641,16 @@ pub(crate) fn search(geo: &Geo) -> Found {
                 Some(limit - 1)
             }
         });
+        // A chain that stops at a joint named as the neck has no head (a
+        // take without one): the neck alone.
+        let head_k = match head_k {
+            Some(k) if named.is_none() && geo.part(above[k]) == Some(Part::Neck) => {
+                set(&mut f, HumanBone::Neck, above[k]);
+                f.notes.push("the chain stops at the neck: no head".into());
+                None
+            }
+            k => k,
+        };
         if let Some(k) = head_k {
             set(&mut f, HumanBone::Head, above[k]);
             if k >= 1 {
@@ -638,9 +671,9 @@ pub(crate) fn search(geo: &Geo) -> Found {
                     _ => {}
                 }
             }
-        } else {
+        } else if f.joint_of[HumanBone::Neck.index()].is_none() {
             f.notes
-                .push("no chain joint above the arms: head not found".into());
+                .push("no chain joint above the arms: no head".into());
         }
     } else if let Some(&s) = chain.first() {
         set(&mut f, HumanBone::Spine, s);
@@ -653,7 +686,73 @@ pub(crate) fn search(geo: &Geo) -> Found {
     f
 }
 
-fn digits(geo: &Geo, f: &mut Found, side: Side, hand: usize, lower: usize, facing: Vec3) {
+/// The spine bones among `chain` (the joints from the hips' child up to the
+/// arm branch, inclusive), by the rule in the module docs: joints below the
+/// hips, folding back or coincident with a kept one are dropped (the last,
+/// the arm branch, is always kept). Returns the kept joints and the number
+/// dropped.
+pub(super) fn spine_bones(geo: &Geo, chain: &[usize], hips_p: Vec3) -> (Vec<usize>, usize) {
+    let h = geo.h;
+    let Some(bk) = chain.len().checked_sub(1) else {
+        return (Vec::new(), 0);
+    };
+    let mut spine: Vec<usize> = Vec::new();
+    let mut dropped = 0;
+    for (k, &j) in chain.iter().enumerate() {
+        let p = geo.pos[j];
+        let below_hips = p.y < hips_p.y - 0.02 * h;
+        // A fold: the chain's next bone points down (Second Life mSpine1 → mSpine2).
+        // and its return (mSpine2, lower than mSpine1).
+        let prev_y = if k == 0 {
+            hips_p.y
+        } else {
+            geo.pos[chain[k - 1]].y
+        };
+        let fold = k < bk && (geo.pos[chain[k + 1]].y < p.y - 0.01 * h || p.y < prev_y - 0.01 * h);
+        let coincident = spine.iter().any(|&q| geo.pos[q].distance(p) < 1e-3 * h);
+        if below_hips || (fold || coincident) && k < bk {
+            dropped += 1;
+        } else {
+            spine.push(j);
+        }
+    }
+    (spine, dropped)
+}
+
+/// Assigns spine, chest and upper chest from the kept spine joints (bottom
+/// up): 1 → spine; 2 → spine, chest; ≥ 3 → spine = the lowest, chest and
+/// upper chest = the last two (the middle ones stay unmapped, noted).
+pub(super) fn assign_spine(f: &mut Found, spine: &[usize]) {
+    let mut set = |b: HumanBone, j: usize| f.joint_of[b.index()] = Some(j);
+    match spine.len() {
+        0 => {}
+        1 => set(HumanBone::Spine, spine[0]),
+        2 => {
+            set(HumanBone::Spine, spine[0]);
+            set(HumanBone::Chest, spine[1]);
+        }
+        m => {
+            set(HumanBone::Spine, spine[0]);
+            set(HumanBone::Chest, spine[m - 2]);
+            set(HumanBone::UpperChest, spine[m - 1]);
+            if m > 3 {
+                f.notes.push(format!(
+                    "{m} spine joints: the middle {} stay unmapped",
+                    m - 3
+                ));
+            }
+        }
+    }
+}
+
+pub(super) fn digits(
+    geo: &Geo,
+    f: &mut Found,
+    side: Side,
+    hand: usize,
+    lower: usize,
+    facing: Vec3,
+) {
     let hp = geo.pos[hand];
     let mut roots = geo.kids(hand);
     for c in geo.kids(lower) {
