@@ -28,12 +28,20 @@ fn expect(rig: &Rig, m: &HumanoidMap, style: &Style, pairs: &[(B, Option<bool>, 
     for &(b, side, words) in pairs {
         let want = style.name(side, words);
         let got = m.joint(b).map(|j| rig.names[j].clone());
-        assert_eq!(got.as_deref(), Some(want.as_str()), "{b} ({style:?})\nnotes {:?}", m.notes);
+        assert_eq!(
+            got.as_deref(),
+            Some(want.as_str()),
+            "{b} ({style:?})\nnotes {:?}",
+            m.notes
+        );
     }
 }
 
 fn fingers(m: &HumanoidMap) -> usize {
-    B::ALL.iter().filter(|b| b.is_finger() && m.has(**b)).count()
+    B::ALL
+        .iter()
+        .filter(|b| b.is_finger() && m.has(**b))
+        .count()
 }
 
 /// The rig's world positions rotated by `q` about +Y and scaled.
@@ -74,7 +82,11 @@ fn textbook_names_are_trusted_over_the_topology_in_every_style() {
                     (B::LeftUpperLeg, Some(true), &["Up", "Leg"]),
                     (B::RightFoot, Some(false), &["Foot"]),
                     (B::LeftToes, Some(true), &["Toe", "Base"]),
-                    (B::RightThumbMetacarpal, Some(false), &["Hand", "Thumb", "1"]),
+                    (
+                        B::RightThumbMetacarpal,
+                        Some(false),
+                        &["Hand", "Thumb", "1"],
+                    ),
                     (B::RightThumbDistal, Some(false), &["Hand", "Thumb", "3"]),
                     (B::LeftIndexProximal, Some(true), &["Hand", "Index", "1"]),
                     (B::LeftLittleDistal, Some(true), &["Hand", "Pinky", "3"]),
@@ -167,7 +179,12 @@ fn units_of_a_partial_take_come_from_its_chains() {
         ] {
             let text = rig.bvh(1.0, 2);
             let (_, d) = bvh::parse_with_units(&text, &BvhOptions::default()).unwrap();
-            assert_eq!(d.units, BvhUnits::Inches, "{what} {style:?}: {}", d.describe());
+            assert_eq!(
+                d.units,
+                BvhUnits::Inches,
+                "{what} {style:?}: {}",
+                d.describe()
+            );
             assert!(d.stature_file_units.is_some());
         }
         // A full body keeps the height rule: the same textbook in cm.
@@ -187,7 +204,12 @@ fn control_and_ik_nodes_are_left_out() {
         let m0 = map(&base.skeleton(1.0));
         for b in B::ALL {
             // The same joints (shifted by the control root inserted first).
-            assert_eq!(m.joint(b), m0.joint(b).map(|j| j + 1), "{b} {style:?} {:?}", m.notes);
+            assert_eq!(
+                m.joint(b),
+                m0.joint(b).map(|j| j + 1),
+                "{b} {style:?} {:?}",
+                m.notes
+            );
         }
         for c in controls {
             assert!(m.bone_of_joint(c).is_none(), "{} mapped", rig.names[c]);
@@ -273,5 +295,117 @@ fn random_renamings_of_the_kinds_never_panic() {
             r.names.swap(k, (k * 7 + 3) % n);
         }
         let _ = map_humanoid(&r.skeleton(1.0), &[], None);
+    }
+}
+
+/// Largest angle, degrees, between two poses' local rotations over `joints`.
+fn max_angle_deg(a: &selftouch::Pose, b: &selftouch::Pose, joints: &[usize]) -> f32 {
+    joints
+        .iter()
+        .map(|&j| {
+            a.local_rotations[j]
+                .angle_between(b.local_rotations[j])
+                .to_degrees()
+        })
+        .fold(0.0, f32::max)
+}
+
+/// Retargets `text` (a partial-body BVH) onto the generated `woman` with
+/// `method`: the avatar's pose per frame, its map and rest pose.
+fn retarget_partial(
+    text: &str,
+    method: selftouch::solve::Method,
+) -> (Vec<selftouch::Pose>, HumanoidMap, selftouch::Pose) {
+    use selftouch::solve::rig::CharacterSetup;
+    use selftouch::solve::{Retargeter, SolveOptions};
+    let takes = selftouch::io::read_takes_bytes(
+        text.as_bytes(),
+        None,
+        "partial.bvh",
+        &BvhOptions::default(),
+    )
+    .unwrap();
+    let report = selftouch::inspect::takes_report("partial.bvh", &takes, None);
+    let m = report.mapping.as_ref().expect("maps");
+    assert!(m.missing_required.is_empty(), "{:?}", m.missing_required);
+    assert!(!m.added_at_rest.is_empty());
+    let take = &takes[0];
+    let performer = CharacterSetup::performer_of_take(take).unwrap();
+    let morph = selftouch::generate::Morphology::preset("woman").unwrap();
+    let body = selftouch::generate::generate(&morph, "woman").unwrap();
+    let avatar = CharacterSetup::from_generated(&body).unwrap();
+    let (map, rest) = (avatar.map.clone(), selftouch::Pose::rest(&avatar.skeleton));
+    let opts = SolveOptions {
+        method,
+        ..SolveOptions::default()
+    };
+    let mut r = Retargeter::new(performer, avatar, opts).unwrap();
+    (r.solve_take(take).unwrap(), map, rest)
+}
+
+fn joints_of(map: &HumanoidMap, bones: &[B]) -> Vec<usize> {
+    bones.iter().filter_map(|&b| map.joint(b)).collect()
+}
+
+#[test]
+fn a_partial_take_drives_what_it_carries_and_the_avatar_holds_its_rest_elsewhere() {
+    use selftouch::solve::Method;
+    const LEGS: [B; 6] = [
+        B::LeftUpperLeg,
+        B::LeftLowerLeg,
+        B::LeftFoot,
+        B::RightUpperLeg,
+        B::RightLowerLeg,
+        B::RightFoot,
+    ];
+    const ARMS: [B; 6] = [
+        B::LeftUpperArm,
+        B::LeftLowerArm,
+        B::LeftHand,
+        B::RightUpperArm,
+        B::RightLowerArm,
+        B::RightHand,
+    ];
+    let style = &STYLES[2];
+    // Upper body: the left upper arm lowered 50° on frames 1.., legs absent.
+    let upper = bento_upper(style, true);
+    let shldr = upper.j(&style.name(Some(true), &["Shldr"]));
+    let text = upper.bvh_posed(1.0, 3, &[(shldr, [-50.0, 0.0, 0.0])]);
+    // Legs only: the left thigh raised 40° forward, arms absent.
+    let legs = legs_only(style);
+    let thigh = legs.j(&style.name(Some(true), &["Thigh"]));
+    let legs_text = legs.bvh_posed(1.0, 3, &[(thigh, [0.0, -40.0, 0.0])]);
+    for method in [Method::Direct, Method::Egocentric] {
+        let (out, map, rest) = retarget_partial(&text, method);
+        let legs_j = joints_of(&map, &LEGS);
+        for (f, p) in out.iter().enumerate() {
+            let d = max_angle_deg(p, &rest, &legs_j);
+            assert!(
+                d < 1.0,
+                "{method:?} frame {f}: avatar legs {d:.2}° off rest"
+            );
+        }
+        let arm = joints_of(&map, &[B::LeftUpperArm]);
+        let moved = max_angle_deg(&out[2], &out[0], &arm);
+        assert!(
+            moved > 25.0,
+            "{method:?}: the carried arm moved only {moved:.1}°"
+        );
+
+        let (out, map, rest) = retarget_partial(&legs_text, method);
+        let arms_j = joints_of(&map, &ARMS);
+        for (f, p) in out.iter().enumerate() {
+            let d = max_angle_deg(p, &rest, &arms_j);
+            assert!(
+                d < 1.0,
+                "{method:?} frame {f}: avatar arms {d:.2}° off rest"
+            );
+        }
+        let leg = joints_of(&map, &[B::LeftUpperLeg]);
+        let moved = max_angle_deg(&out[2], &out[0], &leg);
+        assert!(
+            moved > 20.0,
+            "{method:?}: the carried leg moved only {moved:.1}°"
+        );
     }
 }

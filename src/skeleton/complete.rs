@@ -82,10 +82,10 @@ impl Builder<'_> {
 
 /// Completes `skeleton` (mapped by `map`) with the chains it lacks: spine
 /// and chest, neck and head, each arm (upper arm, lower arm, hand), each leg
-/// (upper leg, lower leg, foot), and a hand or foot after a limb whose chain
-/// stops at the forearm or shin. `stature_m` sizes what is added. Returns
-/// `None` when nothing is missing. Fingers, toes, eyes and the clavicles are
-/// never added (optional bones).
+/// (upper leg, lower leg, foot, and toes, which give the foot its rest
+/// direction), and a hand or foot after a limb whose chain stops at the
+/// forearm or shin. `stature_m` sizes what is added. Returns `None` when
+/// nothing is missing. Fingers, eyes and the clavicles are never added.
 ///
 /// # Errors
 /// When the completed skeleton is invalid (cannot happen for a valid input;
@@ -131,6 +131,7 @@ pub fn complete(
             .find_map(|&(l, s)| (horiz(b.pos(l)? - hips) * s).try_normalize())
         })
         .unwrap_or(Vec3::X);
+    let facing = left.cross(Vec3::Y);
     let mirror = |p: Vec3| p - 2.0 * (p - hips).dot(left) * left;
     let up = Vec3::Y;
 
@@ -206,6 +207,24 @@ pub fn complete(
             b.add(ul, H::Hips, pts[0]);
             b.add(ll, ul, pts[1]);
             b.add(foot, ll, pts[2]);
+            // Toes give the foot its rest direction (forward and level, the
+            // canonical foot of `rest`), as the file's
+            // own feet have from their toes or end sites.
+            let toes = if side == Side::Left {
+                H::LeftToes
+            } else {
+                H::RightToes
+            };
+            let other_toes = if side == Side::Left {
+                H::RightToes
+            } else {
+                H::LeftToes
+            };
+            let tp = b
+                .pos(other_toes)
+                .map(mirror)
+                .unwrap_or(pts[2] + facing * 0.10 * h);
+            b.add(toes, foot, tp);
         } else if b.has(ll) && !b.has(foot) {
             let (pu, pl) = (b.pos(ul).unwrap_or(hips), b.pos(ll).unwrap_or(hips));
             let dir = (pl - pu).try_normalize().unwrap_or(-up);

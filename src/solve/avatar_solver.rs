@@ -19,7 +19,7 @@ use crate::egocentric::layout::TARGET_COUNT;
 use crate::egocentric::{decode_targets, Retargeted, FINGERTIP_TARGETS};
 use crate::error::Result;
 use crate::skeleton::rest::RestScratch;
-use crate::skeleton::{Pose, Side};
+use crate::skeleton::{HumanBone, Pose, Side};
 
 /// A solved avatar frame.
 #[derive(Clone, Debug)]
@@ -46,6 +46,51 @@ pub struct AvatarSolver {
     /// The arm clearance's last swivels and the time they were solved at
     /// (its continuity term, [`super::clearance`]).
     pub(super) swivels: (clearance::Swivels, Option<f64>),
+    /// Per performer part (order of [`super::Tracking::to_bits`]), the
+    /// avatar joints held at their rest rotation when the performer lacks
+    /// the part ([`super::PerformerState::absent`]): a whole arm with its
+    /// fingers, a whole leg with its toes, the neck and head.
+    pub(super) rest_parts: [Vec<usize>; 7],
+}
+
+/// The bones an absent performer part holds at rest on the avatar (see
+/// [`AvatarSolver`]'s `rest_parts`): part 0/1 the left/right arm and its
+/// fingers, 2/3 the fingers, 4/5 the left/right leg and toes, 6 neck, head,
+/// eyes and jaw.
+fn rest_part_bones(part: usize) -> Vec<HumanBone> {
+    use HumanBone as H;
+    let side = if part % 2 == 0 {
+        Side::Left
+    } else {
+        Side::Right
+    };
+    let on_side = |b: &H| b.side() == Some(side);
+    let left_of = |b: H| if side == Side::Left { b } else { b.mirror() };
+    HumanBone::ALL
+        .into_iter()
+        .filter(|b| match part {
+            0 | 1 => {
+                on_side(b)
+                    && (b.is_finger()
+                        || [
+                            H::LeftShoulder,
+                            H::LeftUpperArm,
+                            H::LeftLowerArm,
+                            H::LeftHand,
+                        ]
+                        .iter()
+                        .any(|&x| left_of(x) == *b))
+            }
+            2 | 3 => on_side(b) && b.is_finger(),
+            4 | 5 => {
+                on_side(b)
+                    && [H::LeftUpperLeg, H::LeftLowerLeg, H::LeftFoot, H::LeftToes]
+                        .iter()
+                        .any(|&x| left_of(x) == *b)
+            }
+            _ => matches!(b, H::Neck | H::Head | H::LeftEye | H::RightEye | H::Jaw),
+        })
+        .collect()
 }
 
 impl AvatarSolver {
@@ -53,7 +98,14 @@ impl AvatarSolver {
     pub fn new(setup: AvatarSetup, opts: SolveOptions) -> Result<Self> {
         let rig = SolverRig::new(&setup)?;
         let rest = Pose::rest(&setup.skeleton);
+        let rest_parts = std::array::from_fn(|p| {
+            rest_part_bones(p)
+                .into_iter()
+                .filter_map(|b| setup.map.joint(b))
+                .collect()
+        });
         Ok(Self {
+            rest_parts,
             scratch: AvatarScratch::new(&setup),
             fingers: FingerScratch::default(),
             temporal: Temporal::new(&rig),
@@ -235,6 +287,13 @@ impl AvatarSolver {
                             distance_m: ret.nearest_distance[j],
                         });
                     }
+                }
+            }
+        }
+        for (part, joints) in self.rest_parts.iter().enumerate() {
+            if performer.absent[part] {
+                for &j in joints {
+                    pose.local_rotations[j] = self.setup.skeleton.rest_local[j].rotation;
                 }
             }
         }

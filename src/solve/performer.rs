@@ -118,6 +118,10 @@ pub struct PerformerState {
     pub degraded: Degraded,
     /// Input values replaced by their last good value.
     pub repaired_values: u16,
+    /// Parts the take does not carry (only joints added at rest to complete
+    /// a partial body, [`crate::skeleton::complete`]), in the order of
+    /// [`Tracking::to_bits`]: the avatar holds its own rest pose there.
+    pub absent: [bool; 7],
 }
 
 /// Encodes performer frames; one per performer, shared by any number of
@@ -213,6 +217,7 @@ impl PerformerEncoder {
             time_s: 0.0,
             degraded: Degraded::NONE,
             repaired_values: 0,
+            absent,
         };
         debug_assert_eq!(state.canonical.local.len(), HUMAN_BONE_COUNT);
         Ok(Self {

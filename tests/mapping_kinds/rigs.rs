@@ -132,14 +132,27 @@ impl Rig {
     /// of zero rotations, the root translation at its rest offset; each
     /// joint's last child-less chain gets an End Site.
     pub fn bvh(&self, scale: f32, frames: usize) -> String {
+        self.bvh_posed(scale, frames, &[])
+    }
+    /// As [`Rig::bvh`], every frame after the first rotating the joints of
+    /// `posed` by their (Z, X, Y) angles in degrees (BVH channel order).
+    pub fn bvh_posed(&self, scale: f32, frames: usize, posed: &[(usize, [f32; 3])]) -> String {
         let mut s = String::from("HIERARCHY\n");
         self.bvh_joint(0, 0, scale, &mut s);
-        s.push_str(&format!("MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n"));
+        s.push_str(&format!(
+            "MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n"
+        ));
         let n = self.names.len();
         let p = self.world[0] * scale;
-        for _ in 0..frames {
+        for f in 0..frames {
             let mut row = vec![format!("{} {} {}", p.x, p.y, p.z)];
-            row.extend(std::iter::repeat_n("0 0 0".to_string(), n));
+            for j in 0..n {
+                let r = posed
+                    .iter()
+                    .find(|(k, _)| *k == j && f > 0)
+                    .map_or([0.0; 3], |(_, r)| *r);
+                row.push(format!("{} {} {}", r[0], r[1], r[2]));
+            }
             s.push_str(&row.join(" "));
             s.push('\n');
         }
@@ -157,7 +170,9 @@ impl Rig {
                 "{ind}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
             ));
         } else {
-            s.push_str(&format!("{ind}  CHANNELS 3 Zrotation Xrotation Yrotation\n"));
+            s.push_str(&format!(
+                "{ind}  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+            ));
         }
         let kids: Vec<usize> = (0..self.names.len())
             .filter(|&k| self.parents[k] == Some(j))
@@ -213,16 +228,28 @@ pub fn textbook(style: &Style, arm_down_deg: f32, parts: Parts) -> Rig {
         let mut y = 100.0;
         for w in ["Spine", "Spine1", "Spine2", "Spine3"] {
             y += 9.0;
-            let words: Vec<&str> = if w.len() > 5 { vec!["Spine", &w[5..]] } else { vec![w] };
+            let words: Vec<&str> = if w.len() > 5 {
+                vec!["Spine", &w[5..]]
+            } else {
+                vec![w]
+            };
             top = r.add(n(None, &words), Some(top), Vec3::new(0.0, y, -0.5));
         }
     }
     if parts.head {
         let neck = r.add(n(None, &["Neck"]), Some(top), Vec3::new(0.0, 144.0, 0.0));
-        let neck1 = r.add(n(None, &["Neck", "1"]), Some(neck), Vec3::new(0.0, 148.0, 1.0));
+        let neck1 = r.add(
+            n(None, &["Neck", "1"]),
+            Some(neck),
+            Vec3::new(0.0, 148.0, 1.0),
+        );
         let head = r.add(n(None, &["Head"]), Some(neck1), Vec3::new(0.0, 153.0, 1.0));
         if parts.end_joints {
-            r.add(n(None, &["Head", "End"]), Some(head), Vec3::new(0.0, 171.0, 1.0));
+            r.add(
+                n(None, &["Head", "End"]),
+                Some(head),
+                Vec3::new(0.0, 171.0, 1.0),
+            );
         }
     }
     let a = arm_down_deg.to_radians();
@@ -230,7 +257,11 @@ pub fn textbook(style: &Style, arm_down_deg: f32, parts: Parts) -> Rig {
         let sx = if left { 1.0 } else { -1.0 };
         let s = Some(left);
         if parts.arms {
-            let sh = r.add(n(s, &["Shoulder"]), Some(top), Vec3::new(sx * 3.0, 138.0, -0.5));
+            let sh = r.add(
+                n(s, &["Shoulder"]),
+                Some(top),
+                Vec3::new(sx * 3.0, 138.0, -0.5),
+            );
             let ua_p = Vec3::new(sx * 15.0, 138.0, -0.5);
             let ua = r.add(n(s, &["Arm"]), Some(sh), ua_p);
             let dir = Vec3::new(sx * a.cos(), -a.sin(), 0.0);
@@ -255,7 +286,11 @@ pub fn textbook(style: &Style, arm_down_deg: f32, parts: Parts) -> Rig {
             let ul = r.add(n(s, &["Up", "Leg"]), Some(hips), ul_p);
             let ll = r.add(n(s, &["Leg"]), Some(ul), ul_p - Vec3::Y * 44.0);
             let ft = r.add(n(s, &["Foot"]), Some(ll), ul_p - Vec3::Y * 86.0);
-            r.add(n(s, &["Toe", "Base"]), Some(ft), Vec3::new(sx * 9.0, 2.0, 14.0));
+            r.add(
+                n(s, &["Toe", "Base"]),
+                Some(ft),
+                Vec3::new(sx * 9.0, 2.0, 14.0),
+            );
         }
     }
     r
@@ -264,9 +299,15 @@ pub fn textbook(style: &Style, arm_down_deg: f32, parts: Parts) -> Rig {
 /// Thumb (forward, +Z) and four fingers (index front … pinky back) of four
 /// joints each (the last a tip), Mixamo-named `{S}Hand{Digit}{1..4}`.
 fn fingers(r: &mut Rig, style: &Style, left: bool, hand: usize, hand_p: Vec3, dir: Vec3) {
-    for (k, d) in ["Thumb", "Index", "Middle", "Ring", "Pinky"].iter().enumerate() {
+    for (k, d) in ["Thumb", "Index", "Middle", "Ring", "Pinky"]
+        .iter()
+        .enumerate()
+    {
         let (base, seg) = if k == 0 {
-            (hand_p + dir * 2.0 + Vec3::Z * 3.0, (dir + Vec3::Z).normalize() * 3.0)
+            (
+                hand_p + dir * 2.0 + Vec3::Z * 3.0,
+                (dir + Vec3::Z).normalize() * 3.0,
+            )
         } else {
             let dz = 3.0 - 1.5 * k as f32;
             (hand_p + dir * 8.0 + Vec3::Z * dz, dir * 3.0)
@@ -288,20 +329,44 @@ pub fn bento_upper(style: &Style, hands: bool) -> Rig {
     let mut r = Rig::default();
     let n = |side: Option<bool>, w: &[&str]| style.name(side, w);
     let hip = r.add(n(None, &["Hip"]), None, Vec3::new(0.0, 41.0, 0.0));
-    let s1 = r.add(n(None, &["M", "Spine", "1"]), Some(hip), Vec3::new(0.0, 44.3, 0.0));
-    let s2 = r.add(n(None, &["M", "Spine", "2"]), Some(s1), Vec3::new(0.0, 41.0, 0.0));
+    let s1 = r.add(
+        n(None, &["M", "Spine", "1"]),
+        Some(hip),
+        Vec3::new(0.0, 44.3, 0.0),
+    );
+    let s2 = r.add(
+        n(None, &["M", "Spine", "2"]),
+        Some(s1),
+        Vec3::new(0.0, 41.0, 0.0),
+    );
     let ab = r.add(n(None, &["Abdomen"]), Some(s2), Vec3::new(0.0, 44.3, 0.0));
-    let s3 = r.add(n(None, &["M", "Spine", "3"]), Some(ab), Vec3::new(0.0, 52.4, -0.6));
-    let s4 = r.add(n(None, &["M", "Spine", "4"]), Some(s3), Vec3::new(0.0, 44.3, 0.0));
+    let s3 = r.add(
+        n(None, &["M", "Spine", "3"]),
+        Some(ab),
+        Vec3::new(0.0, 52.4, -0.6),
+    );
+    let s4 = r.add(
+        n(None, &["M", "Spine", "4"]),
+        Some(s3),
+        Vec3::new(0.0, 44.3, 0.0),
+    );
     let chest = r.add(n(None, &["Chest"]), Some(s4), Vec3::new(0.0, 52.4, -0.6));
     let neck = r.add(n(None, &["Neck"]), Some(chest), Vec3::new(0.0, 62.3, -1.0));
     r.add(n(None, &["Head"]), Some(neck), Vec3::new(0.0, 65.3, -1.0));
     for left in [true, false] {
         let sx = if left { 1.0 } else { -1.0 };
         let s = Some(left);
-        let c = r.add(n(s, &["Collar"]), Some(chest), Vec3::new(sx * 2.8, 58.9, -1.4));
+        let c = r.add(
+            n(s, &["Collar"]),
+            Some(chest),
+            Vec3::new(sx * 2.8, 58.9, -1.4),
+        );
         let u = r.add(n(s, &["Shldr"]), Some(c), Vec3::new(sx * 5.9, 58.9, -1.4));
-        let f = r.add(n(s, &["Fore", "Arm"]), Some(u), Vec3::new(sx * 16.8, 58.9, -1.4));
+        let f = r.add(
+            n(s, &["Fore", "Arm"]),
+            Some(u),
+            Vec3::new(sx * 16.8, 58.9, -1.4),
+        );
         if hands {
             r.add(n(s, &["Hand"]), Some(f), Vec3::new(sx * 26.3, 58.9, -1.4));
         }
@@ -343,9 +408,21 @@ pub fn robot(style: &Style, digit_names: bool) -> Rig {
     for left in [true, false] {
         let sx = if left { 1.0 } else { -1.0 };
         let s = Some(left);
-        let sh = r.add(n(s, &["Shoulder"]), Some(torso), Vec3::new(sx * 0.12, 1.15, 0.0));
-        let ua = r.add(n(s, &["Upper", "Arm"]), Some(sh), Vec3::new(sx * 0.22, 1.15, 0.0));
-        let la = r.add(n(s, &["Lower", "Arm"]), Some(ua), Vec3::new(sx * 0.45, 1.15, 0.0));
+        let sh = r.add(
+            n(s, &["Shoulder"]),
+            Some(torso),
+            Vec3::new(sx * 0.12, 1.15, 0.0),
+        );
+        let ua = r.add(
+            n(s, &["Upper", "Arm"]),
+            Some(sh),
+            Vec3::new(sx * 0.22, 1.15, 0.0),
+        );
+        let la = r.add(
+            n(s, &["Lower", "Arm"]),
+            Some(ua),
+            Vec3::new(sx * 0.45, 1.15, 0.0),
+        );
         let wrist = Vec3::new(sx * 0.66, 1.15, 0.0);
         let digits: [&str; 3] = if digit_names {
             ["Index", "Middle", "Ring"]
@@ -358,18 +435,46 @@ pub fn robot(style: &Style, digit_names: bool) -> Rig {
             let palm = r.add(n(s, &["Palm", &num]), Some(la), wrist);
             let base = wrist + Vec3::new(sx * 0.06, 0.0, z);
             let letter = ["A", "B", "C"][k];
-            let w1: Vec<&str> = if digit_names { vec![d, "1"] } else { vec![d, letter, "1"] };
-            let w2: Vec<&str> = if digit_names { vec![d, "2"] } else { vec![d, letter, "2"] };
+            let w1: Vec<&str> = if digit_names {
+                vec![d, "1"]
+            } else {
+                vec![d, letter, "1"]
+            };
+            let w2: Vec<&str> = if digit_names {
+                vec![d, "2"]
+            } else {
+                vec![d, letter, "2"]
+            };
             let f1 = r.add(n(s, &w1), Some(palm), base);
             r.add(n(s, &w2), Some(f1), base + Vec3::new(sx * 0.03, 0.0, 0.0));
         }
-        let t1 = r.add(n(s, &["Thumb"]), Some(la), wrist + Vec3::new(sx * 0.02, 0.0, 0.06));
-        r.add(n(s, &["Thumb", "2"]), Some(t1), wrist + Vec3::new(sx * 0.04, 0.0, 0.09));
-        let ul = r.add(n(s, &["Upper", "Leg"]), Some(body), Vec3::new(sx * 0.1, 0.58, 0.0));
-        r.add(n(s, &["Lower", "Leg"]), Some(ul), Vec3::new(sx * 0.1, 0.32, 0.0));
+        let t1 = r.add(
+            n(s, &["Thumb"]),
+            Some(la),
+            wrist + Vec3::new(sx * 0.02, 0.0, 0.06),
+        );
+        r.add(
+            n(s, &["Thumb", "2"]),
+            Some(t1),
+            wrist + Vec3::new(sx * 0.04, 0.0, 0.09),
+        );
+        let ul = r.add(
+            n(s, &["Upper", "Leg"]),
+            Some(body),
+            Vec3::new(sx * 0.1, 0.58, 0.0),
+        );
+        r.add(
+            n(s, &["Lower", "Leg"]),
+            Some(ul),
+            Vec3::new(sx * 0.1, 0.32, 0.0),
+        );
         let ft = r.add(n(s, &["Foot"]), Some(root), Vec3::new(sx * 0.1, 0.06, 0.0));
         r.add(n(s, &["Toe"]), Some(ft), Vec3::new(sx * 0.1, 0.0, 0.12));
-        r.add(n(s, &["Pole", "Target"]), Some(root), Vec3::new(sx * 0.15, 0.45, 0.4));
+        r.add(
+            n(s, &["Pole", "Target"]),
+            Some(root),
+            Vec3::new(sx * 0.15, 0.45, 0.4),
+        );
     }
     r
 }
@@ -397,8 +502,16 @@ pub fn with_controls(rig: &Rig, style: &Style) -> (Rig, Vec<usize>) {
         controls.push(r.add(n(s, &["Foot", "IK"]), Some(ctrl), pf));
         let pole = r.add(n(s, &["Knee", "Pole"]), Some(ctrl), pk + Vec3::Z * 50.0);
         controls.push(pole);
-        controls.push(r.add(n(s, &["Knee", "Pole", "Tip"]), Some(pole), pk + Vec3::Z * 60.0));
-        controls.push(r.add(n(s, &["Hand", "IK", "Target"]), Some(hand), ph + Vec3::Y * 5.0));
+        controls.push(r.add(
+            n(s, &["Knee", "Pole", "Tip"]),
+            Some(pole),
+            pk + Vec3::Z * 60.0,
+        ));
+        controls.push(r.add(
+            n(s, &["Hand", "IK", "Target"]),
+            Some(hand),
+            ph + Vec3::Y * 5.0,
+        ));
     }
     (r, controls)
 }
