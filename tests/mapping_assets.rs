@@ -349,8 +349,12 @@ fn simple_skin_is_not_a_humanoid_and_the_error_names_the_bones() {
     let a = read_avatar_path(&d.join("avatars/conformance/khronos_SimpleSkin.gltf")).unwrap();
     let e = map_humanoid(&a.skeleton, &a.humanoid_hints, None).unwrap_err();
     assert_eq!(e.kind, selftouch::ErrorKind::Invalid);
-    // Two joints stacked at y = 1: nothing is found, so every required bone is named.
-    for b in selftouch::skeleton::REQUIRED_BONES {
+    // Two joints stacked at y = 1: nothing is found, so every required bone
+    // is named (but the head, which is never required: `mapping::chains`).
+    for b in selftouch::skeleton::REQUIRED_BONES
+        .into_iter()
+        .filter(|&b| b != selftouch::HumanBone::Head)
+    {
         assert!(e.message.contains(b.name()), "{b}: {e}");
     }
 }
