@@ -14,15 +14,24 @@ const FILES: &[(&str, usize)] = &[
     ("avatars/vrm-addon_debug_robot.vrm", 5),
     ("avatars/godot-vrm_Godette_vrm_v4.vrm", 4),
     ("avatars/gdquest_mannequiny-0.3.0.glb", 4),
-    ("avatars/vrm-spec_VRMC_materials_mtoon_UV_Animation_Test.vrm", 5),
+    (
+        "avatars/vrm-spec_VRMC_materials_mtoon_UV_Animation_Test.vrm",
+        5,
+    ),
     ("avatars/orangejuice_male_base_mesh.glb", 5),
     ("avatars/quaternius_umw_Adventurer.gltf", 5),
     // Thumb plus one merged finger bone.
     ("avatars/quaternius_KnightCharacter.glb", 2),
-    ("avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb", 5),
+    (
+        "avatars/conformance/quaternius_umw_Adventurer_fbx2gltf_NaNweights.glb",
+        5,
+    ),
     ("avatars/conformance/vrm-addon_minimal.vrm", 0),
     ("avatars/conformance/vrm-addon_sphere.vrm", 0),
-    ("avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm", 0),
+    (
+        "avatars/conformance/vrm-spec_VRMC_vrm_expressions_isBinary_Overrides.vrm",
+        0,
+    ),
     ("takes/bvhpython_test_freebvh.bvh", 5),
     ("takes/bvhpython_test_mocapbank.bvh", 0),
     // CMU's coarse hand: one-joint thumb and finger chains are not digits.

@@ -12,6 +12,10 @@
 //!   Add-on's `minimal.vrm` and FBX-converted Quaternius rigs); the hips is
 //!   then its other child lying at the legs' top height (noted, confidence
 //!   ×0.9: the legs are not below the hips in the hierarchy).
+//!   Without either (a partial-body take carrying no legs), the active root
+//!   with the largest subtree rising `0.2 H` above it is the hips, unless
+//!   the rig has joints named as legs or a joint with two chains reaching
+//!   `0.1 H` below it (legs the search missed: then nothing is found).
 //! - **spine chain**: from the hips, the non-leg child reaching highest, then
 //!   repeatedly the child reaching highest (it runs through the head into any
 //!   hair or head-top nub).
@@ -19,7 +23,8 @@
 //!   farthest horizontally (≥ `0.08 H`) and the farthest one on the opposite
 //!   side. The arm chain follows the child reaching farthest; upper arm, lower
 //!   arm and hand are the three consecutive joints `a[i..i+3]` maximising the
-//!   two bone lengths, ×1.25 when `a[i+2]` branches (digits), ×1.1 per
+//!   two bone lengths (nubs left out: a forearm ending in an end site has
+//!   no hand), ×1.25 when `a[i+2]` branches (digits), ×1.1 per
 //!   agreeing name. The joint before the upper arm, if any, is the shoulder
 //!   (clavicle): so a BVH `LeftShoulder` followed by `LeftArm` is a clavicle,
 //!   and Second Life's `lCollar → lShldr` gives shoulder → upper arm.
@@ -30,10 +35,12 @@
 //!   joint (the earlier is kept). With `m` of them: 1 → spine; 2 → spine, chest;
 //!   ≥ 3 → spine = lowest, upperChest = the arm branch, chest = the one below
 //!   it; the others stay unmapped.
-//! - **head**: among chain joints above the arm branch, a joint named head
+//! - **head**: among chain joints above the arm branch (nubs left out), a joint named head
 //!   if any, else the last one before the chain rises more than `0.55 ×`
 //!   (shoulder − hips height) above the shoulders (head-top nubs, hair);
 //!   **neck** = the chain joint just before the head, when above the branch.
+//!   A chain that stops at a joint named neck has a neck and no head; a
+//!   chain with nothing above the arms has neither (a mech).
 //! - **legs**: the chain follows the child reaching farthest; upper leg,
 //!   lower leg and foot are `c[i..i+3]` maximising the two bone lengths;
 //!   toes = `c[i+3]`. With only two joints (IK-style rigs: Quaternius'
@@ -46,7 +53,7 @@
 //!   horizontal perpendicular to the arm span nearest +Z (noted, confidence
 //!   ×0.7). Convention: the character's left is `+Y × facing` (its +X when it
 //!   faces +Z with +Y up, as VRM 1.0).
-//! - **helpers**: joints named twist/roll/share/IK/pole are looked through
+//! - **helpers**: joints named twist/roll/share/IK/pole/control are looked through
 //!   (an in-chain twist bone's children continue the chain) and stay unmapped.
 //! - **digits**: chains from the hand's children (and from the lower arm's
 //!   other children lying nearer the hand than the elbow: Quaternius knight's
