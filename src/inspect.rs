@@ -179,7 +179,14 @@ fn skeleton_part(
             report.rest_arm_angle_deg = angle;
             report.facing = Some(facing_label(f));
             report.facing_vector = Some(f.to_array());
-            report.standing_height_m = Some(standing_height(skeleton, &map));
+            // A partial body has no stature of its own: estimate it from the
+            // chains it carries.
+            report.standing_height_m = Some(if map.is_full_body() {
+                standing_height(skeleton, &map)
+            } else {
+                crate::io::bvh::stature_from_chains(skeleton, &map)
+                    .unwrap_or_else(|| standing_height(skeleton, &map))
+            });
             report.mapping = Some(mapping_report(
                 skeleton,
                 &map,
