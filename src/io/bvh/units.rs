@@ -23,6 +23,10 @@ pub struct UnitDecision {
     pub confident: bool,
     /// Whether the units were detected (`BvhUnits::Auto`) rather than given.
     pub detected: bool,
+    /// For a partial-body rest pose (no head, or no foot: its height is not a
+    /// stature), the stature estimated from the chains it carries
+    /// ([`stature_from_chains`]), in file units; detection used it.
+    pub stature_file_units: Option<f32>,
 }
 
 impl UnitDecision {
@@ -41,13 +45,20 @@ impl UnitDecision {
             }
             (true, false) => "guessed (height outside every plausible human range; nearest chosen)",
         };
-        format!(
+        let mut s = format!(
             "units {how}: {} ({} m per unit); rest height {:.3} file units = {:.3} m",
             unit_label(self.units),
             self.metres_per_unit,
             self.rest_height_file_units,
             self.rest_height_m()
-        )
+        );
+        if let Some(st) = self.stature_file_units {
+            s.push_str(&format!(
+                "; a partial body (no head or no feet): stature estimated from its chains, {st:.3} file units = {:.3} m",
+                st * self.metres_per_unit
+            ));
+        }
+        s
     }
 }
 
@@ -133,8 +144,11 @@ pub fn detect(rest_height_file_units: f32) -> UnitDecision {
         rest_height_file_units: h,
         confident,
         detected: true,
+        stature_file_units: None,
     }
 }
+
+pub use crate::skeleton::complete::stature_from_chains;
 
 #[cfg(test)]
 mod tests {
