@@ -97,6 +97,7 @@
 
 pub mod location;
 pub mod mesh;
+pub mod mesh_truth;
 pub mod penetration;
 pub mod prepare;
 pub mod regions;

@@ -7,7 +7,7 @@
 use glam::{Affine3A, Quat, Vec3};
 
 use crate::avatar::Avatar;
-use crate::calibrate::{calibrate_avatar, calibrate_performer};
+use crate::calibrate::{calibrate_avatar, calibrate_performer, performer_body};
 use crate::egocentric::{BodyModel, EgoFrame, Measurements};
 use crate::error::{Error, Result};
 use crate::generate::{GeneratedBody, Region};
@@ -20,6 +20,7 @@ use crate::take::Take;
 
 use super::location::{relative_from_truth, BoneFrames, BoneRelative};
 use super::mesh::EvalMesh;
+use super::mesh_truth::MeshTruthDetector;
 use super::penetration::PenetrationBvhs;
 use super::truth::{detect_coarse, ContactTruth, TruthSource};
 
@@ -118,7 +119,10 @@ pub enum PerformerSource<'a> {
         /// The generated performer (for document locations).
         generated: Option<&'a GeneratedBody>,
     },
-    /// Calibrate from the take's own skeleton (anthropometric surface).
+    /// A body built for the take's own skeleton
+    /// ([`crate::calibrate::performer_body`]: the generator's body fitted
+    /// to its bone lengths, mesh-calibrated); the anthropometric surface
+    /// when that fails (noted).
     Skeleton,
 }
 
@@ -153,8 +157,41 @@ pub struct PreparedTake {
     /// express ([`coarse_expressible_pairs`]); other pairs are not counted
     /// as false contacts.
     pub performer_judges: Option<Vec<(u16, u16)>>,
+    /// Share of the input's hand and forearm vertices inside the rest of
+    /// the performer's own body mesh over the evaluated frames (the
+    /// measure of [`super::penetration`]); `None` without a performer mesh.
+    /// What the input already puts inside its body: a floor for any method.
+    pub input_penetration: Option<f32>,
     /// Notes.
     pub notes: Vec<String>,
+}
+
+/// The performer of a bare skeleton: its generated, mesh-calibrated body
+/// with the labelled mesh (identity joint remap), or the anthropometric
+/// surface without a mesh when the body cannot be built (noted).
+#[allow(clippy::type_complexity)]
+fn skeleton_performer(
+    sk: &Skeleton,
+    map: &HumanoidMap,
+    notes: &mut Vec<String>,
+) -> Result<(BodyModel, f32, Option<(EvalMesh, Vec<usize>)>)> {
+    match performer_body(sk, map) {
+        Ok(pb) => {
+            let mesh = EvalMesh::new(&pb.avatar, map)?;
+            Ok((
+                pb.calibration.body,
+                pb.standing_height,
+                Some((mesh, (0..sk.len()).collect())),
+            ))
+        }
+        Err(e) => {
+            notes.push(format!(
+                "no performer body ({e}): anthropometric surface, truth on it"
+            ));
+            let cal = calibrate_performer(sk, map, &Measurements::default())?;
+            Ok((cal.body, cal.standing_height, None))
+        }
+    }
 }
 
 fn remap_body(body: &BodyModel, new_of_old: &[usize], joint_count: usize) -> BodyModel {
@@ -213,7 +250,7 @@ impl PreparedTake {
         let sk = &take.skeleton;
         let map = map_humanoid(sk, &take.humanoid_hints, None).map_err(ctx)?;
         let mut notes = Vec::new();
-        let mut performer_mesh = None;
+        let mut performer_mesh: Option<(EvalMesh, Vec<usize>)>;
         let mut generated = None;
         let (body, height_m) = match source {
             PerformerSource::Avatar {
@@ -231,16 +268,17 @@ impl PreparedTake {
                 }
                 None => {
                     notes.push(
-                        "the take's skeleton is not the performer avatar's: performer calibrated from the take's skeleton".into(),
+                        "the take's skeleton is not the performer avatar's: performer body built for the take's skeleton".into(),
                     );
-                    let cal =
-                        calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
-                    (cal.body, cal.standing_height)
+                    let (body, h, mesh) = skeleton_performer(sk, &map, &mut notes).map_err(ctx)?;
+                    performer_mesh = mesh;
+                    (body, h)
                 }
             },
             PerformerSource::Skeleton => {
-                let cal = calibrate_performer(sk, &map, &Measurements::default()).map_err(ctx)?;
-                (cal.body, cal.standing_height)
+                let (body, h, mesh) = skeleton_performer(sk, &map, &mut notes).map_err(ctx)?;
+                performer_mesh = mesh;
+                (body, h)
             }
         };
         let height_m = if height_m > 0.1 {
@@ -257,7 +295,7 @@ impl PreparedTake {
         let mut input_joints = Vec::with_capacity(n);
         let mut input_canonical = Vec::with_capacity(n);
         let mut egos: Vec<EgoFrame> = Vec::new();
-        let need_egos = truth.is_none() || performer_mesh.is_none();
+        let need_egos = performer_mesh.is_none();
         let dt = take.frame_time_s.max(1e-4) as f64;
         for (f, pose) in take.frames.iter().enumerate() {
             if pose.local_rotations.len() != sk.len() {
@@ -280,17 +318,59 @@ impl PreparedTake {
                 egos.push(st.ego.clone());
             }
         }
-        let truth = match truth {
-            Some(t) => {
-                if t.frame_count != n {
-                    return Err(ctx(Error::invalid(
-                        "contacts",
-                        format!("{} frames for a take of {n}", t.frame_count),
-                    )));
-                }
-                t
+        if let Some(t) = &truth {
+            if t.frame_count != n {
+                return Err(ctx(Error::invalid(
+                    "contacts",
+                    format!("{} frames for a take of {n}", t.frame_count),
+                )));
             }
-            None => {
+        }
+        // The performer's own contacts on the evaluated frames, and the
+        // truth detected on its mesh when there is no document.
+        let mut detector = match (&truth, &performer_mesh) {
+            (None, Some((mesh, _))) => Some(MeshTruthDetector::new(mesh, n)),
+            _ => None,
+        };
+        let mut performer_near = Vec::new();
+        let mut aw = Vec::new();
+        let mut pen = performer_mesh.as_ref().map(|(mesh, _)| {
+            let mut b = PenetrationBvhs::new(mesh);
+            b.update(&mesh.bind);
+            (b, crate::metrics::PenetrationReport::default())
+        });
+        for f in (0..n).step_by(stride) {
+            let near = match &mut performer_mesh {
+                Some((mesh, remap)) => {
+                    sk.world_transforms(&take.frames[f], &mut world);
+                    aw.clear();
+                    aw.extend(remap.iter().map(|&k| world[k]));
+                    mesh.pose(&aw).map_err(ctx)?;
+                    if let Some(d) = &mut detector {
+                        d.frame(f, mesh);
+                    }
+                    if let Some((b, rep)) = &mut pen {
+                        b.update(&mesh.positions);
+                        rep.merge(b.arms(mesh, &mut Default::default()));
+                    }
+                    // Anatomically adjacent pairs are never false contacts
+                    // on any avatar (adjacency with every bone present
+                    // implies it with fewer), so they need no answer here.
+                    near_pairs_where(mesh, PERFORMER_NEAR_M, |a, b| {
+                        match (Region::from_code(a), Region::from_code(b)) {
+                            (Some(x), Some(y)) => !bones_adjacent(x.bone(), y.bone(), |_| true),
+                            _ => true,
+                        }
+                    })
+                }
+                None => coarse_near_pairs(&egos[f], PERFORMER_NEAR_M),
+            };
+            performer_near.push(near);
+        }
+        let truth = match (truth, detector) {
+            (Some(t), _) => t,
+            (None, Some(d)) => d.finish(),
+            (None, None) => {
                 let mut t = detect_coarse(&egos, COARSE_DETECT_M);
                 t.kind = "unknown".into();
                 t
@@ -317,30 +397,6 @@ impl PreparedTake {
         if truth.source == TruthSource::Document && generated.is_none() {
             notes.push("no generated performer: the location error is not measured".into());
         }
-        // The performer's own contacts on the evaluated frames.
-        let mut performer_near = Vec::new();
-        let mut aw = Vec::new();
-        for f in (0..n).step_by(stride) {
-            let near = match &mut performer_mesh {
-                Some((mesh, remap)) => {
-                    sk.world_transforms(&take.frames[f], &mut world);
-                    aw.clear();
-                    aw.extend(remap.iter().map(|&k| world[k]));
-                    mesh.pose(&aw).map_err(ctx)?;
-                    // Anatomically adjacent pairs are never false contacts
-                    // on any avatar (adjacency with every bone present
-                    // implies it with fewer), so they need no answer here.
-                    near_pairs_where(mesh, PERFORMER_NEAR_M, |a, b| {
-                        match (Region::from_code(a), Region::from_code(b)) {
-                            (Some(x), Some(y)) => !bones_adjacent(x.bone(), y.bone(), |_| true),
-                            _ => true,
-                        }
-                    })
-                }
-                None => coarse_near_pairs(&egos[f], PERFORMER_NEAR_M),
-            };
-            performer_near.push(near);
-        }
         let performer_judges = performer_mesh.is_none().then(coarse_expressible_pairs);
         Ok(Self {
             take,
@@ -353,6 +409,8 @@ impl PreparedTake {
             mesh_stride: stride,
             performer_near,
             performer_judges,
+            input_penetration: pen
+                .and_then(|(_, r)| (r.query_vertices > 0).then_some(r.inside_share)),
             notes,
         })
     }

@@ -22,7 +22,7 @@ use super::location::expected_vertex;
 use super::penetration::{PenetrationBreakdown, PenetrationBvhs};
 use super::prepare::{PreparedAvatar, PreparedTake};
 use super::regions::{element_regions, target_region};
-use super::truth::{coarse_floor, coarse_near, PairSide, TruthSource};
+use super::truth::{coarse_floor, coarse_near, PairSide};
 
 /// How to run a job.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,6 +99,9 @@ pub struct EvalRecord {
     /// its own shape puts inside itself before any motion, e.g. arms
     /// resting in wide hips).
     pub penetration_ratio_bind: Option<f32>,
+    /// The same measure on the input, on the performer's own body mesh
+    /// (see [`super::PreparedTake::input_penetration`]).
+    pub penetration_ratio_input: Option<f32>,
     /// Where the inside hand and forearm vertices are: per (query region,
     /// nearest target region), the share of all hand and forearm query
     /// vertices over the evaluated frames, largest first (the entries sum
@@ -401,23 +404,23 @@ pub fn evaluate(
             }
             if measurable[pi] {
                 gt_n += 1;
+                let reach = p.tolerance_m.unwrap_or(CONTACT_DISTANCE_M);
                 let hit = match &p.b {
                     PairSide::Floor => {
                         p.a.iter()
                             .filter_map(|&a| mesh.regions.lowest_vertex(pos, a))
                             .min_by(|x, y| x.y.total_cmp(&y.y))
-                            .filter(|v| v.y <= CONTACT_DISTANCE_M)
+                            .filter(|v| v.y <= reach)
                             .map(|v| (v.y.max(0.0), v, v))
                     }
-                    PairSide::Regions(bs) => p
-                        .a
-                        .iter()
-                        .flat_map(|&a| bs.iter().map(move |&b| (a, b)))
-                        .filter_map(|(a, b)| {
-                            mesh.regions
-                                .closest_pair(pos, a, b, CONTACT_DISTANCE_M * (1.0 + 1e-6))
-                        })
-                        .min_by(|x, y| x.0.total_cmp(&y.0)),
+                    PairSide::Regions(bs) => {
+                        p.a.iter()
+                            .flat_map(|&a| bs.iter().map(move |&b| (a, b)))
+                            .filter_map(|(a, b)| {
+                                mesh.regions.closest_pair(pos, a, b, reach * (1.0 + 1e-6))
+                            })
+                            .min_by(|x, y| x.0.total_cmp(&y.0))
+                    }
                 };
                 if let Some((_, on_a, on_b)) = hit {
                     gt_hit += 1;
@@ -447,11 +450,12 @@ pub fn evaluate(
                 continue;
             }
             co_n += 1;
+            let reach = p.tolerance_m.unwrap_or(CONTACT_DISTANCE_M);
             let hit = coarse_cands[pi].iter().any(|&(j, i)| {
                 if i == ELEMENT_COUNT {
-                    coarse_floor(ego, j, CONTACT_DISTANCE_M)
+                    coarse_floor(ego, j, reach)
                 } else {
-                    coarse_near(ego, j, i, CONTACT_DISTANCE_M)
+                    coarse_near(ego, j, i, reach)
                 }
             });
             co_hit += hit as usize;
@@ -485,11 +489,7 @@ pub fn evaluate(
         method: opts.method.name().into(),
         offline: opts.offline,
         kind: truth.kind.clone(),
-        truth: match truth.source {
-            TruthSource::Document => "document",
-            TruthSource::Coarse => "coarse",
-        }
-        .into(),
+        truth: truth.source.name().into(),
         frames: n,
         mesh_frames,
         contact_frames: truth.contact_frames(),
@@ -510,6 +510,7 @@ pub fn evaluate(
         limb_iterations_mean: loop_stats.map(|s| s.0),
         limb_converged_share: loop_stats.map(|s| s.1),
         penetration_ratio_bind: avatar.penetration_bind,
+        penetration_ratio_input: take.input_penetration,
         penetration_by_region: {
             let name = |c: u16| Region::from_code(c).map_or("?", Region::name).to_string();
             let total = pen.query_vertices.max(1) as f32;

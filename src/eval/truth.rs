@@ -1,7 +1,9 @@
 //! The contact ground truth the evaluation compares against: read from a
-//! take's `*.contacts.json` (version 1, see [`crate::generate::takes`]), or
-//! detected on the performer's calibrated coarse surface for takes that
-//! have none ([`detect_coarse`]).
+//! take's `*.contacts.json` (version 1, see [`crate::generate::takes`];
+//! hand-made files give frame spans instead, see [`read_contacts`]),
+//! detected on the performer's body mesh for takes that have none
+//! ([`super::mesh_truth`]), or, without a mesh, on its calibrated coarse
+//! surface ([`detect_coarse`]).
 
 use serde_json::Value;
 
@@ -51,6 +53,9 @@ pub struct TruthPair {
     pub location_a: Vec<Option<TruthLocation>>,
     /// Per frame, when known: where the contact is on side `b`.
     pub location_b: Vec<Option<TruthLocation>>,
+    /// Distance within which the avatar reproduces this contact, metres;
+    /// `None`: [`crate::metrics::CONTACT_DISTANCE_M`] (1.5 cm).
+    pub tolerance_m: Option<f32>,
 }
 
 /// Where the truth came from.
@@ -60,6 +65,22 @@ pub enum TruthSource {
     Document,
     /// Detected on the performer's coarse surface (within 1 cm).
     Coarse,
+    /// Detected on the performer's body mesh ([`super::mesh_truth`]).
+    Mesh,
+    /// A hand-made document giving frame spans (see [`read_contacts`]).
+    HandMade,
+}
+
+impl TruthSource {
+    /// The record's name: `document`, `coarse`, `mesh` or `hand-made`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TruthSource::Document => "document",
+            TruthSource::Coarse => "coarse",
+            TruthSource::Mesh => "mesh",
+            TruthSource::HandMade => "hand-made",
+        }
+    }
 }
 
 /// The contacts of a take.
@@ -105,10 +126,20 @@ fn location(v: &Value) -> Option<TruthLocation> {
 /// Reads a contacts document, version 1 (see [`crate::generate::takes`]).
 /// `frame_count` is the take's (the document must have as many frames).
 ///
+/// A hand-made document gives `spans` instead of (or besides) `frames`,
+/// and must state `frame_count`: each span is `{"a": region or [regions],
+/// "b": region, [regions] or "floor", "first": frame, "last": frame
+/// (inclusive), "tolerance_m": metres > 0, "note": text (optional)}` —
+/// the contact holds on every frame of the span and counts as reproduced
+/// when the two sides come within `tolerance_m`. Any other key in a span
+/// is an error (a misspelt tolerance must not silently become the
+/// default). The truth's source is then [`TruthSource::HandMade`].
+///
 /// # Errors
 /// When the text is not JSON, the format or version is not
 /// `selftouch-contacts` 1 (a newer version is named), a region is unknown,
-/// or a frame index is out of range; the context names the field or frame.
+/// a frame index is out of range, or a span field is missing or invalid;
+/// the context names the field (`spans[2].tolerance_m`) or frame.
 pub fn read_contacts(text: &str, frame_count: usize) -> Result<ContactTruth> {
     let ctx = "contacts document";
     let doc: Value =
@@ -157,6 +188,7 @@ pub fn read_contacts(text: &str, frame_count: usize) -> Result<ContactTruth> {
             active: vec![false; frame_count],
             location_a: vec![None; frame_count],
             location_b: vec![None; frame_count],
+            tolerance_m: None,
         })
     };
     for (k, p) in doc
@@ -171,10 +203,26 @@ pub fn read_contacts(text: &str, frame_count: usize) -> Result<ContactTruth> {
         let b = p.get("b").and_then(Value::as_str).unwrap_or("");
         pairs.push(new_pair(a, b, &c)?);
     }
-    let frames = doc
-        .get("frames")
-        .and_then(Value::as_array)
-        .ok_or_else(|| Error::invalid(ctx, "missing frames"))?;
+    let spans = doc.get("spans");
+    if spans.is_some() && declared.is_none() {
+        return Err(Error::invalid(
+            ctx,
+            "a document with spans must state frame_count",
+        ));
+    }
+    if let Some(spans) = spans {
+        let spans = spans
+            .as_array()
+            .ok_or_else(|| Error::invalid(format!("{ctx}, spans"), "not an array"))?;
+        for (k, sp) in spans.iter().enumerate() {
+            pairs.push(read_span(sp, &format!("{ctx}, spans[{k}]"), frame_count)?);
+        }
+    }
+    let frames = match doc.get("frames").and_then(Value::as_array) {
+        Some(f) => f.as_slice(),
+        None if spans.is_some() => &[],
+        None => return Err(Error::invalid(ctx, "missing frames")),
+    };
     for (k, fr) in frames.iter().enumerate() {
         let c = format!("{ctx}, frames[{k}]");
         let f = fr.get("frame").and_then(Value::as_u64).unwrap_or(k as u64) as usize;
@@ -224,7 +272,103 @@ pub fn read_contacts(text: &str, frame_count: usize) -> Result<ContactTruth> {
         kind,
         frame_count,
         pairs,
-        source: TruthSource::Document,
+        source: if spans.is_some() {
+            TruthSource::HandMade
+        } else {
+            TruthSource::Document
+        },
+    })
+}
+
+/// One side of a span: a region name or a non-empty array of them.
+fn span_regions(v: Option<&Value>, ctx: &str) -> Result<Vec<u16>> {
+    let names: Vec<&str> = match v {
+        Some(Value::String(s)) => vec![s.as_str()],
+        Some(Value::Array(a)) if !a.is_empty() => a
+            .iter()
+            .map(|x| {
+                x.as_str()
+                    .ok_or_else(|| Error::invalid(ctx.to_string(), "not a region name"))
+            })
+            .collect::<Result<_>>()?,
+        Some(_) => {
+            return Err(Error::invalid(
+                ctx.to_string(),
+                "a region name or a non-empty array of region names",
+            ))
+        }
+        None => return Err(Error::invalid(ctx.to_string(), "missing")),
+    };
+    names.iter().map(|n| region_code(n, ctx)).collect()
+}
+
+/// One span of a hand-made document (see [`read_contacts`]).
+fn read_span(sp: &Value, ctx: &str, frame_count: usize) -> Result<TruthPair> {
+    const KEYS: [&str; 6] = ["a", "b", "first", "last", "tolerance_m", "note"];
+    let obj = sp
+        .as_object()
+        .ok_or_else(|| Error::invalid(ctx.to_string(), "not an object"))?;
+    if let Some(k) = obj.keys().find(|k| !KEYS.contains(&k.as_str())) {
+        return Err(Error::invalid(
+            format!("{ctx}.{k}"),
+            format!("unknown field (known: {})", KEYS.join(", ")),
+        ));
+    }
+    let a = span_regions(sp.get("a"), &format!("{ctx}.a"))?;
+    let b = match sp.get("b") {
+        Some(Value::String(s)) if s == "floor" => PairSide::Floor,
+        v => PairSide::Regions(span_regions(v, &format!("{ctx}.b"))?),
+    };
+    let frame = |key: &str| -> Result<usize> {
+        let f =
+            sp.get(key).and_then(Value::as_u64).ok_or_else(|| {
+                Error::invalid(format!("{ctx}.{key}"), "missing or not a frame index")
+            })? as usize;
+        if f >= frame_count {
+            return Err(Error::invalid(
+                format!("{ctx}.{key}"),
+                format!("frame {f} out of range of {frame_count}"),
+            ));
+        }
+        Ok(f)
+    };
+    let (first, last) = (frame("first")?, frame("last")?);
+    if last < first {
+        return Err(Error::invalid(
+            format!("{ctx}.last"),
+            format!("{last} is before first ({first})"),
+        ));
+    }
+    let tol = sp
+        .get("tolerance_m")
+        .and_then(Value::as_f64)
+        .filter(|t| t.is_finite() && *t > 0.0)
+        .ok_or_else(|| {
+            Error::invalid(
+                format!("{ctx}.tolerance_m"),
+                "missing or not a distance > 0 (metres)",
+            )
+        })? as f32;
+    let name = |rs: &[u16]| {
+        rs.iter()
+            .filter_map(|&r| Region::from_code(r).map(Region::name))
+            .collect::<Vec<_>>()
+            .join("|")
+    };
+    let bname = match &b {
+        PairSide::Floor => "floor".to_string(),
+        PairSide::Regions(r) => name(r),
+    };
+    Ok(TruthPair {
+        label: format!("{}–{bname}", name(&a)),
+        a,
+        b,
+        active: (0..frame_count)
+            .map(|f| (first..=last).contains(&f))
+            .collect(),
+        location_a: vec![None; frame_count],
+        location_b: vec![None; frame_count],
+        tolerance_m: Some(tol),
     })
 }
 
@@ -280,6 +424,7 @@ pub fn detect_coarse(egos: &[EgoFrame], threshold_m: f32) -> ContactTruth {
                             active: vec![false; n],
                             location_a: vec![None; n],
                             location_b: vec![None; n],
+                            tolerance_m: None,
                         });
                         pairs.len() - 1
                     }
@@ -324,6 +469,54 @@ mod tests {
         assert_eq!(p.location_b[1].unwrap().bone, HumanBone::Head);
         assert_eq!(t.pairs[1].b, PairSide::Floor);
         assert_eq!(t.contact_frames(), 2);
+    }
+
+    const SPANS: &str = r#"{"format":"selftouch-contacts","version":1,"kind":"self_contact",
+      "frame_count":10,"spans":[
+        {"a":["palm_l","back_of_hand_l"],"b":"knee_l","first":2,"last":5,"tolerance_m":0.04,"note":"x"},
+        {"a":"sole_r","b":"floor","first":0,"last":9,"tolerance_m":0.02}]}"#;
+
+    #[test]
+    fn reads_hand_made_spans() {
+        let t = read_contacts(SPANS, 10).unwrap();
+        assert_eq!(t.source, TruthSource::HandMade);
+        let p = &t.pairs[0];
+        assert_eq!(p.a, vec![Region::PalmL.code(), Region::BackOfHandL.code()]);
+        assert_eq!(p.b, PairSide::Regions(vec![Region::KneeL.code()]));
+        let on: Vec<usize> = (0..10).filter(|&f| p.active[f]).collect();
+        assert_eq!(on, vec![2, 3, 4, 5], "first and last are inclusive");
+        assert_eq!(p.tolerance_m, Some(0.04));
+        assert_eq!(t.pairs[1].b, PairSide::Floor);
+        assert_eq!(t.contact_frames(), 10);
+    }
+
+    /// Each broken span names its field.
+    #[test]
+    fn bad_spans_name_their_field() {
+        for (from, to, field) in [
+            (
+                "\"tolerance_m\":0.04",
+                "\"tolerance\":0.04",
+                "spans[0].tolerance",
+            ),
+            (
+                "\"tolerance_m\":0.04",
+                "\"tolerance_m\":-1",
+                "spans[0].tolerance_m",
+            ),
+            ("\"last\":5", "\"last\":1", "spans[0].last"),
+            ("\"last\":9", "\"last\":10", "spans[1].last"),
+            ("\"knee_l\"", "\"kne_l\"", "spans[0].b"),
+            ("[\"palm_l\",\"back_of_hand_l\"]", "[]", "spans[0].a"),
+            ("\"first\":2,", "", "spans[0].first"),
+        ] {
+            let doc = SPANS.replacen(from, to, 1);
+            assert_ne!(doc, SPANS, "{from}");
+            let e = read_contacts(&doc, 10).unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
+        let e = read_contacts(&SPANS.replace("\"frame_count\":10,", ""), 10).unwrap_err();
+        assert!(e.to_string().contains("frame_count"), "{e}");
     }
 
     #[test]

@@ -19,6 +19,7 @@
 
 mod assets;
 mod body;
+pub mod fit;
 pub mod morphology;
 pub mod regions;
 pub mod shell;
@@ -33,6 +34,7 @@ use std::ops::Range;
 use glam::Vec3;
 
 pub use assets::{asset_files, write_assets};
+pub use fit::{fit_morphology, FittedMorphology};
 pub use morphology::{Morphology, PRESETS};
 pub use regions::{
     locate, segment_truth, true_segment_radius, Region, RegionLocation, SegmentTruth,

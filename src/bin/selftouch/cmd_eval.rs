@@ -1,7 +1,10 @@
-//! `selftouch eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods …]
-//! [--offline] [--clearance] [--json] [--jobs N] [--stride N]`: every take on every
-//! avatar with every method, measured by [`selftouch::eval`]; a table (or
-//! JSON records) on stdout, progress on stderr.
+//! `selftouch eval [--takes DIR|FILE] [--avatars DIR|FILE] [--truth DIR]
+//! [--methods …] [--offline] [--clearance] [--json] [--jobs N] [--stride N]`:
+//! every take on every avatar with every method, measured by
+//! [`selftouch::eval`]; a table (or JSON records) on stdout, progress on
+//! stderr. A take's truth is `DIR/NAME.contacts.json` with `--truth DIR`,
+//! else `NAME.contacts.json` beside the take, else detected on the
+//! performer's body mesh.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -18,7 +21,7 @@ use selftouch::solve::Method;
 use selftouch::{Avatar, Take};
 
 /// Usage lines.
-pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--methods egocentric,direct,scaled-ik] [--offline] [--clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --clearance: with the solver's arm clearance)\n";
+pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--truth DIR] [--methods egocentric,direct,scaled-ik] [--offline] [--clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --truth: NAME.contacts.json files read from DIR first, e.g. assets/truth; --clearance: with the solver's arm clearance)\n";
 
 const TAKE_EXT: &[&str] = &["bvh", "vrma"];
 const AVATAR_EXT: &[&str] = &["glb", "gltf", "vrm"];
@@ -107,7 +110,7 @@ struct TakeFile {
     contacts: Option<PathBuf>,
 }
 
-fn load_takes(path: &Path) -> Result<Vec<TakeFile>, String> {
+fn load_takes(path: &Path, truth_dir: Option<&Path>) -> Result<Vec<TakeFile>, String> {
     let mut out = Vec::new();
     for p in list(path, TAKE_EXT, "takes")? {
         // The reader's errors already name the file.
@@ -119,9 +122,12 @@ fn load_takes(path: &Path) -> Result<Vec<TakeFile>, String> {
             if single || t.name.is_empty() {
                 t.name = stem(&p);
             }
+            let from_dir = truth_dir
+                .map(|d| d.join(format!("{}.contacts.json", t.name)))
+                .filter(|c| c.is_file());
             out.push(TakeFile {
+                contacts: from_dir.or_else(|| (single && c.is_file()).then(|| c.clone())),
                 take: t,
-                contacts: (single && c.is_file()).then(|| c.clone()),
             });
         }
     }
@@ -255,9 +261,13 @@ fn print_table(records: &[EvalRecord]) {
 
 /// Runs the subcommand.
 pub fn run(raw: &[String]) -> Result<(), String> {
-    let args = Args::parse(raw, &["takes", "avatars", "methods", "jobs", "stride"])?;
+    let args = Args::parse(
+        raw,
+        &["takes", "avatars", "truth", "methods", "jobs", "stride"],
+    )?;
     args.only(&[
         "takes",
+        "truth",
         "avatars",
         "methods",
         "offline",
@@ -300,7 +310,20 @@ pub fn run(raw: &[String]) -> Result<(), String> {
     let t_start = Instant::now();
 
     // Inputs.
-    let take_files = load_takes(&takes_path)?;
+    let truth_dir = args.value(&["truth"]).map(PathBuf::from);
+    if let Some(d) = &truth_dir {
+        if !d.is_dir() {
+            return Err(format!("--truth '{}' is not a folder", d.display()));
+        }
+    }
+    let take_files = load_takes(&takes_path, truth_dir.as_deref())?;
+    if let Some(d) = &truth_dir {
+        let n = take_files
+            .iter()
+            .filter(|t| t.contacts.as_ref().is_some_and(|c| c.starts_with(d)))
+            .count();
+        eprintln!("eval: {n} truth file(s) from '{}'", d.display());
+    }
     let performer_path = find_performer(&avatars_path, &takes_path);
     let explicit_avatar_file = avatars_path.is_file();
     let avatar_files: Vec<PathBuf> = list(&avatars_path, AVATAR_EXT, "avatars")?
