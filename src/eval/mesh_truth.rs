@@ -8,7 +8,10 @@
 //! (effector region, other region) whose closest vertex–triangle distance is
 //! within [`MESH_DETECT_M`] (the recall's own 1.5 cm, so that a pair counts
 //! on the performer exactly when it would count on an avatar), or an
-//! effector's lowest vertex within it of the floor `y = 0`. Effectors are
+//! effector's lowest vertex within it of the floor `y = 0` (and at most
+//! [`FLOOR_BELOW_M`] below it) — only when the take's floor is `y = 0`:
+//! the body's lowest rest-pose vertex within [`FLOOR_BELOW_M`] of it (a
+//! take standing elsewhere has no floor pairs). Effectors are
 //! the regions of the solver's targets (palms, backs of the hands, soles,
 //! elbows, knees, fingertips: [`super::regions::target_region`]). Left out:
 //! anatomically adjacent pairs ([`crate::metrics::bones_adjacent`]), pairs
@@ -29,6 +32,10 @@ use super::truth::{ContactTruth, PairSide, TruthPair, TruthSource};
 
 /// Detection distance on the performer's mesh, metres (the recall's).
 pub const MESH_DETECT_M: f32 = CONTACT_DISTANCE_M;
+/// How far below `y = 0` a region may sink and still touch the floor, and
+/// how far from it the rest pose's lowest vertex may be for the take to
+/// stand on `y = 0` at all, metres.
+pub const FLOOR_BELOW_M: f32 = 0.05;
 
 /// The hand a region belongs to (palm, back of hand, digits), if any.
 fn hand_of(r: Region) -> Option<crate::skeleton::Side> {
@@ -69,9 +76,17 @@ impl MeshTruthDetector {
             .collect();
         effectors.sort_unstable();
         effectors.dedup();
+        let lowest = mesh
+            .positions
+            .iter()
+            .map(|p| p.y)
+            .fold(f32::INFINITY, f32::min);
+        let on_floor = lowest.abs() <= FLOOR_BELOW_M;
         let mut candidates = Vec::new();
         for &e in &effectors {
-            candidates.push((e, None));
+            if on_floor {
+                candidates.push((e, None));
+            }
             let Some(er) = Region::from_code(e) else {
                 continue;
             };
@@ -109,7 +124,7 @@ impl MeshTruthDetector {
                 None => mesh
                     .regions
                     .lowest_vertex(pos, a)
-                    .is_some_and(|v| v.y <= MESH_DETECT_M),
+                    .is_some_and(|v| (-FLOOR_BELOW_M..=MESH_DETECT_M).contains(&v.y)),
                 Some(b) => mesh
                     .regions
                     .any_within(pos, a, b, MESH_DETECT_M * (1.0 + 1e-6)),

@@ -88,12 +88,18 @@
 //! `mesh_ms` (wall time of the two halves of the job).
 //!
 //! # Ground truth
-//! A `*.contacts.json` document (version 1, see [`truth::read_contacts`])
-//! when the take has one; otherwise contacts are detected on the
-//! performer's calibrated coarse surface: a target within 1 cm of an
-//! element it may touch, or of the floor ([`truth::detect_coarse`]). The
-//! avatar's mesh regions are its `_REGION` labels or, for any other avatar,
-//! transferred from its skinning ([`regions`]).
+//! A `*.contacts.json` document (version 1, see [`truth::read_contacts`];
+//! `selftouch eval --truth DIR` reads it from `DIR` first, e.g. the
+//! hand-made files of `assets/truth`, which give frame spans with a
+//! tolerance per contact) when the take has one; otherwise contacts are
+//! detected on the performer's body mesh ([`mesh_truth`]: the generated
+//! body of a bare skeleton, [`crate::calibrate::performer_body`]), and
+//! only when no body can be built, on its coarse surface: a target within
+//! 1 cm of an element it may touch, or of the floor
+//! ([`truth::detect_coarse`]). The avatar's mesh regions are its `_REGION`
+//! labels or, for any other avatar, transferred from its skinning
+//! ([`regions`]). `penetration_ratio_input` is the penetration measure on
+//! the input, on the performer's own mesh.
 
 pub mod location;
 pub mod mesh;
