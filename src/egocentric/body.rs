@@ -120,6 +120,10 @@ pub struct PosedBody {
     pub element_present: u128,
     /// Bit `j` set when target `j` is present on this body.
     pub target_present: u32,
+    /// World height of the floor under this body, metres (0 by default):
+    /// encode measures the floor heights `h_j` above it and decode puts
+    /// the floor term on it (a rig whose frames stand on another level).
+    pub floor_y: f32,
 }
 
 impl PosedBody {
@@ -143,6 +147,7 @@ impl PosedBody {
             targets_ws: [Vec3::ZERO; TARGET_COUNT],
             element_present,
             target_present,
+            floor_y: 0.0,
         }
     }
 

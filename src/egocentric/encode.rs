@@ -289,7 +289,7 @@ pub fn encode(model: &BodyModel, posed: &PosedBody, out: &mut EgoFrame) {
             out.raw_weight[k] = raw;
             sum += raw;
         }
-        let h = p.y;
+        let h = p.y - posed.floor_y;
         let floor_raw = proximity(h);
         out.floor_height[j] = h;
         out.floor_raw_weight[j] = floor_raw;

@@ -98,6 +98,7 @@ struct PlanKey {
     avatar_leg_bits: u32,
     element_present: u128,
     target_present: u32,
+    floor_bits: u32,
 }
 
 /// Per-target results that do not depend on the pose.
@@ -226,6 +227,7 @@ impl DecodePlan {
             avatar_leg_bits: avatar.leg_length.to_bits(),
             element_present: posed.element_present,
             target_present: posed.target_present,
+            floor_bits: posed.floor_y.to_bits(),
         };
         // Stamp 0: a frame never encoded (built by hand); never cached.
         if key.stamp != 0 && self.key == Some(key) {
@@ -316,7 +318,7 @@ impl DecodePlan {
                 t.valid = t.wsum > 0.0;
                 let lf = frame.floor_weight[j];
                 t.floor_weight = lf;
-                t.floor_term = lf * frame.floor_height[j] * leg_ratio;
+                t.floor_term = lf * (frame.floor_height[j] * leg_ratio + posed.floor_y);
             }
             t.tri.1 = self.tri.len() as u32;
             t.round.1 = self.round.len() as u32;
@@ -496,7 +498,7 @@ mod tests {
             let lf = frame.floor_weight[j];
             Vec3::new(
                 p.x,
-                (1.0 - lf) * p.y + lf * frame.floor_height[j] * leg_ratio,
+                (1.0 - lf) * p.y + lf * (frame.floor_height[j] * leg_ratio + posed.floor_y),
                 p.z,
             )
         })

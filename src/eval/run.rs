@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use glam::{Affine3A, Quat, Vec3};
+use glam::{Affine3A, Vec3};
 use serde::Serialize;
 
 use crate::egocentric::layout::{ELEMENT_COUNT, TARGET_COUNT};
@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::filter::FootLockParams;
 use crate::generate::Region;
 use crate::metrics::{
-    bones_adjacent, foot_skate, jitter_ratio, pose_distortion_deg, PenetrationReport,
+    bones_adjacent, canonical_distortion_deg, foot_skate, jitter_ratio, PenetrationReport,
     CONTACT_DISTANCE_M,
 };
 use crate::skeleton::rest::{CanonicalPose, RestScratch};
@@ -283,17 +283,9 @@ pub fn evaluate(
         }
     }
     let skate = (skate_pairs > 0).then(|| (skate_sum / skate_pairs as f64) as f32);
-    // Distortion over the bones both have.
-    let (mut qa, mut qb): (Vec<Quat>, Vec<Quat>) = (Vec::new(), Vec::new());
-    for (ci, co) in take.input_canonical.iter().zip(&out_canon) {
-        for bone in HumanBone::ALL {
-            if let Some((a, b)) = super::prepare::canonical_pair(ci, co, bone) {
-                qa.push(a);
-                qb.push(b);
-            }
-        }
-    }
-    let distortion = pose_distortion_deg(&qa, &qb).ok();
+    // Distortion over the bones both have, each relative to the nearest
+    // ancestor both have.
+    let distortion = canonical_distortion_deg(&take.input_canonical, &out_canon).ok();
     // Mesh metrics on every stride-th frame.
     let mut mesh = avatar.mesh.clone();
     let truth = &take.truth;

@@ -7,10 +7,18 @@
 //! absolute value makes q and −q equal — in degrees, in [0, 180]. The
 //! distortion is the mean over joints (and, for flattened frame-major
 //! slices, over frames).
+//!
+//! Between two [`CanonicalPose`]s of rigs with different bone sets
+//! ([`canonical_distortion_deg`]) a bone's rotation is taken relative to
+//! its nearest humanoid ancestor that *both* rigs have: a rig without
+//! `upperChest` carries the source's chest-to-neck turn in its neck, which
+//! is the same joint angle, not a distortion (see `docs/restid.md`).
 
 use glam::Quat;
 
 use crate::error::{Error, Result};
+use crate::skeleton::rest::CanonicalPose;
+use crate::skeleton::{HumanBone, HUMAN_BONE_COUNT};
 
 /// Angle between two rotations, degrees in [0, 180], sign-invariant.
 /// Inputs are normalised first; a zero or non-finite quaternion gives NaN
@@ -53,6 +61,118 @@ pub fn pose_distortion_deg(a_ls: &[Quat], b_ls: &[Quat]) -> Result<f32> {
         sum += rotation_angle_deg(*a, *b) as f64;
     }
     Ok((sum / a_ls.len() as f64) as f32)
+}
+
+/// Normalised world rotations `N_b` of `c` (the product of the locals down
+/// the humanoid tree; an absent bone's local is the identity).
+fn normalised_world(c: &CanonicalPose) -> [Quat; HUMAN_BONE_COUNT] {
+    let mut n = [Quat::IDENTITY; HUMAN_BONE_COUNT];
+    for b in HumanBone::ALL {
+        let p = b.parent().map_or(Quat::IDENTITY, |p| n[p.index()]);
+        n[b.index()] = if c.present[b.index()] {
+            (p * c.local[b.index()]).normalize()
+        } else {
+            p
+        };
+    }
+    n
+}
+
+/// The rotation of every bone both `a` and `b` have, relative to its
+/// nearest humanoid ancestor both have, as `(a, b)` pairs (bone order of
+/// [`HumanBone::ALL`], restricted to `bones`).
+fn common_pairs(a: &CanonicalPose, b: &CanonicalPose, bones: &[HumanBone]) -> Vec<(Quat, Quat)> {
+    let both = |x: HumanBone| a.present[x.index()] && b.present[x.index()];
+    let (na, nb) = (normalised_world(a), normalised_world(b));
+    bones
+        .iter()
+        .filter(|&&x| both(x))
+        .map(|&x| {
+            let mut p = x.parent();
+            while let Some(q) = p {
+                if both(q) {
+                    break;
+                }
+                p = q.parent();
+            }
+            let rel = |n: &[Quat; HUMAN_BONE_COUNT]| {
+                p.map_or(Quat::IDENTITY, |q| n[q.index()]).inverse() * n[x.index()]
+            };
+            (rel(&na), rel(&nb))
+        })
+        .collect()
+}
+
+/// Mean joint-angle deviation, degrees, between two canonical poses of
+/// possibly different rigs over the bones both have, each relative to its
+/// nearest ancestor both have (see the module docs).
+///
+/// Identity: `direct` onto any rig gives 0 against its input (the transfer
+/// composes the source's bones the target lacks into the next bone down).
+///
+/// # Errors
+/// When the two share no bone, a table is not one entry per human bone, or
+/// a rotation is not finite and non-zero.
+pub fn canonical_pose_distortion_deg(a: &CanonicalPose, b: &CanonicalPose) -> Result<f32> {
+    canonical_distortion_bones_deg(a, b, &HumanBone::ALL)
+}
+
+/// [`canonical_pose_distortion_deg`] restricted to `bones` (a joint group).
+///
+/// # Errors
+/// As [`canonical_pose_distortion_deg`]; also when none of `bones` is in both.
+pub fn canonical_distortion_bones_deg(
+    a: &CanonicalPose,
+    b: &CanonicalPose,
+    bones: &[HumanBone],
+) -> Result<f32> {
+    for c in [a, b] {
+        if c.local.len() != HUMAN_BONE_COUNT || c.present.len() != HUMAN_BONE_COUNT {
+            return Err(Error::invalid(
+                "pose distortion",
+                format!(
+                    "canonical pose has {} rotations, expected {HUMAN_BONE_COUNT}",
+                    c.local.len()
+                ),
+            ));
+        }
+    }
+    let (qa, qb): (Vec<Quat>, Vec<Quat>) = common_pairs(a, b, bones).into_iter().unzip();
+    pose_distortion_deg(&qa, &qb)
+}
+
+/// [`canonical_pose_distortion_deg`] over matching frames of two takes:
+/// the mean over every (frame, common bone) pair, degrees.
+///
+/// # Errors
+/// When the frame counts differ or are 0, or as [`canonical_pose_distortion_deg`].
+pub fn canonical_distortion_deg(a: &[CanonicalPose], b: &[CanonicalPose]) -> Result<f32> {
+    if a.len() != b.len() || a.is_empty() {
+        return Err(Error::invalid(
+            "pose distortion",
+            format!(
+                "frame counts differ or are empty: {} vs {}",
+                a.len(),
+                b.len()
+            ),
+        ));
+    }
+    let (mut qa, mut qb) = (Vec::new(), Vec::new());
+    for (x, y) in a.iter().zip(b) {
+        for c in [x, y] {
+            if c.local.len() != HUMAN_BONE_COUNT || c.present.len() != HUMAN_BONE_COUNT {
+                return Err(Error::invalid(
+                    "pose distortion",
+                    "canonical pose is not one rotation per human bone",
+                ));
+            }
+        }
+        for (p, q) in common_pairs(x, y, &HumanBone::ALL) {
+            qa.push(p);
+            qb.push(q);
+        }
+    }
+    pose_distortion_deg(&qa, &qb)
 }
 
 #[cfg(test)]

@@ -20,7 +20,10 @@ pub use contact::{
     bones_adjacent, contact_recall, false_contacts, triangle_region, RegionMeshes,
     CONTACT_DISTANCE_M,
 };
-pub use distortion::{pose_distortion_deg, rotation_angle_deg};
+pub use distortion::{
+    canonical_distortion_bones_deg, canonical_distortion_deg, canonical_pose_distortion_deg,
+    pose_distortion_deg, rotation_angle_deg,
+};
 pub use jitter::{jitter_ratio, mean_jerk, JITTER_EPSILON_PER_S3};
 pub use penetration::{
     finger_penetration, is_inside, penetration, region_penetration, PenetrationReport,

@@ -126,6 +126,9 @@ pub struct RestFrames {
     /// Facing correction `F` (about +Y, rig facing → +Z).
     facing_fix: Quat,
     ground_y: f32,
+    /// World height of the floor of the poses this rig is posed in (the
+    /// rest ground unless [`RestFrames::set_floor_y`] says otherwise).
+    floor_y: f32,
     rest_hips_height: f32,
     hips: usize,
 }
@@ -226,6 +229,38 @@ pub fn standing_height(skeleton: &Skeleton, map: &HumanoidMap) -> f32 {
         .map(|k| p[k].y)
         .fold(p[head].y, f32::max);
     (top - g).max((p[head].y - g) / 0.9)
+}
+
+/// The floor a take's frames stand on, world height, metres: the 5th
+/// percentile over `frames` of each frame's lowest joint, the same
+/// lowest-joint convention as the rest ground (a standing frame gives the
+/// rest pose's ground, so a standing performer has its rest hips height
+/// above it). Many BVH files keep the root at the origin in the rest pose
+/// (feet at −0.9 m) while their frames stand on y = 0: the rest ground is
+/// then not the frames' floor. The percentile ignores a few glitched
+/// frames. `None` for no frames or no finite joint.
+pub fn frames_floor_y(skeleton: &Skeleton, frames: &[Pose]) -> Option<f32> {
+    let mut world = vec![Affine3A::IDENTITY; skeleton.len()];
+    let mut lows: Vec<f32> = frames
+        .iter()
+        .filter_map(|f| {
+            if f.local_rotations.len() != skeleton.len() {
+                return None;
+            }
+            skeleton.world_transforms(f, &mut world);
+            let low = world
+                .iter()
+                .map(|m| m.translation.y)
+                .filter(|y| y.is_finite())
+                .fold(f32::INFINITY, f32::min);
+            low.is_finite().then_some(low)
+        })
+        .collect();
+    if lows.is_empty() {
+        return None;
+    }
+    lows.sort_by(f32::total_cmp);
+    Some(lows[(lows.len() - 1) * 5 / 100])
 }
 
 /// The rig's rest pose kind from the mean angle of its upper arms (upper →
@@ -332,6 +367,7 @@ impl RestFrames {
             t,
             facing_fix,
             ground_y: ground,
+            floor_y: ground,
             rest_hips_height,
             hips,
         })
@@ -340,6 +376,26 @@ impl RestFrames {
     /// The rest hips height above the ground (lowest rest joint), metres.
     pub fn rest_hips_height(&self) -> f32 {
         self.rest_hips_height
+    }
+
+    /// The rest ground: the lowest rest joint's height, metres (world).
+    pub fn ground_y(&self) -> f32 {
+        self.ground_y
+    }
+
+    /// The floor of the poses this rig is posed in, world height, metres:
+    /// [`Self::to_canonical`] measures the hips above it and
+    /// [`Self::apply_canonical`] stands on it. The rest ground by default.
+    pub fn floor_y(&self) -> f32 {
+        self.floor_y
+    }
+
+    /// Sets [`Self::floor_y`] (a take whose frames stand on another level
+    /// than its rest pose, [`frames_floor_y`]). Non-finite values are ignored.
+    pub fn set_floor_y(&mut self, floor_y: f32) {
+        if floor_y.is_finite() {
+            self.floor_y = floor_y;
+        }
     }
 
     /// `T_b` of `bone`: its world frame as in the canonical T-pose (identity if unmapped).
@@ -427,7 +483,7 @@ impl RestFrames {
         }
         skeleton.world_transforms(pose, &mut scratch.world);
         let p = Vec3::from(scratch.world[self.hips].translation);
-        out.hips_position = self.facing_fix * (p - Vec3::new(0.0, self.ground_y, 0.0));
+        out.hips_position = self.facing_fix * (p - Vec3::new(0.0, self.floor_y, 0.0));
         out.rest_hips_height = self.rest_hips_height;
     }
 
@@ -475,7 +531,7 @@ impl RestFrames {
         }
         // Hips: target position, reached by the root translation.
         let k = self.rest_hips_height / canonical.rest_hips_height.max(1e-6);
-        let target = unfix * (canonical.hips_position * k) + Vec3::new(0.0, self.ground_y, 0.0);
+        let target = unfix * (canonical.hips_position * k) + Vec3::new(0.0, self.floor_y, 0.0);
         out.root_translation = Vec3::ZERO;
         skeleton.world_transforms(out, &mut scratch.world);
         let q = Vec3::from(scratch.world[self.hips].translation);

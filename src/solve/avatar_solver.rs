@@ -46,6 +46,25 @@ pub struct AvatarSolver {
     /// The arm clearance's last swivels and the time they were solved at
     /// (its continuity term, [`super::clearance`]).
     pub(super) swivels: (clearance::Swivels, Option<f64>),
+    /// Per limb: whether its effector joint descends from its mid joint,
+    /// so that the two-bone IK can move it ([`attached_limbs`]).
+    pub(super) attached: [bool; LIMB_COUNT],
+}
+
+/// Per limb of `rig`: whether the effector joint (wrist, ankle) descends
+/// from the mid joint (elbow, knee) in `setup`'s skeleton. IK-style game
+/// rigs parent the feet at the armature root (their animation moves them by
+/// translation): the two-bone IK turns the thigh and shin but cannot move
+/// such a foot, so the limb loop would keep pulling the leg towards a goal
+/// the foot never reaches (measured: 110° of knee bend on a T-pose).
+/// Those limbs keep their direct pose.
+pub fn attached_limbs(setup: &AvatarSetup, rig: &SolverRig) -> [bool; LIMB_COUNT] {
+    std::array::from_fn(|l| {
+        rig.limbs[l].is_some_and(|limb| {
+            setup.skeleton.is_ancestor(limb.chain.mid, limb.chain.end)
+                && setup.skeleton.is_ancestor(limb.chain.root, limb.chain.mid)
+        })
+    })
 }
 
 impl AvatarSolver {
@@ -53,7 +72,9 @@ impl AvatarSolver {
     pub fn new(setup: AvatarSetup, opts: SolveOptions) -> Result<Self> {
         let rig = SolverRig::new(&setup)?;
         let rest = Pose::rest(&setup.skeleton);
+        let attached = attached_limbs(&setup, &rig);
         Ok(Self {
+            attached,
             scratch: AvatarScratch::new(&setup),
             fingers: FingerScratch::default(),
             temporal: Temporal::new(&rig),
@@ -126,7 +147,10 @@ impl AvatarSolver {
         let mut status = SolveStatus::default();
         status.degraded = performer.degraded;
         status.repaired_values = performer.repaired_values;
-        let (limbs_on, hands_on) = Self::active(performer.degraded);
+        let (mut limbs_on, hands_on) = Self::active(performer.degraded);
+        for (on, a) in limbs_on.iter_mut().zip(self.attached) {
+            *on &= a;
+        }
         let pose = &mut self.out.pose;
         init::initialise(
             &self.setup.skeleton,

@@ -298,7 +298,11 @@ impl AvatarScratch {
     pub fn new(avatar: &CharacterSetup) -> Self {
         Self {
             world: vec![Affine3A::IDENTITY; avatar.skeleton.len()],
-            posed: PosedBody::new(&avatar.body),
+            posed: {
+                let mut p = PosedBody::new(&avatar.body);
+                p.floor_y = avatar.rest.floor_y();
+                p
+            },
             posing: PoseTracker::new(avatar.skeleton.len()),
             retargeted: Retargeted::new(),
             attracted: [Vec3::ZERO; TARGET_COUNT],

@@ -204,8 +204,10 @@ impl PerformerEncoder {
             repaired_values: 0,
         };
         debug_assert_eq!(state.canonical.local.len(), HUMAN_BONE_COUNT);
+        let mut posed = PosedBody::new(&setup.body);
+        posed.floor_y = setup.rest.floor_y();
         Ok(Self {
-            posed: PosedBody::new(&setup.body),
+            posed,
             world: vec![Affine3A::IDENTITY; n],
             rest_scratch: RestScratch::new(n),
             last_good: rest.clone(),
@@ -215,6 +217,17 @@ impl PerformerEncoder {
             state,
             part_joints,
         })
+    }
+
+    /// Sets the floor the performer's frames stand on (world height,
+    /// metres; [`crate::skeleton::rest::frames_floor_y`] of a take): the
+    /// hips height of Equation 2 and the floor heights of the egocentric
+    /// coordinates are measured above it. Non-finite values are ignored.
+    pub fn set_floor_y(&mut self, floor_y: f32) {
+        if floor_y.is_finite() {
+            self.setup.rest.set_floor_y(floor_y);
+            self.posed.floor_y = floor_y;
+        }
     }
 
     /// The performer set-up.

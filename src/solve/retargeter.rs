@@ -219,6 +219,9 @@ impl Retargeter {
             ));
         }
         self.reset();
+        if let Some(y) = crate::skeleton::rest::frames_floor_y(&take.skeleton, &take.frames) {
+            self.encoder.set_floor_y(y);
+        }
         let dt = take.frame_time_s.max(1e-4);
         let opts = self.solver.opts;
         let mut frame = PerformerFrame::tracked(Pose::rest(&take.skeleton), 0.0);
@@ -309,7 +312,10 @@ impl Retargeter {
             frame.time_s = i as f64 * dt as f64;
             let state = self.encoder.encode(&frame);
             let sv = &mut self.solver;
-            let (limbs_on, _) = AvatarSolver::active(state.degraded);
+            let (mut limbs_on, _) = AvatarSolver::active(state.degraded);
+            for (on, a) in limbs_on.iter_mut().zip(sv.attached) {
+                *on &= a;
+            }
             super::init::initialise(
                 &sv.setup.skeleton,
                 &sv.setup.rest,
