@@ -150,7 +150,7 @@ fn main() {
     );
     // Stages by hand (stateless): direct, 1 iteration, capped loop.
     let mut enc = PerformerEncoder::new(perf.clone()).expect("encoder");
-    let floor = selftouch::skeleton::rest::frames_floor_y(&t.skeleton, &t.frames);
+    let floor = selftouch::skeleton::rest::frames_floor_y(&t.skeleton, &perf.map, &t.frames);
     if let Some(y) = floor {
         enc.set_floor_y(y);
     }

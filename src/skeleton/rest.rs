@@ -231,15 +231,19 @@ pub fn standing_height(skeleton: &Skeleton, map: &HumanoidMap) -> f32 {
     (top - g).max((p[head].y - g) / 0.9)
 }
 
-/// The floor a take's frames stand on, world height, metres: the 5th
-/// percentile over `frames` of each frame's lowest joint, the same
-/// lowest-joint convention as the rest ground (a standing frame gives the
-/// rest pose's ground, so a standing performer has its rest hips height
-/// above it). Many BVH files keep the root at the origin in the rest pose
-/// (feet at −0.9 m) while their frames stand on y = 0: the rest ground is
-/// then not the frames' floor. The percentile ignores a few glitched
-/// frames. `None` for no frames or no finite joint.
-pub fn frames_floor_y(skeleton: &Skeleton, frames: &[Pose]) -> Option<f32> {
+/// The floor a take's frames stand on, world height, metres. Many BVH
+/// files keep the root at the origin in the rest pose (feet at −0.9 m)
+/// while their frames stand on y = 0: when the rest ground `g` (lowest
+/// rest joint, as [`RestFrames`] has it) lies more than 5 % of the rig's
+/// rest height below y = 0 and the 5th percentile `p₅` of the frames'
+/// lowest humanoid joint lies more than that above `g`, the floor is `p₅`
+/// (the same lowest-joint convention, so a standing frame has the rest
+/// hips height above it); otherwise it is `g`, so a clip on its own
+/// grounded rig (a jump, a roll) is unchanged. Only the humanoid joints of
+/// `map` count (control and IK nodes of game rigs swing below the floor).
+/// `None` for no frames or no finite joint.
+pub fn frames_floor_y(skeleton: &Skeleton, map: &HumanoidMap, frames: &[Pose]) -> Option<f32> {
+    let mapped: Vec<usize> = map.joint_of.iter().flatten().copied().collect();
     let mut world = vec![Affine3A::IDENTITY; skeleton.len()];
     let mut lows: Vec<f32> = frames
         .iter()
@@ -248,9 +252,9 @@ pub fn frames_floor_y(skeleton: &Skeleton, frames: &[Pose]) -> Option<f32> {
                 return None;
             }
             skeleton.world_transforms(f, &mut world);
-            let low = world
+            let low = mapped
                 .iter()
-                .map(|m| m.translation.y)
+                .filter_map(|&j| world.get(j).map(|m| m.translation.y))
                 .filter(|y| y.is_finite())
                 .fold(f32::INFINITY, f32::min);
             low.is_finite().then_some(low)
@@ -260,7 +264,23 @@ pub fn frames_floor_y(skeleton: &Skeleton, frames: &[Pose]) -> Option<f32> {
         return None;
     }
     lows.sort_by(f32::total_cmp);
-    Some(lows[(lows.len() - 1) * 5 / 100])
+    let rest = skeleton.rest_positions();
+    // The rest ground as `RestFrames` has it (every joint).
+    let ground = ground_y(&rest);
+    let top = mapped
+        .iter()
+        .filter_map(|&j| rest.get(j).map(|p| p.y))
+        .fold(f32::NEG_INFINITY, f32::max);
+    let span = (top - ground).max(1e-6);
+    let p5 = lows[(lows.len() - 1) * 5 / 100];
+    // Only a rest pose hung below the origin (its ground more than 5 % of
+    // its height below y = 0) whose frames stand well above that ground
+    // takes the frames' floor; any other rig stands on its rest ground.
+    Some(if ground < -0.05 * span && p5 > ground + 0.05 * span {
+        p5
+    } else {
+        ground
+    })
 }
 
 /// The rig's rest pose kind from the mean angle of its upper arms (upper →

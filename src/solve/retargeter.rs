@@ -219,7 +219,11 @@ impl Retargeter {
             ));
         }
         self.reset();
-        if let Some(y) = crate::skeleton::rest::frames_floor_y(&take.skeleton, &take.frames) {
+        if let Some(y) = crate::skeleton::rest::frames_floor_y(
+            &take.skeleton,
+            &self.encoder.setup().map,
+            &take.frames,
+        ) {
             self.encoder.set_floor_y(y);
         }
         let dt = take.frame_time_s.max(1e-4);
