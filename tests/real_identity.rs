@@ -104,7 +104,7 @@ fn direct_keeps_a_t_pose_on_every_shared_avatar() {
 }
 
 #[test]
-#[ignore = "egocentric T-pose distortion is 1–19° above direct's (docs/restid.md); the target is 0.5°"]
+#[ignore = "egocentric T-pose distortion is 1.2–10° above direct's (docs/restid.md); the target is 0.5°"]
 fn egocentric_keeps_a_t_pose_on_every_shared_avatar() {
     let Some(root) = shared() else { return };
     let take =
@@ -158,7 +158,7 @@ fn own_clips(avatar: &PreparedAvatar) -> Vec<&Take> {
 }
 
 #[test]
-#[ignore = "46 of 57 own-rig clips fail (docs/restid.md): egocentric on Knight, Adventurer, Xbot, Soldier; direct positions on root-motion clips of IK-style rigs"]
+#[ignore = "26 of 57 own-rig clips fail (docs/restid.md): root-motion clips of the two Quaternius rigs (direct too) and egocentric on the IK-style Adventurer"]
 fn a_clip_on_its_own_rig_is_the_identity() {
     // Reference: the clip's own frames. Performer = avatar, so every stage
     // (Eq. 2 with ratio 1, Eq. 1 decoding onto the encoding body) must give

@@ -257,6 +257,10 @@ pub struct AvatarScratch {
     /// Local rotations of each limb's root and mid joints in the initial
     /// pose: every IK pass starts from them ([`apply_goals_from_initial`]).
     pub initial_limb_rotations: [[Quat; 2]; LIMB_COUNT],
+    /// Each limb's elbow/knee target offset from its mid joint, in the mid
+    /// joint's frame, metres (from the initial pose; the target is rigid on
+    /// that joint): the IK's pole is the attracted target minus it.
+    pub mid_offset_ls: [Vec3; LIMB_COUNT],
 }
 
 /// Where the limb loop starts, carried from the previous frame (the warm
@@ -312,6 +316,7 @@ impl AvatarScratch {
             initial: [Vec3::ZERO; TARGET_COUNT],
             world_from_hips: Quat::IDENTITY,
             initial_limb_rotations: [[Quat::IDENTITY; 2]; LIMB_COUNT],
+            mid_offset_ls: [Vec3::ZERO; LIMB_COUNT],
         }
     }
 }
@@ -330,13 +335,22 @@ pub fn selection_ratio(limb: &LimbRig, ret: &Retargeted) -> f32 {
 
 /// The goal of `limb` for the targets `attracted`, the performer's effector
 /// rotation `performer_ws` and the selection ratio `ratio`; `mid_ws` is the
-/// current elbow/knee (pole fallback).
+/// current elbow/knee (pole fallback) and `mid_offset_ws` the elbow/knee
+/// target's offset from that joint (world, metres).
+///
+/// The pole is the joint the attracted elbow/knee target implies,
+/// `attracted − mid_offset_ws`, not the target itself: the target lies on
+/// the skin (behind the elbow, in front of the knee), so on a nearly
+/// straight limb it is on the far side of the root–end line from the bend,
+/// and a pole there flips the bend plane (measured: 170° of upper-arm twist
+/// on a T-pose of a Mixamo rig retargeted onto itself).
 pub fn effector_goal(
     limb: &LimbRig,
     attracted: &[Vec3; TARGET_COUNT],
     performer_ws: Quat,
     ratio: f32,
     mid_ws: Vec3,
+    mid_offset_ws: Vec3,
 ) -> EffectorGoal {
     let n = limb.target_count;
     let mut obs = [Vec3::ZERO; 4];
@@ -361,7 +375,7 @@ pub fn effector_goal(
     } else {
         mid_ws
     };
-    let pole = attracted[limb.mid_target];
+    let pole = attracted[limb.mid_target] - mid_offset_ws;
     EffectorGoal {
         position_ws,
         rotation_ws,
@@ -704,13 +718,16 @@ pub fn set_goals(
 ) {
     for (l, limb) in rig.limbs.iter().enumerate() {
         let Some(limb) = limb else { continue };
-        let mid_ws = s.world[limb.chain.mid].translation.into();
+        let mid = &s.world[limb.chain.mid];
+        let mid_ws = mid.translation.into();
+        let mid_offset_ws = rotation_of(mid) * s.mid_offset_ls[l];
         let mut g = effector_goal(
             limb,
             &s.attracted,
             s.performer_rotation[l],
             s.ratio[l],
             mid_ws,
+            mid_offset_ws,
         );
         g.active &= active[l];
         g.soft_start = params.soft_start(limb.leg);
@@ -745,6 +762,17 @@ pub fn converge(
     }
     s.posing.pose(&avatar.body, &s.world, &mut s.posed);
     s.initial = s.posed.targets_ws;
+    for (l, limb) in rig.limbs.iter().enumerate() {
+        if let Some(limb) = limb {
+            let m = &s.world[limb.chain.mid];
+            let off = s.posed.targets_ws[limb.mid_target] - Vec3::from(m.translation);
+            s.mid_offset_ls[l] = if off.is_finite() {
+                rotation_of(m).inverse() * off
+            } else {
+                Vec3::ZERO
+            };
+        }
+    }
     s.attracted = s.posed.targets_ws;
     s.world_from_hips = rotation_of(&s.world[rig.hips]);
     let mut posed_is_current = true;
@@ -964,14 +992,14 @@ mod tests {
         }
         a[14] = Vec3::new(0.0, 1.2, -0.2);
         let perf = Quat::from_rotation_x(0.3);
-        let g = effector_goal(&l, &a, perf, 0.0, Vec3::ZERO);
+        let g = effector_goal(&l, &a, perf, 0.0, Vec3::ZERO, Vec3::ZERO);
         assert!(g.rotation_ws.dot(perf).abs() > 1.0 - 1e-6);
         let qc = (l.model_es[0] + l.model_es[1] + l.model_es[2]) / 3.0;
         let ac = (a[0] + a[1] + a[2]) / 3.0;
         assert!((g.position_ws + perf * qc).distance(ac) < 1e-5);
         assert_eq!(g.pole_ws, a[14]);
         // r = 1: the rigid body's rotation and translation exactly.
-        let g1 = effector_goal(&l, &a, perf, 1.0, Vec3::ZERO);
+        let g1 = effector_goal(&l, &a, perf, 1.0, Vec3::ZERO, Vec3::ZERO);
         assert!(g1.rotation_ws.dot(q_rb).abs() > 1.0 - 1e-5);
         assert!(g1.position_ws.distance(t) < 1e-5);
     }

@@ -339,12 +339,14 @@ impl Retargeter {
                 let Some(limb) = limb else { continue };
                 let w = &sv.scratch.world;
                 let perf_rot = super::rig::rotation_of(&w[limb.chain.end]);
+                let mid = &w[limb.chain.mid];
                 g[l] = effector_goal(
                     limb,
                     &sv.scratch.attracted,
                     perf_rot,
                     r[l],
-                    w[limb.chain.mid].translation.into(),
+                    mid.translation.into(),
+                    super::rig::rotation_of(mid) * sv.scratch.mid_offset_ls[l],
                 );
                 g[l].active &= limbs_on[l];
                 g[l].soft_start = sv.opts.limbs.soft_start(limb.leg);

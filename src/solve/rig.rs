@@ -433,7 +433,13 @@ impl SolverRig {
                     all[3] = layout::dorsum_target(side);
                     4
                 };
-                let inv_end = world[chain.end].inverse();
+                // Rigid (unscaled) frame of the effector: the goals place it
+                // with a pure rotation, so a rig whose nodes carry a scale
+                // (Mixamo's 0.01 armature) must not put it in `model_es`.
+                let e = &world[chain.end];
+                let inv_end =
+                    Affine3A::from_rotation_translation(rotation_of(e), e.translation.into())
+                        .inverse();
                 let mut targets = [0usize; 4];
                 let mut model_es = [Vec3::ZERO; 4];
                 let mut count = 0;
