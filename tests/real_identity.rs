@@ -158,7 +158,7 @@ fn own_clips(avatar: &PreparedAvatar) -> Vec<&Take> {
 }
 
 #[test]
-#[ignore = "26 of 57 own-rig clips fail (docs/restid.md): root-motion clips of the two Quaternius rigs (direct too) and egocentric on the IK-style Adventurer"]
+#[ignore = "26 of 114 clip × method runs fail (docs/restid.md): root-motion clips of the two Quaternius rigs with root-parented feet, direct too"]
 fn a_clip_on_its_own_rig_is_the_identity() {
     // Reference: the clip's own frames. Performer = avatar, so every stage
     // (Eq. 2 with ratio 1, Eq. 1 decoding onto the encoding body) must give
@@ -209,7 +209,12 @@ fn a_clip_on_its_own_rig_is_the_identity() {
         }
     }
     println!("{clips} clips");
-    assert!(bad.is_empty(), "{} of {clips} clips: {bad:#?}", bad.len());
+    assert!(
+        bad.is_empty(),
+        "{} of {} clip × method runs: {bad:#?}",
+        bad.len(),
+        2 * clips
+    );
 }
 
 fn scaled(a: &Avatar, s: f32) -> Avatar {
