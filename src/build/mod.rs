@@ -16,8 +16,8 @@
 //!   own rigged mesh, is fitted to that mesh ([`calibrate_avatar`]).
 //! - **A bare skeleton gets a body.** A take without a mesh: the project's
 //!   generated performer when the take is on its rig (same joint names and
-//!   rest pose: the generated takes), else a body built from the skeleton
-//!   alone ([`performer_body`]).
+//!   rest pose: the generated takes), else the generator's body fitted to
+//!   the skeleton's bones and calibrated like an avatar ([`performer_body`]).
 //!
 //! Units: metres, the skeleton's own frames; nothing here runs per frame.
 
@@ -28,7 +28,7 @@ use crate::calibrate::{calibrate_avatar, calibrate_performer, Calibration, FitSo
 use crate::egocentric::{BodyModel, Measurements};
 use crate::error::{Error, Result};
 use crate::skeleton::mapping::MapOverrides;
-use crate::skeleton::rest::standing_height;
+use crate::skeleton::rest::{frames_floor_y, standing_height};
 use crate::skeleton::{map_humanoid, HumanBone, HumanoidMap, Skeleton};
 use crate::solve::rig::CharacterSetup;
 use crate::take::Take;
@@ -80,6 +80,11 @@ pub struct Character {
     /// What the build decided that a user should know (fallbacks, mapping
     /// notes are in `setup.map.notes`).
     pub notes: Vec<String>,
+    /// The labelled body mesh the builder made for a bare skeleton (on the
+    /// skeleton's own joints; [`crate::calibrate::performer_body`]): what
+    /// the evaluation measures the input's own contacts and penetration on.
+    /// `None` when the body came from elsewhere.
+    pub mesh: Option<Avatar>,
 }
 
 impl Character {
@@ -128,13 +133,39 @@ pub fn avatar(avatar: &Avatar, opts: &BuildOptions<'_>) -> Result<Character> {
 }
 
 /// Builds the performer of a take: [`performer`] on its skeleton and hints,
-/// without a mesh.
+/// without a mesh, standing on the floor its frames stand on
+/// ([`frames_floor_y`]).
 ///
 /// # Errors
 /// As [`performer`]; the context names the take.
 pub fn performer_of_take(take: &Take, opts: &BuildOptions<'_>) -> Result<Character> {
-    performer(&take.skeleton, &take.humanoid_hints, None, opts)
-        .map_err(|e| named(&take.name, "take", e))
+    take_performer(take, None, opts)
+}
+
+/// [`performer_of_take`] for a take that comes with a rigged model of its
+/// performer (the project's `performer.glb` beside its generated takes):
+/// that model's mesh calibration when it is the take's rig.
+///
+/// # Errors
+/// As [`performer`]; the context names the take.
+pub fn performer_of_take_with_mesh(take: &Take, mesh: Option<&Avatar>) -> Result<Character> {
+    take_performer(take, mesh, &BuildOptions::default())
+}
+
+fn take_performer(
+    take: &Take,
+    mesh: Option<&Avatar>,
+    opts: &BuildOptions<'_>,
+) -> Result<Character> {
+    let mut c = performer(&take.skeleton, &take.humanoid_hints, mesh, opts)
+        .map_err(|e| named(&take.name, "take", e))?;
+    // The floor the take's frames stand on (a rest pose hung below the
+    // origin, as CMU-style files have, stands on its frames' floor): every
+    // driver that solves frame by frame gets it with the set-up.
+    if let Some(y) = frames_floor_y(&take.skeleton, &c.setup.map, &take.frames) {
+        c.setup.rest.set_floor_y(y);
+    }
+    Ok(c)
 }
 
 /// Builds a performer on `skeleton` (mapped with `hints`, then
@@ -178,8 +209,10 @@ pub fn performer(
         );
         return finish(skeleton.clone(), map, cal, BodySource::GeneratedPerformer);
     }
-    let cal = performer_body(skeleton, &map)?;
-    finish(skeleton.clone(), map, cal, BodySource::Skeleton)
+    let (cal, body_mesh) = performer_body(skeleton, &map)?;
+    let mut c = finish(skeleton.clone(), map, cal, BodySource::Skeleton)?;
+    c.mesh = body_mesh;
+    Ok(c)
 }
 
 /// Builds a live performer from `skeleton` (mapped by `map`, e.g. the live
@@ -243,16 +276,32 @@ pub fn preset(name: &str) -> Result<(Avatar, Character)> {
     Ok((body.avatar, c))
 }
 
-/// The body of a performer known only by its skeleton: the anthropometric
-/// coarse surface scaled by its segment lengths.
+/// The body of a performer known only by its skeleton: the generator's
+/// parametric body fitted to its bone lengths, skinned to it and fitted like
+/// an avatar ([`crate::calibrate::performer_body`]), with its labelled mesh;
+/// when that body cannot be built, the anthropometric surface scaled by the
+/// segment lengths (noted), without a mesh.
 ///
 /// # Errors
-/// As [`calibrate_performer`].
-pub fn performer_body(skeleton: &Skeleton, map: &HumanoidMap) -> Result<Calibration> {
-    let mut cal = calibrate_performer(skeleton, map, &Measurements::default())?;
-    cal.notes
-        .push("performer body built from the skeleton alone (no mesh)".into());
-    Ok(cal)
+/// As [`calibrate_performer`] (both failed).
+pub fn performer_body(
+    skeleton: &Skeleton,
+    map: &HumanoidMap,
+) -> Result<(Calibration, Option<Avatar>)> {
+    match crate::calibrate::performer_body(skeleton, map) {
+        Ok(pb) => {
+            let mut cal = pb.calibration;
+            cal.notes.extend(pb.notes);
+            Ok((cal, Some(pb.avatar)))
+        }
+        Err(e) => {
+            let mut cal = calibrate_performer(skeleton, map, &Measurements::default())?;
+            cal.notes.push(format!(
+                "no fitted performer body ({e}): anthropometric surface from the skeleton"
+            ));
+            Ok((cal, None))
+        }
+    }
 }
 
 fn named(name: &str, what: &str, e: Error) -> Error {
@@ -338,6 +387,7 @@ fn finish(
         source,
         height_m,
         notes,
+        mesh: None,
     })
 }
 

@@ -7,13 +7,12 @@
 use glam::{Affine3A, Quat, Vec3};
 
 use crate::avatar::Avatar;
-use crate::calibrate::{calibrate_avatar, calibrate_performer, performer_body};
-use crate::egocentric::{BodyModel, EgoFrame, Measurements};
+use crate::egocentric::EgoFrame;
 use crate::error::{Error, Result};
 use crate::generate::{GeneratedBody, Region};
 use crate::metrics::bones_adjacent;
-use crate::skeleton::rest::{standing_height, CanonicalPose, RestScratch};
-use crate::skeleton::{map_humanoid, HumanBone, HumanoidMap, Skeleton, HUMAN_BONE_COUNT};
+use crate::skeleton::rest::{CanonicalPose, RestScratch};
+use crate::skeleton::{HumanBone, HumanoidMap, HUMAN_BONE_COUNT};
 use crate::solve::rig::CharacterSetup;
 use crate::solve::{PerformerEncoder, PerformerFrame};
 use crate::take::Take;
@@ -70,15 +69,11 @@ impl PreparedAvatar {
     /// names the avatar.
     pub fn new(name: &str, avatar: Avatar) -> Result<Self> {
         let ctx = |e: Error| Error::invalid(format!("avatar '{name}'"), e.to_string());
-        let map = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None).map_err(ctx)?;
-        let cal = calibrate_avatar(&avatar, &map).map_err(ctx)?;
-        let mut notes = cal.notes.clone();
-        let height_m = if cal.standing_height > 0.1 {
-            cal.standing_height
-        } else {
-            standing_height(&avatar.skeleton, &map)
-        };
-        let setup = CharacterSetup::new(avatar.skeleton.clone(), map, cal.body).map_err(ctx)?;
+        // Built as every driver builds it.
+        let built = crate::build::avatar(&avatar, &Default::default()).map_err(ctx)?;
+        let mut notes = built.calibration.notes.clone();
+        let height_m = built.height_m;
+        let setup = built.setup;
         let mesh = EvalMesh::new(&avatar, &setup.map).map_err(ctx)?;
         if !mesh.labels_from_file {
             notes.push("mesh regions transferred from the skinning".into());
@@ -166,60 +161,6 @@ pub struct PreparedTake {
     pub notes: Vec<String>,
 }
 
-/// The performer of a bare skeleton: its generated, mesh-calibrated body
-/// with the labelled mesh (identity joint remap), or the anthropometric
-/// surface without a mesh when the body cannot be built (noted).
-#[allow(clippy::type_complexity)]
-fn skeleton_performer(
-    sk: &Skeleton,
-    map: &HumanoidMap,
-    notes: &mut Vec<String>,
-) -> Result<(BodyModel, f32, Option<(EvalMesh, Vec<usize>)>)> {
-    match performer_body(sk, map) {
-        Ok(pb) => {
-            let mesh = EvalMesh::new(&pb.avatar, map)?;
-            Ok((
-                pb.calibration.body,
-                pb.standing_height,
-                Some((mesh, (0..sk.len()).collect())),
-            ))
-        }
-        Err(e) => {
-            notes.push(format!(
-                "no performer body ({e}): anthropometric surface, truth on it"
-            ));
-            let cal = calibrate_performer(sk, map, &Measurements::default())?;
-            Ok((cal.body, cal.standing_height, None))
-        }
-    }
-}
-
-fn remap_body(body: &BodyModel, new_of_old: &[usize], joint_count: usize) -> BodyModel {
-    let m = |j: &u32| new_of_old[*j as usize] as u32;
-    let mut b = body.clone();
-    b.joint_count = joint_count;
-    b.anchor_joint = body.anchor_joint.iter().map(m).collect();
-    b.capsule_joint = body.capsule_joint.iter().map(m).collect();
-    b.target_joint = body.target_joint.iter().map(m).collect();
-    b.head_joint = m(&body.head_joint);
-    b
-}
-
-/// For each joint of `a`, the joint of `b` with the same name, when every
-/// name is found and the bind poses agree (world positions within 1 mm).
-fn same_rig(a: &Skeleton, b: &Skeleton) -> Option<Vec<usize>> {
-    if a.len() != b.len() {
-        return None;
-    }
-    let remap: Vec<usize> = a.names.iter().map(|n| b.find(n)).collect::<Option<_>>()?;
-    let (pa, pb) = (a.rest_positions(), b.rest_positions());
-    remap
-        .iter()
-        .enumerate()
-        .all(|(i, &k)| (pa[i] - pb[k]).length() < 1e-3)
-        .then_some(remap)
-}
-
 fn mapped_positions(map: &HumanoidMap, world: &[Affine3A]) -> Vec<Option<Vec3>> {
     (0..HUMAN_BONE_COUNT)
         .map(|b| map.joint_of[b].map(|j| Vec3::from(world[j].translation)))
@@ -248,45 +189,46 @@ impl PreparedTake {
         }
         let stride = mesh_stride.max(1);
         let sk = &take.skeleton;
-        let map = map_humanoid(sk, &take.humanoid_hints, None).map_err(ctx)?;
         let mut notes = Vec::new();
-        let mut performer_mesh: Option<(EvalMesh, Vec<usize>)>;
         let mut generated = None;
-        let (body, height_m) = match source {
-            PerformerSource::Avatar {
-                avatar,
-                generated: g,
-            } => match same_rig(&avatar.skeleton, sk) {
-                Some(remap) => {
-                    let amap = map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)
+        // Built as every driver builds it: the performer avatar's own mesh
+        // when the take is on its rig, else the body the builder makes for
+        // the bare skeleton (with its labelled mesh).
+        let (mesh_avatar, g) = match source {
+            PerformerSource::Avatar { avatar, generated } => (Some(avatar), generated),
+            PerformerSource::Skeleton => (None, None),
+        };
+        let built = crate::build::performer_of_take_with_mesh(&take, mesh_avatar).map_err(ctx)?;
+        let mut performer_mesh: Option<(EvalMesh, Vec<usize>)> = None;
+        match (built.source, mesh_avatar) {
+            (crate::build::BodySource::Mesh, Some(avatar)) => {
+                let amap =
+                    crate::skeleton::map_humanoid(&avatar.skeleton, &avatar.humanoid_hints, None)
                         .map_err(ctx)?;
-                    let cal = calibrate_avatar(avatar, &amap).map_err(ctx)?;
-                    performer_mesh =
-                        Some((EvalMesh::new(avatar, &amap).map_err(ctx)?, remap.clone()));
-                    generated = g;
-                    (remap_body(&cal.body, &remap, sk.len()), cal.standing_height)
-                }
-                None => {
+                let remap = crate::build::same_rig(&avatar.skeleton, sk)
+                    .expect("the builder checked the rig");
+                performer_mesh = Some((EvalMesh::new(avatar, &amap).map_err(ctx)?, remap));
+                generated = g;
+            }
+            _ => {
+                if mesh_avatar.is_some() {
                     notes.push(
                         "the take's skeleton is not the performer avatar's: performer body built for the take's skeleton".into(),
                     );
-                    let (body, h, mesh) = skeleton_performer(sk, &map, &mut notes).map_err(ctx)?;
-                    performer_mesh = mesh;
-                    (body, h)
                 }
-            },
-            PerformerSource::Skeleton => {
-                let (body, h, mesh) = skeleton_performer(sk, &map, &mut notes).map_err(ctx)?;
-                performer_mesh = mesh;
-                (body, h)
+                if let Some(m) = &built.mesh {
+                    performer_mesh = Some((
+                        EvalMesh::new(m, &built.setup.map).map_err(ctx)?,
+                        (0..sk.len()).collect(),
+                    ));
+                } else {
+                    notes.push("no performer mesh: truth on the coarse surface".into());
+                }
             }
-        };
-        let height_m = if height_m > 0.1 {
-            height_m
-        } else {
-            standing_height(sk, &map).max(0.1)
-        };
-        let performer = CharacterSetup::new(sk.clone(), map, body).map_err(ctx)?;
+        }
+        notes.extend(built.notes.iter().cloned());
+        let height_m = built.height_m;
+        let performer = built.setup;
         let n = take.frames.len();
         // Input pass: FK, canonical pose, coarse encoding.
         let mut encoder = PerformerEncoder::new(performer.clone()).map_err(ctx)?;

@@ -51,6 +51,9 @@ pub struct AvatarSolver {
     /// the part ([`super::PerformerState::absent`]): a whole arm with its
     /// fingers, a whole leg with its toes, the neck and head.
     pub(super) rest_parts: [Vec<usize>; 7],
+    /// Per limb: whether its effector joint descends from its mid joint,
+    /// so that the two-bone IK can move it ([`attached_limbs`]).
+    pub(super) attached: [bool; LIMB_COUNT],
 }
 
 /// The bones an absent performer part holds at rest on the avatar (see
@@ -93,6 +96,22 @@ fn rest_part_bones(part: usize) -> Vec<HumanBone> {
         .collect()
 }
 
+/// Per limb of `rig`: whether the effector joint (wrist, ankle) descends
+/// from the mid joint (elbow, knee) in `setup`'s skeleton. IK-style game
+/// rigs parent the feet at the armature root (their animation moves them by
+/// translation): the two-bone IK turns the thigh and shin but cannot move
+/// such a foot, so the limb loop would keep pulling the leg towards a goal
+/// the foot never reaches (measured: 110° of knee bend on a T-pose).
+/// Those limbs keep their direct pose.
+pub fn attached_limbs(setup: &AvatarSetup, rig: &SolverRig) -> [bool; LIMB_COUNT] {
+    std::array::from_fn(|l| {
+        rig.limbs[l].is_some_and(|limb| {
+            setup.skeleton.is_ancestor(limb.chain.mid, limb.chain.end)
+                && setup.skeleton.is_ancestor(limb.chain.root, limb.chain.mid)
+        })
+    })
+}
+
 impl AvatarSolver {
     /// A solver for `setup` with `opts` (allocates its buffers once).
     pub fn new(setup: AvatarSetup, opts: SolveOptions) -> Result<Self> {
@@ -104,8 +123,10 @@ impl AvatarSolver {
                 .filter_map(|b| setup.map.joint(b))
                 .collect()
         });
+        let attached = attached_limbs(&setup, &rig);
         Ok(Self {
             rest_parts,
+            attached,
             scratch: AvatarScratch::new(&setup),
             fingers: FingerScratch::default(),
             temporal: Temporal::new(&rig),
@@ -178,7 +199,10 @@ impl AvatarSolver {
         let mut status = SolveStatus::default();
         status.degraded = performer.degraded;
         status.repaired_values = performer.repaired_values;
-        let (limbs_on, hands_on) = Self::active(performer.degraded);
+        let (mut limbs_on, hands_on) = Self::active(performer.degraded);
+        for (on, a) in limbs_on.iter_mut().zip(self.attached) {
+            *on &= a;
+        }
         let pose = &mut self.out.pose;
         init::initialise(
             &self.setup.skeleton,

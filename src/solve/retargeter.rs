@@ -219,6 +219,13 @@ impl Retargeter {
             ));
         }
         self.reset();
+        if let Some(y) = crate::skeleton::rest::frames_floor_y(
+            &take.skeleton,
+            &self.encoder.setup().map,
+            &take.frames,
+        ) {
+            self.encoder.set_floor_y(y);
+        }
         let dt = take.frame_time_s.max(1e-4);
         let opts = self.solver.opts;
         let mut frame = PerformerFrame::tracked(Pose::rest(&take.skeleton), 0.0);
@@ -309,7 +316,10 @@ impl Retargeter {
             frame.time_s = i as f64 * dt as f64;
             let state = self.encoder.encode(&frame);
             let sv = &mut self.solver;
-            let (limbs_on, _) = AvatarSolver::active(state.degraded);
+            let (mut limbs_on, _) = AvatarSolver::active(state.degraded);
+            for (on, a) in limbs_on.iter_mut().zip(sv.attached) {
+                *on &= a;
+            }
             super::init::initialise(
                 &sv.setup.skeleton,
                 &sv.setup.rest,
@@ -329,12 +339,14 @@ impl Retargeter {
                 let Some(limb) = limb else { continue };
                 let w = &sv.scratch.world;
                 let perf_rot = super::rig::rotation_of(&w[limb.chain.end]);
+                let mid = &w[limb.chain.mid];
                 g[l] = effector_goal(
                     limb,
                     &sv.scratch.attracted,
                     perf_rot,
                     r[l],
-                    w[limb.chain.mid].translation.into(),
+                    mid.translation.into(),
+                    super::rig::rotation_of(mid) * sv.scratch.mid_offset_ls[l],
                 );
                 g[l].active &= limbs_on[l];
                 g[l].soft_start = sv.opts.limbs.soft_start(limb.leg);
