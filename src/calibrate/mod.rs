@@ -9,6 +9,7 @@
 //! came from the mesh or from anthropometric ratios, how well it fits and
 //! how many vertices it used.
 
+pub mod distances;
 pub mod doc;
 pub mod fit;
 mod parts;
@@ -19,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::egocentric::BodyModel;
 
+pub use distances::{mesh_distances, MeshDistances};
 pub use doc::{content_hash, skeleton_hash, FORMAT, OLDEST_VERSION, V1_NOTE, VERSION};
 pub use fit::{
     calibrate_avatar, calibrate_performer, calibration_of_body, LIMB_RADIUS_QUANTILE, MIN_VERTICES,

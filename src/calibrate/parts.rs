@@ -27,6 +27,8 @@ pub(crate) const NO_BONE: u8 = u8::MAX;
 /// ([`HumanBone::index`]) or [`NO_BONE`].
 pub(crate) struct Soup {
     pub positions: Vec<Vec3>,
+    /// Bind-pose unit vertex normals (as read), one per position.
+    pub normals: Vec<Vec3>,
     pub bone: Vec<u8>,
     pub indices: Vec<u32>,
 }
@@ -135,12 +137,17 @@ impl Soup {
         let of_joint = |j: usize| joint_bone.get(j).copied().unwrap_or(NO_BONE);
         let mut s = Soup {
             positions: Vec::new(),
+            normals: Vec::new(),
             bone: Vec::new(),
             indices: Vec::new(),
         };
         for mesh in &avatar.meshes {
             let base = s.positions.len() as u32;
             s.positions.extend_from_slice(&mesh.positions);
+            s.normals.extend(
+                (0..mesh.positions.len())
+                    .map(|v| mesh.normals.get(v).copied().unwrap_or(Vec3::ZERO)),
+            );
             match &mesh.binding {
                 MeshBinding::Skinned { joints, weights } => {
                     for v in 0..mesh.positions.len() {

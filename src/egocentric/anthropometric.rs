@@ -80,6 +80,11 @@ impl Rest<'_> {
     fn point_ls(&self, j: usize, p_ws: Vec3) -> Vec3 {
         self.inv[j].transform_point3(p_ws)
     }
+    /// A world radius (metres) in joint `j`'s frame: [`BodyModel::pose`]
+    /// multiplies it back by the joint's uniform scale.
+    fn radius_ls(&self, j: usize, r_ws: f32) -> f32 {
+        r_ws / crate::surface::uniform_scale(&self.world[j])
+    }
     fn dir_ls(&self, j: usize, d_ws: Vec3) -> Vec3 {
         self.inv[j].transform_vector3(d_ws).normalize_or(Vec3::Z)
     }
@@ -524,11 +529,14 @@ impl BodyModel {
                 .iter()
                 .map(|c| r.point_ls(c.1 as usize, c.3))
                 .collect(),
-            capsule_radius: capsules.iter().map(|c| c.4).collect(),
+            capsule_radius: capsules
+                .iter()
+                .map(|c| r.radius_ls(c.1 as usize, c.4))
+                .collect(),
             capsule_ref_ls: capsules.iter().map(|c| c.5).collect(),
             head_joint: head_j,
             head_center_ls: r.point_ls(head_j as usize, head_center),
-            head_radius: 0.05 * h,
+            head_radius: r.radius_ls(head_j as usize, 0.05 * h),
             head_pole_ls: r.dir_ls(head_j as usize, up),
             head_ref_ls: r.dir_ls(head_j as usize, forward),
             target_layout: targets.iter().map(|t| t.0).collect(),

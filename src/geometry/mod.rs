@@ -31,7 +31,9 @@ pub use ik_finger::{
 pub use ik_two_bone::{
     apply_two_bone, solve_two_bone, TwoBoneChain, TwoBoneInput, TwoBoneOptions, TwoBoneSolution,
 };
-pub use point_mesh::{closest_point_brute_force, closest_point_on_triangle, MeshHit, TriangleBvh};
+pub use point_mesh::{
+    closest_point_brute_force, closest_point_on_triangle, line_triangle, MeshHit, TriangleBvh,
+};
 pub use quat_average::{average_two, weighted_average, QuatAccumulator};
 pub use rotation::{rotation_between, rotation_from_frames, swing_twist, try_unit};
 pub use skinning::{inverse_rest_world, skin_matrices, skin_mesh, skin_normals, skin_positions};

@@ -427,6 +427,79 @@ impl TriangleBvh {
     }
 }
 
+impl TriangleBvh {
+    /// Appends to `out` every parameter `t` in `[t_min, t_max]` where the
+    /// line `origin + t·dir` crosses a triangle (either face; triangles
+    /// parallel to the line are skipped), in no particular order.
+    /// Identity: the same set as testing every triangle (Möller–Trumbore);
+    /// the boxes only prune. Allocation-free beyond `out`.
+    pub fn line_hits(&self, origin: Vec3, dir: Vec3, t_min: f32, t_max: f32, out: &mut Vec<f32>) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let inv = dir.recip();
+        let overlaps = |n: &Node| {
+            // Slab test; NaN from 0 × ∞ (origin on a slab of a parallel
+            // axis) is treated as overlapping: pruning only, never wrong.
+            let (a, b) = ((n.min - origin) * inv, (n.max - origin) * inv);
+            let (lo, hi) = (a.min(b), a.max(b));
+            let enter = lo.max_element().max(t_min);
+            let exit = hi.min_element().min(t_max);
+            !(enter > exit)
+        };
+        let mut stack = [0u32; STACK];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            if !overlaps(node) {
+                continue;
+            }
+            if node.count > 0 {
+                let (s, e) = (node.start as usize, (node.start + node.count) as usize);
+                for &[a, b, c] in &self.triangles[s..e] {
+                    if let Some(t) = line_triangle(origin, dir, a, b, c) {
+                        if (t_min..=t_max).contains(&t) {
+                            out.push(t);
+                        }
+                    }
+                }
+            } else if top + 2 <= STACK {
+                stack[top] = node.start;
+                stack[top + 1] = node.start + 1;
+                top += 2;
+            } else {
+                debug_assert!(false, "BVH deeper than the traversal stack");
+            }
+        }
+    }
+}
+
+/// Parameter `t` where the line `origin + t·dir` crosses triangle
+/// `(a, b, c)` (Möller–Trumbore, either face), `None` when it misses or is
+/// parallel to it.
+pub fn line_triangle(origin: Vec3, dir: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - a;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    t.is_finite().then_some(t)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -561,6 +634,47 @@ pub(crate) mod tests {
         assert!(q.abs_diff_eq(Vec3::new(0.5, 0.0, 0.0), 1e-6));
         let (q, _) = closest_point_on_triangle(Vec3::ONE, a, a, a);
         assert_eq!(q, a);
+    }
+
+    /// The BVH's line hits are the brute force's (every triangle tested):
+    /// random lines through a subdivided icosphere of radius 1 and through
+    /// its outside. A line through the centre crosses the closed sphere
+    /// exactly twice, at t = ±1 for a unit direction (closed form, up to
+    /// the tessellation's inset).
+    #[test]
+    fn line_hits_match_brute_force() {
+        let (p, idx) = icosphere(3, 1.0);
+        let bvh = TriangleBvh::new(&p, &idx);
+        let mut r = Rng(7);
+        for _ in 0..200 {
+            let (o, d) = (r.vec3(1.5), r.unit());
+            let mut got = Vec::new();
+            bvh.line_hits(o, d, -10.0, 10.0, &mut got);
+            let mut want: Vec<f32> = idx
+                .chunks_exact(3)
+                .filter_map(|t| {
+                    let [a, b, c] = [0, 1, 2].map(|k| p[t[k] as usize]);
+                    line_triangle(o, d, a, b, c)
+                })
+                .collect();
+            got.sort_by(f32::total_cmp);
+            want.sort_by(f32::total_cmp);
+            assert_eq!(got, want);
+            let mut clipped = Vec::new();
+            bvh.line_hits(o, d, 0.0, 10.0, &mut clipped);
+            assert_eq!(clipped.len(), want.iter().filter(|&&t| t >= 0.0).count());
+        }
+        let mut through = Vec::new();
+        bvh.line_hits(
+            Vec3::ZERO,
+            Vec3::new(0.6, 0.0, 0.8),
+            -5.0,
+            5.0,
+            &mut through,
+        );
+        through.sort_by(f32::total_cmp);
+        assert_eq!(through.len(), 2, "{through:?}");
+        assert!((through[0] + 1.0).abs() < 0.02 && (through[1] - 1.0).abs() < 0.02);
     }
 
     #[test]

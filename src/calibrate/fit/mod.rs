@@ -105,7 +105,7 @@ const TORSO: [HumanBone; 7] = [
 ];
 /// The trunk grid is fitted to the torso plus the thighs: the hip line and
 /// the buttocks lie below the hip joints, where skin is usually the thighs'.
-const TRUNK_FIT: [HumanBone; 9] = [
+pub(crate) const TRUNK_FIT: [HumanBone; 9] = [
     B::Hips,
     B::Spine,
     B::Chest,
@@ -116,7 +116,8 @@ const TRUNK_FIT: [HumanBone; 9] = [
     B::LeftUpperLeg,
     B::RightUpperLeg,
 ];
-const HEAD: [HumanBone; 4] = [B::Head, B::Jaw, B::LeftEye, B::RightEye];
+/// The head's bones (sphere and face).
+pub(crate) const HEAD: [HumanBone; 4] = [B::Head, B::Jaw, B::LeftEye, B::RightEye];
 
 fn pick(side: Side, l: HumanBone) -> HumanBone {
     if side == Side::Left {
@@ -204,7 +205,10 @@ impl Fitter<'_> {
                 // Low-poly meshes (a box per bone) have vertices only at the ends.
                 d = on_segment(-0.02, 1.02);
             }
-            let old_r = self.body.capsule_radius[k];
+            // Radii are stored in the joint's frame (posing multiplies them
+            // by its uniform scale); the fit works in model space.
+            let scale = crate::surface::uniform_scale(&m);
+            let old_r = self.body.capsule_radius[k] * scale;
             if d.len() < MIN_VERTICES {
                 self.fits[id].note = Some(format!(
                     "{} vertices on the segment (< {MIN_VERTICES}): anthropometric radius",
@@ -220,10 +224,10 @@ impl Fitter<'_> {
                 continue;
             }
             let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
-            self.body.capsule_radius[k] = r;
+            self.body.capsule_radius[k] = r / scale;
             self.fits[id] = ElementFit {
                 source: FitSource::Mesh,
-                radius: Some(r),
+                radius: Some(r / scale),
                 residual: Some(rms),
                 vertices: d.len(),
                 ..self.fits[id].clone()
@@ -280,7 +284,8 @@ impl Fitter<'_> {
     fn head(&mut self) -> (Vec3, f32) {
         let hj = self.body.head_joint as usize;
         let c0 = self.world[hj].transform_point3(self.body.head_center_ls);
-        let r0 = self.body.head_radius;
+        let scale = crate::surface::uniform_scale(&self.world[hj]);
+        let r0 = self.body.head_radius * scale;
         let verts = self.soup.vertices_of(&HEAD);
         let id = layout::HEAD;
         if verts.len() < 4 * MIN_VERTICES {
@@ -304,10 +309,10 @@ impl Fitter<'_> {
         }
         let rms = (d.iter().map(|x| (x - r).powi(2)).sum::<f32>() / d.len() as f32).sqrt();
         self.body.head_center_ls = self.inv[hj].transform_point3(c);
-        self.body.head_radius = r;
+        self.body.head_radius = r / scale;
         self.fits[id] = ElementFit {
             source: FitSource::Mesh,
-            radius: Some(r),
+            radius: Some(r / scale),
             residual: Some(rms),
             vertices: d.len(),
             ..self.fits[id].clone()
