@@ -66,7 +66,9 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
             );
             if present {
                 let hl = hand_length(avatar, map, side).unwrap();
-                let r = e.radius.unwrap();
+                // Radii as posed (stored in the joint's frame).
+                let r = posed.capsules[i - 26].radius();
+                assert!(e.radius.is_some());
                 // The chibi knight's mitten hand has a thumb whose
                 // metacarpal is 18 % of its hand length thick (measured):
                 // a stylised hand, allowed up to 20 %.
@@ -81,7 +83,8 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
             assert_ne!(e.source, FitSource::Absent, "{name}: {}", e.name);
         }
         if (26..FINGER_CAPSULE_BASE).contains(&i) {
-            let r = e.radius.unwrap();
+            assert!(e.radius.is_some());
+            let r = posed.capsules[i - 26].radius();
             assert!(
                 r > 0.01 * s && r < 0.25 * s,
                 "{name}: {} radius {r} (scale {s})",
@@ -99,7 +102,7 @@ fn check_common(avatar: &Avatar, map: &HumanoidMap, c: &Calibration) {
             }
         }
     }
-    let hr = c.body.head_radius;
+    let hr = posed.head.radius();
     assert!(
         hr > 0.03 * c.standing_height && hr < 0.6 * c.standing_height,
         "{name}: head radius {hr}"
@@ -622,4 +625,56 @@ fn print_worst_residuals() {
             println!("  fallback {}: {}", e.name, e.note.as_ref().unwrap());
         }
     }
+}
+
+/// Radii do not depend on how a rig carries its scale (as the Knight and
+/// fbx2gltf exports do: the armature scaled by 100, every offset below it in
+/// centimetres): the child preset's skeleton with its root scaled by 100 and
+/// every offset below divided by 100 has the same joints and mesh in model
+/// space, so its calibration must pose to the same capsules and head sphere
+/// as the plain rig's (the reference). Before the radii were stored in the
+/// joint's frame, the scaled rig posed them 100 times too large.
+#[test]
+fn radii_ignore_the_armature_scale() {
+    let plain = preset("child").avatar;
+    let mut scaled = plain.clone();
+    let s = 100.0;
+    for (j, t) in scaled.skeleton.rest_local.iter_mut().enumerate() {
+        if plain.skeleton.parents[j].is_none() {
+            t.scale *= s;
+        } else {
+            t.translation /= s;
+        }
+    }
+    let (wp, ws) = (
+        plain.skeleton.rest_world_vec(),
+        scaled.skeleton.rest_world_vec(),
+    );
+    for (a, b) in wp.iter().zip(&ws) {
+        assert!(Vec3::from(a.translation).distance(b.translation.into()) < 1e-4);
+    }
+    let (_, cp) = calibrate(&plain);
+    let (_, cs) = calibrate(&scaled);
+    let (pp, ps) = (cp.body.posed(&wp), cs.body.posed(&ws));
+    for &id in &cp.body.capsule_layout {
+        let k = id as usize - layout::CAPSULE_BASE;
+        let (a, b) = (pp.capsules[k].radius(), ps.capsules[k].radius());
+        assert!(
+            (a - b).abs() < 1e-4 * a.max(0.01),
+            "{}: {a} vs {b}",
+            ELEMENTS[id as usize].name
+        );
+    }
+    let (a, b) = (pp.head.radius(), ps.head.radius());
+    assert!((a - b).abs() < 1e-4, "head: {a} vs {b}");
+    // The anthropometric builder too (a performer on the scaled skeleton).
+    let map = map_humanoid(&scaled.skeleton, &[], None).unwrap();
+    let perf = calibrate_performer(&scaled.skeleton, &map, &Default::default()).unwrap();
+    let pm = map_humanoid(&plain.skeleton, &[], None).unwrap();
+    let plain_perf = calibrate_performer(&plain.skeleton, &pm, &Default::default()).unwrap();
+    let (x, y) = (
+        perf.body.posed(&ws).head.radius(),
+        plain_perf.body.posed(&wp).head.radius(),
+    );
+    assert!((x - y).abs() < 1e-4, "performer head: {x} vs {y}");
 }

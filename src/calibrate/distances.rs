@@ -740,3 +740,60 @@ fn anchor_distances(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Barycentrics of the plane projection: a point above the centroid of
+    /// the unit right triangle has (1/3, 1/3, 1/3); one beyond the
+    /// hypotenuse has a negative first weight; a degenerate triangle is
+    /// never inside.
+    #[test]
+    fn plane_barycentrics_closed_form() {
+        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let w = plane_barycentrics(Vec3::new(1.0 / 3.0, 1.0 / 3.0, 5.0), a, b, c);
+        assert!(w.iter().all(|x| (x - 1.0 / 3.0).abs() < 1e-6), "{w:?}");
+        let w = plane_barycentrics(Vec3::new(0.8, 0.8, -1.0), a, b, c);
+        assert!(w[0] < 0.0 && (w[1] - 0.8).abs() < 1e-6);
+        assert!(plane_barycentrics(Vec3::ZERO, a, b, b * 2.0)
+            .iter()
+            .any(|&x| x < 0.0));
+    }
+
+    /// Nearest-rank statistics of 1..=100 mm: median 51 mm (rank 49.5
+    /// rounds to index 50), p95 95 mm, max 100 mm; limits are inclusive.
+    #[test]
+    fn stats_nearest_rank() {
+        let mut d: Vec<f32> = (1..=100).rev().map(|x| x as f32 * 1e-3).collect();
+        let s = Stats::of(&mut d).unwrap();
+        assert_eq!(s.count, 100);
+        assert!((s.median - 0.051).abs() < 1e-7 && (s.p95 - 0.095).abs() < 1e-7);
+        assert!((s.max - 0.1).abs() < 1e-7 && !s.within_limits());
+        let ok = Stats {
+            count: 1,
+            median: MEDIAN_LIMIT,
+            p95: P95_LIMIT,
+            max: 1.0,
+        };
+        assert!(ok.within_limits());
+        assert!(Stats::of(&mut []).is_none());
+    }
+
+    /// Every element kind has its bone group, and the groups are the fit's
+    /// (trunk: torso and thighs; head: head, jaw, eyes; a palm: its hand).
+    #[test]
+    fn element_groups() {
+        for id in 0..ELEMENT_COUNT {
+            assert!(!element_bones(id).is_empty(), "{}", ELEMENTS[id].name);
+        }
+        assert_eq!(element_bones(0), TRUNK_FIT.to_vec());
+        assert_eq!(element_bones(layout::HEAD), HEAD_BONES.to_vec());
+        assert!(element_bones(layout::palm(Side::Right)[0]).contains(&HumanBone::RightHand));
+        assert_eq!(CheckKind::of_element(layout::HEAD), CheckKind::Head);
+        assert_eq!(
+            CheckKind::of_element(layout::thigh(Side::Left)),
+            CheckKind::Limb
+        );
+    }
+}

@@ -81,8 +81,10 @@ pub struct ElementFit {
     pub name: String,
     /// Where its geometry came from.
     pub source: FitSource,
-    /// Radius for capsules and the head sphere, metres (must equal the body
-    /// model's); `None` for triangles and absent elements.
+    /// Radius for capsules and the head sphere as the body model stores it
+    /// (must equal it): in the joint's frame, metres for a rig without
+    /// scale (posing multiplies it by the joint's uniform scale); `None`
+    /// for triangles and absent elements.
     pub radius: Option<f32>,
     /// Fit residual, metres: capsules and sphere, RMS of |distance to the
     /// axis (centre) − radius| over the vertices used; triangles, RMS

@@ -4,8 +4,15 @@
 //! triangles of bones.
 //!
 //! # Ownership rule
-//! A vertex belongs to bone `b` when its largest skin weight is ≥ 0.5 and
-//! goes to `b`'s joint. A rigid mesh attached to a joint counts as skinned
+//! A vertex's weights are summed per humanoid bone (a joint's own bone, or
+//! the bone it passes its vertices to, below); it belongs to the bone with
+//! the largest sum when the humanoid bones together carry at least half of
+//! its weight. (Asking for one weight ≥ 0.5 left a chest skinned smoothly
+//! over chest, upper chest and shoulders, 0.3–0.45 each, owned by nobody:
+//! holes in the torso that the trunk's line casts went through.) Capsule
+//! radii still measure only the vertices one joint dominates (weight ≥ 0.5,
+//! [`Soup::dominant`]): the skin that follows the limb, not the blends at
+//! its joints. A rigid mesh attached to a joint counts as skinned
 //! to it with weight 1; static meshes belong to no bone. A joint the map
 //! leaves unmapped passes its vertices to its nearest mapped ancestor when
 //! it is an intermediate link of the humanoid chain (it has a mapped
@@ -30,6 +37,10 @@ pub(crate) struct Soup {
     /// Bind-pose unit vertex normals (as read), one per position.
     pub normals: Vec<Vec3>,
     pub bone: Vec<u8>,
+    /// The bone whose joint alone carries ≥ 0.5 of the vertex's weight
+    /// ([`NO_BONE`] for a blend): the skin that follows one bone, for
+    /// measuring a limb's thickness away from the joint blends.
+    pub dominant: Vec<u8>,
     pub indices: Vec<u32>,
 }
 
@@ -129,6 +140,37 @@ pub(crate) fn bone_of_joints(avatar: &Avatar, map: &HumanoidMap, world: &[Affine
     out
 }
 
+/// The bone owning a skinned vertex (see the module docs): weights summed
+/// per bone over the joints that pass their vertices to it; the largest
+/// sum wins when the humanoid bones together carry at least half the
+/// weight, else [`NO_BONE`].
+fn owner(joints: &[u16; 4], weights: &[f32; 4], of_joint: &impl Fn(usize) -> u8) -> u8 {
+    let mut sums: [(u8, f32); 4] = [(NO_BONE, 0.0); 4];
+    let mut humanoid = 0.0;
+    for (&j, &w) in joints.iter().zip(weights) {
+        if !(w.is_finite() && w > 0.0) {
+            continue;
+        }
+        let b = of_joint(j as usize);
+        if b == NO_BONE {
+            continue;
+        }
+        humanoid += w;
+        if let Some(e) = sums.iter_mut().find(|e| e.0 == b || e.0 == NO_BONE) {
+            *e = (b, e.1 + w);
+        }
+    }
+    let (b, _) = sums
+        .iter()
+        .copied()
+        .fold((NO_BONE, 0.0), |m, e| if e.1 > m.1 { e } else { m });
+    if humanoid >= 0.5 {
+        b
+    } else {
+        NO_BONE
+    }
+}
+
 impl Soup {
     /// Builds the labelled soup of every mesh of `avatar` (allocates).
     /// Non-finite vertices are kept but owned by no bone.
@@ -139,6 +181,7 @@ impl Soup {
             positions: Vec::new(),
             normals: Vec::new(),
             bone: Vec::new(),
+            dominant: Vec::new(),
             indices: Vec::new(),
         };
         for mesh in &avatar.meshes {
@@ -153,16 +196,24 @@ impl Soup {
                     for v in 0..mesh.positions.len() {
                         let (Some(js), Some(ws)) = (joints.get(v), weights.get(v)) else {
                             s.bone.push(NO_BONE);
+                            s.dominant.push(NO_BONE);
                             continue;
                         };
+                        s.bone.push(owner(js, ws, &of_joint));
                         let (k, w) =
                             ws.iter()
                                 .enumerate()
                                 .fold(
                                     (0, f32::NEG_INFINITY),
-                                    |acc, (k, &w)| if w > acc.1 { (k, w) } else { acc },
+                                    |m, (k, &w)| {
+                                        if w > m.1 {
+                                            (k, w)
+                                        } else {
+                                            m
+                                        }
+                                    },
                                 );
-                        s.bone.push(if w.is_finite() && w >= 0.5 {
+                        s.dominant.push(if w.is_finite() && w >= 0.5 {
                             of_joint(js[k] as usize)
                         } else {
                             NO_BONE
@@ -176,12 +227,14 @@ impl Soup {
                     .bone
                     .extend(std::iter::repeat_n(NO_BONE, mesh.positions.len())),
             }
-            for (p, b) in s.positions[base as usize..]
-                .iter()
-                .zip(&mut s.bone[base as usize..])
-            {
+            if s.dominant.len() < s.bone.len() {
+                let from = s.dominant.len();
+                s.dominant.extend_from_slice(&s.bone[from..]);
+            }
+            for (k, p) in s.positions[base as usize..].iter().enumerate() {
                 if !p.is_finite() {
-                    *b = NO_BONE;
+                    s.bone[base as usize + k] = NO_BONE;
+                    s.dominant[base as usize + k] = NO_BONE;
                 }
             }
             let n = mesh.positions.len() as u32;
@@ -205,6 +258,18 @@ impl Soup {
         self.positions
             .iter()
             .zip(&self.bone)
+            .filter(|(_, &b)| in_mask(mask, b))
+            .map(|(p, _)| *p)
+            .collect()
+    }
+
+    /// Positions of the vertices dominated by one of `bones` (one joint's
+    /// weight ≥ 0.5; see [`Soup::dominant`]).
+    pub fn vertices_dominated_by(&self, bones: &[HumanBone]) -> Vec<Vec3> {
+        let mask = mask_of(bones);
+        self.positions
+            .iter()
+            .zip(&self.dominant)
             .filter(|(_, &b)| in_mask(mask, b))
             .map(|(p, _)| *p)
             .collect()
@@ -364,6 +429,21 @@ mod tests {
             NO_BONE,
         ];
         assert_eq!(got, want);
+    }
+
+    /// Weights are summed per bone: a chest vertex blended 0.4 / 0.35 / 0.25
+    /// over chest, upper chest and shoulder (no single weight ≥ 0.5) goes
+    /// to the chest; two joints passing to the same bone (0.3 + 0.3) beat
+    /// a third (0.4); a vertex mostly on an accessory joint (0.7) is owned
+    /// by nobody; NaN and zero weights are ignored.
+    #[test]
+    fn owner_sums_weights_per_bone() {
+        // Joints 0, 1 → bone 3; joint 2 → bone 4; joint 3 → bone 5; joint 4: accessory.
+        let of = |j: usize| [3u8, 3, 4, 5, NO_BONE][j];
+        assert_eq!(owner(&[2, 0, 3, 0], &[0.4, 0.35, 0.25, 0.0], &of), 4);
+        assert_eq!(owner(&[0, 1, 2, 0], &[0.3, 0.3, 0.4, 0.0], &of), 3);
+        assert_eq!(owner(&[4, 2, 0, 0], &[0.7, 0.3, 0.0, 0.0], &of), NO_BONE);
+        assert_eq!(owner(&[2, 3, 0, 0], &[f32::NAN, 0.6, 0.0, 0.0], &of), 5);
     }
 
     /// A unit square in the z = 0 plane (two triangles) is crossed once by a

@@ -60,7 +60,9 @@ pub struct BodyModel {
     pub capsule_a_ls: Vec<Vec3>,
     /// Segment end (the `t = 1` end) in the joint's frame, metres.
     pub capsule_b_ls: Vec<Vec3>,
-    /// Capsule radius, metres.
+    /// Capsule radius in the joint's frame (metres when the joint carries
+    /// no scale; [`BodyModel::pose`] multiplies it by the joint's uniform
+    /// scale, so a rig scaled by 100 stores a hundredth of the radius).
     pub capsule_radius: Vec<f32>,
     /// Angular reference direction (`θ = 0`) in the joint's frame (unit; made
     /// perpendicular to the axis when posed).
@@ -69,7 +71,7 @@ pub struct BodyModel {
     pub head_joint: u32,
     /// Sphere centre in the head joint's frame, metres.
     pub head_center_ls: Vec3,
-    /// Sphere radius, metres.
+    /// Sphere radius in the head joint's frame (as `capsule_radius`).
     pub head_radius: f32,
     /// Sphere pole (the head's up) in the head joint's frame.
     pub head_pole_ls: Vec3,

@@ -56,6 +56,9 @@ pub const BODY_TARGET_COUNT: usize = 18;
 pub const FINGERTIP_BASE: usize = 18;
 /// Number of triangle anchors.
 pub const ANCHOR_COUNT: usize = 39;
+/// Number of trunk anchors (front levels F0–F4 and back levels B0–B3, left
+/// and right): ids `0..18`.
+pub const ANCHOR_COUNT_TRUNK: usize = 18;
 
 /// Layout id of a trunk front triangle: band `band` (0..4), half `half` (0..2).
 pub const fn trunk_front(band: usize, half: usize) -> usize {

@@ -5,8 +5,10 @@
 //! # Method
 //! Start from [`BodyModel::from_skeleton_anthropometric`] (topology, bones,
 //! frames, targets) and move geometry onto the mesh, in the bind pose, using
-//! only vertices *owned* by a bone (largest skin weight ≥ 0.5 on it; see
-//! `parts`), so skirts, hair and props skinned to their own joints stay out:
+//! only vertices *owned* by a bone (its summed weight the largest, the
+//! humanoid's at least half; capsule radii from the vertices one joint
+//! dominates; see `parts`), so skirts, hair and props skinned to their own
+//! joints stay out:
 //! - **Capsules** (limbs and finger segments): radius = the
 //!   [`LIMB_RADIUS_QUANTILE`] (65th percentile) of the distances of the
 //!   bone's vertices to the capsule axis, over the vertices whose projection
@@ -182,7 +184,7 @@ impl Fitter<'_> {
             );
             let axis = b - a;
             let len2 = axis.length_squared();
-            let verts = self.soup.vertices_of(&[bone]);
+            let verts = self.soup.vertices_dominated_by(&[bone]);
             let finger = bone.finger();
             let on_segment = |t0: f32, t1: f32| -> Vec<f32> {
                 if len2 <= 0.0 {

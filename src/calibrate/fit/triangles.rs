@@ -51,6 +51,10 @@ impl Fitter<'_> {
     }
 
     pub(super) fn trunk(&mut self) {
+        let before = (
+            self.body.anchor_offset_ls.clone(),
+            self.anchor_fitted.clone(),
+        );
         let tris = self.soup.triangles_of(&TRUNK_FIT);
         let (f, l) = (self.forward, self.left);
         let positions = std::mem::take(&mut self.soup.positions);
@@ -104,6 +108,18 @@ impl Fitter<'_> {
             }
         }
         self.soup.positions = positions;
+        // Most anchors off the mesh: it does not cover a torso (a ball, a
+        // prop skinned to the spine); the few that hit something are
+        // outliers, and the whole trunk stays anthropometric.
+        if 2 * missed.len() > layout::ANCHOR_COUNT_TRUNK {
+            (self.body.anchor_offset_ls, self.anchor_fitted) = before;
+            self.notes.push(format!(
+                "{} of {} trunk anchors off the torso mesh: the trunk stays anthropometric",
+                missed.len(),
+                layout::ANCHOR_COUNT_TRUNK
+            ));
+            return;
+        }
         if !missed.is_empty() {
             self.notes.push(format!(
                 "trunk anchors off the torso mesh (anthropometric): {}",
