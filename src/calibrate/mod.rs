@@ -11,6 +11,7 @@
 //! came from the mesh or from anthropometric ratios, how well it fits and
 //! how many vertices it used.
 
+pub mod distances;
 pub mod doc;
 pub mod fit;
 mod parts;
@@ -22,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::egocentric::BodyModel;
 
+pub use distances::{mesh_distances, MeshDistances};
 pub use doc::{content_hash, skeleton_hash, FORMAT, OLDEST_VERSION, V1_NOTE, VERSION};
 pub use fit::{
     calibrate_avatar, calibrate_performer, calibration_of_body, LIMB_RADIUS_QUANTILE, MIN_VERTICES,
@@ -83,8 +85,10 @@ pub struct ElementFit {
     pub name: String,
     /// Where its geometry came from.
     pub source: FitSource,
-    /// Radius for capsules and the head sphere, metres (must equal the body
-    /// model's); `None` for triangles and absent elements.
+    /// Radius for capsules and the head sphere as the body model stores it
+    /// (must equal it): in the joint's frame, metres for a rig without
+    /// scale (posing multiplies it by the joint's uniform scale); `None`
+    /// for triangles and absent elements.
     pub radius: Option<f32>,
     /// Fit residual, metres: capsules and sphere, RMS of |distance to the
     /// axis (centre) − radius| over the vertices used; triangles, RMS
