@@ -92,16 +92,12 @@ pub fn performer_body(skeleton: &Skeleton, map: &HumanoidMap) -> Result<Performe
         .map_err(|e| Error::invalid("performer body", e.to_string()))?;
     calibration.subject = Subject::Performer;
     calibration.asset.name = "performer".into();
-    let rescaled = radii_in_joint_units(&mut calibration, skeleton);
     let mut notes = vec![format!(
         "body generated at {:.3} m from the skeleton's {} measured lengths",
         fitted.morphology.height_m,
         fitted.measured.len()
     )];
     notes.extend(fitted.notes);
-    if rescaled {
-        notes.push("the rest transforms carry a scale: radii stored in joint units".into());
-    }
     notes.extend(calibration.notes.iter().cloned());
     Ok(PerformerBody {
         standing_height: calibration.standing_height,
@@ -110,45 +106,6 @@ pub fn performer_body(skeleton: &Skeleton, map: &HumanoidMap) -> Result<Performe
         morphology: fitted.morphology,
         notes,
     })
-}
-
-/// Divides every capsule and head radius by the uniform scale of its
-/// joint's rest transform: the solver poses a radius times that scale
-/// ([`crate::egocentric::BodyModel::pose`]), while the fit measured it in
-/// world metres. Returns whether any scale differed from 1.
-fn radii_in_joint_units(cal: &mut Calibration, skeleton: &Skeleton) -> bool {
-    use crate::egocentric::layout::HEAD;
-    let world = skeleton.rest_world_vec();
-    let scale = |j: u32| {
-        let s = crate::surface::uniform_scale(&world[j as usize]);
-        if s.is_finite() && s > 0.0 {
-            s
-        } else {
-            1.0
-        }
-    };
-    let body = &mut cal.body;
-    let mut any = false;
-    for k in 0..body.capsule_radius.len() {
-        let s = scale(body.capsule_joint[k]);
-        if (s - 1.0).abs() > 1e-4 {
-            any = true;
-            body.capsule_radius[k] /= s;
-            let id = body.capsule_layout[k] as usize;
-            if let Some(e) = cal.elements.iter_mut().find(|e| e.id as usize == id) {
-                e.radius = Some(body.capsule_radius[k]);
-            }
-        }
-    }
-    let s = scale(body.head_joint);
-    if (s - 1.0).abs() > 1e-4 {
-        any = true;
-        body.head_radius /= s;
-        if let Some(e) = cal.elements.iter_mut().find(|e| e.id as usize == HEAD) {
-            e.radius = Some(body.head_radius);
-        }
-    }
-    any
 }
 
 /// The joint whose segment direction `b` takes (both rigs must have it).
