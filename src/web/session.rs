@@ -317,6 +317,8 @@ pub struct Session {
     /// The next take frame the views' live solvers expect (frames before it
     /// are solved and kept).
     next_frame: usize,
+    /// Take frames solved here since the crowd's last input ([`crowd`]).
+    crowd_backlog: std::cell::RefCell<Vec<(usize, PerformerFrame)>>,
     /// Bumped whenever what the crowd solves changes ([`crowd`]).
     crowd_generation: u64,
 }
@@ -394,6 +396,7 @@ impl Session {
             offload: false,
             mode: SolveMode::Live,
             next_frame: 0,
+            crowd_backlog: Default::default(),
             crowd_generation: 0,
         }
     }
@@ -459,6 +462,7 @@ impl Session {
         });
         self.views = views;
         self.next_frame = 0;
+        self.crowd_backlog.get_mut().clear();
         self.crowd_generation += 1;
         Ok(self.avatar_info().expect("just set"))
     }
@@ -546,6 +550,7 @@ impl Session {
         a.body_source = source;
         self.views = views;
         self.next_frame = 0;
+        self.crowd_backlog.get_mut().clear();
         self.crowd_generation += 1;
         Ok(())
     }
@@ -596,6 +601,7 @@ impl Session {
             v.solved = vec![None; n];
         }
         self.next_frame = 0;
+        self.crowd_backlog.get_mut().clear();
     }
 
     /// Selects how takes are solved: `"live"` or `"offline"`. Errors name
@@ -643,6 +649,7 @@ impl Session {
             )?;
         }
         self.next_frame = 0;
+        self.crowd_backlog.get_mut().clear();
         self.crowd_generation += 1;
         Ok(())
     }
@@ -809,7 +816,8 @@ impl Session {
         let t0 = clock_ms();
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
-        let keep = if self.offload {
+        self.queue_for_crowd(k);
+        let keep = if self.offloaded_views() > 0 {
             crowd::MAIN_VIEWS
         } else {
             usize::MAX
@@ -906,6 +914,8 @@ impl Session {
         frame_in.time_s = f as f64 * t.take.frame_time_s as f64;
         let _ = clock_ms;
         t.encoder.encode(frame_in);
+        self.queue_for_crowd(f);
+        let Some(t) = &self.take else { return };
         let encoder = &t.encoder;
         let state = encoder.state();
         encoder
@@ -915,7 +925,7 @@ impl Session {
         self.performer_distances = TargetDistances::from_ego(&state.ego);
         self.performer_contacts = performer_contacts(&self.performer_distances);
         let Some(a) = &self.avatar else { return };
-        let keep = if self.offload {
+        let keep = if self.offloaded_views() > 0 {
             crowd::MAIN_VIEWS
         } else {
             usize::MAX

@@ -23,11 +23,15 @@
 //!    thread's, bit for bit (f32 values survive JSON exactly: shortest
 //!    round-trip text).
 //! 2. Every frame, after the main thread's solve, [`Session::crowd_input`]:
-//!    the performer frame the main thread encoded (`f64`s: generation,
-//!    sequence = `solved_frames`, time, tracking bits, root translation,
-//!    rotations). The worker encodes it with its own [`PerformerEncoder`]
-//!    (the same deterministic code on the same input gives the same
-//!    [`crate::solve::PerformerState`]) and solves every crowd view.
+//!    one record per performer frame the main thread solved since the last
+//!    input, in order, then the frame it shows (`f64`s each: generation,
+//!    sequence = `solved_frames`, take frame index or −1 for a live
+//!    stream's frame, time, tracking bits, root translation, rotations).
+//!    The worker encodes each with its own [`PerformerEncoder`] (the same
+//!    deterministic code on the same input gives the same
+//!    [`crate::solve::PerformerState`]) and solves every crowd view; a take
+//!    frame it solved before is read back, as the main thread's views do, so
+//!    the crowd's live filters see the take's frames once and in order.
 //! 3. [`Crowd::skins`] go back; the main thread hands them to
 //!    [`Session::set_crowd_skins`], which drops results of an older
 //!    generation (a switch while a solve was in flight).
@@ -58,9 +62,14 @@ pub const MAIN_VIEWS: usize = 2;
 /// Floats per joint in a skinning array (a column-major 4×4 matrix).
 pub const SKIN_FLOATS: usize = 16;
 
-/// Leading `f64`s of a crowd input before the rotations: generation,
-/// sequence, time (s), tracking bits, root translation (3), joint count.
-const INPUT_HEADER: usize = 8;
+/// Leading `f64`s of a crowd input record before the rotations:
+/// generation, sequence, take frame index (−1: a live stream's frame), time
+/// (s), tracking bits, root translation (3), joint count.
+const INPUT_HEADER: usize = 9;
+
+/// Most take frames the worker keeps a pose of (longer takes solve the
+/// frames past it again when shown again).
+const MAX_KEPT_FRAMES: usize = 1 << 16;
 
 /// One character of a plan, borrowed (serialising side).
 #[derive(Serialize)]
@@ -68,6 +77,8 @@ struct CharacterRef<'a> {
     skeleton: &'a Skeleton,
     map: &'a HumanoidMap,
     body: &'a BodyModel,
+    /// The floor the character stands on (the take's, for the performer).
+    floor_y: f32,
 }
 
 /// One character of a plan, owned (worker side).
@@ -76,6 +87,8 @@ struct CharacterOwned {
     skeleton: Skeleton,
     map: HumanoidMap,
     body: BodyModel,
+    #[serde(default)]
+    floor_y: f32,
 }
 
 impl CharacterOwned {
@@ -96,9 +109,17 @@ impl CharacterOwned {
                 "does not fit the skeleton",
             ));
         }
-        crate::build::from_body(what, &skeleton, self.map, self.body)
+        if !self.floor_y.is_finite() {
+            return Err(Error::invalid(
+                format!("crowd plan {what}.floor_y"),
+                "not finite",
+            ));
+        }
+        let mut setup = crate::build::from_body(what, &skeleton, self.map, self.body)
             .map(|c| c.setup)
-            .map_err(|e| Error::invalid(format!("crowd plan {what}"), e.to_string()))
+            .map_err(|e| Error::invalid(format!("crowd plan {what}"), e.to_string()))?;
+        setup.rest.set_floor_y(self.floor_y);
+        Ok(setup)
     }
 }
 
@@ -125,6 +146,7 @@ fn character(s: &CharacterSetup) -> CharacterRef<'_> {
         skeleton: &s.skeleton,
         map: &s.map,
         body: &s.body,
+        floor_y: s.rest.floor_y(),
     }
 }
 
@@ -136,6 +158,10 @@ impl Session {
     pub fn set_offload(&mut self, on: bool) {
         if self.offload != on {
             self.offload = on;
+            // The views solved here and those solved there start over from
+            // the take's first frame together.
+            self.reset_series();
+            self.crowd_backlog.borrow_mut().clear();
             self.crowd_generation += 1;
         }
     }
@@ -152,7 +178,9 @@ impl Session {
 
     /// Views solved elsewhere: `view_count − 2` when offloaded, else 0.
     pub fn offloaded_views(&self) -> usize {
-        if self.offload {
+        // Offline, the whole take is solved once here (the worker has no
+        // look-ahead): nothing is offloaded.
+        if self.offload && self.mode == super::SolveMode::Live {
             self.views.len().saturating_sub(MAIN_VIEWS)
         } else {
             0
@@ -186,32 +214,52 @@ impl Session {
         Some(serde_json::to_string(&plan).expect("skeletons, maps and bodies always serialise"))
     }
 
-    /// The performer frame of the last [`Session::solve`] for the crowd, into
-    /// `out` (cleared first): `[generation, sequence (= solved_frames), time
-    /// s, tracking bits, root x, y, z (m), joints, then x, y, z, w per
-    /// joint]`. Empty when nothing is offloaded or nothing was solved.
+    /// The performer frames for the crowd since the last call, into `out`
+    /// (cleared first): records of `[generation, sequence (=
+    /// solved_frames), take frame index (−1: a live stream's frame), time s,
+    /// tracking bits, root x, y, z (m), joints, then x, y, z, w per joint]`,
+    /// the take frames solved in order, then the frame shown. Empty when
+    /// nothing is offloaded or nothing was solved.
     pub fn crowd_input(&self, out: &mut Vec<f64>) {
         out.clear();
-        let Some(f) = self
-            .frame_in
-            .as_ref()
-            .filter(|_| self.offloaded_views() > 0)
-        else {
+        if self.offloaded_views() == 0 {
             return;
+        }
+        let mut backlog = self.crowd_backlog.borrow_mut();
+        let mut push = |index: f64, f: &PerformerFrame| {
+            let r = f.pose.root_translation;
+            out.extend_from_slice(&[
+                self.crowd_generation as f64,
+                self.solved_frames as f64,
+                index,
+                f.time_s,
+                f.tracking.to_bits() as f64,
+                r.x as f64,
+                r.y as f64,
+                r.z as f64,
+                f.pose.local_rotations.len() as f64,
+            ]);
+            for q in &f.pose.local_rotations {
+                out.extend(q.to_array().iter().map(|&v| v as f64));
+            }
         };
-        let r = f.pose.root_translation;
-        out.extend_from_slice(&[
-            self.crowd_generation as f64,
-            self.solved_frames as f64,
-            f.time_s,
-            f.tracking.to_bits() as f64,
-            r.x as f64,
-            r.y as f64,
-            r.z as f64,
-            f.pose.local_rotations.len() as f64,
-        ]);
-        for q in &f.pose.local_rotations {
-            out.extend(q.to_array().iter().map(|&v| v as f64));
+        if backlog.is_empty() {
+            if let Some(f) = &self.frame_in {
+                push(-1.0, f);
+            }
+        }
+        for (k, f) in backlog.drain(..) {
+            push(k as f64, &f);
+        }
+    }
+
+    /// Queues take frame `k` (as encoded on this thread) for the crowd.
+    pub(super) fn queue_for_crowd(&self, k: usize) {
+        if self.offloaded_views() == 0 {
+            return;
+        }
+        if let Some(f) = &self.frame_in {
+            self.crowd_backlog.borrow_mut().push((k, f.clone()));
         }
     }
 
@@ -264,6 +312,9 @@ pub struct Crowd {
     skins: Vec<f32>,
     micros: Vec<f32>,
     sequence: f64,
+    /// Per take frame, the crowd's pose (every crowd view solves the same
+    /// frame alike), once solved.
+    kept: Vec<Option<Pose>>,
 }
 
 impl Crowd {
@@ -298,6 +349,7 @@ impl Crowd {
             encoder,
             frame: PerformerFrame::tracked(rest, 0.0),
             sequence: f64::NAN,
+            kept: Vec::new(),
         })
     }
 
@@ -333,44 +385,90 @@ impl Crowd {
                 format!("{} values, want at least {INPUT_HEADER}", input.len()),
             ));
         }
-        if input[0] != self.generation as f64 {
-            return Err(Error::invalid(
-                ctx,
-                format!(
-                    "generation {} is not the plan's {}",
-                    input[0], self.generation
-                ),
-            ));
-        }
-        let joints = input[7];
+        // Check every record before solving any (nothing changes on error).
         let n = self.encoder.setup().skeleton.len();
-        if !(joints >= 0.0 && joints <= n as f64 && joints.fract() == 0.0) {
-            return Err(Error::invalid(
-                ctx,
-                format!("{joints} joints, the performer has {n}"),
-            ));
+        let mut records = Vec::new();
+        let mut at = 0;
+        while at < input.len() {
+            let r = &input[at..];
+            if r.len() < INPUT_HEADER {
+                return Err(Error::invalid(
+                    ctx,
+                    format!(
+                        "record at {at}: {} values, want at least {INPUT_HEADER}",
+                        r.len()
+                    ),
+                ));
+            }
+            if r[0] != self.generation as f64 {
+                return Err(Error::invalid(
+                    ctx,
+                    format!("generation {} is not the plan's {}", r[0], self.generation),
+                ));
+            }
+            let joints = r[8];
+            if !(joints >= 0.0 && joints <= n as f64 && joints.fract() == 0.0) {
+                return Err(Error::invalid(
+                    ctx,
+                    format!("{joints} joints, the performer has {n}"),
+                ));
+            }
+            let len = INPUT_HEADER + 4 * joints as usize;
+            if r.len() < len {
+                return Err(Error::invalid(
+                    ctx,
+                    format!("{} values for {joints} joints (want {len})", r.len()),
+                ));
+            }
+            if !r[4].is_finite() || r[4] < 0.0 || r[4] > 127.0 {
+                return Err(Error::invalid(ctx, "tracking bits out of range"));
+            }
+            let k = r[2];
+            if !(k == -1.0 || (k >= 0.0 && k.fract() == 0.0)) {
+                return Err(Error::invalid(ctx, format!("frame index {k}")));
+            }
+            records.push((at, len));
+            at += len;
         }
-        let joints = joints as usize;
-        if input.len() != INPUT_HEADER + 4 * joints {
-            return Err(Error::invalid(
-                ctx,
-                format!(
-                    "{} values for {joints} joints (want {})",
-                    input.len(),
-                    INPUT_HEADER + 4 * joints
-                ),
-            ));
+        let mut encode_us = 0.0;
+        for (at, len) in records {
+            encode_us = self.solve_record(&input[at..at + len], clock_ms);
         }
-        if !input[3].is_finite() || input[3] < 0.0 || input[3] > 127.0 {
-            return Err(Error::invalid(ctx, "tracking bits out of range"));
+        Ok(encode_us)
+    }
+
+    /// One checked record: a take frame kept before is read back, any other
+    /// is encoded and solved on every view (and kept when it is a take's).
+    fn solve_record(&mut self, r: &[f64], clock_ms: &dyn Fn() -> f64) -> f64 {
+        let index = (r[2] >= 0.0)
+            .then(|| r[2] as usize)
+            .filter(|&k| k < MAX_KEPT_FRAMES);
+        self.sequence = r[1];
+        if let Some(pose) = index
+            .and_then(|k| self.kept.get(k))
+            .and_then(Option::as_ref)
+        {
+            self.skeleton.world_transforms(pose, &mut self.world);
+            let stride = self.inverse_rest.len() * SKIN_FLOATS;
+            for k in 0..self.solvers.len() {
+                let out = &mut self.skins[k * stride..(k + 1) * stride];
+                for ((o, w), inv) in out
+                    .chunks_exact_mut(SKIN_FLOATS)
+                    .zip(&self.world)
+                    .zip(&self.inverse_rest)
+                {
+                    Mat4::from(*w * *inv).write_cols_to_slice(o);
+                }
+            }
+            return 0.0;
         }
         let f = &mut self.frame;
-        f.time_s = input[2];
-        f.tracking = Tracking::from_bits(input[3] as u8);
-        f.pose.root_translation = Vec3::new(input[4] as f32, input[5] as f32, input[6] as f32);
+        f.time_s = r[3];
+        f.tracking = Tracking::from_bits(r[4] as u8);
+        f.pose.root_translation = Vec3::new(r[5] as f32, r[6] as f32, r[7] as f32);
         f.pose.local_rotations.clear();
         f.pose.local_rotations.extend(
-            input[INPUT_HEADER..]
+            r[INPUT_HEADER..]
                 .chunks_exact(4)
                 .map(|q| Quat::from_xyzw(q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32)),
         );
@@ -393,8 +491,13 @@ impl Crowd {
             }
             self.micros[k] = ((clock_ms() - t1) * 1000.0) as f32;
         }
-        self.sequence = input[1];
-        Ok(encode_us)
+        if let (Some(k), Some(first)) = (index, self.solvers.first()) {
+            if self.kept.len() <= k {
+                self.kept.resize(k + 1, None);
+            }
+            self.kept[k] = Some(first.output().pose.clone());
+        }
+        encode_us
     }
 
     /// Skinning matrices of every view after the last solve: view-major,
