@@ -155,6 +155,9 @@ fn solve(
     };
     let mut r = Retargeter::new(take.performer.clone(), avatar.setup.clone(), so)?;
     let t = &take.take;
+    // Live solves frame by frame but knows the take: stand on its floor
+    // as `solve_take` does.
+    r.use_take_floor(t);
     if opts.offline {
         let t0 = Instant::now();
         let poses = r.solve_take(t)?;

@@ -129,7 +129,7 @@ impl AvatarSolver {
             attached,
             scratch: AvatarScratch::new(&setup),
             fingers: FingerScratch::default(),
-            temporal: Temporal::new(&rig),
+            temporal: Temporal::new(&rig, setup.rest.floor_y()),
             rest_scratch: RestScratch::new(setup.skeleton.len()),
             direct: rest.clone(),
             out: AvatarPose {

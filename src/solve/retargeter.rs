@@ -18,9 +18,9 @@ use super::fingers::{self, FingerParams};
 use super::limbs::{apply_goals, effector_goal, EffectorGoal, LimbParams};
 pub use super::performer::{PerformerEncoder, PerformerFrame, PerformerState, Tracking};
 use super::rig::{limb_index, AvatarSetup, PerformerSetup, LIMB_COUNT};
-use crate::egocentric::layout::{side_index, BODY_TARGET_COUNT};
+use crate::egocentric::layout::BODY_TARGET_COUNT;
 use crate::error::{Error, Result};
-use crate::filter::{lock_offline, plan_offline, smooth_vec3, FootLockParams, DEFAULT_CUTOFF_HZ};
+use crate::filter::{lock_offline, plan_offline, smooth_vec3, DEFAULT_CUTOFF_HZ};
 use crate::skeleton::{Pose, Side};
 use crate::take::Take;
 
@@ -185,6 +185,24 @@ impl Retargeter {
         &mut self.solver
     }
 
+    /// Sets the performer's floor from a whole take
+    /// ([`crate::skeleton::rest::frames_floor_y`]: CMU-style BVH hang their
+    /// rest pose below the origin while their frames stand on y = 0).
+    /// [`Retargeter::solve_take`] calls it; a driver that solves a known
+    /// take frame by frame ([`Retargeter::solve`]) calls it first, or the
+    /// avatar stands at the take's rest-pose floor (measured: 1.1 m above
+    /// the ground on `dme_cmu_example`, where no foot lock can engage).
+    /// Returns the floor used, metres (`None`: no frames, floor unchanged).
+    pub fn use_take_floor(&mut self, take: &Take) -> Option<f32> {
+        let y = crate::skeleton::rest::frames_floor_y(
+            &take.skeleton,
+            &self.encoder.setup().map,
+            &take.frames,
+        )?;
+        self.encoder.set_floor_y(y);
+        Some(y)
+    }
+
     /// Forgets all history.
     pub fn reset(&mut self) {
         self.encoder.reset();
@@ -219,13 +237,7 @@ impl Retargeter {
             ));
         }
         self.reset();
-        if let Some(y) = crate::skeleton::rest::frames_floor_y(
-            &take.skeleton,
-            &self.encoder.setup().map,
-            &take.frames,
-        ) {
-            self.encoder.set_floor_y(y);
-        }
+        self.use_take_floor(take);
         let dt = take.frame_time_s.max(1e-4);
         let opts = self.solver.opts;
         let mut frame = PerformerFrame::tracked(Pose::rest(&take.skeleton), 0.0);
@@ -358,9 +370,11 @@ impl Retargeter {
         if opts.foot_lock && frames > 1 {
             for side in Side::BOTH {
                 let l = limb_index(side, true);
-                let mut params =
-                    FootLockParams::REFERENCE.scaled(self.solver.rig.standing_height_m);
-                params.contact_y_m = self.solver.rig.ankle_height_m[side_index(side)];
+                let params = super::temporal::foot_lock_params(
+                    &self.solver.rig,
+                    self.solver.setup.rest.floor_y(),
+                    side,
+                );
                 let track: Vec<Vec3> = goals.iter().map(|g| g[l].position_ws).collect();
                 let spans = plan_offline(&track, dt, &params);
                 let locked = lock_offline(&track, dt, &spans, &params);

@@ -151,15 +151,25 @@ pub struct Temporal {
     warm: Option<WarmStart>,
 }
 
+/// The foot lock's parameters for one ankle of `rig` (live and offline):
+/// the reference thresholds scaled to the avatar's standing height, and the
+/// contact height at the *world* height of the rest ankle when the avatar
+/// stands on `floor_y` (its floor, world y, metres): the detector measures
+/// `y − contact_y_m`, so a rig whose floor is not y = 0 (rest poses hung
+/// below the origin) would otherwise read every frame as planted, or
+/// none.
+pub fn foot_lock_params(rig: &SolverRig, floor_y: f32, side: Side) -> FootLockParams {
+    let mut params = FootLockParams::REFERENCE.scaled(rig.standing_height_m);
+    let floor = if floor_y.is_finite() { floor_y } else { 0.0 };
+    params.contact_y_m = floor + rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
+    params
+}
+
 impl Temporal {
-    /// State for an avatar with `rig` (allocates the filter bank once).
-    pub fn new(rig: &SolverRig) -> Self {
-        let mut params = FootLockParams::REFERENCE.scaled(rig.standing_height_m);
-        let mut feet = [FootLock::new(params); 2];
-        for side in Side::BOTH {
-            params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
-            feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
-        }
+    /// State for an avatar with `rig` standing on `floor_y` (world y of
+    /// its floor, metres; allocates the filter bank once).
+    pub fn new(rig: &SolverRig, floor_y: f32) -> Self {
+        let feet = Side::BOTH.map(|side| FootLock::new(foot_lock_params(rig, floor_y, side)));
         Self::with_parts(feet, leg_targets(rig))
     }
 
