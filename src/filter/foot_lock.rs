@@ -176,6 +176,9 @@ pub struct FootLock {
     prev_input_ws: Vec3,
     speed_mps: f32,
     last_output: Vec3,
+    /// The guide's position when the current plant began (the drift
+    /// release compares the guide with it, [`FootLock::update_guided`]).
+    guide_anchor_ws: Vec3,
 }
 
 /// `3s² − 2s³` on [0, 1] (clamped): C¹ ease with maximum slope 1.5.
@@ -200,6 +203,7 @@ impl FootLock {
             prev_input_ws: Vec3::ZERO,
             speed_mps: 0.0,
             last_output: Vec3::ZERO,
+            guide_anchor_ws: Vec3::ZERO,
         }
     }
 
@@ -218,13 +222,29 @@ impl FootLock {
     /// estimate (speed 0). A sample with a non-finite position or a time step
     /// ≤ 0 is ignored and the last output returned.
     pub fn update(&mut self, t_s: f64, foot_ws: Vec3) -> FootLockOutput {
+        self.update_guided(t_s, foot_ws, foot_ws)
+    }
+
+    /// [`FootLock::update`] with the detector fed by another track of the
+    /// same foot: `guide_ws` decides planted or not (its height above
+    /// `contact_y_m` and its filtered horizontal speed), `foot_ws` is the
+    /// point locked and returned. The solver passes the foot of the direct
+    /// pose as the guide (it follows the performer's foot, whose plants
+    /// are clean) and the solved goal as the foot: a goal that slides
+    /// because the solve moves it is still pinned, where a detector on the
+    /// goal itself would read the slide as a step. The drift release
+    /// (`max_offset_m`) also watches the guide: the performer's foot
+    /// sliding away is a missed lift, the solve's goal sliding away is
+    /// what the lock removes. With `guide_ws == foot_ws` this is
+    /// [`FootLock::update`].
+    pub fn update_guided(&mut self, t_s: f64, guide_ws: Vec3, foot_ws: Vec3) -> FootLockOutput {
         let p = self.params;
         let held = FootLockOutput {
             position_ws: self.last_output,
             planted: self.detector_planted,
             lock_weight: self.lock_weight(),
         };
-        if !foot_ws.is_finite() || !t_s.is_finite() {
+        if !foot_ws.is_finite() || !guide_ws.is_finite() || !t_s.is_finite() {
             return held;
         }
         let dt = match self.last_t_s {
@@ -238,22 +258,23 @@ impl FootLock {
             }
         };
         if dt > 0.0 {
-            let raw = horizontal(foot_ws - self.prev_input_ws) / dt;
+            let raw = horizontal(guide_ws - self.prev_input_ws) / dt;
             self.speed_mps += smoothing_alpha(p.speed_cutoff_hz, dt) * (raw - self.speed_mps);
         }
         self.last_t_s = Some(t_s);
-        self.prev_input_ws = foot_ws;
+        self.prev_input_ws = guide_ws;
         self.detector_planted = p.next_planted(
             self.detector_planted,
-            foot_ws.y - p.contact_y_m,
+            guide_ws.y - p.contact_y_m,
             self.speed_mps,
         );
         let planted = self.detector_planted;
+        let was_planted = matches!(self.state, FootState::Planted { .. });
         self.state = match self.state {
             FootState::Free if planted => FootState::Planted { anchor_ws: foot_ws },
             FootState::Free => FootState::Free,
             FootState::Planted { anchor_ws } => {
-                if !planted || horizontal(foot_ws - anchor_ws) > p.max_offset_m {
+                if !planted || horizontal(guide_ws - self.guide_anchor_ws) > p.max_offset_m {
                     FootState::Releasing {
                         anchor_ws,
                         elapsed_s: 0.0,
@@ -281,6 +302,9 @@ impl FootLock {
                 }
             }
         };
+        if !was_planted && matches!(self.state, FootState::Planted { .. }) {
+            self.guide_anchor_ws = guide_ws;
+        }
         let out = match self.state {
             FootState::Free => foot_ws,
             FootState::Planted { anchor_ws } => anchor_ws,

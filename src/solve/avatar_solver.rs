@@ -11,7 +11,7 @@ use super::fingers::{self, FingerScratch};
 use super::limbs::{self, AvatarScratch};
 use super::performer::PerformerState;
 use super::retargeter::{Method, SolveOptions};
-use super::rig::{AvatarSetup, SolverRig, LIMB_COUNT};
+use super::rig::{limb_index, AvatarSetup, SolverRig, LIMB_COUNT};
 use super::status::{Contact, Degraded, SolveStatus};
 use super::temporal::Temporal;
 use super::{baselines, init};
@@ -110,6 +110,31 @@ pub fn attached_limbs(setup: &AvatarSetup, rig: &SolverRig) -> [bool; LIMB_COUNT
                 && setup.skeleton.is_ancestor(limb.chain.root, limb.chain.mid)
         })
     })
+}
+
+/// The foot lock's guides (see [`Temporal::lock_feet`]): per leg, the
+/// performer's ankle ([`PerformerState::ankle_plant`]) scaled by the
+/// standing heights, its clearance put above the lock's contact height.
+/// Plants are then detected in the performer's terms (as the eval's skate
+/// metric finds them), not on a direct pose that may hover or slide (a
+/// take and an avatar whose proportions differ) or on a solve that slides.
+/// Without a performer leg, the direct pose's ankle.
+fn foot_guides(
+    rig: &SolverRig,
+    temporal: &Temporal,
+    performer: &PerformerState,
+    s: &AvatarScratch,
+) -> [Vec3; LIMB_COUNT] {
+    let mut guides = s.initial_effector_ws;
+    let k = rig.standing_height_m / performer.standing_height_m.max(1e-6);
+    for side in Side::BOTH {
+        let a = performer.ankle_plant[crate::egocentric::layout::side_index(side)] * k;
+        if a.is_finite() {
+            guides[limb_index(side, true)] =
+                Vec3::new(a.x, temporal.foot_contact_y(side) + a.y, a.z);
+        }
+    }
+    guides
 }
 
 impl AvatarSolver {
@@ -260,7 +285,8 @@ impl AvatarSolver {
                     }
                     limbs::set_goals(&self.rig, &self.opts.limbs, limbs_on, s);
                     if self.opts.foot_lock {
-                        self.temporal.lock_feet(&mut s.goals, t);
+                        let guides = foot_guides(&self.rig, &self.temporal, performer, s);
+                        self.temporal.lock_feet(&mut s.goals, &guides, t);
                     }
                     limbs::apply_goals_from_initial(&self.setup, &self.rig, s, pose);
                 }

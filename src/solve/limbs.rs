@@ -252,6 +252,9 @@ pub struct AvatarScratch {
     pub goals: [EffectorGoal; LIMB_COUNT],
     /// Targets of the initial (direct) pose of this frame, world, metres.
     pub initial: [Vec3; TARGET_COUNT],
+    /// Each limb's effector joint (wrist, ankle) in the initial pose,
+    /// world, metres ([`save_initial_limbs`]): the foot lock's guide.
+    pub initial_effector_ws: [Vec3; LIMB_COUNT],
     /// Hips world rotation of the initial pose (the warm start's frame).
     pub world_from_hips: Quat,
     /// Local rotations of each limb's root and mid joints in the initial
@@ -316,6 +319,7 @@ impl AvatarScratch {
             initial: [Vec3::ZERO; TARGET_COUNT],
             world_from_hips: Quat::IDENTITY,
             initial_limb_rotations: [[Quat::IDENTITY; 2]; LIMB_COUNT],
+            initial_effector_ws: [Vec3::ZERO; LIMB_COUNT],
             mid_offset_ls: [Vec3::ZERO; LIMB_COUNT],
         }
     }
@@ -663,6 +667,9 @@ pub fn save_initial_limbs(rig: &SolverRig, pose: &Pose, s: &mut AvatarScratch) {
             let c = limb.chain;
             s.initial_limb_rotations[l] =
                 [pose.local_rotations[c.root], pose.local_rotations[c.mid]];
+            if let Some(m) = s.world.get(c.end) {
+                s.initial_effector_ws[l] = m.translation.into();
+            }
         }
     }
 }

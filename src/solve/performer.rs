@@ -112,6 +112,13 @@ pub struct PerformerState {
     pub effector_rel: [Vec3; LIMB_COUNT],
     /// The performer's standing height, metres.
     pub standing_height_m: f32,
+    /// Per side (left, right), the performer's ankle for plant detection:
+    /// x and z its world position, y how far it is above where it stands
+    /// flat (its height above the performer's floor minus its rest height
+    /// above the rest ground), metres of the performer; NaN without a leg.
+    /// The avatar's foot lock detects plants on it (scaled by standing
+    /// heights), so a plant is the performer's, not the solve's.
+    pub ankle_plant: [Vec3; 2],
     /// Timestamp of the frame, seconds.
     pub time_s: f64,
     /// Parts held or repaired on this frame.
@@ -213,6 +220,7 @@ impl PerformerEncoder {
             ego: EgoFrame::new(),
             canonical: CanonicalPose::t_pose(1.0),
             effector_rel: [Vec3::ZERO; LIMB_COUNT],
+            ankle_plant: [Vec3::NAN; 2],
             standing_height_m: rig.standing_height_m,
             time_s: 0.0,
             degraded: Degraded::NONE,
@@ -286,6 +294,15 @@ impl PerformerEncoder {
                 self.state.effector_rel[l] = self.rig.facing_fix
                     * (Vec3::from(self.world[limb.chain.end].translation) - hips);
             }
+        }
+        let floor = self.setup.rest.floor_y();
+        for side in Side::BOTH {
+            let k = crate::egocentric::layout::side_index(side);
+            let ankle = self.rig.limbs[super::rig::limb_index(side, true)]
+                .map(|limb| Vec3::from(self.world[limb.chain.end].translation));
+            self.state.ankle_plant[k] = ankle.map_or(Vec3::NAN, |p| {
+                Vec3::new(p.x, p.y - floor - self.rig.ankle_height_m[k], p.z)
+            });
         }
         self.state.time_s = if frame.time_s.is_finite() {
             frame.time_s

@@ -246,15 +246,33 @@ impl Temporal {
         n
     }
 
-    /// Passes both ankle goals through their foot locks at time `t_s`.
-    pub fn lock_feet(&mut self, goals: &mut [EffectorGoal; LIMB_COUNT], t_s: f64) {
+    /// The foot lock's contact height for `side` (world y, metres).
+    pub fn foot_contact_y(&self, side: Side) -> f32 {
+        self.feet[crate::egocentric::layout::side_index(side)]
+            .params
+            .contact_y_m
+    }
+
+    /// Passes both ankle goals through their foot locks at time `t_s`,
+    /// each detected on its guide (`guides_ws[l]`: the ankle of the direct
+    /// pose, [`FootLock::update_guided`]).
+    pub fn lock_feet(
+        &mut self,
+        goals: &mut [EffectorGoal; LIMB_COUNT],
+        guides_ws: &[Vec3; LIMB_COUNT],
+        t_s: f64,
+    ) {
         for side in Side::BOTH {
-            let g = &mut goals[limb_index(side, true)];
+            let l = limb_index(side, true);
+            let g = &mut goals[l];
             if !g.active {
                 continue;
             }
-            let out =
-                self.feet[crate::egocentric::layout::side_index(side)].update(t_s, g.position_ws);
+            let out = self.feet[crate::egocentric::layout::side_index(side)].update_guided(
+                t_s,
+                guides_ws[l],
+                g.position_ws,
+            );
             if out.position_ws.is_finite() {
                 g.position_ws = out.position_ws;
             }
