@@ -704,3 +704,75 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod guided_tests {
+    use super::*;
+
+    const DT: f64 = 1.0 / 120.0;
+
+    /// The guide stands still on the floor (planted) while the locked point
+    /// slides at 0.5 m/s: the output is pinned where the point was when the
+    /// plant began, for longer than the point takes to drift `max_offset_m`
+    /// (a detector on the point itself never plants: 0.5 m/s > `v_off`).
+    /// Reference: the anchor is the first sample, known by construction.
+    #[test]
+    fn a_planted_guide_pins_a_sliding_point() {
+        let p = FootLockParams::REFERENCE;
+        let guide = Vec3::new(0.1, p.contact_y_m, 0.2);
+        let mut lock = FootLock::new(p);
+        let mut plain = FootLock::new(p);
+        let start = Vec3::new(0.0, p.contact_y_m, 0.0);
+        let mut last = Vec3::ZERO;
+        for i in 0..120 {
+            let foot = start + Vec3::X * (0.5 * i as f32 * DT as f32);
+            let out = lock.update_guided(i as f64 * DT, guide, foot);
+            last = out.position_ws;
+            let free = plain.update(i as f64 * DT, foot);
+            if i > 2 {
+                assert!(!free.planted, "a 0.5 m/s point plants on its own");
+            }
+        }
+        // 1 s at 0.5 m/s: 0.5 m of slide, five times max_offset, removed.
+        assert!(last.distance(start) < 1e-6, "{last}");
+        assert!(matches!(lock.state(), FootState::Planted { .. }));
+    }
+
+    /// The guide lifting (a step of the performer) releases the lock and the
+    /// output blends back to the point; the guide drifting beyond
+    /// `max_offset_m` while low (a missed lift) releases it too.
+    #[test]
+    fn the_guide_releases_on_lift_and_on_drift() {
+        let p = FootLockParams::REFERENCE;
+        let low = Vec3::new(0.0, p.contact_y_m, 0.0);
+        let foot = Vec3::new(0.3, p.contact_y_m, 0.0);
+        let mut lock = FootLock::new(p);
+        for i in 0..30 {
+            lock.update_guided(i as f64 * DT, low, foot);
+        }
+        assert!(matches!(lock.state(), FootState::Planted { .. }));
+        let lifted = low + Vec3::Y * (p.h_off_m + 0.01);
+        let out = lock.update_guided(30.0 * DT, lifted, foot + Vec3::X);
+        assert!(matches!(lock.state(), FootState::Releasing { .. }));
+        assert!(out.lock_weight > 0.9);
+        let mut t = 31.0 * DT;
+        let mut out = out;
+        while t < 31.0 * DT + p.blend_s as f64 + 0.05 {
+            out = lock.update_guided(t, lifted, foot + Vec3::X);
+            t += DT;
+        }
+        assert!(out.position_ws.distance(foot + Vec3::X) < 1e-5);
+        // Drift: a slow guide slide (below v_off) beyond max_offset.
+        let mut lock = FootLock::new(p);
+        let mut released_at = None;
+        for i in 0..400 {
+            let g = low + Vec3::Z * (0.1 * i as f32 * DT as f32);
+            lock.update_guided(i as f64 * DT, g, foot);
+            if released_at.is_none() && matches!(lock.state(), FootState::Releasing { .. }) {
+                released_at = Some(g.z);
+            }
+        }
+        let z = released_at.expect("a drifting guide releases");
+        assert!((z - p.max_offset_m).abs() < 0.01, "released at {z} m");
+    }
+}
