@@ -729,7 +729,8 @@ mod guided_tests {
             let out = lock.update_guided(i as f64 * DT, guide, foot);
             last = out.position_ws;
             let free = plain.update(i as f64 * DT, foot);
-            if i > 2 {
+            // (the detector's 4 Hz speed filter starts at 0: past its rise)
+            if i > 30 {
                 assert!(!free.planted, "a 0.5 m/s point plants on its own");
             }
         }
