@@ -151,15 +151,25 @@ pub struct Temporal {
     warm: Option<WarmStart>,
 }
 
+/// The foot lock's parameters for one ankle of `rig` (live and offline):
+/// the reference thresholds scaled to the avatar's standing height, and the
+/// contact height at the *world* height of the rest ankle when the avatar
+/// stands on `floor_y` (its floor, world y, metres): the detector measures
+/// `y − contact_y_m`, so a rig whose floor is not y = 0 (rest poses hung
+/// below the origin) would otherwise read every frame as planted, or
+/// none.
+pub fn foot_lock_params(rig: &SolverRig, floor_y: f32, side: Side) -> FootLockParams {
+    let mut params = FootLockParams::REFERENCE.scaled(rig.standing_height_m);
+    let floor = if floor_y.is_finite() { floor_y } else { 0.0 };
+    params.contact_y_m = floor + rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
+    params
+}
+
 impl Temporal {
-    /// State for an avatar with `rig` (allocates the filter bank once).
-    pub fn new(rig: &SolverRig) -> Self {
-        let mut params = FootLockParams::REFERENCE.scaled(rig.standing_height_m);
-        let mut feet = [FootLock::new(params); 2];
-        for side in Side::BOTH {
-            params.contact_y_m = rig.ankle_height_m[crate::egocentric::layout::side_index(side)];
-            feet[crate::egocentric::layout::side_index(side)] = FootLock::new(params);
-        }
+    /// State for an avatar with `rig` standing on `floor_y` (world y of
+    /// its floor, metres; allocates the filter bank once).
+    pub fn new(rig: &SolverRig, floor_y: f32) -> Self {
+        let feet = Side::BOTH.map(|side| FootLock::new(foot_lock_params(rig, floor_y, side)));
         Self::with_parts(feet, leg_targets(rig))
     }
 
@@ -236,15 +246,33 @@ impl Temporal {
         n
     }
 
-    /// Passes both ankle goals through their foot locks at time `t_s`.
-    pub fn lock_feet(&mut self, goals: &mut [EffectorGoal; LIMB_COUNT], t_s: f64) {
+    /// The foot lock's contact height for `side` (world y, metres).
+    pub fn foot_contact_y(&self, side: Side) -> f32 {
+        self.feet[crate::egocentric::layout::side_index(side)]
+            .params
+            .contact_y_m
+    }
+
+    /// Passes both ankle goals through their foot locks at time `t_s`,
+    /// each detected on its guide (`guides_ws[l]`: the ankle of the direct
+    /// pose, [`FootLock::update_guided`]).
+    pub fn lock_feet(
+        &mut self,
+        goals: &mut [EffectorGoal; LIMB_COUNT],
+        guides_ws: &[Vec3; LIMB_COUNT],
+        t_s: f64,
+    ) {
         for side in Side::BOTH {
-            let g = &mut goals[limb_index(side, true)];
+            let l = limb_index(side, true);
+            let g = &mut goals[l];
             if !g.active {
                 continue;
             }
-            let out =
-                self.feet[crate::egocentric::layout::side_index(side)].update(t_s, g.position_ws);
+            let out = self.feet[crate::egocentric::layout::side_index(side)].update_guided(
+                t_s,
+                guides_ws[l],
+                g.position_ws,
+            );
             if out.position_ws.is_finite() {
                 g.position_ws = out.position_ws;
             }
