@@ -7,7 +7,7 @@
 
 use std::path::PathBuf;
 
-use selftouch::calibrate::performer_body;
+use selftouch::build::fitted::fitted_body as performer_body;
 use selftouch::eval::mesh_truth::detect_mesh;
 use selftouch::eval::{EvalMesh, PairSide};
 use selftouch::skeleton::map_humanoid;

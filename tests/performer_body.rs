@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::{Quat, Vec3};
-use selftouch::calibrate::{performer_body, PerformerBody};
+use selftouch::build::fitted::{fitted_body as performer_body, PerformerBody};
 use selftouch::egocentric::layout;
 use selftouch::generate::{generate, Morphology, Region};
 use selftouch::geometry::winding::winding_number;

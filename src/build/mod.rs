@@ -33,6 +33,7 @@ use crate::skeleton::{map_humanoid, HumanBone, HumanoidMap, Skeleton};
 use crate::solve::rig::CharacterSetup;
 use crate::take::Take;
 
+pub mod fitted;
 #[cfg(test)]
 mod tests;
 
@@ -81,7 +82,7 @@ pub struct Character {
     /// notes are in `setup.map.notes`).
     pub notes: Vec<String>,
     /// The labelled body mesh the builder made for a bare skeleton (on the
-    /// skeleton's own joints; [`crate::calibrate::performer_body`]): what
+    /// skeleton's own joints; [`fitted::fitted_body`]): what
     /// the evaluation measures the input's own contacts and penetration on.
     /// `None` when the body came from elsewhere.
     pub mesh: Option<Avatar>,
@@ -278,7 +279,7 @@ pub fn preset(name: &str) -> Result<(Avatar, Character)> {
 
 /// The body of a performer known only by its skeleton: the generator's
 /// parametric body fitted to its bone lengths, skinned to it and fitted like
-/// an avatar ([`crate::calibrate::performer_body`]), with its labelled mesh;
+/// an avatar ([`fitted::fitted_body`]), with its labelled mesh;
 /// when that body cannot be built, the anthropometric surface scaled by the
 /// segment lengths (noted), without a mesh.
 ///
@@ -288,7 +289,7 @@ pub fn performer_body(
     skeleton: &Skeleton,
     map: &HumanoidMap,
 ) -> Result<(Calibration, Option<Avatar>)> {
-    match crate::calibrate::performer_body(skeleton, map) {
+    match fitted::fitted_body(skeleton, map) {
         Ok(pb) => {
             let mut cal = pb.calibration;
             cal.notes.extend(pb.notes);

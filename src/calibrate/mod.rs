@@ -1,10 +1,10 @@
 //! Offline calibration (paper §3.1: "the avatar's mesh is simplified into
 //! the coarse body surface"; §3.2.1): fitting a [`BodyModel`] to an avatar's
 //! mesh ([`calibrate_avatar`]) or building one for a performer from the
-//! skeleton and measurements ([`calibrate_performer`]), giving a take
-//! without a mesh a generated, mesh-calibrated body ([`performer_body`]),
-//! and storing either as one versioned JSON document ([`Calibration`], see
-//! [`doc`]).
+//! skeleton and measurements ([`calibrate_performer`]), and storing either
+//! as one versioned JSON document ([`Calibration`], see [`doc`]). (A take
+//! without a mesh gets a generated body fitted like an avatar: that needs
+//! the generator, so it lives with the builder, `crate::build::fitted`.)
 //!
 //! What the fit changes and how is documented in [`fit`]; the per-element
 //! report ([`ElementFit`]) says for every element of the layout whether it
@@ -15,7 +15,6 @@ pub mod distances;
 pub mod doc;
 pub mod fit;
 mod parts;
-pub mod performer_body;
 
 use std::collections::BTreeMap;
 
@@ -28,7 +27,6 @@ pub use doc::{content_hash, skeleton_hash, FORMAT, OLDEST_VERSION, V1_NOTE, VERS
 pub use fit::{
     calibrate_avatar, calibrate_performer, calibration_of_body, LIMB_RADIUS_QUANTILE, MIN_VERTICES,
 };
-pub use performer_body::{performer_body, PerformerBody};
 
 /// Whose body a calibration describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,6 +1,6 @@
 //! Contact truth detected on the performer's body mesh, for takes without a
 //! contacts document: the truth then comes from meshes (the performer's
-//! labelled body, see [`crate::calibrate::performer_body`]), not from the
+//! labelled body, see [`crate::build::fitted::fitted_body`]), not from the
 //! coarse surface the solver itself works on.
 //!
 //! Rule, per evaluated frame (every `mesh_stride`-th; other frames carry no

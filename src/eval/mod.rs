@@ -93,7 +93,7 @@
 //! hand-made files of `assets/truth`, which give frame spans with a
 //! tolerance per contact) when the take has one; otherwise contacts are
 //! detected on the performer's body mesh ([`mesh_truth`]: the generated
-//! body of a bare skeleton, [`crate::calibrate::performer_body`]), and
+//! body of a bare skeleton, [`crate::build::fitted::fitted_body`]), and
 //! only when no body can be built, on its coarse surface: a target within
 //! 1 cm of an element it may touch, or of the floor
 //! ([`truth::detect_coarse`]). The avatar's mesh regions are its `_REGION`

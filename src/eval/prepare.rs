@@ -115,7 +115,7 @@ pub enum PerformerSource<'a> {
         generated: Option<&'a GeneratedBody>,
     },
     /// A body built for the take's own skeleton
-    /// ([`crate::calibrate::performer_body`]: the generator's body fitted
+    /// ([`crate::build::fitted::fitted_body`]: the generator's body fitted
     /// to its bone lengths, mesh-calibrated); the anthropometric surface
     /// when that fails (noted).
     Skeleton,

@@ -3,7 +3,7 @@
 //! spacing) are taken as they are; everything a skeleton cannot tell
 //! (girths, widths, depths, the head's size) is the `performer` preset's,
 //! scaled by the fitted height. Used to give takes without a mesh a body
-//! (see [`crate::calibrate::performer_body`]).
+//! (see [`crate::build::fitted::fitted_body`]).
 //!
 //! All lengths in metres, measured in the skeleton's rest pose (world).
 //! The vertical layout follows [`Morphology`]'s rules: the generator's head

@@ -36,13 +36,13 @@ use crate::skeleton::rest::facing;
 use crate::skeleton::{Digit, HumanBone, HumanoidMap, Side, Skeleton, HUMAN_BONE_COUNT};
 use crate::take::SourceFormat;
 
-use super::{calibrate_avatar, Calibration, Subject};
+use crate::calibrate::{calibrate_avatar, Calibration, Subject};
 
 /// A performer's body built from a bare skeleton (see the module docs).
 #[derive(Clone, Debug)]
 pub struct PerformerBody {
     /// The calibration on the take's own skeleton (joint indices of the
-    /// skeleton given to [`performer_body`]); `subject` is
+    /// skeleton given to [`fitted_body`]); `subject` is
     /// [`Subject::Performer`], the asset named `"performer"`.
     pub calibration: Calibration,
     /// The take's skeleton with the region-labelled, skinned body mesh
@@ -63,7 +63,7 @@ pub struct PerformerBody {
 /// When a bone the fit needs is unmapped (hips, legs, feet, upper and lower
 /// arms, head), the fitted morphology is invalid, or the calibration of the
 /// posed mesh fails; the message names the bone or field.
-pub fn performer_body(skeleton: &Skeleton, map: &HumanoidMap) -> Result<PerformerBody> {
+pub fn fitted_body(skeleton: &Skeleton, map: &HumanoidMap) -> Result<PerformerBody> {
     let fitted = fit_morphology(skeleton, map)?;
     let g = generate(&fitted.morphology, "performer")?;
     let mesh = pose_mesh(&g, skeleton, map)?;
