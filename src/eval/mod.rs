@@ -112,7 +112,7 @@ pub mod truth;
 
 pub use mesh::EvalMesh;
 pub use prepare::{PerformerSource, PreparedAvatar, PreparedTake};
-pub use run::{evaluate, EvalOptions, EvalRecord, PenetrationShare};
+pub use run::{evaluate, solved_poses, EvalOptions, EvalRecord, PenetrationShare};
 pub use truth::{detect_coarse, read_contacts, ContactTruth, PairSide, TruthPair, TruthSource};
 
 /// Default frame stride of the mesh metrics (see the module docs): every

@@ -142,6 +142,20 @@ fn median(mut v: Vec<f32>) -> Option<f32> {
 /// share), egocentric live only.
 type LoopStats = Option<(f32, f32)>;
 
+/// The poses the evaluation measures for `take` on `avatar` with `opts`
+/// (what [`evaluate`] solves): for checking that every driver gives the
+/// same frames.
+///
+/// # Errors
+/// When the solver cannot be built for the pair.
+pub fn solved_poses(
+    take: &PreparedTake,
+    avatar: &PreparedAvatar,
+    opts: &EvalOptions,
+) -> Result<Vec<Pose>> {
+    Ok(solve(take, avatar, opts)?.0)
+}
+
 /// Solves the take, returning the poses, the per-frame solve times (µs)
 /// and the live loop statistics.
 fn solve(
