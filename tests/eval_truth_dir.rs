@@ -1,7 +1,7 @@
 //! `selftouch eval --truth DIR` end to end, on the shared take
 //! `opencollar_oc_stand_boy03` (read from `../shared/data`, skipped when
 //! absent) and the generated child: with the folder, the records' truth is
-//! the hand-made file of `assets/truth`; without it, the truth is detected
+//! the hand-made file of `tests/truth`; without it, the truth is detected
 //! on the performer's body mesh; a broken file in the folder stops the run
 //! with an error naming the file and the field.
 
@@ -40,7 +40,7 @@ fn truth_folder_end_to_end() {
         eprintln!("skipped: {} not found", take.display());
         return;
     }
-    let (ok, out, err) = eval(&take, Some(Path::new("assets/truth")));
+    let (ok, out, err) = eval(&take, Some(Path::new("tests/truth")));
     assert!(ok, "{err}");
     let recs: serde_json::Value = serde_json::from_str(&out).unwrap();
     let r = &recs[0];
@@ -56,10 +56,9 @@ fn truth_folder_end_to_end() {
 
     let dir = std::env::temp_dir().join(format!("selftouch-truth-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let good = std::fs::read_to_string(
-        root().join("assets/truth/opencollar_oc_stand_boy03.contacts.json"),
-    )
-    .unwrap();
+    let good =
+        std::fs::read_to_string(root().join("tests/truth/opencollar_oc_stand_boy03.contacts.json"))
+            .unwrap();
     let bad = good.replacen("\"tolerance_m\"", "\"tolerence_m\"", 1);
     assert_ne!(bad, good);
     let file = dir.join("opencollar_oc_stand_boy03.contacts.json");

@@ -1,7 +1,7 @@
-//! What users run is what is measured: the CLI's output, the page's
-//! `Session` (shown frames and export) and the npm package's `SolverCore`
-//! give the same frames as the evaluation's solve, for the same take and
-//! avatar, live and offline. The reference is the evaluation
+//! What users run is what is measured: the CLI's output and the npm
+//! package's `SolverCore` give the same frames as the evaluation's solve,
+//! for the same take and avatar, live and offline (the page's `Session`:
+//! `web::session::tests::the_page_shows_and_exports_the_evaluations_frames`). The reference is the evaluation
 //! (`eval::solved_poses`); the others are separate drivers built from the
 //! file bytes alone.
 
@@ -11,7 +11,6 @@ use std::process::Command;
 use selftouch::embed::SolverCore;
 use selftouch::eval::{solved_poses, EvalOptions, PerformerSource, PreparedAvatar, PreparedTake};
 use selftouch::solve::Method;
-use selftouch::web::session::Session;
 use selftouch::Pose;
 
 fn root() -> PathBuf {
@@ -68,45 +67,6 @@ fn max_diff(a: &[Pose], b: &[Pose]) -> f32 {
 }
 
 #[test]
-fn the_page_shows_and_exports_the_evaluations_frames() {
-    for offline in [false, true] {
-        let (want, _) = eval_poses(offline);
-        let mut s = Session::new();
-        s.load_avatar_bytes(&read(AVATAR), "child.glb", None).unwrap();
-        s.load_take_bytes(&read(TAKE), "hand_on_belly.bvh").unwrap();
-        s.set_solve_mode(if offline { "offline" } else { "live" })
-            .unwrap();
-        s.set_method("egocentric").unwrap();
-        let export = s.retargeted_take().unwrap();
-        let d = max_diff(&export.frames, &want);
-        assert!(d < 1e-5, "offline {offline}: export differs from eval by {d}");
-        // Shown frames: the views' world transforms, scrubbing backwards
-        // after playing (the kept frames), against the eval's poses.
-        let clock = || 0.0;
-        let n = s.frame_count();
-        let sk = s.avatar().unwrap().skeleton.clone();
-        let mut world = vec![glam::Affine3A::IDENTITY; sk.len()];
-        for f in (0..n).chain([n / 2, 3]) {
-            s.seek(f).unwrap();
-            s.solve(&clock).unwrap();
-            sk.world_transforms(&want[f], &mut world);
-            let shown = s.view_world(1);
-            let worst = shown
-                .iter()
-                .zip(&world)
-                .map(|(a, b)| (Vec3A(a.translation) - Vec3A(b.translation)).length())
-                .fold(0.0, f32::max);
-            assert!(worst < 1e-5, "offline {offline}, frame {f}: shown joints {worst} m off");
-        }
-    }
-}
-
-#[allow(non_snake_case)]
-fn Vec3A(v: glam::Vec3A) -> glam::Vec3 {
-    v.into()
-}
-
-#[test]
 fn the_npm_package_gives_the_evaluations_frames() {
     for offline in [false, true] {
         let (want, _) = eval_poses(offline);
@@ -131,7 +91,10 @@ fn the_npm_package_gives_the_evaluations_frames() {
                 .collect()
         };
         let d = max_diff(&got, &want);
-        assert!(d < 1e-5, "offline {offline}: npm package differs from eval by {d}");
+        assert!(
+            d < 1e-5,
+            "offline {offline}: npm package differs from eval by {d}"
+        );
     }
 }
 
@@ -167,13 +130,20 @@ fn the_cli_writes_the_evaluations_frames() {
             cmd.arg("--offline");
         }
         let st = cmd.output().unwrap();
-        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         let glb = selftouch::io::read_avatar_path(Path::new(&out)).unwrap();
         let got = &glb.animations[0].frames;
         // GLB animation samplers hold f32 rotations as written: exact up
         // to the writer's quaternion normalisation.
         let d = max_diff(got, &want);
-        assert!(d < 1e-4, "offline {offline}: CLI output differs from eval by {d}");
+        assert!(
+            d < 1e-4,
+            "offline {offline}: CLI output differs from eval by {d}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

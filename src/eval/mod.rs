@@ -90,7 +90,7 @@
 //! # Ground truth
 //! A `*.contacts.json` document (version 1, see [`truth::read_contacts`];
 //! `selftouch eval --truth DIR` reads it from `DIR` first, e.g. the
-//! hand-made files of `assets/truth`, which give frame spans with a
+//! hand-made files of `tests/truth`, which give frame spans with a
 //! tolerance per contact) when the take has one; otherwise contacts are
 //! detected on the performer's body mesh ([`mesh_truth`]: the generated
 //! body of a bare skeleton, [`crate::build::fitted::fitted_body`]), and

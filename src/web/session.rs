@@ -742,41 +742,7 @@ impl Session {
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
         let f = self.frame;
-        // Offloaded: only the views the page reads on this frame (see [`crowd`]).
-        let keep = if self.offload {
-            crowd::MAIN_VIEWS
-        } else {
-            usize::MAX
-        };
-        let Session {
-            take,
-            avatar,
-            views,
-            direct_view,
-            performer_world,
-            performer_distances,
-            performer_contacts,
-            ego_scratch,
-            ..
-        } = self;
-        let encoder = &take.as_ref().expect("checked above").encoder;
-        let keep = keep.min(views.len());
-        let mut out = SolveOut {
-            views: &mut views[..keep],
-            direct_view: *direct_view,
-            performer_world,
-            performer_distances,
-            performer_contacts,
-            ego_scratch,
-        };
-        solve_encoded(
-            encoder,
-            encode_ms,
-            avatar.as_ref(),
-            Some(f),
-            &mut out,
-            clock_ms,
-        );
+        self.solve_views(encode_ms, Some(f), clock_ms);
         self.solved_frames += 1;
         Ok(())
     }
@@ -817,6 +783,32 @@ impl Session {
         t.encoder.encode(frame_in);
         let encode_ms = clock_ms() - t0;
         self.queue_for_crowd(k);
+        let keep = self.solve_views(encode_ms, Some(k), clock_ms);
+        let direct_view = self.direct_view;
+        for (i, v) in self.views[..keep].iter_mut().enumerate() {
+            // A hidden direct view is not solved (showing it again rebuilds
+            // the views, which starts the solves over).
+            if i == 0 && !direct_view {
+                continue;
+            }
+            let pose = &v.solver.output().pose;
+            match &mut v.solved[k] {
+                Some(p) => p.clone_from(pose),
+                slot => *slot = Some(pose.clone()),
+            }
+        }
+    }
+
+    /// Solves the encoded performer frame on the views this thread solves
+    /// (all, or the direct and first selected views while the crowd is
+    /// offloaded, see [`crowd`]), writing series entries of `series_frame`.
+    /// Returns how many views were solved.
+    fn solve_views(
+        &mut self,
+        encode_ms: f64,
+        series_frame: Option<usize>,
+        clock_ms: &dyn Fn() -> f64,
+    ) -> usize {
         let keep = if self.offloaded_views() > 0 {
             crowd::MAIN_VIEWS
         } else {
@@ -833,7 +825,7 @@ impl Session {
             ego_scratch,
             ..
         } = self;
-        let encoder = &take.as_ref().expect("checked above").encoder;
+        let Some(t) = take.as_ref() else { return 0 };
         let keep = keep.min(views.len());
         let mut out = SolveOut {
             views: &mut views[..keep],
@@ -844,25 +836,14 @@ impl Session {
             ego_scratch,
         };
         solve_encoded(
-            encoder,
+            &t.encoder,
             encode_ms,
             avatar.as_ref(),
-            Some(k),
+            series_frame,
             &mut out,
             clock_ms,
         );
-        for (i, v) in out.views.iter_mut().enumerate() {
-            // A hidden direct view is not solved (showing it again rebuilds
-            // the views, which starts the solves over).
-            if i == 0 && !out.direct_view {
-                continue;
-            }
-            let pose = &v.solver.output().pose;
-            match &mut v.solved[k] {
-                Some(p) => p.clone_from(pose),
-                slot => *slot = Some(pose.clone()),
-            }
-        }
+        keep
     }
 
     /// Solves the whole take offline on every view that has not been yet

@@ -21,7 +21,7 @@ use selftouch::solve::Method;
 use selftouch::{Avatar, Take};
 
 /// Usage lines.
-pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--truth DIR] [--methods egocentric,direct,scaled-ik] [--offline] [--clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --truth: NAME.contacts.json files read from DIR first, e.g. assets/truth; --clearance: with the solver's arm clearance)\n";
+pub const USAGE: &str = "  eval [--takes DIR|FILE] [--avatars DIR|FILE] [--truth DIR] [--methods egocentric,direct,scaled-ik] [--offline] [--clearance] [--json] [--jobs N] [--stride N]\n                            measure every take on every avatar with every method (defaults: assets/takes, assets/avatars; mesh metrics every 6th frame; --truth: NAME.contacts.json files read from DIR first, e.g. tests/truth; --clearance: with the solver's arm clearance)\n";
 
 const TAKE_EXT: &[&str] = &["bvh", "vrma"];
 const AVATAR_EXT: &[&str] = &["glb", "gltf", "vrm"];

@@ -324,3 +324,87 @@ fn egocentric_keeps_the_hand_on_the_ogres_belly_better_than_direct() {
     assert!(s.series("solve").iter().all(|t| t.is_finite()));
     assert!(s.series("nonsense").is_empty());
 }
+
+/// The evaluation's poses of the default take on the child, prepared as
+/// `selftouch eval` prepares them (performer.glb beside the generated takes).
+fn eval_poses(offline: bool) -> (Vec<Pose>, crate::Skeleton) {
+    use crate::eval::{solved_poses, EvalOptions, PerformerSource, PreparedAvatar, PreparedTake};
+    let take =
+        crate::io::first_take_of_bytes(&asset("takes/hand_on_belly.bvh"), "hand_on_belly.bvh")
+            .unwrap();
+    let perf = crate::io::read_avatar_bytes(&asset("avatars/performer.glb"), None, "performer.glb")
+        .unwrap();
+    let avatar =
+        crate::io::read_avatar_bytes(&asset("avatars/child.glb"), None, "child.glb").unwrap();
+    let skeleton = avatar.skeleton.clone();
+    let pa = PreparedAvatar::new("child", avatar).unwrap();
+    let source = PerformerSource::Avatar {
+        avatar: &perf,
+        generated: None,
+    };
+    let pt = PreparedTake::new(take, None, source, 1000).unwrap();
+    let opts = EvalOptions {
+        method: Method::Egocentric,
+        offline,
+        clearance: false,
+    };
+    (solved_poses(&pt, &pa, &opts).unwrap(), skeleton)
+}
+
+/// Largest difference between two pose sequences (q and −q equal).
+fn max_pose_diff(a: &[Pose], b: &[Pose]) -> f32 {
+    assert_eq!(a.len(), b.len(), "frame counts");
+    let mut worst = 0.0f32;
+    for (p, q) in a.iter().zip(b) {
+        for (x, y) in p.local_rotations.iter().zip(&q.local_rotations) {
+            worst = worst.max((*x - *y).length().min((*x + *y).length()));
+        }
+        worst = worst.max((p.root_translation - q.root_translation).length());
+    }
+    worst
+}
+
+/// What users run is what is measured: the page shows and exports the
+/// frames the evaluation measures (the reference: `eval::solved_poses`),
+/// live and offline, also when scrubbing back.
+#[test]
+fn the_page_shows_and_exports_the_evaluations_frames() {
+    for offline in [false, true] {
+        let (want, _) = eval_poses(offline);
+        let mut s = Session::new();
+        s.load_avatar_bytes(&asset("avatars/child.glb"), "child.glb", None)
+            .unwrap();
+        s.load_take_bytes(&asset("takes/hand_on_belly.bvh"), "hand_on_belly.bvh")
+            .unwrap();
+        s.set_solve_mode(if offline { "offline" } else { "live" })
+            .unwrap();
+        s.set_method("egocentric").unwrap();
+        let export = s.retargeted_take().unwrap();
+        let d = max_pose_diff(&export.frames, &want);
+        assert!(
+            d < 1e-5,
+            "offline {offline}: export differs from eval by {d}"
+        );
+        // Shown frames: the views' world transforms, scrubbing backwards
+        // after playing (the kept frames), against the eval's poses.
+        let clock = || 0.0;
+        let n = s.frame_count();
+        let sk = s.avatar().unwrap().skeleton.clone();
+        let mut world = vec![glam::Affine3A::IDENTITY; sk.len()];
+        for f in (0..n).chain([n / 2, 3]) {
+            s.seek(f).unwrap();
+            s.solve(&clock).unwrap();
+            sk.world_transforms(&want[f], &mut world);
+            let shown = s.view_world(1);
+            let worst = shown
+                .iter()
+                .zip(&world)
+                .map(|(a, b)| glam::Vec3::from(a.translation - b.translation).length())
+                .fold(0.0, f32::max);
+            assert!(
+                worst < 1e-5,
+                "offline {offline}, frame {f}: shown joints {worst} m off"
+            );
+        }
+    }
+}
