@@ -204,6 +204,7 @@ async function start() {
   document.getElementById('avatar-preset').addEventListener('change', (e) => guard(() => loadPreset('avatar', e.target.value)));
   document.getElementById('take-preset').addEventListener('change', (e) => guard(() => loadPreset('take', e.target.value)));
   document.getElementById('method').addEventListener('change', (e) => guard(() => app.set_method(e.target.value)));
+  document.getElementById('solve-mode').addEventListener('change', (e) => guard(() => app.set_solve_mode(e.target.value)));
   const layout = () => guard(() => app.set_layout(Number(document.getElementById('crowd').value), document.getElementById('show-direct').checked));
   document.getElementById('crowd').addEventListener('change', layout);
   document.getElementById('show-direct').addEventListener('change', layout);

@@ -160,13 +160,22 @@ fn take_performer(
 ) -> Result<Character> {
     let mut c = performer(&take.skeleton, &take.humanoid_hints, mesh, opts)
         .map_err(|e| named(&take.name, "take", e))?;
-    // The floor the take's frames stand on (a rest pose hung below the
-    // origin, as CMU-style files have, stands on its frames' floor): every
-    // driver that solves frame by frame gets it with the set-up.
-    if let Some(y) = frames_floor_y(&take.skeleton, &c.setup.map, &take.frames) {
-        c.setup.rest.set_floor_y(y);
-    }
+    stand_on_take_floor(&mut c.setup, take);
     Ok(c)
+}
+
+/// Puts a performer set-up on the floor `take`'s frames stand on (a rest
+/// pose hung below the origin, as CMU-style files have, stands on its
+/// frames' floor; [`frames_floor_y`]), so that every driver solving the
+/// take frame by frame measures heights as the evaluation does. A take of
+/// another skeleton changes nothing.
+pub fn stand_on_take_floor(setup: &mut CharacterSetup, take: &Take) {
+    if take.skeleton.names != setup.skeleton.names {
+        return;
+    }
+    if let Some(y) = frames_floor_y(&take.skeleton, &setup.map, &take.frames) {
+        setup.rest.set_floor_y(y);
+    }
 }
 
 /// Builds a performer on `skeleton` (mapped with `hints`, then

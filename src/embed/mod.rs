@@ -302,8 +302,10 @@ impl SolverCore {
             )?;
             (c, take)
         };
+        let mut character = character;
         if let Some(t) = &take {
             check_take(t)?;
+            build::stand_on_take_floor(&mut character.setup, t);
         }
         let info = character.info();
         self.performer = Some(character);
@@ -378,6 +380,9 @@ impl SolverCore {
                     None,
                 )?);
             }
+        }
+        if let Some(p) = &mut self.performer {
+            build::stand_on_take_floor(&mut p.setup, &take);
         }
         let info = take_info(&take);
         self.take = Some(take);

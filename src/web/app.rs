@@ -205,6 +205,13 @@ impl App {
         self.session.set_method(name).map_err(js_err)
     }
 
+    /// Selects how takes are solved: `live` (causal filters, the default)
+    /// or `offline` (look-ahead over the whole take), the options the CLI
+    /// and the evaluation use; the views and the export follow.
+    pub fn set_solve_mode(&mut self, name: &str) -> Result<(), JsError> {
+        self.session.set_solve_mode(name).map_err(js_err)
+    }
+
     /// Shows `count` avatars (1..=16) solved with the selected method, with
     /// or without the direct view beside them.
     pub fn set_layout(&mut self, count: u32, direct_view: bool) -> Result<(), JsError> {
