@@ -1,5 +1,4 @@
-//! The fixed layout of the coarse body surface (paper §3.2.1, lead's design
-//! in `notes/egocentric-design.md`): the 65 surface elements, the 39 anchors
+//! The fixed layout of the coarse body surface (paper §3.2.1): the 65 surface elements, the 39 anchors
 //! their triangles are built from, the 28 target points, own-chain exclusion
 //! (§3.2.2.1) and the two weight sets (§3.2.2.2).
 //!

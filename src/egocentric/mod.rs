@@ -1,5 +1,4 @@
-//! Egocentric coordinates (paper §3.2, §3.3.2.1; the lead's design in
-//! `notes/egocentric-design.md`): the calibrated coarse body surface
+//! Egocentric coordinates (paper §3.2, §3.3.2.1): the calibrated coarse body surface
 //! ([`BodyModel`], [`layout`] for its fixed element/target tables), the
 //! coordinates of one frame's target points relative to it ([`encode()`] →
 //! [`EgoFrame`]) and their retro-projection onto another body (Equation 1,

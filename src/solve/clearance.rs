@@ -1,92 +1,9 @@
-//! Arms that keep out of the avatar's own body (issue #5, "no hands
-//! through bodies"): after the limb loop has placed every wrist and elbow,
-//! each arm's upper arm, elbow and forearm are tested against the avatar's
-//! own coarse body (trunk, neck, head, thighs and shins — not the arms), and
-//! where they go in, the elbow is turned about the shoulder–wrist axis (the
-//! **swivel**), which leaves the wrist and the hand's world rotation where
-//! the limb loop put them, to the smallest angle that clears.
-//!
-//! # Why it is needed
-//! The two-bone IK takes the elbow as a swivel hint from the decoded elbow
-//! target; nothing kept the upper arm and forearm out of the trunk. On the
-//! big-bellied ogre the hand lands where it should while the forearm and
-//! elbow go through the belly and chest (main, live, shush: 24.5 % of the
-//! hand and forearm mesh vertices inside, 19.5 cm deep), and a take whose
-//! performer crosses its own chest (the generated shush: 24 % on every
-//! avatar, `direct` as much) carries that through as well.
-//!
-//! # The body the arms must not enter
-//! [`Obstacles::build`] poses, per frame, from the joints' world transforms
-//! and the avatar's calibrated [`BodyModel`]:
-//! - the **trunk** as three convex pieces (chest: front levels 0–2 and back
-//!   levels 0–1; belly: front 2–3, back 1–2; pelvis: front 3–4, back 2–3),
-//!   each the 26-direction k-DOP ([`Kdop`]) of its trunk anchors in the
-//!   frame of its middle anchor's joint. The anchors sit at 0.8 of the
-//!   torso's half-width (see [`crate::calibrate`]), so each left/right pair
-//!   is first widened about its midpoint by [`ClearanceParams::trunk_widen`].
-//!   A k-DOP contains the convex hull of its points, and its signed distance
-//!   `max_i (n_i·p − c_i)` is exact inside (the depth to the nearest face)
-//!   and a lower bound outside — a conservative, continuous, cheap measure;
-//! - the **neck** as a capsule from the centre of the shoulder-level anchors
-//!   to the head sphere's centre, of radius [`ClearanceParams::neck_radius`]
-//!   × the head radius;
-//! - the **head** sphere and the four **leg** capsules as calibrated.
-//!
-//! # The arm
-//! Six points with the calibrated limb radii: the upper arm at 50 and 75 %
-//! of its length from the shoulder (its proximal half is attached to the
-//! trunk and does not move under a swivel), the elbow, and the forearm at
-//! 25, 50 and 75 % from the elbow. The forearm's last quarter and the hand
-//! are left out: the hand is where the egocentric coordinates put it, in
-//! contact with an element when the performer was (a palm on the belly),
-//! and its end of the forearm lies on that element. The swivel moves
-//! neither the shoulder nor the wrist, so where one of them is itself in
-//! (the ogre's hand, finger on its lips, sits at its throat; a shoulder
-//! under a widened trunk corner) a point at fraction `t` of the segment
-//! from the other end may be in by `t` times that end's depth. Penetration
-//! `P(δ) = max over points and elements of (ρ + margin − signed distance −
-//! allowance)` (≤ 0: clear) is continuous in the swivel `δ` and in the pose.
-//!
-//! # The swivel
-//! `P(0) ≤ 0` (nothing in) and no swivel last frame: nothing changes, bit
-//! for bit (avatar = performer stays the identity when the input's arms
-//! are clear). Otherwise [`best_swivel`] minimises the smooth cost
-//! `max(P, 0)² + (w δ)² + (w (δ − δ_prev))² τ / dt`
-//! (`w` = [`ClearanceParams::swivel_weight_m`]: a radian of swivel costs
-//! as much as `w` of depth; `τ` = [`ClearanceParams::swivel_time_constant_s`])
-//! over `|δ| ≤` [`ClearanceParams::max_swivel_rad`]: a scan every
-//! [`ClearanceParams::scan_step_rad`], then a golden-section search on each
-//! half of the best bracket, then a parabolic step. The minimiser sits just
-//! short of the first clearing angle (`P ≈ w² δ / |P'|`, a few mm, which
-//! the margin covers) and starts from 0 at the onset (no jump to the
-//! clearing angle); where no swivel clears it is the least-penetrating one,
-//! weighed against how far it turns. The last term is the continuity with
-//! the previous frame (live, and the offline re-posing pass, both in frame
-//! order): with nothing in, a swivel relaxes to 0 as a first-order low-pass
-//! of time constant `τ`; while clearing it keeps the swivel from jumping
-//! between the two ways round the body as the input moves (measured on the
-//! ogre's shush without it: the swivel flipped from −1.2 to +1.2 rad in one
-//! frame, jitter 1.46 → 5.8; with it 1.72). What it cannot do: clear a
-//! forearm whose wrist is deep in the body (the hand placement decides
-//! that), and it lags a fast sweep through the body by about `τ`.
-//!
-//! # Status (session 6): off by default
-//! Measured (profiling build, 18 takes × 4 avatars, egocentric, live; main
-//! → with the clearance): penetration 3.03 → 2.32 % overall (ogre 4.28 →
-//! 3.13; shush 24.5 → 12.2 %, max 19.5 → 9.3 cm, its elbow entirely out;
-//! hand_on_belly 8.2 → 2.6 %; palms_pressed 4.5 → 1.5 %), but recall 0.939
-//! → 0.918 and jitter 0.83 → 0.88: on `arms_crossed` (every avatar) the
-//! forearms rest on the chest, the clearance turns them off it, the
-//! forearm-on-chest contacts are lost (recall −0.33 on that take) and the
-//! crossed forearms then go through each other (ogre 6.0 → 11.9 %). Both
-//! break the session's guard-rails, so [`super::SolveOptions::clearance`]
-//! is off by default and `selftouch eval --clearance` measures it. Missing:
-//! an allowance for the elements the performer's own forearm touches (its
-//! input contacts), the wrist giving way when no swivel clears, and the
-//! other arm as an obstacle.
-//!
-//! Allocation-free, deterministic; an arm with nothing near costs one
-//! evaluation of `P` (six points).
+//! Arm clearance (beyond the paper; off by default): after the limb loop,
+//! each elbow swivels about the shoulder–wrist axis, which leaves the hand
+//! where it is, to take the upper arm and forearm out of the avatar's own
+//! trunk, neck, head and legs (k-DOP proxies), with a continuous cost and a
+//! cross-frame continuity term. World metres, radians. Why it is off by
+//! default, and the figures measured: `docs/clearance.md`.
 
 use glam::{Affine3A, Quat, Vec3};
 
