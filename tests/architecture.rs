@@ -179,9 +179,8 @@ fn strip_test_items(code: &str) -> String {
                 }
                 j += 1;
             }
-            for _ in i..=j.min(lines.len() - 1) {
-                out.push("");
-            }
+            let end = j.min(lines.len() - 1);
+            out.extend(std::iter::repeat_n("", end + 1 - i));
             i = j + 1;
         } else {
             out.push(lines[i]);

@@ -865,7 +865,7 @@ impl Session {
                 let mut r = Retargeter::new(
                     t.encoder.setup().clone(),
                     a.setup.clone(),
-                    v.solver.options().clone(),
+                    *v.solver.options(),
                 )?;
                 let t0 = clock_ms();
                 let poses = r.solve_take(&t.take)?;

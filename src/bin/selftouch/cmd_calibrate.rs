@@ -14,7 +14,7 @@ pub fn run(raw: &[String]) -> Result<(), crate::args::Failure> {
     let args = Args::parse(raw, &["o", "out", "map"])?;
     args.only(&["o", "out", "map", "check", "distances"])?;
     if args.flag("check") {
-        return Ok(check(&args)?);
+        return check(&args);
     }
     let [file] = args.positional() else {
         return Err(crate::args::Failure::usage(
