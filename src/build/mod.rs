@@ -272,15 +272,7 @@ pub fn from_body(
 /// # Errors
 /// For an unknown preset (naming the known ones) or a failed build.
 pub fn preset(name: &str) -> Result<(Avatar, Character)> {
-    let m = crate::generate::Morphology::preset(name).ok_or_else(|| {
-        Error::invalid(
-            format!("avatar preset '{name}'"),
-            format!(
-                "unknown preset (known: {})",
-                crate::generate::PRESETS.join(", ")
-            ),
-        )
-    })?;
+    let m = crate::generate::Morphology::preset_or_error(name)?;
     let body = crate::generate::generate(&m, name)?;
     let c = avatar(&body.avatar, &BuildOptions::default())?;
     Ok((body.avatar, c))

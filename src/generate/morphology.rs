@@ -97,6 +97,17 @@ pub struct Morphology {
 }
 
 impl Morphology {
+    /// The preset morphology `name` (one of [`PRESETS`]); errors (kind
+    /// `Invalid`) for an unknown name, naming the known ones.
+    pub fn preset_or_error(name: &str) -> crate::error::Result<Morphology> {
+        Self::preset(name).ok_or_else(|| {
+            crate::error::Error::invalid(
+                format!("avatar preset '{name}'"),
+                format!("unknown preset (known: {})", PRESETS.join(", ")),
+            )
+        })
+    }
+
     /// The preset called `name` (one of [`PRESETS`]), or `None`.
     ///
     /// Heights: man 1.88 m, woman 1.65 m, child 1.15 m, ogre 1.95 m,

@@ -20,15 +20,7 @@ pub const DEMO_TAKES: [&str; 1] = [DEFAULT_TAKE];
 ///
 /// Errors (kind `Invalid`) for an unknown preset, naming the known ones.
 pub fn preset_avatar(name: &str) -> Result<Avatar> {
-    let m = Morphology::preset(name).ok_or_else(|| {
-        Error::invalid(
-            format!("avatar preset '{name}'"),
-            format!(
-                "unknown preset (known: {})",
-                crate::generate::PRESETS.join(", ")
-            ),
-        )
-    })?;
+    let m = Morphology::preset_or_error(name)?;
     try_build_avatar(&m, name)
 }
 
