@@ -1,80 +1,16 @@
 //! Beyond the paper (§5.1.1: "each frame is generated independently of the
 //! previous one … nothing prevents the characters' feet from sliding"):
-//! causal stabilisation for live mode, each switch in
-//! [`super::SolveOptions`].
-//!
-//! - **Warm start** (`warm_start`): the limb loop starts from the previous
-//!   frame's converged state ([`WarmStart`]): its targets, carried as
-//!   offsets from the initial-pose targets in the hips frame (so they follow
-//!   this frame's motion), and the limbs posed on them before the first
-//!   retro-projection. The retargeting offset (a bigger belly, shorter arms)
-//!   persists from frame to frame while the motion between frames is
-//!   millimetres, so the loop starts near its fixed point and meets the
-//!   1 mm criterion in one to three iterations. **Off by default**:
-//!   without the feet anchor the carried state carried the legs' near-null
-//!   mode (see [`super::limbs`]), which drifted from frame to frame (feet
-//!   skating 19–56 cm/s on a standing ogre); with the anchor (on by
-//!   default) the feet hold, but the output still jitters more than the
-//!   capped cold loop's (measured in [`super::limbs`]).
-//! - **Target filtering** (`filter_targets`): a One Euro filter per target on
-//!   the converged attracted targets, once per frame (the filter is a
-//!   function of time: running it inside the iteration loop would count
-//!   iterations as time steps), followed by one more IK pass onto the
-//!   filtered targets. Parameters: [`OneEuroParams::POSITION_90HZ`]
-//!   (min cutoff 1 Hz, β = 3 /m, derivative cutoff 1 Hz): the targets are
-//!   body points at mocap rate with millimetre noise, plus the small
-//!   frame-to-frame jumps of the retro-projection when the dominant element
-//!   changes; 1 Hz at rest removes most of that (noise std ≈ 5× lower on a
-//!   still hand), while a hand moving at 2 m/s sees a 7 Hz cutoff (≈ 23 ms
-//!   lag), so reaching for a contact is not visibly late.
-//!   **Split filtering** (session 6): the filter above runs on the leg
-//!   targets (soles, knees) only. Every other target `a_j` is split into
-//!   the initial (direct) pose's target `i_j` — the performer's motion on
-//!   the avatar — and the loop's offset `o_j = R_hips⁻¹ (a_j − i_j)` (hips
-//!   frame, so it follows the body's turns), each filtered on its own:
-//!   `i_j` by the same One Euro, `o_j` by [`OFFSET_FILTER`] followed by a
-//!   second first-order stage at the same cut-off ([`OFFSET_STAGE`]), and
-//!   `a_j = i_j' + R_hips o_j'`. Why: measured on the ogre
-//!   (hand_touches_foot, live, per joint group, normalised jerk in s⁻³), the
-//!   unfiltered retro-projected arm targets jerk ≈ 1500 against 54 for the
-//!   input's wrists and 57 for the direct pose's (the capped loop's
-//!   unconverged residual and the decode's dominant-element switches are
-//!   noise on the offset, not on the motion); the One Euro on `a_j`
-//!   brought them to ≈ 200 and the hands to 3.6× the input: a first-order
-//!   low-pass falls as `f_c/f` while jerk weighs the noise by `f³`, so
-//!   broadband offset noise survives it. Two stages fall as `(f_c/f)²`,
-//!   and filtering the offset apart from the motion lets it have a lower
-//!   cut-off without delaying the motion (a clap is the direct motion: its
-//!   lag is the One Euro's, as before): the hands went to 1.0× and
-//!   the ogre's mean 1.24 → 0.87 (live, recall 0.831 → 0.830). The
-//!   offset's lag at rest is about two time constants, `2/(2π·2 Hz)` ≈
-//!   0.16 s, shortened by β while the offset moves (a hand reaching a
-//!   contact the avatar's shape moves: 0.3 m/s opens the first stage to
-//!   2.3 Hz); measured alternatives: 3 stages at 2 Hz (ogre 0.853, recall
-//!   0.822: palms_pressed and hand_on_knee lose a frame of contact), the
-//!   cascade on top of the One Euro on `a_j` instead of beside it (0.860,
-//!   hand_on_knee 1.0 → 0.955). The legs keep the plain filter: with
-//!   their offsets split too the foot skate rose 0.082 → 0.116 cm/s (the
-//!   foot lock reads the ankle goals, which the split delays).
-//!   Offline ([`super::Retargeter::solve_take`]) the same split is made
-//!   with the zero-phase Gaussian: the initial targets at the offline
-//!   cut-off (6 Hz), the offsets at [`OFFLINE_OFFSET_CUTOFF_HZ`] (1 Hz).
-//!   The limbs' selection ratios (the orientation blend of §3.3.2.2) go
-//!   through a 1 Hz first-order low-pass ([`RATIO_FILTER`]) at the same
-//!   time: a ratio is a max over weights and a distance ramp, which jumps
-//!   when the dominant element changes, and a jump turns the hand and,
-//!   through the palm-to-wrist offset, moves the wrist. Measured live on
-//!   the ogre: shush 1.71 → 1.11, hand_touches_foot 3.17 → 2.73,
-//!   hand_on_belly 0.90 → 0.83 (jitter ratio), recall unchanged.
-//!   Tuning the target filter per avatar size was measured and not kept:
-//!   β scaled by 1.75 m / height gave the ogre 1.16 → 1.13 with foot skate
-//!   0.081 → 0.087 cm/s; β = 1.5 /m gave 1.00 but recall 0.829 → 0.819 and
-//!   skate 0.149 cm/s (the filter's lag).
-//! - **Foot lock** (`foot_lock`): each ankle goal goes through a
-//!   [`FootLock`] with the reference thresholds scaled to the avatar's
-//!   standing height and its contact height set to the avatar's rest ankle
-//!   height: a foot low and slow is pinned where it was planted until it
-//!   lifts or drifts, then blended back (no pop).
+//! causal stabilisation for live mode, each switch in [`super::SolveOptions`].
+//! - Warm start (off by default): the limb loop starts from the previous
+//!   frame's targets, carried as hips-frame offsets.
+//! - Target filtering: leg targets through a One Euro filter; every other
+//!   target split into its direct-pose part (the same One Euro) and the loop's
+//!   hips-frame offset (two first-order stages, [`OFFSET_FILTER`],
+//!   [`OFFSET_STAGE`]), added back. Offline: the same split, zero-phase.
+//! - Foot lock: a foot planted on the performer is pinned on the avatar's
+//!   floor until it lifts or drifts, then blended back.
+//! World metres, seconds. Why each choice, with the figures measured:
+//! `docs/temporal.md`.
 
 use glam::{Quat, Vec3};
 

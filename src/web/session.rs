@@ -318,7 +318,7 @@ pub struct Session {
     /// are solved and kept).
     next_frame: usize,
     /// Take frames solved here since the crowd's last input ([`crowd`]).
-    crowd_backlog: std::cell::RefCell<Vec<(usize, PerformerFrame)>>,
+    crowd_backlog: std::cell::RefCell<Vec<f64>>,
     /// Bumped whenever what the crowd solves changes ([`crowd`]).
     crowd_generation: u64,
 }
@@ -713,7 +713,8 @@ impl Session {
     /// ([`Session::xr_begin`]) it does nothing: live frames are solved by
     /// [`Session::xr_frame`]. On a viewer page the performer pose is the
     /// remote stream's, played out at `clock_ms()` ([`remote`]).
-    /// Allocation-free for takes.
+    /// Takes allocate only the first time a frame is solved (its pose is
+    /// kept); showing a kept frame again is allocation-free.
     pub fn solve(&mut self, clock_ms: &dyn Fn() -> f64) -> Result<()> {
         if self.live.is_some() {
             return Ok(());

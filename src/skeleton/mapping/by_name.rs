@@ -111,13 +111,7 @@ type Pick<'a> = dyn Fn(Part, Option<Side>, Option<usize>) -> Result<Option<usize
 
 fn search_inner(geo: &Geo, tree: &Tree, pick: &Pick) -> Result<ByName, String> {
     use HumanBone as H;
-    let mut f = Found {
-        joint_of: vec![None; HumanBone::ALL.len()],
-        notes: Vec::new(),
-        confidence: 1.0,
-        facing: Vec3::Z,
-        facing_known: false,
-    };
+    let mut f = Found::empty();
     let Some(mut hips) = pick(Part::Hips, None, None)? else {
         return Ok(ByName::Incomplete("no joint named as the hips".into()));
     };

@@ -99,6 +99,20 @@ pub(crate) struct Found {
     pub facing_known: bool,
 }
 
+impl Found {
+    /// Nothing found yet: every bone unmapped, full confidence, facing +Z
+    /// assumed.
+    pub(crate) fn empty() -> Self {
+        Found {
+            joint_of: vec![None; HumanBone::ALL.len()],
+            notes: Vec::new(),
+            confidence: 1.0,
+            facing: Vec3::Z,
+            facing_known: false,
+        }
+    }
+}
+
 impl Geo {
     fn subtree(&self, j: usize) -> Vec<usize> {
         let mut out = vec![j];
@@ -233,13 +247,7 @@ fn best_triple(geo: &Geo, chain: &[usize], bonus: impl Fn(usize) -> f32) -> Opti
 }
 
 pub(crate) fn search(geo: &Geo) -> Found {
-    let mut f = Found {
-        joint_of: vec![None; HumanBone::ALL.len()],
-        notes: Vec::new(),
-        confidence: 1.0,
-        facing: Vec3::Z,
-        facing_known: false,
-    };
+    let mut f = Found::empty();
     let n = geo.pos.len();
     let h = geo.h;
     let set = |f: &mut Found, b: HumanBone, j: usize| f.joint_of[b.index()] = Some(j);

@@ -226,40 +226,36 @@ impl Session {
             return;
         }
         let mut backlog = self.crowd_backlog.borrow_mut();
-        let mut push = |index: f64, f: &PerformerFrame| {
-            let r = f.pose.root_translation;
-            out.extend_from_slice(&[
-                self.crowd_generation as f64,
-                self.solved_frames as f64,
-                index,
-                f.time_s,
-                f.tracking.to_bits() as f64,
-                r.x as f64,
-                r.y as f64,
-                r.z as f64,
-                f.pose.local_rotations.len() as f64,
-            ]);
-            for q in &f.pose.local_rotations {
-                out.extend(q.to_array().iter().map(|&v| v as f64));
-            }
-        };
         if backlog.is_empty() {
             if let Some(f) = &self.frame_in {
-                push(-1.0, f);
+                push_record(out, self.crowd_generation, -1.0, f);
             }
+        } else {
+            out.extend_from_slice(&backlog);
+            backlog.clear();
         }
-        for (k, f) in backlog.drain(..) {
-            push(k as f64, &f);
+        // Every record carries the sequence of this call.
+        let mut at = 0;
+        while at + INPUT_HEADER <= out.len() {
+            out[at + 1] = self.solved_frames as f64;
+            at += INPUT_HEADER + 4 * out[at + 8] as usize;
         }
     }
 
-    /// Queues take frame `k` (as encoded on this thread) for the crowd.
+    /// Queues take frame `k` (as encoded on this thread) for the crowd, as
+    /// a record of [`Session::crowd_input`] (the buffer is reused: no
+    /// allocation once it has grown).
     pub(super) fn queue_for_crowd(&self, k: usize) {
         if self.offloaded_views() == 0 {
             return;
         }
         if let Some(f) = &self.frame_in {
-            self.crowd_backlog.borrow_mut().push((k, f.clone()));
+            push_record(
+                &mut self.crowd_backlog.borrow_mut(),
+                self.crowd_generation,
+                k as f64,
+                f,
+            );
         }
     }
 
@@ -450,15 +446,10 @@ impl Crowd {
         {
             self.skeleton.world_transforms(pose, &mut self.world);
             let stride = self.inverse_rest.len() * SKIN_FLOATS;
-            for k in 0..self.solvers.len() {
-                let out = &mut self.skins[k * stride..(k + 1) * stride];
-                for ((o, w), inv) in out
-                    .chunks_exact_mut(SKIN_FLOATS)
-                    .zip(&self.world)
-                    .zip(&self.inverse_rest)
-                {
-                    Mat4::from(*w * *inv).write_cols_to_slice(o);
-                }
+            write_skin(&self.world, &self.inverse_rest, &mut self.skins[..stride]);
+            // Every crowd view shows the same kept pose.
+            for k in 1..self.solvers.len() {
+                self.skins.copy_within(..stride, k * stride);
             }
             return 0.0;
         }
@@ -481,14 +472,11 @@ impl Crowd {
             let solved = solver.solve(state);
             self.skeleton
                 .world_transforms(&solved.pose, &mut self.world);
-            let out = &mut self.skins[k * stride..(k + 1) * stride];
-            for ((o, w), inv) in out
-                .chunks_exact_mut(SKIN_FLOATS)
-                .zip(&self.world)
-                .zip(&self.inverse_rest)
-            {
-                Mat4::from(*w * *inv).write_cols_to_slice(o);
-            }
+            write_skin(
+                &self.world,
+                &self.inverse_rest,
+                &mut self.skins[k * stride..(k + 1) * stride],
+            );
             self.micros[k] = ((clock_ms() - t1) * 1000.0) as f32;
         }
         if let (Some(k), Some(first)) = (index, self.solvers.first()) {
@@ -510,6 +498,38 @@ impl Crowd {
     /// Per view, the last solve + skinning time, microseconds.
     pub fn micros(&self) -> &[f32] {
         &self.micros
+    }
+}
+
+/// Appends one crowd input record of `f` (the sequence slot is set when
+/// the input is taken, see [`Session::crowd_input`]).
+fn push_record(out: &mut Vec<f64>, generation: u64, index: f64, f: &PerformerFrame) {
+    let r = f.pose.root_translation;
+    out.extend_from_slice(&[
+        generation as f64,
+        f64::NAN,
+        index,
+        f.time_s,
+        f.tracking.to_bits() as f64,
+        r.x as f64,
+        r.y as f64,
+        r.z as f64,
+        f.pose.local_rotations.len() as f64,
+    ]);
+    for q in &f.pose.local_rotations {
+        out.extend(q.to_array().iter().map(|&v| v as f64));
+    }
+}
+
+/// Column-major `skin_from_bind = world · rest_world⁻¹` per joint into
+/// `out` (16 floats per joint).
+fn write_skin(world: &[Affine3A], inverse_rest: &[Affine3A], out: &mut [f32]) {
+    for ((o, w), inv) in out
+        .chunks_exact_mut(SKIN_FLOATS)
+        .zip(world)
+        .zip(inverse_rest)
+    {
+        Mat4::from(*w * *inv).write_cols_to_slice(o);
     }
 }
 
