@@ -9,6 +9,7 @@
 //!   [`OFFSET_STAGE`]), added back. Offline: the same split, zero-phase.
 //! - Foot lock: a foot planted on the performer is pinned on the avatar's
 //!   floor until it lifts or drifts, then blended back.
+//!
 //! World metres, seconds. Why each choice, with the figures measured:
 //! `docs/temporal.md`.
 
